@@ -1,0 +1,57 @@
+//! Build script: compiles every `shaders/*.comp` entry point to SPIR-V in `OUT_DIR` with shaderc,
+//! so a broken shader breaks the build. (Linking shaderc on Debian: see `.cargo/config.toml`.)
+
+use std::path::{Path, PathBuf};
+
+fn main() {
+    println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed=shaders");
+    println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
+    compile_shaders();
+}
+
+fn compile_shaders() {
+    let shader_dir = Path::new("shaders");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR is set by cargo"));
+    let Ok(entries) = std::fs::read_dir(shader_dir) else {
+        return;
+    };
+    let compiler = shaderc::Compiler::new().expect("shaderc compiler");
+    let mut comps: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "comp"))
+        .collect();
+    comps.sort();
+    for path in comps {
+        let source = std::fs::read_to_string(&path).expect("read shader");
+        let mut options = shaderc::CompileOptions::new().expect("shaderc options");
+        options.set_target_env(
+            shaderc::TargetEnv::Vulkan,
+            shaderc::EnvVersion::Vulkan1_1 as u32,
+        );
+        let include_dir = shader_dir.to_path_buf();
+        options.set_include_callback(move |name, _ty, _from, _depth| {
+            let p = include_dir.join(name);
+            std::fs::read_to_string(&p)
+                .map(|content| shaderc::ResolvedInclude {
+                    resolved_name: p.display().to_string(),
+                    content,
+                })
+                .map_err(|e| format!("{}: {e}", p.display()))
+        });
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        match compiler.compile_into_spirv(
+            &source,
+            shaderc::ShaderKind::Compute,
+            &name,
+            "main",
+            Some(&options),
+        ) {
+            Ok(artifact) => {
+                let out = out_dir.join(format!("{name}.spv"));
+                std::fs::write(&out, artifact.as_binary_u8()).expect("write spirv");
+            }
+            Err(e) => panic!("shader {} failed to compile:\n{e}", path.display()),
+        }
+    }
+}
