@@ -1,6 +1,9 @@
-//! probe
+//! The `sdfmarch` command line.
+use sdfmarch::{Precision, cpu, scene::Scene};
 fn main() {
-    let c = shaderc::Compiler::new().unwrap();
-    let a = c.compile_into_spirv("#version 450\nlayout(local_size_x=1) in; void main(){}", shaderc::ShaderKind::Compute, "x", "main", None).unwrap();
-    println!("{}", a.len());
+    let scene = Scene::seed();
+    let t = std::time::Instant::now();
+    let f = cpu::render(&scene, 1024, 768, Precision::F32, &|_| {});
+    eprintln!("{:?}", t.elapsed());
+    sdfmarch::output::write_image(&f, scene.exposure as f32, std::path::Path::new("/tmp/seed.png")).unwrap();
 }

@@ -1,0 +1,119 @@
+//! The interface between the generated compute kernel and the Vulkan host code: the per-pixel
+//! output record, the push constants, the specialization constants and the run-time feature
+//! flags of the all-features kernel. Codegen (GLSL side) and `gpu` (host side) both follow this.
+//!
+//! GLSL side (std430 / push_constant layouts):
+//! ```glsl
+//! layout(local_size_x_id = 0, local_size_y_id = 1) in;
+//! struct PixelRecord { vec4 rgba; float t; uint steps; uint material; uint outcome; };
+//! layout(std430, set = 0, binding = 0) writeonly buffer Out { PixelRecord px[]; };
+//! layout(push_constant) uniform Push {
+//!     uvec2 tile_origin; uvec2 tile_size; uvec2 image_size; uint flags; uint pad;
+//! } pc;
+//! // pixel = tile_origin + gl_GlobalInvocationID.xy, skipped when outside tile_size;
+//! // record index = local.y * tile_size.x + local.x (the buffer holds one tile).
+//! ```
+
+
+/// Bytes of one [`PixelRecord`].
+pub const PIXEL_RECORD_BYTES: u64 = 32;
+
+/// One pixel as the kernel writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
+pub struct PixelRecord {
+    /// Linear RGBA (alpha 1 on a hit).
+    pub rgba: [f32; 4],
+    /// Distance along the ray where marching ended.
+    pub t: f32,
+    /// Steps taken.
+    pub steps: u32,
+    /// Material id ([`crate::frame::NO_MATERIAL`] on a miss).
+    pub material: u32,
+    /// 0 hit, 1 far, 2 out of steps ([`crate::frame::Outcome`]).
+    pub outcome: u32,
+}
+
+/// The push constants of one dispatch (one tile).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[repr(C)]
+pub struct PushConstants {
+    /// Top-left pixel of the tile.
+    pub tile_origin: [u32; 2],
+    /// Tile size in pixels (edge tiles may be smaller than the nominal tile).
+    pub tile_size: [u32; 2],
+    /// Whole image size.
+    pub image_size: [u32; 2],
+    /// Run-time feature switches of the all-features kernel ([`flags`]); ignored by specialised
+    /// kernels, whose features are compiled in.
+    pub flags: u32,
+    /// Padding to 32 bytes.
+    pub pad: u32,
+}
+
+/// Bytes of [`PushConstants`].
+pub const PUSH_CONSTANT_BYTES: u32 = 32;
+
+/// Specialization constant id of the workgroup width.
+pub const SPEC_LOCAL_SIZE_X: u32 = 0;
+/// Specialization constant id of the workgroup height.
+pub const SPEC_LOCAL_SIZE_Y: u32 = 1;
+
+/// Run-time feature bits of the all-features kernel.
+pub mod flags {
+    /// Ambient occlusion.
+    pub const AO: u32 = 1;
+    /// Soft shadows.
+    pub const SHADOWS: u32 = 2;
+    /// Specular highlights.
+    pub const SPECULAR: u32 = 4;
+    /// Checker patterns.
+    pub const CHECKER: u32 = 8;
+    /// Per-material selection (more than one material).
+    pub const MATERIALS: u32 = 16;
+}
+
+impl PushConstants {
+    /// The push constants as bytes, in declaration order (little-endian u32s).
+    pub fn to_bytes(&self) -> [u8; 32] {
+        let words = [
+            self.tile_origin[0],
+            self.tile_origin[1],
+            self.tile_size[0],
+            self.tile_size[1],
+            self.image_size[0],
+            self.image_size[1],
+            self.flags,
+            self.pad,
+        ];
+        let mut out = [0u8; 32];
+        for (i, w) in words.iter().enumerate() {
+            out[i * 4..i * 4 + 4].copy_from_slice(&w.to_le_bytes());
+        }
+        out
+    }
+}
+
+impl PixelRecord {
+    /// Decodes records from the bytes of a read-back buffer (little-endian).
+    pub fn decode_all(bytes: &[u8]) -> Vec<PixelRecord> {
+        bytes
+            .chunks_exact(PIXEL_RECORD_BYTES as usize)
+            .map(|c| {
+                let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
+                PixelRecord {
+                    rgba: [
+                        f32::from_bits(w(0)),
+                        f32::from_bits(w(1)),
+                        f32::from_bits(w(2)),
+                        f32::from_bits(w(3)),
+                    ],
+                    t: f32::from_bits(w(4)),
+                    steps: w(5),
+                    material: w(6),
+                    outcome: w(7),
+                }
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,1 @@
+//! Scene → GLSL compute kernel generation and shaderc compilation.

@@ -1,0 +1,353 @@
+//! Marching, normals, ambient occlusion, soft shadows and shading of the CPU reference. The GLSL
+//! kernel (`shaders/march.glsl`, `shaders/shade.glsl`) follows these in the same order.
+
+use super::program::Program;
+use super::real::{Real, clamp};
+use super::sdf::{Sample, eval};
+use super::vec3::V3;
+use crate::frame::Outcome;
+use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
+use crate::view::View;
+
+/// A material in the marcher's precision.
+#[derive(Debug, Clone)]
+pub struct CMaterial<T> {
+    color: V3<T>,
+    specular_power: T,
+    gloss: T,
+    checker: Option<(V3<T>, T, CheckerAxes)>,
+}
+
+/// A light in the marcher's precision: position or (for directional lights) the unit direction
+/// towards the light.
+#[derive(Debug, Clone)]
+struct CLight<T> {
+    directional: bool,
+    pos_or_dir: V3<T>,
+    radiance: V3<T>,
+}
+
+/// Everything the per-pixel code needs, converted once per render.
+#[derive(Debug, Clone)]
+pub struct Shader<T> {
+    program: Program<T>,
+    materials: Vec<CMaterial<T>>,
+    lights: Vec<CLight<T>>,
+    background: (V3<T>, V3<T>),
+    ambient: V3<T>,
+    eye: V3<T>,
+    forward: V3<T>,
+    right: V3<T>,
+    up: V3<T>,
+    u_scale: T,
+    v_scale: T,
+    inv_width: T,
+    inv_height: T,
+    max_steps: u32,
+    eps_rel: T,
+    eps_floor: T,
+    far: T,
+    normal_eps: T,
+    normals: NormalMethod,
+    ao: Option<(u32, T, T)>,
+    shadows: Option<(T, u32)>,
+    inv_lipschitz: T,
+    relaxation: T,
+}
+
+/// The result of one primary ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelResult {
+    /// Linear RGB.
+    pub rgb: [f32; 3],
+    /// Distance along the ray where the march ended.
+    pub t: f32,
+    /// Marching steps taken.
+    pub steps: u32,
+    /// Material id of the hit (or [`crate::frame::NO_MATERIAL`]).
+    pub material: u32,
+    /// How the ray ended.
+    pub outcome: Outcome,
+}
+
+impl<T: Real> Shader<T> {
+    /// Prepares a scene for rendering at a size.
+    pub fn new(scene: &Scene, analysis: &Analysis, width: u32, height: u32) -> Self {
+        let view = View::new(&scene.camera, width, height);
+        let s = &scene.settings;
+        let materials = analysis
+            .materials
+            .materials
+            .iter()
+            .map(|m| CMaterial {
+                color: V3::of(m.color),
+                specular_power: T::of(m.specular_power),
+                gloss: T::of(m.gloss),
+                checker: m
+                    .checker
+                    .as_ref()
+                    .map(|c| (V3::of(c.color), T::of(1.0 / c.cell), c.axes)),
+            })
+            .collect();
+        let lights = scene
+            .lights
+            .iter()
+            .map(|l| match l {
+                Light::Point {
+                    position,
+                    color,
+                    intensity,
+                } => CLight {
+                    directional: false,
+                    pos_or_dir: V3::of(*position),
+                    radiance: V3::of(*color * *intensity),
+                },
+                Light::Directional {
+                    direction,
+                    color,
+                    intensity,
+                } => CLight {
+                    directional: true,
+                    pos_or_dir: V3::of(-direction.normalize()),
+                    radiance: V3::of(*color * *intensity),
+                },
+            })
+            .collect();
+        let background = match &scene.background {
+            Background::Color(c) => (V3::of(*c), V3::of(*c)),
+            Background::Gradient { top, bottom } => (V3::of(*top), V3::of(*bottom)),
+        };
+        Shader {
+            program: Program::new(scene, analysis),
+            materials,
+            lights,
+            background,
+            ambient: V3::of(scene.ambient),
+            eye: V3::of(view.eye),
+            forward: V3::of(view.forward),
+            right: V3::of(view.right),
+            up: V3::of(view.up),
+            u_scale: T::of(view.u_scale()),
+            v_scale: T::of(view.tan_half),
+            inv_width: T::of(1.0 / f64::from(width)),
+            inv_height: T::of(1.0 / f64::from(height)),
+            max_steps: s.max_steps,
+            eps_rel: T::of(s.hit_epsilon),
+            eps_floor: T::of(s.hit_epsilon_floor),
+            far: T::of(s.far),
+            normal_eps: T::of(s.normal_epsilon),
+            normals: s.normals,
+            ao: s
+                .ao
+                .as_ref()
+                .map(|a| (a.samples, T::of(a.spacing), T::of(a.strength))),
+            shadows: s.shadows.as_ref().map(|sh| (T::of(sh.hardness), sh.max_steps)),
+            inv_lipschitz: if s.lipschitz {
+                T::of(1.0 / analysis.lipschitz())
+            } else {
+                T::one()
+            },
+            relaxation: T::of(s.relaxation),
+        }
+    }
+
+    /// The scene's distance at a world point.
+    pub fn map(&self, p: V3<T>) -> Sample<T> {
+        eval(&self.program.root, p)
+    }
+
+    /// The hit epsilon at distance t: `max(floor, rel · t)`.
+    pub fn epsilon(&self, t: T) -> T {
+        self.eps_floor.max(self.eps_rel * t)
+    }
+
+    /// The primary ray direction through the centre of pixel (x, y).
+    pub fn ray_dir(&self, x: u32, y: u32) -> V3<T> {
+        let two = T::of(2.0);
+        let half = T::of(0.5);
+        let u = (two * (T::of(f64::from(x)) + half) * self.inv_width - T::one()) * self.u_scale;
+        let v = (T::one() - two * (T::of(f64::from(y)) + half) * self.inv_height) * self.v_scale;
+        (self.forward + self.right * u + self.up * v).normalize()
+    }
+
+    /// Sphere-traces a ray; returns (t, steps, outcome, material of the last sample).
+    /// With relaxation ω > 1 this is Keinert et al.'s over-relaxed tracing with its fallback.
+    pub fn march(&self, ro: V3<T>, rd: V3<T>) -> (T, u32, Outcome, u32) {
+        let zero = T::zero();
+        let mut t = zero;
+        let mut omega = self.relaxation;
+        let mut prev_radius = zero;
+        let mut step = zero;
+        for i in 0..self.max_steps {
+            let sample = self.map(ro + rd * t);
+            let d = sample.d * self.inv_lipschitz;
+            let radius = d.abs();
+            let fail = omega > T::one() && radius + prev_radius < step;
+            if fail {
+                step = step - omega * step;
+                omega = T::one();
+            } else {
+                if d < self.epsilon(t) {
+                    return (t, i + 1, Outcome::Hit, sample.mat);
+                }
+                step = d * omega;
+            }
+            prev_radius = radius;
+            t = t + step;
+            if t > self.far {
+                return (t, i + 1, Outcome::Far, sample.mat);
+            }
+            if !(t == t) {
+                // A NaN distance: stop with a defined result.
+                return (zero, i + 1, Outcome::MaxSteps, sample.mat);
+            }
+        }
+        (t, self.max_steps, Outcome::MaxSteps, 0)
+    }
+
+    /// The surface normal at p (finite differences with offset e); degenerate gradients fall back
+    /// to `fallback` (the reversed ray direction).
+    pub fn normal(&self, p: V3<T>, e: T, fallback: V3<T>) -> V3<T> {
+        let g = match self.normals {
+            NormalMethod::Central => {
+                let ex = V3::new(e, T::zero(), T::zero());
+                let ey = V3::new(T::zero(), e, T::zero());
+                let ez = V3::new(T::zero(), T::zero(), e);
+                V3::new(
+                    self.map(p + ex).d - self.map(p - ex).d,
+                    self.map(p + ey).d - self.map(p - ey).d,
+                    self.map(p + ez).d - self.map(p - ez).d,
+                )
+            }
+            NormalMethod::Tetrahedron => {
+                let one = T::one();
+                let k0 = V3::new(one, -one, -one);
+                let k1 = V3::new(-one, -one, one);
+                let k2 = V3::new(-one, one, -one);
+                let k3 = V3::new(one, one, one);
+                k0 * self.map(p + k0 * e).d
+                    + k1 * self.map(p + k1 * e).d
+                    + k2 * self.map(p + k2 * e).d
+                    + k3 * self.map(p + k3 * e).d
+            }
+        };
+        let len2 = g.dot(g);
+        if len2 > T::min_positive_value() && len2.is_finite() {
+            g * (T::one() / len2.sqrt())
+        } else {
+            fallback
+        }
+    }
+
+    /// The seed's ambient occlusion: `1 - strength · Σ (h_i - d(p + n h_i)) / 2^i`, clamped.
+    pub fn ambient_occlusion(&self, p: V3<T>, n: V3<T>) -> T {
+        let Some((samples, spacing, strength)) = self.ao else {
+            return T::one();
+        };
+        let mut occ = T::zero();
+        let mut w = T::one();
+        for i in 1..=samples {
+            let h = spacing * T::of(f64::from(i));
+            let d = self.map(p + n * h).d;
+            occ = occ + (h - d) * w;
+            w = w * T::of(0.5);
+        }
+        clamp(T::one() - strength * occ, T::zero(), T::one())
+    }
+
+    /// Soft shadow factor towards a light (1 = lit), marching from p along l up to `max_t`.
+    pub fn soft_shadow(&self, p: V3<T>, l: V3<T>, start: T, max_t: T) -> T {
+        let Some((hardness, steps)) = self.shadows else {
+            return T::one();
+        };
+        let mut res = T::one();
+        let mut t = start;
+        for _ in 0..steps {
+            let h = self.map(p + l * t).d * self.inv_lipschitz;
+            res = res.min(hardness * h / t);
+            if res < T::of(1e-3) || t > max_t {
+                break;
+            }
+            t = t + h.max(self.epsilon(t));
+        }
+        clamp(res, T::zero(), T::one())
+    }
+
+    /// The albedo of a material at a world point (checker pattern applied).
+    pub fn albedo(&self, mat: u32, p: V3<T>) -> V3<T> {
+        let m = &self.materials[mat as usize];
+        match &m.checker {
+            None => m.color,
+            Some((c2, inv_cell, axes)) => {
+                let fx = (p.x * *inv_cell).floor();
+                let fy = (p.y * *inv_cell).floor();
+                let fz = (p.z * *inv_cell).floor();
+                let sum = match axes {
+                    CheckerAxes::XZ => fx + fz,
+                    CheckerAxes::XY => fx + fy,
+                    CheckerAxes::YZ => fy + fz,
+                    CheckerAxes::XYZ => fx + fy + fz,
+                };
+                let half = T::of(0.5);
+                let odd = sum * half - (sum * half).floor() > T::of(0.25);
+                if odd { *c2 } else { m.color }
+            }
+        }
+    }
+
+    /// Background radiance for a ray direction.
+    pub fn background(&self, rd: V3<T>) -> V3<T> {
+        let h = T::of(0.5) + T::of(0.5) * rd.y;
+        self.background.1 * (T::one() - h) + self.background.0 * h
+    }
+
+    /// Shades a hit point: `(ambient · albedo + Σ lights (albedo · n·l + gloss · spec^power) ·
+    /// shadow) · ao`, the seed's model with the AO factor over everything.
+    pub fn shade(&self, p: V3<T>, n: V3<T>, rd: V3<T>, mat: u32, t: T) -> V3<T> {
+        let zero = T::zero();
+        let m = &self.materials[mat as usize];
+        let albedo = self.albedo(mat, p);
+        let mut col = self.ambient.mul_v(albedo);
+        let shadow_start = T::of(10.0) * self.epsilon(t);
+        for l in &self.lights {
+            let (ldir, ldist) = if l.directional {
+                (l.pos_or_dir, self.far)
+            } else {
+                let to = l.pos_or_dir - p;
+                let dist = to.length();
+                (to * (T::one() / dist), dist)
+            };
+            let ndl = n.dot(ldir);
+            if ndl > zero {
+                let sh = self.soft_shadow(p, ldir, shadow_start, ldist);
+                let two = T::of(2.0);
+                let r = n * (two * ndl) - ldir;
+                let spec = r.dot(-rd).max(zero).powf(m.specular_power) * m.gloss;
+                let lit = albedo * ndl + V3::splat(spec);
+                col = col + l.radiance.mul_v(lit) * sh;
+            }
+        }
+        col * self.ambient_occlusion(p, n)
+    }
+
+    /// Renders the pixel (x, y).
+    pub fn pixel(&self, x: u32, y: u32) -> PixelResult {
+        let rd = self.ray_dir(x, y);
+        let (t, steps, outcome, mat) = self.march(self.eye, rd);
+        let (rgb, material) = if outcome == Outcome::Hit {
+            let p = self.eye + rd * t;
+            let e = self.normal_eps.max(self.epsilon(t));
+            let n = self.normal(p, e, -rd);
+            (self.shade(p, n, rd, mat, t), mat)
+        } else {
+            (self.background(rd), crate::frame::NO_MATERIAL)
+        };
+        PixelResult {
+            rgb: [rgb.x.f32(), rgb.y.f32(), rgb.z.f32()],
+            t: t.f32(),
+            steps,
+            material,
+            outcome,
+        }
+    }
+}

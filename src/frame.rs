@@ -1,0 +1,120 @@
+//! The rendered frame: linear f32 RGBA plus per-pixel AOVs (hit distance, step count, material
+//! id, how the ray ended). Every backend produces one; diffs and writers consume it.
+
+use serde::{Deserialize, Serialize};
+
+/// Material id of pixels whose ray hit nothing.
+pub const NO_MATERIAL: u32 = u32::MAX;
+
+/// How a primary ray ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum Outcome {
+    /// The ray reached a surface (distance below the hit epsilon).
+    Hit = 0,
+    /// The ray passed the far plane.
+    Far = 1,
+    /// The ray ran out of steps.
+    MaxSteps = 2,
+}
+
+impl Outcome {
+    /// From the integer code used by the GPU kernel (0 hit, 1 far, 2 out of steps).
+    pub fn from_code(c: u32) -> Outcome {
+        match c {
+            0 => Outcome::Hit,
+            1 => Outcome::Far,
+            _ => Outcome::MaxSteps,
+        }
+    }
+}
+
+/// A rendered image with its AOVs, row-major from the top-left pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Linear RGBA (alpha 1 where a ray hit, 0 elsewhere).
+    pub color: Vec<[f32; 4]>,
+    /// Distance along the ray where marching ended.
+    pub depth: Vec<f32>,
+    /// Marching steps per pixel.
+    pub steps: Vec<u32>,
+    /// Material id per pixel ([`NO_MATERIAL`] for misses).
+    pub material: Vec<u32>,
+    /// How each ray ended.
+    pub outcome: Vec<Outcome>,
+}
+
+impl Frame {
+    /// A frame of a size, every pixel black and missed.
+    pub fn new(width: u32, height: u32) -> Frame {
+        let n = width as usize * height as usize;
+        Frame {
+            width,
+            height,
+            color: vec![[0.0; 4]; n],
+            depth: vec![0.0; n],
+            steps: vec![0; n],
+            material: vec![NO_MATERIAL; n],
+            outcome: vec![Outcome::Far; n],
+        }
+    }
+
+    /// Number of pixels.
+    pub fn len(&self) -> usize {
+        self.color.len()
+    }
+
+    /// True for a 0-pixel frame.
+    pub fn is_empty(&self) -> bool {
+        self.color.is_empty()
+    }
+
+    /// Index of pixel (x, y).
+    pub fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width as usize + x as usize
+    }
+
+    /// True when the ray of pixel i hit a surface.
+    pub fn is_hit(&self, i: usize) -> bool {
+        self.outcome[i] == Outcome::Hit
+    }
+
+    /// Counts of (hit, far, out-of-steps) pixels.
+    pub fn outcome_counts(&self) -> [usize; 3] {
+        let mut c = [0; 3];
+        for o in &self.outcome {
+            c[*o as usize] += 1;
+        }
+        c
+    }
+
+    /// Number of colour channels that are NaN or infinite.
+    pub fn non_finite_count(&self) -> usize {
+        self.color
+            .iter()
+            .flat_map(|c| c.iter())
+            .filter(|v| !v.is_finite())
+            .count()
+    }
+
+    /// Mean step count.
+    pub fn mean_steps(&self) -> f64 {
+        if self.is_empty() {
+            return 0.0;
+        }
+        self.steps.iter().map(|&s| f64::from(s)).sum::<f64>() / self.len() as f64
+    }
+}
+
+/// The seed's tone map of a linear value: `1 - exp(-exposure · c)`, in [0, 1).
+pub fn tone_map(c: f32, exposure: f32) -> f32 {
+    if c.is_finite() {
+        1.0 - (-exposure * c.max(0.0)).exp()
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,1 @@
+//! Vulkan backend (ash + gpu-allocator). All `unsafe` of the crate lives here.

@@ -1,0 +1,228 @@
+//! Writing frames: tone-mapped PNG, linear float EXR and AOV heat maps. Files are written to a
+//! temporary sibling and renamed into place, so a failed write never leaves a truncated file.
+
+use std::path::{Path, PathBuf};
+
+use image::{ImageBuffer, Rgb, Rgba};
+
+use crate::frame::{Frame, Outcome, tone_map};
+
+/// Errors of the output layer.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// Encoding or writing failed.
+    #[error("cannot write {path}: {message}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        message: String,
+    },
+    /// The extension names no supported format.
+    #[error("{path}: unsupported output format (use .png or .exr)")]
+    Format {
+        /// The file.
+        path: PathBuf,
+    },
+    /// An unknown AOV name.
+    #[error("unknown AOV '{0}' (expected depth, steps, material or outcome)")]
+    UnknownAov(String),
+}
+
+/// Result of the output layer.
+pub type Result<T, E = OutputError> = std::result::Result<T, E>;
+
+/// An arbitrary output variable that can be written as a heat map.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Aov {
+    /// Hit distance t.
+    Depth,
+    /// Marching steps.
+    Steps,
+    /// Material id.
+    Material,
+    /// How the ray ended (hit / far / out of steps).
+    Outcome,
+}
+
+impl std::str::FromStr for Aov {
+    type Err = OutputError;
+    fn from_str(s: &str) -> Result<Aov> {
+        match s.trim() {
+            "depth" => Ok(Aov::Depth),
+            "steps" => Ok(Aov::Steps),
+            "material" => Ok(Aov::Material),
+            "outcome" => Ok(Aov::Outcome),
+            other => Err(OutputError::UnknownAov(other.to_string())),
+        }
+    }
+}
+
+impl Aov {
+    /// Lower-case name, used in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Aov::Depth => "depth",
+            Aov::Steps => "steps",
+            Aov::Material => "material",
+            Aov::Outcome => "outcome",
+        }
+    }
+}
+
+fn write_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
+    OutputError::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes bytes produced by `f` into `path` atomically (temporary sibling, then rename).
+pub fn write_atomic(
+    path: &Path,
+    f: impl FnOnce(&Path) -> std::result::Result<(), String>,
+) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .ok_or_else(|| write_err(path, "not a file path"))?
+        .to_string_lossy()
+        .to_string();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_string())
+        .unwrap_or_default();
+    // Keep the real extension last so encoders that look at it still work.
+    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
+    let result = f(&tmp).map_err(|e| write_err(path, e));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        write_err(path, e)
+    })
+}
+
+/// The tone-mapped 8-bit RGB image of a frame.
+pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
+    ImageBuffer::from_fn(frame.width, frame.height, |x, y| {
+        let c = frame.color[frame.index(x, y)];
+        let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+        Rgb([q(c[0]), q(c[1]), q(c[2])])
+    })
+}
+
+/// Writes a frame as PNG (tone-mapped) or EXR (linear float RGBA), chosen by the extension.
+pub fn write_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "png" => {
+            let img = to_rgb8(frame, exposure);
+            write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+        }
+        "exr" => {
+            let data: Vec<f32> = frame.color.iter().flat_map(|c| c.iter().copied()).collect();
+            let img: ImageBuffer<Rgba<f32>, Vec<f32>> =
+                ImageBuffer::from_raw(frame.width, frame.height, data)
+                    .ok_or_else(|| write_err(path, "frame size mismatch"))?;
+            write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+        }
+        _ => Err(OutputError::Format {
+            path: path.to_path_buf(),
+        }),
+    }
+}
+
+/// A heat-map colour for v in [0, 1] (a perceptually ordered blue → yellow ramp).
+pub fn heat(v: f32) -> [u8; 3] {
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    const STOPS: [[f32; 3]; 5] = [
+        [0.05, 0.03, 0.25],
+        [0.35, 0.05, 0.55],
+        [0.75, 0.2, 0.4],
+        [0.98, 0.55, 0.1],
+        [0.99, 0.95, 0.45],
+    ];
+    let x = v * (STOPS.len() - 1) as f32;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f32;
+    let c = |k: usize| (STOPS[i][k] * (1.0 - f) + STOPS[i + 1][k] * f) * 255.0;
+    [c(0) as u8, c(1) as u8, c(2) as u8]
+}
+
+/// A distinct colour per material id (misses are black).
+fn material_colour(id: u32) -> [u8; 3] {
+    if id == crate::frame::NO_MATERIAL {
+        return [0, 0, 0];
+    }
+    let h = id.wrapping_mul(0x9E37_79B9).rotate_left(7);
+    [
+        64 + (h & 0xBF) as u8,
+        64 + ((h >> 8) & 0xBF) as u8,
+        64 + ((h >> 16) & 0xBF) as u8,
+    ]
+}
+
+/// The heat-map image of an AOV. Depth and steps are normalised to the frame's range of hit
+/// pixels (depth) or all pixels (steps); misses are black in the depth map.
+pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
+    let n = frame.len();
+    let px: Vec<[u8; 3]> = match aov {
+        Aov::Depth => {
+            let hits = (0..n).filter(|&i| frame.is_hit(i));
+            let (lo, hi) = hits.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), i| {
+                (lo.min(frame.depth[i]), hi.max(frame.depth[i]))
+            });
+            let span = (hi - lo).max(1e-30);
+            (0..n)
+                .map(|i| {
+                    if frame.is_hit(i) {
+                        heat(1.0 - (frame.depth[i] - lo) / span)
+                    } else {
+                        [0, 0, 0]
+                    }
+                })
+                .collect()
+        }
+        Aov::Steps => {
+            let hi = frame.steps.iter().copied().max().unwrap_or(1).max(1) as f32;
+            frame.steps.iter().map(|&s| heat(s as f32 / hi)).collect()
+        }
+        Aov::Material => frame.material.iter().map(|&m| material_colour(m)).collect(),
+        Aov::Outcome => frame
+            .outcome
+            .iter()
+            .map(|o| match o {
+                Outcome::Hit => [230, 230, 230],
+                Outcome::Far => [20, 20, 60],
+                Outcome::MaxSteps => [255, 40, 40],
+            })
+            .collect(),
+    };
+    ImageBuffer::from_fn(frame.width, frame.height, |x, y| {
+        Rgb(px[frame.index(x, y)])
+    })
+}
+
+/// The file an AOV of `base` is written to: `out.png` → `out.depth.png`.
+pub fn aov_path(base: &Path, aov: Aov) -> PathBuf {
+    let stem = base
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    base.with_file_name(format!("{stem}.{}.png", aov.name()))
+}
+
+/// Writes an AOV heat map PNG.
+pub fn write_aov(frame: &Frame, aov: Aov, path: &Path) -> Result<()> {
+    let img = aov_image(frame, aov);
+    write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+}

@@ -1,0 +1,502 @@
+//! Scene analysis: the material table, a bounding box and a Lipschitz bound per node, the
+//! far-field reach of warps, and the set of features a scene uses.
+
+use std::collections::BTreeSet;
+
+use glam::{DQuat, DVec3};
+use serde::Serialize;
+
+use super::{Axis, Background, Light, Material, Node, Scene};
+
+/// An axis-aligned box; components may be infinite (unbounded), e.g. for planes and repetition.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Aabb {
+    /// Minimum corner.
+    pub min: DVec3,
+    /// Maximum corner.
+    pub max: DVec3,
+}
+
+impl Aabb {
+    /// Everything.
+    pub const INFINITE: Aabb = Aabb {
+        min: DVec3::splat(f64::NEG_INFINITY),
+        max: DVec3::splat(f64::INFINITY),
+    };
+
+    /// A box centred at the origin with half extents.
+    pub fn centred(half: DVec3) -> Aabb {
+        Aabb {
+            min: -half,
+            max: half,
+        }
+    }
+    /// The smallest box holding both.
+    pub fn union(self, o: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+    /// The overlap of both (may be empty: min > max).
+    pub fn intersection(self, o: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.max(o.min),
+            max: self.max.min(o.max),
+        }
+    }
+    /// Grown by `r` on every side.
+    pub fn expand(self, r: f64) -> Aabb {
+        Aabb {
+            min: self.min - DVec3::splat(r),
+            max: self.max + DVec3::splat(r),
+        }
+    }
+    /// True when every extent is finite.
+    pub fn is_finite(&self) -> bool {
+        self.min.is_finite() && self.max.is_finite()
+    }
+    /// The centre (finite boxes only).
+    pub fn centre(&self) -> DVec3 {
+        (self.min + self.max) * 0.5
+    }
+    /// Largest distance of a box point from the origin along the plane of `axis`'s two others.
+    pub fn radial_extent(&self, plane: (usize, usize)) -> f64 {
+        let a = self.min[plane.0].abs().max(self.max[plane.0].abs());
+        let b = self.min[plane.1].abs().max(self.max[plane.1].abs());
+        (a * a + b * b).sqrt()
+    }
+    /// The eight corners (finite boxes only).
+    fn corners(&self) -> [DVec3; 8] {
+        let mut out = [DVec3::ZERO; 8];
+        for (i, c) in out.iter_mut().enumerate() {
+            *c = DVec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            );
+        }
+        out
+    }
+    /// The bounding box of this box after a map applied to its corners (finite boxes only;
+    /// infinite boxes stay infinite).
+    fn map_corners(&self, f: impl Fn(DVec3) -> DVec3) -> Aabb {
+        if !self.is_finite() {
+            return Aabb::INFINITE;
+        }
+        let cs = self.corners().map(f);
+        let mut b = Aabb {
+            min: cs[0],
+            max: cs[0],
+        };
+        for c in &cs[1..] {
+            b.min = b.min.min(*c);
+            b.max = b.max.max(*c);
+        }
+        b
+    }
+}
+
+/// The stretch of a twist at `a = |rate| · r`: the largest singular value of the shear
+/// `[[1, a], [0, 1]]`, `(a + sqrt(a² + 4)) / 2`. (`sqrt(1 + a²)` is smaller: at a = 1 it is
+/// 1.414 against the true 1.618, so it under-bounds the gradient.)
+pub fn shear_norm(a: f64) -> f64 {
+    (a + (a * a + 4.0).sqrt()) * 0.5
+}
+
+/// The stretch of a bend at `a = |rate| · r`: `1 + a` (its Jacobian is a rotation times
+/// `I + a·v·xᵀ` with unit v, whose norm reaches 1 + a where v = x).
+pub fn bend_stretch(a: f64) -> f64 {
+    1.0 + a
+}
+
+/// The radius R a warp's Lipschitz bound is computed at: the child's radial extent, or 1/|rate|
+/// (a stretch of 1.6 for a twist, 2 for a bend) when the child is unbounded across the axis.
+fn warp_reach(radial_extent: f64, rate: f64) -> f64 {
+    if radial_extent.is_finite() {
+        radial_extent
+    } else {
+        1.0 / rate.abs()
+    }
+}
+
+/// What the analysis knows of one node.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NodeInfo {
+    /// The node's path, as in error messages (`root.union[2].twist`).
+    pub path: String,
+    /// The node kind.
+    pub kind: &'static str,
+    /// A box holding the node's surface, in the node's parent space.
+    pub bounds: Aabb,
+    /// A bound of the gradient norm of the node's distance field (≥ 1 for distances).
+    pub lipschitz: f64,
+    /// Material id in effect at this node (index in [`MaterialTable`]).
+    pub material: u32,
+    /// For twist and bend, whose stretch grows with the distance r from the warp axis: the radius
+    /// R up to which `lipschitz` holds. Beyond it the warp scales its distance by
+    /// `stretch(R) / stretch(r)`, which keeps `d / lipschitz` a lower bound of the true distance
+    /// everywhere (along the segment to the nearest surface point, r never exceeds the larger of
+    /// the two end points' radii) and keeps the field continuous.
+    pub reach: Option<f64>,
+}
+
+/// The materials of a scene; id 0 is [`Material::default`], used where none is assigned.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MaterialTable {
+    /// Materials by id.
+    pub materials: Vec<Material>,
+}
+
+impl MaterialTable {
+    fn intern(&mut self, m: &Material) -> u32 {
+        if let Some(i) = self.materials.iter().position(|x| x == m) {
+            return i as u32;
+        }
+        self.materials.push(m.clone());
+        (self.materials.len() - 1) as u32
+    }
+}
+
+/// A feature a scene uses; the generated kernel holds the code of exactly these.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[allow(missing_docs)]
+pub enum Feature {
+    Sphere,
+    Box,
+    RoundedBox,
+    Plane,
+    Torus,
+    Cylinder,
+    Capsule,
+    Union,
+    Intersection,
+    Subtract,
+    SmoothUnion,
+    SmoothIntersection,
+    SmoothSubtract,
+    Translate,
+    Rotate,
+    Scale,
+    Twist,
+    Bend,
+    Repeat,
+    RepeatLimited,
+    Mirror,
+    Round,
+    Onion,
+    Displace,
+    /// More than one material reaches a surface: material selection is needed.
+    Materials,
+    Checker,
+    Specular,
+    AmbientOcclusion,
+    SoftShadows,
+    PointLight,
+    DirectionalLight,
+    GradientBackground,
+}
+
+impl std::fmt::Display for Feature {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{self:?}")
+    }
+}
+
+/// The result of analysing a scene.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Analysis {
+    /// Per-node facts in pre-order (the root first, then each child's subtree in order).
+    pub nodes: Vec<NodeInfo>,
+    /// The material table.
+    pub materials: MaterialTable,
+    /// Features used.
+    pub features: BTreeSet<Feature>,
+}
+
+impl Analysis {
+    /// Analyses a scene.
+    pub fn of(scene: &Scene) -> Analysis {
+        let mut a = Analysis {
+            nodes: Vec::new(),
+            materials: MaterialTable {
+                materials: vec![Material::default()],
+            },
+            features: BTreeSet::new(),
+        };
+        let mut leaf_materials = BTreeSet::new();
+        a.visit(&scene.root, "root", 0, &mut leaf_materials);
+        if leaf_materials.len() > 1 {
+            a.features.insert(Feature::Materials);
+        }
+        for id in &leaf_materials {
+            let m = &a.materials.materials[*id as usize];
+            if m.gloss > 0.0 {
+                a.features.insert(Feature::Specular);
+            }
+            if m.checker.is_some() {
+                a.features.insert(Feature::Checker);
+            }
+        }
+        if scene.settings.ao.is_some() {
+            a.features.insert(Feature::AmbientOcclusion);
+        }
+        if scene.settings.shadows.is_some() {
+            a.features.insert(Feature::SoftShadows);
+        }
+        for l in &scene.lights {
+            a.features.insert(match l {
+                Light::Point { .. } => Feature::PointLight,
+                Light::Directional { .. } => Feature::DirectionalLight,
+            });
+        }
+        if matches!(scene.background, Background::Gradient { .. }) {
+            a.features.insert(Feature::GradientBackground);
+        }
+        a
+    }
+
+    /// The root node's facts.
+    pub fn root(&self) -> &NodeInfo {
+        &self.nodes[0]
+    }
+
+    /// The scene's Lipschitz bound (the root's).
+    pub fn lipschitz(&self) -> f64 {
+        self.root().lipschitz
+    }
+
+    /// True when the scene uses a feature.
+    pub fn uses(&self, f: Feature) -> bool {
+        self.features.contains(&f)
+    }
+
+    /// Visits a node; returns its (bounds, lipschitz). Pushes NodeInfo in pre-order.
+    fn visit(
+        &mut self,
+        n: &Node,
+        parent_path: &str,
+        material: u32,
+        leaf_materials: &mut BTreeSet<u32>,
+    ) -> (Aabb, f64) {
+        let path = format!("{parent_path}.{}", n.kind());
+        let index = self.nodes.len();
+        self.nodes.push(NodeInfo {
+            path: path.clone(),
+            kind: n.kind(),
+            bounds: Aabb::INFINITE,
+            lipschitz: 1.0,
+            material,
+            reach: None,
+        });
+        let child_material = match n {
+            Node::Material { material: m, .. } => self.materials.intern(m),
+            _ => material,
+        };
+        let mut kids = Vec::new();
+        for (seg, c) in n.children() {
+            kids.push(self.visit(c, &format!("{path}{seg}"), child_material, leaf_materials));
+        }
+        let max_l = kids.iter().map(|k| k.1).fold(1.0f64, f64::max);
+        let first = kids.first().map(|k| k.0).unwrap_or(Aabb::INFINITE);
+        let mut reach = None;
+        let f = &mut self.features;
+        let (bounds, lipschitz) = match n {
+            Node::Sphere { radius } => {
+                f.insert(Feature::Sphere);
+                (Aabb::centred(DVec3::splat(*radius)), 1.0)
+            }
+            Node::Cuboid { half, rounding } => {
+                f.insert(if *rounding > 0.0 {
+                    Feature::RoundedBox
+                } else {
+                    Feature::Box
+                });
+                (Aabb::centred(*half), 1.0)
+            }
+            Node::Plane { normal, offset } => {
+                f.insert(Feature::Plane);
+                (plane_bounds(*normal, *offset), 1.0)
+            }
+            Node::Torus { major, minor } => {
+                f.insert(Feature::Torus);
+                let r = major + minor;
+                (Aabb::centred(DVec3::new(r, *minor, r)), 1.0)
+            }
+            Node::Cylinder {
+                radius,
+                half_height,
+            } => {
+                f.insert(Feature::Cylinder);
+                (Aabb::centred(DVec3::new(*radius, *half_height, *radius)), 1.0)
+            }
+            Node::Capsule {
+                radius,
+                half_height,
+            } => {
+                f.insert(Feature::Capsule);
+                (
+                    Aabb::centred(DVec3::new(*radius, half_height + radius, *radius)),
+                    1.0,
+                )
+            }
+            Node::Union(_) => {
+                f.insert(Feature::Union);
+                (kids.iter().fold(first, |b, k| b.union(k.0)), max_l)
+            }
+            Node::Intersection(_) => {
+                f.insert(Feature::Intersection);
+                (kids.iter().fold(first, |b, k| b.intersection(k.0)), max_l)
+            }
+            Node::Subtract { .. } => {
+                f.insert(Feature::Subtract);
+                (first, max_l)
+            }
+            Node::SmoothUnion { k, .. } => {
+                f.insert(Feature::SmoothUnion);
+                // The polynomial smooth minimum lies at most k/4 below the minimum.
+                (kids.iter().fold(first, |b, c| b.union(c.0)).expand(k * 0.25), max_l)
+            }
+            Node::SmoothIntersection { .. } => {
+                f.insert(Feature::SmoothIntersection);
+                (kids.iter().fold(first, |b, c| b.intersection(c.0)), max_l)
+            }
+            Node::SmoothSubtract { .. } => {
+                f.insert(Feature::SmoothSubtract);
+                (first, max_l)
+            }
+            Node::Translate { offset, .. } => {
+                f.insert(Feature::Translate);
+                (
+                    Aabb {
+                        min: first.min + *offset,
+                        max: first.max + *offset,
+                    },
+                    max_l,
+                )
+            }
+            Node::Rotate { axis, degrees, .. } => {
+                f.insert(Feature::Rotate);
+                let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians());
+                (first.map_corners(|c| q * c), max_l)
+            }
+            Node::Scale { factor, .. } => {
+                f.insert(Feature::Scale);
+                (
+                    Aabb {
+                        min: first.min * *factor,
+                        max: first.max * *factor,
+                    },
+                    max_l,
+                )
+            }
+            Node::Twist { axis, rate, .. } => {
+                f.insert(Feature::Twist);
+                let plane = axis.plane();
+                let r = first.radial_extent(plane);
+                let mut b = first;
+                b.min[plane.0] = -r;
+                b.max[plane.0] = r;
+                b.min[plane.1] = -r;
+                b.max[plane.1] = r;
+                if *rate == 0.0 {
+                    (b, max_l)
+                } else {
+                    let r = warp_reach(r, *rate);
+                    reach = Some(r);
+                    (b, max_l * shear_norm(rate.abs() * r))
+                }
+            }
+            Node::Bend { rate, .. } => {
+                f.insert(Feature::Bend);
+                let r = first.radial_extent(Axis::Z.plane());
+                let mut b = first;
+                b.min.x = -r;
+                b.max.x = r;
+                b.min.y = -r;
+                b.max.y = r;
+                if *rate == 0.0 {
+                    (b, max_l)
+                } else {
+                    let r = warp_reach(r, *rate);
+                    reach = Some(r);
+                    (b, max_l * bend_stretch(rate.abs() * r))
+                }
+            }
+            Node::Repeat { period, count, .. } => {
+                f.insert(if count.is_some() {
+                    Feature::RepeatLimited
+                } else {
+                    Feature::Repeat
+                });
+                let mut b = first;
+                for i in 0..3 {
+                    if period[i] > 0.0 {
+                        match count {
+                            None => {
+                                b.min[i] = f64::NEG_INFINITY;
+                                b.max[i] = f64::INFINITY;
+                            }
+                            Some(c) => {
+                                let ext = period[i] * f64::from(c[i] - 1) * 0.5;
+                                b.min[i] -= ext;
+                                b.max[i] += ext;
+                            }
+                        }
+                    }
+                }
+                (b, max_l)
+            }
+            Node::Mirror { axis, .. } => {
+                f.insert(Feature::Mirror);
+                let i = axis.index();
+                let m = first.max[i].max(0.0);
+                let mut b = first;
+                b.min[i] = -m;
+                b.max[i] = m;
+                (b, max_l)
+            }
+            Node::Round { radius, .. } => {
+                f.insert(Feature::Round);
+                (first.expand(*radius), max_l)
+            }
+            Node::Onion { thickness, .. } => {
+                f.insert(Feature::Onion);
+                (first.expand(*thickness), max_l)
+            }
+            Node::Displace {
+                amplitude,
+                frequency,
+                ..
+            } => {
+                f.insert(Feature::Displace);
+                (first.expand(amplitude.abs()), max_l + amplitude.abs() * frequency)
+            }
+            Node::Material { .. } => (first, max_l),
+        };
+        if n.children().is_empty() {
+            leaf_materials.insert(material);
+        }
+        let info = &mut self.nodes[index];
+        info.bounds = bounds;
+        info.lipschitz = lipschitz;
+        info.reach = reach;
+        (bounds, lipschitz)
+    }
+}
+
+/// Bounds of the half space `dot(p, n) + offset ≤ 0`: finite on one side when n is axis-aligned.
+fn plane_bounds(normal: DVec3, offset: f64) -> Aabb {
+    let n = normal.normalize();
+    let mut b = Aabb::INFINITE;
+    for i in 0..3 {
+        if (n[i].abs() - 1.0).abs() < 1e-12 {
+            if n[i] > 0.0 {
+                b.max[i] = -offset;
+            } else {
+                b.min[i] = offset;
+            }
+        }
+    }
+    b
+}

@@ -1,0 +1,40 @@
+//! Errors of the scene layer.
+
+use std::path::PathBuf;
+
+/// Why a scene could not be loaded or is not valid.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// The scene file could not be read.
+    #[error("cannot read scene file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The RON text is malformed or does not match the scene format.
+    #[error("{file}:{line}:{col}: {message}")]
+    Syntax {
+        /// File name (or `<string>`).
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A value is out of range; `path` names the node field, like `root.union[2].twist.rate`.
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The node path and field.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// Result of the scene layer.
+pub type Result<T, E = SceneError> = std::result::Result<T, E>;

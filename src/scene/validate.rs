@@ -1,0 +1,290 @@
+//! Validation: every value is checked and a bad one is reported with its node path, for example
+//! `root.union[2].twist.rate: must be finite`.
+
+use glam::DVec3;
+
+use super::{Background, Light, Material, Node, Result, Scene, SceneError};
+
+/// Deepest scene tree accepted (the RON reader's recursion limit is of the same order).
+pub const MAX_DEPTH: usize = 200;
+
+fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
+    SceneError::Invalid {
+        path: if field.is_empty() {
+            path.to_string()
+        } else {
+            format!("{path}.{field}")
+        },
+        message: message.into(),
+    }
+}
+
+fn finite(path: &str, field: &str, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(bad(path, field, "must be finite"))
+    }
+}
+
+fn positive(path: &str, field: &str, v: f64) -> Result<f64> {
+    finite(path, field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(path, field, format!("must be > 0 (got {v})")))
+    }
+}
+
+fn non_negative(path: &str, field: &str, v: f64) -> Result<f64> {
+    finite(path, field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(path, field, format!("must be >= 0 (got {v})")))
+    }
+}
+
+fn finite3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(bad(path, field, "must be finite"))
+    }
+}
+
+fn nonzero3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
+    finite3(path, field, v)?;
+    if v.length() > 1e-12 {
+        Ok(v)
+    } else {
+        Err(bad(path, field, "must have non-zero length"))
+    }
+}
+
+fn colour(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
+    finite3(path, field, v)?;
+    if v.min_element() >= 0.0 {
+        Ok(v)
+    } else {
+        Err(bad(path, field, "colour components must be >= 0"))
+    }
+}
+
+fn material(path: &str, m: &Material) -> Result<()> {
+    colour(path, "color", m.color)?;
+    non_negative(path, "specular_power", m.specular_power)?;
+    non_negative(path, "gloss", m.gloss)?;
+    if let Some(c) = &m.checker {
+        let p = format!("{path}.checker");
+        colour(&p, "color", c.color)?;
+        positive(&p, "cell", c.cell)?;
+    }
+    Ok(())
+}
+
+fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
+    if depth > MAX_DEPTH {
+        return Err(bad(path, "", format!("tree deeper than {MAX_DEPTH} levels")));
+    }
+    let p = format!("{path}.{}", n.kind());
+    let p = p.as_str();
+    match n {
+        Node::Sphere { radius } => {
+            positive(p, "radius", *radius)?;
+        }
+        Node::Cuboid { half, rounding } => {
+            finite3(p, "half", *half)?;
+            if half.min_element() <= 0.0 {
+                return Err(bad(p, "half", "every half extent must be > 0"));
+            }
+            non_negative(p, "rounding", *rounding)?;
+            if *rounding > half.min_element() {
+                return Err(bad(p, "rounding", "must not exceed the smallest half extent"));
+            }
+        }
+        Node::Plane { normal, offset } => {
+            nonzero3(p, "normal", *normal)?;
+            finite(p, "offset", *offset)?;
+        }
+        Node::Torus { major, minor } => {
+            positive(p, "major", *major)?;
+            positive(p, "minor", *minor)?;
+        }
+        Node::Cylinder {
+            radius,
+            half_height,
+        } => {
+            positive(p, "radius", *radius)?;
+            positive(p, "half_height", *half_height)?;
+        }
+        Node::Capsule {
+            radius,
+            half_height,
+        } => {
+            positive(p, "radius", *radius)?;
+            non_negative(p, "half_height", *half_height)?;
+        }
+        Node::Union(c) | Node::Intersection(c) => {
+            if c.is_empty() {
+                return Err(bad(p, "", "must have at least one child"));
+            }
+        }
+        Node::SmoothUnion { k, children } | Node::SmoothIntersection { k, children } => {
+            positive(p, "k", *k)?;
+            if children.is_empty() {
+                return Err(bad(p, "children", "must have at least one child"));
+            }
+        }
+        Node::Subtract { .. } => {}
+        Node::SmoothSubtract { k, .. } => {
+            positive(p, "k", *k)?;
+        }
+        Node::Translate { offset, .. } => {
+            finite3(p, "offset", *offset)?;
+        }
+        Node::Rotate { axis, degrees, .. } => {
+            nonzero3(p, "axis", *axis)?;
+            finite(p, "degrees", *degrees)?;
+        }
+        Node::Scale { factor, .. } => {
+            positive(p, "factor", *factor)?;
+        }
+        Node::Twist { rate, .. } | Node::Bend { rate, .. } => {
+            finite(p, "rate", *rate)?;
+        }
+        Node::Repeat { period, count, .. } => {
+            finite3(p, "period", *period)?;
+            if period.min_element() < 0.0 {
+                return Err(bad(p, "period", "must be >= 0 on every axis"));
+            }
+            if let Some(c) = count {
+                if c.contains(&0) {
+                    return Err(bad(p, "count", "must be >= 1 on every axis (got 0)"));
+                }
+                if c.iter().any(|&n| n > 1_000_000) {
+                    return Err(bad(p, "count", "must be <= 1000000 on every axis"));
+                }
+            }
+        }
+        Node::Mirror { .. } => {}
+        Node::Round { radius, .. } => {
+            non_negative(p, "radius", *radius)?;
+        }
+        Node::Onion { thickness, .. } => {
+            positive(p, "thickness", *thickness)?;
+        }
+        Node::Displace {
+            amplitude,
+            frequency,
+            ..
+        } => {
+            finite(p, "amplitude", *amplitude)?;
+            non_negative(p, "frequency", *frequency)?;
+        }
+        Node::Material { material: m, .. } => material(&format!("{p}.material"), m)?,
+    }
+    for (seg, child) in n.children() {
+        node(child, &format!("{p}{seg}"), depth + 1)?;
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Checks every value of the scene. The error names the first bad field by its path.
+    pub fn validate(&self) -> Result<()> {
+        let c = &self.camera;
+        finite3("camera", "eye", c.eye)?;
+        finite3("camera", "target", c.target)?;
+        nonzero3("camera", "up", c.up)?;
+        finite("camera", "fov", c.fov)?;
+        if !(c.fov > 0.0 && c.fov < 180.0) {
+            return Err(bad("camera", "fov", "must be in (0, 180) degrees"));
+        }
+        let view = c.target - c.eye;
+        if view.length() <= 1e-12 * c.eye.length().max(1.0) {
+            return Err(bad("camera", "target", "must differ from camera.eye"));
+        }
+        if view.normalize().cross(c.up.normalize()).length() < 1e-9 {
+            return Err(bad("camera", "up", "must not be parallel to the view direction"));
+        }
+        if self.lights.is_empty() {
+            return Err(bad("lights", "", "at least one light is needed"));
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            let p = format!("lights[{i}]");
+            let (color, intensity) = match l {
+                Light::Point {
+                    position,
+                    color,
+                    intensity,
+                } => {
+                    finite3(&p, "position", *position)?;
+                    (color, intensity)
+                }
+                Light::Directional {
+                    direction,
+                    color,
+                    intensity,
+                } => {
+                    nonzero3(&p, "direction", *direction)?;
+                    (color, intensity)
+                }
+            };
+            colour(&p, "color", *color)?;
+            non_negative(&p, "intensity", *intensity)?;
+        }
+        match &self.background {
+            Background::Color(c) => {
+                colour("background", "color", *c)?;
+            }
+            Background::Gradient { top, bottom } => {
+                colour("background", "top", *top)?;
+                colour("background", "bottom", *bottom)?;
+            }
+        }
+        colour("scene", "ambient", self.ambient)?;
+        positive("scene", "exposure", self.exposure)?;
+
+        let s = &self.settings;
+        let sp = "settings";
+        if s.max_steps == 0 || s.max_steps > 1_000_000 {
+            return Err(bad(sp, "max_steps", "must be in 1..=1000000"));
+        }
+        non_negative(sp, "hit_epsilon", s.hit_epsilon)?;
+        positive(sp, "hit_epsilon_floor", s.hit_epsilon_floor)?;
+        positive(sp, "far", s.far)?;
+        positive(sp, "normal_epsilon", s.normal_epsilon)?;
+        finite(sp, "relaxation", s.relaxation)?;
+        if !(1.0..2.0).contains(&s.relaxation) {
+            return Err(bad(sp, "relaxation", "must be in [1, 2)"));
+        }
+        if let Some(ao) = &s.ao {
+            if ao.samples == 0 || ao.samples > 64 {
+                return Err(bad("settings.ao", "samples", "must be in 1..=64"));
+            }
+            positive("settings.ao", "spacing", ao.spacing)?;
+            non_negative("settings.ao", "strength", ao.strength)?;
+        }
+        if let Some(sh) = &s.shadows {
+            positive("settings.shadows", "hardness", sh.hardness)?;
+            if sh.max_steps == 0 || sh.max_steps > 100_000 {
+                return Err(bad("settings.shadows", "max_steps", "must be in 1..=100000"));
+            }
+        }
+        node(&self.root, "root", 0)?;
+        // Warps whose Lipschitz bound depends on the child's extent need a bounded child.
+        let analysis = self.analyse();
+        for info in &analysis.nodes {
+            if !info.lipschitz.is_finite() {
+                return Err(bad(
+                    &info.path,
+                    "child",
+                    "is unbounded across the warp axis, so its Lipschitz bound is infinite \
+                     (bound the child, e.g. intersect it with a box)",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
