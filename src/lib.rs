@@ -31,6 +31,7 @@
 pub mod abi;
 pub mod codegen;
 pub mod cpu;
+pub mod diff;
 pub mod frame;
 pub mod gpu;
 pub mod output;

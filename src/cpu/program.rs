@@ -25,32 +25,103 @@ pub struct Reach<T> {
 #[derive(Debug, Clone)]
 #[allow(missing_docs)]
 pub enum CNode<T> {
-    Sphere { r: T, mat: u32 },
+    Sphere {
+        r: T,
+        mat: u32,
+    },
     /// `b` = half − rounding, `r` = rounding.
-    Cuboid { b: V3<T>, r: T, mat: u32 },
+    Cuboid {
+        b: V3<T>,
+        r: T,
+        mat: u32,
+    },
     /// `n` is the normalised normal.
-    Plane { n: V3<T>, offset: T, mat: u32 },
-    Torus { major: T, minor: T, mat: u32 },
-    Cylinder { r: T, h: T, mat: u32 },
-    Capsule { r: T, h: T, mat: u32 },
+    Plane {
+        n: V3<T>,
+        offset: T,
+        mat: u32,
+    },
+    Torus {
+        major: T,
+        minor: T,
+        mat: u32,
+    },
+    Cylinder {
+        r: T,
+        h: T,
+        mat: u32,
+    },
+    Capsule {
+        r: T,
+        h: T,
+        mat: u32,
+    },
     Union(Vec<CNode<T>>),
     Intersection(Vec<CNode<T>>),
     Subtract(Box<CNode<T>>, Box<CNode<T>>),
-    SmoothUnion { k: T, children: Vec<CNode<T>> },
-    SmoothIntersection { k: T, children: Vec<CNode<T>> },
-    SmoothSubtract { k: T, base: Box<CNode<T>>, cut: Box<CNode<T>> },
-    Translate { offset: V3<T>, child: Box<CNode<T>> },
+    SmoothUnion {
+        k: T,
+        children: Vec<CNode<T>>,
+    },
+    SmoothIntersection {
+        k: T,
+        children: Vec<CNode<T>>,
+    },
+    SmoothSubtract {
+        k: T,
+        base: Box<CNode<T>>,
+        cut: Box<CNode<T>>,
+    },
+    Translate {
+        offset: V3<T>,
+        child: Box<CNode<T>>,
+    },
     /// Rows of the inverse rotation matrix.
-    Rotate { rows: [V3<T>; 3], child: Box<CNode<T>> },
-    Scale { s: T, inv: T, child: Box<CNode<T>> },
-    Twist { axis: usize, plane: (usize, usize), rate: T, reach: Option<Reach<T>>, child: Box<CNode<T>> },
-    Bend { rate: T, reach: Option<Reach<T>>, child: Box<CNode<T>> },
+    Rotate {
+        rows: [V3<T>; 3],
+        child: Box<CNode<T>>,
+    },
+    Scale {
+        s: T,
+        inv: T,
+        child: Box<CNode<T>>,
+    },
+    Twist {
+        axis: usize,
+        plane: (usize, usize),
+        rate: T,
+        reach: Option<Reach<T>>,
+        child: Box<CNode<T>>,
+    },
+    Bend {
+        rate: T,
+        reach: Option<Reach<T>>,
+        child: Box<CNode<T>>,
+    },
     /// Per axis: period (0 = none), 1/period, and for limited repetition (count−1)/2.
-    Repeat { period: V3<T>, inv: V3<T>, half: Option<V3<T>>, child: Box<CNode<T>> },
-    Mirror { axis: usize, child: Box<CNode<T>> },
-    Round { r: T, child: Box<CNode<T>> },
-    Onion { t: T, child: Box<CNode<T>> },
-    Displace { amp: T, freq: T, child: Box<CNode<T>> },
+    Repeat {
+        period: V3<T>,
+        inv: V3<T>,
+        half: Option<V3<T>>,
+        child: Box<CNode<T>>,
+    },
+    Mirror {
+        axis: usize,
+        child: Box<CNode<T>>,
+    },
+    Round {
+        r: T,
+        child: Box<CNode<T>>,
+    },
+    Onion {
+        t: T,
+        child: Box<CNode<T>>,
+    },
+    Displace {
+        amp: T,
+        freq: T,
+        child: Box<CNode<T>>,
+    },
 }
 
 /// The lowered scene tree.

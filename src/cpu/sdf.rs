@@ -116,9 +116,10 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             s(r.d, a.mat)
         }
         CNode::Translate { offset, child } => eval(child, p - *offset),
-        CNode::Rotate { rows, child } => {
-            eval(child, V3::new(rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)))
-        }
+        CNode::Rotate { rows, child } => eval(
+            child,
+            V3::new(rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)),
+        ),
         CNode::Scale { s: f, inv, child } => {
             let r = eval(child, p * *inv);
             s(r.d * *f, r.mat)

@@ -142,7 +142,10 @@ impl<T: Real> Shader<T> {
                 .ao
                 .as_ref()
                 .map(|a| (a.samples, T::of(a.spacing), T::of(a.strength))),
-            shadows: s.shadows.as_ref().map(|sh| (T::of(sh.hardness), sh.max_steps)),
+            shadows: s
+                .shadows
+                .as_ref()
+                .map(|sh| (T::of(sh.hardness), sh.max_steps)),
             inv_lipschitz: if s.lipschitz {
                 T::of(1.0 / analysis.lipschitz())
             } else {
@@ -198,7 +201,7 @@ impl<T: Real> Shader<T> {
             if t > self.far {
                 return (t, i + 1, Outcome::Far, sample.mat);
             }
-            if !(t == t) {
+            if t.is_nan() {
                 // A NaN distance: stop with a defined result.
                 return (zero, i + 1, Outcome::MaxSteps, sample.mat);
             }

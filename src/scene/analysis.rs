@@ -328,7 +328,10 @@ impl Analysis {
                 half_height,
             } => {
                 f.insert(Feature::Cylinder);
-                (Aabb::centred(DVec3::new(*radius, *half_height, *radius)), 1.0)
+                (
+                    Aabb::centred(DVec3::new(*radius, *half_height, *radius)),
+                    1.0,
+                )
             }
             Node::Capsule {
                 radius,
@@ -355,7 +358,12 @@ impl Analysis {
             Node::SmoothUnion { k, .. } => {
                 f.insert(Feature::SmoothUnion);
                 // The polynomial smooth minimum lies at most k/4 below the minimum.
-                (kids.iter().fold(first, |b, c| b.union(c.0)).expand(k * 0.25), max_l)
+                (
+                    kids.iter()
+                        .fold(first, |b, c| b.union(c.0))
+                        .expand(k * 0.25),
+                    max_l,
+                )
             }
             Node::SmoothIntersection { .. } => {
                 f.insert(Feature::SmoothIntersection);
@@ -470,7 +478,10 @@ impl Analysis {
                 ..
             } => {
                 f.insert(Feature::Displace);
-                (first.expand(amplitude.abs()), max_l + amplitude.abs() * frequency)
+                (
+                    first.expand(amplitude.abs()),
+                    max_l + amplitude.abs() * frequency,
+                )
             }
             Node::Material { .. } => (first, max_l),
         };

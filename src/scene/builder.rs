@@ -190,7 +190,12 @@ impl Node {
 
 impl Scene {
     /// Sets the camera (vertical field of view in degrees, y up).
-    pub fn with_camera(mut self, eye: impl Into<DVec3>, target: impl Into<DVec3>, fov: f64) -> Scene {
+    pub fn with_camera(
+        mut self,
+        eye: impl Into<DVec3>,
+        target: impl Into<DVec3>,
+        fov: f64,
+    ) -> Scene {
         self.camera = Camera {
             eye: eye.into(),
             target: target.into(),

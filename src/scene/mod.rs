@@ -14,9 +14,7 @@ mod validate;
 pub use analysis::{Aabb, Analysis, Feature, MaterialTable, NodeInfo};
 pub use error::{Result, SceneError};
 pub use node::{Axis, Checker, CheckerAxes, Material, Node};
-pub use settings::{
-    AoSettings, Background, Camera, Light, NormalMethod, Settings, ShadowSettings,
-};
+pub use settings::{AoSettings, Background, Camera, Light, NormalMethod, Settings, ShadowSettings};
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

@@ -85,7 +85,11 @@ fn material(path: &str, m: &Material) -> Result<()> {
 
 fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
     if depth > MAX_DEPTH {
-        return Err(bad(path, "", format!("tree deeper than {MAX_DEPTH} levels")));
+        return Err(bad(
+            path,
+            "",
+            format!("tree deeper than {MAX_DEPTH} levels"),
+        ));
     }
     let p = format!("{path}.{}", n.kind());
     let p = p.as_str();
@@ -100,7 +104,11 @@ fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
             }
             non_negative(p, "rounding", *rounding)?;
             if *rounding > half.min_element() {
-                return Err(bad(p, "rounding", "must not exceed the smallest half extent"));
+                return Err(bad(
+                    p,
+                    "rounding",
+                    "must not exceed the smallest half extent",
+                ));
             }
         }
         Node::Plane { normal, offset } => {
@@ -206,7 +214,11 @@ impl Scene {
             return Err(bad("camera", "target", "must differ from camera.eye"));
         }
         if view.normalize().cross(c.up.normalize()).length() < 1e-9 {
-            return Err(bad("camera", "up", "must not be parallel to the view direction"));
+            return Err(bad(
+                "camera",
+                "up",
+                "must not be parallel to the view direction",
+            ));
         }
         if self.lights.is_empty() {
             return Err(bad("lights", "", "at least one light is needed"));
@@ -269,7 +281,11 @@ impl Scene {
         if let Some(sh) = &s.shadows {
             positive("settings.shadows", "hardness", sh.hardness)?;
             if sh.max_steps == 0 || sh.max_steps > 100_000 {
-                return Err(bad("settings.shadows", "max_steps", "must be in 1..=100000"));
+                return Err(bad(
+                    "settings.shadows",
+                    "max_steps",
+                    "must be in 1..=100000",
+                ));
             }
         }
         node(&self.root, "root", 0)?;

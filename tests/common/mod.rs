@@ -1,0 +1,57 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use sdfmarch::frame::Frame;
+use sdfmarch::scene::Scene;
+
+/// Every shipped example scene (`scenes/*.ron`, not the subfolders), sorted by name.
+pub fn example_scenes() -> Vec<(String, Scene)> {
+    scenes_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"))
+}
+
+/// The scenes of a folder, sorted by file name.
+pub fn scenes_in(dir: &Path) -> Vec<(String, Scene)> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ron"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| {
+            let name = p.file_stem().unwrap().to_string_lossy().to_string();
+            let scene = Scene::from_ron_file(&p).unwrap_or_else(|e| panic!("{e}"));
+            (name, scene)
+        })
+        .collect()
+}
+
+/// Where tests write images for a failing check: `target/test-output/`.
+pub fn output_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/test-output");
+    std::fs::create_dir_all(&dir).expect("create target/test-output");
+    dir
+}
+
+/// Writes `<name>-expected.png`, `<name>-actual.png` and `<name>-difference.png` (wgpu's image
+/// test convention) and returns the folder, for failure messages.
+pub fn write_failure_images(name: &str, expected: &Frame, actual: &Frame, exposure: f32) -> String {
+    let dir = output_dir();
+    let _ = sdfmarch::output::write_image(
+        expected,
+        exposure,
+        &dir.join(format!("{name}-expected.png")),
+    );
+    let _ =
+        sdfmarch::output::write_image(actual, exposure, &dir.join(format!("{name}-actual.png")));
+    if let Ok(img) = sdfmarch::diff::difference_image(expected, actual, 0.05) {
+        let _ = img.save(dir.join(format!("{name}-difference.png")));
+    }
+    format!(
+        "{}/{name}-{{expected,actual,difference}}.png",
+        dir.display()
+    )
+}
