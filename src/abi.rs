@@ -14,7 +14,6 @@
 //! // record index = local.y * tile_size.x + local.x (the buffer holds one tile).
 //! ```
 
-
 /// Bytes of one [`PixelRecord`].
 pub const PIXEL_RECORD_BYTES: u64 = 32;
 
@@ -100,7 +99,9 @@ impl PixelRecord {
         bytes
             .chunks_exact(PIXEL_RECORD_BYTES as usize)
             .map(|c| {
-                let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
+                let w = |i: usize| {
+                    u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]])
+                };
                 PixelRecord {
                     rgba: [
                         f32::from_bits(w(0)),

@@ -143,7 +143,11 @@ pub fn write_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
 
 /// A heat-map colour for v in [0, 1] (a perceptually ordered blue → yellow ramp).
 pub fn heat(v: f32) -> [u8; 3] {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     const STOPS: [[f32; 3]; 5] = [
         [0.05, 0.03, 0.25],
         [0.35, 0.05, 0.55],
@@ -207,9 +211,7 @@ pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
             })
             .collect(),
     };
-    ImageBuffer::from_fn(frame.width, frame.height, |x, y| {
-        Rgb(px[frame.index(x, y)])
-    })
+    ImageBuffer::from_fn(frame.width, frame.height, |x, y| Rgb(px[frame.index(x, y)]))
 }
 
 /// The file an AOV of `base` is written to: `out.png` → `out.depth.png`.
