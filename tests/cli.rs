@@ -35,13 +35,20 @@ fn render_with_no_arguments_writes_the_seed_at_1024x768() {
     let img = image::open(dir.path().join("seed.png")).unwrap();
     assert_eq!((img.width(), img.height()), (1024, 768));
     let summary = text(&o);
-    assert!(summary.contains("1024x768") && summary.contains("rays/s"), "{summary}");
+    assert!(
+        summary.contains("1024x768") && summary.contains("rays/s"),
+        "{summary}"
+    );
     // Not a blank picture: the floor, the column and the sky give many distinct colours.
     let rgb = img.to_rgb8();
     let mut colours: Vec<[u8; 3]> = rgb.pixels().map(|p| p.0).collect();
     colours.sort();
     colours.dedup();
-    assert!(colours.len() > 1000, "only {} distinct colours", colours.len());
+    assert!(
+        colours.len() > 1000,
+        "only {} distinct colours",
+        colours.len()
+    );
 }
 
 #[test]
@@ -50,14 +57,36 @@ fn exr_output_is_linear_float_and_aovs_are_written() {
     let seed = scene_path("seed.ron");
     let o = sdfmarch(
         dir.path(),
-        &["render", &seed, "--backend", "cpu", "--size", "27x51", "-o", "out.exr", "--aov", "depth,steps,material,outcome"],
+        &[
+            "render",
+            &seed,
+            "--backend",
+            "cpu",
+            "--size",
+            "27x51",
+            "-o",
+            "out.exr",
+            "--aov",
+            "depth,steps,material,outcome",
+        ],
     );
     assert!(o.status.success(), "{}", text(&o));
-    let exr = image::open(dir.path().join("out.exr")).unwrap().to_rgba32f();
+    let exr = image::open(dir.path().join("out.exr"))
+        .unwrap()
+        .to_rgba32f();
     assert_eq!((exr.width(), exr.height()), (27, 51));
-    let frame = sdfmarch::cpu::render(&sdfmarch::scene::Scene::seed(), 27, 51, sdfmarch::Precision::F32, &|_| {});
+    let frame = sdfmarch::cpu::render(
+        &sdfmarch::scene::Scene::seed(),
+        27,
+        51,
+        sdfmarch::Precision::F32,
+        &|_| {},
+    );
     for (i, p) in exr.pixels().enumerate() {
-        assert_eq!(p.0, frame.color[i], "pixel {i}: the EXR holds the linear frame");
+        assert_eq!(
+            p.0, frame.color[i],
+            "pixel {i}: the EXR holds the linear frame"
+        );
     }
     for aov in ["depth", "steps", "material", "outcome"] {
         let img = image::open(dir.path().join(format!("out.{aov}.png"))).unwrap();
@@ -77,7 +106,17 @@ fn info_lists_features_bounds_and_warp_bounds() {
     let o = sdfmarch(dir.path(), &["info", &scene_path("warps.ron")]);
     assert!(o.status.success(), "{}", text(&o));
     let t = text(&o);
-    for needle in ["features:", "Twist", "Bend", "Onion", "Displace", "bounds:", "Lipschitz bound", "twist: Lipschitz bound", "bend: Lipschitz bound"] {
+    for needle in [
+        "features:",
+        "Twist",
+        "Bend",
+        "Onion",
+        "Displace",
+        "bounds:",
+        "Lipschitz bound",
+        "twist: Lipschitz bound",
+        "bend: Lipschitz bound",
+    ] {
         assert!(t.contains(needle), "missing {needle:?} in:\n{t}");
     }
 }
@@ -88,15 +127,58 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
     std::fs::write(dir.path().join("broken.ron"), "Scene(\n  camera: (eye: (0.0, 0.0, -3.0), target: (0.0, 0.0, 0.0)),\n  lights: [Point(position: (1.0, 1.0, 1.0))],\n  root: Sphere(radus: 1.0),\n)\n").unwrap();
     std::fs::write(dir.path().join("bad.ron"), "Scene(camera: (eye: (0.0, 0.0, -3.0), target: (0.0, 0.0, 0.0)), lights: [Point(position: (1.0, 1.0, 1.0))], root: Union([Sphere(radius: 1.0), Sphere(radius: 1.0), Twist(axis: Y, rate: inf, child: Sphere(radius: 1.0))]))").unwrap();
     let cases: &[(&[&str], &str)] = &[
-        (&["render", "broken.ron", "--backend", "cpu"], "broken.ron:4:"),
-        (&["render", "bad.ron", "--backend", "cpu"], "root.union[2].twist.rate: must be finite"),
-        (&["render", "missing.ron", "--backend", "cpu"], "cannot read scene file missing.ron"),
-        (&["render", "--size", "0x10", "--backend", "cpu"], "width and height must be at least 1"),
-        (&["render", "--size", "banana", "--backend", "cpu"], "expected WxH"),
-        (&["render", "--precision", "f16", "--backend", "cpu"], "unknown precision"),
-        (&["render", "--aov", "normals", "--backend", "cpu"], "unknown AOV"),
-        (&["render", "--size", "8x8", "-o", "out.gif", "--backend", "cpu"], "unsupported output format"),
-        (&["render", "--size", "8x8", "-o", "no/such/dir/out.png", "--backend", "cpu"], "cannot write no/such/dir/out.png"),
+        (
+            &["render", "broken.ron", "--backend", "cpu"],
+            "broken.ron:4:",
+        ),
+        (
+            &["render", "bad.ron", "--backend", "cpu"],
+            "root.union[2].twist.rate: must be finite",
+        ),
+        (
+            &["render", "missing.ron", "--backend", "cpu"],
+            "cannot read scene file missing.ron",
+        ),
+        (
+            &["render", "--size", "0x10", "--backend", "cpu"],
+            "width and height must be at least 1",
+        ),
+        (
+            &["render", "--size", "banana", "--backend", "cpu"],
+            "expected WxH",
+        ),
+        (
+            &["render", "--precision", "f16", "--backend", "cpu"],
+            "unknown precision",
+        ),
+        (
+            &["render", "--aov", "normals", "--backend", "cpu"],
+            "unknown AOV",
+        ),
+        (
+            &[
+                "render",
+                "--size",
+                "8x8",
+                "-o",
+                "out.gif",
+                "--backend",
+                "cpu",
+            ],
+            "unsupported output format",
+        ),
+        (
+            &[
+                "render",
+                "--size",
+                "8x8",
+                "-o",
+                "no/such/dir/out.png",
+                "--backend",
+                "cpu",
+            ],
+            "cannot write no/such/dir/out.png",
+        ),
     ];
     for (args, needle) in cases {
         let o = sdfmarch(dir.path(), args);

@@ -349,3 +349,21 @@ per_precision!(
     union_takes_nearer_material,
     twist_of_rate_zero_equals_child
 );
+
+#[test]
+fn random_scenes_are_valid_and_render_finite() {
+    for seed in 0..40 {
+        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        scene
+            .validate()
+            .unwrap_or_else(|e| panic!("random scene {seed} is invalid: {e}"));
+        let f = cpu::render(&scene, 23, 17, Precision::F32, &|_| {});
+        assert_eq!(f.non_finite_count(), 0, "random scene {seed}");
+        // The RON text of a random scene reads back to the same scene.
+        assert_eq!(
+            Scene::from_ron_str(&scene.to_ron(), "random").unwrap(),
+            scene,
+            "seed {seed}"
+        );
+    }
+}

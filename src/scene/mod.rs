@@ -5,6 +5,7 @@
 
 pub mod analysis;
 pub mod builder;
+pub mod random;
 mod error;
 mod node;
 mod parse;
