@@ -5,6 +5,7 @@
 
 pub mod analysis;
 pub mod builder;
+pub mod catalog;
 pub mod random;
 mod error;
 mod node;
