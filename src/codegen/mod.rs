@@ -1,1 +1,126 @@
 //! Scene → GLSL compute kernel generation and shaderc compilation.
+//!
+//! [`generate`] writes the kernel of one scene: its distance function `map` generated from the
+//! tree with every parameter baked in as a literal (converted exactly as the CPU reference
+//! converts it), its materials, camera basis, lights, background and settings as constants, and
+//! `#include` lines for the pieces of the static library (`shaders/*.glsl`, embedded with
+//! [`library_sources`]) it needs: the primitives, operators and warps of the scene, the marcher,
+//! the normal estimate and the shading features in use. Every formula follows `src/cpu/` (the
+//! specification) line by line, in the same order of operations. The library is written once
+//! for both precisions against the `real`/`real3` macros the kernel defines.
+//!
+//! [`Variant::Specialised`] compiles in only what the scene uses; [`Variant::AllFeatures`] compiles
+//! in every shading feature and switches them with `pc.flags` ([`crate::abi::flags`]);
+//! [`runtime_flags`] gives the flags with which both variants produce the same image.
+//!
+//! [`compile`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
+//! resolving the `#include`s from the embedded library; [`spirv_local_size_ids`] reads back which
+//! specialization constants set the workgroup size.
+//!
+//! ```
+//! use sdfmarch::codegen::{self, Variant};
+//! use sdfmarch::{Precision, scene::Scene};
+//!
+//! let scene = Scene::seed();
+//! let kernel = codegen::generate(&scene, &scene.analyse(), Precision::F32, Variant::Specialised);
+//! let spirv = codegen::compile(&kernel).unwrap();
+//! let ids = codegen::spirv_local_size_ids(&spirv).unwrap();
+//! assert_eq!(ids.spec_ids, [Some(0), Some(1), None]);
+//! ```
+
+mod compile;
+mod error;
+mod kernel;
+mod library;
+pub mod literal;
+mod map;
+mod spirv;
+
+use std::collections::BTreeSet;
+
+pub use compile::{compile, compile_glsl};
+pub use error::{CodegenError, Result};
+pub use library::{
+    DPOW_TEST_COMP, DTRIG_TEST_COMP, expand_includes, library_source, library_sources,
+};
+pub use spirv::{LocalSizeIds, spirv_local_size_ids, spirv_words};
+
+use crate::Precision;
+use crate::abi::flags;
+use crate::scene::{Analysis, Feature, Scene};
+
+/// Which shading code a kernel compiles in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Variant {
+    /// Only the features the scene uses (the default).
+    #[default]
+    Specialised,
+    /// Every shading feature (AO, soft shadows, specular, checker, material selection) compiled in
+    /// and switched at run time by `pc.flags`; see [`runtime_flags`].
+    AllFeatures,
+}
+
+/// A generated compute kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Kernel {
+    /// The full GLSL of the kernel, with `#include` lines for the static library.
+    pub source: String,
+    /// The precision it marches in.
+    pub precision: Precision,
+    /// The variant.
+    pub variant: Variant,
+    /// The features compiled in.
+    pub features: BTreeSet<Feature>,
+}
+
+impl Kernel {
+    /// The name the kernel is compiled under (and that compile errors name).
+    pub const NAME: &'static str = "sdfmarch_kernel.comp";
+
+    /// The source with the library `#include`s expanded: the text the compiler sees.
+    pub fn expanded_source(&self) -> String {
+        expand_includes(&self.source)
+    }
+
+    /// The library files the kernel includes, in order.
+    pub fn includes(&self) -> Vec<&str> {
+        self.source
+            .lines()
+            .filter_map(library::include_name)
+            .collect()
+    }
+}
+
+/// Generates the compute kernel of a scene (see the [module documentation](self)). `analysis`
+/// must be the scene's ([`Scene::analyse`]); the scene should be valid ([`Scene::validate`]).
+pub fn generate(
+    scene: &Scene,
+    analysis: &Analysis,
+    precision: Precision,
+    variant: Variant,
+) -> Kernel {
+    kernel::generate(scene, analysis, precision, variant)
+}
+
+/// The `pc.flags` with which the [`Variant::AllFeatures`] kernel of a scene renders the same image
+/// as its [`Variant::Specialised`] kernel (and the CPU reference): a bit for each shading feature
+/// the scene uses. Specialised kernels ignore the flags.
+pub fn runtime_flags(analysis: &Analysis, scene: &Scene) -> u32 {
+    let mut f = 0;
+    if scene.settings.ao.is_some() {
+        f |= flags::AO;
+    }
+    if scene.settings.shadows.is_some() {
+        f |= flags::SHADOWS;
+    }
+    if analysis.uses(Feature::Specular) {
+        f |= flags::SPECULAR;
+    }
+    if analysis.uses(Feature::Checker) {
+        f |= flags::CHECKER;
+    }
+    if analysis.uses(Feature::Materials) {
+        f |= flags::MATERIALS;
+    }
+    f
+}

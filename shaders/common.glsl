@@ -1,0 +1,34 @@
+// common.glsl — helpers every kernel uses. Written once for both precisions: the generated
+// kernel defines `real`/`real3` (the f32 or f64 scalar and 3-vector types) and the settings constants
+// (EPS_FLOOR, EPS_REL) before including this file. Mirrors src/cpu/vec3.rs and real.rs.
+
+// A distance sample: signed distance and the material id of the nearest surface (Sample).
+struct Sample {
+    real d;
+    uint mat;
+};
+
+// V3::dot: summed x, y, z in that order (not the built-in dot, whose order is unspecified).
+real dot3(real3 a, real3 b) {
+    return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+// V3::length.
+real len3(real3 v) {
+    return sqrt(dot3(v, v));
+}
+
+// V3::normalize: v * (1 / length(v)).
+real3 normalize3(real3 v) {
+    return v * (real(1.0) / len3(v));
+}
+
+// real::clamp: min(max(x, lo), hi).
+real clamp_r(real x, real lo, real hi) {
+    return min(max(x, lo), hi);
+}
+
+// Shader::epsilon: the hit epsilon at distance t, max(floor, rel * t).
+real hit_epsilon(real t) {
+    return max(EPS_FLOOR, EPS_REL * t);
+}

@@ -1,0 +1,41 @@
+// march_relaxed.glsl — Shader::march of src/cpu/shade.rs with relaxation ω = RELAXATION > 1:
+// Keinert et al. 2014 over-relaxed sphere tracing. When the unbounding spheres of two steps do not
+// overlap (|d| + |d_prev| < step) the last step is taken back and ω falls back to 1.
+struct MarchResult {
+    real t;
+    uint steps;
+    uint outcome;
+    uint mat;
+};
+
+MarchResult march(real3 ro, real3 rd) {
+    real t = real(0.0);
+    real omega = RELAXATION;
+    real prev_radius = real(0.0);
+    real step = real(0.0);
+    for (uint i = 0u; i < MAX_STEPS; i++) {
+        Sample s = map(ro + rd * t);
+        real d = s.d * INV_LIPSCHITZ;
+        real radius = abs(d);
+        bool fail = omega > real(1.0) && radius + prev_radius < step;
+        if (fail) {
+            step = step - omega * step;
+            omega = real(1.0);
+        } else {
+            if (d < hit_epsilon(t)) {
+                return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
+            }
+            step = d * omega;
+        }
+        prev_radius = radius;
+        t = t + step;
+        if (t > FAR) {
+            return MarchResult(t, i + 1u, OUTCOME_FAR, s.mat);
+        }
+        if (isnan(t)) {
+            // A NaN distance: stop with a defined result.
+            return MarchResult(real(0.0), i + 1u, OUTCOME_MAX_STEPS, s.mat);
+        }
+    }
+    return MarchResult(t, MAX_STEPS, OUTCOME_MAX_STEPS, 0u);
+}

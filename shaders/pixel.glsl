@@ -1,0 +1,28 @@
+// pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
+// written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march(),
+// calc_normal(), select_material(), shade() and background().
+void main() {
+    uvec2 local = gl_GlobalInvocationID.xy;
+    if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
+        return;
+    }
+    uvec2 pixel = pc.tile_origin + local;
+    real3 rd = ray_dir(pixel, pc.image_size);
+    MarchResult m = march(CAM_EYE, rd);
+    PixelRecord rec;
+    if (m.outcome == OUTCOME_HIT) {
+        uint mat = select_material(m.mat);
+        real3 p = CAM_EYE + rd * m.t;
+        real e = max(NORMAL_EPS, hit_epsilon(m.t));
+        real3 n = calc_normal(p, e, -rd);
+        rec.rgba = vec4(vec3(shade(p, n, rd, mat, m.t)), 1.0);
+        rec.material = mat;
+    } else {
+        rec.rgba = vec4(vec3(background(rd)), 0.0);
+        rec.material = NO_MATERIAL;
+    }
+    rec.t = float(m.t);
+    rec.steps = m.steps;
+    rec.outcome = m.outcome;
+    px[local.y * pc.tile_size.x + local.x] = rec;
+}

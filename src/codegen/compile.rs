@@ -1,0 +1,93 @@
+//! GLSL → SPIR-V with shaderc, the library `#include`s resolved from the embedded sources.
+
+use super::Kernel;
+use super::error::{CodegenError, Result};
+use super::library::library_source;
+
+/// Lines of context printed on each side of the line a compile error points at.
+const CONTEXT_LINES: usize = 2;
+
+/// Compiles a kernel to SPIR-V words (Vulkan 1.1, optimised for performance). A GLSL error is
+/// reported as [`CodegenError::Compile`], naming and quoting the line it points at.
+pub fn compile(kernel: &Kernel) -> Result<Vec<u32>> {
+    compile_glsl(Kernel::NAME, &kernel.source)
+}
+
+/// Compiles any compute shader source (for example [`super::DTRIG_TEST_COMP`]) the way
+/// [`compile`] does; `name` is the name errors refer to.
+pub fn compile_glsl(name: &str, source: &str) -> Result<Vec<u32>> {
+    let compiler = shaderc::Compiler::new().map_err(|e| CodegenError::Init(e.to_string()))?;
+    let mut options =
+        shaderc::CompileOptions::new().map_err(|e| CodegenError::Init(e.to_string()))?;
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_1 as u32,
+    );
+    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    options.set_include_callback(|requested, _kind, _from, _depth| {
+        library_source(requested)
+            .map(|content| shaderc::ResolvedInclude {
+                resolved_name: requested.to_string(),
+                content: content.to_string(),
+            })
+            .ok_or_else(|| format!("no library file named '{requested}'"))
+    });
+    match compiler.compile_into_spirv(
+        source,
+        shaderc::ShaderKind::Compute,
+        name,
+        "main",
+        Some(&options),
+    ) {
+        Ok(artifact) => Ok(artifact.as_binary().to_vec()),
+        Err(shaderc::Error::CompilationError(_, log)) => Err(compile_error(name, source, &log)),
+        Err(e) => Err(CodegenError::Shaderc(e.to_string())),
+    }
+}
+
+/// Builds the error of a failed compile from shaderc's log (`file:line: error: message` lines).
+fn compile_error(name: &str, source: &str, log: &str) -> CodegenError {
+    let first = log
+        .lines()
+        .find(|l| l.contains(": error:"))
+        .or_else(|| log.lines().find(|l| !l.trim().is_empty()))
+        .unwrap_or("");
+    let (file, line, message) = match first.split_once(": error:") {
+        Some((loc, msg)) => {
+            let (file, line) = match loc.rsplit_once(':') {
+                Some((f, l)) => (f.to_string(), l.trim().parse().unwrap_or(0)),
+                None => (loc.to_string(), 0),
+            };
+            (file, line, msg.trim().to_string())
+        }
+        None => (name.to_string(), 0, first.trim().to_string()),
+    };
+    let text = if file == name {
+        Some(source)
+    } else {
+        library_source(&file)
+    };
+    let context = match text {
+        Some(t) if line > 0 => quote(t, line as usize),
+        _ => String::new(),
+    };
+    CodegenError::Compile {
+        file,
+        line,
+        message,
+        context,
+        log: log.trim_end().to_string(),
+    }
+}
+
+/// Lines `line - 2 ..= line + 2` of a text, numbered, with `>` on `line`.
+fn quote(text: &str, line: usize) -> String {
+    let lo = line.saturating_sub(CONTEXT_LINES).max(1);
+    let hi = line + CONTEXT_LINES;
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .filter(|(n, _)| (lo..=hi).contains(n))
+        .map(|(n, l)| format!("{} {n:5} | {l}\n", if n == line { '>' } else { ' ' }))
+        .collect()
+}
