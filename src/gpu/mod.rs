@@ -1,1 +1,40 @@
 //! Vulkan backend (ash + gpu-allocator). All `unsafe` of the crate lives here.
+//!
+//! A [`Context`] owns (or, [`Context::from_external`], borrows) one device and its compute
+//! queue. [`Context::pipeline`] builds a [`Kernel`] from SPIR-V that follows [`crate::abi`],
+//! specialised for a workgroup size; [`Context::render`] dispatches it over an image in tiles
+//! ([`DispatchConfig`], [`TilePlan`]) and returns every pixel's [`crate::abi::PixelRecord`]
+//! with GPU timestamps ([`GpuRender`], [`Timing`]).
+//!
+//! Files, one concern each: `error` (errors), `instance` (entry, instance, validation
+//! messenger), `device` (enumeration, [`DeviceInfo`], selection, logical device, queue,
+//! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
+//! layouts, pipeline, pipeline cache), `dispatch` (tile plan and tiled rendering), `timing`
+//! (timestamp queries), `tracking` (leak counters), `context` (the context), `external` (a bare
+//! caller-owned device for tests of the external path).
+
+mod context;
+mod device;
+mod dispatch;
+mod error;
+mod external;
+mod instance;
+mod memory;
+mod object;
+mod pipeline;
+mod timing;
+mod tracking;
+
+pub use context::{Context, GpuOptions, TeardownReport, teardown};
+pub use device::{
+    DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
+};
+pub use dispatch::{
+    DispatchConfig, GpuRender, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles,
+};
+pub use error::{GpuError, Result};
+pub use external::BareDevice;
+pub use instance::{Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
+pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
+pub use timing::{Timing, tick_delta, timestamp_mask};
+pub use tracking::{LiveObjects, MemoryStats, ObjectKind};

@@ -1,0 +1,377 @@
+//! The [`Context`]: one device, its queue, allocator, pipeline cache and kernels.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use ash::vk;
+use serde::Serialize;
+
+use super::device::{self, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures};
+use super::dispatch::{self, DispatchConfig, GpuRender, PlanLimits, TilePlan};
+use super::error::{GpuError, Result, VkContext};
+use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
+use super::pipeline::{self, Kernel, PipelineCache};
+use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
+
+/// Kernels by (SPIR-V hash, workgroup).
+type KernelMap = HashMap<(u64, [u32; 2]), Arc<Kernel>>;
+
+/// How to create a [`Context`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpuOptions {
+    /// Which device; `None` picks the best-ranked one (discrete, integrated, virtual, CPU).
+    pub device: Option<DeviceSelector>,
+    /// Enable `VK_LAYER_KHRONOS_validation` and record its messages.
+    pub validation: bool,
+    /// How long to wait for one batch of tiles before giving up.
+    pub fence_timeout: Duration,
+    /// Prime the pipeline cache from this file when it exists and fits the device (see
+    /// [`Context::save_pipeline_cache`]).
+    pub pipeline_cache_path: Option<PathBuf>,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            device: None,
+            validation: false,
+            fence_timeout: Duration::from_secs(60),
+            pipeline_cache_path: None,
+        }
+    }
+}
+
+/// A Vulkan device ready to run kernels. Renders wait only on their own fences; the device is
+/// waited for idle only at teardown (and only when the context created it).
+pub struct Context {
+    // Field order is drop order: kernels and cache go before the device they were made from.
+    kernels: Mutex<KernelMap>,
+    cache: PipelineCache,
+    device: Arc<DeviceShared>,
+    fence_timeout: Duration,
+    log: ValidationLog,
+    live: LiveObjects,
+}
+
+impl std::fmt::Debug for Context {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Context")
+            .field("device", &self.device.info.name)
+            .field("queue_family", &self.device.queue_family)
+            .field("fence_timeout", &self.fence_timeout)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Context {
+    /// Creates an instance (Vulkan 1.1+; with the validation layer and a recording messenger if
+    /// asked), selects a device, and creates a logical device with one compute queue, enabling
+    /// `shaderFloat64`/`shaderInt64` where supported.
+    pub fn new(options: &GpuOptions) -> Result<Context> {
+        let live = LiveObjects::default();
+        let instance = Arc::new(InstanceShared::create(options.validation, &live)?);
+        let devices = device::enumerate(&instance.raw)?;
+        let (physical, info) = device::select(&devices, options.device.as_ref())?;
+        let (raw, enabled) = device::create_logical_device(&instance.raw, physical, &info)?;
+        let family = info
+            .queue_family
+            .expect("selected devices have a compute queue");
+        let log = instance.log.clone();
+        let device = Arc::new(DeviceShared::new(
+            instance, physical, raw, family, info, enabled, true, &live,
+        )?);
+        Self::finish(device, options, log, live)
+    }
+
+    /// Renders on a device the caller owns. The context creates and destroys only its own
+    /// objects (allocator, buffers, pools, pipelines, pipeline cache, query pools); the entry,
+    /// instance and device stay the caller's, who must destroy the device after dropping the
+    /// context (and every [`Kernel`] from it). The instance must be Vulkan 1.1+, and the device
+    /// must have a queue at index 0 of `queue_family`, which must support compute; the caller
+    /// must not use that queue while a render runs. Assumes `shaderFloat64` and `shaderInt64`
+    /// are not enabled (see [`Context::from_external_with_features`]).
+    pub fn from_external(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: ash::Device,
+        queue_family: u32,
+    ) -> Result<Context> {
+        Self::from_external_with_features(
+            entry,
+            instance,
+            physical,
+            device,
+            queue_family,
+            EnabledFeatures::default(),
+        )
+    }
+
+    /// [`Context::from_external`], telling which 64-bit shader features the caller enabled on
+    /// the device (they are checked against the device's support).
+    pub fn from_external_with_features(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        physical: vk::PhysicalDevice,
+        device: ash::Device,
+        queue_family: u32,
+        enabled: EnabledFeatures,
+    ) -> Result<Context> {
+        let live = LiveObjects::default();
+        // SAFETY: `physical` is a physical device of the caller's live instance.
+        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
+        // SAFETY: the caller's instance is alive.
+        let physicals = unsafe { instance.enumerate_physical_devices() };
+        let index = physicals
+            .vk("vkEnumeratePhysicalDevices")?
+            .iter()
+            .position(|&p| p == physical)
+            .unwrap_or(0);
+        let info = device::query_info(&instance, physical, index, Some(queue_family))?;
+        let bad = |reason: &str| GpuError::InvalidQueueFamily {
+            device: info.name.clone(),
+            family: queue_family,
+            reason: reason.to_string(),
+        };
+        let Some(family) = families.get(queue_family as usize) else {
+            return Err(bad(&format!(
+                "the device has {} queue families",
+                families.len()
+            )));
+        };
+        if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
+            return Err(bad("it does not support compute"));
+        }
+        for (on, supported, feature) in [
+            (enabled.shader_float64, info.shader_float64, "shaderFloat64"),
+            (enabled.shader_int64, info.shader_int64, "shaderInt64"),
+        ] {
+            if on && !supported {
+                return Err(GpuError::MissingFeature {
+                    device: info.name.clone(),
+                    feature,
+                });
+            }
+        }
+        let instance = Arc::new(InstanceShared::external(entry, instance, &live));
+        let log = instance.log.clone();
+        let device = Arc::new(DeviceShared::new(
+            instance,
+            physical,
+            device,
+            queue_family,
+            info,
+            enabled,
+            false,
+            &live,
+        )?);
+        Self::finish(device, &GpuOptions::default(), log, live)
+    }
+
+    fn finish(
+        device: Arc<DeviceShared>,
+        options: &GpuOptions,
+        log: ValidationLog,
+        live: LiveObjects,
+    ) -> Result<Context> {
+        let cache = PipelineCache::new(&device, options.pipeline_cache_path.as_deref())?;
+        Ok(Context {
+            kernels: Mutex::new(HashMap::new()),
+            cache,
+            device,
+            fence_timeout: options.fence_timeout,
+            log,
+            live,
+        })
+    }
+
+    /// The device.
+    pub fn info(&self) -> &DeviceInfo {
+        &self.device.info
+    }
+
+    /// The shader features enabled on the device.
+    pub fn enabled_features(&self) -> EnabledFeatures {
+        self.device.enabled
+    }
+
+    /// The fence timeout of renders.
+    pub fn fence_timeout(&self) -> Duration {
+        self.fence_timeout
+    }
+
+    /// Every validation message recorded so far (empty without validation).
+    pub fn validation_messages(&self) -> Vec<ValidationMessage> {
+        self.log.messages()
+    }
+
+    /// A handle to the validation message store that outlives the context.
+    pub fn validation_log(&self) -> ValidationLog {
+        self.log.clone()
+    }
+
+    /// A handle to the object counters that outlives the context.
+    pub fn live_objects(&self) -> LiveObjects {
+        self.live.clone()
+    }
+
+    /// Buffer memory statistics so far.
+    pub fn memory_stats(&self) -> MemoryStats {
+        self.live.memory()
+    }
+
+    /// Bytes of pipeline cache data loaded from [`GpuOptions::pipeline_cache_path`] (0 when the
+    /// file was absent or rejected).
+    pub fn pipeline_cache_loaded_bytes(&self) -> usize {
+        self.cache.loaded_bytes
+    }
+
+    /// Why the pipeline cache file was not used, when it existed but did not fit the device.
+    pub fn pipeline_cache_rejected(&self) -> Option<&str> {
+        self.cache.rejected.as_deref()
+    }
+
+    /// Writes the pipeline cache to `path`; returns its size in bytes.
+    pub fn save_pipeline_cache(&self, path: &Path) -> Result<usize> {
+        let _kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
+        self.cache.save(&self.device, path)
+    }
+
+    /// The kernel of `spirv` with local size `workgroup` (specialization constants
+    /// [`crate::abi::SPEC_LOCAL_SIZE_X`]/`_Y`), created on first use and cached per
+    /// (SPIR-V hash, workgroup). The workgroup is checked against the device limits and the
+    /// SPIR-V (entry point, spec constant ids, 64-bit capabilities) against the device before
+    /// any Vulkan object is created.
+    pub fn pipeline(&self, spirv: &[u32], workgroup: [u32; 2]) -> Result<Arc<Kernel>> {
+        pipeline::validate_workgroup(&self.device.info, workgroup)?;
+        let key = (pipeline::spirv_hash(spirv), workgroup);
+        let mut kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(k) = kernels.get(&key) {
+            if k.spirv() == spirv {
+                return Ok(k.clone());
+            }
+        }
+        let kernel = Arc::new(pipeline::create_kernel(
+            &self.device,
+            self.cache.raw(),
+            spirv,
+            workgroup,
+        )?);
+        // On a (64-bit) hash collision the first kernel keeps the slot.
+        kernels.entry(key).or_insert_with(|| kernel.clone());
+        Ok(kernel)
+    }
+
+    /// Kernels created so far (distinct SPIR-V/workgroup pairs).
+    pub fn kernel_count(&self) -> usize {
+        self.kernels.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
+    /// The limits tile plans on this device use.
+    pub fn plan_limits(&self) -> PlanLimits {
+        PlanLimits::of(&self.device.info)
+    }
+
+    /// The plan [`Context::render`] would use.
+    pub fn plan(
+        &self,
+        width: u32,
+        height: u32,
+        workgroup: [u32; 2],
+        config: &DispatchConfig,
+    ) -> Result<TilePlan> {
+        dispatch::plan_tiles(width, height, workgroup, config, &self.plan_limits())
+    }
+
+    /// Renders `kernel` over a `width`×`height` image in tiles and reads the records back.
+    /// `progress(tiles_done, tiles_total)` is called after each batch is read back. The tile
+    /// size and batching are checked before any work is submitted.
+    pub fn render(
+        &self,
+        kernel: &Kernel,
+        width: u32,
+        height: u32,
+        config: &DispatchConfig,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<GpuRender> {
+        dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            self.fence_timeout,
+            progress,
+        )
+    }
+}
+
+/// What was left after a context was dropped.
+#[derive(Debug, Clone, Serialize)]
+pub struct TeardownReport {
+    /// Object kinds still alive, with counts (empty when everything was freed).
+    pub leaked: Vec<(ObjectKind, i64)>,
+    /// Validation messages of warning or error severity over the context's whole life,
+    /// device and messenger teardown included.
+    pub problems: Vec<ValidationMessage>,
+    /// All validation messages recorded.
+    pub messages: usize,
+}
+
+impl TeardownReport {
+    /// No leaked objects and no validation warnings or errors.
+    pub fn is_clean(&self) -> bool {
+        self.leaked.is_empty() && self.problems.is_empty()
+    }
+}
+
+impl std::fmt::Display for TeardownReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} leaked object kinds, {} validation problems of {} messages",
+            self.leaked.len(),
+            self.problems.len(),
+            self.messages
+        )?;
+        for (k, n) in &self.leaked {
+            write!(f, "\n  leaked {n} × {k:?}")?;
+        }
+        for m in &self.problems {
+            write!(f, "\n  {m}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Drops a context and reports leaks and validation warnings/errors. The debug messenger is the
+/// last object destroyed before the instance, so messages at device teardown are included.
+/// Kernels still held elsewhere keep the device alive and show up as leaks.
+pub fn teardown(ctx: Context) -> TeardownReport {
+    let log = ctx.validation_log();
+    let live = ctx.live_objects();
+    drop(ctx);
+    TeardownReport {
+        leaked: live.leaked(),
+        problems: log.problems(),
+        messages: log.messages().len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn send_sync<T: Send + Sync>() {}
+
+    #[test]
+    fn context_and_kernels_can_be_shared_across_threads() {
+        send_sync::<Context>();
+        send_sync::<Kernel>();
+        send_sync::<GpuRender>();
+        send_sync::<ValidationLog>();
+        send_sync::<LiveObjects>();
+    }
+}

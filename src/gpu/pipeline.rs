@@ -1,0 +1,451 @@
+//! Compute pipelines: SPIR-V checks, shader module, descriptor set layout (one storage buffer
+//! at set 0, binding 0), pipeline layout (the ABI's push constants), the compute pipeline with
+//! the workgroup size as specialization constants, and the context's `VkPipelineCache`.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use ash::vk;
+
+use super::device::{DeviceInfo, DeviceShared};
+use super::error::{GpuError, Result, VkContext};
+use super::object::Owned;
+use crate::abi;
+
+/// A compiled compute kernel: a pipeline specialised for one workgroup size.
+pub struct Kernel {
+    pipeline: Owned<vk::Pipeline>,
+    layout: Owned<vk::PipelineLayout>,
+    set_layout: Owned<vk::DescriptorSetLayout>,
+    workgroup: [u32; 2],
+    spirv: Box<[u32]>,
+    spirv_hash: u64,
+    creation_time: Duration,
+    pub(crate) device: Arc<DeviceShared>,
+}
+
+impl std::fmt::Debug for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Kernel")
+            .field("workgroup", &self.workgroup)
+            .field("spirv_words", &self.spirv.len())
+            .field("spirv_hash", &format_args!("{:016x}", self.spirv_hash))
+            .field("creation_time", &self.creation_time)
+            .finish()
+    }
+}
+
+impl Kernel {
+    /// The workgroup size (local_size_x, local_size_y) the pipeline was specialised for.
+    pub fn workgroup(&self) -> [u32; 2] {
+        self.workgroup
+    }
+
+    /// Time to create the shader module, layouts and pipeline (with the pipeline cache as it
+    /// was then).
+    pub fn creation_time(&self) -> Duration {
+        self.creation_time
+    }
+
+    /// Hash of the SPIR-V words (the context's pipeline map is keyed on it and the workgroup).
+    pub fn spirv_hash(&self) -> u64 {
+        self.spirv_hash
+    }
+
+    /// Size of the SPIR-V in bytes.
+    pub fn spirv_bytes(&self) -> usize {
+        self.spirv.len() * 4
+    }
+
+    pub(crate) fn spirv(&self) -> &[u32] {
+        &self.spirv
+    }
+
+    pub(crate) fn pipeline(&self) -> vk::Pipeline {
+        self.pipeline.raw()
+    }
+
+    pub(crate) fn layout(&self) -> vk::PipelineLayout {
+        self.layout.raw()
+    }
+
+    pub(crate) fn set_layout(&self) -> vk::DescriptorSetLayout {
+        self.set_layout.raw()
+    }
+}
+
+/// Hash of SPIR-V words (FNV-1a 64: stable across runs and Rust versions).
+pub fn spirv_hash(spirv: &[u32]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for w in spirv {
+        for b in w.to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// Converts SPIR-V bytes (e.g. from `include_bytes!`) to words, checking length and magic.
+pub fn spirv_words(bytes: &[u8]) -> Result<Vec<u32>> {
+    if bytes.len() % 4 != 0 {
+        return Err(GpuError::InvalidKernel(format!(
+            "SPIR-V length {} is not a multiple of 4",
+            bytes.len()
+        )));
+    }
+    let words: Vec<u32> = bytes
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    inspect_spirv(&words)?;
+    Ok(words)
+}
+
+/// What the backend needs to know about a SPIR-V module.
+#[derive(Debug, Default)]
+pub(crate) struct SpirvFacts {
+    /// Declares `OpCapability Float64`.
+    pub float64: bool,
+    /// Declares `OpCapability Int64`.
+    pub int64: bool,
+    /// `SpecId` decorations.
+    pub spec_ids: Vec<u32>,
+    /// Has a GLCompute entry point named `main`.
+    pub compute_main: bool,
+}
+
+const SPIRV_MAGIC: u32 = 0x0723_0203;
+
+/// Scans a SPIR-V module's instructions (capabilities, entry points, SpecId decorations).
+pub(crate) fn inspect_spirv(words: &[u32]) -> Result<SpirvFacts> {
+    let bad = |m: String| Err(GpuError::InvalidKernel(m));
+    if words.len() < 5 {
+        return bad(format!(
+            "SPIR-V of {} words is shorter than its header",
+            words.len()
+        ));
+    }
+    if words[0] != SPIRV_MAGIC {
+        return bad(format!(
+            "not SPIR-V: magic {:#010x}, expected {SPIRV_MAGIC:#010x}",
+            words[0]
+        ));
+    }
+    let mut facts = SpirvFacts::default();
+    let mut i = 5;
+    while i < words.len() {
+        let count = (words[i] >> 16) as usize;
+        let op = words[i] & 0xffff;
+        if count == 0 || i + count > words.len() {
+            return bad(format!("SPIR-V instruction at word {i} is truncated"));
+        }
+        let ins = &words[i..i + count];
+        match op {
+            // OpCapability
+            17 if count >= 2 => match ins[1] {
+                10 => facts.float64 = true,
+                11 => facts.int64 = true,
+                _ => {}
+            },
+            // OpEntryPoint: model, id, literal name
+            15 if count >= 4 && ins[1] == 5 => {
+                let name: Vec<u8> = ins[3..]
+                    .iter()
+                    .flat_map(|w| w.to_le_bytes())
+                    .take_while(|&b| b != 0)
+                    .collect();
+                facts.compute_main |= name == b"main";
+            }
+            // OpDecorate target SpecId n
+            71 if count >= 4 && ins[2] == 1 => facts.spec_ids.push(ins[3]),
+            _ => {}
+        }
+        i += count;
+    }
+    Ok(facts)
+}
+
+/// Checks a workgroup against the device limits: non-zero, within
+/// `maxComputeWorkGroupSize[0/1]` and `maxComputeWorkGroupInvocations`.
+pub fn validate_workgroup(info: &DeviceInfo, workgroup: [u32; 2]) -> Result<()> {
+    let [x, y] = workgroup;
+    let err = |reason: String| Err(GpuError::InvalidWorkgroup { workgroup, reason });
+    if x == 0 || y == 0 {
+        return err("width and height must be at least 1".into());
+    }
+    let max = info.max_compute_work_group_size;
+    if x > max[0] {
+        return err(format!(
+            "width {x} exceeds maxComputeWorkGroupSize[0] = {} of '{}'",
+            max[0], info.name
+        ));
+    }
+    if y > max[1] {
+        return err(format!(
+            "height {y} exceeds maxComputeWorkGroupSize[1] = {} of '{}'",
+            max[1], info.name
+        ));
+    }
+    let n = u64::from(x) * u64::from(y);
+    if n > u64::from(info.max_compute_work_group_invocations) {
+        return err(format!(
+            "{x}×{y} = {n} invocations exceeds maxComputeWorkGroupInvocations = {} of '{}'",
+            info.max_compute_work_group_invocations, info.name
+        ));
+    }
+    Ok(())
+}
+
+/// Creates a kernel. Everything is checked (workgroup, SPIR-V, features) before any Vulkan
+/// object is created.
+pub(crate) fn create_kernel(
+    device: &Arc<DeviceShared>,
+    cache: vk::PipelineCache,
+    spirv: &[u32],
+    workgroup: [u32; 2],
+) -> Result<Kernel> {
+    validate_workgroup(&device.info, workgroup)?;
+    let facts = inspect_spirv(spirv)?;
+    if !facts.compute_main {
+        return Err(GpuError::InvalidKernel(
+            "no GLCompute entry point named `main`".into(),
+        ));
+    }
+    for id in [abi::SPEC_LOCAL_SIZE_X, abi::SPEC_LOCAL_SIZE_Y] {
+        if !facts.spec_ids.contains(&id) {
+            return Err(GpuError::InvalidKernel(format!(
+                "no specialization constant with id {id}: the kernel must declare \
+                 `layout(local_size_x_id = {}, local_size_y_id = {}) in;`",
+                abi::SPEC_LOCAL_SIZE_X,
+                abi::SPEC_LOCAL_SIZE_Y
+            )));
+        }
+    }
+    let missing = |feature| GpuError::MissingFeature {
+        device: device.info.name.clone(),
+        feature,
+    };
+    if facts.float64 && !device.enabled.shader_float64 {
+        return Err(missing("shaderFloat64"));
+    }
+    if facts.int64 && !device.enabled.shader_int64 {
+        return Err(missing("shaderInt64"));
+    }
+
+    let start = Instant::now();
+    let d = &device.raw;
+    let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
+    // SAFETY: the code is SPIR-V (magic and instruction stream checked) and outlives the call.
+    let module = unsafe { d.create_shader_module(&module_info, None) };
+    let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
+
+    let bindings = [vk::DescriptorSetLayoutBinding::default()
+        .binding(0)
+        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER_DYNAMIC)
+        .descriptor_count(1)
+        .stage_flags(vk::ShaderStageFlags::COMPUTE)];
+    // SAFETY: valid create info that outlives the call.
+    let set_layout = unsafe {
+        d.create_descriptor_set_layout(
+            &vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings),
+            None,
+        )
+    }
+    .vk("vkCreateDescriptorSetLayout")?;
+    let set_layout = Owned::new(device, set_layout);
+
+    let set_layouts = [set_layout.raw()];
+    let ranges = [vk::PushConstantRange::default()
+        .stage_flags(vk::ShaderStageFlags::COMPUTE)
+        .offset(0)
+        .size(abi::PUSH_CONSTANT_BYTES)];
+    // SAFETY: valid create info; the push constant size (32) is below the guaranteed 128.
+    let layout = unsafe {
+        d.create_pipeline_layout(
+            &vk::PipelineLayoutCreateInfo::default()
+                .set_layouts(&set_layouts)
+                .push_constant_ranges(&ranges),
+            None,
+        )
+    }
+    .vk("vkCreatePipelineLayout")?;
+    let layout = Owned::new(device, layout);
+
+    let entries = [
+        vk::SpecializationMapEntry {
+            constant_id: abi::SPEC_LOCAL_SIZE_X,
+            offset: 0,
+            size: 4,
+        },
+        vk::SpecializationMapEntry {
+            constant_id: abi::SPEC_LOCAL_SIZE_Y,
+            offset: 4,
+            size: 4,
+        },
+    ];
+    let mut data = [0u8; 8];
+    data[..4].copy_from_slice(&workgroup[0].to_ne_bytes());
+    data[4..].copy_from_slice(&workgroup[1].to_ne_bytes());
+    let spec = vk::SpecializationInfo::default()
+        .map_entries(&entries)
+        .data(&data);
+    let stage = vk::PipelineShaderStageCreateInfo::default()
+        .stage(vk::ShaderStageFlags::COMPUTE)
+        .module(module.raw())
+        .name(c"main")
+        .specialization_info(&spec);
+    let info = vk::ComputePipelineCreateInfo::default()
+        .stage(stage)
+        .layout(layout.raw());
+    // SAFETY: module, layout and cache are live objects of this device; the workgroup was
+    // checked against the device limits; the create info outlives the call.
+    let pipelines = unsafe { d.create_compute_pipelines(cache, &[info], None) };
+    let pipelines = pipelines.map_err(|(_, result)| GpuError::Vk {
+        call: "vkCreateComputePipelines",
+        result,
+    })?;
+    let pipeline = Owned::new(device, pipelines[0]);
+    // The module is not needed once the pipeline exists; it is destroyed here.
+    drop(module);
+    Ok(Kernel {
+        pipeline,
+        layout,
+        set_layout,
+        workgroup,
+        spirv: spirv.into(),
+        spirv_hash: spirv_hash(spirv),
+        creation_time: start.elapsed(),
+        device: device.clone(),
+    })
+}
+
+/// The context's pipeline cache, optionally primed from a file.
+pub(crate) struct PipelineCache {
+    raw: Owned<vk::PipelineCache>,
+    /// Bytes of initial data accepted from the file.
+    pub loaded_bytes: usize,
+    /// Why the file's data was not used, if it was not.
+    pub rejected: Option<String>,
+}
+
+/// Checks a pipeline cache header (`VkPipelineCacheHeaderVersionOne`) against the device.
+fn check_cache_header(data: &[u8], props: &vk::PhysicalDeviceProperties) -> Option<String> {
+    if data.len() < 32 {
+        return Some(format!(
+            "{} bytes is shorter than a cache header",
+            data.len()
+        ));
+    }
+    let word = |i: usize| u32::from_le_bytes([data[i], data[i + 1], data[i + 2], data[i + 3]]);
+    if word(0) < 32 {
+        return Some(format!("header length {} < 32", word(0)));
+    }
+    if word(4) != vk::PipelineCacheHeaderVersion::ONE.as_raw() as u32 {
+        return Some(format!("unknown header version {}", word(4)));
+    }
+    if word(8) != props.vendor_id || word(12) != props.device_id {
+        return Some(format!(
+            "made for vendor {:#x} device {:#x}, this is vendor {:#x} device {:#x}",
+            word(8),
+            word(12),
+            props.vendor_id,
+            props.device_id
+        ));
+    }
+    if data[16..32] != props.pipeline_cache_uuid {
+        return Some("pipeline cache UUID differs (other driver version)".into());
+    }
+    None
+}
+
+impl PipelineCache {
+    /// Creates the cache, with the contents of `path` when it exists and fits this device.
+    pub fn new(device: &Arc<DeviceShared>, path: Option<&Path>) -> Result<PipelineCache> {
+        let mut initial = Vec::new();
+        let mut rejected = None;
+        if let Some(path) = path {
+            match std::fs::read(path) {
+                Ok(data) => {
+                    // SAFETY: the physical device belongs to the live instance.
+                    let props = unsafe {
+                        device
+                            .instance
+                            .raw
+                            .get_physical_device_properties(device.physical)
+                    };
+                    match check_cache_header(&data, &props) {
+                        None => initial = data,
+                        Some(why) => rejected = Some(why),
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(source) => {
+                    return Err(GpuError::PipelineCacheIo {
+                        path: path.to_path_buf(),
+                        source,
+                    });
+                }
+            }
+        }
+        let info = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
+        // SAFETY: the initial data has a header matching this device (checked above) and
+        // outlives the call; implementations also validate it themselves.
+        let raw = unsafe { device.raw.create_pipeline_cache(&info, None) };
+        let raw = raw.vk("vkCreatePipelineCache")?;
+        Ok(PipelineCache {
+            raw: Owned::new(device, raw),
+            loaded_bytes: initial.len(),
+            rejected,
+        })
+    }
+
+    /// The raw cache.
+    pub fn raw(&self) -> vk::PipelineCache {
+        self.raw.raw()
+    }
+
+    /// Writes the cache data to `path` (through a temporary file renamed into place).
+    pub fn save(&self, device: &DeviceShared, path: &Path) -> Result<usize> {
+        // SAFETY: the cache is a live object of this device; pipeline creation that writes it
+        // is externally synchronised by the context's pipeline map lock.
+        let data = unsafe { device.raw.get_pipeline_cache_data(self.raw()) }
+            .vk("vkGetPipelineCacheData")?;
+        let io = |source| GpuError::PipelineCacheIo {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        std::fs::write(&tmp, &data).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)?;
+        Ok(data.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spirv_scan_finds_capabilities_entry_and_spec_ids() {
+        let mut w = vec![SPIRV_MAGIC, 0x0001_0300, 0, 100, 0];
+        w.extend([(2 << 16) | 17, 1]); // OpCapability Shader
+        w.extend([(2 << 16) | 17, 10]); // OpCapability Float64
+        // OpEntryPoint GLCompute %4 "main"
+        w.extend([(5 << 16) | 15, 5, 4, u32::from_le_bytes(*b"main"), 0]);
+        w.extend([(4 << 16) | 71, 7, 1, 0]); // OpDecorate %7 SpecId 0
+        w.extend([(4 << 16) | 71, 8, 1, 1]); // OpDecorate %8 SpecId 1
+        let f = inspect_spirv(&w).unwrap();
+        assert!(f.float64 && !f.int64 && f.compute_main);
+        assert_eq!(f.spec_ids, vec![0, 1]);
+        let bytes: Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).collect();
+        assert_eq!(spirv_words(&bytes).unwrap(), w);
+        assert!(spirv_words(&bytes[1..]).is_err());
+        let mut truncated = w.clone();
+        truncated.push((9 << 16) | 17);
+        assert!(inspect_spirv(&truncated).is_err());
+        assert!(inspect_spirv(&[0xdead_beef; 5]).is_err());
+    }
+}

@@ -1,0 +1,555 @@
+//! Tests of the Vulkan backend (`sdfmarch::gpu`) with the test kernel
+//! `shaders/test_pattern.comp`, on whatever Vulkan driver the machine has (lavapipe on the
+//! project's machines). Without a Vulkan driver these tests fail, with the install hint.
+
+use std::sync::Arc;
+
+use sdfmarch::abi::*;
+use sdfmarch::gpu::*;
+
+const TEST_PATTERN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/test_pattern.comp.spv"));
+
+fn spirv() -> Vec<u32> {
+    spirv_words(TEST_PATTERN).expect("test_pattern.comp.spv is SPIR-V")
+}
+
+/// A context, or a loud failure that says how to install a driver.
+fn context(validation: bool) -> Context {
+    let options = GpuOptions {
+        validation,
+        ..GpuOptions::default()
+    };
+    Context::new(&options).unwrap_or_else(|e| {
+        panic!(
+            "the GPU backend tests need a Vulkan driver (and, with validation, \
+             VK_LAYER_KHRONOS_validation): {e}"
+        )
+    })
+}
+
+fn expected(x: u32, y: u32) -> PixelRecord {
+    PixelRecord {
+        rgba: [x as f32, y as f32, ((x * y) % 7) as f32, 1.0],
+        t: (x + y * 1000) as f32,
+        steps: x ^ y,
+        material: y,
+        outcome: (x + y) % 3,
+    }
+}
+
+fn check_pattern(r: &GpuRender, what: &str) {
+    assert_eq!(r.records.len(), (r.width * r.height) as usize, "{what}");
+    for y in 0..r.height {
+        for x in 0..r.width {
+            let got = r.records[(y * r.width + x) as usize];
+            assert_eq!(got, expected(x, y), "{what}: pixel ({x}, {y})");
+        }
+    }
+}
+
+fn assert_clean(report: TeardownReport) {
+    assert!(report.is_clean(), "teardown not clean: {report}");
+}
+
+#[test]
+fn pattern_is_exact_at_odd_sizes_tiles_and_workgroups() {
+    let ctx = context(true);
+    let spirv = spirv();
+    let sizes = [(97, 61), (27, 51), (1, 1)];
+    let tiles = [[4096, 4096], [16, 16], [13, 7]];
+    let workgroups = [[1, 1], [8, 8], [32, 8], [64, 1]];
+    for wg in workgroups {
+        let kernel = ctx.pipeline(&spirv, wg).unwrap();
+        assert_eq!(kernel.workgroup(), wg);
+        for (w, h) in sizes {
+            for (ti, tile) in tiles.into_iter().enumerate() {
+                let config = DispatchConfig {
+                    tile,
+                    tiles_per_batch: 1 + ti as u32 * 2,
+                    in_flight: 2,
+                    flags: 0,
+                };
+                let mut calls = Vec::new();
+                let r = ctx
+                    .render(&kernel, w, h, &config, &mut |done, total| {
+                        calls.push((done, total))
+                    })
+                    .unwrap();
+                let what = format!("{w}×{h}, tile {tile:?}, workgroup {wg:?}");
+                check_pattern(&r, &what);
+                let plan = ctx.plan(w, h, wg, &config).unwrap();
+                assert_eq!(r.plan, plan, "{what}");
+                assert_eq!(r.timing.tiles, plan.tiles, "{what}");
+                assert_eq!(r.timing.batches, plan.batches, "{what}");
+                assert_eq!(calls.len(), plan.batches, "{what}");
+                assert_eq!(calls.last(), Some(&(plan.tiles, plan.tiles)), "{what}");
+                assert!(calls.windows(2).all(|p| p[0].0 < p[1].0), "{what}");
+                if ctx.info().timestamps {
+                    let t = r.timing.tile_ns.as_ref().expect("tile times");
+                    assert_eq!(t.len(), plan.tiles, "{what}");
+                    assert!(t.iter().all(|&ns| ns >= 0.0), "{what}");
+                    assert!(r.timing.gpu_sum_ns.unwrap() > 0.0, "{what}: {:?}", r.timing);
+                    assert!(
+                        r.timing.gpu_span_ns.unwrap() > 0.0,
+                        "{what}: {:?}",
+                        r.timing
+                    );
+                } else {
+                    assert!(r.timing.tile_ns.is_none() && r.timing.gpu_sum_ns.is_none());
+                }
+            }
+        }
+    }
+    // Four pipelines, one per workgroup, reused across all renders.
+    assert_eq!(ctx.kernel_count(), 4);
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn lavapipe_has_timestamps_and_reports_device_facts() {
+    let devices = list_devices().unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    assert!(!devices.is_empty());
+    for (i, d) in devices.iter().enumerate() {
+        assert_eq!(d.index, i);
+        assert!(!d.name.is_empty());
+        assert_eq!(d.device_uuid.len(), 36, "{}", d.device_uuid);
+        assert_eq!(d.device_uuid.matches('-').count(), 4);
+        assert!(d.max_compute_work_group_invocations >= 128);
+        assert!(d.api_version.starts_with("1."));
+        serde_json::to_string(d).unwrap();
+    }
+    // The messenger records (at least the layer's own status message).
+    let ctx = context(true);
+    assert!(!ctx.validation_messages().is_empty());
+    assert_clean(teardown(ctx));
+    let ctx = context(false);
+    assert!(ctx.validation_messages().is_empty());
+    let info = ctx.info().clone();
+    if info.driver_name == "llvmpipe" {
+        assert!(
+            info.timestamps && info.timestamp_period_ns > 0.0,
+            "{info:?}"
+        );
+        assert!(info.shader_float64);
+        assert!(ctx.enabled_features().shader_float64);
+        assert!(info.subgroup_size > 0);
+    }
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn invalid_workgroups_are_refused_before_creating_anything() {
+    let ctx = context(false);
+    let live = ctx.live_objects();
+    let spirv = spirv();
+    let info = ctx.info().clone();
+    let before = live.total_created();
+
+    let err = ctx.pipeline(&spirv, [0, 8]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            GpuError::InvalidWorkgroup {
+                workgroup: [0, 8],
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("at least 1"), "{err}");
+
+    let too_wide = [info.max_compute_work_group_size[0] + 1, 1];
+    let err = ctx.pipeline(&spirv, too_wide).unwrap_err();
+    assert!(matches!(err, GpuError::InvalidWorkgroup { .. }), "{err}");
+    assert!(
+        err.to_string()
+            .contains(&info.max_compute_work_group_size[0].to_string()),
+        "{err}"
+    );
+
+    // Within the per-axis limits but beyond maxComputeWorkGroupInvocations.
+    let inv = info.max_compute_work_group_invocations;
+    let x = info.max_compute_work_group_size[0].min(inv).min(64);
+    let y = inv / x + 1;
+    assert!(y <= info.max_compute_work_group_size[1], "{info:?}");
+    let err = ctx.pipeline(&spirv, [x, y]).unwrap_err();
+    assert!(matches!(err, GpuError::InvalidWorkgroup { .. }), "{err}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("maxComputeWorkGroupInvocations") && msg.contains(&inv.to_string()),
+        "{msg}"
+    );
+
+    let err = ctx.pipeline(&[0x0723_0203, 0, 0], [8, 8]).unwrap_err();
+    assert!(matches!(err, GpuError::InvalidKernel(_)), "{err}");
+
+    assert_eq!(
+        live.total_created(),
+        before,
+        "nothing may be created: {live:?}"
+    );
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn invalid_tiles_and_dispatches_are_refused_before_any_work() {
+    let ctx = context(true);
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let live = ctx.live_objects();
+    let before = live.total_created();
+    let mut called = false;
+    let mut progress = |_: usize, _: usize| called = true;
+    for tile in [[0, 16], [16, 0], [0, 0]] {
+        let config = DispatchConfig {
+            tile,
+            ..DispatchConfig::default()
+        };
+        let err = ctx
+            .render(&kernel, 64, 64, &config, &mut progress)
+            .unwrap_err();
+        assert!(matches!(err, GpuError::InvalidTile { .. }), "{err}");
+    }
+    for config in [
+        DispatchConfig {
+            tiles_per_batch: 0,
+            ..DispatchConfig::default()
+        },
+        DispatchConfig {
+            in_flight: 0,
+            ..DispatchConfig::default()
+        },
+    ] {
+        let err = ctx
+            .render(&kernel, 64, 64, &config, &mut progress)
+            .unwrap_err();
+        assert!(matches!(err, GpuError::InvalidDispatch(_)), "{err}");
+    }
+    let err = ctx
+        .render(&kernel, 0, 5, &DispatchConfig::default(), &mut progress)
+        .unwrap_err();
+    assert!(matches!(err, GpuError::InvalidDispatch(_)), "{err}");
+    assert!(!called);
+    assert_eq!(
+        live.total_created(),
+        before,
+        "nothing may be created: {live:?}"
+    );
+
+    // A kernel of another context is refused too.
+    let other = context(false);
+    let err = other
+        .render(&kernel, 8, 8, &DispatchConfig::default(), &mut |_, _| {})
+        .unwrap_err();
+    assert!(matches!(err, GpuError::ForeignKernel), "{err}");
+    assert_clean(teardown(other));
+
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn a_selector_that_matches_nothing_names_the_devices() {
+    let devices = list_devices().unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    for selector in [
+        DeviceSelector::Name("no-such-device-xyz".into()),
+        DeviceSelector::Index(devices.len() + 7),
+    ] {
+        let options = GpuOptions {
+            device: Some(selector.clone()),
+            ..GpuOptions::default()
+        };
+        let err = Context::new(&options).unwrap_err();
+        assert!(matches!(err, GpuError::NoMatchingDevice { .. }), "{err}");
+        let msg = err.to_string();
+        for d in &devices {
+            assert!(msg.contains(&format!("{}: {}", d.index, d.name)), "{msg}");
+        }
+    }
+    // Selecting by index and by a case-swapped part of the name both work.
+    let name = devices[0]
+        .name
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .to_uppercase();
+    for s in ["0".to_string(), name] {
+        let selector: DeviceSelector = s.parse().unwrap();
+        let options = GpuOptions {
+            device: Some(selector.clone()),
+            ..GpuOptions::default()
+        };
+        let ctx = Context::new(&options).unwrap();
+        assert!(
+            selector.matches(ctx.info()),
+            "{selector} vs {}",
+            ctx.info().name
+        );
+        assert_clean(teardown(ctx));
+    }
+    assert_eq!("3".parse::<DeviceSelector>(), Ok(DeviceSelector::Index(3)));
+    assert_eq!(
+        "llvm".parse::<DeviceSelector>(),
+        Ok(DeviceSelector::Name("llvm".into()))
+    );
+    assert!("  ".parse::<DeviceSelector>().is_err());
+}
+
+#[test]
+fn external_device_is_used_and_left_to_its_owner() {
+    let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    let ctx = Context::from_external(
+        bare.entry(),
+        bare.instance(),
+        bare.physical(),
+        bare.device(),
+        bare.queue_family(),
+    )
+    .unwrap();
+    // This device was created without shaderFloat64: a kernel declaring Float64 is refused.
+    let mut f64_spirv = spirv();
+    f64_spirv.splice(5..5, [(2 << 16) | 17, 10]); // OpCapability Float64
+    let err = ctx.pipeline(&f64_spirv, [8, 8]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            GpuError::MissingFeature {
+                feature: "shaderFloat64",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains(&ctx.info().name), "{err}");
+    // A queue family the device does not have is refused.
+    let err = Context::from_external(
+        bare.entry(),
+        bare.instance(),
+        bare.physical(),
+        bare.device(),
+        99,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, GpuError::InvalidQueueFamily { family: 99, .. }),
+        "{err}"
+    );
+
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let config = DispatchConfig {
+        tile: [16, 16],
+        tiles_per_batch: 2,
+        in_flight: 2,
+        flags: 0,
+    };
+    let r = ctx
+        .render(&kernel, 27, 51, &config, &mut |_, _| {})
+        .unwrap();
+    check_pattern(&r, "external device");
+    drop(kernel);
+    let live = ctx.live_objects();
+    let report = teardown(ctx);
+    assert_clean(report);
+    assert_eq!(
+        live.created(ObjectKind::Device),
+        0,
+        "the device is not ours"
+    );
+    assert_eq!(
+        live.created(ObjectKind::Instance),
+        0,
+        "the instance is not ours"
+    );
+    // The device is still alive and usable by its owner.
+    bare.exercise().unwrap();
+    let log = bare.validation_log();
+    bare.destroy();
+    // The layer reports objects left on a device at vkDestroyDevice: none may be.
+    let problems = log.problems();
+    assert!(problems.is_empty(), "{problems:#?}");
+}
+
+#[test]
+fn leaks_are_seen_by_the_counters_and_by_the_layer() {
+    // Positive control of the leak checks: a kernel kept past teardown is reported by the
+    // context's counters, and (forgotten) by the validation layer when its owner destroys the
+    // device.
+    let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    let ctx = Context::from_external(
+        bare.entry(),
+        bare.instance(),
+        bare.physical(),
+        bare.device(),
+        bare.queue_family(),
+    )
+    .unwrap();
+    let kernel = ctx.pipeline(&spirv(), [4, 4]).unwrap();
+    let report = teardown(ctx);
+    assert!(!report.is_clean());
+    for kind in [
+        ObjectKind::Pipeline,
+        ObjectKind::PipelineLayout,
+        ObjectKind::DescriptorSetLayout,
+        ObjectKind::Allocator,
+    ] {
+        assert!(report.leaked.contains(&(kind, 1)), "{report}");
+    }
+    std::mem::forget(kernel);
+    let log = bare.validation_log();
+    bare.destroy();
+    let problems = log.problems();
+    assert!(
+        problems
+            .iter()
+            .any(|m| m.severity == Severity::Error && m.text.contains("VkPipeline")),
+        "the layer should report the leaked pipeline: {problems:#?}"
+    );
+}
+
+#[test]
+fn device_memory_is_bounded_by_the_tiles_in_flight() {
+    let full_frame = 16384u64 * 16384 * PIXEL_RECORD_BYTES;
+    let config = DispatchConfig::default();
+    // The pure plan, with the worst limits Vulkan allows.
+    let plan = plan_tiles(16384, 16384, [8, 8], &config, &PlanLimits::VULKAN_MINIMUM).unwrap();
+    assert_eq!(plan.tiles, 64 * 64);
+    assert_eq!(
+        plan.max_device_bytes(),
+        u64::from(config.in_flight) * u64::from(config.tiles_per_batch) * 256 * 256 * 32
+    );
+    assert!(plan.max_device_bytes() <= 16 << 20);
+    assert!(plan.max_device_bytes() * 100 < full_frame);
+
+    // The same on this device, and the dispatcher really allocates what the plan says.
+    let ctx = context(false);
+    let bytes = max_device_bytes(16384, 16384, [8, 8], &config, &ctx.plan_limits()).unwrap();
+    assert!(bytes <= 32 << 20 && bytes * 100 < full_frame, "{bytes}");
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let config = DispatchConfig {
+        tile: [64, 32],
+        tiles_per_batch: 3,
+        in_flight: 2,
+        flags: 0,
+    };
+    let r = ctx
+        .render(&kernel, 300, 200, &config, &mut |_, _| {})
+        .unwrap();
+    check_pattern(&r, "300×200");
+    let stats = ctx.memory_stats();
+    assert_eq!(
+        stats.peak_buffer_bytes,
+        r.plan.max_device_bytes(),
+        "{stats:?}"
+    );
+    assert_eq!(stats.largest_buffer_bytes, r.plan.slot_bytes);
+    assert!(
+        stats.largest_memory_block_bytes < 2 * r.plan.slot_bytes,
+        "{stats:?}"
+    );
+    assert_eq!(stats.live_buffer_bytes, 0);
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn pipelines_are_cached_in_memory_and_on_disk() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pipelines.bin");
+    let ctx = context(false);
+    let spirv = spirv();
+    let a = ctx.pipeline(&spirv, [8, 8]).unwrap();
+    let b = ctx.pipeline(&spirv, [8, 8]).unwrap();
+    assert!(Arc::ptr_eq(&a, &b));
+    let c = ctx.pipeline(&spirv, [16, 4]).unwrap();
+    assert!(!Arc::ptr_eq(&a, &c));
+    assert!(a.creation_time().as_nanos() > 0);
+    assert_eq!(ctx.pipeline_cache_loaded_bytes(), 0);
+    let saved = ctx.save_pipeline_cache(&path).unwrap();
+    assert!(saved >= 32);
+    drop((a, b, c));
+    assert_clean(teardown(ctx));
+
+    let options = GpuOptions {
+        pipeline_cache_path: Some(path.clone()),
+        ..GpuOptions::default()
+    };
+    let ctx = Context::new(&options).unwrap();
+    assert_eq!(ctx.pipeline_cache_loaded_bytes(), saved);
+    assert_eq!(ctx.pipeline_cache_rejected(), None);
+    let k = ctx.pipeline(&spirv, [8, 8]).unwrap();
+    let r = ctx
+        .render(&k, 5, 3, &DispatchConfig::default(), &mut |_, _| {})
+        .unwrap();
+    check_pattern(&r, "cached pipeline");
+    drop(k);
+    assert_clean(teardown(ctx));
+
+    std::fs::write(
+        &path,
+        b"not a pipeline cache at all, but long enough to have a header",
+    )
+    .unwrap();
+    let ctx = Context::new(&options).unwrap();
+    assert_eq!(ctx.pipeline_cache_loaded_bytes(), 0);
+    assert!(ctx.pipeline_cache_rejected().is_some());
+    assert_clean(teardown(ctx));
+}
+
+#[test]
+fn timing_of_1024x768() {
+    let ctx = context(false);
+    let kernel = ctx.pipeline(&spirv(), [16, 16]).unwrap();
+    eprintln!(
+        "device: {} ({}), pipeline creation {:?}",
+        ctx.info().name,
+        ctx.info().driver_info,
+        kernel.creation_time()
+    );
+    let mut walls = Vec::new();
+    for tile in [[1024, 768], [256, 256], [64, 64], [32, 32]] {
+        let config = DispatchConfig {
+            tile,
+            tiles_per_batch: 8,
+            in_flight: 2,
+            flags: 0,
+        };
+        let mut best: Option<GpuRender> = None;
+        for _ in 0..3 {
+            let r = ctx
+                .render(&kernel, 1024, 768, &config, &mut |_, _| {})
+                .unwrap();
+            if best.as_ref().is_none_or(|b| r.timing.wall < b.timing.wall) {
+                best = Some(r);
+            }
+        }
+        let r = best.unwrap();
+        check_pattern(&r, &format!("1024×768 tile {tile:?}"));
+        let t = &r.timing;
+        eprintln!(
+            "1024×768 tile {}×{}: {} tiles, {} batches, wall {:?} (setup {:?}, fence wait {:?}, \
+             readback {:?}), GPU sum {:.3} ms, span {:.3} ms",
+            tile[0],
+            tile[1],
+            t.tiles,
+            t.batches,
+            t.wall,
+            t.setup,
+            t.fence_wait,
+            t.readback,
+            t.gpu_sum_ns.unwrap_or(f64::NAN) / 1e6,
+            t.gpu_span_ns.unwrap_or(f64::NAN) / 1e6
+        );
+        if ctx.info().timestamps {
+            assert!(t.gpu_sum_ns.unwrap() > 0.0 && t.gpu_span_ns.unwrap() > 0.0);
+        }
+        walls.push((t.tiles, t.wall));
+    }
+    // Host wall time per extra tile, 256×256 tiles against 32×32 tiles.
+    let (n0, w0) = walls[1];
+    let (n1, w1) = walls[3];
+    eprintln!(
+        "per-tile overhead ≈ {:.1} µs (wall)",
+        (w1.as_secs_f64() - w0.as_secs_f64()) * 1e6 / (n1 - n0) as f64
+    );
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}
