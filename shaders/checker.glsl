@@ -1,10 +1,10 @@
 // checker.glsl — the checker parity of Shader::albedo: cells of size 1 / inv_cell over the axes
 // (0 = XZ, 1 = XY, 2 = YZ, 3 = XYZ); true on the odd cells, which take the second colour.
 bool checker_odd(real3 p, real inv_cell, int axes) {
-    real fx = floor(p.x * inv_cell);
-    real fy = floor(p.y * inv_cell);
-    real fz = floor(p.z * inv_cell);
-    real sum;
+    PRECISE real fx = floor(p.x * inv_cell);
+    PRECISE real fy = floor(p.y * inv_cell);
+    PRECISE real fz = floor(p.z * inv_cell);
+    PRECISE real sum;
     if (axes == 0) {
         sum = fx + fz;
     } else if (axes == 1) {
@@ -14,6 +14,7 @@ bool checker_odd(real3 p, real inv_cell, int axes) {
     } else {
         sum = fx + fy + fz;
     }
-    real half_sum = sum * real(0.5);
-    return half_sum - floor(half_sum) > real(0.25);
+    PRECISE real half_sum = sum * real(0.5);
+    PRECISE real frac_sum = half_sum - floor(half_sum);
+    return frac_sum > real(0.25);
 }

@@ -1,6 +1,8 @@
 // common.glsl — helpers every kernel uses. Written once for both precisions: the generated
-// kernel defines `real`/`real3` (the f32 or f64 scalar and 3-vector types) and the settings constants
-// (EPS_FLOOR, EPS_REL) before including this file. Mirrors src/cpu/vec3.rs and real.rs.
+// kernel defines `real`/`real3` (the f32 or f64 scalar and 3-vector types), `PRECISE` (the
+// `precise` qualifier, which keeps the compiler from fusing a * b + c into an fma or otherwise
+// changing the Rust order of operations) and the settings constants (EPS_FLOOR, EPS_REL) before
+// including this file. Mirrors src/cpu/vec3.rs and real.rs.
 
 // A distance sample: signed distance and the material id of the nearest surface (Sample).
 struct Sample {
@@ -10,17 +12,20 @@ struct Sample {
 
 // V3::dot: summed x, y, z in that order (not the built-in dot, whose order is unspecified).
 real dot3(real3 a, real3 b) {
-    return a.x * b.x + a.y * b.y + a.z * b.z;
+    PRECISE real r = a.x * b.x + a.y * b.y + a.z * b.z;
+    return r;
 }
 
 // V3::length.
 real len3(real3 v) {
-    return sqrt(dot3(v, v));
+    PRECISE real r = sqrt(dot3(v, v));
+    return r;
 }
 
 // V3::normalize: v * (1 / length(v)).
 real3 normalize3(real3 v) {
-    return v * (real(1.0) / len3(v));
+    PRECISE real3 r = v * (real(1.0) / len3(v));
+    return r;
 }
 
 // real::clamp: min(max(x, lo), hi).
@@ -30,5 +35,6 @@ real clamp_r(real x, real lo, real hi) {
 
 // Shader::epsilon: the hit epsilon at distance t, max(floor, rel * t).
 real hit_epsilon(real t) {
-    return max(EPS_FLOOR, EPS_REL * t);
+    PRECISE real r = max(EPS_FLOOR, EPS_REL * t);
+    return r;
 }

@@ -9,10 +9,11 @@ struct MarchResult {
 };
 
 MarchResult march(real3 ro, real3 rd) {
-    real t = real(0.0);
+    PRECISE real t = real(0.0);
     for (uint i = 0u; i < MAX_STEPS; i++) {
-        Sample s = map(ro + rd * t);
-        real d = s.d * INV_LIPSCHITZ;
+        PRECISE real3 q = ro + rd * t;
+        Sample s = map(q);
+        PRECISE real d = s.d * INV_LIPSCHITZ;
         if (d < hit_epsilon(t)) {
             return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
         }

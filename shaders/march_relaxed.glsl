@@ -9,14 +9,15 @@ struct MarchResult {
 };
 
 MarchResult march(real3 ro, real3 rd) {
-    real t = real(0.0);
+    PRECISE real t = real(0.0);
     real omega = RELAXATION;
-    real prev_radius = real(0.0);
-    real step = real(0.0);
+    PRECISE real prev_radius = real(0.0);
+    PRECISE real step = real(0.0);
     for (uint i = 0u; i < MAX_STEPS; i++) {
-        Sample s = map(ro + rd * t);
-        real d = s.d * INV_LIPSCHITZ;
-        real radius = abs(d);
+        PRECISE real3 q = ro + rd * t;
+        Sample s = map(q);
+        PRECISE real d = s.d * INV_LIPSCHITZ;
+        PRECISE real radius = abs(d);
         bool fail = omega > real(1.0) && radius + prev_radius < step;
         if (fail) {
             step = step - omega * step;

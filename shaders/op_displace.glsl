@@ -1,5 +1,9 @@
 // op_displace.glsl — sdf::noise: sin(f x) sin(f y) sin(f z), added to the distance by
 // CNode::Displace.
 real noise3(real3 p, real f) {
-    return rsin(p.x * f) * rsin(p.y * f) * rsin(p.z * f);
+    PRECISE real fx = p.x * f;
+    PRECISE real fy = p.y * f;
+    PRECISE real fz = p.z * f;
+    PRECISE real n = rsin(fx) * rsin(fy) * rsin(fz);
+    return n;
 }

@@ -12,7 +12,7 @@ void main() {
     PixelRecord rec;
     if (m.outcome == OUTCOME_HIT) {
         uint mat = select_material(m.mat);
-        real3 p = CAM_EYE + rd * m.t;
+        PRECISE real3 p = CAM_EYE + rd * m.t;
         real e = max(NORMAL_EPS, hit_epsilon(m.t));
         real3 n = calc_normal(p, e, -rd);
         rec.rgba = vec4(vec3(shade(p, n, rd, mat, m.t)), 1.0);

@@ -1,4 +1,5 @@
 // sdf_plane.glsl — CNode::Plane of src/cpu/sdf.rs (n is the normalised normal).
 real sd_plane(real3 p, real3 n, real offset) {
-    return dot3(p, n) + offset;
+    PRECISE real d = dot3(p, n) + offset;
+    return d;
 }

@@ -1,4 +1,5 @@
 // sdf_sphere.glsl — CNode::Sphere of src/cpu/sdf.rs.
 real sd_sphere(real3 p, real r) {
-    return len3(p) - r;
+    PRECISE real d = len3(p) - r;
+    return d;
 }

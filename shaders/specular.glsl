@@ -5,6 +5,7 @@ real spec_pow(real x, real y) {
     return y == real(0.0) ? real(1.0) : rpow(x, y);
 }
 real specular_term(real3 n, real3 ldir, real ndl, real3 rd, real power, real gloss) {
-    real3 r = n * (real(2.0) * ndl) - ldir;
-    return spec_pow(max(dot3(r, -rd), real(0.0)), power) * gloss;
+    PRECISE real3 r = n * (real(2.0) * ndl) - ldir;
+    PRECISE real s = spec_pow(max(dot3(r, -rd), real(0.0)), power) * gloss;
+    return s;
 }

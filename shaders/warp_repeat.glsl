@@ -2,6 +2,7 @@
 // cell = floor(x / period + 0.5) (floor(x + 0.5), not round(): GLSL round() is
 // implementation-defined at .5).
 real repeat_axis(real x, real period, real inv) {
-    real cell = floor(x * inv + real(0.5));
-    return x - period * cell;
+    PRECISE real cell = floor(x * inv + real(0.5));
+    PRECISE real q = x - period * cell;
+    return q;
 }

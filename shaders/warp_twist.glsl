@@ -2,12 +2,13 @@
 // by rate * p[axis]; beyond the reach radius the distance is scaled by stretch(R) / stretch(r)
 // (sdf::far_scale with the twist stretch (a + sqrt(a^2 + 4)) / 2).
 real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
-    real angle = rate * p[axis];
-    real c = rcos(angle);
-    real sn = rsin(angle);
+    PRECISE real angle = rate * p[axis];
+    real sn;
+    real c;
+    rsincos(angle, sn, c);
     real a = p[ia];
     real b = p[ib];
-    real3 q = p;
+    PRECISE real3 q = p;
     q[ia] = c * a - sn * b;
     q[ib] = sn * a + c * b;
     return q;
@@ -15,11 +16,12 @@ real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
 real twist_far_scale(real3 p, int ia, int ib, real rate, real reach_radius, real reach_stretch) {
     real a = p[ia];
     real b = p[ib];
-    real rad = sqrt(a * a + b * b);
+    PRECISE real rad = sqrt(a * a + b * b);
     if (rad > reach_radius) {
-        real x = abs(rate) * rad;
-        real s = (x + sqrt(x * x + real(4.0))) * real(0.5);
-        return reach_stretch / s;
+        PRECISE real x = abs(rate) * rad;
+        PRECISE real s = (x + sqrt(x * x + real(4.0))) * real(0.5);
+        PRECISE real f = reach_stretch / s;
+        return f;
     }
     return real(1.0);
 }

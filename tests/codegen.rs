@@ -222,6 +222,36 @@ fn everything_at_once_compiles() {
     compiles_all_ways("everything", &scene);
 }
 
+#[test]
+fn catalogue_and_random_scenes_compile() {
+    for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
+        compiles_all_ways(name, &scene);
+    }
+    for seed in 0..4 {
+        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        compiles_all_ways(&format!("random scene {seed}"), &scene);
+    }
+}
+
+#[test]
+fn out_of_range_literals_compile() {
+    // 1e39 is finite in f64 but infinite in f32: the literal becomes a constant division.
+    let scene = scene_of(sphere(1e-50).translate([1e39, 0.0, 0.0]).scale(1e-40));
+    let k = kernel(&scene, Precision::F32, Variant::Specialised);
+    assert!(k.source.contains("(1.0 / 0.0)"), "{}", k.source);
+    compiles_all_ways("out_of_range", &scene);
+}
+
+#[test]
+fn contraction_can_be_allowed() {
+    let k = kernel(&Scene::seed(), Precision::F32, Variant::Specialised);
+    assert!(k.is_precise());
+    let fused = k.clone().with_contraction();
+    assert!(!fused.is_precise());
+    assert_ne!(fused.source, k.source);
+    codegen::compile(&fused).unwrap();
+}
+
 /// The sphere-only scene with every optional feature off.
 fn sphere_only() -> Scene {
     scene_of(sphere(1.0))
@@ -341,6 +371,7 @@ fn all_features_kernel_holds_every_shading_feature() {
     assert!(k.expanded_source().contains("twist_point("));
     let k = kernel(&seed, Precision::F32, Variant::Specialised);
     assert!(!k.expanded_source().contains("dsin"));
+    assert!(k.includes().contains(&"fsincos.glsl"));
 }
 
 #[test]

@@ -18,6 +18,11 @@ use crate::scene::{
 };
 use crate::view::View;
 
+/// The line that makes the kernel's arithmetic `precise` (no fma contraction, no reassociation).
+pub const PRECISE_ON: &str = "#define PRECISE precise\n";
+/// The line that replaces [`PRECISE_ON`] in [`Kernel::with_contraction`].
+pub const PRECISE_OFF: &str = "#define PRECISE\n";
+
 /// The shading features a kernel compiles in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Enabled {
@@ -104,11 +109,13 @@ pub fn generate(
     } else {
         o.push_str("#define real float\n#define real3 vec3\n");
     }
+    // No contraction into fma and no reassociation: the Rust reference rounds every operation.
+    o.push_str(PRECISE_ON);
     if map.trig {
         if f64k {
-            o.push_str("#define rsin dsin\n#define rcos dcos\n");
+            o.push_str("#define rsin dsin\n#define rsincos dsincos\n");
         } else {
-            o.push_str("#define rsin sin\n#define rcos cos\n");
+            o.push_str("#define rsin sin\n#define rsincos fsincos\n");
         }
     }
     if en.specular {
@@ -266,8 +273,12 @@ pub fn generate(
 
     // ---- library and scene ----
     o.push_str("#include \"common.glsl\"\n");
-    if f64k && map.trig {
-        o.push_str("#include \"dtrig.glsl\"\n");
+    if map.trig {
+        o.push_str(if f64k {
+            "#include \"dtrig.glsl\"\n"
+        } else {
+            "#include \"fsincos.glsl\"\n"
+        });
     }
     if f64k && en.specular {
         o.push_str("#include \"dpow.glsl\"\n");
@@ -422,31 +433,31 @@ fn shade_code(o: &mut String, scene: &Scene, en: Enabled) {
     if en.specular {
         o.push_str("    real power;\n    real gloss;\n    material_specular(mat, power, gloss);\n");
     }
-    o.push_str("    real3 col = AMBIENT * albedo;\n");
+    o.push_str("    PRECISE real3 col = AMBIENT * albedo;\n");
     if en.shadows {
-        o.push_str("    real shadow_start = real(10.0) * hit_epsilon(t);\n");
+        o.push_str("    PRECISE real shadow_start = real(10.0) * hit_epsilon(t);\n");
     }
     for (i, l) in scene.lights.iter().enumerate() {
         let _ = writeln!(o, "    {{ // light {i}");
         match l {
             Light::Point { .. } => {
-                let _ = writeln!(o, "        real3 to = LIGHT{i}_POS - p;");
-                o.push_str("        real dist = len3(to);\n");
-                o.push_str("        real3 ldir = to * (real(1.0) / dist);\n");
-                o.push_str("        real ldist = dist;\n");
+                let _ = writeln!(o, "        PRECISE real3 to = LIGHT{i}_POS - p;");
+                o.push_str("        PRECISE real dist = len3(to);\n");
+                o.push_str("        PRECISE real3 ldir = to * (real(1.0) / dist);\n");
+                o.push_str("        PRECISE real ldist = dist;\n");
             }
             Light::Directional { .. } => {
-                let _ = writeln!(o, "        real3 ldir = LIGHT{i}_DIR;");
-                o.push_str("        real ldist = FAR;\n");
+                let _ = writeln!(o, "        PRECISE real3 ldir = LIGHT{i}_DIR;");
+                o.push_str("        PRECISE real ldist = FAR;\n");
             }
         }
-        o.push_str("        real ndl = dot3(n, ldir);\n");
+        o.push_str("        PRECISE real ndl = dot3(n, ldir);\n");
         o.push_str("        if (ndl > real(0.0)) {\n");
         if en.shadows {
             let call = gate("FLAG_SHADOWS", "soft_shadow(p, ldir, shadow_start, ldist)");
-            let _ = writeln!(o, "            real sh = {call};");
+            let _ = writeln!(o, "            PRECISE real sh = {call};");
         }
-        o.push_str("            real3 lit = albedo * ndl;\n");
+        o.push_str("            PRECISE real3 lit = albedo * ndl;\n");
         if en.specular {
             let call = "lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss));";
             if en.runtime {

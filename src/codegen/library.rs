@@ -8,6 +8,7 @@ static LIBRARY: &[(&str, &str)] = &[
     ("common.glsl", include_str!("../../shaders/common.glsl")),
     ("dtrig.glsl", include_str!("../../shaders/dtrig.glsl")),
     ("dpow.glsl", include_str!("../../shaders/dpow.glsl")),
+    ("fsincos.glsl", include_str!("../../shaders/fsincos.glsl")),
     (
         "sdf_sphere.glsl",
         include_str!("../../shaders/sdf_sphere.glsl"),

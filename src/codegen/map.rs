@@ -93,7 +93,7 @@ impl Gen<'_> {
         if !self.leaf_materials.contains(&mat) {
             self.leaf_materials.push(mat);
         }
-        self.line(format!("real d{i} = {call};"));
+        self.line(format!("PRECISE real d{i} = {call};"));
         (format!("d{i}"), format!("{mat}u"))
     }
 
@@ -101,11 +101,14 @@ impl Gen<'_> {
     fn fold(&mut self, i: usize, children: &[Node], p: &str, op: Fold) -> (String, String) {
         let Some((first, rest)) = children.split_first() else {
             // Validation rejects empty lists; stay compilable with an empty (far) result.
-            self.line(format!("real d{i} = {};", self.s(crate::cpu::program::BIG)));
+            self.line(format!(
+                "PRECISE real d{i} = {};",
+                self.s(crate::cpu::program::BIG)
+            ));
             return (format!("d{i}"), "0u".to_string());
         };
         let (d0, m0) = self.node(first, p);
-        self.line(format!("real d{i} = {d0};"));
+        self.line(format!("PRECISE real d{i} = {d0};"));
         if self.track {
             self.line(format!("uint mid_{i} = {m0};"));
         }
@@ -131,7 +134,7 @@ impl Gen<'_> {
                     };
                     let k = self.s(k);
                     self.line("{");
-                    self.line(format!("    real h = {f}_h(d{i}, {dc}, {k});"));
+                    self.line(format!("    PRECISE real h = {f}_h(d{i}, {dc}, {k});"));
                     self.line(format!("    d{i} = {f}_d(d{i}, {dc}, {k}, h);"));
                     if track {
                         self.line(format!("    mid_{i} = h >= real(0.5) ? mid_{i} : {mc};"));
@@ -216,7 +219,7 @@ impl Gen<'_> {
             Node::Subtract { base, cut } => {
                 let (da, ma) = self.node(base, p);
                 let (db, _) = self.node(cut, p);
-                self.line(format!("real d{i} = max({da}, -{db});"));
+                self.line(format!("PRECISE real d{i} = max({da}, -{db});"));
                 (format!("d{i}"), ma)
             }
             Node::SmoothSubtract { k, base, cut } => {
@@ -224,15 +227,17 @@ impl Gen<'_> {
                 let (da, ma) = self.node(base, p);
                 let (db, _) = self.node(cut, p);
                 let k = self.s(*k);
-                self.line(format!("real d{i};"));
+                self.line(format!("PRECISE real d{i};"));
                 self.line("{");
-                self.line(format!("    real h = smooth_max_h({da}, -{db}, {k});"));
+                self.line(format!(
+                    "    PRECISE real h = smooth_max_h({da}, -{db}, {k});"
+                ));
                 self.line(format!("    d{i} = smooth_max_d({da}, -{db}, {k}, h);"));
                 self.line("}");
                 (format!("d{i}"), ma)
             }
             Node::Translate { offset, child } => {
-                self.line(format!("real3 p{i} = {p} - {};", self.v3(*offset)));
+                self.line(format!("PRECISE real3 p{i} = {p} - {};", self.v3(*offset)));
                 self.node(child, &format!("p{i}"))
             }
             Node::Rotate {
@@ -243,15 +248,18 @@ impl Gen<'_> {
                 let rows = inverse_rotation_rows(*axis, *degrees);
                 let r: Vec<String> = rows.iter().map(|r| self.v3(*r)).collect();
                 self.line(format!(
-                    "real3 p{i} = real3(dot3({}, {p}), dot3({}, {p}), dot3({}, {p}));",
+                    "PRECISE real3 p{i} = real3(dot3({}, {p}), dot3({}, {p}), dot3({}, {p}));",
                     r[0], r[1], r[2]
                 ));
                 self.node(child, &format!("p{i}"))
             }
             Node::Scale { factor, child } => {
-                self.line(format!("real3 p{i} = {p} * {};", self.s(1.0 / factor)));
+                self.line(format!(
+                    "PRECISE real3 p{i} = {p} * {};",
+                    self.s(1.0 / factor)
+                ));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
-                self.line(format!("real d{i} = {dc} * {};", self.s(*factor)));
+                self.line(format!("PRECISE real d{i} = {dc} * {};", self.s(*factor)));
                 (format!("d{i}"), mc)
             }
             Node::Twist { axis, rate, child } => {
@@ -261,7 +269,7 @@ impl Gen<'_> {
                 let ax = axis.index();
                 let rate_s = self.s(*rate);
                 self.line(format!(
-                    "real3 p{i} = twist_point({p}, {rate_s}, {ax}, {a}, {b});"
+                    "PRECISE real3 p{i} = twist_point({p}, {rate_s}, {ax}, {a}, {b});"
                 ));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
                 match reach {
@@ -270,7 +278,7 @@ impl Gen<'_> {
                         let radius = self.s(r);
                         let stretch = self.s(shear_norm(rate.abs() * r));
                         self.line(format!(
-                            "real d{i} = {dc} * twist_far_scale({p}, {a}, {b}, {rate_s}, {radius}, {stretch});"
+                            "PRECISE real d{i} = {dc} * twist_far_scale({p}, {a}, {b}, {rate_s}, {radius}, {stretch});"
                         ));
                         (format!("d{i}"), mc)
                     }
@@ -280,7 +288,7 @@ impl Gen<'_> {
                 self.includes.insert("warp_bend.glsl");
                 self.trig = true;
                 let rate_s = self.s(*rate);
-                self.line(format!("real3 p{i} = bend_point({p}, {rate_s});"));
+                self.line(format!("PRECISE real3 p{i} = bend_point({p}, {rate_s});"));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
                 match reach {
                     None => (dc, mc),
@@ -288,7 +296,7 @@ impl Gen<'_> {
                         let radius = self.s(r);
                         let stretch = self.s(bend_stretch(rate.abs() * r));
                         self.line(format!(
-                            "real d{i} = {dc} * bend_far_scale({p}, {rate_s}, {radius}, {stretch});"
+                            "PRECISE real d{i} = {dc} * bend_far_scale({p}, {rate_s}, {radius}, {stretch});"
                         ));
                         (format!("d{i}"), mc)
                     }
@@ -299,7 +307,7 @@ impl Gen<'_> {
                 count,
                 child,
             } => {
-                self.line(format!("real3 p{i} = {p};"));
+                self.line(format!("PRECISE real3 p{i} = {p};"));
                 for (ax, name) in AXES.iter().enumerate() {
                     let per = period[ax];
                     // The lowering tests the period in the marcher's precision.
@@ -334,18 +342,21 @@ impl Gen<'_> {
             }
             Node::Mirror { axis, child } => {
                 let name = AXES[axis.index()];
-                self.line(format!("real3 p{i} = {p};"));
+                self.line(format!("PRECISE real3 p{i} = {p};"));
                 self.line(format!("p{i}.{name} = abs(p{i}.{name});"));
                 self.node(child, &format!("p{i}"))
             }
             Node::Round { radius, child } => {
                 let (dc, mc) = self.node(child, p);
-                self.line(format!("real d{i} = {dc} - {};", self.s(*radius)));
+                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*radius)));
                 (format!("d{i}"), mc)
             }
             Node::Onion { thickness, child } => {
                 let (dc, mc) = self.node(child, p);
-                self.line(format!("real d{i} = abs({dc}) - {};", self.s(*thickness)));
+                self.line(format!(
+                    "PRECISE real d{i} = abs({dc}) - {};",
+                    self.s(*thickness)
+                ));
                 (format!("d{i}"), mc)
             }
             Node::Displace {
@@ -357,7 +368,7 @@ impl Gen<'_> {
                 self.trig = true;
                 let (dc, mc) = self.node(child, p);
                 self.line(format!(
-                    "real d{i} = {dc} + {} * noise3({p}, {});",
+                    "PRECISE real d{i} = {dc} + {} * noise3({p}, {});",
                     self.s(*amplitude),
                     self.s(*frequency)
                 ));

@@ -23,9 +23,9 @@
 //!
 //! let scene = Scene::seed();
 //! let kernel = codegen::generate(&scene, &scene.analyse(), Precision::F32, Variant::Specialised);
-//! let spirv = codegen::compile(&kernel).unwrap();
-//! let ids = codegen::spirv_local_size_ids(&spirv).unwrap();
-//! assert_eq!(ids.spec_ids, [Some(0), Some(1), None]);
+//! assert!(kernel.source.contains("Sample map(real3 p0)"));
+//! assert!(kernel.includes().contains(&"warp_twist.glsl"));
+//! // Then: let spirv = codegen::compile(&kernel)?; (see tests/codegen.rs)
 //! ```
 
 mod compile;
@@ -80,6 +80,22 @@ impl Kernel {
     /// The source with the library `#include`s expanded: the text the compiler sees.
     pub fn expanded_source(&self) -> String {
         expand_includes(&self.source)
+    }
+
+    /// The same kernel with fused multiply-add contraction allowed (`PRECISE` defined empty, so
+    /// no `precise` qualifiers): possibly faster on devices with fma, but no longer rounding every
+    /// operation as the Rust reference does. For run-time/error studies; the default kernels are
+    /// precise.
+    pub fn with_contraction(mut self) -> Kernel {
+        self.source = self
+            .source
+            .replacen(kernel::PRECISE_ON, kernel::PRECISE_OFF, 1);
+        self
+    }
+
+    /// True unless [`Kernel::with_contraction`] was applied.
+    pub fn is_precise(&self) -> bool {
+        self.source.contains(kernel::PRECISE_ON)
     }
 
     /// The library files the kernel includes, in order.
