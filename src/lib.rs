@@ -35,6 +35,7 @@ pub mod diff;
 pub mod frame;
 pub mod gpu;
 pub mod output;
+pub mod render;
 pub mod scene;
 pub mod view;
 

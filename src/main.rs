@@ -8,8 +8,11 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use sdfmarch::Precision;
+use sdfmarch::codegen::{self, Variant};
 use sdfmarch::frame::Frame;
+use sdfmarch::gpu::{DeviceSelector, GpuOptions};
 use sdfmarch::output::{self, Aov};
+use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 
 #[derive(Parser)]
@@ -27,14 +30,46 @@ struct Cli {
 enum Command {
     /// Render a scene (the built-in seed scene when none is given).
     Render(RenderArgs),
-    /// Describe a scene: features, bounds, Lipschitz bounds.
+    /// Describe a scene: features, bounds, Lipschitz bounds; or print its kernel.
     Info(InfoArgs),
+    /// List the Vulkan devices.
+    Devices(DevicesArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Backend {
+    /// A Vulkan device (compute shader generated for the scene).
+    Vulkan,
     /// The CPU reference (rayon).
     Cpu,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum KernelVariant {
+    /// Only the code the scene uses.
+    Specialised,
+    /// Every shading feature, switched at run time.
+    AllFeatures,
+}
+
+/// Vulkan device and dispatch flags.
+#[derive(clap::Args, Clone)]
+struct GpuArgs {
+    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
+    #[arg(long)]
+    device: Option<DeviceSelector>,
+    /// Tile size WxH dispatched at a time (clamped to the image).
+    #[arg(long, default_value = "256x256", value_parser = parse_tile)]
+    tile: (u32, u32),
+    /// Workgroup size XxY.
+    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
+    workgroup: (u32, u32),
+    /// Enable the Vulkan validation layer and report its messages.
+    #[arg(long)]
+    validation: bool,
+    /// Kernel variant.
+    #[arg(long, value_enum, default_value = "specialised")]
+    kernel: KernelVariant,
 }
 
 #[derive(clap::Args)]
@@ -42,7 +77,7 @@ struct RenderArgs {
     /// Scene file (.ron); the built-in seed scene when omitted.
     scene: Option<PathBuf>,
     /// Rendering backend.
-    #[arg(long, value_enum, default_value = "cpu")]
+    #[arg(long, value_enum, default_value = "vulkan")]
     backend: Backend,
     /// Image size, WxH.
     #[arg(long, default_value = "1024x768", value_parser = parse_size)]
@@ -56,34 +91,80 @@ struct RenderArgs {
     /// AOV heat maps to write beside the output: depth, steps, material, outcome.
     #[arg(long, value_delimiter = ',')]
     aov: Vec<Aov>,
+    #[command(flatten)]
+    gpu: GpuArgs,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Emit {
+    /// Print the generated GLSL kernel.
+    Glsl,
+    /// Write the compiled SPIR-V to a file.
+    Spirv,
 }
 
 #[derive(clap::Args)]
 struct InfoArgs {
     /// Scene file (.ron); the built-in seed scene when omitted.
     scene: Option<PathBuf>,
+    /// Print the kernel (glsl) or write its SPIR-V (spirv FILE) instead of the summary.
+    #[arg(long, value_enum)]
+    emit: Option<Emit>,
+    /// The SPIR-V file of `--emit spirv`.
+    file: Option<PathBuf>,
+    /// Precision of the emitted kernel.
+    #[arg(long, default_value = "f32")]
+    precision: Precision,
+    /// Variant of the emitted kernel.
+    #[arg(long, value_enum, default_value = "specialised")]
+    kernel: KernelVariant,
+}
+
+#[derive(clap::Args)]
+struct DevicesArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
 }
 
 /// Largest accepted width or height.
 const MAX_EDGE: u32 = 1 << 16;
 
+fn parse_tile(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "tile", "WxH, e.g. 256x256", u32::MAX)
+}
+
+fn parse_workgroup(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "workgroup", "XxY, e.g. 8x8", u32::MAX)
+}
+
 /// Parses `WxH`.
 fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "size", "WxH, e.g. 1024x768", MAX_EDGE)
+}
+
+/// Parses `AxB` with both parts in 1..=max.
+fn parse_pair(
+    s: &str,
+    what: &str,
+    form: &str,
+    max: u32,
+) -> std::result::Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
-        .ok_or_else(|| format!("'{s}' is not a size: expected WxH, e.g. 1024x768"))?;
-    let parse = |v: &str, what: &str| {
+        .ok_or_else(|| format!("'{s}' is not a {what}: expected {form}"))?;
+    let parse = |v: &str, part: &str| {
         v.trim()
             .parse::<u32>()
-            .map_err(|_| format!("'{s}': {what} '{v}' is not a whole number"))
+            .map_err(|_| format!("'{s}': {what} {part} '{v}' is not a whole number"))
     };
     let (w, h) = (parse(w, "width")?, parse(h, "height")?);
     if w == 0 || h == 0 {
-        return Err(format!("'{s}': width and height must be at least 1"));
+        return Err(format!("'{s}': {what} width and height must be at least 1"));
     }
-    if w > MAX_EDGE || h > MAX_EDGE {
+    if w > max || h > max {
         return Err(format!(
-            "'{s}': width and height must be at most {MAX_EDGE}"
+            "'{s}': {what} width and height must be at most {max}"
         ));
     }
     Ok((w, h))
@@ -138,6 +219,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let (scene, name) = load_scene(args.scene.as_deref())?;
     let (w, h) = args.size;
     let start = Instant::now();
+    let mut extra = String::new();
     let frame: Frame = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
@@ -146,6 +228,35 @@ fn render(args: RenderArgs) -> Result<()> {
             });
             progress.finish();
             f
+        }
+        Backend::Vulkan => {
+            let renderer = VulkanRenderer::new(&gpu_options(&args.gpu))
+                .context("opening the Vulkan device")?;
+            let info = renderer.context().info().clone();
+            let settings = vulkan_settings(&args.gpu, args.precision);
+            let progress = Progress::new(1, "tiles");
+            let r = renderer
+                .render(&scene, w, h, &settings, &mut |done, total| {
+                    progress.bar.set_length(total as u64);
+                    progress.set(done as u64)
+                })
+                .with_context(|| format!("rendering {name} on {}", info.name))?;
+            progress.finish();
+            report_validation(&renderer, args.gpu.validation);
+            extra = format!(
+                " on {} ({} {}); compile {:.3} s, pipeline {:.1} ms{}",
+                info.name,
+                info.driver_name,
+                info.driver_info,
+                r.compile.as_secs_f64(),
+                r.pipeline.as_secs_f64() * 1e3,
+                r.timing
+                    .as_ref()
+                    .and_then(|t| t.gpu_sum_ns.map(|g| (g, t.tiles)))
+                    .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
+                    .unwrap_or_default()
+            );
+            r.frame
         }
     };
     let elapsed = start.elapsed().as_secs_f64();
@@ -159,9 +270,10 @@ fn render(args: RenderArgs) -> Result<()> {
     let rays = f64::from(w) * f64::from(h);
     let [hit, far, out] = frame.outcome_counts();
     println!(
-        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps) -> {}",
+        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps){extra} -> {}",
         match args.backend {
             Backend::Cpu => "cpu",
+            Backend::Vulkan => "vulkan",
         },
         args.precision,
         elapsed,
@@ -171,9 +283,106 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn gpu_options(a: &GpuArgs) -> GpuOptions {
+    GpuOptions {
+        device: a.device.clone(),
+        validation: a.validation,
+        ..GpuOptions::default()
+    }
+}
+
+fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {
+    VulkanSettings {
+        precision,
+        variant: match a.kernel {
+            KernelVariant::Specialised => Variant::Specialised,
+            KernelVariant::AllFeatures => Variant::AllFeatures,
+        },
+        workgroup: [a.workgroup.0, a.workgroup.1],
+        tile: [a.tile.0, a.tile.1],
+        ..VulkanSettings::default()
+    }
+}
+
+/// Prints the validation layer's warnings and errors, when it was enabled.
+fn report_validation(renderer: &VulkanRenderer, enabled: bool) {
+    if !enabled {
+        return;
+    }
+    let msgs = renderer.context().validation_messages();
+    let problems: Vec<_> = msgs
+        .iter()
+        .filter(|m| m.severity >= sdfmarch::gpu::Severity::Warning)
+        .collect();
+    eprintln!(
+        "validation: {} messages, {} warnings or errors",
+        msgs.len(),
+        problems.len()
+    );
+    for m in problems {
+        eprintln!("  {m}");
+    }
+}
+
+fn devices(args: DevicesArgs) -> Result<()> {
+    let list = sdfmarch::gpu::list_devices().context("listing Vulkan devices")?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&list)?);
+        return Ok(());
+    }
+    for d in &list {
+        println!(
+            "[{}] {} ({})\n    driver {} {} (version {}), Vulkan {}\n    UUID {}\n    f64 {}, subgroup {}, timestamps {} ({} ns/tick), max workgroup {:?} / {} invocations",
+            d.index,
+            d.name,
+            d.device_type,
+            d.driver_name,
+            d.driver_info,
+            d.driver_version,
+            d.api_version,
+            d.device_uuid,
+            if d.shader_float64 { "yes" } else { "no" },
+            d.subgroup_size,
+            if d.timestamps { "yes" } else { "no" },
+            d.timestamp_period_ns,
+            d.max_compute_work_group_size,
+            d.max_compute_work_group_invocations
+        );
+    }
+    Ok(())
+}
+
 fn info(args: InfoArgs) -> Result<()> {
     let (scene, name) = load_scene(args.scene.as_deref())?;
     let a = scene.analyse();
+    if let Some(emit) = args.emit {
+        let variant = match args.kernel {
+            KernelVariant::Specialised => Variant::Specialised,
+            KernelVariant::AllFeatures => Variant::AllFeatures,
+        };
+        let kernel = codegen::generate(&scene, &a, args.precision, variant);
+        match emit {
+            Emit::Glsl => print!("{}", kernel.source),
+            Emit::Spirv => {
+                let Some(file) = args.file else {
+                    anyhow::bail!(
+                        "--emit spirv needs a FILE to write, e.g. --emit spirv kernel.spv"
+                    );
+                };
+                let words = codegen::compile(&kernel)?;
+                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                output::write_atomic(&file, |tmp| {
+                    std::fs::write(tmp, &bytes).map_err(|e| e.to_string())
+                })?;
+                println!(
+                    "wrote {} bytes of SPIR-V to {}",
+                    bytes.len(),
+                    file.display()
+                );
+            }
+        }
+        return Ok(());
+    }
     println!("scene: {name}");
     println!(
         "nodes: {}, primitives: {}, materials: {}",
@@ -206,6 +415,7 @@ fn main() {
     let result = match cli.command {
         Command::Render(a) => render(a),
         Command::Info(a) => info(a),
+        Command::Devices(a) => devices(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
