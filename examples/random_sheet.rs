@@ -8,9 +8,16 @@ fn main() {
         let scene = sdfmarch::scene::random::random_scene(u64::from(seed), 4);
         let f = sdfmarch::cpu::render(&scene, w, h, sdfmarch::Precision::F32, &|_| {});
         let img = sdfmarch::output::to_rgb8(&f, scene.exposure as f32);
-        image::imageops::replace(&mut sheet, &img, i64::from((seed % 4) * w), i64::from((seed / 4) * h));
+        image::imageops::replace(
+            &mut sheet,
+            &img,
+            i64::from((seed % 4) * w),
+            i64::from((seed / 4) * h),
+        );
     }
-    let out = std::env::args().nth(1).unwrap_or_else(|| "random-scenes.png".into());
+    let out = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "random-scenes.png".into());
     sheet.save(&out).expect("write the sheet");
     println!("wrote {out}");
 }

@@ -95,23 +95,14 @@ struct RenderArgs {
     gpu: GpuArgs,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Emit {
-    /// Print the generated GLSL kernel.
-    Glsl,
-    /// Write the compiled SPIR-V to a file.
-    Spirv,
-}
-
 #[derive(clap::Args)]
 struct InfoArgs {
     /// Scene file (.ron); the built-in seed scene when omitted.
     scene: Option<PathBuf>,
-    /// Print the kernel (glsl) or write its SPIR-V (spirv FILE) instead of the summary.
-    #[arg(long, value_enum)]
-    emit: Option<Emit>,
-    /// The SPIR-V file of `--emit spirv`.
-    file: Option<PathBuf>,
+    /// Print the generated kernel (`--emit glsl`) or write its SPIR-V (`--emit spirv FILE`)
+    /// instead of the summary.
+    #[arg(long, num_args = 1..=2, value_names = ["glsl|spirv", "FILE"])]
+    emit: Vec<String>,
     /// Precision of the emitted kernel.
     #[arg(long, default_value = "f32")]
     precision: Precision,
@@ -355,16 +346,16 @@ fn devices(args: DevicesArgs) -> Result<()> {
 fn info(args: InfoArgs) -> Result<()> {
     let (scene, name) = load_scene(args.scene.as_deref())?;
     let a = scene.analyse();
-    if let Some(emit) = args.emit {
+    if let Some(kind) = args.emit.first() {
         let variant = match args.kernel {
             KernelVariant::Specialised => Variant::Specialised,
             KernelVariant::AllFeatures => Variant::AllFeatures,
         };
         let kernel = codegen::generate(&scene, &a, args.precision, variant);
-        match emit {
-            Emit::Glsl => print!("{}", kernel.source),
-            Emit::Spirv => {
-                let Some(file) = args.file else {
+        match kind.as_str() {
+            "glsl" => print!("{}", kernel.source),
+            "spirv" => {
+                let Some(file) = args.emit.get(1).map(PathBuf::from) else {
                     anyhow::bail!(
                         "--emit spirv needs a FILE to write, e.g. --emit spirv kernel.spv"
                     );
@@ -380,6 +371,7 @@ fn info(args: InfoArgs) -> Result<()> {
                     file.display()
                 );
             }
+            other => anyhow::bail!("--emit {other}: expected glsl or spirv"),
         }
         return Ok(());
     }

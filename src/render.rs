@@ -1,5 +1,20 @@
 //! One entry point over the backends: compile a scene's kernel and render it on a Vulkan device,
 //! or render it with the CPU reference, producing a [`Frame`] and the times it took.
+//!
+//! ```
+//! use sdfmarch::gpu::GpuOptions;
+//! use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+//! use sdfmarch::scene::Scene;
+//!
+//! let renderer = VulkanRenderer::new(&GpuOptions::default()).expect("a Vulkan device");
+//! let scene = Scene::seed();
+//! let r = renderer.render(&scene, 97, 61, &VulkanSettings::default(), &mut |_, _| {}).unwrap();
+//! assert_eq!(r.frame.len(), 97 * 61);
+//! // A second render of the same scene reuses the SPIR-V and the pipeline.
+//! let again = renderer.render(&scene, 97, 61, &VulkanSettings::default(), &mut |_, _| {}).unwrap();
+//! assert!(again.compile.is_zero() && again.pipeline.is_zero());
+//! assert_eq!(again.frame, r.frame);
+//! ```
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};

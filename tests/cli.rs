@@ -188,3 +188,103 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
     }
 }
+
+#[test]
+fn vulkan_is_the_default_backend_and_matches_the_cpu_render() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(
+        dir.path(),
+        &["render", "--size", "97x61", "-o", "vk.exr", "--validation"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("vulkan f32") && t.contains("compile") && t.contains("GPU"),
+        "{t}"
+    );
+    assert!(t.contains("0 warnings or errors"), "{t}");
+    let vk = image::open(dir.path().join("vk.exr")).unwrap().to_rgba32f();
+    let cpu = sdfmarch::cpu::render(
+        &sdfmarch::scene::Scene::seed(),
+        97,
+        61,
+        sdfmarch::Precision::F32,
+        &|_| {},
+    );
+    let worst = vk
+        .pixels()
+        .zip(&cpu.color)
+        .map(|(a, b)| (0..3).map(|k| (a.0[k] - b[k]).abs()).fold(0.0f32, f32::max))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 2e-4, "Vulkan and CPU renders differ by {worst}");
+}
+
+#[test]
+fn devices_lists_lavapipe_and_bad_device_flags_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(dir.path(), &["devices"]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    for needle in ["[0]", "driver", "UUID", "f64", "subgroup", "timestamps"] {
+        assert!(t.contains(needle), "missing {needle:?} in:\n{t}");
+    }
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["render", "--device", "no-such-gpu", "--size", "8x8"],
+            "no-such-gpu",
+        ),
+        (
+            &["render", "--device", "7", "--size", "8x8"],
+            "available devices",
+        ),
+        (
+            &["render", "--workgroup", "2048x1", "--size", "8x8"],
+            "2048",
+        ),
+        (&["render", "--workgroup", "64x64", "--size", "8x8"], "1024"),
+        (
+            &["render", "--workgroup", "0x8", "--size", "8x8"],
+            "at least 1",
+        ),
+        (&["render", "--tile", "0x8", "--size", "8x8"], "at least 1"),
+    ];
+    for (args, needle) in cases {
+        let o = sdfmarch(dir.path(), args);
+        let t = text(&o);
+        assert!(!o.status.success(), "{args:?} should fail:\n{t}");
+        assert!(t.contains(needle), "{args:?}: expected {needle:?} in:\n{t}");
+        assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+    }
+}
+
+#[test]
+fn info_emits_the_kernel_as_glsl_and_spirv() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(dir.path(), &["info", "--emit", "glsl"]);
+    let glsl = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success() && glsl.contains("#version 450") && glsl.contains("map("),
+        "{}",
+        text(&o)
+    );
+    let o = sdfmarch(
+        dir.path(),
+        &[
+            "info",
+            "--emit",
+            "spirv",
+            "kernel.spv",
+            "--precision",
+            "f64",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let bytes = std::fs::read(dir.path().join("kernel.spv")).unwrap();
+    assert_eq!(&bytes[..4], &0x0723_0203u32.to_le_bytes(), "SPIR-V magic");
+    let o = sdfmarch(dir.path(), &["info", "--emit", "spirv"]);
+    assert!(
+        !o.status.success() && text(&o).contains("needs a FILE"),
+        "{}",
+        text(&o)
+    );
+}

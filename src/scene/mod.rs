@@ -6,10 +6,10 @@
 pub mod analysis;
 pub mod builder;
 pub mod catalog;
-pub mod random;
 mod error;
 mod node;
 mod parse;
+pub mod random;
 mod settings;
 mod validate;
 

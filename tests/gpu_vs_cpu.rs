@@ -1,0 +1,223 @@
+//! Lavapipe against the CPU reference: every example scene, every primitive/operator/warp alone,
+//! and many seeded random scenes, diffed on the float frames. Validation is on throughout and must
+//! stay silent; teardown must free every object.
+//!
+//! Without a Vulkan driver these tests fail, saying what to install; they never skip.
+
+use sdfmarch::codegen::Variant;
+use sdfmarch::diff::{DiffStats, diff};
+use sdfmarch::frame::Frame;
+use sdfmarch::gpu::{GpuOptions, teardown};
+use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::scene::Scene;
+use sdfmarch::{Precision, cpu};
+
+mod common;
+
+/// Bounds of a backend comparison, with the reason for each.
+struct Bounds {
+    /// Max abs linear RGB difference on interior pixels (both hit the same material, or both
+    /// missed).
+    interior: f32,
+    /// Most pixels allowed to flip (hit/miss or material), as a share of the image in percent;
+    /// at least `min_flips` pixels are always allowed.
+    flip_percent: f64,
+    /// Flips allowed regardless of size.
+    min_flips: usize,
+}
+
+/// f32 on lavapipe against f32 on the CPU. The kernel is compiled `precise` (no fused
+/// multiply-add), so +, −, ×, ÷ and sqrt round as on the CPU; only the driver's f32 sin, cos and
+/// pow differ from Rust's libm (1 ulp on ~17 % of sin/cos inputs, up to 65 ulp for pow on
+/// lavapipe). Measured at 97×61 (2026-12): worst interior difference 1.7e-5 (seed: the twist's
+/// sin/cos), 9.4e-6 (twist alone), ≤ 6e-7 for scenes without trig; 1.6e-5 over 48 random scenes;
+/// no flips, depth within 1 ulp. The bounds leave ~10× head-room for the marcher amplifying a
+/// last-bit difference into one more or one fewer step near an edge.
+const F32: Bounds = Bounds {
+    interior: 2e-4,
+    flip_percent: 0.05,
+    min_flips: 2,
+};
+
+/// f64 on lavapipe against f64 on the CPU: the kernel's double sin/cos/pow are our own (fdlibm)
+/// polynomials, within 1 ulp of Rust's (tests/gpu_f64_math.rs). Measured: every pixel
+/// bit-identical for every example scene. The bound allows last-bit noise only.
+const F64: Bounds = Bounds {
+    interior: 1e-6,
+    flip_percent: 0.0,
+    min_flips: 0,
+};
+
+/// The specialised and all-features kernels of a scene run the same formulas: measured
+/// bit-identical (f32, all example scenes). Nothing is allowed to differ.
+const IDENTICAL: Bounds = Bounds {
+    interior: 0.0,
+    flip_percent: 0.0,
+    min_flips: 0,
+};
+
+fn renderer() -> VulkanRenderer {
+    VulkanRenderer::new(&GpuOptions {
+        validation: true,
+        ..GpuOptions::default()
+    })
+    .unwrap_or_else(|e| panic!("no Vulkan device for the GPU tests: {e}"))
+}
+
+fn check(
+    name: &str,
+    reference: &Frame,
+    actual: &Frame,
+    bounds: &Bounds,
+    exposure: f32,
+) -> DiffStats {
+    let d = diff(reference, actual, bounds.interior).unwrap();
+    let allowed_flips = bounds
+        .min_flips
+        .max((d.pixels() as f64 * bounds.flip_percent / 100.0) as usize);
+    let ok = d.interior_differ == 0
+        && d.flips <= allowed_flips
+        && d.flips_off_edge == 0
+        && actual.non_finite_count() == 0;
+    if !ok {
+        let files = common::write_failure_images(name, reference, actual, exposure);
+        panic!(
+            "{name}: GPU and CPU disagree beyond the bounds (interior {:.1e}, ≤ {allowed_flips} flips, all at an edge):\n{}\nimages: {files}",
+            bounds.interior,
+            d.summary()
+        );
+    }
+    d
+}
+
+fn compare_scene(
+    r: &VulkanRenderer,
+    name: &str,
+    scene: &Scene,
+    w: u32,
+    h: u32,
+    precision: Precision,
+) -> DiffStats {
+    let settings = VulkanSettings {
+        precision,
+        tile: [32, 32],
+        ..VulkanSettings::default()
+    };
+    let gpu = r
+        .render(scene, w, h, &settings, &mut |_, _| {})
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let cpu = cpu::render(scene, w, h, precision, &|_| {});
+    let bounds = if precision == Precision::F32 {
+        &F32
+    } else {
+        &F64
+    };
+    check(
+        &format!("{name}-{precision}"),
+        &cpu,
+        &gpu.frame,
+        bounds,
+        scene.exposure as f32,
+    )
+}
+
+fn assert_clean_teardown(r: VulkanRenderer) {
+    let report = teardown(r.into_context());
+    assert!(report.is_clean(), "teardown: {report}");
+}
+
+#[test]
+fn example_scenes_match_the_reference_in_f32_and_f64() {
+    let r = renderer();
+    for (name, scene) in common::example_scenes() {
+        for p in [Precision::F32, Precision::F64] {
+            let d = compare_scene(&r, &name, &scene, 97, 61, p);
+            eprintln!("{name} {p}: {}", d.summary());
+        }
+    }
+    assert_clean_teardown(r);
+}
+
+#[test]
+fn each_primitive_operator_and_warp_alone_matches_the_reference() {
+    let r = renderer();
+    for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
+        let d = compare_scene(&r, name, &scene, 97, 61, Precision::F32);
+        eprintln!("{name}: {}", d.summary());
+    }
+    assert_clean_teardown(r);
+}
+
+#[test]
+fn random_scenes_match_the_reference() {
+    let r = renderer();
+    let mut worst = 0.0f32;
+    for seed in 0..48 {
+        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let d = compare_scene(
+            &r,
+            &format!("random-{seed}"),
+            &scene,
+            41,
+            29,
+            Precision::F32,
+        );
+        worst = worst.max(d.max_abs_interior);
+    }
+    eprintln!("random scenes: worst interior difference {worst:.3e}");
+    assert_clean_teardown(r);
+}
+
+#[test]
+fn all_features_kernel_renders_what_the_specialised_kernel_renders() {
+    let r = renderer();
+    for (name, scene) in common::example_scenes() {
+        let render = |variant| {
+            let s = VulkanSettings {
+                variant,
+                ..VulkanSettings::default()
+            };
+            r.render(&scene, 64, 48, &s, &mut |_, _| {}).unwrap().frame
+        };
+        let special = render(Variant::Specialised);
+        let all = render(Variant::AllFeatures);
+        let d = check(
+            &format!("{name}-variants"),
+            &special,
+            &all,
+            &IDENTICAL,
+            scene.exposure as f32,
+        );
+        eprintln!("{name} specialised vs all-features: {}", d.summary());
+    }
+    assert_clean_teardown(r);
+}
+
+#[test]
+fn tile_and_workgroup_sizes_do_not_change_the_image() {
+    let r = renderer();
+    let scene = Scene::seed();
+    let base = r
+        .render(&scene, 97, 61, &VulkanSettings::default(), &mut |_, _| {})
+        .unwrap()
+        .frame;
+    for (tile, wg) in [
+        ([97, 61], [1, 1]),
+        ([16, 16], [16, 16]),
+        ([13, 7], [32, 8]),
+        ([64, 64], [64, 1]),
+    ] {
+        let s = VulkanSettings {
+            tile,
+            workgroup: wg,
+            ..VulkanSettings::default()
+        };
+        let f = r.render(&scene, 97, 61, &s, &mut |_, _| {}).unwrap().frame;
+        assert!(
+            f == base,
+            "tile {tile:?} workgroup {wg:?} changed the image: {}",
+            diff(&base, &f, 0.0).unwrap().summary()
+        );
+    }
+    assert_clean_teardown(r);
+}
