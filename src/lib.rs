@@ -36,6 +36,7 @@ pub mod frame;
 pub mod gpu;
 pub mod output;
 pub mod render;
+pub mod report;
 pub mod scene;
 pub mod view;
 

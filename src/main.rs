@@ -1,5 +1,7 @@
 //! The `sdfmarch` command line: a thin layer that parses flags, calls the library and prints.
 
+mod cli;
+
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

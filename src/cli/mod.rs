@@ -1,0 +1,1 @@
+//! Subcommands of the `sdfmarch` binary that build reports (one file each).

@@ -1,0 +1,1 @@
+//! The `bench` report (see its issue); filled in by its implementation.

@@ -1,0 +1,1 @@
+//! The `compare` report (see its issue); filled in by its implementation.

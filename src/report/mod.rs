@@ -1,0 +1,9 @@
+//! Reports built on the renderer: each builds a plain data struct, then prints a table and writes
+//! JSON/CSV/plots from it.
+
+pub mod bench;
+pub mod compare;
+pub mod plot;
+pub mod profile;
+pub mod stability;
+pub mod tradeoff;

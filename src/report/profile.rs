@@ -1,0 +1,1 @@
+//! The `profile` report (see its issue); filled in by its implementation.

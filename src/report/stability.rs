@@ -1,0 +1,1 @@
+//! The `stability` report (see its issue); filled in by its implementation.

@@ -1,0 +1,1 @@
+//! The `tradeoff` report (see its issue); filled in by its implementation.
