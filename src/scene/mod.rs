@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod builder;
 pub mod catalog;
+pub mod fuzz;
 mod error;
 mod node;
 mod parse;
