@@ -211,6 +211,10 @@ impl Progress {
 fn render(args: RenderArgs) -> Result<()> {
     let (scene, name) = load_scene(args.scene.as_deref())?;
     let (w, h) = args.size;
+    // Refuse what cannot succeed before any work: a frame that does not fit in memory, an output
+    // that cannot be written.
+    sdfmarch::render::check_frame_fits(w, h, None)?;
+    output::check_writable(&args.output)?;
     let start = Instant::now();
     let mut extra = String::new();
     let frame: Frame = match args.backend {

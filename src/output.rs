@@ -82,6 +82,37 @@ pub fn write_atomic(
     path: &Path,
     f: impl FnOnce(&Path) -> std::result::Result<(), String>,
 ) -> Result<()> {
+    let tmp = temp_sibling(path)?;
+    let result = f(&tmp).map_err(|e| write_err(path, e));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        write_err(path, e)
+    })
+}
+
+/// Checks, before a render, that `path` names a supported image format and that its folder
+/// takes a new file (by creating and removing the temporary file a write would use).
+pub fn check_writable(path: &Path) -> Result<()> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext != "png" && ext != "exr" {
+        return Err(OutputError::Format {
+            path: path.to_path_buf(),
+        });
+    }
+    let tmp = temp_sibling(path)?;
+    std::fs::write(&tmp, b"").map_err(|e| write_err(path, e))?;
+    std::fs::remove_file(&tmp).map_err(|e| write_err(path, e))
+}
+
+/// The temporary sibling a write of `path` goes through.
+fn temp_sibling(path: &Path) -> Result<PathBuf> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -96,16 +127,7 @@ pub fn write_atomic(
         .map(|e| e.to_string_lossy().to_string())
         .unwrap_or_default();
     // Keep the real extension last so encoders that look at it still work.
-    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
-    let result = f(&tmp).map_err(|e| write_err(path, e));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        write_err(path, e)
-    })
+    Ok(dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id())))
 }
 
 /// The tone-mapped 8-bit RGB image of a frame.

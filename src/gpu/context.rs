@@ -9,7 +9,7 @@ use ash::vk;
 use serde::Serialize;
 
 use super::device::{self, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures};
-use super::dispatch::{self, DispatchConfig, GpuRender, PlanLimits, TilePlan};
+use super::dispatch::{self, DispatchConfig, FaultInjection, GpuRender, PlanLimits, TilePlan};
 use super::error::{GpuError, Result, VkContext};
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache};
@@ -51,6 +51,7 @@ pub struct Context {
     cache: PipelineCache,
     device: Arc<DeviceShared>,
     fence_timeout: Duration,
+    fault: Mutex<Option<FaultInjection>>,
     log: ValidationLog,
     live: LiveObjects,
 }
@@ -182,6 +183,7 @@ impl Context {
             cache,
             device,
             fence_timeout: options.fence_timeout,
+            fault: Mutex::new(None),
             log,
             live,
         })
@@ -195,6 +197,12 @@ impl Context {
     /// The shader features enabled on the device.
     pub fn enabled_features(&self) -> EnabledFeatures {
         self.device.enabled
+    }
+
+    /// Makes the next render fail as if the device had reported an error (see
+    /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device.
+    pub fn inject_fault(&self, fault: FaultInjection) {
+        *self.fault.lock().expect("fault lock") = Some(fault);
     }
 
     /// The fence timeout of renders.
@@ -303,6 +311,7 @@ impl Context {
             height,
             config,
             self.fence_timeout,
+            self.fault.lock().expect("fault lock").take(),
             progress,
         )
     }

@@ -69,6 +69,19 @@ impl Default for DispatchConfig {
     }
 }
 
+/// A device error injected into a render, to test the error paths: when batch `batch` is
+/// harvested, its fence wait reports `result` instead of waiting (the batch was really
+/// submitted, so the render's clean-up runs exactly as after a real fault). Set with
+/// [`crate::gpu::Context::inject_fault`]; used once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultInjection {
+    /// The batch whose wait fails.
+    pub batch: usize,
+    /// The error the wait reports, e.g. `ERROR_DEVICE_LOST`, `ERROR_OUT_OF_DEVICE_MEMORY`,
+    /// `TIMEOUT`.
+    pub result: vk::Result,
+}
+
 /// The device limits a plan depends on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 pub struct PlanLimits {
@@ -177,8 +190,14 @@ pub fn plan_tiles(
             tile: config.tile,
             reason: format!(
                 "{}×{} records of {PIXEL_RECORD_BYTES} bytes = {tile_bytes} bytes exceed \
-                 maxStorageBufferRange = {}; use a smaller tile",
-                tile[0], tile[1], limits.max_storage_buffer_range
+                 maxStorageBufferRange = {}; the largest square tile that fits is {fit}×{fit}",
+                tile[0],
+                tile[1],
+                limits.max_storage_buffer_range,
+                fit = ((f64::from(limits.max_storage_buffer_range) / PIXEL_RECORD_BYTES as f64)
+                    .sqrt()
+                    .floor() as u32)
+                    .max(1)
             ),
         });
     }
@@ -388,6 +407,7 @@ struct Dispatcher<'a> {
     plan: &'a TilePlan,
     flags: u32,
     timeout: Duration,
+    fault: Option<FaultInjection>,
     res: Resources,
     records: Vec<PixelRecord>,
     timestamps: Option<TimestampLog>,
@@ -571,6 +591,9 @@ impl Dispatcher<'_> {
         let vk_err = |call, r| site.vk(call, r, timeout);
         let s = b % plan.slots as usize;
         let d = &self.device.raw;
+        if let Some(f) = self.fault.filter(|f| f.batch == b) {
+            return Err(vk_err("vkWaitForFences", f.result));
+        }
         let slot = &mut self.res.slots[s];
         debug_assert_eq!(slot.pending, Some(b));
         let fences = [slot.fence.raw()];
@@ -622,6 +645,7 @@ pub(crate) fn render(
     height: u32,
     config: &DispatchConfig,
     timeout: Duration,
+    fault: Option<FaultInjection>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<GpuRender> {
     let start = Instant::now();
@@ -678,6 +702,7 @@ pub(crate) fn render(
         plan: &plan,
         flags: config.flags,
         timeout,
+        fault,
         res: Resources {
             slots: Vec::with_capacity(plan.slots as usize),
             query_pool,

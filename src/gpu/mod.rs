@@ -30,7 +30,8 @@ pub use device::{
     DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
 pub use dispatch::{
-    DispatchConfig, GpuRender, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles,
+    DispatchConfig, FaultInjection, GpuRender, PlanLimits, TilePlan, TileRect, max_device_bytes,
+    plan_tiles,
 };
 pub use error::{GpuError, Result};
 pub use external::BareDevice;
