@@ -250,3 +250,32 @@ pub fn write_aov(frame: &Frame, aov: Aov, path: &Path) -> Result<()> {
     let img = aov_image(frame, aov);
     write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_write_leaves_neither_a_truncated_file_nor_a_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.png");
+        std::fs::write(&path, b"the previous image").unwrap();
+        let err = write_atomic(&path, |tmp| {
+            std::fs::write(tmp, b"half an ima").unwrap();
+            Err("encoder failed".into())
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("encoder failed"), "{err}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"the previous image");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // check_writable leaves the folder as it found it and refuses what cannot be written.
+        check_writable(&path).unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(check_writable(&dir.path().join("missing/out.png")).is_err());
+        assert!(check_writable(&dir.path().join("out.gif")).is_err());
+    }
+}
