@@ -6,6 +6,9 @@ use std::process::{Command, Output};
 fn sdfmarch(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
         .args(args)
+        // Every Vulkan use in the suite runs under the validation layer; a message of warning or
+        // error severity makes the command fail.
+        .env("SDFMARCH_VALIDATION", "1")
         .current_dir(dir)
         .output()
         .expect("run sdfmarch")

@@ -23,7 +23,9 @@ type KernelMap = HashMap<(u64, [u32; 2]), Arc<Kernel>>;
 pub struct GpuOptions {
     /// Which device; `None` picks the best-ranked one (discrete, integrated, virtual, CPU).
     pub device: Option<DeviceSelector>,
-    /// Enable `VK_LAYER_KHRONOS_validation` and record its messages.
+    /// Enable `VK_LAYER_KHRONOS_validation` and record its messages. The default is on when the
+    /// environment variable `SDFMARCH_VALIDATION` is `1` (the test suite sets it for every
+    /// process it starts), else off.
     pub validation: bool,
     /// How long to wait for one batch of tiles before giving up.
     pub fence_timeout: Duration,
@@ -32,11 +34,16 @@ pub struct GpuOptions {
     pub pipeline_cache_path: Option<PathBuf>,
 }
 
+/// True when `SDFMARCH_VALIDATION=1` asks every context to enable validation.
+pub fn validation_from_env() -> bool {
+    std::env::var_os("SDFMARCH_VALIDATION").is_some_and(|v| v == "1")
+}
+
 impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
             device: None,
-            validation: false,
+            validation: validation_from_env(),
             fence_timeout: Duration::from_secs(60),
             pipeline_cache_path: None,
         }

@@ -25,7 +25,7 @@ mod pipeline;
 mod timing;
 mod tracking;
 
-pub use context::{Context, GpuOptions, TeardownReport, teardown};
+pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from_env};
 pub use device::{
     DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
