@@ -36,6 +36,9 @@ enum Command {
     Info(InfoArgs),
     /// List the Vulkan devices.
     Devices(DevicesArgs),
+    /// Sweep the marcher's settings: GPU time against error from a converged CPU f64 reference,
+    /// with the Pareto front (table, CSV, JSON, PNG/SVG plot).
+    Tradeoff(Box<cli::tradeoff::TradeoffArgs>),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -414,6 +417,7 @@ fn main() {
         Command::Render(a) => render(a),
         Command::Info(a) => info(a),
         Command::Devices(a) => devices(a),
+        Command::Tradeoff(a) => cli::tradeoff::run(*a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,1 +1,2 @@
 //! Subcommands of the `sdfmarch` binary that build reports (one file each).
+pub mod tradeoff;

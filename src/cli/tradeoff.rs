@@ -1,0 +1,212 @@
+//! `sdfmarch tradeoff`: sweeps the marcher's settings for a scene and reports each
+//! configuration's GPU time against its error from a converged CPU f64 reference.
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use sdfmarch::Precision;
+use sdfmarch::codegen::Variant;
+use sdfmarch::gpu::{DeviceSelector, GpuOptions};
+use sdfmarch::render::VulkanRenderer;
+use sdfmarch::report::tradeoff::{
+    self, Metric, Options, ReferenceSettings, Stage, Sweep, SweepAxis,
+};
+use sdfmarch::scene::NormalMethod;
+
+/// Flags of `sdfmarch tradeoff`.
+#[derive(clap::Args)]
+pub struct TradeoffArgs {
+    /// Scene file (.ron); the built-in seed scene when omitted.
+    scene: Option<PathBuf>,
+    /// Image size, WxH.
+    #[arg(long, default_value = "320x240", value_parser = crate::parse_size)]
+    size: (u32, u32),
+    /// Timed renders per configuration (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// Max-steps values to sweep.
+    #[arg(long, value_delimiter = ',', value_name = "N,..")]
+    steps: Option<Vec<u32>>,
+    /// Relative hit-epsilon values to sweep.
+    #[arg(long, value_delimiter = ',', value_name = "E,..")]
+    epsilon: Option<Vec<f64>>,
+    /// Over-relaxation factors ω in [1, 2) to sweep (Keinert et al., with its fallback).
+    #[arg(long, value_delimiter = ',', value_name = "W,..")]
+    relaxation: Option<Vec<f64>>,
+    /// Lipschitz division values to sweep: on, off.
+    #[arg(long, value_delimiter = ',', value_parser = parse_on_off, value_name = "on|off,..")]
+    lipschitz: Option<Vec<bool>>,
+    /// Normal methods to sweep: central, tetrahedron.
+    #[arg(long, value_delimiter = ',', value_parser = parse_normals, value_name = "METHOD,..")]
+    normals: Option<Vec<NormalMethod>>,
+    /// AO sample counts to sweep (0 = AO off).
+    #[arg(long, value_delimiter = ',', value_name = "N,..")]
+    ao: Option<Vec<u32>>,
+    /// Precisions to sweep: f32, f64.
+    #[arg(long, value_delimiter = ',', value_name = "f32|f64,..")]
+    precision: Option<Vec<Precision>>,
+    /// Kernel variants to sweep: specialised, all-features.
+    #[arg(long, value_delimiter = ',', value_parser = parse_kernel, value_name = "VARIANT,..")]
+    kernel: Option<Vec<Variant>>,
+    /// Only sweep these axes (the others stay at the scene's settings): steps, epsilon,
+    /// relaxation, lipschitz, normals, ao, precision, kernel.
+    #[arg(long, value_delimiter = ',', value_name = "AXIS,..")]
+    axes: Option<Vec<SweepAxis>>,
+    /// Axes combined as a full product ("none" for none); the others vary one at a time.
+    #[arg(long, value_delimiter = ',', default_value = "steps,epsilon", value_parser = parse_grid_axis, value_name = "AXIS,..")]
+    grid: Vec<Option<SweepAxis>>,
+    /// Wrong-pixel tolerance on the max abs linear RGB difference.
+    #[arg(long, default_value_t = 0.01)]
+    tolerance: f32,
+    /// Error used for the Pareto front and the plot: rmse, max-abs, wrong, holes.
+    #[arg(long, default_value = "rmse")]
+    metric: Metric,
+    /// Max steps of the reference.
+    #[arg(long, default_value_t = ReferenceSettings::default().max_steps)]
+    reference_steps: u32,
+    /// Relative hit epsilon of the reference.
+    #[arg(long, default_value_t = ReferenceSettings::default().hit_epsilon)]
+    reference_epsilon: f64,
+    /// Do not read or write the reference cache.
+    #[arg(long)]
+    no_cache: bool,
+    /// Output prefix: writes PREFIX.csv, PREFIX.json, PREFIX.png and PREFIX.svg.
+    #[arg(short, long, default_value = "tradeoff")]
+    output: PathBuf,
+    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
+    #[arg(long)]
+    device: Option<DeviceSelector>,
+    /// Workgroup size XxY.
+    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    workgroup: (u32, u32),
+    /// Enable the Vulkan validation layer and report its messages.
+    #[arg(long)]
+    validation: bool,
+}
+
+fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
+    match s {
+        "on" | "true" => Ok(true),
+        "off" | "false" => Ok(false),
+        o => Err(format!("'{o}': expected on or off")),
+    }
+}
+
+fn parse_normals(s: &str) -> std::result::Result<NormalMethod, String> {
+    match s {
+        "central" => Ok(NormalMethod::Central),
+        "tetrahedron" => Ok(NormalMethod::Tetrahedron),
+        o => Err(format!("'{o}': expected central or tetrahedron")),
+    }
+}
+
+fn parse_kernel(s: &str) -> std::result::Result<Variant, String> {
+    match s {
+        "specialised" => Ok(Variant::Specialised),
+        "all-features" => Ok(Variant::AllFeatures),
+        o => Err(format!("'{o}': expected specialised or all-features")),
+    }
+}
+
+fn parse_grid_axis(s: &str) -> std::result::Result<Option<SweepAxis>, String> {
+    if s == "none" {
+        Ok(None)
+    } else {
+        s.parse().map(Some)
+    }
+}
+
+impl TradeoffArgs {
+    /// The sweep the flags ask for: the default values of each axis unless given.
+    fn sweep(&self) -> Sweep {
+        let d = Sweep::default();
+        let keep = |a: SweepAxis| self.axes.as_ref().is_none_or(|x| x.contains(&a));
+        fn pick<T: Clone>(on: bool, given: &Option<Vec<T>>, default: Vec<T>) -> Vec<T> {
+            if on {
+                given.clone().unwrap_or(default)
+            } else {
+                Vec::new()
+            }
+        }
+        Sweep {
+            max_steps: pick(keep(SweepAxis::Steps), &self.steps, d.max_steps),
+            hit_epsilon: pick(keep(SweepAxis::Epsilon), &self.epsilon, d.hit_epsilon),
+            relaxation: pick(keep(SweepAxis::Relaxation), &self.relaxation, d.relaxation),
+            lipschitz: pick(keep(SweepAxis::Lipschitz), &self.lipschitz, d.lipschitz),
+            normals: pick(keep(SweepAxis::Normals), &self.normals, d.normals),
+            ao_samples: pick(keep(SweepAxis::Ao), &self.ao, d.ao_samples),
+            precision: pick(keep(SweepAxis::Precision), &self.precision, d.precision),
+            variant: pick(keep(SweepAxis::Kernel), &self.kernel, d.variant),
+            grid: self.grid.iter().flatten().copied().collect(),
+        }
+    }
+}
+
+/// Runs `sdfmarch tradeoff`.
+pub fn run(args: TradeoffArgs) -> Result<()> {
+    let (scene, name) = crate::load_scene(args.scene.as_deref())?;
+    let sweep = args.sweep();
+    let mut options = Options {
+        width: args.size.0,
+        height: args.size.1,
+        repeats: args.repeats,
+        tolerance: args.tolerance,
+        metric: args.metric,
+        reference: ReferenceSettings {
+            max_steps: args.reference_steps,
+            hit_epsilon: args.reference_epsilon,
+            ..ReferenceSettings::default()
+        },
+        cache_dir: if args.no_cache {
+            None
+        } else {
+            tradeoff::cache_dir()
+        },
+        ..Options::default()
+    };
+    options.dispatch.workgroup = [args.workgroup.0, args.workgroup.1];
+    // Fail on bad values before opening a device or rendering the reference.
+    sweep.validate()?;
+    options.validate()?;
+    let renderer = VulkanRenderer::new(&GpuOptions {
+        device: args.device.clone(),
+        validation: args.validation,
+        ..GpuOptions::default()
+    })
+    .context("opening the Vulkan device")?;
+
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} {msg} [{bar:40}] {pos}/{len}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let progress = |s: Stage| {
+        let (msg, done, total) = match s {
+            Stage::Reference(d, t) => ("reference (CPU f64) rows", d, t),
+            Stage::Compile(d, t) => ("compiling and diffing configurations", d, t),
+            Stage::Timing(d, t) => ("timed renders", d, t),
+        };
+        bar.set_message(msg);
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let result =
+        tradeoff::run(&renderer, &scene, &name, &sweep, &options, &progress).with_context(|| {
+            format!(
+                "tradeoff study of {name} on {}",
+                renderer.context().info().name
+            )
+        });
+    bar.finish_and_clear();
+    crate::report_validation(&renderer, args.validation);
+    let study = result?;
+    print!("{}", study.table());
+    let written = study
+        .write_all(&args.output)
+        .with_context(|| format!("writing the tradeoff report {}", args.output.display()))?;
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    println!("wrote {}", names.join(", "));
+    Ok(())
+}
