@@ -37,6 +37,43 @@ pub struct WorstPixel {
     pub abs: f32,
 }
 
+/// A rectangle of pixels: the bounding box of where two frames differ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct Region {
+    /// Left column.
+    pub x: u32,
+    /// Top row.
+    pub y: u32,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl Region {
+    /// Grows the region (or starts one) to hold pixel (x, y).
+    fn include(r: Option<Region>, x: u32, y: u32) -> Region {
+        match r {
+            None => Region {
+                x,
+                y,
+                width: 1,
+                height: 1,
+            },
+            Some(r) => {
+                let (x0, y0) = (r.x.min(x), r.y.min(y));
+                let (x1, y1) = ((r.x + r.width).max(x + 1), (r.y + r.height).max(y + 1));
+                Region {
+                    x: x0,
+                    y: y0,
+                    width: x1 - x0,
+                    height: y1 - y0,
+                }
+            }
+        }
+    }
+}
+
 /// Metrics of the comparison of two frames.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DiffStats {
@@ -76,6 +113,9 @@ pub struct DiffStats {
     pub mean_step_diff: f64,
     /// Pixels with different step counts.
     pub step_differ: usize,
+    /// Bounding box of the pixels that differ beyond the tolerance or flip (`None` when there
+    /// are none).
+    pub region: Option<Region>,
 }
 
 impl DiffStats {
@@ -185,6 +225,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
         max_step_diff: 0,
         mean_step_diff: 0.0,
         step_differ: 0,
+        region: None,
     };
     let mut sq = 0.0f64;
     let mut depth_sum = 0.0f64;
@@ -221,6 +262,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
                     s.agree += 1;
                 } else {
                     s.interior_differ += 1;
+                    s.region = Some(Region::include(s.region, x, y));
                 }
                 if ka.is_some() {
                     let u = ulps(a.depth[i], b.depth[i]);
@@ -230,6 +272,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
                 }
             } else {
                 s.flips += 1;
+                s.region = Some(Region::include(s.region, x, y));
                 if !at_edge(a, x, y) && !at_edge(b, x, y) {
                     s.flips_off_edge += 1;
                 }

@@ -33,6 +33,7 @@ pub mod codegen;
 pub mod cpu;
 pub mod diff;
 pub mod frame;
+pub mod frame_io;
 pub mod gpu;
 pub mod output;
 pub mod render;

@@ -36,6 +36,9 @@ enum Command {
     Info(InfoArgs),
     /// List the Vulkan devices.
     Devices(DevicesArgs),
+    /// Compare one scene on several Vulkan devices/drivers and the CPU reference (exit 0 pass,
+    /// 1 a threshold fails, 2 error, 3 validation warnings or errors).
+    Compare(cli::compare::CompareArgs),
     /// Sweep the marcher's settings: GPU time against error from a converged CPU f64 reference,
     /// with the Pareto front (table, CSV, JSON, PNG/SVG plot).
     Tradeoff(Box<cli::tradeoff::TradeoffArgs>),
@@ -417,6 +420,7 @@ fn main() {
         Command::Render(a) => render(a),
         Command::Info(a) => info(a),
         Command::Devices(a) => devices(a),
+        Command::Compare(a) => cli::compare::run(a),
         Command::Tradeoff(a) => cli::tradeoff::run(*a),
     };
     if let Err(e) = result {
