@@ -638,6 +638,7 @@ impl Dispatcher<'_> {
 }
 
 /// Renders `kernel` over a `width`×`height` image, tile by tile.
+#[allow(clippy::too_many_arguments)] // crate-internal; Context::render is the public entry point
 pub(crate) fn render(
     device: &Arc<DeviceShared>,
     kernel: &Kernel,
