@@ -39,6 +39,7 @@ pub mod output;
 pub mod render;
 pub mod report;
 pub mod scene;
+pub mod tuning;
 pub mod view;
 
 use serde::{Deserialize, Serialize};

@@ -42,6 +42,9 @@ enum Command {
     /// Sweep the marcher's settings: GPU time against error from a converged CPU f64 reference,
     /// with the Pareto front (table, CSV, JSON, PNG/SVG plot).
     Tradeoff(Box<cli::tradeoff::TradeoffArgs>),
+    /// Sweep workgroup × tile sizes: ranked table, CSV, JSON and heat map; --save stores the
+    /// best in the tuning cache that `render` uses.
+    Profile(cli::profile::ProfileArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -66,12 +69,13 @@ struct GpuArgs {
     /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
     #[arg(long)]
     device: Option<DeviceSelector>,
-    /// Tile size WxH dispatched at a time (clamped to the image).
-    #[arg(long, default_value = "256x256", value_parser = parse_tile)]
-    tile: (u32, u32),
-    /// Workgroup size XxY.
-    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
-    workgroup: (u32, u32),
+    /// Tile size WxH dispatched at a time (clamped to the image) [default: 256x256, or the
+    /// tuning cache's entry when neither --tile nor --workgroup is given]
+    #[arg(long, value_parser = parse_tile)]
+    tile: Option<(u32, u32)>,
+    /// Workgroup size XxY [default: 8x8, or the tuning cache's entry]
+    #[arg(long, value_parser = parse_workgroup)]
+    workgroup: Option<(u32, u32)>,
     /// Enable the Vulkan validation layer and report its messages.
     #[arg(long)]
     validation: bool,
@@ -236,7 +240,10 @@ fn render(args: RenderArgs) -> Result<()> {
             let renderer = VulkanRenderer::new(&gpu_options(&args.gpu))
                 .context("opening the Vulkan device")?;
             let info = renderer.context().info().clone();
-            let settings = vulkan_settings(&args.gpu, args.precision);
+            let mut settings = vulkan_settings(&args.gpu, args.precision);
+            if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
+                cli::profile::apply_tuning(&info, &scene, w, h, &mut settings);
+            }
             let progress = Progress::new(1, "tiles");
             let r = renderer
                 .render(&scene, w, h, &settings, &mut |done, total| {
@@ -301,8 +308,12 @@ fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {
             KernelVariant::Specialised => Variant::Specialised,
             KernelVariant::AllFeatures => Variant::AllFeatures,
         },
-        workgroup: [a.workgroup.0, a.workgroup.1],
-        tile: [a.tile.0, a.tile.1],
+        workgroup: a
+            .workgroup
+            .map_or(VulkanSettings::default().workgroup, |(x, y)| [x, y]),
+        tile: a
+            .tile
+            .map_or(VulkanSettings::default().tile, |(x, y)| [x, y]),
         ..VulkanSettings::default()
     }
 }
@@ -422,6 +433,7 @@ fn main() {
         Command::Devices(a) => devices(a),
         Command::Compare(a) => cli::compare::run(a),
         Command::Tradeoff(a) => cli::tradeoff::run(*a),
+        Command::Profile(a) => cli::profile::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
