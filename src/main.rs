@@ -296,7 +296,7 @@ fn render(args: RenderArgs) -> Result<()> {
 fn gpu_options(a: &GpuArgs) -> GpuOptions {
     GpuOptions {
         device: a.device.clone(),
-        validation: a.validation,
+        validation: a.validation || sdfmarch::gpu::validation_from_env(),
         ..GpuOptions::default()
     }
 }
@@ -319,8 +319,10 @@ fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {
 }
 
 /// Prints the validation layer's warnings and errors, when it was enabled.
+/// With validation on (`--validation` or `SDFMARCH_VALIDATION=1`), any warning or error
+/// message fails the command: it is printed and the process exits with status 3.
 fn report_validation(renderer: &VulkanRenderer, enabled: bool) {
-    if !enabled {
+    if !(enabled || sdfmarch::gpu::validation_from_env()) {
         return;
     }
     let msgs = renderer.context().validation_messages();
@@ -333,8 +335,13 @@ fn report_validation(renderer: &VulkanRenderer, enabled: bool) {
         msgs.len(),
         problems.len()
     );
+    let failed = !problems.is_empty();
     for m in problems {
         eprintln!("  {m}");
+    }
+    if failed {
+        eprintln!("error: the Vulkan validation layer reported warnings or errors");
+        std::process::exit(3);
     }
 }
 
