@@ -1,4 +1,4 @@
 //! Subcommands of the `sdfmarch` binary that build reports (one file each).
-pub mod tradeoff;
 pub mod compare;
 pub mod profile;
+pub mod tradeoff;

@@ -6,8 +6,8 @@
 pub mod analysis;
 pub mod builder;
 pub mod catalog;
-pub mod fuzz;
 mod error;
+pub mod fuzz;
 mod node;
 mod parse;
 pub mod random;
