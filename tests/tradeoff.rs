@@ -22,8 +22,8 @@ use sdfmarch::scene::{Axis, CheckerAxes, Material, NormalMethod, Scene};
 
 /// A scene that needs many steps: a strongly twisted column (rate 3: Lipschitz bound 1.99, so
 /// every step is halved) over a checker floor seen from 0.35 above it, so most floor rays graze
-/// it and converge slowly. At 97×61 the reference takes ~120 steps per pixel on average and up
-/// to a few thousand near the horizon.
+/// it and converge slowly. At 97×61 the reference takes 278 steps per pixel on average and up
+/// to 1923 near the horizon (the seed scene: 89 and 546).
 fn stiff_scene() -> Scene {
     let column = rounded_box([0.35, 1.6, 0.35], 0.04)
         .twist(Axis::Y, 3.0)

@@ -1,6 +1,7 @@
 //! `sdfmarch tradeoff`: sweeps the marcher's settings for a scene and reports each
 //! configuration's GPU time against its error from a converged CPU f64 reference.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -81,7 +82,8 @@ pub struct TradeoffArgs {
     /// Workgroup size XxY.
     #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
     workgroup: (u32, u32),
-    /// Enable the Vulkan validation layer and report its messages.
+    /// Enable the Vulkan validation layer and report its messages (also on with
+    /// SDFMARCH_VALIDATION=1; warnings or errors exit with status 3 after the report is written).
     #[arg(long)]
     validation: bool,
 }
@@ -172,7 +174,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     options.validate()?;
     let renderer = VulkanRenderer::new(&GpuOptions {
         device: args.device.clone(),
-        validation: args.validation,
+        validation: args.validation || sdfmarch::gpu::validation_from_env(),
         ..GpuOptions::default()
     })
     .context("opening the Vulkan device")?;
@@ -200,13 +202,30 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
             )
         });
     bar.finish_and_clear();
-    crate::report_validation(&renderer, args.validation);
-    let study = result?;
-    print!("{}", study.table());
+    let study = match result {
+        Ok(s) => s,
+        Err(e) => {
+            crate::report_validation(&renderer, args.validation);
+            return Err(e);
+        }
+    };
+    // The files are written even when stdout is closed early (`| head`).
+    let mut out = std::io::stdout().lock();
+    let printed = out.write_all(study.table().as_bytes());
     let written = study
         .write_all(&args.output)
         .with_context(|| format!("writing the tradeoff report {}", args.output.display()))?;
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
-    println!("wrote {}", names.join(", "));
-    Ok(())
+    let printed = printed
+        .and_then(|()| writeln!(out, "wrote {}", names.join(", ")))
+        .and_then(|()| out.flush());
+    drop(out);
+    // Exits with status 3 on validation warnings or errors.
+    crate::report_validation(&renderer, args.validation);
+    match printed {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(e).context("writing the table to stdout")
+        }
+        _ => Ok(()),
+    }
 }

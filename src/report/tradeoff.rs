@@ -1377,7 +1377,10 @@ impl Tradeoff {
             .margin(14)
             .x_label_area_size(42)
             .y_label_area_size(70)
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .build_cartesian_2d(
+                (x0..x1).log_scale().with_key_points(log_ticks(x0, x1)),
+                (y0..y1).log_scale().with_key_points(log_ticks(y0, y1)),
+            )
             .map_err(err)?;
         chart
             .configure_mesh()
@@ -1385,8 +1388,8 @@ impl Tradeoff {
             .y_desc(m.title())
             .label_style((crate::report::plot::FAMILY, 13))
             .axis_desc_style((crate::report::plot::FAMILY, 15))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .x_label_formatter(&|v| format!("{v}"))
+            .y_label_formatter(&|v| axis_number(*v))
+            .x_label_formatter(&|v| axis_number(*v))
             .draw()
             .map_err(err)?;
         let others = RGBColor(90, 110, 170);
@@ -1446,6 +1449,48 @@ impl Tradeoff {
     }
 }
 
+/// Tick positions of a log axis from `lo` to `hi`: 1, 2 and 5 times the powers of ten, or every
+/// 1–9 multiple when the axis spans less than two decades.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    if !(lo > 0.0 && hi > lo && lo.is_finite() && hi.is_finite()) {
+        return Vec::new();
+    }
+    let dense = hi / lo < 100.0;
+    let mults: &[f64] = if dense {
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]
+    } else {
+        &[1.0, 2.0, 5.0]
+    };
+    let mut out = Vec::new();
+    for k in (lo.log10().floor() as i32)..=(hi.log10().ceil() as i32) {
+        for m in mults {
+            let v = m * 10f64.powi(k);
+            if v >= lo && v <= hi {
+                out.push(v);
+            }
+        }
+    }
+    out
+}
+
+/// A tick label: two significant digits, plain decimals (no exponent) from 1e-4 to 1e5.
+fn axis_number(v: f64) -> String {
+    if !(v.is_finite() && v > 0.0) {
+        return format!("{v}");
+    }
+    let mag = v.log10().floor();
+    if !(-4.0..5.0).contains(&mag) {
+        return format!("{v:.1e}");
+    }
+    let decimals = (1.0 - mag).max(0.0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
 /// Plot size in pixels.
 const PLOT_SIZE: (u32, u32) = (1000, 640);
 
@@ -1479,6 +1524,22 @@ mod tests {
         assert!(dominates((1.0, 1.0), (1.0, 2.0)));
         assert!(!dominates((1.0, 1.0), (1.0, 1.0)));
         assert!(!dominates((1.0, 3.0), (2.0, 2.0)));
+    }
+
+    #[test]
+    fn tick_labels() {
+        assert_eq!(axis_number(100.0), "100");
+        assert_eq!(axis_number(20.0), "20");
+        assert_eq!(axis_number(0.05), "0.05");
+        assert_eq!(axis_number(0.25), "0.25");
+        assert_eq!(axis_number(3.0), "3");
+        assert_eq!(axis_number(1e-6), "1.0e-6");
+        assert_eq!(
+            log_ticks(25.0, 95.0),
+            vec![30.0, 40.0, 50.0, 60.0, 70.0, 80.0, 90.0]
+        );
+        assert_eq!(log_ticks(0.004, 0.6).first(), Some(&0.005));
+        assert_eq!(log_ticks(1e-6, 1.0).len(), 19);
     }
 
     #[test]
