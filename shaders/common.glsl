@@ -4,6 +4,14 @@
 // changing the Rust order of operations) and the settings constants (EPS_FLOOR, EPS_REL) before
 // including this file. Mirrors src/cpu/vec3.rs and real.rs.
 
+#ifdef SDF_DIAGNOSTICS
+// Diagnostics of the stability report (Kernel::with_diagnostics, cpu::PixelDiagnostics): the
+// overshooting steps of the primary ray and whether its normal fell back. pixel.glsl writes
+// them to the alpha channel as 2 * overshoots + fallback.
+uint diag_overshoots = 0u;
+uint diag_normal_fallback = 0u;
+#endif
+
 // A distance sample: signed distance and the material id of the nearest surface (Sample).
 struct Sample {
     real d;

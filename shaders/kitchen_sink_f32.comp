@@ -23,14 +23,19 @@ const uint FLAG_SPECULAR = 4u;
 const uint FLAG_CHECKER = 8u;
 const uint FLAG_MATERIALS = 16u;
 
-// Marcher settings (Shader::new).
+// Marcher settings (Shader::new); hit epsilons guarded by scene::numerics.
 const uint MAX_STEPS = 256u;
 const real EPS_REL = 0.0005;
 const real EPS_FLOOR = 0.0001;
 const real FAR = 100.0;
 const real NORMAL_EPS = 0.001;
+const real NORMAL_NOISE_ABS = 2.5892257e-6;
+const real NORMAL_NOISE_REL = 2.3841858e-7;
 const real INV_LIPSCHITZ = 0.6114057;
 const real MIN_POSITIVE = 1.1754944e-38;
+const real TRIG_INV_TWO_PI = 0.15915494;
+const real TRIG_TWO_PI_HI = 6.28125;
+const real TRIG_TWO_PI_LO = 0.0019353072;
 const uint AO_SAMPLES = 5u;
 const real AO_SPACING = 0.1;
 const real AO_STRENGTH = 3.0;
@@ -58,6 +63,7 @@ const real3 LIGHT1_RADIANCE = real3(0.5, 0.5, 0.5);
 
 #include "common.glsl"
 #include "fsincos.glsl"
+#include "trig_reduce.glsl"
 #include "sdf_sphere.glsl"
 #include "sdf_box.glsl"
 #include "sdf_plane.glsl"

@@ -23,15 +23,20 @@ const uint FLAG_SPECULAR = 4u;
 const uint FLAG_CHECKER = 8u;
 const uint FLAG_MATERIALS = 16u;
 
-// Marcher settings (Shader::new).
+// Marcher settings (Shader::new); hit epsilons guarded by scene::numerics.
 const uint MAX_STEPS = 256u;
 const real EPS_REL = 0.0005lf;
 const real EPS_FLOOR = 0.0001lf;
 const real FAR = 100.0lf;
 const real NORMAL_EPS = 0.001lf;
+const real NORMAL_NOISE_ABS = 4.82280881897168e-15lf;
+const real NORMAL_NOISE_REL = 4.440892098500626e-16lf;
 const real INV_LIPSCHITZ = 0.6114056513987133lf;
 const real RELAXATION = 1.5lf;
 const real MIN_POSITIVE = 2.2250738585072014e-308lf;
+const real TRIG_INV_TWO_PI = 0.15915494309189535lf;
+const real TRIG_TWO_PI_HI = 6.28125lf;
+const real TRIG_TWO_PI_LO = 0.001935307179586232lf;
 const uint AO_SAMPLES = 5u;
 const real AO_SPACING = 0.1lf;
 const real AO_STRENGTH = 3.0lf;
@@ -59,6 +64,7 @@ const real3 LIGHT1_RADIANCE = real3(0.5lf, 0.5lf, 0.5lf);
 
 #include "common.glsl"
 #include "dtrig.glsl"
+#include "trig_reduce.glsl"
 #include "dpow.glsl"
 #include "sdf_sphere.glsl"
 #include "sdf_box.glsl"

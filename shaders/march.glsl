@@ -1,6 +1,8 @@
 // march.glsl — Shader::march of src/cpu/shade.rs with relaxation 1: plain sphere tracing, each
 // step the distance divided by the scene's Lipschitz bound, a hit when d < max(floor, rel * t),
 // a miss past FAR, a defined stop on a NaN distance. Needs map() and the settings constants.
+// With SDF_DIAGNOSTICS (Kernel::with_diagnostics) it counts overshoots as Shader::march_diagnostic
+// does: samples after a step whose scaled distance is below -epsilon(t).
 struct MarchResult {
     real t;
     uint steps;
@@ -14,7 +16,13 @@ MarchResult march(real3 ro, real3 rd) {
         PRECISE real3 q = ro + rd * t;
         Sample s = map(q);
         PRECISE real d = s.d * INV_LIPSCHITZ;
-        if (d < hit_epsilon(t)) {
+        PRECISE real eps = hit_epsilon(t);
+#ifdef SDF_DIAGNOSTICS
+        if (i > 0u && d < -eps) {
+            diag_overshoots += 1u;
+        }
+#endif
+        if (d < eps) {
             return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
         }
         t = t + d;

@@ -1,6 +1,7 @@
 // march_relaxed.glsl — Shader::march of src/cpu/shade.rs with relaxation ω = RELAXATION > 1:
 // Keinert et al. 2014 over-relaxed sphere tracing. When the unbounding spheres of two steps do not
-// overlap (|d| + |d_prev| < step) the last step is taken back and ω falls back to 1.
+// overlap (|d| + |d_prev| < step) the last step is taken back and ω falls back to 1. With
+// SDF_DIAGNOSTICS it counts overshoots as Shader::march_diagnostic does.
 struct MarchResult {
     real t;
     uint steps;
@@ -17,13 +18,19 @@ MarchResult march(real3 ro, real3 rd) {
         PRECISE real3 q = ro + rd * t;
         Sample s = map(q);
         PRECISE real d = s.d * INV_LIPSCHITZ;
+        PRECISE real eps = hit_epsilon(t);
+#ifdef SDF_DIAGNOSTICS
+        if (i > 0u && d < -eps) {
+            diag_overshoots += 1u;
+        }
+#endif
         PRECISE real radius = abs(d);
         bool fail = omega > real(1.0) && radius + prev_radius < step;
         if (fail) {
             step = step - omega * step;
             omega = real(1.0);
         } else {
-            if (d < hit_epsilon(t)) {
+            if (d < eps) {
                 return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
             }
             step = d * omega;

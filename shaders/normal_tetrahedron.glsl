@@ -1,5 +1,7 @@
 // normal_tetrahedron.glsl — Shader::normal with NormalMethod::Tetrahedron: four distances at the
-// corners of a tetrahedron; a degenerate gradient falls back to `fallback`.
+// corners of a tetrahedron; a degenerate gradient (tiny, infinite, NaN, or not above the rounding
+// noise NORMAL_NOISE_ABS + NORMAL_NOISE_REL * the largest sampled |distance|) falls back to
+// `fallback`.
 real3 calc_normal(real3 p, real e, real3 fallback) {
     real one = real(1.0);
     real3 k0 = real3(one, -one, -one);
@@ -10,14 +12,21 @@ real3 calc_normal(real3 p, real e, real3 fallback) {
     PRECISE real3 q1 = p + k1 * e;
     PRECISE real3 q2 = p + k2 * e;
     PRECISE real3 q3 = p + k3 * e;
-    PRECISE real3 g = k0 * map(q0).d
-        + k1 * map(q1).d
-        + k2 * map(q2).d
-        + k3 * map(q3).d;
+    real d0 = map(q0).d;
+    real d1 = map(q1).d;
+    real d2 = map(q2).d;
+    real d3 = map(q3).d;
+    real m = max(max(max(abs(d0), abs(d1)), abs(d2)), abs(d3));
+    PRECISE real3 g = k0 * d0 + k1 * d1 + k2 * d2 + k3 * d3;
     PRECISE real len2 = dot3(g, g);
-    if (len2 > MIN_POSITIVE && !isinf(len2)) {
+    PRECISE real noise = NORMAL_NOISE_ABS + NORMAL_NOISE_REL * m;
+    PRECISE real noise2 = noise * noise;
+    if (len2 > MIN_POSITIVE && len2 > noise2 && !isinf(len2)) {
         PRECISE real3 n = g * (real(1.0) / sqrt(len2));
         return n;
     }
+#ifdef SDF_DIAGNOSTICS
+    diag_normal_fallback = 1u;
+#endif
     return fallback;
 }

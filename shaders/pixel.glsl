@@ -1,6 +1,7 @@
 // pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
 // written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march(),
-// calc_normal(), select_material(), shade() and background().
+// calc_normal(), select_material(), shade() and background(). With SDF_DIAGNOSTICS the alpha
+// channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback).
 void main() {
     uvec2 local = gl_GlobalInvocationID.xy;
     if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
@@ -21,6 +22,9 @@ void main() {
         rec.rgba = vec4(vec3(background(rd)), 0.0);
         rec.material = NO_MATERIAL;
     }
+#ifdef SDF_DIAGNOSTICS
+    rec.rgba.a = float(2u * diag_overshoots + diag_normal_fallback);
+#endif
     rec.t = float(m.t);
     rec.steps = m.steps;
     rec.outcome = m.outcome;

@@ -1,10 +1,11 @@
-// warp_bend.glsl — CNode::Bend of src/cpu/sdf.rs: the (x, y) plane is rotated by rate * x; beyond
+// warp_bend.glsl — CNode::Bend of src/cpu/sdf.rs: the (x, y) plane is rotated by rate * x (the
+// angle range-reduced, trig_reduce.glsl); beyond
 // the reach radius the distance is scaled by stretch(R) / stretch(r) (bend stretch 1 + a).
 real3 bend_point(real3 p, real rate) {
     PRECISE real angle = rate * p.x;
     real sn;
     real c;
-    rsincos(angle, sn, c);
+    sincos_reduced(angle, sn, c);
     PRECISE real3 q = real3(c * p.x - sn * p.y, sn * p.x + c * p.y, p.z);
     return q;
 }

@@ -1,11 +1,11 @@
 // warp_twist.glsl — CNode::Twist of src/cpu/sdf.rs: the plane (ia, ib) across `axis` is rotated
-// by rate * p[axis]; beyond the reach radius the distance is scaled by stretch(R) / stretch(r)
+// by rate * p[axis] (the angle range-reduced, trig_reduce.glsl); beyond the reach radius the distance is scaled by stretch(R) / stretch(r)
 // (sdf::far_scale with the twist stretch (a + sqrt(a^2 + 4)) / 2).
 real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
     PRECISE real angle = rate * p[axis];
     real sn;
     real c;
-    rsincos(angle, sn, c);
+    sincos_reduced(angle, sn, c);
     real a = p[ia];
     real b = p[ib];
     PRECISE real3 q = p;

@@ -11,7 +11,9 @@ use super::map::generate_map;
 use super::{Kernel, Variant};
 use crate::Precision;
 use crate::abi::flags;
+use crate::cpu::trig;
 use crate::frame::{NO_MATERIAL, Outcome};
+use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{
     Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod, Scene,
     ShadowSettings,
@@ -22,6 +24,15 @@ use crate::view::View;
 pub const PRECISE_ON: &str = "#define PRECISE precise\n";
 /// The line that replaces [`PRECISE_ON`] in [`Kernel::with_contraction`].
 pub const PRECISE_OFF: &str = "#define PRECISE\n";
+/// The line [`Kernel::with_diagnostics`] adds after [`PRECISE_ON`] (or [`PRECISE_OFF`]).
+pub const DIAGNOSTICS_ON: &str = "#define SDF_DIAGNOSTICS\n";
+/// The line [`Kernel::without_trig_reduction`] adds after the `PRECISE` line.
+pub const NO_TRIG_REDUCTION: &str = "#define SDF_NO_TRIG_REDUCTION\n";
+/// The f32 trig defines of a kernel, and what [`Kernel::with_spec_minimum_trig`] puts instead.
+pub const F32_TRIG: (&str, &str) = (
+    "#define rsin sin\n#define rsincos fsincos\n",
+    "#define rsin fsin_spec_min\n#define rsincos fsincos_spec_min\n",
+);
 
 /// The shading features a kernel compiles in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -115,7 +126,7 @@ pub fn generate(
         if f64k {
             o.push_str("#define rsin dsin\n#define rsincos dsincos\n");
         } else {
-            o.push_str("#define rsin sin\n#define rsincos fsincos\n");
+            o.push_str(F32_TRIG.0);
         }
     }
     if en.specular {
@@ -179,12 +190,16 @@ pub fn generate(
         );
     }
     o.push('\n');
-    o.push_str("// Marcher settings (Shader::new).\n");
+    o.push_str("// Marcher settings (Shader::new); hit epsilons guarded by scene::numerics.\n");
     c(&mut o, "uint", "MAX_STEPS", format!("{}u", s.max_steps));
-    c(&mut o, "real", "EPS_REL", lit.s(s.hit_epsilon));
-    c(&mut o, "real", "EPS_FLOOR", lit.s(s.hit_epsilon_floor));
+    let eps = effective_epsilons(scene, analysis, precision);
+    c(&mut o, "real", "EPS_REL", lit.s(eps.rel));
+    c(&mut o, "real", "EPS_FLOOR", lit.s(eps.floor));
     c(&mut o, "real", "FAR", lit.s(s.far));
     c(&mut o, "real", "NORMAL_EPS", lit.s(s.normal_epsilon));
+    let (noise_abs, noise_rel) = normal_noise(scene, analysis, precision);
+    c(&mut o, "real", "NORMAL_NOISE_ABS", lit.s(noise_abs));
+    c(&mut o, "real", "NORMAL_NOISE_REL", lit.s(noise_rel));
     let inv_l = if s.lipschitz {
         1.0 / analysis.lipschitz()
     } else {
@@ -200,6 +215,12 @@ pub fn generate(
         f64::from(f32::MIN_POSITIVE)
     };
     c(&mut o, "real", "MIN_POSITIVE", lit.s(min_pos));
+    if map.trig {
+        // Range reduction of warp and noise angles (src/cpu/trig.rs, trig_reduce.glsl).
+        c(&mut o, "real", "TRIG_INV_TWO_PI", lit.s(trig::INV_TWO_PI));
+        c(&mut o, "real", "TRIG_TWO_PI_HI", lit.s(trig::TWO_PI_HI));
+        c(&mut o, "real", "TRIG_TWO_PI_LO", lit.s(trig::TWO_PI_LO));
+    }
     if en.ao {
         let d = AoSettings::default();
         let ao = s.ao.as_ref().unwrap_or(&d);
@@ -279,6 +300,7 @@ pub fn generate(
         } else {
             "#include \"fsincos.glsl\"\n"
         });
+        o.push_str("#include \"trig_reduce.glsl\"\n");
     }
     if f64k && en.specular {
         o.push_str("#include \"dpow.glsl\"\n");

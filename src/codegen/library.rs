@@ -10,6 +10,10 @@ static LIBRARY: &[(&str, &str)] = &[
     ("dpow.glsl", include_str!("../../shaders/dpow.glsl")),
     ("fsincos.glsl", include_str!("../../shaders/fsincos.glsl")),
     (
+        "trig_reduce.glsl",
+        include_str!("../../shaders/trig_reduce.glsl"),
+    ),
+    (
         "sdf_sphere.glsl",
         include_str!("../../shaders/sdf_sphere.glsl"),
     ),

@@ -93,6 +93,53 @@ impl Kernel {
         self
     }
 
+    /// The same kernel with the diagnostics of the stability report compiled in
+    /// (`SDF_DIAGNOSTICS`): it renders the same colours, depths, steps, materials and outcomes,
+    /// but its alpha channel holds `2 · overshoots + normal_fallback` per pixel, as
+    /// [`crate::cpu::PixelDiagnostics`] defines them (decode with
+    /// [`crate::report::stability::decode_gpu_diagnostics`]).
+    pub fn with_diagnostics(mut self) -> Kernel {
+        if !self.has_diagnostics() {
+            self.define_after_precise(kernel::DIAGNOSTICS_ON);
+        }
+        self
+    }
+
+    /// The same kernel without the range reduction of warp and noise angles (`trig_reduce.glsl`
+    /// passes them through): sin/cos see the raw angles, as before the reduction existed. For
+    /// the stability report's trig study only; the CPU reference always reduces.
+    pub fn without_trig_reduction(mut self) -> Kernel {
+        if !self.source.contains(kernel::NO_TRIG_REDUCTION) {
+            self.define_after_precise(kernel::NO_TRIG_REDUCTION);
+        }
+        self
+    }
+
+    /// The same f32 kernel with sin/cos replaced by a model of the least accurate conformant
+    /// device (`fsincos_spec_min` in `fsincos.glsl`: error about 2⁻¹¹ at ±π, unbounded outside
+    /// [−π, π]). For the stability report's trig study; f64 kernels (whose sin/cos are the
+    /// kernel's own) and kernels without trigonometry come back unchanged.
+    pub fn with_spec_minimum_trig(mut self) -> Kernel {
+        self.source = self
+            .source
+            .replacen(kernel::F32_TRIG.0, kernel::F32_TRIG.1, 1);
+        self
+    }
+
+    fn define_after_precise(&mut self, line: &str) {
+        let at = if self.is_precise() {
+            kernel::PRECISE_ON
+        } else {
+            kernel::PRECISE_OFF
+        };
+        self.source = self.source.replacen(at, &format!("{at}{line}"), 1);
+    }
+
+    /// True when [`Kernel::with_diagnostics`] was applied.
+    pub fn has_diagnostics(&self) -> bool {
+        self.source.contains(kernel::DIAGNOSTICS_ON)
+    }
+
     /// True unless [`Kernel::with_contraction`] was applied.
     pub fn is_precise(&self) -> bool {
         self.source.contains(kernel::PRECISE_ON)

@@ -1,10 +1,12 @@
 //! The CPU reference: sphere tracing and shading of a scene in f32 or f64, parallel over rows
 //! with rayon. This code is the specification the GPU kernel is checked against.
 
+pub mod diagnostic;
 pub mod program;
 pub mod real;
 pub mod sdf;
 pub mod shade;
+pub mod trig;
 pub mod vec3;
 
 use rayon::prelude::*;
@@ -13,7 +15,7 @@ use crate::Precision;
 use crate::frame::Frame;
 use crate::scene::Scene;
 use real::Real;
-pub use shade::{PixelResult, Shader};
+pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};
 
 /// Renders a scene on the CPU. `progress` is called with the number of rows finished so far
 /// (from worker threads, so it must be cheap and thread-safe).

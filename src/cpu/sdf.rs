@@ -3,6 +3,7 @@
 
 use super::program::{CNode, Reach};
 use super::real::{Real, clamp};
+use super::trig;
 use super::vec3::V3;
 
 /// A distance sample: signed distance and the material id of the nearest surface.
@@ -34,9 +35,10 @@ pub fn far_scale<T: Real>(reach: &Reach<T>, rate: T, r: T, twist: bool) -> T {
     }
 }
 
-/// Smooth periodic noise `sin(fx)·sin(fy)·sin(fz)`; its gradient norm is at most `f`.
+/// Smooth periodic noise `sin(fx)·sin(fy)·sin(fz)` (angles range-reduced, [`trig`]); its
+/// gradient norm is at most `f`.
 pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
-    (p.x * f).sin() * (p.y * f).sin() * (p.z * f).sin()
+    trig::sin(p.x * f) * trig::sin(p.y * f) * trig::sin(p.z * f)
 }
 
 /// Evaluates a node at a point of its local space.
@@ -132,8 +134,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             child,
         } => {
             let angle = *rate * p[*axis];
-            let c = angle.cos();
-            let sn = angle.sin();
+            let (sn, c) = trig::sin_cos(angle);
             let a = p[plane.0];
             let b = p[plane.1];
             let mut q = p;
@@ -150,8 +151,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
         }
         CNode::Bend { rate, reach, child } => {
             let angle = *rate * p.x;
-            let c = angle.cos();
-            let sn = angle.sin();
+            let (sn, c) = trig::sin_cos(angle);
             let q = V3::new(c * p.x - sn * p.y, sn * p.x + c * p.y, p.z);
             let r = eval(child, q);
             match reach {

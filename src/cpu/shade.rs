@@ -5,7 +5,9 @@ use super::program::Program;
 use super::real::{Real, clamp};
 use super::sdf::{Sample, eval};
 use super::vec3::V3;
+use crate::Precision;
 use crate::frame::Outcome;
+use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
 use crate::view::View;
 
@@ -48,11 +50,41 @@ pub struct Shader<T> {
     eps_floor: T,
     far: T,
     normal_eps: T,
+    normal_noise_abs: T,
+    normal_noise_rel: T,
     normals: NormalMethod,
     ao: Option<(u32, T, T)>,
     shadows: Option<(T, u32)>,
     inv_lipschitz: T,
     relaxation: T,
+}
+
+/// How the march of one ray ended, with what the stability report counts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MarchEnd<T> {
+    /// Distance along the ray where the march ended.
+    pub t: T,
+    /// Steps taken.
+    pub steps: u32,
+    /// How the ray ended.
+    pub outcome: Outcome,
+    /// Material id of the last sample.
+    pub mat: u32,
+    /// Overshoots: samples after a step (not the first, at the ray origin) whose scaled distance
+    /// is below `-epsilon(t)`, i.e. the step landed inside a surface by more than the hit
+    /// epsilon. A Lipschitz-safe march has none.
+    pub overshoots: u32,
+}
+
+/// Per-pixel diagnostics of the stability report (also produced by the diagnostic GPU kernel,
+/// [`crate::codegen::Kernel::with_diagnostics`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct PixelDiagnostics {
+    /// Overshooting steps of the primary ray ([`MarchEnd::overshoots`]).
+    pub overshoots: u32,
+    /// True when the normal estimate was degenerate (zero, infinite or NaN gradient) and the
+    /// fallback normal was used.
+    pub normal_fallback: bool,
 }
 
 /// The result of one primary ray.
@@ -75,6 +107,14 @@ impl<T: Real> Shader<T> {
     pub fn new(scene: &Scene, analysis: &Analysis, width: u32, height: u32) -> Self {
         let view = View::new(&scene.camera, width, height);
         let s = &scene.settings;
+        let precision = if std::mem::size_of::<T>() == 4 {
+            Precision::F32
+        } else {
+            Precision::F64
+        };
+        // The settings' epsilons, raised to what this precision resolves (scene::numerics).
+        let eps = effective_epsilons(scene, analysis, precision);
+        let (noise_abs, noise_rel) = normal_noise(scene, analysis, precision);
         let materials = analysis
             .materials
             .materials
@@ -133,10 +173,12 @@ impl<T: Real> Shader<T> {
             inv_width: T::one() / T::of(f64::from(width)),
             inv_height: T::one() / T::of(f64::from(height)),
             max_steps: s.max_steps,
-            eps_rel: T::of(s.hit_epsilon),
-            eps_floor: T::of(s.hit_epsilon_floor),
+            eps_rel: T::of(eps.rel),
+            eps_floor: T::of(eps.floor),
             far: T::of(s.far),
             normal_eps: T::of(s.normal_epsilon),
+            normal_noise_abs: T::of(noise_abs),
+            normal_noise_rel: T::of(noise_rel),
             normals: s.normals,
             ao: s
                 .ao
@@ -177,51 +219,82 @@ impl<T: Real> Shader<T> {
     /// Sphere-traces a ray; returns (t, steps, outcome, material of the last sample).
     /// With relaxation ω > 1 this is Keinert et al.'s over-relaxed tracing with its fallback.
     pub fn march(&self, ro: V3<T>, rd: V3<T>) -> (T, u32, Outcome, u32) {
+        let m = self.march_diagnostic(ro, rd);
+        (m.t, m.steps, m.outcome, m.mat)
+    }
+
+    /// [`Shader::march`], also counting overshooting steps ([`MarchEnd::overshoots`]).
+    pub fn march_diagnostic(&self, ro: V3<T>, rd: V3<T>) -> MarchEnd<T> {
         let zero = T::zero();
         let mut t = zero;
         let mut omega = self.relaxation;
         let mut prev_radius = zero;
         let mut step = zero;
+        let mut overshoots = 0;
+        let end = |t, steps, outcome, mat, overshoots| MarchEnd {
+            t,
+            steps,
+            outcome,
+            mat,
+            overshoots,
+        };
         for i in 0..self.max_steps {
             let sample = self.map(ro + rd * t);
             let d = sample.d * self.inv_lipschitz;
+            let eps = self.epsilon(t);
+            if i > 0 && d < -eps {
+                overshoots += 1;
+            }
             let radius = d.abs();
             let fail = omega > T::one() && radius + prev_radius < step;
             if fail {
                 step = step - omega * step;
                 omega = T::one();
             } else {
-                if d < self.epsilon(t) {
-                    return (t, i + 1, Outcome::Hit, sample.mat);
+                if d < eps {
+                    return end(t, i + 1, Outcome::Hit, sample.mat, overshoots);
                 }
                 step = d * omega;
             }
             prev_radius = radius;
             t = t + step;
             if t > self.far {
-                return (t, i + 1, Outcome::Far, sample.mat);
+                return end(t, i + 1, Outcome::Far, sample.mat, overshoots);
             }
             if t.is_nan() {
                 // A NaN distance: stop with a defined result.
-                return (zero, i + 1, Outcome::MaxSteps, sample.mat);
+                return end(zero, i + 1, Outcome::MaxSteps, sample.mat, overshoots);
             }
         }
-        (t, self.max_steps, Outcome::MaxSteps, 0)
+        end(t, self.max_steps, Outcome::MaxSteps, 0, overshoots)
     }
 
     /// The surface normal at p (finite differences with offset e); degenerate gradients fall back
-    /// to `fallback` (the reversed ray direction).
+    /// to `fallback` (the reversed ray direction): zero, infinite or NaN ones, and those within
+    /// rounding noise (length not above `noise_abs + noise_rel · m`, m the largest sampled
+    /// |distance|; [`crate::scene::numerics::normal_noise`]).
     pub fn normal(&self, p: V3<T>, e: T, fallback: V3<T>) -> V3<T> {
-        let g = match self.normals {
+        self.normal_checked(p, e, fallback).0
+    }
+
+    /// [`Shader::normal`], also saying whether the fallback was used.
+    pub fn normal_checked(&self, p: V3<T>, e: T, fallback: V3<T>) -> (V3<T>, bool) {
+        let (g, m) = match self.normals {
             NormalMethod::Central => {
                 let ex = V3::new(e, T::zero(), T::zero());
                 let ey = V3::new(T::zero(), e, T::zero());
                 let ez = V3::new(T::zero(), T::zero(), e);
-                V3::new(
-                    self.map(p + ex).d - self.map(p - ex).d,
-                    self.map(p + ey).d - self.map(p - ey).d,
-                    self.map(p + ez).d - self.map(p - ez).d,
-                )
+                let (xp, xm) = (self.map(p + ex).d, self.map(p - ex).d);
+                let (yp, ym) = (self.map(p + ey).d, self.map(p - ey).d);
+                let (zp, zm) = (self.map(p + ez).d, self.map(p - ez).d);
+                let m = xp
+                    .abs()
+                    .max(xm.abs())
+                    .max(yp.abs())
+                    .max(ym.abs())
+                    .max(zp.abs())
+                    .max(zm.abs());
+                (V3::new(xp - xm, yp - ym, zp - zm), m)
             }
             NormalMethod::Tetrahedron => {
                 let one = T::one();
@@ -229,17 +302,20 @@ impl<T: Real> Shader<T> {
                 let k1 = V3::new(-one, -one, one);
                 let k2 = V3::new(-one, one, -one);
                 let k3 = V3::new(one, one, one);
-                k0 * self.map(p + k0 * e).d
-                    + k1 * self.map(p + k1 * e).d
-                    + k2 * self.map(p + k2 * e).d
-                    + k3 * self.map(p + k3 * e).d
+                let d0 = self.map(p + k0 * e).d;
+                let d1 = self.map(p + k1 * e).d;
+                let d2 = self.map(p + k2 * e).d;
+                let d3 = self.map(p + k3 * e).d;
+                let m = d0.abs().max(d1.abs()).max(d2.abs()).max(d3.abs());
+                (k0 * d0 + k1 * d1 + k2 * d2 + k3 * d3, m)
             }
         };
         let len2 = g.dot(g);
-        if len2 > T::min_positive_value() && len2.is_finite() {
-            g * (T::one() / len2.sqrt())
+        let noise = self.normal_noise_abs + self.normal_noise_rel * m;
+        if len2 > T::min_positive_value() && len2 > noise * noise && len2.is_finite() {
+            (g * (T::one() / len2.sqrt()), false)
         } else {
-            fallback
+            (fallback, true)
         }
     }
 
@@ -336,22 +412,34 @@ impl<T: Real> Shader<T> {
 
     /// Renders the pixel (x, y).
     pub fn pixel(&self, x: u32, y: u32) -> PixelResult {
+        self.pixel_diagnostic(x, y).0
+    }
+
+    /// [`Shader::pixel`] with the pixel's diagnostics.
+    pub fn pixel_diagnostic(&self, x: u32, y: u32) -> (PixelResult, PixelDiagnostics) {
         let rd = self.ray_dir(x, y);
-        let (t, steps, outcome, mat) = self.march(self.eye, rd);
+        let m = self.march_diagnostic(self.eye, rd);
+        let (t, steps, outcome, mat) = (m.t, m.steps, m.outcome, m.mat);
+        let mut diag = PixelDiagnostics {
+            overshoots: m.overshoots,
+            normal_fallback: false,
+        };
         let (rgb, material) = if outcome == Outcome::Hit {
             let p = self.eye + rd * t;
             let e = self.normal_eps.max(self.epsilon(t));
-            let n = self.normal(p, e, -rd);
+            let (n, fell_back) = self.normal_checked(p, e, -rd);
+            diag.normal_fallback = fell_back;
             (self.shade(p, n, rd, mat, t), mat)
         } else {
             (self.background(rd), crate::frame::NO_MATERIAL)
         };
-        PixelResult {
+        let result = PixelResult {
             rgb: [rgb.x.f32(), rgb.y.f32(), rgb.z.f32()],
             t: t.f32(),
             steps,
             material,
             outcome,
-        }
+        };
+        (result, diag)
     }
 }

@@ -9,6 +9,7 @@ pub mod catalog;
 mod error;
 pub mod fuzz;
 mod node;
+pub mod numerics;
 mod parse;
 pub mod random;
 mod settings;
