@@ -45,6 +45,9 @@ enum Command {
     /// Sweep workgroup × tile sizes: ranked table, CSV, JSON and heat map; --save stores the
     /// best in the tuning cache that `render` uses.
     Profile(cli::profile::ProfileArgs),
+    /// Render the stiff and extreme scenes on the GPU (f32, f64) and the CPU (f32, f64): NaN/Inf,
+    /// holes against the f64 reference, rays out of steps, overshoots, GPU/CPU agreement.
+    Stability(cli::stability::StabilityArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -429,6 +432,10 @@ fn info(args: InfoArgs) -> Result<()> {
             println!("  {}: Lipschitz bound {:.4}{reach}", n.path, n.lipschitz);
         }
     }
+    // Stiff and extreme scenes: what they cost in steps (sdfmarch::scene::numerics).
+    for w in sdfmarch::scene::numerics::warnings(&scene, &a) {
+        println!("warning: {}", w.message);
+    }
     Ok(())
 }
 
@@ -441,6 +448,7 @@ fn main() {
         Command::Compare(a) => cli::compare::run(a),
         Command::Tradeoff(a) => cli::tradeoff::run(*a),
         Command::Profile(a) => cli::profile::run(a),
+        Command::Stability(a) => cli::stability::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
