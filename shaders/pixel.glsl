@@ -1,5 +1,5 @@
 // pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
-// written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march(),
+// written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march_primary(),
 // calc_normal(), select_material(), shade() and background(). With SDF_DIAGNOSTICS the alpha
 // channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback).
 void main() {
@@ -9,7 +9,7 @@ void main() {
     }
     uvec2 pixel = pc.tile_origin + local;
     real3 rd = ray_dir(pixel, pc.image_size);
-    MarchResult m = march(CAM_EYE, rd);
+    MarchResult m = march_primary(CAM_EYE, rd);
     PixelRecord rec;
     if (m.outcome == OUTCOME_HIT) {
         uint mat = select_material(m.mat);

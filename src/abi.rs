@@ -12,6 +12,9 @@
 //! } pc;
 //! // pixel = tile_origin + gl_GlobalInvocationID.xy, skipped when outside tile_size;
 //! // record index = local.y * tile_size.x + local.x (the buffer holds one tile).
+//! // Optional, for kernels with scene data (culled unions' BVHs, src/cpu/cull.rs): read-only
+//! // storage buffers at bindings 1, 2, … (dvec4 in f64 kernels):
+//! layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { vec4 sd0[]; };
 //! ```
 
 /// Bytes of one [`PixelRecord`].
@@ -52,6 +55,18 @@ pub struct PushConstants {
 
 /// Bytes of [`PushConstants`].
 pub const PUSH_CONSTANT_BYTES: u32 = 32;
+
+/// Binding of the first chunk of a kernel's scene data (read-only storage buffers of `vec4`s,
+/// `dvec4`s in f64 kernels; chunk `c` at binding `SCENE_DATA_FIRST_BINDING + c`), given with
+/// [`crate::gpu::Context::pipeline_with_data`].
+pub const SCENE_DATA_FIRST_BINDING: u32 = 1;
+
+/// Largest chunk of scene data in bytes: 128 MiB, the Vulkan minimum of `maxStorageBufferRange`.
+pub const SCENE_DATA_CHUNK_BYTES: u64 = 1 << 27;
+
+/// Most chunks of scene data: the Vulkan minimum of `maxPerStageDescriptorStorageBuffers` (4)
+/// less the output buffer.
+pub const SCENE_DATA_MAX_CHUNKS: u32 = 3;
 
 /// Specialization constant id of the workgroup width.
 pub const SPEC_LOCAL_SIZE_X: u32 = 0;

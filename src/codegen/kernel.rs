@@ -15,8 +15,8 @@ use crate::cpu::trig;
 use crate::frame::{NO_MATERIAL, Outcome};
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{
-    Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod, Scene,
-    ShadowSettings,
+    Aabb, Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod,
+    Scene, ShadowSettings,
 };
 use crate::view::View;
 
@@ -48,6 +48,7 @@ struct Enabled {
 
 /// The library files in the order they are included (a file comes after what it calls).
 const INCLUDE_ORDER: &[&str] = &[
+    "cull.glsl",
     "sdf_sphere.glsl",
     "sdf_box.glsl",
     "sdf_plane.glsl",
@@ -96,7 +97,11 @@ pub fn generate(
         materials: all || analysis.uses(Feature::Materials),
         runtime: all,
     };
-    let map = generate_map(&scene.root, analysis, lit, en.materials);
+    let mut map = generate_map(&scene.root, analysis, lit, en.materials, s.culling);
+    let ray_bounds = crate::cpu::cull::ray_bounds(scene, analysis);
+    if ray_bounds.is_some() {
+        map.includes.insert("cull.glsl");
+    }
     let f64k = precision == Precision::F64;
     let relaxed = s.relaxation != 1.0;
     let features = kernel_features(analysis, variant);
@@ -318,6 +323,7 @@ pub fn generate(
     } else {
         "#include \"march.glsl\"\n"
     });
+    march_primary_code(&mut o, ray_bounds, lit);
     o.push_str(match s.normals {
         NormalMethod::Central => "#include \"normal_central.glsl\"\n",
         NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",
@@ -347,12 +353,44 @@ pub fn generate(
     shade_code(&mut o, scene, en);
     o.push_str("#include \"pixel.glsl\"\n");
 
+    let data = map
+        .data
+        .iter()
+        .map(|chunk| match precision {
+            Precision::F32 => chunk
+                .iter()
+                .flat_map(|v| (*v as f32).to_le_bytes())
+                .collect(),
+            Precision::F64 => chunk.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        })
+        .collect();
     Kernel {
         source: o,
         precision,
         variant,
         features,
+        data,
     }
+}
+
+/// `march_primary`, what pixel.glsl marches primary rays with: `march`, unless the ray misses
+/// the scene's bounds grown by the hit reach (`Program::skips_ray`, src/cpu/cull.rs).
+fn march_primary_code(o: &mut String, ray_bounds: Option<Aabb>, lit: Lit) {
+    o.push_str(
+        "// Program::skips_ray: primary rays that miss the scene's bounds are not marched.\n",
+    );
+    o.push_str("MarchResult march_primary(real3 ro, real3 rd) {\n");
+    if let Some(b) = ray_bounds {
+        let lo = lit.v3(crate::cpu::cull::capped(b.min));
+        let hi = lit.v3(crate::cpu::cull::capped(b.max));
+        o.push_str("    PRECISE real reach = hit_epsilon(FAR) / INV_LIPSCHITZ;\n");
+        let _ = writeln!(
+            o,
+            "    if (ray_misses_box(ro, rd, {lo}, {hi}, FAR * real(1.001), reach * real(1.001))) {{"
+        );
+        o.push_str("        return MarchResult(FAR, 0u, OUTCOME_FAR, 0u);\n    }\n");
+    }
+    o.push_str("    return march(ro, rd);\n}\n");
 }
 
 /// The albedo expression of a material (checker applied when compiled in).

@@ -9,6 +9,7 @@ static LIBRARY: &[(&str, &str)] = &[
     ("dtrig.glsl", include_str!("../../shaders/dtrig.glsl")),
     ("dpow.glsl", include_str!("../../shaders/dpow.glsl")),
     ("fsincos.glsl", include_str!("../../shaders/fsincos.glsl")),
+    ("cull.glsl", include_str!("../../shaders/cull.glsl")),
     (
         "trig_reduce.glsl",
         include_str!("../../shaders/trig_reduce.glsl"),

@@ -3,6 +3,11 @@
 //! as a literal converted as [`crate::cpu::program::Program`] converts it, each node following
 //! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
 //! when asked to; otherwise the single material is a constant of the result.
+//!
+//! With culling, unions follow their [`crate::cpu::cull::UnionPlan`] exactly as
+//! `src/cpu/sdf.rs` evaluates `CNode::CulledUnion`: children in the planned order behind their
+//! bounds (`shaders/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
+//! walked through their BVH with the same skip pointers.
 
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
@@ -10,7 +15,9 @@ use std::fmt::Write as _;
 use glam::DVec3;
 
 use super::literal::Lit;
-use crate::cpu::program::inverse_rotation_rows;
+use crate::Precision;
+use crate::cpu::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
+use crate::cpu::program::{BIG, inverse_rotation_rows};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
 
@@ -25,6 +32,9 @@ pub struct MapCode {
     pub trig: bool,
     /// Material ids of the leaves, in the order first met.
     pub leaf_materials: Vec<u32>,
+    /// The scene data the code reads, one read-only storage buffer per chunk (`sd0`, `sd1`, … at bindings
+    /// [`crate::abi::SCENE_DATA_FIRST_BINDING`]…), 4 values per element, in f64.
+    pub data: Vec<Vec<f64>>,
 }
 
 struct Gen<'a> {
@@ -32,25 +42,42 @@ struct Gen<'a> {
     lit: Lit,
     track: bool,
     body: String,
+    /// Scene data of culled unions' groups, in chunks (values, converted to the precision by
+    /// the kernel).
+    data: Vec<Vec<f64>>,
     index: usize,
     includes: BTreeSet<&'static str>,
     trig: bool,
     leaf_materials: Vec<u32>,
+    /// Lower bounds of every node when culling.
+    bounds: Option<Vec<Option<LowerBound>>>,
+    /// Per-invocation globals (the hints of culled unions' groups), declared before `map`.
+    globals: String,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
-/// Generates `map` for a scene tree; `track` keeps per-node material ids.
-pub fn generate_map(root: &Node, analysis: &Analysis, lit: Lit, track: bool) -> MapCode {
+/// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
+/// unions as [`crate::cpu::program::Program`] does for the same setting.
+pub fn generate_map(
+    root: &Node,
+    analysis: &Analysis,
+    lit: Lit,
+    track: bool,
+    culling: bool,
+) -> MapCode {
     let mut g = Gen {
         analysis,
         lit,
         track,
         body: String::new(),
+        data: Vec::new(),
         index: 0,
         includes: BTreeSet::new(),
         trig: false,
         leaf_materials: Vec::new(),
+        bounds: culling.then(|| cull::lower_bounds(root, analysis)),
+        globals: String::new(),
     };
     let (d, m) = g.node(root, "p0");
     let mat = if track {
@@ -59,6 +86,26 @@ pub fn generate_map(root: &Node, analysis: &Analysis, lit: Lit, track: bool) -> 
         format!("{}u", g.leaf_materials.first().copied().unwrap_or(0))
     };
     let mut code = String::new();
+    if !g.data.is_empty() {
+        let v4 = g.v4_type();
+        code.push_str("// BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).\n");
+        for (c, chunk) in g.data.iter().enumerate() {
+            let _ = writeln!(
+                code,
+                "layout(std430, set = 0, binding = {}) readonly buffer SceneData{c} {{ {v4} sd{c}[]; }}; // {} elements",
+                crate::abi::SCENE_DATA_FIRST_BINDING + c as u32,
+                chunk.len() / 4
+            );
+        }
+        code.push('\n');
+    }
+    if !g.globals.is_empty() {
+        code.push_str(
+            "// The primitive each group last found nearest, per invocation: tried first by the next\n// evaluation, whose point is usually close by (a tight threshold from the start).\n",
+        );
+        code.push_str(&g.globals);
+        code.push('\n');
+    }
     code.push_str("// The scene's distance and nearest material (src/cpu/sdf.rs eval).\n");
     code.push_str("Sample map(real3 p0) {\n");
     code.push_str(&g.body);
@@ -69,6 +116,7 @@ pub fn generate_map(root: &Node, analysis: &Analysis, lit: Lit, track: bool) -> 
         includes: g.includes,
         trig: g.trig,
         leaf_materials: g.leaf_materials,
+        data: g.data,
     }
 }
 
@@ -147,6 +195,379 @@ impl Gen<'_> {
         (format!("d{i}"), m)
     }
 
+    /// Registers the leaf materials of a subtree in pre-order (the order the plain code meets
+    /// them), so planning a union does not reorder the material switch.
+    fn register_leaves(&mut self, n: &Node, index: &mut usize) {
+        let me = *index;
+        *index += 1;
+        let kids = n.children();
+        if kids.is_empty() {
+            let mat = self.analysis.nodes[me].material;
+            if !self.leaf_materials.contains(&mat) {
+                self.leaf_materials.push(mat);
+            }
+        }
+        for (_, c) in kids {
+            self.register_leaves(c, index);
+        }
+    }
+
+    /// The vec4 type of the precision.
+    fn v4_type(&self) -> &'static str {
+        match self.lit.0 {
+            Precision::F32 => "vec4",
+            Precision::F64 => "dvec4",
+        }
+    }
+
+    /// A union evaluated with its culling plan (`culled_union` in src/cpu/sdf.rs).
+    fn culled_union(
+        &mut self,
+        i: usize,
+        n: &Node,
+        children: &[Node],
+        plan: &UnionPlan,
+        p: &str,
+    ) -> (String, String) {
+        self.includes.insert("cull.glsl");
+        let mut at = i;
+        self.register_leaves(n, &mut at);
+        let end = at;
+        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
+        let first_mat = self.analysis.nodes[cull::first_leaf(n, i)].material;
+        let track = self.track;
+        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
+        if track {
+            self.line(format!("uint mid_{i} = {first_mat}u;"));
+            self.line(format!("uint idx_{i} = 0xffffffffu;"));
+        }
+        self.line(format!(
+            "PRECISE real m{i} = cull_margin({p}, {}, {rel});",
+            self.s(plan.scale)
+        ));
+        self.line(format!(
+            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
+        ));
+        let take = |d: &str, m: &str, child: &str| {
+            if track {
+                format!(
+                    "if ({d} < d{i} || ({d} == d{i} && {child} < idx_{i})) {{ d{i} = {d}; mid_{i} = {m}; idx_{i} = {child}; t{i} = cull_threshold(d{i}, m{i}, {rel}); }}"
+                )
+            } else {
+                format!(
+                    "if ({d} < d{i}) {{ d{i} = {d}; t{i} = cull_threshold(d{i}, m{i}, {rel}); }}"
+                )
+            }
+        };
+        // The hints of this union's groups, one per primitive kind.
+        let mut kinds: Vec<PrimKind> = plan
+            .parts
+            .iter()
+            .filter_map(|p| match p {
+                Part::Group(g) => Some(g.kind),
+                Part::Child { .. } => None,
+            })
+            .collect();
+        kinds.dedup();
+        for kind in kinds {
+            self.hint_code(i, kind, p, &take);
+        }
+        for part in &plan.parts {
+            match part {
+                Part::Child { child, node, guard } => {
+                    match guard {
+                        None => self.line("{"),
+                        Some(b) => {
+                            let lo = self.v3(cull::capped(b.aabb.min));
+                            let hi = self.v3(cull::capped(b.aabb.max));
+                            let test = match &b.radial {
+                                None => format!("cull_box({p}, {lo}, {hi}, t{i})"),
+                                Some(r) => format!(
+                                    "cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, t{i})",
+                                    self.v3(r.centre),
+                                    r.plane.0,
+                                    r.plane.1,
+                                    self.s(r.rate),
+                                    self.s(r.stretch)
+                                ),
+                            };
+                            self.line(format!("CULL_WHERE(!{test}) {{"));
+                        }
+                    }
+                    self.index = *node;
+                    let (dc, mc) = self.node(&children[*child], p);
+                    let t = take(&dc, &mc, &format!("{child}u"));
+                    self.line(format!("    {t}"));
+                    self.line("}");
+                }
+                Part::Group(group) => self.group(i, children, group, p, &take),
+            }
+        }
+        self.index = end;
+        let m = if track {
+            format!("mid_{i}")
+        } else {
+            format!("{first_mat}u")
+        };
+        (format!("d{i}"), m)
+    }
+
+    /// The GLSL distance call of a group primitive of `kind` at `q{tag}` from its data `a{tag}`
+    /// (offset, p0) and `b{tag}` (parameters), with the library file it needs.
+    fn prim_call(kind: PrimKind, tag: &str) -> (&'static str, String) {
+        match kind {
+            PrimKind::Sphere => ("sdf_sphere.glsl", format!("sd_sphere(q{tag}, a{tag}.w)")),
+            PrimKind::Cuboid => (
+                "sdf_box.glsl",
+                format!("sd_box(q{tag}, b{tag}.xyz, a{tag}.w)"),
+            ),
+            PrimKind::Torus => (
+                "sdf_torus.glsl",
+                format!("sd_torus(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+            PrimKind::Cylinder => (
+                "sdf_cylinder.glsl",
+                format!("sd_cylinder(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+            PrimKind::Capsule => (
+                "sdf_capsule.glsl",
+                format!("sd_capsule(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+        }
+    }
+
+    /// Declares the hint of union `i`'s `kind` groups and evaluates it (when set) first.
+    fn hint_code(
+        &mut self,
+        i: usize,
+        kind: PrimKind,
+        p: &str,
+        take: &dyn Fn(&str, &str, &str) -> String,
+    ) {
+        let v4 = self.v4_type();
+        let h = format!("h{i}_{}", kind as u32);
+        let _ = writeln!(self.globals, "bool {h}_ok = false;");
+        let _ = writeln!(self.globals, "{v4} {h}_a;");
+        let _ = writeln!(self.globals, "{v4} {h}_b;");
+        let _ = writeln!(self.globals, "uvec2 {h}_id;");
+        let (file, call) = Self::prim_call(kind, &h);
+        self.includes.insert(file);
+        self.line(format!("bool {h}_was = {h}_ok;"));
+        self.line(format!("if ({h}_was) {{"));
+        self.line(format!("    {v4} a{h} = {h}_a;"));
+        self.line(format!("    {v4} b{h} = {h}_b;"));
+        self.line(format!("    PRECISE real3 q{h} = {p} - a{h}.xyz;"));
+        self.line(format!("    PRECISE real e{h} = {call};"));
+        let t = take(&format!("e{h}"), &format!("{h}_id.x"), &format!("{h}_id.y"));
+        self.line(format!("    {t}"));
+        self.line("}");
+    }
+
+    /// Room for `len` elements in a chunk of the scene data: (chunk, first element), or `None`
+    /// when every chunk is full.
+    fn alloc(&mut self, len: usize) -> Option<(usize, usize)> {
+        let bytes = match self.lit.0 {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        };
+        let cap = crate::abi::SCENE_DATA_CHUNK_BYTES as usize / bytes;
+        if len > cap {
+            return None;
+        }
+        if let Some(c) = self.data.iter().position(|c| c.len() / 4 + len <= cap) {
+            return Some((c, self.data[c].len() / 4));
+        }
+        if self.data.len() < crate::abi::SCENE_DATA_MAX_CHUNKS as usize {
+            self.data.push(Vec::new());
+            return Some((self.data.len() - 1, 0));
+        }
+        None
+    }
+
+    /// A group of a culled union: its BVH nodes and primitives in the scene data, and the walk
+    /// over them (`culled_union` in src/cpu/sdf.rs). Without room in the scene data, its members
+    /// are evaluated one by one (same result).
+    fn group(
+        &mut self,
+        i: usize,
+        children: &[Node],
+        group: &GroupPlan,
+        p: &str,
+        take: &dyn Fn(&str, &str, &str) -> String,
+    ) {
+        let v4 = self.v4_type();
+        let nn = group.nodes.len();
+        let ni = group.items.len();
+        let (file, call) = Self::prim_call(group.kind, &i.to_string());
+        let h = format!("h{i}_{}", group.kind as u32);
+        let uses_b = group.kind != PrimKind::Sphere;
+        let stride = 1 + usize::from(uses_b) + usize::from(self.track);
+        // Nodes: (lo, skip), (hi, 8 · start + count); items: (offset, p0)[, params][, (mat, child)].
+        let mut nodes = Vec::with_capacity(nn * 8);
+        for n in &group.nodes {
+            let lo = cull::capped(n.aabb.min);
+            let hi = cull::capped(n.aabb.max);
+            let count = n.end - n.start;
+            nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
+            nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + count)]);
+        }
+        let mut items = Vec::with_capacity(ni * stride * 4);
+        for item in &group.items {
+            let o = item.single.offset;
+            let (p0, rest) = match cull::single_prim(&children[item.child]) {
+                Node::Sphere { radius } => (*radius, [0.0; 4]),
+                Node::Cuboid { half, rounding } => {
+                    let bb = *half - DVec3::splat(*rounding);
+                    (*rounding, [bb.x, bb.y, bb.z, 0.0])
+                }
+                Node::Torus { major, minor } => (*major, [*minor, 0.0, 0.0, 0.0]),
+                Node::Cylinder {
+                    radius,
+                    half_height,
+                }
+                | Node::Capsule {
+                    radius,
+                    half_height,
+                } => (*radius, [*half_height, 0.0, 0.0, 0.0]),
+                other => unreachable!("a group holds primitives, not {}", other.kind()),
+            };
+            items.extend([o.x, o.y, o.z, p0]);
+            if uses_b {
+                items.extend(rest);
+            }
+            if self.track {
+                let mat = self.analysis.nodes[item.single.prim].material;
+                items.extend([f64::from(mat), item.child as f64, 0.0, 0.0]);
+            }
+        }
+        let saved = self.data.clone();
+        let room = self
+            .alloc(nn * 2)
+            .inspect(|at| self.data[at.0].extend_from_slice(&nodes))
+            .and_then(|n_at| {
+                self.alloc(ni * stride).map(|at| {
+                    self.data[at.0].extend_from_slice(&items);
+                    (n_at, at)
+                })
+            });
+        let Some(((nc, nodes_at), (ic, items_at))) = room else {
+            // No room: the members one by one, unguarded.
+            self.data = saved;
+            let indices = cull::child_indices(children, i);
+            for item in &group.items {
+                let child = &children[item.child];
+                self.index = indices[item.child];
+                let (dc, mc) = self.node(child, p);
+                let t = take(&dc, &mc, &format!("{}u", item.child));
+                self.line(t);
+            }
+            return;
+        };
+        self.includes.insert(file);
+        let root = &group.nodes[0].aabb;
+        let (rlo, rhi) = (
+            self.v3(cull::capped(root.min)),
+            self.v3(cull::capped(root.max)),
+        );
+        self.line(format!(
+            "CULL_WHERE(!cull_box({p}, {rlo}, {rhi}, t{i})) {{ // {:?} group of {ni}: BVH of {nn} nodes at sd{nc}[{nodes_at}], primitives at sd{ic}[{items_at}]",
+            group.kind
+        ));
+        // The items of the leaf whose second word is w{i}.
+        let mut leaf = Vec::new();
+        leaf.push(format!(
+            "for (uint j{i} = w{i} >> 3; j{i} < (w{i} >> 3) + (w{i} & 7u); j{i}++) {{"
+        ));
+        leaf.push(format!("    uint k{i} = {items_at}u + {stride}u * j{i};"));
+        leaf.push(format!("    {v4} a{i} = sd{ic}[k{i}];"));
+        if uses_b {
+            leaf.push(format!("    {v4} b{i} = sd{ic}[k{i} + 1u];"));
+        }
+        leaf.push(format!("    PRECISE real3 q{i} = {p} - a{i}.xyz;"));
+        leaf.push(format!("    PRECISE real e{i} = {call};"));
+        let (mat, child) = if self.track {
+            let id = stride - 1;
+            leaf.push(format!("    {v4} id{i} = sd{ic}[k{i} + {id}u];"));
+            (format!("uint(id{i}.x)"), format!("uint(id{i}.y)"))
+        } else {
+            ("0u".to_string(), "0u".to_string())
+        };
+        let t = take(&format!("e{i}"), &mat, &child);
+        // Taken: also remember it as the hint (the `}` closing the take is replaced).
+        let b_val = if uses_b {
+            format!("b{i}")
+        } else {
+            format!("{v4}(0.0)")
+        };
+        let t = format!(
+            "{} {h}_ok = true; {h}_a = a{i}; {h}_b = {b_val}; {h}_id = uvec2({mat}, {child}); }}",
+            t.strip_suffix('}').expect("a take ends its block")
+        );
+        leaf.push(format!("    {t}"));
+        leaf.push("}".to_string());
+        let node = |n: &str, half: &str| format!("sd{nc}[{nodes_at}u + 2u * {n}{half}]");
+        // Without a hint, near-first: descend to the leaf nearer to p at every level and take its
+        // items first, for a tight threshold. Each invocation walks on its own: walking per
+        // subgroup (a node skipped only when every invocation culls it, subgroupAll) kept the
+        // scene data reads uniform but made 4096 spheres 1.35× slower on lavapipe.
+        self.line(format!("    uint g{i} = 0u;"));
+        self.line(format!(
+            "    uint w{i} = uint({}.w);",
+            node(&format!("g{i}"), " + 1u")
+        ));
+        self.line(format!("    while (!{h}_was && (w{i} & 7u) == 0u) {{"));
+        self.line(format!("        uint l{i} = g{i} + 1u;"));
+        self.line(format!(
+            "        {v4} llo{i} = {};",
+            node(&format!("l{i}"), "")
+        ));
+        self.line(format!(
+            "        {v4} lhi{i} = {};",
+            node(&format!("l{i}"), " + 1u")
+        ));
+        self.line(format!("        uint r{i} = uint(llo{i}.w);"));
+        self.line(format!(
+            "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
+            node(&format!("r{i}"), ""),
+            node(&format!("r{i}"), " + 1u")
+        ));
+        self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
+        self.line(format!(
+            "        w{i} = uint({}.w);",
+            node(&format!("g{i}"), " + 1u")
+        ));
+        self.line("    }");
+        for l in &leaf {
+            self.line(format!("    {l}"));
+        }
+        // Then every node depth-first, skipping the subtrees it culls.
+        self.line(format!("    uint n{i} = 0u;"));
+        self.line(format!("    while (n{i} < {nn}u) {{"));
+        self.line(format!(
+            "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
+        ));
+        self.line(format!(
+            "        {v4} lo{i} = {};",
+            node(&format!("n{i}"), "")
+        ));
+        self.line(format!(
+            "        {v4} hi{i} = {};",
+            node(&format!("n{i}"), " + 1u")
+        ));
+        self.line(format!(
+            "        if (cull_box({p}, lo{i}.xyz, hi{i}.xyz, t{i})) {{ n{i} = uint(lo{i}.w); continue; }}"
+        ));
+        self.line(format!("        w{i} = uint(hi{i}.w);"));
+        for l in &leaf {
+            self.line(format!("        {l}"));
+        }
+        self.line(format!(
+            "        n{i} = (w{i} & 7u) != 0u ? uint(lo{i}.w) : n{i} + 1u;"
+        ));
+        self.line("    }");
+        self.line("}");
+    }
+
     /// Emits node `n` evaluated at the point variable `p`; returns (distance variable, material
     /// expression).
     fn node(&mut self, n: &Node, p: &str) -> (String, String) {
@@ -206,7 +627,13 @@ impl Gen<'_> {
                 );
                 self.leaf(i, mat, call, "sdf_capsule.glsl")
             }
-            Node::Union(c) => self.fold(i, c, p, Fold::Min),
+            Node::Union(c) => {
+                let plan = self.bounds.as_ref().and_then(|b| cull::plan_union(c, i, b));
+                match plan {
+                    Some(plan) => self.culled_union(i, n, c, &plan, p),
+                    None => self.fold(i, c, p, Fold::Min),
+                }
+            }
             Node::Intersection(c) => self.fold(i, c, p, Fold::Max),
             Node::SmoothUnion { k, children } => {
                 self.includes.insert("op_smooth_min.glsl");

@@ -71,6 +71,11 @@ pub struct Kernel {
     pub variant: Variant,
     /// The features compiled in.
     pub features: BTreeSet<Feature>,
+    /// Scene data the kernel reads: the BVHs of culled unions' groups, in chunks of at most
+    /// [`crate::abi::SCENE_DATA_CHUNK_BYTES`] (little-endian `vec4`s, `dvec4`s in f64 kernels),
+    /// chunk `c` at binding [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`. Empty when it reads
+    /// none; otherwise render it with [`crate::gpu::Context::pipeline_with_data`].
+    pub data: Vec<Vec<u8>>,
 }
 
 impl Kernel {

@@ -1,8 +1,10 @@
 //! The scene tree lowered for evaluation: parameters converted to the marcher's precision,
-//! materials resolved to ids on the leaves, warp reaches attached. Built once per render.
+//! materials resolved to ids on the leaves, warp reaches attached, unions planned for culling
+//! ([`super::cull`]). Built once per render.
 
 use glam::{DQuat, DVec3};
 
+use super::cull::{self, LowerBound, Part, UnionPlan};
 use super::real::Real;
 use super::vec3::V3;
 use crate::scene::analysis::{bend_stretch, shear_norm};
@@ -57,6 +59,8 @@ pub enum CNode<T> {
         mat: u32,
     },
     Union(Vec<CNode<T>>),
+    /// A union evaluated with culling (same result as `Union`, see [`super::cull`]).
+    CulledUnion(Box<CulledUnion<T>>),
     Intersection(Vec<CNode<T>>),
     Subtract(Box<CNode<T>>, Box<CNode<T>>),
     SmoothUnion {
@@ -124,21 +128,161 @@ pub enum CNode<T> {
     },
 }
 
+/// The radial factor of a [`Bound`] (a twist's or bend's, see [`cull::Radial`]).
+#[derive(Debug, Clone, Copy)]
+pub struct RadialBound<T> {
+    /// The warp's origin.
+    pub centre: V3<T>,
+    /// The axes across the warp axis.
+    pub plane: (usize, usize),
+    /// `|rate|`.
+    pub rate: T,
+    /// `stretch(R)`.
+    pub stretch: T,
+}
+
+/// A lower bound in the marcher's precision (a [`LowerBound`] with sides capped at [`BIG`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Bound<T> {
+    /// Minimum corner.
+    pub lo: V3<T>,
+    /// Maximum corner.
+    pub hi: V3<T>,
+    /// Radial factor.
+    pub radial: Option<RadialBound<T>>,
+}
+
+impl<T: Real> Bound<T> {
+    fn of(b: &LowerBound) -> Bound<T> {
+        Bound {
+            lo: V3::of(cull::capped(b.aabb.min)),
+            hi: V3::of(cull::capped(b.aabb.max)),
+            radial: b.radial.map(|r| RadialBound {
+                centre: V3::of(r.centre),
+                plane: r.plane,
+                rate: T::of(r.rate),
+                stretch: T::of(r.stretch),
+            }),
+        }
+    }
+}
+
+/// One primitive of a [`Group`]: `prim` evaluated at `p − offset`.
+#[derive(Debug, Clone)]
+pub struct Item<T> {
+    /// The translation (zero when the child has none).
+    pub offset: V3<T>,
+    /// The primitive, with its material id.
+    pub prim: CNode<T>,
+    /// Position of the child in the union (ties go to the smaller).
+    pub child: u32,
+}
+
+/// A BVH node of a [`Group`] (see [`cull::BvhNode`]).
+#[derive(Debug, Clone, Copy)]
+pub struct GroupNode<T> {
+    /// Minimum corner of the box.
+    pub lo: V3<T>,
+    /// Maximum corner of the box.
+    pub hi: V3<T>,
+    /// Node after the subtree.
+    pub skip: u32,
+    /// First item of a leaf.
+    pub start: u32,
+    /// One past the last item of a leaf (`start` for inner nodes).
+    pub end: u32,
+}
+
+impl<T> GroupNode<T> {
+    /// True for leaves.
+    pub fn is_leaf(&self) -> bool {
+        self.end > self.start
+    }
+}
+
+/// Many single primitives of a union walked through a BVH.
+#[derive(Debug, Clone)]
+pub struct Group<T> {
+    /// BVH nodes, depth-first.
+    pub nodes: Vec<GroupNode<T>>,
+    /// Items in leaf order.
+    pub items: Vec<Item<T>>,
+}
+
+/// One step of a [`CulledUnion`].
+#[derive(Debug, Clone)]
+#[allow(missing_docs)]
+pub enum UnionPart<T> {
+    /// A child, skipped when its guard culls it.
+    Child {
+        child: u32,
+        guard: Option<Bound<T>>,
+        node: CNode<T>,
+    },
+    /// A group.
+    Group(Group<T>),
+}
+
+/// A union evaluated in a planned order with culling ([`cull::UnionPlan`]).
+#[derive(Debug, Clone)]
+pub struct CulledUnion<T> {
+    /// The steps in evaluation order.
+    pub parts: Vec<UnionPart<T>>,
+    /// Scale of the absolute margin.
+    pub scale: T,
+    /// The relative margin.
+    pub rel: T,
+    /// Material id before any child is taken (the union's first leaf's).
+    pub first_mat: u32,
+}
+
 /// The lowered scene tree.
 #[derive(Debug, Clone)]
 pub struct Program<T> {
     /// Root node.
     pub root: CNode<T>,
+    /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at [`BIG`].
+    pub ray_bounds: Option<(V3<T>, V3<T>)>,
 }
 
 impl<T: Real> Program<T> {
-    /// Lowers a scene with its analysis.
+    /// Lowers a scene with its analysis (culled unions when `scene.settings.culling`).
     pub fn new(scene: &Scene, analysis: &Analysis) -> Self {
         let mut index = 0;
+        let bounds = if scene.settings.culling {
+            Some(cull::lower_bounds(&scene.root, analysis))
+        } else {
+            None
+        };
+        let mut ctx = Lowering {
+            analysis,
+            bounds: bounds.as_deref(),
+        };
         Program {
-            root: lower(&scene.root, analysis, &mut index),
+            root: lower(&scene.root, &mut ctx, &mut index),
+            ray_bounds: cull::ray_bounds(scene, analysis)
+                .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
         }
     }
+
+    /// True when the ray `ro + t·rd`, `t ∈ [0, far]`, misses the ray bounds grown by `reach`
+    /// (the largest distance at which the marcher reports a hit: `epsilon(far) · L`), so it
+    /// cannot hit anything and need not be marched ([`super::sdf::ray_misses_box`]; the box and
+    /// the far end are widened by 0.1 % of `reach` and `far` against rounding).
+    pub fn skips_ray(&self, ro: V3<T>, rd: V3<T>, far: T, reach: T) -> bool {
+        let widen = T::of(1.001);
+        match &self.ray_bounds {
+            None => false,
+            Some((lo, hi)) => {
+                super::sdf::ray_misses_box(ro, rd, *lo, *hi, far * widen, reach * widen)
+            }
+        }
+    }
+}
+
+struct Lowering<'a> {
+    analysis: &'a Analysis,
+    bounds: Option<&'a [Option<LowerBound>]>,
 }
 
 /// The inverse rotation of an axis–angle, as matrix rows (shared with codegen).
@@ -148,11 +292,65 @@ pub fn inverse_rotation_rows(axis: DVec3, degrees: f64) -> [DVec3; 3] {
     [m.x_axis, m.y_axis, m.z_axis]
 }
 
-fn boxed<T: Real>(n: &Node, a: &Analysis, i: &mut usize) -> Box<CNode<T>> {
+fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {
     Box::new(lower(n, a, i))
 }
 
-fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
+/// A union lowered with its culling plan.
+fn culled_union<T: Real>(children: Vec<CNode<T>>, plan: &UnionPlan, first_mat: u32) -> CNode<T> {
+    let mut slots: Vec<Option<CNode<T>>> = children.into_iter().map(Some).collect();
+    let mut take = |c: usize| slots[c].take().expect("a plan uses each child once");
+    let parts = plan
+        .parts
+        .iter()
+        .map(|part| match part {
+            Part::Child { child, guard, .. } => UnionPart::Child {
+                child: *child as u32,
+                guard: guard.as_ref().map(Bound::of),
+                node: take(*child),
+            },
+            Part::Group(g) => UnionPart::Group(Group {
+                nodes: g
+                    .nodes
+                    .iter()
+                    .map(|n| GroupNode {
+                        lo: V3::of(cull::capped(n.aabb.min)),
+                        hi: V3::of(cull::capped(n.aabb.max)),
+                        skip: n.skip,
+                        start: n.start,
+                        end: n.end,
+                    })
+                    .collect(),
+                items: g
+                    .items
+                    .iter()
+                    .map(|item| {
+                        let lowered = take(item.child);
+                        let prim = match lowered {
+                            CNode::Translate { child, .. } if item.single.translated => *child,
+                            other => other,
+                        };
+                        Item {
+                            offset: V3::of(item.single.offset),
+                            prim,
+                            child: item.child as u32,
+                        }
+                    })
+                    .collect(),
+            }),
+        })
+        .collect();
+    CNode::CulledUnion(Box::new(CulledUnion {
+        parts,
+        scale: T::of(plan.scale),
+        rel: T::epsilon() * T::of(cull::MARGIN_ULPS),
+        first_mat,
+    }))
+}
+
+fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
+    let a = ctx.analysis;
+    let me = *index;
     let info = &a.nodes[*index];
     *index += 1;
     let mat = info.material;
@@ -191,33 +389,43 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
             h: t(*half_height),
             mat,
         },
-        Node::Union(c) => CNode::Union(c.iter().map(|c| lower(c, a, index)).collect()),
+        Node::Union(c) => {
+            let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
+            let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
+            match plan {
+                None => CNode::Union(children),
+                Some(plan) => {
+                    let first_mat = a.nodes[cull::first_leaf(n, me)].material;
+                    culled_union(children, &plan, first_mat)
+                }
+            }
+        }
         Node::Intersection(c) => {
-            CNode::Intersection(c.iter().map(|c| lower(c, a, index)).collect())
+            CNode::Intersection(c.iter().map(|c| lower(c, ctx, index)).collect())
         }
         Node::Subtract { base, cut } => {
-            let b = boxed(base, a, index);
-            CNode::Subtract(b, boxed(cut, a, index))
+            let b = boxed(base, ctx, index);
+            CNode::Subtract(b, boxed(cut, ctx, index))
         }
         Node::SmoothUnion { k, children } => CNode::SmoothUnion {
             k: t(*k),
-            children: children.iter().map(|c| lower(c, a, index)).collect(),
+            children: children.iter().map(|c| lower(c, ctx, index)).collect(),
         },
         Node::SmoothIntersection { k, children } => CNode::SmoothIntersection {
             k: t(*k),
-            children: children.iter().map(|c| lower(c, a, index)).collect(),
+            children: children.iter().map(|c| lower(c, ctx, index)).collect(),
         },
         Node::SmoothSubtract { k, base, cut } => {
-            let b = boxed(base, a, index);
+            let b = boxed(base, ctx, index);
             CNode::SmoothSubtract {
                 k: t(*k),
                 base: b,
-                cut: boxed(cut, a, index),
+                cut: boxed(cut, ctx, index),
             }
         }
         Node::Translate { offset, child } => CNode::Translate {
             offset: V3::of(*offset),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Rotate {
             axis,
@@ -225,12 +433,12 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
             child,
         } => CNode::Rotate {
             rows: inverse_rotation_rows(*axis, *degrees).map(V3::of),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Scale { factor, child } => CNode::Scale {
             s: t(*factor),
             inv: t(1.0 / factor),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Twist { axis, rate, child } => CNode::Twist {
             axis: axis.index(),
@@ -240,7 +448,7 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
                 radius: t(r),
                 stretch: t(shear_norm(rate.abs() * r)),
             }),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Bend { rate, child } => CNode::Bend {
             rate: t(*rate),
@@ -248,7 +456,7 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
                 radius: t(r),
                 stretch: t(bend_stretch(rate.abs() * r)),
             }),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Repeat {
             period,
@@ -270,20 +478,20 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
                         f64::from(c[2] - 1) * 0.5,
                     ))
                 }),
-                child: boxed(child, a, index),
+                child: boxed(child, ctx, index),
             }
         }
         Node::Mirror { axis, child } => CNode::Mirror {
             axis: axis.index(),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Round { radius, child } => CNode::Round {
             r: t(*radius),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Onion { thickness, child } => CNode::Onion {
             t: t(*thickness),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         Node::Displace {
             amplitude,
@@ -292,9 +500,9 @@ fn lower<T: Real>(n: &Node, a: &Analysis, index: &mut usize) -> CNode<T> {
         } => CNode::Displace {
             amp: t(*amplitude),
             freq: t(*frequency),
-            child: boxed(child, a, index),
+            child: boxed(child, ctx, index),
         },
         // Materials are resolved to ids on the leaves; the node itself evaluates its child.
-        Node::Material { child, .. } => lower(child, a, index),
+        Node::Material { child, .. } => lower(child, ctx, index),
     }
 }

@@ -1,7 +1,7 @@
 //! Distance evaluation of the lowered scene: the formulas every backend implements. The GLSL
 //! library in `shaders/` follows these line by line, in the same order of operations.
 
-use super::program::{CNode, Reach};
+use super::program::{Bound, CNode, CulledUnion, GroupNode, Reach, UnionPart};
 use super::real::{Real, clamp};
 use super::trig;
 use super::vec3::V3;
@@ -80,6 +80,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             acc
         }
+        CNode::CulledUnion(u) => culled_union(u, p),
         CNode::Intersection(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
@@ -218,4 +219,165 @@ pub fn smooth_max<T: Real>(a: Sample<T>, b: Sample<T>, k: T) -> Sample<T> {
     let h = clamp(half - half * (b.d - a.d) / k, T::zero(), one);
     let d = b.d * (one - h) + a.d * h + k * h * (one - h);
     s(d, if h >= half { a.mat } else { b.mat })
+}
+
+/// The absolute culling margin at p: `rel · (|p.x| + |p.y| + |p.z| + scale)` (`cull_margin` in
+/// `shaders/cull.glsl`).
+pub fn cull_margin<T: Real>(p: V3<T>, scale: T, rel: T) -> T {
+    rel * (p.x.abs() + p.y.abs() + p.z.abs() + scale)
+}
+
+/// The distance a lower bound must exceed for its subtree to be skipped:
+/// `max(best, 0) · (1 + rel) + margin` (`cull_threshold`).
+pub fn cull_threshold<T: Real>(best: T, margin: T, rel: T) -> T {
+    best.max(T::zero()) * (T::one() + rel) + margin
+}
+
+/// Squared distance from p to the box [lo, hi] (0 inside) (`cull_box_d2`).
+pub fn box_d2<T: Real>(p: V3<T>, lo: V3<T>, hi: V3<T>) -> T {
+    let zero = T::zero();
+    let q = V3::new(
+        (lo.x - p.x).max(p.x - hi.x).max(zero),
+        (lo.y - p.y).max(p.y - hi.y).max(zero),
+        (lo.z - p.z).max(p.z - hi.z).max(zero),
+    );
+    q.dot(q)
+}
+
+/// True when the lower bound at p exceeds `thr`, so the subtree cannot be the nearest
+/// (`cull_box`, `cull_radial`).
+pub fn culls<T: Real>(b: &Bound<T>, p: V3<T>, thr: T) -> bool {
+    let d2 = box_d2(p, b.lo, b.hi);
+    match &b.radial {
+        None => d2 > thr * thr,
+        Some(r) => {
+            let w = p - r.centre;
+            let a = w[r.plane.0];
+            let c = w[r.plane.1];
+            let rad = (a * a + c * c).sqrt();
+            let f = (r.stretch / (T::one() + r.rate * rad)).min(T::one());
+            d2.sqrt() * f > thr
+        }
+    }
+}
+
+/// The running minimum of a culled union.
+struct Nearest<T> {
+    d: T,
+    mat: u32,
+    child: u32,
+    thr: T,
+    margin: T,
+    rel: T,
+}
+
+impl<T: Real> Nearest<T> {
+    /// Takes `b` (of child position `child`) when it is nearer, or as near and earlier.
+    fn offer(&mut self, b: Sample<T>, child: u32) {
+        if b.d < self.d || (b.d == self.d && child < self.child) {
+            self.d = b.d;
+            self.mat = b.mat;
+            self.child = child;
+            self.thr = cull_threshold(self.d, self.margin, self.rel);
+        }
+    }
+
+    fn take_items(&mut self, items: &[super::program::Item<T>], p: V3<T>) {
+        for item in items {
+            self.offer(eval(&item.prim, p - item.offset), item.child);
+        }
+    }
+}
+
+/// A culled union (see [`super::cull`]): the children in the planned order, each skipped when
+/// its bound exceeds the threshold, groups walked through their BVH (the leaf nearer to p at
+/// every level first, then depth-first with culling); the nearest by (distance, child
+/// position), which is what the plain left-to-right fold returns.
+fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
+    let big = T::of(super::program::BIG);
+    let margin = cull_margin(p, u.scale, u.rel);
+    let mut near = Nearest {
+        d: big,
+        mat: u.first_mat,
+        child: u32::MAX,
+        thr: cull_threshold(big, margin, u.rel),
+        margin,
+        rel: u.rel,
+    };
+    for part in &u.parts {
+        match part {
+            UnionPart::Child { child, guard, node } => {
+                if guard.as_ref().is_some_and(|g| culls(g, p, near.thr)) {
+                    continue;
+                }
+                near.offer(eval(node, p), *child);
+            }
+            UnionPart::Group(g) => {
+                let root = &g.nodes[0];
+                if box_d2(p, root.lo, root.hi) > near.thr * near.thr {
+                    continue;
+                }
+                let items = |n: &GroupNode<T>| &g.items[n.start as usize..n.end as usize];
+                // Near-first: the leaf nearer to p at every level, taken first.
+                let mut first = 0;
+                while !g.nodes[first].is_leaf() {
+                    let l = first + 1;
+                    let r = g.nodes[l].skip as usize;
+                    let (nl, nr) = (&g.nodes[l], &g.nodes[r]);
+                    first = if box_d2(p, nl.lo, nl.hi) <= box_d2(p, nr.lo, nr.hi) {
+                        l
+                    } else {
+                        r
+                    };
+                }
+                near.take_items(items(&g.nodes[first]), p);
+                // Then every node depth-first, skipping culled subtrees.
+                let mut i = 0;
+                while i < g.nodes.len() {
+                    if i == first {
+                        i += 1;
+                        continue;
+                    }
+                    let n = &g.nodes[i];
+                    if box_d2(p, n.lo, n.hi) > near.thr * near.thr {
+                        i = n.skip as usize;
+                        continue;
+                    }
+                    near.take_items(items(n), p);
+                    i = if n.is_leaf() { n.skip as usize } else { i + 1 };
+                }
+            }
+        }
+    }
+    s(near.d, near.mat)
+}
+
+/// True when the segment `ro + t·rd`, `t ∈ [0, far]`, misses the box [lo, hi] grown by `grow`
+/// on every side (slab test; `ray_misses_box` in `shaders/cull.glsl`).
+pub fn ray_misses_box<T: Real>(
+    ro: V3<T>,
+    rd: V3<T>,
+    lo: V3<T>,
+    hi: V3<T>,
+    far: T,
+    grow: T,
+) -> bool {
+    let mut t0 = T::zero();
+    let mut t1 = far;
+    for i in 0..3 {
+        let a = lo[i] - grow;
+        let b = hi[i] + grow;
+        if rd[i] == T::zero() {
+            if ro[i] < a || ro[i] > b {
+                return true;
+            }
+        } else {
+            let inv = T::one() / rd[i];
+            let ta = (a - ro[i]) * inv;
+            let tb = (b - ro[i]) * inv;
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+    }
+    t0 > t1
 }

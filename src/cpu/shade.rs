@@ -418,7 +418,19 @@ impl<T: Real> Shader<T> {
     /// [`Shader::pixel`] with the pixel's diagnostics.
     pub fn pixel_diagnostic(&self, x: u32, y: u32) -> (PixelResult, PixelDiagnostics) {
         let rd = self.ray_dir(x, y);
-        let m = self.march_diagnostic(self.eye, rd);
+        // Rays that miss the scene's bounds are not marched (cull::ray_bounds).
+        let reach = self.epsilon(self.far) / self.inv_lipschitz;
+        let m = if self.program.skips_ray(self.eye, rd, self.far, reach) {
+            MarchEnd {
+                t: self.far,
+                steps: 0,
+                outcome: Outcome::Far,
+                mat: 0,
+                overshoots: 0,
+            }
+        } else {
+            self.march_diagnostic(self.eye, rd)
+        };
         let (t, steps, outcome, mat) = (m.t, m.steps, m.outcome, m.mat);
         let mut diag = PixelDiagnostics {
             overshoots: m.overshoots,

@@ -260,11 +260,31 @@ impl Context {
     /// SPIR-V (entry point, spec constant ids, 64-bit capabilities) against the device before
     /// any Vulkan object is created.
     pub fn pipeline(&self, spirv: &[u32], workgroup: [u32; 2]) -> Result<Arc<Kernel>> {
+        self.pipeline_with_data(spirv, workgroup, &[])
+    }
+
+    /// [`Context::pipeline`] for a kernel that reads scene data ([`crate::codegen::Kernel::data`]:
+    /// chunk `c` a read-only storage buffer at [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`): the chunks
+    /// are uploaded once, with the pipeline, and bound to every dispatch of it. Cached per
+    /// (SPIR-V, data, workgroup); no chunks is [`Context::pipeline`].
+    pub fn pipeline_with_data(
+        &self,
+        spirv: &[u32],
+        workgroup: [u32; 2],
+        data: &[Vec<u8>],
+    ) -> Result<Arc<Kernel>> {
         pipeline::validate_workgroup(&self.device.info, workgroup)?;
-        let key = (pipeline::spirv_hash(spirv), workgroup);
+        let mut hash = pipeline::spirv_hash(spirv);
+        for chunk in data {
+            for b in (chunk.len() as u64).to_le_bytes().iter().chain(chunk) {
+                hash ^= u64::from(*b);
+                hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+        let key = (hash, workgroup);
         let mut kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(k) = kernels.get(&key) {
-            if k.spirv() == spirv {
+            if k.spirv() == spirv && k.scene_data() == data {
                 return Ok(k.clone());
             }
         }
@@ -273,6 +293,7 @@ impl Context {
             self.cache.raw(),
             spirv,
             workgroup,
+            data,
         )?);
         // On a (64-bit) hash collision the first kernel keeps the slot.
         kernels.entry(key).or_insert_with(|| kernel.clone());

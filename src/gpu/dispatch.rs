@@ -461,8 +461,32 @@ impl Dispatcher<'_> {
             .dst_binding(0)
             .descriptor_type(vk::DescriptorType::STORAGE_BUFFER_DYNAMIC)
             .buffer_info(&buffer_info);
-        // SAFETY: the set is new and not in use; the buffer is live and the range lies within it.
-        unsafe { d.update_descriptor_sets(&[write], &[]) };
+        let data_info: Vec<[vk::DescriptorBufferInfo; 1]> = match self.kernel.data_buffer() {
+            None => Vec::new(),
+            Some((buffer, ranges)) => ranges
+                .iter()
+                .map(|&(offset, range)| {
+                    [vk::DescriptorBufferInfo {
+                        buffer,
+                        offset,
+                        range,
+                    }]
+                })
+                .collect(),
+        };
+        let mut writes = vec![write];
+        for (c, info) in data_info.iter().enumerate() {
+            writes.push(
+                vk::WriteDescriptorSet::default()
+                    .dst_set(set)
+                    .dst_binding(crate::abi::SCENE_DATA_FIRST_BINDING + c as u32)
+                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .buffer_info(info),
+            );
+        }
+        // SAFETY: the set is new and not in use; the buffers are live (the scene data buffer
+        // lives as long as the kernel) and the ranges lie within them.
+        unsafe { d.update_descriptor_sets(&writes, &[]) };
         // SAFETY: the pool belongs to this device and is only used by this thread.
         let cmd = unsafe {
             d.allocate_command_buffers(
@@ -667,16 +691,24 @@ pub(crate) fn render(
     // SAFETY: valid create info for the device's compute queue family.
     let command_pool = unsafe { d.create_command_pool(&pool_info, None) };
     let command_pool = Owned::new(device, command_pool.vk("vkCreateCommandPool")?);
-    let sizes = [vk::DescriptorPoolSize {
-        ty: vk::DescriptorType::STORAGE_BUFFER_DYNAMIC,
-        descriptor_count: plan.slots,
-    }];
+    let chunks = kernel.data_buffer().map_or(0, |(_, r)| r.len() as u32);
+    let sizes = [
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER_DYNAMIC,
+            descriptor_count: plan.slots,
+        },
+        vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER,
+            descriptor_count: plan.slots * chunks.max(1),
+        },
+    ];
+    let sizes = &sizes[..if chunks > 0 { 2 } else { 1 }];
     // SAFETY: valid create info (one set per slot).
     let descriptor_pool = unsafe {
         d.create_descriptor_pool(
             &vk::DescriptorPoolCreateInfo::default()
                 .max_sets(plan.slots)
-                .pool_sizes(&sizes),
+                .pool_sizes(sizes),
             None,
         )
     }

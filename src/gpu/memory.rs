@@ -7,7 +7,7 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 
 use super::device::DeviceShared;
-use super::error::{Result, TileSite};
+use super::error::{Result, TileSite, VkContext};
 use super::tracking::ObjectKind;
 
 /// A host-visible storage buffer the GPU writes and the host reads back
@@ -118,6 +118,77 @@ impl ReadbackBuffer {
                 result,
             }
         })
+    }
+}
+
+impl ReadbackBuffer {
+    /// A host-written, device-read storage buffer holding `bytes` (`MemoryLocation::CpuToGpu`,
+    /// dedicated): the scene data of a kernel ([`crate::abi::SCENE_DATA_FIRST_BINDING`]).
+    pub fn upload(device: &Arc<DeviceShared>, bytes: &[u8], name: &str) -> Result<ReadbackBuffer> {
+        let size = bytes.len().max(16) as u64;
+        let info = vk::BufferCreateInfo::default()
+            .size(size)
+            .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: valid create info (non-zero size, exclusive sharing) on a live device.
+        let raw = unsafe { device.raw.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
+        device.live.add(ObjectKind::Buffer);
+        let mut buffer = ReadbackBuffer {
+            raw,
+            allocation: None,
+            size,
+            device: device.clone(),
+        };
+        // SAFETY: `raw` is a live buffer of this device.
+        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
+        let alloc_err = |e| super::GpuError::Allocation {
+            what: name.to_string(),
+            source: e,
+        };
+        let mut allocation = device
+            .allocator()
+            .allocate(&AllocationCreateDesc {
+                name,
+                requirements,
+                location: MemoryLocation::CpuToGpu,
+                linear: true,
+                allocation_scheme: AllocationScheme::DedicatedBuffer(raw),
+            })
+            .map_err(alloc_err)?;
+        device.live.add(ObjectKind::Allocation);
+        let Some(mapped) = allocation.mapped_slice_mut() else {
+            buffer.allocation = Some(allocation);
+            return Err(alloc_err(gpu_allocator::AllocationError::FailedToMap(
+                "CpuToGpu memory is not mapped".into(),
+            )));
+        };
+        mapped[..bytes.len()].copy_from_slice(bytes);
+        let coherent = allocation
+            .memory_properties()
+            .contains(vk::MemoryPropertyFlags::HOST_COHERENT);
+        let (memory, offset, block) = (
+            // SAFETY: the memory is only bound to this buffer, and the allocation is freed
+            // (in `Drop`) only after the buffer is destroyed.
+            unsafe { allocation.memory() },
+            allocation.offset(),
+            allocation.size(),
+        );
+        buffer.allocation = Some(allocation);
+        device.live.add_buffer_bytes(size, block);
+        if !coherent {
+            let range = vk::MappedMemoryRange::default()
+                .memory(memory)
+                .offset(0)
+                .size(vk::WHOLE_SIZE);
+            // SAFETY: the memory is mapped (gpu-allocator maps host-visible blocks persistently)
+            // and the allocation is dedicated, so the range is the whole memory object.
+            unsafe { device.raw.flush_mapped_memory_ranges(&[range]) }
+                .vk("vkFlushMappedMemoryRanges")?;
+        }
+        // SAFETY: the allocation satisfies the buffer's requirements (gpu-allocator), the buffer
+        // is not bound yet.
+        unsafe { device.raw.bind_buffer_memory(raw, memory, offset) }.vk("vkBindBufferMemory")?;
+        Ok(buffer)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Compute pipelines: SPIR-V checks, shader module, descriptor set layout (one storage buffer
-//! at set 0, binding 0), pipeline layout (the ABI's push constants), the compute pipeline with
-//! the workgroup size as specialization constants, and the context's `VkPipelineCache`.
+//! at set 0, binding 0, and for kernels with scene data read-only ones from binding 1), pipeline
+//! layout (the ABI's push constants), the compute pipeline with the workgroup size as
+//! specialization constants, and the context's `VkPipelineCache`.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -10,6 +11,7 @@ use ash::vk;
 
 use super::device::{DeviceInfo, DeviceShared};
 use super::error::{GpuError, Result, VkContext};
+use super::memory::ReadbackBuffer;
 use super::object::Owned;
 use crate::abi;
 
@@ -22,6 +24,11 @@ pub struct Kernel {
     spirv: Box<[u32]>,
     spirv_hash: u64,
     creation_time: Duration,
+    /// The scene data chunks (bound at [`abi::SCENE_DATA_FIRST_BINDING`]…), in one buffer at
+    /// `data_ranges`, when the kernel has any.
+    data: Option<ReadbackBuffer>,
+    data_ranges: Vec<(u64, u64)>,
+    data_chunks: Vec<Vec<u8>>,
     pub(crate) device: Arc<DeviceShared>,
 }
 
@@ -60,6 +67,18 @@ impl Kernel {
 
     pub(crate) fn spirv(&self) -> &[u32] {
         &self.spirv
+    }
+
+    /// The scene data chunks the kernel was created with (empty when it has none).
+    pub fn scene_data(&self) -> &[Vec<u8>] {
+        &self.data_chunks
+    }
+
+    /// The scene data buffer and the (offset, size) of each chunk in it.
+    pub(crate) fn data_buffer(&self) -> Option<(vk::Buffer, &[(u64, u64)])> {
+        self.data
+            .as_ref()
+            .map(|b| (b.raw(), self.data_ranges.as_slice()))
     }
 
     pub(crate) fn pipeline(&self) -> vk::Pipeline {
@@ -114,6 +133,8 @@ pub(crate) struct SpirvFacts {
     pub spec_ids: Vec<u32>,
     /// Has a GLCompute entry point named `main`.
     pub compute_main: bool,
+    /// `Binding` decorations.
+    pub bindings: Vec<u32>,
 }
 
 const SPIRV_MAGIC: u32 = 0x0723_0203;
@@ -160,6 +181,8 @@ pub(crate) fn inspect_spirv(words: &[u32]) -> Result<SpirvFacts> {
             }
             // OpDecorate target SpecId n
             71 if count >= 4 && ins[2] == 1 => facts.spec_ids.push(ins[3]),
+            // OpDecorate target Binding n
+            71 if count >= 4 && ins[2] == 33 => facts.bindings.push(ins[3]),
             _ => {}
         }
         i += count;
@@ -198,13 +221,15 @@ pub fn validate_workgroup(info: &DeviceInfo, workgroup: [u32; 2]) -> Result<()> 
     Ok(())
 }
 
-/// Creates a kernel. Everything is checked (workgroup, SPIR-V, features) before any Vulkan
-/// object is created.
+/// Creates a kernel; each chunk of `data` is uploaded (into one buffer) and bound as a read-only
+/// storage buffer at [`abi::SCENE_DATA_FIRST_BINDING`] + its index. Everything is checked (workgroup,
+/// SPIR-V, features, scene data) before any Vulkan object is created.
 pub(crate) fn create_kernel(
     device: &Arc<DeviceShared>,
     cache: vk::PipelineCache,
     spirv: &[u32],
     workgroup: [u32; 2],
+    data: &[Vec<u8>],
 ) -> Result<Kernel> {
     validate_workgroup(&device.info, workgroup)?;
     let facts = inspect_spirv(spirv)?;
@@ -234,18 +259,83 @@ pub(crate) fn create_kernel(
         return Err(missing("shaderInt64"));
     }
 
+    // SAFETY: the physical device belongs to the live instance.
+    let limits = unsafe {
+        device
+            .instance
+            .raw
+            .get_physical_device_properties(device.physical)
+    }
+    .limits;
+    let chunks = data.len() as u32;
+    if let Some(b) = facts.bindings.iter().find(|&&b| b > chunks) {
+        return Err(GpuError::InvalidKernel(format!(
+            "the kernel declares binding {b} but {chunks} chunks of scene data were given \
+             (Context::pipeline_with_data; chunk c is bound at {} + c)",
+            abi::SCENE_DATA_FIRST_BINDING
+        )));
+    }
+    if chunks + 1 > limits.max_per_stage_descriptor_storage_buffers {
+        return Err(GpuError::InvalidKernel(format!(
+            "{chunks} chunks of scene data and the output exceed \
+             maxPerStageDescriptorStorageBuffers = {} of '{}'",
+            limits.max_per_stage_descriptor_storage_buffers, device.info.name
+        )));
+    }
+    if let Some(big) = data
+        .iter()
+        .find(|c| c.len() as u64 > u64::from(limits.max_storage_buffer_range) || c.is_empty())
+    {
+        return Err(GpuError::InvalidKernel(format!(
+            "a scene data chunk of {} bytes is empty or exceeds maxStorageBufferRange = {} of '{}'",
+            big.len(),
+            limits.max_storage_buffer_range,
+            device.info.name
+        )));
+    }
+
     let start = Instant::now();
     let d = &device.raw;
+    // Chunks at offsets aligned to 256 (the largest minStorageBufferOffsetAlignment allowed).
+    let mut chunk_ranges = Vec::with_capacity(data.len());
+    let mut packed = Vec::new();
+    for c in data {
+        let offset = (packed.len() as u64).next_multiple_of(256);
+        packed.resize(offset as usize, 0);
+        packed.extend_from_slice(c);
+        chunk_ranges.push((offset, c.len() as u64));
+    }
+    let data_chunks = data.to_vec();
+    let data_buffer = if data.is_empty() {
+        None
+    } else {
+        Some(ReadbackBuffer::upload(
+            device,
+            &packed,
+            "sdfmarch scene data",
+        )?)
+    };
     let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
     // SAFETY: the code is SPIR-V (magic and instruction stream checked) and outlives the call.
     let module = unsafe { d.create_shader_module(&module_info, None) };
     let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
 
-    let bindings = [vk::DescriptorSetLayoutBinding::default()
-        .binding(0)
-        .descriptor_type(vk::DescriptorType::STORAGE_BUFFER_DYNAMIC)
-        .descriptor_count(1)
-        .stage_flags(vk::ShaderStageFlags::COMPUTE)];
+    let mut bindings = vec![
+        vk::DescriptorSetLayoutBinding::default()
+            .binding(0)
+            .descriptor_type(vk::DescriptorType::STORAGE_BUFFER_DYNAMIC)
+            .descriptor_count(1)
+            .stage_flags(vk::ShaderStageFlags::COMPUTE),
+    ];
+    for c in 0..chunks {
+        bindings.push(
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(abi::SCENE_DATA_FIRST_BINDING + c)
+                .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE),
+        );
+    }
     // SAFETY: valid create info that outlives the call.
     let set_layout = unsafe {
         d.create_descriptor_set_layout(
@@ -317,6 +407,9 @@ pub(crate) fn create_kernel(
         spirv: spirv.into(),
         spirv_hash: spirv_hash(spirv),
         creation_time: start.elapsed(),
+        data: data_buffer,
+        data_ranges: chunk_ranges,
+        data_chunks,
         device: device.clone(),
     })
 }

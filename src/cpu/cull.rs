@@ -1,0 +1,668 @@
+//! Bounds culling, planned once per scene in f64 and shared by the CPU reference
+//! ([`super::program`], [`super::sdf`]) and the generated kernel (`src/codegen/map.rs`), so both
+//! skip exactly the same work in the same order.
+//!
+//! **Lower bounds.** [`lower_bounds`] gives each node a [`LowerBound`]: a box `B` (and for twists
+//! and bends a radial factor) such that wherever `dist(p, B) > 0` the node's distance field at
+//! `p` is at least `dist(p, B) · factor(p)`. Exact primitives are bounded by their boxes; unions
+//! by the hull of their children; intersections and subtractions by one operand; smooth unions by
+//! the hull grown by `k/4`; rounding, onion and displacement grow the box by their offsets;
+//! translations, rotations, scales, mirrors and repetitions move it as they move the surface.
+//! A twist or bend rescales its field by `stretch(R) / stretch(r)` beyond its reach `R` (see
+//! [`crate::scene::NodeInfo::reach`]); since `stretch(r) ≤ 1 + |k|·r`, its field is at least
+//! `dist(p, B) · min(1, stretch(R) / (1 + |k|·r))`, the radial factor. A node with no usable
+//! bound (a tilted plane, a union holding one) gets `None`.
+//!
+//! **Culled unions.** A union's children are evaluated in a planned order ([`UnionPlan`]): the
+//! unbounded ones first, then single primitives, then groups of many primitives of one kind
+//! walked through a bounding-volume hierarchy ([`GroupPlan`], stackless, skip pointers), then the
+//! remaining (costly) subtrees, each behind its bound. A child or BVH node is skipped when its
+//! lower bound exceeds `max(best, 0) · (1 + rel) + rel · (|p|₁ + scale)`, `best` being the
+//! distance found so far and `rel` 128 ulps of the precision: the margin covers the rounding of
+//! the bound and of the child's own distance, so a skipped child could not have been the
+//! minimum. Taking the minimum by (distance, child index) — a tie goes to the earlier child, as
+//! in the plain left-to-right fold — makes the result independent of the order, so a culled
+//! union returns exactly (bit for bit, material included) what the plain fold returns, for every
+//! finite point and finite distances below [`super::program::BIG`].
+//!
+//! **Ray bounds.** [`ray_bounds`] grows the root's box by the largest distance at which the
+//! marcher can still report a hit (`L · max(floor, rel · far)`) plus a margin: a primary ray
+//! whose segment `[0, far]` misses that box cannot hit anything, so it is not marched.
+
+use glam::{DQuat, DVec3};
+
+use crate::scene::analysis::{Aabb, bend_stretch, shear_norm};
+use crate::scene::{Analysis, Node, Scene};
+
+/// Smallest number of same-kind single primitives of a union that is walked through a BVH
+/// (fewer are evaluated one after the other).
+pub const GROUP_MIN: usize = 64;
+
+/// Most primitives in one group: larger sets are split into compact groups of at most this
+/// many. Every group is a walk in the generated code, so fewer, larger groups keep the kernel
+/// small: with groups of 64, 4096 spheres took 42 s to compile and 13 s to become a pipeline on
+/// lavapipe, and each evaluation checked 64 group roots.
+pub const GROUP_MAX: usize = 1 << 16;
+
+/// Fewest guarded (costly, bounded) children of a union, without a group, for which culling is
+/// planned. Culling a small union costs more than it saves: on the seed scene (four children,
+/// the twisted column guarded) it made the render 1.5× slower on lavapipe (421 ms against 278 ms
+/// GPU time at 1024×768), the bookkeeping of the running minimum and the guard outweighing the
+/// column evaluations it skipped.
+pub const GUARDED_MIN: usize = 8;
+
+/// Most primitives in one BVH leaf.
+pub const LEAF_SIZE: usize = 4;
+
+/// The culling margin in ulps of the marcher's precision (see the module documentation).
+pub const MARGIN_ULPS: f64 = 128.0;
+
+/// The relative culling margin of a precision: [`MARGIN_ULPS`] × its machine epsilon.
+pub fn margin_rel(f64_precision: bool) -> f64 {
+    if f64_precision {
+        MARGIN_ULPS * f64::EPSILON
+    } else {
+        MARGIN_ULPS * f64::from(f32::EPSILON)
+    }
+}
+
+/// The radial factor of a twist's or bend's lower bound: `min(1, stretch / (1 + rate · r))`,
+/// `r` the distance of `p − centre` from the warp axis (measured in the `plane` axes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Radial {
+    /// The warp's origin in the space of the bound.
+    pub centre: DVec3,
+    /// The two axes across the warp axis.
+    pub plane: (usize, usize),
+    /// `|rate|` of the warp, in the space of the bound.
+    pub rate: f64,
+    /// `stretch(R)` at the warp's reach `R`.
+    pub stretch: f64,
+}
+
+/// A lower bound of a node's distance field (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LowerBound {
+    /// The box; sides may be infinite.
+    pub aabb: Aabb,
+    /// The radial factor of a twist or bend.
+    pub radial: Option<Radial>,
+}
+
+impl LowerBound {
+    fn boxed(aabb: Aabb) -> Option<LowerBound> {
+        let some_side_finite = (0..3).any(|i| aabb.min[i].is_finite() || aabb.max[i].is_finite());
+        some_side_finite.then_some(LowerBound { aabb, radial: None })
+    }
+
+    /// Largest absolute finite coordinate of the box (0 when it has none).
+    pub fn scale(&self) -> f64 {
+        let mut s = 0.0f64;
+        for i in 0..3 {
+            for v in [self.aabb.min[i], self.aabb.max[i]] {
+                if v.is_finite() {
+                    s = s.max(v.abs());
+                }
+            }
+        }
+        if let Some(r) = &self.radial {
+            s = s.max(r.centre.abs().max_element());
+        }
+        s
+    }
+}
+
+/// The primitive kind of a group.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[allow(missing_docs)]
+pub enum PrimKind {
+    Sphere,
+    Cuboid,
+    Torus,
+    Cylinder,
+    Capsule,
+}
+
+/// A child of a union that is a single bounded primitive, possibly translated (material
+/// assignments around it do not count).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Single {
+    /// The primitive kind.
+    pub kind: PrimKind,
+    /// The translation (zero when there is none).
+    pub offset: DVec3,
+    /// Whether there is a translation node.
+    pub translated: bool,
+    /// Pre-order index of the primitive node.
+    pub prim: usize,
+}
+
+/// One step of a culled union.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Part {
+    /// One child, evaluated unless its guard culls it.
+    Child {
+        /// Position of the child in the union.
+        child: usize,
+        /// Pre-order index of the child node.
+        node: usize,
+        /// The bound it is skipped by (`None`: always evaluated).
+        guard: Option<LowerBound>,
+    },
+    /// Many single primitives of one kind, walked through a BVH.
+    Group(GroupPlan),
+}
+
+/// A primitive of a group.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroupItem {
+    /// Position of the child in the union.
+    pub child: usize,
+    /// The primitive.
+    pub single: Single,
+}
+
+/// A node of a group's BVH, in depth-first order. A leaf holds items `start..end` (in the
+/// group's item order); an inner node has `start == end` and its children follow it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BvhNode {
+    /// The box of everything below.
+    pub aabb: Aabb,
+    /// The node after this node's subtree (where the walk goes when this node is culled).
+    pub skip: u32,
+    /// First item of a leaf.
+    pub start: u32,
+    /// One past the last item of a leaf.
+    pub end: u32,
+}
+
+impl BvhNode {
+    /// True for leaves.
+    pub fn is_leaf(&self) -> bool {
+        self.end > self.start
+    }
+}
+
+/// A group of single primitives of one kind with its BVH.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupPlan {
+    /// The kind.
+    pub kind: PrimKind,
+    /// The items, in BVH leaf order.
+    pub items: Vec<GroupItem>,
+    /// The BVH nodes, depth-first.
+    pub nodes: Vec<BvhNode>,
+}
+
+impl GroupPlan {
+    /// Inner nodes on the longest path from the root to a leaf.
+    pub fn depth(&self) -> usize {
+        fn walk(nodes: &[BvhNode], i: usize) -> usize {
+            if nodes[i].is_leaf() {
+                0
+            } else {
+                let l = i + 1;
+                let r = nodes[l].skip as usize;
+                1 + walk(nodes, l).max(walk(nodes, r))
+            }
+        }
+        walk(&self.nodes, 0)
+    }
+}
+
+/// How one union is evaluated with culling.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnionPlan {
+    /// The steps, in evaluation order; every child appears exactly once.
+    pub parts: Vec<Part>,
+    /// Largest absolute finite coordinate of the bounds (for the margin).
+    pub scale: f64,
+}
+
+/// The lower bound of every node, in the pre-order of [`Analysis::nodes`].
+pub fn lower_bounds(root: &Node, analysis: &Analysis) -> Vec<Option<LowerBound>> {
+    let mut out = vec![None; analysis.nodes.len()];
+    let mut index = 0;
+    visit(root, analysis, &mut index, &mut out);
+    out
+}
+
+fn shifted(a: Aabb, o: DVec3) -> Aabb {
+    Aabb {
+        min: a.min + o,
+        max: a.max + o,
+    }
+}
+
+fn hull(bounds: &[Option<LowerBound>]) -> Option<Aabb> {
+    let mut h: Option<Aabb> = None;
+    for b in bounds {
+        let b = (*b)?;
+        if b.radial.is_some() {
+            return None;
+        }
+        h = Some(match h {
+            None => b.aabb,
+            Some(h) => h.union(b.aabb),
+        });
+    }
+    h
+}
+
+/// The box of a box's corners rotated by `degrees` about `axis` (finite boxes).
+fn rotated(a: Aabb, axis: DVec3, degrees: f64) -> Aabb {
+    let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians());
+    let mut out: Option<Aabb> = None;
+    for i in 0..8 {
+        let c = DVec3::new(
+            if i & 1 == 0 { a.min.x } else { a.max.x },
+            if i & 2 == 0 { a.min.y } else { a.max.y },
+            if i & 4 == 0 { a.min.z } else { a.max.z },
+        );
+        let r = q * c;
+        let p = Aabb { min: r, max: r };
+        out = Some(out.map_or(p, |o| o.union(p)));
+    }
+    out.expect("eight corners")
+}
+
+fn volume(a: &Aabb) -> f64 {
+    let e = a.max - a.min;
+    e.x * e.y * e.z
+}
+
+fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound>]) {
+    let me = *index;
+    *index += 1;
+    let mut kids = Vec::new();
+    for (_, c) in n.children() {
+        let ci = *index;
+        visit(c, a, index, out);
+        kids.push(out[ci]);
+    }
+    let info = &a.nodes[me];
+    let first = kids.first().copied().flatten();
+    let plain = |b: Option<LowerBound>| b.filter(|b| b.radial.is_none());
+    let bound = match n {
+        Node::Sphere { .. }
+        | Node::Cuboid { .. }
+        | Node::Torus { .. }
+        | Node::Cylinder { .. }
+        | Node::Capsule { .. }
+        | Node::Plane { .. } => LowerBound::boxed(info.bounds),
+        Node::Union(_) => hull(&kids).and_then(LowerBound::boxed),
+        Node::SmoothUnion { k, .. } => {
+            hull(&kids).and_then(|h| LowerBound::boxed(h.expand(k * 0.25)))
+        }
+        // max(a, b, ...) is at least each operand: bound by the tightest one.
+        Node::Intersection(_) | Node::SmoothIntersection { .. } => kids
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|b| b.radial.is_none())
+            .min_by(|x, y| volume(&x.aabb).total_cmp(&volume(&y.aabb)))
+            .or_else(|| kids.iter().flatten().copied().next()),
+        Node::Subtract { .. } | Node::SmoothSubtract { .. } | Node::Material { .. } => first,
+        Node::Translate { offset, .. } => first.map(|b| LowerBound {
+            aabb: shifted(b.aabb, *offset),
+            radial: b.radial.map(|r| Radial {
+                centre: r.centre + *offset,
+                ..r
+            }),
+        }),
+        Node::Rotate { axis, degrees, .. } => plain(first)
+            .filter(|b| b.aabb.is_finite())
+            .and_then(|b| LowerBound::boxed(rotated(b.aabb, *axis, *degrees))),
+        Node::Scale { factor, .. } => first.map(|b| LowerBound {
+            aabb: Aabb {
+                min: b.aabb.min * *factor,
+                max: b.aabb.max * *factor,
+            },
+            radial: b.radial.map(|r| Radial {
+                centre: r.centre * *factor,
+                rate: r.rate / factor,
+                ..r
+            }),
+        }),
+        Node::Twist { axis, rate, .. } => plain(first).and_then(|b| {
+            let plane = axis.plane();
+            let r = b.aabb.radial_extent(plane);
+            let mut aabb = b.aabb;
+            for i in [plane.0, plane.1] {
+                aabb.min[i] = -r;
+                aabb.max[i] = r;
+            }
+            let radial = info.reach.map(|reach| Radial {
+                centre: DVec3::ZERO,
+                plane,
+                rate: rate.abs(),
+                stretch: shear_norm(rate.abs() * reach),
+            });
+            LowerBound::boxed(aabb).map(|l| LowerBound { radial, ..l })
+        }),
+        Node::Bend { rate, .. } => plain(first).and_then(|b| {
+            let plane = (0, 1);
+            let r = b.aabb.radial_extent(plane);
+            let mut aabb = b.aabb;
+            for i in [0, 1] {
+                aabb.min[i] = -r;
+                aabb.max[i] = r;
+            }
+            let radial = info.reach.map(|reach| Radial {
+                centre: DVec3::ZERO,
+                plane,
+                rate: rate.abs(),
+                stretch: bend_stretch(rate.abs() * reach),
+            });
+            LowerBound::boxed(aabb).map(|l| LowerBound { radial, ..l })
+        }),
+        Node::Repeat { period, count, .. } => plain(first).and_then(|b| {
+            let mut aabb = b.aabb;
+            for i in 0..3 {
+                if period[i] > 0.0 {
+                    match count {
+                        None => {
+                            aabb.min[i] = f64::NEG_INFINITY;
+                            aabb.max[i] = f64::INFINITY;
+                        }
+                        Some(c) => {
+                            let ext = period[i] * f64::from(c[i] - 1) * 0.5;
+                            aabb.min[i] -= ext;
+                            aabb.max[i] += ext;
+                        }
+                    }
+                }
+            }
+            LowerBound::boxed(aabb)
+        }),
+        Node::Mirror { axis, .. } => plain(first).and_then(|b| {
+            let i = axis.index();
+            let m = b.aabb.max[i].max(0.0);
+            let mut aabb = b.aabb;
+            aabb.min[i] = -m;
+            aabb.max[i] = m;
+            LowerBound::boxed(aabb)
+        }),
+        Node::Round { radius, .. } => {
+            plain(first).and_then(|b| LowerBound::boxed(b.aabb.expand(*radius)))
+        }
+        Node::Onion { thickness, .. } => {
+            plain(first).and_then(|b| LowerBound::boxed(b.aabb.expand(*thickness)))
+        }
+        Node::Displace { amplitude, .. } => {
+            plain(first).and_then(|b| LowerBound::boxed(b.aabb.expand(amplitude.abs())))
+        }
+    };
+    out[me] = bound;
+}
+
+/// The child as a single (possibly translated) bounded primitive, if it is one.
+pub fn single(n: &Node, index: usize) -> Option<Single> {
+    let mut n = n;
+    let mut index = index;
+    let mut offset = None;
+    loop {
+        match n {
+            Node::Material { child, .. } => {
+                n = child;
+                index += 1;
+            }
+            Node::Translate { offset: o, child } if offset.is_none() => {
+                offset = Some(*o);
+                n = child;
+                index += 1;
+            }
+            _ => break,
+        }
+    }
+    let kind = match n {
+        Node::Sphere { .. } => PrimKind::Sphere,
+        Node::Cuboid { .. } => PrimKind::Cuboid,
+        Node::Torus { .. } => PrimKind::Torus,
+        Node::Cylinder { .. } => PrimKind::Cylinder,
+        Node::Capsule { .. } => PrimKind::Capsule,
+        _ => return None,
+    };
+    Some(Single {
+        kind,
+        offset: offset.unwrap_or(DVec3::ZERO),
+        translated: offset.is_some(),
+        prim: index,
+    })
+}
+
+/// The primitive under the wrappers [`single`] accepts (materials, one translation).
+pub fn single_prim(n: &Node) -> &Node {
+    let mut n = n;
+    let mut translated = false;
+    loop {
+        match n {
+            Node::Material { child, .. } => n = child,
+            Node::Translate { child, .. } if !translated => {
+                translated = true;
+                n = child;
+            }
+            _ => return n,
+        }
+    }
+}
+
+/// Pre-order index of the first leaf of the subtree at `index` (its first child's first leaf).
+pub fn first_leaf(n: &Node, index: usize) -> usize {
+    let mut n = n;
+    let mut index = index;
+    while let Some((_, c)) = n.children().into_iter().next() {
+        n = c;
+        index += 1;
+    }
+    index
+}
+
+/// Pre-order indices of the children (of a union or intersection at pre-order `index`).
+pub fn child_indices(children: &[Node], index: usize) -> Vec<usize> {
+    let mut i = index + 1;
+    children
+        .iter()
+        .map(|c| {
+            let me = i;
+            i += c.node_count();
+            me
+        })
+        .collect()
+}
+
+/// The culling plan of a union node at pre-order `index`, or `None` when culling would change
+/// nothing or would not pay (fewer than two children; no group of [`GROUP_MIN`] primitives and
+/// fewer than [`GUARDED_MIN`] guarded children).
+pub fn plan_union(
+    children: &[Node],
+    index: usize,
+    bounds: &[Option<LowerBound>],
+) -> Option<UnionPlan> {
+    if children.len() < 2 {
+        return None;
+    }
+    let indices = child_indices(children, index);
+    let mut unbounded = Vec::new();
+    let mut singles: Vec<(usize, Single)> = Vec::new();
+    let mut guarded = Vec::new();
+    for (c, (child, &node)) in children.iter().zip(&indices).enumerate() {
+        let plane = matches!(single_prim(child), Node::Plane { .. });
+        match (bounds[node], single(child, node)) {
+            // Planes are cheap and usually near: evaluated first, unguarded.
+            (None, _) => unbounded.push(c),
+            _ if plane => unbounded.push(c),
+            (Some(_), Some(s)) => singles.push((c, s)),
+            (Some(_), None) => guarded.push(c),
+        }
+    }
+    let mut kinds: Vec<PrimKind> = singles.iter().map(|(_, s)| s.kind).collect();
+    kinds.sort();
+    kinds.dedup();
+    let mut straight = Vec::new();
+    let mut groups = Vec::new();
+    for kind in kinds {
+        let members: Vec<GroupItem> = singles
+            .iter()
+            .filter(|(_, s)| s.kind == kind)
+            .map(|&(child, single)| GroupItem { child, single })
+            .collect();
+        if members.len() >= GROUP_MIN {
+            split_groups(kind, members, bounds, &indices, &mut groups);
+        } else {
+            straight.extend(members.iter().map(|m| m.child));
+        }
+    }
+    if groups.is_empty() && guarded.len() < GUARDED_MIN {
+        return None;
+    }
+    straight.sort_unstable();
+    let mut parts = Vec::new();
+    let child = |c: usize, guard: bool| Part::Child {
+        child: c,
+        node: indices[c],
+        guard: if guard { bounds[indices[c]] } else { None },
+    };
+    parts.extend(unbounded.iter().map(|&c| child(c, false)));
+    parts.extend(straight.iter().map(|&c| child(c, false)));
+    parts.extend(groups.into_iter().map(Part::Group));
+    parts.extend(guarded.iter().map(|&c| child(c, true)));
+    let scale = indices
+        .iter()
+        .filter_map(|&n| bounds[n])
+        .map(|b| b.scale())
+        .fold(0.0, f64::max);
+    Some(UnionPlan { parts, scale })
+}
+
+/// Groups of at most [`GROUP_MAX`] members: a group too large is split in two along the longest
+/// axis of its members' box centres (as a BVH node is), recursively, so each part is a compact
+/// region with its own BVH.
+fn split_groups(
+    kind: PrimKind,
+    mut members: Vec<GroupItem>,
+    bounds: &[Option<LowerBound>],
+    indices: &[usize],
+    out: &mut Vec<GroupPlan>,
+) {
+    if members.len() <= GROUP_MAX {
+        out.push(build_group(kind, members, bounds, indices));
+        return;
+    }
+    let centre = |m: &GroupItem| {
+        bounds[indices[m.child]]
+            .expect("group members are bounded")
+            .aabb
+            .centre()
+    };
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for m in &members {
+        lo = lo.min(centre(m));
+        hi = hi.max(centre(m));
+    }
+    let axis = longest_axis(hi - lo);
+    members.sort_by(|a, b| {
+        centre(a)[axis]
+            .total_cmp(&centre(b)[axis])
+            .then(a.child.cmp(&b.child))
+    });
+    let right = members.split_off(members.len() / 2);
+    split_groups(kind, members, bounds, indices, out);
+    split_groups(kind, right, bounds, indices, out);
+}
+
+fn longest_axis(ext: DVec3) -> usize {
+    if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    }
+}
+
+fn build_group(
+    kind: PrimKind,
+    members: Vec<GroupItem>,
+    bounds: &[Option<LowerBound>],
+    indices: &[usize],
+) -> GroupPlan {
+    let boxes: Vec<Aabb> = members
+        .iter()
+        .map(|m| {
+            bounds[indices[m.child]]
+                .expect("group members are bounded")
+                .aabb
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..members.len()).collect();
+    let mut nodes = Vec::new();
+    build_node(&boxes, &mut order, 0, &mut nodes);
+    let items = order.iter().map(|&i| members[i]).collect();
+    GroupPlan { kind, items, nodes }
+}
+
+/// Builds the subtree over `order` (item positions `base..base + order.len()` once placed):
+/// a leaf for few items, else a median split along the longest axis of the box centres.
+fn build_node(boxes: &[Aabb], order: &mut [usize], base: u32, nodes: &mut Vec<BvhNode>) {
+    let aabb = order
+        .iter()
+        .map(|&i| boxes[i])
+        .reduce(Aabb::union)
+        .expect("a BVH node holds items");
+    let me = nodes.len();
+    nodes.push(BvhNode {
+        aabb,
+        skip: 0,
+        start: 0,
+        end: 0,
+    });
+    if order.len() <= LEAF_SIZE {
+        nodes[me].start = base;
+        nodes[me].end = base + order.len() as u32;
+    } else {
+        let mut lo = DVec3::splat(f64::INFINITY);
+        let mut hi = DVec3::splat(f64::NEG_INFINITY);
+        for &i in order.iter() {
+            let c = boxes[i].centre();
+            lo = lo.min(c);
+            hi = hi.max(c);
+        }
+        let axis = longest_axis(hi - lo);
+        // Stable order within equal centres keeps the plan deterministic.
+        order.sort_by(|&a, &b| {
+            boxes[a].centre()[axis]
+                .total_cmp(&boxes[b].centre()[axis])
+                .then(a.cmp(&b))
+        });
+        let mid = order.len() / 2;
+        let (left, right) = order.split_at_mut(mid);
+        build_node(boxes, left, base, nodes);
+        build_node(boxes, right, base + mid as u32, nodes);
+    }
+    nodes[me].skip = nodes.len() as u32;
+}
+
+/// The box that rays must touch to be marched, before it is grown by the marcher's hit reach
+/// (see the module documentation and [`super::program::Program::skips_ray`]): the root's lower
+/// bound grown by `1e-4 · (|eye| + scale + far)` against rounding in the ray test. `None` when
+/// culling is off, the root is unbounded on every side or its bound has a radial factor.
+pub fn ray_bounds(scene: &Scene, analysis: &Analysis) -> Option<Aabb> {
+    let s = &scene.settings;
+    if !s.culling {
+        return None;
+    }
+    let root = lower_bounds(&scene.root, analysis)[0]?;
+    if root.radial.is_some() {
+        return None;
+    }
+    let magnitude = scene.camera.eye.abs().max_element() + root.scale() + s.far;
+    Some(root.aabb.expand(1e-4 * magnitude))
+}
+
+/// `BIG`-capped box sides (GLSL has no infinity literal; the kernel uses the same cap).
+pub fn capped(v: DVec3) -> DVec3 {
+    let big = super::program::BIG;
+    v.clamp(DVec3::splat(-big), DVec3::splat(big))
+}
