@@ -14,7 +14,7 @@ use sdfmarch::codegen::{self, Variant};
 use sdfmarch::frame::Frame;
 use sdfmarch::gpu::{DeviceSelector, GpuOptions};
 use sdfmarch::output::{self, Aov};
-use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 
 #[derive(Parser)]
@@ -48,6 +48,9 @@ enum Command {
     /// Render the stiff and extreme scenes on the GPU (f32, f64) and the CPU (f32, f64): NaN/Inf,
     /// holes against the f64 reference, rays out of steps, overshoots, GPU/CPU agreement.
     Stability(cli::stability::StabilityArgs),
+    /// Benchmark: rays/s of the specialised and all-features Vulkan kernels, the CPU reference
+    /// and a hand-written baseline kernel, for the seed scene and scaled scenes; compile times.
+    Bench(cli::bench::BenchArgs),
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -89,6 +92,11 @@ struct GpuArgs {
 
 #[derive(clap::Args)]
 struct RenderArgs {
+    /// Compile from scratch: do not read or write the kernel cache (SPIR-V and the Vulkan
+    /// pipeline cache in $SDFMARCH_CACHE_DIR/kernels, else $XDG_CACHE_HOME/sdfmarch/kernels,
+    /// else ~/.cache/sdfmarch/kernels).
+    #[arg(long)]
+    no_cache: bool,
     /// Scene file (.ron); the built-in seed scene when omitted.
     scene: Option<PathBuf>,
     /// Rendering backend.
@@ -240,8 +248,16 @@ fn render(args: RenderArgs) -> Result<()> {
             f
         }
         Backend::Vulkan => {
-            let renderer = VulkanRenderer::new(&gpu_options(&args.gpu))
-                .context("opening the Vulkan device")?;
+            let options = gpu_options(&args.gpu);
+            let cache = (!args.no_cache)
+                .then(sdfmarch::tuning::cache_dir)
+                .and_then(|d| d.ok())
+                .map(|d| d.join("kernels"));
+            let renderer = match cache {
+                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
+                None => VulkanRenderer::new(&options),
+            }
+            .context("opening the Vulkan device")?;
             let info = renderer.context().info().clone();
             let mut settings = vulkan_settings(&args.gpu, args.precision);
             if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
@@ -256,13 +272,25 @@ fn render(args: RenderArgs) -> Result<()> {
                 .with_context(|| format!("rendering {name} on {}", info.name))?;
             progress.finish();
             report_validation(&renderer, args.gpu.validation);
+            if let Some(w) = renderer.cache_warning() {
+                eprintln!("warning: {w}");
+            }
+            println!(
+                "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.1} ms)",
+                (r.compile + r.pipeline).as_secs_f64(),
+                match r.kernel_source {
+                    Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
+                    Some(KernelSource::Memory) => "SPIR-V from memory",
+                    _ => "generated and compiled",
+                },
+                r.compile.as_secs_f64(),
+                r.pipeline.as_secs_f64() * 1e3,
+            );
             extra = format!(
-                " on {} ({} {}); compile {:.3} s, pipeline {:.1} ms{}",
+                " on {} ({} {}){}",
                 info.name,
                 info.driver_name,
                 info.driver_info,
-                r.compile.as_secs_f64(),
-                r.pipeline.as_secs_f64() * 1e3,
                 r.timing
                     .as_ref()
                     .and_then(|t| t.gpu_sum_ns.map(|g| (g, t.tiles)))
@@ -449,6 +477,7 @@ fn main() {
         Command::Tradeoff(a) => cli::tradeoff::run(*a),
         Command::Profile(a) => cli::profile::run(a),
         Command::Stability(a) => cli::stability::run(a),
+        Command::Bench(a) => cli::bench::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

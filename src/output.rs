@@ -106,6 +106,12 @@ pub fn check_writable(path: &Path) -> Result<()> {
             path: path.to_path_buf(),
         });
     }
+    check_file_writable(path)
+}
+
+/// Checks that a file of any kind (a report, JSON, CSV) can be written at `path`, by creating
+/// and removing its temporary sibling, before the work that produces it starts.
+pub fn check_file_writable(path: &Path) -> Result<()> {
     let tmp = temp_sibling(path)?;
     std::fs::write(&tmp, b"").map_err(|e| write_err(path, e))?;
     std::fs::remove_file(&tmp).map_err(|e| write_err(path, e))

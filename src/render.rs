@@ -3,7 +3,7 @@
 //!
 //! ```
 //! use sdfmarch::gpu::GpuOptions;
-//! use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+//! use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
 //! use sdfmarch::scene::Scene;
 //!
 //! let renderer = VulkanRenderer::new(&GpuOptions::default()).expect("a Vulkan device");
@@ -13,12 +13,20 @@
 //! // A second render of the same scene reuses the SPIR-V and the pipeline.
 //! let again = renderer.render(&scene, 97, 61, &VulkanSettings::default(), &mut |_, _| {}).unwrap();
 //! assert!(again.compile.is_zero() && again.pipeline.is_zero());
+//! assert_eq!(again.kernel_source, Some(KernelSource::Memory));
 //! assert_eq!(again.frame, r.frame);
 //! ```
+//!
+//! [`VulkanRenderer::with_cache_dir`] also keeps the SPIR-V and the Vulkan pipeline cache on disk,
+//! so a render in a later process skips shaderc ([`KernelSource::Disk`]) and primes pipeline
+//! creation from the saved cache.
 
 use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+
+use serde::Serialize;
 
 use crate::codegen::{self, Variant};
 use crate::frame::Frame;
@@ -53,6 +61,14 @@ pub enum RenderError {
         fit_w: u32,
         /// A height that fits.
         fit_h: u32,
+    },
+    /// The cache folder could not be created.
+    #[error("cannot use the kernel cache folder {}: {source}", path.display())]
+    CacheDir {
+        /// The folder.
+        path: PathBuf,
+        /// What failed.
+        source: std::io::Error,
     },
     /// The device lacks what the render needs.
     #[error("device '{device}' cannot render this: {what}")]
@@ -110,6 +126,51 @@ pub struct Rendered {
     pub timing: Option<Timing>,
     /// Wall time of the whole render, compilation included.
     pub wall: Duration,
+    /// Where the kernel's SPIR-V came from; `None` on the CPU backend.
+    pub kernel_source: Option<KernelSource>,
+}
+
+/// Where a kernel's SPIR-V came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+pub enum KernelSource {
+    /// Generated and compiled with shaderc now.
+    Compiled,
+    /// The renderer's in-memory cache (an earlier render of the same scene in this process).
+    Memory,
+    /// The SPIR-V disk cache ([`VulkanRenderer::with_cache_dir`]): generated, then loaded
+    /// instead of compiled.
+    Disk,
+}
+
+/// A scene's kernel ready for the device: SPIR-V and the scene data it reads.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CompiledKernel {
+    /// The SPIR-V words.
+    pub spirv: Vec<u32>,
+    /// The scene data chunks ([`codegen::Kernel::data`]; empty when none).
+    pub data: Vec<Vec<u8>>,
+}
+
+/// File name of the saved Vulkan pipeline cache in a cache folder.
+pub const PIPELINE_CACHE_FILE: &str = "pipeline-cache.bin";
+
+/// Sub-folder of a cache folder holding SPIR-V, one `<hash>.spv` per kernel source.
+pub const SPIRV_CACHE_DIR: &str = "spirv";
+
+/// The disk cache key of a kernel: FNV-1a 64 of the crate version and the GLSL the compiler
+/// sees (library expanded), so any change of the scene, codegen or library misses.
+pub fn spirv_cache_key(kernel: &codegen::Kernel) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let text = kernel.expanded_source();
+    for b in env!("CARGO_PKG_VERSION")
+        .bytes()
+        .chain([0])
+        .chain(text.bytes())
+    {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
 }
 
 type SpirvKey = (u64, Precision, Variant);
@@ -150,10 +211,12 @@ pub fn check_frame_fits(width: u32, height: u32, available: Option<u64>) -> Resu
 }
 
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
-/// pipelines per (SPIR-V, workgroup size).
+/// pipelines per (SPIR-V, scene data, workgroup size); with a cache folder also on disk.
 pub struct VulkanRenderer {
     ctx: Context,
-    spirv: Mutex<HashMap<SpirvKey, Arc<Vec<u32>>>>,
+    spirv: Mutex<HashMap<SpirvKey, Arc<CompiledKernel>>>,
+    cache_dir: Option<PathBuf>,
+    cache_warning: Mutex<Option<String>>,
 }
 
 impl std::fmt::Debug for VulkanRenderer {
@@ -175,7 +238,49 @@ impl VulkanRenderer {
         VulkanRenderer {
             ctx,
             spirv: Mutex::new(HashMap::new()),
+            cache_dir: None,
+            cache_warning: Mutex::new(None),
         }
+    }
+
+    /// Opens a device with a kernel cache folder (created if missing): compiled SPIR-V is kept
+    /// in `dir/spirv/<hash>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
+    /// `dir/pipeline-cache.bin` (loaded now when it fits the device, saved after each new
+    /// pipeline), so a later process renders the same scene without compiling it.
+    /// `options.pipeline_cache_path` is replaced.
+    pub fn with_cache_dir(options: &GpuOptions, dir: impl Into<PathBuf>) -> Result<VulkanRenderer> {
+        let dir = dir.into();
+        std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR)).map_err(|source| {
+            RenderError::CacheDir {
+                path: dir.clone(),
+                source,
+            }
+        })?;
+        let options = GpuOptions {
+            pipeline_cache_path: Some(dir.join(PIPELINE_CACHE_FILE)),
+            ..options.clone()
+        };
+        let mut r = Self::with_context(Context::new(&options)?);
+        r.cache_dir = Some(dir);
+        Ok(r)
+    }
+
+    /// The cache folder, when there is one.
+    pub fn cache_dir(&self) -> Option<&Path> {
+        self.cache_dir.as_deref()
+    }
+
+    /// The last problem writing the disk caches (they are an optimisation: a render does not
+    /// fail because its kernel could not be saved).
+    pub fn cache_warning(&self) -> Option<String> {
+        self.cache_warning
+            .lock()
+            .expect("cache warning lock")
+            .clone()
+    }
+
+    fn warn(&self, what: String) {
+        *self.cache_warning.lock().expect("cache warning lock") = Some(what);
     }
 
     /// The device context.
@@ -188,27 +293,56 @@ impl VulkanRenderer {
         self.ctx
     }
 
-    /// The SPIR-V of a scene's kernel, compiled once per (scene, precision, variant); returns
-    /// the words and the compile time (zero on a cache hit).
-    pub fn spirv(
+    /// The kernel of a scene (SPIR-V and scene data), compiled once per (scene, precision,
+    /// variant): from memory after the first time, else generated and taken from the disk
+    /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
+    /// with the time it took (zero from memory) and where it came from.
+    pub fn compiled(
         &self,
         scene: &Scene,
         precision: Precision,
         variant: Variant,
-    ) -> Result<(Arc<Vec<u32>>, Duration)> {
+    ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
         let key = (scene.content_hash(), precision, variant);
-        if let Some(words) = self.spirv.lock().expect("spirv cache lock").get(&key) {
-            return Ok((words.clone(), Duration::ZERO));
+        if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
+            return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
         let kernel = codegen::generate(scene, &scene.analyse(), precision, variant);
-        let words = Arc::new(codegen::compile(&kernel)?);
+        let file = self.cache_dir.as_ref().map(|d| {
+            d.join(SPIRV_CACHE_DIR)
+                .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
+        });
+        let cached = file
+            .as_ref()
+            .and_then(|f| std::fs::read(f).ok())
+            .and_then(|bytes| gpu::spirv_words(&bytes).ok());
+        let (spirv, source) = match cached {
+            Some(words) => (words, KernelSource::Disk),
+            None => {
+                let words = codegen::compile(&kernel)?;
+                if let Some(f) = &file {
+                    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                    let written = crate::output::write_atomic(f, |tmp| {
+                        std::fs::write(tmp, &bytes).map_err(|e| e.to_string())
+                    });
+                    if let Err(e) = written {
+                        self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
+                    }
+                }
+                (words, KernelSource::Compiled)
+            }
+        };
+        let compiled = Arc::new(CompiledKernel {
+            spirv,
+            data: kernel.data,
+        });
         let took = start.elapsed();
         self.spirv
             .lock()
             .expect("spirv cache lock")
-            .insert(key, words.clone());
-        Ok((words, took))
+            .insert(key, compiled.clone());
+        Ok((compiled, took, source))
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
@@ -217,6 +351,16 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration)> {
+        let (kernel, compile, pipeline, _) = self.prepare_with_source(scene, settings)?;
+        Ok((kernel, compile, pipeline))
+    }
+
+    /// [`VulkanRenderer::prepare`], also saying where the SPIR-V came from.
+    pub fn prepare_with_source(
+        &self,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource)> {
         if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
             return Err(RenderError::Unsupported {
                 device: self.ctx.info().name.clone(),
@@ -224,16 +368,25 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        let (words, compile) = self.spirv(scene, settings.precision, settings.variant)?;
+        let (k, compile, source) = self.compiled(scene, settings.precision, settings.variant)?;
         let start = Instant::now();
         let before = self.ctx.kernel_count();
-        let kernel = self.ctx.pipeline(&words, settings.workgroup)?;
+        let kernel = self
+            .ctx
+            .pipeline_with_data(&k.spirv, settings.workgroup, &k.data)?;
         let pipeline = if self.ctx.kernel_count() > before {
-            start.elapsed()
+            let took = start.elapsed();
+            if let Some(dir) = &self.cache_dir {
+                let path = dir.join(PIPELINE_CACHE_FILE);
+                if let Err(e) = self.ctx.save_pipeline_cache(&path) {
+                    self.warn(format!("could not save the pipeline cache: {e}"));
+                }
+            }
+            took
         } else {
             Duration::ZERO
         };
-        Ok((kernel, compile, pipeline))
+        Ok((kernel, compile, pipeline, source))
     }
 
     /// Renders a scene; `progress(tiles_done, tiles_total)` is called as tiles are read back.
@@ -247,7 +400,7 @@ impl VulkanRenderer {
     ) -> Result<Rendered> {
         let start = Instant::now();
         check_frame_fits(width, height, None)?;
-        let (kernel, compile, pipeline) = self.prepare(scene, settings)?;
+        let (kernel, compile, pipeline, source) = self.prepare_with_source(scene, settings)?;
         let flags = codegen::runtime_flags(&scene.analyse(), scene);
         let config = DispatchConfig {
             tile: settings.tile,
@@ -262,6 +415,7 @@ impl VulkanRenderer {
             pipeline,
             timing: Some(out.timing),
             wall: start.elapsed(),
+            kernel_source: Some(source),
         })
     }
 }
@@ -282,5 +436,6 @@ pub fn render_cpu(
         pipeline: Duration::ZERO,
         timing: None,
         wall: start.elapsed(),
+        kernel_source: None,
     }
 }

@@ -9,6 +9,8 @@ fn sdfmarch(dir: &Path, args: &[&str]) -> Output {
         // Every Vulkan use in the suite runs under the validation layer; a message of warning or
         // error severity makes the command fail.
         .env("SDFMARCH_VALIDATION", "1")
+        // Caches (kernels, tuning) inside the test's folder, not the user's.
+        .env("SDFMARCH_CACHE_DIR", dir.join(".cache"))
         .current_dir(dir)
         .output()
         .expect("run sdfmarch")
@@ -290,4 +292,147 @@ fn info_emits_the_kernel_as_glsl_and_spirv() {
         "{}",
         text(&o)
     );
+}
+
+#[test]
+fn a_second_render_takes_the_kernel_from_the_cache() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["render", "--size", "64x48", "-o", "a.png"];
+    let first = sdfmarch(dir.path(), &args);
+    assert!(first.status.success(), "{}", text(&first));
+    assert!(
+        text(&first).contains("compile (scene to pipeline ready)"),
+        "{}",
+        text(&first)
+    );
+    assert!(
+        text(&first).contains("generated and compiled"),
+        "{}",
+        text(&first)
+    );
+    let second = sdfmarch(dir.path(), &args);
+    assert!(second.status.success(), "{}", text(&second));
+    assert!(
+        text(&second).contains("SPIR-V from the kernel cache"),
+        "{}",
+        text(&second)
+    );
+    assert!(
+        dir.path()
+            .join(".cache/kernels/pipeline-cache.bin")
+            .is_file()
+    );
+    let fresh = sdfmarch(
+        dir.path(),
+        &["render", "--size", "64x48", "-o", "b.png", "--no-cache"],
+    );
+    assert!(
+        text(&fresh).contains("generated and compiled"),
+        "{}",
+        text(&fresh)
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("a.png")).unwrap(),
+        std::fs::read(dir.path().join("b.png")).unwrap()
+    );
+}
+
+#[test]
+fn bench_refuses_bad_values_with_a_clear_message() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, needle) in [
+        (vec!["bench", "--primitives", "1,15"], "15 primitives"),
+        (vec!["bench", "--repeats", "0"], "repeats"),
+        (vec!["bench", "--size", "0x10"], "at least 1"),
+        (
+            vec![
+                "bench",
+                "--workgroup",
+                "4096x4096",
+                "--no-cpu",
+                "--primitives",
+                "1",
+                "--no-seed",
+            ],
+            "workgroup",
+        ),
+        (vec!["bench", "--json", "/nonexistent-dir/x.json"], "x.json"),
+    ] {
+        let o = sdfmarch(dir.path(), &args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
+        assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
+    }
+}
+
+#[test]
+fn a_tiny_bench_run_prints_the_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(
+        dir.path(),
+        &[
+            "bench",
+            "--size",
+            "32x24",
+            "--scaled-size",
+            "32x24",
+            "--primitives",
+            "1",
+            "--repeats",
+            "1",
+            "--json",
+            "b.json",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for needle in [
+        "machine:",
+        "device:",
+        "vulkan specialised",
+        "hand-written glsl",
+        "cpu f32",
+        "compile (seed",
+        "validation: 0 warnings or errors",
+    ] {
+        assert!(t.contains(needle), "{needle}: {t}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
+    assert_eq!(json["cases"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn stability_refuses_bad_values_with_a_clear_message() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, needle) in [
+        (vec!["stability", "--size", "0x10"], "at least 1"),
+        (
+            vec!["stability", "--case", "no-such-case"],
+            "no case matches",
+        ),
+        (
+            vec!["stability", "--scenes", "/nonexistent-dir"],
+            "nonexistent-dir",
+        ),
+        (
+            vec!["stability", "--json", "/nonexistent-dir/s.json"],
+            "s.json",
+        ),
+        (
+            vec![
+                "stability",
+                "--workgroup",
+                "4096x4096",
+                "--case",
+                "stiff/bend",
+            ],
+            "workgroup",
+        ),
+    ] {
+        let o = sdfmarch(dir.path(), &args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
+        assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
+    }
 }

@@ -495,16 +495,6 @@ impl SideRender {
     }
 }
 
-/// The CPU model name from `/proc/cpuinfo`, when there is one.
-fn cpu_model() -> Option<String> {
-    let text = std::fs::read_to_string("/proc/cpuinfo").ok()?;
-    text.lines()
-        .find(|l| l.starts_with("model name"))
-        .and_then(|l| l.split_once(':'))
-        .map(|(_, v)| v.trim().to_string())
-        .filter(|v| !v.is_empty())
-}
-
 /// Renders a side in this process (its `env:`/`icd:` parts, if any, are ignored: the caller is
 /// the child that has them).
 fn render_here(
@@ -528,7 +518,7 @@ fn render_here(
                     precision,
                     device: format!(
                         "{} ({threads} rayon thread{})",
-                        cpu_model().unwrap_or_else(|| "host CPU".into()),
+                        super::machine::cpu_model().unwrap_or_else(|| "host CPU".into()),
                         if threads == 1 { "" } else { "s" }
                     ),
                     device_type: "host".into(),

@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod compare;
+pub mod machine;
 pub mod plot;
 pub mod profile;
 pub mod stability;

@@ -527,12 +527,6 @@ pub struct Profile {
     pub host_cores: usize,
 }
 
-/// The one-minute load average, where the system reports one.
-fn load_average() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/loadavg").ok()?;
-    text.split_whitespace().next()?.parse().ok()
-}
-
 #[derive(Default, Clone)]
 struct Samples {
     gpu: Vec<f64>,
@@ -572,7 +566,7 @@ pub fn run(
 ) -> Result<Profile> {
     let ctx = renderer.context();
     let configs = configurations(ctx, spec)?;
-    let load_before = load_average();
+    let load_before = super::machine::load_average();
     let (w, h) = (spec.width, spec.height);
     let default = default_configuration(w, h);
     let default_index = configs
@@ -742,7 +736,9 @@ pub fn run(
         overhead_wall,
         overhead_gpu,
         gpu_idle_per_dispatch_ns,
-        load_average: load_before.zip(load_average()).map(|(a, b)| [a, b]),
+        load_average: load_before
+            .zip(super::machine::load_average())
+            .map(|(a, b)| [a, b]),
         host_cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
     })
 }

@@ -1,0 +1,151 @@
+// baseline_spheres.comp — the scaled scenes of `sdfmarch bench` (src/report/bench.rs
+// scaled_scene: a square wall of SPHERE_COUNT spheres facing the camera) as a user would write
+// them by hand: one monolithic compute shader, the spheres in a storage buffer that `map` loops
+// over, plain GLSL built-ins, the compiler free to fuse multiply-adds, dispatched over the whole
+// image in one go. The bench defines SPHERE_COUNT and passes the spheres (centre, radius) as the
+// scene data at binding 1 (src/abi.rs); the default below only lets the build check compile it.
+//
+// Same shading as the generated kernel of that scene: one material, one point light with diffuse
+// + Phong specular, the seed's five-sample ambient occlusion, the gradient background. A union of
+// translated spheres has Lipschitz bound 1, so steps are not scaled.
+#version 450
+
+#ifndef SPHERE_COUNT
+#define SPHERE_COUNT 16
+#endif
+
+layout(local_size_x_id = 0, local_size_y_id = 1) in;
+
+struct PixelRecord {
+    vec4 rgba;
+    float t;
+    uint steps;
+    uint material;
+    uint outcome;
+};
+
+layout(std430, set = 0, binding = 0) writeonly buffer Out {
+    PixelRecord px[];
+};
+
+layout(std430, set = 0, binding = 1) readonly buffer Spheres {
+    vec4 spheres[];
+};
+
+layout(push_constant) uniform Push {
+    uvec2 tile_origin;
+    uvec2 tile_size;
+    uvec2 image_size;
+    uint flags;
+    uint pad;
+} pc;
+
+const vec3 EYE = vec3(0.0, 0.0, -6.0);
+const vec3 TARGET = vec3(0.0, 0.0, 0.0);
+const float FOV_DEGREES = 45.0;
+const vec3 LIGHT_POS = vec3(-4.0, 7.0, -6.0);
+const vec3 AMBIENT = vec3(0.25);
+const vec3 BG_TOP = vec3(0.35, 0.45, 0.7);
+const vec3 BG_BOTTOM = vec3(0.05, 0.05, 0.08);
+const vec3 ALBEDO = vec3(0.85, 0.55, 0.3);
+const float SPECULAR_POWER = 16.0;
+const float GLOSS = 0.4;
+
+const int MAX_STEPS = 256;
+const float FAR = 20.0;
+const float EPS_REL = 5e-4;
+const float EPS_FLOOR = 1e-4;
+const float NORMAL_EPS = 1e-3;
+const float STEP_SCALE = 1.0;
+
+// (distance, material id); the wall's one material has id 0.
+vec2 map(vec3 p) {
+    float d = 1e30;
+    for (int i = 0; i < SPHERE_COUNT; i++) {
+        d = min(d, length(p - spheres[i].xyz) - spheres[i].w);
+    }
+    return vec2(d, 0.0);
+}
+
+vec3 calcNormal(vec3 p, float e) {
+    vec3 ex = vec3(e, 0.0, 0.0);
+    vec3 ey = vec3(0.0, e, 0.0);
+    vec3 ez = vec3(0.0, 0.0, e);
+    return normalize(vec3(
+        map(p + ex).x - map(p - ex).x,
+        map(p + ey).x - map(p - ey).x,
+        map(p + ez).x - map(p - ez).x));
+}
+
+float ambientOcclusion(vec3 p, vec3 n) {
+    float occ = 0.0;
+    float w = 1.0;
+    for (int i = 1; i <= 5; i++) {
+        float h = 0.1 * float(i);
+        occ += (h - map(p + n * h).x) * w;
+        w *= 0.5;
+    }
+    return clamp(1.0 - 3.0 * occ, 0.0, 1.0);
+}
+
+vec3 shade(vec3 p, vec3 n, vec3 rd, int mat) {
+    vec3 col = AMBIENT * ALBEDO;
+    vec3 l = normalize(LIGHT_POS - p);
+    float ndl = dot(n, l);
+    if (ndl > 0.0) {
+        float spec = pow(max(dot(reflect(-l, n), -rd), 0.0), SPECULAR_POWER) * GLOSS;
+        col += ALBEDO * ndl + vec3(spec);
+    }
+    return col * ambientOcclusion(p, n);
+}
+
+void main() {
+    uvec2 local = gl_GlobalInvocationID.xy;
+    if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
+        return;
+    }
+    uvec2 pixel = pc.tile_origin + local;
+    vec2 size = vec2(pc.image_size);
+    float tanHalf = tan(radians(FOV_DEGREES) * 0.5);
+    vec3 fw = normalize(TARGET - EYE);
+    vec3 right = normalize(cross(vec3(0.0, 1.0, 0.0), fw));
+    vec3 up = cross(fw, right);
+    float u = (2.0 * (float(pixel.x) + 0.5) / size.x - 1.0) * tanHalf * size.x / size.y;
+    float v = (1.0 - 2.0 * (float(pixel.y) + 0.5) / size.y) * tanHalf;
+    vec3 rd = normalize(fw + right * u + up * v);
+
+    float t = 0.0;
+    uint steps = 0u;
+    uint outcome = 2u;
+    int mat = 0;
+    for (int i = 0; i < MAX_STEPS; i++) {
+        steps++;
+        vec2 h = map(EYE + rd * t);
+        float d = h.x * STEP_SCALE;
+        if (d < max(EPS_FLOOR, EPS_REL * t)) {
+            outcome = 0u;
+            mat = int(h.y);
+            break;
+        }
+        t += d;
+        if (t > FAR) {
+            outcome = 1u;
+            break;
+        }
+    }
+
+    PixelRecord rec;
+    if (outcome == 0u) {
+        vec3 p = EYE + rd * t;
+        vec3 n = calcNormal(p, max(NORMAL_EPS, max(EPS_FLOOR, EPS_REL * t)));
+        rec.rgba = vec4(shade(p, n, rd, mat), 1.0);
+        rec.material = uint(mat);
+    } else {
+        rec.rgba = vec4(mix(BG_BOTTOM, BG_TOP, 0.5 + 0.5 * rd.y), 0.0);
+        rec.material = 0xffffffffu;
+    }
+    rec.t = t;
+    rec.steps = steps;
+    rec.outcome = outcome;
+    px[local.y * pc.tile_size.x + local.x] = rec;
+}

@@ -1,0 +1,109 @@
+//! `sdfmarch bench`: rays per second of the Vulkan kernels (specialised, all-features), the CPU
+//! reference and a hand-written baseline kernel, measured in one run on this machine, with the
+//! ratios, compile times, the cached second render and the project's targets.
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+
+use sdfmarch::gpu::{DeviceSelector, GpuOptions};
+use sdfmarch::report::bench::{self, BenchSpec};
+
+/// Flags of `sdfmarch bench`.
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Image size of the seed scene, WxH.
+    #[arg(long, default_value = "1024x768", value_parser = crate::parse_size)]
+    size: (u32, u32),
+    /// Image size of the scaled scenes, WxH.
+    #[arg(long, default_value = "512x384", value_parser = crate::parse_size)]
+    scaled_size: (u32, u32),
+    /// Primitive counts of the scaled scenes (squares), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "1,16,256,4096")]
+    primitives: Vec<u32>,
+    /// Leave out the seed scene (and the compile measurement, which uses it).
+    #[arg(long)]
+    no_seed: bool,
+    /// Leave out the CPU reference.
+    #[arg(long)]
+    no_cpu: bool,
+    /// Timed renders per runner and case (after one untimed render).
+    #[arg(long, default_value = "3")]
+    repeats: usize,
+    /// Workgroup size XxY of every Vulkan kernel.
+    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    workgroup: (u32, u32),
+    /// Tile size WxH of the generated kernels' renders.
+    #[arg(long, default_value = "256x256", value_parser = crate::parse_tile)]
+    tile: (u32, u32),
+    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
+    #[arg(long)]
+    device: Option<DeviceSelector>,
+    /// Enable the Vulkan validation layer (also on with SDFMARCH_VALIDATION=1); warnings or
+    /// errors exit with status 3.
+    #[arg(long)]
+    validation: bool,
+    /// Write the report as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// Exit with status 1 when a target is missed (they are printed either way).
+    #[arg(long)]
+    check: bool,
+}
+
+/// Runs `sdfmarch bench`.
+pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(path) = &args.json {
+        sdfmarch::output::check_file_writable(path).context("--json")?;
+    }
+    let spec = BenchSpec {
+        seed_size: (!args.no_seed).then_some(args.size),
+        scaled_size: args.scaled_size,
+        primitives: args.primitives.clone(),
+        repeats: args.repeats,
+        workgroup: [args.workgroup.0, args.workgroup.1],
+        tile: [args.tile.0, args.tile.1],
+        cpu: !args.no_cpu,
+        gpu: GpuOptions {
+            device: args.device.clone(),
+            validation: args.validation || sdfmarch::gpu::validation_from_env(),
+            ..GpuOptions::default()
+        },
+    };
+    spec.validate()?;
+    // The compile measurement needs empty caches: a private folder, removed afterwards.
+    let cache = std::env::temp_dir().join(format!("sdfmarch-bench-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&cache);
+    let result = bench::run(&spec, &cache, &mut |what| eprintln!("{what}"));
+    let _ = std::fs::remove_dir_all(&cache);
+    let report = result.context("bench")?;
+    print!("{}", report.table());
+    if let Some(path) = &args.json {
+        let json = report.to_json();
+        sdfmarch::output::write_atomic(path, |tmp| {
+            std::fs::write(tmp, &json).map_err(|e| e.to_string())
+        })
+        .with_context(|| format!("writing {}", path.display()))?;
+        eprintln!("wrote {}", path.display());
+    }
+    if spec.gpu.validation {
+        eprintln!(
+            "validation: {} warnings or errors",
+            report.validation_problems.len()
+        );
+        for m in &report.validation_problems {
+            eprintln!("  {m}");
+        }
+        if !report.validation_problems.is_empty() {
+            eprintln!("error: the Vulkan validation layer reported warnings or errors");
+            std::process::exit(3);
+        }
+    }
+    if args.check && !report.targets_met() {
+        for t in report.targets.iter().filter(|t| !t.met) {
+            eprintln!("MISSED {}: {:.2} (bound {:.2})", t.what, t.value, t.bound);
+        }
+        std::process::exit(1);
+    }
+    Ok(())
+}

@@ -1,0 +1,223 @@
+//! The benchmark's correctness (no timings are asserted): every runner renders the picture the
+//! specialised kernel renders, the hand-written baselines draw the same scenes, the report holds
+//! what it claims, the disk caches make a second renderer skip compilation, bad specs are refused.
+
+use sdfmarch::gpu::GpuOptions;
+use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
+use sdfmarch::report::bench::{self, Agreement, BenchSpec, Runner};
+use sdfmarch::scene::Scene;
+
+fn options() -> GpuOptions {
+    GpuOptions {
+        validation: true,
+        ..GpuOptions::default()
+    }
+}
+
+#[test]
+fn a_small_bench_measures_every_runner_on_the_same_pictures() {
+    let cache = tempfile::tempdir().unwrap();
+    let spec = BenchSpec {
+        seed_size: Some((48, 32)),
+        scaled_size: (40, 30),
+        primitives: vec![1, 16, 256],
+        repeats: 2,
+        gpu: options(),
+        ..BenchSpec::default()
+    };
+    let mut heard = Vec::new();
+    let report = bench::run(&spec, cache.path(), &mut |w| heard.push(w.to_string())).unwrap();
+    assert!(
+        report.validation_problems.is_empty(),
+        "{:#?}",
+        report.validation_problems
+    );
+    let names: Vec<&str> = report.cases.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["seed", "scaled-1", "scaled-16", "scaled-256"]);
+    for c in &report.cases {
+        let runners: Vec<Runner> = c.runs.iter().map(|m| m.runner).collect();
+        assert_eq!(
+            runners,
+            [
+                Runner::Specialised,
+                Runner::AllFeatures,
+                Runner::Cpu,
+                Runner::HandWritten
+            ],
+            "{}",
+            c.name
+        );
+        for m in &c.runs {
+            assert_eq!(m.samples_s.len(), 2, "{} {:?}", c.name, m.runner);
+            assert!(m.median_s > 0.0 && m.rays_per_s.is_finite());
+            let expected_rays = f64::from(c.width) * f64::from(c.height) / m.median_s;
+            assert!((m.rays_per_s - expected_rays).abs() <= 1e-9 * expected_rays);
+        }
+        let agreement = |r| c.run(r).unwrap().agreement.unwrap();
+        // The all-features kernel renders the same bits; the CPU reference within the GPU
+        // tests' f32 bound; the hand-written kernel (built-ins, fused multiply-adds) nearly.
+        let all = agreement(Runner::AllFeatures);
+        assert_eq!(
+            (all.hit_flips, all.max_abs),
+            (0, 0.0),
+            "{}: {all:?}",
+            c.name
+        );
+        let cpu = agreement(Runner::Cpu);
+        assert!(
+            cpu.hit_flips == 0 && cpu.max_abs <= 2e-4,
+            "{}: {cpu:?}",
+            c.name
+        );
+        let hand = agreement(Runner::HandWritten);
+        assert!(hand.percent_differing() <= 1.0, "{}: {hand:?}", c.name);
+        assert!(
+            c.coverage_percent > 5.0 && c.coverage_percent < 95.0,
+            "{}",
+            c.name
+        );
+    }
+    // Equal screen coverage across the scaled scenes (the spheres fill 38 % of the wall).
+    let cov: Vec<f64> = report.cases[1..]
+        .iter()
+        .map(|c| c.coverage_percent)
+        .collect();
+    for c in &cov {
+        assert!((c - cov[0]).abs() < 4.0, "coverage {cov:?}");
+    }
+    // The scaled scenes' rays that miss the wall are not marched.
+    assert!(report.cases[1..].iter().all(|c| c.skipped_percent > 10.0));
+    let k = report
+        .compile
+        .as_ref()
+        .expect("the seed case measures compilation");
+    assert_eq!(k.warm_source, KernelSource::Disk);
+    assert!(k.identical);
+    assert!(k.warm_compile_s < k.cold_compile_s, "{k:?}");
+    assert!(cache.path().join("spirv").read_dir().unwrap().count() >= 1);
+    // Every target this run can check is listed, with its verdict.
+    let whats: Vec<&str> = report.targets.iter().map(|t| t.what.as_str()).collect();
+    assert!(
+        whats.contains(&"seed: vulkan specialised / cpu f32"),
+        "{whats:?}"
+    );
+    assert!(whats.contains(&"scaled-1 (sphere only): specialised / all-features"));
+    for t in &report.targets {
+        assert_eq!(
+            t.met,
+            if t.at_least {
+                t.value >= t.bound
+            } else {
+                t.value <= t.bound
+            }
+        );
+    }
+    let table = report.table();
+    for needle in [
+        "machine:",
+        "device:",
+        "compile (seed, scene to pipeline ready",
+        "second render",
+        "targets:",
+    ] {
+        assert!(table.contains(needle), "{needle} missing from\n{table}");
+    }
+    let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
+    assert_eq!(json["cases"].as_array().unwrap().len(), 4);
+    assert!(heard.iter().any(|h| h.contains("hand-written")));
+}
+
+#[test]
+fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
+    let r = VulkanRenderer::new(&options()).unwrap();
+    for n in [1, 16, 256] {
+        let (source, data) = bench::baseline_spheres(n).unwrap();
+        let out =
+            bench::render_source_once(r.context(), "baseline", &source, &data, 64, 48, [8, 8])
+                .unwrap();
+        let scene = bench::scaled_scene(n).unwrap();
+        let reference = r
+            .render(&scene, 64, 48, &VulkanSettings::default(), &mut |_, _| {})
+            .unwrap()
+            .frame;
+        let a = Agreement::of(&out.render.to_frame(), &reference);
+        assert!(a.percent_differing() <= 1.0, "{n} spheres: {a:?}");
+    }
+    assert!(bench::baseline_spheres(15).is_none(), "not a square");
+    let report = sdfmarch::gpu::teardown(r.into_context());
+    assert!(report.is_clean(), "{report}");
+}
+
+#[test]
+fn a_second_renderer_on_the_cache_folder_skips_compilation() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Scene::seed();
+    let s = VulkanSettings::default();
+    let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    let a = first.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(a.kernel_source, Some(KernelSource::Compiled));
+    let again = first.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(again.kernel_source, Some(KernelSource::Memory));
+    assert!(again.compile.is_zero());
+    assert!(first.cache_warning().is_none());
+    drop(first);
+    assert!(
+        dir.path()
+            .join(sdfmarch::render::PIPELINE_CACHE_FILE)
+            .is_file()
+    );
+    let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    let b = second.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(b.kernel_source, Some(KernelSource::Disk));
+    assert_eq!(a.frame, b.frame);
+    drop(second);
+    // A damaged cache entry is not trusted: the kernel is compiled again, the image unchanged.
+    for entry in dir
+        .path()
+        .join(sdfmarch::render::SPIRV_CACHE_DIR)
+        .read_dir()
+        .unwrap()
+    {
+        std::fs::write(entry.unwrap().path(), b"not spir-v").unwrap();
+    }
+    let third = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    let c = third.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
+    assert_eq!(a.frame, c.frame);
+    // Another scene misses the cache.
+    let d = third
+        .render(
+            &bench::scaled_scene(16).unwrap(),
+            41,
+            29,
+            &s,
+            &mut |_, _| {},
+        )
+        .unwrap();
+    assert_eq!(d.kernel_source, Some(KernelSource::Compiled));
+    let report = sdfmarch::gpu::teardown(third.into_context());
+    assert!(report.is_clean(), "{report}");
+}
+
+#[test]
+fn bad_bench_specs_are_refused_before_any_work() {
+    let bad = |f: &dyn Fn(&mut BenchSpec), needle: &str| {
+        let mut spec = BenchSpec::default();
+        f(&mut spec);
+        let e = spec.validate().expect_err(needle).to_string();
+        assert!(e.contains(needle), "{e}");
+    };
+    bad(&|s| s.repeats = 0, "repeats");
+    bad(&|s| s.primitives = vec![1, 15], "15 primitives");
+    bad(&|s| s.primitives = vec![0], "0 primitives");
+    bad(&|s| s.scaled_size = (0, 10), "scaled size");
+    bad(&|s| s.workgroup = [0, 8], "workgroup");
+    bad(
+        &|s| {
+            s.seed_size = None;
+            s.primitives.clear()
+        },
+        "nothing to measure",
+    );
+    assert!(BenchSpec::default().validate().is_ok());
+}
