@@ -156,3 +156,27 @@ fn a_tile_beyond_the_storage_buffer_range_is_refused_with_a_tile_that_fits() {
     let report = teardown(ctx);
     assert!(report.is_clean(), "{report}");
 }
+
+#[test]
+fn every_validated_instance_reports_to_the_suite_log() {
+    // What scripts/test.sh relies on: a CLI child under SDFMARCH_VALIDATION=1 appends its
+    // instance's summary to $SDFMARCH_VALIDATION_LOG, with no problem for a clean render.
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("validation.log");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
+        .args(["render", "--size", "16x12", "--no-cache", "-o", "x.png"])
+        .env("SDFMARCH_VALIDATION", "1")
+        .env(sdfmarch::gpu::SUITE_LOG_ENV, &log)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let instances: Vec<&str> = text
+        .lines()
+        .filter(|l| l.starts_with("instance "))
+        .collect();
+    assert_eq!(instances.len(), 1, "{text}");
+    assert!(instances[0].contains("problems=0"), "{text}");
+    assert!(!text.contains("problem: "), "{text}");
+}

@@ -36,7 +36,8 @@ pub struct StabilityArgs {
     /// Skip the runs with Lipschitz handling off.
     #[arg(long)]
     no_lipschitz_off: bool,
-    /// Enable the Vulkan validation layer and report its messages.
+    /// Enable the Vulkan validation layer and report its messages (also on with
+    /// SDFMARCH_VALIDATION=1); warnings or errors exit with status 3.
     #[arg(long)]
     validation: bool,
     /// Write the report as JSON to this file.
@@ -50,6 +51,10 @@ pub struct StabilityArgs {
 
 /// Runs `sdfmarch stability`.
 pub fn run(args: StabilityArgs) -> Result<()> {
+    if let Some(path) = &args.json {
+        sdfmarch::output::check_file_writable(path).context("--json")?;
+    }
+    let validation = args.validation || sdfmarch::gpu::validation_from_env();
     let mut cases = match &args.scenes {
         Some(dir) => stability::suite_in(dir)?,
         None => stability::builtin_suite().context("loading the built-in suite")?,
@@ -84,7 +89,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         Some(
             VulkanRenderer::new(&GpuOptions {
                 device: args.device.clone(),
-                validation: args.validation,
+                validation,
                 ..GpuOptions::default()
             })
             .context("opening the Vulkan device (use --cpu-only to run without one)")?,
@@ -109,7 +114,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     if let Some(r) = &renderer {
-        if args.validation {
+        if validation {
             let problems: Vec<_> = r
                 .context()
                 .validation_messages()
@@ -119,6 +124,10 @@ pub fn run(args: StabilityArgs) -> Result<()> {
             eprintln!("validation: {} warnings or errors", problems.len());
             for m in &problems {
                 eprintln!("  {m}");
+            }
+            if !problems.is_empty() {
+                eprintln!("error: the Vulkan validation layer reported warnings or errors");
+                std::process::exit(3);
             }
         }
     }

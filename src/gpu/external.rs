@@ -245,10 +245,14 @@ impl Drop for BareDevice {
         unsafe {
             let _ = self.device.device_wait_idle();
             self.device.destroy_device(None);
+            let validated = self.messenger.is_some();
             if let Some((loader, m)) = self.messenger.take() {
                 loader.destroy_debug_utils_messenger(m, None);
             }
             self.instance.destroy_instance(None);
+            if validated {
+                self.log.append_summary();
+            }
         }
     }
 }

@@ -68,7 +68,15 @@ impl std::fmt::Display for ValidationMessage {
 /// The store of validation messages. Cloning gives another handle to the same store, which
 /// outlives the context (messages at device and messenger teardown are still recorded).
 #[derive(Clone, Default)]
-pub struct ValidationLog(Arc<Mutex<Vec<ValidationMessage>>>);
+pub struct ValidationLog(
+    Arc<Mutex<Vec<ValidationMessage>>>,
+    Arc<std::sync::atomic::AtomicBool>,
+);
+
+/// Environment variable naming a file that every validated instance appends its summary to when
+/// it is destroyed (see [`ValidationLog::append_summary`]): `scripts/test.sh` sets it so the
+/// whole test suite can be checked for validation warnings and errors at its end.
+pub const SUITE_LOG_ENV: &str = "SDFMARCH_VALIDATION_LOG";
 
 impl std::fmt::Debug for ValidationLog {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -88,6 +96,52 @@ impl ValidationLog {
             .into_iter()
             .filter(|m| m.severity >= Severity::Warning)
             .collect()
+    }
+
+    /// Marks the warnings and errors of this log as provoked on purpose (a test of the layer
+    /// itself, such as a deliberate leak): [`ValidationLog::append_summary`] counts them apart.
+    pub fn expect_problems(&self) {
+        self.1.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
+    /// The summary a validated instance leaves in the suite log: a line
+    /// `instance pid=P messages=M problems=K expected=E`, then one `problem: ...` line per
+    /// warning or error that was not expected.
+    pub fn summary(&self) -> String {
+        let all = self.messages();
+        let problems = self.problems();
+        let expected = self.1.load(std::sync::atomic::Ordering::Relaxed);
+        let (shown, hidden) = if expected {
+            (Vec::new(), problems.len())
+        } else {
+            (problems, 0)
+        };
+        let mut out = format!(
+            "instance pid={} messages={} problems={} expected={hidden}\n",
+            std::process::id(),
+            all.len(),
+            shown.len()
+        );
+        for m in shown {
+            out.push_str(&format!("problem: {}\n", m.to_string().replace('\n', " ")));
+        }
+        out
+    }
+
+    /// Appends [`ValidationLog::summary`] to the file named by [`SUITE_LOG_ENV`], when set (one
+    /// write in append mode, so processes and threads do not interleave their lines).
+    pub fn append_summary(&self) {
+        let Some(path) = std::env::var_os(SUITE_LOG_ENV).filter(|p| !p.is_empty()) else {
+            return;
+        };
+        use std::io::Write as _;
+        if let Ok(mut f) = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+        {
+            let _ = f.write_all(self.summary().as_bytes());
+        }
     }
 
     /// The pointer handed to the messenger as user data (the mutex inside the `Arc`).
@@ -336,6 +390,7 @@ impl InstanceShared {
 
 impl Drop for InstanceShared {
     fn drop(&mut self) {
+        let validated = self.messenger.is_some();
         if let Some((loader, messenger)) = self.messenger.take() {
             // SAFETY: the messenger was created from this instance and is destroyed once; it
             // is the last object of the instance to go, so device teardown messages were seen.
@@ -348,5 +403,44 @@ impl Drop for InstanceShared {
             unsafe { self.raw.destroy_instance(None) };
             self.live.sub(ObjectKind::Instance);
         }
+        if validated {
+            self.log.append_summary();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn push(log: &ValidationLog, severity: Severity, text: &str) {
+        log.0.lock().unwrap().push(ValidationMessage {
+            severity,
+            types: "validation".into(),
+            id_name: "VUID-test".into(),
+            id_number: 1,
+            text: text.into(),
+        });
+    }
+
+    #[test]
+    fn the_suite_summary_lists_problems_unless_they_were_provoked() {
+        let log = ValidationLog::default();
+        push(&log, Severity::Info, "layer loaded");
+        assert!(log.summary().contains("messages=1 problems=0 expected=0"));
+        push(&log, Severity::Warning, "a\nwarning");
+        push(&log, Severity::Error, "an error");
+        let s = log.summary();
+        assert!(s.contains("messages=3 problems=2 expected=0"), "{s}");
+        assert_eq!(
+            s.lines().filter(|l| l.starts_with("problem: ")).count(),
+            2,
+            "{s}"
+        );
+        assert!(s.contains("a warning"), "one line per problem: {s}");
+        log.clone().expect_problems();
+        let s = log.summary();
+        assert!(s.contains("problems=0 expected=2"), "{s}");
+        assert!(!s.contains("problem: "), "{s}");
     }
 }

@@ -35,7 +35,7 @@ pub use dispatch::{
 };
 pub use error::{GpuError, Result};
 pub use external::BareDevice;
-pub use instance::{Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
+pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};
