@@ -48,7 +48,8 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
             c.name
         );
         for m in &c.runs {
-            assert_eq!(m.samples_s.len(), 2, "{} {:?}", c.name, m.runner);
+            assert_eq!(m.samples_s.len(), c.repeats, "{} {:?}", c.name, m.runner);
+            assert!(c.repeats >= 2 && c.repeats <= bench::MAX_REPEATS);
             assert!(m.median_s > 0.0 && m.rays_per_s.is_finite());
             let expected_rays = f64::from(c.width) * f64::from(c.height) / m.median_s;
             assert!((m.rays_per_s - expected_rays).abs() <= 1e-9 * expected_rays);

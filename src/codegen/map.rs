@@ -51,8 +51,6 @@ struct Gen<'a> {
     leaf_materials: Vec<u32>,
     /// Lower bounds of every node when culling.
     bounds: Option<Vec<Option<LowerBound>>>,
-    /// Per-invocation globals (the hints of culled unions' groups), declared before `map`.
-    globals: String,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -77,7 +75,6 @@ pub fn generate_map(
         trig: false,
         leaf_materials: Vec::new(),
         bounds: culling.then(|| cull::lower_bounds(root, analysis)),
-        globals: String::new(),
     };
     let (d, m) = g.node(root, "p0");
     let mat = if track {
@@ -97,13 +94,6 @@ pub fn generate_map(
                 chunk.len() / 4
             );
         }
-        code.push('\n');
-    }
-    if !g.globals.is_empty() {
-        code.push_str(
-            "// The primitive each group last found nearest, per invocation: tried first by the next\n// evaluation, whose point is usually close by (a tight threshold from the start).\n",
-        );
-        code.push_str(&g.globals);
         code.push('\n');
     }
     code.push_str("// The scene's distance and nearest material (src/cpu/sdf.rs eval).\n");
@@ -259,19 +249,6 @@ impl Gen<'_> {
                 )
             }
         };
-        // The hints of this union's groups, one per primitive kind.
-        let mut kinds: Vec<PrimKind> = plan
-            .parts
-            .iter()
-            .filter_map(|p| match p {
-                Part::Group(g) => Some(g.kind),
-                Part::Child { .. } => None,
-            })
-            .collect();
-        kinds.dedup();
-        for kind in kinds {
-            self.hint_code(i, kind, p, &take);
-        }
         for part in &plan.parts {
             match part {
                 Part::Child { child, node, guard } => {
@@ -336,33 +313,6 @@ impl Gen<'_> {
         }
     }
 
-    /// Declares the hint of union `i`'s `kind` groups and evaluates it (when set) first.
-    fn hint_code(
-        &mut self,
-        i: usize,
-        kind: PrimKind,
-        p: &str,
-        take: &dyn Fn(&str, &str, &str) -> String,
-    ) {
-        let v4 = self.v4_type();
-        let h = format!("h{i}_{}", kind as u32);
-        let _ = writeln!(self.globals, "bool {h}_ok = false;");
-        let _ = writeln!(self.globals, "{v4} {h}_a;");
-        let _ = writeln!(self.globals, "{v4} {h}_b;");
-        let _ = writeln!(self.globals, "uvec2 {h}_id;");
-        let (file, call) = Self::prim_call(kind, &h);
-        self.includes.insert(file);
-        self.line(format!("bool {h}_was = {h}_ok;"));
-        self.line(format!("if ({h}_was) {{"));
-        self.line(format!("    {v4} a{h} = {h}_a;"));
-        self.line(format!("    {v4} b{h} = {h}_b;"));
-        self.line(format!("    PRECISE real3 q{h} = {p} - a{h}.xyz;"));
-        self.line(format!("    PRECISE real e{h} = {call};"));
-        let t = take(&format!("e{h}"), &format!("{h}_id.x"), &format!("{h}_id.y"));
-        self.line(format!("    {t}"));
-        self.line("}");
-    }
-
     /// Room for `len` elements in a chunk of the scene data: (chunk, first element), or `None`
     /// when every chunk is full.
     fn alloc(&mut self, len: usize) -> Option<(usize, usize)> {
@@ -399,7 +349,6 @@ impl Gen<'_> {
         let nn = group.nodes.len();
         let ni = group.items.len();
         let (file, call) = Self::prim_call(group.kind, &i.to_string());
-        let h = format!("h{i}_{}", group.kind as u32);
         let uses_b = group.kind != PrimKind::Sphere;
         let stride = 1 + usize::from(uses_b) + usize::from(self.track);
         // Nodes: (lo, skip), (hi, 8 · start + count); items: (offset, p0)[, params][, (mat, child)].
@@ -493,29 +442,23 @@ impl Gen<'_> {
             ("0u".to_string(), "0u".to_string())
         };
         let t = take(&format!("e{i}"), &mat, &child);
-        // Taken: also remember it as the hint (the `}` closing the take is replaced).
-        let b_val = if uses_b {
-            format!("b{i}")
-        } else {
-            format!("{v4}(0.0)")
-        };
-        let t = format!(
-            "{} {h}_ok = true; {h}_a = a{i}; {h}_b = {b_val}; {h}_id = uvec2({mat}, {child}); }}",
-            t.strip_suffix('}').expect("a take ends its block")
-        );
         leaf.push(format!("    {t}"));
         leaf.push("}".to_string());
         let node = |n: &str, half: &str| format!("sd{nc}[{nodes_at}u + 2u * {n}{half}]");
-        // Without a hint, near-first: descend to the leaf nearer to p at every level and take its
-        // items first, for a tight threshold. Each invocation walks on its own: walking per
-        // subgroup (a node skipped only when every invocation culls it, subgroupAll) kept the
-        // scene data reads uniform but made 4096 spheres 1.35× slower on lavapipe.
+        // Near-first: descend to the leaf nearer to p at every level and take its items first,
+        // for a tight threshold. Each invocation walks on its own: walking per subgroup (a node
+        // skipped only when every invocation culls it, subgroupAll) kept the scene data reads
+        // uniform but made 4096 spheres 1.35× slower on lavapipe; trying first the primitive the
+        // invocation found nearest in its previous evaluation (instead of the descent) was 1.45×
+        // slower. Iterations matter on llvmpipe beyond their cost: it ends every loop of an
+        // invocation once all its loops together ran 65535 iterations (the shared limiter of
+        // gallivm, LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short.
         self.line(format!("    uint g{i} = 0u;"));
         self.line(format!(
             "    uint w{i} = uint({}.w);",
             node(&format!("g{i}"), " + 1u")
         ));
-        self.line(format!("    while (!{h}_was && (w{i} & 7u) == 0u) {{"));
+        self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
         self.line(format!("        uint l{i} = g{i} + 1u;"));
         self.line(format!(
             "        {v4} llo{i} = {};",

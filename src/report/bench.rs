@@ -105,6 +105,13 @@ pub enum BenchError {
 /// Result of the bench report.
 pub type Result<T, E = BenchError> = std::result::Result<T, E>;
 
+/// Seconds of timed samples the fastest runner of a case gets at least (short renders are
+/// repeated more than [`BenchSpec::repeats`]).
+pub const MIN_TIMED_S: f64 = 0.6;
+
+/// Most timed renders per runner and case.
+pub const MAX_REPEATS: usize = 60;
+
 /// The hand-written kernel of the seed scene.
 pub const BASELINE_SEED: &str = include_str!("../../shaders/baseline_seed.comp");
 
@@ -369,6 +376,9 @@ pub struct Measurement {
 pub struct Case {
     /// `seed` or `scaled-N`.
     pub name: String,
+    /// Timed renders per runner: [`BenchSpec::repeats`], or more for short renders (until the
+    /// fastest runner has [`MIN_TIMED_S`] of samples, at most [`MAX_REPEATS`]).
+    pub repeats: usize,
     /// Primitives in the scene.
     pub primitives: usize,
     /// Width.
@@ -625,18 +635,20 @@ fn measure_case(
     }
     let mut frames: Vec<Option<Frame>> = vec![None; runners.len()];
     let mut samples: Vec<Vec<(f64, Option<f64>)>> = vec![Vec::new(); runners.len()];
+    let mut fastest = f64::INFINITY;
     for (i, (runner, p)) in runners.iter().enumerate() {
         progress(&format!("{name}: warm-up {}", runner.name()));
-        frames[i] = Some(p.render(scene, w, h)?.frame);
+        let t = p.render(scene, w, h)?;
+        fastest = fastest.min(t.wall);
+        frames[i] = Some(t.frame);
     }
-    for rep in 0..spec.repeats {
+    // Short renders are noisy: repeat until the fastest runner has had MIN_TIMED_S of samples.
+    let repeats = spec
+        .repeats
+        .max(((MIN_TIMED_S / fastest).ceil() as usize).min(MAX_REPEATS));
+    for rep in 0..repeats {
         for (i, (runner, p)) in runners.iter().enumerate() {
-            progress(&format!(
-                "{name}: {} {}/{}",
-                runner.name(),
-                rep + 1,
-                spec.repeats
-            ));
+            progress(&format!("{name}: {} {}/{repeats}", runner.name(), rep + 1));
             let t = p.render(scene, w, h)?;
             samples[i].push((t.wall, t.gpu));
         }
@@ -668,6 +680,7 @@ fn measure_case(
     let steps: f64 = reference.steps.iter().map(|&s| f64::from(s)).sum();
     Ok(Case {
         name: name.to_string(),
+        repeats,
         primitives: leaves(&scene.root),
         width: w,
         height: h,
@@ -870,8 +883,9 @@ impl BenchReport {
         );
         let _ = writeln!(
             o,
-            "method:  1 untimed + {} timed renders per runner, round-robin; median host wall time \
-             with the kernel ready; workgroup {}×{}, tiles {}×{} (hand-written: one dispatch)",
+            "method:  1 untimed + at least {} timed renders per runner (more for short renders), \
+             round-robin; median host wall time with the kernel ready; workgroup {}×{}, tiles {}×{} \
+             (hand-written: one dispatch)",
             self.repeats, self.workgroup[0], self.workgroup[1], self.tile[0], self.tile[1]
         );
         if let Some(w) = m.load_warning() {
@@ -881,14 +895,15 @@ impl BenchReport {
             let _ = writeln!(
                 o,
                 "\n{} ({} primitives, {}×{}): {:.1} % of pixels hit, {:.1} % of rays skipped by the \
-                 scene bounds, {:.1} steps per pixel",
+                 scene bounds, {:.1} steps per pixel, {} timed renders per runner",
                 c.name,
                 c.primitives,
                 c.width,
                 c.height,
                 c.coverage_percent,
                 c.skipped_percent,
-                c.mean_steps
+                c.mean_steps,
+                c.repeats
             );
             let _ = writeln!(
                 o,
