@@ -1,6 +1,6 @@
-// cull.glsl — bounds culling of src/cpu/sdf.rs (culled unions, src/cpu/cull.rs) and the test that
-// keeps primary rays which miss the scene's bounds from being marched (Program::skips_ray). Each
-// function mirrors its Rust namesake in sdf.rs in the same order of operations. `rel` is the
+// cull.glsl — bounds culling of src/cpu/sdf.rs (culled unions, src/cpu/cull.rs); the test that keeps
+// primary rays which miss the scene's bounds from being marched is ray_bounds.glsl. Each function
+// mirrors its Rust namesake in sdf.rs in the same order of operations. `rel` is the
 // relative margin (128 ulps of the precision), passed by the generated code.
 
 // Runs the statement after it only where `go` holds, and skips it entirely when it holds for no
@@ -47,26 +47,4 @@ bool cull_radial(real3 p, real3 lo, real3 hi, real3 centre, int ia, int ib, real
     PRECISE real f = min(stretch / (real(1.0) + rate * rad), real(1.0));
     PRECISE real lb = sqrt(d2) * f;
     return lb > thr;
-}
-
-// sdf::ray_misses_box: the segment ro + t rd, t in [0, far], misses [lo - grow, hi + grow].
-bool ray_misses_box(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
-    PRECISE real t0 = real(0.0);
-    PRECISE real t1 = far;
-    for (int i = 0; i < 3; i++) {
-        PRECISE real a = lo[i] - grow;
-        PRECISE real b = hi[i] + grow;
-        if (rd[i] == real(0.0)) {
-            if (ro[i] < a || ro[i] > b) {
-                return true;
-            }
-        } else {
-            PRECISE real inv = real(1.0) / rd[i];
-            PRECISE real ta = (a - ro[i]) * inv;
-            PRECISE real tb = (b - ro[i]) * inv;
-            t0 = max(t0, min(ta, tb));
-            t1 = min(t1, max(ta, tb));
-        }
-    }
-    return t0 > t1;
 }

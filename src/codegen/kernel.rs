@@ -49,6 +49,7 @@ struct Enabled {
 /// The library files in the order they are included (a file comes after what it calls).
 const INCLUDE_ORDER: &[&str] = &[
     "cull.glsl",
+    "ray_bounds.glsl",
     "sdf_sphere.glsl",
     "sdf_box.glsl",
     "sdf_plane.glsl",
@@ -100,7 +101,7 @@ pub fn generate(
     let mut map = generate_map(&scene.root, analysis, lit, en.materials, s.culling);
     let ray_bounds = crate::cpu::cull::ray_bounds(scene, analysis);
     if ray_bounds.is_some() {
-        map.includes.insert("cull.glsl");
+        map.includes.insert("ray_bounds.glsl");
     }
     let f64k = precision == Precision::F64;
     let relaxed = s.relaxation != 1.0;

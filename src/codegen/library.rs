@@ -11,6 +11,10 @@ static LIBRARY: &[(&str, &str)] = &[
     ("fsincos.glsl", include_str!("../../shaders/fsincos.glsl")),
     ("cull.glsl", include_str!("../../shaders/cull.glsl")),
     (
+        "ray_bounds.glsl",
+        include_str!("../../shaders/ray_bounds.glsl"),
+    ),
+    (
         "trig_reduce.glsl",
         include_str!("../../shaders/trig_reduce.glsl"),
     ),

@@ -353,7 +353,7 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
 }
 
 /// True when the segment `ro + t·rd`, `t ∈ [0, far]`, misses the box [lo, hi] grown by `grow`
-/// on every side (slab test; `ray_misses_box` in `shaders/cull.glsl`).
+/// on every side (slab test; `ray_misses_box` in `shaders/ray_bounds.glsl`).
 pub fn ray_misses_box<T: Real>(
     ro: V3<T>,
     rd: V3<T>,

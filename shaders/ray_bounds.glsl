@@ -1,0 +1,25 @@
+// ray_bounds.glsl — the test that keeps primary rays which miss the scene's bounds (grown by the
+// marcher's hit reach) from being marched: Program::skips_ray and sdf::ray_misses_box in src/cpu,
+// in the same order of operations.
+
+// sdf::ray_misses_box: the segment ro + t rd, t in [0, far], misses [lo - grow, hi + grow].
+bool ray_misses_box(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
+    PRECISE real t0 = real(0.0);
+    PRECISE real t1 = far;
+    for (int i = 0; i < 3; i++) {
+        PRECISE real a = lo[i] - grow;
+        PRECISE real b = hi[i] + grow;
+        if (rd[i] == real(0.0)) {
+            if (ro[i] < a || ro[i] > b) {
+                return true;
+            }
+        } else {
+            PRECISE real inv = real(1.0) / rd[i];
+            PRECISE real ta = (a - ro[i]) * inv;
+            PRECISE real tb = (b - ro[i]) * inv;
+            t0 = max(t0, min(ta, tb));
+            t1 = min(t1, max(ta, tb));
+        }
+    }
+    return t0 > t1;
+}
