@@ -297,8 +297,6 @@ fn a_selector_that_matches_nothing_names_the_devices() {
 #[test]
 fn external_device_is_used_and_left_to_its_owner() {
     let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
-    // The leak below is provoked: its messages are not the suite's problems (scripts/test.sh).
-    bare.validation_log().expect_problems();
     let ctx = Context::from_external(
         bare.entry(),
         bare.instance(),
@@ -376,6 +374,8 @@ fn leaks_are_seen_by_the_counters_and_by_the_layer() {
     // context's counters, and (forgotten) by the validation layer when its owner destroys the
     // device.
     let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    // The leak below is provoked: its messages are not the suite's problems (scripts/test.sh).
+    bare.validation_log().expect_problems();
     let ctx = Context::from_external(
         bare.entry(),
         bare.instance(),
