@@ -32,6 +32,7 @@ pub mod abi;
 pub mod codegen;
 pub mod cpu;
 pub mod diff;
+pub mod fnv;
 pub mod frame;
 pub mod frame_io;
 pub mod gpu;

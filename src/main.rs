@@ -357,20 +357,30 @@ fn report_validation(renderer: &VulkanRenderer, enabled: bool) {
         return;
     }
     let msgs = renderer.context().validation_messages();
-    let problems: Vec<_> = msgs
+    let problems: Vec<String> = renderer
+        .context()
+        .validation_log()
+        .problems()
         .iter()
-        .filter(|m| m.severity >= sdfmarch::gpu::Severity::Warning)
+        .map(|m| m.to_string())
         .collect();
-    eprintln!(
-        "validation: {} messages, {} warnings or errors",
-        msgs.len(),
-        problems.len()
-    );
-    let failed = !problems.is_empty();
+    exit_on_validation_problems(Some(msgs.len()), &problems);
+}
+
+/// Prints how many validation `problems` (warnings and errors; of `messages` in all, when
+/// known) there were and each of them; exits with status 3 when there is any.
+fn exit_on_validation_problems(messages: Option<usize>, problems: &[String]) {
+    match messages {
+        Some(n) => eprintln!(
+            "validation: {n} messages, {} warnings or errors",
+            problems.len()
+        ),
+        None => eprintln!("validation: {} warnings or errors", problems.len()),
+    }
     for m in problems {
         eprintln!("  {m}");
     }
-    if failed {
+    if !problems.is_empty() {
         eprintln!("error: the Vulkan validation layer reported warnings or errors");
         std::process::exit(3);
     }
@@ -423,9 +433,7 @@ fn info(args: InfoArgs) -> Result<()> {
                 };
                 let words = codegen::compile(&kernel)?;
                 let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                output::write_atomic(&file, |tmp| {
-                    std::fs::write(tmp, &bytes).map_err(|e| e.to_string())
-                })?;
+                output::write_file_atomic(&file, &bytes)?;
                 println!(
                     "wrote {} bytes of SPIR-V to {}",
                     bytes.len(),

@@ -109,6 +109,13 @@ pub fn check_writable(path: &Path) -> Result<()> {
     check_file_writable(path)
 }
 
+/// Writes `bytes` to `path` atomically (through a temporary sibling, see [`write_atomic`]).
+pub fn write_file_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
+    write_atomic(path, |tmp| {
+        std::fs::write(tmp, bytes.as_ref()).map_err(|e| e.to_string())
+    })
+}
+
 /// Checks that a file of any kind (a report, JSON, CSV) can be written at `path`, by creating
 /// and removing its temporary sibling, before the work that produces it starts.
 pub fn check_file_writable(path: &Path) -> Result<()> {

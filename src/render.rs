@@ -160,17 +160,11 @@ pub const SPIRV_CACHE_DIR: &str = "spirv";
 /// The disk cache key of a kernel: FNV-1a 64 of the crate version and the GLSL the compiler
 /// sees (library expanded), so any change of the scene, codegen or library misses.
 pub fn spirv_cache_key(kernel: &codegen::Kernel) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let text = kernel.expanded_source();
-    for b in env!("CARGO_PKG_VERSION")
-        .bytes()
-        .chain([0])
-        .chain(text.bytes())
-    {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
+    crate::fnv::Fnv1a::new()
+        .write(env!("CARGO_PKG_VERSION").as_bytes())
+        .write(&[0])
+        .write(kernel.expanded_source().as_bytes())
+        .finish()
 }
 
 type SpirvKey = (u64, Precision, Variant);
@@ -323,9 +317,7 @@ impl VulkanRenderer {
                 let words = codegen::compile(&kernel)?;
                 if let Some(f) = &file {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    let written = crate::output::write_atomic(f, |tmp| {
-                        std::fs::write(tmp, &bytes).map_err(|e| e.to_string())
-                    });
+                    let written = crate::output::write_file_atomic(f, &bytes);
                     if let Err(e) = written {
                         self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
                     }

@@ -364,10 +364,8 @@ impl TuningCache {
                 .map_err(|e| write_err(format!("cannot create {}: {e}", dir.display())))?;
         }
         let text = serde_json::to_string_pretty(self).map_err(|e| write_err(e.to_string()))?;
-        crate::output::write_atomic(path, |tmp| {
-            std::fs::write(tmp, text.as_bytes()).map_err(|e| e.to_string())
-        })
-        .map_err(|e| write_err(e.to_string()))
+        crate::output::write_file_atomic(path, text.as_bytes())
+            .map_err(|e| write_err(e.to_string()))
     }
 
     /// The entry for `key`: an exact match, else a stale one for another driver.

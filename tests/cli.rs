@@ -1,26 +1,23 @@
 //! The command line: default render, outputs, info, and clear errors with a non-zero exit.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::output_text as text;
 
 fn sdfmarch(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
-        .args(args)
-        // Every Vulkan use in the suite runs under the validation layer; a message of warning or
-        // error severity makes the command fail.
-        .env("SDFMARCH_VALIDATION", "1")
-        // Caches (kernels, tuning) inside the test's folder, not the user's.
-        .env("SDFMARCH_CACHE_DIR", dir.join(".cache"))
-        .current_dir(dir)
-        .output()
-        .expect("run sdfmarch")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
+    // Every Vulkan use in the suite runs under the validation layer; a message of warning or
+    // error severity makes the command fail. Caches (kernels, tuning) inside the test's folder,
+    // not the user's.
+    let cache = dir.join(".cache");
+    common::run_sdfmarch(
+        dir,
+        args,
+        &[
+            ("SDFMARCH_VALIDATION", "1".as_ref()),
+            ("SDFMARCH_CACHE_DIR", cache.as_os_str()),
+        ],
     )
 }
 

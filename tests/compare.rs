@@ -7,7 +7,7 @@
 //! Vulkan driver these tests fail with the install hint, they never skip.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use sdfmarch::Precision;
 use sdfmarch::diff::Region;
@@ -18,6 +18,7 @@ use sdfmarch::report::compare::{
 use sdfmarch::scene::Scene;
 
 mod common;
+use common::output_text as text;
 
 const LVP_ICD: &str = "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json";
 
@@ -428,21 +429,8 @@ fn an_env_side_renders_in_a_child_that_has_the_variables() {
 }
 
 fn sdfmarch(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
-        .args(args)
-        // As in tests/cli.rs: every Vulkan side under the validation layer.
-        .env("SDFMARCH_VALIDATION", "1")
-        .current_dir(dir)
-        .output()
-        .expect("run sdfmarch")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    // As in tests/cli.rs: every Vulkan side under the validation layer.
+    common::run_sdfmarch(dir, args, &[("SDFMARCH_VALIDATION", "1".as_ref())])
 }
 
 #[test]

@@ -9,7 +9,7 @@
 
 use std::collections::HashMap;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use sdfmarch::Precision;
 use sdfmarch::abi::PixelRecord;
@@ -23,6 +23,9 @@ use sdfmarch::scene::Scene;
 use sdfmarch::tuning::{
     self, Lookup, TuningCache, TuningEntry, TuningError, TuningKey, size_class,
 };
+
+mod common;
+use common::output_text as text;
 
 const W: u32 = 41;
 const H: u32 = 29;
@@ -445,20 +448,7 @@ fn the_tuning_cache_round_trips_and_ignores_stale_entries() {
 }
 
 fn sdfmarch(dir: &Path, cache: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
-        .args(args)
-        .current_dir(dir)
-        .env(tuning::CACHE_DIR_ENV, cache)
-        .output()
-        .expect("run sdfmarch")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::run_sdfmarch(dir, args, &[(tuning::CACHE_DIR_ENV, cache.as_os_str())])
 }
 
 #[test]

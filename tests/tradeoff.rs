@@ -6,7 +6,7 @@
 //! clean teardown. Without a Vulkan driver they fail, saying what to install; they never skip.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use sdfmarch::Precision;
 use sdfmarch::diff::diff;
@@ -19,6 +19,9 @@ use sdfmarch::report::tradeoff::{
 };
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, NormalMethod, Scene};
+
+mod common;
+use common::output_text as text;
 
 /// A scene that needs many steps: a strongly twisted column (rate 3: Lipschitz bound 1.99, so
 /// every step is halved) over a checker floor seen from 0.35 above it, so most floor rays graze
@@ -368,20 +371,7 @@ fn reference_is_cached_by_scene_size_and_settings() {
 }
 
 fn sdfmarch(dir: &Path, cache: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
-        .args(args)
-        .current_dir(dir)
-        .env("SDFMARCH_CACHE_DIR", cache)
-        .output()
-        .expect("run sdfmarch")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    common::run_sdfmarch(dir, args, &[("SDFMARCH_CACHE_DIR", cache.as_os_str())])
 }
 
 /// `sdfmarch tradeoff` prints the table with the front marked, writes the four files, caches the

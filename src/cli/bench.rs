@@ -80,24 +80,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
     print!("{}", report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
-        sdfmarch::output::write_atomic(path, |tmp| {
-            std::fs::write(tmp, &json).map_err(|e| e.to_string())
-        })
-        .with_context(|| format!("writing {}", path.display()))?;
+        sdfmarch::output::write_file_atomic(path, &json)
+            .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }
     if spec.gpu.validation {
-        eprintln!(
-            "validation: {} warnings or errors",
-            report.validation_problems.len()
-        );
-        for m in &report.validation_problems {
-            eprintln!("  {m}");
-        }
-        if !report.validation_problems.is_empty() {
-            eprintln!("error: the Vulkan validation layer reported warnings or errors");
-            std::process::exit(3);
-        }
+        crate::exit_on_validation_problems(None, &report.validation_problems);
     }
     if args.check && !report.targets_met() {
         for t in report.targets.iter().filter(|t| !t.met) {

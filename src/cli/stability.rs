@@ -107,28 +107,20 @@ pub fn run(args: StabilityArgs) -> Result<()> {
     print!("{}", report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
-        sdfmarch::output::write_atomic(path, |tmp| {
-            std::fs::write(tmp, &json).map_err(|e| e.to_string())
-        })
-        .with_context(|| format!("writing {}", path.display()))?;
+        sdfmarch::output::write_file_atomic(path, &json)
+            .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }
     if let Some(r) = &renderer {
         if validation {
-            let problems: Vec<_> = r
+            let problems: Vec<String> = r
                 .context()
-                .validation_messages()
-                .into_iter()
-                .filter(|m| m.severity >= sdfmarch::gpu::Severity::Warning)
+                .validation_log()
+                .problems()
+                .iter()
+                .map(|m| m.to_string())
                 .collect();
-            eprintln!("validation: {} warnings or errors", problems.len());
-            for m in &problems {
-                eprintln!("  {m}");
-            }
-            if !problems.is_empty() {
-                eprintln!("error: the Vulkan validation layer reported warnings or errors");
-                std::process::exit(3);
-            }
+            crate::exit_on_validation_problems(None, &problems);
         }
     }
     if args.check {

@@ -99,7 +99,10 @@ pub fn generate(
         runtime: all,
     };
     let mut map = generate_map(&scene.root, analysis, lit, en.materials, s.culling);
-    let ray_bounds = crate::cpu::cull::ray_bounds(scene, analysis);
+    let ray_bounds = map
+        .bounds
+        .as_deref()
+        .and_then(|b| crate::cpu::cull::ray_bounds(scene, b));
     if ray_bounds.is_some() {
         map.includes.insert("ray_bounds.glsl");
     }

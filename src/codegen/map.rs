@@ -32,6 +32,8 @@ pub struct MapCode {
     pub trig: bool,
     /// Material ids of the leaves, in the order first met.
     pub leaf_materials: Vec<u32>,
+    /// The lower bounds of every node, when culling ([`cull::lower_bounds`]).
+    pub bounds: Option<Vec<Option<LowerBound>>>,
     /// The scene data the code reads, one read-only storage buffer per chunk (`sd0`, `sd1`, … at bindings
     /// [`crate::abi::SCENE_DATA_FIRST_BINDING`]…), 4 values per element, in f64.
     pub data: Vec<Vec<f64>>,
@@ -107,6 +109,7 @@ pub fn generate_map(
         trig: g.trig,
         leaf_materials: g.leaf_materials,
         data: g.data,
+        bounds: g.bounds,
     }
 }
 

@@ -324,38 +324,12 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
                 ..r
             }),
         }),
-        Node::Twist { axis, rate, .. } => plain(first).and_then(|b| {
-            let plane = axis.plane();
-            let r = b.aabb.radial_extent(plane);
-            let mut aabb = b.aabb;
-            for i in [plane.0, plane.1] {
-                aabb.min[i] = -r;
-                aabb.max[i] = r;
-            }
-            let radial = info.reach.map(|reach| Radial {
-                centre: DVec3::ZERO,
-                plane,
-                rate: rate.abs(),
-                stretch: shear_norm(rate.abs() * reach),
-            });
-            LowerBound::boxed(aabb).map(|l| LowerBound { radial, ..l })
-        }),
-        Node::Bend { rate, .. } => plain(first).and_then(|b| {
-            let plane = (0, 1);
-            let r = b.aabb.radial_extent(plane);
-            let mut aabb = b.aabb;
-            for i in [0, 1] {
-                aabb.min[i] = -r;
-                aabb.max[i] = r;
-            }
-            let radial = info.reach.map(|reach| Radial {
-                centre: DVec3::ZERO,
-                plane,
-                rate: rate.abs(),
-                stretch: bend_stretch(rate.abs() * reach),
-            });
-            LowerBound::boxed(aabb).map(|l| LowerBound { radial, ..l })
-        }),
+        Node::Twist { axis, rate, .. } => {
+            plain(first).and_then(|b| warp_bound(b, axis.plane(), *rate, info.reach, shear_norm))
+        }
+        Node::Bend { rate, .. } => {
+            plain(first).and_then(|b| warp_bound(b, (0, 1), *rate, info.reach, bend_stretch))
+        }
         Node::Repeat { period, count, .. } => plain(first).and_then(|b| {
             let mut aabb = b.aabb;
             for i in 0..3 {
@@ -396,25 +370,53 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
     out[me] = bound;
 }
 
-/// The child as a single (possibly translated) bounded primitive, if it is one.
-pub fn single(n: &Node, index: usize) -> Option<Single> {
+/// The bound of a twist or bend (axes `plane` across its axis) of a child bounded by `b`: the
+/// child's box made round about the axis, with the radial factor of the warp's stretch at its
+/// reach.
+fn warp_bound(
+    b: LowerBound,
+    plane: (usize, usize),
+    rate: f64,
+    reach: Option<f64>,
+    stretch: fn(f64) -> f64,
+) -> Option<LowerBound> {
+    let r = b.aabb.radial_extent(plane);
+    let mut aabb = b.aabb;
+    for i in [plane.0, plane.1] {
+        aabb.min[i] = -r;
+        aabb.max[i] = r;
+    }
+    let radial = reach.map(|reach| Radial {
+        centre: DVec3::ZERO,
+        plane,
+        rate: rate.abs(),
+        stretch: stretch(rate.abs() * reach),
+    });
+    LowerBound::boxed(aabb).map(|l| LowerBound { radial, ..l })
+}
+
+/// The node under the wrappers a [`Single`] may have (materials, one translation), with that
+/// translation and how many wrappers were passed (its pre-order offset).
+fn unwrap_single(n: &Node) -> (&Node, Option<DVec3>, usize) {
     let mut n = n;
-    let mut index = index;
     let mut offset = None;
+    let mut depth = 0;
     loop {
         match n {
-            Node::Material { child, .. } => {
-                n = child;
-                index += 1;
-            }
+            Node::Material { child, .. } => n = child,
             Node::Translate { offset: o, child } if offset.is_none() => {
                 offset = Some(*o);
                 n = child;
-                index += 1;
             }
-            _ => break,
+            _ => return (n, offset, depth),
         }
+        depth += 1;
     }
+}
+
+/// The child as a single (possibly translated) bounded primitive, if it is one.
+pub fn single(n: &Node, index: usize) -> Option<Single> {
+    let (n, offset, depth) = unwrap_single(n);
     let kind = match n {
         Node::Sphere { .. } => PrimKind::Sphere,
         Node::Cuboid { .. } => PrimKind::Cuboid,
@@ -427,24 +429,13 @@ pub fn single(n: &Node, index: usize) -> Option<Single> {
         kind,
         offset: offset.unwrap_or(DVec3::ZERO),
         translated: offset.is_some(),
-        prim: index,
+        prim: index + depth,
     })
 }
 
 /// The primitive under the wrappers [`single`] accepts (materials, one translation).
 pub fn single_prim(n: &Node) -> &Node {
-    let mut n = n;
-    let mut translated = false;
-    loop {
-        match n {
-            Node::Material { child, .. } => n = child,
-            Node::Translate { child, .. } if !translated => {
-                translated = true;
-                n = child;
-            }
-            _ => return n,
-        }
-    }
+    unwrap_single(n).0
 }
 
 /// Pre-order index of the first leaf of the subtree at `index` (its first child's first leaf).
@@ -646,14 +637,15 @@ fn build_node(boxes: &[Aabb], order: &mut [usize], base: u32, nodes: &mut Vec<Bv
 
 /// The box that rays must touch to be marched, before it is grown by the marcher's hit reach
 /// (see the module documentation and [`super::program::Program::skips_ray`]): the root's lower
-/// bound grown by `1e-4 · (|eye| + scale + far)` against rounding in the ray test. `None` when
-/// culling is off, the root is unbounded on every side or its bound has a radial factor.
-pub fn ray_bounds(scene: &Scene, analysis: &Analysis) -> Option<Aabb> {
+/// bound grown by `1e-4 · (|eye| + scale + far)` against rounding in the ray test; `bounds` are
+/// the scene's [`lower_bounds`]. `None` when culling is off, the root is unbounded on every side
+/// or its bound has a radial factor.
+pub fn ray_bounds(scene: &Scene, bounds: &[Option<LowerBound>]) -> Option<Aabb> {
     let s = &scene.settings;
     if !s.culling {
         return None;
     }
-    let root = lower_bounds(&scene.root, analysis)[0]?;
+    let root = (*bounds.first()?)?;
     if root.radial.is_some() {
         return None;
     }

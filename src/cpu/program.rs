@@ -260,7 +260,9 @@ impl<T: Real> Program<T> {
         };
         Program {
             root: lower(&scene.root, &mut ctx, &mut index),
-            ray_bounds: cull::ray_bounds(scene, analysis)
+            ray_bounds: bounds
+                .as_deref()
+                .and_then(|b| cull::ray_bounds(scene, b))
                 .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
         }
     }

@@ -274,14 +274,11 @@ impl Context {
         data: &[Vec<u8>],
     ) -> Result<Arc<Kernel>> {
         pipeline::validate_workgroup(&self.device.info, workgroup)?;
-        let mut hash = pipeline::spirv_hash(spirv);
+        let mut hash = crate::fnv::Fnv1a::resume(pipeline::spirv_hash(spirv));
         for chunk in data {
-            for b in (chunk.len() as u64).to_le_bytes().iter().chain(chunk) {
-                hash ^= u64::from(*b);
-                hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
-            }
+            hash.write(&(chunk.len() as u64).to_le_bytes()).write(chunk);
         }
-        let key = (hash, workgroup);
+        let key = (hash.finish(), workgroup);
         let mut kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(k) = kernels.get(&key) {
             if k.spirv() == spirv && k.scene_data() == data {

@@ -7,7 +7,7 @@ use gpu_allocator::MemoryLocation;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 
 use super::device::DeviceShared;
-use super::error::{Result, TileSite, VkContext};
+use super::error::{Result, TileSite};
 use super::tracking::ObjectKind;
 
 /// A host-visible storage buffer the GPU writes and the host reads back
@@ -20,22 +20,50 @@ pub(crate) struct ReadbackBuffer {
     device: Arc<DeviceShared>,
 }
 
+/// Where errors of a buffer's creation are reported: at the tile it is made for (read-back
+/// buffers) or plainly (a kernel's scene data, made with its pipeline).
+#[derive(Clone, Copy)]
+enum Site {
+    Tile(TileSite, std::time::Duration),
+    Kernel,
+}
+
+impl Site {
+    fn vk(self, call: &'static str, result: vk::Result) -> super::GpuError {
+        match self {
+            Site::Tile(site, timeout) => site.vk(call, result, timeout),
+            Site::Kernel => super::GpuError::Vk { call, result },
+        }
+    }
+
+    fn alloc(self, name: &str, source: gpu_allocator::AllocationError) -> super::GpuError {
+        match self {
+            Site::Tile(site, _) => site.alloc(name, source),
+            Site::Kernel => super::GpuError::Allocation {
+                what: name.to_string(),
+                source,
+            },
+        }
+    }
+}
+
 impl ReadbackBuffer {
-    /// Creates a buffer of `size` bytes. Errors name `site` (the tile it is made for).
-    pub fn new(
+    /// A storage buffer of `size` bytes with a dedicated allocation at `location`, not bound
+    /// yet; returns it with the memory and offset to bind.
+    fn create(
         device: &Arc<DeviceShared>,
         size: u64,
         name: &str,
-        site: TileSite,
-        timeout: std::time::Duration,
-    ) -> Result<ReadbackBuffer> {
+        location: MemoryLocation,
+        site: Site,
+    ) -> Result<(ReadbackBuffer, vk::DeviceMemory, u64)> {
         let info = vk::BufferCreateInfo::default()
             .size(size)
             .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid create info (non-zero size, exclusive sharing) on a live device.
         let raw = unsafe { device.raw.create_buffer(&info, None) }
-            .map_err(|r| site.vk("vkCreateBuffer", r, timeout))?;
+            .map_err(|r| site.vk("vkCreateBuffer", r))?;
         device.live.add(ObjectKind::Buffer);
         // From here on `buffer` owns `raw`: an early return destroys it.
         let mut buffer = ReadbackBuffer {
@@ -51,7 +79,7 @@ impl ReadbackBuffer {
             .allocate(&AllocationCreateDesc {
                 name,
                 requirements,
-                location: MemoryLocation::GpuToCpu,
+                location,
                 linear: true,
                 allocation_scheme: AllocationScheme::DedicatedBuffer(raw),
             })
@@ -66,10 +94,29 @@ impl ReadbackBuffer {
         );
         buffer.allocation = Some(allocation);
         device.live.add_buffer_bytes(size, block);
+        Ok((buffer, memory, offset))
+    }
+
+    /// Binds the buffer to the memory [`Self::create`] returned.
+    fn bind(&self, memory: vk::DeviceMemory, offset: u64, site: Site) -> Result<()> {
         // SAFETY: the allocation satisfies the buffer's requirements (gpu-allocator), the buffer
         // is not bound yet.
-        unsafe { device.raw.bind_buffer_memory(raw, memory, offset) }
-            .map_err(|r| site.vk("vkBindBufferMemory", r, timeout))?;
+        unsafe { self.device.raw.bind_buffer_memory(self.raw, memory, offset) }
+            .map_err(|r| site.vk("vkBindBufferMemory", r))
+    }
+
+    /// Creates a buffer of `size` bytes. Errors name `site` (the tile it is made for).
+    pub fn new(
+        device: &Arc<DeviceShared>,
+        size: u64,
+        name: &str,
+        site: TileSite,
+        timeout: std::time::Duration,
+    ) -> Result<ReadbackBuffer> {
+        let site = Site::Tile(site, timeout);
+        let (buffer, memory, offset) =
+            Self::create(device, size, name, MemoryLocation::GpuToCpu, site)?;
+        buffer.bind(memory, offset, site)?;
         if buffer.mapped().is_none() {
             return Err(site.alloc(
                 name,
@@ -125,56 +172,24 @@ impl ReadbackBuffer {
     /// A host-written, device-read storage buffer holding `bytes` (`MemoryLocation::CpuToGpu`,
     /// dedicated): the scene data of a kernel ([`crate::abi::SCENE_DATA_FIRST_BINDING`]).
     pub fn upload(device: &Arc<DeviceShared>, bytes: &[u8], name: &str) -> Result<ReadbackBuffer> {
+        let site = Site::Kernel;
         let size = bytes.len().max(16) as u64;
-        let info = vk::BufferCreateInfo::default()
-            .size(size)
-            .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
-            .sharing_mode(vk::SharingMode::EXCLUSIVE);
-        // SAFETY: valid create info (non-zero size, exclusive sharing) on a live device.
-        let raw = unsafe { device.raw.create_buffer(&info, None) }.vk("vkCreateBuffer")?;
-        device.live.add(ObjectKind::Buffer);
-        let mut buffer = ReadbackBuffer {
-            raw,
-            allocation: None,
-            size,
-            device: device.clone(),
-        };
-        // SAFETY: `raw` is a live buffer of this device.
-        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
-        let alloc_err = |e| super::GpuError::Allocation {
-            what: name.to_string(),
-            source: e,
-        };
-        let mut allocation = device
-            .allocator()
-            .allocate(&AllocationCreateDesc {
-                name,
-                requirements,
-                location: MemoryLocation::CpuToGpu,
-                linear: true,
-                allocation_scheme: AllocationScheme::DedicatedBuffer(raw),
-            })
-            .map_err(alloc_err)?;
-        device.live.add(ObjectKind::Allocation);
-        let Some(mapped) = allocation.mapped_slice_mut() else {
-            buffer.allocation = Some(allocation);
-            return Err(alloc_err(gpu_allocator::AllocationError::FailedToMap(
-                "CpuToGpu memory is not mapped".into(),
-            )));
-        };
-        mapped[..bytes.len()].copy_from_slice(bytes);
+        let (mut buffer, memory, offset) =
+            Self::create(device, size, name, MemoryLocation::CpuToGpu, site)?;
+        let allocation = buffer
+            .allocation
+            .as_mut()
+            .expect("created with its allocation");
         let coherent = allocation
             .memory_properties()
             .contains(vk::MemoryPropertyFlags::HOST_COHERENT);
-        let (memory, offset, block) = (
-            // SAFETY: the memory is only bound to this buffer, and the allocation is freed
-            // (in `Drop`) only after the buffer is destroyed.
-            unsafe { allocation.memory() },
-            allocation.offset(),
-            allocation.size(),
-        );
-        buffer.allocation = Some(allocation);
-        device.live.add_buffer_bytes(size, block);
+        let Some(mapped) = allocation.mapped_slice_mut() else {
+            return Err(site.alloc(
+                name,
+                gpu_allocator::AllocationError::FailedToMap("CpuToGpu memory is not mapped".into()),
+            ));
+        };
+        mapped[..bytes.len()].copy_from_slice(bytes);
         if !coherent {
             let range = vk::MappedMemoryRange::default()
                 .memory(memory)
@@ -183,11 +198,9 @@ impl ReadbackBuffer {
             // SAFETY: the memory is mapped (gpu-allocator maps host-visible blocks persistently)
             // and the allocation is dedicated, so the range is the whole memory object.
             unsafe { device.raw.flush_mapped_memory_ranges(&[range]) }
-                .vk("vkFlushMappedMemoryRanges")?;
+                .map_err(|r| site.vk("vkFlushMappedMemoryRanges", r))?;
         }
-        // SAFETY: the allocation satisfies the buffer's requirements (gpu-allocator), the buffer
-        // is not bound yet.
-        unsafe { device.raw.bind_buffer_memory(raw, memory, offset) }.vk("vkBindBufferMemory")?;
+        buffer.bind(memory, offset, site)?;
         Ok(buffer)
     }
 }

@@ -96,14 +96,11 @@ impl Kernel {
 
 /// Hash of SPIR-V words (FNV-1a 64: stable across runs and Rust versions).
 pub fn spirv_hash(spirv: &[u32]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut h = crate::fnv::Fnv1a::new();
     for w in spirv {
-        for b in w.to_le_bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        h.write(&w.to_le_bytes());
     }
-    h
+    h.finish()
 }
 
 /// Converts SPIR-V bytes (e.g. from `include_bytes!`) to words, checking length and magic.

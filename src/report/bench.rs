@@ -479,9 +479,9 @@ pub struct BenchReport {
 
 /// The validation layer's warnings and errors recorded by a context.
 fn problems(ctx: &Context) -> Vec<String> {
-    ctx.validation_messages()
-        .into_iter()
-        .filter(|m| m.severity >= crate::gpu::Severity::Warning)
+    ctx.validation_log()
+        .problems()
+        .iter()
         .map(|m| m.to_string())
         .collect()
 }

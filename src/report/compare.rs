@@ -1073,9 +1073,7 @@ pub fn write_outputs(
             path: json_path.clone(),
             message: e.to_string(),
         })?;
-    crate::output::write_atomic(&json_path, |tmp| {
-        std::fs::write(tmp, json).map_err(|e| e.to_string())
-    })?;
+    crate::output::write_file_atomic(&json_path, json)?;
     Ok(())
 }
 

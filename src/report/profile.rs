@@ -1188,12 +1188,11 @@ impl Profile {
             png: with("png"),
         };
         let text = |path: &Path, body: String| {
-            crate::output::write_atomic(path, |tmp| {
-                std::fs::write(tmp, body.as_bytes()).map_err(|e| e.to_string())
-            })
-            .map_err(|e| ProfileError::Write {
-                path: path.to_path_buf(),
-                message: e.to_string(),
+            crate::output::write_file_atomic(path, body.as_bytes()).map_err(|e| {
+                ProfileError::Write {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                }
             })
         };
         text(&written.csv, self.to_csv())?;

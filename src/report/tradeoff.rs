@@ -555,20 +555,18 @@ impl ReferenceSettings {
 /// The cache folder: `$SDFMARCH_CACHE_DIR` when set, else `$XDG_CACHE_HOME/sdfmarch`, else
 /// `~/.cache/sdfmarch`; `None` when none of these can be formed.
 pub fn cache_dir() -> Option<PathBuf> {
-    cache_dir_from(|k| std::env::var_os(k))
+    crate::tuning::cache_dir().ok()
 }
 
-/// [`cache_dir`] with the environment given as a lookup (for tests). Empty values count as
-/// unset; `XDG_CACHE_HOME` must be absolute (as the XDG spec says) or it is ignored.
+/// [`cache_dir`] with the environment given as a lookup (for tests): the rules of
+/// [`crate::tuning::cache_dir_from`].
 pub fn cache_dir_from(env: impl Fn(&str) -> Option<OsString>) -> Option<PathBuf> {
-    let get = |k: &str| env(k).filter(|v| !v.is_empty()).map(PathBuf::from);
-    if let Some(d) = get("SDFMARCH_CACHE_DIR") {
-        return Some(d);
-    }
-    if let Some(x) = get("XDG_CACHE_HOME").filter(|p| p.is_absolute()) {
-        return Some(x.join("sdfmarch"));
-    }
-    get("HOME").map(|h| h.join(".cache").join("sdfmarch"))
+    crate::tuning::cache_dir_from(
+        env(crate::tuning::CACHE_DIR_ENV),
+        env("XDG_CACHE_HOME"),
+        env("HOME"),
+    )
+    .ok()
 }
 
 /// The file of a cached reference in a cache folder.
@@ -639,10 +637,7 @@ pub fn reference(
             message: format!("cannot create {}: {e}", dir.display()),
         })?;
         let bytes = encode_frame(&frame, &key);
-        output::write_atomic(p, |tmp| {
-            std::fs::write(tmp, &bytes).map_err(|e| e.to_string())
-        })
-        .map_err(|e| TradeoffError::Cache {
+        output::write_file_atomic(p, &bytes).map_err(|e| TradeoffError::Cache {
             path: p.clone(),
             message: e.to_string(),
         })?;
@@ -1495,9 +1490,7 @@ fn axis_number(v: f64) -> String {
 const PLOT_SIZE: (u32, u32) = (1000, 640);
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
-    output::write_atomic(path, |tmp| {
-        std::fs::write(tmp, text).map_err(|e| e.to_string())
-    })?;
+    output::write_file_atomic(path, text)?;
     Ok(())
 }
 

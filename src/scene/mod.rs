@@ -87,12 +87,7 @@ impl Scene {
     /// A stable 64-bit hash of the scene (FNV-1a over its canonical RON text), used as a cache key.
     pub fn content_hash(&self) -> u64 {
         let text = ron::to_string(self).unwrap_or_default();
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in text.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-        h
+        crate::fnv::fnv1a(text.as_bytes())
     }
 
     /// The scene as pretty RON text, readable by [`Scene::from_ron_str`].

@@ -55,3 +55,26 @@ pub fn write_failure_images(name: &str, expected: &Frame, actual: &Frame, exposu
         dir.display()
     )
 }
+
+/// Runs the `sdfmarch` binary in `dir` with `args` and the extra environment `env`.
+pub fn run_sdfmarch(
+    dir: &Path,
+    args: &[&str],
+    env: &[(&str, &std::ffi::OsStr)],
+) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
+        .args(args)
+        .envs(env.iter().copied())
+        .current_dir(dir)
+        .output()
+        .expect("run sdfmarch")
+}
+
+/// A command's stdout and stderr, one after the other.
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
