@@ -405,6 +405,16 @@ fn stability_refuses_bad_values_with_a_clear_message() {
     for (args, needle) in [
         (vec!["stability", "--size", "0x10"], "at least 1"),
         (
+            vec![
+                "stability",
+                "--device",
+                "no-such-gpu",
+                "--case",
+                "stiff/bend",
+            ],
+            "no-such-gpu",
+        ),
+        (
             vec!["stability", "--case", "no-such-case"],
             "no case matches",
         ),

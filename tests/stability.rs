@@ -554,7 +554,15 @@ fn the_stability_and_info_commands_print_tables_json_and_warnings() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("stability.json");
     let out = std::process::Command::new(exe)
-        .args(["stability", "--case", "twist_l2", "--check", "--json"])
+        .args([
+            "stability",
+            "--device",
+            "llvmpipe",
+            "--case",
+            "twist_l2",
+            "--check",
+            "--json",
+        ])
         .arg(&json)
         .output()
         .unwrap();
