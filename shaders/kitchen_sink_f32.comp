@@ -385,9 +385,10 @@ Sample map(real3 p0) {
 }
 
 #include "march.glsl"
-// Program::skips_ray: primary rays that miss the scene's bounds are not marched.
+// Program::ray_limit: primary rays that miss the scene's bounds are not marched, the others
+// only until they leave them.
 MarchResult march_primary(real3 ro, real3 rd) {
-    return march(ro, rd);
+    return march(ro, rd, FAR);
 }
 #include "normal_central.glsl"
 #include "ao.glsl"

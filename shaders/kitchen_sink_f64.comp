@@ -394,13 +394,15 @@ Sample map(real3 p0) {
 }
 
 #include "march_relaxed.glsl"
-// Program::skips_ray: primary rays that miss the scene's bounds are not marched.
+// Program::ray_limit: primary rays that miss the scene's bounds are not marched, the others
+// only until they leave them.
 MarchResult march_primary(real3 ro, real3 rd) {
     PRECISE real reach = hit_epsilon(FAR) / INV_LIPSCHITZ;
-    if (ray_misses_box(ro, rd, real3(-100.0206lf, -100.0206lf, -100.0206lf), real3(100.0206lf, 100.0206lf, 100.0206lf), FAR * real(1.001), reach * real(1.001))) {
+    PRECISE real exit = ray_box_exit(ro, rd, real3(-100.0206lf, -100.0206lf, -100.0206lf), real3(100.0206lf, 100.0206lf, 100.0206lf), FAR * real(1.001), reach * real(1.001));
+    if (exit < real(0.0)) {
         return MarchResult(FAR, 0u, OUTCOME_FAR, 0u);
     }
-    return march(ro, rd);
+    return march(ro, rd, min(exit, FAR));
 }
 #include "normal_tetrahedron.glsl"
 #include "ao.glsl"

@@ -10,7 +10,7 @@ struct MarchResult {
     uint mat;
 };
 
-MarchResult march(real3 ro, real3 rd) {
+MarchResult march(real3 ro, real3 rd, real limit) {
     PRECISE real t = real(0.0);
     for (uint i = 0u; i < MAX_STEPS; i++) {
         PRECISE real3 q = ro + rd * t;
@@ -26,7 +26,7 @@ MarchResult march(real3 ro, real3 rd) {
             return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
         }
         t = t + d;
-        if (t > FAR) {
+        if (t > limit) {
             return MarchResult(t, i + 1u, OUTCOME_FAR, s.mat);
         }
         if (isnan(t)) {

@@ -9,7 +9,7 @@ struct MarchResult {
     uint mat;
 };
 
-MarchResult march(real3 ro, real3 rd) {
+MarchResult march(real3 ro, real3 rd, real limit) {
     PRECISE real t = real(0.0);
     real omega = RELAXATION;
     PRECISE real prev_radius = real(0.0);
@@ -37,7 +37,7 @@ MarchResult march(real3 ro, real3 rd) {
         }
         prev_radius = radius;
         t = t + step;
-        if (t > FAR) {
+        if (t > limit) {
             return MarchResult(t, i + 1u, OUTCOME_FAR, s.mat);
         }
         if (isnan(t)) {

@@ -1,9 +1,10 @@
 // ray_bounds.glsl — the test that keeps primary rays which miss the scene's bounds (grown by the
-// marcher's hit reach) from being marched: Program::skips_ray and sdf::ray_misses_box in src/cpu,
-// in the same order of operations.
+// marcher's hit reach) from being marched, and ends the others where they leave them:
+// Program::ray_limit and sdf::ray_box_exit in src/cpu, in the same order of operations.
 
-// sdf::ray_misses_box: the segment ro + t rd, t in [0, far], misses [lo - grow, hi + grow].
-bool ray_misses_box(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
+// sdf::ray_box_exit: where the segment ro + t rd, t in [0, far], leaves [lo - grow, hi + grow];
+// -1 when it misses the box.
+real ray_box_exit(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
     PRECISE real t0 = real(0.0);
     PRECISE real t1 = far;
     for (int i = 0; i < 3; i++) {
@@ -11,7 +12,7 @@ bool ray_misses_box(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow)
         PRECISE real b = hi[i] + grow;
         if (rd[i] == real(0.0)) {
             if (ro[i] < a || ro[i] > b) {
-                return true;
+                return real(-1.0);
             }
         } else {
             PRECISE real inv = real(1.0) / rd[i];
@@ -21,5 +22,5 @@ bool ray_misses_box(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow)
             t1 = min(t1, max(ta, tb));
         }
     }
-    return t0 > t1;
+    return t0 > t1 ? real(-1.0) : t1;
 }

@@ -13,15 +13,22 @@ fn unculled(scene: &Scene) -> Scene {
     s
 }
 
-/// Every pixel the culled render marched (steps > 0) is identical to the unculled render's;
-/// pixels it did not march (rays that miss the scene's bounds) missed in the unculled render too
-/// and show the same background.
-fn assert_same_image(name: &str, culled: &Frame, plain: &Frame) -> usize {
+/// Every pixel is identical in the culled and the unculled render, but for the depth and step
+/// count of rays the culled render did not march (rays that miss the scene's bounds: 0 steps) or
+/// stopped marching where they left the bounds: those missed (`Far`) in the culled render, did
+/// not hit in the unculled one, and show the same background. Returns the numbers of rays not
+/// marched and of rays ended early.
+fn assert_same_image(name: &str, culled: &Frame, plain: &Frame) -> (usize, usize) {
     assert_eq!(culled.len(), plain.len());
     let mut skipped = 0;
+    let mut ended = 0;
     for i in 0..culled.len() {
-        if culled.steps[i] == 0 {
-            skipped += 1;
+        let ended_early = culled.outcome[i] == Outcome::Far
+            && (culled.steps[i] != plain.steps[i]
+                || culled.depth[i].to_bits() != plain.depth[i].to_bits());
+        if culled.steps[i] == 0 || ended_early {
+            skipped += usize::from(culled.steps[i] == 0);
+            ended += usize::from(culled.steps[i] != 0);
             assert_eq!(culled.outcome[i], Outcome::Far, "{name}: pixel {i}");
             assert_ne!(
                 plain.outcome[i],
@@ -52,7 +59,7 @@ fn assert_same_image(name: &str, culled: &Frame, plain: &Frame) -> usize {
             );
         }
     }
-    skipped
+    (skipped, ended)
 }
 
 /// A union of ten twisted, coloured columns (guarded children: culling planned without a group)
@@ -74,7 +81,7 @@ fn columns() -> Scene {
     Scene::new(union(children)).with_camera([0.0, 1.6, -5.0], [0.0, 0.7, 0.0], 50.0)
 }
 
-fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> usize {
+fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> (usize, usize) {
     let a = cpu::render(scene, w, h, p, &|_| {});
     let b = cpu::render(&unculled(scene), w, h, p, &|_| {});
     assert_same_image(name, &a, &b)
@@ -122,14 +129,87 @@ fn culling_is_planned_where_it_pays() {
     assert_eq!(groups.len(), 1);
     assert_eq!(groups[0].items.len(), 4096);
     assert!(groups[0].depth() <= 11, "depth {}", groups[0].depth());
+    // ... and cell lists over it, short ones.
+    let grid = groups[0].grid.as_ref().expect("a grid over the wall");
+    let mean = grid.entries.len() as f64 / grid.cells.len() as f64;
+    assert!(mean < 8.0, "{mean} entries per cell");
+    assert!(grid.reach > 0.0 && grid.reach == grid.cell);
+}
+
+/// The grid's promise, checked at random points of random groups: every item a cell does not
+/// list is farther than the reach from every point of the cell (its box is), and the lists are
+/// ascending, so the lists plus the threshold test return what the full union returns.
+#[test]
+fn grid_cells_list_every_item_within_their_reach() {
+    use sdfmarch::cpu::cull;
+    use sdfmarch::scene::builder::{sphere, union};
+    let mut rng = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for case in 0..4 {
+        let n = 64 + 100 * case;
+        let spread = [1.0, 10.0, 0.01, 1e3][case];
+        let children: Vec<_> = (0..n)
+            .map(|_| {
+                let c = [next() - 0.5, next() - 0.5, (next() - 0.5) * 0.3].map(|v| v * spread);
+                sphere(spread * (0.002 + 0.03 * next())).translate(c)
+            })
+            .collect();
+        let scene = Scene::new(union(children));
+        let a = scene.analyse();
+        let bounds = cull::lower_bounds(&scene.root, &a);
+        let sdfmarch::scene::Node::Union(c) = &scene.root else {
+            unreachable!()
+        };
+        let plan = cull::plan_union(c, 0, &bounds).expect("a group");
+        let cull::Part::Group(g) = &plan.parts[0] else {
+            panic!("case {case}: no group first: {:?}", plan.parts[0]);
+        };
+        let grid = g.grid.as_ref().expect("a grid");
+        let item_box = |k: usize| {
+            let child = g.items[k].child;
+            bounds[cull::child_indices(c, 0)[child]].unwrap().aabb
+        };
+        let [nx, ny, nz] = grid.dims;
+        for _ in 0..2000 {
+            let cell = [nx, ny, nz].map(|d| (next() * f64::from(d)).floor().min(f64::from(d - 1)));
+            let u = [next(), next(), next()];
+            let p = grid.origin
+                + glam::DVec3::new(cell[0] + u[0], cell[1] + u[1], cell[2] + u[2]) * grid.cell;
+            let index = ((cell[2] as u32 * ny + cell[1] as u32) * nx + cell[0] as u32) as usize;
+            let (first, count) = grid.cells[index];
+            let listed = &grid.entries[first as usize..(first + count) as usize];
+            assert!(listed.windows(2).all(|w| w[0] < w[1]), "ascending");
+            for k in 0..g.items.len() {
+                if listed.contains(&(k as u32)) {
+                    continue;
+                }
+                let b = item_box(k);
+                let q = (b.min - p).max(p - b.max).max(glam::DVec3::ZERO);
+                assert!(
+                    q.length() > grid.reach,
+                    "case {case}: item {k} unlisted at {} from {p} (reach {})",
+                    q.length(),
+                    grid.reach
+                );
+            }
+        }
+    }
 }
 
 #[test]
 fn cpu_culling_keeps_the_image_of_scaled_and_random_scenes() {
     for n in [1, 16, 256] {
         let scene = sdfmarch::report::bench::scaled_scene(n).unwrap();
-        let skipped = cpu_check(&format!("scaled-{n}"), &scene, 97, 61, Precision::F32);
-        eprintln!("scaled-{n}: {skipped} rays skipped");
+        let (skipped, ended) = cpu_check(&format!("scaled-{n}"), &scene, 97, 61, Precision::F32);
+        eprintln!("scaled-{n}: {skipped} rays skipped, {ended} ended where they left the bounds");
+        if n == 256 {
+            assert!(skipped > 0 && ended > 0, "rays miss the wall or pass it");
+        }
     }
     for seed in 0..32 {
         let scene = sdfmarch::scene::random::random_scene(seed, 4);
@@ -168,7 +248,7 @@ fn gpu_check(
     w: u32,
     h: u32,
     s: &VulkanSettings,
-) -> usize {
+) -> (usize, usize) {
     let a = r
         .render(scene, w, h, s, &mut |_, _| {})
         .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -195,8 +275,12 @@ fn gpu_culling_keeps_the_image() {
     // One group of 100 spheres walked through its BVH (scene data in a storage buffer); the
     // unculled kernel evaluates them one after the other.
     let big = sdfmarch::report::bench::scaled_scene(100).unwrap();
-    let skipped = gpu_check(&r, "scaled-100", &big, 61, 41, &s);
+    let (skipped, ended) = gpu_check(&r, "scaled-100", &big, 61, 41, &s);
     assert!(skipped > 0, "rays that miss the wall are not marched");
+    assert!(
+        ended > 0,
+        "rays that pass the wall end where they leave its bounds"
+    );
     let f64s = VulkanSettings {
         precision: Precision::F64,
         ..s

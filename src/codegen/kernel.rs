@@ -378,23 +378,27 @@ pub fn generate(
 }
 
 /// `march_primary`, what pixel.glsl marches primary rays with: `march`, unless the ray misses
-/// the scene's bounds grown by the hit reach (`Program::skips_ray`, src/cpu/cull.rs).
+/// the scene's bounds grown by the hit reach, else until it leaves them (`Program::ray_limit`).
 fn march_primary_code(o: &mut String, ray_bounds: Option<Aabb>, lit: Lit) {
     o.push_str(
-        "// Program::skips_ray: primary rays that miss the scene's bounds are not marched.\n",
+        "// Program::ray_limit: primary rays that miss the scene's bounds are not marched, the others\n// only until they leave them.\n",
     );
     o.push_str("MarchResult march_primary(real3 ro, real3 rd) {\n");
-    if let Some(b) = ray_bounds {
-        let lo = lit.v3(crate::cpu::cull::capped(b.min));
-        let hi = lit.v3(crate::cpu::cull::capped(b.max));
-        o.push_str("    PRECISE real reach = hit_epsilon(FAR) / INV_LIPSCHITZ;\n");
-        let _ = writeln!(
-            o,
-            "    if (ray_misses_box(ro, rd, {lo}, {hi}, FAR * real(1.001), reach * real(1.001))) {{"
-        );
-        o.push_str("        return MarchResult(FAR, 0u, OUTCOME_FAR, 0u);\n    }\n");
+    match ray_bounds {
+        Some(b) => {
+            let lo = lit.v3(crate::cpu::cull::capped(b.min));
+            let hi = lit.v3(crate::cpu::cull::capped(b.max));
+            o.push_str("    PRECISE real reach = hit_epsilon(FAR) / INV_LIPSCHITZ;\n");
+            let _ = writeln!(
+                o,
+                "    PRECISE real exit = ray_box_exit(ro, rd, {lo}, {hi}, FAR * real(1.001), reach * real(1.001));"
+            );
+            o.push_str("    if (exit < real(0.0)) {\n");
+            o.push_str("        return MarchResult(FAR, 0u, OUTCOME_FAR, 0u);\n    }\n");
+            o.push_str("    return march(ro, rd, min(exit, FAR));\n}\n");
+        }
+        None => o.push_str("    return march(ro, rd, FAR);\n}\n"),
     }
-    o.push_str("    return march(ro, rd);\n}\n");
 }
 
 /// The albedo expression of a material (checker applied when compiled in).

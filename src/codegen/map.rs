@@ -57,6 +57,9 @@ struct Gen<'a> {
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// Where data lies in the scene data: (chunk, first element).
+type DataAt = (usize, usize);
+
 /// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
 /// unions as [`crate::cpu::program::Program`] does for the same setting.
 pub fn generate_map(
@@ -421,6 +424,29 @@ impl Gen<'_> {
             self.v3(cull::capped(root.min)),
             self.v3(cull::capped(root.max)),
         );
+        // The distance of the item whose data starts at sd{chunk}[k{i}], offered to the minimum.
+        let track = self.track;
+        let item = |chunk: usize| {
+            let mut body = vec![format!("    {v4} a{i} = sd{chunk}[k{i}];")];
+            if uses_b {
+                body.push(format!("    {v4} b{i} = sd{chunk}[k{i} + 1u];"));
+            }
+            body.push(format!("    PRECISE real3 q{i} = {p} - a{i}.xyz;"));
+            body.push(format!("    PRECISE real e{i} = {call};"));
+            let (mat, child) = if track {
+                let id = stride - 1;
+                body.push(format!("    {v4} id{i} = sd{chunk}[k{i} + {id}u];"));
+                (format!("uint(id{i}.x)"), format!("uint(id{i}.y)"))
+            } else {
+                ("0u".to_string(), "0u".to_string())
+            };
+            body.push(format!("    {}", take(&format!("e{i}"), &mat, &child)));
+            body
+        };
+        let grid = group.grid.as_ref().and_then(|g| {
+            self.grid_data(g, &group.items, &items, stride)
+                .map(|(cells, entries)| (g, cells, entries))
+        });
         self.line(format!(
             "CULL_WHERE(!cull_box({p}, {rlo}, {rhi}, t{i})) {{ // {:?} group of {ni}: BVH of {nn} nodes at sd{nc}[{nodes_at}], primitives at sd{ic}[{items_at}]",
             group.kind
@@ -431,67 +457,117 @@ impl Gen<'_> {
             "for (uint j{i} = w{i} >> 3; j{i} < (w{i} >> 3) + (w{i} & 7u); j{i}++) {{"
         ));
         leaf.push(format!("    uint k{i} = {items_at}u + {stride}u * j{i};"));
-        leaf.push(format!("    {v4} a{i} = sd{ic}[k{i}];"));
-        if uses_b {
-            leaf.push(format!("    {v4} b{i} = sd{ic}[k{i} + 1u];"));
-        }
-        leaf.push(format!("    PRECISE real3 q{i} = {p} - a{i}.xyz;"));
-        leaf.push(format!("    PRECISE real e{i} = {call};"));
-        let (mat, child) = if self.track {
-            let id = stride - 1;
-            leaf.push(format!("    {v4} id{i} = sd{ic}[k{i} + {id}u];"));
-            (format!("uint(id{i}.x)"), format!("uint(id{i}.y)"))
-        } else {
-            ("0u".to_string(), "0u".to_string())
-        };
-        let t = take(&format!("e{i}"), &mat, &child);
-        leaf.push(format!("    {t}"));
+        leaf.extend(item(ic));
         leaf.push("}".to_string());
         let node = |n: &str, half: &str| format!("sd{nc}[{nodes_at}u + 2u * {n}{half}]");
-        // Near-first: descend to the leaf nearer to p at every level and take its items first,
-        // for a tight threshold. Each invocation walks on its own: walking per subgroup (a node
-        // skipped only when every invocation culls it, subgroupAll) kept the scene data reads
-        // uniform but made 4096 spheres 1.35× slower on lavapipe; trying first the primitive the
-        // invocation found nearest in its previous evaluation (instead of the descent) was 1.45×
-        // slower. Iterations matter on llvmpipe beyond their cost: it ends every loop of an
-        // invocation once all its loops together ran 65535 iterations (the shared limiter of
-        // gallivm, LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short.
-        self.line(format!("    uint g{i} = 0u;"));
-        self.line(format!(
-            "    uint w{i} = uint({}.w);",
-            node(&format!("g{i}"), " + 1u")
-        ));
-        self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
-        self.line(format!("        uint l{i} = g{i} + 1u;"));
-        self.line(format!(
-            "        {v4} llo{i} = {};",
-            node(&format!("l{i}"), "")
-        ));
-        self.line(format!(
-            "        {v4} lhi{i} = {};",
-            node(&format!("l{i}"), " + 1u")
-        ));
-        self.line(format!("        uint r{i} = uint(llo{i}.w);"));
-        self.line(format!(
-            "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
-            node(&format!("r{i}"), ""),
-            node(&format!("r{i}"), " + 1u")
-        ));
-        self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
-        self.line(format!(
-            "        w{i} = uint({}.w);",
-            node(&format!("g{i}"), " + 1u")
-        ));
-        self.line("    }");
-        for l in &leaf {
-            self.line(format!("    {l}"));
+        match &grid {
+            Some((g, (cc, cells_at), (ec, entries_at))) => {
+                // The cell lists (sdf.rs culled_union): the list of the cell holding p, or of the
+                // grid's cell nearest to it, gives the first threshold; inside the grid and below
+                // the reach it is the answer.
+                let [nx, ny, nz] = g.dims;
+                self.line(format!(
+                    "    // Cell lists: {nx}×{ny}×{nz} cells of {:e}, {} entries at sd{ec}[{entries_at}], cells at sd{cc}[{cells_at}].",
+                    g.cell,
+                    g.entries.len()
+                ));
+                self.line(format!(
+                    "    PRECISE real3 gq{i} = ({p} - {}) * {};",
+                    self.v3(g.origin),
+                    self.s(1.0 / g.cell)
+                ));
+                let dims = self.v3(DVec3::new(f64::from(nx), f64::from(ny), f64::from(nz)));
+                self.line(format!(
+                    "    bool gin{i} = all(greaterThanEqual(gq{i}, real3(0.0))) && all(lessThan(gq{i}, {dims}));"
+                ));
+                // min() keeps the cell in the grid whatever the conversion makes of NaN or huge values.
+                self.line(format!(
+                    "    uvec3 gc{i} = min(uvec3(max(floor(gq{i}), real3(0.0))), uvec3({}u, {}u, {}u));",
+                    nx - 1,
+                    ny - 1,
+                    nz - 1
+                ));
+                self.line(format!(
+                    "    uint cell{i} = (gc{i}.z * {ny}u + gc{i}.y) * {nx}u + gc{i}.x;"
+                ));
+                self.line(format!(
+                    "    {v4} ch{i} = sd{cc}[{cells_at}u + (cell{i} >> 1)];"
+                ));
+                self.line(format!("    bool even{i} = (cell{i} & 1u) == 0u;"));
+                self.line(format!(
+                    "    uint gfirst{i} = uint(even{i} ? ch{i}.x : ch{i}.z);"
+                ));
+                self.line(format!(
+                    "    uint gend{i} = gfirst{i} + uint(even{i} ? ch{i}.y : ch{i}.w);"
+                ));
+                self.line(format!(
+                    "    for (uint j{i} = gfirst{i}; j{i} < gend{i}; j{i}++) {{"
+                ));
+                self.line(format!(
+                    "        uint k{i} = {entries_at}u + {stride}u * j{i};"
+                ));
+                for l in item(*ec) {
+                    self.line(format!("    {l}"));
+                }
+                self.line("    }");
+                // Rounded down, as Grid::of rounds it for the CPU reference.
+                let reach = g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON));
+                self.line(format!(
+                    "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
+                    self.s(reach)
+                ));
+                self.line(format!("    uint w{i};"));
+            }
+            None => {
+                // Near-first: descend to the leaf nearer to p at every level and take its items
+                // first, for a tight threshold. Each invocation walks on its own: walking per
+                // subgroup (a node skipped only when every invocation culls it, subgroupAll) kept
+                // the scene data reads uniform but made 4096 spheres 1.35× slower on lavapipe;
+                // trying first the primitive the invocation found nearest in its previous
+                // evaluation (instead of the descent) was 1.45× slower. Iterations matter on
+                // llvmpipe beyond their cost: it ends every loop of an invocation once all its
+                // loops together ran 65535 iterations (the shared limiter of gallivm,
+                // LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short.
+                self.line(format!("    uint g{i} = 0u;"));
+                self.line(format!(
+                    "    uint w{i} = uint({}.w);",
+                    node(&format!("g{i}"), " + 1u")
+                ));
+                self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
+                self.line(format!("        uint l{i} = g{i} + 1u;"));
+                self.line(format!(
+                    "        {v4} llo{i} = {};",
+                    node(&format!("l{i}"), "")
+                ));
+                self.line(format!(
+                    "        {v4} lhi{i} = {};",
+                    node(&format!("l{i}"), " + 1u")
+                ));
+                self.line(format!("        uint r{i} = uint(llo{i}.w);"));
+                self.line(format!(
+                    "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
+                    node(&format!("r{i}"), ""),
+                    node(&format!("r{i}"), " + 1u")
+                ));
+                self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
+                self.line(format!(
+                    "        w{i} = uint({}.w);",
+                    node(&format!("g{i}"), " + 1u")
+                ));
+                self.line("    }");
+                for l in &leaf {
+                    self.line(format!("    {l}"));
+                }
+            }
         }
         // Then every node depth-first, skipping the subtrees it culls.
         self.line(format!("    uint n{i} = 0u;"));
         self.line(format!("    while (n{i} < {nn}u) {{"));
-        self.line(format!(
-            "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
-        ));
+        if grid.is_none() {
+            self.line(format!(
+                "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
+            ));
+        }
         self.line(format!(
             "        {v4} lo{i} = {};",
             node(&format!("n{i}"), "")
@@ -511,7 +587,44 @@ impl Gen<'_> {
             "        n{i} = (w{i} & 7u) != 0u ? uint(lo{i}.w) : n{i} + 1u;"
         ));
         self.line("    }");
+        if grid.is_some() {
+            self.line("    }");
+        }
         self.line("}");
+    }
+
+    /// The scene data of a group's grid: the cells' (first entry, count) pairs, two cells to an
+    /// element, and each entry's copy of its item's data (`stride` elements, from `items`, the
+    /// group's item data). Returns where the cells and the entries are, or `None` (no grid: the
+    /// BVH alone) when they do not fit.
+    fn grid_data(
+        &mut self,
+        grid: &cull::GroupGrid,
+        group_items: &[cull::GroupItem],
+        items: &[f64],
+        stride: usize,
+    ) -> Option<(DataAt, DataAt)> {
+        let width = 4 * stride;
+        debug_assert_eq!(items.len(), group_items.len() * width);
+        let mut cells = Vec::with_capacity(grid.cells.len().div_ceil(2) * 4);
+        for &(first, count) in &grid.cells {
+            cells.extend([f64::from(first), f64::from(count)]);
+        }
+        cells.resize(grid.cells.len().div_ceil(2) * 4, 0.0);
+        let saved = self.data.clone();
+        let cells_at = self.alloc(cells.len() / 4)?;
+        self.data[cells_at.0].extend_from_slice(&cells);
+        let Some(entries_at) = self.alloc(grid.entries.len() * stride) else {
+            self.data = saved;
+            return None;
+        };
+        let chunk = &mut self.data[entries_at.0];
+        chunk.reserve(grid.entries.len() * width);
+        for &e in &grid.entries {
+            let e = e as usize;
+            chunk.extend_from_slice(&items[e * width..(e + 1) * width]);
+        }
+        Some((cells_at, entries_at))
     }
 
     /// Emits node `n` evaluated at the point variable `p`; returns (distance variable, material

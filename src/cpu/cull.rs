@@ -15,8 +15,9 @@
 //!
 //! **Culled unions.** A union's children are evaluated in a planned order ([`UnionPlan`]): the
 //! unbounded ones first, then single primitives, then groups of many primitives of one kind
-//! walked through a bounding-volume hierarchy ([`GroupPlan`], stackless, skip pointers), then the
-//! remaining (costly) subtrees, each behind its bound. A child or BVH node is skipped when its
+//! looked up in a uniform grid of cell lists ([`GroupGrid`]) and, where the lists do not settle
+//! the minimum, walked through a bounding-volume hierarchy ([`GroupPlan`], stackless, skip
+//! pointers), then the remaining (costly) subtrees, each behind its bound. A child or BVH node is skipped when its
 //! lower bound exceeds `max(best, 0) · (1 + rel) + rel · (|p|₁ + scale)`, `best` being the
 //! distance found so far and `rel` 128 ulps of the precision: the margin covers the rounding of
 //! the bound and of the child's own distance, so a skipped child could not have been the
@@ -27,7 +28,10 @@
 //!
 //! **Ray bounds.** [`ray_bounds`] grows the root's box by the largest distance at which the
 //! marcher can still report a hit (`L · max(floor, rel · far)`) plus a margin: a primary ray
-//! whose segment `[0, far]` misses that box cannot hit anything, so it is not marched.
+//! whose segment `[0, far]` misses that box cannot hit anything, so it is not marched, and one
+//! that has left it cannot hit anything further on, so its march ends there as a miss (its
+//! colour is the background either way; only its depth and step count differ from the plain
+//! march's).
 
 use glam::{DQuat, DVec3};
 
@@ -192,6 +196,136 @@ pub struct GroupPlan {
     pub items: Vec<GroupItem>,
     /// The BVH nodes, depth-first.
     pub nodes: Vec<BvhNode>,
+    /// The cell lists tried before the BVH, when they fit ([`GroupGrid`]).
+    pub grid: Option<GroupGrid>,
+}
+
+/// Cell side of a group's grid as a share of the median longest side of its items' boxes.
+pub const GRID_CELL_SHARE: f64 = 0.7;
+
+/// Most grid cells per item of a group (the cell is grown until the grid fits).
+pub const GRID_CELLS_PER_ITEM: usize = 32;
+
+/// Most cell-list entries per item of a group (the cell is grown until the lists fit).
+pub const GRID_ENTRIES_PER_ITEM: usize = 128;
+
+/// Most cells or entries of one grid, whatever the item count.
+pub const GRID_MAX: usize = 1 << 22;
+
+/// A uniform grid over a group's box grown by one cell, listing for every cell the items whose
+/// boxes come within [`GroupGrid::reach`] of it (plus a slack for rounding). At a point `p`
+/// inside cell `c`, every item missing from `c`'s list is farther than `reach` from `p`, so once
+/// the listed items give a threshold below `reach` the unlisted ones are culled by the same
+/// criterion as a BVH node, and the BVH need not be walked: the result is the one the walk
+/// gives, and so the plain fold's. Points outside the grid, or whose lists leave the threshold at
+/// or above `reach` (points far from every item), walk the BVH. The grid costs a cell lookup and a
+/// short loop where the BVH costs a walk of some 30 nodes: on lavapipe, whose SIMD lanes run each
+/// loop until the slowest lane is done, that is what keeps 4096 primitives near the cost of 16.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupGrid {
+    /// Minimum corner of cell (0, 0, 0).
+    pub origin: DVec3,
+    /// Side of a cell.
+    pub cell: f64,
+    /// Cells along x, y and z.
+    pub dims: [u32; 3],
+    /// The distance beyond which unlisted items lie from every point of a cell.
+    pub reach: f64,
+    /// (first entry, entry count) of each cell, x fastest, then y, then z.
+    pub cells: Vec<(u32, u32)>,
+    /// Item positions (in the group's item order), ascending within each cell.
+    pub entries: Vec<u32>,
+}
+
+/// Squared distance between two boxes (0 when they overlap).
+fn box_box_d2(a: &Aabb, b: &Aabb) -> f64 {
+    let q = (a.min - b.max).max(b.min - a.max).max(DVec3::ZERO);
+    q.dot(q)
+}
+
+/// The grid of a group whose item boxes (in item order) are `boxes` and whose hull is `root`;
+/// `None` when the boxes are not finite or no cell size keeps the grid within its limits.
+fn build_grid(boxes: &[Aabb], root: &Aabb) -> Option<GroupGrid> {
+    let n = boxes.len();
+    if n == 0 || !root.is_finite() || boxes.iter().any(|b| !b.is_finite()) {
+        return None;
+    }
+    let mut sides: Vec<f64> = boxes
+        .iter()
+        .map(|b| (b.max - b.min).max_element())
+        .collect();
+    sides.sort_by(f64::total_cmp);
+    let ext = root.max - root.min;
+    let scale = root.min.abs().max(root.max.abs()).max_element();
+    let mut cell = (GRID_CELL_SHARE * sides[n / 2])
+        .max(ext.max_element() / 4096.0)
+        .max(scale * 1e-5);
+    if !(cell.is_finite() && cell > 0.0) {
+        return None;
+    }
+    let cells_max = (GRID_CELLS_PER_ITEM * n).min(GRID_MAX) as u64;
+    let entries_max = (GRID_ENTRIES_PER_ITEM * n).min(GRID_MAX);
+    'size: for _ in 0..64 {
+        let origin = root.min - DVec3::splat(cell);
+        let dims = [0, 1, 2].map(|i| (((ext[i] + 2.0 * cell) / cell).ceil() as u32).max(1));
+        let count: u64 = dims.iter().map(|&d| u64::from(d)).product();
+        if count > cells_max {
+            cell *= 1.25;
+            continue;
+        }
+        // The slack covers the rounding of the cell lookup at run time (f32 at worst).
+        let reach = cell;
+        let extent = cell * f64::from(*dims.iter().max().expect("three axes"));
+        let slack = 1e-3 * cell + 64.0 * f64::from(f32::EPSILON) * (scale + extent + cell);
+        let within = reach + slack;
+        let cell_box = |x: u32, y: u32, z: u32| {
+            let min = origin + DVec3::new(f64::from(x), f64::from(y), f64::from(z)) * cell;
+            Aabb {
+                min,
+                max: min + DVec3::splat(cell),
+            }
+        };
+        let index_range = |lo: f64, hi: f64, d: u32| {
+            let a = (lo / cell).floor().max(0.0) as u32;
+            let b = ((hi / cell).floor().max(0.0) as u32).min(d - 1);
+            a.min(d - 1)..=b
+        };
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        for (item, b) in boxes.iter().enumerate() {
+            let g = b.expand(within);
+            let lo = g.min - origin;
+            let hi = g.max - origin;
+            for z in index_range(lo.z, hi.z, dims[2]) {
+                for y in index_range(lo.y, hi.y, dims[1]) {
+                    for x in index_range(lo.x, hi.x, dims[0]) {
+                        if box_box_d2(b, &cell_box(x, y, z)) <= within * within {
+                            let c = (z * dims[1] + y) * dims[0] + x;
+                            pairs.push((c, item as u32));
+                        }
+                    }
+                }
+                if pairs.len() > entries_max {
+                    cell *= 1.25;
+                    continue 'size;
+                }
+            }
+        }
+        pairs.sort_unstable();
+        let mut cells = vec![(0u32, 0u32); count as usize];
+        for (k, &(c, _)) in pairs.iter().enumerate().rev() {
+            let e = &mut cells[c as usize];
+            *e = (k as u32, e.1 + 1);
+        }
+        return Some(GroupGrid {
+            origin,
+            cell,
+            dims,
+            reach,
+            cells,
+            entries: pairs.into_iter().map(|(_, item)| item).collect(),
+        });
+    }
+    None
 }
 
 impl GroupPlan {
@@ -591,7 +725,14 @@ fn build_group(
     let mut nodes = Vec::new();
     build_node(&boxes, &mut order, 0, &mut nodes);
     let items = order.iter().map(|&i| members[i]).collect();
-    GroupPlan { kind, items, nodes }
+    let in_item_order: Vec<Aabb> = order.iter().map(|&i| boxes[i]).collect();
+    let grid = build_grid(&in_item_order, &nodes[0].aabb);
+    GroupPlan {
+        kind,
+        items,
+        nodes,
+        grid,
+    }
 }
 
 /// Builds the subtree over `order` (item positions `base..base + order.len()` once placed):

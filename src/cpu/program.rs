@@ -207,6 +207,23 @@ pub struct Group<T> {
     pub nodes: Vec<GroupNode<T>>,
     /// Items in leaf order.
     pub items: Vec<Item<T>>,
+    /// The cell lists tried first ([`cull::GroupGrid`]).
+    pub grid: Option<Grid<T>>,
+}
+
+/// A [`cull::GroupGrid`] in the marcher's precision.
+#[derive(Debug, Clone)]
+pub struct Grid<T> {
+    /// Minimum corner of cell (0, 0, 0).
+    pub origin: V3<T>,
+    /// 1 / the cell side.
+    pub inv_cell: T,
+    /// The cells per axis.
+    pub dims: [T; 3],
+    /// The plan's grid (cell lookup and lists).
+    pub plan: cull::GroupGrid,
+    /// [`cull::GroupGrid::reach`], rounded down.
+    pub reach: T,
 }
 
 /// One step of a [`CulledUnion`].
@@ -267,16 +284,19 @@ impl<T: Real> Program<T> {
         }
     }
 
-    /// True when the ray `ro + t·rd`, `t ∈ [0, far]`, misses the ray bounds grown by `reach`
-    /// (the largest distance at which the marcher reports a hit: `epsilon(far) · L`), so it
-    /// cannot hit anything and need not be marched ([`super::sdf::ray_misses_box`]; the box and
-    /// the far end are widened by 0.1 % of `reach` and `far` against rounding).
-    pub fn skips_ray(&self, ro: V3<T>, rd: V3<T>, far: T, reach: T) -> bool {
+    /// How far the ray `ro + t·rd` is marched: `None` when its segment `[0, far]` misses the
+    /// ray bounds grown by `reach` (the largest distance at which the marcher reports a hit:
+    /// `epsilon(far) · L`), so it cannot hit anything and is not marched; else the smaller of
+    /// `far` and where it leaves them, beyond which it cannot hit anything either
+    /// ([`super::sdf::ray_box_exit`]; the box and the far end are widened by 0.1 % of `reach`
+    /// and `far`, and the box by [`cull::ray_bounds`]'s margin, against rounding).
+    pub fn ray_limit(&self, ro: V3<T>, rd: V3<T>, far: T, reach: T) -> Option<T> {
         let widen = T::of(1.001);
         match &self.ray_bounds {
-            None => false,
+            None => Some(far),
             Some((lo, hi)) => {
-                super::sdf::ray_misses_box(ro, rd, *lo, *hi, far * widen, reach * widen)
+                super::sdf::ray_box_exit(ro, rd, *lo, *hi, far * widen, reach * widen)
+                    .map(|exit| exit.min(far))
             }
         }
     }
@@ -296,6 +316,39 @@ pub fn inverse_rotation_rows(axis: DVec3, degrees: f64) -> [DVec3; 3] {
 
 fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {
     Box::new(lower(n, a, i))
+}
+
+impl<T: Real> Grid<T> {
+    /// The grid in precision `T`.
+    pub fn of(g: &cull::GroupGrid) -> Grid<T> {
+        Grid {
+            origin: V3::of(g.origin),
+            inv_cell: T::of(1.0 / g.cell),
+            dims: g.dims.map(|d| T::of(f64::from(d))),
+            plan: g.clone(),
+            reach: T::of(g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON))),
+        }
+    }
+
+    /// The entries (item positions) listed for the cell holding `p` (or, outside the grid, for
+    /// the grid's cell nearest to it), and whether `p` is inside the grid.
+    pub fn lookup(&self, p: V3<T>) -> (&[u32], bool) {
+        let q = (p - self.origin) * self.inv_cell;
+        let mut inside = true;
+        let mut at = [0usize; 3];
+        for i in 0..3 {
+            inside &= q[i] >= T::zero() && q[i] < self.dims[i];
+            // NaN and negative values go to cell 0, as the kernel's min/max send them.
+            let last = self.plan.dims[i] as usize - 1;
+            at[i] = (q[i].floor().max(T::zero()).f64() as usize).min(last);
+        }
+        let [nx, ny, _] = self.plan.dims.map(|d| d as usize);
+        let (first, count) = self.plan.cells[(at[2] * ny + at[1]) * nx + at[0]];
+        (
+            &self.plan.entries[first as usize..(first + count) as usize],
+            inside,
+        )
+    }
 }
 
 /// A union lowered with its culling plan.
@@ -339,6 +392,7 @@ fn culled_union<T: Real>(children: Vec<CNode<T>>, plan: &UnionPlan, first_mat: u
                         }
                     })
                     .collect(),
+                grid: g.grid.as_ref().map(Grid::of),
             }),
         })
         .collect();

@@ -290,9 +290,11 @@ impl<T: Real> Nearest<T> {
 }
 
 /// A culled union (see [`super::cull`]): the children in the planned order, each skipped when
-/// its bound exceeds the threshold, groups walked through their BVH (the leaf nearer to p at
-/// every level first, then depth-first with culling); the nearest by (distance, child
-/// position), which is what the plain left-to-right fold returns.
+/// its bound exceeds the threshold; a group first takes the items its grid lists for p's cell
+/// (enough when p is inside the grid and the threshold falls below the grid's reach), else walks
+/// its BVH depth-first with culling (without a grid, the leaf nearer to p at every level first);
+/// the nearest by (distance, child position), which is what the plain left-to-right fold
+/// returns.
 fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
     let big = T::of(super::program::BIG);
     let margin = cull_margin(p, u.scale, u.rel);
@@ -318,19 +320,34 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
                     continue;
                 }
                 let items = |n: &GroupNode<T>| &g.items[n.start as usize..n.end as usize];
-                // Near-first: the leaf nearer to p at every level, taken first.
-                let mut first = 0;
-                while !g.nodes[first].is_leaf() {
-                    let l = first + 1;
-                    let r = g.nodes[l].skip as usize;
-                    let (nl, nr) = (&g.nodes[l], &g.nodes[r]);
-                    first = if box_d2(p, nl.lo, nl.hi) <= box_d2(p, nr.lo, nr.hi) {
-                        l
-                    } else {
-                        r
-                    };
+                let mut first = usize::MAX;
+                if let Some(grid) = &g.grid {
+                    // The cell lists: the list of the cell holding p (or of the grid's cell
+                    // nearest to it) gives the first threshold; inside the grid and below the
+                    // reach every unlisted item is culled and the BVH has nothing to add.
+                    let (entries, inside) = grid.lookup(p);
+                    for &e in entries {
+                        let item = &g.items[e as usize];
+                        near.offer(eval(&item.prim, p - item.offset), item.child);
+                    }
+                    if inside && near.thr < grid.reach {
+                        continue;
+                    }
+                } else {
+                    // Near-first: the leaf nearer to p at every level, taken first.
+                    first = 0;
+                    while !g.nodes[first].is_leaf() {
+                        let l = first + 1;
+                        let r = g.nodes[l].skip as usize;
+                        let (nl, nr) = (&g.nodes[l], &g.nodes[r]);
+                        first = if box_d2(p, nl.lo, nl.hi) <= box_d2(p, nr.lo, nr.hi) {
+                            l
+                        } else {
+                            r
+                        };
+                    }
+                    near.take_items(items(&g.nodes[first]), p);
                 }
-                near.take_items(items(&g.nodes[first]), p);
                 // Then every node depth-first, skipping culled subtrees.
                 let mut i = 0;
                 while i < g.nodes.len() {
@@ -352,16 +369,17 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
     s(near.d, near.mat)
 }
 
-/// True when the segment `ro + t·rd`, `t ∈ [0, far]`, misses the box [lo, hi] grown by `grow`
-/// on every side (slab test; `ray_misses_box` in `shaders/ray_bounds.glsl`).
-pub fn ray_misses_box<T: Real>(
+/// Where the segment `ro + t·rd`, `t ∈ [0, far]`, leaves the box [lo, hi] grown by `grow` on
+/// every side: `None` when it misses the box (slab test; `ray_box_exit` in
+/// `shaders/ray_bounds.glsl`).
+pub fn ray_box_exit<T: Real>(
     ro: V3<T>,
     rd: V3<T>,
     lo: V3<T>,
     hi: V3<T>,
     far: T,
     grow: T,
-) -> bool {
+) -> Option<T> {
     let mut t0 = T::zero();
     let mut t1 = far;
     for i in 0..3 {
@@ -369,7 +387,7 @@ pub fn ray_misses_box<T: Real>(
         let b = hi[i] + grow;
         if rd[i] == T::zero() {
             if ro[i] < a || ro[i] > b {
-                return true;
+                return None;
             }
         } else {
             let inv = T::one() / rd[i];
@@ -379,5 +397,5 @@ pub fn ray_misses_box<T: Real>(
             t1 = t1.min(ta.max(tb));
         }
     }
-    t0 > t1
+    if t0 > t1 { None } else { Some(t1) }
 }

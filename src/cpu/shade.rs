@@ -225,6 +225,13 @@ impl<T: Real> Shader<T> {
 
     /// [`Shader::march`], also counting overshooting steps ([`MarchEnd::overshoots`]).
     pub fn march_diagnostic(&self, ro: V3<T>, rd: V3<T>) -> MarchEnd<T> {
+        self.march_within(ro, rd, self.far)
+    }
+
+    /// [`Shader::march_diagnostic`] that ends the ray as a miss (`Far`) once `t` passes `limit`
+    /// (at most the far plane): where a primary ray leaves the scene's bounds
+    /// ([`super::program::Program::ray_limit`]).
+    pub fn march_within(&self, ro: V3<T>, rd: V3<T>, limit: T) -> MarchEnd<T> {
         let zero = T::zero();
         let mut t = zero;
         let mut omega = self.relaxation;
@@ -258,7 +265,7 @@ impl<T: Real> Shader<T> {
             }
             prev_radius = radius;
             t = t + step;
-            if t > self.far {
+            if t > limit {
                 return end(t, i + 1, Outcome::Far, sample.mat, overshoots);
             }
             if t.is_nan() {
@@ -418,18 +425,18 @@ impl<T: Real> Shader<T> {
     /// [`Shader::pixel`] with the pixel's diagnostics.
     pub fn pixel_diagnostic(&self, x: u32, y: u32) -> (PixelResult, PixelDiagnostics) {
         let rd = self.ray_dir(x, y);
-        // Rays that miss the scene's bounds are not marched (cull::ray_bounds).
+        // Rays that miss the scene's bounds are not marched, the others only until they leave
+        // them (cull::ray_bounds).
         let reach = self.epsilon(self.far) / self.inv_lipschitz;
-        let m = if self.program.skips_ray(self.eye, rd, self.far, reach) {
-            MarchEnd {
+        let m = match self.program.ray_limit(self.eye, rd, self.far, reach) {
+            None => MarchEnd {
                 t: self.far,
                 steps: 0,
                 outcome: Outcome::Far,
                 mat: 0,
                 overshoots: 0,
-            }
-        } else {
-            self.march_diagnostic(self.eye, rd)
+            },
+            Some(limit) => self.march_within(self.eye, rd, limit),
         };
         let (t, steps, outcome, mat) = (m.t, m.steps, m.outcome, m.mat);
         let mut diag = PixelDiagnostics {
