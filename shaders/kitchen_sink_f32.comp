@@ -36,11 +36,20 @@ const real MIN_POSITIVE = 1.1754944e-38;
 const real TRIG_INV_TWO_PI = 0.15915494;
 const real TRIG_TWO_PI_HI = 6.28125;
 const real TRIG_TWO_PI_LO = 0.0019353072;
-const uint AO_SAMPLES = 5u;
-const real AO_SPACING = 0.1;
-const real AO_STRENGTH = 3.0;
-const real SHADOW_HARDNESS = 8.0;
-const uint SHADOW_STEPS = 64u;
+// Shading parameters read at run time (src/codegen/params.rs), sd0[0...].
+#define PARAM(i) sd0[0u + (i)]
+#define AO_SAMPLES uint(PARAM(0u).x)
+#define AO_SPACING PARAM(0u).y
+#define AO_STRENGTH PARAM(0u).z
+#define SHADOW_HARDNESS PARAM(1u).x
+#define SHADOW_STEPS uint(PARAM(1u).y)
+#define AMBIENT PARAM(2u).xyz
+#define LIGHT_COUNT uint(PARAM(2u).w)
+#define BG_TOP PARAM(3u).xyz
+#define BG_BOTTOM PARAM(4u).xyz
+#define LIGHTS_AT 5u
+#define MATERIALS_AT 9u
+#define MATERIAL_LAST 2u
 const real SHADOW_MIN_RES = 0.001;
 
 // Camera basis (crate::view::View); the image-plane scales come from pc.image_size.
@@ -49,17 +58,6 @@ const real3 CAM_FORWARD = real3(0.0, -0.16439898, 0.9863939);
 const real3 CAM_RIGHT = real3(1.0, 0.0, -0.0);
 const real3 CAM_UP = real3(0.0, 0.9863939, 0.16439898);
 const real TAN_HALF = 0.41421357;
-
-// Ambient light and background.
-const real3 AMBIENT = real3(0.15, 0.15, 0.15);
-const real3 BG_TOP = real3(0.6, 0.6, 0.6);
-const real3 BG_BOTTOM = real3(0.1, 0.1, 0.1);
-
-// Lights: position (point) or unit direction towards the light (directional).
-const real3 LIGHT0_POS = real3(-4.0, 6.0, -5.0);
-const real3 LIGHT0_RADIANCE = real3(1.0, 1.0, 1.0);
-const real3 LIGHT1_DIR = real3(-0.28221625, 0.94072086, -0.18814418);
-const real3 LIGHT1_RADIANCE = real3(0.5, 0.5, 0.5);
 
 #include "common.glsl"
 #include "fsincos.glsl"
@@ -78,6 +76,9 @@ const real3 LIGHT1_RADIANCE = real3(0.5, 0.5, 0.5);
 #include "warp_bend.glsl"
 #include "warp_repeat.glsl"
 #include "warp_repeat_limited.glsl"
+
+// BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).
+layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { vec4 sd0[]; }; // 18 elements
 
 // The scene's distance and nearest material (src/cpu/sdf.rs eval).
 Sample map(real3 p0) {
@@ -398,28 +399,24 @@ MarchResult march_primary(real3 ro, real3 rd) {
 #include "background.glsl"
 #include "camera.glsl"
 
-// Shader::albedo: the colour of a material at a world point.
+// Shader::albedo from the material table (the checker when switched on).
 real3 material_albedo(uint mat, real3 p) {
-    switch (mat) {
-    case 2u:
-        return ((pc.flags & FLAG_CHECKER) != 0u && checker_odd(p, 4.0, 3)) ? real3(0.1, 0.2, 0.6) : real3(0.9, 0.9, 0.9);
-    default: // material 1
-        return real3(0.8, 0.6, 0.4);
+    uint at = MATERIALS_AT + 3u * min(mat, MATERIAL_LAST);
+    vec4 a = PARAM(at);
+    if (a.w != real(0.0) && (pc.flags & FLAG_CHECKER) != 0u) {
+        vec4 b = PARAM(at + 1u);
+        if (checker_odd(p, b.w, int(PARAM(at + 2u).z))) {
+            return b.xyz;
+        }
     }
+    return a.xyz;
 }
 
-// Specular power and gloss of a material.
+// Specular power and gloss of a material, from the table.
 void material_specular(uint mat, out real power, out real gloss) {
-    switch (mat) {
-    case 2u:
-        power = 8.0;
-        gloss = 0.0;
-        return;
-    default: // material 1
-        power = 16.0;
-        gloss = 0.3;
-        return;
-    }
+    vec4 s = PARAM(MATERIALS_AT + 3u * min(mat, MATERIAL_LAST) + 2u);
+    power = s.x;
+    gloss = s.y;
 }
 
 // The material of a hit from the id the march tracked.
@@ -435,28 +432,26 @@ real3 shade(real3 p, real3 n, real3 rd, uint mat, real t) {
     material_specular(mat, power, gloss);
     PRECISE real3 col = AMBIENT * albedo;
     PRECISE real shadow_start = real(10.0) * hit_epsilon(t);
-    { // light 0
-        PRECISE real3 to = LIGHT0_POS - p;
-        PRECISE real dist = len3(to);
-        PRECISE real3 ldir = to * (real(1.0) / dist);
-        PRECISE real ldist = dist;
-        PRECISE real ndl = dot3(n, ldir);
-        if (ndl > real(0.0)) {
-            PRECISE real sh = (pc.flags & FLAG_SHADOWS) != 0u ? soft_shadow(p, ldir, shadow_start, ldist) : real(1.0);
-            PRECISE real3 lit = albedo * ndl;
-            if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }
-            col = col + (LIGHT0_RADIANCE * lit) * sh;
+    for (uint li = 0u; li < LIGHT_COUNT; li++) {
+        vec4 la = PARAM(LIGHTS_AT + 2u * li);
+        vec4 lb = PARAM(LIGHTS_AT + 2u * li + 1u);
+        PRECISE real3 ldir;
+        PRECISE real ldist;
+        if (la.w == real(0.0)) {
+            PRECISE real3 to = la.xyz - p;
+            PRECISE real dist = len3(to);
+            ldir = to * (real(1.0) / dist);
+            ldist = dist;
+        } else {
+            ldir = la.xyz;
+            ldist = FAR;
         }
-    }
-    { // light 1
-        PRECISE real3 ldir = LIGHT1_DIR;
-        PRECISE real ldist = FAR;
         PRECISE real ndl = dot3(n, ldir);
         if (ndl > real(0.0)) {
             PRECISE real sh = (pc.flags & FLAG_SHADOWS) != 0u ? soft_shadow(p, ldir, shadow_start, ldist) : real(1.0);
             PRECISE real3 lit = albedo * ndl;
             if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }
-            col = col + (LIGHT1_RADIANCE * lit) * sh;
+            col = col + (lb.xyz * lit) * sh;
         }
     }
     if ((pc.flags & FLAG_AO) != 0u) {

@@ -37,11 +37,20 @@ const real MIN_POSITIVE = 2.2250738585072014e-308lf;
 const real TRIG_INV_TWO_PI = 0.15915494309189535lf;
 const real TRIG_TWO_PI_HI = 6.28125lf;
 const real TRIG_TWO_PI_LO = 0.001935307179586232lf;
-const uint AO_SAMPLES = 5u;
-const real AO_SPACING = 0.1lf;
-const real AO_STRENGTH = 3.0lf;
-const real SHADOW_HARDNESS = 8.0lf;
-const uint SHADOW_STEPS = 64u;
+// Shading parameters read at run time (src/codegen/params.rs), sd0[0...].
+#define PARAM(i) sd0[0u + (i)]
+#define AO_SAMPLES uint(PARAM(0u).x)
+#define AO_SPACING PARAM(0u).y
+#define AO_STRENGTH PARAM(0u).z
+#define SHADOW_HARDNESS PARAM(1u).x
+#define SHADOW_STEPS uint(PARAM(1u).y)
+#define AMBIENT PARAM(2u).xyz
+#define LIGHT_COUNT uint(PARAM(2u).w)
+#define BG_TOP PARAM(3u).xyz
+#define BG_BOTTOM PARAM(4u).xyz
+#define LIGHTS_AT 5u
+#define MATERIALS_AT 9u
+#define MATERIAL_LAST 2u
 const real SHADOW_MIN_RES = 0.001lf;
 
 // Camera basis (crate::view::View); the image-plane scales come from pc.image_size.
@@ -50,17 +59,6 @@ const real3 CAM_FORWARD = real3(0.0lf, -0.1643989873053573lf, 0.9863939238321437
 const real3 CAM_RIGHT = real3(1.0lf, 0.0lf, -0.0lf);
 const real3 CAM_UP = real3(0.0lf, 0.9863939238321437lf, 0.1643989873053573lf);
 const real TAN_HALF = 0.41421356237309503lf;
-
-// Ambient light and background.
-const real3 AMBIENT = real3(0.15lf, 0.15lf, 0.15lf);
-const real3 BG_TOP = real3(0.6lf, 0.6lf, 0.6lf);
-const real3 BG_BOTTOM = real3(0.1lf, 0.1lf, 0.1lf);
-
-// Lights: position (point) or unit direction towards the light (directional).
-const real3 LIGHT0_POS = real3(-4.0lf, 6.0lf, -5.0lf);
-const real3 LIGHT0_RADIANCE = real3(1.0lf, 1.0lf, 1.0lf);
-const real3 LIGHT1_DIR = real3(-0.28221626051507914lf, 0.9407208683835973lf, -0.18814417367671946lf);
-const real3 LIGHT1_RADIANCE = real3(0.5lf, 0.5lf, 0.5lf);
 
 #include "common.glsl"
 #include "dtrig.glsl"
@@ -81,6 +79,9 @@ const real3 LIGHT1_RADIANCE = real3(0.5lf, 0.5lf, 0.5lf);
 #include "warp_bend.glsl"
 #include "warp_repeat.glsl"
 #include "warp_repeat_limited.glsl"
+
+// BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).
+layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { dvec4 sd0[]; }; // 18 elements
 
 // The scene's distance and nearest material (src/cpu/sdf.rs eval).
 Sample map(real3 p0) {
@@ -412,34 +413,24 @@ MarchResult march_primary(real3 ro, real3 rd) {
 #include "background.glsl"
 #include "camera.glsl"
 
-// Shader::albedo: the colour of a material at a world point.
+// Shader::albedo from the material table (the checker when switched on).
 real3 material_albedo(uint mat, real3 p) {
-    switch (mat) {
-    case 2u:
-        return ((pc.flags & FLAG_CHECKER) != 0u && checker_odd(p, 4.0lf, 3)) ? real3(0.1lf, 0.2lf, 0.6lf) : real3(0.9lf, 0.9lf, 0.9lf);
-    case 0u:
-        return real3(0.8lf, 0.8lf, 0.8lf);
-    default: // material 1
-        return real3(0.8lf, 0.6lf, 0.4lf);
+    uint at = MATERIALS_AT + 3u * min(mat, MATERIAL_LAST);
+    dvec4 a = PARAM(at);
+    if (a.w != real(0.0) && (pc.flags & FLAG_CHECKER) != 0u) {
+        dvec4 b = PARAM(at + 1u);
+        if (checker_odd(p, b.w, int(PARAM(at + 2u).z))) {
+            return b.xyz;
+        }
     }
+    return a.xyz;
 }
 
-// Specular power and gloss of a material.
+// Specular power and gloss of a material, from the table.
 void material_specular(uint mat, out real power, out real gloss) {
-    switch (mat) {
-    case 2u:
-        power = 8.0lf;
-        gloss = 0.0lf;
-        return;
-    case 0u:
-        power = 8.0lf;
-        gloss = 0.2lf;
-        return;
-    default: // material 1
-        power = 16.0lf;
-        gloss = 0.3lf;
-        return;
-    }
+    dvec4 s = PARAM(MATERIALS_AT + 3u * min(mat, MATERIAL_LAST) + 2u);
+    power = s.x;
+    gloss = s.y;
 }
 
 // The material of a hit from the id the march tracked.
@@ -455,28 +446,26 @@ real3 shade(real3 p, real3 n, real3 rd, uint mat, real t) {
     material_specular(mat, power, gloss);
     PRECISE real3 col = AMBIENT * albedo;
     PRECISE real shadow_start = real(10.0) * hit_epsilon(t);
-    { // light 0
-        PRECISE real3 to = LIGHT0_POS - p;
-        PRECISE real dist = len3(to);
-        PRECISE real3 ldir = to * (real(1.0) / dist);
-        PRECISE real ldist = dist;
-        PRECISE real ndl = dot3(n, ldir);
-        if (ndl > real(0.0)) {
-            PRECISE real sh = (pc.flags & FLAG_SHADOWS) != 0u ? soft_shadow(p, ldir, shadow_start, ldist) : real(1.0);
-            PRECISE real3 lit = albedo * ndl;
-            if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }
-            col = col + (LIGHT0_RADIANCE * lit) * sh;
+    for (uint li = 0u; li < LIGHT_COUNT; li++) {
+        dvec4 la = PARAM(LIGHTS_AT + 2u * li);
+        dvec4 lb = PARAM(LIGHTS_AT + 2u * li + 1u);
+        PRECISE real3 ldir;
+        PRECISE real ldist;
+        if (la.w == real(0.0)) {
+            PRECISE real3 to = la.xyz - p;
+            PRECISE real dist = len3(to);
+            ldir = to * (real(1.0) / dist);
+            ldist = dist;
+        } else {
+            ldir = la.xyz;
+            ldist = FAR;
         }
-    }
-    { // light 1
-        PRECISE real3 ldir = LIGHT1_DIR;
-        PRECISE real ldist = FAR;
         PRECISE real ndl = dot3(n, ldir);
         if (ndl > real(0.0)) {
             PRECISE real sh = (pc.flags & FLAG_SHADOWS) != 0u ? soft_shadow(p, ldir, shadow_start, ldist) : real(1.0);
             PRECISE real3 lit = albedo * ndl;
             if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }
-            col = col + (LIGHT1_RADIANCE * lit) * sh;
+            col = col + (lb.xyz * lit) * sh;
         }
     }
     if ((pc.flags & FLAG_AO) != 0u) {

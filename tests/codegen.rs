@@ -330,8 +330,25 @@ fn all_features_kernel_holds_every_shading_feature() {
     for p in PRECISIONS {
         let k = kernel(&scene, p, Variant::AllFeatures);
         let text = k.expanded_source();
-        let markers = SHADING_MARKERS.iter().filter(|m| **m != "mid_");
-        for present in markers.chain(&["FLAG_AO", "FLAG_MATERIALS", "pc.flags"]) {
+        // The material switch is a table read at run time, as are the other shading parameters.
+        let markers = SHADING_MARKERS
+            .iter()
+            .filter(|m| **m != "mid_" && **m != "switch (mat)");
+        let run_time = [
+            "FLAG_AO",
+            "FLAG_MATERIALS",
+            "pc.flags",
+            "#define AO_SAMPLES uint(PARAM(",
+            "#define AMBIENT PARAM(",
+            "li < LIGHT_COUNT",
+            "PARAM(MATERIALS_AT",
+        ];
+        assert!(
+            !text.contains("const real3 LIGHT0_POS"),
+            "lights compiled in"
+        );
+        assert!(!k.data.is_empty(), "no run-time parameters");
+        for present in markers.chain(&run_time) {
             assert!(
                 text.contains(present),
                 "all-features kernel lacks '{present}'"

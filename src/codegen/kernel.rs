@@ -8,6 +8,7 @@ use std::fmt::Write as _;
 
 use super::literal::Lit;
 use super::map::generate_map;
+use super::params;
 use super::{Kernel, Variant};
 use crate::Precision;
 use crate::abi::flags;
@@ -98,7 +99,27 @@ pub fn generate(
         materials: all || analysis.uses(Feature::Materials),
         runtime: all,
     };
-    let mut map = generate_map(&scene.root, analysis, lit, en.materials, s.culling);
+    let materials = &analysis.materials.materials;
+    let block = if en.runtime {
+        params::params(scene, materials)
+    } else {
+        params::Params::default()
+    };
+    let mut map = generate_map(
+        &scene.root,
+        analysis,
+        lit,
+        en.materials,
+        s.culling,
+        &block.values,
+    );
+    // Without room for the block (the scene data full), the parameters stay constants.
+    let placed = map.params_at.map(|(chunk, at)| params::Placed {
+        chunk,
+        at,
+        materials_at: block.materials_at,
+        materials: block.materials,
+    });
     let ray_bounds = map
         .bounds
         .as_deref()
@@ -230,14 +251,20 @@ pub fn generate(
         c(&mut o, "real", "TRIG_TWO_PI_HI", lit.s(trig::TWO_PI_HI));
         c(&mut o, "real", "TRIG_TWO_PI_LO", lit.s(trig::TWO_PI_LO));
     }
-    if en.ao {
+    if let Some(p) = placed {
+        params::defines(&mut o, p);
+        if en.shadows {
+            c(&mut o, "real", "SHADOW_MIN_RES", lit.s(1e-3));
+        }
+    }
+    if en.ao && placed.is_none() {
         let d = AoSettings::default();
         let ao = s.ao.as_ref().unwrap_or(&d);
         c(&mut o, "uint", "AO_SAMPLES", format!("{}u", ao.samples));
         c(&mut o, "real", "AO_SPACING", lit.s(ao.spacing));
         c(&mut o, "real", "AO_STRENGTH", lit.s(ao.strength));
     }
-    if en.shadows {
+    if en.shadows && placed.is_none() {
         let d = ShadowSettings::default();
         let sh = s.shadows.as_ref().unwrap_or(&d);
         c(&mut o, "real", "SHADOW_HARDNESS", lit.s(sh.hardness));
@@ -253,49 +280,51 @@ pub fn generate(
     c(&mut o, "real3", "CAM_RIGHT", lit.v3(view.right));
     c(&mut o, "real3", "CAM_UP", lit.v3(view.up));
     c(&mut o, "real", "TAN_HALF", lit.s(view.tan_half));
-    o.push_str("\n// Ambient light and background.\n");
-    c(&mut o, "real3", "AMBIENT", lit.v3(scene.ambient));
-    let (top, bottom) = match &scene.background {
-        Background::Color(c) => (*c, *c),
-        Background::Gradient { top, bottom } => (*top, *bottom),
-    };
-    c(&mut o, "real3", "BG_TOP", lit.v3(top));
-    c(&mut o, "real3", "BG_BOTTOM", lit.v3(bottom));
-    o.push_str(
-        "\n// Lights: position (point) or unit direction towards the light (directional).\n",
-    );
-    for (i, l) in scene.lights.iter().enumerate() {
-        match l {
-            Light::Point {
-                position,
-                color,
-                intensity,
-            } => {
-                c(&mut o, "real3", &format!("LIGHT{i}_POS"), lit.v3(*position));
-                c(
-                    &mut o,
-                    "real3",
-                    &format!("LIGHT{i}_RADIANCE"),
-                    lit.v3(*color * *intensity),
-                );
-            }
-            Light::Directional {
-                direction,
-                color,
-                intensity,
-            } => {
-                c(
-                    &mut o,
-                    "real3",
-                    &format!("LIGHT{i}_DIR"),
-                    lit.v3(-direction.normalize()),
-                );
-                c(
-                    &mut o,
-                    "real3",
-                    &format!("LIGHT{i}_RADIANCE"),
-                    lit.v3(*color * *intensity),
-                );
+    if placed.is_none() {
+        o.push_str("\n// Ambient light and background.\n");
+        c(&mut o, "real3", "AMBIENT", lit.v3(scene.ambient));
+        let (top, bottom) = match &scene.background {
+            Background::Color(c) => (*c, *c),
+            Background::Gradient { top, bottom } => (*top, *bottom),
+        };
+        c(&mut o, "real3", "BG_TOP", lit.v3(top));
+        c(&mut o, "real3", "BG_BOTTOM", lit.v3(bottom));
+        o.push_str(
+            "\n// Lights: position (point) or unit direction towards the light (directional).\n",
+        );
+        for (i, l) in scene.lights.iter().enumerate() {
+            match l {
+                Light::Point {
+                    position,
+                    color,
+                    intensity,
+                } => {
+                    c(&mut o, "real3", &format!("LIGHT{i}_POS"), lit.v3(*position));
+                    c(
+                        &mut o,
+                        "real3",
+                        &format!("LIGHT{i}_RADIANCE"),
+                        lit.v3(*color * *intensity),
+                    );
+                }
+                Light::Directional {
+                    direction,
+                    color,
+                    intensity,
+                } => {
+                    c(
+                        &mut o,
+                        "real3",
+                        &format!("LIGHT{i}_DIR"),
+                        lit.v3(-direction.normalize()),
+                    );
+                    c(
+                        &mut o,
+                        "real3",
+                        &format!("LIGHT{i}_RADIANCE"),
+                        lit.v3(*color * *intensity),
+                    );
+                }
             }
         }
     }
@@ -347,14 +376,18 @@ pub fn generate(
     o.push_str("#include \"background.glsl\"\n");
     o.push_str("#include \"camera.glsl\"\n\n");
 
-    let materials = &analysis.materials.materials;
     let leaves: Vec<u32> = if map.leaf_materials.is_empty() {
         vec![0]
     } else {
         map.leaf_materials.clone()
     };
-    materials_code(&mut o, materials, &leaves, lit, en);
-    shade_code(&mut o, scene, en);
+    let v4 = if f64k { "dvec4" } else { "vec4" };
+    match placed {
+        Some(_) => params::materials_code(&mut o, v4),
+        None => materials_code(&mut o, materials, &leaves, lit, en),
+    }
+    select_material_code(&mut o, &leaves, en);
+    shade_code(&mut o, scene, en, placed.map(|_| v4));
     o.push_str("#include \"pixel.glsl\"\n");
 
     let data = map
@@ -473,6 +506,11 @@ fn materials_code(o: &mut String, materials: &[Material], leaves: &[u32], lit: L
         }
         o.push_str("}\n\n");
     }
+}
+
+/// `select_material`: the material of a hit from the id the march tracked.
+fn select_material_code(o: &mut String, leaves: &[u32], en: Enabled) {
+    let sole = leaves[0];
     o.push_str("// The material of a hit from the id the march tracked.\n");
     o.push_str("uint select_material(uint tracked) {\n");
     if en.runtime {
@@ -486,8 +524,9 @@ fn materials_code(o: &mut String, materials: &[Material], leaves: &[u32], lit: L
     o.push_str("}\n\n");
 }
 
-/// `shade`: Shader::shade with the lights unrolled, in the Rust order of operations.
-fn shade_code(o: &mut String, scene: &Scene, en: Enabled) {
+/// `shade`: Shader::shade with the lights unrolled, in the Rust order of operations; with
+/// `table` (the element type), a loop over the lights of the run-time parameters instead.
+fn shade_code(o: &mut String, scene: &Scene, en: Enabled, table: Option<&str>) {
     let gate = |flag: &str, code: &str| -> String {
         if en.runtime {
             format!("(pc.flags & {flag}) != 0u ? {code} : real(1.0)")
@@ -505,7 +544,22 @@ fn shade_code(o: &mut String, scene: &Scene, en: Enabled) {
     if en.shadows {
         o.push_str("    PRECISE real shadow_start = real(10.0) * hit_epsilon(t);\n");
     }
-    for (i, l) in scene.lights.iter().enumerate() {
+    if let Some(v4) = table {
+        let shadow = en
+            .shadows
+            .then(|| gate("FLAG_SHADOWS", "soft_shadow(p, ldir, shadow_start, ldist)"));
+        let specular = en.specular.then(|| {
+            "if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }"
+                .to_string()
+        });
+        params::lights_code(o, v4, shadow.as_deref(), specular.as_deref());
+    }
+    let unrolled = if table.is_some() {
+        &[][..]
+    } else {
+        &scene.lights[..]
+    };
+    for (i, l) in unrolled.iter().enumerate() {
         let _ = writeln!(o, "    {{ // light {i}");
         match l {
             Light::Point { .. } => {

@@ -34,6 +34,9 @@ pub struct MapCode {
     pub leaf_materials: Vec<u32>,
     /// The lower bounds of every node, when culling ([`cull::lower_bounds`]).
     pub bounds: Option<Vec<Option<LowerBound>>>,
+    /// Where the run-time parameters given to [`generate_map`] lie: (chunk, first element);
+    /// `None` when none were given or they found no room.
+    pub params_at: Option<(usize, usize)>,
     /// The scene data the code reads, one read-only storage buffer per chunk (`sd0`, `sd1`, … at bindings
     /// [`crate::abi::SCENE_DATA_FIRST_BINDING`]…), 4 values per element, in f64.
     pub data: Vec<Vec<f64>>,
@@ -61,13 +64,15 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 type DataAt = (usize, usize);
 
 /// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
-/// unions as [`crate::cpu::program::Program`] does for the same setting.
+/// unions as [`crate::cpu::program::Program`] does for the same setting; `params` (4 values an
+/// element, possibly none) are placed in the scene data after the map's own.
 pub fn generate_map(
     root: &Node,
     analysis: &Analysis,
     lit: Lit,
     track: bool,
     culling: bool,
+    params: &[f64],
 ) -> MapCode {
     let mut g = Gen {
         analysis,
@@ -82,6 +87,13 @@ pub fn generate_map(
         bounds: culling.then(|| cull::lower_bounds(root, analysis)),
     };
     let (d, m) = g.node(root, "p0");
+    // Run-time parameters (the all-features kernel's shading data) after the map's own data.
+    let params_at = if params.is_empty() {
+        None
+    } else {
+        g.alloc(params.len() / 4)
+            .inspect(|at| g.data[at.0].extend_from_slice(params))
+    };
     let mat = if track {
         m
     } else {
@@ -108,6 +120,7 @@ pub fn generate_map(
     code.push_str("}\n");
     MapCode {
         code,
+        params_at,
         includes: g.includes,
         trig: g.trig,
         leaf_materials: g.leaf_materials,

@@ -9,8 +9,10 @@
 //! specification) line by line, in the same order of operations. The library is written once
 //! for both precisions against the `real`/`real3` macros the kernel defines.
 //!
-//! [`Variant::Specialised`] compiles in only what the scene uses; [`Variant::AllFeatures`] compiles
-//! in every shading feature and switches them with `pc.flags` ([`crate::abi::flags`]);
+//! [`Variant::Specialised`] compiles in only what the scene uses, every parameter a literal;
+//! [`Variant::AllFeatures`] compiles in every shading feature, switches them with `pc.flags`
+//! ([`crate::abi::flags`]) and reads their parameters (AO and shadow settings, ambient light,
+//! background, lights, material table) from the scene data at run time (`params.rs`);
 //! [`runtime_flags`] gives the flags with which both variants produce the same image.
 //!
 //! [`compile`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
@@ -34,6 +36,7 @@ mod kernel;
 mod library;
 pub mod literal;
 mod map;
+mod params;
 mod spirv;
 
 use std::collections::BTreeSet;
@@ -56,7 +59,9 @@ pub enum Variant {
     #[default]
     Specialised,
     /// Every shading feature (AO, soft shadows, specular, checker, material selection) compiled in
-    /// and switched at run time by `pc.flags`; see [`runtime_flags`].
+    /// and switched at run time by `pc.flags` (see [`runtime_flags`]), the shading parameters
+    /// read from the scene data at run time. The distance function is the scene's, as in the
+    /// specialised kernel.
     AllFeatures,
 }
 
@@ -71,7 +76,8 @@ pub struct Kernel {
     pub variant: Variant,
     /// The features compiled in.
     pub features: BTreeSet<Feature>,
-    /// Scene data the kernel reads: the BVHs of culled unions' groups, in chunks of at most
+    /// Scene data the kernel reads (the BVHs and cell lists of culled unions' groups, the
+    /// all-features kernel's shading parameters), in chunks of at most
     /// [`crate::abi::SCENE_DATA_CHUNK_BYTES`] (little-endian `vec4`s, `dvec4`s in f64 kernels),
     /// chunk `c` at binding [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`. Empty when it reads
     /// none; otherwise render it with [`crate::gpu::Context::pipeline_with_data`].

@@ -777,7 +777,7 @@ fn build_node(boxes: &[Aabb], order: &mut [usize], base: u32, nodes: &mut Vec<Bv
 }
 
 /// The box that rays must touch to be marched, before it is grown by the marcher's hit reach
-/// (see the module documentation and [`super::program::Program::skips_ray`]): the root's lower
+/// (see the module documentation and [`super::program::Program::ray_limit`]): the root's lower
 /// bound grown by `1e-4 · (|eye| + scale + far)` against rounding in the ray test; `bounds` are
 /// the scene's [`lower_bounds`]. `None` when culling is off, the root is unbounded on every side
 /// or its bound has a radial factor.

@@ -646,8 +646,12 @@ fn measure_case(
     let repeats = spec
         .repeats
         .max(((MIN_TIMED_S / fastest).ceil() as usize).min(MAX_REPEATS));
+    // Each round starts with the next runner, so that none always follows the same one (what
+    // runs just before a short render shifts its time on a shared CPU device).
     for rep in 0..repeats {
-        for (i, (runner, p)) in runners.iter().enumerate() {
+        for k in 0..runners.len() {
+            let i = (rep + k) % runners.len();
+            let (runner, p) = &runners[i];
             progress(&format!("{name}: {} {}/{repeats}", runner.name(), rep + 1));
             let t = p.render(scene, w, h)?;
             samples[i].push((t.wall, t.gpu));
