@@ -473,114 +473,117 @@ impl Gen<'_> {
         leaf.extend(item(ic));
         leaf.push("}".to_string());
         let node = |n: &str, half: &str| format!("sd{nc}[{nodes_at}u + 2u * {n}{half}]");
-        match &grid {
-            Some((g, (cc, cells_at), (ec, entries_at))) => {
-                // The cell lists (sdf.rs culled_union): the list of the cell holding p, or of the
-                // grid's cell nearest to it, gives the first threshold; inside the grid and below
-                // the reach it is the answer.
-                let [nx, ny, nz] = g.dims;
-                self.line(format!(
-                    "    // Cell lists: {nx}×{ny}×{nz} cells of {:e}, {} entries at sd{ec}[{entries_at}], cells at sd{cc}[{cells_at}].",
-                    g.cell,
-                    g.entries.len()
-                ));
-                self.line(format!(
-                    "    PRECISE real3 gq{i} = ({p} - {}) * {};",
-                    self.v3(g.origin),
-                    self.s(1.0 / g.cell)
-                ));
-                let dims = self.v3(DVec3::new(f64::from(nx), f64::from(ny), f64::from(nz)));
-                self.line(format!(
-                    "    bool gin{i} = all(greaterThanEqual(gq{i}, real3(0.0))) && all(lessThan(gq{i}, {dims}));"
-                ));
-                // min() keeps the cell in the grid whatever the conversion makes of NaN or huge values.
-                self.line(format!(
-                    "    uvec3 gc{i} = min(uvec3(max(floor(gq{i}), real3(0.0))), uvec3({}u, {}u, {}u));",
-                    nx - 1,
-                    ny - 1,
-                    nz - 1
-                ));
-                self.line(format!(
-                    "    uint cell{i} = (gc{i}.z * {ny}u + gc{i}.y) * {nx}u + gc{i}.x;"
-                ));
-                self.line(format!(
-                    "    {v4} ch{i} = sd{cc}[{cells_at}u + (cell{i} >> 1)];"
-                ));
-                self.line(format!("    bool even{i} = (cell{i} & 1u) == 0u;"));
-                self.line(format!(
-                    "    uint gfirst{i} = uint(even{i} ? ch{i}.x : ch{i}.z);"
-                ));
-                self.line(format!(
-                    "    uint gend{i} = gfirst{i} + uint(even{i} ? ch{i}.y : ch{i}.w);"
-                ));
-                self.line(format!(
-                    "    for (uint j{i} = gfirst{i}; j{i} < gend{i}; j{i}++) {{"
-                ));
-                self.line(format!(
-                    "        uint k{i} = {entries_at}u + {stride}u * j{i};"
-                ));
-                for l in item(*ec) {
-                    self.line(format!("    {l}"));
-                }
-                self.line("    }");
-                // Rounded down, as Grid::of rounds it for the CPU reference.
-                let reach = g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON));
-                self.line(format!(
-                    "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
-                    self.s(reach)
-                ));
-                self.line(format!("    uint w{i};"));
+        if let Some((g, (cc, cells_at), (ec, entries_at))) = &grid {
+            // The cell lists (sdf.rs culled_union): the list of the cell holding p, or of the
+            // grid's cell nearest to it, gives the first threshold; inside the grid and below
+            // the reach it is the answer.
+            let [nx, ny, nz] = g.dims;
+            self.line(format!(
+                "    // Cell lists: {nx}×{ny}×{nz} cells of {:e}, {} entries at sd{ec}[{entries_at}], cells at sd{cc}[{cells_at}].",
+                g.cell,
+                g.entries.len()
+            ));
+            self.line(format!(
+                "    PRECISE real3 gq{i} = ({p} - {}) * {};",
+                self.v3(g.origin),
+                self.s(1.0 / g.cell)
+            ));
+            let dims = self.v3(DVec3::new(f64::from(nx), f64::from(ny), f64::from(nz)));
+            self.line(format!(
+                "    bool gin{i} = all(greaterThanEqual(gq{i}, real3(0.0))) && all(lessThan(gq{i}, {dims}));"
+            ));
+            // min() keeps the cell in the grid whatever the conversion makes of NaN or huge values.
+            self.line(format!(
+                "    uvec3 gc{i} = min(uvec3(max(floor(gq{i}), real3(0.0))), uvec3({}u, {}u, {}u));",
+                nx - 1,
+                ny - 1,
+                nz - 1
+            ));
+            self.line(format!(
+                "    uint cell{i} = (gc{i}.z * {ny}u + gc{i}.y) * {nx}u + gc{i}.x;"
+            ));
+            self.line(format!(
+                "    {v4} ch{i} = sd{cc}[{cells_at}u + (cell{i} >> 1)];"
+            ));
+            self.line(format!("    bool even{i} = (cell{i} & 1u) == 0u;"));
+            self.line(format!(
+                "    uint gfirst{i} = uint(even{i} ? ch{i}.x : ch{i}.z);"
+            ));
+            self.line(format!(
+                "    uint gend{i} = gfirst{i} + uint(even{i} ? ch{i}.y : ch{i}.w);"
+            ));
+            self.line(format!(
+                "    for (uint j{i} = gfirst{i}; j{i} < gend{i}; j{i}++) {{"
+            ));
+            self.line(format!(
+                "        uint k{i} = {entries_at}u + {stride}u * j{i};"
+            ));
+            for l in item(*ec) {
+                self.line(format!("    {l}"));
             }
-            None => {
-                // Near-first: descend to the leaf nearer to p at every level and take its items
-                // first, for a tight threshold. Each invocation walks on its own: walking per
-                // subgroup (a node skipped only when every invocation culls it, subgroupAll) kept
-                // the scene data reads uniform but made 4096 spheres 1.35× slower on lavapipe;
-                // trying first the primitive the invocation found nearest in its previous
-                // evaluation (instead of the descent) was 1.45× slower. Iterations matter on
-                // llvmpipe beyond their cost: it ends every loop of an invocation once all its
-                // loops together ran 65535 iterations (the shared limiter of gallivm,
-                // LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short.
-                self.line(format!("    uint g{i} = 0u;"));
-                self.line(format!(
-                    "    uint w{i} = uint({}.w);",
-                    node(&format!("g{i}"), " + 1u")
-                ));
-                self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
-                self.line(format!("        uint l{i} = g{i} + 1u;"));
-                self.line(format!(
-                    "        {v4} llo{i} = {};",
-                    node(&format!("l{i}"), "")
-                ));
-                self.line(format!(
-                    "        {v4} lhi{i} = {};",
-                    node(&format!("l{i}"), " + 1u")
-                ));
-                self.line(format!("        uint r{i} = uint(llo{i}.w);"));
-                self.line(format!(
-                    "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
-                    node(&format!("r{i}"), ""),
-                    node(&format!("r{i}"), " + 1u")
-                ));
-                self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
-                self.line(format!(
-                    "        w{i} = uint({}.w);",
-                    node(&format!("g{i}"), " + 1u")
-                ));
-                self.line("    }");
-                for l in &leaf {
-                    self.line(format!("    {l}"));
-                }
-            }
+            self.line("    }");
+            // Rounded down, as Grid::of rounds it for the CPU reference.
+            let reach = g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON));
+            self.line(format!(
+                "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
+                self.s(reach)
+            ));
+        }
+        // Near-first: descend to the leaf nearer to p at every level and take its items first,
+        // for a tight threshold (with a grid, only where the cell's list is empty). Each
+        // invocation walks on its own: walking per subgroup (a node skipped only when every
+        // invocation culls it, subgroupAll) kept the scene data reads uniform but made 4096
+        // spheres 1.35× slower on lavapipe; trying first the primitive the invocation found
+        // nearest in its previous evaluation (instead of the descent) was 1.45× slower.
+        // Iterations matter on llvmpipe beyond their cost: it ends every loop of an invocation
+        // once all its loops together ran 65535 iterations (the shared limiter of gallivm,
+        // LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short: a depth-first walk from no
+        // threshold at all would not.
+        let first_word = format!("uint({}.w)", node(&format!("g{i}"), " + 1u"));
+        if grid.is_some() {
+            self.line(format!("    uint g{i} = 0xffffffffu;"));
+            self.line(format!("    uint w{i} = 0u;"));
+            self.line(format!("    CULL_WHERE(gend{i} == gfirst{i}) {{"));
+            self.line(format!("    g{i} = 0u;"));
+            self.line(format!("    w{i} = {first_word};"));
+        } else {
+            self.line(format!("    uint g{i} = 0u;"));
+            self.line(format!("    uint w{i} = {first_word};"));
+        }
+        self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
+        self.line(format!("        uint l{i} = g{i} + 1u;"));
+        self.line(format!(
+            "        {v4} llo{i} = {};",
+            node(&format!("l{i}"), "")
+        ));
+        self.line(format!(
+            "        {v4} lhi{i} = {};",
+            node(&format!("l{i}"), " + 1u")
+        ));
+        self.line(format!("        uint r{i} = uint(llo{i}.w);"));
+        self.line(format!(
+            "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
+            node(&format!("r{i}"), ""),
+            node(&format!("r{i}"), " + 1u")
+        ));
+        self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
+        self.line(format!(
+            "        w{i} = uint({}.w);",
+            node(&format!("g{i}"), " + 1u")
+        ));
+        self.line("    }");
+        for l in &leaf {
+            self.line(format!("    {l}"));
+        }
+        if grid.is_some() {
+            self.line("    }");
         }
         // Then every node depth-first, skipping the subtrees it culls.
         self.line(format!("    uint n{i} = 0u;"));
         self.line(format!("    while (n{i} < {nn}u) {{"));
-        if grid.is_none() {
-            self.line(format!(
-                "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
-            ));
-        }
+        self.line(format!(
+            "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
+        ));
         self.line(format!(
             "        {v4} lo{i} = {};",
             node(&format!("n{i}"), "")

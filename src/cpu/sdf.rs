@@ -320,7 +320,7 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
                     continue;
                 }
                 let items = |n: &GroupNode<T>| &g.items[n.start as usize..n.end as usize];
-                let mut first = usize::MAX;
+                let mut descend = true;
                 if let Some(grid) = &g.grid {
                     // The cell lists: the list of the cell holding p (or of the grid's cell
                     // nearest to it) gives the first threshold; inside the grid and below the
@@ -333,7 +333,10 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
                     if inside && near.thr < grid.reach {
                         continue;
                     }
-                } else {
+                    descend = entries.is_empty();
+                }
+                let mut first = usize::MAX;
+                if descend {
                     // Near-first: the leaf nearer to p at every level, taken first.
                     first = 0;
                     while !g.nodes[first].is_leaf() {
