@@ -149,6 +149,8 @@ pub struct CompiledKernel {
     pub spirv: Vec<u32>,
     /// The scene data chunks ([`codegen::Kernel::data`]; empty when none).
     pub data: Vec<Vec<u8>>,
+    /// The `pc.flags` it renders the scene with ([`codegen::runtime_flags`]).
+    pub flags: u32,
 }
 
 /// File name of the saved Vulkan pipeline cache in a cache folder.
@@ -168,6 +170,9 @@ pub fn spirv_cache_key(kernel: &codegen::Kernel) -> u64 {
 }
 
 type SpirvKey = (u64, Precision, Variant);
+
+/// A kernel's pipeline: the kernel and the workgroup size.
+type PipelineKey = (SpirvKey, [u32; 2]);
 
 /// Host bytes a render needs per pixel at its peak: the frame (16 B colour + 4 depth + 4 steps +
 /// 4 material + 1 outcome) and the read-back records it is built from (32 B), rounded up.
@@ -209,6 +214,10 @@ pub fn check_frame_fits(width: u32, height: u32, available: Option<u64>) -> Resu
 pub struct VulkanRenderer {
     ctx: Context,
     spirv: Mutex<HashMap<SpirvKey, Arc<CompiledKernel>>>,
+    /// The pipelines made of those kernels, per workgroup: a render of a known scene goes
+    /// straight to its pipeline (the context would hash and compare the SPIR-V and the scene
+    /// data, megabytes for large groups, on every render).
+    pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
     cache_dir: Option<PathBuf>,
     cache_warning: Mutex<Option<String>>,
 }
@@ -232,6 +241,7 @@ impl VulkanRenderer {
         VulkanRenderer {
             ctx,
             spirv: Mutex::new(HashMap::new()),
+            pipelines: Mutex::new(HashMap::new()),
             cache_dir: None,
             cache_warning: Mutex::new(None),
         }
@@ -297,12 +307,22 @@ impl VulkanRenderer {
         precision: Precision,
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        let key = (scene.content_hash(), precision, variant);
+        self.compiled_as((scene.content_hash(), precision, variant), scene)
+    }
+
+    /// [`VulkanRenderer::compiled`] under its key.
+    fn compiled_as(
+        &self,
+        key: SpirvKey,
+        scene: &Scene,
+    ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
+        let (_, precision, variant) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
-        let kernel = codegen::generate(scene, &scene.analyse(), precision, variant);
+        let analysis = scene.analyse();
+        let kernel = codegen::generate(scene, &analysis, precision, variant);
         let file = self.cache_dir.as_ref().map(|d| {
             d.join(SPIRV_CACHE_DIR)
                 .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
@@ -328,6 +348,7 @@ impl VulkanRenderer {
         let compiled = Arc::new(CompiledKernel {
             spirv,
             data: kernel.data,
+            flags: codegen::runtime_flags(&analysis, scene),
         });
         let took = start.elapsed();
         self.spirv
@@ -353,6 +374,16 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource)> {
+        let (kernel, compile, pipeline, source, _) = self.prepared(scene, settings)?;
+        Ok((kernel, compile, pipeline, source))
+    }
+
+    /// [`VulkanRenderer::prepare_with_source`] with the kernel's `pc.flags`.
+    fn prepared(
+        &self,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
         if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
             return Err(RenderError::Unsupported {
                 device: self.ctx.info().name.clone(),
@@ -360,7 +391,17 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        let (k, compile, source) = self.compiled(scene, settings.precision, settings.variant)?;
+        let key = (scene.content_hash(), settings.precision, settings.variant);
+        let (k, compile, source) = self.compiled_as(key, scene)?;
+        let known = self
+            .pipelines
+            .lock()
+            .expect("pipeline map lock")
+            .get(&(key, settings.workgroup))
+            .cloned();
+        if let Some(kernel) = known {
+            return Ok((kernel, compile, Duration::ZERO, source, k.flags));
+        }
         let start = Instant::now();
         let before = self.ctx.kernel_count();
         let kernel = self
@@ -378,7 +419,11 @@ impl VulkanRenderer {
         } else {
             Duration::ZERO
         };
-        Ok((kernel, compile, pipeline, source))
+        self.pipelines
+            .lock()
+            .expect("pipeline map lock")
+            .insert((key, settings.workgroup), kernel.clone());
+        Ok((kernel, compile, pipeline, source, k.flags))
     }
 
     /// Renders a scene; `progress(tiles_done, tiles_total)` is called as tiles are read back.
@@ -392,8 +437,7 @@ impl VulkanRenderer {
     ) -> Result<Rendered> {
         let start = Instant::now();
         check_frame_fits(width, height, None)?;
-        let (kernel, compile, pipeline, source) = self.prepare_with_source(scene, settings)?;
-        let flags = codegen::runtime_flags(&scene.analyse(), scene);
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
         let config = DispatchConfig {
             tile: settings.tile,
             tiles_per_batch: settings.tiles_per_batch,

@@ -11,22 +11,8 @@ use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Node, Scene, Settings};
 use sdfmarch::{Precision, cpu};
 
-/// A tiny deterministic generator (xorshift) for random test points.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    fn point(&mut self, r: f64) -> glam::DVec3 {
-        glam::DVec3::new(self.range(-r, r), self.range(-r, r), self.range(-r, r))
-    }
-}
+mod common;
+use common::Rng;
 
 fn program<T: Real>(scene: &Scene) -> Program<T> {
     Program::new(scene, &scene.analyse())

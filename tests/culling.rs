@@ -2,10 +2,13 @@
 //! on the CPU reference (f32 and f64) and on the Vulkan backend.
 
 use sdfmarch::frame::{Frame, Outcome};
-use sdfmarch::gpu::{GpuOptions, teardown};
+use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 use sdfmarch::{Precision, cpu};
+
+mod common;
+use common::renderer;
 
 fn unculled(scene: &Scene) -> Scene {
     let mut s = scene.clone();
@@ -143,13 +146,8 @@ fn culling_is_planned_where_it_pays() {
 fn grid_cells_list_every_item_within_their_reach() {
     use sdfmarch::cpu::cull;
     use sdfmarch::scene::builder::{sphere, union};
-    let mut rng = 0x2545_f491_4f6c_dd1d_u64;
-    let mut next = move || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = common::Rng(0x2545_f491_4f6c_dd1d);
+    let mut next = move || rng.next();
     for case in 0..4 {
         let n = 64 + 100 * case;
         let spread = [1.0, 10.0, 0.01, 1e3][case];
@@ -226,19 +224,6 @@ fn cpu_culling_keeps_the_image_of_scaled_and_random_scenes() {
     );
     cpu_check("seed", &Scene::seed(), 97, 61, Precision::F32);
     cpu_check("seed-f64", &Scene::seed(), 97, 61, Precision::F64);
-}
-
-fn renderer() -> VulkanRenderer {
-    VulkanRenderer::new(&GpuOptions {
-        validation: true,
-        ..GpuOptions::default()
-    })
-    .unwrap_or_else(|e| {
-        panic!(
-            "no Vulkan device for the GPU tests ({e}); install Mesa's lavapipe and the loader: \
-             scripts/install-deps.sh"
-        )
-    })
 }
 
 fn gpu_check(

@@ -7,12 +7,13 @@
 use sdfmarch::codegen::Variant;
 use sdfmarch::diff::{DiffStats, diff};
 use sdfmarch::frame::Frame;
-use sdfmarch::gpu::{GpuOptions, teardown};
+use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 use sdfmarch::{Precision, cpu};
 
 mod common;
+use common::renderer;
 
 /// Bounds of a backend comparison, with the reason for each.
 struct Bounds {
@@ -55,14 +56,6 @@ const IDENTICAL: Bounds = Bounds {
     flip_percent: 0.0,
     min_flips: 0,
 };
-
-fn renderer() -> VulkanRenderer {
-    VulkanRenderer::new(&GpuOptions {
-        validation: true,
-        ..GpuOptions::default()
-    })
-    .unwrap_or_else(|e| panic!("no Vulkan device for the GPU tests: {e}"))
-}
 
 fn check(
     name: &str,

@@ -26,7 +26,7 @@ use sdfmarch::codegen::{self, Variant};
 use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::vec3::V3;
 use sdfmarch::diff::diff;
-use sdfmarch::gpu::{GpuOptions, teardown};
+use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{
     self, AgreementBounds, Case, CaseReport, Options, label, run_case,
@@ -35,18 +35,8 @@ use sdfmarch::scene::Scene;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::numerics::{self, WarningKind};
 
-fn renderer() -> VulkanRenderer {
-    VulkanRenderer::new(&GpuOptions {
-        validation: true,
-        ..GpuOptions::default()
-    })
-    .unwrap_or_else(|e| {
-        panic!(
-            "no Vulkan device for the GPU tests: {e} (install mesa-vulkan-drivers, libvulkan1 and \
-             vulkan-validationlayers: scripts/install-deps.sh)"
-        )
-    })
-}
+mod common;
+use common::renderer;
 
 fn assert_clean_teardown(r: VulkanRenderer) {
     let msgs = r.context().validation_messages();

@@ -11,7 +11,7 @@ use std::process::Output;
 use sdfmarch::Precision;
 use sdfmarch::diff::diff;
 use sdfmarch::frame::Outcome;
-use sdfmarch::gpu::{GpuOptions, teardown};
+use sdfmarch::gpu::teardown;
 use sdfmarch::render::VulkanRenderer;
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, ReferenceSettings, ReferenceSource, Sweep, SweepAxis, Tradeoff,
@@ -22,6 +22,7 @@ use sdfmarch::scene::{Axis, CheckerAxes, Material, NormalMethod, Scene};
 
 mod common;
 use common::output_text as text;
+use common::renderer;
 
 /// A scene that needs many steps: a strongly twisted column (rate 3: Lipschitz bound 1.99, so
 /// every step is halved) over a checker floor seen from 0.35 above it, so most floor rays graze
@@ -36,14 +37,6 @@ fn stiff_scene() -> Scene {
         Material::new([0.9, 0.9, 0.9], 8.0, 0.1).with_checker([0.15; 3], 1.0, CheckerAxes::XZ),
     );
     Scene::new(union([column, floor])).with_camera([0.0, 0.35, -6.0], [0.0, 0.9, 0.0], 45.0)
-}
-
-fn renderer() -> VulkanRenderer {
-    VulkanRenderer::new(&GpuOptions {
-        validation: true,
-        ..GpuOptions::default()
-    })
-    .unwrap_or_else(|e| panic!("no Vulkan device for the GPU tests: {e}"))
 }
 
 fn assert_clean_teardown(r: VulkanRenderer) {

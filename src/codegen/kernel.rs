@@ -524,16 +524,45 @@ fn select_material_code(o: &mut String, leaves: &[u32], en: Enabled) {
     o.push_str("}\n\n");
 }
 
+/// One light's term of `Shader::shade`, given `ldir`, `ldist` and the light's `radiance`
+/// expression: diffuse and specular, times the soft shadow, added to `col` where n·l > 0.
+fn light_term(en: Enabled, radiance: &str) -> String {
+    let mut o = String::new();
+    o.push_str("        PRECISE real ndl = dot3(n, ldir);\n");
+    o.push_str("        if (ndl > real(0.0)) {\n");
+    if en.shadows {
+        let call = "soft_shadow(p, ldir, shadow_start, ldist)";
+        let call = if en.runtime {
+            format!("(pc.flags & FLAG_SHADOWS) != 0u ? {call} : real(1.0)")
+        } else {
+            call.to_string()
+        };
+        let _ = writeln!(o, "            PRECISE real sh = {call};");
+    }
+    o.push_str("            PRECISE real3 lit = albedo * ndl;\n");
+    if en.specular {
+        let call = "lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss));";
+        if en.runtime {
+            let _ = writeln!(
+                o,
+                "            if ((pc.flags & FLAG_SPECULAR) != 0u) {{ {call} }}"
+            );
+        } else {
+            let _ = writeln!(o, "            {call}");
+        }
+    }
+    if en.shadows {
+        let _ = writeln!(o, "            col = col + ({radiance} * lit) * sh;");
+    } else {
+        let _ = writeln!(o, "            col = col + {radiance} * lit;");
+    }
+    o.push_str("        }\n");
+    o
+}
+
 /// `shade`: Shader::shade with the lights unrolled, in the Rust order of operations; with
 /// `table` (the element type), a loop over the lights of the run-time parameters instead.
 fn shade_code(o: &mut String, scene: &Scene, en: Enabled, table: Option<&str>) {
-    let gate = |flag: &str, code: &str| -> String {
-        if en.runtime {
-            format!("(pc.flags & {flag}) != 0u ? {code} : real(1.0)")
-        } else {
-            code.to_string()
-        }
-    };
     o.push_str("// Shader::shade: (ambient * albedo + sum over lights of (albedo * n.l + spec) * shadow) * ao.\n");
     o.push_str("real3 shade(real3 p, real3 n, real3 rd, uint mat, real t) {\n");
     o.push_str("    real3 albedo = material_albedo(mat, p);\n");
@@ -545,14 +574,7 @@ fn shade_code(o: &mut String, scene: &Scene, en: Enabled, table: Option<&str>) {
         o.push_str("    PRECISE real shadow_start = real(10.0) * hit_epsilon(t);\n");
     }
     if let Some(v4) = table {
-        let shadow = en
-            .shadows
-            .then(|| gate("FLAG_SHADOWS", "soft_shadow(p, ldir, shadow_start, ldist)"));
-        let specular = en.specular.then(|| {
-            "if ((pc.flags & FLAG_SPECULAR) != 0u) { lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss)); }"
-                .to_string()
-        });
-        params::lights_code(o, v4, shadow.as_deref(), specular.as_deref());
+        params::lights_code(o, v4, &light_term(en, "lb.xyz"));
     }
     let unrolled = if table.is_some() {
         &[][..]
@@ -573,30 +595,8 @@ fn shade_code(o: &mut String, scene: &Scene, en: Enabled, table: Option<&str>) {
                 o.push_str("        PRECISE real ldist = FAR;\n");
             }
         }
-        o.push_str("        PRECISE real ndl = dot3(n, ldir);\n");
-        o.push_str("        if (ndl > real(0.0)) {\n");
-        if en.shadows {
-            let call = gate("FLAG_SHADOWS", "soft_shadow(p, ldir, shadow_start, ldist)");
-            let _ = writeln!(o, "            PRECISE real sh = {call};");
-        }
-        o.push_str("            PRECISE real3 lit = albedo * ndl;\n");
-        if en.specular {
-            let call = "lit = lit + real3(specular_term(n, ldir, ndl, rd, power, gloss));";
-            if en.runtime {
-                let _ = writeln!(
-                    o,
-                    "            if ((pc.flags & FLAG_SPECULAR) != 0u) {{ {call} }}"
-                );
-            } else {
-                let _ = writeln!(o, "            {call}");
-            }
-        }
-        if en.shadows {
-            let _ = writeln!(o, "            col = col + (LIGHT{i}_RADIANCE * lit) * sh;");
-        } else {
-            let _ = writeln!(o, "            col = col + LIGHT{i}_RADIANCE * lit;");
-        }
-        o.push_str("        }\n    }\n");
+        o.push_str(&light_term(en, &format!("LIGHT{i}_RADIANCE")));
+        o.push_str("    }\n");
     }
     if en.ao {
         if en.runtime {

@@ -332,6 +332,20 @@ impl Gen<'_> {
         }
     }
 
+    /// The length of every chunk of the scene data, to go back to with
+    /// [`Gen::data_rollback`].
+    fn data_mark(&self) -> Vec<usize> {
+        self.data.iter().map(Vec::len).collect()
+    }
+
+    /// Drops what was added to the scene data since `mark` ([`Gen::data_mark`]).
+    fn data_rollback(&mut self, mark: &[usize]) {
+        self.data.truncate(mark.len());
+        for (chunk, &len) in self.data.iter_mut().zip(mark) {
+            chunk.truncate(len);
+        }
+    }
+
     /// Room for `len` elements in a chunk of the scene data: (chunk, first element), or `None`
     /// when every chunk is full.
     fn alloc(&mut self, len: usize) -> Option<(usize, usize)> {
@@ -408,7 +422,7 @@ impl Gen<'_> {
                 items.extend([f64::from(mat), item.child as f64, 0.0, 0.0]);
             }
         }
-        let saved = self.data.clone();
+        let saved = self.data_mark();
         let room = self
             .alloc(nn * 2)
             .inspect(|at| self.data[at.0].extend_from_slice(&nodes))
@@ -420,7 +434,7 @@ impl Gen<'_> {
             });
         let Some(((nc, nodes_at), (ic, items_at))) = room else {
             // No room: the members one by one, unguarded.
-            self.data = saved;
+            self.data_rollback(&saved);
             let indices = cull::child_indices(children, i);
             for item in &group.items {
                 let child = &children[item.child];
@@ -457,7 +471,7 @@ impl Gen<'_> {
             body
         };
         let grid = group.grid.as_ref().and_then(|g| {
-            self.grid_data(g, &group.items, &items, stride)
+            self.grid_data(g, &items, stride)
                 .map(|(cells, entries)| (g, cells, entries))
         });
         self.line(format!(
@@ -616,22 +630,20 @@ impl Gen<'_> {
     fn grid_data(
         &mut self,
         grid: &cull::GroupGrid,
-        group_items: &[cull::GroupItem],
         items: &[f64],
         stride: usize,
     ) -> Option<(DataAt, DataAt)> {
         let width = 4 * stride;
-        debug_assert_eq!(items.len(), group_items.len() * width);
         let mut cells = Vec::with_capacity(grid.cells.len().div_ceil(2) * 4);
         for &(first, count) in &grid.cells {
             cells.extend([f64::from(first), f64::from(count)]);
         }
         cells.resize(grid.cells.len().div_ceil(2) * 4, 0.0);
-        let saved = self.data.clone();
+        let saved = self.data_mark();
         let cells_at = self.alloc(cells.len() / 4)?;
         self.data[cells_at.0].extend_from_slice(&cells);
         let Some(entries_at) = self.alloc(grid.entries.len() * stride) else {
-            self.data = saved;
+            self.data_rollback(&saved);
             return None;
         };
         let chunk = &mut self.data[entries_at.0];

@@ -156,9 +156,9 @@ pub fn materials_code(o: &mut String, v4: &str) {
     o.push_str("    power = s.x;\n    gloss = s.y;\n}\n\n");
 }
 
-/// The lights of `Shader::shade` as a loop over the table (the specialised code unrolls them).
-/// `shadow` and `specular` are the statements of the specialised code, already gated.
-pub fn lights_code(o: &mut String, v4: &str, shadow: Option<&str>, specular: Option<&str>) {
+/// The lights of `Shader::shade` as a loop over the table (the specialised code unrolls them);
+/// `term` is the light's term ([`super::kernel`]'s `light_term`, radiance `lb.xyz`).
+pub fn lights_code(o: &mut String, v4: &str, term: &str) {
     o.push_str("    for (uint li = 0u; li < LIGHT_COUNT; li++) {\n");
     let _ = writeln!(o, "        {v4} la = PARAM(LIGHTS_AT + 2u * li);");
     let _ = writeln!(o, "        {v4} lb = PARAM(LIGHTS_AT + 2u * li + 1u);");
@@ -171,21 +171,8 @@ pub fn lights_code(o: &mut String, v4: &str, shadow: Option<&str>, specular: Opt
     o.push_str(
         "        } else {\n            ldir = la.xyz;\n            ldist = FAR;\n        }\n",
     );
-    o.push_str("        PRECISE real ndl = dot3(n, ldir);\n");
-    o.push_str("        if (ndl > real(0.0)) {\n");
-    if let Some(sh) = shadow {
-        let _ = writeln!(o, "            PRECISE real sh = {sh};");
-    }
-    o.push_str("            PRECISE real3 lit = albedo * ndl;\n");
-    if let Some(sp) = specular {
-        let _ = writeln!(o, "            {sp}");
-    }
-    if shadow.is_some() {
-        o.push_str("            col = col + (lb.xyz * lit) * sh;\n");
-    } else {
-        o.push_str("            col = col + lb.xyz * lit;\n");
-    }
-    o.push_str("        }\n    }\n");
+    o.push_str(term);
+    o.push_str("    }\n");
 }
 
 #[cfg(test)]

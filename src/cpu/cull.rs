@@ -33,7 +33,7 @@
 //! colour is the background either way; only its depth and step count differ from the plain
 //! march's).
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 
 use crate::scene::analysis::{Aabb, bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Scene};
@@ -361,13 +361,6 @@ pub fn lower_bounds(root: &Node, analysis: &Analysis) -> Vec<Option<LowerBound>>
     out
 }
 
-fn shifted(a: Aabb, o: DVec3) -> Aabb {
-    Aabb {
-        min: a.min + o,
-        max: a.max + o,
-    }
-}
-
 fn hull(bounds: &[Option<LowerBound>]) -> Option<Aabb> {
     let mut h: Option<Aabb> = None;
     for b in bounds {
@@ -381,23 +374,6 @@ fn hull(bounds: &[Option<LowerBound>]) -> Option<Aabb> {
         });
     }
     h
-}
-
-/// The box of a box's corners rotated by `degrees` about `axis` (finite boxes).
-fn rotated(a: Aabb, axis: DVec3, degrees: f64) -> Aabb {
-    let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians());
-    let mut out: Option<Aabb> = None;
-    for i in 0..8 {
-        let c = DVec3::new(
-            if i & 1 == 0 { a.min.x } else { a.max.x },
-            if i & 2 == 0 { a.min.y } else { a.max.y },
-            if i & 4 == 0 { a.min.z } else { a.max.z },
-        );
-        let r = q * c;
-        let p = Aabb { min: r, max: r };
-        out = Some(out.map_or(p, |o| o.union(p)));
-    }
-    out.expect("eight corners")
 }
 
 fn volume(a: &Aabb) -> f64 {
@@ -438,7 +414,7 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
             .or_else(|| kids.iter().flatten().copied().next()),
         Node::Subtract { .. } | Node::SmoothSubtract { .. } | Node::Material { .. } => first,
         Node::Translate { offset, .. } => first.map(|b| LowerBound {
-            aabb: shifted(b.aabb, *offset),
+            aabb: b.aabb.translated(*offset),
             radial: b.radial.map(|r| Radial {
                 centre: r.centre + *offset,
                 ..r
@@ -446,12 +422,9 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
         }),
         Node::Rotate { axis, degrees, .. } => plain(first)
             .filter(|b| b.aabb.is_finite())
-            .and_then(|b| LowerBound::boxed(rotated(b.aabb, *axis, *degrees))),
+            .and_then(|b| LowerBound::boxed(b.aabb.rotated(*axis, *degrees))),
         Node::Scale { factor, .. } => first.map(|b| LowerBound {
-            aabb: Aabb {
-                min: b.aabb.min * *factor,
-                max: b.aabb.max * *factor,
-            },
+            aabb: b.aabb.scaled(*factor),
             radial: b.radial.map(|r| Radial {
                 centre: r.centre * *factor,
                 rate: r.rate / factor,
@@ -464,33 +437,12 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
         Node::Bend { rate, .. } => {
             plain(first).and_then(|b| warp_bound(b, (0, 1), *rate, info.reach, bend_stretch))
         }
-        Node::Repeat { period, count, .. } => plain(first).and_then(|b| {
-            let mut aabb = b.aabb;
-            for i in 0..3 {
-                if period[i] > 0.0 {
-                    match count {
-                        None => {
-                            aabb.min[i] = f64::NEG_INFINITY;
-                            aabb.max[i] = f64::INFINITY;
-                        }
-                        Some(c) => {
-                            let ext = period[i] * f64::from(c[i] - 1) * 0.5;
-                            aabb.min[i] -= ext;
-                            aabb.max[i] += ext;
-                        }
-                    }
-                }
-            }
-            LowerBound::boxed(aabb)
-        }),
-        Node::Mirror { axis, .. } => plain(first).and_then(|b| {
-            let i = axis.index();
-            let m = b.aabb.max[i].max(0.0);
-            let mut aabb = b.aabb;
-            aabb.min[i] = -m;
-            aabb.max[i] = m;
-            LowerBound::boxed(aabb)
-        }),
+        Node::Repeat { period, count, .. } => {
+            plain(first).and_then(|b| LowerBound::boxed(b.aabb.repeated(*period, *count)))
+        }
+        Node::Mirror { axis, .. } => {
+            plain(first).and_then(|b| LowerBound::boxed(b.aabb.mirrored(axis.index())))
+        }
         Node::Round { radius, .. } => {
             plain(first).and_then(|b| LowerBound::boxed(b.aabb.expand(*radius)))
         }
@@ -514,12 +466,7 @@ fn warp_bound(
     reach: Option<f64>,
     stretch: fn(f64) -> f64,
 ) -> Option<LowerBound> {
-    let r = b.aabb.radial_extent(plane);
-    let mut aabb = b.aabb;
-    for i in [plane.0, plane.1] {
-        aabb.min[i] = -r;
-        aabb.max[i] = r;
-    }
+    let aabb = b.aabb.swept(plane);
     let radial = reach.map(|reach| Radial {
         centre: DVec3::ZERO,
         plane,

@@ -320,13 +320,13 @@ fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {
 
 impl<T: Real> Grid<T> {
     /// The grid in precision `T`.
-    pub fn of(g: &cull::GroupGrid) -> Grid<T> {
+    pub fn of(g: cull::GroupGrid) -> Grid<T> {
         Grid {
             origin: V3::of(g.origin),
             inv_cell: T::of(1.0 / g.cell),
             dims: g.dims.map(|d| T::of(f64::from(d))),
-            plan: g.clone(),
             reach: T::of(g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON))),
+            plan: g,
         }
     }
 
@@ -352,17 +352,17 @@ impl<T: Real> Grid<T> {
 }
 
 /// A union lowered with its culling plan.
-fn culled_union<T: Real>(children: Vec<CNode<T>>, plan: &UnionPlan, first_mat: u32) -> CNode<T> {
+fn culled_union<T: Real>(children: Vec<CNode<T>>, plan: UnionPlan, first_mat: u32) -> CNode<T> {
     let mut slots: Vec<Option<CNode<T>>> = children.into_iter().map(Some).collect();
     let mut take = |c: usize| slots[c].take().expect("a plan uses each child once");
     let parts = plan
         .parts
-        .iter()
+        .into_iter()
         .map(|part| match part {
             Part::Child { child, guard, .. } => UnionPart::Child {
-                child: *child as u32,
+                child: child as u32,
                 guard: guard.as_ref().map(Bound::of),
-                node: take(*child),
+                node: take(child),
             },
             Part::Group(g) => UnionPart::Group(Group {
                 nodes: g
@@ -392,7 +392,7 @@ fn culled_union<T: Real>(children: Vec<CNode<T>>, plan: &UnionPlan, first_mat: u
                         }
                     })
                     .collect(),
-                grid: g.grid.as_ref().map(Grid::of),
+                grid: g.grid.map(Grid::of),
             }),
         })
         .collect();
@@ -452,7 +452,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
                 None => CNode::Union(children),
                 Some(plan) => {
                     let first_mat = a.nodes[cull::first_leaf(n, me)].material;
-                    culled_union(children, &plan, first_mat)
+                    culled_union(children, plan, first_mat)
                 }
             }
         }

@@ -282,9 +282,13 @@ impl<T: Real> Nearest<T> {
         }
     }
 
+    fn take_item(&mut self, item: &super::program::Item<T>, p: V3<T>) {
+        self.offer(eval(&item.prim, p - item.offset), item.child);
+    }
+
     fn take_items(&mut self, items: &[super::program::Item<T>], p: V3<T>) {
         for item in items {
-            self.offer(eval(&item.prim, p - item.offset), item.child);
+            self.take_item(item, p);
         }
     }
 }
@@ -327,8 +331,7 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
                     // reach every unlisted item is culled and the BVH has nothing to add.
                     let (entries, inside) = grid.lookup(p);
                     for &e in entries {
-                        let item = &g.items[e as usize];
-                        near.offer(eval(&item.prim, p - item.offset), item.child);
+                        near.take_item(&g.items[e as usize], p);
                     }
                     if inside && near.thr < grid.reach {
                         continue;

@@ -66,6 +66,67 @@ impl Aabb {
         let b = self.min[plane.1].abs().max(self.max[plane.1].abs());
         (a * a + b * b).sqrt()
     }
+    /// The box moved by `o`.
+    pub fn translated(self, o: DVec3) -> Aabb {
+        Aabb {
+            min: self.min + o,
+            max: self.max + o,
+        }
+    }
+    /// The box scaled by `factor` about the origin (`factor > 0`).
+    pub fn scaled(self, factor: f64) -> Aabb {
+        Aabb {
+            min: self.min * factor,
+            max: self.max * factor,
+        }
+    }
+    /// The bounding box of the box rotated by `degrees` about `axis` (infinite boxes stay
+    /// infinite).
+    pub fn rotated(self, axis: DVec3, degrees: f64) -> Aabb {
+        let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians());
+        self.map_corners(|c| q * c)
+    }
+    /// The box of a [`Node::Repeat`]: unbounded along the axes repeated without a count, grown
+    /// by the copies' spread along the others with a period.
+    pub fn repeated(self, period: DVec3, count: Option<[u32; 3]>) -> Aabb {
+        let mut b = self;
+        for i in 0..3 {
+            if period[i] > 0.0 {
+                match count {
+                    None => {
+                        b.min[i] = f64::NEG_INFINITY;
+                        b.max[i] = f64::INFINITY;
+                    }
+                    Some(c) => {
+                        let ext = period[i] * f64::from(c[i] - 1) * 0.5;
+                        b.min[i] -= ext;
+                        b.max[i] += ext;
+                    }
+                }
+            }
+        }
+        b
+    }
+    /// The box of a [`Node::Mirror`] along axis `i`: symmetric about 0, as far as the box's
+    /// positive side reaches.
+    pub fn mirrored(self, i: usize) -> Aabb {
+        let m = self.max[i].max(0.0);
+        let mut b = self;
+        b.min[i] = -m;
+        b.max[i] = m;
+        b
+    }
+    /// The box of a twist or bend about the axis across `plane`: round about that axis, out to
+    /// the box's [`Aabb::radial_extent`].
+    pub fn swept(self, plane: (usize, usize)) -> Aabb {
+        let r = self.radial_extent(plane);
+        let mut b = self;
+        for i in [plane.0, plane.1] {
+            b.min[i] = -r;
+            b.max[i] = r;
+        }
+        b
+    }
     /// The eight corners (finite boxes only).
     fn corners(&self) -> [DVec3; 8] {
         let mut out = [DVec3::ZERO; 8];
@@ -375,38 +436,21 @@ impl Analysis {
             }
             Node::Translate { offset, .. } => {
                 f.insert(Feature::Translate);
-                (
-                    Aabb {
-                        min: first.min + *offset,
-                        max: first.max + *offset,
-                    },
-                    max_l,
-                )
+                (first.translated(*offset), max_l)
             }
             Node::Rotate { axis, degrees, .. } => {
                 f.insert(Feature::Rotate);
-                let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians());
-                (first.map_corners(|c| q * c), max_l)
+                (first.rotated(*axis, *degrees), max_l)
             }
             Node::Scale { factor, .. } => {
                 f.insert(Feature::Scale);
-                (
-                    Aabb {
-                        min: first.min * *factor,
-                        max: first.max * *factor,
-                    },
-                    max_l,
-                )
+                (first.scaled(*factor), max_l)
             }
             Node::Twist { axis, rate, .. } => {
                 f.insert(Feature::Twist);
                 let plane = axis.plane();
                 let r = first.radial_extent(plane);
-                let mut b = first;
-                b.min[plane.0] = -r;
-                b.max[plane.0] = r;
-                b.min[plane.1] = -r;
-                b.max[plane.1] = r;
+                let b = first.swept(plane);
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
@@ -418,11 +462,7 @@ impl Analysis {
             Node::Bend { rate, .. } => {
                 f.insert(Feature::Bend);
                 let r = first.radial_extent(Axis::Z.plane());
-                let mut b = first;
-                b.min.x = -r;
-                b.max.x = r;
-                b.min.y = -r;
-                b.max.y = r;
+                let b = first.swept(Axis::Z.plane());
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
@@ -437,32 +477,11 @@ impl Analysis {
                 } else {
                     Feature::Repeat
                 });
-                let mut b = first;
-                for i in 0..3 {
-                    if period[i] > 0.0 {
-                        match count {
-                            None => {
-                                b.min[i] = f64::NEG_INFINITY;
-                                b.max[i] = f64::INFINITY;
-                            }
-                            Some(c) => {
-                                let ext = period[i] * f64::from(c[i] - 1) * 0.5;
-                                b.min[i] -= ext;
-                                b.max[i] += ext;
-                            }
-                        }
-                    }
-                }
-                (b, max_l)
+                (first.repeated(*period, *count), max_l)
             }
             Node::Mirror { axis, .. } => {
                 f.insert(Feature::Mirror);
-                let i = axis.index();
-                let m = first.max[i].max(0.0);
-                let mut b = first;
-                b.min[i] = -m;
-                b.max[i] = m;
-                (b, max_l)
+                (first.mirrored(axis.index()), max_l)
             }
             Node::Round { radius, .. } => {
                 f.insert(Feature::Round);

@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use sdfmarch::frame::Frame;
+use sdfmarch::gpu::GpuOptions;
+use sdfmarch::render::VulkanRenderer;
 use sdfmarch::scene::Scene;
 
 /// Every shipped example scene (`scenes/*.ron`, not the subfolders), sorted by name.
@@ -77,4 +79,40 @@ pub fn output_text(o: &std::process::Output) -> String {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     )
+}
+
+/// A renderer on the default Vulkan device with the validation layer on, or a panic that says
+/// how to install lavapipe.
+pub fn renderer() -> VulkanRenderer {
+    VulkanRenderer::new(&GpuOptions {
+        validation: true,
+        ..GpuOptions::default()
+    })
+    .unwrap_or_else(|e| {
+        panic!(
+            "no Vulkan device for the GPU tests: {e} (install mesa-vulkan-drivers, libvulkan1 and \
+             vulkan-validationlayers: scripts/install-deps.sh)"
+        )
+    })
+}
+
+/// A tiny deterministic generator (xorshift) for random test inputs.
+pub struct Rng(pub u64);
+
+impl Rng {
+    /// The next value in [0, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// A value in [lo, hi).
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+    /// A point in the cube [-r, r)³.
+    pub fn point(&mut self, r: f64) -> glam::DVec3 {
+        glam::DVec3::new(self.range(-r, r), self.range(-r, r), self.range(-r, r))
+    }
 }
