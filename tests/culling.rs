@@ -168,10 +168,8 @@ fn grid_cells_list_every_item_within_their_reach() {
             panic!("case {case}: no group first: {:?}", plan.parts[0]);
         };
         let grid = g.grid.as_ref().expect("a grid");
-        let item_box = |k: usize| {
-            let child = g.items[k].child;
-            bounds[cull::child_indices(c, 0)[child]].unwrap().aabb
-        };
+        let indices = cull::child_indices(c, 0);
+        let item_box = |k: usize| bounds[indices[g.items[k].child]].unwrap().aabb;
         let [nx, ny, nz] = grid.dims;
         for _ in 0..2000 {
             let cell = [nx, ny, nz].map(|d| (next() * f64::from(d)).floor().min(f64::from(d - 1)));

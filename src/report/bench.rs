@@ -171,12 +171,7 @@ pub fn render_source_once(
     height: u32,
     workgroup: [u32; 2],
 ) -> Result<OneDispatch> {
-    let start = Instant::now();
-    let words = crate::codegen::compile_glsl(name, source)?;
-    let compile = start.elapsed();
-    let start = Instant::now();
-    let kernel = ctx.pipeline_with_data(&words, workgroup, data)?;
-    let pipeline = start.elapsed();
+    let (kernel, compile, pipeline) = source_kernel(ctx, name, source, data, workgroup)?;
     let render = ctx.render(
         &kernel,
         width,
@@ -189,6 +184,23 @@ pub fn render_source_once(
         compile,
         pipeline,
     })
+}
+
+/// The pipeline of a GLSL kernel that follows [`crate::abi`], compiled as the generated kernels
+/// are (shaderc, optimised), with its compile and pipeline times.
+fn source_kernel(
+    ctx: &Context,
+    name: &str,
+    source: &str,
+    data: &[Vec<u8>],
+    workgroup: [u32; 2],
+) -> Result<(std::sync::Arc<crate::gpu::Kernel>, Duration, Duration)> {
+    let start = Instant::now();
+    let words = crate::codegen::compile_glsl(name, source)?;
+    let compile = start.elapsed();
+    let start = Instant::now();
+    let kernel = ctx.pipeline_with_data(&words, workgroup, data)?;
+    Ok((kernel, compile, start.elapsed()))
 }
 
 fn one_dispatch(width: u32, height: u32) -> DispatchConfig {
@@ -618,18 +630,16 @@ fn measure_case(
     }
     if let Some((source, data)) = hand {
         let ctx = renderer.context();
-        let start = Instant::now();
-        let words = crate::codegen::compile_glsl(&format!("{name} hand-written kernel"), &source)?;
-        let compile = start.elapsed();
-        let start = Instant::now();
-        let kernel = ctx.pipeline_with_data(&words, spec.workgroup, &data)?;
+        let label = format!("{name} hand-written kernel");
+        let (kernel, compile, pipeline) =
+            source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
         runners.push((
             Runner::HandWritten,
             Prepared::Hand {
                 ctx,
                 kernel,
                 compile,
-                pipeline: start.elapsed(),
+                pipeline,
             },
         ));
     }
