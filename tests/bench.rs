@@ -222,3 +222,76 @@ fn bad_bench_specs_are_refused_before_any_work() {
     );
     assert!(BenchSpec::default().validate().is_ok());
 }
+
+/// A case whose runners took `times` seconds (specialised, all-features, cpu, hand-written).
+fn timed_case(name: &str, times: [f64; 4]) -> bench::Case {
+    let runners = [
+        Runner::Specialised,
+        Runner::AllFeatures,
+        Runner::Cpu,
+        Runner::HandWritten,
+    ];
+    bench::Case {
+        name: name.into(),
+        repeats: 1,
+        primitives: 1,
+        width: 100,
+        height: 10,
+        coverage_percent: 20.0,
+        skipped_percent: 50.0,
+        mean_steps: 3.0,
+        runs: runners
+            .iter()
+            .zip(times)
+            .map(|(&runner, t)| bench::Measurement {
+                runner,
+                samples_s: vec![t],
+                median_s: t,
+                rays_per_s: 1000.0 / t,
+                gpu_s: None,
+                compile_s: None,
+                pipeline_s: None,
+                agreement: None,
+            })
+            .collect(),
+    }
+}
+
+/// The targets are computed from the right cases and runners, with the right bounds, so the
+/// verdicts the bench prints (and `--check` exits on) are the issue's.
+#[test]
+fn the_targets_compare_the_runners_the_issue_names() {
+    let cases = [
+        timed_case("seed", [0.30, 0.31, 3.0, 0.33]),
+        timed_case("scaled-1", [0.010, 0.013, 0.02, 0.009]),
+        timed_case("scaled-16", [0.020, 0.022, 0.2, 0.06]),
+        timed_case("scaled-4096", [0.45, 0.6, 0.2, 17.0]),
+    ];
+    let t = bench::targets(&cases);
+    let get = |what: &str| {
+        t.iter()
+            .find(|x| x.what == what)
+            .unwrap_or_else(|| panic!("no target '{what}' in {t:#?}"))
+    };
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.abs();
+    let seed_hand = get("seed: specialised / hand-written");
+    assert!(close(seed_hand.value, 0.33 / 0.30) && seed_hand.met);
+    let one_hand = get("scaled-1: specialised / hand-written");
+    assert!(close(one_hand.value, 0.009 / 0.010) && !one_hand.met);
+    let cpu = get("seed: vulkan specialised / cpu f32");
+    assert!(close(cpu.value, 10.0) && cpu.met && cpu.bound == 2.0);
+    let all = get("scaled-1 (sphere only): specialised / all-features");
+    assert!(close(all.value, 1.3) && all.met && all.bound == 1.2);
+    let cost = get("specialised time: scaled-4096 / scaled-16");
+    assert!(close(cost.value, 22.5) && !cost.met && cost.bound == 20.0 && !cost.at_least);
+    // Without the cases a target needs, it is not listed (not counted as met).
+    let t = bench::targets(&cases[1..2]);
+    let whats: Vec<&str> = t.iter().map(|x| x.what.as_str()).collect();
+    assert_eq!(
+        whats,
+        [
+            "scaled-1: specialised / hand-written",
+            "scaled-1 (sphere only): specialised / all-features"
+        ]
+    );
+}

@@ -443,3 +443,19 @@ fn stability_refuses_bad_values_with_a_clear_message() {
         assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
     }
 }
+
+/// `sdfmarch bench` measures, by default, the cases the performance issue names: the seed at
+/// 1024×768 and the scaled scenes of 1, 16, 256 and 4096 primitives.
+#[test]
+fn bench_defaults_are_the_seed_at_1024x768_and_1_16_256_4096_primitives() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(dir.path(), &["bench", "--help"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    for needle in ["[default: 1024x768]", "[default: 1,16,256,4096]"] {
+        assert!(t.contains(needle), "'{needle}' missing from\n{t}");
+    }
+    let spec = sdfmarch::report::bench::BenchSpec::default();
+    assert_eq!(spec.seed_size, Some((1024, 768)));
+    assert_eq!(spec.primitives, [1, 16, 256, 4096]);
+}

@@ -816,65 +816,73 @@ pub fn run(
     Ok(report)
 }
 
+/// The project's lavapipe targets that `cases` can check: specialised ≥ 1.0× hand-written (each
+/// case), Vulkan ≥ 2× the CPU reference (seed), specialised ≥ 1.2× all-features (`scaled-1`, the
+/// sphere-only scene), and `scaled-4096` at most 20× the time of `scaled-16` (medians).
+pub fn targets(cases: &[Case]) -> Vec<Target> {
+    let case = |name: &str| cases.iter().find(|c| c.name == name);
+    let mut out = Vec::new();
+    let mut push = |what: String, value: Option<f64>, bound: f64, at_least: bool| {
+        if let Some(value) = value {
+            let met = if at_least {
+                value >= bound
+            } else {
+                value <= bound
+            };
+            out.push(Target {
+                what,
+                value,
+                bound,
+                at_least,
+                met,
+            });
+        }
+    };
+    for c in cases {
+        push(
+            format!("{}: specialised / hand-written", c.name),
+            c.ratio(Runner::Specialised, Runner::HandWritten),
+            1.0,
+            true,
+        );
+    }
+    if let Some(c) = case("seed") {
+        push(
+            "seed: vulkan specialised / cpu f32".into(),
+            c.ratio(Runner::Specialised, Runner::Cpu),
+            2.0,
+            true,
+        );
+    }
+    if let Some(c) = case("scaled-1") {
+        push(
+            "scaled-1 (sphere only): specialised / all-features".into(),
+            c.ratio(Runner::Specialised, Runner::AllFeatures),
+            1.2,
+            true,
+        );
+    }
+    if let (Some(a), Some(b)) = (case("scaled-4096"), case("scaled-16")) {
+        let t = |c: &Case| c.run(Runner::Specialised).map(|m| m.median_s);
+        push(
+            "specialised time: scaled-4096 / scaled-16".into(),
+            t(a).zip(t(b)).map(|(a, b)| a / b),
+            20.0,
+            false,
+        );
+    }
+    out
+}
+
 impl BenchReport {
     /// A case by name.
     pub fn case(&self, name: &str) -> Option<&Case> {
         self.cases.iter().find(|c| c.name == name)
     }
 
-    /// The project's targets that this run's cases can check.
+    /// The project's targets that this run's cases can check ([`targets`]).
     pub fn check_targets(&self) -> Vec<Target> {
-        let mut out = Vec::new();
-        let mut push = |what: String, value: Option<f64>, bound: f64, at_least: bool| {
-            if let Some(value) = value {
-                let met = if at_least {
-                    value >= bound
-                } else {
-                    value <= bound
-                };
-                out.push(Target {
-                    what,
-                    value,
-                    bound,
-                    at_least,
-                    met,
-                });
-            }
-        };
-        for c in &self.cases {
-            push(
-                format!("{}: specialised / hand-written", c.name),
-                c.ratio(Runner::Specialised, Runner::HandWritten),
-                1.0,
-                true,
-            );
-        }
-        if let Some(c) = self.case("seed") {
-            push(
-                "seed: vulkan specialised / cpu f32".into(),
-                c.ratio(Runner::Specialised, Runner::Cpu),
-                2.0,
-                true,
-            );
-        }
-        if let Some(c) = self.case("scaled-1") {
-            push(
-                "scaled-1 (sphere only): specialised / all-features".into(),
-                c.ratio(Runner::Specialised, Runner::AllFeatures),
-                1.2,
-                true,
-            );
-        }
-        if let (Some(a), Some(b)) = (self.case("scaled-4096"), self.case("scaled-16")) {
-            let t = |c: &Case| c.run(Runner::Specialised).map(|m| m.median_s);
-            push(
-                "specialised time: scaled-4096 / scaled-16".into(),
-                t(a).zip(t(b)).map(|(a, b)| a / b),
-                20.0,
-                false,
-            );
-        }
-        out
+        targets(&self.cases)
     }
 
     /// True when every target holds.
