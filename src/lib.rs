@@ -36,6 +36,7 @@ pub mod fnv;
 pub mod frame;
 pub mod frame_io;
 pub mod gpu;
+pub mod oracle;
 pub mod output;
 pub mod render;
 pub mod report;
