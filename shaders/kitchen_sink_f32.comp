@@ -72,6 +72,7 @@ const real TAN_HALF = 0.41421357;
 #include "op_smooth_min.glsl"
 #include "op_smooth_max.glsl"
 #include "op_displace.glsl"
+#include "warp_far.glsl"
 #include "warp_twist.glsl"
 #include "warp_bend.glsl"
 #include "warp_repeat.glsl"
@@ -293,7 +294,7 @@ Sample map(real3 p0) {
     PRECISE real3 p78 = twist_point(p76, 1.5, 1, 2, 0);
     // root.union[16].translate.material.twist.box
     PRECISE real d79 = sd_box(p78, real3(0.35, 0.9, 0.35), 0.0);
-    PRECISE real d78 = d79 * twist_far_scale(p76, 2, 0, 1.5, 0.49497473, 1.437914);
+    PRECISE real d78 = twist_far_field(d79, p76, 2, 0, 1.5, 0.49497473, 1.437914, real3(-0.49497473, -0.9, -0.49497473), real3(0.49497473, 0.9, 0.49497473));
         if (d78 < d0 || (d78 == d0 && 16u < idx_0)) { d0 = d78; mid_0 = 1u; idx_0 = 16u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     CULL_WHERE(!cull_radial(p0, real3(4.0920353, -0.90796477, 7.2), real3(5.9079647, 0.90796477, 7.8), real3(5.0, 0.0, 7.5), 0, 1, 0.7, 1.6355753, t0)) {
@@ -303,7 +304,7 @@ Sample map(real3 p0) {
     PRECISE real3 p82 = bend_point(p80, 0.7);
     // root.union[17].translate.material.bend.box
     PRECISE real d83 = sd_box(p82, real3(0.9, 0.12, 0.3), 0.0);
-    PRECISE real d82 = d83 * bend_far_scale(p80, 0.7, 0.90796477, 1.6355753);
+    PRECISE real d82 = bend_far_field(d83, p80, 0.7, 0.90796477, 1.6355753, real3(-0.90796477, -0.90796477, -0.3), real3(0.90796477, 0.90796477, 0.3));
         if (d82 < d0 || (d82 == d0 && 17u < idx_0)) { d0 = d82; mid_0 = 1u; idx_0 = 17u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     CULL_WHERE(!cull_box(p0, real3(6.5, -1.0, 6.5), real3(8.5, 1.0, 8.5), t0)) {

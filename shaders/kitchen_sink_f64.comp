@@ -75,6 +75,7 @@ const real TAN_HALF = 0.41421356237309503lf;
 #include "op_smooth_min.glsl"
 #include "op_smooth_max.glsl"
 #include "op_displace.glsl"
+#include "warp_far.glsl"
 #include "warp_twist.glsl"
 #include "warp_bend.glsl"
 #include "warp_repeat.glsl"
@@ -297,7 +298,7 @@ Sample map(real3 p0) {
     PRECISE real3 p79 = twist_point(p77, 1.5lf, 1, 2, 0);
     // root.intersection[0].union[16].translate.material.twist.box
     PRECISE real d80 = sd_box(p79, real3(0.35lf, 0.9lf, 0.35lf), 0.0lf);
-    PRECISE real d79 = d80 * twist_far_scale(p77, 2, 0, 1.5lf, 0.49497474683058323lf, 1.4379140027070962lf);
+    PRECISE real d79 = twist_far_field(d80, p77, 2, 0, 1.5lf, 0.49497474683058323lf, 1.4379140027070962lf, real3(-0.49497474683058323lf, -0.9lf, -0.49497474683058323lf), real3(0.49497474683058323lf, 0.9lf, 0.49497474683058323lf));
         if (d79 < d1 || (d79 == d1 && 16u < idx_1)) { d1 = d79; mid_1 = 1u; idx_1 = 16u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     CULL_WHERE(!cull_radial(p0, real3(4.092035242974706lf, -0.9079647570252933lf, 7.2lf), real3(5.907964757025294lf, 0.9079647570252933lf, 7.8lf), real3(5.0lf, 0.0lf, 7.5lf), 0, 1, 0.7lf, 1.6355753299177054lf, t1)) {
@@ -307,7 +308,7 @@ Sample map(real3 p0) {
     PRECISE real3 p83 = bend_point(p81, 0.7lf);
     // root.intersection[0].union[17].translate.material.bend.box
     PRECISE real d84 = sd_box(p83, real3(0.9lf, 0.12lf, 0.3lf), 0.0lf);
-    PRECISE real d83 = d84 * bend_far_scale(p81, 0.7lf, 0.9079647570252933lf, 1.6355753299177054lf);
+    PRECISE real d83 = bend_far_field(d84, p81, 0.7lf, 0.9079647570252933lf, 1.6355753299177054lf, real3(-0.9079647570252933lf, -0.9079647570252933lf, -0.3lf), real3(0.9079647570252933lf, 0.9079647570252933lf, 0.3lf));
         if (d83 < d1 || (d83 == d1 && 17u < idx_1)) { d1 = d83; mid_1 = 1u; idx_1 = 17u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     CULL_WHERE(!cull_box(p0, real3(6.5lf, -1.0lf, 6.5lf), real3(8.5lf, 1.0lf, 8.5lf), t1)) {

@@ -1,6 +1,7 @@
 // warp_twist.glsl — CNode::Twist of src/cpu/sdf.rs: the plane (ia, ib) across `axis` is rotated
-// by rate * p[axis] (the angle range-reduced, trig_reduce.glsl); beyond the reach radius the distance is scaled by stretch(R) / stretch(r)
-// (sdf::far_scale with the twist stretch (a + sqrt(a^2 + 4)) / 2).
+// by rate * p[axis] (the angle range-reduced, trig_reduce.glsl); beyond the reach radius the
+// distance is max(d * stretch(R) / stretch(r), distance to the warp's box) (sdf::far_field with
+// the twist stretch (a + sqrt(a^2 + 4)) / 2; warp_box_distance in warp_far.glsl).
 real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
     PRECISE real angle = rate * p[axis];
     real sn;
@@ -13,7 +14,8 @@ real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
     q[ib] = sn * a + c * b;
     return q;
 }
-real twist_far_scale(real3 p, int ia, int ib, real rate, real reach_radius, real reach_stretch) {
+real twist_far_field(real d, real3 p, int ia, int ib, real rate, real reach_radius,
+                     real reach_stretch, real3 lo, real3 hi) {
     real a = p[ia];
     real b = p[ib];
     PRECISE real rad = sqrt(a * a + b * b);
@@ -21,7 +23,8 @@ real twist_far_scale(real3 p, int ia, int ib, real rate, real reach_radius, real
         PRECISE real x = abs(rate) * rad;
         PRECISE real s = (x + sqrt(x * x + real(4.0))) * real(0.5);
         PRECISE real f = reach_stretch / s;
-        return f;
+        PRECISE real r = max(d * f, warp_box_distance(p, lo, hi));
+        return r;
     }
-    return real(1.0);
+    return d;
 }

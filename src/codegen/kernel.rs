@@ -60,6 +60,7 @@ const INCLUDE_ORDER: &[&str] = &[
     "op_smooth_min.glsl",
     "op_smooth_max.glsl",
     "op_displace.glsl",
+    "warp_far.glsl",
     "warp_twist.glsl",
     "warp_bend.glsl",
     "warp_repeat.glsl",

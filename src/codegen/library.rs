@@ -51,6 +51,7 @@ static LIBRARY: &[(&str, &str)] = &[
         "op_displace.glsl",
         include_str!("../../shaders/op_displace.glsl"),
     ),
+    ("warp_far.glsl", include_str!("../../shaders/warp_far.glsl")),
     (
         "warp_twist.glsl",
         include_str!("../../shaders/warp_twist.glsl"),

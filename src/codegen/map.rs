@@ -144,6 +144,16 @@ impl Gen<'_> {
         self.lit.v3(v)
     }
 
+    /// The box of the warp at pre-order `i` (its bounds, capped as the CPU reference's
+    /// `Reach`), as literals, for its far field (`warp_far.glsl`).
+    fn far_box(&self, i: usize) -> (String, String) {
+        let b = self.analysis.nodes[i].bounds;
+        (
+            self.v3(crate::cpu::cull::capped(b.min)),
+            self.v3(crate::cpu::cull::capped(b.max)),
+        )
+    }
+
     /// A primitive: `real dN = call;` with the leaf's material literal.
     fn leaf(&mut self, i: usize, mat: u32, call: String, file: &'static str) -> (String, String) {
         self.includes.insert(file);
@@ -778,6 +788,7 @@ impl Gen<'_> {
             }
             Node::Twist { axis, rate, child } => {
                 self.includes.insert("warp_twist.glsl");
+                self.includes.insert("warp_far.glsl");
                 self.trig = true;
                 let (a, b) = axis.plane();
                 let ax = axis.index();
@@ -791,8 +802,9 @@ impl Gen<'_> {
                     Some(r) => {
                         let radius = self.s(r);
                         let stretch = self.s(shear_norm(rate.abs() * r));
+                        let (lo, hi) = self.far_box(i);
                         self.line(format!(
-                            "PRECISE real d{i} = {dc} * twist_far_scale({p}, {a}, {b}, {rate_s}, {radius}, {stretch});"
+                            "PRECISE real d{i} = twist_far_field({dc}, {p}, {a}, {b}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
                         ));
                         (format!("d{i}"), mc)
                     }
@@ -800,6 +812,7 @@ impl Gen<'_> {
             }
             Node::Bend { rate, child } => {
                 self.includes.insert("warp_bend.glsl");
+                self.includes.insert("warp_far.glsl");
                 self.trig = true;
                 let rate_s = self.s(*rate);
                 self.line(format!("PRECISE real3 p{i} = bend_point({p}, {rate_s});"));
@@ -809,8 +822,9 @@ impl Gen<'_> {
                     Some(r) => {
                         let radius = self.s(r);
                         let stretch = self.s(bend_stretch(rate.abs() * r));
+                        let (lo, hi) = self.far_box(i);
                         self.line(format!(
-                            "PRECISE real d{i} = {dc} * bend_far_scale({p}, {rate_s}, {radius}, {stretch});"
+                            "PRECISE real d{i} = bend_far_field({dc}, {p}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
                         ));
                         (format!("d{i}"), mc)
                     }

@@ -6,7 +6,8 @@
 //! and bends a radial factor) such that wherever `dist(p, B) > 0` the node's distance field at
 //! `p` is at least `dist(p, B) · factor(p)`. Exact primitives are bounded by their boxes; unions
 //! by the hull of their children; intersections and subtractions by one operand; smooth unions by
-//! the hull grown by `k/4`; rounding, onion and displacement grow the box by their offsets;
+//! the hull grown by how far their fold can lie below the smallest child
+//! ([`crate::scene::analysis::smooth_union_depth`]); rounding, onion and displacement grow the box by their offsets;
 //! translations, rotations, scales, mirrors and repetitions move it as they move the surface.
 //! A twist or bend rescales its field by `stretch(R) / stretch(r)` beyond its reach `R` (see
 //! [`crate::scene::NodeInfo::reach`]); since `stretch(r) ≤ 1 + |k|·r`, its field is at least
@@ -35,7 +36,7 @@
 
 use glam::DVec3;
 
-use crate::scene::analysis::{Aabb, bend_stretch, shear_norm};
+use crate::scene::analysis::{Aabb, bend_stretch, shear_norm, smooth_union_depth};
 use crate::scene::{Analysis, Node, Scene};
 
 /// Smallest number of same-kind single primitives of a union that is walked through a BVH
@@ -401,9 +402,8 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
         | Node::Capsule { .. }
         | Node::Plane { .. } => LowerBound::boxed(info.bounds),
         Node::Union(_) => hull(&kids).and_then(LowerBound::boxed),
-        Node::SmoothUnion { k, .. } => {
-            hull(&kids).and_then(|h| LowerBound::boxed(h.expand(k * 0.25)))
-        }
+        Node::SmoothUnion { k, children } => hull(&kids)
+            .and_then(|h| LowerBound::boxed(h.expand(smooth_union_depth(*k, children.len())))),
         // max(a, b, ...) is at least each operand: bound by the tightest one.
         Node::Intersection(_) | Node::SmoothIntersection { .. } => kids
             .iter()

@@ -21,6 +21,10 @@ pub struct Reach<T> {
     pub radius: T,
     /// The stretch at R: `stretch(|rate| · R)`.
     pub stretch: T,
+    /// Minimum corner of the warp's bounds (in its input space), capped at [`BIG`].
+    pub lo: V3<T>,
+    /// Maximum corner of the warp's bounds.
+    pub hi: V3<T>,
 }
 
 /// One lowered node. Leaves carry their material id.
@@ -503,6 +507,8 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
             reach: reach.map(|r| Reach {
                 radius: t(r),
                 stretch: t(shear_norm(rate.abs() * r)),
+                lo: V3::of(cull::capped(info.bounds.min)),
+                hi: V3::of(cull::capped(info.bounds.max)),
             }),
             child: boxed(child, ctx, index),
         },
@@ -511,6 +517,8 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
             reach: reach.map(|r| Reach {
                 radius: t(r),
                 stretch: t(bend_stretch(rate.abs() * r)),
+                lo: V3::of(cull::capped(info.bounds.min)),
+                hi: V3::of(cull::capped(info.bounds.max)),
             }),
             child: boxed(child, ctx, index),
         },

@@ -35,6 +35,21 @@ pub fn far_scale<T: Real>(reach: &Reach<T>, rate: T, r: T, twist: bool) -> T {
     }
 }
 
+/// The warp's distance `d` at p (radius r from its axis) in the far field: beyond the reach R,
+/// `max(d · stretch(R) / stretch(r), |p − box|)`, box the warp's bounds. Both are lower bounds of
+/// the true distance (the second because the warp's surface lies in its box), so their maximum
+/// is one too; the box distance keeps the field at least the distance to the node's box, as
+/// every other node's is, so a warp inside a warp, a displacement or a smooth blend sees a
+/// distance that grows away from the surface instead of one shrunk towards zero (which drew
+/// phantom surfaces far from displaced twists). Within R, `d` unchanged.
+pub fn far_field<T: Real>(reach: &Reach<T>, rate: T, r: T, twist: bool, d: T, p: V3<T>) -> T {
+    if r > reach.radius {
+        (d * far_scale(reach, rate, r, twist)).max(box_d2(p, reach.lo, reach.hi).sqrt())
+    } else {
+        d
+    }
+}
+
 /// Smooth periodic noise `sin(fx)·sin(fy)·sin(fz)` (angles range-reduced, [`trig`]); its
 /// gradient norm is at most `f`.
 pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
@@ -146,7 +161,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
                 None => r,
                 Some(reach) => {
                     let rad = (a * a + b * b).sqrt();
-                    s(r.d * far_scale(reach, *rate, rad, true), r.mat)
+                    s(far_field(reach, *rate, rad, true, r.d, p), r.mat)
                 }
             }
         }
@@ -159,7 +174,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
                 None => r,
                 Some(reach) => {
                     let rad = (p.x * p.x + p.y * p.y).sqrt();
-                    s(r.d * far_scale(reach, *rate, rad, false), r.mat)
+                    s(far_field(reach, *rate, rad, false, r.d, p), r.mat)
                 }
             }
         }

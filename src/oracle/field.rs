@@ -106,7 +106,7 @@ impl Field {
             materials: vec![Material::default()],
             approximate: false,
         };
-        f.root = f.build(root, 0);
+        f.root = f.build(root);
         f
     }
 
@@ -153,8 +153,8 @@ impl Field {
         (self.materials.len() - 1) as u32
     }
 
-    fn build(&mut self, n: &Node, mat: u32) -> F {
-        let one = |f: &mut Field, c: &Node| Box::new(f.build(c, mat));
+    fn build(&mut self, n: &Node) -> F {
+        let one = |f: &mut Field, c: &Node| Box::new(f.build(c));
         match n {
             Node::Sphere { radius } => F::Sphere(*radius),
             Node::Cuboid { half, rounding } => F::Cuboid(*half, *rounding),
@@ -168,16 +168,14 @@ impl Field {
                 radius,
                 half_height,
             } => F::Capsule(*radius, *half_height),
-            Node::Union(c) => F::Union(c.iter().map(|c| self.build(c, mat)).collect()),
-            Node::Intersection(c) => {
-                F::Intersection(c.iter().map(|c| self.build(c, mat)).collect())
-            }
+            Node::Union(c) => F::Union(c.iter().map(|c| self.build(c)).collect()),
+            Node::Intersection(c) => F::Intersection(c.iter().map(|c| self.build(c)).collect()),
             Node::Subtract { base, cut } => F::Subtract(one(self, base), one(self, cut)),
             Node::SmoothUnion { k, children } => {
-                F::SmoothUnion(*k, children.iter().map(|c| self.build(c, mat)).collect())
+                F::SmoothUnion(*k, children.iter().map(|c| self.build(c)).collect())
             }
             Node::SmoothIntersection { k, children } => {
-                F::SmoothIntersection(*k, children.iter().map(|c| self.build(c, mat)).collect())
+                F::SmoothIntersection(*k, children.iter().map(|c| self.build(c)).collect())
             }
             Node::SmoothSubtract { k, base, cut } => {
                 F::SmoothSubtract(*k, one(self, base), one(self, cut))
@@ -224,7 +222,7 @@ impl Field {
             } => F::Displace(*amplitude, *frequency, one(self, child)),
             Node::Material { material, child } => {
                 let id = self.intern(material);
-                F::Leaf(id, Box::new(self.build(child, id)))
+                F::Leaf(id, Box::new(self.build(child)))
             }
         }
     }
@@ -313,6 +311,12 @@ fn magnitude(n: &F, p: DVec3, scale: f64) -> f64 {
         _ => 0.0,
     };
     here.max(below)
+}
+
+/// True where a field value says "inside or on the surface" (≤ 0; NaN counts as inside, so a
+/// broken evaluation shows as a surface instead of vanishing).
+pub fn is_inside(d: f64) -> bool {
+    d <= 0.0 || d.is_nan()
 }
 
 fn s(d: f64, mat: u32) -> Sample {

@@ -230,7 +230,7 @@ pub fn geometry(oracle: &Oracle, a: &Frame, b: &Frame, tol: &GeometryTolerance) 
             let allowed = tol.stop_multiple * stop + tol.neighbour_share * step;
             let dd = (ta - tb).abs();
             r.max_depth_diff = r.max_depth_diff.max(dd);
-            if !(dd <= allowed) {
+            if dd.is_nan() || dd > allowed {
                 r.diffs.push(FrameDiff {
                     x: ux,
                     y: uy,

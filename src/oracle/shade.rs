@@ -20,7 +20,7 @@
 
 use glam::DVec3;
 
-use super::field::Field;
+use super::field::{Field, is_inside};
 use super::trace::Spacing;
 use crate::scene::{Background, CheckerAxes, Light, Scene};
 
@@ -90,7 +90,7 @@ pub fn soft_shadow(
     let mut s = start;
     while s <= end {
         let d = field.d(p + l * s);
-        if !(d > 0.0) {
+        if is_inside(d) {
             return 0.0;
         }
         res = res.min(sh.hardness * d / s);

@@ -11,7 +11,7 @@
 
 use glam::DVec3;
 
-use super::field::{Field, Sample};
+use super::field::{Field, Sample, is_inside};
 use crate::scene::Scene;
 
 /// The sample spacing along a ray at distance t: `max(near, rel · t)`.
@@ -85,7 +85,7 @@ pub fn first_crossing(
     let mut lo = t0;
     let mut lo_s = at(t0);
     let mut samples = 1;
-    if !(lo_s.d > 0.0) {
+    if is_inside(lo_s.d) {
         return Some(Crossing {
             t: t0,
             bracket: 0.0,
@@ -97,7 +97,7 @@ pub fn first_crossing(
         let hi = (lo + spacing.at(lo)).min(t1);
         let hi_s = at(hi);
         samples += 1;
-        if !(hi_s.d > 0.0) {
+        if is_inside(hi_s.d) {
             return Some(bisect(&at, lo, lo_s, hi, samples));
         }
         lo = hi;
@@ -158,13 +158,13 @@ fn probe_directions() -> impl Iterator<Item = DVec3> {
 /// at `r/4`, `r/2`, `3r/4` and `r` along 26 directions lies inside (field ≤ 0). A surface closer
 /// than `r · cos 35°` to `p` across a face wider than the probe's gaps is always found.
 pub fn surface_within(field: &Field, p: DVec3, r: f64) -> bool {
-    if !(field.d(p) > 0.0) {
+    if is_inside(field.d(p)) {
         return true;
     }
     probe_directions().any(|u| {
         [0.25, 0.5, 0.75, 1.0]
             .iter()
-            .any(|f| !(field.d(p + u * (r * f)) > 0.0))
+            .any(|f| is_inside(field.d(p + u * (r * f))))
     })
 }
 

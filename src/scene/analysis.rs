@@ -171,13 +171,55 @@ pub fn bend_stretch(a: f64) -> f64 {
     1.0 + a
 }
 
-/// The radius R a warp's Lipschitz bound is computed at: the child's radial extent, or 1/|rate|
-/// (a stretch of 1.6 for a twist, 2 for a bend) when the child is unbounded across the axis.
-fn warp_reach(radial_extent: f64, rate: f64) -> f64 {
+/// How far below its smallest child the left fold of polynomial smooth minima of a smooth union
+/// of `n` children with blend radius `k` can lie: `δ₁ = 0`, `δᵢ₊₁ = δᵢ·h + k·h·(1 − h)` with
+/// `h = ½ + ½·δᵢ/k`. The smooth minimum is non-decreasing in both arguments, so the fold is at
+/// least the fold of all children at the minimum m, and `smin(m − δ, m) = m − δᵢ₊₁`: k/4 for two
+/// children, 0.39·k for three, approaching k for many. (k/4, the bound of one smooth minimum, is
+/// too small from three children on: their blended surface reaches beyond it.)
+pub fn smooth_union_depth(k: f64, n: usize) -> f64 {
+    let mut depth = 0.0f64;
+    for _ in 1..n {
+        let h = (0.5 + 0.5 * depth / k).min(1.0);
+        depth = depth * h + k * h * (1.0 - h);
+    }
+    depth
+}
+
+/// The radius R a warp's Lipschitz bound is computed at: the child's radial extent grown by the
+/// largest field value of the warp that can still move a surface of the scene (`margin`, see
+/// [`value_window`]), or 1/|rate| (a stretch of 1.6 for a twist, 2 for a bend) when the child is
+/// unbounded across the axis.
+fn warp_reach(radial_extent: f64, margin: f64, rate: f64) -> f64 {
     if radial_extent.is_finite() {
-        radial_extent
+        radial_extent + margin.max(0.0)
     } else {
         1.0 / rate.abs()
+    }
+}
+
+/// The window `(lo, hi)` of a child's field values that can move a surface of the scene, from
+/// its parent's window (the root's is `(0, 0)`: only the sign of the scene's field makes the
+/// picture). Values above `hi` may change to other values above `hi` (and below `lo` to below
+/// `lo`) without moving any surface. Unions, intersections, transforms, warps and materials pass
+/// the window on; a scale divides it by its factor; a cut takes it negated; `Round(r)` shifts it
+/// by r, `Displace(a)` widens it by |a|, `Onion(t)` makes it `±(hi + t)`; a smooth union of n
+/// children widens `hi` by `(n − 1)·k` (`smin(x, y)` does not depend on x once `x ≥ y + k`, and
+/// is at least `y` … `T − k` for `x ≥ T`), a smooth intersection `lo` likewise, a smooth
+/// subtraction both sides by k.
+pub fn value_window(n: &Node, (lo, hi): (f64, f64), child: usize) -> (f64, f64) {
+    let many = |k: f64, c: &[Node]| k * c.len().saturating_sub(1) as f64;
+    match n {
+        Node::Scale { factor, .. } => (lo / factor, hi / factor),
+        Node::Subtract { .. } if child == 1 => (-hi, -lo),
+        Node::SmoothUnion { k, children } => (lo, hi + many(*k, children)),
+        Node::SmoothIntersection { k, children } => (lo - many(*k, children), hi),
+        Node::SmoothSubtract { k, .. } if child == 0 => (lo - k, hi),
+        Node::SmoothSubtract { k, .. } => (-hi, k - lo),
+        Node::Round { radius, .. } => (lo + radius, hi + radius),
+        Node::Onion { thickness, .. } => (-(hi + thickness), hi + thickness),
+        Node::Displace { amplitude, .. } => (lo - amplitude.abs(), hi + amplitude.abs()),
+        _ => (lo, hi),
     }
 }
 
@@ -198,7 +240,10 @@ pub struct NodeInfo {
     /// R up to which `lipschitz` holds. Beyond it the warp scales its distance by
     /// `stretch(R) / stretch(r)`, which keeps `d / lipschitz` a lower bound of the true distance
     /// everywhere (along the segment to the nearest surface point, r never exceeds the larger of
-    /// the two end points' radii) and keeps the field continuous.
+    /// the two end points' radii) and keeps the field continuous. R is the child's radial extent
+    /// plus the upper end `hi` of the warp's [`value_window`]: beyond it the child's distance
+    /// exceeds `hi` and so does the rescaled one (`(r − R₀) · stretch(R) / stretch(r)` grows with
+    /// r), so no smooth blend, rounding, shell or displacement above sees the rescaling.
     pub reach: Option<f64>,
 }
 
@@ -286,7 +331,7 @@ impl Analysis {
             features: BTreeSet::new(),
         };
         let mut leaf_materials = BTreeSet::new();
-        a.visit(&scene.root, "root", 0, &mut leaf_materials);
+        a.visit(&scene.root, "root", 0, &mut leaf_materials, (0.0, 0.0));
         if leaf_materials.len() > 1 {
             a.features.insert(Feature::Materials);
         }
@@ -339,6 +384,7 @@ impl Analysis {
         parent_path: &str,
         material: u32,
         leaf_materials: &mut BTreeSet<u32>,
+        window: (f64, f64),
     ) -> (Aabb, f64) {
         let path = format!("{parent_path}.{}", n.kind());
         let index = self.nodes.len();
@@ -355,8 +401,10 @@ impl Analysis {
             _ => material,
         };
         let mut kids = Vec::new();
-        for (seg, c) in n.children() {
-            kids.push(self.visit(c, &format!("{path}{seg}"), child_material, leaf_materials));
+        for (i, (seg, c)) in n.children().into_iter().enumerate() {
+            let path = format!("{path}{seg}");
+            let w = value_window(n, window, i);
+            kids.push(self.visit(c, &path, child_material, leaf_materials, w));
         }
         let max_l = kids.iter().map(|k| k.1).fold(1.0f64, f64::max);
         let first = kids.first().map(|k| k.0).unwrap_or(Aabb::INFINITE);
@@ -416,13 +464,12 @@ impl Analysis {
                 f.insert(Feature::Subtract);
                 (first, max_l)
             }
-            Node::SmoothUnion { k, .. } => {
+            Node::SmoothUnion { k, children } => {
                 f.insert(Feature::SmoothUnion);
-                // The polynomial smooth minimum lies at most k/4 below the minimum.
                 (
                     kids.iter()
                         .fold(first, |b, c| b.union(c.0))
-                        .expand(k * 0.25),
+                        .expand(smooth_union_depth(*k, children.len())),
                     max_l,
                 )
             }
@@ -454,7 +501,7 @@ impl Analysis {
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
-                    let r = warp_reach(r, *rate);
+                    let r = warp_reach(r, window.1, *rate);
                     reach = Some(r);
                     (b, max_l * shear_norm(rate.abs() * r))
                 }
@@ -466,7 +513,7 @@ impl Analysis {
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
-                    let r = warp_reach(r, *rate);
+                    let r = warp_reach(r, window.1, *rate);
                     reach = Some(r);
                     (b, max_l * bend_stretch(rate.abs() * r))
                 }

@@ -44,20 +44,33 @@ pub fn machine_epsilon(precision: Precision) -> f64 {
     }
 }
 
-/// S: the largest magnitude of a coordinate the march of this scene computes with — the largest
-/// finite component of the eye and of any node's bounds (which are in world or parent space, so
-/// a large translation, scale or plane offset shows in them).
+/// S: the largest magnitude, in world units, of a coordinate the march of this scene computes
+/// with — the largest finite component of the eye and of any node's bounds. A node's bounds are
+/// in its parent's space, whose units are the world's divided by the `Scale` factors above the
+/// node, so they count times those factors: a large translation, plane offset or scale-up shows
+/// in S, a scale-down does not inflate it (inside `Scale(1e-5, …)` coordinates are 10⁵ times the
+/// world's, and so are their rounding errors in those units, but not in the world's).
 pub fn coordinate_scale(scene: &Scene, analysis: &Analysis) -> f64 {
-    let mut s = scene.camera.eye.abs().max_element();
-    for n in &analysis.nodes {
-        for v in [n.bounds.min, n.bounds.max] {
+    fn walk(n: &super::Node, index: &mut usize, scale: f64, analysis: &Analysis, out: &mut f64) {
+        let bounds = analysis.nodes[*index].bounds;
+        *index += 1;
+        for v in [bounds.min, bounds.max] {
             for c in v.to_array() {
                 if c.is_finite() {
-                    s = s.max(c.abs());
+                    *out = out.max(c.abs() * scale);
                 }
             }
         }
+        let inner = match n {
+            super::Node::Scale { factor, .. } => scale * factor,
+            _ => scale,
+        };
+        for (_, c) in n.children() {
+            walk(c, index, inner, analysis, out);
+        }
     }
+    let mut s = scene.camera.eye.abs().max_element();
+    walk(&scene.root, &mut 0, 1.0, analysis, &mut s);
     s
 }
 

@@ -2,6 +2,8 @@
 //! against the oracle, the scenes of the CI seed set.
 #![allow(dead_code)]
 
+pub mod relations;
+
 use sdfmarch::Precision;
 use sdfmarch::frame::Frame;
 use sdfmarch::oracle::check::{self, OracleReport, Tolerance};
