@@ -75,8 +75,7 @@ const real TAN_HALF = 0.41421357;
 #include "warp_far.glsl"
 #include "warp_twist.glsl"
 #include "warp_bend.glsl"
-#include "warp_repeat.glsl"
-#include "warp_repeat_limited.glsl"
+#include "warp_repeat_near.glsl"
 
 // BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).
 layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { vec4 sd0[]; }; // 18 elements
@@ -312,13 +311,36 @@ Sample map(real3 p0) {
     PRECISE real3 p84 = p0 - real3(7.5, 0.0, 7.5);
     // root.union[18].translate.material.intersection
     // root.union[18].translate.material.intersection[0].repeat
+    PRECISE real3 c87 = real3(0.0);
+    c87.x = repeat_cell(p84.x, 1.6666666);
+    c87.z = repeat_cell(p84.z, 1.6666666);
+    PRECISE real d87 = real(0.0);
+    uint mid_87 = 0u;
+    PRECISE real w87 = 1e30;
+    ivec3 r0_87 = ivec3(0);
+    ivec3 r1_87 = ivec3(0);
+    int n87 = 1;
+    for (int k87 = 0; k87 < n87; k87++) {
+    ivec3 j87 = k87 == 0 ? ivec3(0) : repeat_near_offset(k87, r0_87, r1_87);
+    if (k87 > 0 && j87 == ivec3(0)) continue;
     PRECISE real3 p87 = p84;
-    p87.x = repeat_axis(p84.x, 0.6, 1.6666666);
-    p87.z = repeat_axis(p84.z, 0.6, 1.6666666);
+    p87.x = p84.x - 0.6 * (c87.x + real(j87.x));
+    p87.z = p84.z - 0.6 * (c87.z + real(j87.z));
+    if (k87 > 0 && warp_box_distance(p87, real3(-0.2, -0.2, -0.2), real3(0.2, 0.2, 0.2)) >= d87) continue;
     // root.union[18].translate.material.intersection[0].repeat.sphere
     PRECISE real d88 = sd_sphere(p87, 0.2);
-    PRECISE real d86 = d88;
-    uint mid_86 = 1u;
+    if (k87 == 0 || d88 < d87) { d87 = d88; mid_87 = 1u; }
+    if (k87 == 0) {
+        PRECISE real o87 = real(0.0);
+        { PRECISE real g = max(max((real3(-0.2, -0.2, -0.2)).y - p84.y, p84.y - (real3(0.2, 0.2, 0.2)).y), real(0.0)); o87 = o87 + g * g; }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p84.x, c87.x, 0.6, 1.6666666, (real3(-0.2, -0.2, -0.2)).x, (real3(0.2, 0.2, 0.2)).x, 1.0, -1e30, 1e30, d87, o87, w87, j0, j1); r0_87.x = int(j0); r1_87.x = int(j1); }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p84.z, c87.z, 0.6, 1.6666666, (real3(-0.2, -0.2, -0.2)).z, (real3(0.2, 0.2, 0.2)).z, 1.0, -1e30, 1e30, d87, o87, w87, j0, j1); r0_87.z = int(j0); r1_87.z = int(j1); }
+        n87 = 1 + repeat_near_count(r0_87, r1_87);
+    }
+    }
+    PRECISE real dr87 = min(d87, w87);
+    PRECISE real d86 = dr87;
+    uint mid_86 = mid_87;
     // root.union[18].translate.material.intersection[1].box
     PRECISE real d89 = sd_box(p84, real3(1.0, 1.0, 1.0), 0.0);
     if (d89 > d86) { d86 = d89; mid_86 = 1u; }
@@ -328,12 +350,35 @@ Sample map(real3 p0) {
     // root.union[19].translate
     PRECISE real3 p90 = p0 - real3(10.0, 0.0, 7.5);
     // root.union[19].translate.material.repeat
+    PRECISE real3 c92 = real3(0.0);
+    c92.x = repeat_cell_limited(p90.x, 2.0, 1.0, 2.0);
+    c92.y = repeat_cell_limited(p90.y, 2.0, 0.5, 1.0);
+    PRECISE real d92 = real(0.0);
+    uint mid_92 = 0u;
+    PRECISE real w92 = 1e30;
+    ivec3 r0_92 = ivec3(0);
+    ivec3 r1_92 = ivec3(0);
+    int n92 = 1;
+    for (int k92 = 0; k92 < n92; k92++) {
+    ivec3 j92 = k92 == 0 ? ivec3(0) : repeat_near_offset(k92, r0_92, r1_92);
+    if (k92 > 0 && j92 == ivec3(0)) continue;
     PRECISE real3 p92 = p90;
-    p92.x = repeat_axis_limited(p90.x, 0.5, 2.0, 1.0, 2.0);
-    p92.y = repeat_axis_limited(p90.y, 0.5, 2.0, 0.5, 1.0);
+    p92.x = p90.x - 0.5 * (c92.x + real(j92.x));
+    p92.y = p90.y - 0.5 * (c92.y + real(j92.y));
+    if (k92 > 0 && warp_box_distance(p92, real3(-0.2, -0.2, -0.2), real3(0.2, 0.2, 0.2)) >= d92) continue;
     // root.union[19].translate.material.repeat.sphere
     PRECISE real d93 = sd_sphere(p92, 0.2);
-        if (d93 < d0 || (d93 == d0 && 19u < idx_0)) { d0 = d93; mid_0 = 1u; idx_0 = 19u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
+    if (k92 == 0 || d93 < d92) { d92 = d93; mid_92 = 1u; }
+    if (k92 == 0) {
+        PRECISE real o92 = real(0.0);
+        { PRECISE real g = max(max((real3(-0.2, -0.2, -0.2)).z - p90.z, p90.z - (real3(0.2, 0.2, 0.2)).z), real(0.0)); o92 = o92 + g * g; }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p90.x, c92.x, 0.5, 2.0, (real3(-0.2, -0.2, -0.2)).x, (real3(0.2, 0.2, 0.2)).x, 1.0, -1.0 - c92.x, 1.0 - c92.x, d92, o92, w92, j0, j1); r0_92.x = int(j0); r1_92.x = int(j1); }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p90.y, c92.y, 0.5, 2.0, (real3(-0.2, -0.2, -0.2)).y, (real3(0.2, 0.2, 0.2)).y, 1.0, -0.5 - c92.y, 0.5 - c92.y, d92, o92, w92, j0, j1); r0_92.y = int(j0); r1_92.y = int(j1); }
+        n92 = 1 + repeat_near_count(r0_92, r1_92);
+    }
+    }
+    PRECISE real dr92 = min(d92, w92);
+        if (dr92 < d0 || (dr92 == d0 && 19u < idx_0)) { d0 = dr92; mid_0 = mid_92; idx_0 = 19u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     CULL_WHERE(!cull_box(p0, real3(-0.86, -0.16, 9.64), real3(0.86, 0.56, 10.36), t0)) {
     // root.union[20].translate

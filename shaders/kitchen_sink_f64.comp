@@ -78,8 +78,7 @@ const real TAN_HALF = 0.41421356237309503lf;
 #include "warp_far.glsl"
 #include "warp_twist.glsl"
 #include "warp_bend.glsl"
-#include "warp_repeat.glsl"
-#include "warp_repeat_limited.glsl"
+#include "warp_repeat_near.glsl"
 
 // BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).
 layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { dvec4 sd0[]; }; // 18 elements
@@ -316,13 +315,36 @@ Sample map(real3 p0) {
     PRECISE real3 p85 = p0 - real3(7.5lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[18].translate.material.intersection
     // root.intersection[0].union[18].translate.material.intersection[0].repeat
+    PRECISE real3 c88 = real3(0.0);
+    c88.x = repeat_cell(p85.x, 1.6666666666666667lf);
+    c88.z = repeat_cell(p85.z, 1.6666666666666667lf);
+    PRECISE real d88 = real(0.0);
+    uint mid_88 = 0u;
+    PRECISE real w88 = 1e30lf;
+    ivec3 r0_88 = ivec3(0);
+    ivec3 r1_88 = ivec3(0);
+    int n88 = 1;
+    for (int k88 = 0; k88 < n88; k88++) {
+    ivec3 j88 = k88 == 0 ? ivec3(0) : repeat_near_offset(k88, r0_88, r1_88);
+    if (k88 > 0 && j88 == ivec3(0)) continue;
     PRECISE real3 p88 = p85;
-    p88.x = repeat_axis(p85.x, 0.6lf, 1.6666666666666667lf);
-    p88.z = repeat_axis(p85.z, 0.6lf, 1.6666666666666667lf);
+    p88.x = p85.x - 0.6lf * (c88.x + real(j88.x));
+    p88.z = p85.z - 0.6lf * (c88.z + real(j88.z));
+    if (k88 > 0 && warp_box_distance(p88, real3(-0.2lf, -0.2lf, -0.2lf), real3(0.2lf, 0.2lf, 0.2lf)) >= d88) continue;
     // root.intersection[0].union[18].translate.material.intersection[0].repeat.sphere
     PRECISE real d89 = sd_sphere(p88, 0.2lf);
-    PRECISE real d87 = d89;
-    uint mid_87 = 1u;
+    if (k88 == 0 || d89 < d88) { d88 = d89; mid_88 = 1u; }
+    if (k88 == 0) {
+        PRECISE real o88 = real(0.0);
+        { PRECISE real g = max(max((real3(-0.2lf, -0.2lf, -0.2lf)).y - p85.y, p85.y - (real3(0.2lf, 0.2lf, 0.2lf)).y), real(0.0)); o88 = o88 + g * g; }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p85.x, c88.x, 0.6lf, 1.6666666666666667lf, (real3(-0.2lf, -0.2lf, -0.2lf)).x, (real3(0.2lf, 0.2lf, 0.2lf)).x, 1.0lf, -1e30lf, 1e30lf, d88, o88, w88, j0, j1); r0_88.x = int(j0); r1_88.x = int(j1); }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p85.z, c88.z, 0.6lf, 1.6666666666666667lf, (real3(-0.2lf, -0.2lf, -0.2lf)).z, (real3(0.2lf, 0.2lf, 0.2lf)).z, 1.0lf, -1e30lf, 1e30lf, d88, o88, w88, j0, j1); r0_88.z = int(j0); r1_88.z = int(j1); }
+        n88 = 1 + repeat_near_count(r0_88, r1_88);
+    }
+    }
+    PRECISE real dr88 = min(d88, w88);
+    PRECISE real d87 = dr88;
+    uint mid_87 = mid_88;
     // root.intersection[0].union[18].translate.material.intersection[1].box
     PRECISE real d90 = sd_box(p85, real3(1.0lf, 1.0lf, 1.0lf), 0.0lf);
     if (d90 > d87) { d87 = d90; mid_87 = 1u; }
@@ -332,12 +354,35 @@ Sample map(real3 p0) {
     // root.intersection[0].union[19].translate
     PRECISE real3 p91 = p0 - real3(10.0lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[19].translate.material.repeat
+    PRECISE real3 c93 = real3(0.0);
+    c93.x = repeat_cell_limited(p91.x, 2.0lf, 1.0lf, 2.0lf);
+    c93.y = repeat_cell_limited(p91.y, 2.0lf, 0.5lf, 1.0lf);
+    PRECISE real d93 = real(0.0);
+    uint mid_93 = 0u;
+    PRECISE real w93 = 1e30lf;
+    ivec3 r0_93 = ivec3(0);
+    ivec3 r1_93 = ivec3(0);
+    int n93 = 1;
+    for (int k93 = 0; k93 < n93; k93++) {
+    ivec3 j93 = k93 == 0 ? ivec3(0) : repeat_near_offset(k93, r0_93, r1_93);
+    if (k93 > 0 && j93 == ivec3(0)) continue;
     PRECISE real3 p93 = p91;
-    p93.x = repeat_axis_limited(p91.x, 0.5lf, 2.0lf, 1.0lf, 2.0lf);
-    p93.y = repeat_axis_limited(p91.y, 0.5lf, 2.0lf, 0.5lf, 1.0lf);
+    p93.x = p91.x - 0.5lf * (c93.x + real(j93.x));
+    p93.y = p91.y - 0.5lf * (c93.y + real(j93.y));
+    if (k93 > 0 && warp_box_distance(p93, real3(-0.2lf, -0.2lf, -0.2lf), real3(0.2lf, 0.2lf, 0.2lf)) >= d93) continue;
     // root.intersection[0].union[19].translate.material.repeat.sphere
     PRECISE real d94 = sd_sphere(p93, 0.2lf);
-        if (d94 < d1 || (d94 == d1 && 19u < idx_1)) { d1 = d94; mid_1 = 1u; idx_1 = 19u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
+    if (k93 == 0 || d94 < d93) { d93 = d94; mid_93 = 1u; }
+    if (k93 == 0) {
+        PRECISE real o93 = real(0.0);
+        { PRECISE real g = max(max((real3(-0.2lf, -0.2lf, -0.2lf)).z - p91.z, p91.z - (real3(0.2lf, 0.2lf, 0.2lf)).z), real(0.0)); o93 = o93 + g * g; }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p91.x, c93.x, 0.5lf, 2.0lf, (real3(-0.2lf, -0.2lf, -0.2lf)).x, (real3(0.2lf, 0.2lf, 0.2lf)).x, 1.0lf, -1.0lf - c93.x, 1.0lf - c93.x, d93, o93, w93, j0, j1); r0_93.x = int(j0); r1_93.x = int(j1); }
+        { PRECISE real j0; PRECISE real j1; repeat_axis_range(p91.y, c93.y, 0.5lf, 2.0lf, (real3(-0.2lf, -0.2lf, -0.2lf)).y, (real3(0.2lf, 0.2lf, 0.2lf)).y, 1.0lf, -0.5lf - c93.y, 0.5lf - c93.y, d93, o93, w93, j0, j1); r0_93.y = int(j0); r1_93.y = int(j1); }
+        n93 = 1 + repeat_near_count(r0_93, r1_93);
+    }
+    }
+    PRECISE real dr93 = min(d93, w93);
+        if (dr93 < d1 || (dr93 == d1 && 19u < idx_1)) { d1 = dr93; mid_1 = mid_93; idx_1 = 19u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     CULL_WHERE(!cull_box(p0, real3(-0.86lf, -0.15999999999999998lf, 9.64lf), real3(0.86lf, 0.56lf, 10.36lf), t1)) {
     // root.intersection[0].union[20].translate

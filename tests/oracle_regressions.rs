@@ -158,3 +158,34 @@ fn warp_far_fields_move_no_surface() {
         reach(&blended)
     );
 }
+
+/// Domain operators: a repetition is the union of its copies, whatever the child's place and
+/// size in its cell.
+#[test]
+fn repetitions_are_the_union_of_their_copies() {
+    assert_passes("repeat-", None);
+    assert_passes("bend-of-bounded-repeat", None);
+}
+
+/// Warps of a child unbounded across their axis have no finite Lipschitz bound: the scenes of
+/// `tests/oracle-regressions/refused/` are refused, naming the warp.
+#[test]
+fn warps_of_unbounded_children_are_refused_by_name() {
+    let dir = corpus().join("refused");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let err = Scene::from_ron_file(&path).expect_err("an unbounded warp is refused");
+        let text = err.to_string();
+        assert!(
+            text.contains("root.bend") && text.contains("unbounded across the warp axis"),
+            "{}: {text}",
+            path.display()
+        );
+        n += 1;
+    }
+    assert!(n > 0);
+    let twisted_plane = Scene::new(union([plane([1.0, 0.0, 0.0], 0.5).twist(Axis::Y, 1.0)]));
+    let err = twisted_plane.validate().expect_err("refused").to_string();
+    assert!(err.contains("root.union[0].twist"), "{err}");
+}

@@ -63,8 +63,7 @@ const INCLUDE_ORDER: &[&str] = &[
     "warp_far.glsl",
     "warp_twist.glsl",
     "warp_bend.glsl",
-    "warp_repeat.glsl",
-    "warp_repeat_limited.glsl",
+    "warp_repeat_near.glsl",
 ];
 
 /// The features compiled into a kernel of a variant.

@@ -61,12 +61,8 @@ static LIBRARY: &[(&str, &str)] = &[
         include_str!("../../shaders/warp_bend.glsl"),
     ),
     (
-        "warp_repeat.glsl",
-        include_str!("../../shaders/warp_repeat.glsl"),
-    ),
-    (
-        "warp_repeat_limited.glsl",
-        include_str!("../../shaders/warp_repeat_limited.glsl"),
+        "warp_repeat_near.glsl",
+        include_str!("../../shaders/warp_repeat_near.glsl"),
     ),
     ("march.glsl", include_str!("../../shaders/march.glsl")),
     (

@@ -144,6 +144,137 @@ impl Gen<'_> {
         self.lit.v3(v)
     }
 
+    /// A repetition (`sdf.rs` / `cpu/repeat.rs`): the own cell per repeated axis, then, when the
+    /// child has neighbours to check ([`crate::cpu::repeat::ring`]), the union of the copies in
+    /// one loop (visit 0 the own copy, then the neighbour offsets found from its distance).
+    fn repeat(
+        &mut self,
+        i: usize,
+        period: DVec3,
+        count: Option<[u32; 3]>,
+        child: &Node,
+        p: &str,
+    ) -> (String, String) {
+        let child_bounds = self.analysis.nodes[i + 1].bounds;
+        let mut ring = crate::cpu::repeat::ring(period, &child_bounds);
+        let mut cells = Vec::new();
+        for (ax, name) in AXES.iter().enumerate() {
+            let per = period[ax];
+            // The lowering tests the period in the marcher's precision.
+            if self.lit.conv(per) <= 0.0 {
+                ring[ax] = 0;
+                continue;
+            }
+            let inv = self.s(if per > 0.0 { 1.0 / per } else { 0.0 });
+            let cell = match count {
+                None => format!("repeat_cell({p}.{name}, {inv})"),
+                Some(c) => {
+                    let h = f64::from(c[ax] - 1) * 0.5;
+                    let h2 = self.lit.conv(h) + self.lit.conv(h);
+                    format!(
+                        "repeat_cell_limited({p}.{name}, {inv}, {}, {})",
+                        self.s(h),
+                        self.s(h2)
+                    )
+                }
+            };
+            cells.push((
+                ax,
+                *name,
+                per,
+                inv,
+                cell,
+                count.map(|c| f64::from(c[ax] - 1) * 0.5),
+            ));
+        }
+        self.includes.insert("warp_repeat_near.glsl");
+        self.line(format!("PRECISE real3 c{i} = real3(0.0);"));
+        for (_, name, _, _, cell, _) in &cells {
+            self.line(format!("c{i}.{name} = {cell};"));
+        }
+        let point = |g: &Self, j: bool| {
+            let mut out = vec![format!("PRECISE real3 p{i} = {p};")];
+            for (ax, name, per, _, _, _) in &cells {
+                let off = if j && ring[*ax] > 0 {
+                    format!("(c{i}.{name} + real(j{i}.{name}))")
+                } else {
+                    format!("c{i}.{name}")
+                };
+                out.push(format!("p{i}.{name} = {p}.{name} - {} * {off};", g.s(*per)));
+            }
+            out
+        };
+        if ring == [0; 3] {
+            for l in point(self, false) {
+                self.line(l);
+            }
+            return self.node(child, &format!("p{i}"));
+        }
+        self.includes.insert("warp_far.glsl");
+        let lo = self.v3(crate::cpu::cull::capped(child_bounds.min));
+        let hi = self.v3(crate::cpu::cull::capped(child_bounds.max));
+        let big = self.s(BIG);
+        self.line(format!("PRECISE real d{i} = real(0.0);"));
+        if self.track {
+            self.line(format!("uint mid_{i} = 0u;"));
+        }
+        self.line(format!("PRECISE real w{i} = {big};"));
+        self.line(format!("ivec3 r0_{i} = ivec3(0);"));
+        self.line(format!("ivec3 r1_{i} = ivec3(0);"));
+        self.line(format!("int n{i} = 1;"));
+        self.line(format!("for (int k{i} = 0; k{i} < n{i}; k{i}++) {{"));
+        self.line(format!(
+            "ivec3 j{i} = k{i} == 0 ? ivec3(0) : repeat_near_offset(k{i}, r0_{i}, r1_{i});"
+        ));
+        self.line(format!("if (k{i} > 0 && j{i} == ivec3(0)) continue;"));
+        for l in point(self, true) {
+            self.line(l);
+        }
+        self.line(format!(
+            "if (k{i} > 0 && warp_box_distance(p{i}, {lo}, {hi}) >= d{i}) continue;"
+        ));
+        let (dc, mc) = self.node(child, &format!("p{i}"));
+        if self.track {
+            self.line(format!(
+                "if (k{i} == 0 || {dc} < d{i}) {{ d{i} = {dc}; mid_{i} = {mc}; }}"
+            ));
+        } else {
+            self.line(format!("if (k{i} == 0 || {dc} < d{i}) {{ d{i} = {dc}; }}"));
+        }
+        self.line(format!("if (k{i} == 0) {{"));
+        self.line(format!("    PRECISE real o{i} = real(0.0);"));
+        for (ax, name) in AXES.iter().enumerate() {
+            if ring[ax] == 0 {
+                self.line(format!(
+                    "    {{ PRECISE real g = max(max(({lo}).{name} - {p}.{name}, {p}.{name} - ({hi}).{name}), real(0.0)); o{i} = o{i} + g * g; }}"
+                ));
+            }
+        }
+        for (ax, name, per, inv, _, half) in &cells {
+            if ring[*ax] == 0 {
+                continue;
+            }
+            let (kmin, kmax) = match half {
+                None => (format!("-{big}"), big.clone()),
+                Some(h) => (
+                    format!("{} - c{i}.{name}", self.s(-h)),
+                    format!("{} - c{i}.{name}", self.s(*h)),
+                ),
+            };
+            self.line(format!(
+                "    {{ PRECISE real j0; PRECISE real j1; repeat_axis_range({p}.{name}, c{i}.{name}, {}, {inv}, ({lo}).{name}, ({hi}).{name}, {}, {kmin}, {kmax}, d{i}, o{i}, w{i}, j0, j1); r0_{i}.{name} = int(j0); r1_{i}.{name} = int(j1); }}",
+                self.s(*per),
+                self.s(f64::from(ring[*ax])),
+            ));
+        }
+        self.line(format!("    n{i} = 1 + repeat_near_count(r0_{i}, r1_{i});"));
+        self.line("}");
+        self.line("}");
+        self.line(format!("PRECISE real dr{i} = min(d{i}, w{i});"));
+        let m = if self.track { format!("mid_{i}") } else { mc };
+        (format!("dr{i}"), m)
+    }
+
     /// The box of the warp at pre-order `i` (its bounds, capped as the CPU reference's
     /// `Reach`), as literals, for its far field (`warp_far.glsl`).
     fn far_box(&self, i: usize) -> (String, String) {
@@ -834,40 +965,7 @@ impl Gen<'_> {
                 period,
                 count,
                 child,
-            } => {
-                self.line(format!("PRECISE real3 p{i} = {p};"));
-                for (ax, name) in AXES.iter().enumerate() {
-                    let per = period[ax];
-                    // The lowering tests the period in the marcher's precision.
-                    if self.lit.conv(per) <= 0.0 {
-                        continue;
-                    }
-                    let inv = if per > 0.0 { 1.0 / per } else { 0.0 };
-                    match count {
-                        None => {
-                            self.includes.insert("warp_repeat.glsl");
-                            self.line(format!(
-                                "p{i}.{name} = repeat_axis({p}.{name}, {}, {});",
-                                self.s(per),
-                                self.s(inv)
-                            ));
-                        }
-                        Some(c) => {
-                            self.includes.insert("warp_repeat_limited.glsl");
-                            let h = f64::from(c[ax] - 1) * 0.5;
-                            let h2 = self.lit.conv(h) + self.lit.conv(h);
-                            self.line(format!(
-                                "p{i}.{name} = repeat_axis_limited({p}.{name}, {}, {}, {}, {});",
-                                self.s(per),
-                                self.s(inv),
-                                self.s(h),
-                                self.s(h2)
-                            ));
-                        }
-                    }
-                }
-                self.node(child, &format!("p{i}"))
-            }
+            } => self.repeat(i, *period, *count, child, p),
             Node::Mirror { axis, child } => {
                 let name = AXES[axis.index()];
                 self.line(format!("PRECISE real3 p{i} = {p};"));

@@ -5,6 +5,7 @@ pub mod cull;
 pub mod diagnostic;
 pub mod program;
 pub mod real;
+pub mod repeat;
 pub mod sdf;
 pub mod shade;
 pub mod trig;

@@ -106,11 +106,13 @@ pub enum CNode<T> {
         reach: Option<Reach<T>>,
         child: Box<CNode<T>>,
     },
-    /// Per axis: period (0 = none), 1/period, and for limited repetition (count−1)/2.
+    /// Per axis: period (0 = none), 1/period, and for limited repetition (count−1)/2; the
+    /// neighbours evaluated besides the own cell's copy ([`super::repeat`]; `None`: none).
     Repeat {
         period: V3<T>,
         inv: V3<T>,
         half: Option<V3<T>>,
+        near: Option<super::repeat::Near<T>>,
         child: Box<CNode<T>>,
     },
     Mirror {
@@ -532,9 +534,24 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
                 if period.y > 0.0 { 1.0 / period.y } else { 0.0 },
                 if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
             );
+            let child_bounds = a.nodes[me + 1].bounds;
+            let n = super::repeat::ring(*period, &child_bounds);
+            // Axes whose period rounds to 0 in T are not repeated in T.
+            let ring = DVec3::from_array([0, 1, 2].map(|i| {
+                if T::of(period[i]) > T::zero() {
+                    f64::from(n[i])
+                } else {
+                    0.0
+                }
+            }));
             CNode::Repeat {
                 period: V3::of(*period),
                 inv: V3::of(inv),
+                near: (ring.max_element() > 0.0).then(|| super::repeat::Near {
+                    lo: V3::of(cull::capped(child_bounds.min)),
+                    hi: V3::of(cull::capped(child_bounds.max)),
+                    ring: V3::of(ring),
+                }),
                 half: count.map(|c| {
                     V3::of(DVec3::new(
                         f64::from(c[0] - 1) * 0.5,

@@ -182,21 +182,36 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             period,
             inv,
             half: limit,
+            near,
             child,
         } => {
             let mut q = p;
+            let mut cell = V3::splat(zero);
             for i in 0..3 {
                 if period[i] > zero {
-                    let cell = match limit {
+                    cell[i] = match limit {
                         None => (p[i] * inv[i] + half).floor(),
                         Some(h) => {
                             clamp((p[i] * inv[i] + h[i] + half).floor(), zero, h[i] + h[i]) - h[i]
                         }
                     };
-                    q[i] = p[i] - period[i] * cell;
+                    q[i] = p[i] - period[i] * cell[i];
                 }
             }
-            eval(child, q)
+            let own = eval(child, q);
+            match near {
+                None => own,
+                Some(near) => super::repeat::union_of_copies(
+                    near,
+                    *period,
+                    *inv,
+                    limit.as_ref(),
+                    cell,
+                    p,
+                    own,
+                    |q| eval(child, q),
+                ),
+            }
         }
         CNode::Mirror { axis, child } => {
             let mut q = p;

@@ -7,10 +7,11 @@
 //! - a *flip* when one frame hits and the other does not; a flip must lie on an *edge* (a pixel
 //!   whose 8-neighbourhood holds a pixel of the other hit state in either frame), and the flips
 //!   must be at most a share of the edge pixels;
-//! - a *depth difference* when both hit and `|t_a − t_b| > A · (L_a·ε_a(t) + L_b·ε_b(t)) +
-//!   B · Δ`, ε the settings' epsilon plus rounding ([`Oracle::stop_epsilon`]) and Δ the largest
-//!   depth step from the pixel to a hitting 4-neighbour in frame a: grazing surfaces and
-//!   occlusion edges, where a stop a little earlier moves the depth a lot, have large Δ.
+//! - a *depth difference* when both hit and `t_b` lies outside the depths of frame a's 3 × 3
+//!   neighbourhood (its hitting pixels) widened by `A · (L_a·ε_a(t) + L_b·ε_b(t))`, ε the
+//!   settings' epsilon plus rounding ([`Oracle::stop_epsilon`]): at an occlusion edge or on a
+//!   grazing surface a stop a little earlier or later moves a pixel's depth to its neighbour's,
+//!   anywhere else the depth may move by the stop distances only.
 
 use super::Oracle;
 use crate::frame::{Frame, Outcome};
@@ -152,15 +153,13 @@ pub struct GeometryTolerance {
     pub eps_b: f64,
     /// A: multiple of the stop distances allowed.
     pub stop_multiple: f64,
-    /// B: share of the largest neighbouring depth step allowed.
-    pub neighbour_share: f64,
     /// Flips allowed as a share of the edge pixels (at least 2 are always allowed).
     pub flip_share: f64,
 }
 
 impl GeometryTolerance {
     /// The default tolerance between renderers with step divisors `la`, `lb` and machine
-    /// epsilons `ea`, `eb`: A = 4, B = 0.25, flips on at most 15 % of the edge pixels.
+    /// epsilons `ea`, `eb`: A = 4, flips on at most 15 % of the edge pixels.
     pub fn new(la: f64, lb: f64, ea: f64, eb: f64) -> GeometryTolerance {
         GeometryTolerance {
             lipschitz_a: la,
@@ -168,7 +167,6 @@ impl GeometryTolerance {
             eps_a: ea,
             eps_b: eb,
             stop_multiple: 4.0,
-            neighbour_share: 0.25,
             flip_share: 0.15,
         }
     }
@@ -191,16 +189,17 @@ pub fn geometry(oracle: &Oracle, a: &Frame, b: &Frame, tol: &GeometryTolerance) 
         for x in 0..w {
             let i = at(x, y);
             let mut edge = false;
-            let mut step: f64 = 0.0;
+            let (mut near, mut far) = (f64::INFINITY, f64::NEG_INFINITY);
             for (dx, dy) in (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| (dx, dy))) {
                 let (nx, ny) = (x + dx, y + dy);
-                if (dx, dy) == (0, 0) || nx < 0 || ny < 0 || nx >= w || ny >= h {
+                if nx < 0 || ny < 0 || nx >= w || ny >= h {
                     continue;
                 }
                 let j = at(nx, ny);
                 edge |= hit(a, j) != hit(a, i) || hit(b, j) != hit(b, i);
-                if (dx == 0 || dy == 0) && hit(a, j) && hit(a, i) {
-                    step = step.max(f64::from((a.depth[j] - a.depth[i]).abs()));
+                if hit(a, j) {
+                    near = near.min(f64::from(a.depth[j]));
+                    far = far.max(f64::from(a.depth[j]));
                 }
             }
             r.edge_pixels += usize::from(edge);
@@ -227,14 +226,15 @@ pub fn geometry(oracle: &Oracle, a: &Frame, b: &Frame, tol: &GeometryTolerance) 
             let dir = rays.dir(ux, uy);
             let stop = tol.lipschitz_a * oracle.stop_epsilon(ta, eye + dir * ta, tol.eps_a)
                 + tol.lipschitz_b * oracle.stop_epsilon(tb, eye + dir * tb, tol.eps_b);
-            let allowed = tol.stop_multiple * stop + tol.neighbour_share * step;
+            let allowed = tol.stop_multiple * stop;
             let dd = (ta - tb).abs();
             r.max_depth_diff = r.max_depth_diff.max(dd);
-            if dd.is_nan() || dd > allowed {
+            let outside = (near - tb).max(tb - far);
+            if outside.is_nan() || outside > allowed {
                 r.diffs.push(FrameDiff {
                     x: ux,
                     y: uy,
-                    what: "depth",
+                    what: "depth (beyond its neighbourhood's)",
                     a: ta,
                     b: tb,
                     tolerance: allowed,

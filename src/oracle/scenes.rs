@@ -167,7 +167,7 @@ fn background(rng: &mut Rng) -> Background {
 
 fn settings(rng: &mut Rng) -> Settings {
     Settings {
-        max_steps: 512,
+        max_steps: 1024,
         normals: if rng.chance(0.5) {
             NormalMethod::Central
         } else {

@@ -188,14 +188,14 @@ pub fn smooth_union_depth(k: f64, n: usize) -> f64 {
 
 /// The radius R a warp's Lipschitz bound is computed at: the child's radial extent grown by the
 /// largest field value of the warp that can still move a surface of the scene (`margin`, see
-/// [`value_window`]), or 1/|rate| (a stretch of 1.6 for a twist, 2 for a bend) when the child is
-/// unbounded across the axis.
-fn warp_reach(radial_extent: f64, margin: f64, rate: f64) -> f64 {
-    if radial_extent.is_finite() {
-        radial_extent + margin.max(0.0)
-    } else {
-        1.0 / rate.abs()
-    }
+/// [`value_window`]). Infinite when the child is unbounded across the axis: its surface then
+/// reaches radii of any stretch, so no finite bound exists, and validation refuses the scene.
+/// (A finite R of 1/|rate| with the far-field rescaling beyond it was used before: the rescaled
+/// field of a surface far from the axis is `stretch(r)/stretch(R)` times too small, so rays
+/// stopped that much before it — surfaces drawn up to 7 units in front of a bent, infinitely
+/// repeated row of tori 15 units away.)
+fn warp_reach(radial_extent: f64, margin: f64) -> f64 {
+    radial_extent + margin.max(0.0)
 }
 
 /// The window `(lo, hi)` of a child's field values that can move a surface of the scene, from
@@ -501,7 +501,7 @@ impl Analysis {
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
-                    let r = warp_reach(r, window.1, *rate);
+                    let r = warp_reach(r, window.1);
                     reach = Some(r);
                     (b, max_l * shear_norm(rate.abs() * r))
                 }
@@ -513,7 +513,7 @@ impl Analysis {
                 if *rate == 0.0 {
                     (b, max_l)
                 } else {
-                    let r = warp_reach(r, window.1, *rate);
+                    let r = warp_reach(r, window.1);
                     reach = Some(r);
                     (b, max_l * bend_stretch(rate.abs() * r))
                 }

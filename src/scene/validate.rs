@@ -290,16 +290,21 @@ impl Scene {
         }
         node(&self.root, "root", 0)?;
         // Warps whose Lipschitz bound depends on the child's extent need a bounded child.
+        // The infinite bound propagates to every ancestor: name the warp itself (the last
+        // infinite twist or bend in pre-order is one whose child is finite or unbounded).
         let analysis = self.analyse();
-        for info in &analysis.nodes {
-            if !info.lipschitz.is_finite() {
-                return Err(bad(
-                    &info.path,
-                    "child",
-                    "is unbounded across the warp axis, so its Lipschitz bound is infinite \
-                     (bound the child, e.g. intersect it with a box)",
-                ));
-            }
+        let unbounded = analysis
+            .nodes
+            .iter()
+            .rev()
+            .find(|n| !n.lipschitz.is_finite() && matches!(n.kind, "twist" | "bend"));
+        if let Some(info) = unbounded {
+            return Err(bad(
+                &info.path,
+                "child",
+                "is unbounded across the warp axis, so its Lipschitz bound is infinite \
+                 (bound the child, e.g. intersect it with a box)",
+            ));
         }
         Ok(())
     }

@@ -110,9 +110,15 @@ pub fn passes(r: &OracleReport) -> bool {
     r.passes((r.pixels as f64 * STEPS_SHARE) as usize)
 }
 
-/// The random scene of a seed (the default profile).
+/// The random scene of a seed (the default profile), with a step budget that fits its
+/// Lipschitz bound: 1024 steps, 4096 from L = 8 on (steps scale with L; a smooth blend of a
+/// steep twist reaches L = 40).
 pub fn scene(seed: u64) -> Scene {
-    random_scene(seed, &Profile::default()).0
+    let mut s = random_scene(seed, &Profile::default()).0;
+    if s.analyse().lipschitz() >= 8.0 {
+        s.settings.max_steps = 4096;
+    }
+    s
 }
 
 /// The root of the scene is a transform or warp (Translate, Rotate, Scale, Twist, Bend, Repeat,
