@@ -14,7 +14,8 @@
 //! | out of steps | hit | out of steps (counted apart) |
 //! | miss | no hit | agree |
 //!
-//! with `ε(t) = max(floor, rel · t) + K · ε_mach · (|eye| + t + m(p))` (the settings' epsilon
+//! with `ε(t) = max(floor, rel · t) + K · ε_mach · (|eye| + t + m(p)) + 2 · ε_f32 · t` (the
+//! last term the f32 depth of a frame; the settings' epsilon
 //! plus K machine epsilons of the magnitudes the renderer rounds, m(p) the largest coordinate
 //! the evaluation at p computes with in world units, [`super::Field::magnitude`] — a precision
 //! guard that raises the epsilon to what the precision resolves stays inside this, one that
@@ -151,7 +152,9 @@ impl Oracle {
     pub fn stop_epsilon(&self, t: f64, p: DVec3, eps_mach: f64) -> f64 {
         let eye = self.scene().camera.eye.length();
         let m = self.field().magnitude(p).max(p.length());
-        settings_epsilon(self.scene(), t) + ROUNDING_ULPS * eps_mach * (eye + t.abs() + m)
+        // Frames store depth in f32: the point rebuilt from it is off by up to an f32 ulp of t.
+        let depth = 2.0 * f64::from(f32::EPSILON) * t.abs();
+        settings_epsilon(self.scene(), t) + ROUNDING_ULPS * eps_mach * (eye + t.abs() + m) + depth
     }
 
     /// The stop radius at a renderer's hit point p, distance t.

@@ -201,6 +201,44 @@ pub struct Generator {
     pub profile: Profile,
 }
 
+/// The node with its first child replaced.
+pub fn with_first_child(mut n: Node, c: Node) -> Node {
+    match &mut n {
+        Node::Union(k) | Node::Intersection(k) => k[0] = c,
+        Node::SmoothUnion { children, .. } | Node::SmoothIntersection { children, .. } => {
+            children[0] = c
+        }
+        Node::Subtract { base, .. } | Node::SmoothSubtract { base, .. } => **base = c,
+        Node::Translate { child, .. }
+        | Node::Rotate { child, .. }
+        | Node::Scale { child, .. }
+        | Node::Twist { child, .. }
+        | Node::Bend { child, .. }
+        | Node::Repeat { child, .. }
+        | Node::Mirror { child, .. }
+        | Node::Round { child, .. }
+        | Node::Onion { child, .. }
+        | Node::Displace { child, .. }
+        | Node::Material { child, .. } => **child = c,
+        Node::Sphere { .. }
+        | Node::Cuboid { .. }
+        | Node::Plane { .. }
+        | Node::Torus { .. }
+        | Node::Cylinder { .. }
+        | Node::Capsule { .. } => {}
+    }
+    n
+}
+
+/// Every (parent, child) pair of kinds with `parent` an operator or wrapper, in a fixed order.
+pub fn kind_pairs() -> Vec<(Kind, Kind)> {
+    Kind::ALL
+        .iter()
+        .filter(|p| !p.is_primitive())
+        .flat_map(|&p| Kind::ALL.iter().map(move |&c| (p, c)))
+        .collect()
+}
+
 /// A random material.
 pub fn material(rng: &mut Rng) -> Material {
     let gloss = if rng.chance(0.6) {
@@ -240,6 +278,16 @@ impl Generator {
         self.make(root, depth)
     }
 
+    /// A node of kind `parent` whose first child is a node of kind `child` (so that a run of
+    /// seeds can cover every pair, see [`super::scenes::random_scene`]); `parent` must have
+    /// children.
+    pub fn pair(&mut self, parent: Kind, child: Kind, depth: u32) -> Node {
+        let d = depth.max(2);
+        let n = self.make(parent, d);
+        let c = self.make(child, d - 1);
+        with_first_child(n, c)
+    }
+
     /// A random subtree of at most `depth` levels (a primitive at depth 0).
     pub fn node(&mut self, depth: u32) -> Node {
         let kind = if depth == 0 || self.rng.chance(0.2) {
@@ -256,7 +304,7 @@ impl Generator {
             // Planes are rare inside trees: an unbounded half space swallows the camera.
             loop {
                 let k = self.rng.pick(&Kind::ALL);
-                if k != Kind::Plane || self.rng.chance(0.3) {
+                if k != Kind::Plane || self.rng.chance(0.6) {
                     break k;
                 }
             }
@@ -378,9 +426,14 @@ impl Generator {
             Kind::Repeat => self.repeat(d),
             Kind::Mirror => {
                 let axis = self.rng.axis();
-                let mut off = DVec3::ZERO;
-                off[axis.index()] = self.rng.range(-0.5, 0.7);
-                self.node(d).translate(off).mirror(axis)
+                let child = self.node(d);
+                if self.rng.chance(0.4) {
+                    child.mirror(axis)
+                } else {
+                    let mut off = DVec3::ZERO;
+                    off[axis.index()] = self.rng.range(-0.5, 0.7);
+                    child.translate(off).mirror(axis)
+                }
             }
             Kind::Round => {
                 let r = if self.rng.chance(0.2) {
@@ -445,16 +498,31 @@ impl Generator {
             .filter(|&i| period[i] > 0.0)
             .map(|i| period[i])
             .fold(f64::INFINITY, f64::min);
-        // Most children fit their cell, centred; some are off-centre or wider than the cell.
-        let child = self.node(d);
-        let fit = match self.rng.int(0, 3) {
-            0 => self.rng.range(0.7, 1.3),
-            _ => self.rng.range(0.25, 0.45),
-        } * smallest;
-        let mut child = child.scale(fit);
-        if self.rng.chance(0.3) {
-            let o = self.rng.vec(-0.4, 0.4) * smallest;
-            child = child.translate(o);
+        // Most children fit their cell, centred; some are off-centre or wider than the cell,
+        // some are whatever the generator made (unit size: about a cell).
+        // A third of the children are of a kind drawn from every kind but the plane (a deep
+        // operator under a repetition is rare by chance alone), the others any subtree.
+        let mut child = if self.rng.chance(0.35) {
+            let kind = loop {
+                let k = self.rng.pick(&Kind::ALL);
+                if k != Kind::Plane {
+                    break k;
+                }
+            };
+            self.make(kind, d.max(1))
+        } else {
+            self.node(d)
+        };
+        if self.rng.chance(0.6) {
+            let fit = match self.rng.int(0, 3) {
+                0 => self.rng.range(0.7, 1.3),
+                _ => self.rng.range(0.25, 0.45),
+            } * smallest;
+            child = child.scale(fit);
+            if self.rng.chance(0.3) {
+                let o = self.rng.vec(-0.4, 0.4) * smallest;
+                child = child.translate(o);
+            }
         }
         let node = Node::Repeat {
             period,

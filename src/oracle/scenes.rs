@@ -6,7 +6,7 @@
 use glam::DVec3;
 
 use super::field::Field;
-use super::generate::{Generator, Kind, Profile, Rng, material};
+use super::generate::{Generator, Kind, Profile, Rng, kind_pairs, material};
 use crate::scene::builder::*;
 use crate::scene::{
     AoSettings, Background, Camera, Light, Node, NormalMethod, Scene, Settings, ShadowSettings,
@@ -21,11 +21,16 @@ pub struct Framing {
     pub offset: DVec3,
 }
 
-/// A random scene of a seed, with how it was framed. Deterministic in the seed.
+/// A random scene of a seed, with how it was framed. Deterministic in the seed. Even seeds
+/// force the tree's root and its first child to a (parent, child) pair of kinds, the pairs of
+/// [`kind_pairs`] in turn, so every 2 × 391 consecutive seeds hold every pair that makes a valid
+/// scene; odd seeds draw the root's kind freely.
 pub fn random_scene(seed: u64, profile: &Profile) -> (Scene, Framing) {
+    let pairs = kind_pairs();
+    let forced = (seed % 2 == 0).then(|| pairs[(seed / 2) as usize % pairs.len()]);
     for attempt in 0..32u64 {
         let sub = seed.wrapping_mul(0x100_0000_01B3).wrapping_add(attempt);
-        if let Some(s) = attempt_scene(seed, sub, profile) {
+        if let Some(s) = attempt_scene(forced, sub, profile) {
             return s;
         }
     }
@@ -41,11 +46,18 @@ pub fn random_scene(seed: u64, profile: &Profile) -> (Scene, Framing) {
     )
 }
 
-fn attempt_scene(seed: u64, sub: u64, profile: &Profile) -> Option<(Scene, Framing)> {
+fn attempt_scene(
+    forced: Option<(Kind, Kind)>,
+    sub: u64,
+    profile: &Profile,
+) -> Option<(Scene, Framing)> {
     let mut g = Generator::new(sub, *profile);
     let root_kind = g.rng.pick(&Kind::ALL);
     let depth = g.rng.int(1, profile.max_depth.max(1));
-    let mut root = g.tree(root_kind, depth);
+    let mut root = match forced {
+        Some((parent, child)) => g.pair(parent, child, depth),
+        None => g.tree(root_kind, depth),
+    };
     if g.rng.chance(0.3) {
         root = root.material(material(&mut g.rng));
     }
@@ -85,7 +97,10 @@ fn attempt_scene(seed: u64, sub: u64, profile: &Profile) -> Option<(Scene, Frami
         scene = moved(scene, framing.offset, rng.chance(0.5));
     }
     scene.validate().ok()?;
-    let _ = seed;
+    // Only scenes the oracle decides exactly (no infinite repetition of an unbounded child).
+    if Field::new(&scene.root).is_approximate() {
+        return None;
+    }
     Some((scene, framing))
 }
 
