@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use sdfmarch::Precision;
 use sdfmarch::oracle::Oracle;
 use sdfmarch::render::VulkanRenderer;
+use sdfmarch::scene::Scene;
 
 mod common;
 mod oracle_support;
@@ -20,31 +21,67 @@ const CPU_SEEDS: std::ops::Range<u64> = 0..16;
 /// Seeds of the Vulkan checks (a subset: every relation compiles kernels on lavapipe).
 const VULKAN_SEEDS: std::ops::Range<u64> = 0..5;
 
+/// Every shipped scene: `scenes/`, `scenes/stiff/`, `scenes/extreme/`.
+fn shipped() -> Vec<(String, Scene)> {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut all = common::scenes_in(&root);
+    for sub in ["stiff", "extreme"] {
+        all.extend(
+            common::scenes_in(&root.join(sub))
+                .into_iter()
+                .map(|(n, s)| (format!("{sub}/{n}"), s)),
+        );
+    }
+    all
+}
+
+/// Rays out of steps allowed in a shipped scene (share of the pixels): `extreme/grazing_plane`
+/// is built to spend the step budget near its horizon (2.1 % of the pixels at 48 × 36).
+const SHIPPED_STEPS_SHARE: f64 = 0.03;
+
 /// Everything that fails for one seed on one backend: the oracle check and every relation.
 fn failures(vk: Option<&VulkanRenderer>, backend: Backend, seed: u64) -> Vec<String> {
-    let scene = scene(seed);
+    failures_of(
+        vk,
+        backend,
+        &format!("seed {seed}"),
+        &scene(seed),
+        seed,
+        STEPS_SHARE,
+    )
+}
+
+/// [`failures`] of a named scene (`seed` seeds the relations' choices).
+fn failures_of(
+    vk: Option<&VulkanRenderer>,
+    backend: Backend,
+    name: &str,
+    scene: &Scene,
+    seed: u64,
+    steps_share: f64,
+) -> Vec<String> {
     let mut out = Vec::new();
-    if matches!(backend, Backend::Vulkan(_)) && root_is_transform(&scene) {
+    if matches!(backend, Backend::Vulkan(_)) && root_is_transform(scene) {
         // KNOWN DEFECT (issue 14, branch `defects`): a root transform does not compile for
         // Vulkan; such scenes are checked on the CPU only until that fix lands.
         return out;
     }
-    let oracle = Oracle::new(&scene).expect("generated scenes are valid");
+    let oracle = Oracle::new(scene).expect("the scenes are valid");
     let image = oracle.render(W, H, false);
-    match render(vk, backend, &scene, W, H, &relations_settings()) {
-        Err(e) => out.push(format!("seed {seed} {backend}: {e}")),
+    match render(vk, backend, scene, W, H, &relations_settings()) {
+        Err(e) => out.push(format!("{name} {backend}: {e}")),
         Ok(frame) => {
             let r = judge(&oracle, &image, &frame, backend);
-            if !passes(&r) {
-                out.push(format!("seed {seed} {backend} against the oracle: {r}"));
+            if !r.passes((r.pixels as f64 * steps_share) as usize) {
+                out.push(format!("{name} {backend} against the oracle: {r}"));
             }
         }
     }
-    for c in cases(&scene, backend, seed) {
-        match run(vk, &c, &oracle) {
-            Err(e) => out.push(format!("seed {seed} {}: {e}", c.relation)),
+    for c in cases(scene, backend, seed) {
+        match run(vk, &c, &oracle, &image) {
+            Err(e) => out.push(format!("{name} {}: {e}", c.relation)),
             Ok(o) if !o.report.passes() => out.push(format!(
-                "seed {seed} {backend} relation '{}' ({}): {}",
+                "{name} {backend} relation '{}' ({}): {}",
                 c.relation, c.label, o.report
             )),
             Ok(_) => {}
@@ -89,6 +126,81 @@ fn vulkan_relations_and_oracle_hold_over_the_ci_seeds() {
     for seed in VULKAN_SEEDS {
         for p in [Precision::F32, Precision::F64] {
             all.extend(failures(Some(&vk), Backend::Vulkan(p), seed));
+        }
+    }
+    let report = sdfmarch::gpu::teardown(vk.into_context());
+    assert!(report.is_clean(), "teardown: {report}");
+    assert_none(all);
+}
+
+#[test]
+fn shipped_scenes_hold_every_relation_on_the_cpu() {
+    let all: Vec<String> = shipped()
+        .into_par_iter()
+        .enumerate()
+        .flat_map_iter(|(i, (name, scene))| {
+            [Precision::F32, Precision::F64]
+                .into_iter()
+                .flat_map(move |p| {
+                    failures_of(
+                        None,
+                        Backend::Cpu(p),
+                        &name,
+                        &scene,
+                        i as u64,
+                        SHIPPED_STEPS_SHARE,
+                    )
+                })
+        })
+        .collect();
+    assert_none(all);
+}
+
+/// Every shipped scene against the oracle on Vulkan, f32 and f64 (the relations of every
+/// shipped scene on Vulkan compile some 20 kernels each: `scripts/oracle-soak.sh` runs them,
+/// [`shipped_scenes_hold_every_relation_on_vulkan`]).
+#[test]
+fn shipped_scenes_pass_the_oracle_on_vulkan() {
+    let vk = common::renderer();
+    let mut all = Vec::new();
+    for (name, scene) in shipped() {
+        let oracle = Oracle::new(&scene).unwrap();
+        let image = oracle.render(W, H, false);
+        for p in [Precision::F32, Precision::F64] {
+            let b = Backend::Vulkan(p);
+            match render(Some(&vk), b, &scene, W, H, &relations_settings()) {
+                Err(e) => all.push(format!("{name} {b}: {e}")),
+                Ok(f) => {
+                    let r = judge(&oracle, &image, &f, b);
+                    if !r.passes((r.pixels as f64 * SHIPPED_STEPS_SHARE) as usize) {
+                        all.push(format!("{name} {b}: {r}"));
+                    }
+                }
+            }
+        }
+    }
+    let report = sdfmarch::gpu::teardown(vk.into_context());
+    assert!(report.is_clean(), "teardown: {report}");
+    assert_none(all);
+}
+
+/// Every relation of every shipped scene on Vulkan, f32 and f64 (long: run by
+/// `scripts/oracle-soak.sh`).
+#[test]
+#[ignore]
+fn shipped_scenes_hold_every_relation_on_vulkan() {
+    let vk = common::renderer();
+    let mut all = Vec::new();
+    for (i, (name, scene)) in shipped().into_iter().enumerate() {
+        for p in [Precision::F32, Precision::F64] {
+            all.extend(failures_of(
+                Some(&vk),
+                Backend::Vulkan(p),
+                &name,
+                &scene,
+                i as u64,
+                SHIPPED_STEPS_SHARE,
+            ));
         }
     }
     let report = sdfmarch::gpu::teardown(vk.into_context());

@@ -106,6 +106,10 @@ pub struct OracleReport {
     pub out_of_steps: Vec<PixelIssue>,
     /// Everything else that disagrees.
     pub failures: Vec<PixelIssue>,
+    /// Per pixel (row-major): true where the renderer stopped short of the oracle's surface
+    /// within its tolerance (a near miss), at a material edge, or out of steps — where two
+    /// renders of the same surfaces may legitimately differ ([`super::relate::geometry`]).
+    pub excused: Vec<bool>,
 }
 
 impl OracleReport {
@@ -176,6 +180,7 @@ pub fn against(
     assert_eq!((frame.width, frame.height), (image.width, image.height));
     let mut r = OracleReport {
         pixels: frame.len(),
+        excused: vec![false; frame.len()],
         ..OracleReport::default()
     };
     for y in 0..frame.height {
@@ -231,6 +236,7 @@ fn judge(
                 let bound = STOP_SLACK * tol.lipschitz * eps;
                 if oracle.field().d(p) <= bound || surface_within(oracle.field(), p, radius) {
                     r.near_miss += 1;
+                    r.excused[i] = true;
                 } else {
                     r.failures.push(issue(IssueKind::Phantom, Some(t), radius));
                 }
@@ -247,13 +253,15 @@ fn judge(
                 .any(|&m| Some(field.material(m)) == want)
             {
                 r.material_edge += 1;
+                r.excused[i] = true;
             } else {
                 r.failures.push(issue(IssueKind::Material, Some(t), 0.0));
             }
         }
         (_, None) => r.agree += 1,
         (Outcome::MaxSteps, Some(_)) => {
-            r.out_of_steps.push(issue(IssueKind::OutOfSteps, None, 0.0))
+            r.excused[i] = true;
+            r.out_of_steps.push(issue(IssueKind::OutOfSteps, None, 0.0));
         }
         (Outcome::Far, Some(h)) => {
             let radius = oracle.stop_radius(h.t, h.point, tol);

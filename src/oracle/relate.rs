@@ -11,7 +11,12 @@
 //!   neighbourhood (its hitting pixels) widened by `A · (L_a·ε_a(t) + L_b·ε_b(t))`, ε the
 //!   settings' epsilon plus rounding ([`Oracle::stop_epsilon`]): at an occlusion edge or on a
 //!   grazing surface a stop a little earlier or later moves a pixel's depth to its neighbour's,
-//!   anywhere else the depth may move by the stop distances only.
+//!   anywhere else the depth may move by the stop distances only;
+//! - pixels the oracle excuses in either frame ([`super::check::OracleReport::excused`]: a near
+//!   miss, a material edge or a ray out of steps, each judged legitimate against the scene's
+//!   surfaces) are not compared: there the two renders may differ by what the oracle allows
+//!   each, which is more than a neighbourhood shows (a render with a larger Lipschitz bound stops
+//!   a grazing ray on a bump the other passes).
 
 use super::Oracle;
 use crate::frame::{Frame, Outcome};
@@ -48,6 +53,8 @@ pub struct RelationReport {
     pub max_depth_diff: f64,
     /// The flips allowed on edges.
     pub flips_allowed: usize,
+    /// Pixels not compared (excused by the oracle in either frame).
+    pub excused: usize,
     /// Every difference beyond the relation's tolerance (flips off edges included).
     pub diffs: Vec<FrameDiff>,
 }
@@ -63,9 +70,10 @@ impl std::fmt::Display for RelationReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{} pixels: {} flips ({} allowed, {} off an edge, {} edge pixels), largest depth \
-             difference {:.3e}, {} differences beyond tolerance",
+            "{} pixels ({} excused): {} flips ({} allowed, {} off an edge, {} edge pixels), \
+             largest depth difference {:.3e}, {} differences beyond tolerance",
             self.pixels,
+            self.excused,
             self.flips,
             self.flips_allowed,
             self.flips_off_edge,
@@ -174,8 +182,15 @@ impl GeometryTolerance {
 
 /// Frames of the same geometry (of the oracle's scene, or of scenes that must look alike; the
 /// oracle's scene gives the epsilons, [`Oracle::stop_epsilon`]), compared as the module
-/// documentation says.
-pub fn geometry(oracle: &Oracle, a: &Frame, b: &Frame, tol: &GeometryTolerance) -> RelationReport {
+/// documentation says; `excused` (per pixel, from the oracle's checks of both frames) marks
+/// the pixels not compared.
+pub fn geometry(
+    oracle: &Oracle,
+    a: &Frame,
+    b: &Frame,
+    tol: &GeometryTolerance,
+    excused: &[bool],
+) -> RelationReport {
     assert_eq!((a.width, a.height), (b.width, b.height));
     let rays = oracle.rays(a.width, a.height);
     let eye = oracle.scene().camera.eye;
@@ -204,6 +219,10 @@ pub fn geometry(oracle: &Oracle, a: &Frame, b: &Frame, tol: &GeometryTolerance) 
             }
             r.edge_pixels += usize::from(edge);
             let (ux, uy) = (x as u32, y as u32);
+            if excused.get(i).copied().unwrap_or(false) {
+                r.excused += 1;
+                continue;
+            }
             if hit(a, i) != hit(b, i) {
                 r.flips += 1;
                 if !edge {

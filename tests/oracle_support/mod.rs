@@ -100,7 +100,18 @@ pub fn judge(
     frame: &Frame,
     backend: Backend,
 ) -> OracleReport {
-    let scene = oracle.scene();
+    judge_as(oracle, image, frame, oracle.scene(), backend)
+}
+
+/// A frame of `scene` (whose surfaces are the oracle's scene's) judged against the oracle:
+/// materials and step divisor from `scene`.
+pub fn judge_as(
+    oracle: &Oracle,
+    image: &OracleImage,
+    frame: &Frame,
+    scene: &Scene,
+    backend: Backend,
+) -> OracleReport {
     let materials = scene.analyse().materials.materials;
     check::against(oracle, image, frame, &materials, &tolerance(scene, backend))
 }

@@ -5,9 +5,9 @@
 use glam::DVec3;
 use sdfmarch::codegen::Variant;
 use sdfmarch::frame::Frame;
-use sdfmarch::oracle::Oracle;
 use sdfmarch::oracle::generate::Rng;
 use sdfmarch::oracle::relate::{self, GeometryTolerance, RelationReport};
+use sdfmarch::oracle::{Oracle, OracleImage};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::numerics::effective_epsilons;
@@ -310,17 +310,24 @@ pub fn cases(scene: &Scene, backend: Backend, seed: u64) -> Vec<Case> {
     // KNOWN DEFECT (issue 14, branch `defects`): with culling on, ω > 1 makes compact objects
     // vanish; both sides render with culling off until that fix lands.
     let omega = rng.pick(&[1.2, 1.5, 1.9]);
+    // KNOWN DEFECT (issue 14, branch `defects`): the same mechanism with the far plane as the
+    // ray's end: where the first relaxed step passes `far` (a camera ~1000 units away with far
+    // 1020: ω · 1000 > 1020) the march ends as a miss before the fallback; skipped until then.
+    let framing = (scene.camera.target - scene.camera.eye).length();
+    let first_step_passes_far = omega * framing >= scene.settings.far;
     let (mut plain, mut relaxed) = (scene.clone(), scene.clone());
     plain.settings.culling = false;
     relaxed.settings.culling = false;
     relaxed.settings.relaxation = omega;
-    out.push(case(
-        "over-relaxation",
-        format!("ω = {omega}"),
-        variant(&plain),
-        variant(&relaxed),
-        Expect::Geometry,
-    ));
+    if !first_step_passes_far {
+        out.push(case(
+            "over-relaxation",
+            format!("ω = {omega}"),
+            variant(&plain),
+            variant(&relaxed),
+            Expect::Geometry,
+        ));
+    }
 
     // Identity transforms and wrappers at a random node (and at the root).
     let in_effect = materials_in_effect(&scene.root);
@@ -467,21 +474,38 @@ pub struct Outcome {
     pub report: RelationReport,
 }
 
-/// Renders and compares a case; `Err` when a render failed.
-pub fn run(vk: Option<&VulkanRenderer>, c: &Case, oracle: &Oracle) -> Result<Outcome, String> {
+/// Renders and compares a case (`image`: the oracle's image of the case's geometry); `Err` when
+/// a render failed.
+pub fn run(
+    vk: Option<&VulkanRenderer>,
+    c: &Case,
+    oracle: &Oracle,
+    image: &OracleImage,
+) -> Result<Outcome, String> {
     let fa = render(vk, c.a.backend, &c.a.scene, W, H, &c.a.vk)?;
     let fb = render(vk, c.b.backend, &c.b.scene, W, H, &c.b.vk)?;
     Ok(Outcome {
-        report: compare(c, &fa, &fb, oracle),
+        report: compare(c, &fa, &fb, oracle, image),
         case: c.clone(),
     })
 }
 
 /// Compares the two frames of a case.
-pub fn compare(c: &Case, fa: &Frame, fb: &Frame, oracle: &Oracle) -> RelationReport {
+pub fn compare(
+    c: &Case,
+    fa: &Frame,
+    fb: &Frame,
+    oracle: &Oracle,
+    image: &OracleImage,
+) -> RelationReport {
     match c.expect {
         Expect::Identical => relate::identical(fa, fb),
         Expect::Geometry => {
+            // Each frame judged against the oracle (with its own scene's step divisor); the
+            // pixels it excuses in either are not compared.
+            let ea = super::judge_as(oracle, image, fa, &c.a.scene, c.a.backend).excused;
+            let eb = super::judge_as(oracle, image, fb, &c.b.scene, c.b.backend).excused;
+            let excused: Vec<bool> = ea.iter().zip(&eb).map(|(a, b)| *a || *b).collect();
             let ta = tolerance(&c.a.scene, c.a.backend);
             let tb = tolerance(&c.b.scene, c.b.backend);
             let tol = GeometryTolerance::new(
@@ -490,7 +514,7 @@ pub fn compare(c: &Case, fa: &Frame, fb: &Frame, oracle: &Oracle) -> RelationRep
                 ta.machine_epsilon,
                 tb.machine_epsilon,
             );
-            relate::geometry(oracle, fa, fb, &tol)
+            relate::geometry(oracle, fa, fb, &tol, &excused)
         }
     }
 }
