@@ -352,3 +352,44 @@ fn shipped_scenes_pass_the_oracle_on_the_cpu() {
         .collect();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The oracle's repetition is the union of its copies in value, not only in sign (a smooth blend
+/// above turns its value into surface: the oracle fault of
+/// `tests/oracle-regressions/oracle-repeat-value-under-smooth-union-seed-10011.ron`): at 2000
+/// points around counted repetitions of off-centre, wide and asymmetric children, the field of
+/// the repetition equals the field of the explicit union of its copies.
+#[test]
+fn the_oracles_repetition_is_the_union_of_its_copies_in_value() {
+    let mut rng = Rng::new(77);
+    for case in 0..20 {
+        let child = match case % 4 {
+            0 => sphere(rng.range(0.1, 0.9)).translate(rng.vec(-0.5, 0.5)),
+            1 => cuboid(rng.vec(0.1, 0.8)).rotate(rng.unit_vec(), rng.range(0.0, 90.0)),
+            2 => torus(rng.range(0.3, 0.7), 0.1).translate(rng.vec(-0.3, 0.3)),
+            _ => capsule(0.2, rng.range(0.2, 0.9)).rotate(rng.unit_vec(), 45.0),
+        };
+        let period = DVec3::new(rng.range(0.5, 1.5), 0.0, rng.range(0.5, 1.5));
+        let count = [rng.int(1, 4), 1, rng.int(1, 4)];
+        let repeat = child.clone().repeat_n(period, count);
+        let half = |i: usize| f64::from(count[i] - 1) * 0.5;
+        let mut copies = Vec::new();
+        for z in 0..count[2] {
+            for x in 0..count[0] {
+                let k = DVec3::new(f64::from(x) - half(0), 0.0, f64::from(z) - half(2));
+                copies.push(child.clone().translate(period * k));
+            }
+        }
+        let (a, b) = (
+            sdfmarch::oracle::Field::new(&repeat),
+            sdfmarch::oracle::Field::new(&union(copies)),
+        );
+        for _ in 0..100 {
+            let p = rng.vec(-3.0, 3.0);
+            let (da, db) = (a.d(p), b.d(p));
+            assert!(
+                (da - db).abs() <= 1e-12 * (1.0 + db.abs()),
+                "case {case} at {p}: repetition {da} against its copies {db}"
+            );
+        }
+    }
+}

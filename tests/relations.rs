@@ -207,3 +207,106 @@ fn shipped_scenes_hold_every_relation_on_vulkan() {
     assert!(report.is_clean(), "teardown: {report}");
     assert_none(all);
 }
+
+/// Seconds of the soak ([`soak`]): `SDFMARCH_SOAK_SECONDS`.
+fn soak_seconds() -> u64 {
+    std::env::var("SDFMARCH_SOAK_SECONDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(60)
+}
+
+/// Reduces a failing scene (`fails` re-checks a candidate) and saves it with its seed and the
+/// failure to `target/oracle-soak/seed-N.ron`; returns the path.
+fn save_reduced(seed: u64, scene: &Scene, failure: &str, fails: &dyn Fn(&Scene) -> bool) -> String {
+    let reduced = sdfmarch::oracle::reduce::reduce(scene, fails, 200);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/oracle-soak");
+    std::fs::create_dir_all(&dir).expect("create target/oracle-soak");
+    let path = dir.join(format!("seed-{seed}.ron"));
+    let comment: String = failure
+        .lines()
+        .take(6)
+        .map(|l| format!("// {l}\n"))
+        .collect();
+    let text = format!(
+        "// Random scene seed {seed} (oracle::scenes::random_scene, default profile), reduced.\n{comment}{}\n",
+        reduced.to_ron()
+    );
+    std::fs::write(&path, text).expect("write the reduced scene");
+    path.display().to_string()
+}
+
+/// The soak: fresh random seeds from `SDFMARCH_SOAK_START` (default 10000) for
+/// `SDFMARCH_SOAK_SECONDS`: every seed through the oracle and every relation on the CPU (f32,
+/// f64), every fourth also on Vulkan (f32, f64). Failing scenes are reduced and saved to
+/// `target/oracle-soak/` (add them to `tests/oracle-regressions/` once fixed). Run by
+/// `scripts/oracle-soak.sh SECONDS`.
+#[test]
+#[ignore]
+fn soak() {
+    let start_seed: u64 = std::env::var("SDFMARCH_SOAK_START")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    let budget = std::time::Duration::from_secs(soak_seconds());
+    let vk = common::renderer();
+    let started = std::time::Instant::now();
+    let (mut seed, mut scenes, mut vulkan_scenes) = (start_seed, 0u64, 0u64);
+    let mut failed = Vec::new();
+    while started.elapsed() < budget {
+        // A batch of CPU seeds in parallel, then one of them on Vulkan.
+        let batch: Vec<u64> = (seed..seed + 8).collect();
+        seed += 8;
+        let cpu: Vec<(u64, Vec<String>)> = batch
+            .par_iter()
+            .map(|&s| {
+                let f = [Precision::F32, Precision::F64]
+                    .into_iter()
+                    .flat_map(|p| failures(None, Backend::Cpu(p), s))
+                    .collect();
+                (s, f)
+            })
+            .collect();
+        scenes += batch.len() as u64;
+        for (s, f) in cpu {
+            if !f.is_empty() {
+                let text = f.join("\n");
+                let fails = |c: &Scene| {
+                    [Precision::F32, Precision::F64].into_iter().any(|p| {
+                        !failures_of(None, Backend::Cpu(p), "reduced", c, s, STEPS_SHARE).is_empty()
+                    })
+                };
+                let path = save_reduced(s, &scene(s), &text, &fails);
+                eprintln!("FAIL seed {s} (saved {path}):\n{text}");
+                failed.push(s);
+            }
+        }
+        for &s in batch.iter().step_by(4) {
+            let f: Vec<String> = [Precision::F32, Precision::F64]
+                .into_iter()
+                .flat_map(|p| failures(Some(&vk), Backend::Vulkan(p), s))
+                .collect();
+            vulkan_scenes += 1;
+            if !f.is_empty() {
+                let text = f.join("\n");
+                eprintln!("FAIL seed {s} on Vulkan:\n{text}");
+                failed.push(s);
+            }
+        }
+        eprintln!(
+            "soak: {:.0} s, seeds {start_seed}..{seed}: {scenes} scenes on the CPU, {vulkan_scenes} \
+             on Vulkan, {} failing",
+            started.elapsed().as_secs_f64(),
+            failed.len()
+        );
+    }
+    let report = sdfmarch::gpu::teardown(vk.into_context());
+    assert!(report.is_clean(), "teardown: {report}");
+    eprintln!(
+        "soak done: {:.0} s, seeds {start_seed}..{seed}, {scenes} scenes on the CPU (f32, f64), \
+         {vulkan_scenes} on Vulkan (f32, f64), {} failures {failed:?}",
+        started.elapsed().as_secs_f64(),
+        failed.len()
+    );
+    assert!(failed.is_empty(), "failing seeds: {failed:?}");
+}

@@ -156,7 +156,8 @@ impl Gen<'_> {
         p: &str,
     ) -> (String, String) {
         let child_bounds = self.analysis.nodes[i + 1].bounds;
-        let mut ring = crate::cpu::repeat::ring(period, &child_bounds);
+        let window_hi = self.analysis.nodes[i].value_window.1;
+        let mut ring = crate::cpu::repeat::ring(period, &child_bounds, window_hi);
         let mut cells = Vec::new();
         for (ax, name) in AXES.iter().enumerate() {
             let per = period[ax];

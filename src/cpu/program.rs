@@ -535,7 +535,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
                 if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
             );
             let child_bounds = a.nodes[me + 1].bounds;
-            let n = super::repeat::ring(*period, &child_bounds);
+            let n = super::repeat::ring(*period, &child_bounds, info.value_window.1);
             // Axes whose period rounds to 0 in T are not repeated in T.
             let ring = DVec3::from_array([0, 1, 2].map(|i| {
                 if T::of(period[i]) > T::zero() {

@@ -14,7 +14,9 @@
 //!   cannot be the minimum);
 //! - copies beyond the ring, which cannot be evaluated, bound the result: it is at most the
 //!   distance to the nearest beyond-ring interval (combined with the box distance along the
-//!   axes without neighbours), which is at least half a period by the choice of the ring.
+//!   axes without neighbours), which the choice of the ring keeps at least half a period and
+//!   above the values a smooth blend or rounding above can turn into a surface (a cap below
+//!   them would move the blended surface).
 //!
 //! The result is the minimum over every copy whose distance could be below it, capped by a
 //! lower bound of the rest: a lower bound of the union's distance, with the union's sign. A child
@@ -35,16 +37,21 @@ pub const RING_MAX: u32 = 8;
 
 /// The neighbouring cells either side of the own cell that a repetition evaluates along each axis
 /// (0 where the axis is not repeated or the child is unbounded along it): enough that every copy
-/// beyond lies at least half a period away along the axis, `ceil(max(−lo, hi) / P + ½)`, at
-/// least 1, at most [`RING_MAX`].
-pub fn ring(period: DVec3, child: &Aabb) -> [u32; 3] {
+/// beyond lies at least `m = max(P/2, hi_w)` away along the axis, `hi_w` the upper end of the
+/// repetition's value window ([`crate::scene::analysis::value_window`]), so that the cap those
+/// copies put on the result is never below a value a smooth blend, rounding or shell above could
+/// turn into a surface: `n = ceil(max(m + hi, m − lo) / P − ½)`, at least 1, at most
+/// [`RING_MAX`] (a point in its own cell is within P/2 of the cell's centre, and the first copy
+/// beyond starts `P·(n + 1) + lo` from it).
+pub fn ring(period: DVec3, child: &Aabb, window_hi: f64) -> [u32; 3] {
     [0, 1, 2].map(|i| {
-        let (lo, hi) = (child.min[i], child.max[i]);
-        if period[i].is_nan() || period[i] <= 0.0 || !lo.is_finite() || !hi.is_finite() {
+        let (lo, hi, p) = (child.min[i], child.max[i], period[i]);
+        if p.is_nan() || p <= 0.0 || !lo.is_finite() || !hi.is_finite() {
             return 0;
         }
-        let reach = (-lo).max(hi) / period[i];
-        ((reach + 0.5).ceil().max(1.0) as u32).min(RING_MAX)
+        let m = (0.5 * p).max(window_hi);
+        let n = ((m + hi).max(m - lo) / p - 0.5).ceil();
+        (n.max(1.0) as u32).min(RING_MAX)
     })
 }
 

@@ -20,7 +20,10 @@
 //!   child at `p` with its (x, y) rotated by `rate · p.x`;
 //! - `Repeat`: **the union of the copies** `child(p − period ∘ c)` over every cell `c` (every
 //!   integer on an infinitely repeated axis; `−h..=h`, `h = (count − 1)/2`, on a counted one), so a
-//!   child wider than its cell overlaps its neighbours as the union of the copies would;
+//!   child wider than its cell overlaps its neighbours as the union of the copies would; its value
+//!   is the minimum over the copies that can be lowest (those whose ball comes within the nearest
+//!   copy's value), within [`REPEAT_CELLS_MAX`] cells of the point's own — a smooth blend above
+//!   sees the union's value, not the nearest cell's;
 //! - `Mirror`: the child at `p` with `p[axis]` replaced by `|p[axis]|`;
 //! - `Round`: `f − r`; `Onion`: `|f| − t`; `Displace`: `f + a · sin(fx)·sin(fy)·sin(fz)` (f64
 //!   `sin`, no range reduction);
@@ -468,20 +471,37 @@ fn cells(axis: RepeatAxis, x: f64, reach: f64) -> (i64, i64, f64) {
 }
 
 fn repeat(axes: &[RepeatAxis; 3], radius: f64, c: &F, p: DVec3, mat: u32) -> Sample {
-    let [(x0, x1, sx), (y0, y1, sy), (z0, z1, sz)] =
-        [0, 1, 2].map(|i| cells(axes[i], p[i], radius));
-    let mut best: Option<Sample> = None;
+    let period = DVec3::new(axes[0].period, axes[1].period, axes[2].period);
+    let copy = |cell: DVec3| eval(c, p - period * cell, mat);
+    // The nearest copy first: its value d bounds which others can be lower (a copy's field is
+    // at least its distance to the copy's ball), so the candidates are the copies whose ball
+    // comes within d of p — all of them for the sign (d ≤ 0 needs the ball to hold p), and for
+    // the value wherever it could matter to a blend above.
+    let nearest = [0, 1, 2].map(|i| cells(axes[i], p[i], 0.0));
+    let at = |k: [(i64, i64, f64); 3], pick: fn((i64, i64, f64)) -> i64| {
+        DVec3::new(
+            pick(k[0]) as f64 + k[0].2,
+            pick(k[1]) as f64 + k[1].2,
+            pick(k[2]) as f64 + k[2].2,
+        )
+    };
+    let mut best = copy(at(nearest, |k| k.0));
+    let reach = radius + best.d.max(0.0);
+    let [(x0, x1, sx), (y0, y1, sy), (z0, z1, sz)] = [0, 1, 2].map(|i| cells(axes[i], p[i], reach));
     for kz in z0..=z1 {
         for ky in y0..=y1 {
             for kx in x0..=x1 {
                 let cell = DVec3::new(kx as f64 + sx, ky as f64 + sy, kz as f64 + sz);
-                let period = DVec3::new(axes[0].period, axes[1].period, axes[2].period);
-                let e = eval(c, p - period * cell, mat);
-                if best.is_none_or(|b| e.d < b.d) {
-                    best = Some(e);
+                // A copy whose ball is farther than the best value cannot be lower.
+                if (p - period * cell).length() - radius >= best.d {
+                    continue;
+                }
+                let e = copy(cell);
+                if e.d < best.d {
+                    best = e;
                 }
             }
         }
     }
-    best.expect("a repetition evaluates at least the nearest copy")
+    best
 }

@@ -245,6 +245,9 @@ pub struct NodeInfo {
     /// exceeds `hi` and so does the rescaled one (`(r − R₀) · stretch(R) / stretch(r)` grows with
     /// r), so no smooth blend, rounding, shell or displacement above sees the rescaling.
     pub reach: Option<f64>,
+    /// The node's [`value_window`]: the range of its field values that can move a surface of
+    /// the scene (`(0, 0)` at the root and under unions, transforms and warps).
+    pub value_window: (f64, f64),
 }
 
 /// The materials of a scene; id 0 is [`Material::default`], used where none is assigned.
@@ -395,6 +398,7 @@ impl Analysis {
             lipschitz: 1.0,
             material,
             reach: None,
+            value_window: window,
         });
         let child_material = match n {
             Node::Material { material: m, .. } => self.materials.intern(m),
