@@ -491,9 +491,6 @@ fn info_warnings_name_the_cost_of_stiff_and_extreme_scenes_in_steps() {
         est.push(high.steps.unwrap());
     }
     assert!(est.windows(2).all(|w| w[1] > 2.0 * w[0]), "{est:?}");
-    // The L = 20 twist's far field limits every step to 1/47 of a unit.
-    let w = warnings(&case("twist_l20").scene);
-    assert!(w.iter().any(|w| w.kind == WarningKind::WarpFarField));
     // A step budget below the estimate.
     let mut short = case("twist_l20").scene;
     short.settings.max_steps = 100;

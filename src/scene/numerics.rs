@@ -122,21 +122,6 @@ pub fn steps_to_close(gap: f64, eps: f64, l: f64) -> f64 {
     ((gap / eps).ln() / -(1.0 - 1.0 / l).ln()).ceil()
 }
 
-/// Steps a ray needs to cross `distance` towards a twist or bend of rate `rate` from beyond the
-/// radius `reach` where its bound holds: there the warp scales its distance by
-/// `stretch(R)/stretch(r)`, so a step at radius r is at most `(r - R) / stretch(r) < 1/|rate|`;
-/// summed from r = distance down to R + eps that is about
-/// `|rate| · ((distance - R) + R · ln((distance - R) / eps))`.
-pub fn steps_through_far_field(distance: f64, reach: f64, rate: f64, eps: f64) -> f64 {
-    let gap = distance - reach;
-    if gap <= eps {
-        return 1.0;
-    }
-    (rate.abs() * (gap + reach * (gap / eps).ln()))
-        .ceil()
-        .max(1.0)
-}
-
 /// The smallest feature of a subtree: the least radius, half extent, tube radius or shell
 /// thickness of its primitives and shells, times the scales above them.
 pub fn smallest_feature(n: &super::Node) -> f64 {
@@ -175,8 +160,6 @@ pub enum WarningKind {
     HighLipschitz,
     /// Lipschitz handling is off although the bound exceeds 1: steps overshoot.
     LipschitzOff,
-    /// A twist or bend's rescaled far field makes every step short.
-    WarpFarField,
     /// The estimated steps exceed `max_steps`.
     StepBudget,
     /// Features are not much larger than the absolute epsilons (hit floor, normal offset).
@@ -233,9 +216,10 @@ fn g(v: f64) -> String {
 }
 
 /// The warnings `sdfmarch info` prints: a high Lipschitz bound (and what it costs in steps), a
-/// warp far field that limits every step, a step budget below the estimate, features close to
-/// the absolute epsilons, coordinates f32 cannot resolve (the guard raising the f32 epsilons), a
-/// far camera and a far plane nearer than the scene. Empty for ordinary scenes.
+/// step budget below the estimate, features close to the absolute epsilons, coordinates f32
+/// cannot resolve (the guard raising the f32 epsilons), a far camera and a far plane nearer than
+/// the scene. Empty for ordinary scenes. (A warp's far field no longer limits steps: beyond its
+/// reach it is at least the distance to its box, `cpu::sdf::far_field`.)
 pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
     let s = &scene.settings;
     let mut out = Vec::new();
@@ -258,7 +242,7 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
         .map(|n| n.path.clone())
         .unwrap_or_else(|| "root".into());
     let near = steps_to_close(gap, eps, if s.lipschitz { l } else { 1.0 });
-    let mut estimate = near;
+    let estimate = near;
     if l >= HIGH_LIPSCHITZ && s.lipschitz {
         out.push(Warning {
             kind: WarningKind::HighLipschitz,
@@ -281,29 +265,6 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
                  {l:.2}× too long, overshoot into surfaces and leave holes"
             ),
         });
-    }
-    for (n, node) in analysis.nodes.iter().zip(preorder(&scene.root)) {
-        let (Some(reach), Some(rate)) = (n.reach, warp_rate(node)) else {
-            continue;
-        };
-        let far = steps_through_far_field(dist.max(reach), reach, rate, eps);
-        if far > 64.0 {
-            estimate = estimate.max(far);
-            out.push(Warning {
-                kind: WarningKind::WarpFarField,
-                steps: Some(far),
-                message: format!(
-                    "{} (rate {}) rescales its distance beyond radius {}: there every step is \
-                     shorter than 1/|rate| = {}, so rays crossing the {} units from the camera \
-                     take about {far:.0} steps (|rate|·distance)",
-                    n.path,
-                    g(rate),
-                    g(reach),
-                    g(1.0 / rate.abs()),
-                    g(dist)
-                ),
-            });
-        }
     }
     if estimate > f64::from(s.max_steps) {
         out.push(Warning {
@@ -416,13 +377,6 @@ fn preorder(n: &super::Node) -> Vec<&super::Node> {
         out.extend(preorder(c));
     }
     out
-}
-
-fn warp_rate(n: &super::Node) -> Option<f64> {
-    match n {
-        super::Node::Twist { rate, .. } | super::Node::Bend { rate, .. } => Some(*rate),
-        _ => None,
-    }
 }
 
 #[cfg(test)]
