@@ -16,10 +16,10 @@ use oracle_support::relations::{cases, run};
 use oracle_support::*;
 
 /// Seeds of the CPU checks (every relation, f32 and f64).
-const CPU_SEEDS: std::ops::Range<u64> = 0..16;
+const CPU_SEEDS: std::ops::Range<u64> = 0..32;
 
 /// Seeds of the Vulkan checks (a subset: every relation compiles kernels on lavapipe).
-const VULKAN_SEEDS: std::ops::Range<u64> = 0..5;
+const VULKAN_SEEDS: std::ops::Range<u64> = 0..8;
 
 /// Every shipped scene: `scenes/`, `scenes/stiff/`, `scenes/extreme/`.
 fn shipped() -> Vec<(String, Scene)> {
@@ -80,14 +80,41 @@ fn failures_of(
     for c in cases(scene, backend, seed) {
         match run(vk, &c, &oracle, &image) {
             Err(e) => out.push(format!("{name} {}: {e}", c.relation)),
-            Ok(o) if !o.report.passes() => out.push(format!(
-                "{name} {backend} relation '{}' ({}): {}",
-                c.relation, c.label, o.report
-            )),
-            Ok(_) => {}
+            Ok(o) => {
+                measure(c.relation, &o.report);
+                if !o.report.passes() {
+                    out.push(format!(
+                        "{name} {backend} relation '{}' ({}): {}",
+                        c.relation, c.label, o.report
+                    ));
+                }
+            }
         }
     }
     out
+}
+
+/// What the relations measured: per relation, cases, largest depth difference, flips, excused
+/// pixels (printed by [`print_measured`]).
+static MEASURED: std::sync::Mutex<
+    std::collections::BTreeMap<&'static str, (usize, f64, usize, usize)>,
+> = std::sync::Mutex::new(std::collections::BTreeMap::new());
+
+fn measure(relation: &'static str, r: &sdfmarch::oracle::relate::RelationReport) {
+    let mut m = MEASURED.lock().expect("measurements");
+    let e = m.entry(relation).or_insert((0, 0.0, 0, 0));
+    e.0 += 1;
+    e.1 = e.1.max(r.max_depth_diff);
+    e.2 += r.flips;
+    e.3 += r.excused;
+}
+
+fn print_measured(what: &str) {
+    let m = MEASURED.lock().expect("measurements");
+    eprintln!("{what}: relation, cases, largest depth difference, flips, excused pixels");
+    for (rel, (n, d, f, e)) in m.iter() {
+        eprintln!("  {rel:32} {n:5} {d:10.3e} {f:6} {e:6}");
+    }
 }
 
 fn relations_settings() -> sdfmarch::render::VulkanSettings {
@@ -116,6 +143,7 @@ fn cpu_relations_and_oracle_hold_over_the_ci_seeds() {
                 .flat_map(move |p| failures(None, Backend::Cpu(p), seed))
         })
         .collect();
+    print_measured("CPU, CI seeds (with whatever else ran in this process)");
     assert_none(all);
 }
 
@@ -302,6 +330,7 @@ fn soak() {
     }
     let report = sdfmarch::gpu::teardown(vk.into_context());
     assert!(report.is_clean(), "teardown: {report}");
+    print_measured("soak");
     eprintln!(
         "soak done: {:.0} s, seeds {start_seed}..{seed}, {scenes} scenes on the CPU (f32, f64), \
          {vulkan_scenes} on Vulkan (f32, f64), {} failures {failed:?}",

@@ -8,10 +8,12 @@
 //!   whose 8-neighbourhood holds a pixel of the other hit state in either frame), and the flips
 //!   must be at most a share of the edge pixels;
 //! - a *depth difference* when both hit and `t_b` lies outside the depths of frame a's 3 × 3
-//!   neighbourhood (its hitting pixels) widened by `A · (L_a·ε_a(t) + L_b·ε_b(t))`, ε the
-//!   settings' epsilon plus rounding ([`Oracle::stop_epsilon`]): at an occlusion edge or on a
-//!   grazing surface a stop a little earlier or later moves a pixel's depth to its neighbour's,
-//!   anywhere else the depth may move by the stop distances only;
+//!   neighbourhood (its hitting pixels) widened by `A · (L_a·ε_a(t) + L_b·ε_b(t)) / max(|s|, Σ)`,
+//!   ε the settings' epsilon plus rounding ([`Oracle::stop_epsilon`]), s the field's slope along
+//!   the ray at the oracle's surface (1 where the oracle sees none) and Σ its floor
+//!   ([`super::check::SLOPE_FLOOR`]): at an occlusion edge or on a grazing surface a stop a little
+//!   earlier or later moves a pixel's depth to its neighbour's, a stop distance ε along the normal
+//!   is ε/|s| along the ray;
 //! - pixels the oracle excuses in either frame ([`super::check::OracleReport::excused`]: a near
 //!   miss, a material edge or a ray out of steps, each judged legitimate against the scene's
 //!   surfaces) are not compared: there the two renders may differ by what the oracle allows
@@ -182,10 +184,11 @@ impl GeometryTolerance {
 
 /// Frames of the same geometry (of the oracle's scene, or of scenes that must look alike; the
 /// oracle's scene gives the epsilons, [`Oracle::stop_epsilon`]), compared as the module
-/// documentation says; `excused` (per pixel, from the oracle's checks of both frames) marks
-/// the pixels not compared.
+/// documentation says; `image` is the oracle's image of the geometry, `excused` (per pixel,
+/// from the oracle's checks of both frames) marks the pixels not compared.
 pub fn geometry(
     oracle: &Oracle,
+    image: &super::OracleImage,
     a: &Frame,
     b: &Frame,
     tol: &GeometryTolerance,
@@ -245,7 +248,11 @@ pub fn geometry(
             let dir = rays.dir(ux, uy);
             let stop = tol.lipschitz_a * oracle.stop_epsilon(ta, eye + dir * ta, tol.eps_a)
                 + tol.lipschitz_b * oracle.stop_epsilon(tb, eye + dir * tb, tol.eps_b);
-            let allowed = tol.stop_multiple * stop;
+            let slope = image
+                .at(ux, uy)
+                .hit
+                .map_or(1.0, |h| (-h.slope).max(super::check::SLOPE_FLOOR));
+            let allowed = tol.stop_multiple * stop / slope;
             let dd = (ta - tb).abs();
             r.max_depth_diff = r.max_depth_diff.max(dd);
             let outside = (near - tb).max(tb - far);

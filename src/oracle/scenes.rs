@@ -12,6 +12,9 @@ use crate::scene::{
     AoSettings, Background, Camera, Light, Node, NormalMethod, Scene, Settings, ShadowSettings,
 };
 
+/// The stride through [`kind_pairs`] of the forced pairs: prime to their number (17 × 23).
+pub const PAIR_STRIDE: u64 = 97;
+
 /// How a random scene was made, besides its tree.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Framing {
@@ -23,11 +26,13 @@ pub struct Framing {
 
 /// A random scene of a seed, with how it was framed. Deterministic in the seed. Even seeds
 /// force the tree's root and its first child to a (parent, child) pair of kinds, the pairs of
-/// [`kind_pairs`] in turn, so every 2 × 391 consecutive seeds hold every pair that makes a valid
-/// scene; odd seeds draw the root's kind freely.
+/// [`kind_pairs`] in a stride of [`PAIR_STRIDE`] (so neighbouring seeds get unlike pairs), so
+/// every 2 × 391 consecutive seeds hold every pair that makes a valid scene; odd seeds draw the
+/// root's kind freely.
 pub fn random_scene(seed: u64, profile: &Profile) -> (Scene, Framing) {
     let pairs = kind_pairs();
-    let forced = (seed % 2 == 0).then(|| pairs[(seed / 2) as usize % pairs.len()]);
+    let pick = |k: u64| pairs[((k * PAIR_STRIDE) % pairs.len() as u64) as usize];
+    let forced = (seed % 2 == 0).then(|| pick(seed / 2));
     for attempt in 0..32u64 {
         let sub = seed.wrapping_mul(0x100_0000_01B3).wrapping_add(attempt);
         if let Some(s) = attempt_scene(forced, sub, profile) {

@@ -211,12 +211,13 @@ fn identity_wrappers(n: &Node, m: &Material, rng: &mut Rng) -> Vec<(&'static str
     out
 }
 
-/// Repeat against the explicit union of its copies: the first `Repeat` with a count in the tree
-/// replaced by the union of translated copies.
+/// Repeat against the explicit union of its copies: the first `Repeat` with at most 16 copies in
+/// the tree replaced by the union of translated copies (64 copies of a deep child made a kernel
+/// that ran past lavapipe's 60 s fence timeout on one 32 × 32 tile: soak seed 20084).
 fn explicit_copies(root: &Node) -> Option<(usize, Node)> {
     let all = nodes(root);
     let (index, n) = all.iter().enumerate().find(|(_, n)| {
-        matches!(n, Node::Repeat { count: Some(c), .. } if c.iter().product::<u32>() <= 64)
+        matches!(n, Node::Repeat { count: Some(c), .. } if c.iter().product::<u32>() <= 16)
     })?;
     let Node::Repeat {
         period,
@@ -514,7 +515,7 @@ pub fn compare(
                 ta.machine_epsilon,
                 tb.machine_epsilon,
             );
-            relate::geometry(oracle, fa, fb, &tol, &excused)
+            relate::geometry(oracle, image, fa, fb, &tol, &excused)
         }
     }
 }
