@@ -96,9 +96,11 @@ fn failures_of(
 
 /// What the relations measured: per relation, cases, largest depth difference, flips, excused
 /// pixels (printed by [`print_measured`]).
-static MEASURED: std::sync::Mutex<
-    std::collections::BTreeMap<&'static str, (usize, f64, usize, usize)>,
-> = std::sync::Mutex::new(std::collections::BTreeMap::new());
+static MEASURED: std::sync::Mutex<std::collections::BTreeMap<&'static str, Measured>> =
+    std::sync::Mutex::new(std::collections::BTreeMap::new());
+
+/// Cases, largest depth difference, flips, excused pixels.
+type Measured = (usize, f64, usize, usize);
 
 fn measure(relation: &'static str, r: &sdfmarch::oracle::relate::RelationReport) {
     let mut m = MEASURED.lock().expect("measurements");
