@@ -37,11 +37,11 @@ pub mod frame;
 pub mod frame_io;
 pub mod gpu;
 pub mod output;
+pub mod plan;
 pub mod render;
 pub mod report;
 pub mod scene;
 pub mod tuning;
-pub mod view;
 
 use serde::{Deserialize, Serialize};
 

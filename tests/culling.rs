@@ -92,7 +92,7 @@ fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> (usize,
 
 #[test]
 fn culling_is_planned_where_it_pays() {
-    use sdfmarch::cpu::cull;
+    use sdfmarch::plan::cull;
     let plan = |scene: &Scene| {
         let a = scene.analyse();
         let bounds = cull::lower_bounds(&scene.root, &a);
@@ -144,7 +144,7 @@ fn culling_is_planned_where_it_pays() {
 /// ascending, so the lists plus the threshold test return what the full union returns.
 #[test]
 fn grid_cells_list_every_item_within_their_reach() {
-    use sdfmarch::cpu::cull;
+    use sdfmarch::plan::cull;
     use sdfmarch::scene::builder::{sphere, union};
     let mut rng = common::Rng(0x2545_f491_4f6c_dd1d);
     let mut next = move || rng.next();

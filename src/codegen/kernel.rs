@@ -19,7 +19,7 @@ use crate::scene::{
     Aabb, Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod,
     Scene, ShadowSettings,
 };
-use crate::view::View;
+use crate::plan::view::View;
 
 /// The line that makes the kernel's arithmetic `precise` (no fma contraction, no reassociation).
 pub const PRECISE_ON: &str = "#define PRECISE precise\n";
@@ -123,7 +123,7 @@ pub fn generate(
     let ray_bounds = map
         .bounds
         .as_deref()
-        .and_then(|b| crate::cpu::cull::ray_bounds(scene, b));
+        .and_then(|b| crate::plan::cull::ray_bounds(scene, b));
     if ray_bounds.is_some() {
         map.includes.insert("ray_bounds.glsl");
     }
@@ -419,8 +419,8 @@ fn march_primary_code(o: &mut String, ray_bounds: Option<Aabb>, lit: Lit) {
     o.push_str("MarchResult march_primary(real3 ro, real3 rd) {\n");
     match ray_bounds {
         Some(b) => {
-            let lo = lit.v3(crate::cpu::cull::capped(b.min));
-            let hi = lit.v3(crate::cpu::cull::capped(b.max));
+            let lo = lit.v3(crate::plan::cull::capped(b.min));
+            let hi = lit.v3(crate::plan::cull::capped(b.max));
             o.push_str("    PRECISE real reach = hit_epsilon(FAR) / INV_LIPSCHITZ;\n");
             let _ = writeln!(
                 o,

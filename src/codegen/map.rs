@@ -4,7 +4,7 @@
 //! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
 //! when asked to; otherwise the single material is a constant of the result.
 //!
-//! With culling, unions follow their [`crate::cpu::cull::UnionPlan`] exactly as
+//! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as
 //! `src/cpu/sdf.rs` evaluates `CNode::CulledUnion`: children in the planned order behind their
 //! bounds (`shaders/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
 //! walked through their BVH with the same skip pointers.
@@ -16,7 +16,7 @@ use glam::DVec3;
 
 use super::literal::Lit;
 use crate::Precision;
-use crate::cpu::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
+use crate::plan::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
 use crate::cpu::program::{BIG, inverse_rotation_rows};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};

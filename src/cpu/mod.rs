@@ -1,7 +1,6 @@
 //! The CPU reference: sphere tracing and shading of a scene in f32 or f64, parallel over rows
 //! with rayon. This code is the specification the GPU kernel is checked against.
 
-pub mod cull;
 pub mod diagnostic;
 pub mod program;
 pub mod real;

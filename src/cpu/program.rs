@@ -1,10 +1,10 @@
 //! The scene tree lowered for evaluation: parameters converted to the marcher's precision,
 //! materials resolved to ids on the leaves, warp reaches attached, unions planned for culling
-//! ([`super::cull`]). Built once per render.
+//! ([`crate::plan::cull`]). Built once per render.
 
 use glam::{DQuat, DVec3};
 
-use super::cull::{self, LowerBound, Part, UnionPlan};
+use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
 use super::real::Real;
 use super::vec3::V3;
 use crate::scene::analysis::{bend_stretch, shear_norm};
@@ -59,7 +59,7 @@ pub enum CNode<T> {
         mat: u32,
     },
     Union(Vec<CNode<T>>),
-    /// A union evaluated with culling (same result as `Union`, see [`super::cull`]).
+    /// A union evaluated with culling (same result as `Union`, see [`crate::plan::cull`]).
     CulledUnion(Box<CulledUnion<T>>),
     Intersection(Vec<CNode<T>>),
     Subtract(Box<CNode<T>>, Box<CNode<T>>),

@@ -293,7 +293,7 @@ impl<T: Real> Nearest<T> {
     }
 }
 
-/// A culled union (see [`super::cull`]): the children in the planned order, each skipped when
+/// A culled union (see [`crate::plan::cull`]): the children in the planned order, each skipped when
 /// its bound exceeds the threshold; a group first takes the items its grid lists for p's cell
 /// (enough when p is inside the grid and the threshold falls below the grid's reach), else walks
 /// its BVH depth-first with culling (without a grid, the leaf nearer to p at every level first);

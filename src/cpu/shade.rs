@@ -9,7 +9,7 @@ use crate::Precision;
 use crate::frame::Outcome;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
-use crate::view::View;
+use crate::plan::view::View;
 
 /// A material in the marcher's precision.
 #[derive(Debug, Clone)]

@@ -1,5 +1,5 @@
 //! Bounds culling, planned once per scene in f64 and shared by the CPU reference
-//! ([`super::program`], [`super::sdf`]) and the generated kernel (`src/codegen/map.rs`), so both
+//! ([`crate::cpu::program`], [`crate::cpu::sdf`]) and the generated kernel (`src/codegen/map.rs`), so both
 //! skip exactly the same work in the same order.
 //!
 //! **Lower bounds.** [`lower_bounds`] gives each node a [`LowerBound`]: a box `B` (and for twists
@@ -24,7 +24,7 @@
 //! minimum. Taking the minimum by (distance, child index) — a tie goes to the earlier child, as
 //! in the plain left-to-right fold — makes the result independent of the order, so a culled
 //! union returns exactly (bit for bit, material included) what the plain fold returns, for every
-//! finite point and finite distances below [`super::program::BIG`].
+//! finite point and finite distances below [`crate::cpu::program::BIG`].
 //!
 //! **Ray bounds.** [`ray_bounds`] grows the root's box by the largest distance at which the
 //! marcher can still report a hit (`L · max(floor, rel · far)`) plus a margin: a primary ray
@@ -724,7 +724,7 @@ fn build_node(boxes: &[Aabb], order: &mut [usize], base: u32, nodes: &mut Vec<Bv
 }
 
 /// The box that rays must touch to be marched, before it is grown by the marcher's hit reach
-/// (see the module documentation and [`super::program::Program::ray_limit`]): the root's lower
+/// (see the module documentation and [`crate::cpu::program::Program::ray_limit`]): the root's lower
 /// bound grown by `1e-4 · (|eye| + scale + far)` against rounding in the ray test; `bounds` are
 /// the scene's [`lower_bounds`]. `None` when culling is off, the root is unbounded on every side
 /// or its bound has a radial factor.
@@ -743,6 +743,6 @@ pub fn ray_bounds(scene: &Scene, bounds: &[Option<LowerBound>]) -> Option<Aabb> 
 
 /// `BIG`-capped box sides (GLSL has no infinity literal; the kernel uses the same cap).
 pub fn capped(v: DVec3) -> DVec3 {
-    let big = super::program::BIG;
+    let big = crate::cpu::program::BIG;
     v.clamp(DVec3::splat(-big), DVec3::splat(big))
 }
