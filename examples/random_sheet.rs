@@ -7,7 +7,7 @@ fn main() {
     for seed in 0..n {
         let scene = sdfmarch::scene::random::random_scene(u64::from(seed), 4);
         let f = sdfmarch::cpu::render(&scene, w, h, sdfmarch::Precision::F32, &|_| {});
-        let img = sdfmarch::output::to_rgb8(&f, scene.exposure as f32);
+        let img = sdfmarch::frame::output::to_rgb8(&f, scene.exposure as f32);
         image::imageops::replace(
             &mut sheet,
             &img,

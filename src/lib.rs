@@ -25,18 +25,15 @@
 //! let frame = cpu::render(&scene, 64, 48, Precision::F32, &|_| {});
 //! assert_eq!(frame.len(), 64 * 48);
 //! assert_eq!(frame.non_finite_count(), 0);
-//! sdfmarch::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
+//! sdfmarch::frame::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
 //! ```
 
 pub mod abi;
 pub mod codegen;
 pub mod cpu;
-pub mod diff;
 pub mod fnv;
 pub mod frame;
-pub mod frame_io;
 pub mod gpu;
-pub mod output;
 pub mod plan;
 pub mod render;
 pub mod report;

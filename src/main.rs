@@ -13,7 +13,7 @@ use sdfmarch::Precision;
 use sdfmarch::codegen::{self, Variant};
 use sdfmarch::frame::Frame;
 use sdfmarch::gpu::{DeviceSelector, GpuOptions};
-use sdfmarch::output::{self, Aov};
+use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 

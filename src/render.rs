@@ -337,7 +337,7 @@ impl VulkanRenderer {
                 let words = codegen::compile(&kernel)?;
                 if let Some(f) = &file {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    let written = crate::output::write_file_atomic(f, &bytes);
+                    let written = crate::frame::output::write_file_atomic(f, &bytes);
                     if let Err(e) = written {
                         self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
                     }

@@ -364,7 +364,7 @@ impl TuningCache {
                 .map_err(|e| write_err(format!("cannot create {}: {e}", dir.display())))?;
         }
         let text = serde_json::to_string_pretty(self).map_err(|e| write_err(e.to_string()))?;
-        crate::output::write_file_atomic(path, text.as_bytes())
+        crate::frame::output::write_file_atomic(path, text.as_bytes())
             .map_err(|e| write_err(e.to_string()))
     }
 

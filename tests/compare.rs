@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::Output;
 
 use sdfmarch::Precision;
-use sdfmarch::diff::Region;
+use sdfmarch::frame::diff::Region;
 use sdfmarch::frame::{NO_MATERIAL, Outcome};
 use sdfmarch::report::compare::{
     self, CompareReport, CompareSettings, DEFAULT_TOLERANCE, Side, SideRender, Thresholds,

@@ -1,6 +1,6 @@
 //! Every example scene renders with finite pixels in f32 and f64, and the two precisions agree.
 
-use sdfmarch::diff::diff;
+use sdfmarch::frame::diff::diff;
 use sdfmarch::{Precision, cpu};
 
 mod common;

@@ -5,7 +5,7 @@
 //! Without a Vulkan driver these tests fail, saying what to install; they never skip.
 
 use sdfmarch::codegen::Variant;
-use sdfmarch::diff::{DiffStats, diff};
+use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::frame::Frame;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};

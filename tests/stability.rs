@@ -25,7 +25,7 @@ use sdfmarch::Precision;
 use sdfmarch::codegen::{self, Variant};
 use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::vec3::V3;
-use sdfmarch::diff::diff;
+use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::Output;
 
 use sdfmarch::Precision;
-use sdfmarch::diff::diff;
+use sdfmarch::frame::diff::diff;
 use sdfmarch::frame::Outcome;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::VulkanRenderer;

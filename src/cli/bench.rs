@@ -54,7 +54,7 @@ pub struct BenchArgs {
 /// Runs `sdfmarch bench`.
 pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(path) = &args.json {
-        sdfmarch::output::check_file_writable(path).context("--json")?;
+        sdfmarch::frame::output::check_file_writable(path).context("--json")?;
     }
     let spec = BenchSpec {
         seed_size: (!args.no_seed).then_some(args.size),
@@ -80,7 +80,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     print!("{}", report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
-        sdfmarch::output::write_file_atomic(path, &json)
+        sdfmarch::frame::output::write_file_atomic(path, &json)
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }

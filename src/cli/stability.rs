@@ -52,7 +52,7 @@ pub struct StabilityArgs {
 /// Runs `sdfmarch stability`.
 pub fn run(args: StabilityArgs) -> Result<()> {
     if let Some(path) = &args.json {
-        sdfmarch::output::check_file_writable(path).context("--json")?;
+        sdfmarch::frame::output::check_file_writable(path).context("--json")?;
     }
     let validation = args.validation || sdfmarch::gpu::validation_from_env();
     let mut cases = match &args.scenes {
@@ -107,7 +107,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
     print!("{}", report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
-        sdfmarch::output::write_file_atomic(path, &json)
+        sdfmarch::frame::output::write_file_atomic(path, &json)
             .with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }

@@ -1,6 +1,6 @@
 //! The `compare` report: one scene rendered on several *sides* (Vulkan devices, Vulkan drivers
 //! given by their ICD manifest, sides with extra environment, the CPU reference in f32 or f64),
-//! every pair of frames diffed with [`crate::diff`] (the same metrics the tests use), with a
+//! every pair of frames diffed with [`crate::frame::diff`] (the same metrics the tests use), with a
 //! difference heat map per pair, a contact sheet, a JSON report and a printed table.
 //!
 //! # Sides
@@ -19,7 +19,7 @@
 //! label is the spec itself (for `icd:` sides, `icd:` and the manifest's file name). Child
 //! processes run the same `sdfmarch` executable (`compare --child-job FILE`, hidden): the parent
 //! writes the job (the scene as RON with its content hash, the size and the settings), the child
-//! renders, writes the frame ([`crate::frame_io`]) and its device description, and reports which
+//! renders, writes the frame ([`crate::frame::codec`]) and its device description, and reports which
 //! of the variables it was given it saw; the parent checks the scene hash and the variables.
 //!
 //! Every side renders the same scene at the same size with the same settings
@@ -46,7 +46,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::codegen::Variant;
-use crate::diff::{self, DiffStats};
+use crate::frame::diff::{self, DiffStats};
 use crate::frame::Frame;
 use crate::gpu::{DeviceSelector, GpuOptions, Severity, teardown};
 use crate::render::{VulkanRenderer, VulkanSettings, render_cpu};
@@ -100,7 +100,7 @@ pub enum CompareError {
     },
     /// Writing an output failed.
     #[error(transparent)]
-    Output(#[from] crate::output::OutputError),
+    Output(#[from] crate::frame::output::OutputError),
     /// A side's render failed (in a child process, which reports it to its parent).
     #[error("{0}")]
     Render(String),
@@ -638,7 +638,7 @@ pub fn run_child_job(path: &Path) -> Result<()> {
             .map(|(k, _)| (k.clone(), std::env::var(k).ok()))
             .collect(),
     };
-    crate::frame_io::write_frame_file(&render.frame, &job.frame_path)
+    crate::frame::codec::write_frame_file(&render.frame, &job.frame_path)
         .map_err(|e| fail(e.to_string()))?;
     let json = serde_json::to_string(&result).map_err(|e| fail(e.to_string()))?;
     std::fs::write(&job.info_path, json)
@@ -727,7 +727,7 @@ fn render_in_child(
             child_message(&out.stderr)
         ));
     }
-    let frame = crate::frame_io::read_frame_file(&job.frame_path)
+    let frame = crate::frame::codec::read_frame_file(&job.frame_path)
         .map_err(|e| format!("reading the child's frame: {e}"))?;
     let text = std::fs::read_to_string(&job.info_path)
         .map_err(|e| format!("reading the child's description: {e}"))?;
@@ -1030,7 +1030,7 @@ pub fn heat_map_name(pair: &PairReport) -> String {
 }
 
 fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
-    Ok(crate::output::write_atomic(path, |tmp| {
+    Ok(crate::frame::output::write_atomic(path, |tmp| {
         img.save(tmp).map_err(|e| e.to_string())
     })?)
 }
@@ -1051,7 +1051,7 @@ pub fn write_outputs(
             "--heat-scale must be a finite number > 0, not {s}"
         )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| crate::output::OutputError::Write {
+    std::fs::create_dir_all(dir).map_err(|e| crate::frame::output::OutputError::Write {
         path: dir.to_path_buf(),
         message: e.to_string(),
     })?;
@@ -1069,11 +1069,11 @@ pub fn write_outputs(
     let json_path = dir.join("compare.json");
     report.json = Some(json_path.clone());
     let json =
-        serde_json::to_string_pretty(report).map_err(|e| crate::output::OutputError::Write {
+        serde_json::to_string_pretty(report).map_err(|e| crate::frame::output::OutputError::Write {
             path: json_path.clone(),
             message: e.to_string(),
         })?;
-    crate::output::write_file_atomic(&json_path, json)?;
+    crate::frame::output::write_file_atomic(&json_path, json)?;
     Ok(())
 }
 
@@ -1136,7 +1136,7 @@ pub fn contact_sheet(
     };
     for (k, r) in renders.iter().enumerate() {
         let (x, y) = origin(k as u32);
-        let img = fit(&crate::output::to_rgb8(&r.frame, exposure), (cw, ch));
+        let img = fit(&crate::frame::output::to_rgb8(&r.frame, exposure), (cw, ch));
         image::imageops::replace(&mut sheet, &img, i64::from(x), i64::from(y + CAPTION));
         captions.push((
             x as i32,

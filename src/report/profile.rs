@@ -1188,7 +1188,7 @@ impl Profile {
             png: with("png"),
         };
         let text = |path: &Path, body: String| {
-            crate::output::write_file_atomic(path, body.as_bytes()).map_err(|e| {
+            crate::frame::output::write_file_atomic(path, body.as_bytes()).map_err(|e| {
                 ProfileError::Write {
                     path: path.to_path_buf(),
                     message: e.to_string(),
@@ -1198,7 +1198,7 @@ impl Profile {
         text(&written.csv, self.to_csv())?;
         text(&written.json, self.to_json())?;
         let img = self.heat_map();
-        crate::output::write_atomic(&written.png, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+        crate::frame::output::write_atomic(&written.png, |tmp| img.save(tmp).map_err(|e| e.to_string()))
             .map_err(|e| ProfileError::Write {
             path: written.png.clone(),
             message: e.to_string(),

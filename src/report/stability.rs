@@ -32,7 +32,7 @@ use serde::Serialize;
 use crate::Precision;
 use crate::codegen::{self, Variant};
 use crate::cpu::diagnostic::{Diagnostics, render_with_diagnostics};
-use crate::diff::{self, DiffStats};
+use crate::frame::diff::{self, DiffStats};
 use crate::frame::{Frame, Outcome};
 use crate::gpu::{self, DispatchConfig};
 use crate::render::VulkanRenderer;

@@ -43,9 +43,9 @@ use serde::{Serialize, Serializer};
 
 use crate::Precision;
 use crate::codegen::Variant;
-use crate::diff::{self, DiffError};
+use crate::frame::diff::{self, DiffError};
 use crate::frame::{Frame, Outcome};
-use crate::output::{self, OutputError};
+use crate::frame::output::{self, OutputError};
 use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
 use crate::scene::{AoSettings, NormalMethod, Scene, SceneError};
 

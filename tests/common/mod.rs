@@ -42,14 +42,14 @@ pub fn output_dir() -> PathBuf {
 /// test convention) and returns the folder, for failure messages.
 pub fn write_failure_images(name: &str, expected: &Frame, actual: &Frame, exposure: f32) -> String {
     let dir = output_dir();
-    let _ = sdfmarch::output::write_image(
+    let _ = sdfmarch::frame::output::write_image(
         expected,
         exposure,
         &dir.join(format!("{name}-expected.png")),
     );
     let _ =
-        sdfmarch::output::write_image(actual, exposure, &dir.join(format!("{name}-actual.png")));
-    if let Ok(img) = sdfmarch::diff::difference_image(expected, actual, 0.05) {
+        sdfmarch::frame::output::write_image(actual, exposure, &dir.join(format!("{name}-actual.png")));
+    if let Ok(img) = sdfmarch::frame::diff::difference_image(expected, actual, 0.05) {
         let _ = img.save(dir.join(format!("{name}-difference.png")));
     }
     format!(

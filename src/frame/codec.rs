@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use sdfmarch::frame::Frame;
-//! use sdfmarch::frame_io::{decode, encode};
+//! use sdfmarch::frame::codec::{decode, encode};
 //!
 //! let mut f = Frame::new(3, 2);
 //! f.color[4] = [0.25, 0.5, 1.0, 1.0];

@@ -1,5 +1,12 @@
 //! The rendered frame: linear f32 RGBA plus per-pixel AOVs (hit distance, step count, material
 //! id, how the ray ended). Every backend produces one; diffs and writers consume it.
+//!
+//! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`codec`] (the
+//! binary frame format) and [`diff`] (frame comparison).
+
+pub mod codec;
+pub mod diff;
+pub mod output;
 
 use serde::{Deserialize, Serialize};
 

@@ -320,7 +320,7 @@ pub fn difference_image(a: &Frame, b: &Frame, scale: f32) -> Result<ImageBuffer<
         if m == 0.0 {
             Rgb([0, 0, 0])
         } else {
-            Rgb(crate::output::heat((m / scale.max(1e-30)).sqrt()))
+            Rgb(crate::frame::output::heat((m / scale.max(1e-30)).sqrt()))
         }
     }))
 }
