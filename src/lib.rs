@@ -38,7 +38,6 @@ pub mod plan;
 pub mod render;
 pub mod report;
 pub mod scene;
-pub mod tuning;
 
 use serde::{Deserialize, Serialize};
 

@@ -250,7 +250,7 @@ fn render(args: RenderArgs) -> Result<()> {
         Backend::Vulkan => {
             let options = gpu_options(&args.gpu);
             let cache = (!args.no_cache)
-                .then(sdfmarch::tuning::cache_dir)
+                .then(sdfmarch::render::tuning::cache_dir)
                 .and_then(|d| d.ok())
                 .map(|d| d.join("kernels"));
             let renderer = match cache {

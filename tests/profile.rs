@@ -20,7 +20,7 @@ use sdfmarch::report::profile::{
     self, Configuration, ProfileError, ProfileSpec, default_configuration,
 };
 use sdfmarch::scene::Scene;
-use sdfmarch::tuning::{
+use sdfmarch::render::tuning::{
     self, Lookup, TuningCache, TuningEntry, TuningError, TuningKey, size_class,
 };
 

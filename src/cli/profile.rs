@@ -14,7 +14,7 @@ use sdfmarch::gpu::{DeviceInfo, DeviceSelector, GpuOptions};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::profile::{self, ProfileSpec, RankBy};
 use sdfmarch::scene::Scene;
-use sdfmarch::tuning::{self, Lookup, TuningCache, TuningKey};
+use sdfmarch::render::tuning::{self, Lookup, TuningCache, TuningKey};
 
 /// A tile size on the command line: `WxH` or `whole` (the whole image).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -44,7 +44,7 @@ use crate::codegen::{self, Variant};
 use crate::gpu::{self, Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, Kernel};
 use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
 use crate::scene::Scene;
-use crate::tuning::{TuningEntry, TuningKey};
+use crate::render::tuning::{TuningEntry, TuningKey};
 
 /// Errors of the profile report.
 #[derive(Debug, thiserror::Error)]

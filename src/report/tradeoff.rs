@@ -555,14 +555,14 @@ impl ReferenceSettings {
 /// The cache folder: `$SDFMARCH_CACHE_DIR` when set, else `$XDG_CACHE_HOME/sdfmarch`, else
 /// `~/.cache/sdfmarch`; `None` when none of these can be formed.
 pub fn cache_dir() -> Option<PathBuf> {
-    crate::tuning::cache_dir().ok()
+    crate::render::tuning::cache_dir().ok()
 }
 
 /// [`cache_dir`] with the environment given as a lookup (for tests): the rules of
-/// [`crate::tuning::cache_dir_from`].
+/// [`crate::render::tuning::cache_dir_from`].
 pub fn cache_dir_from(env: impl Fn(&str) -> Option<OsString>) -> Option<PathBuf> {
-    crate::tuning::cache_dir_from(
-        env(crate::tuning::CACHE_DIR_ENV),
+    crate::render::tuning::cache_dir_from(
+        env(crate::render::tuning::CACHE_DIR_ENV),
         env("XDG_CACHE_HOME"),
         env("HOME"),
     )

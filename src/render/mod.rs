@@ -21,6 +21,8 @@
 //! so a render in a later process skips shaderc ([`KernelSource::Disk`]) and primes pipeline
 //! creation from the saved cache.
 
+pub mod tuning;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};

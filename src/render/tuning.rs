@@ -13,7 +13,7 @@
 //! ([`Lookup::Stale`]) and is ignored (and replaced by the next save).
 //!
 //! ```
-//! use sdfmarch::tuning::{Lookup, TuningCache, TuningEntry, TuningKey, size_class};
+//! use sdfmarch::render::tuning::{Lookup, TuningCache, TuningEntry, TuningKey, size_class};
 //! use sdfmarch::Precision;
 //!
 //! let key = TuningKey {
