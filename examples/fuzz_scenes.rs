@@ -6,8 +6,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use sdfmarch::scene::fuzz::{exercise, mutate, seed_corpus};
-use sdfmarch::scene::random::Rng;
+use sdfmarch::testing::fuzz::{exercise, mutate, seed_corpus};
+use sdfmarch::testing::random::Rng;
 
 fn main() {
     let mut args = std::env::args().skip(1);

@@ -5,7 +5,7 @@ fn main() {
     let n = 12;
     let mut sheet = image::RgbImage::new(w * 4, h * (n / 4));
     for seed in 0..n {
-        let scene = sdfmarch::scene::random::random_scene(u64::from(seed), 4);
+        let scene = sdfmarch::testing::random::random_scene(u64::from(seed), 4);
         let f = sdfmarch::cpu::render(&scene, w, h, sdfmarch::Precision::F32, &|_| {});
         let img = sdfmarch::frame::output::to_rgb8(&f, scene.exposure as f32);
         image::imageops::replace(

@@ -38,6 +38,8 @@ pub mod plan;
 pub mod render;
 pub mod report;
 pub mod scene;
+#[cfg(feature = "testing")]
+pub mod testing;
 
 use serde::{Deserialize, Serialize};
 

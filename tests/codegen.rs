@@ -224,11 +224,11 @@ fn everything_at_once_compiles() {
 
 #[test]
 fn catalogue_and_random_scenes_compile() {
-    for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
+    for (name, scene) in sdfmarch::testing::catalog::single_feature_scenes() {
         compiles_all_ways(name, &scene);
     }
     for seed in 0..4 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         compiles_all_ways(&format!("random scene {seed}"), &scene);
     }
 }

@@ -339,7 +339,7 @@ per_precision!(
 #[test]
 fn random_scenes_are_valid_and_render_finite() {
     for seed in 0..40 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         scene
             .validate()
             .unwrap_or_else(|e| panic!("random scene {seed} is invalid: {e}"));
@@ -356,7 +356,7 @@ fn random_scenes_are_valid_and_render_finite() {
 
 #[test]
 fn single_feature_scenes_are_valid_and_show_their_feature() {
-    for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
+    for (name, scene) in sdfmarch::testing::catalog::single_feature_scenes() {
         scene.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
         let f = cpu::render(&scene, 31, 23, Precision::F32, &|_| {});
         let [hit, _, _] = f.outcome_counts();

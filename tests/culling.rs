@@ -208,7 +208,7 @@ fn cpu_culling_keeps_the_image_of_scaled_and_random_scenes() {
         }
     }
     for seed in 0..32 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         cpu_check(&format!("random-{seed}"), &scene, 41, 29, Precision::F32);
     }
     cpu_check("columns", &columns(), 97, 61, Precision::F32);
@@ -251,7 +251,7 @@ fn gpu_culling_keeps_the_image() {
     let scene = sdfmarch::report::bench::scaled_scene(16).unwrap();
     gpu_check(&r, "scaled-16", &scene, 97, 61, &s);
     for seed in 0..16 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         gpu_check(&r, &format!("random-{seed}"), &scene, 41, 29, &s);
     }
     gpu_check(&r, "columns", &columns(), 97, 61, &s);

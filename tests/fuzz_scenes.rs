@@ -4,8 +4,8 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
-use sdfmarch::scene::fuzz::{exercise, mutate, seed_corpus};
-use sdfmarch::scene::random::Rng;
+use sdfmarch::testing::fuzz::{exercise, mutate, seed_corpus};
+use sdfmarch::testing::random::Rng;
 
 mod common;
 

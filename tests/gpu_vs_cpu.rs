@@ -134,7 +134,7 @@ fn example_scenes_match_the_reference_in_f32_and_f64() {
 #[test]
 fn each_primitive_operator_and_warp_alone_matches_the_reference() {
     let r = renderer();
-    for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
+    for (name, scene) in sdfmarch::testing::catalog::single_feature_scenes() {
         let d = compare_scene(&r, name, &scene, 97, 61, Precision::F32);
         eprintln!("{name}: {}", d.summary());
     }
@@ -146,7 +146,7 @@ fn random_scenes_match_the_reference() {
     let r = renderer();
     let mut worst = 0.0f32;
     for seed in 0..48 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         let d = compare_scene(
             &r,
             &format!("random-{seed}"),

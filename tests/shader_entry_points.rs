@@ -16,7 +16,7 @@ use sdfmarch::scene::{Background, Light, NormalMethod, Scene, ShadowSettings};
 /// Every single-feature scene side by side; `bounded` clips the whole in a large box, so the root
 /// has finite bounds and primary rays are tested against them (ray_bounds.glsl).
 fn kitchen_sink(normals: NormalMethod, relaxation: f64, bounded: bool) -> Scene {
-    let roots = sdfmarch::scene::catalog::single_feature_scenes()
+    let roots = sdfmarch::testing::catalog::single_feature_scenes()
         .into_iter()
         .enumerate()
         .map(|(i, (_, s))| {

@@ -640,13 +640,13 @@ fn ordinary_scenes_keep_their_epsilons_in_both_precisions() {
             scenes.push((p.display().to_string(), Scene::from_ron_file(&p).unwrap()));
         }
     }
-    for (n, s) in sdfmarch::scene::catalog::single_feature_scenes() {
+    for (n, s) in sdfmarch::testing::catalog::single_feature_scenes() {
         scenes.push((n.to_string(), s));
     }
     for seed in 0..48 {
         scenes.push((
             format!("random-{seed}"),
-            sdfmarch::scene::random::random_scene(seed, 4),
+            sdfmarch::testing::random::random_scene(seed, 4),
         ));
     }
     for (name, s) in &scenes {

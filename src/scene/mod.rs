@@ -5,13 +5,10 @@
 
 pub mod analysis;
 pub mod builder;
-pub mod catalog;
 mod error;
-pub mod fuzz;
 mod node;
 pub mod numerics;
 mod parse;
-pub mod random;
 mod settings;
 mod validate;
 

@@ -1,8 +1,8 @@
 //! Small scenes that each exercise one primitive, operator or warp alone (over nothing else), for
 //! the backend-against-reference tests, codegen tests and benchmarks.
 
-use super::builder::*;
-use super::{Axis, CheckerAxes, Material, Node, Scene, Settings};
+use crate::scene::builder::*;
+use crate::scene::{Axis, CheckerAxes, Material, Node, Scene, Settings};
 
 fn framed(root: Node) -> Scene {
     let mut s = Scene::new(root.material(Material::new([0.8, 0.6, 0.4], 16.0, 0.3))).with_camera(

@@ -4,8 +4,8 @@
 
 use glam::DVec3;
 
-use super::builder::*;
-use super::{
+use crate::scene::builder::*;
+use crate::scene::{
     AoSettings, Axis, Background, Camera, CheckerAxes, Light, Material, Node, NormalMethod, Scene,
     Settings, ShadowSettings,
 };

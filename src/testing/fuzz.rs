@@ -7,7 +7,7 @@
 //! `scripts/fuzz.sh SECONDS` runs it for a time budget and saves crashing inputs to
 //! `tests/fuzz-corpus/`, whose files the test suite replays as regression tests.
 
-use super::Scene;
+use crate::scene::Scene;
 use super::random::Rng;
 
 /// Awkward values a number may be replaced with.
