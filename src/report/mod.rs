@@ -2,9 +2,8 @@
 //! JSON/CSV/plots from it.
 
 pub mod bench;
+pub mod common;
 pub mod compare;
-pub mod machine;
-pub mod plot;
 pub mod profile;
 pub mod stability;
 pub mod tradeoff;

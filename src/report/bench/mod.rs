@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 use serde::Serialize;
 
-use super::machine::Machine;
+use crate::report::common::machine::Machine;
 use crate::Precision;
 use crate::codegen::Variant;
 use crate::frame::{Frame, Outcome};
@@ -113,10 +113,10 @@ pub const MIN_TIMED_S: f64 = 0.6;
 pub const MAX_REPEATS: usize = 60;
 
 /// The hand-written kernel of the seed scene.
-pub const BASELINE_SEED: &str = include_str!("../../shaders/baseline_seed.comp");
+pub const BASELINE_SEED: &str = include_str!("../../../shaders/baseline_seed.comp");
 
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
-pub const BASELINE_SPHERES: &str = include_str!("../../shaders/baseline_spheres.comp");
+pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/baseline_spheres.comp");
 
 /// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
 /// and scene data (the spheres' centres and radius as `vec4`s, std430).

@@ -1335,7 +1335,7 @@ impl Tradeoff {
     ) -> std::result::Result<(), String> {
         use plotters::prelude::*;
         let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        crate::report::plot::ensure_font();
+        crate::report::common::plot::ensure_font();
         root.fill(&WHITE).map_err(err)?;
         let m = self.metric;
         let ys: Vec<f64> = self.points.iter().map(|p| m.of(&p.errors)).collect();
@@ -1368,7 +1368,7 @@ impl Tradeoff {
             self.scene, self.width, self.height, self.device
         );
         let mut chart = ChartBuilder::on(root)
-            .caption(title, (crate::report::plot::FAMILY, 20))
+            .caption(title, (crate::report::common::plot::FAMILY, 20))
             .margin(14)
             .x_label_area_size(42)
             .y_label_area_size(70)
@@ -1381,8 +1381,8 @@ impl Tradeoff {
             .configure_mesh()
             .x_desc("GPU time per frame (ms, median of timestamp sums)")
             .y_desc(m.title())
-            .label_style((crate::report::plot::FAMILY, 13))
-            .axis_desc_style((crate::report::plot::FAMILY, 15))
+            .label_style((crate::report::common::plot::FAMILY, 13))
+            .axis_desc_style((crate::report::common::plot::FAMILY, 15))
             .y_label_formatter(&|v| axis_number(*v))
             .x_label_formatter(&|v| axis_number(*v))
             .draw()
@@ -1416,7 +1416,7 @@ impl Tradeoff {
                     + Text::new(
                         p.label.clone(),
                         (7, -15),
-                        (crate::report::plot::FAMILY, 12).into_font(),
+                        (crate::report::common::plot::FAMILY, 12).into_font(),
                     )
             }))
             .map_err(err)?;
@@ -1435,7 +1435,7 @@ impl Tradeoff {
             .configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font((crate::report::plot::FAMILY, 13))
+            .label_font((crate::report::common::plot::FAMILY, 13))
             .position(SeriesLabelPosition::UpperRight)
             .draw()
             .map_err(err)?;

@@ -37,7 +37,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 
-use super::plot::{FAMILY, ensure_font};
+use crate::report::common::plot::{FAMILY, ensure_font};
 use crate::Precision;
 use crate::abi::PixelRecord;
 use crate::codegen::{self, Variant};
@@ -566,7 +566,7 @@ pub fn run(
 ) -> Result<Profile> {
     let ctx = renderer.context();
     let configs = configurations(ctx, spec)?;
-    let load_before = super::machine::load_average();
+    let load_before = crate::report::common::machine::load_average();
     let (w, h) = (spec.width, spec.height);
     let default = default_configuration(w, h);
     let default_index = configs
@@ -737,7 +737,7 @@ pub fn run(
         overhead_gpu,
         gpu_idle_per_dispatch_ns,
         load_average: load_before
-            .zip(super::machine::load_average())
+            .zip(crate::report::common::machine::load_average())
             .map(|(a, b)| [a, b]),
         host_cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
     })

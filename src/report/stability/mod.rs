@@ -91,96 +91,96 @@ pub type Result<T, E = StabilityError> = std::result::Result<T, E>;
 /// `tests/stability.rs` checks that it lists exactly the files of `scenes/stiff/` and
 /// `scenes/extreme/`.
 pub const SUITE: &[(&str, &str, &str)] = &[
-    ("stiff", "bend", include_str!("../../scenes/stiff/bend.ron")),
+    ("stiff", "bend", include_str!("../../../scenes/stiff/bend.ron")),
     (
         "stiff",
         "edges_corners",
-        include_str!("../../scenes/stiff/edges_corners.ron"),
+        include_str!("../../../scenes/stiff/edges_corners.ron"),
     ),
     (
         "stiff",
         "noise",
-        include_str!("../../scenes/stiff/noise.ron"),
+        include_str!("../../../scenes/stiff/noise.ron"),
     ),
     (
         "stiff",
         "onion_thin",
-        include_str!("../../scenes/stiff/onion_thin.ron"),
+        include_str!("../../../scenes/stiff/onion_thin.ron"),
     ),
     (
         "stiff",
         "smooth_k_large",
-        include_str!("../../scenes/stiff/smooth_k_large.ron"),
+        include_str!("../../../scenes/stiff/smooth_k_large.ron"),
     ),
     (
         "stiff",
         "smooth_k_small",
-        include_str!("../../scenes/stiff/smooth_k_small.ron"),
+        include_str!("../../../scenes/stiff/smooth_k_small.ron"),
     ),
     (
         "stiff",
         "twist_l2",
-        include_str!("../../scenes/stiff/twist_l2.ron"),
+        include_str!("../../../scenes/stiff/twist_l2.ron"),
     ),
     (
         "stiff",
         "twist_l20",
-        include_str!("../../scenes/stiff/twist_l20.ron"),
+        include_str!("../../../scenes/stiff/twist_l20.ron"),
     ),
     (
         "stiff",
         "twist_l5",
-        include_str!("../../scenes/stiff/twist_l5.ron"),
+        include_str!("../../../scenes/stiff/twist_l5.ron"),
     ),
     (
         "extreme",
         "far_1e3",
-        include_str!("../../scenes/extreme/far_1e3.ron"),
+        include_str!("../../../scenes/extreme/far_1e3.ron"),
     ),
     (
         "extreme",
         "far_1e4",
-        include_str!("../../scenes/extreme/far_1e4.ron"),
+        include_str!("../../../scenes/extreme/far_1e4.ron"),
     ),
     (
         "extreme",
         "far_1e5",
-        include_str!("../../scenes/extreme/far_1e5.ron"),
+        include_str!("../../../scenes/extreme/far_1e5.ron"),
     ),
     (
         "extreme",
         "grazing_plane",
-        include_str!("../../scenes/extreme/grazing_plane.ron"),
+        include_str!("../../../scenes/extreme/grazing_plane.ron"),
     ),
     (
         "extreme",
         "huge_1e5_surface",
-        include_str!("../../scenes/extreme/huge_1e5_surface.ron"),
+        include_str!("../../../scenes/extreme/huge_1e5_surface.ron"),
     ),
     (
         "extreme",
         "huge_1e5_whole",
-        include_str!("../../scenes/extreme/huge_1e5_whole.ron"),
+        include_str!("../../../scenes/extreme/huge_1e5_whole.ron"),
     ),
     (
         "extreme",
         "inside_solid",
-        include_str!("../../scenes/extreme/inside_solid.ron"),
+        include_str!("../../../scenes/extreme/inside_solid.ron"),
     ),
     (
         "extreme",
         "subpixel",
-        include_str!("../../scenes/extreme/subpixel.ron"),
+        include_str!("../../../scenes/extreme/subpixel.ron"),
     ),
     (
         "extreme",
         "tiny_1e-4",
-        include_str!("../../scenes/extreme/tiny_1e-4.ron"),
+        include_str!("../../../scenes/extreme/tiny_1e-4.ron"),
     ),
     (
         "extreme",
         "twist_tall_column",
-        include_str!("../../scenes/extreme/twist_tall_column.ron"),
+        include_str!("../../../scenes/extreme/twist_tall_column.ron"),
     ),
 ];
 

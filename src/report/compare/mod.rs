@@ -518,7 +518,7 @@ fn render_here(
                     precision,
                     device: format!(
                         "{} ({threads} rayon thread{})",
-                        super::machine::cpu_model().unwrap_or_else(|| "host CPU".into()),
+                        crate::report::common::machine::cpu_model().unwrap_or_else(|| "host CPU".into()),
                         if threads == 1 { "" } else { "s" }
                     ),
                     device_type: "host".into(),
@@ -1173,7 +1173,7 @@ pub fn contact_sheet(
             ),
         ));
     }
-    super::plot::ensure_font();
+    crate::report::common::plot::ensure_font();
     let footer = format!(
         "{} · {}x{} · tolerance {:.1e} · heat maps: black equal, ramp up to the scale, magenta = hit/miss or material flip",
         report.scene, w, h, report.tolerance
@@ -1181,8 +1181,8 @@ pub fn contact_sheet(
     let mut buf = sheet.into_raw();
     {
         let root = BitMapBackend::with_buffer(&mut buf, (sw, sh)).into_drawing_area();
-        let title = (super::plot::FAMILY, 14).into_font().color(&BLACK);
-        let small = (super::plot::FAMILY, 12)
+        let title = (crate::report::common::plot::FAMILY, 14).into_font().color(&BLACK);
+        let small = (crate::report::common::plot::FAMILY, 12)
             .into_font()
             .color(&RGBColor(70, 70, 70));
         let draw = |t: &str, pos: (i32, i32), style: &TextStyle| {
