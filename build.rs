@@ -1,5 +1,6 @@
-//! Build script: compiles every `shaders/*.comp` entry point to SPIR-V in `OUT_DIR` with shaderc,
-//! so a broken shader breaks the build. (Linking shaderc on Debian: see `.cargo/config.toml`.)
+//! Build script: compiles every entry point (`shaders/{golden,bench,test}/*.comp`) to SPIR-V in
+//! `OUT_DIR` with shaderc, their `#include`s resolved from the library `shaders/lib`, so a broken
+//! shader breaks the build. (Linking shaderc on Debian: see `.cargo/config.toml`.)
 
 use std::path::{Path, PathBuf};
 
@@ -11,13 +12,13 @@ fn main() {
 }
 
 fn compile_shaders() {
-    let shader_dir = Path::new("shaders");
+    let library_dir = Path::new("shaders/lib");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR is set by cargo"));
-    let Ok(entries) = std::fs::read_dir(shader_dir) else {
-        return;
-    };
     let compiler = shaderc::Compiler::new().expect("shaderc compiler");
-    let mut comps: Vec<PathBuf> = entries
+    let mut comps: Vec<PathBuf> = ["golden", "bench", "test"]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(Path::new("shaders").join(d)).ok())
+        .flatten()
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "comp"))
         .collect();
@@ -29,7 +30,7 @@ fn compile_shaders() {
             shaderc::TargetEnv::Vulkan,
             shaderc::EnvVersion::Vulkan1_1 as u32,
         );
-        let include_dir = shader_dir.to_path_buf();
+        let include_dir = library_dir.to_path_buf();
         options.set_include_callback(move |name, _ty, _from, _depth| {
             let p = include_dir.join(name);
             std::fs::read_to_string(&p)

@@ -12,8 +12,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sdfmarch::Precision;
 use sdfmarch::codegen::{self, Variant};
 use sdfmarch::frame::Frame;
-use sdfmarch::gpu::{DeviceSelector, GpuOptions};
 use sdfmarch::frame::output::{self, Aov};
+use sdfmarch::gpu::{DeviceSelector, GpuOptions};
 use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 

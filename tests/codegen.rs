@@ -526,7 +526,7 @@ fn dtrig_and_dpow_test_entry_points_compile() {
     }
     let on_disk = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/shaders/dtrig_test.comp"
+        "/shaders/test/dtrig_test.comp"
     ))
     .unwrap();
     assert_eq!(on_disk, codegen::DTRIG_TEST_COMP);
@@ -537,12 +537,12 @@ fn library_is_embedded_and_matches_the_files() {
     let lib = codegen::library_sources();
     assert!(lib.len() > 20);
     for (name, text) in lib {
-        let path = format!("{}/shaders/{name}", env!("CARGO_MANIFEST_DIR"));
+        let path = format!("{}/shaders/lib/{name}", env!("CARGO_MANIFEST_DIR"));
         let disk = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
         assert_eq!(&disk, text, "{name}");
     }
-    // Every shaders/*.glsl file is embedded.
-    for e in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders")).unwrap() {
+    // Every shaders/lib/*.glsl file is embedded.
+    for e in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/shaders/lib")).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "glsl") {
             let name = p.file_name().unwrap().to_string_lossy().to_string();

@@ -1,5 +1,5 @@
 //! Tests of the Vulkan backend (`sdfmarch::gpu`) with the test kernel
-//! `shaders/test_pattern.comp`, on whatever Vulkan driver the machine has (lavapipe on the
+//! `shaders/test/test_pattern.comp`, on whatever Vulkan driver the machine has (lavapipe on the
 //! project's machines). Without a Vulkan driver these tests fail, with the install hint.
 
 use std::sync::Arc;

@@ -5,8 +5,8 @@
 //! Without a Vulkan driver these tests fail, saying what to install; they never skip.
 
 use sdfmarch::codegen::Variant;
-use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::frame::Frame;
+use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;

@@ -16,13 +16,13 @@ use sdfmarch::abi::PixelRecord;
 use sdfmarch::codegen::Variant;
 use sdfmarch::gpu::{GpuOptions, teardown};
 use sdfmarch::render::VulkanRenderer;
+use sdfmarch::render::tuning::{
+    self, Lookup, TuningCache, TuningEntry, TuningError, TuningKey, size_class,
+};
 use sdfmarch::report::profile::{
     self, Configuration, ProfileError, ProfileSpec, default_configuration,
 };
 use sdfmarch::scene::Scene;
-use sdfmarch::render::tuning::{
-    self, Lookup, TuningCache, TuningEntry, TuningError, TuningKey, size_class,
-};
 
 mod common;
 use common::output_text as text;

@@ -1,6 +1,6 @@
-//! `shaders/kitchen_sink_f32.comp` and `shaders/kitchen_sink_f64.comp` are generated kernels that
+//! `shaders/golden/kitchen_sink_f32.comp` and `shaders/golden/kitchen_sink_f64.comp` are generated kernels that
 //! together include every file of the GLSL library, so that build.rs (which compiles every
-//! `shaders/*.comp` with shaderc) fails the build on a GLSL error anywhere in the library. This
+//! `shaders/{golden,bench,test}/*.comp` with shaderc) fails the build on a GLSL error anywhere in the library. This
 //! test keeps them equal to what codegen generates now; `SDFMARCH_BLESS=1 cargo test --test
 //! shader_entry_points` rewrites them.
 
@@ -64,7 +64,7 @@ fn entry_points() -> Vec<(&'static str, String)> {
 
 #[test]
 fn generated_entry_points_are_current_and_cover_the_whole_library() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/golden");
     let bless = std::env::var_os("SDFMARCH_BLESS").is_some();
     let mut included = BTreeSet::new();
     for (name, text) in entry_points() {
@@ -75,7 +75,7 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
         let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
             on_disk == text,
-            "shaders/{name} is stale: run `SDFMARCH_BLESS=1 cargo test --test shader_entry_points`"
+            "shaders/golden/{name} is stale: run `SDFMARCH_BLESS=1 cargo test --test shader_entry_points`"
         );
         for line in text.lines() {
             if let Some(f) = line

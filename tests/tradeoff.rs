@@ -9,8 +9,8 @@ use std::path::Path;
 use std::process::Output;
 
 use sdfmarch::Precision;
-use sdfmarch::frame::diff::diff;
 use sdfmarch::frame::Outcome;
+use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::VulkanRenderer;
 use sdfmarch::report::tradeoff::{

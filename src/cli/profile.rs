@@ -11,10 +11,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use sdfmarch::Precision;
 use sdfmarch::codegen::Variant;
 use sdfmarch::gpu::{DeviceInfo, DeviceSelector, GpuOptions};
+use sdfmarch::render::tuning::{self, Lookup, TuningCache, TuningKey};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::profile::{self, ProfileSpec, RankBy};
 use sdfmarch::scene::Scene;
-use sdfmarch::render::tuning::{self, Lookup, TuningCache, TuningKey};
 
 /// A tile size on the command line: `WxH` or `whole` (the whole image).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -14,12 +14,12 @@ use crate::Precision;
 use crate::abi::flags;
 use crate::cpu::trig;
 use crate::frame::{NO_MATERIAL, Outcome};
+use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{
     Aabb, Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod,
     Scene, ShadowSettings,
 };
-use crate::plan::view::View;
 
 /// The line that makes the kernel's arithmetic `precise` (no fma contraction, no reassociation).
 pub const PRECISE_ON: &str = "#define PRECISE precise\n";

@@ -4,102 +4,114 @@
 
 /// Every library file: (file name as `#include`d, text).
 static LIBRARY: &[(&str, &str)] = &[
-    ("abi.glsl", include_str!("../../shaders/abi.glsl")),
-    ("common.glsl", include_str!("../../shaders/common.glsl")),
-    ("dtrig.glsl", include_str!("../../shaders/dtrig.glsl")),
-    ("dpow.glsl", include_str!("../../shaders/dpow.glsl")),
-    ("fsincos.glsl", include_str!("../../shaders/fsincos.glsl")),
-    ("cull.glsl", include_str!("../../shaders/cull.glsl")),
+    ("abi.glsl", include_str!("../../shaders/lib/abi.glsl")),
+    ("common.glsl", include_str!("../../shaders/lib/common.glsl")),
+    ("dtrig.glsl", include_str!("../../shaders/lib/dtrig.glsl")),
+    ("dpow.glsl", include_str!("../../shaders/lib/dpow.glsl")),
+    (
+        "fsincos.glsl",
+        include_str!("../../shaders/lib/fsincos.glsl"),
+    ),
+    ("cull.glsl", include_str!("../../shaders/lib/cull.glsl")),
     (
         "ray_bounds.glsl",
-        include_str!("../../shaders/ray_bounds.glsl"),
+        include_str!("../../shaders/lib/ray_bounds.glsl"),
     ),
     (
         "trig_reduce.glsl",
-        include_str!("../../shaders/trig_reduce.glsl"),
+        include_str!("../../shaders/lib/trig_reduce.glsl"),
     ),
     (
         "sdf_sphere.glsl",
-        include_str!("../../shaders/sdf_sphere.glsl"),
+        include_str!("../../shaders/lib/sdf_sphere.glsl"),
     ),
-    ("sdf_box.glsl", include_str!("../../shaders/sdf_box.glsl")),
+    (
+        "sdf_box.glsl",
+        include_str!("../../shaders/lib/sdf_box.glsl"),
+    ),
     (
         "sdf_plane.glsl",
-        include_str!("../../shaders/sdf_plane.glsl"),
+        include_str!("../../shaders/lib/sdf_plane.glsl"),
     ),
     (
         "sdf_torus.glsl",
-        include_str!("../../shaders/sdf_torus.glsl"),
+        include_str!("../../shaders/lib/sdf_torus.glsl"),
     ),
     (
         "sdf_cylinder.glsl",
-        include_str!("../../shaders/sdf_cylinder.glsl"),
+        include_str!("../../shaders/lib/sdf_cylinder.glsl"),
     ),
     (
         "sdf_capsule.glsl",
-        include_str!("../../shaders/sdf_capsule.glsl"),
+        include_str!("../../shaders/lib/sdf_capsule.glsl"),
     ),
     (
         "op_smooth_min.glsl",
-        include_str!("../../shaders/op_smooth_min.glsl"),
+        include_str!("../../shaders/lib/op_smooth_min.glsl"),
     ),
     (
         "op_smooth_max.glsl",
-        include_str!("../../shaders/op_smooth_max.glsl"),
+        include_str!("../../shaders/lib/op_smooth_max.glsl"),
     ),
     (
         "op_displace.glsl",
-        include_str!("../../shaders/op_displace.glsl"),
+        include_str!("../../shaders/lib/op_displace.glsl"),
     ),
     (
         "warp_twist.glsl",
-        include_str!("../../shaders/warp_twist.glsl"),
+        include_str!("../../shaders/lib/warp_twist.glsl"),
     ),
     (
         "warp_bend.glsl",
-        include_str!("../../shaders/warp_bend.glsl"),
+        include_str!("../../shaders/lib/warp_bend.glsl"),
     ),
     (
         "warp_repeat.glsl",
-        include_str!("../../shaders/warp_repeat.glsl"),
+        include_str!("../../shaders/lib/warp_repeat.glsl"),
     ),
     (
         "warp_repeat_limited.glsl",
-        include_str!("../../shaders/warp_repeat_limited.glsl"),
+        include_str!("../../shaders/lib/warp_repeat_limited.glsl"),
     ),
-    ("march.glsl", include_str!("../../shaders/march.glsl")),
+    ("march.glsl", include_str!("../../shaders/lib/march.glsl")),
     (
         "march_relaxed.glsl",
-        include_str!("../../shaders/march_relaxed.glsl"),
+        include_str!("../../shaders/lib/march_relaxed.glsl"),
     ),
     (
         "normal_central.glsl",
-        include_str!("../../shaders/normal_central.glsl"),
+        include_str!("../../shaders/lib/normal_central.glsl"),
     ),
     (
         "normal_tetrahedron.glsl",
-        include_str!("../../shaders/normal_tetrahedron.glsl"),
+        include_str!("../../shaders/lib/normal_tetrahedron.glsl"),
     ),
-    ("ao.glsl", include_str!("../../shaders/ao.glsl")),
-    ("shadow.glsl", include_str!("../../shaders/shadow.glsl")),
-    ("checker.glsl", include_str!("../../shaders/checker.glsl")),
-    ("specular.glsl", include_str!("../../shaders/specular.glsl")),
+    ("ao.glsl", include_str!("../../shaders/lib/ao.glsl")),
+    ("shadow.glsl", include_str!("../../shaders/lib/shadow.glsl")),
+    (
+        "checker.glsl",
+        include_str!("../../shaders/lib/checker.glsl"),
+    ),
+    (
+        "specular.glsl",
+        include_str!("../../shaders/lib/specular.glsl"),
+    ),
     (
         "background.glsl",
-        include_str!("../../shaders/background.glsl"),
+        include_str!("../../shaders/lib/background.glsl"),
     ),
-    ("camera.glsl", include_str!("../../shaders/camera.glsl")),
-    ("pixel.glsl", include_str!("../../shaders/pixel.glsl")),
+    ("camera.glsl", include_str!("../../shaders/lib/camera.glsl")),
+    ("pixel.glsl", include_str!("../../shaders/lib/pixel.glsl")),
 ];
 
-/// The source of `shaders/dtrig_test.comp`: a standalone entry point (no sdfmarch ABI) that
+/// The source of `shaders/test/dtrig_test.comp`: a standalone entry point (no sdfmarch ABI) that
 /// writes double sin and cos of binding 0's inputs interleaved to binding 1, local_size_x 64.
 /// Compile it with [`super::compile_glsl`].
-pub const DTRIG_TEST_COMP: &str = include_str!("../../shaders/dtrig_test.comp");
+pub const DTRIG_TEST_COMP: &str = include_str!("../../shaders/test/dtrig_test.comp");
 
-/// The source of `shaders/dpow_test.comp`: a standalone entry point (no sdfmarch ABI) that
+/// The source of `shaders/test/dpow_test.comp`: a standalone entry point (no sdfmarch ABI) that
 /// writes `dpow(x, y)` of binding 0's interleaved (x, y) pairs to binding 1, local_size_x 64.
-pub const DPOW_TEST_COMP: &str = include_str!("../../shaders/dpow_test.comp");
+pub const DPOW_TEST_COMP: &str = include_str!("../../shaders/test/dpow_test.comp");
 
 /// The static GLSL library: (file name, text) of every `shaders/*.glsl` file a kernel may include.
 pub fn library_sources() -> &'static [(&'static str, &'static str)] {

@@ -16,8 +16,8 @@ use glam::DVec3;
 
 use super::literal::Lit;
 use crate::Precision;
-use crate::plan::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
 use crate::cpu::program::{BIG, inverse_rotation_rows};
+use crate::plan::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
 

@@ -4,9 +4,9 @@
 
 use glam::{DQuat, DVec3};
 
-use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
 use super::real::Real;
 use super::vec3::V3;
+use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Scene};
 

@@ -7,9 +7,9 @@ use super::sdf::{Sample, eval};
 use super::vec3::V3;
 use crate::Precision;
 use crate::frame::Outcome;
+use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
-use crate::plan::view::View;
 
 /// A material in the marcher's precision.
 #[derive(Debug, Clone)]

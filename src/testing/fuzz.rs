@@ -7,8 +7,8 @@
 //! `scripts/fuzz.sh SECONDS` runs it for a time budget and saves crashing inputs to
 //! `tests/fuzz-corpus/`, whose files the test suite replays as regression tests.
 
-use crate::scene::Scene;
 use super::random::Rng;
+use crate::scene::Scene;
 
 /// Awkward values a number may be replaced with.
 const AWKWARD: &[&str] = &[

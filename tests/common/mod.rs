@@ -47,8 +47,11 @@ pub fn write_failure_images(name: &str, expected: &Frame, actual: &Frame, exposu
         exposure,
         &dir.join(format!("{name}-expected.png")),
     );
-    let _ =
-        sdfmarch::frame::output::write_image(actual, exposure, &dir.join(format!("{name}-actual.png")));
+    let _ = sdfmarch::frame::output::write_image(
+        actual,
+        exposure,
+        &dir.join(format!("{name}-actual.png")),
+    );
     if let Ok(img) = sdfmarch::frame::diff::difference_image(expected, actual, 0.05) {
         let _ = img.save(dir.join(format!("{name}-difference.png")));
     }

@@ -8,7 +8,7 @@
 //! spreads over all of them; a runner's time is the median host wall time of its renders, with
 //! the kernel ready (compilation is reported on its own, [`CompileReport`]). The Vulkan runners
 //! go through [`VulkanRenderer::render`] (tiles, the scene's culling); the hand-written kernels
-//! (`shaders/baseline_seed.comp`, `shaders/baseline_spheres.comp`) are dispatched over the whole
+//! (`shaders/bench/baseline_seed.comp`, `shaders/bench/baseline_spheres.comp`) are dispatched over the whole
 //! image in one go. Every runner's image is compared with the specialised kernel's, so the
 //! ratios compare renders of the same picture ([`Agreement`]).
 //!
@@ -22,12 +22,12 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::report::common::machine::Machine;
 use crate::Precision;
 use crate::codegen::Variant;
 use crate::frame::{Frame, Outcome};
 use crate::gpu::{Context, DeviceInfo, DispatchConfig, GpuOptions};
 use crate::render::{KernelSource, VulkanRenderer, VulkanSettings};
+use crate::report::common::machine::Machine;
 
 use crate::scene::builder::{sphere, union};
 use crate::scene::{AoSettings, Background, Camera, Light, Material, Scene, Settings};
@@ -113,10 +113,10 @@ pub const MIN_TIMED_S: f64 = 0.6;
 pub const MAX_REPEATS: usize = 60;
 
 /// The hand-written kernel of the seed scene.
-pub const BASELINE_SEED: &str = include_str!("../../../shaders/baseline_seed.comp");
+pub const BASELINE_SEED: &str = include_str!("../../../shaders/bench/baseline_seed.comp");
 
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
-pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/baseline_spheres.comp");
+pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/bench/baseline_spheres.comp");
 
 /// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
 /// and scene data (the spheres' centres and radius as `vec4`s, std430).

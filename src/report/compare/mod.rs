@@ -46,8 +46,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::codegen::Variant;
-use crate::frame::diff::{self, DiffStats};
 use crate::frame::Frame;
+use crate::frame::diff::{self, DiffStats};
 use crate::gpu::{DeviceSelector, GpuOptions, Severity, teardown};
 use crate::render::{VulkanRenderer, VulkanSettings, render_cpu};
 use crate::scene::Scene;
@@ -518,7 +518,8 @@ fn render_here(
                     precision,
                     device: format!(
                         "{} ({threads} rayon thread{})",
-                        crate::report::common::machine::cpu_model().unwrap_or_else(|| "host CPU".into()),
+                        crate::report::common::machine::cpu_model()
+                            .unwrap_or_else(|| "host CPU".into()),
                         if threads == 1 { "" } else { "s" }
                     ),
                     device_type: "host".into(),
@@ -1068,11 +1069,12 @@ pub fn write_outputs(
     report.contact_sheet = Some(sheet_path);
     let json_path = dir.join("compare.json");
     report.json = Some(json_path.clone());
-    let json =
-        serde_json::to_string_pretty(report).map_err(|e| crate::frame::output::OutputError::Write {
+    let json = serde_json::to_string_pretty(report).map_err(|e| {
+        crate::frame::output::OutputError::Write {
             path: json_path.clone(),
             message: e.to_string(),
-        })?;
+        }
+    })?;
     crate::frame::output::write_file_atomic(&json_path, json)?;
     Ok(())
 }
@@ -1181,7 +1183,9 @@ pub fn contact_sheet(
     let mut buf = sheet.into_raw();
     {
         let root = BitMapBackend::with_buffer(&mut buf, (sw, sh)).into_drawing_area();
-        let title = (crate::report::common::plot::FAMILY, 14).into_font().color(&BLACK);
+        let title = (crate::report::common::plot::FAMILY, 14)
+            .into_font()
+            .color(&BLACK);
         let small = (crate::report::common::plot::FAMILY, 12)
             .into_font()
             .color(&RGBColor(70, 70, 70));

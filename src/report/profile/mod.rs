@@ -37,14 +37,14 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 
-use crate::report::common::plot::{FAMILY, ensure_font};
 use crate::Precision;
 use crate::abi::PixelRecord;
 use crate::codegen::{self, Variant};
 use crate::gpu::{self, Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, Kernel};
-use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
-use crate::scene::Scene;
 use crate::render::tuning::{TuningEntry, TuningKey};
+use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
+use crate::report::common::plot::{FAMILY, ensure_font};
+use crate::scene::Scene;
 
 /// Errors of the profile report.
 #[derive(Debug, thiserror::Error)]
@@ -1198,8 +1198,10 @@ impl Profile {
         text(&written.csv, self.to_csv())?;
         text(&written.json, self.to_json())?;
         let img = self.heat_map();
-        crate::frame::output::write_atomic(&written.png, |tmp| img.save(tmp).map_err(|e| e.to_string()))
-            .map_err(|e| ProfileError::Write {
+        crate::frame::output::write_atomic(&written.png, |tmp| {
+            img.save(tmp).map_err(|e| e.to_string())
+        })
+        .map_err(|e| ProfileError::Write {
             path: written.png.clone(),
             message: e.to_string(),
         })?;

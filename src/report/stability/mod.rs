@@ -91,7 +91,11 @@ pub type Result<T, E = StabilityError> = std::result::Result<T, E>;
 /// `tests/stability.rs` checks that it lists exactly the files of `scenes/stiff/` and
 /// `scenes/extreme/`.
 pub const SUITE: &[(&str, &str, &str)] = &[
-    ("stiff", "bend", include_str!("../../../scenes/stiff/bend.ron")),
+    (
+        "stiff",
+        "bend",
+        include_str!("../../../scenes/stiff/bend.ron"),
+    ),
     (
         "stiff",
         "edges_corners",

@@ -44,8 +44,8 @@ use serde::{Serialize, Serializer};
 use crate::Precision;
 use crate::codegen::Variant;
 use crate::frame::diff::{self, DiffError};
-use crate::frame::{Frame, Outcome};
 use crate::frame::output::{self, OutputError};
+use crate::frame::{Frame, Outcome};
 use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
 use crate::scene::{AoSettings, NormalMethod, Scene, SceneError};
 
