@@ -1,108 +1,9 @@
-//! The static GLSL library (`shaders/*.glsl`), embedded so that compiling a kernel needs no
+//! The static GLSL library (`shaders/lib/*.glsl`), embedded so that compiling a kernel needs no
 //! files on disk. Each file is one piece: a primitive, an operator, a warp, the marcher, a
 //! shading feature; the generated kernel `#include`s only the pieces its scene uses.
 
-/// Every library file: (file name as `#include`d, text).
-static LIBRARY: &[(&str, &str)] = &[
-    ("abi.glsl", include_str!("../../shaders/lib/abi.glsl")),
-    ("common.glsl", include_str!("../../shaders/lib/common.glsl")),
-    ("dtrig.glsl", include_str!("../../shaders/lib/dtrig.glsl")),
-    ("dpow.glsl", include_str!("../../shaders/lib/dpow.glsl")),
-    (
-        "fsincos.glsl",
-        include_str!("../../shaders/lib/fsincos.glsl"),
-    ),
-    ("cull.glsl", include_str!("../../shaders/lib/cull.glsl")),
-    (
-        "ray_bounds.glsl",
-        include_str!("../../shaders/lib/ray_bounds.glsl"),
-    ),
-    (
-        "trig_reduce.glsl",
-        include_str!("../../shaders/lib/trig_reduce.glsl"),
-    ),
-    (
-        "sdf_sphere.glsl",
-        include_str!("../../shaders/lib/sdf_sphere.glsl"),
-    ),
-    (
-        "sdf_box.glsl",
-        include_str!("../../shaders/lib/sdf_box.glsl"),
-    ),
-    (
-        "sdf_plane.glsl",
-        include_str!("../../shaders/lib/sdf_plane.glsl"),
-    ),
-    (
-        "sdf_torus.glsl",
-        include_str!("../../shaders/lib/sdf_torus.glsl"),
-    ),
-    (
-        "sdf_cylinder.glsl",
-        include_str!("../../shaders/lib/sdf_cylinder.glsl"),
-    ),
-    (
-        "sdf_capsule.glsl",
-        include_str!("../../shaders/lib/sdf_capsule.glsl"),
-    ),
-    (
-        "op_smooth_min.glsl",
-        include_str!("../../shaders/lib/op_smooth_min.glsl"),
-    ),
-    (
-        "op_smooth_max.glsl",
-        include_str!("../../shaders/lib/op_smooth_max.glsl"),
-    ),
-    (
-        "op_displace.glsl",
-        include_str!("../../shaders/lib/op_displace.glsl"),
-    ),
-    (
-        "warp_twist.glsl",
-        include_str!("../../shaders/lib/warp_twist.glsl"),
-    ),
-    (
-        "warp_bend.glsl",
-        include_str!("../../shaders/lib/warp_bend.glsl"),
-    ),
-    (
-        "warp_repeat.glsl",
-        include_str!("../../shaders/lib/warp_repeat.glsl"),
-    ),
-    (
-        "warp_repeat_limited.glsl",
-        include_str!("../../shaders/lib/warp_repeat_limited.glsl"),
-    ),
-    ("march.glsl", include_str!("../../shaders/lib/march.glsl")),
-    (
-        "march_relaxed.glsl",
-        include_str!("../../shaders/lib/march_relaxed.glsl"),
-    ),
-    (
-        "normal_central.glsl",
-        include_str!("../../shaders/lib/normal_central.glsl"),
-    ),
-    (
-        "normal_tetrahedron.glsl",
-        include_str!("../../shaders/lib/normal_tetrahedron.glsl"),
-    ),
-    ("ao.glsl", include_str!("../../shaders/lib/ao.glsl")),
-    ("shadow.glsl", include_str!("../../shaders/lib/shadow.glsl")),
-    (
-        "checker.glsl",
-        include_str!("../../shaders/lib/checker.glsl"),
-    ),
-    (
-        "specular.glsl",
-        include_str!("../../shaders/lib/specular.glsl"),
-    ),
-    (
-        "background.glsl",
-        include_str!("../../shaders/lib/background.glsl"),
-    ),
-    ("camera.glsl", include_str!("../../shaders/lib/camera.glsl")),
-    ("pixel.glsl", include_str!("../../shaders/lib/pixel.glsl")),
-];
+// `LIBRARY`: every `shaders/lib/*.glsl` file, listed by build.rs.
+include!(concat!(env!("OUT_DIR"), "/library.rs"));
 
 /// The source of `shaders/test/dtrig_test.comp`: a standalone entry point (no sdfmarch ABI) that
 /// writes double sin and cos of binding 0's inputs interleaved to binding 1, local_size_x 64.
@@ -113,7 +14,8 @@ pub const DTRIG_TEST_COMP: &str = include_str!("../../shaders/test/dtrig_test.co
 /// writes `dpow(x, y)` of binding 0's interleaved (x, y) pairs to binding 1, local_size_x 64.
 pub const DPOW_TEST_COMP: &str = include_str!("../../shaders/test/dpow_test.comp");
 
-/// The static GLSL library: (file name, text) of every `shaders/*.glsl` file a kernel may include.
+/// The static GLSL library: (file name, text) of every `shaders/lib/*.glsl` file a kernel may
+/// include.
 pub fn library_sources() -> &'static [(&'static str, &'static str)] {
     LIBRARY
 }
