@@ -10,28 +10,10 @@
 // constants, workgroup size from specialization constants 0 and 1), so the backend's Context can
 // dispatch it as one tile covering the image.
 #version 450
+#extension GL_GOOGLE_include_directive : enable
 
-layout(local_size_x_id = 0, local_size_y_id = 1) in;
-
-struct PixelRecord {
-    vec4 rgba;
-    float t;
-    uint steps;
-    uint material;
-    uint outcome;
-};
-
-layout(std430, set = 0, binding = 0) writeonly buffer Out {
-    PixelRecord px[];
-};
-
-layout(push_constant) uniform Push {
-    uvec2 tile_origin;
-    uvec2 tile_size;
-    uvec2 image_size;
-    uint flags;
-    uint pad;
-} pc;
+// The ABI (src/abi.rs): workgroup size, the record buffer at binding 0, the push constants.
+#include "abi.glsl"
 
 const vec3 EYE = vec3(0.0, 2.2, -6.5);
 const vec3 TARGET = vec3(0.0, 1.0, 0.0);

@@ -9,36 +9,18 @@
 // + Phong specular, the seed's five-sample ambient occlusion, the gradient background. A union of
 // translated spheres has Lipschitz bound 1, so steps are not scaled.
 #version 450
+#extension GL_GOOGLE_include_directive : enable
 
 #ifndef SPHERE_COUNT
 #define SPHERE_COUNT 16
 #endif
 
-layout(local_size_x_id = 0, local_size_y_id = 1) in;
-
-struct PixelRecord {
-    vec4 rgba;
-    float t;
-    uint steps;
-    uint material;
-    uint outcome;
-};
-
-layout(std430, set = 0, binding = 0) writeonly buffer Out {
-    PixelRecord px[];
-};
+// The ABI (src/abi.rs): workgroup size, the record buffer at binding 0, the push constants.
+#include "abi.glsl"
 
 layout(std430, set = 0, binding = 1) readonly buffer Spheres {
     vec4 spheres[];
 };
-
-layout(push_constant) uniform Push {
-    uvec2 tile_origin;
-    uvec2 tile_size;
-    uvec2 image_size;
-    uint flags;
-    uint pad;
-} pc;
 
 const vec3 EYE = vec3(0.0, 0.0, -6.0);
 const vec3 TARGET = vec3(0.0, 0.0, 0.0);
