@@ -12,8 +12,8 @@ use super::params;
 use super::{Kernel, Variant};
 use crate::Precision;
 use crate::abi::flags;
-use crate::cpu::trig;
 use crate::frame::{NO_MATERIAL, Outcome};
+use crate::plan::trig;
 use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{

@@ -16,8 +16,8 @@ use glam::DVec3;
 
 use super::literal::Lit;
 use crate::Precision;
-use crate::cpu::program::{BIG, inverse_rotation_rows};
 use crate::plan::cull::{self, GroupPlan, LowerBound, Part, PrimKind, UnionPlan};
+use crate::plan::{BIG, inverse_rotation_rows};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
 
@@ -158,10 +158,7 @@ impl Gen<'_> {
     fn fold(&mut self, i: usize, children: &[Node], p: &str, op: Fold) -> (String, String) {
         let Some((first, rest)) = children.split_first() else {
             // Validation rejects empty lists; stay compilable with an empty (far) result.
-            self.line(format!(
-                "PRECISE real d{i} = {};",
-                self.s(crate::cpu::program::BIG)
-            ));
+            self.line(format!("PRECISE real d{i} = {};", self.s(crate::plan::BIG)));
             return (format!("d{i}"), "0u".to_string());
         };
         let (d0, m0) = self.node(first, p);

@@ -2,17 +2,14 @@
 //! materials resolved to ids on the leaves, warp reaches attached, unions planned for culling
 //! ([`crate::plan::cull`]). Built once per render.
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 
 use super::real::Real;
 use super::vec3::V3;
 use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
+use crate::plan::inverse_rotation_rows;
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Scene};
-
-/// Coordinates beyond this are treated as infinite (GLSL has no infinity literal; the generated
-/// kernel uses the same cap).
-pub const BIG: f64 = 1e30;
 
 /// The far-field rescaling of a twist or bend (see [`crate::scene::NodeInfo::reach`]).
 #[derive(Debug, Clone, Copy)]
@@ -141,7 +138,8 @@ pub struct RadialBound<T> {
     pub stretch: T,
 }
 
-/// A lower bound in the marcher's precision (a [`LowerBound`] with sides capped at [`BIG`]).
+/// A lower bound in the marcher's precision (a [`LowerBound`] with sides capped at
+/// [`crate::plan::BIG`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Bound<T> {
     /// Minimum corner.
@@ -258,7 +256,8 @@ pub struct CulledUnion<T> {
 pub struct Program<T> {
     /// Root node.
     pub root: CNode<T>,
-    /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at [`BIG`].
+    /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at
+    /// [`crate::plan::BIG`].
     pub ray_bounds: Option<(V3<T>, V3<T>)>,
 }
 
@@ -305,13 +304,6 @@ impl<T: Real> Program<T> {
 struct Lowering<'a> {
     analysis: &'a Analysis,
     bounds: Option<&'a [Option<LowerBound>]>,
-}
-
-/// The inverse rotation of an axis–angle, as matrix rows (shared with codegen).
-pub fn inverse_rotation_rows(axis: DVec3, degrees: f64) -> [DVec3; 3] {
-    let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians()).inverse();
-    let m = glam::DMat3::from_quat(q).transpose();
-    [m.x_axis, m.y_axis, m.z_axis]
 }
 
 fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {

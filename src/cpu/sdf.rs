@@ -300,7 +300,7 @@ impl<T: Real> Nearest<T> {
 /// the nearest by (distance, child position), which is what the plain left-to-right fold
 /// returns.
 fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
-    let big = T::of(super::program::BIG);
+    let big = T::of(crate::plan::BIG);
     let margin = cull_margin(p, u.scale, u.rel);
     let mut near = Nearest {
         d: big,

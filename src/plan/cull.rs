@@ -24,7 +24,7 @@
 //! minimum. Taking the minimum by (distance, child index) — a tie goes to the earlier child, as
 //! in the plain left-to-right fold — makes the result independent of the order, so a culled
 //! union returns exactly (bit for bit, material included) what the plain fold returns, for every
-//! finite point and finite distances below [`crate::cpu::program::BIG`].
+//! finite point and finite distances below [`crate::plan::BIG`].
 //!
 //! **Ray bounds.** [`ray_bounds`] grows the root's box by the largest distance at which the
 //! marcher can still report a hit (`L · max(floor, rel · far)`) plus a margin: a primary ray
@@ -743,6 +743,6 @@ pub fn ray_bounds(scene: &Scene, bounds: &[Option<LowerBound>]) -> Option<Aabb> 
 
 /// `BIG`-capped box sides (GLSL has no infinity literal; the kernel uses the same cap).
 pub fn capped(v: DVec3) -> DVec3 {
-    let big = crate::cpu::program::BIG;
+    let big = crate::plan::BIG;
     v.clamp(DVec3::splat(-big), DVec3::splat(big))
 }

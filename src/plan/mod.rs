@@ -1,6 +1,21 @@
 //! The plan: what both backends execute, derived from the scene and shared by the CPU reference
 //! ([`crate::cpu`]) and the GLSL emitter ([`crate::codegen`]): the culling plan of unions and the
-//! per-node lower bounds ([`cull`]), the camera basis ([`view`]).
+//! per-node lower bounds ([`cull`]), the range reduction of angles ([`trig`]), the camera basis
+//! ([`view`]), and the constants and transforms both lower the tree with.
 
 pub mod cull;
+pub mod trig;
 pub mod view;
+
+use glam::{DQuat, DVec3};
+
+/// Coordinates beyond this are treated as infinite (GLSL has no infinity literal; the generated
+/// kernel uses the same cap).
+pub const BIG: f64 = 1e30;
+
+/// The inverse rotation of an axis–angle, as matrix rows (shared with codegen).
+pub fn inverse_rotation_rows(axis: DVec3, degrees: f64) -> [DVec3; 3] {
+    let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians()).inverse();
+    let m = glam::DMat3::from_quat(q).transpose();
+    [m.x_axis, m.y_axis, m.z_axis]
+}

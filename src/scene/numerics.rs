@@ -373,7 +373,7 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
 }
 
 /// The largest angle the scene's warps and noise pass to sin/cos (before the range reduction
-/// of [`crate::cpu::trig`]): `|rate|` times the child's extent along the twist axis (or x for a
+/// of [`crate::plan::trig`]): `|rate|` times the child's extent along the twist axis (or x for a
 /// bend), `frequency` times the displaced child's largest coordinate. 0 without trigonometry.
 pub fn max_trig_angle(scene: &Scene, analysis: &Analysis) -> f64 {
     use super::Node;

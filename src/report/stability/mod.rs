@@ -22,7 +22,7 @@
 //!
 //! The [`trig_study`] renders a twisted column whose angles reach far beyond [−π, π] with a
 //! model of the least accurate conformant device (sin/cos only good on [−π, π]), with and
-//! without the range reduction of [`crate::cpu::trig`].
+//! without the range reduction of [`crate::plan::trig`].
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
