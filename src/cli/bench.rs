@@ -6,17 +6,20 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use sdfmarch::gpu::{DeviceSelector, GpuOptions};
+use super::args::{
+    DeviceArg, ValidationArg, exit_on_validation_problems, gpu_options, parse_size, parse_tile,
+    parse_workgroup,
+};
 use sdfmarch::report::bench::{self, BenchSpec};
 
 /// Flags of `sdfmarch bench`.
 #[derive(clap::Args)]
 pub struct BenchArgs {
     /// Image size of the seed scene, WxH.
-    #[arg(long, default_value = "1024x768", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "1024x768", value_parser = parse_size)]
     size: (u32, u32),
     /// Image size of the scaled scenes, WxH.
-    #[arg(long, default_value = "512x384", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "512x384", value_parser = parse_size)]
     scaled_size: (u32, u32),
     /// Primitive counts of the scaled scenes (squares), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,16,256,4096")]
@@ -31,18 +34,15 @@ pub struct BenchArgs {
     #[arg(long, default_value = "3")]
     repeats: usize,
     /// Workgroup size XxY of every Vulkan kernel.
-    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
     workgroup: (u32, u32),
     /// Tile size WxH of the generated kernels' renders.
-    #[arg(long, default_value = "256x256", value_parser = crate::parse_tile)]
+    #[arg(long, default_value = "256x256", value_parser = parse_tile)]
     tile: (u32, u32),
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
-    #[arg(long)]
-    device: Option<DeviceSelector>,
-    /// Enable the Vulkan validation layer (also on with SDFMARCH_VALIDATION=1); warnings or
-    /// errors exit with status 3.
-    #[arg(long)]
-    validation: bool,
+    #[command(flatten)]
+    device: DeviceArg,
+    #[command(flatten)]
+    validation: ValidationArg,
     /// Write the report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -64,11 +64,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         workgroup: [args.workgroup.0, args.workgroup.1],
         tile: [args.tile.0, args.tile.1],
         cpu: !args.no_cpu,
-        gpu: GpuOptions {
-            device: args.device.clone(),
-            validation: args.validation || sdfmarch::gpu::validation_from_env(),
-            ..GpuOptions::default()
-        },
+        gpu: gpu_options(&args.device, args.validation),
     };
     spec.validate()?;
     // The compile measurement needs empty caches: a private folder, removed afterwards.
@@ -85,7 +81,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         eprintln!("wrote {}", path.display());
     }
     if spec.gpu.validation {
-        crate::exit_on_validation_problems(None, &report.validation_problems);
+        exit_on_validation_problems(None, &report.validation_problems);
     }
     if args.check && !report.targets_met() {
         for t in report.targets.iter().filter(|t| !t.met) {

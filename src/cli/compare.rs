@@ -6,10 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
+use super::args::{KernelArg, SceneArg, ValidationArg, parse_size, parse_tile, parse_workgroup};
 use sdfmarch::Precision;
-use sdfmarch::report::compare::{
-    self, CompareSettings, DEFAULT_TOLERANCE, KernelChoice, Side, Thresholds,
-};
+use sdfmarch::report::compare::{self, CompareSettings, DEFAULT_TOLERANCE, Side, Thresholds};
 
 /// Exit status when every pair is within the thresholds.
 const EXIT_PASS: i32 = 0;
@@ -45,30 +44,27 @@ errors on a side, or a side leaked Vulkan objects (the report is written first).
 #[derive(clap::Args)]
 #[command(after_help = AFTER_HELP)]
 pub struct CompareArgs {
-    /// Scene file (.ron); the built-in seed scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArg,
     /// A side to render and compare (give two or more); see SIDES below.
     #[arg(long = "side", value_name = "SIDE")]
     sides: Vec<String>,
     /// Image size, WxH (the same on every side).
-    #[arg(long, default_value = "320x240", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "320x240", value_parser = parse_size)]
     size: (u32, u32),
     /// Precision of the Vulkan sides and of `cpu` sides that name none.
     #[arg(long, default_value = "f32")]
     precision: Precision,
-    /// Kernel variant of the Vulkan sides.
-    #[arg(long, value_enum, default_value = "specialised")]
-    kernel: crate::KernelVariant,
+    #[command(flatten)]
+    kernel: KernelArg,
     /// Tile size WxH of the Vulkan sides.
-    #[arg(long, default_value = "256x256", value_parser = crate::parse_tile)]
+    #[arg(long, default_value = "256x256", value_parser = parse_tile)]
     tile: (u32, u32),
     /// Workgroup size XxY of the Vulkan sides.
-    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
     workgroup: (u32, u32),
-    /// Enable the Vulkan validation layer on the Vulkan sides (also on with
-    /// SDFMARCH_VALIDATION=1); a warning or error exits 3.
-    #[arg(long)]
-    validation: bool,
+    #[command(flatten)]
+    validation: ValidationArg,
     /// Interior tolerance: the largest linear RGB channel difference at which a pixel that
     /// hits the same material on both sides (or misses on both) still agrees.
     #[arg(long, default_value_t = DEFAULT_TOLERANCE)]
@@ -153,18 +149,15 @@ fn run_compare(args: &CompareArgs) -> Result<Verdict> {
             sides.len()
         );
     }
-    let (scene, name) = crate::load_scene(args.scene.as_deref())?;
+    let (scene, name) = args.scene.load()?;
     let settings = CompareSettings {
         width: args.size.0,
         height: args.size.1,
         precision: args.precision,
-        kernel: match args.kernel {
-            crate::KernelVariant::Specialised => KernelChoice::Specialised,
-            crate::KernelVariant::AllFeatures => KernelChoice::AllFeatures,
-        },
+        kernel: args.kernel.kernel,
         workgroup: [args.workgroup.0, args.workgroup.1],
         tile: [args.tile.0, args.tile.1],
-        validation: args.validation || sdfmarch::gpu::validation_from_env(),
+        validation: args.validation.on(),
         executable: None,
     };
     let thresholds = Thresholds {

@@ -1,6 +1,10 @@
-//! Subcommands of the `sdfmarch` binary that build reports (one file each).
+//! The commands of the `sdfmarch` binary, one file each, and the flags they share (`args`).
+pub mod args;
 pub mod bench;
 pub mod compare;
+pub mod devices;
+pub mod info;
 pub mod profile;
+pub mod render;
 pub mod stability;
 pub mod tradeoff;

@@ -8,9 +8,11 @@ use anyhow::{Context as _, Result};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::args::{
+    DeviceArg, KernelArg, SceneArg, ValidationArg, gpu_options, parse_pair, parse_size,
+};
 use sdfmarch::Precision;
-use sdfmarch::codegen::Variant;
-use sdfmarch::gpu::{DeviceInfo, DeviceSelector, GpuOptions};
+use sdfmarch::render::DeviceInfo;
 use sdfmarch::render::tuning::{self, Lookup, TuningCache, TuningKey};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::profile::{self, ProfileSpec, RankBy};
@@ -29,12 +31,11 @@ fn parse_tile(s: &str) -> std::result::Result<TileArg, String> {
     if s.trim().eq_ignore_ascii_case("whole") {
         return Ok(TileArg::Whole);
     }
-    crate::parse_pair(s, "tile", "WxH (e.g. 256x256) or whole", u32::MAX)
-        .map(|(w, h)| TileArg::Size(w, h))
+    parse_pair(s, "tile", "WxH (e.g. 256x256) or whole", u32::MAX).map(|(w, h)| TileArg::Size(w, h))
 }
 
 fn parse_workgroup(s: &str) -> std::result::Result<(u32, u32), String> {
-    crate::parse_pair(s, "workgroup", "XxY, e.g. 8x8", u32::MAX)
+    parse_pair(s, "workgroup", "XxY, e.g. 8x8", u32::MAX)
 }
 
 /// Which time ranks the configurations.
@@ -49,24 +50,20 @@ pub enum RankArg {
 /// Flags of `sdfmarch profile`.
 #[derive(clap::Args)]
 pub struct ProfileArgs {
-    /// Scene file (.ron); the built-in seed scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArg,
     /// Image size, WxH.
-    #[arg(long, default_value = "1024x768", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "1024x768", value_parser = parse_size)]
     size: (u32, u32),
     /// Floating-point precision of the kernel.
     #[arg(long, default_value = "f32")]
     precision: Precision,
-    /// Kernel variant.
-    #[arg(long, value_enum, default_value = "specialised")]
-    kernel: crate::KernelVariant,
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
-    #[arg(long)]
-    device: Option<DeviceSelector>,
-    /// Enable the Vulkan validation layer and report its messages (also on with
-    /// SDFMARCH_VALIDATION=1).
-    #[arg(long)]
-    validation: bool,
+    #[command(flatten)]
+    kernel: KernelArg,
+    #[command(flatten)]
+    device: DeviceArg,
+    #[command(flatten)]
+    validation: ValidationArg,
     /// Workgroup sizes to sweep, XxY,... [default: 1x1 up to the device's limits, square and
     /// not: 1x1,4x4,8x4,8x8,16x8,16x16,32x8,64x1,32x32,256x1 and the widest row]
     #[arg(long, value_delimiter = ',', value_parser = parse_workgroup)]
@@ -98,21 +95,14 @@ fn pair(v: [u32; 2]) -> String {
 
 /// Runs `sdfmarch profile`.
 pub fn run(args: ProfileArgs) -> Result<()> {
-    let (scene, name) = crate::load_scene(args.scene.as_deref())?;
+    let (scene, name) = args.scene.load()?;
     let (w, h) = args.size;
-    let renderer = VulkanRenderer::new(&GpuOptions {
-        device: args.device.clone(),
-        validation: args.validation || sdfmarch::gpu::validation_from_env(),
-        ..GpuOptions::default()
-    })
-    .context("opening the Vulkan device")?;
+    let renderer = VulkanRenderer::new(&gpu_options(&args.device, args.validation))
+        .context("opening the Vulkan device")?;
     let info = renderer.context().info().clone();
     let mut spec = ProfileSpec::new(renderer.context(), w, h);
     spec.precision = args.precision;
-    spec.variant = match args.kernel {
-        crate::KernelVariant::Specialised => Variant::Specialised,
-        crate::KernelVariant::AllFeatures => Variant::AllFeatures,
-    };
+    spec.variant = args.kernel.kernel;
     if !args.workgroups.is_empty() {
         spec.workgroups = args.workgroups.iter().map(|&(x, y)| [x, y]).collect();
     }
@@ -157,7 +147,7 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     .with_context(|| format!("profiling {name} on {}", info.name));
     bar.finish_and_clear();
     let p = result?;
-    crate::report_validation(&renderer, args.validation);
+    args.validation.report(&renderer);
     print!("{}", p.table());
     print!("{}", p.summary());
     let written = p

@@ -6,16 +6,17 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
-use sdfmarch::gpu::{DeviceSelector, GpuOptions};
+use super::args::{
+    DeviceArg, ValidationArg, exit_on_validation_problems, gpu_options, parse_size, parse_workgroup,
+};
 use sdfmarch::render::VulkanRenderer;
 use sdfmarch::report::stability::{self, Options};
 
 /// Flags of `sdfmarch stability`.
 #[derive(clap::Args)]
 pub struct StabilityArgs {
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
-    #[arg(long)]
-    device: Option<DeviceSelector>,
+    #[command(flatten)]
+    device: DeviceArg,
     /// Render on the CPU only (no Vulkan device: no GPU runs, agreement or trig study).
     #[arg(long, conflicts_with = "device")]
     cpu_only: bool,
@@ -28,18 +29,16 @@ pub struct StabilityArgs {
     #[arg(long = "case", value_name = "TEXT")]
     cases: Vec<String>,
     /// Image size, WxH (the suite's hit epsilons are chosen for 97x61).
-    #[arg(long, default_value = "97x61", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "97x61", value_parser = parse_size)]
     size: (u32, u32),
     /// Workgroup size XxY of the GPU renders.
-    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
     workgroup: (u32, u32),
     /// Skip the runs with Lipschitz handling off.
     #[arg(long)]
     no_lipschitz_off: bool,
-    /// Enable the Vulkan validation layer and report its messages (also on with
-    /// SDFMARCH_VALIDATION=1); warnings or errors exit with status 3.
-    #[arg(long)]
-    validation: bool,
+    #[command(flatten)]
+    validation: ValidationArg,
     /// Write the report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -54,7 +53,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
     if let Some(path) = &args.json {
         sdfmarch::frame::output::check_file_writable(path).context("--json")?;
     }
-    let validation = args.validation || sdfmarch::gpu::validation_from_env();
+    let validation = args.validation.on();
     let mut cases = match &args.scenes {
         Some(dir) => stability::suite_in(dir)?,
         None => stability::builtin_suite().context("loading the built-in suite")?,
@@ -87,12 +86,8 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         None
     } else {
         Some(
-            VulkanRenderer::new(&GpuOptions {
-                device: args.device.clone(),
-                validation,
-                ..GpuOptions::default()
-            })
-            .context("opening the Vulkan device (use --cpu-only to run without one)")?,
+            VulkanRenderer::new(&gpu_options(&args.device, args.validation))
+                .context("opening the Vulkan device (use --cpu-only to run without one)")?,
         )
     };
     let options = Options {
@@ -120,7 +115,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
                 .iter()
                 .map(|m| m.to_string())
                 .collect();
-            crate::exit_on_validation_problems(None, &problems);
+            exit_on_validation_problems(None, &problems);
         }
     }
     if args.check {

@@ -7,10 +7,9 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use super::args::{DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_workgroup};
 use sdfmarch::Precision;
-use sdfmarch::codegen::Variant;
-use sdfmarch::gpu::{DeviceSelector, GpuOptions};
-use sdfmarch::render::VulkanRenderer;
+use sdfmarch::render::{Variant, VulkanRenderer};
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, ReferenceSettings, Stage, Sweep, SweepAxis,
 };
@@ -19,10 +18,10 @@ use sdfmarch::scene::NormalMethod;
 /// Flags of `sdfmarch tradeoff`.
 #[derive(clap::Args)]
 pub struct TradeoffArgs {
-    /// Scene file (.ron); the built-in seed scene when omitted.
-    scene: Option<PathBuf>,
+    #[command(flatten)]
+    scene: SceneArg,
     /// Image size, WxH.
-    #[arg(long, default_value = "320x240", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "320x240", value_parser = parse_size)]
     size: (u32, u32),
     /// Timed renders per configuration (the median is reported).
     #[arg(long, default_value_t = 5)]
@@ -49,7 +48,12 @@ pub struct TradeoffArgs {
     #[arg(long, value_delimiter = ',', value_name = "f32|f64,..")]
     precision: Option<Vec<Precision>>,
     /// Kernel variants to sweep: specialised, all-features.
-    #[arg(long, value_delimiter = ',', value_parser = parse_kernel, value_name = "VARIANT,..")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "VARIANT,..",
+        hide_possible_values = true
+    )]
     kernel: Option<Vec<Variant>>,
     /// Only sweep these axes (the others stay at the scene's settings): steps, epsilon,
     /// relaxation, lipschitz, normals, ao, precision, kernel.
@@ -76,16 +80,13 @@ pub struct TradeoffArgs {
     /// Output prefix: writes PREFIX.csv, PREFIX.json, PREFIX.png and PREFIX.svg.
     #[arg(short, long, default_value = "tradeoff")]
     output: PathBuf,
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
-    #[arg(long)]
-    device: Option<DeviceSelector>,
+    #[command(flatten)]
+    device: DeviceArg,
     /// Workgroup size XxY.
-    #[arg(long, default_value = "8x8", value_parser = crate::parse_workgroup)]
+    #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
     workgroup: (u32, u32),
-    /// Enable the Vulkan validation layer and report its messages (also on with
-    /// SDFMARCH_VALIDATION=1; warnings or errors exit with status 3 after the report is written).
-    #[arg(long)]
-    validation: bool,
+    #[command(flatten)]
+    validation: ValidationArg,
 }
 
 fn parse_on_off(s: &str) -> std::result::Result<bool, String> {
@@ -101,14 +102,6 @@ fn parse_normals(s: &str) -> std::result::Result<NormalMethod, String> {
         "central" => Ok(NormalMethod::Central),
         "tetrahedron" => Ok(NormalMethod::Tetrahedron),
         o => Err(format!("'{o}': expected central or tetrahedron")),
-    }
-}
-
-fn parse_kernel(s: &str) -> std::result::Result<Variant, String> {
-    match s {
-        "specialised" => Ok(Variant::Specialised),
-        "all-features" => Ok(Variant::AllFeatures),
-        o => Err(format!("'{o}': expected specialised or all-features")),
     }
 }
 
@@ -148,7 +141,7 @@ impl TradeoffArgs {
 
 /// Runs `sdfmarch tradeoff`.
 pub fn run(args: TradeoffArgs) -> Result<()> {
-    let (scene, name) = crate::load_scene(args.scene.as_deref())?;
+    let (scene, name) = args.scene.load()?;
     let sweep = args.sweep();
     let mut options = Options {
         width: args.size.0,
@@ -172,12 +165,8 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     // Fail on bad values before opening a device or rendering the reference.
     sweep.validate()?;
     options.validate()?;
-    let renderer = VulkanRenderer::new(&GpuOptions {
-        device: args.device.clone(),
-        validation: args.validation || sdfmarch::gpu::validation_from_env(),
-        ..GpuOptions::default()
-    })
-    .context("opening the Vulkan device")?;
+    let renderer = VulkanRenderer::new(&gpu_options(&args.device, args.validation))
+        .context("opening the Vulkan device")?;
 
     let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
     bar.set_style(
@@ -205,7 +194,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     let study = match result {
         Ok(s) => s,
         Err(e) => {
-            crate::report_validation(&renderer, args.validation);
+            args.validation.report(&renderer);
             return Err(e);
         }
     };
@@ -221,7 +210,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         .and_then(|()| out.flush());
     drop(out);
     // Exits with status 3 on validation warnings or errors.
-    crate::report_validation(&renderer, args.validation);
+    args.validation.report(&renderer);
     match printed {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
             Err(e).context("writing the table to stdout")

@@ -41,6 +41,8 @@ mod spirv;
 
 use std::collections::BTreeSet;
 
+use serde::{Deserialize, Serialize};
+
 pub use compile::{compile, compile_glsl};
 pub use error::{CodegenError, Result};
 pub use library::{
@@ -52,17 +54,54 @@ use crate::Precision;
 use crate::abi::flags;
 use crate::scene::{Analysis, Feature, Scene};
 
-/// Which shading code a kernel compiles in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+/// Which shading code a kernel compiles in: the one kernel-variant type of the crate (command
+/// line `--kernel`, reports, caches), spelt `specialised` or `all-features` everywhere
+/// ([`Variant::name`]).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
 pub enum Variant {
     /// Only the features the scene uses (the default).
     #[default]
+    #[value(help = "Only the code the scene uses")]
     Specialised,
     /// Every shading feature (AO, soft shadows, specular, checker, material selection) compiled in
     /// and switched at run time by `pc.flags` (see [`runtime_flags`]), the shading parameters
     /// read from the scene data at run time. The distance function is the scene's, as in the
     /// specialised kernel.
+    #[value(help = "Every shading feature, switched at run time")]
     AllFeatures,
+}
+
+impl Variant {
+    /// Both variants, the specialised first.
+    pub const ALL: [Variant; 2] = [Variant::Specialised, Variant::AllFeatures];
+
+    /// The name of the variant on the command line, in reports and in caches: `specialised` or
+    /// `all-features`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Specialised => "specialised",
+            Variant::AllFeatures => "all-features",
+        }
+    }
+}
+
+impl std::fmt::Display for Variant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Variant {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Variant::ALL
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| format!("'{s}': expected specialised or all-features"))
+    }
 }
 
 /// A generated compute kernel.

@@ -30,9 +30,9 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::codegen::{self, Variant};
+use crate::codegen;
 use crate::frame::Frame;
-use crate::gpu::{self, Context, DispatchConfig, GpuOptions, Kernel as GpuKernel, Timing};
+use crate::gpu::{self, Kernel as GpuKernel};
 use crate::scene::Scene;
 use crate::{Precision, cpu};
 
@@ -85,6 +85,35 @@ pub enum RenderError {
 /// Result of the render layer.
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;
 
+pub use crate::codegen::Variant;
+// The device layer as the reports and the command line see it: they reach the GPU through
+// this module only (tests/architecture.rs).
+pub use crate::gpu::{
+    Context, DeviceInfo, DeviceSelector, DispatchConfig, GpuError, GpuOptions, GpuRender, Kernel,
+    Severity, TeardownReport, Timing, ValidationLog, ValidationMessage, list_devices, teardown,
+    validate_workgroup, validation_from_env,
+};
+
+/// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// A Vulkan device (compute shader generated for the scene).
+    Vulkan,
+    /// The CPU reference (rayon).
+    Cpu,
+}
+
+impl Backend {
+    /// The name of the backend on the command line and in reports: `vulkan` or `cpu`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Vulkan => "vulkan",
+            Backend::Cpu => "cpu",
+        }
+    }
+}
+
 /// How to dispatch a Vulkan render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct VulkanSettings {
@@ -103,14 +132,29 @@ pub struct VulkanSettings {
 }
 
 impl Default for VulkanSettings {
+    /// f32, specialised, workgroup 8×8 and the dispatch defaults of [`DispatchConfig`].
     fn default() -> Self {
+        let dispatch = DispatchConfig::default();
         VulkanSettings {
             precision: Precision::F32,
             variant: Variant::Specialised,
             workgroup: [8, 8],
-            tile: [256, 256],
-            tiles_per_batch: 4,
-            in_flight: 2,
+            tile: dispatch.tile,
+            tiles_per_batch: dispatch.tiles_per_batch,
+            in_flight: dispatch.in_flight,
+        }
+    }
+}
+
+impl VulkanSettings {
+    /// How the tiles of a render with these settings are dispatched, the kernel run with
+    /// `flags` (`pc.flags`).
+    pub fn dispatch(&self, flags: u32) -> DispatchConfig {
+        DispatchConfig {
+            tile: self.tile,
+            tiles_per_batch: self.tiles_per_batch,
+            in_flight: self.in_flight,
+            flags,
         }
     }
 }
@@ -440,13 +484,9 @@ impl VulkanRenderer {
         let start = Instant::now();
         check_frame_fits(width, height, None)?;
         let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
-        let config = DispatchConfig {
-            tile: settings.tile,
-            tiles_per_batch: settings.tiles_per_batch,
-            in_flight: settings.in_flight,
-            flags,
-        };
-        let out = self.ctx.render(&kernel, width, height, &config, progress)?;
+        let out = self
+            .ctx
+            .render(&kernel, width, height, &settings.dispatch(flags), progress)?;
         Ok(Rendered {
             frame: out.to_frame(),
             compile,

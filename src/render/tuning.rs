@@ -173,14 +173,6 @@ pub fn size_class_range(k: u32) -> std::ops::Range<u64> {
     lo..first(2 * i64::from(k) + 1)
 }
 
-/// The name of a kernel variant in the cache and in reports: `specialised` or `all-features`.
-pub fn variant_name(variant: Variant) -> &'static str {
-    match variant {
-        Variant::Specialised => "specialised",
-        Variant::AllFeatures => "all-features",
-    }
-}
-
 /// What a tuning entry applies to.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct TuningKey {
@@ -198,7 +190,7 @@ pub struct TuningKey {
     pub size_class: u32,
     /// Kernel precision.
     pub precision: Precision,
-    /// Kernel variant ([`variant_name`]).
+    /// Kernel variant ([`Variant::name`]).
     pub variant: String,
 }
 
@@ -219,7 +211,7 @@ impl TuningKey {
             scene_hash: format!("{:016x}", scene.content_hash()),
             size_class: size_class(width, height),
             precision,
-            variant: variant_name(variant).to_string(),
+            variant: variant.name().to_string(),
         }
     }
 

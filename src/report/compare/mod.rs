@@ -318,26 +318,6 @@ impl Side {
     }
 }
 
-/// Which kernel the Vulkan sides compile.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum KernelChoice {
-    /// Only the code the scene uses.
-    #[default]
-    Specialised,
-    /// Every shading feature, switched at run time.
-    AllFeatures,
-}
-
-impl From<KernelChoice> for Variant {
-    fn from(k: KernelChoice) -> Variant {
-        match k {
-            KernelChoice::Specialised => Variant::Specialised,
-            KernelChoice::AllFeatures => Variant::AllFeatures,
-        }
-    }
-}
-
 /// The size and settings every side renders with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CompareSettings {
@@ -348,7 +328,7 @@ pub struct CompareSettings {
     /// Precision of the Vulkan sides and of `cpu` sides that name none.
     pub precision: Precision,
     /// Kernel variant of the Vulkan sides.
-    pub kernel: KernelChoice,
+    pub kernel: Variant,
     /// Workgroup size of the Vulkan sides.
     pub workgroup: [u32; 2],
     /// Tile size of the Vulkan sides.
@@ -369,7 +349,7 @@ impl Default for CompareSettings {
             width: 320,
             height: 240,
             precision: Precision::F32,
-            kernel: KernelChoice::Specialised,
+            kernel: Variant::Specialised,
             workgroup: v.workgroup,
             tile: v.tile,
             validation: crate::gpu::validation_from_env(),
@@ -382,7 +362,7 @@ impl CompareSettings {
     fn vulkan(&self) -> VulkanSettings {
         VulkanSettings {
             precision: self.precision,
-            variant: self.kernel.into(),
+            variant: self.kernel,
             workgroup: self.workgroup,
             tile: self.tile,
             ..VulkanSettings::default()
@@ -1280,10 +1260,7 @@ pub fn table(report: &CompareReport) -> String {
         s.width,
         s.height,
         s.precision,
-        match s.kernel {
-            KernelChoice::Specialised => "specialised",
-            KernelChoice::AllFeatures => "all-features",
-        },
+        s.kernel.name(),
         s.workgroup[0],
         s.workgroup[1],
         s.tile[0],

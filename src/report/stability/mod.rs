@@ -35,7 +35,7 @@ use crate::cpu::diagnostic::{Diagnostics, render_with_diagnostics};
 use crate::frame::diff::{self, DiffStats};
 use crate::frame::{Frame, Outcome};
 use crate::gpu::{self, DispatchConfig};
-use crate::render::VulkanRenderer;
+use crate::render::{Backend, VulkanRenderer};
 use crate::scene::numerics::{self, Epsilons, Warning};
 use crate::scene::{Scene, SceneError};
 
@@ -293,16 +293,6 @@ impl Default for Options {
             workgroup: [8, 8],
         }
     }
-}
-
-/// Where a render ran.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    /// The CPU reference.
-    Cpu,
-    /// The Vulkan device.
-    Gpu,
 }
 
 /// One render of a case, measured against the reference.
@@ -854,7 +844,7 @@ pub fn run_case(
         let (gpu32, ms) = timed_gpu(r, scene, Precision::F32)?;
         runs.push(push(
             label::GPU_F32,
-            Backend::Gpu,
+            Backend::Vulkan,
             Precision::F32,
             scene.settings.lipschitz,
             &gpu32,
@@ -869,7 +859,7 @@ pub fn run_case(
         let (gpu64, ms) = timed_gpu(r, scene, Precision::F64)?;
         runs.push(push(
             label::GPU_F64,
-            Backend::Gpu,
+            Backend::Vulkan,
             Precision::F64,
             scene.settings.lipschitz,
             &gpu64,
@@ -898,7 +888,7 @@ pub fn run_case(
             let (gpu_off, ms) = timed_gpu(r, &off, Precision::F32)?;
             runs.push(push(
                 label::GPU_F32_LOFF,
-                Backend::Gpu,
+                Backend::Vulkan,
                 Precision::F32,
                 false,
                 &gpu_off,

@@ -118,18 +118,6 @@ fn invalid(parameter: &str, message: impl Into<String>) -> TradeoffError {
     }
 }
 
-/// The name of a kernel variant, as the command line and the reports spell it.
-pub fn variant_name(v: Variant) -> &'static str {
-    match v {
-        Variant::Specialised => "specialised",
-        Variant::AllFeatures => "all-features",
-    }
-}
-
-fn serialize_variant<S: Serializer>(v: &Variant, s: S) -> std::result::Result<S::Ok, S::Error> {
-    s.serialize_str(variant_name(*v))
-}
-
 /// The name of a normal method, as the command line and the reports spell it.
 pub fn normals_name(n: NormalMethod) -> &'static str {
     match n {
@@ -164,7 +152,7 @@ pub struct Config {
     /// Precision of the kernel.
     pub precision: Precision,
     /// Kernel variant.
-    #[serde(rename = "kernel", serialize_with = "serialize_variant")]
+    #[serde(rename = "kernel")]
     pub variant: Variant,
 }
 
@@ -250,7 +238,7 @@ impl Config {
             parts.push(self.precision.to_string());
         }
         if self.variant != baseline.variant {
-            parts.push(variant_name(self.variant).into());
+            parts.push(self.variant.name().into());
         }
         if parts.is_empty() {
             "baseline".into()
@@ -1216,7 +1204,7 @@ impl Tradeoff {
                 &normals_name(c.normals)[..4],
                 c.ao_samples,
                 c.precision,
-                &variant_name(c.variant)[..4],
+                &c.variant.name()[..4],
                 p.gpu_ms,
                 e.rmse,
                 e.max_abs,
@@ -1257,7 +1245,7 @@ impl Tradeoff {
                 normals_name(c.normals),
                 c.ao_samples,
                 c.precision,
-                variant_name(c.variant),
+                c.variant.name(),
                 p.gpu_ms,
                 min,
                 max,

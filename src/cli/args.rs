@@ -1,0 +1,153 @@
+//! What the commands share: the flags declared once and flattened into each command
+//! (`--device`, `--validation`, `--kernel`, the scene file), the parsers of sizes and pairs, the scene argument,
+//! and the report of the validation layer (exit status 3).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use sdfmarch::render::{DeviceSelector, GpuOptions, Variant, VulkanRenderer, validation_from_env};
+use sdfmarch::scene::Scene;
+
+/// `--device`.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct DeviceArg {
+    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
+    #[arg(long)]
+    pub device: Option<DeviceSelector>,
+}
+
+/// `--validation`.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct ValidationArg {
+    /// Enable the Vulkan validation layer and report its messages (also on with
+    /// SDFMARCH_VALIDATION=1); warnings or errors exit with status 3.
+    #[arg(long)]
+    pub validation: bool,
+}
+
+impl ValidationArg {
+    /// Whether validation is on: the flag or `SDFMARCH_VALIDATION=1`.
+    pub fn on(self) -> bool {
+        self.validation || validation_from_env()
+    }
+
+    /// Prints the validation layer's messages of a renderer's device, when validation is on,
+    /// and exits with status 3 when there are warnings or errors among them.
+    pub fn report(self, renderer: &VulkanRenderer) {
+        if !self.on() {
+            return;
+        }
+        let msgs = renderer.context().validation_messages();
+        let problems: Vec<String> = renderer
+            .context()
+            .validation_log()
+            .problems()
+            .iter()
+            .map(|m| m.to_string())
+            .collect();
+        exit_on_validation_problems(Some(msgs.len()), &problems);
+    }
+}
+
+/// The device options of `--device` and `--validation`.
+pub fn gpu_options(device: &DeviceArg, validation: ValidationArg) -> GpuOptions {
+    GpuOptions {
+        device: device.device.clone(),
+        validation: validation.on(),
+        ..GpuOptions::default()
+    }
+}
+
+/// `--kernel`.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct KernelArg {
+    /// Kernel variant.
+    #[arg(long, value_enum, default_value = "specialised")]
+    pub kernel: Variant,
+}
+
+/// Prints how many validation `problems` (warnings and errors; of `messages` in all, when
+/// known) there were and each of them; exits with status 3 when there is any.
+pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String]) {
+    match messages {
+        Some(n) => eprintln!(
+            "validation: {n} messages, {} warnings or errors",
+            problems.len()
+        ),
+        None => eprintln!("validation: {} warnings or errors", problems.len()),
+    }
+    for m in problems {
+        eprintln!("  {m}");
+    }
+    if !problems.is_empty() {
+        eprintln!("error: the Vulkan validation layer reported warnings or errors");
+        std::process::exit(3);
+    }
+}
+
+/// The scene argument.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct SceneArg {
+    /// Scene file (.ron); the built-in seed scene when omitted.
+    pub scene: Option<PathBuf>,
+}
+
+impl SceneArg {
+    /// The scene: the file, or the built-in seed scene when none is given; with the name
+    /// messages call it by.
+    pub fn load(&self) -> Result<(Scene, String)> {
+        match &self.scene {
+            None => Ok((Scene::seed(), "built-in seed scene".to_string())),
+            Some(p) => {
+                let scene = Scene::from_ron_file(p)?;
+                Ok((scene, p.display().to_string()))
+            }
+        }
+    }
+}
+
+/// Largest accepted width or height.
+pub const MAX_EDGE: u32 = 1 << 16;
+
+/// Parses a tile size `WxH`.
+pub fn parse_tile(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "tile", "WxH, e.g. 256x256", u32::MAX)
+}
+
+/// Parses a workgroup size `XxY`.
+pub fn parse_workgroup(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "workgroup", "XxY, e.g. 8x8", u32::MAX)
+}
+
+/// Parses an image size `WxH` (at most [`MAX_EDGE`] each).
+pub fn parse_size(s: &str) -> std::result::Result<(u32, u32), String> {
+    parse_pair(s, "size", "WxH, e.g. 1024x768", MAX_EDGE)
+}
+
+/// Parses `AxB` with both parts in 1..=max.
+pub fn parse_pair(
+    s: &str,
+    what: &str,
+    form: &str,
+    max: u32,
+) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("'{s}' is not a {what}: expected {form}"))?;
+    let parse = |v: &str, part: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{s}': {what} {part} '{v}' is not a whole number"))
+    };
+    let (w, h) = (parse(w, "width")?, parse(h, "height")?);
+    if w == 0 || h == 0 {
+        return Err(format!("'{s}': {what} width and height must be at least 1"));
+    }
+    if w > max || h > max {
+        return Err(format!(
+            "'{s}': {what} width and height must be at most {max}"
+        ));
+    }
+    Ok((w, h))
+}
