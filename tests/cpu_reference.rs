@@ -11,8 +11,7 @@ use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Node, Scene, Settings};
 use sdfmarch::{Precision, cpu};
 
-mod common;
-use common::Rng;
+use sdfmarch::testing::random::Rng;
 
 fn program<T: Real>(scene: &Scene) -> Program<T> {
     Program::new(scene, &scene.analyse())
@@ -46,9 +45,9 @@ fn sphere_hit_distance_and_normal<T: Real>() {
         "hit distance {got}, expected {expect} within eps {eps}"
     );
     // The normal at a hit point is the normalised offset from the centre.
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for _ in 0..50 {
-        let dir = rng.point(1.0).normalize();
+        let dir = rng.vec(-1.0, 1.0).normalize();
         let p = centre + dir * r;
         let n = shader.normal(V3::of(p), T::of(1e-3), V3::of(glam::DVec3::X));
         let n = glam::DVec3::new(n.x.f64(), n.y.f64(), n.z.f64());
@@ -140,9 +139,9 @@ fn twist_of_rate_zero_equals_child<T: Real>() {
         let a = Scene::new(child.clone());
         let b = Scene::new(child.clone().twist(axis, 0.0));
         let (pa, pb) = (program::<T>(&a), program::<T>(&b));
-        let mut rng = Rng(11);
+        let mut rng = Rng::new(11);
         for _ in 0..500 {
-            let p = V3::of(rng.point(3.0));
+            let p = V3::of(rng.vec(-3.0, 3.0));
             assert_eq!(eval(&pa.root, p), eval(&pb.root, p));
         }
         assert_eq!(b.analyse().lipschitz(), 1.0);
@@ -152,12 +151,12 @@ fn twist_of_rate_zero_equals_child<T: Real>() {
 /// Largest central-difference gradient norm of a scene's field over random points that satisfy
 /// `keep`.
 fn max_gradient(scene: &Scene, range: f64, seed: u64, keep: &dyn Fn(glam::DVec3) -> bool) -> f64 {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let h = 1e-5;
     let mut worst = 0.0f64;
     let mut kept = 0;
     while kept < 3000 {
-        let p = rng.point(range);
+        let p = rng.vec(-range, range);
         if !keep(p) {
             continue;
         }
@@ -245,14 +244,14 @@ fn warped_fields_divided_by_their_bound_never_overestimate_the_distance() {
     for (name, node, _) in warp_cases() {
         let scene = Scene::new(node);
         let bound = scene.analyse().lipschitz();
-        let mut rng = Rng(99);
+        let mut rng = Rng::new(99);
         for i in 0..300 {
             let range = if i % 2 == 0 { 2.0 } else { 12.0 };
-            let p = rng.point(range);
+            let p = rng.vec(-range, range);
             let d = field::<f64>(&scene, p) / bound;
             for _ in 0..60 {
-                let dir = rng.point(1.0).normalize();
-                let q = p + dir * (d.abs() * rng.next().cbrt() * 0.999);
+                let dir = rng.vec(-1.0, 1.0).normalize();
+                let q = p + dir * (d.abs() * rng.unit().cbrt() * 0.999);
                 let dq = field::<f64>(&scene, q);
                 assert!(
                     dq * d.signum() > -1e-9,

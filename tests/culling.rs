@@ -146,8 +146,8 @@ fn culling_is_planned_where_it_pays() {
 fn grid_cells_list_every_item_within_their_reach() {
     use sdfmarch::plan::cull;
     use sdfmarch::scene::builder::{sphere, union};
-    let mut rng = common::Rng(0x2545_f491_4f6c_dd1d);
-    let mut next = move || rng.next();
+    let mut rng = sdfmarch::testing::random::Rng::new(0x2545_f491_4f6c_dd1d);
+    let mut next = move || rng.unit();
     for case in 0..4 {
         let n = 64 + 100 * case;
         let spread = [1.0, 10.0, 0.01, 1e3][case];

@@ -98,24 +98,3 @@ pub fn renderer() -> VulkanRenderer {
         )
     })
 }
-
-/// A tiny deterministic generator (xorshift) for random test inputs.
-pub struct Rng(pub u64);
-
-impl Rng {
-    /// The next value in [0, 1).
-    pub fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// A value in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    /// A point in the cube [-r, r)³.
-    pub fn point(&mut self, r: f64) -> glam::DVec3 {
-        glam::DVec3::new(self.range(-r, r), self.range(-r, r), self.range(-r, r))
-    }
-}
