@@ -44,6 +44,7 @@ use serde::{Serialize, Serializer};
 use crate::Precision;
 use crate::codegen::Variant;
 use crate::frame::diff::{self, DiffError};
+use crate::frame::codec;
 use crate::frame::output::{self, OutputError};
 use crate::frame::{Frame, Outcome};
 use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
@@ -594,8 +595,9 @@ pub fn render_reference(
 }
 
 /// The reference of a scene at a size: read from `cache_dir` when cached there, else rendered
-/// ([`render_reference`]) and written there. A missing, unreadable or mismatched cache file is
-/// recomputed and overwritten.
+/// ([`render_reference`]) and written there, in the binary frame format
+/// ([`crate::frame::codec`]) under a name made of its key ([`reference_cache_path`]). A missing,
+/// unreadable or mismatched cache file is recomputed and overwritten.
 pub fn reference(
     scene: &Scene,
     width: u32,
@@ -609,7 +611,7 @@ pub fn reference(
     let path = cache_dir.map(|d| reference_cache_path(d, &key));
     if let Some(p) = &path
         && let Ok(bytes) = std::fs::read(p)
-        && let Some(frame) = decode_frame(&bytes, &key)
+        && let Ok(frame) = codec::decode(&bytes)
         && frame.width == width
         && frame.height == height
     {
@@ -624,7 +626,7 @@ pub fn reference(
             path: p.clone(),
             message: format!("cannot create {}: {e}", dir.display()),
         })?;
-        let bytes = encode_frame(&frame, &key);
+        let bytes = codec::encode(&frame);
         output::write_file_atomic(p, &bytes).map_err(|e| TradeoffError::Cache {
             path: p.clone(),
             message: e.to_string(),
@@ -637,77 +639,6 @@ pub fn reference(
             cached_to: path,
         },
     ))
-}
-
-const MAGIC: &[u8; 8] = b"SDFREF\0\x01";
-
-/// A frame as bytes (little-endian): magic, key length and key, width, height, then per pixel
-/// RGBA, depth, steps, material and outcome.
-fn encode_frame(f: &Frame, key: &str) -> Vec<u8> {
-    let mut b = Vec::with_capacity(24 + key.len() + f.len() * 29);
-    b.extend_from_slice(MAGIC);
-    b.extend_from_slice(&(key.len() as u32).to_le_bytes());
-    b.extend_from_slice(key.as_bytes());
-    b.extend_from_slice(&f.width.to_le_bytes());
-    b.extend_from_slice(&f.height.to_le_bytes());
-    for i in 0..f.len() {
-        for c in f.color[i] {
-            b.extend_from_slice(&c.to_le_bytes());
-        }
-        b.extend_from_slice(&f.depth[i].to_le_bytes());
-        b.extend_from_slice(&f.steps[i].to_le_bytes());
-        b.extend_from_slice(&f.material[i].to_le_bytes());
-        b.push(f.outcome[i] as u8);
-    }
-    b
-}
-
-/// The frame of [`encode_frame`] bytes, `None` unless the bytes are complete and carry `key`.
-fn decode_frame(b: &[u8], key: &str) -> Option<Frame> {
-    struct Reader<'a>(&'a [u8]);
-    impl Reader<'_> {
-        fn take(&mut self, n: usize) -> Option<&[u8]> {
-            if self.0.len() < n {
-                return None;
-            }
-            let (h, t) = self.0.split_at(n);
-            self.0 = t;
-            Some(h)
-        }
-        fn u32(&mut self) -> Option<u32> {
-            Some(u32::from_le_bytes(self.take(4)?.try_into().ok()?))
-        }
-        fn f32(&mut self) -> Option<f32> {
-            Some(f32::from_le_bytes(self.take(4)?.try_into().ok()?))
-        }
-    }
-    let mut r = Reader(b);
-    if r.take(8)? != MAGIC {
-        return None;
-    }
-    let klen = r.u32()? as usize;
-    if r.take(klen)? != key.as_bytes() {
-        return None;
-    }
-    let (w, h) = (r.u32()?, r.u32()?);
-    let n = (w as usize).checked_mul(h as usize)?;
-    if r.0.len() != n.checked_mul(29)? {
-        return None;
-    }
-    let mut f = Frame::new(w, h);
-    for i in 0..n {
-        f.color[i] = [r.f32()?, r.f32()?, r.f32()?, r.f32()?];
-        f.depth[i] = r.f32()?;
-        f.steps[i] = r.u32()?;
-        f.material[i] = r.u32()?;
-        f.outcome[i] = match r.take(1)?[0] {
-            0 => Outcome::Hit,
-            1 => Outcome::Far,
-            2 => Outcome::MaxSteps,
-            _ => return None,
-        };
-    }
-    Some(f)
 }
 
 /// The errors of a frame against the reference.
@@ -1485,7 +1416,6 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::frame::NO_MATERIAL;
 
     #[test]
     fn pareto_marks_exactly_the_non_dominated_points() {
@@ -1628,25 +1558,6 @@ mod tests {
             Some(PathBuf::from("/h/.cache/sdfmarch"))
         );
         assert_eq!(cache_dir_from(env(&[])), None);
-    }
-
-    #[test]
-    fn frames_round_trip_and_reject_other_keys() {
-        let mut f = Frame::new(3, 2);
-        f.color[1] = [0.25, -1.0, f32::MAX, 1.0];
-        f.depth[1] = 7.5;
-        f.steps[1] = 99;
-        f.material[1] = 4;
-        f.outcome[1] = Outcome::Hit;
-        f.outcome[2] = Outcome::MaxSteps;
-        f.material[2] = NO_MATERIAL;
-        let b = encode_frame(&f, "k1");
-        assert_eq!(decode_frame(&b, "k1"), Some(f.clone()));
-        assert_eq!(decode_frame(&b, "k2"), None);
-        assert_eq!(decode_frame(&b[..b.len() - 1], "k1"), None);
-        let mut bad = b.clone();
-        *bad.last_mut().unwrap() = 9;
-        assert_eq!(decode_frame(&bad, "k1"), None);
     }
 
     #[test]
