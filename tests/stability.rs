@@ -27,6 +27,7 @@ use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::vec3::V3;
 use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
+use sdfmarch::render::diagnostics::TrigOptions;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{
     self, AgreementBounds, Case, CaseReport, Options, label, run_case,
@@ -397,7 +398,7 @@ fn the_diagnostic_kernel_renders_the_image_of_the_plain_kernel_and_counts_like_t
             61,
             Precision::F32,
             [8, 8],
-            |k| k,
+            TrigOptions::default(),
         )
         .unwrap();
         assert!(
@@ -406,7 +407,7 @@ fn the_diagnostic_kernel_renders_the_image_of_the_plain_kernel_and_counts_like_t
             diff(&plain, &diag_frame, 0.0).unwrap().summary()
         );
         let (_, cpu) =
-            sdfmarch::cpu::diagnostic::render_with_diagnostics(&scene, 97, 61, Precision::F32);
+            sdfmarch::render::diagnostics::cpu_diagnostics(&scene, 97, 61, Precision::F32);
         assert_eq!(diag.overshoots, cpu.overshoots, "{name}");
         assert_eq!(diag.normal_fallback, cpu.normal_fallback, "{name}");
         if name != "seed" {

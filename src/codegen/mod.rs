@@ -147,7 +147,7 @@ impl Kernel {
     /// (`SDF_DIAGNOSTICS`): it renders the same colours, depths, steps, materials and outcomes,
     /// but its alpha channel holds `2 · overshoots + normal_fallback` per pixel, as
     /// [`crate::cpu::PixelDiagnostics`] defines them (decode with
-    /// [`crate::report::stability::decode_gpu_diagnostics`]).
+    /// [`crate::render::diagnostics::decode_gpu_diagnostics`]).
     pub fn with_diagnostics(mut self) -> Kernel {
         if !self.has_diagnostics() {
             self.define_after_precise(kernel::DIAGNOSTICS_ON);

@@ -23,10 +23,11 @@ use glam::DVec3;
 use serde::Serialize;
 
 use crate::Precision;
-use crate::codegen::Variant;
 use crate::frame::{Frame, Outcome};
-use crate::gpu::{Context, DeviceInfo, DispatchConfig, GpuOptions};
-use crate::render::{KernelSource, VulkanRenderer, VulkanSettings};
+use crate::render::{
+    Context, DeviceInfo, DispatchConfig, GpuOptions, Kernel, KernelSource, Variant, VulkanRenderer,
+    VulkanSettings, render_cpu, source_kernel,
+};
 use crate::report::common::machine::Machine;
 
 use crate::scene::builder::{sphere, union};
@@ -93,10 +94,10 @@ pub enum BenchError {
     Render(#[from] crate::render::RenderError),
     /// The device failed or refused the work.
     #[error(transparent)]
-    Gpu(#[from] crate::gpu::GpuError),
+    Gpu(#[from] crate::render::GpuError),
     /// A kernel did not compile.
     #[error(transparent)]
-    Codegen(#[from] crate::codegen::CodegenError),
+    Codegen(#[from] crate::render::CodegenError),
     /// A bad option.
     #[error("invalid bench: {0}")]
     Invalid(String),
@@ -153,7 +154,7 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
 #[derive(Debug, Clone)]
 pub struct OneDispatch {
     /// The records.
-    pub render: crate::gpu::GpuRender,
+    pub render: crate::render::GpuRender,
     /// GLSL → SPIR-V.
     pub compile: Duration,
     /// SPIR-V → pipeline.
@@ -184,23 +185,6 @@ pub fn render_source_once(
         compile,
         pipeline,
     })
-}
-
-/// The pipeline of a GLSL kernel that follows [`crate::abi`], compiled as the generated kernels
-/// are (shaderc, optimised), with its compile and pipeline times.
-fn source_kernel(
-    ctx: &Context,
-    name: &str,
-    source: &str,
-    data: &[Vec<u8>],
-    workgroup: [u32; 2],
-) -> Result<(std::sync::Arc<crate::gpu::Kernel>, Duration, Duration)> {
-    let start = Instant::now();
-    let words = crate::codegen::compile_glsl(name, source)?;
-    let compile = start.elapsed();
-    let start = Instant::now();
-    let kernel = ctx.pipeline_with_data(&words, workgroup, data)?;
-    Ok((kernel, compile, start.elapsed()))
 }
 
 fn one_dispatch(width: u32, height: u32) -> DispatchConfig {
@@ -532,7 +516,7 @@ enum Prepared<'a> {
     Cpu,
     Hand {
         ctx: &'a Context,
-        kernel: std::sync::Arc<crate::gpu::Kernel>,
+        kernel: std::sync::Arc<Kernel>,
         compile: Duration,
         pipeline: Duration,
     },
@@ -558,12 +542,11 @@ impl Prepared<'_> {
                 })
             }
             Prepared::Cpu => {
-                let start = Instant::now();
-                let frame = crate::cpu::render(scene, w, h, Precision::F32, &|_| {});
+                let r = render_cpu(scene, w, h, Precision::F32, &|_| {});
                 Ok(Timed {
-                    wall: start.elapsed().as_secs_f64(),
+                    wall: r.wall.as_secs_f64(),
                     gpu: None,
-                    frame,
+                    frame: r.frame,
                 })
             }
             Prepared::Hand { ctx, kernel, .. } => {

@@ -45,11 +45,12 @@ use image::{ImageBuffer, Rgb, RgbImage};
 use serde::{Deserialize, Serialize};
 
 use crate::Precision;
-use crate::codegen::Variant;
 use crate::frame::Frame;
 use crate::frame::diff::{self, DiffStats};
-use crate::gpu::{DeviceSelector, GpuOptions, Severity, teardown};
-use crate::render::{VulkanRenderer, VulkanSettings, render_cpu};
+use crate::render::{
+    DeviceSelector, GpuOptions, Severity, Variant, VulkanRenderer, VulkanSettings, render_cpu,
+    teardown,
+};
 use crate::scene::Scene;
 
 /// The arguments after the executable that make `sdfmarch` run a child job.
@@ -352,7 +353,7 @@ impl Default for CompareSettings {
             kernel: Variant::Specialised,
             workgroup: v.workgroup,
             tile: v.tile,
-            validation: crate::gpu::validation_from_env(),
+            validation: crate::render::validation_from_env(),
             executable: None,
         }
     }

@@ -3,7 +3,7 @@
 //!
 //! Every configuration is checked before any work is submitted ([`configurations`]): workgroups
 //! against `maxComputeWorkGroupSize`/`maxComputeWorkGroupInvocations` (through
-//! [`crate::gpu::validate_workgroup`]), tiles against zero sizes and the image, and every pair
+//! [`crate::render::validate_workgroup`]), tiles against zero sizes and the image, and every pair
 //! against the device's dispatch limits (through [`Context::plan`]). Then one pipeline per
 //! workgroup is built (spec constants), every configuration is warmed up (`warmup` renders)
 //! and timed over `repeats` renders. The timed renders go round-robin over the configurations
@@ -38,11 +38,11 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde::Serialize;
 
 use crate::Precision;
-use crate::abi::PixelRecord;
-use crate::codegen::{self, Variant};
-use crate::gpu::{self, Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, Kernel};
 use crate::render::tuning::{TuningEntry, TuningKey};
-use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
+use crate::render::{
+    self, Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, Kernel, PixelRecord,
+    RenderError, Variant, VulkanRenderer, VulkanSettings,
+};
 use crate::report::common::plot::{FAMILY, ensure_font};
 use crate::scene::Scene;
 
@@ -153,7 +153,7 @@ pub fn default_workgroups(info: &DeviceInfo) -> Vec<[u32; 2]> {
         [256, 1],
         [widest, 1],
     ] {
-        if gpu::validate_workgroup(info, wg).is_ok() && !out.contains(&wg) {
+        if render::validate_workgroup(info, wg).is_ok() && !out.contains(&wg) {
             out.push(wg);
         }
     }
@@ -294,7 +294,7 @@ pub fn configurations(ctx: &Context, spec: &ProfileSpec) -> Result<Vec<Configura
     let workgroups = dedup(&spec.workgroups);
     let tiles = dedup(&spec.tiles);
     for &wg in &workgroups {
-        gpu::validate_workgroup(info, wg)?;
+        render::validate_workgroup(info, wg)?;
     }
     for &tile in &tiles {
         if tile[0] == 0 || tile[1] == 0 {
@@ -608,7 +608,7 @@ pub fn run(
             .expect("a kernel per workgroup");
         kernels[i].clone()
     };
-    let flags = codegen::runtime_flags(&scene.analyse(), scene);
+    let flags = render::runtime_flags(scene);
 
     // The default renders first in each pass, so its first render is the reference.
     let mut order: Vec<usize> = vec![default_index];

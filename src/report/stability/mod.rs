@@ -11,7 +11,7 @@
 //! - **overshoots**: rays with a step that landed inside a surface (scaled distance below
 //!   `-epsilon(t)` after a step), counted by the CPU marcher
 //!   ([`crate::cpu::Shader::march_diagnostic`]) and by the diagnostic GPU kernel
-//!   ([`crate::codegen::Kernel::with_diagnostics`]), which mirror each other;
+//!   ([`crate::render::diagnostics`]), which mirror each other;
 //! - **fallbacks**: hits whose normal estimate was degenerate and fell back to the reversed ray;
 //! - the interior colour and depth error against the reference (the far-distance error of f32);
 //! - **GPU against CPU** agreement in each precision, with the bounds of `tests/gpu_vs_cpu.rs`.
@@ -30,12 +30,10 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::Precision;
-use crate::codegen::{self, Variant};
-use crate::cpu::diagnostic::{Diagnostics, render_with_diagnostics};
+use crate::frame::Frame;
 use crate::frame::diff::{self, DiffStats};
-use crate::frame::{Frame, Outcome};
-use crate::gpu::{self, DispatchConfig};
-use crate::render::{Backend, VulkanRenderer};
+use crate::render::diagnostics::{Diagnostics, TrigOptions, cpu_diagnostics};
+use crate::render::{Backend, RenderError, VulkanRenderer};
 use crate::scene::numerics::{self, Epsilons, Warning};
 use crate::scene::{Scene, SceneError};
 
@@ -45,23 +43,14 @@ pub enum StabilityError {
     /// A case's scene could not be loaded.
     #[error(transparent)]
     Scene(#[from] SceneError),
-    /// A kernel could not be generated or compiled.
+    /// A kernel could not be generated or compiled, or the Vulkan device failed.
     #[error("{case}: {source}")]
-    Codegen {
+    Render {
         /// The case.
         case: String,
         /// The cause.
         #[source]
-        source: Box<codegen::CodegenError>,
-    },
-    /// The Vulkan device failed.
-    #[error("{case}: {source}")]
-    Gpu {
-        /// The case.
-        case: String,
-        /// The cause.
-        #[source]
-        source: Box<gpu::GpuError>,
+        source: Box<RenderError>,
     },
     /// The device cannot run a precision.
     #[error("device '{device}' cannot render {case} in f64: it lacks shaderFloat64")]
@@ -461,10 +450,10 @@ pub const TRIG_CASE: &str = "twist_tall_column";
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrigRow {
     /// `driver` (the device's sin/cos) or `spec-minimum` (the model of the least accurate
-    /// conformant device, [`codegen::Kernel::with_spec_minimum_trig`]).
+    /// conformant device, [`TrigOptions::spec_minimum`]).
     pub trig: String,
     /// Angles range-reduced before sin/cos (the shipped kernels) or not
-    /// ([`codegen::Kernel::without_trig_reduction`]).
+    /// ([`TrigOptions::reduced`]).
     pub reduced: bool,
     /// Largest interior linear RGB difference from the CPU.
     pub max_abs_interior: f32,
@@ -534,7 +523,7 @@ impl TrigStudy {
 pub fn trig_study(case: &Case, options: &Options, renderer: &VulkanRenderer) -> Result<TrigStudy> {
     let (w, h) = (options.width, options.height);
     let scene = &case.scene;
-    let (cpu, _) = render_with_diagnostics(scene, w, h, Precision::F32);
+    let (cpu, _) = cpu_diagnostics(scene, w, h, Precision::F32);
     let bounds = AgreementBounds::of(Precision::F32);
     let mut rows = Vec::new();
     for spec_min in [false, true] {
@@ -546,25 +535,13 @@ pub fn trig_study(case: &Case, options: &Options, renderer: &VulkanRenderer) -> 
                 h,
                 Precision::F32,
                 options.workgroup,
-                |k| {
-                    let k = if spec_min {
-                        k.with_spec_minimum_trig()
-                    } else {
-                        k
-                    };
-                    if reduced {
-                        k
-                    } else {
-                        k.without_trig_reduction()
-                    }
+                TrigOptions {
+                    spec_minimum: spec_min,
+                    reduced,
                 },
             )
             .map_err(|e| match e {
-                StabilityError::Codegen { source, .. } => StabilityError::Codegen {
-                    case: case.id(),
-                    source,
-                },
-                StabilityError::Gpu { source, .. } => StabilityError::Gpu {
+                StabilityError::Render { source, .. } => StabilityError::Render {
                     case: case.id(),
                     source,
                 },
@@ -614,31 +591,9 @@ pub mod label {
     pub const GPU_F32_LOFF: &str = "gpu f32 L-off";
 }
 
-/// Reads the diagnostics that [`codegen::Kernel::with_diagnostics`] kernels write to the alpha
-/// channel (`2 · overshoots + normal_fallback`) and restores the frame's alpha (1 on a hit).
-pub fn decode_gpu_diagnostics(frame: &mut Frame) -> Diagnostics {
-    let mut diag = Diagnostics::new(frame.len());
-    for i in 0..frame.len() {
-        let code = frame.color[i][3];
-        let code = if code.is_finite() && code >= 0.0 {
-            code as u32
-        } else {
-            0
-        };
-        diag.overshoots[i] = code / 2;
-        diag.normal_fallback[i] = code % 2 == 1;
-        frame.color[i][3] = if frame.outcome[i] == Outcome::Hit {
-            1.0
-        } else {
-            0.0
-        };
-    }
-    diag
-}
-
-/// Renders a scene with its diagnostic kernel ([`codegen::Kernel::with_diagnostics`]) on the
-/// renderer's device and returns the frame (alpha restored) and the diagnostics. `transform`
-/// may change the kernel further (the [`trig_study`] uses it); pass `|k| k` for none.
+/// Renders a scene with its diagnostic kernel on the renderer's device
+/// ([`VulkanRenderer::render_diagnostics`]) and returns the frame (alpha restored) and the
+/// diagnostics; errors name the case `scene` (callers put theirs).
 pub fn render_gpu_with_diagnostics(
     renderer: &VulkanRenderer,
     scene: &Scene,
@@ -646,7 +601,7 @@ pub fn render_gpu_with_diagnostics(
     height: u32,
     precision: Precision,
     workgroup: [u32; 2],
-    transform: impl FnOnce(codegen::Kernel) -> codegen::Kernel,
+    trig: TrigOptions,
 ) -> Result<(Frame, Diagnostics)> {
     let ctx = renderer.context();
     let case = "scene".to_string();
@@ -656,30 +611,12 @@ pub fn render_gpu_with_diagnostics(
             case,
         });
     }
-    let analysis = scene.analyse();
-    let kernel = transform(
-        codegen::generate(scene, &analysis, precision, Variant::Specialised).with_diagnostics(),
-    );
-    let words = codegen::compile(&kernel).map_err(|source| StabilityError::Codegen {
-        case: case.clone(),
-        source: Box::new(source),
-    })?;
-    let gpu_err = |source| StabilityError::Gpu {
-        case: case.clone(),
-        source: Box::new(source),
-    };
-    let k = ctx.pipeline(&words, workgroup).map_err(gpu_err)?;
-    let config = DispatchConfig {
-        flags: codegen::runtime_flags(&analysis, scene),
-        ..DispatchConfig::default()
-    };
-    let out = ctx
-        .render(&k, width, height, &config, &mut |_, _| {})
-        .map_err(gpu_err)?;
-    drop(k);
-    let mut frame = out.to_frame();
-    let diag = decode_gpu_diagnostics(&mut frame);
-    Ok((frame, diag))
+    renderer
+        .render_diagnostics(scene, width, height, precision, workgroup, trig)
+        .map_err(|source| StabilityError::Render {
+            case,
+            source: Box::new(source),
+        })
 }
 
 /// True when every in-image neighbour of pixel i (8-neighbourhood) is a hit in `f`.
@@ -792,15 +729,11 @@ pub fn run_case(
     let analysis = scene.analyse();
     let timed_cpu = |s: &Scene, p| {
         let start = Instant::now();
-        let r = render_with_diagnostics(s, w, h, p);
+        let r = cpu_diagnostics(s, w, h, p);
         (r, start.elapsed().as_secs_f64() * 1e3)
     };
     let with_case = |e: StabilityError| match e {
-        StabilityError::Codegen { source, .. } => StabilityError::Codegen {
-            case: case.id(),
-            source,
-        },
-        StabilityError::Gpu { source, .. } => StabilityError::Gpu {
+        StabilityError::Render { source, .. } => StabilityError::Render {
             case: case.id(),
             source,
         },
@@ -812,8 +745,9 @@ pub fn run_case(
     };
     let timed_gpu = |r: &VulkanRenderer, s: &Scene, p| -> Result<_> {
         let start = Instant::now();
-        let out = render_gpu_with_diagnostics(r, s, w, h, p, options.workgroup, |k| k)
-            .map_err(with_case)?;
+        let out =
+            render_gpu_with_diagnostics(r, s, w, h, p, options.workgroup, TrigOptions::default())
+                .map_err(with_case)?;
         Ok((out, start.elapsed().as_secs_f64() * 1e3))
     };
 

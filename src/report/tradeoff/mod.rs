@@ -42,12 +42,11 @@ use std::time::Instant;
 use serde::{Serialize, Serializer};
 
 use crate::Precision;
-use crate::codegen::Variant;
-use crate::frame::diff::{self, DiffError};
 use crate::frame::codec;
+use crate::frame::diff::{self, DiffError};
 use crate::frame::output::{self, OutputError};
 use crate::frame::{Frame, Outcome};
-use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
+use crate::render::{RenderError, Variant, VulkanRenderer, VulkanSettings, render_cpu};
 use crate::scene::{AoSettings, NormalMethod, Scene, SceneError};
 
 /// Errors of the tradeoff report.
@@ -585,13 +584,14 @@ pub fn render_reference(
     settings: &ReferenceSettings,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Frame {
-    crate::cpu::render(
+    render_cpu(
         &settings.scene(scene),
         width,
         height,
         Precision::F64,
         progress,
     )
+    .frame
 }
 
 /// The reference of a scene at a size: read from `cache_dir` when cached there, else rendered

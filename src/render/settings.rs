@@ -1,0 +1,71 @@
+//! The one backend type, the one kernel variant and the settings of a Vulkan render.
+
+use serde::Serialize;
+
+use super::{DispatchConfig, Variant};
+use crate::Precision;
+
+/// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// A Vulkan device (compute shader generated for the scene).
+    Vulkan,
+    /// The CPU reference (rayon).
+    Cpu,
+}
+
+impl Backend {
+    /// The name of the backend on the command line and in reports: `vulkan` or `cpu`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Vulkan => "vulkan",
+            Backend::Cpu => "cpu",
+        }
+    }
+}
+
+/// How to dispatch a Vulkan render.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct VulkanSettings {
+    /// Precision of the kernel.
+    pub precision: Precision,
+    /// Specialised or all-features kernel.
+    pub variant: Variant,
+    /// Workgroup size (x, y).
+    pub workgroup: [u32; 2],
+    /// Tile size (clamped to the image).
+    pub tile: [u32; 2],
+    /// Tiles per command buffer.
+    pub tiles_per_batch: u32,
+    /// Command buffers in flight.
+    pub in_flight: u32,
+}
+
+impl Default for VulkanSettings {
+    /// f32, specialised, workgroup 8×8 and the dispatch defaults of [`DispatchConfig`].
+    fn default() -> Self {
+        let dispatch = DispatchConfig::default();
+        VulkanSettings {
+            precision: Precision::F32,
+            variant: Variant::Specialised,
+            workgroup: [8, 8],
+            tile: dispatch.tile,
+            tiles_per_batch: dispatch.tiles_per_batch,
+            in_flight: dispatch.in_flight,
+        }
+    }
+}
+
+impl VulkanSettings {
+    /// How the tiles of a render with these settings are dispatched, the kernel run with
+    /// `flags` (`pc.flags`).
+    pub fn dispatch(&self, flags: u32) -> DispatchConfig {
+        DispatchConfig {
+            tile: self.tile,
+            tiles_per_batch: self.tiles_per_batch,
+            in_flight: self.in_flight,
+            flags,
+        }
+    }
+}

@@ -1,0 +1,259 @@
+//! [`VulkanRenderer`]: a scene's kernel compiled, cached and rendered on one Vulkan device.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use super::cache::{PipelineKey, SpirvKey};
+use super::{
+    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
+    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
+};
+use crate::Precision;
+use crate::codegen::{self, Variant};
+use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
+use crate::scene::Scene;
+
+/// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
+/// pipelines per (SPIR-V, scene data, workgroup size); with a cache folder also on disk.
+pub struct VulkanRenderer {
+    ctx: Context,
+    spirv: Mutex<HashMap<SpirvKey, Arc<CompiledKernel>>>,
+    /// The pipelines made of those kernels, per workgroup: a render of a known scene goes
+    /// straight to its pipeline (the context would hash and compare the SPIR-V and the scene
+    /// data, megabytes for large groups, on every render).
+    pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
+    cache_dir: Option<PathBuf>,
+    cache_warning: Mutex<Option<String>>,
+}
+
+impl std::fmt::Debug for VulkanRenderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VulkanRenderer")
+            .field("ctx", &self.ctx)
+            .finish_non_exhaustive()
+    }
+}
+
+impl VulkanRenderer {
+    /// Opens a device.
+    pub fn new(options: &GpuOptions) -> Result<VulkanRenderer> {
+        Ok(Self::with_context(Context::new(options)?))
+    }
+
+    /// Renders on a context the caller made (for example [`Context::from_external`]).
+    pub fn with_context(ctx: Context) -> VulkanRenderer {
+        VulkanRenderer {
+            ctx,
+            spirv: Mutex::new(HashMap::new()),
+            pipelines: Mutex::new(HashMap::new()),
+            cache_dir: None,
+            cache_warning: Mutex::new(None),
+        }
+    }
+
+    /// Opens a device with a kernel cache folder (created if missing): compiled SPIR-V is kept
+    /// in `dir/spirv/<hash>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
+    /// `dir/pipeline-cache.bin` (loaded now when it fits the device, saved after each new
+    /// pipeline), so a later process renders the same scene without compiling it.
+    /// `options.pipeline_cache_path` is replaced.
+    pub fn with_cache_dir(options: &GpuOptions, dir: impl Into<PathBuf>) -> Result<VulkanRenderer> {
+        let dir = dir.into();
+        std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR)).map_err(|source| {
+            RenderError::CacheDir {
+                path: dir.clone(),
+                source,
+            }
+        })?;
+        let options = GpuOptions {
+            pipeline_cache_path: Some(dir.join(PIPELINE_CACHE_FILE)),
+            ..options.clone()
+        };
+        let mut r = Self::with_context(Context::new(&options)?);
+        r.cache_dir = Some(dir);
+        Ok(r)
+    }
+
+    /// The cache folder, when there is one.
+    pub fn cache_dir(&self) -> Option<&Path> {
+        self.cache_dir.as_deref()
+    }
+
+    /// The last problem writing the disk caches (they are an optimisation: a render does not
+    /// fail because its kernel could not be saved).
+    pub fn cache_warning(&self) -> Option<String> {
+        self.cache_warning
+            .lock()
+            .expect("cache warning lock")
+            .clone()
+    }
+
+    fn warn(&self, what: String) {
+        *self.cache_warning.lock().expect("cache warning lock") = Some(what);
+    }
+
+    /// The device context.
+    pub fn context(&self) -> &Context {
+        &self.ctx
+    }
+
+    /// Gives the context back (for teardown checks).
+    pub fn into_context(self) -> Context {
+        self.ctx
+    }
+
+    /// The kernel of a scene (SPIR-V and scene data), compiled once per (scene, precision,
+    /// variant): from memory after the first time, else generated and taken from the disk
+    /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
+    /// with the time it took (zero from memory) and where it came from.
+    pub fn compiled(
+        &self,
+        scene: &Scene,
+        precision: Precision,
+        variant: Variant,
+    ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
+        self.compiled_as((scene.content_hash(), precision, variant), scene)
+    }
+
+    /// [`VulkanRenderer::compiled`] under its key.
+    fn compiled_as(
+        &self,
+        key: SpirvKey,
+        scene: &Scene,
+    ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
+        let (_, precision, variant) = key;
+        if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
+            return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
+        }
+        let start = Instant::now();
+        let analysis = scene.analyse();
+        let kernel = codegen::generate(scene, &analysis, precision, variant);
+        let file = self.cache_dir.as_ref().map(|d| {
+            d.join(SPIRV_CACHE_DIR)
+                .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
+        });
+        let cached = file
+            .as_ref()
+            .and_then(|f| std::fs::read(f).ok())
+            .and_then(|bytes| gpu::spirv_words(&bytes).ok());
+        let (spirv, source) = match cached {
+            Some(words) => (words, KernelSource::Disk),
+            None => {
+                let words = codegen::compile(&kernel)?;
+                if let Some(f) = &file {
+                    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                    let written = crate::frame::output::write_file_atomic(f, &bytes);
+                    if let Err(e) = written {
+                        self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
+                    }
+                }
+                (words, KernelSource::Compiled)
+            }
+        };
+        let compiled = Arc::new(CompiledKernel {
+            spirv,
+            data: kernel.data,
+            flags: codegen::runtime_flags(&analysis, scene),
+        });
+        let took = start.elapsed();
+        self.spirv
+            .lock()
+            .expect("spirv cache lock")
+            .insert(key, compiled.clone());
+        Ok((compiled, took, source))
+    }
+
+    /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
+    pub fn prepare(
+        &self,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> Result<(Arc<GpuKernel>, Duration, Duration)> {
+        let (kernel, compile, pipeline, _) = self.prepare_with_source(scene, settings)?;
+        Ok((kernel, compile, pipeline))
+    }
+
+    /// [`VulkanRenderer::prepare`], also saying where the SPIR-V came from.
+    pub fn prepare_with_source(
+        &self,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource)> {
+        let (kernel, compile, pipeline, source, _) = self.prepared(scene, settings)?;
+        Ok((kernel, compile, pipeline, source))
+    }
+
+    /// [`VulkanRenderer::prepare_with_source`] with the kernel's `pc.flags`.
+    fn prepared(
+        &self,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
+        if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
+            return Err(RenderError::Unsupported {
+                device: self.ctx.info().name.clone(),
+                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
+                    .into(),
+            });
+        }
+        let key = (scene.content_hash(), settings.precision, settings.variant);
+        let (k, compile, source) = self.compiled_as(key, scene)?;
+        let known = self
+            .pipelines
+            .lock()
+            .expect("pipeline map lock")
+            .get(&(key, settings.workgroup))
+            .cloned();
+        if let Some(kernel) = known {
+            return Ok((kernel, compile, Duration::ZERO, source, k.flags));
+        }
+        let start = Instant::now();
+        let before = self.ctx.kernel_count();
+        let kernel = self
+            .ctx
+            .pipeline_with_data(&k.spirv, settings.workgroup, &k.data)?;
+        let pipeline = if self.ctx.kernel_count() > before {
+            let took = start.elapsed();
+            if let Some(dir) = &self.cache_dir {
+                let path = dir.join(PIPELINE_CACHE_FILE);
+                if let Err(e) = self.ctx.save_pipeline_cache(&path) {
+                    self.warn(format!("could not save the pipeline cache: {e}"));
+                }
+            }
+            took
+        } else {
+            Duration::ZERO
+        };
+        self.pipelines
+            .lock()
+            .expect("pipeline map lock")
+            .insert((key, settings.workgroup), kernel.clone());
+        Ok((kernel, compile, pipeline, source, k.flags))
+    }
+
+    /// Renders a scene; `progress(tiles_done, tiles_total)` is called as tiles are read back.
+    pub fn render(
+        &self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        settings: &VulkanSettings,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Rendered> {
+        let start = Instant::now();
+        check_frame_fits(width, height, None)?;
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let out = self
+            .ctx
+            .render(&kernel, width, height, &settings.dispatch(flags), progress)?;
+        Ok(Rendered {
+            frame: out.to_frame(),
+            compile,
+            pipeline,
+            timing: Some(out.timing),
+            wall: start.elapsed(),
+            kernel_source: Some(source),
+        })
+    }
+}
