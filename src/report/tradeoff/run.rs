@@ -1,0 +1,280 @@
+//! Running a study: the converged CPU reference (cached), the configurations' renders and
+//! timings, their errors and the Pareto front.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::Precision;
+use crate::frame::codec;
+use crate::frame::diff;
+use crate::frame::output as frame_output;
+use crate::frame::{Frame, Outcome};
+use crate::render::{VulkanRenderer, render_cpu};
+use crate::scene::Scene;
+
+use super::*;
+use crate::report::common::stats::median;
+
+/// The cache folder: `$SDFMARCH_CACHE_DIR` when set, else `$XDG_CACHE_HOME/sdfmarch`, else
+/// `~/.cache/sdfmarch`; `None` when none of these can be formed.
+pub fn cache_dir() -> Option<PathBuf> {
+    crate::render::tuning::cache_dir().ok()
+}
+
+/// [`cache_dir`] with the environment given as a lookup (for tests): the rules of
+/// [`crate::render::tuning::cache_dir_from`].
+pub fn cache_dir_from(env: impl Fn(&str) -> Option<OsString>) -> Option<PathBuf> {
+    crate::render::tuning::cache_dir_from(
+        env(crate::render::tuning::CACHE_DIR_ENV),
+        env("XDG_CACHE_HOME"),
+        env("HOME"),
+    )
+    .ok()
+}
+
+/// The file of a cached reference in a cache folder.
+pub fn reference_cache_path(dir: &Path, key: &str) -> PathBuf {
+    dir.join(format!("tradeoff-reference-{key}.bin"))
+}
+
+/// Renders the reference (CPU, f64) without the cache.
+pub fn render_reference(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    settings: &ReferenceSettings,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Frame {
+    render_cpu(
+        &settings.scene(scene),
+        width,
+        height,
+        Precision::F64,
+        progress,
+    )
+    .frame
+}
+
+/// The reference of a scene at a size: read from `cache_dir` when cached there, else rendered
+/// ([`render_reference`]) and written there, in the binary frame format
+/// ([`crate::frame::codec`]) under a name made of its key ([`reference_cache_path`]). A missing,
+/// unreadable or mismatched cache file is recomputed and overwritten.
+pub fn reference(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    settings: &ReferenceSettings,
+    cache_dir: Option<&Path>,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<(Frame, ReferenceSource)> {
+    settings.validate()?;
+    let key = settings.cache_key(scene, width, height);
+    let path = cache_dir.map(|d| reference_cache_path(d, &key));
+    if let Some(p) = &path
+        && let Ok(bytes) = std::fs::read(p)
+        && let Ok(frame) = codec::decode(&bytes)
+        && frame.width == width
+        && frame.height == height
+    {
+        return Ok((frame, ReferenceSource::Cached(p.clone())));
+    }
+    let start = Instant::now();
+    let frame = render_reference(scene, width, height, settings, progress);
+    let seconds = start.elapsed().as_secs_f64();
+    if let Some(p) = &path {
+        let dir = p.parent().unwrap_or(Path::new("."));
+        std::fs::create_dir_all(dir).map_err(|e| TradeoffError::Cache {
+            path: p.clone(),
+            message: format!("cannot create {}: {e}", dir.display()),
+        })?;
+        let bytes = codec::encode(&frame);
+        frame_output::write_file_atomic(p, &bytes).map_err(|e| TradeoffError::Cache {
+            path: p.clone(),
+            message: e.to_string(),
+        })?;
+    }
+    Ok((
+        frame,
+        ReferenceSource::Computed {
+            seconds,
+            cached_to: path,
+        },
+    ))
+}
+
+/// Compares a frame with the reference; `tolerance` is the wrong-pixel threshold on the max abs
+/// linear RGB difference.
+pub fn errors(reference: &Frame, frame: &Frame, tolerance: f32) -> Result<Errors> {
+    let d = diff::diff(reference, frame, tolerance)?;
+    let holes = (0..reference.len())
+        .filter(|&i| reference.is_hit(i) && !frame.is_hit(i))
+        .count();
+    let wrong = d.flips + d.interior_differ;
+    Ok(Errors {
+        rmse: d.rmse,
+        max_abs: d.max_abs,
+        wrong,
+        wrong_percent: d.percent(wrong),
+        holes,
+        hole_percent: d.percent(holes),
+        mean_steps: frame.mean_steps(),
+        out_of_steps: frame.outcome_counts()[Outcome::MaxSteps as usize],
+    })
+}
+
+/// True when `a` dominates `b` in (time, error): at least as fast and at least as accurate, and
+/// strictly better in one of the two.
+pub fn dominates(a: (f64, f64), b: (f64, f64)) -> bool {
+    a.0 <= b.0 && a.1 <= b.1 && (a.0 < b.0 || a.1 < b.1)
+}
+
+/// The Pareto front of (time, error) points: `true` for each point that no other point
+/// dominates ([`dominates`]). Equal points are both on the front or both off it.
+pub fn pareto_front(points: &[(f64, f64)]) -> Vec<bool> {
+    points
+        .iter()
+        .map(|&p| !points.iter().any(|&q| dominates(q, p)))
+        .collect()
+}
+
+/// Runs a study: the reference (cached), then every configuration of the sweep on the renderer's
+/// device. `name` names the scene in the report.
+pub fn run(
+    renderer: &VulkanRenderer,
+    scene: &Scene,
+    name: &str,
+    sweep: &Sweep,
+    options: &Options,
+    progress: &(dyn Fn(Stage) + Sync),
+) -> Result<Tradeoff> {
+    sweep.validate()?;
+    options.validate()?;
+    let info = renderer.context().info().clone();
+    let baseline = Config::of_scene(scene);
+    let mut notes = Vec::new();
+    let mut configs = sweep.configurations(&baseline);
+    if !info.shader_float64 && configs.iter().any(|c| c.precision == Precision::F64) {
+        configs.retain(|c| c.precision != Precision::F64);
+        notes.push(format!(
+            "f64 configurations skipped: '{}' lacks shaderFloat64",
+            info.name
+        ));
+    }
+    let scenes: Vec<Scene> = configs
+        .iter()
+        .map(|c| {
+            let s = c.apply(scene);
+            s.validate()
+                .map_err(|source| TradeoffError::InvalidConfig {
+                    label: c.label(&baseline),
+                    source: Box::new(source),
+                })?;
+            Ok(s)
+        })
+        .collect::<Result<_>>()?;
+
+    let (w, h) = (options.width, options.height);
+    let (reference, source) = reference(
+        scene,
+        w,
+        h,
+        &options.reference,
+        options.cache_dir.as_deref(),
+        &|r| progress(Stage::Reference(r as usize, h as usize)),
+    )?;
+    let ref_out = reference.outcome_counts()[Outcome::MaxSteps as usize];
+    if ref_out > 0 {
+        notes.push(format!(
+            "the reference ran out of steps at {ref_out} pixels: raise --reference-steps"
+        ));
+    }
+    let ref_info = ReferenceInfo {
+        settings: options.reference.clone(),
+        key: options.reference.cache_key(scene, w, h),
+        source,
+        hits: reference.outcome_counts()[Outcome::Hit as usize],
+        out_of_steps: ref_out,
+        mean_steps: reference.mean_steps(),
+    };
+
+    let render = |i: usize| -> Result<(Frame, f64)> {
+        let c = &configs[i];
+        let settings = c.vulkan_settings(&options.dispatch);
+        let r = renderer
+            .render(&scenes[i], w, h, &settings, &mut |_, _| {})
+            .map_err(|source| TradeoffError::Render {
+                label: c.label(&baseline),
+                source: Box::new(source),
+            })?;
+        let ns = r
+            .timing
+            .as_ref()
+            .and_then(|t| t.gpu_sum_ns)
+            .ok_or_else(|| TradeoffError::NoTimestamps {
+                device: info.name.clone(),
+            })?;
+        Ok((r.frame, ns * 1e-6))
+    };
+
+    let n = configs.len();
+    let mut errs = Vec::with_capacity(n);
+    for i in 0..n {
+        progress(Stage::Compile(i, n));
+        let (frame, _) = render(i)?;
+        errs.push(errors(&reference, &frame, options.tolerance)?);
+    }
+    progress(Stage::Compile(n, n));
+    let mut runs = vec![Vec::with_capacity(options.repeats); n];
+    for round in 0..options.repeats {
+        for (i, r) in runs.iter_mut().enumerate() {
+            progress(Stage::Timing(round * n + i, options.repeats * n));
+            r.push(render(i)?.1);
+        }
+    }
+    progress(Stage::Timing(options.repeats * n, options.repeats * n));
+
+    let mut points: Vec<Point> = configs
+        .into_iter()
+        .zip(errs)
+        .zip(runs)
+        .map(|((config, errors), gpu_ms_runs)| Point {
+            label: config.label(&baseline),
+            baseline: config == baseline,
+            gpu_ms: median(&gpu_ms_runs),
+            gpu_ms_runs,
+            errors,
+            pareto: false,
+            config,
+        })
+        .collect();
+    mark_pareto(&mut points, options.metric);
+    points.sort_by(|a, b| a.gpu_ms.total_cmp(&b.gpu_ms));
+    Ok(Tradeoff {
+        scene: name.into(),
+        scene_hash: format!("{:016x}", scene.content_hash()),
+        width: w,
+        height: h,
+        device: info.name.clone(),
+        driver: format!("{} {}", info.driver_name, info.driver_info),
+        timer: "gpu_sum_ns".into(),
+        repeats: options.repeats,
+        tolerance: options.tolerance,
+        metric: options.metric,
+        reference: ref_info,
+        sweep: sweep.clone(),
+        notes,
+        points,
+    })
+}
+
+/// Sets [`Point::pareto`] from (GPU time, metric).
+pub fn mark_pareto(points: &mut [Point], metric: Metric) {
+    let xy: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| (p.gpu_ms, metric.of(&p.errors)))
+        .collect();
+    for (p, on) in points.iter_mut().zip(pareto_front(&xy)) {
+        p.pareto = on;
+    }
+}
