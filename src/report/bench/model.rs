@@ -1,0 +1,405 @@
+//! The bench's data: what it measures (the spec, the scaled scenes, the hand-written kernels)
+//! and what it found (cases, measurements, agreement, targets).
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::frame::{Frame, Outcome};
+use crate::render::{DeviceInfo, GpuOptions, KernelSource, VulkanSettings};
+use crate::report::common::machine::Machine;
+
+use crate::scene::builder::{sphere, union};
+use crate::scene::{AoSettings, Background, Camera, Light, Material, Scene, Settings};
+
+/// Edge of the square wall the scaled scenes' spheres fill, in world units.
+pub const WALL: f64 = 4.0;
+
+/// Sphere radius as a share of the grid spacing in the scaled scenes.
+pub const RADIUS_SHARE: f64 = 0.35;
+
+/// A scaled scene: `k × k` spheres (`primitives = k²`) on a grid filling a fixed square wall
+/// facing the camera, radius `0.35 ×` the spacing, so every scene covers the same share of the
+/// screen (≈ 38 % of the wall) whatever its primitive count. One material, the seed's light,
+/// ambient occlusion and background. `None` unless `primitives` is a positive square.
+pub fn scaled_scene(primitives: u32) -> Option<Scene> {
+    let k = (f64::from(primitives).sqrt().round()) as u32;
+    if k == 0 || k * k != primitives {
+        return None;
+    }
+    let spacing = WALL / f64::from(k);
+    let r = RADIUS_SHARE * spacing;
+    let mut spheres = Vec::with_capacity(primitives as usize);
+    for j in 0..k {
+        for i in 0..k {
+            let x = -0.5 * WALL + spacing * (f64::from(i) + 0.5);
+            let y = -0.5 * WALL + spacing * (f64::from(j) + 0.5);
+            spheres.push(sphere(r).translate([x, y, 0.0]));
+        }
+    }
+    let root = union(spheres).material(Material::new([0.85, 0.55, 0.3], 16.0, 0.4));
+    Some(Scene {
+        camera: Camera {
+            eye: DVec3::new(0.0, 0.0, -6.0),
+            target: DVec3::ZERO,
+            up: DVec3::Y,
+            fov: 45.0,
+        },
+        lights: vec![Light::Point {
+            position: DVec3::new(-4.0, 7.0, -6.0),
+            color: DVec3::ONE,
+            intensity: 1.0,
+        }],
+        background: Background::Gradient {
+            top: DVec3::new(0.35, 0.45, 0.7),
+            bottom: DVec3::new(0.05, 0.05, 0.08),
+        },
+        ambient: DVec3::splat(0.25),
+        exposure: 1.6,
+        settings: Settings {
+            far: 20.0,
+            ao: Some(AoSettings::default()),
+            ..Settings::default()
+        },
+        root,
+    })
+}
+
+/// Errors of the bench report.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// Rendering failed.
+    #[error(transparent)]
+    Render(#[from] crate::render::RenderError),
+    /// The device failed or refused the work.
+    #[error(transparent)]
+    Gpu(#[from] crate::render::GpuError),
+    /// A kernel did not compile.
+    #[error(transparent)]
+    Codegen(#[from] crate::render::CodegenError),
+    /// A bad option.
+    #[error("invalid bench: {0}")]
+    Invalid(String),
+}
+
+/// Result of the bench report.
+pub type Result<T, E = BenchError> = std::result::Result<T, E>;
+
+/// Seconds of timed samples the fastest runner of a case gets at least (short renders are
+/// repeated more than [`BenchSpec::repeats`]).
+pub const MIN_TIMED_S: f64 = 0.6;
+
+/// Most timed renders per runner and case.
+pub const MAX_REPEATS: usize = 60;
+
+/// The hand-written kernel of the seed scene.
+pub const BASELINE_SEED: &str = include_str!("../../../shaders/bench/baseline_seed.comp");
+
+/// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
+pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/bench/baseline_spheres.comp");
+
+/// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
+/// and scene data (the spheres' centres and radius as `vec4`s, std430).
+pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
+    let scene = scaled_scene(primitives)?;
+    let crate::scene::Node::Material { child, .. } = &scene.root else {
+        return None;
+    };
+    let crate::scene::Node::Union(children) = child.as_ref() else {
+        return None;
+    };
+    let mut data = Vec::with_capacity(children.len() * 16);
+    for c in children {
+        let crate::scene::Node::Translate { offset, child } = c else {
+            return None;
+        };
+        let crate::scene::Node::Sphere { radius } = child.as_ref() else {
+            return None;
+        };
+        for v in [offset.x, offset.y, offset.z, *radius] {
+            data.extend((v as f32).to_le_bytes());
+        }
+    }
+    let source = BASELINE_SPHERES.replacen(
+        "#version 450\n",
+        &format!("#version 450\n#define SPHERE_COUNT {primitives}\n"),
+        1,
+    );
+    Some((source, vec![data]))
+}
+
+/// What the bench measures and on what.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchSpec {
+    /// Image size of the seed scene (`None`: no seed case).
+    pub seed_size: Option<(u32, u32)>,
+    /// Image size of the scaled scenes (smaller than the seed's by default: the hand-written
+    /// kernel loops over every sphere, about 20 s a render for 4096 at 512×384 on lavapipe).
+    pub scaled_size: (u32, u32),
+    /// Primitive counts of the scaled scenes (positive squares).
+    pub primitives: Vec<u32>,
+    /// Timed renders per runner and case (after one untimed render).
+    pub repeats: usize,
+    /// Workgroup size of every Vulkan kernel.
+    pub workgroup: [u32; 2],
+    /// Tile size of the generated kernels' renders.
+    pub tile: [u32; 2],
+    /// Time the CPU reference too.
+    pub cpu: bool,
+    /// The device and validation.
+    pub gpu: GpuOptions,
+}
+
+impl Default for BenchSpec {
+    fn default() -> Self {
+        BenchSpec {
+            seed_size: Some((1024, 768)),
+            scaled_size: (512, 384),
+            primitives: vec![1, 16, 256, 4096],
+            repeats: 3,
+            workgroup: VulkanSettings::default().workgroup,
+            tile: VulkanSettings::default().tile,
+            cpu: true,
+            gpu: GpuOptions::default(),
+        }
+    }
+}
+
+impl BenchSpec {
+    /// Checks the spec before any device work.
+    pub fn validate(&self) -> Result<()> {
+        let invalid = |m: String| Err(BenchError::Invalid(m));
+        if self.repeats == 0 {
+            return invalid("repeats must be at least 1".into());
+        }
+        for (what, (w, h)) in [
+            ("size", self.seed_size),
+            ("scaled size", Some(self.scaled_size)),
+        ]
+        .into_iter()
+        .filter_map(|(n, s)| s.map(|s| (n, s)))
+        {
+            if w == 0 || h == 0 {
+                return invalid(format!(
+                    "{what} {w}×{h}: width and height must be at least 1"
+                ));
+            }
+            crate::render::check_frame_fits(w, h, None)?;
+        }
+        for &n in &self.primitives {
+            if scaled_scene(n).is_none() {
+                return invalid(format!(
+                    "{n} primitives: the scaled scenes take positive squares (1, 16, 256, 4096, …)"
+                ));
+            }
+        }
+        if self.seed_size.is_none() && self.primitives.is_empty() {
+            return invalid("nothing to measure: no seed case and no primitive counts".into());
+        }
+        if self.tile.contains(&0) || self.workgroup.contains(&0) {
+            return invalid("tile and workgroup sizes must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// The measured implementations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Runner {
+    /// The Vulkan backend with the scene's specialised kernel.
+    Specialised,
+    /// The Vulkan backend with the all-features kernel.
+    AllFeatures,
+    /// The CPU reference in f32 (rayon over rows).
+    Cpu,
+    /// The hand-written monolithic kernel, one dispatch.
+    HandWritten,
+}
+
+impl Runner {
+    /// Its name in the table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Runner::Specialised => "vulkan specialised",
+            Runner::AllFeatures => "vulkan all-features",
+            Runner::Cpu => "cpu f32",
+            Runner::HandWritten => "hand-written glsl",
+        }
+    }
+}
+
+/// How a runner's image compares with the specialised kernel's (linear RGB).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Agreement {
+    /// Pixels that hit in one image and not in the other.
+    pub hit_flips: usize,
+    /// Pixels whose colour differs by more than [`Agreement::TOLERANCE`] in some channel.
+    pub beyond_tolerance: usize,
+    /// Largest channel difference.
+    pub max_abs: f32,
+    /// Pixels compared.
+    pub pixels: usize,
+}
+
+impl Agreement {
+    /// The colour tolerance of [`Agreement::beyond_tolerance`].
+    pub const TOLERANCE: f32 = 0.02;
+
+    /// Compares two frames of one size.
+    pub fn of(a: &Frame, b: &Frame) -> Agreement {
+        let mut out = Agreement {
+            hit_flips: 0,
+            beyond_tolerance: 0,
+            max_abs: 0.0,
+            pixels: a.len().min(b.len()),
+        };
+        for i in 0..out.pixels {
+            if (a.outcome[i] == Outcome::Hit) != (b.outcome[i] == Outcome::Hit) {
+                out.hit_flips += 1;
+            }
+            let d = (0..3)
+                .map(|c| (a.color[i][c] - b.color[i][c]).abs())
+                .fold(
+                    0.0f32,
+                    |m, v| if v.is_nan() { f32::INFINITY } else { m.max(v) },
+                );
+            out.max_abs = out.max_abs.max(d);
+            if d > Self::TOLERANCE {
+                out.beyond_tolerance += 1;
+            }
+        }
+        out
+    }
+
+    /// Share of the pixels beyond the tolerance or flipped, in percent.
+    pub fn percent_differing(&self) -> f64 {
+        100.0 * self.beyond_tolerance.max(self.hit_flips) as f64 / self.pixels.max(1) as f64
+    }
+}
+
+/// One runner's measurement of one case.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Measurement {
+    /// What was measured.
+    pub runner: Runner,
+    /// Host wall time of each timed render, seconds.
+    pub samples_s: Vec<f64>,
+    /// Median of the samples, seconds.
+    pub median_s: f64,
+    /// Rays (pixels) per second at the median.
+    pub rays_per_s: f64,
+    /// GPU time of the median render's dispatches (timestamps), seconds; `None` on the CPU.
+    pub gpu_s: Option<f64>,
+    /// Source to pipeline (or `None` on the CPU): GLSL generation and shaderc, seconds.
+    pub compile_s: Option<f64>,
+    /// Pipeline creation, seconds.
+    pub pipeline_s: Option<f64>,
+    /// The image against the specialised kernel's (`None` for the specialised kernel itself).
+    pub agreement: Option<Agreement>,
+}
+
+/// One scene at one size.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Case {
+    /// `seed` or `scaled-N`.
+    pub name: String,
+    /// Timed renders per runner: [`BenchSpec::repeats`], or more for short renders (until the
+    /// fastest runner has [`MIN_TIMED_S`] of samples, at most [`MAX_REPEATS`]).
+    pub repeats: usize,
+    /// Primitives in the scene.
+    pub primitives: usize,
+    /// Width.
+    pub width: u32,
+    /// Height.
+    pub height: u32,
+    /// Share of the pixels that hit the scene (specialised kernel), percent.
+    pub coverage_percent: f64,
+    /// Share of the rays not marched because they miss the scene's bounds, percent.
+    pub skipped_percent: f64,
+    /// Mean march steps per pixel (specialised kernel).
+    pub mean_steps: f64,
+    /// The measurements, specialised first.
+    pub runs: Vec<Measurement>,
+}
+
+impl Case {
+    /// The measurement of a runner.
+    pub fn run(&self, r: Runner) -> Option<&Measurement> {
+        self.runs.iter().find(|m| m.runner == r)
+    }
+
+    /// Rays/s of `a` over rays/s of `b`.
+    pub fn ratio(&self, a: Runner, b: Runner) -> Option<f64> {
+        Some(self.run(a)?.rays_per_s / self.run(b)?.rays_per_s)
+    }
+}
+
+/// Compilation of the seed scene's specialised kernel, cold and with warm caches.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompileReport {
+    /// Scene to pipeline ready with empty caches: GLSL generation, shaderc, pipeline creation.
+    pub cold_s: f64,
+    /// Of which GLSL generation and shaderc.
+    pub cold_compile_s: f64,
+    /// Of which pipeline creation.
+    pub cold_pipeline_s: f64,
+    /// The first render's wall time, compilation included.
+    pub cold_render_s: f64,
+    /// Scene to pipeline ready for a new renderer (as a new process) on the same cache folder:
+    /// GLSL generation, SPIR-V read from the disk cache, pipeline creation primed by the saved
+    /// pipeline cache.
+    pub warm_s: f64,
+    /// Of which generation and the SPIR-V read.
+    pub warm_compile_s: f64,
+    /// Of which pipeline creation.
+    pub warm_pipeline_s: f64,
+    /// Where the warm render's SPIR-V came from (the disk cache, unless it could not be used).
+    pub warm_source: KernelSource,
+    /// That second render's wall time, everything included.
+    pub warm_render_s: f64,
+    /// Bytes of the saved pipeline cache.
+    pub pipeline_cache_bytes: u64,
+    /// The two renders' images are bit-identical.
+    pub identical: bool,
+}
+
+/// A project target checked on the run's numbers.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Target {
+    /// What is compared.
+    pub what: String,
+    /// The measured value.
+    pub value: f64,
+    /// The bound.
+    pub bound: f64,
+    /// `true` when the value must be at least the bound, `false` when at most.
+    pub at_least: bool,
+    /// Whether the target holds.
+    pub met: bool,
+}
+
+/// The whole benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BenchReport {
+    /// The host.
+    pub machine: Machine,
+    /// The Vulkan device.
+    pub device: DeviceInfo,
+    /// Timed renders per runner and case.
+    pub repeats: usize,
+    /// Workgroup of every kernel.
+    pub workgroup: [u32; 2],
+    /// Tile of the generated kernels' renders.
+    pub tile: [u32; 2],
+    /// The cases.
+    pub cases: Vec<Case>,
+    /// Compile times and the warm-cache render of the seed scene.
+    pub compile: Option<CompileReport>,
+    /// The targets.
+    pub targets: Vec<Target>,
+    /// Total wall time of the bench, seconds.
+    pub wall_s: f64,
+    /// Warnings and errors of the validation layer from every context the bench created (when
+    /// validation was on).
+    pub validation_problems: Vec<String>,
+}

@@ -1,0 +1,436 @@
+//! Running the bench: every runner of a case rendered untimed once, then timed round-robin;
+//! the compile measurement; the targets.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use crate::Precision;
+use crate::frame::Frame;
+use crate::render::{
+    Context, DispatchConfig, GpuOptions, Kernel, KernelSource, Variant, VulkanRenderer,
+    VulkanSettings, render_cpu, source_kernel,
+};
+use crate::report::common::machine::Machine;
+
+use crate::scene::Scene;
+
+use super::*;
+use crate::report::common::stats::median;
+
+/// A GLSL compute kernel that follows [`crate::abi`] rendered in one dispatch (one tile
+/// covering the image), with its compile and pipeline times.
+#[derive(Debug, Clone)]
+pub struct OneDispatch {
+    /// The records.
+    pub render: crate::render::GpuRender,
+    /// GLSL → SPIR-V.
+    pub compile: Duration,
+    /// SPIR-V → pipeline.
+    pub pipeline: Duration,
+}
+
+/// Compiles `source` (named `name` in errors) like the generated kernels (shaderc, optimised)
+/// and renders it over the whole image in one dispatch.
+pub fn render_source_once(
+    ctx: &Context,
+    name: &str,
+    source: &str,
+    data: &[Vec<u8>],
+    width: u32,
+    height: u32,
+    workgroup: [u32; 2],
+) -> Result<OneDispatch> {
+    let (kernel, compile, pipeline) = source_kernel(ctx, name, source, data, workgroup)?;
+    let render = ctx.render(
+        &kernel,
+        width,
+        height,
+        &one_dispatch(width, height),
+        &mut |_, _| {},
+    )?;
+    Ok(OneDispatch {
+        render,
+        compile,
+        pipeline,
+    })
+}
+
+pub(super) fn one_dispatch(width: u32, height: u32) -> DispatchConfig {
+    DispatchConfig {
+        tile: [width, height],
+        tiles_per_batch: 1,
+        in_flight: 1,
+        flags: 0,
+    }
+}
+
+/// The validation layer's warnings and errors recorded by a context.
+pub(super) fn problems(ctx: &Context) -> Vec<String> {
+    ctx.validation_log()
+        .problems()
+        .iter()
+        .map(|m| m.to_string())
+        .collect()
+}
+
+/// Primitives (leaves) of a tree.
+pub(super) fn leaves(n: &crate::scene::Node) -> usize {
+    let kids = n.children();
+    if kids.is_empty() {
+        1
+    } else {
+        kids.iter().map(|(_, c)| leaves(c)).sum()
+    }
+}
+
+/// A runner set up for a case: renders the case's image once.
+pub(super) enum Prepared<'a> {
+    Vulkan {
+        renderer: &'a VulkanRenderer,
+        settings: VulkanSettings,
+        compile: Duration,
+        pipeline: Duration,
+    },
+    Cpu,
+    Hand {
+        ctx: &'a Context,
+        kernel: std::sync::Arc<Kernel>,
+        compile: Duration,
+        pipeline: Duration,
+    },
+}
+
+pub(super) struct Timed {
+    wall: f64,
+    gpu: Option<f64>,
+    frame: Frame,
+}
+
+impl Prepared<'_> {
+    fn render(&self, scene: &Scene, w: u32, h: u32) -> Result<Timed> {
+        match self {
+            Prepared::Vulkan {
+                renderer, settings, ..
+            } => {
+                let r = renderer.render(scene, w, h, settings, &mut |_, _| {})?;
+                Ok(Timed {
+                    wall: r.wall.as_secs_f64(),
+                    gpu: r.timing.and_then(|t| t.gpu_span_ns).map(|n| n * 1e-9),
+                    frame: r.frame,
+                })
+            }
+            Prepared::Cpu => {
+                let r = render_cpu(scene, w, h, Precision::F32, &|_| {});
+                Ok(Timed {
+                    wall: r.wall.as_secs_f64(),
+                    gpu: None,
+                    frame: r.frame,
+                })
+            }
+            Prepared::Hand { ctx, kernel, .. } => {
+                let start = Instant::now();
+                let r = ctx.render(kernel, w, h, &one_dispatch(w, h), &mut |_, _| {})?;
+                let frame = r.to_frame();
+                Ok(Timed {
+                    wall: start.elapsed().as_secs_f64(),
+                    gpu: r.timing.gpu_span_ns.map(|n| n * 1e-9),
+                    frame,
+                })
+            }
+        }
+    }
+
+    fn times(&self) -> (Option<f64>, Option<f64>) {
+        match self {
+            Prepared::Vulkan {
+                compile, pipeline, ..
+            }
+            | Prepared::Hand {
+                compile, pipeline, ..
+            } => (Some(compile.as_secs_f64()), Some(pipeline.as_secs_f64())),
+            Prepared::Cpu => (None, None),
+        }
+    }
+}
+
+/// Measures one case: every runner once untimed, then `repeats` timed renders round-robin.
+pub(super) fn measure_case(
+    spec: &BenchSpec,
+    renderer: &VulkanRenderer,
+    name: &str,
+    scene: &Scene,
+    (w, h): (u32, u32),
+    hand: Option<(String, Vec<Vec<u8>>)>,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Case> {
+    let mut runners: Vec<(Runner, Prepared)> = Vec::new();
+    for (runner, variant) in [
+        (Runner::Specialised, Variant::Specialised),
+        (Runner::AllFeatures, Variant::AllFeatures),
+    ] {
+        let settings = VulkanSettings {
+            precision: Precision::F32,
+            variant,
+            workgroup: spec.workgroup,
+            tile: spec.tile,
+            ..VulkanSettings::default()
+        };
+        let (_, compile, pipeline) = renderer.prepare(scene, &settings)?;
+        runners.push((
+            runner,
+            Prepared::Vulkan {
+                renderer,
+                settings,
+                compile,
+                pipeline,
+            },
+        ));
+    }
+    if spec.cpu {
+        runners.push((Runner::Cpu, Prepared::Cpu));
+    }
+    if let Some((source, data)) = hand {
+        let ctx = renderer.context();
+        let label = format!("{name} hand-written kernel");
+        let (kernel, compile, pipeline) =
+            source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
+        runners.push((
+            Runner::HandWritten,
+            Prepared::Hand {
+                ctx,
+                kernel,
+                compile,
+                pipeline,
+            },
+        ));
+    }
+    let mut frames: Vec<Option<Frame>> = vec![None; runners.len()];
+    let mut samples: Vec<Vec<(f64, Option<f64>)>> = vec![Vec::new(); runners.len()];
+    let mut fastest = f64::INFINITY;
+    for (i, (runner, p)) in runners.iter().enumerate() {
+        progress(&format!("{name}: warm-up {}", runner.name()));
+        let t = p.render(scene, w, h)?;
+        fastest = fastest.min(t.wall);
+        frames[i] = Some(t.frame);
+    }
+    // Short renders are noisy: repeat until the fastest runner has had MIN_TIMED_S of samples.
+    let repeats = spec
+        .repeats
+        .max(((MIN_TIMED_S / fastest).ceil() as usize).min(MAX_REPEATS));
+    // Each round starts with the next runner, so that none always follows the same one (what
+    // runs just before a short render shifts its time on a shared CPU device).
+    for rep in 0..repeats {
+        for k in 0..runners.len() {
+            let i = (rep + k) % runners.len();
+            let (runner, p) = &runners[i];
+            progress(&format!("{name}: {} {}/{repeats}", runner.name(), rep + 1));
+            let t = p.render(scene, w, h)?;
+            samples[i].push((t.wall, t.gpu));
+        }
+    }
+    let reference = frames[0].take().expect("the specialised kernel rendered");
+    let mut runs = Vec::new();
+    for (i, (runner, p)) in runners.iter().enumerate() {
+        let walls: Vec<f64> = samples[i].iter().map(|s| s.0).collect();
+        let m = median(&walls);
+        let at_median = samples[i]
+            .iter()
+            .min_by(|a, b| (a.0 - m).abs().total_cmp(&(b.0 - m).abs()))
+            .and_then(|s| s.1);
+        let (compile, pipeline) = p.times();
+        runs.push(Measurement {
+            runner: *runner,
+            samples_s: walls,
+            median_s: m,
+            rays_per_s: f64::from(w) * f64::from(h) / m,
+            gpu_s: at_median,
+            compile_s: compile,
+            pipeline_s: pipeline,
+            agreement: frames[i].as_ref().map(|f| Agreement::of(f, &reference)),
+        });
+    }
+    let pixels = reference.len().max(1) as f64;
+    let [hit, _, _] = reference.outcome_counts();
+    let skipped = reference.steps.iter().filter(|&&s| s == 0).count();
+    let steps: f64 = reference.steps.iter().map(|&s| f64::from(s)).sum();
+    Ok(Case {
+        name: name.to_string(),
+        repeats,
+        primitives: leaves(&scene.root),
+        width: w,
+        height: h,
+        coverage_percent: 100.0 * hit as f64 / pixels,
+        skipped_percent: 100.0 * skipped as f64 / pixels,
+        mean_steps: steps / pixels,
+        runs,
+    })
+}
+
+/// Compiles and renders the seed scene with an empty cache folder, then again with a new
+/// renderer on the same folder (what a second process sees).
+pub(super) fn measure_compile(
+    spec: &BenchSpec,
+    dir: &Path,
+    (w, h): (u32, u32),
+    found: &mut Vec<String>,
+) -> Result<CompileReport> {
+    let scene = Scene::seed();
+    let settings = VulkanSettings {
+        workgroup: spec.workgroup,
+        tile: spec.tile,
+        ..VulkanSettings::default()
+    };
+    let cold = {
+        let r = VulkanRenderer::with_cache_dir(&spec.gpu, dir)?;
+        let out = r.render(&scene, w, h, &settings, &mut |_, _| {})?;
+        found.extend(problems(r.context()));
+        out
+    };
+    let r = VulkanRenderer::with_cache_dir(&spec.gpu, dir)?;
+    let warm = r.render(&scene, w, h, &settings, &mut |_, _| {})?;
+    found.extend(problems(r.context()));
+    let cache = dir.join(crate::render::PIPELINE_CACHE_FILE);
+    Ok(CompileReport {
+        cold_s: (cold.compile + cold.pipeline).as_secs_f64(),
+        cold_compile_s: cold.compile.as_secs_f64(),
+        cold_pipeline_s: cold.pipeline.as_secs_f64(),
+        cold_render_s: cold.wall.as_secs_f64(),
+        warm_s: (warm.compile + warm.pipeline).as_secs_f64(),
+        warm_compile_s: warm.compile.as_secs_f64(),
+        warm_pipeline_s: warm.pipeline.as_secs_f64(),
+        warm_source: warm.kernel_source.unwrap_or(KernelSource::Compiled),
+        warm_render_s: warm.wall.as_secs_f64(),
+        pipeline_cache_bytes: std::fs::metadata(&cache).map_or(0, |m| m.len()),
+        identical: cold.frame == warm.frame,
+    })
+}
+
+/// Runs the benchmark. `cache_dir` is an empty folder the compile measurement may fill (the
+/// caller removes it); `progress` hears what is being measured.
+pub fn run(
+    spec: &BenchSpec,
+    cache_dir: &Path,
+    progress: &mut dyn FnMut(&str),
+) -> Result<BenchReport> {
+    spec.validate()?;
+    let start = Instant::now();
+    let machine_before = Machine::now();
+    // The hand-written kernels of the large scenes run for long in one dispatch.
+    let gpu = GpuOptions {
+        fence_timeout: spec.gpu.fence_timeout.max(Duration::from_secs(600)),
+        ..spec.gpu.clone()
+    };
+    let renderer = VulkanRenderer::new(&gpu)?;
+    let device = renderer.context().info().clone();
+    let mut cases = Vec::new();
+    if let Some(size) = spec.seed_size {
+        cases.push(measure_case(
+            spec,
+            &renderer,
+            "seed",
+            &Scene::seed(),
+            size,
+            Some((BASELINE_SEED.to_string(), Vec::new())),
+            progress,
+        )?);
+    }
+    for &n in &spec.primitives {
+        let scene = scaled_scene(n).expect("validated");
+        cases.push(measure_case(
+            spec,
+            &renderer,
+            &format!("scaled-{n}"),
+            &scene,
+            spec.scaled_size,
+            baseline_spheres(n),
+            progress,
+        )?);
+    }
+    let mut validation_problems = problems(renderer.context());
+    drop(renderer);
+    progress("compile: cold and warm caches");
+    let compile = match spec.seed_size {
+        Some(size) => Some(measure_compile(
+            spec,
+            cache_dir,
+            size,
+            &mut validation_problems,
+        )?),
+        None => None,
+    };
+    let mut machine = machine_before;
+    machine.load_after = Machine::now().load_before;
+    let mut report = BenchReport {
+        machine,
+        device,
+        repeats: spec.repeats,
+        workgroup: spec.workgroup,
+        tile: spec.tile,
+        cases,
+        compile,
+        targets: Vec::new(),
+        wall_s: 0.0,
+        validation_problems,
+    };
+    report.targets = report.check_targets();
+    report.wall_s = start.elapsed().as_secs_f64();
+    Ok(report)
+}
+
+/// The project's lavapipe targets that `cases` can check: specialised ≥ 1.0× hand-written (each
+/// case), Vulkan ≥ 2× the CPU reference (seed), specialised ≥ 1.2× all-features (`scaled-1`, the
+/// sphere-only scene), and `scaled-4096` at most 20× the time of `scaled-16` (medians).
+pub fn targets(cases: &[Case]) -> Vec<Target> {
+    let case = |name: &str| cases.iter().find(|c| c.name == name);
+    let mut out = Vec::new();
+    let mut push = |what: String, value: Option<f64>, bound: f64, at_least: bool| {
+        if let Some(value) = value {
+            let met = if at_least {
+                value >= bound
+            } else {
+                value <= bound
+            };
+            out.push(Target {
+                what,
+                value,
+                bound,
+                at_least,
+                met,
+            });
+        }
+    };
+    for c in cases {
+        push(
+            format!("{}: specialised / hand-written", c.name),
+            c.ratio(Runner::Specialised, Runner::HandWritten),
+            1.0,
+            true,
+        );
+    }
+    if let Some(c) = case("seed") {
+        push(
+            "seed: vulkan specialised / cpu f32".into(),
+            c.ratio(Runner::Specialised, Runner::Cpu),
+            2.0,
+            true,
+        );
+    }
+    if let Some(c) = case("scaled-1") {
+        push(
+            "scaled-1 (sphere only): specialised / all-features".into(),
+            c.ratio(Runner::Specialised, Runner::AllFeatures),
+            1.2,
+            true,
+        );
+    }
+    if let (Some(a), Some(b)) = (case("scaled-4096"), case("scaled-16")) {
+        let t = |c: &Case| c.run(Runner::Specialised).map(|m| m.median_s);
+        push(
+            "specialised time: scaled-4096 / scaled-16".into(),
+            t(a).zip(t(b)).map(|(a, b)| a / b),
+            20.0,
+            false,
+        );
+    }
+    out
+}
