@@ -1,0 +1,417 @@
+//! The comparison's outputs: heat maps, the contact sheet, compare.json and the table.
+
+use std::path::Path;
+
+use image::{ImageBuffer, Rgb, RgbImage};
+
+use crate::frame::diff;
+
+use super::*;
+
+/// The difference heat map of a pair ([`diff::difference_image`]: black equal, the heat ramp up
+/// to the pair's `heat_scale`, magenta flips).
+pub fn heat_map(pair: &PairReport, renders: &[SideRender]) -> Result<RgbImage> {
+    let (a, b) = (side_of(renders, pair.a), side_of(renders, pair.b));
+    diff::difference_image(&a.frame, &b.frame, pair.heat_scale).map_err(|source| {
+        CompareError::Diff {
+            a: pair.a,
+            b: pair.b,
+            source,
+        }
+    })
+}
+
+/// The file name of a pair's heat map: `diff-1-2.png`.
+pub fn heat_map_name(pair: &PairReport) -> String {
+    format!("diff-{}-{}.png", pair.a, pair.b)
+}
+
+pub(super) fn save_png(img: &RgbImage, path: &Path) -> Result<()> {
+    Ok(crate::frame::output::write_atomic(path, |tmp| {
+        img.save(tmp).map_err(|e| e.to_string())
+    })?)
+}
+
+/// Writes a heat map per pair, the contact sheet and `compare.json` into `dir` (created if
+/// needed); `heat_scale` overrides every pair's scale. Records the files in the report.
+pub fn write_outputs(
+    report: &mut CompareReport,
+    renders: &[SideRender],
+    exposure: f32,
+    dir: &Path,
+    heat_scale: Option<f32>,
+) -> Result<()> {
+    if let Some(s) = heat_scale
+        && !(s > 0.0 && s.is_finite())
+    {
+        return Err(CompareError::Invalid(format!(
+            "--heat-scale must be a finite number > 0, not {s}"
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| crate::frame::output::OutputError::Write {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    for pair in &mut report.pairs {
+        if let Some(s) = heat_scale {
+            pair.heat_scale = s;
+        }
+        let path = dir.join(heat_map_name(pair));
+        save_png(&heat_map(pair, renders)?, &path)?;
+        pair.heat_map = Some(path);
+    }
+    let sheet_path = dir.join("contact-sheet.png");
+    save_png(&contact_sheet(report, renders, exposure)?, &sheet_path)?;
+    report.contact_sheet = Some(sheet_path);
+    let json_path = dir.join("compare.json");
+    report.json = Some(json_path.clone());
+    let json = serde_json::to_string_pretty(report).map_err(|e| {
+        crate::frame::output::OutputError::Write {
+            path: json_path.clone(),
+            message: e.to_string(),
+        }
+    })?;
+    crate::frame::output::write_file_atomic(&json_path, json)?;
+    Ok(())
+}
+
+/// Cell size of the contact sheet for a frame: small frames are enlarged by a whole factor
+/// (pixels stay crisp), large ones shrunk to 512 pixels wide.
+pub(super) fn cell_size(w: u32, h: u32) -> (u32, u32) {
+    if w >= 512 {
+        let cw = 512;
+        (cw, (u64::from(h) * 512 / u64::from(w)).max(1) as u32)
+    } else {
+        let k = 256u32.div_ceil(w).clamp(1, 8);
+        (w * k, h * k)
+    }
+}
+
+pub(super) fn fit(img: &RgbImage, (cw, ch): (u32, u32)) -> RgbImage {
+    let filter = if cw >= img.width() {
+        image::imageops::FilterType::Nearest
+    } else {
+        image::imageops::FilterType::Triangle
+    };
+    image::imageops::resize(img, cw, ch, filter)
+}
+
+/// Shortens text to about `px` pixels at `size` points (with an ellipsis).
+pub(super) fn clip(text: &str, px: u32, size: u32) -> String {
+    let max = ((px as f32) / (size as f32 * 0.52)).max(4.0) as usize;
+    if text.chars().count() <= max {
+        text.to_string()
+    } else {
+        let mut s: String = text.chars().take(max - 1).collect();
+        s.push('…');
+        s
+    }
+}
+
+/// The contact sheet: the sides' tone-mapped renders in a row, each captioned with its label
+/// and device, then every pair's heat map captioned with its metrics.
+pub fn contact_sheet(
+    report: &CompareReport,
+    renders: &[SideRender],
+    exposure: f32,
+) -> Result<RgbImage> {
+    use plotters::prelude::*;
+    const GAP: u32 = 8;
+    const CAPTION: u32 = 38;
+    const FOOTER: u32 = 24;
+    let (w, h) = (report.settings.width, report.settings.height);
+    let (cw, ch) = cell_size(w, h);
+    let cols = renders.len() as u32;
+    let pair_rows = (report.pairs.len() as u32).div_ceil(cols);
+    let rows = 1 + pair_rows;
+    let sw = GAP + cols * (cw + GAP);
+    let sh = GAP + rows * (CAPTION + ch + GAP) + FOOTER;
+    let mut sheet: RgbImage = ImageBuffer::from_pixel(sw, sh, Rgb([255, 255, 255]));
+    let mut captions: Vec<(i32, i32, String, String)> = Vec::new();
+    let origin = |slot: u32| {
+        let (col, row) = (slot % cols, slot / cols);
+        (GAP + col * (cw + GAP), GAP + row * (CAPTION + ch + GAP))
+    };
+    for (k, r) in renders.iter().enumerate() {
+        let (x, y) = origin(k as u32);
+        let img = fit(&crate::frame::output::to_rgb8(&r.frame, exposure), (cw, ch));
+        image::imageops::replace(&mut sheet, &img, i64::from(x), i64::from(y + CAPTION));
+        captions.push((
+            x as i32,
+            y as i32,
+            clip(&format!("{} · {}", r.info.index, r.info.label), cw, 14),
+            clip(&r.info.device, cw, 12),
+        ));
+    }
+    for (k, p) in report.pairs.iter().enumerate() {
+        let (x, y) = origin(cols + k as u32);
+        let img = fit(&heat_map(p, renders)?, (cw, ch));
+        image::imageops::replace(&mut sheet, &img, i64::from(x), i64::from(y + CAPTION));
+        let s = &p.stats;
+        captions.push((
+            x as i32,
+            y as i32,
+            clip(
+                &format!(
+                    "{} vs {}: {}",
+                    p.a,
+                    p.b,
+                    if p.pass { "pass" } else { "FAIL" }
+                ),
+                cw,
+                14,
+            ),
+            clip(
+                &format!(
+                    "RMSE {:.2e} · {} interior · {} flips · scale {:.1e}",
+                    s.rmse, s.interior_differ, s.flips, p.heat_scale
+                ),
+                cw,
+                12,
+            ),
+        ));
+    }
+    crate::report::common::plot::ensure_font();
+    let footer = format!(
+        "{} · {}x{} · tolerance {:.1e} · heat maps: black equal, ramp up to the scale, magenta = hit/miss or material flip",
+        report.scene, w, h, report.tolerance
+    );
+    let mut buf = sheet.into_raw();
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (sw, sh)).into_drawing_area();
+        let title = (crate::report::common::plot::FAMILY, 14)
+            .into_font()
+            .color(&BLACK);
+        let small = (crate::report::common::plot::FAMILY, 12)
+            .into_font()
+            .color(&RGBColor(70, 70, 70));
+        let draw = |t: &str, pos: (i32, i32), style: &TextStyle| {
+            root.draw(&Text::new(t.to_string(), pos, style.clone()))
+                .map_err(|e| CompareError::Invalid(format!("drawing the contact sheet: {e}")))
+        };
+        for (x, y, line1, line2) in &captions {
+            draw(line1, (*x, *y + 2), &title)?;
+            draw(line2, (*x, *y + 20), &small)?;
+        }
+        draw(
+            &clip(&footer, sw - 2 * GAP, 12),
+            (GAP as i32, (sh - FOOTER + 4) as i32),
+            &small,
+        )?;
+        root.present()
+            .map_err(|e| CompareError::Invalid(format!("drawing the contact sheet: {e}")))?;
+    }
+    Ok(ImageBuffer::from_raw(sw, sh, buf).expect("the buffer holds the sheet"))
+}
+
+pub(super) fn sci(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.is_finite() {
+        format!("{v:.2e}")
+    } else {
+        "∞".into()
+    }
+}
+
+/// A percentage with enough digits to tell a handful of pixels from none (or from all).
+pub(super) fn pct(v: f64) -> String {
+    if v == 0.0 || v == 100.0 {
+        format!("{v:.0} %")
+    } else if !(0.01..=99.99).contains(&v) {
+        format!("{v:.4} %")
+    } else {
+        format!("{v:.2} %")
+    }
+}
+
+pub(super) fn pad(s: &str, n: usize) -> String {
+    let len = s.chars().count();
+    if len >= n {
+        s.to_string()
+    } else {
+        format!("{s}{}", " ".repeat(n - len))
+    }
+}
+
+/// Renders rows as left-aligned columns separated by two spaces.
+pub(super) fn columns(rows: &[Vec<String>]) -> String {
+    let n = rows.iter().map(Vec::len).max().unwrap_or(0);
+    let widths: Vec<usize> = (0..n)
+        .map(|c| {
+            rows.iter()
+                .filter_map(|r| r.get(c))
+                .map(|s| s.chars().count())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut out = String::new();
+    for r in rows {
+        let cells: Vec<String> = r
+            .iter()
+            .enumerate()
+            .map(|(c, s)| {
+                if c + 1 == r.len() {
+                    s.clone()
+                } else {
+                    pad(s, widths[c])
+                }
+            })
+            .collect();
+        out.push_str("  ");
+        out.push_str(cells.join("  ").trim_end());
+        out.push('\n');
+    }
+    out
+}
+
+/// The printed table: the sides (device, driver, version, process, time), then one row per
+/// pair with every metric, then each pair's worst pixel and failures.
+pub fn table(report: &CompareReport) -> String {
+    let s = &report.settings;
+    let mut out = format!(
+        "{} at {}x{}, {} (Vulkan sides: {} kernel, workgroup {}x{}, tile {}x{}), scene hash {}\n\nsides\n",
+        report.scene,
+        s.width,
+        s.height,
+        s.precision,
+        s.kernel.name(),
+        s.workgroup[0],
+        s.workgroup[1],
+        s.tile[0],
+        s.tile[1],
+        report.scene_hash
+    );
+    let mut rows = vec![
+        [
+            "#", "label", "backend", "device", "driver", "version", "api", "subgroup", "process",
+            "time",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for i in &report.sides {
+        rows.push(vec![
+            i.index.to_string(),
+            i.label.clone(),
+            format!("{} {}", i.backend, i.precision),
+            i.device.clone(),
+            format!("{} {}", i.driver, i.driver_info).trim().to_string(),
+            i.driver_version.clone(),
+            if i.api_version.is_empty() {
+                "-".into()
+            } else {
+                i.api_version.clone()
+            },
+            if i.subgroup_size == 0 {
+                "-".into()
+            } else {
+                i.subgroup_size.to_string()
+            },
+            match i.child_pid {
+                Some(pid) => {
+                    let env: Vec<String> = i
+                        .env
+                        .iter()
+                        .filter(|(k, _)| k != "VK_ICD_FILENAMES" && k != "VK_DRIVER_FILES")
+                        .map(|(k, v)| format!("{k}={v}"))
+                        .collect();
+                    format!("child {pid} {}", env.join(" "))
+                        .trim_end()
+                        .to_string()
+                }
+                None => "this".into(),
+            },
+            format!("{:.3} s", i.wall_s),
+        ]);
+    }
+    out.push_str(&columns(&rows));
+    out.push_str(&format!(
+        "\npairs (B against A; interior tolerance {:.1e} per linear RGB channel)\n",
+        report.tolerance
+    ));
+    let mut rows = vec![
+        [
+            "A-B",
+            "max|Δ|",
+            "RMSE",
+            "PSNR dB",
+            "agree",
+            "interior differ",
+            "flip",
+            "depth ulps max/mean",
+            "steps differ (max, mean)",
+            "result",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for p in &report.pairs {
+        let d = &p.stats;
+        rows.push(vec![
+            format!("{}-{}", p.a, p.b),
+            sci(f64::from(d.max_abs)),
+            sci(d.rmse),
+            if d.psnr.is_finite() {
+                format!("{:.1}", d.psnr)
+            } else {
+                "∞".into()
+            },
+            format!("{} ({})", d.agree, pct(p.percent.agree)),
+            format!("{} ({})", d.interior_differ, pct(p.percent.interior_differ)),
+            format!("{} ({})", d.flips, pct(p.percent.flips)),
+            format!("{} / {:.2}", d.max_depth_ulps, d.mean_depth_ulps),
+            format!(
+                "{} ({}, {:.3})",
+                d.step_differ, d.max_step_diff, d.mean_step_diff
+            ),
+            if p.pass { "pass" } else { "FAIL" }.into(),
+        ]);
+    }
+    out.push_str(&columns(&rows));
+    out.push('\n');
+    for p in &report.pairs {
+        let d = &p.stats;
+        let worst = match d.worst {
+            Some(w) => format!(
+                "worst pixel ({}, {}): {} [{:.6}, {:.6}, {:.6}] vs {} [{:.6}, {:.6}, {:.6}]",
+                w.x, w.y, p.a_label, w.a[0], w.a[1], w.a[2], p.b_label, w.b[0], w.b[1], w.b[2]
+            ),
+            None => "identical colours".into(),
+        };
+        let region = d
+            .region
+            .map(|r| {
+                format!(
+                    "; differences within {}x{} at ({}, {})",
+                    r.width, r.height, r.x, r.y
+                )
+            })
+            .unwrap_or_default();
+        let map = p
+            .heat_map
+            .as_ref()
+            .map(|m| format!("; heat map {} (scale {:.1e})", m.display(), p.heat_scale))
+            .unwrap_or_default();
+        out.push_str(&format!(
+            "  {}-{} {} vs {}: {worst}{region}{map}\n",
+            p.a, p.b, p.a_label, p.b_label
+        ));
+        for f in &p.failures {
+            out.push_str(&format!("      FAIL: {f}\n"));
+        }
+    }
+    for line in report.unclean_sides() {
+        out.push_str(&format!("  {line}\n"));
+    }
+    out.push_str(&format!(
+        "\n{}\n",
+        if report.pass {
+            "PASS: every pair is within the thresholds"
+        } else {
+            "FAIL: some pairs exceed the thresholds"
+        }
+    ));
+    out
+}
