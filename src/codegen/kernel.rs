@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 use super::literal::Lit;
-use super::map::generate_map;
+use super::map::{MapCode, generate_map};
 use super::params;
 use super::{Kernel, Variant};
 use crate::Precision;
@@ -127,11 +127,61 @@ pub fn generate(
     if ray_bounds.is_some() {
         map.includes.insert("ray_bounds.glsl");
     }
-    let f64k = precision == Precision::F64;
-    let relaxed = s.relaxation != 1.0;
     let features = kernel_features(analysis, variant);
 
     let mut o = String::new();
+    header_code(&mut o, scene, analysis, precision, variant, &map, en);
+    constants_code(&mut o, scene, analysis, lit, &map, en, placed);
+    camera_code(&mut o, scene, lit);
+    if placed.is_none() {
+        lights_code(&mut o, scene, lit);
+    }
+    o.push('\n');
+    library_code(&mut o, scene, lit, &map, en, ray_bounds);
+
+    let leaves: Vec<u32> = if map.leaf_materials.is_empty() {
+        vec![0]
+    } else {
+        map.leaf_materials.clone()
+    };
+    let v4 = if lit.0 == Precision::F64 {
+        "dvec4"
+    } else {
+        "vec4"
+    };
+    match placed {
+        Some(_) => params::materials_code(&mut o, v4),
+        None => materials_code(&mut o, materials, &leaves, lit, en),
+    }
+    select_material_code(&mut o, &leaves, en);
+    shade_code(&mut o, scene, en, placed.map(|_| v4));
+    o.push_str("#include \"pixel.glsl\"\n");
+
+    Kernel {
+        source: o,
+        precision,
+        variant,
+        features,
+        data: data_bytes(&map.data, precision),
+    }
+}
+
+/// `const TYPE NAME = VALUE;`
+fn c(o: &mut String, ty: &str, name: &str, value: String) {
+    let _ = writeln!(o, "const {ty} {name} = {value};");
+}
+
+/// The header: version, extensions, what the kernel is, the precision and trig macros, the ABI.
+fn header_code(
+    o: &mut String,
+    scene: &Scene,
+    analysis: &Analysis,
+    precision: Precision,
+    variant: Variant,
+    map: &MapCode,
+    en: Enabled,
+) {
+    let f64k = precision == Precision::F64;
     o.push_str("#version 450\n");
     o.push_str("#extension GL_GOOGLE_include_directive : enable\n");
     let _ = writeln!(
@@ -168,52 +218,49 @@ pub fn generate(
     }
     o.push('\n');
     o.push_str("#include \"abi.glsl\"\n\n");
+}
 
-    // ---- constants ----
-    let c = |o: &mut String, ty: &str, name: &str, value: String| {
-        let _ = writeln!(o, "const {ty} {name} = {value};");
-    };
+/// The constants: outcome codes, run-time flags, the marcher's settings, the trig reduction, the
+/// AO and shadow settings (unless read at run time).
+fn constants_code(
+    o: &mut String,
+    scene: &Scene,
+    analysis: &Analysis,
+    lit: Lit,
+    map: &MapCode,
+    en: Enabled,
+    placed: Option<params::Placed>,
+) {
+    let s = &scene.settings;
+    let precision = lit.0;
+    let f64k = precision == Precision::F64;
+    let relaxed = s.relaxation != 1.0;
     c(
-        &mut o,
+        o,
         "uint",
         "OUTCOME_HIT",
         format!("{}u", Outcome::Hit as u32),
     );
     c(
-        &mut o,
+        o,
         "uint",
         "OUTCOME_FAR",
         format!("{}u", Outcome::Far as u32),
     );
     c(
-        &mut o,
+        o,
         "uint",
         "OUTCOME_MAX_STEPS",
         format!("{}u", Outcome::MaxSteps as u32),
     );
-    c(&mut o, "uint", "NO_MATERIAL", format!("{NO_MATERIAL}u"));
+    c(o, "uint", "NO_MATERIAL", format!("{NO_MATERIAL}u"));
     if en.runtime {
-        c(&mut o, "uint", "FLAG_AO", format!("{}u", flags::AO));
+        c(o, "uint", "FLAG_AO", format!("{}u", flags::AO));
+        c(o, "uint", "FLAG_SHADOWS", format!("{}u", flags::SHADOWS));
+        c(o, "uint", "FLAG_SPECULAR", format!("{}u", flags::SPECULAR));
+        c(o, "uint", "FLAG_CHECKER", format!("{}u", flags::CHECKER));
         c(
-            &mut o,
-            "uint",
-            "FLAG_SHADOWS",
-            format!("{}u", flags::SHADOWS),
-        );
-        c(
-            &mut o,
-            "uint",
-            "FLAG_SPECULAR",
-            format!("{}u", flags::SPECULAR),
-        );
-        c(
-            &mut o,
-            "uint",
-            "FLAG_CHECKER",
-            format!("{}u", flags::CHECKER),
-        );
-        c(
-            &mut o,
+            o,
             "uint",
             "FLAG_MATERIALS",
             format!("{}u", flags::MATERIALS),
@@ -221,116 +268,133 @@ pub fn generate(
     }
     o.push('\n');
     o.push_str("// Marcher settings (Shader::new); hit epsilons guarded by scene::numerics.\n");
-    c(&mut o, "uint", "MAX_STEPS", format!("{}u", s.max_steps));
+    c(o, "uint", "MAX_STEPS", format!("{}u", s.max_steps));
     let eps = effective_epsilons(scene, analysis, precision);
-    c(&mut o, "real", "EPS_REL", lit.s(eps.rel));
-    c(&mut o, "real", "EPS_FLOOR", lit.s(eps.floor));
-    c(&mut o, "real", "FAR", lit.s(s.far));
-    c(&mut o, "real", "NORMAL_EPS", lit.s(s.normal_epsilon));
+    c(o, "real", "EPS_REL", lit.s(eps.rel));
+    c(o, "real", "EPS_FLOOR", lit.s(eps.floor));
+    c(o, "real", "FAR", lit.s(s.far));
+    c(o, "real", "NORMAL_EPS", lit.s(s.normal_epsilon));
     let (noise_abs, noise_rel) = normal_noise(scene, analysis, precision);
-    c(&mut o, "real", "NORMAL_NOISE_ABS", lit.s(noise_abs));
-    c(&mut o, "real", "NORMAL_NOISE_REL", lit.s(noise_rel));
+    c(o, "real", "NORMAL_NOISE_ABS", lit.s(noise_abs));
+    c(o, "real", "NORMAL_NOISE_REL", lit.s(noise_rel));
     let inv_l = if s.lipschitz {
         1.0 / analysis.lipschitz()
     } else {
         1.0
     };
-    c(&mut o, "real", "INV_LIPSCHITZ", lit.s(inv_l));
+    c(o, "real", "INV_LIPSCHITZ", lit.s(inv_l));
     if relaxed {
-        c(&mut o, "real", "RELAXATION", lit.s(s.relaxation));
+        c(o, "real", "RELAXATION", lit.s(s.relaxation));
     }
     let min_pos = if f64k {
         f64::MIN_POSITIVE
     } else {
         f64::from(f32::MIN_POSITIVE)
     };
-    c(&mut o, "real", "MIN_POSITIVE", lit.s(min_pos));
+    c(o, "real", "MIN_POSITIVE", lit.s(min_pos));
     if map.trig {
         // Range reduction of warp and noise angles (src/cpu/trig.rs, trig_reduce.glsl).
-        c(&mut o, "real", "TRIG_INV_TWO_PI", lit.s(trig::INV_TWO_PI));
-        c(&mut o, "real", "TRIG_TWO_PI_HI", lit.s(trig::TWO_PI_HI));
-        c(&mut o, "real", "TRIG_TWO_PI_LO", lit.s(trig::TWO_PI_LO));
+        c(o, "real", "TRIG_INV_TWO_PI", lit.s(trig::INV_TWO_PI));
+        c(o, "real", "TRIG_TWO_PI_HI", lit.s(trig::TWO_PI_HI));
+        c(o, "real", "TRIG_TWO_PI_LO", lit.s(trig::TWO_PI_LO));
     }
     if let Some(p) = placed {
-        params::defines(&mut o, p);
+        params::defines(o, p);
         if en.shadows {
-            c(&mut o, "real", "SHADOW_MIN_RES", lit.s(1e-3));
+            c(o, "real", "SHADOW_MIN_RES", lit.s(1e-3));
         }
     }
     if en.ao && placed.is_none() {
         let d = AoSettings::default();
         let ao = s.ao.as_ref().unwrap_or(&d);
-        c(&mut o, "uint", "AO_SAMPLES", format!("{}u", ao.samples));
-        c(&mut o, "real", "AO_SPACING", lit.s(ao.spacing));
-        c(&mut o, "real", "AO_STRENGTH", lit.s(ao.strength));
+        c(o, "uint", "AO_SAMPLES", format!("{}u", ao.samples));
+        c(o, "real", "AO_SPACING", lit.s(ao.spacing));
+        c(o, "real", "AO_STRENGTH", lit.s(ao.strength));
     }
     if en.shadows && placed.is_none() {
         let d = ShadowSettings::default();
         let sh = s.shadows.as_ref().unwrap_or(&d);
-        c(&mut o, "real", "SHADOW_HARDNESS", lit.s(sh.hardness));
-        c(&mut o, "uint", "SHADOW_STEPS", format!("{}u", sh.max_steps));
-        c(&mut o, "real", "SHADOW_MIN_RES", lit.s(1e-3));
+        c(o, "real", "SHADOW_HARDNESS", lit.s(sh.hardness));
+        c(o, "uint", "SHADOW_STEPS", format!("{}u", sh.max_steps));
+        c(o, "real", "SHADOW_MIN_RES", lit.s(1e-3));
     }
+}
+
+/// The camera basis.
+fn camera_code(o: &mut String, scene: &Scene, lit: Lit) {
     o.push_str(
         "\n// Camera basis (crate::view::View); the image-plane scales come from pc.image_size.\n",
     );
     let view = View::new(&scene.camera, 1, 1);
-    c(&mut o, "real3", "CAM_EYE", lit.v3(view.eye));
-    c(&mut o, "real3", "CAM_FORWARD", lit.v3(view.forward));
-    c(&mut o, "real3", "CAM_RIGHT", lit.v3(view.right));
-    c(&mut o, "real3", "CAM_UP", lit.v3(view.up));
-    c(&mut o, "real", "TAN_HALF", lit.s(view.tan_half));
-    if placed.is_none() {
-        o.push_str("\n// Ambient light and background.\n");
-        c(&mut o, "real3", "AMBIENT", lit.v3(scene.ambient));
-        let (top, bottom) = match &scene.background {
-            Background::Color(c) => (*c, *c),
-            Background::Gradient { top, bottom } => (*top, *bottom),
-        };
-        c(&mut o, "real3", "BG_TOP", lit.v3(top));
-        c(&mut o, "real3", "BG_BOTTOM", lit.v3(bottom));
-        o.push_str(
-            "\n// Lights: position (point) or unit direction towards the light (directional).\n",
-        );
-        for (i, l) in scene.lights.iter().enumerate() {
-            match l {
-                Light::Point {
-                    position,
-                    color,
-                    intensity,
-                } => {
-                    c(&mut o, "real3", &format!("LIGHT{i}_POS"), lit.v3(*position));
-                    c(
-                        &mut o,
-                        "real3",
-                        &format!("LIGHT{i}_RADIANCE"),
-                        lit.v3(*color * *intensity),
-                    );
-                }
-                Light::Directional {
-                    direction,
-                    color,
-                    intensity,
-                } => {
-                    c(
-                        &mut o,
-                        "real3",
-                        &format!("LIGHT{i}_DIR"),
-                        lit.v3(-direction.normalize()),
-                    );
-                    c(
-                        &mut o,
-                        "real3",
-                        &format!("LIGHT{i}_RADIANCE"),
-                        lit.v3(*color * *intensity),
-                    );
-                }
+    c(o, "real3", "CAM_EYE", lit.v3(view.eye));
+    c(o, "real3", "CAM_FORWARD", lit.v3(view.forward));
+    c(o, "real3", "CAM_RIGHT", lit.v3(view.right));
+    c(o, "real3", "CAM_UP", lit.v3(view.up));
+    c(o, "real", "TAN_HALF", lit.s(view.tan_half));
+}
+
+/// Ambient light, background and lights as constants (when not read at run time).
+fn lights_code(o: &mut String, scene: &Scene, lit: Lit) {
+    o.push_str("\n// Ambient light and background.\n");
+    c(o, "real3", "AMBIENT", lit.v3(scene.ambient));
+    let (top, bottom) = match &scene.background {
+        Background::Color(c) => (*c, *c),
+        Background::Gradient { top, bottom } => (*top, *bottom),
+    };
+    c(o, "real3", "BG_TOP", lit.v3(top));
+    c(o, "real3", "BG_BOTTOM", lit.v3(bottom));
+    o.push_str(
+        "\n// Lights: position (point) or unit direction towards the light (directional).\n",
+    );
+    for (i, l) in scene.lights.iter().enumerate() {
+        match l {
+            Light::Point {
+                position,
+                color,
+                intensity,
+            } => {
+                c(o, "real3", &format!("LIGHT{i}_POS"), lit.v3(*position));
+                c(
+                    o,
+                    "real3",
+                    &format!("LIGHT{i}_RADIANCE"),
+                    lit.v3(*color * *intensity),
+                );
+            }
+            Light::Directional {
+                direction,
+                color,
+                intensity,
+            } => {
+                c(
+                    o,
+                    "real3",
+                    &format!("LIGHT{i}_DIR"),
+                    lit.v3(-direction.normalize()),
+                );
+                c(
+                    o,
+                    "real3",
+                    &format!("LIGHT{i}_RADIANCE"),
+                    lit.v3(*color * *intensity),
+                );
             }
         }
     }
-    o.push('\n');
+}
 
-    // ---- library and scene ----
+/// The library pieces and the scene's `map`, the marcher, the normal and the shading features.
+fn library_code(
+    o: &mut String,
+    scene: &Scene,
+    lit: Lit,
+    map: &MapCode,
+    en: Enabled,
+    ray_bounds: Option<Aabb>,
+) {
+    let s = &scene.settings;
+    let f64k = lit.0 == Precision::F64;
+    let relaxed = s.relaxation != 1.0;
     o.push_str("#include \"common.glsl\"\n");
     if map.trig {
         o.push_str(if f64k {
@@ -356,7 +420,7 @@ pub fn generate(
     } else {
         "#include \"march.glsl\"\n"
     });
-    march_primary_code(&mut o, ray_bounds, lit);
+    march_primary_code(o, ray_bounds, lit);
     o.push_str(match s.normals {
         NormalMethod::Central => "#include \"normal_central.glsl\"\n",
         NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",
@@ -375,24 +439,11 @@ pub fn generate(
     }
     o.push_str("#include \"background.glsl\"\n");
     o.push_str("#include \"camera.glsl\"\n\n");
+}
 
-    let leaves: Vec<u32> = if map.leaf_materials.is_empty() {
-        vec![0]
-    } else {
-        map.leaf_materials.clone()
-    };
-    let v4 = if f64k { "dvec4" } else { "vec4" };
-    match placed {
-        Some(_) => params::materials_code(&mut o, v4),
-        None => materials_code(&mut o, materials, &leaves, lit, en),
-    }
-    select_material_code(&mut o, &leaves, en);
-    shade_code(&mut o, scene, en, placed.map(|_| v4));
-    o.push_str("#include \"pixel.glsl\"\n");
-
-    let data = map
-        .data
-        .iter()
+/// The scene data in the kernel's precision, little-endian.
+fn data_bytes(data: &[Vec<f64>], precision: Precision) -> Vec<Vec<u8>> {
+    data.iter()
         .map(|chunk| match precision {
             Precision::F32 => chunk
                 .iter()
@@ -400,14 +451,7 @@ pub fn generate(
                 .collect(),
             Precision::F64 => chunk.iter().flat_map(|v| v.to_le_bytes()).collect(),
         })
-        .collect();
-    Kernel {
-        source: o,
-        precision,
-        variant,
-        features,
-        data,
-    }
+        .collect()
 }
 
 /// `march_primary`, what pixel.glsl marches primary rays with: `march`, unless the ray misses
