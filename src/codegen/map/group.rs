@@ -1,0 +1,379 @@
+//! The groups of culled unions: their BVH nodes, primitives and cell lists in the scene data,
+//! and the GLSL that walks them (`culled_union` in src/cpu/sdf.rs).
+
+use glam::DVec3;
+
+use super::{DataAt, Gen};
+use crate::plan::cull::{self, GroupPlan, PrimKind};
+use crate::scene::Node;
+
+/// Where a placed group's data lies and how its items are laid out.
+struct Layout<'p> {
+    /// The union's node index (the suffix of its variables).
+    i: usize,
+    /// The point variable.
+    p: &'p str,
+    /// `vec4` or `dvec4`.
+    v4: &'static str,
+    /// The primitive's call on `q{i}` (and `b{i}`).
+    call: String,
+    /// Items carry a second element (the primitive's other parameters).
+    uses_b: bool,
+    /// Elements per item.
+    stride: usize,
+    /// BVH nodes.
+    nn: usize,
+    /// Chunk and first element of the nodes.
+    nc: usize,
+    nodes_at: usize,
+}
+
+impl Layout<'_> {
+    /// Element `half` (`""` or `" + 1u"`) of BVH node `n`.
+    fn node(&self, n: &str, half: &str) -> String {
+        format!("sd{}[{}u + 2u * {n}{half}]", self.nc, self.nodes_at)
+    }
+}
+
+impl Gen<'_> {
+    /// A group of a culled union: its BVH nodes and primitives in the scene data, and the walk
+    /// over them (`culled_union` in src/cpu/sdf.rs). Without room in the scene data, its members
+    /// are evaluated one by one (same result).
+    pub(super) fn group(
+        &mut self,
+        i: usize,
+        children: &[Node],
+        group: &GroupPlan,
+        p: &str,
+        take: &dyn Fn(&str, &str, &str) -> String,
+    ) {
+        let v4 = self.v4_type();
+        let nn = group.nodes.len();
+        let ni = group.items.len();
+        let (file, call) = Self::prim_call(group.kind, &i.to_string());
+        let uses_b = group.kind != PrimKind::Sphere;
+        let stride = 1 + usize::from(uses_b) + usize::from(self.track);
+        let (nodes, items) = self.group_data(children, group, uses_b);
+        let saved = self.data_mark();
+        let room = self
+            .alloc(nn * 2)
+            .inspect(|at| self.data[at.0].extend_from_slice(&nodes))
+            .and_then(|n_at| {
+                self.alloc(ni * stride).map(|at| {
+                    self.data[at.0].extend_from_slice(&items);
+                    (n_at, at)
+                })
+            });
+        let Some(((nc, nodes_at), (ic, items_at))) = room else {
+            // No room: the members one by one, unguarded.
+            self.data_rollback(&saved);
+            let indices = cull::child_indices(children, i);
+            for item in &group.items {
+                let child = &children[item.child];
+                self.index = indices[item.child];
+                let (dc, mc) = self.node(child, p);
+                let t = take(&dc, &mc, &format!("{}u", item.child));
+                self.line(t);
+            }
+            return;
+        };
+        self.includes.insert(file);
+        let root = &group.nodes[0].aabb;
+        let (rlo, rhi) = (
+            self.v3(cull::capped(root.min)),
+            self.v3(cull::capped(root.max)),
+        );
+        let l = Layout {
+            i,
+            p,
+            v4,
+            call,
+            uses_b,
+            stride,
+            nn,
+            nc,
+            nodes_at,
+        };
+        let grid = group.grid.as_ref().and_then(|g| {
+            self.grid_data(g, &items, stride)
+                .map(|(cells, entries)| (g, cells, entries))
+        });
+        self.line(format!(
+            "CULL_WHERE(!cull_box({p}, {rlo}, {rhi}, t{i})) {{ // {:?} group of {ni}: BVH of {nn} nodes at sd{nc}[{nodes_at}], primitives at sd{ic}[{items_at}]",
+            group.kind
+        ));
+        // The items of the leaf whose second word is w{i}.
+        let mut leaf = Vec::new();
+        leaf.push(format!(
+            "for (uint j{i} = w{i} >> 3; j{i} < (w{i} >> 3) + (w{i} & 7u); j{i}++) {{"
+        ));
+        leaf.push(format!("    uint k{i} = {items_at}u + {stride}u * j{i};"));
+        leaf.extend(self.item_code(&l, ic, take));
+        leaf.push("}".to_string());
+        if let Some((g, cells, entries)) = &grid {
+            self.cell_lists_code(&l, g, *cells, *entries, take);
+        }
+        self.descent_code(&l, &leaf, grid.is_some());
+        self.walk_code(&l, &leaf, grid.is_some());
+        self.line("}");
+    }
+
+    /// The group's data: nodes (lo, skip), (hi, 8 · start + count); items (offset, p0)[, params]
+    /// [, (mat, child)].
+    fn group_data(
+        &self,
+        children: &[Node],
+        group: &GroupPlan,
+        uses_b: bool,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let nn = group.nodes.len();
+        let ni = group.items.len();
+        let stride = 1 + usize::from(uses_b) + usize::from(self.track);
+        // Nodes: (lo, skip), (hi, 8 · start + count); items: (offset, p0)[, params][, (mat, child)].
+        let mut nodes = Vec::with_capacity(nn * 8);
+        for n in &group.nodes {
+            let lo = cull::capped(n.aabb.min);
+            let hi = cull::capped(n.aabb.max);
+            let count = n.end - n.start;
+            nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
+            nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + count)]);
+        }
+        let mut items = Vec::with_capacity(ni * stride * 4);
+        for item in &group.items {
+            let o = item.single.offset;
+            let (p0, rest) = match cull::single_prim(&children[item.child]) {
+                Node::Sphere { radius } => (*radius, [0.0; 4]),
+                Node::Cuboid { half, rounding } => {
+                    let bb = *half - DVec3::splat(*rounding);
+                    (*rounding, [bb.x, bb.y, bb.z, 0.0])
+                }
+                Node::Torus { major, minor } => (*major, [*minor, 0.0, 0.0, 0.0]),
+                Node::Cylinder {
+                    radius,
+                    half_height,
+                }
+                | Node::Capsule {
+                    radius,
+                    half_height,
+                } => (*radius, [*half_height, 0.0, 0.0, 0.0]),
+                other => unreachable!("a group holds primitives, not {}", other.kind()),
+            };
+            items.extend([o.x, o.y, o.z, p0]);
+            if uses_b {
+                items.extend(rest);
+            }
+            if self.track {
+                let mat = self.analysis.nodes[item.single.prim].material;
+                items.extend([f64::from(mat), item.child as f64, 0.0, 0.0]);
+            }
+        }
+        (nodes, items)
+    }
+
+    /// The distance of the item whose data starts at sd{chunk}[k{i}], offered to the minimum.
+    fn item_code(
+        &self,
+        l: &Layout,
+        chunk: usize,
+        take: &dyn Fn(&str, &str, &str) -> String,
+    ) -> Vec<String> {
+        let (i, p, v4, call) = (l.i, l.p, l.v4, &l.call);
+        let mut body = vec![format!("    {v4} a{i} = sd{chunk}[k{i}];")];
+        if l.uses_b {
+            body.push(format!("    {v4} b{i} = sd{chunk}[k{i} + 1u];"));
+        }
+        body.push(format!("    PRECISE real3 q{i} = {p} - a{i}.xyz;"));
+        body.push(format!("    PRECISE real e{i} = {call};"));
+        let (mat, child) = if self.track {
+            let id = l.stride - 1;
+            body.push(format!("    {v4} id{i} = sd{chunk}[k{i} + {id}u];"));
+            (format!("uint(id{i}.x)"), format!("uint(id{i}.y)"))
+        } else {
+            ("0u".to_string(), "0u".to_string())
+        };
+        body.push(format!("    {}", take(&format!("e{i}"), &mat, &child)));
+        body
+    }
+
+    /// The cell lists (sdf.rs culled_union): the list of the cell holding p, or of the grid's
+    /// cell nearest to it, gives the first threshold; inside the grid and below the reach it is
+    /// the answer. Opens the block the descent and the walk run in otherwise.
+    fn cell_lists_code(
+        &mut self,
+        l: &Layout,
+        g: &cull::GroupGrid,
+        (cc, cells_at): DataAt,
+        (ec, entries_at): DataAt,
+        take: &dyn Fn(&str, &str, &str) -> String,
+    ) {
+        let (i, p, v4, stride) = (l.i, l.p, l.v4, l.stride);
+        let [nx, ny, nz] = g.dims;
+        self.line(format!(
+            "    // Cell lists: {nx}×{ny}×{nz} cells of {:e}, {} entries at sd{ec}[{entries_at}], cells at sd{cc}[{cells_at}].",
+            g.cell,
+            g.entries.len()
+        ));
+        self.line(format!(
+            "    PRECISE real3 gq{i} = ({p} - {}) * {};",
+            self.v3(g.origin),
+            self.s(1.0 / g.cell)
+        ));
+        let dims = self.v3(DVec3::new(f64::from(nx), f64::from(ny), f64::from(nz)));
+        self.line(format!(
+            "    bool gin{i} = all(greaterThanEqual(gq{i}, real3(0.0))) && all(lessThan(gq{i}, {dims}));"
+        ));
+        // min() keeps the cell in the grid whatever the conversion makes of NaN or huge values.
+        self.line(format!(
+            "    uvec3 gc{i} = min(uvec3(max(floor(gq{i}), real3(0.0))), uvec3({}u, {}u, {}u));",
+            nx - 1,
+            ny - 1,
+            nz - 1
+        ));
+        self.line(format!(
+            "    uint cell{i} = (gc{i}.z * {ny}u + gc{i}.y) * {nx}u + gc{i}.x;"
+        ));
+        self.line(format!(
+            "    {v4} ch{i} = sd{cc}[{cells_at}u + (cell{i} >> 1)];"
+        ));
+        self.line(format!("    bool even{i} = (cell{i} & 1u) == 0u;"));
+        self.line(format!(
+            "    uint gfirst{i} = uint(even{i} ? ch{i}.x : ch{i}.z);"
+        ));
+        self.line(format!(
+            "    uint gend{i} = gfirst{i} + uint(even{i} ? ch{i}.y : ch{i}.w);"
+        ));
+        self.line(format!(
+            "    for (uint j{i} = gfirst{i}; j{i} < gend{i}; j{i}++) {{"
+        ));
+        self.line(format!(
+            "        uint k{i} = {entries_at}u + {stride}u * j{i};"
+        ));
+        for line in self.item_code(l, ec, take) {
+            self.line(format!("    {line}"));
+        }
+        self.line("    }");
+        // Rounded down, as Grid::of rounds it for the CPU reference.
+        let reach = g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON));
+        self.line(format!(
+            "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
+            self.s(reach)
+        ));
+    }
+
+    /// Near-first: descend to the leaf nearer to p at every level and take its items first, for
+    /// a tight threshold (with a grid, only where the cell's list is empty).
+    fn descent_code(&mut self, l: &Layout, leaf: &[String], grid: bool) {
+        let (i, p, v4) = (l.i, l.p, l.v4);
+        // Each invocation walks on its own: walking per subgroup (a node skipped only when
+        // every invocation culls it, subgroupAll) kept the scene data reads uniform but made
+        // 4096 spheres 1.35× slower on lavapipe; trying first the primitive the invocation
+        // found nearest in its previous evaluation (instead of the descent) was 1.45× slower.
+        // Iterations matter on llvmpipe beyond their cost: it ends every loop of an invocation
+        // once all its loops together ran 65535 iterations (the shared limiter of gallivm,
+        // LP_MAX_TGSI_LOOP_ITERATIONS), so a walk must stay short: a depth-first walk from no
+        // threshold at all would not.
+        let first_word = format!("uint({}.w)", l.node(&format!("g{i}"), " + 1u"));
+        if grid {
+            self.line(format!("    uint g{i} = 0xffffffffu;"));
+            self.line(format!("    uint w{i} = 0u;"));
+            self.line(format!("    CULL_WHERE(gend{i} == gfirst{i}) {{"));
+            self.line(format!("    g{i} = 0u;"));
+            self.line(format!("    w{i} = {first_word};"));
+        } else {
+            self.line(format!("    uint g{i} = 0u;"));
+            self.line(format!("    uint w{i} = {first_word};"));
+        }
+        self.line(format!("    while ((w{i} & 7u) == 0u) {{"));
+        self.line(format!("        uint l{i} = g{i} + 1u;"));
+        self.line(format!(
+            "        {v4} llo{i} = {};",
+            l.node(&format!("l{i}"), "")
+        ));
+        self.line(format!(
+            "        {v4} lhi{i} = {};",
+            l.node(&format!("l{i}"), " + 1u")
+        ));
+        self.line(format!("        uint r{i} = uint(llo{i}.w);"));
+        self.line(format!(
+            "        bool left{i} = cull_box_d2({p}, llo{i}.xyz, lhi{i}.xyz) <= cull_box_d2({p}, {}.xyz, {}.xyz);",
+            l.node(&format!("r{i}"), ""),
+            l.node(&format!("r{i}"), " + 1u")
+        ));
+        self.line(format!("        g{i} = left{i} ? l{i} : r{i};"));
+        self.line(format!(
+            "        w{i} = uint({}.w);",
+            l.node(&format!("g{i}"), " + 1u")
+        ));
+        self.line("    }");
+        for line in leaf {
+            self.line(format!("    {line}"));
+        }
+        if grid {
+            self.line("    }");
+        }
+    }
+
+    /// Then every node depth-first, skipping the subtrees it culls.
+    fn walk_code(&mut self, l: &Layout, leaf: &[String], grid: bool) {
+        let (i, p, v4, nn) = (l.i, l.p, l.v4, l.nn);
+        self.line(format!("    uint n{i} = 0u;"));
+        self.line(format!("    while (n{i} < {nn}u) {{"));
+        self.line(format!(
+            "        if (n{i} == g{i}) {{ n{i} = n{i} + 1u; continue; }}"
+        ));
+        self.line(format!(
+            "        {v4} lo{i} = {};",
+            l.node(&format!("n{i}"), "")
+        ));
+        self.line(format!(
+            "        {v4} hi{i} = {};",
+            l.node(&format!("n{i}"), " + 1u")
+        ));
+        self.line(format!(
+            "        if (cull_box({p}, lo{i}.xyz, hi{i}.xyz, t{i})) {{ n{i} = uint(lo{i}.w); continue; }}"
+        ));
+        self.line(format!("        w{i} = uint(hi{i}.w);"));
+        for line in leaf {
+            self.line(format!("        {line}"));
+        }
+        self.line(format!(
+            "        n{i} = (w{i} & 7u) != 0u ? uint(lo{i}.w) : n{i} + 1u;"
+        ));
+        self.line("    }");
+        if grid {
+            self.line("    }");
+        }
+    }
+
+    /// The scene data of a group's grid: the cells' (first entry, count) pairs, two cells to an
+    /// element, and each entry's copy of its item's data (`stride` elements, from `items`, the
+    /// group's item data). Returns where the cells and the entries are, or `None` (no grid: the
+    /// BVH alone) when they do not fit.
+    pub(super) fn grid_data(
+        &mut self,
+        grid: &cull::GroupGrid,
+        items: &[f64],
+        stride: usize,
+    ) -> Option<(DataAt, DataAt)> {
+        let width = 4 * stride;
+        let mut cells = Vec::with_capacity(grid.cells.len().div_ceil(2) * 4);
+        for &(first, count) in &grid.cells {
+            cells.extend([f64::from(first), f64::from(count)]);
+        }
+        cells.resize(grid.cells.len().div_ceil(2) * 4, 0.0);
+        let saved = self.data_mark();
+        let cells_at = self.alloc(cells.len() / 4)?;
+        self.data[cells_at.0].extend_from_slice(&cells);
+        let Some(entries_at) = self.alloc(grid.entries.len() * stride) else {
+            self.data_rollback(&saved);
+            return None;
+        };
+        let chunk = &mut self.data[entries_at.0];
+        chunk.reserve(grid.entries.len() * width);
+        for &e in &grid.entries {
+            let e = e as usize;
+            chunk.extend_from_slice(&items[e * width..(e + 1) * width]);
+        }
+        Some((cells_at, entries_at))
+    }
+}
