@@ -379,6 +379,69 @@ impl Gen<'_> {
             self.line(format!("// {path}"));
         }
         match n {
+            Node::Sphere { .. }
+            | Node::Cuboid { .. }
+            | Node::Plane { .. }
+            | Node::Torus { .. }
+            | Node::Cylinder { .. }
+            | Node::Capsule { .. } => self.primitive(i, mat, n, p),
+            Node::Union(_)
+            | Node::Intersection(_)
+            | Node::SmoothUnion { .. }
+            | Node::SmoothIntersection { .. }
+            | Node::Subtract { .. }
+            | Node::SmoothSubtract { .. } => self.operator(i, n, p),
+            Node::Translate { .. } | Node::Rotate { .. } | Node::Scale { .. } => {
+                self.transform(i, n, p)
+            }
+            Node::Twist { .. } | Node::Bend { .. } => self.twist_or_bend(i, n, p, reach),
+            Node::Repeat {
+                period,
+                count,
+                child,
+            } => self.repeat(i, period, count.as_ref(), child, p),
+            Node::Mirror { axis, child } => {
+                let name = AXES[axis.index()];
+                self.line(format!("PRECISE real3 p{i} = {p};"));
+                self.line(format!("p{i}.{name} = abs(p{i}.{name});"));
+                self.node(child, &format!("p{i}"))
+            }
+            Node::Round { radius, child } => {
+                let (dc, mc) = self.node(child, p);
+                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*radius)));
+                (format!("d{i}"), mc)
+            }
+            Node::Onion { thickness, child } => {
+                let (dc, mc) = self.node(child, p);
+                self.line(format!(
+                    "PRECISE real d{i} = abs({dc}) - {};",
+                    self.s(*thickness)
+                ));
+                (format!("d{i}"), mc)
+            }
+            Node::Displace {
+                amplitude,
+                frequency,
+                child,
+            } => {
+                self.includes.insert("op_displace.glsl");
+                self.trig = true;
+                let (dc, mc) = self.node(child, p);
+                self.line(format!(
+                    "PRECISE real d{i} = {dc} + {} * noise3({p}, {});",
+                    self.s(*amplitude),
+                    self.s(*frequency)
+                ));
+                (format!("d{i}"), mc)
+            }
+            // Materials are resolved to ids on the leaves; the node evaluates its child.
+            Node::Material { child, .. } => self.node(child, p),
+        }
+    }
+
+    /// A primitive leaf.
+    fn primitive(&mut self, i: usize, mat: u32, n: &Node, p: &str) -> (String, String) {
+        match n {
             Node::Sphere { radius } => {
                 let call = format!("sd_sphere({p}, {})", self.s(*radius));
                 self.leaf(i, mat, call, "sdf_sphere.glsl")
@@ -425,6 +488,13 @@ impl Gen<'_> {
                 );
                 self.leaf(i, mat, call, "sdf_capsule.glsl")
             }
+            other => unreachable!("not a primitive node: {}", other.kind()),
+        }
+    }
+
+    /// A boolean or smooth operator.
+    fn operator(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
+        match n {
             Node::Union(c) => {
                 let plan = self.bounds.as_ref().and_then(|b| cull::plan_union(c, i, b));
                 match plan {
@@ -461,6 +531,13 @@ impl Gen<'_> {
                 self.line("}");
                 (format!("d{i}"), ma)
             }
+            other => unreachable!("not a operator node: {}", other.kind()),
+        }
+    }
+
+    /// A translation, rotation or uniform scale.
+    fn transform(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
+        match n {
             Node::Translate { offset, child } => {
                 self.line(format!("PRECISE real3 p{i} = {p} - {};", self.v3(*offset)));
                 self.node(child, &format!("p{i}"))
@@ -487,6 +564,19 @@ impl Gen<'_> {
                 self.line(format!("PRECISE real d{i} = {dc} * {};", self.s(*factor)));
                 (format!("d{i}"), mc)
             }
+            other => unreachable!("not a transform node: {}", other.kind()),
+        }
+    }
+
+    /// A twist or a bend, rescaled beyond its reach.
+    fn twist_or_bend(
+        &mut self,
+        i: usize,
+        n: &Node,
+        p: &str,
+        reach: Option<f64>,
+    ) -> (String, String) {
+        match n {
             Node::Twist { axis, rate, child } => {
                 self.includes.insert("warp_twist.glsl");
                 self.trig = true;
@@ -527,81 +617,51 @@ impl Gen<'_> {
                     }
                 }
             }
-            Node::Repeat {
-                period,
-                count,
-                child,
-            } => {
-                self.line(format!("PRECISE real3 p{i} = {p};"));
-                for (ax, name) in AXES.iter().enumerate() {
-                    let per = period[ax];
-                    // The lowering tests the period in the marcher's precision.
-                    if self.lit.conv(per) <= 0.0 {
-                        continue;
-                    }
-                    let inv = if per > 0.0 { 1.0 / per } else { 0.0 };
-                    match count {
-                        None => {
-                            self.includes.insert("warp_repeat.glsl");
-                            self.line(format!(
-                                "p{i}.{name} = repeat_axis({p}.{name}, {}, {});",
-                                self.s(per),
-                                self.s(inv)
-                            ));
-                        }
-                        Some(c) => {
-                            self.includes.insert("warp_repeat_limited.glsl");
-                            let h = f64::from(c[ax] - 1) * 0.5;
-                            let h2 = self.lit.conv(h) + self.lit.conv(h);
-                            self.line(format!(
-                                "p{i}.{name} = repeat_axis_limited({p}.{name}, {}, {}, {}, {});",
-                                self.s(per),
-                                self.s(inv),
-                                self.s(h),
-                                self.s(h2)
-                            ));
-                        }
-                    }
-                }
-                self.node(child, &format!("p{i}"))
-            }
-            Node::Mirror { axis, child } => {
-                let name = AXES[axis.index()];
-                self.line(format!("PRECISE real3 p{i} = {p};"));
-                self.line(format!("p{i}.{name} = abs(p{i}.{name});"));
-                self.node(child, &format!("p{i}"))
-            }
-            Node::Round { radius, child } => {
-                let (dc, mc) = self.node(child, p);
-                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*radius)));
-                (format!("d{i}"), mc)
-            }
-            Node::Onion { thickness, child } => {
-                let (dc, mc) = self.node(child, p);
-                self.line(format!(
-                    "PRECISE real d{i} = abs({dc}) - {};",
-                    self.s(*thickness)
-                ));
-                (format!("d{i}"), mc)
-            }
-            Node::Displace {
-                amplitude,
-                frequency,
-                child,
-            } => {
-                self.includes.insert("op_displace.glsl");
-                self.trig = true;
-                let (dc, mc) = self.node(child, p);
-                self.line(format!(
-                    "PRECISE real d{i} = {dc} + {} * noise3({p}, {});",
-                    self.s(*amplitude),
-                    self.s(*frequency)
-                ));
-                (format!("d{i}"), mc)
-            }
-            // Materials are resolved to ids on the leaves; the node evaluates its child.
-            Node::Material { child, .. } => self.node(child, p),
+            other => unreachable!("not a twist or bend node: {}", other.kind()),
         }
+    }
+
+    /// A repetition, unbounded or limited to `count` copies per axis.
+    fn repeat(
+        &mut self,
+        i: usize,
+        period: &DVec3,
+        count: Option<&[u32; 3]>,
+        child: &Node,
+        p: &str,
+    ) -> (String, String) {
+        self.line(format!("PRECISE real3 p{i} = {p};"));
+        for (ax, name) in AXES.iter().enumerate() {
+            let per = period[ax];
+            // The lowering tests the period in the marcher's precision.
+            if self.lit.conv(per) <= 0.0 {
+                continue;
+            }
+            let inv = if per > 0.0 { 1.0 / per } else { 0.0 };
+            match count {
+                None => {
+                    self.includes.insert("warp_repeat.glsl");
+                    self.line(format!(
+                        "p{i}.{name} = repeat_axis({p}.{name}, {}, {});",
+                        self.s(per),
+                        self.s(inv)
+                    ));
+                }
+                Some(c) => {
+                    self.includes.insert("warp_repeat_limited.glsl");
+                    let h = f64::from(c[ax] - 1) * 0.5;
+                    let h2 = self.lit.conv(h) + self.lit.conv(h);
+                    self.line(format!(
+                        "p{i}.{name} = repeat_axis_limited({p}.{name}, {}, {}, {}, {});",
+                        self.s(per),
+                        self.s(inv),
+                        self.s(h),
+                        self.s(h2)
+                    ));
+                }
+            }
+        }
+        self.node(child, &format!("p{i}"))
     }
 }
 
