@@ -43,33 +43,13 @@ pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
 
 /// Evaluates a node at a point of its local space.
 pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
-    let zero = T::zero();
-    let half = T::of(0.5);
     match n {
-        CNode::Sphere { r, mat } => s(p.length() - *r, *mat),
-        CNode::Cuboid { b, r, mat } => {
-            let q = p.abs() - *b;
-            let outside = q.max_s(zero).length();
-            let inside = q.max_element().min(zero);
-            s(outside + inside - *r, *mat)
-        }
-        CNode::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
-        CNode::Torus { major, minor, mat } => {
-            let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
-            s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
-        }
-        CNode::Cylinder { r, h, mat } => {
-            let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
-            let dy = p.y.abs() - *h;
-            let inside = dx.max(dy).min(zero);
-            let ox = dx.max(zero);
-            let oy = dy.max(zero);
-            s(inside + (ox * ox + oy * oy).sqrt(), *mat)
-        }
-        CNode::Capsule { r, h, mat } => {
-            let y = p.y - clamp(p.y, -*h, *h);
-            s(V3::new(p.x, y, p.z).length() - *r, *mat)
-        }
+        CNode::Sphere { .. }
+        | CNode::Cuboid { .. }
+        | CNode::Plane { .. }
+        | CNode::Torus { .. }
+        | CNode::Cylinder { .. }
+        | CNode::Capsule { .. } => eval_primitive(n, p),
         CNode::Union(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
@@ -127,6 +107,64 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             let r = eval(child, p * *inv);
             s(r.d * *f, r.mat)
         }
+        CNode::Twist { .. } | CNode::Bend { .. } | CNode::Repeat { .. } => eval_warp(n, p),
+        CNode::Mirror { axis, child } => {
+            let mut q = p;
+            q[*axis] = q[*axis].abs();
+            eval(child, q)
+        }
+        CNode::Round { r, child } => {
+            let c = eval(child, p);
+            s(c.d - *r, c.mat)
+        }
+        CNode::Onion { t, child } => {
+            let c = eval(child, p);
+            s(c.d.abs() - *t, c.mat)
+        }
+        CNode::Displace { amp, freq, child } => {
+            let c = eval(child, p);
+            s(c.d + *amp * noise(p, *freq), c.mat)
+        }
+    }
+}
+
+/// Evaluates a primitive leaf.
+fn eval_primitive<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+    let zero = T::zero();
+    match n {
+        CNode::Sphere { r, mat } => s(p.length() - *r, *mat),
+        CNode::Cuboid { b, r, mat } => {
+            let q = p.abs() - *b;
+            let outside = q.max_s(zero).length();
+            let inside = q.max_element().min(zero);
+            s(outside + inside - *r, *mat)
+        }
+        CNode::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
+        CNode::Torus { major, minor, mat } => {
+            let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
+            s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
+        }
+        CNode::Cylinder { r, h, mat } => {
+            let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
+            let dy = p.y.abs() - *h;
+            let inside = dx.max(dy).min(zero);
+            let ox = dx.max(zero);
+            let oy = dy.max(zero);
+            s(inside + (ox * ox + oy * oy).sqrt(), *mat)
+        }
+        CNode::Capsule { r, h, mat } => {
+            let y = p.y - clamp(p.y, -*h, *h);
+            s(V3::new(p.x, y, p.z).length() - *r, *mat)
+        }
+        other => unreachable!("not a primitive: {other:?}"),
+    }
+}
+
+/// Evaluates a twist, bend or repetition: its child at the warped point.
+fn eval_warp<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+    let zero = T::zero();
+    let half = T::of(0.5);
+    match n {
         CNode::Twist {
             axis,
             plane,
@@ -183,23 +221,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             eval(child, q)
         }
-        CNode::Mirror { axis, child } => {
-            let mut q = p;
-            q[*axis] = q[*axis].abs();
-            eval(child, q)
-        }
-        CNode::Round { r, child } => {
-            let c = eval(child, p);
-            s(c.d - *r, c.mat)
-        }
-        CNode::Onion { t, child } => {
-            let c = eval(child, p);
-            s(c.d.abs() - *t, c.mat)
-        }
-        CNode::Displace { amp, freq, child } => {
-            let c = eval(child, p);
-            s(c.d + *amp * noise(p, *freq), c.mat)
-        }
+        other => unreachable!("not a warp: {other:?}"),
     }
 }
 
