@@ -405,38 +405,12 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
     let reach = info.reach;
     let t = T::of;
     match n {
-        Node::Sphere { radius } => CNode::Sphere { r: t(*radius), mat },
-        Node::Cuboid { half, rounding } => CNode::Cuboid {
-            b: V3::of(*half - DVec3::splat(*rounding)),
-            r: t(*rounding),
-            mat,
-        },
-        Node::Plane { normal, offset } => CNode::Plane {
-            n: V3::of(normal.normalize()),
-            offset: t(*offset),
-            mat,
-        },
-        Node::Torus { major, minor } => CNode::Torus {
-            major: t(*major),
-            minor: t(*minor),
-            mat,
-        },
-        Node::Cylinder {
-            radius,
-            half_height,
-        } => CNode::Cylinder {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
-        Node::Capsule {
-            radius,
-            half_height,
-        } => CNode::Capsule {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
+        Node::Sphere { .. }
+        | Node::Cuboid { .. }
+        | Node::Plane { .. }
+        | Node::Torus { .. }
+        | Node::Cylinder { .. }
+        | Node::Capsule { .. } => lower_primitive(n, mat),
         Node::Union(c) => {
             let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
             let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
@@ -510,25 +484,12 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
             period,
             count,
             child,
-        } => {
-            let inv = DVec3::new(
-                if period.x > 0.0 { 1.0 / period.x } else { 0.0 },
-                if period.y > 0.0 { 1.0 / period.y } else { 0.0 },
-                if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
-            );
-            CNode::Repeat {
-                period: V3::of(*period),
-                inv: V3::of(inv),
-                half: count.map(|c| {
-                    V3::of(DVec3::new(
-                        f64::from(c[0] - 1) * 0.5,
-                        f64::from(c[1] - 1) * 0.5,
-                        f64::from(c[2] - 1) * 0.5,
-                    ))
-                }),
-                child: boxed(child, ctx, index),
-            }
-        }
+        } => CNode::Repeat {
+            period: V3::of(*period),
+            inv: V3::of(repeat_inverse(*period)),
+            half: count.map(repeat_half),
+            child: boxed(child, ctx, index),
+        },
         Node::Mirror { axis, child } => CNode::Mirror {
             axis: axis.index(),
             child: boxed(child, ctx, index),
@@ -553,4 +514,62 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         // Materials are resolved to ids on the leaves; the node itself evaluates its child.
         Node::Material { child, .. } => lower(child, ctx, index),
     }
+}
+
+/// A primitive leaf with its material id.
+fn lower_primitive<T: Real>(n: &Node, mat: u32) -> CNode<T> {
+    let t = T::of;
+    match n {
+        Node::Sphere { radius } => CNode::Sphere { r: t(*radius), mat },
+        Node::Cuboid { half, rounding } => CNode::Cuboid {
+            b: V3::of(*half - DVec3::splat(*rounding)),
+            r: t(*rounding),
+            mat,
+        },
+        Node::Plane { normal, offset } => CNode::Plane {
+            n: V3::of(normal.normalize()),
+            offset: t(*offset),
+            mat,
+        },
+        Node::Torus { major, minor } => CNode::Torus {
+            major: t(*major),
+            minor: t(*minor),
+            mat,
+        },
+        Node::Cylinder {
+            radius,
+            half_height,
+        } => CNode::Cylinder {
+            r: t(*radius),
+            h: t(*half_height),
+            mat,
+        },
+        Node::Capsule {
+            radius,
+            half_height,
+        } => CNode::Capsule {
+            r: t(*radius),
+            h: t(*half_height),
+            mat,
+        },
+        other => unreachable!("not a primitive: {}", other.kind()),
+    }
+}
+
+/// The inverse periods of a repetition (0 where an axis does not repeat).
+fn repeat_inverse(period: DVec3) -> DVec3 {
+    DVec3::new(
+        if period.x > 0.0 { 1.0 / period.x } else { 0.0 },
+        if period.y > 0.0 { 1.0 / period.y } else { 0.0 },
+        if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
+    )
+}
+
+/// The half-extents (in cells) of a limited repetition of `count` copies per axis.
+fn repeat_half<T: Real>(count: [u32; 3]) -> V3<T> {
+    V3::of(DVec3::new(
+        f64::from(count[0] - 1) * 0.5,
+        f64::from(count[1] - 1) * 0.5,
+        f64::from(count[2] - 1) * 0.5,
+    ))
 }
