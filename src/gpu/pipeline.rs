@@ -228,6 +228,63 @@ pub(crate) fn create_kernel(
     workgroup: [u32; 2],
     data: &[Vec<u8>],
 ) -> Result<Kernel> {
+    check_kernel(device, spirv, workgroup, data)?;
+    let chunks = data.len() as u32;
+    let start = Instant::now();
+    let d = &device.raw;
+    // Chunks at offsets aligned to 256 (the largest minStorageBufferOffsetAlignment allowed).
+    let mut chunk_ranges = Vec::with_capacity(data.len());
+    let mut packed = Vec::new();
+    for c in data {
+        let offset = (packed.len() as u64).next_multiple_of(256);
+        packed.resize(offset as usize, 0);
+        packed.extend_from_slice(c);
+        chunk_ranges.push((offset, c.len() as u64));
+    }
+    let data_chunks = data.to_vec();
+    let data_buffer = if data.is_empty() {
+        None
+    } else {
+        Some(ReadbackBuffer::upload(
+            device,
+            &packed,
+            "sdfmarch scene data",
+        )?)
+    };
+    let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
+    // SAFETY: the code is SPIR-V (magic and instruction stream checked) and outlives the call.
+    let module = unsafe { d.create_shader_module(&module_info, None) };
+    let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
+
+    let (set_layout, layout) = create_layouts(device, chunks)?;
+    let pipeline = create_pipeline(device, cache, &module, &layout, workgroup)?;
+    let pipeline = Owned::new(device, pipeline);
+    // The module is not needed once the pipeline exists; it is destroyed here.
+    drop(module);
+    Ok(Kernel {
+        pipeline,
+        layout,
+        set_layout,
+        workgroup,
+        spirv: spirv.into(),
+        spirv_hash: spirv_hash(spirv),
+        creation_time: start.elapsed(),
+        data: data_buffer,
+        data_ranges: chunk_ranges,
+        data_chunks,
+        device: device.clone(),
+    })
+}
+
+/// Checks a kernel before any Vulkan object is made: the workgroup, the SPIR-V's entry point and
+/// workgroup specialization constants, the features it uses, its bindings and the scene data
+/// against the device's limits.
+fn check_kernel(
+    device: &Arc<DeviceShared>,
+    spirv: &[u32],
+    workgroup: [u32; 2],
+    data: &[Vec<u8>],
+) -> Result<()> {
     validate_workgroup(&device.info, workgroup)?;
     let facts = inspect_spirv(spirv)?;
     if !facts.compute_main {
@@ -291,32 +348,16 @@ pub(crate) fn create_kernel(
         )));
     }
 
-    let start = Instant::now();
-    let d = &device.raw;
-    // Chunks at offsets aligned to 256 (the largest minStorageBufferOffsetAlignment allowed).
-    let mut chunk_ranges = Vec::with_capacity(data.len());
-    let mut packed = Vec::new();
-    for c in data {
-        let offset = (packed.len() as u64).next_multiple_of(256);
-        packed.resize(offset as usize, 0);
-        packed.extend_from_slice(c);
-        chunk_ranges.push((offset, c.len() as u64));
-    }
-    let data_chunks = data.to_vec();
-    let data_buffer = if data.is_empty() {
-        None
-    } else {
-        Some(ReadbackBuffer::upload(
-            device,
-            &packed,
-            "sdfmarch scene data",
-        )?)
-    };
-    let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
-    // SAFETY: the code is SPIR-V (magic and instruction stream checked) and outlives the call.
-    let module = unsafe { d.create_shader_module(&module_info, None) };
-    let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
+    Ok(())
+}
 
+/// The descriptor set layout (the output at binding 0, `chunks` scene data buffers after it) and
+/// the pipeline layout (with the push constants).
+fn create_layouts(
+    device: &Arc<DeviceShared>,
+    chunks: u32,
+) -> Result<(Owned<vk::DescriptorSetLayout>, Owned<vk::PipelineLayout>)> {
+    let d = &device.raw;
     let mut bindings = vec![
         vk::DescriptorSetLayoutBinding::default()
             .binding(0)
@@ -360,6 +401,18 @@ pub(crate) fn create_kernel(
     .vk("vkCreatePipelineLayout")?;
     let layout = Owned::new(device, layout);
 
+    Ok((set_layout, layout))
+}
+
+/// The compute pipeline of a module, specialised for the workgroup size.
+fn create_pipeline(
+    device: &Arc<DeviceShared>,
+    cache: vk::PipelineCache,
+    module: &Owned<vk::ShaderModule>,
+    layout: &Owned<vk::PipelineLayout>,
+    workgroup: [u32; 2],
+) -> Result<vk::Pipeline> {
+    let d = &device.raw;
     let entries = [
         vk::SpecializationMapEntry {
             constant_id: abi::SPEC_LOCAL_SIZE_X,
@@ -393,22 +446,7 @@ pub(crate) fn create_kernel(
         call: "vkCreateComputePipelines",
         result,
     })?;
-    let pipeline = Owned::new(device, pipelines[0]);
-    // The module is not needed once the pipeline exists; it is destroyed here.
-    drop(module);
-    Ok(Kernel {
-        pipeline,
-        layout,
-        set_layout,
-        workgroup,
-        spirv: spirv.into(),
-        spirv_hash: spirv_hash(spirv),
-        creation_time: start.elapsed(),
-        data: data_buffer,
-        data_ranges: chunk_ranges,
-        data_chunks,
-        device: device.clone(),
-    })
+    Ok(pipelines[0])
 }
 
 /// The context's pipeline cache, optionally primed from a file.
