@@ -9,10 +9,11 @@ use ash::vk;
 use serde::Serialize;
 
 use super::device::{self, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures};
-use super::dispatch::{self, DispatchConfig, FaultInjection, GpuRender, PlanLimits, TilePlan};
+use super::dispatch::{self, FaultInjection, GpuRender};
 use super::error::{GpuError, Result, VkContext};
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache};
+use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
 
 /// Kernels by (SPIR-V hash, workgroup).
@@ -315,7 +316,7 @@ impl Context {
         workgroup: [u32; 2],
         config: &DispatchConfig,
     ) -> Result<TilePlan> {
-        dispatch::plan_tiles(width, height, workgroup, config, &self.plan_limits())
+        tiles::plan_tiles(width, height, workgroup, config, &self.plan_limits())
     }
 
     /// Renders `kernel` over a `width`×`height` image in tiles and reads the records back.

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use ash::vk;
 
-use super::dispatch::TileRect;
+use super::tiles::TileRect;
 
 /// Result of the Vulkan backend.
 pub type Result<T, E = GpuError> = std::result::Result<T, E>;

@@ -9,9 +9,9 @@
 //! Files, one concern each: `error` (errors), `instance` (entry, instance, validation
 //! messenger), `device` (enumeration, [`DeviceInfo`], selection, logical device, queue,
 //! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
-//! layouts, pipeline, pipeline cache), `dispatch` (tile plan and tiled rendering), `timing`
-//! (timestamp queries), `tracking` (leak counters), `context` (the context), `external` (a bare
-//! caller-owned device for tests of the external path).
+//! layouts, pipeline, pipeline cache), `tiles` (the tile plan), `dispatch` (tiled rendering),
+//! `timing` (timestamp queries), `tracking` (leak counters), `context` (the context), `external`
+//! (a bare caller-owned device for tests of the external path).
 
 mod context;
 mod device;
@@ -22,6 +22,7 @@ mod instance;
 mod memory;
 mod object;
 mod pipeline;
+mod tiles;
 mod timing;
 mod tracking;
 
@@ -29,13 +30,11 @@ pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from
 pub use device::{
     DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
-pub use dispatch::{
-    DispatchConfig, FaultInjection, GpuRender, PlanLimits, TilePlan, TileRect, max_device_bytes,
-    plan_tiles,
-};
+pub use dispatch::{FaultInjection, GpuRender};
 pub use error::{GpuError, Result};
 pub use external::BareDevice;
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
+pub use tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};
