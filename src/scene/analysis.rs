@@ -363,47 +363,12 @@ impl Analysis {
         let mut reach = None;
         let f = &mut self.features;
         let (bounds, lipschitz) = match n {
-            Node::Sphere { radius } => {
-                f.insert(Feature::Sphere);
-                (Aabb::centred(DVec3::splat(*radius)), 1.0)
-            }
-            Node::Cuboid { half, rounding } => {
-                f.insert(if *rounding > 0.0 {
-                    Feature::RoundedBox
-                } else {
-                    Feature::Box
-                });
-                (Aabb::centred(*half), 1.0)
-            }
-            Node::Plane { normal, offset } => {
-                f.insert(Feature::Plane);
-                (plane_bounds(*normal, *offset), 1.0)
-            }
-            Node::Torus { major, minor } => {
-                f.insert(Feature::Torus);
-                let r = major + minor;
-                (Aabb::centred(DVec3::new(r, *minor, r)), 1.0)
-            }
-            Node::Cylinder {
-                radius,
-                half_height,
-            } => {
-                f.insert(Feature::Cylinder);
-                (
-                    Aabb::centred(DVec3::new(*radius, *half_height, *radius)),
-                    1.0,
-                )
-            }
-            Node::Capsule {
-                radius,
-                half_height,
-            } => {
-                f.insert(Feature::Capsule);
-                (
-                    Aabb::centred(DVec3::new(*radius, half_height + radius, *radius)),
-                    1.0,
-                )
-            }
+            Node::Sphere { .. }
+            | Node::Cuboid { .. }
+            | Node::Plane { .. }
+            | Node::Torus { .. }
+            | Node::Cylinder { .. }
+            | Node::Capsule { .. } => primitive_bounds(n, f),
             Node::Union(_) => {
                 f.insert(Feature::Union);
                 (kids.iter().fold(first, |b, k| b.union(k.0)), max_l)
@@ -446,30 +411,10 @@ impl Analysis {
                 f.insert(Feature::Scale);
                 (first.scaled(*factor), max_l)
             }
-            Node::Twist { axis, rate, .. } => {
-                f.insert(Feature::Twist);
-                let plane = axis.plane();
-                let r = first.radial_extent(plane);
-                let b = first.swept(plane);
-                if *rate == 0.0 {
-                    (b, max_l)
-                } else {
-                    let r = warp_reach(r, *rate);
-                    reach = Some(r);
-                    (b, max_l * shear_norm(rate.abs() * r))
-                }
-            }
-            Node::Bend { rate, .. } => {
-                f.insert(Feature::Bend);
-                let r = first.radial_extent(Axis::Z.plane());
-                let b = first.swept(Axis::Z.plane());
-                if *rate == 0.0 {
-                    (b, max_l)
-                } else {
-                    let r = warp_reach(r, *rate);
-                    reach = Some(r);
-                    (b, max_l * bend_stretch(rate.abs() * r))
-                }
+            Node::Twist { .. } | Node::Bend { .. } => {
+                let (b, l, r) = warp_bounds(n, first, max_l, f);
+                reach = r;
+                (b, l)
             }
             Node::Repeat { period, count, .. } => {
                 f.insert(if count.is_some() {
@@ -512,6 +457,90 @@ impl Analysis {
         info.lipschitz = lipschitz;
         info.reach = reach;
         (bounds, lipschitz)
+    }
+}
+
+/// The bounds and Lipschitz bound (1) of a primitive, its feature recorded.
+fn primitive_bounds(n: &Node, f: &mut BTreeSet<Feature>) -> (Aabb, f64) {
+    match n {
+        Node::Sphere { radius } => {
+            f.insert(Feature::Sphere);
+            (Aabb::centred(DVec3::splat(*radius)), 1.0)
+        }
+        Node::Cuboid { half, rounding } => {
+            f.insert(if *rounding > 0.0 {
+                Feature::RoundedBox
+            } else {
+                Feature::Box
+            });
+            (Aabb::centred(*half), 1.0)
+        }
+        Node::Plane { normal, offset } => {
+            f.insert(Feature::Plane);
+            (plane_bounds(*normal, *offset), 1.0)
+        }
+        Node::Torus { major, minor } => {
+            f.insert(Feature::Torus);
+            let r = major + minor;
+            (Aabb::centred(DVec3::new(r, *minor, r)), 1.0)
+        }
+        Node::Cylinder {
+            radius,
+            half_height,
+        } => {
+            f.insert(Feature::Cylinder);
+            (
+                Aabb::centred(DVec3::new(*radius, *half_height, *radius)),
+                1.0,
+            )
+        }
+        Node::Capsule {
+            radius,
+            half_height,
+        } => {
+            f.insert(Feature::Capsule);
+            (
+                Aabb::centred(DVec3::new(*radius, half_height + radius, *radius)),
+                1.0,
+            )
+        }
+        other => unreachable!("not a primitive: {}", other.kind()),
+    }
+}
+
+/// The bounds, Lipschitz bound and reach of a twist or bend over its child's bounds `first`
+/// and Lipschitz bound `max_l`, its feature recorded.
+fn warp_bounds(
+    n: &Node,
+    first: Aabb,
+    max_l: f64,
+    f: &mut BTreeSet<Feature>,
+) -> (Aabb, f64, Option<f64>) {
+    match n {
+        Node::Twist { axis, rate, .. } => {
+            f.insert(Feature::Twist);
+            let plane = axis.plane();
+            let r = first.radial_extent(plane);
+            let b = first.swept(plane);
+            if *rate == 0.0 {
+                (b, max_l, None)
+            } else {
+                let r = warp_reach(r, *rate);
+                (b, max_l * shear_norm(rate.abs() * r), Some(r))
+            }
+        }
+        Node::Bend { rate, .. } => {
+            f.insert(Feature::Bend);
+            let r = first.radial_extent(Axis::Z.plane());
+            let b = first.swept(Axis::Z.plane());
+            if *rate == 0.0 {
+                (b, max_l, None)
+            } else {
+                let r = warp_reach(r, *rate);
+                (b, max_l * bend_stretch(rate.abs() * r), Some(r))
+            }
+        }
+        other => unreachable!("not a twist or bend: {}", other.kind()),
     }
 }
 
