@@ -304,6 +304,21 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
             ),
         });
     }
+    scale_warnings(scene, analysis, dist, size, &mut out);
+    out
+}
+
+/// The warnings of sizes and distances: features near the absolute epsilons, coordinates f32
+/// cannot resolve, a far camera, a far plane nearer than the scene (`dist`: from the camera to
+/// the scene, `size`: the scene's).
+fn scale_warnings(
+    scene: &Scene,
+    analysis: &Analysis,
+    dist: f64,
+    size: f64,
+    out: &mut Vec<Warning>,
+) {
+    let s = &scene.settings;
     let feature = smallest_feature(&scene.root);
     let absolute = s.hit_epsilon_floor.max(s.normal_epsilon);
     if feature.is_finite() && feature < 10.0 * absolute {
@@ -369,7 +384,6 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
             ),
         });
     }
-    out
 }
 
 /// The largest angle the scene's warps and noise pass to sin/cos (before the range reduction
