@@ -20,7 +20,7 @@ use sdfmarch::render::tuning::{
     self, Lookup, TuningCache, TuningEntry, TuningError, TuningKey, size_class,
 };
 use sdfmarch::report::profile::{
-    self, Configuration, ProfileError, ProfileSpec, default_configuration,
+    self, Configuration, Profile, ProfileError, ProfileSpec, default_configuration,
 };
 use sdfmarch::scene::Scene;
 
@@ -118,6 +118,50 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
     assert_eq!(renders.len(), 18);
     assert!(renders.values().all(|&n| n == 3), "{renders:?}");
     assert_eq!(last_done, 18 * 3);
+    check_entries(&p, &spec, default);
+    assert!(p.timestamps);
+    assert!(p.default_entry().is_default && (p.default_entry().speedup - 1.0).abs() < 1e-12);
+    let best = p.ranked_ns(p.best());
+    assert!(p.entries.iter().all(|e| p.ranked_ns(e) >= best));
+    assert!(
+        p.entries
+            .windows(2)
+            .all(|w| p.ranked_ns(&w[0]) <= p.ranked_ns(&w[1]))
+    );
+    assert!((p.best().speedup - p.ranked_ns(p.default_entry()) / best).abs() < 1e-9);
+    let fit = p.overhead_gpu.as_ref().expect("three dispatch counts");
+    assert_eq!(fit.per_workgroup.len(), 6);
+    assert!(fit.ns_per_dispatch.is_finite());
+    assert!(p.gpu_idle_per_dispatch_ns.unwrap() >= 0.0);
+
+    let dir = tempfile::tempdir().unwrap();
+    check_reports(&p, dir.path());
+
+    // The best configuration's tuning entry is found again with a key made from the device.
+    let cache_path = dir.path().join("cache").join(tuning::FILE_NAME);
+    let mut cache = TuningCache::load(&cache_path).unwrap();
+    cache.insert(p.tuning_entry());
+    cache.save(&cache_path).unwrap();
+    let key = TuningKey::new(
+        r.context().info(),
+        &scene,
+        W,
+        H,
+        Precision::F32,
+        Variant::Specialised,
+    );
+    match TuningCache::load(&cache_path).unwrap().lookup(&key) {
+        Lookup::Hit(e) => {
+            assert_eq!(e.workgroup, p.best().config.workgroup);
+            assert_eq!(e.tile, p.best().config.tile);
+        }
+        other => panic!("expected a hit, got {other:?}"),
+    }
+    assert_clean_teardown(r);
+}
+
+/// Every configuration of the spec's grid is in the profile, rendered and timed sensibly.
+fn check_entries(p: &Profile, spec: &ProfileSpec, default: Configuration) {
     for wg in &spec.workgroups {
         for tile in &spec.tiles {
             let c = Configuration {
@@ -147,22 +191,10 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
             assert_eq!(e.differing_pixels, 0, "{c}");
         }
     }
-    assert!(p.timestamps);
-    assert!(p.default_entry().is_default && (p.default_entry().speedup - 1.0).abs() < 1e-12);
-    let best = p.ranked_ns(p.best());
-    assert!(p.entries.iter().all(|e| p.ranked_ns(e) >= best));
-    assert!(
-        p.entries
-            .windows(2)
-            .all(|w| p.ranked_ns(&w[0]) <= p.ranked_ns(&w[1]))
-    );
-    assert!((p.best().speedup - p.ranked_ns(p.default_entry()) / best).abs() < 1e-9);
-    let fit = p.overhead_gpu.as_ref().expect("three dispatch counts");
-    assert_eq!(fit.per_workgroup.len(), 6);
-    assert!(fit.ns_per_dispatch.is_finite());
-    assert!(p.gpu_idle_per_dispatch_ns.unwrap() >= 0.0);
+}
 
-    // The reports: table, summary, CSV, JSON, heat map.
+/// The reports of a profile: table, summary, CSV, JSON, heat map (written into `dir`).
+fn check_reports(p: &Profile, dir: &Path) {
     let table = p.table();
     assert_eq!(table.lines().count(), 19, "{table}");
     assert!(table.contains("(default)"));
@@ -171,8 +203,7 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
         summary.contains("best: ") && summary.contains("bit-identical"),
         "{summary}"
     );
-    let dir = tempfile::tempdir().unwrap();
-    let written = p.write(&dir.path().join("seed")).unwrap();
+    let written = p.write(&dir.join("seed")).unwrap();
     let csv = std::fs::read_to_string(&written.csv).unwrap();
     assert_eq!(csv.lines().count(), 19);
     let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
@@ -191,28 +222,6 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
         "the heat map has {} colours",
         colours.len()
     );
-
-    // The best configuration's tuning entry is found again with a key made from the device.
-    let cache_path = dir.path().join("cache").join(tuning::FILE_NAME);
-    let mut cache = TuningCache::load(&cache_path).unwrap();
-    cache.insert(p.tuning_entry());
-    cache.save(&cache_path).unwrap();
-    let key = TuningKey::new(
-        r.context().info(),
-        &scene,
-        W,
-        H,
-        Precision::F32,
-        Variant::Specialised,
-    );
-    match TuningCache::load(&cache_path).unwrap().lookup(&key) {
-        Lookup::Hit(e) => {
-            assert_eq!(e.workgroup, p.best().config.workgroup);
-            assert_eq!(e.tile, p.best().config.tile);
-        }
-        other => panic!("expected a hit, got {other:?}"),
-    }
-    assert_clean_teardown(r);
 }
 
 #[test]
@@ -566,6 +575,11 @@ fn the_cli_profiles_saves_and_render_uses_the_saved_configuration() {
     assert!(!t.contains("tuning: using"), "{t}");
 
     // Invalid sizes: clear errors, non-zero exit, no panic.
+    the_cli_refuses_invalid_sizes(dir.path(), &cache, &size);
+}
+
+/// `profile` with invalid sizes: a clear error, a non-zero exit, no panic.
+fn the_cli_refuses_invalid_sizes(dir: &Path, cache: &Path, size: &str) {
     let cases: &[(&[&str], &str)] = &[
         (&["--tiles", "64x64"], "larger than the 41×29 image"),
         (
@@ -577,9 +591,9 @@ fn the_cli_profiles_saves_and_render_uses_the_saved_configuration() {
         (&["--repeats", "0"], "repeats must be at least 1"),
     ];
     for (extra, needle) in cases {
-        let mut args = vec!["profile", "--size", &size];
+        let mut args = vec!["profile", "--size", size];
         args.extend_from_slice(extra);
-        let o = sdfmarch(dir.path(), &cache, &args);
+        let o = sdfmarch(dir, cache, &args);
         let t = text(&o);
         assert!(!o.status.success(), "{args:?} should fail:\n{t}");
         assert!(t.contains(needle), "{args:?}: expected {needle:?} in:\n{t}");

@@ -332,6 +332,19 @@ impl Analysis {
         self.features.contains(&f)
     }
 
+    /// Appends the (yet unbounded) NodeInfo of a node; returns its index.
+    fn push_node(&mut self, path: String, n: &Node, material: u32) -> usize {
+        self.nodes.push(NodeInfo {
+            path,
+            kind: n.kind(),
+            bounds: Aabb::INFINITE,
+            lipschitz: 1.0,
+            material,
+            reach: None,
+        });
+        self.nodes.len() - 1
+    }
+
     /// Visits a node; returns its (bounds, lipschitz). Pushes NodeInfo in pre-order.
     fn visit(
         &mut self,
@@ -341,15 +354,7 @@ impl Analysis {
         leaf_materials: &mut BTreeSet<u32>,
     ) -> (Aabb, f64) {
         let path = format!("{parent_path}.{}", n.kind());
-        let index = self.nodes.len();
-        self.nodes.push(NodeInfo {
-            path: path.clone(),
-            kind: n.kind(),
-            bounds: Aabb::INFINITE,
-            lipschitz: 1.0,
-            material,
-            reach: None,
-        });
+        let index = self.push_node(path.clone(), n, material);
         let child_material = match n {
             Node::Material { material: m, .. } => self.materials.intern(m),
             _ => material,

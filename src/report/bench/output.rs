@@ -42,123 +42,11 @@ impl BenchReport {
             let _ = writeln!(o, "warning: {w}");
         }
         for c in &self.cases {
-            let _ = writeln!(
-                o,
-                "\n{} ({} primitives, {}×{}): {:.1} % of pixels hit, {:.1} % of rays skipped by the \
-                 scene bounds, {:.1} steps per pixel, {} timed renders per runner",
-                c.name,
-                c.primitives,
-                c.width,
-                c.height,
-                c.coverage_percent,
-                c.skipped_percent,
-                c.mean_steps,
-                c.repeats
-            );
-            let _ = writeln!(
-                o,
-                "  {:<20} {:>10} {:>10} {:>10} {:>12} {:>9} {:>10}  image vs specialised",
-                "runner", "median s", "GPU s", "Mrays/s", "vs special.", "compile s", "pipeline ms"
-            );
-            let base = c.run(Runner::Specialised).map(|m| m.rays_per_s);
-            for r in &c.runs {
-                let vs = base.map_or(String::new(), |b| format!("{:.2}×", r.rays_per_s / b));
-                let image = match &r.agreement {
-                    None => "(reference)".to_string(),
-                    Some(a) if a.hit_flips == 0 && a.beyond_tolerance == 0 => {
-                        format!("same (max |Δ| {:.1e})", a.max_abs)
-                    }
-                    Some(a) => format!(
-                        "{:.3} % differ ({} flips, {} beyond {}), max |Δ| {:.2}",
-                        a.percent_differing(),
-                        a.hit_flips,
-                        a.beyond_tolerance,
-                        Agreement::TOLERANCE,
-                        a.max_abs
-                    ),
-                };
-                let _ = writeln!(
-                    o,
-                    "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {image}",
-                    r.runner.name(),
-                    r.median_s,
-                    r.gpu_s.map_or("-".into(), |g| format!("{g:.4}")),
-                    r.rays_per_s / 1e6,
-                    vs,
-                    r.compile_s.map_or("-".into(), |v| format!("{v:.3}")),
-                    r.pipeline_s
-                        .map_or("-".into(), |v| format!("{:.1}", v * 1e3)),
-                );
-            }
-            let ratio = |a, b| c.ratio(a, b).map_or("-".into(), |r| format!("{r:.2}×"));
-            let _ = writeln!(
-                o,
-                "  ratios: specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
-                ratio(Runner::Specialised, Runner::HandWritten),
-                ratio(Runner::Specialised, Runner::AllFeatures),
-                ratio(Runner::Specialised, Runner::Cpu),
-                ratio(Runner::AllFeatures, Runner::Cpu),
-            );
+            case_text(&mut o, c);
         }
-        let scaled: Vec<&Case> = self
-            .cases
-            .iter()
-            .filter(|c| c.name.starts_with("scaled-"))
-            .collect();
-        if scaled.len() > 1 {
-            let _ = writeln!(
-                o,
-                "\ncost against primitive count (time relative to the smallest scene):"
-            );
-            for r in [
-                Runner::Specialised,
-                Runner::AllFeatures,
-                Runner::Cpu,
-                Runner::HandWritten,
-            ] {
-                let times: Vec<Option<f64>> = scaled
-                    .iter()
-                    .map(|c| c.run(r).map(|m| m.median_s))
-                    .collect();
-                let Some(Some(first)) = times.first().copied() else {
-                    continue;
-                };
-                let cells: Vec<String> = scaled
-                    .iter()
-                    .zip(&times)
-                    .map(|(c, t)| match t {
-                        Some(t) => format!("{}: {:.2}×", c.primitives, t / first),
-                        None => format!("{}: -", c.primitives),
-                    })
-                    .collect();
-                let _ = writeln!(o, "  {:<20} {}", r.name(), cells.join("  "));
-            }
-        }
+        scaling_text(&mut o, &self.cases);
         if let Some(k) = &self.compile {
-            let _ = writeln!(o);
-            let _ = writeln!(
-                o,
-                "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms); first render {:.3} s",
-                k.cold_s,
-                k.cold_compile_s,
-                k.cold_pipeline_s * 1e3,
-                k.cold_render_s
-            );
-            let _ = writeln!(
-                o,
-                "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache); render {:.3} s{}",
-                k.warm_s,
-                k.warm_source,
-                k.warm_compile_s,
-                k.warm_pipeline_s * 1e3,
-                k.pipeline_cache_bytes,
-                k.warm_render_s,
-                if k.identical {
-                    ", image identical"
-                } else {
-                    ", IMAGE DIFFERS"
-                }
-            );
+            compile_text(&mut o, k);
         }
         if !self.targets.is_empty() {
             let _ = writeln!(o, "\ntargets:");
@@ -182,4 +70,133 @@ impl BenchReport {
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a bench report serialises")
     }
+}
+
+/// One case's table: its runners' times, ratios and images.
+fn case_text(o: &mut String, c: &Case) {
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        o,
+        "\n{} ({} primitives, {}×{}): {:.1} % of pixels hit, {:.1} % of rays skipped by the \
+         scene bounds, {:.1} steps per pixel, {} timed renders per runner",
+        c.name,
+        c.primitives,
+        c.width,
+        c.height,
+        c.coverage_percent,
+        c.skipped_percent,
+        c.mean_steps,
+        c.repeats
+    );
+    let _ = writeln!(
+        o,
+        "  {:<20} {:>10} {:>10} {:>10} {:>12} {:>9} {:>10}  image vs specialised",
+        "runner", "median s", "GPU s", "Mrays/s", "vs special.", "compile s", "pipeline ms"
+    );
+    let base = c.run(Runner::Specialised).map(|m| m.rays_per_s);
+    for r in &c.runs {
+        let vs = base.map_or(String::new(), |b| format!("{:.2}×", r.rays_per_s / b));
+        let image = match &r.agreement {
+            None => "(reference)".to_string(),
+            Some(a) if a.hit_flips == 0 && a.beyond_tolerance == 0 => {
+                format!("same (max |Δ| {:.1e})", a.max_abs)
+            }
+            Some(a) => format!(
+                "{:.3} % differ ({} flips, {} beyond {}), max |Δ| {:.2}",
+                a.percent_differing(),
+                a.hit_flips,
+                a.beyond_tolerance,
+                Agreement::TOLERANCE,
+                a.max_abs
+            ),
+        };
+        let _ = writeln!(
+            o,
+            "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {image}",
+            r.runner.name(),
+            r.median_s,
+            r.gpu_s.map_or("-".into(), |g| format!("{g:.4}")),
+            r.rays_per_s / 1e6,
+            vs,
+            r.compile_s.map_or("-".into(), |v| format!("{v:.3}")),
+            r.pipeline_s
+                .map_or("-".into(), |v| format!("{:.1}", v * 1e3)),
+        );
+    }
+    let ratio = |a, b| c.ratio(a, b).map_or("-".into(), |r| format!("{r:.2}×"));
+    let _ = writeln!(
+        o,
+        "  ratios: specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        ratio(Runner::Specialised, Runner::HandWritten),
+        ratio(Runner::Specialised, Runner::AllFeatures),
+        ratio(Runner::Specialised, Runner::Cpu),
+        ratio(Runner::AllFeatures, Runner::Cpu),
+    );
+}
+
+/// The cost of the scaled cases against their primitive count, per runner.
+fn scaling_text(o: &mut String, cases: &[Case]) {
+    use std::fmt::Write as _;
+    let scaled: Vec<&Case> = cases
+        .iter()
+        .filter(|c| c.name.starts_with("scaled-"))
+        .collect();
+    if scaled.len() > 1 {
+        let _ = writeln!(
+            o,
+            "\ncost against primitive count (time relative to the smallest scene):"
+        );
+        for r in [
+            Runner::Specialised,
+            Runner::AllFeatures,
+            Runner::Cpu,
+            Runner::HandWritten,
+        ] {
+            let times: Vec<Option<f64>> = scaled
+                .iter()
+                .map(|c| c.run(r).map(|m| m.median_s))
+                .collect();
+            let Some(Some(first)) = times.first().copied() else {
+                continue;
+            };
+            let cells: Vec<String> = scaled
+                .iter()
+                .zip(&times)
+                .map(|(c, t)| match t {
+                    Some(t) => format!("{}: {:.2}×", c.primitives, t / first),
+                    None => format!("{}: -", c.primitives),
+                })
+                .collect();
+            let _ = writeln!(o, "  {:<20} {}", r.name(), cells.join("  "));
+        }
+    }
+}
+
+/// The compile times and the warm-cache render.
+fn compile_text(o: &mut String, k: &CompileReport) {
+    use std::fmt::Write as _;
+    let _ = writeln!(o);
+    let _ = writeln!(
+        o,
+        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms); first render {:.3} s",
+        k.cold_s,
+        k.cold_compile_s,
+        k.cold_pipeline_s * 1e3,
+        k.cold_render_s
+    );
+    let _ = writeln!(
+        o,
+        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache); render {:.3} s{}",
+        k.warm_s,
+        k.warm_source,
+        k.warm_compile_s,
+        k.warm_pipeline_s * 1e3,
+        k.pipeline_cache_bytes,
+        k.warm_render_s,
+        if k.identical {
+            ", image identical"
+        } else {
+            ", IMAGE DIFFERS"
+        }
+    );
 }

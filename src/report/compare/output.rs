@@ -283,93 +283,12 @@ pub fn table(report: &CompareReport) -> String {
         s.tile[1],
         report.scene_hash
     );
-    let mut rows = vec![
-        [
-            "#", "label", "backend", "device", "driver", "version", "api", "subgroup", "process",
-            "time",
-        ]
-        .map(String::from)
-        .to_vec(),
-    ];
-    for i in &report.sides {
-        rows.push(vec![
-            i.index.to_string(),
-            i.label.clone(),
-            format!("{} {}", i.backend, i.precision),
-            i.device.clone(),
-            format!("{} {}", i.driver, i.driver_info).trim().to_string(),
-            i.driver_version.clone(),
-            if i.api_version.is_empty() {
-                "-".into()
-            } else {
-                i.api_version.clone()
-            },
-            if i.subgroup_size == 0 {
-                "-".into()
-            } else {
-                i.subgroup_size.to_string()
-            },
-            match i.child_pid {
-                Some(pid) => {
-                    let env: Vec<String> = i
-                        .env
-                        .iter()
-                        .filter(|(k, _)| k != "VK_ICD_FILENAMES" && k != "VK_DRIVER_FILES")
-                        .map(|(k, v)| format!("{k}={v}"))
-                        .collect();
-                    format!("child {pid} {}", env.join(" "))
-                        .trim_end()
-                        .to_string()
-                }
-                None => "this".into(),
-            },
-            format!("{:.3} s", i.wall_s),
-        ]);
-    }
-    out.push_str(&columns(&rows));
+    out.push_str(&columns(&side_rows(report)));
     out.push_str(&format!(
         "\npairs (B against A; interior tolerance {:.1e} per linear RGB channel)\n",
         report.tolerance
     ));
-    let mut rows = vec![
-        [
-            "A-B",
-            "max|Δ|",
-            "RMSE",
-            "PSNR dB",
-            "agree",
-            "interior differ",
-            "flip",
-            "depth ulps max/mean",
-            "steps differ (max, mean)",
-            "result",
-        ]
-        .map(String::from)
-        .to_vec(),
-    ];
-    for p in &report.pairs {
-        let d = &p.stats;
-        rows.push(vec![
-            format!("{}-{}", p.a, p.b),
-            sci(f64::from(d.max_abs)),
-            sci(d.rmse),
-            if d.psnr.is_finite() {
-                format!("{:.1}", d.psnr)
-            } else {
-                "∞".into()
-            },
-            format!("{} ({})", d.agree, pct(p.percent.agree)),
-            format!("{} ({})", d.interior_differ, pct(p.percent.interior_differ)),
-            format!("{} ({})", d.flips, pct(p.percent.flips)),
-            format!("{} / {:.2}", d.max_depth_ulps, d.mean_depth_ulps),
-            format!(
-                "{} ({}, {:.3})",
-                d.step_differ, d.max_step_diff, d.mean_step_diff
-            ),
-            if p.pass { "pass" } else { "FAIL" }.into(),
-        ]);
-    }
-    out.push_str(&columns(&rows));
+    out.push_str(&columns(&pair_rows(report)));
     out.push('\n');
     for p in &report.pairs {
         let d = &p.stats;
@@ -414,4 +333,95 @@ pub fn table(report: &CompareReport) -> String {
         }
     ));
     out
+}
+
+/// The rows of the sides' table: device, driver, version, process, time.
+fn side_rows(report: &CompareReport) -> Vec<Vec<String>> {
+    let mut rows = vec![
+        [
+            "#", "label", "backend", "device", "driver", "version", "api", "subgroup", "process",
+            "time",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for i in &report.sides {
+        rows.push(vec![
+            i.index.to_string(),
+            i.label.clone(),
+            format!("{} {}", i.backend, i.precision),
+            i.device.clone(),
+            format!("{} {}", i.driver, i.driver_info).trim().to_string(),
+            i.driver_version.clone(),
+            if i.api_version.is_empty() {
+                "-".into()
+            } else {
+                i.api_version.clone()
+            },
+            if i.subgroup_size == 0 {
+                "-".into()
+            } else {
+                i.subgroup_size.to_string()
+            },
+            match i.child_pid {
+                Some(pid) => {
+                    let env: Vec<String> = i
+                        .env
+                        .iter()
+                        .filter(|(k, _)| k != "VK_ICD_FILENAMES" && k != "VK_DRIVER_FILES")
+                        .map(|(k, v)| format!("{k}={v}"))
+                        .collect();
+                    format!("child {pid} {}", env.join(" "))
+                        .trim_end()
+                        .to_string()
+                }
+                None => "this".into(),
+            },
+            format!("{:.3} s", i.wall_s),
+        ]);
+    }
+    rows
+}
+
+/// The rows of the pairs' table: every metric and the verdict.
+fn pair_rows(report: &CompareReport) -> Vec<Vec<String>> {
+    let mut rows = vec![
+        [
+            "A-B",
+            "max|Δ|",
+            "RMSE",
+            "PSNR dB",
+            "agree",
+            "interior differ",
+            "flip",
+            "depth ulps max/mean",
+            "steps differ (max, mean)",
+            "result",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for p in &report.pairs {
+        let d = &p.stats;
+        rows.push(vec![
+            format!("{}-{}", p.a, p.b),
+            sci(f64::from(d.max_abs)),
+            sci(d.rmse),
+            if d.psnr.is_finite() {
+                format!("{:.1}", d.psnr)
+            } else {
+                "∞".into()
+            },
+            format!("{} ({})", d.agree, pct(p.percent.agree)),
+            format!("{} ({})", d.interior_differ, pct(p.percent.interior_differ)),
+            format!("{} ({})", d.flips, pct(p.percent.flips)),
+            format!("{} / {:.2}", d.max_depth_ulps, d.mean_depth_ulps),
+            format!(
+                "{} ({}, {:.3})",
+                d.step_differ, d.max_step_diff, d.mean_step_diff
+            ),
+            if p.pass { "pass" } else { "FAIL" }.into(),
+        ]);
+    }
+    rows
 }

@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::Precision;
 use crate::render::tuning::TuningKey;
 use crate::render::{
-    Context, DispatchConfig, GpuError, GpuRender, RenderError, Variant, VulkanSettings,
+    Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, RenderError, Variant, VulkanSettings,
 };
 
 use super::*;
@@ -308,6 +308,20 @@ pub struct DeviceSummary {
     pub driver_info: String,
     /// Decoded `driverVersion`.
     pub driver_version: String,
+}
+
+impl DeviceSummary {
+    /// The summary of a device.
+    pub fn of(info: &DeviceInfo) -> DeviceSummary {
+        DeviceSummary {
+            name: info.name.clone(),
+            device_type: info.device_type.clone(),
+            device_uuid: info.device_uuid.clone(),
+            driver_name: info.driver_name.clone(),
+            driver_info: info.driver_info.clone(),
+            driver_version: info.driver_version.clone(),
+        }
+    }
 }
 
 /// A finished sweep.

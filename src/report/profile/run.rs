@@ -187,30 +187,8 @@ pub fn run(
     let grid_tiles = dedup(&spec.tiles);
 
     // One kernel per workgroup.
-    let mut workgroups: Vec<[u32; 2]> = Vec::new();
-    for c in &configs {
-        if !workgroups.contains(&c.workgroup) {
-            workgroups.push(c.workgroup);
-        }
-    }
-    let mut kernels: Vec<Arc<Kernel>> = Vec::with_capacity(workgroups.len());
-    let mut pipelines = Vec::with_capacity(workgroups.len());
-    let mut compile = Duration::ZERO;
-    for &workgroup in &workgroups {
-        let settings = VulkanSettings {
-            precision: spec.precision,
-            variant: spec.variant,
-            workgroup,
-            ..VulkanSettings::default()
-        };
-        let (kernel, c, p) = renderer.prepare(scene, &settings)?;
-        compile += c;
-        pipelines.push(PipelineTime {
-            workgroup,
-            pipeline_ms: p.as_secs_f64() * 1e3,
-        });
-        kernels.push(kernel);
-    }
+    let (workgroups, kernels, pipelines, compile) =
+        prepare_kernels(renderer, scene, spec, &configs)?;
     let kernel_of = |c: &Configuration| {
         let i = workgroups
             .iter()
@@ -269,69 +247,24 @@ pub fn run(
         .iter()
         .zip(&samples)
         .map(|(&config, s)| {
-            let wall = Stats::of(&s.wall);
-            let gpu = timestamps.then(|| Stats::of(&s.gpu));
-            let kernel = timestamps.then(|| Stats::of(&s.kernel));
-            let n = s.tiles as f64;
-            let host = kernel.as_ref().map(|k| (wall.median_ns - k.median_ns) / n);
-            let gap = match (&gpu, &kernel) {
-                (Some(g), Some(k)) => Some((g.median_ns - k.median_ns).max(0.0) / n),
-                _ => None,
-            };
-            Entry {
-                config,
-                tiles: s.tiles,
-                batches: s.batches,
-                on_grid: grid_workgroups.contains(&config.workgroup)
-                    && grid_tiles.contains(&config.tile),
-                is_default: config == default,
-                gpu_rays_per_s: gpu.as_ref().map(|g| pixels / (g.median_ns * 1e-9)),
-                wall_rays_per_s: pixels / (wall.median_ns * 1e-9),
-                gpu,
-                kernel,
-                wall,
-                host_overhead_per_dispatch_ns: host,
-                gpu_gap_per_dispatch_ns: gap,
-                speedup: 1.0,
-                speedup_wall: 1.0,
-                differing_pixels: s.differing,
-            }
+            let mut e = entry(config, s, pixels, timestamps);
+            e.on_grid =
+                grid_workgroups.contains(&config.workgroup) && grid_tiles.contains(&config.tile);
+            e.is_default = config == default;
+            e
         })
         .collect();
-    let metric = |e: &Entry| rank_metric(e, rank_by);
-    let base = metric(&entries[default_index]);
-    let base_wall = entries[default_index].wall.median_ns;
-    for e in &mut entries {
-        e.speedup = base / metric(e);
-        e.speedup_wall = base_wall / e.wall.median_ns;
-    }
-    entries.sort_by(|a, b| {
-        metric(a)
-            .total_cmp(&metric(b))
-            .then_with(|| a.config.cmp(&b.config))
-    });
+    rank(&mut entries, default_index, rank_by);
     let overhead_wall = overhead_fit(&entries, |e| Some(e.wall.median_ns));
     let overhead_gpu = overhead_fit(&entries, |e| e.gpu.as_ref().map(|g| g.median_ns));
-    let gaps: Vec<f64> = entries
-        .iter()
-        .filter(|e| e.tiles > 1)
-        .filter_map(|e| e.gpu_gap_per_dispatch_ns)
-        .collect();
-    let gpu_idle_per_dispatch_ns = (!gaps.is_empty()).then(|| Stats::of(&gaps).median_ns);
+    let gpu_idle_per_dispatch_ns = gpu_idle_per_dispatch(&entries);
     let info = ctx.info();
     Ok(Profile {
         scene: scene_name.to_string(),
         width: w,
         height: h,
         key: TuningKey::new(info, scene, w, h, spec.precision, spec.variant),
-        device: DeviceSummary {
-            name: info.name.clone(),
-            device_type: info.device_type.clone(),
-            device_uuid: info.device_uuid.clone(),
-            driver_name: info.driver_name.clone(),
-            driver_info: info.driver_info.clone(),
-            driver_version: info.driver_version.clone(),
-        },
+        device: DeviceSummary::of(info),
         timestamps,
         warmup: spec.warmup,
         repeats: spec.repeats,
@@ -417,4 +350,97 @@ pub(super) struct Samples {
     tiles: usize,
     batches: usize,
     differing: usize,
+}
+
+/// The pipeline of the scene's kernel for each workgroup of the configurations: the workgroups,
+/// their kernels and pipeline times, and the compile time.
+#[allow(clippy::type_complexity)]
+fn prepare_kernels(
+    renderer: &VulkanRenderer,
+    scene: &Scene,
+    spec: &ProfileSpec,
+    configs: &[Configuration],
+) -> Result<(Vec<[u32; 2]>, Vec<Arc<Kernel>>, Vec<PipelineTime>, Duration)> {
+    let mut workgroups: Vec<[u32; 2]> = Vec::new();
+    for c in configs {
+        if !workgroups.contains(&c.workgroup) {
+            workgroups.push(c.workgroup);
+        }
+    }
+    let mut kernels: Vec<Arc<Kernel>> = Vec::with_capacity(workgroups.len());
+    let mut pipelines = Vec::with_capacity(workgroups.len());
+    let mut compile = Duration::ZERO;
+    for &workgroup in &workgroups {
+        let settings = VulkanSettings {
+            precision: spec.precision,
+            variant: spec.variant,
+            workgroup,
+            ..VulkanSettings::default()
+        };
+        let (kernel, c, p) = renderer.prepare(scene, &settings)?;
+        compile += c;
+        pipelines.push(PipelineTime {
+            workgroup,
+            pipeline_ms: p.as_secs_f64() * 1e3,
+        });
+        kernels.push(kernel);
+    }
+    Ok((workgroups, kernels, pipelines, compile))
+}
+
+/// The entry of a configuration from its samples (`on_grid` and `is_default` left false).
+fn entry(config: Configuration, s: &Samples, pixels: f64, timestamps: bool) -> Entry {
+    let wall = Stats::of(&s.wall);
+    let gpu = timestamps.then(|| Stats::of(&s.gpu));
+    let kernel = timestamps.then(|| Stats::of(&s.kernel));
+    let n = s.tiles as f64;
+    let host = kernel.as_ref().map(|k| (wall.median_ns - k.median_ns) / n);
+    let gap = match (&gpu, &kernel) {
+        (Some(g), Some(k)) => Some((g.median_ns - k.median_ns).max(0.0) / n),
+        _ => None,
+    };
+    Entry {
+        config,
+        tiles: s.tiles,
+        batches: s.batches,
+        on_grid: false,
+        is_default: false,
+        gpu_rays_per_s: gpu.as_ref().map(|g| pixels / (g.median_ns * 1e-9)),
+        wall_rays_per_s: pixels / (wall.median_ns * 1e-9),
+        gpu,
+        kernel,
+        wall,
+        host_overhead_per_dispatch_ns: host,
+        gpu_gap_per_dispatch_ns: gap,
+        speedup: 1.0,
+        speedup_wall: 1.0,
+        differing_pixels: s.differing,
+    }
+}
+
+/// The speedups against the default configuration (`entries[default_index]`), and the entries
+/// ranked by `rank_by`, fastest first.
+fn rank(entries: &mut [Entry], default_index: usize, rank_by: RankBy) {
+    let metric = |e: &Entry| rank_metric(e, rank_by);
+    let base = metric(&entries[default_index]);
+    let base_wall = entries[default_index].wall.median_ns;
+    for e in entries.iter_mut() {
+        e.speedup = base / metric(e);
+        e.speedup_wall = base_wall / e.wall.median_ns;
+    }
+    entries.sort_by(|a, b| {
+        metric(a)
+            .total_cmp(&metric(b))
+            .then_with(|| a.config.cmp(&b.config))
+    });
+}
+
+/// The median GPU idle time between dispatches over the configurations of several tiles.
+fn gpu_idle_per_dispatch(entries: &[Entry]) -> Option<f64> {
+    let gaps: Vec<f64> = entries
+        .iter()
+        .filter(|e| e.tiles > 1)
+        .filter_map(|e| e.gpu_gap_per_dispatch_ns)
+        .collect();
+    (!gaps.is_empty()).then(|| Stats::of(&gaps).median_ns)
 }

@@ -8,8 +8,8 @@ use crate::frame::Frame;
 use crate::frame::diff;
 use crate::render::diagnostics::{Diagnostics, TrigOptions, cpu_diagnostics};
 use crate::render::{Backend, VulkanRenderer};
-use crate::scene::Scene;
 use crate::scene::numerics;
+use crate::scene::{Analysis, Scene};
 
 use super::*;
 
@@ -309,17 +309,28 @@ pub fn run_case(
             agreements.push(agreement(Precision::F32, false, &cpu_off, &gpu_off)?);
         }
     }
-    Ok(CaseReport {
+    Ok(case_report(case, &analysis, runs, agreements))
+}
+
+/// The report of a case from its runs and agreements, with what the analysis says of it.
+fn case_report(
+    case: &Case,
+    analysis: &Analysis,
+    runs: Vec<RunStats>,
+    agreement: Vec<Agreement>,
+) -> CaseReport {
+    let scene = &case.scene;
+    CaseReport {
         group: case.group.clone(),
         name: case.name.clone(),
         lipschitz: analysis.lipschitz(),
-        coordinate_scale: numerics::coordinate_scale(scene, &analysis),
-        epsilons_f32: numerics::effective_epsilons(scene, &analysis, Precision::F32),
-        epsilons_f64: numerics::effective_epsilons(scene, &analysis, Precision::F64),
-        warnings: numerics::warnings(scene, &analysis),
+        coordinate_scale: numerics::coordinate_scale(scene, analysis),
+        epsilons_f32: numerics::effective_epsilons(scene, analysis, Precision::F32),
+        epsilons_f64: numerics::effective_epsilons(scene, analysis, Precision::F64),
+        warnings: numerics::warnings(scene, analysis),
         runs,
-        agreement: agreements,
-    })
+        agreement,
+    }
 }
 
 /// Runs every case; `progress(i, n, case)` is called before case i of n.

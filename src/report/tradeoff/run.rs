@@ -161,18 +161,7 @@ pub fn run(
             info.name
         ));
     }
-    let scenes: Vec<Scene> = configs
-        .iter()
-        .map(|c| {
-            let s = c.apply(scene);
-            s.validate()
-                .map_err(|source| TradeoffError::InvalidConfig {
-                    label: c.label(&baseline),
-                    source: Box::new(source),
-                })?;
-            Ok(s)
-        })
-        .collect::<Result<_>>()?;
+    let scenes = configured_scenes(scene, &configs, &baseline)?;
 
     let (w, h) = (options.width, options.height);
     let (reference, source) = reference(
@@ -266,6 +255,23 @@ pub fn run(
         notes,
         points,
     })
+}
+
+/// The scene of each configuration, validated (a configuration the scene cannot take is an
+/// error naming it).
+fn configured_scenes(scene: &Scene, configs: &[Config], baseline: &Config) -> Result<Vec<Scene>> {
+    configs
+        .iter()
+        .map(|c| {
+            let s = c.apply(scene);
+            s.validate()
+                .map_err(|source| TradeoffError::InvalidConfig {
+                    label: c.label(baseline),
+                    source: Box::new(source),
+                })?;
+            Ok(s)
+        })
+        .collect()
 }
 
 /// Sets [`Point::pareto`] from (GPU time, metric).
