@@ -81,76 +81,76 @@ const real TAN_HALF = 0.41421357;
 layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { vec4 sd0[]; }; // 18 elements
 
 // The scene's distance and nearest material (src/cpu/sdf.rs eval).
-Sample map(real3 p0) {
+Sample map(real3 p) {
     // root.union
     PRECISE real d0 = 1e30;
     uint mid_0 = 1u;
     uint idx_0 = 0xffffffffu;
-    PRECISE real m0 = cull_margin(p0, 10.86, 1.5258789e-5);
+    PRECISE real m0 = cull_margin(p, 10.86, 1.5258789e-5);
     PRECISE real t0 = cull_threshold(d0, m0, 1.5258789e-5);
     {
     // root.union[3].translate
-    PRECISE real3 p10 = p0 - real3(7.5, 0.0, 0.0);
+    PRECISE real3 p10 = p - real3(7.5, 0.0, 0.0);
     // root.union[3].translate.material.plane
     PRECISE real d12 = sd_plane(p10, real3(0.09759001, 0.97590005, -0.19518001), 0.3);
         if (d12 < d0 || (d12 == d0 && 3u < idx_0)) { d0 = d12; mid_0 = 1u; idx_0 = 3u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     {
     // root.union[0].translate
-    PRECISE real3 p1 = p0 - real3(0.0, 0.0, 0.0);
+    PRECISE real3 p1 = p - real3(0.0, 0.0, 0.0);
     // root.union[0].translate.material.sphere
     PRECISE real d3 = sd_sphere(p1, 0.8);
         if (d3 < d0 || (d3 == d0 && 0u < idx_0)) { d0 = d3; mid_0 = 1u; idx_0 = 0u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     {
     // root.union[1].translate
-    PRECISE real3 p4 = p0 - real3(2.5, 0.0, 0.0);
+    PRECISE real3 p4 = p - real3(2.5, 0.0, 0.0);
     // root.union[1].translate.material.box
     PRECISE real d6 = sd_box(p4, real3(0.6, 0.4, 0.5), 0.0);
         if (d6 < d0 || (d6 == d0 && 1u < idx_0)) { d0 = d6; mid_0 = 1u; idx_0 = 1u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     {
     // root.union[2].translate
-    PRECISE real3 p7 = p0 - real3(5.0, 0.0, 0.0);
+    PRECISE real3 p7 = p - real3(5.0, 0.0, 0.0);
     // root.union[2].translate.material.box
     PRECISE real d9 = sd_box(p7, real3(0.45, 0.25, 0.35), 0.15);
         if (d9 < d0 || (d9 == d0 && 2u < idx_0)) { d0 = d9; mid_0 = 1u; idx_0 = 2u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     {
     // root.union[5].translate
-    PRECISE real3 p17 = p0 - real3(0.0, 0.0, 2.5);
+    PRECISE real3 p17 = p - real3(0.0, 0.0, 2.5);
     // root.union[5].translate.material.cylinder
     PRECISE real d19 = sd_cylinder(p17, 0.5, 0.7);
         if (d19 < d0 || (d19 == d0 && 5u < idx_0)) { d0 = d19; mid_0 = 1u; idx_0 = 5u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
     {
     // root.union[24].translate
-    PRECISE real3 p115 = p0 - real3(10.0, 0.0, 10.0);
+    PRECISE real3 p115 = p - real3(10.0, 0.0, 10.0);
     // root.union[24].translate.material.material.sphere
     PRECISE real d118 = sd_sphere(p115, 0.8);
         if (d118 < d0 || (d118 == d0 && 24u < idx_0)) { d0 = d118; mid_0 = 2u; idx_0 = 24u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.2, -0.57320505, -0.79282033), real3(10.8, 0.57320505, 0.79282033), t0)) {
+    CULL_WHERE(!cull_box(p, real3(9.2, -0.57320505, -0.79282033), real3(10.8, 0.57320505, 0.79282033), t0)) {
     // root.union[4].translate
-    PRECISE real3 p13 = p0 - real3(10.0, 0.0, 0.0);
+    PRECISE real3 p13 = p - real3(10.0, 0.0, 0.0);
     // root.union[4].translate.material.rotate
     PRECISE real3 p15 = real3(dot3(real3(1.0, 0.0, 0.0), p13), dot3(real3(0.0, 0.8660254, 0.5), p13), dot3(real3(0.0, -0.5, 0.8660254), p13));
     // root.union[4].translate.material.rotate.torus
     PRECISE real d16 = sd_torus(p15, 0.6, 0.2);
         if (d16 < d0 || (d16 == d0 && 4u < idx_0)) { d0 = d16; mid_0 = 1u; idx_0 = 4u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.6855149, -0.8761134, 2.15), real3(3.314485, 0.8761134, 2.85), t0)) {
+    CULL_WHERE(!cull_box(p, real3(1.6855149, -0.8761134, 2.15), real3(3.314485, 0.8761134, 2.85), t0)) {
     // root.union[6].translate
-    PRECISE real3 p20 = p0 - real3(2.5, 0.0, 2.5);
+    PRECISE real3 p20 = p - real3(2.5, 0.0, 2.5);
     // root.union[6].translate.material.rotate
     PRECISE real3 p22 = real3(dot3(real3(0.76604444, 0.64278764, 0.0), p20), dot3(real3(-0.64278764, 0.76604444, 0.0), p20), dot3(real3(0.0, 0.0, 1.0), p20));
     // root.union[6].translate.material.rotate.capsule
     PRECISE real d23 = sd_capsule(p22, 0.35, 0.5);
         if (d23 < d0 || (d23 == d0 && 6u < idx_0)) { d0 = d23; mid_0 = 1u; idx_0 = 6u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.0, -0.6, 1.9), real3(6.0, 0.6, 3.3), t0)) {
+    CULL_WHERE(!cull_box(p, real3(4.0, -0.6, 1.9), real3(6.0, 0.6, 3.3), t0)) {
     // root.union[7].translate
-    PRECISE real3 p24 = p0 - real3(5.0, 0.0, 2.5);
+    PRECISE real3 p24 = p - real3(5.0, 0.0, 2.5);
     // root.union[7].translate.material.union
     // root.union[7].translate.material.union[0].translate
     PRECISE real3 p27 = p24 - real3(-0.4, 0.0, 0.0);
@@ -165,9 +165,9 @@ Sample map(real3 p0) {
     if (d30 < d26) { d26 = d30; mid_26 = 1u; }
         if (d26 < d0 || (d26 == d0 && 7u < idx_0)) { d0 = d26; mid_0 = mid_26; idx_0 = 7u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.85, -0.65, 1.85), real3(8.15, 0.65, 3.15), t0)) {
+    CULL_WHERE(!cull_box(p, real3(6.85, -0.65, 1.85), real3(8.15, 0.65, 3.15), t0)) {
     // root.union[8].translate
-    PRECISE real3 p31 = p0 - real3(7.5, 0.0, 2.5);
+    PRECISE real3 p31 = p - real3(7.5, 0.0, 2.5);
     // root.union[8].translate.material.intersection
     // root.union[8].translate.material.intersection[0].scale
     PRECISE real3 p34 = p31 * 0.7692308;
@@ -181,9 +181,9 @@ Sample map(real3 p0) {
     if (d36 > d33) { d33 = d36; mid_33 = 1u; }
         if (d33 < d0 || (d33 == d0 && 8u < idx_0)) { d0 = d33; mid_0 = mid_33; idx_0 = 8u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.4, -0.6, 1.9), real3(10.6, 0.6, 3.1), t0)) {
+    CULL_WHERE(!cull_box(p, real3(9.4, -0.6, 1.9), real3(10.6, 0.6, 3.1), t0)) {
     // root.union[9].translate
-    PRECISE real3 p37 = p0 - real3(10.0, 0.0, 2.5);
+    PRECISE real3 p37 = p - real3(10.0, 0.0, 2.5);
     // root.union[9].translate.material.subtract
     // root.union[9].translate.material.subtract.base.scale
     PRECISE real3 p40 = p37 * 0.8333333;
@@ -197,9 +197,9 @@ Sample map(real3 p0) {
     PRECISE real d39 = max(d40, -d43);
         if (d39 < d0 || (d39 == d0 && 9u < idx_0)) { d0 = d39; mid_0 = 1u; idx_0 = 9u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-1.025, -0.675, 4.325), real3(1.075, 0.875, 5.675), t0)) {
+    CULL_WHERE(!cull_box(p, real3(-1.025, -0.675, 4.325), real3(1.075, 0.875, 5.675), t0)) {
     // root.union[10].translate
-    PRECISE real3 p44 = p0 - real3(0.0, 0.0, 5.0);
+    PRECISE real3 p44 = p - real3(0.0, 0.0, 5.0);
     // root.union[10].translate.material.smooth_union
     // root.union[10].translate.material.smooth_union[0].translate
     PRECISE real3 p47 = p44 - real3(-0.35, 0.0, 0.0);
@@ -218,9 +218,9 @@ Sample map(real3 p0) {
     }
         if (d46 < d0 || (d46 == d0 && 10u < idx_0)) { d0 = d46; mid_0 = mid_46; idx_0 = 10u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.85, -0.65, 4.35), real3(3.15, 0.65, 5.65), t0)) {
+    CULL_WHERE(!cull_box(p, real3(1.85, -0.65, 4.35), real3(3.15, 0.65, 5.65), t0)) {
     // root.union[11].translate
-    PRECISE real3 p51 = p0 - real3(2.5, 0.0, 5.0);
+    PRECISE real3 p51 = p - real3(2.5, 0.0, 5.0);
     // root.union[11].translate.material.smooth_intersection
     // root.union[11].translate.material.smooth_intersection[0].scale
     PRECISE real3 p54 = p51 * 0.7692308;
@@ -238,9 +238,9 @@ Sample map(real3 p0) {
     }
         if (d53 < d0 || (d53 == d0 && 11u < idx_0)) { d0 = d53; mid_0 = mid_53; idx_0 = 11u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.4, -0.6, 4.4), real3(5.6, 0.6, 5.6), t0)) {
+    CULL_WHERE(!cull_box(p, real3(4.4, -0.6, 4.4), real3(5.6, 0.6, 5.6), t0)) {
     // root.union[12].translate
-    PRECISE real3 p57 = p0 - real3(5.0, 0.0, 5.0);
+    PRECISE real3 p57 = p - real3(5.0, 0.0, 5.0);
     // root.union[12].translate.material.smooth_subtract
     // root.union[12].translate.material.smooth_subtract.base.scale
     PRECISE real3 p60 = p57 * 0.8333333;
@@ -258,27 +258,27 @@ Sample map(real3 p0) {
     }
         if (d59 < d0 || (d59 == d0 && 12u < idx_0)) { d0 = d59; mid_0 = 1u; idx_0 = 12u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(7.2, -0.8, 4.5), real3(8.4, 0.4, 5.7), t0)) {
+    CULL_WHERE(!cull_box(p, real3(7.2, -0.8, 4.5), real3(8.4, 0.4, 5.7), t0)) {
     // root.union[13].translate
-    PRECISE real3 p64 = p0 - real3(7.5, 0.0, 5.0);
+    PRECISE real3 p64 = p - real3(7.5, 0.0, 5.0);
     // root.union[13].translate.material.translate
     PRECISE real3 p66 = p64 - real3(0.3, -0.2, 0.1);
     // root.union[13].translate.material.translate.sphere
     PRECISE real d67 = sd_sphere(p66, 0.6);
         if (d67 < d0 || (d67 == d0 && 13u < idx_0)) { d0 = d67; mid_0 = 1u; idx_0 = 13u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.29721, -0.7027899, 4.184844), real3(10.70279, 0.7027899, 5.815156), t0)) {
+    CULL_WHERE(!cull_box(p, real3(9.29721, -0.7027899, 4.184844), real3(10.70279, 0.7027899, 5.815156), t0)) {
     // root.union[14].translate
-    PRECISE real3 p68 = p0 - real3(10.0, 0.0, 5.0);
+    PRECISE real3 p68 = p - real3(10.0, 0.0, 5.0);
     // root.union[14].translate.material.rotate
     PRECISE real3 p70 = real3(dot3(real3(0.909576, 0.09042398, -0.40557978), p68), dot3(real3(0.09042398, 0.909576, 0.40557978), p68), dot3(real3(0.40557978, -0.40557978, 0.81915206), p68));
     // root.union[14].translate.material.rotate.box
     PRECISE real d71 = sd_box(p70, real3(0.5, 0.5, 0.5), 0.0);
         if (d71 < d0 || (d71 == d0 && 14u < idx_0)) { d0 = d71; mid_0 = 1u; idx_0 = 14u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-0.98, -0.28, 6.52), real3(0.98, 0.28, 8.48), t0)) {
+    CULL_WHERE(!cull_box(p, real3(-0.98, -0.28, 6.52), real3(0.98, 0.28, 8.48), t0)) {
     // root.union[15].translate
-    PRECISE real3 p72 = p0 - real3(0.0, 0.0, 7.5);
+    PRECISE real3 p72 = p - real3(0.0, 0.0, 7.5);
     // root.union[15].translate.material.scale
     PRECISE real3 p74 = p72 * 0.71428573;
     // root.union[15].translate.material.scale.torus
@@ -286,9 +286,9 @@ Sample map(real3 p0) {
     PRECISE real d74 = d75 * 1.4;
         if (d74 < d0 || (d74 == d0 && 15u < idx_0)) { d0 = d74; mid_0 = 1u; idx_0 = 15u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_radial(p0, real3(2.0050251, -0.9, 7.0050254), real3(2.9949749, 0.9, 7.9949746), real3(2.5, 0.0, 7.5), 2, 0, 1.5, 1.437914, t0)) {
+    CULL_WHERE(!cull_radial(p, real3(2.0050251, -0.9, 7.0050254), real3(2.9949749, 0.9, 7.9949746), real3(2.5, 0.0, 7.5), 2, 0, 1.5, 1.437914, t0)) {
     // root.union[16].translate
-    PRECISE real3 p76 = p0 - real3(2.5, 0.0, 7.5);
+    PRECISE real3 p76 = p - real3(2.5, 0.0, 7.5);
     // root.union[16].translate.material.twist
     PRECISE real3 p78 = twist_point(p76, 1.5, 1, 2, 0);
     // root.union[16].translate.material.twist.box
@@ -296,9 +296,9 @@ Sample map(real3 p0) {
     PRECISE real d78 = d79 * twist_far_scale(p76, 2, 0, 1.5, 0.49497473, 1.437914);
         if (d78 < d0 || (d78 == d0 && 16u < idx_0)) { d0 = d78; mid_0 = 1u; idx_0 = 16u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_radial(p0, real3(4.0920353, -0.90796477, 7.2), real3(5.9079647, 0.90796477, 7.8), real3(5.0, 0.0, 7.5), 0, 1, 0.7, 1.6355753, t0)) {
+    CULL_WHERE(!cull_radial(p, real3(4.0920353, -0.90796477, 7.2), real3(5.9079647, 0.90796477, 7.8), real3(5.0, 0.0, 7.5), 0, 1, 0.7, 1.6355753, t0)) {
     // root.union[17].translate
-    PRECISE real3 p80 = p0 - real3(5.0, 0.0, 7.5);
+    PRECISE real3 p80 = p - real3(5.0, 0.0, 7.5);
     // root.union[17].translate.material.bend
     PRECISE real3 p82 = bend_point(p80, 0.7);
     // root.union[17].translate.material.bend.box
@@ -306,9 +306,9 @@ Sample map(real3 p0) {
     PRECISE real d82 = d83 * bend_far_scale(p80, 0.7, 0.90796477, 1.6355753);
         if (d82 < d0 || (d82 == d0 && 17u < idx_0)) { d0 = d82; mid_0 = 1u; idx_0 = 17u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.5, -1.0, 6.5), real3(8.5, 1.0, 8.5), t0)) {
+    CULL_WHERE(!cull_box(p, real3(6.5, -1.0, 6.5), real3(8.5, 1.0, 8.5), t0)) {
     // root.union[18].translate
-    PRECISE real3 p84 = p0 - real3(7.5, 0.0, 7.5);
+    PRECISE real3 p84 = p - real3(7.5, 0.0, 7.5);
     // root.union[18].translate.material.intersection
     // root.union[18].translate.material.intersection[0].repeat
     PRECISE real3 p87 = p84;
@@ -323,9 +323,9 @@ Sample map(real3 p0) {
     if (d89 > d86) { d86 = d89; mid_86 = 1u; }
         if (d86 < d0 || (d86 == d0 && 18u < idx_0)) { d0 = d86; mid_0 = mid_86; idx_0 = 18u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.3, -0.45, 7.3), real3(10.7, 0.45, 7.7), t0)) {
+    CULL_WHERE(!cull_box(p, real3(9.3, -0.45, 7.3), real3(10.7, 0.45, 7.7), t0)) {
     // root.union[19].translate
-    PRECISE real3 p90 = p0 - real3(10.0, 0.0, 7.5);
+    PRECISE real3 p90 = p - real3(10.0, 0.0, 7.5);
     // root.union[19].translate.material.repeat
     PRECISE real3 p92 = p90;
     p92.x = repeat_axis_limited(p90.x, 0.5, 2.0, 1.0, 2.0);
@@ -334,9 +334,9 @@ Sample map(real3 p0) {
     PRECISE real d93 = sd_sphere(p92, 0.2);
         if (d93 < d0 || (d93 == d0 && 19u < idx_0)) { d0 = d93; mid_0 = 1u; idx_0 = 19u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-0.86, -0.16, 9.64), real3(0.86, 0.56, 10.36), t0)) {
+    CULL_WHERE(!cull_box(p, real3(-0.86, -0.16, 9.64), real3(0.86, 0.56, 10.36), t0)) {
     // root.union[20].translate
-    PRECISE real3 p94 = p0 - real3(0.0, 0.0, 10.0);
+    PRECISE real3 p94 = p - real3(0.0, 0.0, 10.0);
     // root.union[20].translate.material.mirror
     PRECISE real3 p96 = p94;
     p96.x = abs(p96.x);
@@ -349,18 +349,18 @@ Sample map(real3 p0) {
     PRECISE real d98 = d99 * 0.6;
         if (d98 < d0 || (d98 == d0 && 20u < idx_0)) { d0 = d98; mid_0 = 1u; idx_0 = 20u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.95, -0.45, 9.45), real3(3.05, 0.45, 10.55), t0)) {
+    CULL_WHERE(!cull_box(p, real3(1.95, -0.45, 9.45), real3(3.05, 0.45, 10.55), t0)) {
     // root.union[21].translate
-    PRECISE real3 p100 = p0 - real3(2.5, 0.0, 10.0);
+    PRECISE real3 p100 = p - real3(2.5, 0.0, 10.0);
     // root.union[21].translate.material.round
     // root.union[21].translate.material.round.box
     PRECISE real d103 = sd_box(p100, real3(0.4, 0.3, 0.4), 0.0);
     PRECISE real d102 = d103 - 0.15;
         if (d102 < d0 || (d102 == d0 && 21u < idx_0)) { d0 = d102; mid_0 = 1u; idx_0 = 21u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.14, -0.86, 9.14), real3(5.86, 0.86, 10.86), t0)) {
+    CULL_WHERE(!cull_box(p, real3(4.14, -0.86, 9.14), real3(5.86, 0.86, 10.86), t0)) {
     // root.union[22].translate
-    PRECISE real3 p104 = p0 - real3(5.0, 0.0, 10.0);
+    PRECISE real3 p104 = p - real3(5.0, 0.0, 10.0);
     // root.union[22].translate.material.subtract
     // root.union[22].translate.material.subtract.base.onion
     // root.union[22].translate.material.subtract.base.onion.sphere
@@ -373,9 +373,9 @@ Sample map(real3 p0) {
     PRECISE real d106 = max(d107, -d110);
         if (d106 < d0 || (d106 == d0 && 22u < idx_0)) { d0 = d106; mid_0 = 1u; idx_0 = 22u; t0 = cull_threshold(d0, m0, 1.5258789e-5); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.75, -0.75, 9.25), real3(8.25, 0.75, 10.75), t0)) {
+    CULL_WHERE(!cull_box(p, real3(6.75, -0.75, 9.25), real3(8.25, 0.75, 10.75), t0)) {
     // root.union[23].translate
-    PRECISE real3 p111 = p0 - real3(7.5, 0.0, 10.0);
+    PRECISE real3 p111 = p - real3(7.5, 0.0, 10.0);
     // root.union[23].translate.material.displace
     // root.union[23].translate.material.displace.sphere
     PRECISE real d114 = sd_sphere(p111, 0.7);

@@ -84,77 +84,77 @@ const real TAN_HALF = 0.41421356237309503lf;
 layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { dvec4 sd0[]; }; // 18 elements
 
 // The scene's distance and nearest material (src/cpu/sdf.rs eval).
-Sample map(real3 p0) {
+Sample map(real3 p) {
     // root.intersection
     // root.intersection[0].union
     PRECISE real d1 = 1e30lf;
     uint mid_1 = 1u;
     uint idx_1 = 0xffffffffu;
-    PRECISE real m1 = cull_margin(p0, 10.86lf, 2.842170943040401e-14lf);
+    PRECISE real m1 = cull_margin(p, 10.86lf, 2.842170943040401e-14lf);
     PRECISE real t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf);
     {
     // root.intersection[0].union[3].translate
-    PRECISE real3 p11 = p0 - real3(7.5lf, 0.0lf, 0.0lf);
+    PRECISE real3 p11 = p - real3(7.5lf, 0.0lf, 0.0lf);
     // root.intersection[0].union[3].translate.material.plane
     PRECISE real d13 = sd_plane(p11, real3(0.09759000729485331lf, 0.9759000729485331lf, -0.19518001458970663lf), 0.3lf);
         if (d13 < d1 || (d13 == d1 && 3u < idx_1)) { d1 = d13; mid_1 = 1u; idx_1 = 3u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     {
     // root.intersection[0].union[0].translate
-    PRECISE real3 p2 = p0 - real3(0.0lf, 0.0lf, 0.0lf);
+    PRECISE real3 p2 = p - real3(0.0lf, 0.0lf, 0.0lf);
     // root.intersection[0].union[0].translate.material.sphere
     PRECISE real d4 = sd_sphere(p2, 0.8lf);
         if (d4 < d1 || (d4 == d1 && 0u < idx_1)) { d1 = d4; mid_1 = 1u; idx_1 = 0u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     {
     // root.intersection[0].union[1].translate
-    PRECISE real3 p5 = p0 - real3(2.5lf, 0.0lf, 0.0lf);
+    PRECISE real3 p5 = p - real3(2.5lf, 0.0lf, 0.0lf);
     // root.intersection[0].union[1].translate.material.box
     PRECISE real d7 = sd_box(p5, real3(0.6lf, 0.4lf, 0.5lf), 0.0lf);
         if (d7 < d1 || (d7 == d1 && 1u < idx_1)) { d1 = d7; mid_1 = 1u; idx_1 = 1u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     {
     // root.intersection[0].union[2].translate
-    PRECISE real3 p8 = p0 - real3(5.0lf, 0.0lf, 0.0lf);
+    PRECISE real3 p8 = p - real3(5.0lf, 0.0lf, 0.0lf);
     // root.intersection[0].union[2].translate.material.box
     PRECISE real d10 = sd_box(p8, real3(0.44999999999999996lf, 0.25lf, 0.35lf), 0.15lf);
         if (d10 < d1 || (d10 == d1 && 2u < idx_1)) { d1 = d10; mid_1 = 1u; idx_1 = 2u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     {
     // root.intersection[0].union[5].translate
-    PRECISE real3 p18 = p0 - real3(0.0lf, 0.0lf, 2.5lf);
+    PRECISE real3 p18 = p - real3(0.0lf, 0.0lf, 2.5lf);
     // root.intersection[0].union[5].translate.material.cylinder
     PRECISE real d20 = sd_cylinder(p18, 0.5lf, 0.7lf);
         if (d20 < d1 || (d20 == d1 && 5u < idx_1)) { d1 = d20; mid_1 = 1u; idx_1 = 5u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
     {
     // root.intersection[0].union[24].translate
-    PRECISE real3 p116 = p0 - real3(10.0lf, 0.0lf, 10.0lf);
+    PRECISE real3 p116 = p - real3(10.0lf, 0.0lf, 10.0lf);
     // root.intersection[0].union[24].translate.material.material.sphere
     PRECISE real d119 = sd_sphere(p116, 0.8lf);
         if (d119 < d1 || (d119 == d1 && 24u < idx_1)) { d1 = d119; mid_1 = 2u; idx_1 = 24u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.2lf, -0.5732050807568877lf, -0.792820323027551lf), real3(10.8lf, 0.5732050807568877lf, 0.792820323027551lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(9.2lf, -0.5732050807568877lf, -0.792820323027551lf), real3(10.8lf, 0.5732050807568877lf, 0.792820323027551lf), t1)) {
     // root.intersection[0].union[4].translate
-    PRECISE real3 p14 = p0 - real3(10.0lf, 0.0lf, 0.0lf);
+    PRECISE real3 p14 = p - real3(10.0lf, 0.0lf, 0.0lf);
     // root.intersection[0].union[4].translate.material.rotate
     PRECISE real3 p16 = real3(dot3(real3(1.0lf, 0.0lf, 0.0lf), p14), dot3(real3(0.0lf, 0.8660254037844387lf, 0.49999999999999994lf), p14), dot3(real3(0.0lf, -0.49999999999999994lf, 0.8660254037844387lf), p14));
     // root.intersection[0].union[4].translate.material.rotate.torus
     PRECISE real d17 = sd_torus(p16, 0.6lf, 0.2lf);
         if (d17 < d1 || (d17 == d1 && 4u < idx_1)) { d1 = d17; mid_1 = 1u; idx_1 = 4u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.6855149766747992lf, -0.8761134400414201lf, 2.15lf), real3(3.314485023325201lf, 0.8761134400414201lf, 2.85lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(1.6855149766747992lf, -0.8761134400414201lf, 2.15lf), real3(3.314485023325201lf, 0.8761134400414201lf, 2.85lf), t1)) {
     // root.intersection[0].union[6].translate
-    PRECISE real3 p21 = p0 - real3(2.5lf, 0.0lf, 2.5lf);
+    PRECISE real3 p21 = p - real3(2.5lf, 0.0lf, 2.5lf);
     // root.intersection[0].union[6].translate.material.rotate
     PRECISE real3 p23 = real3(dot3(real3(0.7660444431189781lf, 0.6427876096865394lf, 0.0lf), p21), dot3(real3(-0.6427876096865394lf, 0.7660444431189781lf, 0.0lf), p21), dot3(real3(0.0lf, 0.0lf, 1.0lf), p21));
     // root.intersection[0].union[6].translate.material.rotate.capsule
     PRECISE real d24 = sd_capsule(p23, 0.35lf, 0.5lf);
         if (d24 < d1 || (d24 == d1 && 6u < idx_1)) { d1 = d24; mid_1 = 1u; idx_1 = 6u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.0lf, -0.6lf, 1.9lf), real3(6.0lf, 0.6lf, 3.3lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(4.0lf, -0.6lf, 1.9lf), real3(6.0lf, 0.6lf, 3.3lf), t1)) {
     // root.intersection[0].union[7].translate
-    PRECISE real3 p25 = p0 - real3(5.0lf, 0.0lf, 2.5lf);
+    PRECISE real3 p25 = p - real3(5.0lf, 0.0lf, 2.5lf);
     // root.intersection[0].union[7].translate.material.union
     // root.intersection[0].union[7].translate.material.union[0].translate
     PRECISE real3 p28 = p25 - real3(-0.4lf, 0.0lf, 0.0lf);
@@ -169,9 +169,9 @@ Sample map(real3 p0) {
     if (d31 < d27) { d27 = d31; mid_27 = 1u; }
         if (d27 < d1 || (d27 == d1 && 7u < idx_1)) { d1 = d27; mid_1 = mid_27; idx_1 = 7u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.85lf, -0.65lf, 1.85lf), real3(8.15lf, 0.65lf, 3.15lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(6.85lf, -0.65lf, 1.85lf), real3(8.15lf, 0.65lf, 3.15lf), t1)) {
     // root.intersection[0].union[8].translate
-    PRECISE real3 p32 = p0 - real3(7.5lf, 0.0lf, 2.5lf);
+    PRECISE real3 p32 = p - real3(7.5lf, 0.0lf, 2.5lf);
     // root.intersection[0].union[8].translate.material.intersection
     // root.intersection[0].union[8].translate.material.intersection[0].scale
     PRECISE real3 p35 = p32 * 0.7692307692307692lf;
@@ -185,9 +185,9 @@ Sample map(real3 p0) {
     if (d37 > d34) { d34 = d37; mid_34 = 1u; }
         if (d34 < d1 || (d34 == d1 && 8u < idx_1)) { d1 = d34; mid_1 = mid_34; idx_1 = 8u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.4lf, -0.6lf, 1.9lf), real3(10.6lf, 0.6lf, 3.1lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(9.4lf, -0.6lf, 1.9lf), real3(10.6lf, 0.6lf, 3.1lf), t1)) {
     // root.intersection[0].union[9].translate
-    PRECISE real3 p38 = p0 - real3(10.0lf, 0.0lf, 2.5lf);
+    PRECISE real3 p38 = p - real3(10.0lf, 0.0lf, 2.5lf);
     // root.intersection[0].union[9].translate.material.subtract
     // root.intersection[0].union[9].translate.material.subtract.base.scale
     PRECISE real3 p41 = p38 * 0.8333333333333334lf;
@@ -201,9 +201,9 @@ Sample map(real3 p0) {
     PRECISE real d40 = max(d41, -d44);
         if (d40 < d1 || (d40 == d1 && 9u < idx_1)) { d1 = d40; mid_1 = 1u; idx_1 = 9u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-1.025lf, -0.6749999999999999lf, 4.325lf), real3(1.075lf, 0.875lf, 5.675lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(-1.025lf, -0.6749999999999999lf, 4.325lf), real3(1.075lf, 0.875lf, 5.675lf), t1)) {
     // root.intersection[0].union[10].translate
-    PRECISE real3 p45 = p0 - real3(0.0lf, 0.0lf, 5.0lf);
+    PRECISE real3 p45 = p - real3(0.0lf, 0.0lf, 5.0lf);
     // root.intersection[0].union[10].translate.material.smooth_union
     // root.intersection[0].union[10].translate.material.smooth_union[0].translate
     PRECISE real3 p48 = p45 - real3(-0.35lf, 0.0lf, 0.0lf);
@@ -222,9 +222,9 @@ Sample map(real3 p0) {
     }
         if (d47 < d1 || (d47 == d1 && 10u < idx_1)) { d1 = d47; mid_1 = mid_47; idx_1 = 10u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.85lf, -0.65lf, 4.35lf), real3(3.15lf, 0.65lf, 5.65lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(1.85lf, -0.65lf, 4.35lf), real3(3.15lf, 0.65lf, 5.65lf), t1)) {
     // root.intersection[0].union[11].translate
-    PRECISE real3 p52 = p0 - real3(2.5lf, 0.0lf, 5.0lf);
+    PRECISE real3 p52 = p - real3(2.5lf, 0.0lf, 5.0lf);
     // root.intersection[0].union[11].translate.material.smooth_intersection
     // root.intersection[0].union[11].translate.material.smooth_intersection[0].scale
     PRECISE real3 p55 = p52 * 0.7692307692307692lf;
@@ -242,9 +242,9 @@ Sample map(real3 p0) {
     }
         if (d54 < d1 || (d54 == d1 && 11u < idx_1)) { d1 = d54; mid_1 = mid_54; idx_1 = 11u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.4lf, -0.6lf, 4.4lf), real3(5.6lf, 0.6lf, 5.6lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(4.4lf, -0.6lf, 4.4lf), real3(5.6lf, 0.6lf, 5.6lf), t1)) {
     // root.intersection[0].union[12].translate
-    PRECISE real3 p58 = p0 - real3(5.0lf, 0.0lf, 5.0lf);
+    PRECISE real3 p58 = p - real3(5.0lf, 0.0lf, 5.0lf);
     // root.intersection[0].union[12].translate.material.smooth_subtract
     // root.intersection[0].union[12].translate.material.smooth_subtract.base.scale
     PRECISE real3 p61 = p58 * 0.8333333333333334lf;
@@ -262,27 +262,27 @@ Sample map(real3 p0) {
     }
         if (d60 < d1 || (d60 == d1 && 12u < idx_1)) { d1 = d60; mid_1 = 1u; idx_1 = 12u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(7.2lf, -0.8lf, 4.5lf), real3(8.4lf, 0.39999999999999997lf, 5.7lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(7.2lf, -0.8lf, 4.5lf), real3(8.4lf, 0.39999999999999997lf, 5.7lf), t1)) {
     // root.intersection[0].union[13].translate
-    PRECISE real3 p65 = p0 - real3(7.5lf, 0.0lf, 5.0lf);
+    PRECISE real3 p65 = p - real3(7.5lf, 0.0lf, 5.0lf);
     // root.intersection[0].union[13].translate.material.translate
     PRECISE real3 p67 = p65 - real3(0.3lf, -0.2lf, 0.1lf);
     // root.intersection[0].union[13].translate.material.translate.sphere
     PRECISE real d68 = sd_sphere(p67, 0.6lf);
         if (d68 < d1 || (d68 == d1 && 13u < idx_1)) { d1 = d68; mid_1 = 1u; idx_1 = 13u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.29721010616368lf, -0.7027898938363194lf, 4.184844190182865lf), real3(10.70278989383632lf, 0.7027898938363194lf, 5.815155809817135lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(9.29721010616368lf, -0.7027898938363194lf, 4.184844190182865lf), real3(10.70278989383632lf, 0.7027898938363194lf, 5.815155809817135lf), t1)) {
     // root.intersection[0].union[14].translate
-    PRECISE real3 p69 = p0 - real3(10.0lf, 0.0lf, 5.0lf);
+    PRECISE real3 p69 = p - real3(10.0lf, 0.0lf, 5.0lf);
     // root.intersection[0].union[14].translate.material.rotate
     PRECISE real3 p71 = real3(dot3(real3(0.909576022144496lf, 0.0904239778555041lf, -0.40557978767263886lf), p69), dot3(real3(0.0904239778555041lf, 0.909576022144496lf, 0.40557978767263886lf), p69), dot3(real3(0.40557978767263886lf, -0.40557978767263886lf, 0.8191520442889918lf), p69));
     // root.intersection[0].union[14].translate.material.rotate.box
     PRECISE real d72 = sd_box(p71, real3(0.5lf, 0.5lf, 0.5lf), 0.0lf);
         if (d72 < d1 || (d72 == d1 && 14u < idx_1)) { d1 = d72; mid_1 = 1u; idx_1 = 14u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-0.9799999999999999lf, -0.27999999999999997lf, 6.5200000000000005lf), real3(0.9799999999999999lf, 0.27999999999999997lf, 8.48lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(-0.9799999999999999lf, -0.27999999999999997lf, 6.5200000000000005lf), real3(0.9799999999999999lf, 0.27999999999999997lf, 8.48lf), t1)) {
     // root.intersection[0].union[15].translate
-    PRECISE real3 p73 = p0 - real3(0.0lf, 0.0lf, 7.5lf);
+    PRECISE real3 p73 = p - real3(0.0lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[15].translate.material.scale
     PRECISE real3 p75 = p73 * 0.7142857142857143lf;
     // root.intersection[0].union[15].translate.material.scale.torus
@@ -290,9 +290,9 @@ Sample map(real3 p0) {
     PRECISE real d75 = d76 * 1.4lf;
         if (d75 < d1 || (d75 == d1 && 15u < idx_1)) { d1 = d75; mid_1 = 1u; idx_1 = 15u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_radial(p0, real3(2.005025253169417lf, -0.9lf, 7.005025253169417lf), real3(2.994974746830583lf, 0.9lf, 7.994974746830583lf), real3(2.5lf, 0.0lf, 7.5lf), 2, 0, 1.5lf, 1.4379140027070962lf, t1)) {
+    CULL_WHERE(!cull_radial(p, real3(2.005025253169417lf, -0.9lf, 7.005025253169417lf), real3(2.994974746830583lf, 0.9lf, 7.994974746830583lf), real3(2.5lf, 0.0lf, 7.5lf), 2, 0, 1.5lf, 1.4379140027070962lf, t1)) {
     // root.intersection[0].union[16].translate
-    PRECISE real3 p77 = p0 - real3(2.5lf, 0.0lf, 7.5lf);
+    PRECISE real3 p77 = p - real3(2.5lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[16].translate.material.twist
     PRECISE real3 p79 = twist_point(p77, 1.5lf, 1, 2, 0);
     // root.intersection[0].union[16].translate.material.twist.box
@@ -300,9 +300,9 @@ Sample map(real3 p0) {
     PRECISE real d79 = d80 * twist_far_scale(p77, 2, 0, 1.5lf, 0.49497474683058323lf, 1.4379140027070962lf);
         if (d79 < d1 || (d79 == d1 && 16u < idx_1)) { d1 = d79; mid_1 = 1u; idx_1 = 16u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_radial(p0, real3(4.092035242974706lf, -0.9079647570252933lf, 7.2lf), real3(5.907964757025294lf, 0.9079647570252933lf, 7.8lf), real3(5.0lf, 0.0lf, 7.5lf), 0, 1, 0.7lf, 1.6355753299177054lf, t1)) {
+    CULL_WHERE(!cull_radial(p, real3(4.092035242974706lf, -0.9079647570252933lf, 7.2lf), real3(5.907964757025294lf, 0.9079647570252933lf, 7.8lf), real3(5.0lf, 0.0lf, 7.5lf), 0, 1, 0.7lf, 1.6355753299177054lf, t1)) {
     // root.intersection[0].union[17].translate
-    PRECISE real3 p81 = p0 - real3(5.0lf, 0.0lf, 7.5lf);
+    PRECISE real3 p81 = p - real3(5.0lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[17].translate.material.bend
     PRECISE real3 p83 = bend_point(p81, 0.7lf);
     // root.intersection[0].union[17].translate.material.bend.box
@@ -310,9 +310,9 @@ Sample map(real3 p0) {
     PRECISE real d83 = d84 * bend_far_scale(p81, 0.7lf, 0.9079647570252933lf, 1.6355753299177054lf);
         if (d83 < d1 || (d83 == d1 && 17u < idx_1)) { d1 = d83; mid_1 = 1u; idx_1 = 17u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.5lf, -1.0lf, 6.5lf), real3(8.5lf, 1.0lf, 8.5lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(6.5lf, -1.0lf, 6.5lf), real3(8.5lf, 1.0lf, 8.5lf), t1)) {
     // root.intersection[0].union[18].translate
-    PRECISE real3 p85 = p0 - real3(7.5lf, 0.0lf, 7.5lf);
+    PRECISE real3 p85 = p - real3(7.5lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[18].translate.material.intersection
     // root.intersection[0].union[18].translate.material.intersection[0].repeat
     PRECISE real3 p88 = p85;
@@ -327,9 +327,9 @@ Sample map(real3 p0) {
     if (d90 > d87) { d87 = d90; mid_87 = 1u; }
         if (d87 < d1 || (d87 == d1 && 18u < idx_1)) { d1 = d87; mid_1 = mid_87; idx_1 = 18u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(9.3lf, -0.45lf, 7.3lf), real3(10.7lf, 0.45lf, 7.7lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(9.3lf, -0.45lf, 7.3lf), real3(10.7lf, 0.45lf, 7.7lf), t1)) {
     // root.intersection[0].union[19].translate
-    PRECISE real3 p91 = p0 - real3(10.0lf, 0.0lf, 7.5lf);
+    PRECISE real3 p91 = p - real3(10.0lf, 0.0lf, 7.5lf);
     // root.intersection[0].union[19].translate.material.repeat
     PRECISE real3 p93 = p91;
     p93.x = repeat_axis_limited(p91.x, 0.5lf, 2.0lf, 1.0lf, 2.0lf);
@@ -338,9 +338,9 @@ Sample map(real3 p0) {
     PRECISE real d94 = sd_sphere(p93, 0.2lf);
         if (d94 < d1 || (d94 == d1 && 19u < idx_1)) { d1 = d94; mid_1 = 1u; idx_1 = 19u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(-0.86lf, -0.15999999999999998lf, 9.64lf), real3(0.86lf, 0.56lf, 10.36lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(-0.86lf, -0.15999999999999998lf, 9.64lf), real3(0.86lf, 0.56lf, 10.36lf), t1)) {
     // root.intersection[0].union[20].translate
-    PRECISE real3 p95 = p0 - real3(0.0lf, 0.0lf, 10.0lf);
+    PRECISE real3 p95 = p - real3(0.0lf, 0.0lf, 10.0lf);
     // root.intersection[0].union[20].translate.material.mirror
     PRECISE real3 p97 = p95;
     p97.x = abs(p97.x);
@@ -353,18 +353,18 @@ Sample map(real3 p0) {
     PRECISE real d99 = d100 * 0.6lf;
         if (d99 < d1 || (d99 == d1 && 20u < idx_1)) { d1 = d99; mid_1 = 1u; idx_1 = 20u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(1.95lf, -0.44999999999999996lf, 9.45lf), real3(3.05lf, 0.44999999999999996lf, 10.55lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(1.95lf, -0.44999999999999996lf, 9.45lf), real3(3.05lf, 0.44999999999999996lf, 10.55lf), t1)) {
     // root.intersection[0].union[21].translate
-    PRECISE real3 p101 = p0 - real3(2.5lf, 0.0lf, 10.0lf);
+    PRECISE real3 p101 = p - real3(2.5lf, 0.0lf, 10.0lf);
     // root.intersection[0].union[21].translate.material.round
     // root.intersection[0].union[21].translate.material.round.box
     PRECISE real d104 = sd_box(p101, real3(0.4lf, 0.3lf, 0.4lf), 0.0lf);
     PRECISE real d103 = d104 - 0.15lf;
         if (d103 < d1 || (d103 == d1 && 21u < idx_1)) { d1 = d103; mid_1 = 1u; idx_1 = 21u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(4.14lf, -0.8600000000000001lf, 9.14lf), real3(5.86lf, 0.8600000000000001lf, 10.86lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(4.14lf, -0.8600000000000001lf, 9.14lf), real3(5.86lf, 0.8600000000000001lf, 10.86lf), t1)) {
     // root.intersection[0].union[22].translate
-    PRECISE real3 p105 = p0 - real3(5.0lf, 0.0lf, 10.0lf);
+    PRECISE real3 p105 = p - real3(5.0lf, 0.0lf, 10.0lf);
     // root.intersection[0].union[22].translate.material.subtract
     // root.intersection[0].union[22].translate.material.subtract.base.onion
     // root.intersection[0].union[22].translate.material.subtract.base.onion.sphere
@@ -377,9 +377,9 @@ Sample map(real3 p0) {
     PRECISE real d107 = max(d108, -d111);
         if (d107 < d1 || (d107 == d1 && 22u < idx_1)) { d1 = d107; mid_1 = 1u; idx_1 = 22u; t1 = cull_threshold(d1, m1, 2.842170943040401e-14lf); }
     }
-    CULL_WHERE(!cull_box(p0, real3(6.75lf, -0.75lf, 9.25lf), real3(8.25lf, 0.75lf, 10.75lf), t1)) {
+    CULL_WHERE(!cull_box(p, real3(6.75lf, -0.75lf, 9.25lf), real3(8.25lf, 0.75lf, 10.75lf), t1)) {
     // root.intersection[0].union[23].translate
-    PRECISE real3 p112 = p0 - real3(7.5lf, 0.0lf, 10.0lf);
+    PRECISE real3 p112 = p - real3(7.5lf, 0.0lf, 10.0lf);
     // root.intersection[0].union[23].translate.material.displace
     // root.intersection[0].union[23].translate.material.displace.sphere
     PRECISE real d115 = sd_sphere(p112, 0.7lf);
@@ -389,7 +389,7 @@ Sample map(real3 p0) {
     PRECISE real d0 = d1;
     uint mid_0 = mid_1;
     // root.intersection[1].box
-    PRECISE real d120 = sd_box(p0, real3(100.0lf, 100.0lf, 100.0lf), 0.0lf);
+    PRECISE real d120 = sd_box(p, real3(100.0lf, 100.0lf, 100.0lf), 0.0lf);
     if (d120 > d0) { d0 = d120; mid_0 = 0u; }
     return Sample(d0, mid_0);
 }

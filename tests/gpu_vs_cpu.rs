@@ -9,7 +9,7 @@ use sdfmarch::diff::{DiffStats, diff};
 use sdfmarch::frame::Frame;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
-use sdfmarch::scene::Scene;
+use sdfmarch::scene::{Node, Scene, builder};
 use sdfmarch::{Precision, cpu};
 
 mod common;
@@ -138,6 +138,91 @@ fn each_primitive_operator_and_warp_alone_matches_the_reference() {
         let d = compare_scene(&r, name, &scene, 97, 61, Precision::F32);
         eprintln!("{name}: {}", d.summary());
     }
+    assert_clean_teardown(r);
+}
+
+/// Where a node kind stands in the list of all of them. An exhaustive match: a new kind does not
+/// compile until [`every_node_kind_at_the_root_matches_the_reference`] covers it.
+fn kind_slot(n: &Node) -> usize {
+    match n {
+        Node::Sphere { .. } => 0,
+        Node::Cuboid { .. } => 1,
+        Node::Plane { .. } => 2,
+        Node::Torus { .. } => 3,
+        Node::Cylinder { .. } => 4,
+        Node::Capsule { .. } => 5,
+        Node::Union(_) => 6,
+        Node::Intersection(_) => 7,
+        Node::Subtract { .. } => 8,
+        Node::SmoothUnion { .. } => 9,
+        Node::SmoothIntersection { .. } => 10,
+        Node::SmoothSubtract { .. } => 11,
+        Node::Translate { .. } => 12,
+        Node::Rotate { .. } => 13,
+        Node::Scale { .. } => 14,
+        Node::Twist { .. } => 15,
+        Node::Bend { .. } => 16,
+        Node::Repeat { .. } => 17,
+        Node::Mirror { .. } => 18,
+        Node::Round { .. } => 19,
+        Node::Onion { .. } => 20,
+        Node::Displace { .. } => 21,
+        Node::Material { .. } => 22,
+    }
+}
+
+/// Regression (issue 14): a transform at the root (node 0) named its point `p0`, the name of
+/// `map`'s parameter, so the kernel did not compile (`'p0' : redefinition`); every shipped and
+/// random scene starts with a Union or a Material, so nothing caught it. Each single-feature
+/// scene with its framing Material taken off puts its node kind at the root (the checker scene
+/// keeps a Material there); both precisions, both kernels, culling on and off.
+#[test]
+fn every_node_kind_at_the_root_matches_the_reference() {
+    let r = renderer();
+    let mut covered = [false; 23];
+    let mut scenes = sdfmarch::scene::catalog::single_feature_scenes();
+    // The kinds whose catalogue scene has another node above them, framed like the sphere.
+    let framed = scenes[0].1.clone();
+    for (name, root) in [
+        ("torus", builder::torus(0.6, 0.2)),
+        ("capsule", builder::capsule(0.35, 0.5)),
+        ("onion", builder::sphere(0.8).onion(0.06)),
+    ] {
+        scenes.push((
+            name,
+            Scene {
+                root,
+                ..framed.clone()
+            },
+        ));
+    }
+    for (name, mut scene) in scenes {
+        if let Node::Material { child, .. } = scene.root {
+            scene.root = *child;
+        }
+        covered[kind_slot(&scene.root)] = true;
+        for culling in [true, false] {
+            scene.settings.culling = culling;
+            for p in [Precision::F32, Precision::F64] {
+                let what = format!("{name} at the root, culling {culling}");
+                compare_scene(&r, &what, &scene, 31, 23, p);
+            }
+            let all = VulkanSettings {
+                variant: Variant::AllFeatures,
+                ..VulkanSettings::default()
+            };
+            let gpu = r.render(&scene, 31, 23, &all, &mut |_, _| {});
+            let gpu = gpu.unwrap_or_else(|e| panic!("{name} at the root, all-features: {e}"));
+            let cpu = cpu::render(&scene, 31, 23, Precision::F32, &|_| {});
+            let what = format!("{name}-root-all-features");
+            check(&what, &cpu, &gpu.frame, &F32, scene.exposure as f32);
+        }
+    }
+    let missing: Vec<usize> = (0..covered.len()).filter(|&k| !covered[k]).collect();
+    assert!(
+        missing.is_empty(),
+        "node kinds never at the root (kind_slot): {missing:?}"
+    );
     assert_clean_teardown(r);
 }
 

@@ -1,4 +1,4 @@
-//! The scene's distance function as GLSL: `Sample map(real3 p0)`, straight-line code generated
+//! The scene's distance function as GLSL: `Sample map(real3 p)`, straight-line code generated
 //! from the tree in the pre-order of [`crate::scene::Analysis::nodes`], each parameter baked in
 //! as a literal converted as [`crate::cpu::program::Program`] converts it, each node following
 //! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
@@ -60,6 +60,9 @@ struct Gen<'a> {
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// The name of `map`'s parameter, the point the root is evaluated at.
+const MAP_POINT: &str = "p";
+
 /// Where data lies in the scene data: (chunk, first element).
 type DataAt = (usize, usize);
 
@@ -86,7 +89,9 @@ pub fn generate_map(
         leaf_materials: Vec::new(),
         bounds: culling.then(|| cull::lower_bounds(root, analysis)),
     };
-    let (d, m) = g.node(root, "p0");
+    // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
+    // `p0` once, the point of a transform at the root, so such a scene did not compile).
+    let (d, m) = g.node(root, MAP_POINT);
     // Run-time parameters (the all-features kernel's shading data) after the map's own data.
     let params_at = if params.is_empty() {
         None
@@ -114,7 +119,7 @@ pub fn generate_map(
         code.push('\n');
     }
     code.push_str("// The scene's distance and nearest material (src/cpu/sdf.rs eval).\n");
-    code.push_str("Sample map(real3 p0) {\n");
+    let _ = writeln!(code, "Sample map(real3 {MAP_POINT}) {{");
     code.push_str(&g.body);
     let _ = writeln!(code, "    return Sample({d}, {mat});");
     code.push_str("}\n");

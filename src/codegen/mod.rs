@@ -25,7 +25,7 @@
 //!
 //! let scene = Scene::seed();
 //! let kernel = codegen::generate(&scene, &scene.analyse(), Precision::F32, Variant::Specialised);
-//! assert!(kernel.source.contains("Sample map(real3 p0)"));
+//! assert!(kernel.source.contains("Sample map(real3 p)"));
 //! assert!(kernel.includes().contains(&"warp_twist.glsl"));
 //! // Then: let spirv = codegen::compile(&kernel)?; (see tests/codegen.rs)
 //! ```
