@@ -1,6 +1,8 @@
 // march_relaxed.glsl — Shader::march of src/cpu/shade.rs with relaxation ω = RELAXATION > 1:
 // Keinert et al. 2014 over-relaxed sphere tracing. When the unbounding spheres of two steps do not
-// overlap (|d| + |d_prev| < step) the last step is taken back and ω falls back to 1. With
+// overlap (|d| + |d_prev| < step) the last step is taken back and ω falls back to 1; a relaxed
+// step that would pass the ray's limit (its exit from the scene's bounds or the far plane) is
+// replaced by the plain step d, since no sample beyond the limit could take it back. With
 // SDF_DIAGNOSTICS it counts overshoots as Shader::march_diagnostic does.
 struct MarchResult {
     real t;
@@ -34,6 +36,11 @@ MarchResult march(real3 ro, real3 rd, real limit) {
                 return MarchResult(t, i + 1u, OUTCOME_HIT, s.mat);
             }
             step = d * omega;
+            // A relaxed step past the limit may jump over a surface that no later sample sees:
+            // take the plain step instead (Shader::march_within).
+            if (omega > real(1.0) && t + step > limit) {
+                step = d;
+            }
         }
         prev_radius = radius;
         t = t + step;

@@ -262,6 +262,12 @@ impl<T: Real> Shader<T> {
                     return end(t, i + 1, Outcome::Hit, sample.mat, overshoots);
                 }
                 step = d * omega;
+                // A relaxed step that passes the limit may have jumped over a surface, and no
+                // sample beyond the limit checks it: take the plain step d instead (what ω = 1
+                // takes from here), so the ray ends as a miss only when that one passes it too.
+                if omega > T::one() && t + step > limit {
+                    step = d;
+                }
             }
             prev_radius = radius;
             t = t + step;

@@ -1,0 +1,148 @@
+//! Over-relaxation (ω > 1) must not change what a ray hits: the geometry of a relaxed render
+//! equals that of plain sphere tracing (ω = 1) within the marcher's epsilon, with culling on or
+//! off, in f32 and f64, on the CPU reference and on lavapipe.
+//!
+//! Regression (issue 14): with culling on, a primary ray is marched only until it leaves the
+//! scene's bounds, and a relaxed step that passed that limit ended the ray as a miss before the
+//! relaxation's fallback could take the step back, so compact objects vanished (a unit sphere seen
+//! from 5 units: 0 hit pixels at ω 1.8 against 560 at ω 1; a thin plate: 0 at ω 1.8).
+
+use sdfmarch::diff::diff;
+use sdfmarch::frame::Frame;
+use sdfmarch::render::VulkanSettings;
+use sdfmarch::scene::builder::{cuboid, sphere};
+use sdfmarch::scene::{Light, Scene};
+use sdfmarch::{Precision, cpu};
+
+mod common;
+
+const OMEGAS: [f64; 4] = [1.2, 1.5, 1.8, 1.95];
+
+/// The issue's minimal scenes: a unit sphere seen from 5 units and a thin plate seen from above
+/// at an angle, each the whole scene (so its bounds end every primary ray close behind it).
+fn minimal_scenes() -> Vec<(String, Scene)> {
+    let light = Light::Point {
+        position: glam::DVec3::new(-4.0, 7.0, -6.0),
+        color: glam::DVec3::ONE,
+        intensity: 1.0,
+    };
+    let unit_sphere = Scene::new(sphere(1.0))
+        .with_camera([0.0, 0.0, -5.0], [0.0, 0.0, 0.0], 40.0)
+        .add_light(light.clone());
+    let plate = Scene::new(cuboid([1.0, 0.01, 1.0]))
+        .with_camera([0.0, 1.5, -4.0], [0.0, 0.0, 0.0], 40.0)
+        .add_light(light);
+    vec![
+        ("unit-sphere".to_string(), unit_sphere),
+        ("thin-plate".to_string(), plate),
+    ]
+}
+
+fn with(scene: &Scene, relaxation: f64, culling: bool) -> Scene {
+    let mut s = scene.clone();
+    s.settings.relaxation = relaxation;
+    s.settings.culling = culling;
+    s
+}
+
+/// Checks that `relaxed` shows the geometry of `plain` (the same scene at ω = 1):
+/// - hit/miss and material differ at no more than 2 pixels (0.1 % at these sizes), each next to
+///   an edge: at a silhouette a grazing ray passes within the epsilon of the surface, and plain
+///   tracing converges there while relaxed samples may step past (measured: at most 1 such pixel
+///   over every scene, ω and precision below);
+/// - where both hit, the depths differ by at most 4 epsilons (`max(floor, rel · t)` of the
+///   settings): both marches stop inside the band where the distance is below the epsilon, which
+///   a ray crossing a surface at angle θ to its normal traverses over `eps / cos θ` (measured: at
+///   most 1.64 epsilons).
+fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scene) {
+    let d = diff(plain, relaxed, f32::INFINITY).unwrap();
+    let hits = |f: &Frame| (0..f.len()).filter(|&i| f.is_hit(i)).count();
+    assert!(
+        d.flips <= 2 && d.flips_off_edge == 0,
+        "{name}: relaxed marching changed what {} pixels hit ({} not next to an edge; at most 2 \
+         allowed, all at an edge): {} hit pixels at ω = 1, {} relaxed",
+        d.flips,
+        d.flips_off_edge,
+        hits(plain),
+        hits(relaxed)
+    );
+    let s = &scene.settings;
+    for i in 0..plain.len() {
+        if plain.is_hit(i) && relaxed.is_hit(i) {
+            let t = f64::from(plain.depth[i]);
+            let eps = s.hit_epsilon_floor.max(s.hit_epsilon * t);
+            let dt = (f64::from(relaxed.depth[i]) - t).abs();
+            assert!(
+                dt <= 4.0 * eps,
+                "{name}: pixel ({}, {}) hit at depth {} relaxed against {t} at ω = 1: {:.2} \
+                 epsilons apart (at most 4 allowed)",
+                i as u32 % plain.width,
+                i as u32 / plain.width,
+                relaxed.depth[i],
+                dt / eps
+            );
+        }
+    }
+}
+
+#[test]
+fn relaxed_marching_hits_what_plain_marching_hits_on_the_cpu() {
+    let mut scenes = minimal_scenes();
+    scenes.extend(common::example_scenes());
+    for (name, s) in sdfmarch::scene::catalog::single_feature_scenes() {
+        scenes.push((name.to_string(), s));
+    }
+    for seed in 0..24 {
+        let s = sdfmarch::scene::random::random_scene(seed, 4);
+        scenes.push((format!("random-{seed}"), s));
+    }
+    for (name, scene) in &scenes {
+        for p in [Precision::F32, Precision::F64] {
+            let plain = cpu::render(&with(scene, 1.0, true), 48, 36, p, &|_| {});
+            for culling in [true, false] {
+                for omega in OMEGAS {
+                    let s = with(scene, omega, culling);
+                    let relaxed = cpu::render(&s, 48, 36, p, &|_| {});
+                    let what = format!("{name} {p} ω {omega} culling {culling}");
+                    assert_same_geometry(&what, &plain, &relaxed, &s);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn relaxed_marching_hits_what_plain_marching_hits_on_lavapipe() {
+    let r = common::renderer();
+    let mut scenes = minimal_scenes();
+    scenes.extend(
+        common::example_scenes()
+            .into_iter()
+            .filter(|(n, _)| n == "seed" || n == "primitives"),
+    );
+    let settings = VulkanSettings::default();
+    let render = |s: &Scene| {
+        r.render(s, 48, 36, &settings, &mut |_, _| {})
+            .unwrap()
+            .frame
+    };
+    for (name, scene) in &scenes {
+        let plain = render(&with(scene, 1.0, true));
+        for omega in [1.2, 1.8] {
+            let s = with(scene, omega, true);
+            let relaxed = render(&s);
+            assert_same_geometry(&format!("{name} lavapipe ω {omega}"), &plain, &relaxed, &s);
+            // The kernel marches as the CPU reference does (the backends' own comparison is
+            // tests/gpu_vs_cpu.rs): the same pixels hit.
+            let reference = cpu::render(&s, 48, 36, Precision::F32, &|_| {});
+            let d = diff(&reference, &relaxed, f32::INFINITY).unwrap();
+            assert!(
+                d.flips == 0,
+                "{name} ω {omega}: lavapipe and the CPU reference differ at {} pixels",
+                d.flips
+            );
+        }
+    }
+    let report = sdfmarch::gpu::teardown(r.into_context());
+    assert!(report.is_clean(), "teardown: {report}");
+}
