@@ -10,6 +10,8 @@
 // constants, workgroup size from specialization constants 0 and 1), so the backend's Context can
 // dispatch it as one tile covering the image.
 #version 450
+#extension GL_GOOGLE_include_directive : enable
+#extension GL_KHR_shader_subgroup_ballot : enable
 
 layout(local_size_x_id = 0, local_size_y_id = 1) in;
 
@@ -32,6 +34,10 @@ layout(push_constant) uniform Push {
     uint flags;
     uint pad;
 } pc;
+
+// The generated kernels' two guards against llvmpipe (spare lanes past the workgroup, the loop
+// limiter), so that the bench compares pictures and reports what the driver did not compute.
+#include "driver_limits.glsl"
 
 const vec3 EYE = vec3(0.0, 2.2, -6.5);
 const vec3 TARGET = vec3(0.0, 1.0, 0.0);
@@ -126,6 +132,9 @@ vec3 shade(vec3 p, vec3 n, vec3 rd, int mat) {
 }
 
 void main() {
+    if (outside_workgroup()) {
+        return;
+    }
     uvec2 local = gl_GlobalInvocationID.xy;
     if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
         return;
@@ -173,5 +182,10 @@ void main() {
     rec.t = t;
     rec.steps = steps;
     rec.outcome = outcome;
+    if (loops_were_cut()) {
+        rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
+        rec.material = 0xffffffffu;
+        rec.outcome = 3u;
+    }
     px[local.y * pc.tile_size.x + local.x] = rec;
 }

@@ -9,6 +9,8 @@
 // + Phong specular, the seed's five-sample ambient occlusion, the gradient background. A union of
 // translated spheres has Lipschitz bound 1, so steps are not scaled.
 #version 450
+#extension GL_GOOGLE_include_directive : enable
+#extension GL_KHR_shader_subgroup_ballot : enable
 
 #ifndef SPHERE_COUNT
 #define SPHERE_COUNT 16
@@ -39,6 +41,10 @@ layout(push_constant) uniform Push {
     uint flags;
     uint pad;
 } pc;
+
+// The generated kernels' two guards against llvmpipe (spare lanes past the workgroup, the loop
+// limiter), so that the bench compares pictures and reports what the driver did not compute.
+#include "driver_limits.glsl"
 
 const vec3 EYE = vec3(0.0, 0.0, -6.0);
 const vec3 TARGET = vec3(0.0, 0.0, 0.0);
@@ -100,6 +106,9 @@ vec3 shade(vec3 p, vec3 n, vec3 rd, int mat) {
 }
 
 void main() {
+    if (outside_workgroup()) {
+        return;
+    }
     uvec2 local = gl_GlobalInvocationID.xy;
     if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
         return;
@@ -147,5 +156,10 @@ void main() {
     rec.t = t;
     rec.steps = steps;
     rec.outcome = outcome;
+    if (loops_were_cut()) {
+        rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
+        rec.material = 0xffffffffu;
+        rec.outcome = 3u;
+    }
     px[local.y * pc.tile_size.x + local.x] = rec;
 }

@@ -1,8 +1,15 @@
 // pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
 // written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march_primary(),
 // calc_normal(), select_material(), shade() and background(). With SDF_DIAGNOSTICS the alpha
-// channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback).
+// channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback). A pixel whose
+// loops the driver cut short (driver_limits.glsl) is written as OUTCOME_LOOP_LIMIT, magenta, not
+// as the picture it could not finish.
+#include "driver_limits.glsl"
+
 void main() {
+    if (outside_workgroup()) {
+        return;
+    }
     uvec2 local = gl_GlobalInvocationID.xy;
     if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
         return;
@@ -28,5 +35,10 @@ void main() {
     rec.t = float(m.t);
     rec.steps = m.steps;
     rec.outcome = m.outcome;
+    if (loops_were_cut()) {
+        rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
+        rec.material = NO_MATERIAL;
+        rec.outcome = OUTCOME_LOOP_LIMIT;
+    }
     px[local.y * pc.tile_size.x + local.x] = rec;
 }

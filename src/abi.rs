@@ -32,7 +32,7 @@ pub struct PixelRecord {
     pub steps: u32,
     /// Material id ([`crate::frame::NO_MATERIAL`] on a miss).
     pub material: u32,
-    /// 0 hit, 1 far, 2 out of steps ([`crate::frame::Outcome`]).
+    /// 0 hit, 1 far, 2 out of steps, 3 loop limit ([`crate::frame::Outcome`]).
     pub outcome: u32,
 }
 

@@ -16,16 +16,26 @@ pub enum Outcome {
     Far = 1,
     /// The ray ran out of steps.
     MaxSteps = 2,
+    /// Not computed: the driver ended the kernel's loops before this pixel was done (a loop
+    /// limiter, such as llvmpipe's 65535 iterations per SIMD vector; see
+    /// [`crate::gpu::Context::loop_limit`]). The kernel detects it (`shaders/pixel.glsl`) and
+    /// writes this instead of a picture it cannot vouch for; the CPU reference never does.
+    LoopLimit = 3,
 }
 
 impl Outcome {
-    /// From the integer code used by the GPU kernel (0 hit, 1 far, 2 out of steps).
-    pub fn from_code(c: u32) -> Outcome {
-        match c {
-            0 => Outcome::Hit,
-            1 => Outcome::Far,
-            _ => Outcome::MaxSteps,
-        }
+    /// Every outcome, in code order.
+    pub const ALL: [Outcome; 4] = [
+        Outcome::Hit,
+        Outcome::Far,
+        Outcome::MaxSteps,
+        Outcome::LoopLimit,
+    ];
+
+    /// From the integer code used by the GPU kernel and the frame files (0 hit, 1 far, 2 out of
+    /// steps, 3 loop limit); `None` for any other code.
+    pub fn from_code(c: u32) -> Option<Outcome> {
+        Outcome::ALL.get(c as usize).copied()
     }
 }
 
@@ -83,13 +93,18 @@ impl Frame {
         self.outcome[i] == Outcome::Hit
     }
 
-    /// Counts of (hit, far, out-of-steps) pixels.
-    pub fn outcome_counts(&self) -> [usize; 3] {
-        let mut c = [0; 3];
+    /// Counts of (hit, far, out-of-steps, loop-limit) pixels, indexed by [`Outcome`] code.
+    pub fn outcome_counts(&self) -> [usize; 4] {
+        let mut c = [0; 4];
         for o in &self.outcome {
             c[*o as usize] += 1;
         }
         c
+    }
+
+    /// Pixels the device did not compute ([`Outcome::LoopLimit`]).
+    pub fn loop_limited(&self) -> usize {
+        self.outcome_counts()[Outcome::LoopLimit as usize]
     }
 
     /// Number of colour channels that are NaN or infinite.

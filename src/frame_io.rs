@@ -4,7 +4,7 @@
 //! Layout, little-endian, no padding: the 8-byte magic `SDFMFRM1`, width and height (`u32`
 //! each), then for the `n = width · height` pixels in row-major order: `n × 4` `f32` linear
 //! RGBA, `n` `f32` depths, `n` `u32` step counts, `n` `u32` material ids and `n` `u8` outcome
-//! codes (0 hit, 1 far, 2 out of steps). Every float keeps its exact bits (NaN payloads
+//! codes (0 hit, 1 far, 2 out of steps, 3 loop limit). Every float keeps its exact bits (NaN payloads
 //! included), so a frame read back compares equal, bit for bit, to the one written.
 //!
 //! ```
@@ -144,15 +144,14 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
     let outcome = codes
         .iter()
         .enumerate()
-        .map(|(i, &c)| match c {
-            0 => Ok(Outcome::Hit),
-            1 => Ok(Outcome::Far),
-            2 => Ok(Outcome::MaxSteps),
-            other => Err(bad(format!(
-                "pixel ({}, {}) has outcome code {other} (expected 0, 1 or 2)",
-                i % width as usize,
-                i / width as usize
-            ))),
+        .map(|(i, &c)| {
+            Outcome::from_code(u32::from(c)).ok_or_else(|| {
+                bad(format!(
+                    "pixel ({}, {}) has outcome code {c} (expected 0, 1, 2 or 3)",
+                    i % width as usize,
+                    i / width as usize
+                ))
+            })
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(Frame {
@@ -210,7 +209,7 @@ mod tests {
             f.depth[i] = 1.0 + v;
             f.steps[i] = i as u32 * 7;
             f.material[i] = if i % 3 == 0 { NO_MATERIAL } else { i as u32 };
-            f.outcome[i] = [Outcome::Hit, Outcome::Far, Outcome::MaxSteps][i % 3];
+            f.outcome[i] = Outcome::ALL[i % 4];
         }
         // Special values survive bit for bit.
         f.color[2] = [f32::NAN, f32::INFINITY, -0.0, f32::MIN_POSITIVE / 4.0];

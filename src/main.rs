@@ -238,6 +238,7 @@ fn render(args: RenderArgs) -> Result<()> {
     output::check_writable(&args.output)?;
     let start = Instant::now();
     let mut extra = String::new();
+    let mut not_computed = None;
     let frame: Frame = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
@@ -262,6 +263,14 @@ fn render(args: RenderArgs) -> Result<()> {
             let mut settings = vulkan_settings(&args.gpu, args.precision);
             if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
                 cli::profile::apply_tuning(&info, &scene, w, h, &mut settings);
+            }
+            let note = sdfmarch::render::workgroup_note(
+                &info.device_type,
+                info.subgroup_size,
+                settings.workgroup,
+            );
+            if let Some(note) = note {
+                eprintln!("note: {note}");
             }
             let progress = Progress::new(1, "tiles");
             let r = renderer
@@ -297,6 +306,7 @@ fn render(args: RenderArgs) -> Result<()> {
                     .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
                     .unwrap_or_default()
             );
+            not_computed = renderer.loop_limit_error(&r.frame);
             r.frame
         }
     };
@@ -309,9 +319,14 @@ fn render(args: RenderArgs) -> Result<()> {
         eprintln!("wrote {} heat map to {}", aov.name(), path.display());
     }
     let rays = f64::from(w) * f64::from(h);
-    let [hit, far, out] = frame.outcome_counts();
+    let [hit, far, out, cut] = frame.outcome_counts();
+    let cut = if cut > 0 {
+        format!(", {cut} NOT COMPUTED (driver loop limit)")
+    } else {
+        String::new()
+    };
     println!(
-        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps){extra} -> {}",
+        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps{cut}){extra} -> {}",
         match args.backend {
             Backend::Cpu => "cpu",
             Backend::Vulkan => "vulkan",
@@ -321,7 +336,10 @@ fn render(args: RenderArgs) -> Result<()> {
         rays / elapsed / 1e6,
         args.output.display()
     );
-    Ok(())
+    match not_computed {
+        Some(e) => Err(e).with_context(|| format!("rendering {name}")),
+        None => Ok(()),
+    }
 }
 
 fn gpu_options(a: &GpuArgs) -> GpuOptions {

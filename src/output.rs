@@ -41,7 +41,7 @@ pub enum Aov {
     Steps,
     /// Material id.
     Material,
-    /// How the ray ended (hit / far / out of steps).
+    /// How the ray ended (hit / far / out of steps / not computed: the driver's loop limit).
     Outcome,
 }
 
@@ -243,6 +243,7 @@ pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
                 Outcome::Hit => [230, 230, 230],
                 Outcome::Far => [20, 20, 60],
                 Outcome::MaxSteps => [255, 40, 40],
+                Outcome::LoopLimit => [255, 0, 255],
             })
             .collect(),
     };

@@ -78,6 +78,44 @@ pub enum RenderError {
         /// What is missing.
         what: String,
     },
+    /// The driver ended the kernel's loops before some pixels were done
+    /// ([`crate::frame::Outcome::LoopLimit`]): the frame holds them, marked, not drawn.
+    #[error(
+        "{pixels} of {total} pixels were not computed on '{device}' ({driver}): {}; they are \
+         marked 'loop limit' in the frame (outcome 3, magenta in the image). Render them with \
+         the CPU reference (--backend cpu), or ask for less: fewer steps (max_steps), shadows or \
+         AO samples, or fewer primitives in one union",
+        limit_words(*limit)
+    )]
+    LoopLimit {
+        /// The device name.
+        device: String,
+        /// Driver name and information.
+        driver: String,
+        /// The iterations the driver lets one loop run ([`Context::loop_limit`]), when its
+        /// probe found a limit.
+        limit: Option<u32>,
+        /// Pixels not computed.
+        pixels: usize,
+        /// Pixels in the frame.
+        total: usize,
+    },
+}
+
+/// What [`RenderError::LoopLimit`] says of the driver's limit.
+fn limit_words(limit: Option<u32>) -> String {
+    match limit {
+        Some(n) => format!(
+            "the driver ends a kernel's loops after {n} iterations (measured by a probe \
+             dispatch; llvmpipe counts the loops of 8 pixels of a row together) and these needed \
+             more (march steps times the distance function's loops, plus normals, AO and shadows)"
+        ),
+        None => format!(
+            "the driver ended the kernel's loops early, although its probe loop of {} iterations \
+             ran to its end",
+            gpu::PROBE_ITERATIONS
+        ),
+    }
 }
 
 /// Result of the render layer.
@@ -426,7 +464,27 @@ impl VulkanRenderer {
         Ok((kernel, compile, pipeline, source, k.flags))
     }
 
+    /// [`RenderError::LoopLimit`] for a frame of this device with pixels the driver did not let
+    /// the kernel finish ([`Frame::loop_limited`]), naming the device and its loop limit
+    /// ([`Context::loop_limit`], probed on first use); `None` when every pixel was computed.
+    pub fn loop_limit_error(&self, frame: &Frame) -> Option<RenderError> {
+        let pixels = frame.loop_limited();
+        if pixels == 0 {
+            return None;
+        }
+        let info = self.ctx.info();
+        Some(RenderError::LoopLimit {
+            device: info.name.clone(),
+            driver: format!("{} {}", info.driver_name, info.driver_info),
+            limit: self.ctx.loop_limit().ok().flatten(),
+            pixels,
+            total: frame.len(),
+        })
+    }
+
     /// Renders a scene; `progress(tiles_done, tiles_total)` is called as tiles are read back.
+    /// Pixels the driver did not let the kernel finish come back as
+    /// [`crate::frame::Outcome::LoopLimit`] ([`VulkanRenderer::loop_limit_error`] says so).
     pub fn render(
         &self,
         scene: &Scene,
@@ -454,6 +512,36 @@ impl VulkanRenderer {
             kernel_source: Some(source),
         })
     }
+}
+
+/// A note for a workgroup that leaves SIMD lanes idle on a device whose subgroups hold
+/// `subgroup_size` invocations: one whose invocations are not a multiple of it, or, on a CPU
+/// device (llvmpipe vectorises each workgroup row on its own), whose width is not. Such lanes
+/// used to run the kernel on llvmpipe and spoil the picture; the kernel now keeps them out
+/// (`shaders/driver_limits.glsl`), so the note is about speed only. `None` when no lane idles.
+pub fn workgroup_note(
+    device_type: &str,
+    subgroup_size: u32,
+    workgroup: [u32; 2],
+) -> Option<String> {
+    let [w, h] = workgroup;
+    let s = subgroup_size;
+    let idle = if device_type == "cpu" {
+        s > 1 && w % s != 0
+    } else {
+        s > 1 && (w * h) % s != 0
+    };
+    idle.then(|| {
+        format!(
+            "workgroup {w}x{h} leaves SIMD lanes idle on this device (subgroups of {s}{}): \
+             the kernel keeps them out of its work, so the image is the same, only slower",
+            if device_type == "cpu" {
+                ", one row at a time"
+            } else {
+                ""
+            }
+        )
+    })
 }
 
 /// Renders a scene with the CPU reference, timed.

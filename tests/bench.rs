@@ -252,6 +252,7 @@ fn timed_case(name: &str, times: [f64; 4]) -> bench::Case {
                 compile_s: None,
                 pipeline_s: None,
                 agreement: None,
+                not_computed: 0,
             })
             .collect(),
     }

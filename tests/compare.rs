@@ -110,7 +110,7 @@ fn a_side_compared_with_itself_is_exact() {
     assert_exact(&report, 5, 6);
     assert_eq!(renders[0].frame, renders[1].frame);
     // Not trivially exact: the frames hold a picture, and different sides do differ.
-    let [hit, far, _] = renders[0].frame.outcome_counts();
+    let [hit, far, ..] = renders[0].frame.outcome_counts();
     assert!(hit > 1000 && far > 500, "{hit} hits, {far} misses");
     let f32_f64 = report.pairs.iter().find(|p| (p.a, p.b) == (3, 5)).unwrap();
     assert!(f32_f64.stats.rmse > 0.0 && !f32_f64.pass);

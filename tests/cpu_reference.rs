@@ -359,7 +359,7 @@ fn single_feature_scenes_are_valid_and_show_their_feature() {
     for (name, scene) in sdfmarch::scene::catalog::single_feature_scenes() {
         scene.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
         let f = cpu::render(&scene, 31, 23, Precision::F32, &|_| {});
-        let [hit, _, _] = f.outcome_counts();
+        let [hit, ..] = f.outcome_counts();
         assert!(hit > 20, "{name}: only {hit} pixels hit");
         assert_eq!(f.non_finite_count(), 0, "{name}");
     }

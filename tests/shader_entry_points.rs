@@ -62,6 +62,18 @@ fn entry_points() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// The files a GLSL text `#include`s.
+fn includes_of(text: &str) -> Vec<String> {
+    text.lines()
+        .filter_map(|line| {
+            line.trim()
+                .strip_prefix("#include \"")
+                .and_then(|r| r.strip_suffix('"'))
+                .map(str::to_string)
+        })
+        .collect()
+}
+
 #[test]
 fn generated_entry_points_are_current_and_cover_the_whole_library() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
@@ -77,16 +89,20 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
             on_disk == text,
             "shaders/{name} is stale: run `SDFMARCH_BLESS=1 cargo test --test shader_entry_points`"
         );
-        for line in text.lines() {
-            if let Some(f) = line
-                .trim()
-                .strip_prefix("#include \"")
-                .and_then(|r| r.strip_suffix('"'))
-            {
-                included.insert(f.to_string());
-            }
-        }
+        included.extend(includes_of(&text));
         codegen::compile_glsl(name, &text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    // And what the included files include (pixel.glsl includes driver_limits.glsl).
+    loop {
+        let nested: BTreeSet<String> = included
+            .iter()
+            .filter_map(|f| codegen::library_source(f))
+            .flat_map(includes_of)
+            .collect();
+        if nested.is_subset(&included) {
+            break;
+        }
+        included.extend(nested);
     }
     let library: BTreeSet<String> = library_sources()
         .iter()

@@ -201,6 +201,16 @@ pub fn run(args: ProfileArgs) -> Result<()> {
             }
         );
     }
+    let cut = p.loop_limited();
+    if !cut.is_empty() {
+        anyhow::bail!(
+            "{} configurations have pixels that {} did not compute (its loop limit; see the \
+             table): render the scene with the CPU reference, or ask for less (max_steps, \
+             shadows, AO samples, primitives per union)",
+            cut.len(),
+            info.name
+        );
+    }
     let bad = p.mismatches();
     if !bad.is_empty() {
         anyhow::bail!(

@@ -134,6 +134,8 @@ pub fn generate(
     let mut o = String::new();
     o.push_str("#version 450\n");
     o.push_str("#extension GL_GOOGLE_include_directive : enable\n");
+    // driver_limits.glsl finds the lanes a SIMD-on-CPU driver runs past the workgroup.
+    o.push_str("#extension GL_KHR_shader_subgroup_ballot : enable\n");
     let _ = writeln!(
         o,
         "// sdfmarch kernel: {} scene, {variant:?}, {} nodes, scene hash {:016x}.",
@@ -190,6 +192,12 @@ pub fn generate(
         "uint",
         "OUTCOME_MAX_STEPS",
         format!("{}u", Outcome::MaxSteps as u32),
+    );
+    c(
+        &mut o,
+        "uint",
+        "OUTCOME_LOOP_LIMIT",
+        format!("{}u", Outcome::LoopLimit as u32),
     );
     c(&mut o, "uint", "NO_MATERIAL", format!("{NO_MATERIAL}u"));
     if en.runtime {

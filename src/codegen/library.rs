@@ -89,6 +89,10 @@ static LIBRARY: &[(&str, &str)] = &[
         include_str!("../../shaders/background.glsl"),
     ),
     ("camera.glsl", include_str!("../../shaders/camera.glsl")),
+    (
+        "driver_limits.glsl",
+        include_str!("../../shaders/driver_limits.glsl"),
+    ),
     ("pixel.glsl", include_str!("../../shaders/pixel.glsl")),
 ];
 

@@ -61,6 +61,8 @@ pub struct Context {
     fault: Mutex<Option<FaultInjection>>,
     log: ValidationLog,
     live: LiveObjects,
+    /// What [`Context::loop_limit`] measured, once it has.
+    pub(super) loop_limit: Mutex<Option<Option<u32>>>,
 }
 
 impl std::fmt::Debug for Context {
@@ -193,6 +195,7 @@ impl Context {
             fault: Mutex::new(None),
             log,
             live,
+            loop_limit: Mutex::new(None),
         })
     }
 

@@ -47,6 +47,10 @@ pub struct DeviceInfo {
     pub shader_int64: bool,
     /// Default subgroup size (`VkPhysicalDeviceSubgroupProperties`), 0 when unknown.
     pub subgroup_size: u32,
+    /// Whether compute shaders may use subgroup ballot operations (`subgroupSupportedStages`
+    /// has compute and `subgroupSupportedOperations` has ballot), which the generated kernels
+    /// use (`shaders/driver_limits.glsl`).
+    pub subgroup_ballot: bool,
     /// The compute queue family the backend uses, `None` when the device has none.
     pub queue_family: Option<u32>,
     /// Whether timestamps can be written on that queue family (`timestampValidBits > 0`).
@@ -239,6 +243,12 @@ pub(crate) fn query_info(
         shader_float64: features.shader_float64 == vk::TRUE,
         shader_int64: features.shader_int64 == vk::TRUE,
         subgroup_size: subgroup.subgroup_size,
+        subgroup_ballot: subgroup
+            .supported_stages
+            .contains(vk::ShaderStageFlags::COMPUTE)
+            && subgroup
+                .supported_operations
+                .contains(vk::SubgroupFeatureFlags::BALLOT),
         queue_family: family,
         timestamps: valid_bits > 0,
         timestamp_compute_and_graphics: limits.timestamp_compute_and_graphics == vk::TRUE,

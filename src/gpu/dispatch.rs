@@ -332,7 +332,8 @@ impl GpuRender {
             f.depth[i] = r.t;
             f.steps[i] = r.steps;
             f.material[i] = r.material;
-            f.outcome[i] = Outcome::from_code(r.outcome);
+            // A code the ABI does not define (a kernel bug) reads as out of steps, as it always did.
+            f.outcome[i] = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps);
         }
         f
     }

@@ -11,7 +11,8 @@
 //! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
 //! layouts, pipeline, pipeline cache), `dispatch` (tile plan and tiled rendering), `timing`
 //! (timestamp queries), `tracking` (leak counters), `context` (the context), `external` (a bare
-//! caller-owned device for tests of the external path).
+//! caller-owned device for tests of the external path), `loop_limit` (the probe of a driver's
+//! loop limiter).
 
 mod context;
 mod device;
@@ -19,6 +20,7 @@ mod dispatch;
 mod error;
 mod external;
 mod instance;
+mod loop_limit;
 mod memory;
 mod object;
 mod pipeline;
@@ -36,6 +38,7 @@ pub use dispatch::{
 pub use error::{GpuError, Result};
 pub use external::BareDevice;
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
+pub use loop_limit::PROBE_ITERATIONS;
 pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};

@@ -126,6 +126,8 @@ pub(crate) struct SpirvFacts {
     pub float64: bool,
     /// Declares `OpCapability Int64`.
     pub int64: bool,
+    /// Declares `OpCapability GroupNonUniformBallot`.
+    pub ballot: bool,
     /// `SpecId` decorations.
     pub spec_ids: Vec<u32>,
     /// Has a GLCompute entry point named `main`.
@@ -165,6 +167,7 @@ pub(crate) fn inspect_spirv(words: &[u32]) -> Result<SpirvFacts> {
             17 if count >= 2 => match ins[1] {
                 10 => facts.float64 = true,
                 11 => facts.int64 = true,
+                64 => facts.ballot = true,
                 _ => {}
             },
             // OpEntryPoint: model, id, literal name
@@ -254,6 +257,9 @@ pub(crate) fn create_kernel(
     }
     if facts.int64 && !device.enabled.shader_int64 {
         return Err(missing("shaderInt64"));
+    }
+    if facts.ballot && !device.info.subgroup_ballot {
+        return Err(missing("subgroup ballot operations in compute shaders"));
     }
 
     // SAFETY: the physical device belongs to the live instance.

@@ -381,6 +381,9 @@ pub struct Measurement {
     pub pipeline_s: Option<f64>,
     /// The image against the specialised kernel's (`None` for the specialised kernel itself).
     pub agreement: Option<Agreement>,
+    /// Pixels of its image the driver did not let the kernel finish
+    /// ([`crate::frame::Outcome::LoopLimit`]): its time is then that of a cut-short render.
+    pub not_computed: usize,
 }
 
 /// One scene at one size.
@@ -686,10 +689,11 @@ fn measure_case(
             compile_s: compile,
             pipeline_s: pipeline,
             agreement: frames[i].as_ref().map(|f| Agreement::of(f, &reference)),
+            not_computed: frames[i].as_ref().unwrap_or(&reference).loop_limited(),
         });
     }
     let pixels = reference.len().max(1) as f64;
-    let [hit, _, _] = reference.outcome_counts();
+    let [hit, ..] = reference.outcome_counts();
     let skipped = reference.steps.iter().filter(|&&s| s == 0).count();
     let steps: f64 = reference.steps.iter().map(|&s| f64::from(s)).sum();
     Ok(Case {
@@ -913,6 +917,24 @@ impl BenchReport {
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
         }
+        let note = crate::render::workgroup_note(&d.device_type, d.subgroup_size, self.workgroup);
+        if let Some(note) = note {
+            let _ = writeln!(o, "note:    {note}");
+        }
+        if self
+            .cases
+            .iter()
+            .flat_map(|c| &c.runs)
+            .any(|r| r.not_computed > 0)
+        {
+            let _ = writeln!(
+                o,
+                "warning: some runners did not compute every pixel (NOT COMPUTED below): {} \
+                 ended their kernels' loops early (its loop limit), so their times are of \
+                 cut-short renders, not of the scene",
+                d.name
+            );
+        }
         for c in &self.cases {
             let _ = writeln!(
                 o,
@@ -935,6 +957,14 @@ impl BenchReport {
             let base = c.run(Runner::Specialised).map(|m| m.rays_per_s);
             for r in &c.runs {
                 let vs = base.map_or(String::new(), |b| format!("{:.2}×", r.rays_per_s / b));
+                let cut = if r.not_computed > 0 {
+                    format!(
+                        "NOT COMPUTED: {} pixels (driver loop limit); ",
+                        r.not_computed
+                    )
+                } else {
+                    String::new()
+                };
                 let image = match &r.agreement {
                     None => "(reference)".to_string(),
                     Some(a) if a.hit_flips == 0 && a.beyond_tolerance == 0 => {
@@ -951,7 +981,7 @@ impl BenchReport {
                 };
                 let _ = writeln!(
                     o,
-                    "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {image}",
+                    "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {cut}{image}",
                     r.runner.name(),
                     r.median_s,
                     r.gpu_s.map_or("-".into(), |g| format!("{g:.4}")),

@@ -845,6 +845,17 @@ pub fn pair_report(
         source,
     })?;
     let mut failures = Vec::new();
+    // Pixels a side could not compute are no measurement of it, whatever the thresholds.
+    for side in [a, b] {
+        let cut = side.frame.loop_limited();
+        if cut > 0 {
+            failures.push(format!(
+                "side {} '{}' did not compute {cut} pixels: {} ended the kernel's loops early \
+                 (its loop limit; outcome 'loop limit' in the frame)",
+                side.info.index, side.info.label, side.info.device
+            ));
+        }
+    }
     if let Some(max) = thresholds.max_rmse
         && (stats.rmse.is_nan() || stats.rmse > max)
     {
@@ -1330,6 +1341,12 @@ pub fn table(report: &CompareReport) -> String {
         ]);
     }
     out.push_str(&columns(&rows));
+    for i in report.sides.iter().filter(|i| i.backend == "vulkan") {
+        let note = crate::render::workgroup_note(&i.device_type, i.subgroup_size, s.workgroup);
+        if let Some(note) = note {
+            out.push_str(&format!("note: side {} '{}': {note}\n", i.index, i.label));
+        }
+    }
     out.push_str(&format!(
         "\npairs (B against A; interior tolerance {:.1e} per linear RGB channel)\n",
         report.tolerance
@@ -1413,7 +1430,7 @@ pub fn table(report: &CompareReport) -> String {
         if report.pass {
             "PASS: every pair is within the thresholds"
         } else {
-            "FAIL: some pairs exceed the thresholds"
+            "FAIL: some pairs exceed the thresholds or have pixels a side did not compute"
         }
     ));
     out

@@ -41,6 +41,7 @@ use super::plot::{FAMILY, ensure_font};
 use crate::Precision;
 use crate::abi::PixelRecord;
 use crate::codegen::{self, Variant};
+use crate::frame::Outcome;
 use crate::gpu::{self, Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, Kernel};
 use crate::render::{RenderError, VulkanRenderer, VulkanSettings};
 use crate::scene::Scene;
@@ -416,6 +417,9 @@ pub struct Entry {
     /// The most pixels of any of its renders whose record (colour, depth, steps, material,
     /// outcome) differs bit-wise from the default configuration's first render.
     pub differing_pixels: usize,
+    /// The most pixels of any of its renders that the driver did not let the kernel finish
+    /// ([`crate::frame::Outcome::LoopLimit`]).
+    pub loop_limited_pixels: usize,
 }
 
 /// An estimate of the time one more dispatch costs. For each workgroup, the median time of its
@@ -474,6 +478,8 @@ pub struct DeviceSummary {
     pub driver_info: String,
     /// Decoded `driverVersion`.
     pub driver_version: String,
+    /// Default subgroup size (0 when unknown).
+    pub subgroup_size: u32,
 }
 
 /// A finished sweep.
@@ -535,6 +541,7 @@ struct Samples {
     tiles: usize,
     batches: usize,
     differing: usize,
+    loop_limited: usize,
 }
 
 fn same_bits(a: &PixelRecord, b: &PixelRecord) -> bool {
@@ -627,6 +634,11 @@ pub fn run(
             let reference = reference.get_or_insert_with(|| r.records.clone());
             let s = &mut samples[i];
             s.differing = s.differing.max(differing_records(reference, &r.records));
+            let cut = r.records.iter();
+            let cut = cut
+                .filter(|p| p.outcome == Outcome::LoopLimit as u32)
+                .count();
+            s.loop_limited = s.loop_limited.max(cut);
             s.tiles = r.timing.tiles;
             s.batches = r.timing.batches;
             if timed {
@@ -685,6 +697,7 @@ pub fn run(
                 speedup: 1.0,
                 speedup_wall: 1.0,
                 differing_pixels: s.differing,
+                loop_limited_pixels: s.loop_limited,
             }
         })
         .collect();
@@ -721,6 +734,7 @@ pub fn run(
             driver_name: info.driver_name.clone(),
             driver_info: info.driver_info.clone(),
             driver_version: info.driver_version.clone(),
+            subgroup_size: info.subgroup_size,
         },
         timestamps,
         warmup: spec.warmup,
@@ -846,6 +860,14 @@ impl Profile {
             .collect()
     }
 
+    /// The entries with pixels the driver did not let the kernel finish.
+    pub fn loop_limited(&self) -> Vec<&Entry> {
+        self.entries
+            .iter()
+            .filter(|e| e.loop_limited_pixels > 0)
+            .collect()
+    }
+
     /// The median of the ranking time of an entry, in nanoseconds.
     pub fn ranked_ns(&self, e: &Entry) -> f64 {
         rank_metric(e, self.rank_by)
@@ -916,8 +938,15 @@ impl Profile {
                     format!("  IMAGE DIFFERS in {} pixels", e.differing_pixels)
                 } else {
                     String::new()
-                }
+                },
             );
+            if e.loop_limited_pixels > 0 {
+                out.pop();
+                out += &format!(
+                    "  NOT COMPUTED: {} pixels (driver loop limit)\n",
+                    e.loop_limited_pixels
+                );
+            }
         }
         out
     }
@@ -995,6 +1024,41 @@ impl Profile {
                     self.host_cores
                 );
             }
+        }
+        let idle: Vec<String> = self
+            .workgroups
+            .iter()
+            .filter(|&&wg| {
+                let d = &self.device;
+                crate::render::workgroup_note(&d.device_type, d.subgroup_size, wg).is_some()
+            })
+            .map(|&wg| pair(wg))
+            .collect();
+        if !idle.is_empty() {
+            out += &format!(
+                "note: workgroups {} leave SIMD lanes idle on this device (subgroups of {}{}); \
+                 the kernel keeps those lanes out of its work, so their images are the same\n",
+                idle.join(", "),
+                self.device.subgroup_size,
+                if self.device.device_type == "cpu" {
+                    ", filled one workgroup row at a time"
+                } else {
+                    ""
+                }
+            );
+        }
+        let cut = self.loop_limited();
+        if !cut.is_empty() {
+            out += &format!(
+                "not computed: {} configurations have pixels the driver ended the kernel's loops \
+                 in before they were done (its loop limit), so their images are no measurement \
+                 of the scene: {}\n",
+                cut.len(),
+                cut.iter()
+                    .map(|e| format!("{} ({} pixels)", e.config, e.loop_limited_pixels))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            );
         }
         let bad = self.mismatches();
         if bad.is_empty() {
@@ -1266,6 +1330,7 @@ mod tests {
             speedup: 1.0,
             speedup_wall: 1.0,
             differing_pixels: 0,
+            loop_limited_pixels: 0,
         }
     }
 

@@ -739,7 +739,7 @@ pub fn run_stats(
             _ => {}
         }
     }
-    let [hits, _, out_of_steps] = frame.outcome_counts();
+    let [hits, _, out_of_steps, _] = frame.outcome_counts();
     Ok(RunStats {
         label: label.to_string(),
         backend,

@@ -712,12 +712,7 @@ fn decode_frame(b: &[u8], key: &str) -> Option<Frame> {
         f.depth[i] = r.f32()?;
         f.steps[i] = r.u32()?;
         f.material[i] = r.u32()?;
-        f.outcome[i] = match r.take(1)?[0] {
-            0 => Outcome::Hit,
-            1 => Outcome::Far,
-            2 => Outcome::MaxSteps,
-            _ => return None,
-        };
+        f.outcome[i] = Outcome::from_code(u32::from(r.take(1)?[0]))?;
     }
     Some(f)
 }
