@@ -85,7 +85,7 @@ pub enum RenderError {
          marked 'loop limit' in the frame (outcome 3, magenta in the image). Render them with \
          the CPU reference (--backend cpu), or ask for less: fewer steps (max_steps), shadows or \
          AO samples, or fewer primitives in one union",
-        limit_words(*limit)
+        limit_words(*limit, *lanes)
     )]
     LoopLimit {
         /// The device name.
@@ -99,16 +99,19 @@ pub enum RenderError {
         pixels: usize,
         /// Pixels in the frame.
         total: usize,
+        /// The device's subgroup size: the invocations that share a limit on llvmpipe.
+        lanes: u32,
     },
 }
 
 /// What [`RenderError::LoopLimit`] says of the driver's limit.
-fn limit_words(limit: Option<u32>) -> String {
+fn limit_words(limit: Option<u32>, lanes: u32) -> String {
     match limit {
         Some(n) => format!(
             "the driver ends a kernel's loops after {n} iterations (measured by a probe \
-             dispatch; llvmpipe counts the loops of 8 pixels of a row together) and these needed \
-             more (march steps times the distance function's loops, plus normals, AO and shadows)"
+             dispatch; on llvmpipe all loops of a SIMD vector of {lanes} pixels of a row count \
+             together) and these needed more (march steps times the distance function's loops, \
+             plus normals, AO and shadows)"
         ),
         None => format!(
             "the driver ended the kernel's loops early, although its probe loop of {} iterations \
@@ -479,6 +482,7 @@ impl VulkanRenderer {
             limit: self.ctx.loop_limit().ok().flatten(),
             pixels,
             total: frame.len(),
+            lanes: info.subgroup_size,
         })
     }
 
