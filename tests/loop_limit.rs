@@ -353,3 +353,22 @@ fn the_commands_draw_odd_workgroups_right_and_say_so() {
     assert!(ok && out.contains("PASS"), "{out}");
     assert!(note(&out, " 9x1 leaves SIMD lanes idle"), "{out}");
 }
+
+#[test]
+fn the_workgroup_note_names_the_shapes_that_leave_lanes_idle() {
+    use sdfmarch::render::workgroup_note;
+    // llvmpipe fills its 8 lanes along each workgroup row.
+    for wg in [[4, 4], [12, 4], [6, 6], [9, 1], [1, 1], [1, 8]] {
+        let note = workgroup_note("cpu", 8, wg).unwrap_or_default();
+        let name = format!("workgroup {}x{} leaves SIMD lanes idle", wg[0], wg[1]);
+        assert!(note.contains(&name), "{wg:?}: {note}");
+    }
+    for wg in [[8, 8], [16, 1], [8, 3], [1024, 1]] {
+        assert_eq!(workgroup_note("cpu", 8, wg), None, "{wg:?}");
+    }
+    // A GPU's subgroups take the workgroup's invocations in order: 8×4 fills 32 lanes.
+    assert_eq!(workgroup_note("discrete-gpu", 32, [8, 4]), None);
+    assert!(workgroup_note("discrete-gpu", 32, [4, 4]).is_some());
+    // An unknown subgroup size says nothing.
+    assert_eq!(workgroup_note("cpu", 0, [3, 3]), None);
+}
