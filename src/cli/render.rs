@@ -16,6 +16,7 @@ use sdfmarch::frame::Frame;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
     Backend, KernelSource, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu, tuning,
+    workgroup_note,
 };
 
 /// Vulkan device and dispatch flags.
@@ -109,6 +110,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     output::check_writable(&args.output)?;
     let start = Instant::now();
     let mut extra = String::new();
+    let mut not_computed = None;
     let frame: Frame = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
@@ -134,6 +136,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             let mut settings = vulkan_settings(&args.gpu, args.precision);
             if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
                 super::profile::apply_tuning(&info, &scene, w, h, &mut settings);
+            }
+            let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
+            if let Some(note) = note {
+                eprintln!("note: {note}");
             }
             let progress = Progress::new(1, "tiles");
             let r = renderer
@@ -169,6 +175,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
                     .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
                     .unwrap_or_default()
             );
+            not_computed = renderer.loop_limit_error(&r.frame);
             r.frame
         }
     };
@@ -181,16 +188,24 @@ pub fn run(args: RenderArgs) -> Result<()> {
         eprintln!("wrote {} heat map to {}", aov.name(), path.display());
     }
     let rays = f64::from(w) * f64::from(h);
-    let [hit, far, out] = frame.outcome_counts();
+    let [hit, far, out, cut] = frame.outcome_counts();
+    let cut = if cut > 0 {
+        format!(", {cut} NOT COMPUTED (driver loop limit)")
+    } else {
+        String::new()
+    };
     println!(
-        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps){extra} -> {}",
+        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps{cut}){extra} -> {}",
         args.backend.name(),
         args.precision,
         elapsed,
         rays / elapsed / 1e6,
         args.output.display()
     );
-    Ok(())
+    match not_computed {
+        Some(e) => Err(e).with_context(|| format!("rendering {name}")),
+        None => Ok(()),
+    }
 }
 
 fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {

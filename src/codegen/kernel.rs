@@ -184,6 +184,8 @@ fn header_code(
     let f64k = precision == Precision::F64;
     o.push_str("#version 450\n");
     o.push_str("#extension GL_GOOGLE_include_directive : enable\n");
+    // driver_limits.glsl finds the lanes a SIMD-on-CPU driver runs past the workgroup.
+    o.push_str("#extension GL_KHR_shader_subgroup_ballot : enable\n");
     let _ = writeln!(
         o,
         "// sdfmarch kernel: {} scene, {variant:?}, {} nodes, scene hash {:016x}.",
@@ -252,6 +254,12 @@ fn constants_code(
         "uint",
         "OUTCOME_MAX_STEPS",
         format!("{}u", Outcome::MaxSteps as u32),
+    );
+    c(
+        o,
+        "uint",
+        "OUTCOME_LOOP_LIMIT",
+        format!("{}u", Outcome::LoopLimit as u32),
     );
     c(o, "uint", "NO_MATERIAL", format!("{NO_MATERIAL}u"));
     if en.runtime {

@@ -244,7 +244,7 @@ pub fn smooth_max<T: Real>(a: Sample<T>, b: Sample<T>, k: T) -> Sample<T> {
 }
 
 /// The absolute culling margin at p: `rel · (|p.x| + |p.y| + |p.z| + scale)` (`cull_margin` in
-/// `shaders/cull.glsl`).
+/// `shaders/lib/cull.glsl`).
 pub fn cull_margin<T: Real>(p: V3<T>, scale: T, rel: T) -> T {
     rel * (p.x.abs() + p.y.abs() + p.z.abs() + scale)
 }
@@ -399,7 +399,7 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
 
 /// Where the segment `ro + t·rd`, `t ∈ [0, far]`, leaves the box [lo, hi] grown by `grow` on
 /// every side: `None` when it misses the box (slab test; `ray_box_exit` in
-/// `shaders/ray_bounds.glsl`).
+/// `shaders/lib/ray_bounds.glsl`).
 pub fn ray_box_exit<T: Real>(
     ro: V3<T>,
     rd: V3<T>,

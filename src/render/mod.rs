@@ -49,7 +49,7 @@ pub use cache::{
 pub use cpu::render_cpu;
 pub use kernels::{CodegenError, compile_glsl, runtime_flags, source_kernel};
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
-pub use settings::{Backend, VulkanSettings};
+pub use settings::{Backend, VulkanSettings, workgroup_note};
 pub use vulkan::VulkanRenderer;
 
 /// Errors of the render layer.
@@ -96,6 +96,47 @@ pub enum RenderError {
         /// What is missing.
         what: String,
     },
+    /// The driver ended the kernel's loops before some pixels were done
+    /// ([`crate::frame::Outcome::LoopLimit`]): the frame holds them, marked, not drawn.
+    #[error(
+        "{pixels} of {total} pixels were not computed on '{device}' ({driver}): {}; they are \
+         marked 'loop limit' in the frame (outcome 3, magenta in the image). Render them with \
+         the CPU reference (--backend cpu), or ask for less: fewer steps (max_steps), shadows or \
+         AO samples, or fewer primitives in one union",
+        limit_words(*limit, *lanes)
+    )]
+    LoopLimit {
+        /// The device name.
+        device: String,
+        /// Driver name and information.
+        driver: String,
+        /// The iterations the driver lets one loop run ([`Context::loop_limit`]), when its
+        /// probe found a limit.
+        limit: Option<u32>,
+        /// Pixels not computed.
+        pixels: usize,
+        /// Pixels in the frame.
+        total: usize,
+        /// The device's subgroup size: the invocations that share a limit on llvmpipe.
+        lanes: u32,
+    },
+}
+
+/// What [`RenderError::LoopLimit`] says of the driver's limit.
+fn limit_words(limit: Option<u32>, lanes: u32) -> String {
+    match limit {
+        Some(n) => format!(
+            "the driver ends a kernel's loops after {n} iterations (measured by a probe \
+             dispatch; on llvmpipe all loops of a SIMD vector of {lanes} pixels of a row count \
+             together) and these needed more (march steps times the distance function's loops, \
+             plus normals, AO and shadows)"
+        ),
+        None => format!(
+            "the driver ended the kernel's loops early, although its probe loop of {} iterations \
+             ran to its end",
+            gpu::PROBE_ITERATIONS
+        ),
+    }
 }
 
 /// Result of the render layer.

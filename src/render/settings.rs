@@ -69,3 +69,34 @@ impl VulkanSettings {
         }
     }
 }
+
+/// A note for a workgroup that leaves SIMD lanes idle on a device whose subgroups hold
+/// `subgroup_size` invocations: one whose invocations are not a multiple of it, or, on a CPU
+/// device (llvmpipe vectorises each workgroup row on its own), whose width is not. Such lanes
+/// used to run the kernel on llvmpipe and spoil the picture; the kernel now keeps them out
+/// (`shaders/lib/driver_limits.glsl`), so the note is about speed only. `None` when no lane
+/// idles.
+pub fn workgroup_note(
+    device_type: &str,
+    subgroup_size: u32,
+    workgroup: [u32; 2],
+) -> Option<String> {
+    let [w, h] = workgroup;
+    let s = subgroup_size;
+    let idle = if device_type == "cpu" {
+        s > 1 && w % s != 0
+    } else {
+        s > 1 && (w * h) % s != 0
+    };
+    idle.then(|| {
+        format!(
+            "workgroup {w}x{h} leaves SIMD lanes idle on this device (subgroups of {s}{}): \
+             the kernel keeps them out of its work, so the image is the same, only slower",
+            if device_type == "cpu" {
+                ", one row at a time"
+            } else {
+                ""
+            }
+        )
+    })
+}

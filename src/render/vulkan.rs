@@ -12,6 +12,7 @@ use super::{
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
+use crate::frame::Frame;
 use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::scene::Scene;
 
@@ -232,7 +233,28 @@ impl VulkanRenderer {
         Ok((kernel, compile, pipeline, source, k.flags))
     }
 
+    /// [`RenderError::LoopLimit`] for a frame of this device with pixels the driver did not let
+    /// the kernel finish ([`Frame::loop_limited`]), naming the device and its loop limit
+    /// ([`Context::loop_limit`], probed on first use); `None` when every pixel was computed.
+    pub fn loop_limit_error(&self, frame: &Frame) -> Option<RenderError> {
+        let pixels = frame.loop_limited();
+        if pixels == 0 {
+            return None;
+        }
+        let info = self.ctx.info();
+        Some(RenderError::LoopLimit {
+            device: info.name.clone(),
+            driver: format!("{} {}", info.driver_name, info.driver_info),
+            limit: self.ctx.loop_limit().ok().flatten(),
+            pixels,
+            total: frame.len(),
+            lanes: info.subgroup_size,
+        })
+    }
+
     /// Renders a scene; `progress(tiles_done, tiles_total)` is called as tiles are read back.
+    /// Pixels the driver did not let the kernel finish come back as
+    /// [`crate::frame::Outcome::LoopLimit`] ([`VulkanRenderer::loop_limit_error`] says so).
     pub fn render(
         &self,
         scene: &Scene,

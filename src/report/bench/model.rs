@@ -296,6 +296,9 @@ pub struct Measurement {
     pub pipeline_s: Option<f64>,
     /// The image against the specialised kernel's (`None` for the specialised kernel itself).
     pub agreement: Option<Agreement>,
+    /// Pixels of its image the driver did not let the kernel finish
+    /// ([`crate::frame::Outcome::LoopLimit`]): its time is then that of a cut-short render.
+    pub not_computed: usize,
 }
 
 /// One scene at one size.

@@ -41,6 +41,24 @@ impl BenchReport {
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
         }
+        let note = crate::render::workgroup_note(&d.device_type, d.subgroup_size, self.workgroup);
+        if let Some(note) = note {
+            let _ = writeln!(o, "note:    {note}");
+        }
+        if self
+            .cases
+            .iter()
+            .flat_map(|c| &c.runs)
+            .any(|r| r.not_computed > 0)
+        {
+            let _ = writeln!(
+                o,
+                "warning: some runners did not compute every pixel (NOT COMPUTED below): {} \
+                 ended their kernels' loops early (its loop limit), so their times are of \
+                 cut-short renders, not of the scene",
+                d.name
+            );
+        }
         for c in &self.cases {
             case_text(&mut o, c);
         }
@@ -96,6 +114,14 @@ fn case_text(o: &mut String, c: &Case) {
     let base = c.run(Runner::Specialised).map(|m| m.rays_per_s);
     for r in &c.runs {
         let vs = base.map_or(String::new(), |b| format!("{:.2}×", r.rays_per_s / b));
+        let cut = if r.not_computed > 0 {
+            format!(
+                "NOT COMPUTED: {} pixels (driver loop limit); ",
+                r.not_computed
+            )
+        } else {
+            String::new()
+        };
         let image = match &r.agreement {
             None => "(reference)".to_string(),
             Some(a) if a.hit_flips == 0 && a.beyond_tolerance == 0 => {
@@ -112,7 +138,7 @@ fn case_text(o: &mut String, c: &Case) {
         };
         let _ = writeln!(
             o,
-            "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {image}",
+            "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {cut}{image}",
             r.runner.name(),
             r.median_s,
             r.gpu_s.map_or("-".into(), |g| format!("{g:.4}")),

@@ -247,10 +247,11 @@ pub(super) fn measure_case(
             compile_s: compile,
             pipeline_s: pipeline,
             agreement: frames[i].as_ref().map(|f| Agreement::of(f, &reference)),
+            not_computed: frames[i].as_ref().unwrap_or(&reference).loop_limited(),
         });
     }
     let pixels = reference.len().max(1) as f64;
-    let [hit, _, _] = reference.outcome_counts();
+    let [hit, ..] = reference.outcome_counts();
     let skipped = reference.steps.iter().filter(|&&s| s == 0).count();
     let steps: f64 = reference.steps.iter().map(|&s| f64::from(s)).sum();
     Ok(Case {

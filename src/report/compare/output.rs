@@ -284,6 +284,12 @@ pub fn table(report: &CompareReport) -> String {
         report.scene_hash
     );
     out.push_str(&columns(&side_rows(report)));
+    for i in report.sides.iter().filter(|i| i.backend == "vulkan") {
+        let note = crate::render::workgroup_note(&i.device_type, i.subgroup_size, s.workgroup);
+        if let Some(note) = note {
+            out.push_str(&format!("note: side {} '{}': {note}\n", i.index, i.label));
+        }
+    }
     out.push_str(&format!(
         "\npairs (B against A; interior tolerance {:.1e} per linear RGB channel)\n",
         report.tolerance
@@ -329,7 +335,7 @@ pub fn table(report: &CompareReport) -> String {
         if report.pass {
             "PASS: every pair is within the thresholds"
         } else {
-            "FAIL: some pairs exceed the thresholds"
+            "FAIL: some pairs exceed the thresholds or have pixels a side did not compute"
         }
     ));
     out

@@ -360,6 +360,17 @@ pub fn pair_report(
         source,
     })?;
     let mut failures = Vec::new();
+    // Pixels a side could not compute are no measurement of it, whatever the thresholds.
+    for side in [a, b] {
+        let cut = side.frame.loop_limited();
+        if cut > 0 {
+            failures.push(format!(
+                "side {} '{}' did not compute {cut} pixels: {} ended the kernel's loops early \
+                 (its loop limit; outcome 'loop limit' in the frame)",
+                side.info.index, side.info.label, side.info.device
+            ));
+        }
+    }
     if let Some(max) = thresholds.max_rmse
         && (stats.rmse.is_nan() || stats.rmse > max)
     {

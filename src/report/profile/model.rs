@@ -250,6 +250,9 @@ pub struct Entry {
     /// The most pixels of any of its renders whose record (colour, depth, steps, material,
     /// outcome) differs bit-wise from the default configuration's first render.
     pub differing_pixels: usize,
+    /// The most pixels of any of its renders that the driver did not let the kernel finish
+    /// ([`crate::frame::Outcome::LoopLimit`]).
+    pub loop_limited_pixels: usize,
 }
 
 /// An estimate of the time one more dispatch costs. For each workgroup, the median time of its
@@ -308,6 +311,8 @@ pub struct DeviceSummary {
     pub driver_info: String,
     /// Decoded `driverVersion`.
     pub driver_version: String,
+    /// Default subgroup size (0 when unknown).
+    pub subgroup_size: u32,
 }
 
 impl DeviceSummary {
@@ -320,6 +325,7 @@ impl DeviceSummary {
             driver_name: info.driver_name.clone(),
             driver_info: info.driver_info.clone(),
             driver_version: info.driver_version.clone(),
+            subgroup_size: info.subgroup_size,
         }
     }
 }

@@ -50,6 +50,14 @@ impl Profile {
             .collect()
     }
 
+    /// The entries with pixels the driver did not let the kernel finish.
+    pub fn loop_limited(&self) -> Vec<&Entry> {
+        self.entries
+            .iter()
+            .filter(|e| e.loop_limited_pixels > 0)
+            .collect()
+    }
+
     /// The median of the ranking time of an entry, in nanoseconds.
     pub fn ranked_ns(&self, e: &Entry) -> f64 {
         rank_metric(e, self.rank_by)
@@ -120,7 +128,56 @@ impl Profile {
                     format!("  IMAGE DIFFERS in {} pixels", e.differing_pixels)
                 } else {
                     String::new()
+                },
+            );
+            if e.loop_limited_pixels > 0 {
+                out.pop();
+                out += &format!(
+                    "  NOT COMPUTED: {} pixels (driver loop limit)\n",
+                    e.loop_limited_pixels
+                );
+            }
+        }
+        out
+    }
+
+    /// The notes on the device: workgroups that leave SIMD lanes idle, configurations with
+    /// pixels the driver did not compute.
+    fn device_notes(&self) -> String {
+        let mut out = String::new();
+        let idle: Vec<String> = self
+            .workgroups
+            .iter()
+            .filter(|&&wg| {
+                let d = &self.device;
+                crate::render::workgroup_note(&d.device_type, d.subgroup_size, wg).is_some()
+            })
+            .map(|&wg| pair(wg))
+            .collect();
+        if !idle.is_empty() {
+            out += &format!(
+                "note: workgroups {} leave SIMD lanes idle on this device (subgroups of {}{}); \
+                 the kernel keeps those lanes out of its work, so their images are the same\n",
+                idle.join(", "),
+                self.device.subgroup_size,
+                if self.device.device_type == "cpu" {
+                    ", filled one workgroup row at a time"
+                } else {
+                    ""
                 }
+            );
+        }
+        let cut = self.loop_limited();
+        if !cut.is_empty() {
+            out += &format!(
+                "not computed: {} configurations have pixels the driver ended the kernel's loops \
+                 in before they were done (its loop limit), so their images are no measurement \
+                 of the scene: {}\n",
+                cut.len(),
+                cut.iter()
+                    .map(|e| format!("{} ({} pixels)", e.config, e.loop_limited_pixels))
+                    .collect::<Vec<_>>()
+                    .join("; ")
             );
         }
         out
@@ -200,6 +257,7 @@ impl Profile {
                 );
             }
         }
+        out += &self.device_notes();
         let bad = self.mismatches();
         if bad.is_empty() {
             out += &format!(

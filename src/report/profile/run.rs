@@ -6,6 +6,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use crate::Precision;
+use crate::frame::Outcome;
 use crate::render::tuning::TuningKey;
 use crate::render::{
     self, Context, DeviceInfo, GpuError, Kernel, PixelRecord, RenderError, VulkanRenderer,
@@ -215,6 +216,7 @@ pub fn run(
             let reference = reference.get_or_insert_with(|| r.records.clone());
             let s = &mut samples[i];
             s.differing = s.differing.max(differing_records(reference, &r.records));
+            s.loop_limited = s.loop_limited.max(loop_limited(&r.records));
             s.tiles = r.timing.tiles;
             s.batches = r.timing.batches;
             if timed {
@@ -350,6 +352,7 @@ pub(super) struct Samples {
     tiles: usize,
     batches: usize,
     differing: usize,
+    loop_limited: usize,
 }
 
 /// The pipeline of the scene's kernel for each workgroup of the configurations: the workgroups,
@@ -415,6 +418,7 @@ fn entry(config: Configuration, s: &Samples, pixels: f64, timestamps: bool) -> E
         speedup: 1.0,
         speedup_wall: 1.0,
         differing_pixels: s.differing,
+        loop_limited_pixels: s.loop_limited,
     }
 }
 
@@ -443,4 +447,12 @@ fn gpu_idle_per_dispatch(entries: &[Entry]) -> Option<f64> {
         .filter_map(|e| e.gpu_gap_per_dispatch_ns)
         .collect();
     (!gaps.is_empty()).then(|| Stats::of(&gaps).median_ns)
+}
+
+/// The records the driver did not let the kernel finish.
+fn loop_limited(records: &[PixelRecord]) -> usize {
+    records
+        .iter()
+        .filter(|p| p.outcome == Outcome::LoopLimit as u32)
+        .count()
 }

@@ -41,6 +41,7 @@ fn entry(wg: [u32; 2], tiles: usize, wall_ms: f64) -> Entry {
         speedup: 1.0,
         speedup_wall: 1.0,
         differing_pixels: 0,
+        loop_limited_pixels: 0,
     }
 }
 
