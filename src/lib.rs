@@ -27,6 +27,11 @@
 //! assert_eq!(frame.non_finite_count(), 0);
 //! sdfmarch::frame::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
 //! ```
+//!
+//! The modules are layers, each importing only from those below it (docs/architecture.md,
+//! checked by `tests/architecture.rs`): [`scene`] and [`frame`]; [`plan`] and [`abi`]; [`cpu`]
+//! and [`codegen`]; [`gpu`]; [`render`] (the entry point over both backends); [`report`]. The
+//! most used types are re-exported here.
 
 pub mod abi;
 pub mod codegen;
@@ -40,6 +45,10 @@ pub mod report;
 pub mod scene;
 #[cfg(feature = "testing")]
 pub mod testing;
+
+pub use frame::Frame;
+pub use render::{Backend, Variant, VulkanRenderer, VulkanSettings};
+pub use scene::Scene;
 
 use serde::{Deserialize, Serialize};
 

@@ -345,14 +345,37 @@ fn resolve(m: &Module, path: &str, nested: usize) -> Option<(Vec<String>, bool)>
     Some((base, binary))
 }
 
-/// The top-level module (layer entry) of a module path.
+/// The top-level module (layer entry) of a module path; a name `src/lib.rs` re-exports counts
+/// as the module it comes from.
 fn top(path: &[String], binary: bool, src: &Path) -> String {
     match path.first() {
         Some(f) if binary && f == "cli" => "cli".into(),
         _ if binary => "main".into(),
         Some(f) if src.join(f).is_dir() || src.join(format!("{f}.rs")).is_file() => f.clone(),
-        _ => "(root)".into(),
+        Some(f) => root_reexports(src)
+            .get(f)
+            .cloned()
+            .unwrap_or_else(|| "(root)".into()),
+        None => "(root)".into(),
     }
+}
+
+/// The names `src/lib.rs` re-exports (`pub use module::…::Name`), with their module.
+fn root_reexports(src: &Path) -> &'static BTreeMap<String, String> {
+    static MAP: std::sync::OnceLock<BTreeMap<String, String>> = std::sync::OnceLock::new();
+    MAP.get_or_init(|| {
+        let code = code_only(&std::fs::read_to_string(src.join("lib.rs")).unwrap());
+        let mut map = BTreeMap::new();
+        for (at, _) in code.match_indices("pub use ") {
+            for p in expand(&code[at + 8..]).0 {
+                let parts: Vec<&str> = p.split("::").collect();
+                if let (Some(m), Some(name)) = (parts.first(), parts.last()) {
+                    map.insert(name.to_string(), m.to_string());
+                }
+            }
+        }
+        map
+    })
 }
 
 /// The folder of a module path: its longest prefix that is a directory under `src`, else its
@@ -630,4 +653,8 @@ fn the_checks_read_paths_groups_and_sizes_right() {
     assert!(layer("oracle") == layer("plan") && layer("cli") < layer("main"));
     assert!(nested("codegen", "codegen/map") && nested("report/bench", "report"));
     assert!(!nested("report/bench", "report/bench2") && !nested("cpu", "codegen"));
+    // A name the crate root re-exports is its module's, not the root's.
+    let src = root().join("src");
+    assert_eq!(top(&["VulkanRenderer".into()], false, &src), "render");
+    assert_eq!(top(&["Precision".into()], false, &src), "(root)");
 }
