@@ -12,7 +12,7 @@
 //! } pc;
 //! // pixel = tile_origin + gl_GlobalInvocationID.xy, skipped when outside tile_size;
 //! // record index = local.y * tile_size.x + local.x (the buffer holds one tile).
-//! // Optional, for kernels with scene data (culled unions' BVHs, src/cpu/cull.rs): read-only
+//! // Optional, for kernels with scene data (culled unions' BVHs, src/plan/cull.rs): read-only
 //! // storage buffers at bindings 1, 2, … (dvec4 in f64 kernels):
 //! layout(std430, set = 0, binding = 1) readonly buffer SceneData0 { vec4 sd0[]; };
 //! ```

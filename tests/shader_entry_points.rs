@@ -1,8 +1,8 @@
-//! `shaders/golden/kitchen_sink_f32.comp` and `shaders/golden/kitchen_sink_f64.comp` are generated kernels that
-//! together include every file of the GLSL library, so that build.rs (which compiles every
-//! `shaders/{golden,bench,test}/*.comp` with shaderc) fails the build on a GLSL error anywhere in the library. This
-//! test keeps them equal to what codegen generates now; `SDFMARCH_BLESS=1 cargo test --test
-//! shader_entry_points` rewrites them.
+//! `shaders/golden/kitchen_sink_f32.comp` and `shaders/golden/kitchen_sink_f64.comp` are generated
+//! kernels that together include every file of the GLSL library, so that build.rs (which compiles
+//! every `shaders/{golden,bench,test}/*.comp` with shaderc) fails the build on a GLSL error
+//! anywhere in the library. This test keeps them equal to what codegen generates now;
+//! `SDFMARCH_BLESS=1 cargo test --test shader_entry_points` rewrites them.
 
 use std::collections::BTreeSet;
 use std::path::Path;

@@ -1,5 +1,5 @@
-//! What the commands share: the flags declared once and flattened into each command
-//! (`--device`, `--validation`, `--kernel`, the scene file), the parsers of sizes and pairs, the scene argument,
+//! What the commands share: the flags declared once and flattened into each command (`--device`,
+//! `--validation`, `--kernel`, the scene file), the parsers of sizes and pairs, the scene argument,
 //! and the report of the validation layer (exit status 3).
 
 use std::path::PathBuf;

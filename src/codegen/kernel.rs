@@ -301,7 +301,7 @@ fn constants_code(
     };
     c(o, "real", "MIN_POSITIVE", lit.s(min_pos));
     if map.trig {
-        // Range reduction of warp and noise angles (src/cpu/trig.rs, trig_reduce.glsl).
+        // Range reduction of warp and noise angles (src/plan/trig.rs, trig_reduce.glsl).
         c(o, "real", "TRIG_INV_TWO_PI", lit.s(trig::INV_TWO_PI));
         c(o, "real", "TRIG_TWO_PI_HI", lit.s(trig::TWO_PI_HI));
         c(o, "real", "TRIG_TWO_PI_LO", lit.s(trig::TWO_PI_LO));

@@ -1,6 +1,6 @@
 //! Bounds culling, planned once per scene in f64 and shared by the CPU reference
-//! ([`crate::cpu::program`], [`crate::cpu::sdf`]) and the generated kernel (`src/codegen/map.rs`), so both
-//! skip exactly the same work in the same order.
+//! ([`crate::cpu::program`], [`crate::cpu::sdf`]) and the generated kernel (`src/codegen/map/`), so
+//! both skip exactly the same work in the same order.
 //!
 //! **Lower bounds.** [`lower_bounds`] gives each node a [`LowerBound`]: a box `B` (and for twists
 //! and bends a radial factor) such that wherever `dist(p, B) > 0` the node's distance field at

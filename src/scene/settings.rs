@@ -190,7 +190,7 @@ pub struct Settings {
     pub lipschitz: bool,
     /// Over-relaxation factor ω of the step (1 = plain sphere tracing; 1 < ω < 2 with fallback).
     pub relaxation: f64,
-    /// Skip union children and primary rays by their bounds (`src/cpu/cull.rs`); the image does
+    /// Skip union children and primary rays by their bounds (`src/plan/cull.rs`); the image does
     /// not change (rays proven to miss are reported as `Far` after 0 steps).
     pub culling: bool,
 }

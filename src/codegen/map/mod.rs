@@ -4,9 +4,9 @@
 //! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
 //! when asked to; otherwise the single material is a constant of the result.
 //!
-//! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as
-//! `src/cpu/sdf.rs` evaluates `CNode::CulledUnion`: children in the planned order behind their
-//! bounds (`shaders/lib/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
+//! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as `src/cpu/sdf.rs`
+//! evaluates `CNode::CulledUnion`: children in the planned order behind their bounds
+//! (`shaders/lib/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
 //! walked through their BVH with the same skip pointers.
 
 use std::collections::BTreeSet;
