@@ -37,7 +37,7 @@ impl std::fmt::Display for TileRect {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
 pub struct DispatchConfig {
     /// Nominal tile size in pixels; clamped to the image (a tile larger than the image is the
-    /// whole image). The workgroup size is the kernel's ([`Kernel::workgroup`]).
+    /// whole image). The workgroup size is the kernel's ([`crate::gpu::Kernel::workgroup`]).
     pub tile: [u32; 2],
     /// Tiles recorded into one command buffer.
     pub tiles_per_batch: u32,

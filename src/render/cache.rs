@@ -14,7 +14,7 @@ pub enum KernelSource {
     Compiled,
     /// The renderer's in-memory cache (an earlier render of the same scene in this process).
     Memory,
-    /// The SPIR-V disk cache ([`VulkanRenderer::with_cache_dir`]): generated, then loaded
+    /// The SPIR-V disk cache ([`super::VulkanRenderer::with_cache_dir`]): generated, then loaded
     /// instead of compiled.
     Disk,
 }

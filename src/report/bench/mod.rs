@@ -7,10 +7,10 @@
 //! memory), then times `repeats` renders round-robin over the runners, so a drift of the machine
 //! spreads over all of them; a runner's time is the median host wall time of its renders, with the
 //! kernel ready (compilation is reported on its own, [`CompileReport`]). The Vulkan runners go
-//! through [`VulkanRenderer::render`] (tiles, the scene's culling); the hand-written kernels
-//! (`shaders/bench/baseline_seed.comp`, `shaders/bench/baseline_spheres.comp`) are dispatched over
-//! the whole image in one go. Every runner's image is compared with the specialised kernel's, so
-//! the ratios compare renders of the same picture ([`Agreement`]).
+//! through [`crate::render::VulkanRenderer::render`] (tiles, the scene's culling); the hand-written
+//! kernels (`shaders/bench/baseline_seed.comp`, `shaders/bench/baseline_spheres.comp`) are
+//! dispatched over the whole image in one go. Every runner's image is compared with the specialised
+//! kernel's, so the ratios compare renders of the same picture ([`Agreement`]).
 //!
 //! Ratios are taken within the run; [`BenchReport::targets`] checks the project's targets
 //! (specialised ≥ 1.0× hand-written, Vulkan ≥ 2× CPU, specialised ≥ 1.2× all-features on a

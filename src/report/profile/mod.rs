@@ -4,11 +4,12 @@
 //! Every configuration is checked before any work is submitted ([`configurations`]): workgroups
 //! against `maxComputeWorkGroupSize`/`maxComputeWorkGroupInvocations` (through
 //! [`crate::render::validate_workgroup`]), tiles against zero sizes and the image, and every pair
-//! against the device's dispatch limits (through [`Context::plan`]). Then one pipeline per
-//! workgroup is built (spec constants), every configuration is warmed up (`warmup` renders)
-//! and timed over `repeats` renders. The timed renders go round-robin over the configurations
-//! (repeat 1 of every configuration, then repeat 2, ...), so a slow drift of the machine (another
-//! process, clock changes) spreads over all configurations instead of biasing the last ones.
+//! against the device's dispatch limits (through [`crate::render::Context::plan`]). Then one
+//! pipeline per workgroup is built (spec constants), every configuration is warmed up (`warmup`
+//! renders) and timed over `repeats` renders. The timed renders go round-robin over the
+//! configurations (repeat 1 of every configuration, then repeat 2, ...), so a slow drift of the
+//! machine (another process, clock changes) spreads over all configurations instead of biasing the
+//! last ones.
 //!
 //! Every render of every configuration is compared, bit for bit, with the first render of the
 //! default configuration ([`default_configuration`]): the dispatch size must never change the

@@ -371,9 +371,9 @@ pub struct CaseReport {
     pub name: String,
     /// The scene's Lipschitz bound.
     pub lipschitz: f64,
-    /// The magnitude of the coordinates the march computes with ([`numerics::coordinate_scale`]).
+    /// The magnitude of the coordinates the march computes with ([`crate::scene::numerics::coordinate_scale`]).
     pub coordinate_scale: f64,
-    /// The hit epsilons in f32 ([`numerics::effective_epsilons`]).
+    /// The hit epsilons in f32 ([`crate::scene::numerics::effective_epsilons`]).
     pub epsilons_f32: Epsilons,
     /// The hit epsilons in f64.
     pub epsilons_f64: Epsilons,
@@ -417,17 +417,17 @@ pub struct StabilityReport {
     pub trig: Option<TrigStudy>,
 }
 
-/// The name of the case the [`trig_study`] uses.
+/// The name of the case the [`super::trig_study`] uses.
 pub const TRIG_CASE: &str = "twist_tall_column";
 
-/// One kernel of the [`trig_study`] against the CPU f32 reference.
+/// One kernel of the [`super::trig_study`] against the CPU f32 reference.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrigRow {
     /// `driver` (the device's sin/cos) or `spec-minimum` (the model of the least accurate
-    /// conformant device, [`TrigOptions::spec_minimum`]).
+    /// conformant device, [`crate::render::diagnostics::TrigOptions::spec_minimum`]).
     pub trig: String,
     /// Angles range-reduced before sin/cos (the shipped kernels) or not
-    /// ([`TrigOptions::reduced`]).
+    /// ([`crate::render::diagnostics::TrigOptions::reduced`]).
     pub reduced: bool,
     /// Largest interior linear RGB difference from the CPU.
     pub max_abs_interior: f32,
@@ -443,8 +443,8 @@ pub struct TrigRow {
     pub within_bounds: bool,
 }
 
-/// The interior bound of the spec-minimum rows of the [`trig_study`] (measured on lavapipe with
-/// reduced angles: 8.9e-3).
+/// The interior bound of the spec-minimum rows of the [`super::trig_study`] (measured on lavapipe
+/// with reduced angles: 8.9e-3).
 pub const SPEC_MIN_INTERIOR: f32 = 0.05;
 
 /// GPU f32 renders of a twisted column whose angles reach far beyond [−π, π], with the driver's
@@ -455,7 +455,7 @@ pub struct TrigStudy {
     /// The case.
     pub case: String,
     /// The largest angle the warps pass to sin/cos before reduction
-    /// ([`numerics::max_trig_angle`]).
+    /// ([`crate::scene::numerics::max_trig_angle`]).
     pub max_angle: f64,
     /// One row per kernel.
     pub rows: Vec<TrigRow>,

@@ -9,7 +9,7 @@
 //! rendered on a Vulkan device and compared with a **reference**: the CPU f64 render of the same
 //! scene with the marching made tight ([`ReferenceSettings`]: many steps, a small hit epsilon,
 //! Lipschitz division on, no relaxation; shading as the scene asks). The reference is computed
-//! once and cached on disk ([`reference`], [`cache_dir`]), keyed by the scene's content hash, the
+//! once and cached on disk ([`reference()`], [`cache_dir`]), keyed by the scene's content hash, the
 //! image size and the reference settings.
 //!
 //! For each configuration [`run`] measures the GPU time (timestamp queries: the median over
