@@ -25,24 +25,31 @@
 //! let frame = cpu::render(&scene, 64, 48, Precision::F32, &|_| {});
 //! assert_eq!(frame.len(), 64 * 48);
 //! assert_eq!(frame.non_finite_count(), 0);
-//! sdfmarch::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
+//! sdfmarch::frame::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
 //! ```
+//!
+//! The modules are layers, each importing only from those below it (docs/architecture.md,
+//! checked by `tests/architecture.rs`): [`scene`] and [`frame`]; [`plan`] and [`abi`]; [`cpu`]
+//! and [`codegen`]; [`gpu`]; [`render`] (the entry point over both backends); [`report`]. The
+//! most used types are re-exported here.
 
 pub mod abi;
 pub mod codegen;
 pub mod cpu;
-pub mod diff;
 pub mod fnv;
 pub mod frame;
-pub mod frame_io;
 pub mod gpu;
 pub mod oracle;
-pub mod output;
+pub mod plan;
 pub mod render;
 pub mod report;
 pub mod scene;
-pub mod tuning;
-pub mod view;
+#[cfg(feature = "testing")]
+pub mod testing;
+
+pub use frame::Frame;
+pub use render::{Backend, Variant, VulkanRenderer, VulkanSettings};
+pub use scene::Scene;
 
 use serde::{Deserialize, Serialize};
 

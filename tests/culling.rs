@@ -92,7 +92,7 @@ fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> (usize,
 
 #[test]
 fn culling_is_planned_where_it_pays() {
-    use sdfmarch::cpu::cull;
+    use sdfmarch::plan::cull;
     let plan = |scene: &Scene| {
         let a = scene.analyse();
         let bounds = cull::lower_bounds(&scene.root, &a);
@@ -144,10 +144,10 @@ fn culling_is_planned_where_it_pays() {
 /// ascending, so the lists plus the threshold test return what the full union returns.
 #[test]
 fn grid_cells_list_every_item_within_their_reach() {
-    use sdfmarch::cpu::cull;
+    use sdfmarch::plan::cull;
     use sdfmarch::scene::builder::{sphere, union};
-    let mut rng = common::Rng(0x2545_f491_4f6c_dd1d);
-    let mut next = move || rng.next();
+    let mut rng = sdfmarch::testing::random::Rng::new(0x2545_f491_4f6c_dd1d);
+    let mut next = move || rng.unit();
     for case in 0..4 {
         let n = 64 + 100 * case;
         let spread = [1.0, 10.0, 0.01, 1e3][case];
@@ -208,7 +208,7 @@ fn cpu_culling_keeps_the_image_of_scaled_and_random_scenes() {
         }
     }
     for seed in 0..32 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         cpu_check(&format!("random-{seed}"), &scene, 41, 29, Precision::F32);
     }
     cpu_check("columns", &columns(), 97, 61, Precision::F32);
@@ -251,7 +251,7 @@ fn gpu_culling_keeps_the_image() {
     let scene = sdfmarch::report::bench::scaled_scene(16).unwrap();
     gpu_check(&r, "scaled-16", &scene, 97, 61, &s);
     for seed in 0..16 {
-        let scene = sdfmarch::scene::random::random_scene(seed, 4);
+        let scene = sdfmarch::testing::random::random_scene(seed, 4);
         gpu_check(&r, &format!("random-{seed}"), &scene, 41, 29, &s);
     }
     gpu_check(&r, "columns", &columns(), 97, 61, &s);

@@ -37,8 +37,7 @@ fn check(vk: Option<&VulkanRenderer>, name: &str, scene: &Scene) -> Vec<String> 
     let oracle = Oracle::new(scene).unwrap_or_else(|e| panic!("{name}: {e}"));
     let image = oracle.render(W, H, false);
     let mut backends = vec![Backend::Cpu(Precision::F32), Backend::Cpu(Precision::F64)];
-    // KNOWN DEFECT (issue 14, branch `defects`): a root transform does not compile for Vulkan.
-    if vk.is_some() && !root_is_transform(scene) {
+    if vk.is_some() {
         backends.extend([
             Backend::Vulkan(Precision::F32),
             Backend::Vulkan(Precision::F64),

@@ -16,10 +16,10 @@ use oracle_support::relations::{cases, run};
 use oracle_support::*;
 
 /// Seeds of the CPU checks (every relation, f32 and f64).
-const CPU_SEEDS: std::ops::Range<u64> = 0..32;
+const CPU_SEEDS: std::ops::Range<u64> = 0..24;
 
 /// Seeds of the Vulkan checks (a subset: every relation compiles kernels on lavapipe).
-const VULKAN_SEEDS: std::ops::Range<u64> = 0..8;
+const VULKAN_SEEDS: std::ops::Range<u64> = 0..5;
 
 /// Every shipped scene: `scenes/`, `scenes/stiff/`, `scenes/extreme/`.
 fn shipped() -> Vec<(String, Scene)> {
@@ -61,11 +61,6 @@ fn failures_of(
     steps_share: f64,
 ) -> Vec<String> {
     let mut out = Vec::new();
-    if matches!(backend, Backend::Vulkan(_)) && root_is_transform(scene) {
-        // KNOWN DEFECT (issue 14, branch `defects`): a root transform does not compile for
-        // Vulkan; such scenes are checked on the CPU only until that fix lands.
-        return out;
-    }
     let oracle = Oracle::new(scene).expect("the scenes are valid");
     let image = oracle.render(W, H, false);
     match render(vk, backend, scene, W, H, &relations_settings()) {

@@ -1,8 +1,8 @@
-//! `shaders/kitchen_sink_f32.comp` and `shaders/kitchen_sink_f64.comp` are generated kernels that
-//! together include every file of the GLSL library, so that build.rs (which compiles every
-//! `shaders/*.comp` with shaderc) fails the build on a GLSL error anywhere in the library. This
-//! test keeps them equal to what codegen generates now; `SDFMARCH_BLESS=1 cargo test --test
-//! shader_entry_points` rewrites them.
+//! `shaders/golden/kitchen_sink_f32.comp` and `shaders/golden/kitchen_sink_f64.comp` are generated
+//! kernels that together include every file of the GLSL library, so that build.rs (which compiles
+//! every `shaders/{golden,bench,test}/*.comp` with shaderc) fails the build on a GLSL error
+//! anywhere in the library. This test keeps them equal to what codegen generates now;
+//! `SDFMARCH_BLESS=1 cargo test --test shader_entry_points` rewrites them.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -16,7 +16,7 @@ use sdfmarch::scene::{Background, Light, NormalMethod, Scene, ShadowSettings};
 /// Every single-feature scene side by side; `bounded` clips the whole in a large box, so the root
 /// has finite bounds and primary rays are tested against them (ray_bounds.glsl).
 fn kitchen_sink(normals: NormalMethod, relaxation: f64, bounded: bool) -> Scene {
-    let roots = sdfmarch::scene::catalog::single_feature_scenes()
+    let roots = sdfmarch::testing::catalog::single_feature_scenes()
         .into_iter()
         .enumerate()
         .map(|(i, (_, s))| {
@@ -62,9 +62,21 @@ fn entry_points() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// The files a GLSL text `#include`s.
+fn includes_of(text: &str) -> Vec<String> {
+    text.lines()
+        .filter_map(|line| {
+            line.trim()
+                .strip_prefix("#include \"")
+                .and_then(|r| r.strip_suffix('"'))
+                .map(str::to_string)
+        })
+        .collect()
+}
+
 #[test]
 fn generated_entry_points_are_current_and_cover_the_whole_library() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/golden");
     let bless = std::env::var_os("SDFMARCH_BLESS").is_some();
     let mut included = BTreeSet::new();
     for (name, text) in entry_points() {
@@ -75,18 +87,22 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
         let on_disk = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
             on_disk == text,
-            "shaders/{name} is stale: run `SDFMARCH_BLESS=1 cargo test --test shader_entry_points`"
+            "shaders/golden/{name} is stale: run `SDFMARCH_BLESS=1 cargo test --test shader_entry_points`"
         );
-        for line in text.lines() {
-            if let Some(f) = line
-                .trim()
-                .strip_prefix("#include \"")
-                .and_then(|r| r.strip_suffix('"'))
-            {
-                included.insert(f.to_string());
-            }
-        }
+        included.extend(includes_of(&text));
         codegen::compile_glsl(name, &text).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    // And what the included files include (pixel.glsl includes driver_limits.glsl).
+    loop {
+        let nested: BTreeSet<String> = included
+            .iter()
+            .filter_map(|f| codegen::library_source(f))
+            .flat_map(includes_of)
+            .collect();
+        if nested.is_subset(&included) {
+            break;
+        }
+        included.extend(nested);
     }
     let library: BTreeSet<String> = library_sources()
         .iter()

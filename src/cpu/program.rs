@@ -1,18 +1,15 @@
 //! The scene tree lowered for evaluation: parameters converted to the marcher's precision,
 //! materials resolved to ids on the leaves, warp reaches attached, unions planned for culling
-//! ([`super::cull`]). Built once per render.
+//! ([`crate::plan::cull`]). Built once per render.
 
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 
-use super::cull::{self, LowerBound, Part, UnionPlan};
 use super::real::Real;
 use super::vec3::V3;
+use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
+use crate::plan::inverse_rotation_rows;
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Scene};
-
-/// Coordinates beyond this are treated as infinite (GLSL has no infinity literal; the generated
-/// kernel uses the same cap).
-pub const BIG: f64 = 1e30;
 
 /// The far-field rescaling of a twist or bend (see [`crate::scene::NodeInfo::reach`]).
 #[derive(Debug, Clone, Copy)]
@@ -63,7 +60,7 @@ pub enum CNode<T> {
         mat: u32,
     },
     Union(Vec<CNode<T>>),
-    /// A union evaluated with culling (same result as `Union`, see [`super::cull`]).
+    /// A union evaluated with culling (same result as `Union`, see [`crate::plan::cull`]).
     CulledUnion(Box<CulledUnion<T>>),
     Intersection(Vec<CNode<T>>),
     Subtract(Box<CNode<T>>, Box<CNode<T>>),
@@ -147,7 +144,8 @@ pub struct RadialBound<T> {
     pub stretch: T,
 }
 
-/// A lower bound in the marcher's precision (a [`LowerBound`] with sides capped at [`BIG`]).
+/// A lower bound in the marcher's precision (a [`LowerBound`] with sides capped at
+/// [`crate::plan::BIG`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Bound<T> {
     /// Minimum corner.
@@ -264,7 +262,8 @@ pub struct CulledUnion<T> {
 pub struct Program<T> {
     /// Root node.
     pub root: CNode<T>,
-    /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at [`BIG`].
+    /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at
+    /// [`crate::plan::BIG`].
     pub ray_bounds: Option<(V3<T>, V3<T>)>,
 }
 
@@ -311,13 +310,6 @@ impl<T: Real> Program<T> {
 struct Lowering<'a> {
     analysis: &'a Analysis,
     bounds: Option<&'a [Option<LowerBound>]>,
-}
-
-/// The inverse rotation of an axis–angle, as matrix rows (shared with codegen).
-pub fn inverse_rotation_rows(axis: DVec3, degrees: f64) -> [DVec3; 3] {
-    let q = DQuat::from_axis_angle(axis.normalize(), degrees.to_radians()).inverse();
-    let m = glam::DMat3::from_quat(q).transpose();
-    [m.x_axis, m.y_axis, m.z_axis]
 }
 
 fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {
@@ -419,38 +411,12 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
     let reach = info.reach;
     let t = T::of;
     match n {
-        Node::Sphere { radius } => CNode::Sphere { r: t(*radius), mat },
-        Node::Cuboid { half, rounding } => CNode::Cuboid {
-            b: V3::of(*half - DVec3::splat(*rounding)),
-            r: t(*rounding),
-            mat,
-        },
-        Node::Plane { normal, offset } => CNode::Plane {
-            n: V3::of(normal.normalize()),
-            offset: t(*offset),
-            mat,
-        },
-        Node::Torus { major, minor } => CNode::Torus {
-            major: t(*major),
-            minor: t(*minor),
-            mat,
-        },
-        Node::Cylinder {
-            radius,
-            half_height,
-        } => CNode::Cylinder {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
-        Node::Capsule {
-            radius,
-            half_height,
-        } => CNode::Capsule {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
+        Node::Sphere { .. }
+        | Node::Cuboid { .. }
+        | Node::Plane { .. }
+        | Node::Torus { .. }
+        | Node::Cylinder { .. }
+        | Node::Capsule { .. } => lower_primitive(n, mat),
         Node::Union(c) => {
             let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
             let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
@@ -528,40 +494,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
             period,
             count,
             child,
-        } => {
-            let inv = DVec3::new(
-                if period.x > 0.0 { 1.0 / period.x } else { 0.0 },
-                if period.y > 0.0 { 1.0 / period.y } else { 0.0 },
-                if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
-            );
-            let child_bounds = a.nodes[me + 1].bounds;
-            let n = super::repeat::ring(*period, &child_bounds, info.value_window.1);
-            // Axes whose period rounds to 0 in T are not repeated in T.
-            let ring = DVec3::from_array([0, 1, 2].map(|i| {
-                if T::of(period[i]) > T::zero() {
-                    f64::from(n[i])
-                } else {
-                    0.0
-                }
-            }));
-            CNode::Repeat {
-                period: V3::of(*period),
-                inv: V3::of(inv),
-                near: (ring.max_element() > 0.0).then(|| super::repeat::Near {
-                    lo: V3::of(cull::capped(child_bounds.min)),
-                    hi: V3::of(cull::capped(child_bounds.max)),
-                    ring: V3::of(ring),
-                }),
-                half: count.map(|c| {
-                    V3::of(DVec3::new(
-                        f64::from(c[0] - 1) * 0.5,
-                        f64::from(c[1] - 1) * 0.5,
-                        f64::from(c[2] - 1) * 0.5,
-                    ))
-                }),
-                child: boxed(child, ctx, index),
-            }
-        }
+        } => lower_repeat(a, me, *period, *count, boxed(child, ctx, index)),
         Node::Mirror { axis, child } => CNode::Mirror {
             axis: axis.index(),
             child: boxed(child, ctx, index),
@@ -586,4 +519,94 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         // Materials are resolved to ids on the leaves; the node itself evaluates its child.
         Node::Material { child, .. } => lower(child, ctx, index),
     }
+}
+
+/// A primitive leaf with its material id.
+fn lower_primitive<T: Real>(n: &Node, mat: u32) -> CNode<T> {
+    let t = T::of;
+    match n {
+        Node::Sphere { radius } => CNode::Sphere { r: t(*radius), mat },
+        Node::Cuboid { half, rounding } => CNode::Cuboid {
+            b: V3::of(*half - DVec3::splat(*rounding)),
+            r: t(*rounding),
+            mat,
+        },
+        Node::Plane { normal, offset } => CNode::Plane {
+            n: V3::of(normal.normalize()),
+            offset: t(*offset),
+            mat,
+        },
+        Node::Torus { major, minor } => CNode::Torus {
+            major: t(*major),
+            minor: t(*minor),
+            mat,
+        },
+        Node::Cylinder {
+            radius,
+            half_height,
+        } => CNode::Cylinder {
+            r: t(*radius),
+            h: t(*half_height),
+            mat,
+        },
+        Node::Capsule {
+            radius,
+            half_height,
+        } => CNode::Capsule {
+            r: t(*radius),
+            h: t(*half_height),
+            mat,
+        },
+        other => unreachable!("not a primitive: {}", other.kind()),
+    }
+}
+
+/// The inverse periods of a repetition (0 where an axis does not repeat).
+/// A repetition lowered with the neighbours it checks ([`super::repeat`]): the child's box and
+/// [`crate::plan::repeat::ring`] per axis (axes whose period rounds to 0 in T are not repeated
+/// in T).
+fn lower_repeat<T: Real>(
+    a: &Analysis,
+    me: usize,
+    period: DVec3,
+    count: Option<[u32; 3]>,
+    child: Box<CNode<T>>,
+) -> CNode<T> {
+    let child_bounds = a.nodes[me + 1].bounds;
+    let n = crate::plan::repeat::ring(period, &child_bounds, a.nodes[me].value_window.1);
+    let ring = DVec3::from_array([0, 1, 2].map(|i| {
+        if T::of(period[i]) > T::zero() {
+            f64::from(n[i])
+        } else {
+            0.0
+        }
+    }));
+    CNode::Repeat {
+        period: V3::of(period),
+        inv: V3::of(repeat_inverse(period)),
+        half: count.map(repeat_half),
+        near: (ring.max_element() > 0.0).then(|| super::repeat::Near {
+            lo: V3::of(cull::capped(child_bounds.min)),
+            hi: V3::of(cull::capped(child_bounds.max)),
+            ring: V3::of(ring),
+        }),
+        child,
+    }
+}
+
+fn repeat_inverse(period: DVec3) -> DVec3 {
+    DVec3::new(
+        if period.x > 0.0 { 1.0 / period.x } else { 0.0 },
+        if period.y > 0.0 { 1.0 / period.y } else { 0.0 },
+        if period.z > 0.0 { 1.0 / period.z } else { 0.0 },
+    )
+}
+
+/// The half-extents (in cells) of a limited repetition of `count` copies per axis.
+fn repeat_half<T: Real>(count: [u32; 3]) -> V3<T> {
+    V3::of(DVec3::new(
+        f64::from(count[0] - 1) * 0.5,
+        f64::from(count[1] - 1) * 0.5,
+        f64::from(count[2] - 1) * 0.5,
+    ))
 }

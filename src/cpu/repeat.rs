@@ -8,7 +8,7 @@
 //!
 //! - per repeated axis i, with the child's box `[lo, hi]` and the own cell c, the copies
 //!   `c + j` whose interval `[lo + P(c + j), hi + P(c + j)]` comes within the own copy's
-//!   distance f of the point ([`axis_range`]), at most [`ring`] cells either side;
+//!   distance f of the point ([`axis_range`]), at most [`crate::plan::repeat::ring`] cells either side;
 //! - of those, in z, y, x order, each copy whose box is nearer than the best distance so far
 //!   (the box distance is a lower bound of the copy's distance, so a copy whose box is farther
 //!   cannot be the minimum);
@@ -23,37 +23,10 @@
 //! unbounded along a repeated axis (no box to choose neighbours by) keeps the own copy only along
 //! that axis.
 
-use glam::DVec3;
-
-use super::program::BIG;
 use super::real::Real;
 use super::sdf::{Sample, box_d2};
 use super::vec3::V3;
-use crate::scene::Aabb;
-
-/// Most neighbouring cells either side on one axis: a child wider than this many periods is
-/// bounded beyond them by the cap (a phantom surface can appear where its far copies overlap).
-pub const RING_MAX: u32 = 8;
-
-/// The neighbouring cells either side of the own cell that a repetition evaluates along each axis
-/// (0 where the axis is not repeated or the child is unbounded along it): enough that every copy
-/// beyond lies at least `m = max(P/2, hi_w)` away along the axis, `hi_w` the upper end of the
-/// repetition's value window ([`crate::scene::analysis::value_window`]), so that the cap those
-/// copies put on the result is never below a value a smooth blend, rounding or shell above could
-/// turn into a surface: `n = ceil(max(m + hi, m − lo) / P − ½)`, at least 1, at most
-/// [`RING_MAX`] (a point in its own cell is within P/2 of the cell's centre, and the first copy
-/// beyond starts `P·(n + 1) + lo` from it).
-pub fn ring(period: DVec3, child: &Aabb, window_hi: f64) -> [u32; 3] {
-    [0, 1, 2].map(|i| {
-        let (lo, hi, p) = (child.min[i], child.max[i], period[i]);
-        if p.is_nan() || p <= 0.0 || !lo.is_finite() || !hi.is_finite() {
-            return 0;
-        }
-        let m = (0.5 * p).max(window_hi);
-        let n = ((m + hi).max(m - lo) / p - 0.5).ceil();
-        (n.max(1.0) as u32).min(RING_MAX)
-    })
-}
+use crate::plan::BIG;
 
 /// The neighbour data of a lowered repetition.
 #[derive(Debug, Clone, Copy)]
@@ -62,7 +35,7 @@ pub struct Near<T> {
     pub lo: V3<T>,
     /// Maximum corner of the child's box.
     pub hi: V3<T>,
-    /// [`ring`] per axis.
+    /// [`crate::plan::repeat::ring`] per axis.
     pub ring: V3<T>,
 }
 

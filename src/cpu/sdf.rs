@@ -58,33 +58,13 @@ pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
 
 /// Evaluates a node at a point of its local space.
 pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
-    let zero = T::zero();
-    let half = T::of(0.5);
     match n {
-        CNode::Sphere { r, mat } => s(p.length() - *r, *mat),
-        CNode::Cuboid { b, r, mat } => {
-            let q = p.abs() - *b;
-            let outside = q.max_s(zero).length();
-            let inside = q.max_element().min(zero);
-            s(outside + inside - *r, *mat)
-        }
-        CNode::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
-        CNode::Torus { major, minor, mat } => {
-            let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
-            s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
-        }
-        CNode::Cylinder { r, h, mat } => {
-            let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
-            let dy = p.y.abs() - *h;
-            let inside = dx.max(dy).min(zero);
-            let ox = dx.max(zero);
-            let oy = dy.max(zero);
-            s(inside + (ox * ox + oy * oy).sqrt(), *mat)
-        }
-        CNode::Capsule { r, h, mat } => {
-            let y = p.y - clamp(p.y, -*h, *h);
-            s(V3::new(p.x, y, p.z).length() - *r, *mat)
-        }
+        CNode::Sphere { .. }
+        | CNode::Cuboid { .. }
+        | CNode::Plane { .. }
+        | CNode::Torus { .. }
+        | CNode::Cylinder { .. }
+        | CNode::Capsule { .. } => eval_primitive(n, p),
         CNode::Union(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
@@ -142,6 +122,64 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             let r = eval(child, p * *inv);
             s(r.d * *f, r.mat)
         }
+        CNode::Twist { .. } | CNode::Bend { .. } | CNode::Repeat { .. } => eval_warp(n, p),
+        CNode::Mirror { axis, child } => {
+            let mut q = p;
+            q[*axis] = q[*axis].abs();
+            eval(child, q)
+        }
+        CNode::Round { r, child } => {
+            let c = eval(child, p);
+            s(c.d - *r, c.mat)
+        }
+        CNode::Onion { t, child } => {
+            let c = eval(child, p);
+            s(c.d.abs() - *t, c.mat)
+        }
+        CNode::Displace { amp, freq, child } => {
+            let c = eval(child, p);
+            s(c.d + *amp * noise(p, *freq), c.mat)
+        }
+    }
+}
+
+/// Evaluates a primitive leaf.
+fn eval_primitive<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+    let zero = T::zero();
+    match n {
+        CNode::Sphere { r, mat } => s(p.length() - *r, *mat),
+        CNode::Cuboid { b, r, mat } => {
+            let q = p.abs() - *b;
+            let outside = q.max_s(zero).length();
+            let inside = q.max_element().min(zero);
+            s(outside + inside - *r, *mat)
+        }
+        CNode::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
+        CNode::Torus { major, minor, mat } => {
+            let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
+            s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
+        }
+        CNode::Cylinder { r, h, mat } => {
+            let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
+            let dy = p.y.abs() - *h;
+            let inside = dx.max(dy).min(zero);
+            let ox = dx.max(zero);
+            let oy = dy.max(zero);
+            s(inside + (ox * ox + oy * oy).sqrt(), *mat)
+        }
+        CNode::Capsule { r, h, mat } => {
+            let y = p.y - clamp(p.y, -*h, *h);
+            s(V3::new(p.x, y, p.z).length() - *r, *mat)
+        }
+        other => unreachable!("not a primitive: {other:?}"),
+    }
+}
+
+/// Evaluates a twist, bend or repetition: its child at the warped point.
+fn eval_warp<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+    let zero = T::zero();
+    let half = T::of(0.5);
+    match n {
         CNode::Twist {
             axis,
             plane,
@@ -213,23 +251,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
                 ),
             }
         }
-        CNode::Mirror { axis, child } => {
-            let mut q = p;
-            q[*axis] = q[*axis].abs();
-            eval(child, q)
-        }
-        CNode::Round { r, child } => {
-            let c = eval(child, p);
-            s(c.d - *r, c.mat)
-        }
-        CNode::Onion { t, child } => {
-            let c = eval(child, p);
-            s(c.d.abs() - *t, c.mat)
-        }
-        CNode::Displace { amp, freq, child } => {
-            let c = eval(child, p);
-            s(c.d + *amp * noise(p, *freq), c.mat)
-        }
+        other => unreachable!("not a warp: {other:?}"),
     }
 }
 
@@ -252,7 +274,7 @@ pub fn smooth_max<T: Real>(a: Sample<T>, b: Sample<T>, k: T) -> Sample<T> {
 }
 
 /// The absolute culling margin at p: `rel · (|p.x| + |p.y| + |p.z| + scale)` (`cull_margin` in
-/// `shaders/cull.glsl`).
+/// `shaders/lib/cull.glsl`).
 pub fn cull_margin<T: Real>(p: V3<T>, scale: T, rel: T) -> T {
     rel * (p.x.abs() + p.y.abs() + p.z.abs() + scale)
 }
@@ -323,14 +345,14 @@ impl<T: Real> Nearest<T> {
     }
 }
 
-/// A culled union (see [`super::cull`]): the children in the planned order, each skipped when
+/// A culled union (see [`crate::plan::cull`]): the children in the planned order, each skipped when
 /// its bound exceeds the threshold; a group first takes the items its grid lists for p's cell
 /// (enough when p is inside the grid and the threshold falls below the grid's reach), else walks
 /// its BVH depth-first with culling (without a grid, the leaf nearer to p at every level first);
 /// the nearest by (distance, child position), which is what the plain left-to-right fold
 /// returns.
 fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
-    let big = T::of(super::program::BIG);
+    let big = T::of(crate::plan::BIG);
     let margin = cull_margin(p, u.scale, u.rel);
     let mut near = Nearest {
         d: big,
@@ -407,7 +429,7 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
 
 /// Where the segment `ro + t·rd`, `t ∈ [0, far]`, leaves the box [lo, hi] grown by `grow` on
 /// every side: `None` when it misses the box (slab test; `ray_box_exit` in
-/// `shaders/ray_bounds.glsl`).
+/// `shaders/lib/ray_bounds.glsl`).
 pub fn ray_box_exit<T: Real>(
     ro: V3<T>,
     rd: V3<T>,

@@ -12,6 +12,7 @@
 //! | hit at t | hit nearer than `t − after` | **overshoot** (it stepped into or through a solid) |
 //! | miss (far) | hit | **missed**, unless the surface is at the far plane |
 //! | out of steps | hit | out of steps (counted apart) |
+//! | loop limit (the device's) | any | counted with the rays out of steps |
 //! | miss | no hit | agree |
 //!
 //! with `ε(t) = max(floor, rel · t) + K · ε_mach · (|eye| + t + m(p)) + 2 · ε_f32 · t` (the
@@ -66,6 +67,9 @@ pub enum IssueKind {
     Missed,
     /// The renderer ran out of steps where the oracle finds a surface.
     OutOfSteps,
+    /// The device ended the kernel's loops before the pixel was done (a driver's loop
+    /// limiter), and the kernel said so instead of drawing ([`Outcome::LoopLimit`]).
+    LoopLimit,
     /// The renderer's material is none of those found around its hit point.
     Material,
     /// The renderer's colour or depth is not finite.
@@ -102,7 +106,8 @@ pub struct OracleReport {
     pub material_edge: usize,
     /// Largest |depth difference| over agreeing hits.
     pub max_depth_error: f64,
-    /// Rays out of steps where the oracle finds a surface.
+    /// Rays out of steps where the oracle finds a surface, and pixels the device reported
+    /// unfinished (its loop limiter).
     pub out_of_steps: Vec<PixelIssue>,
     /// Everything else that disagrees.
     pub failures: Vec<PixelIssue>,
@@ -257,6 +262,10 @@ fn judge(
             } else {
                 r.failures.push(issue(IssueKind::Material, Some(t), 0.0));
             }
+        }
+        (Outcome::LoopLimit, _) => {
+            r.excused[i] = true;
+            r.out_of_steps.push(issue(IssueKind::LoopLimit, None, 0.0));
         }
         (_, None) => r.agree += 1,
         (Outcome::MaxSteps, Some(_)) => {

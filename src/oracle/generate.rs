@@ -283,7 +283,12 @@ impl Generator {
     /// children.
     pub fn pair(&mut self, parent: Kind, child: Kind, depth: u32) -> Node {
         let d = depth.max(2);
-        let n = self.make(parent, d);
+        // A repetition may come wrapped in an intersection that bounds it: take the first node
+        // of the kind asked for.
+        let n = (0..16)
+            .map(|_| self.make(parent, d))
+            .find(|n| Kind::of(n) == parent)
+            .unwrap_or_else(|| self.make(parent, d));
         let c = self.make(child, d - 1);
         with_first_child(n, c)
     }
@@ -369,30 +374,8 @@ impl Generator {
                 let o = self.rng.vec(-0.5, 0.5);
                 base.subtract(cut.translate(o))
             }
-            Kind::SmoothUnion => {
-                let k = if self.wild() {
-                    self.rng.range(0.6, 1.5)
-                } else {
-                    self.rng.range(0.05, 0.6)
-                };
-                let lo = if self.rng.chance(0.6) { 3 } else { 1 };
-                smooth_union(k, self.children(lo, d))
-            }
-            Kind::SmoothIntersection => {
-                let k = self.rng.range(0.02, 0.5);
-                let n = if self.rng.chance(0.6) {
-                    self.rng.int(3, 4)
-                } else {
-                    self.rng.int(1, 2)
-                };
-                smooth_intersection(k, (0..n).map(|_| self.node(d)))
-            }
-            Kind::SmoothSubtract => {
-                let k = self.rng.range(0.02, 0.4);
-                let base = self.node(d);
-                let o = self.rng.vec(-0.5, 0.5);
-                let cut = self.node(d).scale(0.7).translate(o);
-                base.smooth_subtract(k, cut)
+            Kind::SmoothUnion | Kind::SmoothIntersection | Kind::SmoothSubtract => {
+                self.smooth(kind, d)
             }
             Kind::Translate => self.translate(d),
             Kind::Rotate => {
@@ -458,6 +441,38 @@ impl Generator {
             Kind::Material => {
                 let m = material(&mut self.rng);
                 self.node(d).material(m)
+            }
+        }
+    }
+
+    /// A smooth union (k up to 1.5 in the extreme, three and more children for 60 %), smooth
+    /// intersection or smooth subtraction.
+    fn smooth(&mut self, kind: Kind, d: u32) -> Node {
+        match kind {
+            Kind::SmoothUnion => {
+                let k = if self.wild() {
+                    self.rng.range(0.6, 1.5)
+                } else {
+                    self.rng.range(0.05, 0.6)
+                };
+                let lo = if self.rng.chance(0.6) { 3 } else { 1 };
+                smooth_union(k, self.children(lo, d))
+            }
+            Kind::SmoothIntersection => {
+                let k = self.rng.range(0.02, 0.5);
+                let n = if self.rng.chance(0.6) {
+                    self.rng.int(3, 4)
+                } else {
+                    self.rng.int(1, 2)
+                };
+                smooth_intersection(k, (0..n).map(|_| self.node(d)))
+            }
+            _ => {
+                let k = self.rng.range(0.02, 0.4);
+                let base = self.node(d);
+                let o = self.rng.vec(-0.5, 0.5);
+                let cut = self.node(d).scale(0.7).translate(o);
+                base.smooth_subtract(k, cut)
             }
         }
     }

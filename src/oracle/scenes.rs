@@ -109,8 +109,8 @@ fn attempt_scene(
     Some((scene, framing))
 }
 
-/// A camera outside every solid that sees the tree (at least 3 % of a coarse 16 × 12 grid of
-/// rays cross a surface within 12 units), or `None`.
+/// A camera outside every solid that sees the tree (at least 6 of a coarse 12 × 9 grid of rays
+/// cross a surface within 12 units), or `None`.
 fn camera(rng: &mut Rng, root: &Node) -> Option<Camera> {
     let field = Field::new(root);
     for _ in 0..8 {
@@ -139,13 +139,13 @@ fn camera(rng: &mut Rng, root: &Node) -> Option<Camera> {
 }
 
 fn sees_enough(field: &Field, cam: &Camera) -> bool {
-    let rays = super::camera::Rays::new(cam, 16, 12);
+    let rays = super::camera::Rays::new(cam, 12, 9);
     let spacing = super::trace::Spacing {
-        near: 0.01,
+        near: 0.015,
         rel: 0.01,
     };
-    let hits = (0..12)
-        .flat_map(|y| (0..16).map(move |x| (x, y)))
+    let hits = (0..9)
+        .flat_map(|y| (0..12).map(move |x| (x, y)))
         .filter(|&(x, y)| {
             super::trace::first_crossing(field, cam.eye, rays.dir(x, y), 0.0, 12.0, &spacing)
                 .is_some()

@@ -278,6 +278,21 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
             ),
         });
     }
+    scale_warnings(scene, analysis, dist, size, &mut out);
+    out
+}
+
+/// The warnings of sizes and distances: features near the absolute epsilons, coordinates f32
+/// cannot resolve, a far camera, a far plane nearer than the scene (`dist`: from the camera to
+/// the scene, `size`: the scene's).
+fn scale_warnings(
+    scene: &Scene,
+    analysis: &Analysis,
+    dist: f64,
+    size: f64,
+    out: &mut Vec<Warning>,
+) {
+    let s = &scene.settings;
     let feature = smallest_feature(&scene.root);
     let absolute = s.hit_epsilon_floor.max(s.normal_epsilon);
     if feature.is_finite() && feature < 10.0 * absolute {
@@ -343,11 +358,10 @@ pub fn warnings(scene: &Scene, analysis: &Analysis) -> Vec<Warning> {
             ),
         });
     }
-    out
 }
 
 /// The largest angle the scene's warps and noise pass to sin/cos (before the range reduction
-/// of [`crate::cpu::trig`]): `|rate|` times the child's extent along the twist axis (or x for a
+/// of [`crate::plan::trig`]): `|rate|` times the child's extent along the twist axis (or x for a
 /// bend), `frequency` times the displaced child's largest coordinate. 0 without trigonometry.
 pub fn max_trig_angle(scene: &Scene, analysis: &Analysis) -> f64 {
     use super::Node;

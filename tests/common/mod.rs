@@ -42,14 +42,17 @@ pub fn output_dir() -> PathBuf {
 /// test convention) and returns the folder, for failure messages.
 pub fn write_failure_images(name: &str, expected: &Frame, actual: &Frame, exposure: f32) -> String {
     let dir = output_dir();
-    let _ = sdfmarch::output::write_image(
+    let _ = sdfmarch::frame::output::write_image(
         expected,
         exposure,
         &dir.join(format!("{name}-expected.png")),
     );
-    let _ =
-        sdfmarch::output::write_image(actual, exposure, &dir.join(format!("{name}-actual.png")));
-    if let Ok(img) = sdfmarch::diff::difference_image(expected, actual, 0.05) {
+    let _ = sdfmarch::frame::output::write_image(
+        actual,
+        exposure,
+        &dir.join(format!("{name}-actual.png")),
+    );
+    if let Ok(img) = sdfmarch::frame::diff::difference_image(expected, actual, 0.05) {
         let _ = img.save(dir.join(format!("{name}-difference.png")));
     }
     format!(
@@ -94,25 +97,4 @@ pub fn renderer() -> VulkanRenderer {
              vulkan-validationlayers: scripts/install-deps.sh)"
         )
     })
-}
-
-/// A tiny deterministic generator (xorshift) for random test inputs.
-pub struct Rng(pub u64);
-
-impl Rng {
-    /// The next value in [0, 1).
-    pub fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// A value in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-    /// A point in the cube [-r, r)³.
-    pub fn point(&mut self, r: f64) -> glam::DVec3 {
-        glam::DVec3::new(self.range(-r, r), self.range(-r, r), self.range(-r, r))
-    }
 }

@@ -131,20 +131,3 @@ pub fn scene(seed: u64) -> Scene {
     }
     s
 }
-
-/// The root of the scene is a transform or warp (Translate, Rotate, Scale, Twist, Bend, Repeat,
-/// Mirror). KNOWN DEFECT (issue 14, fixed on branch `defects`): such a root does not compile for
-/// Vulkan (`'p0' : redefinition`), so the Vulkan checks skip these scenes until that fix lands.
-pub fn root_is_transform(scene: &Scene) -> bool {
-    use sdfmarch::scene::Node;
-    matches!(
-        scene.root,
-        Node::Translate { .. }
-            | Node::Rotate { .. }
-            | Node::Scale { .. }
-            | Node::Twist { .. }
-            | Node::Bend { .. }
-            | Node::Repeat { .. }
-            | Node::Mirror { .. }
-    )
-}

@@ -13,7 +13,7 @@ use sdfmarch::scene::builder::*;
 use sdfmarch::scene::numerics::effective_epsilons;
 use sdfmarch::scene::{Axis, Light, Material, Node, Scene};
 
-use super::{Backend, H, W, render, root_is_transform, tolerance};
+use super::{Backend, H, W, render, tolerance};
 
 /// How the two pictures of a relation are compared.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -252,9 +252,7 @@ fn explicit_copies(root: &Node) -> Option<(usize, Node)> {
 /// Lights and camera moved by `o`.
 fn moved(scene: &Scene, o: DVec3) -> Scene {
     let mut s = scene.clone();
-    // KNOWN DEFECT (issue 14, branch `defects`): a transform at the root does not compile for
-    // Vulkan ('p0' redefinition); the translation goes under a one-child union until that fix.
-    s.root = union([scene.root.clone().translate(o)]);
+    s.root = scene.root.clone().translate(o);
     s.camera.eye += o;
     s.camera.target += o;
     for l in &mut s.lights {
@@ -292,105 +290,93 @@ fn with_unreachable(scene: &Scene) -> Scene {
 /// Every case of every relation for one scene on one backend.
 pub fn cases(scene: &Scene, backend: Backend, seed: u64) -> Vec<Case> {
     let mut rng = Rng::new(seed ^ 0xC0FFEE);
-    let base = side(scene, backend);
-    let mut out = Vec::new();
-    let variant = |s: &Scene| side(s, backend);
+    let mut out = plan_cases(scene, backend, &mut rng);
+    out.extend(identity_cases(scene, backend, &mut rng));
+    out.extend(scene_cases(scene, backend, &mut rng));
+    if let Backend::Vulkan(_) = backend {
+        out.extend(dispatch_cases(scene, backend));
+    }
+    out
+}
 
-    // Culling on/off: the culled union returns the plain fold bit for bit.
+/// Culling on/off (a culled union returns the plain fold bit for bit) and over-relaxation
+/// against plain sphere tracing (the same surfaces), with the scene's culling.
+fn plan_cases(scene: &Scene, backend: Backend, rng: &mut Rng) -> Vec<Case> {
+    let base = side(scene, backend);
     let mut off = scene.clone();
     off.settings.culling = !scene.settings.culling;
-    out.push(case(
-        "culling on/off",
-        String::new(),
-        base.clone(),
-        variant(&off),
-        Expect::Identical,
-    ));
-
-    // Over-relaxation against plain sphere tracing: the same surfaces.
-    // KNOWN DEFECT (issue 14, branch `defects`): with culling on, ω > 1 makes compact objects
-    // vanish; both sides render with culling off until that fix lands.
     let omega = rng.pick(&[1.2, 1.5, 1.9]);
-    // KNOWN DEFECT (issue 14, branch `defects`): the same mechanism with the far plane as the
-    // ray's end: where the first relaxed step passes `far` (a camera ~1000 units away with far
-    // 1020: ω · 1000 > 1020) the march ends as a miss before the fallback; skipped until then.
-    let framing = (scene.camera.target - scene.camera.eye).length();
-    let first_step_passes_far = omega * framing >= scene.settings.far;
-    let (mut plain, mut relaxed) = (scene.clone(), scene.clone());
-    plain.settings.culling = false;
-    relaxed.settings.culling = false;
+    let mut relaxed = scene.clone();
     relaxed.settings.relaxation = omega;
-    if !first_step_passes_far {
-        out.push(case(
+    vec![
+        case(
+            "culling on/off",
+            String::new(),
+            base.clone(),
+            side(&off, backend),
+            Expect::Identical,
+        ),
+        case(
             "over-relaxation",
             format!("ω = {omega}"),
-            variant(&plain),
-            variant(&relaxed),
+            base,
+            side(&relaxed, backend),
             Expect::Geometry,
-        ));
-    }
+        ),
+    ]
+}
 
-    // Identity transforms and wrappers at a random node (and at the root).
+/// Identity transforms and wrappers at the root and at a random node; twist, bend and mirror of
+/// a symmetric shape at a random primitive leaf; a repetition against its copies.
+fn identity_cases(scene: &Scene, backend: Backend, rng: &mut Rng) -> Vec<Case> {
+    let base = side(scene, backend);
     let in_effect = materials_in_effect(&scene.root);
-    let count = scene.root.node_count();
-    for target in [0, rng.int(0, count as u32 - 1) as usize] {
-        let all = nodes(&scene.root);
-        for (name, wrapped, expect) in identity_wrappers(&all[target], &in_effect[target], &mut rng)
-        {
-            let mut s = scene.clone();
-            s.root = map_node(&scene.root, target, &|_| wrapped.clone());
-            if matches!(backend, Backend::Vulkan(_)) && root_is_transform(&s) {
-                // KNOWN DEFECT (issue 14, branch `defects`): a root transform does not compile
-                // for Vulkan.
+    let all = nodes(&scene.root);
+    let mut out = Vec::new();
+    let mut wrap = |target: usize, label: &str, only_warps: bool, rng: &mut Rng| {
+        for (name, wrapped, expect) in identity_wrappers(&all[target], &in_effect[target], rng) {
+            let warp = name.contains("twist") || name.contains("bend") || name.contains("mirror");
+            if only_warps && !warp {
                 continue;
             }
+            let mut s = scene.clone();
+            s.root = map_node(&scene.root, target, &|_| wrapped.clone());
             out.push(case(
                 name,
-                format!("node {target}"),
+                format!("{label} {target}"),
                 base.clone(),
-                variant(&s),
+                side(&s, backend),
                 expect,
             ));
         }
+    };
+    for target in [0, rng.int(0, all.len() as u32 - 1) as usize] {
+        wrap(target, "node", false, rng);
     }
-    // Twist, bend and mirror of symmetric shapes at a random primitive leaf.
-    let leaves: Vec<usize> = nodes(&scene.root)
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| n.children().is_empty() && !matches!(n, Node::Plane { .. }))
-        .map(|(i, _)| i)
+    let leaves: Vec<usize> = (0..all.len())
+        .filter(|&i| all[i].children().is_empty() && !matches!(all[i], Node::Plane { .. }))
         .collect();
     if !leaves.is_empty() {
         let leaf = leaves[rng.int(0, leaves.len() as u32 - 1) as usize];
-        let all = nodes(&scene.root);
-        for (name, wrapped, expect) in identity_wrappers(&all[leaf], &in_effect[leaf], &mut rng) {
-            if !(name.contains("twist") || name.contains("bend") || name.contains("mirror")) {
-                continue;
-            }
-            let mut s = scene.clone();
-            s.root = map_node(&scene.root, leaf, &|_| wrapped.clone());
-            out.push(case(
-                name,
-                format!("leaf {leaf}"),
-                base.clone(),
-                variant(&s),
-                expect,
-            ));
-        }
+        wrap(leaf, "leaf", true, rng);
     }
     if let Some((index, copies)) = explicit_copies(&scene.root) {
         let mut s = scene.clone();
         s.root = map_node(&scene.root, index, &|_| copies.clone());
-        if !(matches!(backend, Backend::Vulkan(_)) && root_is_transform(scene)) {
-            out.push(case(
-                "repeat against its copies",
-                format!("node {index}"),
-                base.clone(),
-                variant(&s),
-                Expect::Geometry,
-            ));
-        }
+        out.push(case(
+            "repeat against its copies",
+            format!("node {index}"),
+            base,
+            side(&s, backend),
+            Expect::Geometry,
+        ));
     }
+    out
+}
+
+/// An unreachable object, camera and scene moved together, f32 against f64.
+fn scene_cases(scene: &Scene, backend: Backend, rng: &mut Rng) -> Vec<Case> {
+    let base = side(scene, backend);
     // The f32 hit epsilon is guarded by the largest coordinate anywhere in the scene
     // (scene::numerics): where the unreachable object raises it, the picture may move by the
     // guard's change (a design choice, not a defect): geometry is compared then.
@@ -402,66 +388,71 @@ pub fn cases(scene: &Scene, backend: Backend, seed: u64) -> Vec<Case> {
     } else {
         Expect::Geometry
     };
-    out.push(case(
-        "unreachable object",
-        String::new(),
-        base.clone(),
-        variant(&far_object),
-        expect,
-    ));
     let o = rng.vec(-4.0, 4.0);
-    out.push(case(
-        "camera and scene moved",
-        format!("by {o:.3}"),
-        base.clone(),
-        variant(&moved(scene, o)),
-        Expect::Geometry,
-    ));
+    let mut out = vec![
+        case(
+            "unreachable object",
+            String::new(),
+            base.clone(),
+            side(&far_object, backend),
+            expect,
+        ),
+        case(
+            "camera and scene moved",
+            format!("by {o:.3}"),
+            base.clone(),
+            side(&moved(scene, o), backend),
+            Expect::Geometry,
+        ),
+    ];
     // f32 against f64 (the f64 side is the reference).
-    let other = match backend {
+    let f64_side = match backend {
         Backend::Cpu(_) => Backend::Cpu(sdfmarch::Precision::F64),
         Backend::Vulkan(_) => Backend::Vulkan(sdfmarch::Precision::F64),
     };
-    if backend.precision() == sdfmarch::Precision::F32 {
+    if p == sdfmarch::Precision::F32 {
         out.push(case(
             "f32 against f64",
             String::new(),
-            base.clone(),
-            side(scene, other),
+            base,
+            side(scene, f64_side),
             Expect::Geometry,
         ));
     }
-    if let Backend::Vulkan(_) = backend {
-        let mut all = base.clone();
-        all.vk.variant = Variant::AllFeatures;
+    out
+}
+
+/// The all-features kernel, and tile and workgroup sizes the device accepts (among them widths
+/// that are not a multiple of lavapipe's 8 SIMD lanes).
+fn dispatch_cases(scene: &Scene, backend: Backend) -> Vec<Case> {
+    let base = side(scene, backend);
+    let mut all = base.clone();
+    all.vk.variant = Variant::AllFeatures;
+    let mut out = vec![case(
+        "all-features kernel",
+        String::new(),
+        base.clone(),
+        all,
+        Expect::Identical,
+    )];
+    for (tile, wg) in [
+        ([7, 5], [8, 8]),
+        ([48, 36], [16, 4]),
+        ([13, 64], [4, 4]),
+        ([24, 20], [12, 4]),
+        ([9, 9], [6, 6]),
+        ([48, 36], [9, 1]),
+    ] {
+        let mut t = base.clone();
+        t.vk.tile = tile;
+        t.vk.workgroup = wg;
         out.push(case(
-            "all-features kernel",
-            String::new(),
+            "tile and workgroup",
+            format!("tile {tile:?} workgroup {wg:?}"),
             base.clone(),
-            all,
+            t,
             Expect::Identical,
         ));
-        // Tile and workgroup sizes the device accepts: widths multiples of 8.
-        // KNOWN DEFECT (issue 14, branch `defects`): on lavapipe a workgroup width that is not a
-        // multiple of 8 (4×4, 12×4, 6×6, 9×1) corrupts scenes with groups of 64 or more
-        // primitives; those sizes join the sample once that fix lands.
-        for (tile, wg) in [
-            ([7, 5], [8, 8]),
-            ([48, 36], [16, 4]),
-            ([13, 64], [8, 1]),
-            ([16, 16], [32, 2]),
-        ] {
-            let mut t = base.clone();
-            t.vk.tile = tile;
-            t.vk.workgroup = wg;
-            out.push(case(
-                "tile and workgroup",
-                format!("tile {tile:?} workgroup {wg:?}"),
-                base.clone(),
-                t,
-                Expect::Identical,
-            ));
-        }
     }
     out
 }

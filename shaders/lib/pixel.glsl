@@ -1,0 +1,44 @@
+// pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
+// written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march_primary(),
+// calc_normal(), select_material(), shade() and background(). With SDF_DIAGNOSTICS the alpha
+// channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback). A pixel whose
+// loops the driver cut short (driver_limits.glsl) is written as OUTCOME_LOOP_LIMIT, magenta, not
+// as the picture it could not finish.
+#include "driver_limits.glsl"
+
+void main() {
+    if (outside_workgroup()) {
+        return;
+    }
+    uvec2 local = gl_GlobalInvocationID.xy;
+    if (local.x >= pc.tile_size.x || local.y >= pc.tile_size.y) {
+        return;
+    }
+    uvec2 pixel = pc.tile_origin + local;
+    real3 rd = ray_dir(pixel, pc.image_size);
+    MarchResult m = march_primary(CAM_EYE, rd);
+    PixelRecord rec;
+    if (m.outcome == OUTCOME_HIT) {
+        uint mat = select_material(m.mat);
+        PRECISE real3 p = CAM_EYE + rd * m.t;
+        real e = max(NORMAL_EPS, hit_epsilon(m.t));
+        real3 n = calc_normal(p, e, -rd);
+        rec.rgba = vec4(vec3(shade(p, n, rd, mat, m.t)), 1.0);
+        rec.material = mat;
+    } else {
+        rec.rgba = vec4(vec3(background(rd)), 0.0);
+        rec.material = NO_MATERIAL;
+    }
+#ifdef SDF_DIAGNOSTICS
+    rec.rgba.a = float(2u * diag_overshoots + diag_normal_fallback);
+#endif
+    rec.t = float(m.t);
+    rec.steps = m.steps;
+    rec.outcome = m.outcome;
+    if (loops_were_cut()) {
+        rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
+        rec.material = NO_MATERIAL;
+        rec.outcome = OUTCOME_LOOP_LIMIT;
+    }
+    px[local.y * pc.tile_size.x + local.x] = rec;
+}

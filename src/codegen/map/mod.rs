@@ -1,0 +1,648 @@
+//! The scene's distance function as GLSL: `Sample map(real3 p)`, straight-line code generated
+//! from the tree in the pre-order of [`crate::scene::Analysis::nodes`], each parameter baked in
+//! as a literal converted as [`crate::cpu::program::Program`] converts it, each node following
+//! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
+//! when asked to; otherwise the single material is a constant of the result.
+//!
+//! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as `src/cpu/sdf.rs`
+//! evaluates `CNode::CulledUnion`: children in the planned order behind their bounds
+//! (`shaders/lib/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
+//! walked through their BVH with the same skip pointers.
+
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+
+use glam::DVec3;
+
+mod group;
+mod repeat;
+
+use super::literal::Lit;
+use crate::Precision;
+use crate::plan::cull::{self, LowerBound, Part, PrimKind, UnionPlan};
+use crate::plan::{BIG, inverse_rotation_rows};
+use crate::scene::analysis::{bend_stretch, shear_norm};
+use crate::scene::{Analysis, Node};
+
+/// The generated distance function and what it needs.
+#[derive(Debug, Clone)]
+pub struct MapCode {
+    /// The GLSL of `map`.
+    pub code: String,
+    /// Library files the code calls into.
+    pub includes: BTreeSet<&'static str>,
+    /// True when sin/cos are used (twist, bend, displace).
+    pub trig: bool,
+    /// Material ids of the leaves, in the order first met.
+    pub leaf_materials: Vec<u32>,
+    /// The lower bounds of every node, when culling ([`cull::lower_bounds`]).
+    pub bounds: Option<Vec<Option<LowerBound>>>,
+    /// Where the run-time parameters given to [`generate_map`] lie: (chunk, first element);
+    /// `None` when none were given or they found no room.
+    pub params_at: Option<(usize, usize)>,
+    /// The scene data the code reads, one read-only storage buffer per chunk (`sd0`, `sd1`, … at bindings
+    /// [`crate::abi::SCENE_DATA_FIRST_BINDING`]…), 4 values per element, in f64.
+    pub data: Vec<Vec<f64>>,
+}
+
+struct Gen<'a> {
+    analysis: &'a Analysis,
+    lit: Lit,
+    track: bool,
+    body: String,
+    /// Scene data of culled unions' groups, in chunks (values, converted to the precision by
+    /// the kernel).
+    data: Vec<Vec<f64>>,
+    index: usize,
+    includes: BTreeSet<&'static str>,
+    trig: bool,
+    leaf_materials: Vec<u32>,
+    /// Lower bounds of every node when culling.
+    bounds: Option<Vec<Option<LowerBound>>>,
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// The name of `map`'s parameter, the point the root is evaluated at.
+const MAP_POINT: &str = "p";
+
+/// Where data lies in the scene data: (chunk, first element).
+type DataAt = (usize, usize);
+
+/// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
+/// unions as [`crate::cpu::program::Program`] does for the same setting; `params` (4 values an
+/// element, possibly none) are placed in the scene data after the map's own.
+pub fn generate_map(
+    root: &Node,
+    analysis: &Analysis,
+    lit: Lit,
+    track: bool,
+    culling: bool,
+    params: &[f64],
+) -> MapCode {
+    let mut g = Gen {
+        analysis,
+        lit,
+        track,
+        body: String::new(),
+        data: Vec::new(),
+        index: 0,
+        includes: BTreeSet::new(),
+        trig: false,
+        leaf_materials: Vec::new(),
+        bounds: culling.then(|| cull::lower_bounds(root, analysis)),
+    };
+    // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
+    // `p0` once, the point of a transform at the root, so such a scene did not compile).
+    let (d, m) = g.node(root, MAP_POINT);
+    // Run-time parameters (the all-features kernel's shading data) after the map's own data.
+    let params_at = if params.is_empty() {
+        None
+    } else {
+        g.alloc(params.len() / 4)
+            .inspect(|at| g.data[at.0].extend_from_slice(params))
+    };
+    let mat = if track {
+        m
+    } else {
+        format!("{}u", g.leaf_materials.first().copied().unwrap_or(0))
+    };
+    let mut code = String::new();
+    if !g.data.is_empty() {
+        let v4 = g.v4_type();
+        code.push_str("// BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).\n");
+        for (c, chunk) in g.data.iter().enumerate() {
+            let _ = writeln!(
+                code,
+                "layout(std430, set = 0, binding = {}) readonly buffer SceneData{c} {{ {v4} sd{c}[]; }}; // {} elements",
+                crate::abi::SCENE_DATA_FIRST_BINDING + c as u32,
+                chunk.len() / 4
+            );
+        }
+        code.push('\n');
+    }
+    code.push_str("// The scene's distance and nearest material (src/cpu/sdf.rs eval).\n");
+    let _ = writeln!(code, "Sample map(real3 {MAP_POINT}) {{");
+    code.push_str(&g.body);
+    let _ = writeln!(code, "    return Sample({d}, {mat});");
+    code.push_str("}\n");
+    MapCode {
+        code,
+        params_at,
+        includes: g.includes,
+        trig: g.trig,
+        leaf_materials: g.leaf_materials,
+        data: g.data,
+        bounds: g.bounds,
+    }
+}
+
+impl Gen<'_> {
+    fn line(&mut self, s: impl AsRef<str>) {
+        self.body.push_str("    ");
+        self.body.push_str(s.as_ref());
+        self.body.push('\n');
+    }
+
+    fn s(&self, v: f64) -> String {
+        self.lit.s(v)
+    }
+
+    fn v3(&self, v: DVec3) -> String {
+        self.lit.v3(v)
+    }
+
+    /// The box of the warp at pre-order `i` (its bounds, capped as the CPU reference's
+    /// `Reach`), as literals, for its far field (`warp_far.glsl`).
+    fn far_box(&self, i: usize) -> (String, String) {
+        let b = self.analysis.nodes[i].bounds;
+        (self.v3(cull::capped(b.min)), self.v3(cull::capped(b.max)))
+    }
+
+    /// A primitive: `real dN = call;` with the leaf's material literal.
+    fn leaf(&mut self, i: usize, mat: u32, call: String, file: &'static str) -> (String, String) {
+        self.includes.insert(file);
+        if !self.leaf_materials.contains(&mat) {
+            self.leaf_materials.push(mat);
+        }
+        self.line(format!("PRECISE real d{i} = {call};"));
+        (format!("d{i}"), format!("{mat}u"))
+    }
+
+    /// A fold over children (union, intersection, smooth union, smooth intersection).
+    fn fold(&mut self, i: usize, children: &[Node], p: &str, op: Fold) -> (String, String) {
+        let Some((first, rest)) = children.split_first() else {
+            // Validation rejects empty lists; stay compilable with an empty (far) result.
+            self.line(format!("PRECISE real d{i} = {};", self.s(crate::plan::BIG)));
+            return (format!("d{i}"), "0u".to_string());
+        };
+        let (d0, m0) = self.node(first, p);
+        self.line(format!("PRECISE real d{i} = {d0};"));
+        if self.track {
+            self.line(format!("uint mid_{i} = {m0};"));
+        }
+        for c in rest {
+            let (dc, mc) = self.node(c, p);
+            let track = self.track;
+            match op {
+                Fold::Min | Fold::Max => {
+                    let cmp = if op == Fold::Min { "<" } else { ">" };
+                    if track {
+                        self.line(format!(
+                            "if ({dc} {cmp} d{i}) {{ d{i} = {dc}; mid_{i} = {mc}; }}"
+                        ));
+                    } else {
+                        self.line(format!("if ({dc} {cmp} d{i}) {{ d{i} = {dc}; }}"));
+                    }
+                }
+                Fold::SmoothMin(k) | Fold::SmoothMax(k) => {
+                    let f = if matches!(op, Fold::SmoothMin(_)) {
+                        "smooth_min"
+                    } else {
+                        "smooth_max"
+                    };
+                    let k = self.s(k);
+                    self.line("{");
+                    self.line(format!("    PRECISE real h = {f}_h(d{i}, {dc}, {k});"));
+                    self.line(format!("    d{i} = {f}_d(d{i}, {dc}, {k}, h);"));
+                    if track {
+                        self.line(format!("    mid_{i} = h >= real(0.5) ? mid_{i} : {mc};"));
+                    }
+                    self.line("}");
+                }
+            }
+        }
+        let m = if self.track { format!("mid_{i}") } else { m0 };
+        (format!("d{i}"), m)
+    }
+
+    /// Registers the leaf materials of a subtree in pre-order (the order the plain code meets
+    /// them), so planning a union does not reorder the material switch.
+    fn register_leaves(&mut self, n: &Node, index: &mut usize) {
+        let me = *index;
+        *index += 1;
+        let kids = n.children();
+        if kids.is_empty() {
+            let mat = self.analysis.nodes[me].material;
+            if !self.leaf_materials.contains(&mat) {
+                self.leaf_materials.push(mat);
+            }
+        }
+        for (_, c) in kids {
+            self.register_leaves(c, index);
+        }
+    }
+
+    /// The vec4 type of the precision.
+    fn v4_type(&self) -> &'static str {
+        match self.lit.0 {
+            Precision::F32 => "vec4",
+            Precision::F64 => "dvec4",
+        }
+    }
+
+    /// A union evaluated with its culling plan (`culled_union` in src/cpu/sdf.rs).
+    fn culled_union(
+        &mut self,
+        i: usize,
+        n: &Node,
+        children: &[Node],
+        plan: &UnionPlan,
+        p: &str,
+    ) -> (String, String) {
+        self.includes.insert("cull.glsl");
+        let mut at = i;
+        self.register_leaves(n, &mut at);
+        let end = at;
+        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
+        let first_mat = self.analysis.nodes[cull::first_leaf(n, i)].material;
+        let track = self.track;
+        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
+        if track {
+            self.line(format!("uint mid_{i} = {first_mat}u;"));
+            self.line(format!("uint idx_{i} = 0xffffffffu;"));
+        }
+        self.line(format!(
+            "PRECISE real m{i} = cull_margin({p}, {}, {rel});",
+            self.s(plan.scale)
+        ));
+        self.line(format!(
+            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
+        ));
+        let take = |d: &str, m: &str, child: &str| {
+            if track {
+                format!(
+                    "if ({d} < d{i} || ({d} == d{i} && {child} < idx_{i})) {{ d{i} = {d}; mid_{i} = {m}; idx_{i} = {child}; t{i} = cull_threshold(d{i}, m{i}, {rel}); }}"
+                )
+            } else {
+                format!(
+                    "if ({d} < d{i}) {{ d{i} = {d}; t{i} = cull_threshold(d{i}, m{i}, {rel}); }}"
+                )
+            }
+        };
+        for part in &plan.parts {
+            match part {
+                Part::Child { child, node, guard } => {
+                    match guard {
+                        None => self.line("{"),
+                        Some(b) => {
+                            let lo = self.v3(cull::capped(b.aabb.min));
+                            let hi = self.v3(cull::capped(b.aabb.max));
+                            let test = match &b.radial {
+                                None => format!("cull_box({p}, {lo}, {hi}, t{i})"),
+                                Some(r) => format!(
+                                    "cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, t{i})",
+                                    self.v3(r.centre),
+                                    r.plane.0,
+                                    r.plane.1,
+                                    self.s(r.rate),
+                                    self.s(r.stretch)
+                                ),
+                            };
+                            self.line(format!("CULL_WHERE(!{test}) {{"));
+                        }
+                    }
+                    self.index = *node;
+                    let (dc, mc) = self.node(&children[*child], p);
+                    let t = take(&dc, &mc, &format!("{child}u"));
+                    self.line(format!("    {t}"));
+                    self.line("}");
+                }
+                Part::Group(group) => self.group(i, children, group, p, &take),
+            }
+        }
+        self.index = end;
+        let m = if track {
+            format!("mid_{i}")
+        } else {
+            format!("{first_mat}u")
+        };
+        (format!("d{i}"), m)
+    }
+
+    /// The GLSL distance call of a group primitive of `kind` at `q{tag}` from its data `a{tag}`
+    /// (offset, p0) and `b{tag}` (parameters), with the library file it needs.
+    fn prim_call(kind: PrimKind, tag: &str) -> (&'static str, String) {
+        match kind {
+            PrimKind::Sphere => ("sdf_sphere.glsl", format!("sd_sphere(q{tag}, a{tag}.w)")),
+            PrimKind::Cuboid => (
+                "sdf_box.glsl",
+                format!("sd_box(q{tag}, b{tag}.xyz, a{tag}.w)"),
+            ),
+            PrimKind::Torus => (
+                "sdf_torus.glsl",
+                format!("sd_torus(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+            PrimKind::Cylinder => (
+                "sdf_cylinder.glsl",
+                format!("sd_cylinder(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+            PrimKind::Capsule => (
+                "sdf_capsule.glsl",
+                format!("sd_capsule(q{tag}, a{tag}.w, b{tag}.x)"),
+            ),
+        }
+    }
+
+    /// The length of every chunk of the scene data, to go back to with
+    /// [`Gen::data_rollback`].
+    fn data_mark(&self) -> Vec<usize> {
+        self.data.iter().map(Vec::len).collect()
+    }
+
+    /// Drops what was added to the scene data since `mark` ([`Gen::data_mark`]).
+    fn data_rollback(&mut self, mark: &[usize]) {
+        self.data.truncate(mark.len());
+        for (chunk, &len) in self.data.iter_mut().zip(mark) {
+            chunk.truncate(len);
+        }
+    }
+
+    /// Room for `len` elements in a chunk of the scene data: (chunk, first element), or `None`
+    /// when every chunk is full.
+    fn alloc(&mut self, len: usize) -> Option<(usize, usize)> {
+        let bytes = match self.lit.0 {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        };
+        let cap = crate::abi::SCENE_DATA_CHUNK_BYTES as usize / bytes;
+        if len > cap {
+            return None;
+        }
+        if let Some(c) = self.data.iter().position(|c| c.len() / 4 + len <= cap) {
+            return Some((c, self.data[c].len() / 4));
+        }
+        if self.data.len() < crate::abi::SCENE_DATA_MAX_CHUNKS as usize {
+            self.data.push(Vec::new());
+            return Some((self.data.len() - 1, 0));
+        }
+        None
+    }
+
+    /// Emits node `n` evaluated at the point variable `p`; returns (distance variable, material
+    /// expression).
+    fn node(&mut self, n: &Node, p: &str) -> (String, String) {
+        let i = self.index;
+        self.index += 1;
+        let info = &self.analysis.nodes[i];
+        let mat = info.material;
+        let reach = info.reach;
+        if !matches!(n, Node::Material { .. }) {
+            let path = info.path.clone();
+            self.line(format!("// {path}"));
+        }
+        match n {
+            Node::Sphere { .. }
+            | Node::Cuboid { .. }
+            | Node::Plane { .. }
+            | Node::Torus { .. }
+            | Node::Cylinder { .. }
+            | Node::Capsule { .. } => self.primitive(i, mat, n, p),
+            Node::Union(_)
+            | Node::Intersection(_)
+            | Node::SmoothUnion { .. }
+            | Node::SmoothIntersection { .. }
+            | Node::Subtract { .. }
+            | Node::SmoothSubtract { .. } => self.operator(i, n, p),
+            Node::Translate { .. } | Node::Rotate { .. } | Node::Scale { .. } => {
+                self.transform(i, n, p)
+            }
+            Node::Twist { .. } | Node::Bend { .. } => self.twist_or_bend(i, n, p, reach),
+            Node::Repeat {
+                period,
+                count,
+                child,
+            } => self.repeat(i, *period, *count, child, p),
+            Node::Mirror { axis, child } => {
+                let name = AXES[axis.index()];
+                self.line(format!("PRECISE real3 p{i} = {p};"));
+                self.line(format!("p{i}.{name} = abs(p{i}.{name});"));
+                self.node(child, &format!("p{i}"))
+            }
+            Node::Round { radius, child } => {
+                let (dc, mc) = self.node(child, p);
+                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*radius)));
+                (format!("d{i}"), mc)
+            }
+            Node::Onion { thickness, child } => {
+                let (dc, mc) = self.node(child, p);
+                self.line(format!(
+                    "PRECISE real d{i} = abs({dc}) - {};",
+                    self.s(*thickness)
+                ));
+                (format!("d{i}"), mc)
+            }
+            Node::Displace {
+                amplitude,
+                frequency,
+                child,
+            } => {
+                self.includes.insert("op_displace.glsl");
+                self.trig = true;
+                let (dc, mc) = self.node(child, p);
+                self.line(format!(
+                    "PRECISE real d{i} = {dc} + {} * noise3({p}, {});",
+                    self.s(*amplitude),
+                    self.s(*frequency)
+                ));
+                (format!("d{i}"), mc)
+            }
+            // Materials are resolved to ids on the leaves; the node evaluates its child.
+            Node::Material { child, .. } => self.node(child, p),
+        }
+    }
+
+    /// A primitive leaf.
+    fn primitive(&mut self, i: usize, mat: u32, n: &Node, p: &str) -> (String, String) {
+        match n {
+            Node::Sphere { radius } => {
+                let call = format!("sd_sphere({p}, {})", self.s(*radius));
+                self.leaf(i, mat, call, "sdf_sphere.glsl")
+            }
+            Node::Cuboid { half, rounding } => {
+                let call = format!(
+                    "sd_box({p}, {}, {})",
+                    self.v3(*half - DVec3::splat(*rounding)),
+                    self.s(*rounding)
+                );
+                self.leaf(i, mat, call, "sdf_box.glsl")
+            }
+            Node::Plane { normal, offset } => {
+                let call = format!(
+                    "sd_plane({p}, {}, {})",
+                    self.v3(normal.normalize()),
+                    self.s(*offset)
+                );
+                self.leaf(i, mat, call, "sdf_plane.glsl")
+            }
+            Node::Torus { major, minor } => {
+                let call = format!("sd_torus({p}, {}, {})", self.s(*major), self.s(*minor));
+                self.leaf(i, mat, call, "sdf_torus.glsl")
+            }
+            Node::Cylinder {
+                radius,
+                half_height,
+            } => {
+                let call = format!(
+                    "sd_cylinder({p}, {}, {})",
+                    self.s(*radius),
+                    self.s(*half_height)
+                );
+                self.leaf(i, mat, call, "sdf_cylinder.glsl")
+            }
+            Node::Capsule {
+                radius,
+                half_height,
+            } => {
+                let call = format!(
+                    "sd_capsule({p}, {}, {})",
+                    self.s(*radius),
+                    self.s(*half_height)
+                );
+                self.leaf(i, mat, call, "sdf_capsule.glsl")
+            }
+            other => unreachable!("not a primitive node: {}", other.kind()),
+        }
+    }
+
+    /// A boolean or smooth operator.
+    fn operator(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
+        match n {
+            Node::Union(c) => {
+                let plan = self.bounds.as_ref().and_then(|b| cull::plan_union(c, i, b));
+                match plan {
+                    Some(plan) => self.culled_union(i, n, c, &plan, p),
+                    None => self.fold(i, c, p, Fold::Min),
+                }
+            }
+            Node::Intersection(c) => self.fold(i, c, p, Fold::Max),
+            Node::SmoothUnion { k, children } => {
+                self.includes.insert("op_smooth_min.glsl");
+                self.fold(i, children, p, Fold::SmoothMin(*k))
+            }
+            Node::SmoothIntersection { k, children } => {
+                self.includes.insert("op_smooth_max.glsl");
+                self.fold(i, children, p, Fold::SmoothMax(*k))
+            }
+            Node::Subtract { base, cut } => {
+                let (da, ma) = self.node(base, p);
+                let (db, _) = self.node(cut, p);
+                self.line(format!("PRECISE real d{i} = max({da}, -{db});"));
+                (format!("d{i}"), ma)
+            }
+            Node::SmoothSubtract { k, base, cut } => {
+                self.includes.insert("op_smooth_max.glsl");
+                let (da, ma) = self.node(base, p);
+                let (db, _) = self.node(cut, p);
+                let k = self.s(*k);
+                self.line(format!("PRECISE real d{i};"));
+                self.line("{");
+                self.line(format!(
+                    "    PRECISE real h = smooth_max_h({da}, -{db}, {k});"
+                ));
+                self.line(format!("    d{i} = smooth_max_d({da}, -{db}, {k}, h);"));
+                self.line("}");
+                (format!("d{i}"), ma)
+            }
+            other => unreachable!("not a operator node: {}", other.kind()),
+        }
+    }
+
+    /// A translation, rotation or uniform scale.
+    fn transform(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
+        match n {
+            Node::Translate { offset, child } => {
+                self.line(format!("PRECISE real3 p{i} = {p} - {};", self.v3(*offset)));
+                self.node(child, &format!("p{i}"))
+            }
+            Node::Rotate {
+                axis,
+                degrees,
+                child,
+            } => {
+                let rows = inverse_rotation_rows(*axis, *degrees);
+                let r: Vec<String> = rows.iter().map(|r| self.v3(*r)).collect();
+                self.line(format!(
+                    "PRECISE real3 p{i} = real3(dot3({}, {p}), dot3({}, {p}), dot3({}, {p}));",
+                    r[0], r[1], r[2]
+                ));
+                self.node(child, &format!("p{i}"))
+            }
+            Node::Scale { factor, child } => {
+                self.line(format!(
+                    "PRECISE real3 p{i} = {p} * {};",
+                    self.s(1.0 / factor)
+                ));
+                let (dc, mc) = self.node(child, &format!("p{i}"));
+                self.line(format!("PRECISE real d{i} = {dc} * {};", self.s(*factor)));
+                (format!("d{i}"), mc)
+            }
+            other => unreachable!("not a transform node: {}", other.kind()),
+        }
+    }
+
+    /// A twist or a bend, rescaled beyond its reach.
+    fn twist_or_bend(
+        &mut self,
+        i: usize,
+        n: &Node,
+        p: &str,
+        reach: Option<f64>,
+    ) -> (String, String) {
+        match n {
+            Node::Twist { axis, rate, child } => {
+                self.includes.insert("warp_twist.glsl");
+                self.includes.insert("warp_far.glsl");
+                self.trig = true;
+                let (a, b) = axis.plane();
+                let ax = axis.index();
+                let rate_s = self.s(*rate);
+                self.line(format!(
+                    "PRECISE real3 p{i} = twist_point({p}, {rate_s}, {ax}, {a}, {b});"
+                ));
+                let (dc, mc) = self.node(child, &format!("p{i}"));
+                match reach {
+                    None => (dc, mc),
+                    Some(r) => {
+                        let radius = self.s(r);
+                        let stretch = self.s(shear_norm(rate.abs() * r));
+                        let (lo, hi) = self.far_box(i);
+                        self.line(format!(
+                            "PRECISE real d{i} = twist_far_field({dc}, {p}, {a}, {b}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
+                        ));
+                        (format!("d{i}"), mc)
+                    }
+                }
+            }
+            Node::Bend { rate, child } => {
+                self.includes.insert("warp_bend.glsl");
+                self.includes.insert("warp_far.glsl");
+                self.trig = true;
+                let rate_s = self.s(*rate);
+                self.line(format!("PRECISE real3 p{i} = bend_point({p}, {rate_s});"));
+                let (dc, mc) = self.node(child, &format!("p{i}"));
+                match reach {
+                    None => (dc, mc),
+                    Some(r) => {
+                        let radius = self.s(r);
+                        let stretch = self.s(bend_stretch(rate.abs() * r));
+                        let (lo, hi) = self.far_box(i);
+                        self.line(format!(
+                            "PRECISE real d{i} = bend_far_field({dc}, {p}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
+                        ));
+                        (format!("d{i}"), mc)
+                    }
+                }
+            }
+            other => unreachable!("not a twist or bend node: {}", other.kind()),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Fold {
+    Min,
+    Max,
+    SmoothMin(f64),
+    SmoothMax(f64),
+}
