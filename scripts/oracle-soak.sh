@@ -8,6 +8,13 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-600}"
+first="${2:-10000}"
+for v in "$seconds" "$first"; do
+    if ! [[ "$v" =~ ^[0-9]+$ ]]; then
+        echo "usage: scripts/oracle-soak.sh [SECONDS] [FIRST_SEED] (whole numbers; got '$v')" >&2
+        exit 2
+    fi
+done
 start=$(date +%s)
 log="$(mktemp "${TMPDIR:-/tmp}/sdfmarch-soak-validation.XXXXXX")"
 trap 'rm -f "$log"' EXIT
@@ -16,7 +23,7 @@ cargo test --test relations --no-run --quiet
 cargo test --test relations --quiet -- --ignored --nocapture shipped_scenes_hold_every_relation_on_vulkan
 left=$(( seconds - ($(date +%s) - start) ))
 if [ "$left" -gt 0 ]; then
-    SDFMARCH_SOAK_SECONDS="$left" SDFMARCH_SOAK_START="${2:-10000}" \
+    SDFMARCH_SOAK_SECONDS="$left" SDFMARCH_SOAK_START="$first" \
         cargo test --test relations --quiet -- --ignored --nocapture --exact soak
 fi
 problems=$(grep -c '^problem: ' "$log" || true)
