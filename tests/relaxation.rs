@@ -53,22 +53,61 @@ fn with(scene: &Scene, relaxation: f64, culling: bool) -> Scene {
 /// - where both hit, the depths differ by at most 4 epsilons (`max(floor, rel · t)` of the
 ///   settings): both marches stop inside the band where the distance is below the epsilon, which
 ///   a ray crossing a surface at angle θ to its normal traverses over `eps / cos θ` (measured: at
-///   most 1.64 epsilons).
+///   most 1.64 epsilons) — except at an occlusion edge, where a ray grazing the nearer surface
+///   within the epsilon stops there in one march and passes on to the surface behind in the
+///   other (its depth is then a neighbour's): such pixels count with the flips (measured: 1,
+///   random-22 at ω 1.2 once its twist's far field took the distance to its box; the oracle
+///   calls the plain march's stop a near miss, docs/correctness.md).
+/// The pixels where the oracle (docs/correctness.md) calls either frame's stop a near miss (a
+/// ray that passed within its tolerance of a surface it does not cross first) or a material
+/// edge.
+fn near_misses(scene: &Scene, plain: &Frame, relaxed: &Frame) -> Vec<bool> {
+    use sdfmarch::oracle::{Oracle, check};
+    let oracle = Oracle::new(scene).expect("a valid scene");
+    let image = oracle.render(plain.width, plain.height, false);
+    let a = scene.analyse();
+    let tol = check::Tolerance {
+        lipschitz: a.lipschitz(),
+        machine_epsilon: f64::from(f32::EPSILON),
+    };
+    let materials = &a.materials.materials;
+    let p = check::against(&oracle, &image, plain, materials, &tol).excused;
+    let r = check::against(&oracle, &image, relaxed, materials, &tol).excused;
+    p.iter().zip(&r).map(|(a, b)| *a || *b).collect()
+}
+
 fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scene) {
     let d = diff(plain, relaxed, f32::INFINITY).unwrap();
+    let s = &scene.settings;
+    let eps_at = |t: f64| s.hit_epsilon_floor.max(s.hit_epsilon * t);
+    // Both hit, depths apart: judged by the oracle (computed only when needed).
+    let far_apart = |i: usize| {
+        let t = f64::from(plain.depth[i]);
+        plain.is_hit(i)
+            && relaxed.is_hit(i)
+            && (f64::from(relaxed.depth[i]) - t).abs() > 4.0 * eps_at(t)
+    };
+    let apart: Vec<usize> = (0..plain.len()).filter(|&i| far_apart(i)).collect();
+    let excused = if apart.is_empty() {
+        vec![false; plain.len()]
+    } else {
+        near_misses(scene, plain, relaxed)
+    };
+    let switches: Vec<usize> = apart.into_iter().filter(|&i| excused[i]).collect();
     let hits = |f: &Frame| (0..f.len()).filter(|&i| f.is_hit(i)).count();
     assert!(
-        d.flips <= 2 && d.flips_off_edge == 0,
-        "{name}: relaxed marching changed what {} pixels hit ({} not next to an edge; at most 2 \
-         allowed, all at an edge): {} hit pixels at ω = 1, {} relaxed",
+        d.flips + switches.len() <= 2 && d.flips_off_edge == 0,
+        "{name}: relaxed marching changed what {} pixels hit ({} not next to an edge; {} more \
+         switched surfaces at an occlusion edge; at most 2 in all, each at an edge): {} hit \
+         pixels at ω = 1, {} relaxed",
         d.flips,
         d.flips_off_edge,
+        switches.len(),
         hits(plain),
         hits(relaxed)
     );
-    let s = &scene.settings;
     for i in 0..plain.len() {
-        if plain.is_hit(i) && relaxed.is_hit(i) {
+        if plain.is_hit(i) && relaxed.is_hit(i) && !switches.contains(&i) {
             let t = f64::from(plain.depth[i]);
             let eps = s.hit_epsilon_floor.max(s.hit_epsilon * t);
             let dt = (f64::from(relaxed.depth[i]) - t).abs();
