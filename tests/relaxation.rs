@@ -45,19 +45,6 @@ fn with(scene: &Scene, relaxation: f64, culling: bool) -> Scene {
     s
 }
 
-/// Checks that `relaxed` shows the geometry of `plain` (the same scene at ω = 1):
-/// - hit/miss and material differ at no more than 2 pixels (0.1 % at these sizes), each next to
-///   an edge: at a silhouette a grazing ray passes within the epsilon of the surface, and plain
-///   tracing converges there while relaxed samples may step past (measured: at most 1 such pixel
-///   over every scene, ω and precision below);
-/// - where both hit, the depths differ by at most 4 epsilons (`max(floor, rel · t)` of the
-///   settings): both marches stop inside the band where the distance is below the epsilon, which
-///   a ray crossing a surface at angle θ to its normal traverses over `eps / cos θ` (measured: at
-///   most 1.64 epsilons) — except at an occlusion edge, where a ray grazing the nearer surface
-///   within the epsilon stops there in one march and passes on to the surface behind in the
-///   other (its depth is then a neighbour's): such pixels count with the flips (measured: 1,
-///   random-22 at ω 1.2 once its twist's far field took the distance to its box; the oracle
-///   calls the plain march's stop a near miss, docs/correctness.md).
 /// The pixels where the oracle (docs/correctness.md) calls either frame's stop a near miss (a
 /// ray that passed within its tolerance of a surface it does not cross first) or a material
 /// edge.
@@ -76,6 +63,18 @@ fn near_misses(scene: &Scene, plain: &Frame, relaxed: &Frame) -> Vec<bool> {
     p.iter().zip(&r).map(|(a, b)| *a || *b).collect()
 }
 
+/// Checks that `relaxed` shows the geometry of `plain` (the same scene at ω = 1):
+/// - hit/miss and material differ at no more than 2 pixels (0.1 % at these sizes), each next to
+///   an edge: at a silhouette a grazing ray passes within the epsilon of the surface, and plain
+///   tracing converges there while relaxed samples may step past (measured: at most 1 such pixel
+///   over every scene, ω and precision below);
+/// - where both hit, the depths differ by at most 4 epsilons (`max(floor, rel · t)` of the
+///   settings): both marches stop inside the band where the distance is below the epsilon, which
+///   a ray crossing a surface at angle θ to its normal traverses over `eps / cos θ` (measured: at
+///   most 1.64 epsilons) — except where a ray grazes a surface within the epsilon and stops there
+///   in one march but passes on to the surface behind in the other, which the oracle calls a
+///   near miss: such pixels count with the flips (measured: 1, random-22 at ω 1.2, once its
+///   twist's far field took the distance to its box).
 fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scene) {
     let d = diff(plain, relaxed, f32::INFINITY).unwrap();
     let s = &scene.settings;
