@@ -36,6 +36,7 @@
 pub mod abi;
 pub mod codegen;
 pub mod cpu;
+pub mod files;
 pub mod fnv;
 pub mod frame;
 pub mod gpu;

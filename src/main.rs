@@ -41,7 +41,12 @@ enum Command {
     Bench(cli::bench::BenchArgs),
 }
 
+/// Exit status of every error (bad input, a device or file that fails); 1 is a check that
+/// fails, 3 validation problems (docs/robustness.md).
+const EXIT_ERROR: i32 = 2;
+
 fn main() {
+    cli::signals::install();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(a) => cli::render::run(a),
@@ -55,6 +60,80 @@ fn main() {
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        std::process::exit(EXIT_ERROR);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    /// A value each option accepts, for the parse test: its default, its first possible value,
+    /// or one by its name.
+    fn sample(arg: &clap::Arg) -> String {
+        if let Some(v) = arg.get_default_values().first() {
+            return v.to_string_lossy().into_owned();
+        }
+        if let Some(v) = arg.get_possible_values().first() {
+            return v.get_name().to_string();
+        }
+        match arg.get_id().as_str() {
+            "device" => "0",
+            "aov" => "depth",
+            "normals" => "central",
+            "lipschitz" => "on",
+            "precision" => "f32",
+            "kernel" => "specialised",
+            "axes" => "steps",
+            "side" | "sides" => "cpu",
+            "fence_timeout" => "5",
+            "workgroup" | "workgroups" | "tile" | "tiles" | "size" | "scaled_size" => "8x8",
+            "epsilon" | "relaxation" | "heat_scale" | "max_rmse" => "0.5",
+            _ => "1",
+        }
+        .to_string()
+    }
+
+    #[test]
+    fn the_scene_after_any_option_of_any_command_is_the_scene() {
+        let mut cli = Cli::command();
+        cli.build();
+        let mut checked = 0;
+        for sub in cli.get_subcommands() {
+            if !sub.get_arguments().any(|a| a.get_id() == "scene") {
+                continue;
+            }
+            let options = sub
+                .get_arguments()
+                .filter(|a| a.get_long().is_some_and(|l| l != "help" && l != "version"));
+            for arg in options {
+                let long = format!("--{}", arg.get_long().unwrap());
+                let takes = arg.get_num_args().is_some_and(|n| n.takes_values());
+                assert!(
+                    arg.get_num_args().is_none_or(|n| n.max_values() <= 1),
+                    "{} {long} takes several values: it can swallow the scene",
+                    sub.get_name()
+                );
+                let mut argv = vec!["sdfmarch".to_string(), sub.get_name().to_string(), long];
+                if takes {
+                    argv.push(sample(arg));
+                }
+                argv.push("scene.ron".into());
+                let m = Cli::command()
+                    .try_get_matches_from(&argv)
+                    .unwrap_or_else(|e| panic!("{argv:?} does not parse: {e}"));
+                let (_, sm) = m.subcommand().expect("a subcommand");
+                let scene = sm.get_one::<std::path::PathBuf>("scene");
+                assert_eq!(
+                    scene.map(|p| p.to_str().unwrap()),
+                    Some("scene.ron"),
+                    "{argv:?}: the scene was swallowed"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 60, "only {checked} options checked");
     }
 }

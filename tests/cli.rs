@@ -275,6 +275,7 @@ fn info_emits_the_kernel_as_glsl_and_spirv() {
             "info",
             "--emit",
             "spirv",
+            "-o",
             "kernel.spv",
             "--precision",
             "f64",
@@ -283,11 +284,13 @@ fn info_emits_the_kernel_as_glsl_and_spirv() {
     assert!(o.status.success(), "{}", text(&o));
     let bytes = std::fs::read(dir.path().join("kernel.spv")).unwrap();
     assert_eq!(&bytes[..4], &0x0723_0203u32.to_le_bytes(), "SPIR-V magic");
+    // Without -o the SPIR-V goes to the standard output (a pipe here, not a terminal).
     let o = sdfmarch(dir.path(), &["info", "--emit", "spirv"]);
-    assert!(
-        !o.status.success() && text(&o).contains("needs a FILE"),
-        "{}",
-        text(&o)
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        &o.stdout[..4],
+        &0x0723_0203u32.to_le_bytes(),
+        "SPIR-V magic"
     );
 }
 

@@ -3,18 +3,41 @@
 //! and the report of the validation layer (exit status 3).
 
 use std::path::PathBuf;
+use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 
+use sdfmarch::Precision;
 use sdfmarch::render::{DeviceSelector, GpuOptions, Variant, VulkanRenderer, validation_from_env};
 use sdfmarch::scene::Scene;
 
-/// `--device`.
+/// `--device` and `--fence-timeout`.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct DeviceArg {
     /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
     #[arg(long)]
     pub device: Option<DeviceSelector>,
+    /// Seconds a batch of tiles may run on the device before the render fails with a fence
+    /// timeout naming the tile [default: 60].
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+    pub fence_timeout: Option<Duration>,
+}
+
+/// Longest accepted `--fence-timeout`: a day.
+pub const MAX_FENCE_TIMEOUT_S: f64 = 86_400.0;
+
+/// Parses a positive number of seconds (at most [`MAX_FENCE_TIMEOUT_S`]).
+pub fn parse_seconds(s: &str) -> std::result::Result<Duration, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
+    if !(v > 0.0 && v <= MAX_FENCE_TIMEOUT_S) {
+        return Err(format!(
+            "'{s}': the timeout must be more than 0 and at most {MAX_FENCE_TIMEOUT_S} seconds"
+        ));
+    }
+    Ok(Duration::from_secs_f64(v))
 }
 
 /// `--validation`.
@@ -52,10 +75,12 @@ impl ValidationArg {
 
 /// The device options of `--device` and `--validation`.
 pub fn gpu_options(device: &DeviceArg, validation: ValidationArg) -> GpuOptions {
+    let defaults = GpuOptions::default();
     GpuOptions {
         device: device.device.clone(),
         validation: validation.on(),
-        ..GpuOptions::default()
+        fence_timeout: device.fence_timeout.unwrap_or(defaults.fence_timeout),
+        ..defaults
     }
 }
 
@@ -87,24 +112,66 @@ pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String])
 }
 
 /// The scene argument.
-#[derive(clap::Args, Clone, Debug, Default)]
+#[derive(clap::Args, Clone, Debug)]
 pub struct SceneArg {
     /// Scene file (.ron); the built-in seed scene when omitted.
     pub scene: Option<PathBuf>,
+    /// Largest scene file read, in MiB (a larger file is refused before it is read).
+    #[arg(long, value_name = "MIB", default_value_t = SceneArg::DEFAULT_MAX_MIB,
+          value_parser = clap::value_parser!(u64).range(1..=MAX_SCENE_MIB))]
+    pub max_scene_mib: u64,
 }
 
+impl Default for SceneArg {
+    fn default() -> Self {
+        SceneArg {
+            scene: None,
+            max_scene_mib: SceneArg::DEFAULT_MAX_MIB,
+        }
+    }
+}
+
+/// Largest `--max-scene-mib`: 1 TiB.
+pub const MAX_SCENE_MIB: u64 = 1 << 20;
+
 impl SceneArg {
+    /// [`sdfmarch::scene::MAX_SCENE_BYTES`] in MiB.
+    pub const DEFAULT_MAX_MIB: u64 = sdfmarch::scene::MAX_SCENE_BYTES >> 20;
+
     /// The scene: the file, or the built-in seed scene when none is given; with the name
     /// messages call it by.
     pub fn load(&self) -> Result<(Scene, String)> {
         match &self.scene {
             None => Ok((Scene::seed(), "built-in seed scene".to_string())),
             Some(p) => {
-                let scene = Scene::from_ron_file(p)?;
+                let scene = Scene::from_ron_file_limited(p, self.max_scene_mib << 20)?;
                 Ok((scene, p.display().to_string()))
             }
         }
     }
+
+    /// [`SceneArg::load`], refusing a scene with values that `precisions` cannot hold
+    /// ([`Scene::check_precision`]: they would vanish or overflow), named by node path.
+    pub fn load_for(&self, precisions: &[Precision]) -> Result<(Scene, String)> {
+        let (scene, name) = self.load()?;
+        for &p in precisions {
+            scene
+                .check_precision(p)
+                .with_context(|| format!("{name} cannot be rendered in {p}"))?;
+        }
+        Ok((scene, name))
+    }
+}
+
+/// Checks, before any work, that each output `PREFIX.EXT` of a report can be written.
+pub fn check_prefix_outputs(prefix: &std::path::Path, exts: &[&str]) -> Result<()> {
+    for ext in exts {
+        let mut name = prefix.as_os_str().to_owned();
+        name.push(".");
+        name.push(ext);
+        sdfmarch::frame::output::check_file_writable(std::path::Path::new(&name))?;
+    }
+    Ok(())
 }
 
 /// Largest accepted width or height.

@@ -67,11 +67,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         gpu: gpu_options(&args.device, args.validation),
     };
     spec.validate()?;
-    // The compile measurement needs empty caches: a private folder, removed afterwards.
-    let cache = std::env::temp_dir().join(format!("sdfmarch-bench-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&cache);
-    let result = bench::run(&spec, &cache, &mut |what| eprintln!("{what}"));
-    let _ = std::fs::remove_dir_all(&cache);
+    // The compile measurement needs empty caches: a private scratch folder (0700, random
+    // name), removed afterwards and on SIGINT/SIGTERM.
+    let cache = sdfmarch::files::scratch_dir("sdfmarch-bench")?;
+    let result = bench::run(&spec, cache.path(), &mut |what| eprintln!("{what}"));
+    drop(cache);
     let report = result.context("bench")?;
     print!("{}", report.table());
     if let Some(path) = &args.json {

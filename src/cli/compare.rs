@@ -8,7 +8,10 @@ use anyhow::{Context as _, Result};
 
 use super::args::{KernelArg, SceneArg, ValidationArg, parse_size, parse_tile, parse_workgroup};
 use sdfmarch::Precision;
-use sdfmarch::report::compare::{self, CompareSettings, DEFAULT_TOLERANCE, Side, Thresholds};
+use sdfmarch::frame::output;
+use sdfmarch::report::compare::{
+    self, CompareSettings, DEFAULT_TOLERANCE, Side, Target, Thresholds,
+};
 
 /// Exit status when every pair is within the thresholds.
 const EXIT_PASS: i32 = 0;
@@ -149,7 +152,22 @@ fn run_compare(args: &CompareArgs) -> Result<Verdict> {
             sides.len()
         );
     }
-    let (scene, name) = args.scene.load()?;
+    let precisions: Vec<Precision> = sides
+        .iter()
+        .map(|s| match s.target {
+            Target::Cpu { precision } => precision.unwrap_or(args.precision),
+            Target::Vulkan { .. } => args.precision,
+        })
+        .collect();
+    let (scene, name) = args.scene.load_for(&precisions)?;
+    // Every output is checked before any side renders.
+    output::check_folder_writable(&args.out)
+        .with_context(|| format!("--out {}", args.out.display()))?;
+    if args.out.is_dir() {
+        for file in ["contact-sheet.png", "compare.json"] {
+            output::check_file_writable(&args.out.join(file))?;
+        }
+    }
     let settings = CompareSettings {
         width: args.size.0,
         height: args.size.1,

@@ -1,6 +1,7 @@
 //! `sdfmarch info`: what a scene holds (features, bounds, Lipschitz bounds, warnings), or its
 //! generated kernel.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use anyhow::Result;
@@ -8,16 +9,30 @@ use anyhow::Result;
 use super::args::SceneArg;
 use sdfmarch::Precision;
 use sdfmarch::codegen::{self, Variant};
+use sdfmarch::files;
 use sdfmarch::frame::output;
+
+/// What `--emit` prints or writes instead of the summary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Emit {
+    /// The generated GLSL kernel (text).
+    Glsl,
+    /// Its SPIR-V (binary).
+    Spirv,
+}
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
     #[command(flatten)]
     scene: SceneArg,
-    /// Print the generated kernel (`--emit glsl`) or write its SPIR-V (`--emit spirv FILE`)
-    /// instead of the summary.
-    #[arg(long, num_args = 1..=2, value_names = ["glsl|spirv", "FILE"])]
-    emit: Vec<String>,
+    /// Instead of the summary, emit the generated kernel: its GLSL or its SPIR-V, to the
+    /// standard output or to --output.
+    #[arg(long, value_enum, value_name = "glsl|spirv")]
+    emit: Option<Emit>,
+    /// Where --emit writes (`-`: the standard output, the default for GLSL; SPIR-V is binary and
+    /// goes to the standard output only when it is not a terminal).
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
     /// Precision of the emitted kernel.
     #[arg(long, default_value = "f32")]
     precision: Precision,
@@ -26,33 +41,48 @@ pub struct InfoArgs {
     kernel: Variant,
 }
 
+/// Writes the emitted kernel of `scene` to `args.output` (or the standard output).
+fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<()> {
+    let out = args.output.clone().unwrap_or_else(|| PathBuf::from("-"));
+    let dest = files::destination(&out)?;
+    let to_stdout = dest == files::Destination::Stdout;
+    if kind == Emit::Spirv && to_stdout && std::io::stdout().is_terminal() {
+        anyhow::bail!(
+            "--emit spirv writes binary: give -o FILE (e.g. -o kernel.spv) or redirect the \
+             standard output"
+        );
+    }
+    output::check_file_writable(&out)?;
+    let kernel = codegen::generate(scene, &scene.analyse(), args.precision, args.kernel);
+    let bytes: Vec<u8> = match kind {
+        Emit::Glsl => kernel.source.clone().into_bytes(),
+        Emit::Spirv => codegen::compile(&kernel)?
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .collect(),
+    };
+    output::write_file_atomic(&out, &bytes)?;
+    if !to_stdout {
+        eprintln!(
+            "wrote {} bytes of {} to {}",
+            bytes.len(),
+            if kind == Emit::Glsl { "GLSL" } else { "SPIR-V" },
+            out.display()
+        );
+    }
+    Ok(())
+}
+
 /// Runs `sdfmarch info`.
 pub fn run(args: InfoArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
-    let a = scene.analyse();
-    if let Some(kind) = args.emit.first() {
-        let kernel = codegen::generate(&scene, &a, args.precision, args.kernel);
-        match kind.as_str() {
-            "glsl" => print!("{}", kernel.source),
-            "spirv" => {
-                let Some(file) = args.emit.get(1).map(PathBuf::from) else {
-                    anyhow::bail!(
-                        "--emit spirv needs a FILE to write, e.g. --emit spirv kernel.spv"
-                    );
-                };
-                let words = codegen::compile(&kernel)?;
-                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                output::write_file_atomic(&file, &bytes)?;
-                println!(
-                    "wrote {} bytes of SPIR-V to {}",
-                    bytes.len(),
-                    file.display()
-                );
-            }
-            other => anyhow::bail!("--emit {other}: expected glsl or spirv"),
-        }
-        return Ok(());
+    if args.output.is_some() && args.emit.is_none() {
+        anyhow::bail!("--output is where --emit writes: give --emit glsl or --emit spirv");
     }
+    let (scene, name) = args.scene.load()?;
+    if let Some(kind) = args.emit {
+        return emit(&args, kind, &scene);
+    }
+    let a = scene.analyse();
     println!("scene: {name}");
     println!(
         "nodes: {}, primitives: {}, materials: {}",

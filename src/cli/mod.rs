@@ -6,5 +6,6 @@ pub mod devices;
 pub mod info;
 pub mod profile;
 pub mod render;
+pub mod signals;
 pub mod stability;
 pub mod tradeoff;

@@ -9,7 +9,8 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{
-    DeviceArg, KernelArg, SceneArg, ValidationArg, gpu_options, parse_pair, parse_size,
+    DeviceArg, KernelArg, SceneArg, ValidationArg, check_prefix_outputs, gpu_options, parse_pair,
+    parse_size,
 };
 use sdfmarch::Precision;
 use sdfmarch::render::DeviceInfo;
@@ -95,7 +96,8 @@ fn pair(v: [u32; 2]) -> String {
 
 /// Runs `sdfmarch profile`.
 pub fn run(args: ProfileArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
+    check_prefix_outputs(&args.output, &["csv", "json", "png"])?;
+    let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     let renderer = VulkanRenderer::new(&gpu_options(&args.device, args.validation))
         .context("opening the Vulkan device")?;
@@ -160,36 +162,7 @@ pub fn run(args: ProfileArgs) -> Result<()> {
         written.png.display()
     );
     if args.save {
-        let path = tuning::default_path().context("saving to the tuning cache")?;
-        let mut cache = TuningCache::load(&path).context("saving to the tuning cache")?;
-        let entry = p.tuning_entry();
-        let replaced = cache.insert(entry.clone());
-        cache.save(&path).context("saving to the tuning cache")?;
-        let class = tuning::size_class_range(p.key.size_class);
-        println!(
-            "saved {} for {} ({}), scene {}, size class 2^{} ({}..{} pixels), {} {} to {}{}",
-            profile::Configuration {
-                workgroup: entry.workgroup,
-                tile: entry.tile
-            },
-            info.name,
-            p.key.driver(),
-            p.key.scene_hash,
-            p.key.size_class,
-            class.start,
-            class.end - 1,
-            p.key.precision,
-            p.key.variant,
-            path.display(),
-            match replaced {
-                Some(old) if old.key == p.key => format!(
-                    " (replacing {}x{} / {}x{})",
-                    old.workgroup[0], old.workgroup[1], old.tile[0], old.tile[1]
-                ),
-                Some(old) => format!(" (replacing a stale entry of {})", old.key.driver()),
-                None => String::new(),
-            }
-        );
+        save_best(&p, &info, w, h)?;
     }
     let cut = p.loop_limited();
     if !cut.is_empty() {
@@ -209,6 +182,47 @@ pub fn run(args: ProfileArgs) -> Result<()> {
             bad.len()
         );
     }
+    Ok(())
+}
+
+/// `--save`: the best configuration into the tuning cache, under its lock, unless `render`
+/// would refuse it ([`tuning::TuningEntry::check`]).
+fn save_best(p: &profile::Profile, info: &DeviceInfo, w: u32, h: u32) -> Result<()> {
+    let path = tuning::default_path().context("saving to the tuning cache")?;
+    let entry = p.tuning_entry();
+    if let Err(why) = entry.check(info, w, h) {
+        anyhow::bail!(
+            "not saving the best configuration to the tuning cache: {why} (render would \
+             ignore it)"
+        );
+    }
+    let replaced = TuningCache::update(&path, |cache| cache.insert(entry.clone()))
+        .context("saving to the tuning cache")?;
+    let class = tuning::size_class_range(p.key.size_class);
+    println!(
+        "saved {} for {} ({}), scene {}, size class 2^{} ({}..{} pixels), {} {} to {}{}",
+        profile::Configuration {
+            workgroup: entry.workgroup,
+            tile: entry.tile
+        },
+        info.name,
+        p.key.driver(),
+        p.key.scene_hash,
+        p.key.size_class,
+        class.start,
+        class.end - 1,
+        p.key.precision,
+        p.key.variant,
+        path.display(),
+        match replaced {
+            Some(old) if old.key == p.key => format!(
+                " (replacing {}x{} / {}x{})",
+                old.workgroup[0], old.workgroup[1], old.tile[0], old.tile[1]
+            ),
+            Some(old) => format!(" (replacing a stale entry of {})", old.key.driver()),
+            None => String::new(),
+        }
+    );
     Ok(())
 }
 
@@ -252,7 +266,21 @@ fn apply_tuning_from(
         settings.precision,
         settings.variant,
     );
-    match cache.lookup(&key) {
+    let found = match cache.lookup(&key) {
+        Lookup::Hit(e) => match e.check(info, width, height) {
+            Ok(()) => Lookup::Hit(e),
+            Err(why) => {
+                eprintln!(
+                    "tuning: ignoring the tuning cache entry in {} for this scene and size: \
+                     {why}; run `sdfmarch profile --save` again or delete it",
+                    path.display()
+                );
+                return false;
+            }
+        },
+        other => other,
+    };
+    match found {
         Lookup::Hit(e) => {
             settings.workgroup = e.workgroup;
             settings.tile = e.tile;

@@ -8,16 +8,17 @@ use anyhow::{Context as _, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::args::{
-    DeviceArg, KernelArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile,
-    parse_workgroup,
+    DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
 };
 use sdfmarch::Precision;
+use sdfmarch::files;
 use sdfmarch::frame::Frame;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
-    Backend, KernelSource, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu, tuning,
-    workgroup_note,
+    Backend, KernelSource, RenderError, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
+    render_cpu, tuning, workgroup_note,
 };
+use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.
 #[derive(clap::Args, Clone)]
@@ -33,8 +34,27 @@ pub struct GpuArgs {
     workgroup: Option<(u32, u32)>,
     #[command(flatten)]
     validation: ValidationArg,
-    #[command(flatten)]
-    kernel: KernelArg,
+    /// Kernel variant [default: specialised]
+    #[arg(long, value_enum)]
+    kernel: Option<Variant>,
+}
+
+impl GpuArgs {
+    /// The Vulkan-only flags given on the command line, by name (refused with `--backend cpu`).
+    fn given(&self, no_cache: bool) -> Vec<&'static str> {
+        [
+            ("--device", self.device.device.is_some()),
+            ("--fence-timeout", self.device.fence_timeout.is_some()),
+            ("--tile", self.tile.is_some()),
+            ("--workgroup", self.workgroup.is_some()),
+            ("--validation", self.validation.validation),
+            ("--kernel", self.kernel.is_some()),
+            ("--no-cache", no_cache),
+        ]
+        .into_iter()
+        .filter_map(|(name, given)| given.then_some(name))
+        .collect()
+    }
 }
 
 #[derive(clap::Args)]
@@ -55,10 +75,12 @@ pub struct RenderArgs {
     /// Floating-point precision.
     #[arg(long, default_value = "f32")]
     precision: Precision,
-    /// Output file (.png tone-mapped, .exr linear float).
+    /// Output file (.png tone-mapped, .exr linear float; `-`: PNG to the standard output, the
+    /// summary then on stderr).
     #[arg(short, long, default_value = "seed.png")]
     output: PathBuf,
-    /// AOV heat maps to write beside the output: depth, steps, material, outcome.
+    /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, steps, material,
+    /// outcome.
     #[arg(long, value_delimiter = ',')]
     aov: Vec<Aov>,
     #[command(flatten)]
@@ -100,18 +122,52 @@ impl Progress {
     }
 }
 
+/// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
+/// output or AOV file that cannot be written, AOVs beside the standard output.
+fn check_args(args: &RenderArgs) -> Result<()> {
+    if args.backend == Backend::Cpu {
+        let given = args.gpu.given(args.no_cache);
+        if !given.is_empty() {
+            anyhow::bail!(
+                "{} only apply to --backend vulkan; the CPU reference has no device, tiles, \
+                 workgroups, kernel variants or kernel cache: drop {}",
+                given.join(", "),
+                if given.len() == 1 { "it" } else { "them" }
+            );
+        }
+    }
+    output::check_writable(&args.output)?;
+    if !args.aov.is_empty() && files::destination(&args.output)? == files::Destination::Stdout {
+        anyhow::bail!(
+            "--aov writes files beside the output: give -o FILE, not the standard output"
+        );
+    }
+    for aov in &args.aov {
+        let path = output::aov_path(&args.output, *aov);
+        output::check_file_writable(&path).with_context(|| format!("--aov {}", aov.name()))?;
+    }
+    Ok(())
+}
+
 /// Runs `sdfmarch render`.
 pub fn run(args: RenderArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
+    // Refuse what cannot succeed before any work: flags of the other backend, a frame that
+    // does not fit in memory, an output that cannot be written, values the precision loses.
+    check_args(&args)?;
+    let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
-    // Refuse what cannot succeed before any work: a frame that does not fit in memory, an output
-    // that cannot be written.
     check_frame_fits(w, h, None)?;
-    output::check_writable(&args.output)?;
+    // The standard output carries the image: the summary goes to stderr.
+    let to_stdout = files::destination(&args.output)? == files::Destination::Stdout;
+    let say = |line: String| {
+        if to_stdout {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
     let start = Instant::now();
-    let mut extra = String::new();
-    let mut not_computed = None;
-    let frame: Frame = match args.backend {
+    let (frame, extra, not_computed) = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
             let f = render_cpu(&scene, w, h, args.precision, &|rows| {
@@ -119,65 +175,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
             })
             .frame;
             progress.finish();
-            f
+            (f, String::new(), None)
         }
-        Backend::Vulkan => {
-            let options = gpu_options(&args.gpu.device, args.gpu.validation);
-            let cache = (!args.no_cache)
-                .then(tuning::cache_dir)
-                .and_then(|d| d.ok())
-                .map(|d| d.join("kernels"));
-            let renderer = match cache {
-                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
-                None => VulkanRenderer::new(&options),
-            }
-            .context("opening the Vulkan device")?;
-            let info = renderer.context().info().clone();
-            let mut settings = vulkan_settings(&args.gpu, args.precision);
-            if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
-                super::profile::apply_tuning(&info, &scene, w, h, &mut settings);
-            }
-            let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
-            if let Some(note) = note {
-                eprintln!("note: {note}");
-            }
-            let progress = Progress::new(1, "tiles");
-            let r = renderer
-                .render(&scene, w, h, &settings, &mut |done, total| {
-                    progress.bar.set_length(total as u64);
-                    progress.set(done as u64)
-                })
-                .with_context(|| format!("rendering {name} on {}", info.name))?;
-            progress.finish();
-            args.gpu.validation.report(&renderer);
-            if let Some(w) = renderer.cache_warning() {
-                eprintln!("warning: {w}");
-            }
-            println!(
-                "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.1} ms)",
-                (r.compile + r.pipeline).as_secs_f64(),
-                match r.kernel_source {
-                    Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
-                    Some(KernelSource::Memory) => "SPIR-V from memory",
-                    _ => "generated and compiled",
-                },
-                r.compile.as_secs_f64(),
-                r.pipeline.as_secs_f64() * 1e3,
-            );
-            extra = format!(
-                " on {} ({} {}){}",
-                info.name,
-                info.driver_name,
-                info.driver_info,
-                r.timing
-                    .as_ref()
-                    .and_then(|t| t.gpu_sum_ns.map(|g| (g, t.tiles)))
-                    .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
-                    .unwrap_or_default()
-            );
-            not_computed = renderer.loop_limit_error(&r.frame);
-            r.frame
-        }
+        Backend::Vulkan => render_vulkan(&args, &scene, &name, &say)?,
     };
     let elapsed = start.elapsed().as_secs_f64();
     output::write_image(&frame, scene.exposure as f32, &args.output)
@@ -194,24 +194,94 @@ pub fn run(args: RenderArgs) -> Result<()> {
     } else {
         String::new()
     };
-    println!(
+    say(format!(
         "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps{cut}){extra} -> {}",
         args.backend.name(),
         args.precision,
         elapsed,
         rays / elapsed / 1e6,
         args.output.display()
-    );
+    ));
     match not_computed {
         Some(e) => Err(e).with_context(|| format!("rendering {name}")),
         None => Ok(()),
     }
 }
 
+/// The Vulkan render of `run`: the frame, the summary's device part and the loop-limit error
+/// when pixels were not computed.
+fn render_vulkan(
+    args: &RenderArgs,
+    scene: &Scene,
+    name: &str,
+    say: &dyn Fn(String),
+) -> Result<(Frame, String, Option<RenderError>)> {
+    let (w, h) = args.size;
+    let options = gpu_options(&args.gpu.device, args.gpu.validation);
+    let cache = (!args.no_cache)
+        .then(tuning::cache_dir)
+        .and_then(|d| match d {
+            Ok(d) => Some(d.join("kernels")),
+            Err(e) => {
+                eprintln!("warning: {e}: rendering without a kernel cache");
+                None
+            }
+        });
+    let renderer = match cache {
+        Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
+        None => VulkanRenderer::new(&options),
+    }
+    .context("opening the Vulkan device")?;
+    let info = renderer.context().info().clone();
+    let mut settings = vulkan_settings(&args.gpu, args.precision);
+    if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
+        super::profile::apply_tuning(&info, scene, w, h, &mut settings);
+    }
+    let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
+    if let Some(note) = note {
+        eprintln!("note: {note}");
+    }
+    let progress = Progress::new(1, "tiles");
+    let rendered = renderer.render(scene, w, h, &settings, &mut |done, total| {
+        progress.bar.set_length(total as u64);
+        progress.set(done as u64)
+    });
+    progress.finish();
+    for warning in renderer.cache_warnings() {
+        eprintln!("warning: {warning}");
+    }
+    let r = rendered.with_context(|| format!("rendering {name} on {}", info.name))?;
+    args.gpu.validation.report(&renderer);
+    say(format!(
+        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.1} ms)",
+        (r.compile + r.pipeline).as_secs_f64(),
+        match r.kernel_source {
+            Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
+            Some(KernelSource::Memory) => "SPIR-V from memory",
+            _ => "generated and compiled",
+        },
+        r.compile.as_secs_f64(),
+        r.pipeline.as_secs_f64() * 1e3,
+    ));
+    let extra = format!(
+        " on {} ({} {}){}",
+        info.name,
+        info.driver_name,
+        info.driver_info,
+        r.timing
+            .as_ref()
+            .and_then(|t| t.gpu_sum_ns.map(|g| (g, t.tiles)))
+            .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
+            .unwrap_or_default()
+    );
+    let not_computed = renderer.loop_limit_error(&r.frame);
+    Ok((r.frame, extra, not_computed))
+}
+
 fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {
     VulkanSettings {
         precision,
-        variant: a.kernel.kernel,
+        variant: a.kernel.unwrap_or(Variant::Specialised),
         workgroup: a
             .workgroup
             .map_or(VulkanSettings::default().workgroup, |(x, y)| [x, y]),

@@ -7,7 +7,10 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::args::{DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_workgroup};
+use super::args::{
+    DeviceArg, SceneArg, ValidationArg, check_prefix_outputs, gpu_options, parse_size,
+    parse_workgroup,
+};
 use sdfmarch::Precision;
 use sdfmarch::render::{Variant, VulkanRenderer};
 use sdfmarch::report::tradeoff::{
@@ -141,8 +144,12 @@ impl TradeoffArgs {
 
 /// Runs `sdfmarch tradeoff`.
 pub fn run(args: TradeoffArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
+    check_prefix_outputs(&args.output, &["csv", "json", "png", "svg"])?;
     let sweep = args.sweep();
+    // The reference is f64; the sweep renders in its precisions.
+    let mut precisions = sweep.precision.clone();
+    precisions.push(Precision::F64);
+    let (scene, name) = args.scene.load_for(&precisions)?;
     let mut options = Options {
         width: args.size.0,
         height: args.size.1,

@@ -170,20 +170,12 @@ pub fn decode(bytes: &[u8]) -> Result<Frame> {
     decode_named(bytes, "<bytes>")
 }
 
-/// Writes a frame to a file (through a temporary sibling, so a reader never sees a partial
-/// file).
+/// Writes a frame to a file atomically ([`crate::files::write_bytes`]: a private temporary
+/// renamed into place, so a reader never sees a partial file).
 pub fn write_frame_file(frame: &Frame, path: &Path) -> Result<()> {
-    let io = |source| FrameIoError::Io {
+    crate::files::write_bytes(path, &encode(frame)).map_err(|e| FrameIoError::Io {
         path: path.to_path_buf(),
-        source,
-    };
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(format!(".{}.partial", std::process::id()));
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, encode(frame)).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
+        source: std::io::Error::other(e.to_string()),
     })
 }
 

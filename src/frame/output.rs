@@ -1,10 +1,12 @@
-//! Writing frames: tone-mapped PNG, linear float EXR and AOV heat maps. Files are written to a
-//! temporary sibling and renamed into place, so a failed write never leaves a truncated file.
+//! Writing frames: tone-mapped PNG, linear float EXR and AOV heat maps. Every file goes through
+//! [`crate::files`]: a private temporary renamed into place, so a failed or interrupted write
+//! never leaves a truncated file, and special files (`-`, FIFOs, devices) written in place.
 
 use std::path::{Path, PathBuf};
 
-use image::{ImageBuffer, Rgb, Rgba};
+use image::{ImageBuffer, ImageFormat, Rgb, Rgba};
 
+use crate::files;
 use crate::frame::{Frame, Outcome, tone_map};
 
 /// Errors of the output layer.
@@ -77,70 +79,80 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
     }
 }
 
-/// Writes bytes produced by `f` into `path` atomically (temporary sibling, then rename).
+/// Writes `path` by `f`, which writes the file it is given by path, atomically
+/// ([`crate::files::write_with`]: a private temporary renamed into place; `-` the standard
+/// output; FIFOs and devices written in place).
 pub fn write_atomic(
     path: &Path,
     f: impl FnOnce(&Path) -> std::result::Result<(), String>,
 ) -> Result<()> {
-    let tmp = temp_sibling(path)?;
-    let result = f(&tmp).map_err(|e| write_err(path, e));
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        write_err(path, e)
-    })
+    files::write_with(path, f).map_err(|e| file_err(path, e))
 }
 
-/// Checks, before a render, that `path` names a supported image format and that its folder
-/// takes a new file (by creating and removing the temporary file a write would use).
-pub fn check_writable(path: &Path) -> Result<()> {
+fn file_err(path: &Path, e: files::FileError) -> OutputError {
+    match e {
+        files::FileError::Io {
+            action: "write",
+            source,
+            ..
+        } => write_err(path, source),
+        other => OutputError::Write {
+            path: path.to_path_buf(),
+            message: other.to_string(),
+        },
+    }
+}
+
+/// The image format of an output path: PNG or EXR by the extension; `-` (the standard output)
+/// is PNG.
+pub fn image_format(path: &Path) -> Result<ImageFormat> {
+    if path.as_os_str() == "-" {
+        return Ok(ImageFormat::Png);
+    }
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    if ext != "png" && ext != "exr" {
-        return Err(OutputError::Format {
+    match ext.as_str() {
+        "png" => Ok(ImageFormat::Png),
+        "exr" => Ok(ImageFormat::OpenExr),
+        _ => Err(OutputError::Format {
             path: path.to_path_buf(),
-        });
+        }),
     }
+}
+
+/// Checks, before a render, that `path` names a supported image format and can be written
+/// ([`check_file_writable`]).
+pub fn check_writable(path: &Path) -> Result<()> {
+    image_format(path)?;
     check_file_writable(path)
 }
 
-/// Writes `bytes` to `path` atomically (through a temporary sibling, see [`write_atomic`]).
+/// Writes `bytes` to `path` atomically ([`crate::files::write_bytes`]).
 pub fn write_file_atomic(path: &Path, bytes: impl AsRef<[u8]>) -> Result<()> {
-    write_atomic(path, |tmp| {
-        std::fs::write(tmp, bytes.as_ref()).map_err(|e| e.to_string())
-    })
+    files::write_bytes(path, bytes.as_ref()).map_err(|e| file_err(path, e))
 }
 
-/// Checks that a file of any kind (a report, JSON, CSV) can be written at `path`, by creating
-/// and removing its temporary sibling, before the work that produces it starts.
+/// Checks that a file of any kind (a report, JSON, CSV) can be written at `path` before the
+/// work that produces it starts: not a folder, its folder exists and takes a new file
+/// ([`crate::files::check_writable`]; nothing at a predictable name is created).
 pub fn check_file_writable(path: &Path) -> Result<()> {
-    let tmp = temp_sibling(path)?;
-    std::fs::write(&tmp, b"").map_err(|e| write_err(path, e))?;
-    std::fs::remove_file(&tmp).map_err(|e| write_err(path, e))
+    files::check_writable(path).map_err(|e| file_err(path, e))
 }
 
-/// The temporary sibling a write of `path` goes through.
-fn temp_sibling(path: &Path) -> Result<PathBuf> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| write_err(path, "not a file path"))?
-        .to_string_lossy()
-        .to_string();
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_string())
-        .unwrap_or_default();
-    // Keep the real extension last so encoders that look at it still work.
-    Ok(dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id())))
+/// Checks that `dir` is a folder that takes new files, or can be created as one
+/// ([`crate::files::check_folder_writable`]), before the work that fills it starts.
+pub fn check_folder_writable(dir: &Path) -> Result<()> {
+    files::check_folder_writable(dir).map_err(|e| file_err(dir, e))
+}
+
+/// Saves an 8-bit RGB image as PNG at `path` ([`write_atomic`]).
+pub fn write_png(img: &ImageBuffer<Rgb<u8>, Vec<u8>>, path: &Path) -> Result<()> {
+    write_atomic(path, |tmp| {
+        img.save_with_format(tmp, ImageFormat::Png)
+            .map_err(|e| e.to_string())
+    })
 }
 
 /// The tone-mapped 8-bit RGB image of a frame.
@@ -154,25 +166,18 @@ pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
 
 /// Writes a frame as PNG (tone-mapped) or EXR (linear float RGBA), chosen by the extension.
 pub fn write_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
-    match ext.as_str() {
-        "png" => {
-            let img = to_rgb8(frame, exposure);
-            write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
-        }
-        "exr" => {
+    match image_format(path)? {
+        ImageFormat::OpenExr => {
             let data: Vec<f32> = frame.color.iter().flat_map(|c| c.iter().copied()).collect();
             let img: ImageBuffer<Rgba<f32>, Vec<f32>> =
                 ImageBuffer::from_raw(frame.width, frame.height, data)
                     .ok_or_else(|| write_err(path, "frame size mismatch"))?;
-            write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+            write_atomic(path, |tmp| {
+                img.save_with_format(tmp, ImageFormat::OpenExr)
+                    .map_err(|e| e.to_string())
+            })
         }
-        _ => Err(OutputError::Format {
-            path: path.to_path_buf(),
-        }),
+        _ => write_png(&to_rgb8(frame, exposure), path),
     }
 }
 
@@ -261,8 +266,7 @@ pub fn aov_path(base: &Path, aov: Aov) -> PathBuf {
 
 /// Writes an AOV heat map PNG.
 pub fn write_aov(frame: &Frame, aov: Aov, path: &Path) -> Result<()> {
-    let img = aov_image(frame, aov);
-    write_atomic(path, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+    write_png(&aov_image(frame, aov), path)
 }
 
 #[cfg(test)]

@@ -252,6 +252,13 @@ impl Context {
         self.cache.rejected.as_deref()
     }
 
+    /// A problem of the pipeline cache file worth a warning: damaged (cut, altered, not a
+    /// cache file: it was deleted, and is rebuilt) or unusable (a folder, unreadable); `None`
+    /// when it was absent, used, or another device's.
+    pub fn pipeline_cache_problem(&self) -> Option<&str> {
+        self.cache.problem.as_deref()
+    }
+
     /// Writes the pipeline cache to `path`; returns its size in bytes.
     pub fn save_pipeline_cache(&self, path: &Path) -> Result<usize> {
         let _kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());

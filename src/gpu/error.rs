@@ -7,6 +7,64 @@ use ash::vk;
 
 use super::tiles::TileRect;
 
+/// What the no-driver errors suggest when no loader variable explains them.
+const INSTALL_DRIVER: &str = ": install a driver, e.g. `apt-get install libvulkan1 \
+                              mesa-vulkan-drivers` (lavapipe runs on the CPU)";
+
+/// The Vulkan loader's variables that choose drivers and libraries.
+pub const LOADER_VARIABLES: [&str; 6] = [
+    "VK_ICD_FILENAMES",
+    "VK_DRIVER_FILES",
+    "VK_ADD_DRIVER_FILES",
+    "VK_LOADER_DRIVERS_SELECT",
+    "VK_LOADER_DRIVERS_DISABLE",
+    "LD_LIBRARY_PATH",
+];
+
+/// The loader variables that are set, each with its value, and the manifests they name that
+/// do not exist: `; the loader's environment decides: VK_ICD_FILENAMES=/nope.json (no such
+/// file)...`; empty when none is set.
+pub fn loader_note() -> String {
+    let set: Vec<String> = LOADER_VARIABLES
+        .iter()
+        .filter_map(|k| std::env::var_os(k).map(|v| (k, v)))
+        .filter(|(_, v)| !v.is_empty())
+        .map(|(k, v)| {
+            let v = v.to_string_lossy().into_owned();
+            let missing: Vec<&str> = if k.ends_with("_FILES") || k.ends_with("FILENAMES") {
+                v.split(':')
+                    .filter(|f| !f.is_empty() && !std::path::Path::new(f).exists())
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            if missing.is_empty() {
+                format!("{k}={v}")
+            } else {
+                format!("{k}={v} (no such file: {})", missing.join(", "))
+            }
+        })
+        .collect();
+    if set.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; the Vulkan loader was told where to look by {}: unset or correct {}",
+            set.join(", "),
+            if set.len() == 1 { "it" } else { "them" }
+        )
+    }
+}
+
+fn loader_note_or(otherwise: &str) -> String {
+    let note = loader_note();
+    if note.is_empty() {
+        otherwise.into()
+    } else {
+        note
+    }
+}
+
 /// Result of the Vulkan backend.
 pub type Result<T, E = GpuError> = std::result::Result<T, E>;
 
@@ -16,7 +74,7 @@ pub enum GpuError {
     /// The Vulkan loader (`libvulkan.so.1`) could not be loaded.
     #[error(
         "no Vulkan loader found: install libvulkan1 and a driver, e.g. \
-         `apt-get install libvulkan1 mesa-vulkan-drivers` ({0})"
+         `apt-get install libvulkan1 mesa-vulkan-drivers` ({0}){note}", note = loader_note()
     )]
     LoaderMissing(String),
 
@@ -32,17 +90,11 @@ pub enum GpuError {
     ValidationUnavailable(String),
 
     /// The loader found no driver (vkCreateInstance failed with `ERROR_INCOMPATIBLE_DRIVER`).
-    #[error(
-        "no Vulkan driver found ({0}): install one, e.g. \
-         `apt-get install libvulkan1 mesa-vulkan-drivers` (lavapipe runs on the CPU)"
-    )]
+    #[error("no Vulkan driver found ({0}){note}", note = loader_note_or(INSTALL_DRIVER))]
     NoDriver(vk::Result),
 
     /// The loader found no physical device at all.
-    #[error(
-        "no Vulkan physical device found: install a driver, e.g. \
-         `apt-get install libvulkan1 mesa-vulkan-drivers` (lavapipe runs on the CPU)"
-    )]
+    #[error("no Vulkan physical device found{note}", note = loader_note_or(INSTALL_DRIVER))]
     NoPhysicalDevice,
 
     /// A device selector matched none of the devices.
@@ -143,7 +195,8 @@ pub enum GpuError {
     /// A batch did not finish within the fence timeout.
     #[error(
         "fence timeout ({timeout:?}) during {tile} (batch {batch} of {tiles_in_batch} tiles \
-         starting there): raise GpuOptions::fence_timeout or use smaller tiles"
+         starting there): raise the timeout (--fence-timeout SECONDS, or \
+         GpuOptions::fence_timeout) or use smaller tiles"
     )]
     FenceTimeout {
         /// First tile of the batch.

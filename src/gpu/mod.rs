@@ -9,10 +9,11 @@
 //! Files, one concern each: `error` (errors), `instance` (entry, instance, validation
 //! messenger), `device` (enumeration, [`DeviceInfo`], selection, logical device, queue,
 //! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
-//! layouts, pipeline, pipeline cache), `tiles` (the tile plan), `dispatch` (tiled rendering),
-//! `timing` (timestamp queries), `tracking` (leak counters), `context` (the context), `external`
-//! (a bare caller-owned device for tests of the external path), `loop_limit` (the probe of a
-//! driver's loop limiter).
+//! layouts, pipeline, pipeline cache), `spirv_val` (SPIRV-Tools' validator, run on every module
+//! before a driver sees it), `tiles` (the tile plan), `dispatch` (tiled rendering), `timing`
+//! (timestamp queries), `tracking` (leak counters), `context` (the context), `external` (a bare
+//! caller-owned device for tests of the external path), `loop_limit` (the probe of a driver's
+//! loop limiter).
 
 mod context;
 mod device;
@@ -24,6 +25,7 @@ mod loop_limit;
 mod memory;
 mod object;
 mod pipeline;
+mod spirv_val;
 mod tiles;
 mod timing;
 mod tracking;
@@ -38,6 +40,7 @@ pub use external::BareDevice;
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use loop_limit::PROBE_ITERATIONS;
 pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
+pub use spirv_val::validate_spirv;
 pub use tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};

@@ -14,6 +14,7 @@ use super::error::{GpuError, Result, VkContext};
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
 use crate::abi;
+use crate::files::sealed::{self, Loaded};
 
 /// A compiled compute kernel: a pipeline specialised for one workgroup size.
 pub struct Kernel {
@@ -255,7 +256,7 @@ pub(crate) fn create_kernel(
         )?)
     };
     let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
-    // SAFETY: the code is SPIR-V (magic and instruction stream checked) and outlives the call.
+    // SAFETY: the code is SPIR-V that passed SPIRV-Tools' validator and outlives the call.
     let module = unsafe { d.create_shader_module(&module_info, None) };
     let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
 
@@ -290,6 +291,7 @@ fn check_kernel(
 ) -> Result<()> {
     validate_workgroup(&device.info, workgroup)?;
     let facts = inspect_spirv(spirv)?;
+    super::spirv_val::validate_spirv(spirv)?;
     if !facts.compute_main {
         return Err(GpuError::InvalidKernel(
             "no GLCompute entry point named `main`".into(),
@@ -458,10 +460,15 @@ fn create_pipeline(
 /// The context's pipeline cache, optionally primed from a file.
 pub(crate) struct PipelineCache {
     raw: Owned<vk::PipelineCache>,
+    /// The key its file is sealed under ([`crate::files::sealed`]): this device and driver.
+    key: sealed::Key,
     /// Bytes of initial data accepted from the file.
     pub loaded_bytes: usize,
     /// Why the file's data was not used, if it was not.
     pub rejected: Option<String>,
+    /// A problem worth a warning: the file was damaged (cut, altered, not a cache file: it was
+    /// deleted) or cannot be read (a folder, no permission). Another device's file is not one.
+    pub problem: Option<String>,
 }
 
 /// Checks a pipeline cache header (`VkPipelineCacheHeaderVersionOne`) against the device.
@@ -494,44 +501,73 @@ fn check_cache_header(data: &[u8], props: &vk::PhysicalDeviceProperties) -> Opti
     None
 }
 
+/// Largest pipeline cache file read (a cache of this project's kernels is a few MiB).
+const MAX_PIPELINE_CACHE_BYTES: u64 = 1 << 30;
+
+/// The key a device's pipeline cache file is sealed under: vendor, device, driver version and
+/// pipeline cache UUID.
+fn cache_key(props: &vk::PhysicalDeviceProperties) -> sealed::Key {
+    sealed::key(&[
+        b"sdfmarch pipeline cache",
+        &props.vendor_id.to_le_bytes(),
+        &props.device_id.to_le_bytes(),
+        &props.driver_version.to_le_bytes(),
+        &props.pipeline_cache_uuid,
+    ])
+}
+
 impl PipelineCache {
-    /// Creates the cache, with the contents of `path` when it exists and fits this device.
+    /// Creates the cache, with the contents of `path` when it is a sealed file made for this
+    /// device. A file that cannot be used (a folder, unreadable, another device's) is
+    /// `rejected`, said why, and the cache starts empty; a damaged one is also deleted. Never
+    /// fails because of the file.
     pub fn new(device: &Arc<DeviceShared>, path: Option<&Path>) -> Result<PipelineCache> {
+        // SAFETY: the physical device belongs to the live instance.
+        let props = unsafe {
+            device
+                .instance
+                .raw
+                .get_physical_device_properties(device.physical)
+        };
+        let key = cache_key(&props);
         let mut initial = Vec::new();
         let mut rejected = None;
+        let mut problem = None;
         if let Some(path) = path {
-            match std::fs::read(path) {
-                Ok(data) => {
-                    // SAFETY: the physical device belongs to the live instance.
-                    let props = unsafe {
-                        device
-                            .instance
-                            .raw
-                            .get_physical_device_properties(device.physical)
-                    };
-                    match check_cache_header(&data, &props) {
-                        None => initial = data,
-                        Some(why) => rejected = Some(why),
-                    }
+            match sealed::read(path, &key, MAX_PIPELINE_CACHE_BYTES) {
+                Loaded::Missing => {}
+                Loaded::Valid(data) => match check_cache_header(&data, &props) {
+                    None => initial = data,
+                    Some(why) => rejected = Some(why),
+                },
+                Loaded::Damaged(sealed::SealError::OtherKey(k)) => {
+                    rejected = Some(format!("made for another device or driver (key {k}…)"));
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-                Err(source) => {
-                    return Err(GpuError::PipelineCacheIo {
-                        path: path.to_path_buf(),
-                        source,
-                    });
+                Loaded::Damaged(why) => {
+                    let _ = std::fs::remove_file(path);
+                    problem = Some(format!(
+                        "the pipeline cache {} is damaged ({why}): deleted, it is rebuilt",
+                        path.display()
+                    ));
+                }
+                Loaded::Unusable(e) => {
+                    problem = Some(format!(
+                        "cannot use the pipeline cache: {e}; pipelines are created without it"
+                    ));
                 }
             }
         }
         let info = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
-        // SAFETY: the initial data has a header matching this device (checked above) and
-        // outlives the call; implementations also validate it themselves.
+        // SAFETY: the initial data passed its SHA-256 and has a header matching this device
+        // (checked above) and outlives the call; implementations also validate it themselves.
         let raw = unsafe { device.raw.create_pipeline_cache(&info, None) };
         let raw = raw.vk("vkCreatePipelineCache")?;
         Ok(PipelineCache {
             raw: Owned::new(device, raw),
+            key,
             loaded_bytes: initial.len(),
-            rejected,
+            rejected: rejected.or_else(|| problem.clone()),
+            problem,
         })
     }
 
@@ -540,20 +576,17 @@ impl PipelineCache {
         self.raw.raw()
     }
 
-    /// Writes the cache data to `path` (through a temporary file renamed into place).
+    /// Writes the cache data to `path`, sealed under this device's key, atomically (a private
+    /// temporary renamed into place: concurrent savers never share a temporary).
     pub fn save(&self, device: &DeviceShared, path: &Path) -> Result<usize> {
         // SAFETY: the cache is a live object of this device; pipeline creation that writes it
         // is externally synchronised by the context's pipeline map lock.
         let data = unsafe { device.raw.get_pipeline_cache_data(self.raw()) }
             .vk("vkGetPipelineCacheData")?;
-        let io = |source| GpuError::PipelineCacheIo {
+        sealed::write(path, &self.key, &data).map_err(|e| GpuError::PipelineCacheIo {
             path: path.to_path_buf(),
-            source,
-        };
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        std::fs::write(&tmp, &data).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)?;
+            source: std::io::Error::other(e.to_string()),
+        })?;
         Ok(data.len())
     }
 }

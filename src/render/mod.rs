@@ -36,15 +36,17 @@ mod settings;
 pub mod tuning;
 mod vulkan;
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use crate::codegen;
 use crate::frame::Frame;
 use crate::gpu;
+#[cfg(doc)]
+use crate::scene::Scene;
 
 pub use cache::{
-    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_key,
+    CompiledKernel, KernelSource, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR,
+    spirv_cache_file, spirv_cache_key,
 };
 pub use cpu::render_cpu;
 pub use kernels::{CodegenError, compile_glsl, runtime_flags, source_kernel};
@@ -80,14 +82,9 @@ pub enum RenderError {
         /// A height that fits.
         fit_h: u32,
     },
-    /// The cache folder could not be created.
-    #[error("cannot use the kernel cache folder {}: {source}", path.display())]
-    CacheDir {
-        /// The folder.
-        path: PathBuf,
-        /// What failed.
-        source: std::io::Error,
-    },
+    /// The scene cannot be rendered in the requested precision ([`Scene::check_precision`]).
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
     /// The device lacks what the render needs.
     #[error("device '{device}' cannot render this: {what}")]
     Unsupported {

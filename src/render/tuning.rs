@@ -39,7 +39,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::codegen::Variant;
-use crate::gpu::DeviceInfo;
+use crate::files::FileError;
+use crate::gpu::{DeviceInfo, DispatchConfig, PlanLimits, plan_tiles, validate_workgroup};
 use crate::scene::Scene;
 
 /// The environment variable that overrides the cache directory.
@@ -50,6 +51,13 @@ pub const FILE_NAME: &str = "tuning.json";
 
 /// The version of the file format this build reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
+
+/// Largest tuning cache file read.
+pub const MAX_FILE_BYTES: u64 = 16 << 20;
+
+/// Most tiles an entry may split an image into (each tile is a dispatch): a tile smaller than
+/// this allows is a tampered or foreign entry, not a measured best.
+pub const MAX_TUNED_TILES: usize = 65_536;
 
 /// Errors of the tuning cache.
 #[derive(Debug, thiserror::Error)]
@@ -276,6 +284,58 @@ impl TuningEntry {
     }
 }
 
+impl TuningEntry {
+    /// Checks that this entry can be used for a `width`×`height` render on a device: its
+    /// workgroup within the device's limits ([`validate_workgroup`]), its tile at least one
+    /// workgroup's invocations, splitting the image into at most [`MAX_TUNED_TILES`] tiles that
+    /// fit the device's storage buffers, its profiled size in its size class. The error says
+    /// what is wrong; such an entry is ignored, never used.
+    pub fn check(&self, info: &DeviceInfo, width: u32, height: u32) -> Result<(), String> {
+        let [tw, th] = self.tile;
+        let [wx, wy] = self.workgroup;
+        validate_workgroup(info, self.workgroup).map_err(|e| e.to_string())?;
+        if tw == 0 || th == 0 {
+            return Err(format!("tile {tw}x{th} is empty"));
+        }
+        let (cw, ch) = (tw.min(width), th.min(height));
+        if u64::from(cw) * u64::from(ch) < u64::from(wx) * u64::from(wy)
+            && (cw, ch) != (width, height)
+        {
+            return Err(format!(
+                "tile {tw}x{th} holds fewer pixels than one {wx}x{wy} workgroup: most of every \
+                 dispatch would idle"
+            ));
+        }
+        let config = DispatchConfig {
+            tile: self.tile,
+            ..DispatchConfig::default()
+        };
+        let plan = plan_tiles(
+            width,
+            height,
+            self.workgroup,
+            &config,
+            &PlanLimits::of(info),
+        )
+        .map_err(|e| e.to_string())?;
+        if plan.tiles > MAX_TUNED_TILES {
+            return Err(format!(
+                "tile {tw}x{th} splits a {width}x{height} image into {} tiles, more than the \
+                 {MAX_TUNED_TILES} a measured configuration uses",
+                plan.tiles
+            ));
+        }
+        let [pw, ph] = self.profiled_size;
+        if size_class(pw, ph) != self.key.size_class {
+            return Err(format!(
+                "its profiled size {pw}x{ph} is not in its size class 2^{}",
+                self.key.size_class
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// What a lookup found.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Lookup<'a> {
@@ -307,17 +367,18 @@ impl Default for TuningCache {
 }
 
 impl TuningCache {
-    /// Reads a cache file; a missing file is an empty cache.
+    /// Reads a cache file (a regular file of at most [`MAX_FILE_BYTES`]: a FIFO is refused,
+    /// never waited on); a missing file is an empty cache.
     pub fn load(path: &Path) -> Result<TuningCache> {
-        let text = match std::fs::read_to_string(path) {
+        let text = match crate::files::read_text_limited(path, MAX_FILE_BYTES) {
             Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(FileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
                 return Ok(TuningCache::default());
             }
-            Err(source) => {
+            Err(e) => {
                 return Err(TuningError::Read {
                     path: path.to_path_buf(),
-                    source,
+                    source: std::io::Error::other(e.to_string()),
                 });
             }
         };
@@ -358,6 +419,26 @@ impl TuningCache {
         let text = serde_json::to_string_pretty(self).map_err(|e| write_err(e.to_string()))?;
         crate::frame::output::write_file_atomic(path, text.as_bytes())
             .map_err(|e| write_err(e.to_string()))
+    }
+
+    /// Reads the cache at `path`, lets `f` change it and writes it back, all under the cache's
+    /// file lock (`PATH.lock`, [`crate::files::FileLock`]), so concurrent savers (two
+    /// `profile --save`) each add their entry and none is lost. Returns what `f` returns.
+    pub fn update<T>(path: &Path, f: impl FnOnce(&mut TuningCache) -> T) -> Result<T> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| TuningError::Write {
+                path: path.to_path_buf(),
+                message: format!("cannot create {}: {e}", dir.display()),
+            })?;
+        }
+        let _lock = crate::files::FileLock::exclusive(path).map_err(|e| TuningError::Write {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+        let mut cache = TuningCache::load(path)?;
+        let out = f(&mut cache);
+        cache.save(path)?;
+        Ok(out)
     }
 
     /// The entry for `key`: an exact match, else a stale one for another driver.

@@ -5,15 +5,16 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use super::cache::{PipelineKey, SpirvKey};
+use super::cache::{PipelineKey, SpirvKey, load_spirv};
 use super::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
+    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_file, spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
+use crate::files::sealed;
 use crate::frame::Frame;
-use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
+use crate::gpu::{Context, GpuOptions, Kernel as GpuKernel};
 use crate::scene::Scene;
 
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
@@ -26,7 +27,8 @@ pub struct VulkanRenderer {
     /// data, megabytes for large groups, on every render).
     pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
     cache_dir: Option<PathBuf>,
-    cache_warning: Mutex<Option<String>>,
+    /// The disk caches' problems so far, each once, in order.
+    cache_warnings: Mutex<Vec<String>>,
 }
 
 impl std::fmt::Debug for VulkanRenderer {
@@ -50,28 +52,47 @@ impl VulkanRenderer {
             spirv: Mutex::new(HashMap::new()),
             pipelines: Mutex::new(HashMap::new()),
             cache_dir: None,
-            cache_warning: Mutex::new(None),
+            cache_warnings: Mutex::new(Vec::new()),
         }
     }
 
     /// Opens a device with a kernel cache folder (created if missing): compiled SPIR-V is kept
-    /// in `dir/spirv/<hash>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
+    /// in `dir/spirv/<key>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
     /// `dir/pipeline-cache.bin` (loaded now when it fits the device, saved after each new
-    /// pipeline), so a later process renders the same scene without compiling it.
-    /// `options.pipeline_cache_path` is replaced.
+    /// pipeline), both sealed with their key and checksum ([`crate::files::sealed`]) and
+    /// verified on load, so a later process renders the same scene without compiling it.
+    /// `options.pipeline_cache_path` is replaced. The caches are an optimisation: a folder that
+    /// cannot be used means a renderer without a disk cache and a warning
+    /// ([`VulkanRenderer::cache_warnings`]), never an error; a damaged entry is reported,
+    /// deleted and rebuilt.
     pub fn with_cache_dir(options: &GpuOptions, dir: impl Into<PathBuf>) -> Result<VulkanRenderer> {
         let dir = dir.into();
-        std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR)).map_err(|source| {
-            RenderError::CacheDir {
-                path: dir.clone(),
-                source,
-            }
-        })?;
+        let made = std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR))
+            .and_then(|()| std::fs::metadata(dir.join(SPIRV_CACHE_DIR)))
+            .and_then(|m| {
+                if m.is_dir() {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::other("not a folder"))
+                }
+            });
+        if let Err(e) = made {
+            let r = Self::new(options)?;
+            r.warn(format!(
+                "cannot use the kernel cache folder {} ({e}): rendering without a kernel cache",
+                dir.display()
+            ));
+            return Ok(r);
+        }
         let options = GpuOptions {
             pipeline_cache_path: Some(dir.join(PIPELINE_CACHE_FILE)),
             ..options.clone()
         };
         let mut r = Self::with_context(Context::new(&options)?);
+        if let Some(problem) = r.ctx.pipeline_cache_problem() {
+            let problem = problem.to_string();
+            r.warn(problem);
+        }
         r.cache_dir = Some(dir);
         Ok(r)
     }
@@ -81,17 +102,30 @@ impl VulkanRenderer {
         self.cache_dir.as_deref()
     }
 
-    /// The last problem writing the disk caches (they are an optimisation: a render does not
-    /// fail because its kernel could not be saved).
+    /// The last problem of the disk caches (see [`VulkanRenderer::cache_warnings`]).
     pub fn cache_warning(&self) -> Option<String> {
-        self.cache_warning
+        self.cache_warnings
+            .lock()
+            .expect("cache warning lock")
+            .last()
+            .cloned()
+    }
+
+    /// Every problem of the disk caches so far, each once: a folder that cannot be used, a
+    /// damaged entry (deleted and rebuilt), an entry that could not be saved. The caches are
+    /// an optimisation: a render does not fail because of them.
+    pub fn cache_warnings(&self) -> Vec<String> {
+        self.cache_warnings
             .lock()
             .expect("cache warning lock")
             .clone()
     }
 
     fn warn(&self, what: String) {
-        *self.cache_warning.lock().expect("cache warning lock") = Some(what);
+        let mut list = self.cache_warnings.lock().expect("cache warning lock");
+        if !list.contains(&what) {
+            list.push(what);
+        }
     }
 
     /// The device context.
@@ -114,7 +148,7 @@ impl VulkanRenderer {
         precision: Precision,
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        self.compiled_as((scene.content_hash(), precision, variant), scene)
+        self.compiled_as((scene.content_key(), precision, variant), scene)
     }
 
     /// [`VulkanRenderer::compiled`] under its key.
@@ -130,23 +164,27 @@ impl VulkanRenderer {
         let start = Instant::now();
         let analysis = scene.analyse();
         let kernel = codegen::generate(scene, &analysis, precision, variant);
-        let file = self.cache_dir.as_ref().map(|d| {
-            d.join(SPIRV_CACHE_DIR)
-                .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
-        });
-        let cached = file
+        let disk_key = spirv_cache_key(&kernel);
+        let file = self
+            .cache_dir
             .as_ref()
-            .and_then(|f| std::fs::read(f).ok())
-            .and_then(|bytes| gpu::spirv_words(&bytes).ok());
+            .map(|d| spirv_cache_file(d, &disk_key));
+        let cached = match file.as_ref().map(|f| load_spirv(f, &disk_key)) {
+            Some(Ok(words)) => words,
+            Some(Err(why)) => {
+                self.warn(why);
+                None
+            }
+            None => None,
+        };
         let (spirv, source) = match cached {
             Some(words) => (words, KernelSource::Disk),
             None => {
                 let words = codegen::compile(&kernel)?;
                 if let Some(f) = &file {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    let written = crate::frame::output::write_file_atomic(f, &bytes);
-                    if let Err(e) = written {
-                        self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
+                    if let Err(e) = sealed::write(f, &disk_key, &bytes) {
+                        self.warn(format!("could not save the kernel to the cache: {e}"));
                     }
                 }
                 (words, KernelSource::Compiled)
@@ -198,7 +236,8 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        let key = (scene.content_hash(), settings.precision, settings.variant);
+        scene.check_precision(settings.precision)?;
+        let key = (scene.content_key(), settings.precision, settings.variant);
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self
             .pipelines

@@ -14,6 +14,10 @@ pub enum SceneError {
         #[source]
         source: std::io::Error,
     },
+    /// The scene file cannot be read as a scene: not a regular file (a FIFO, a device, a
+    /// folder), larger than the limit, not UTF-8.
+    #[error("{}", describe(.0))]
+    File(crate::files::FileError),
     /// The RON text is malformed or does not match the scene format.
     #[error("{file}:{line}:{col}: {message}")]
     Syntax {
@@ -38,3 +42,19 @@ pub enum SceneError {
 
 /// Result of the scene layer.
 pub type Result<T, E = SceneError> = std::result::Result<T, E>;
+
+/// What [`SceneError::File`] says: `cannot read scene file PATH: CAUSE`, or for a file that is
+/// no scene file, why (with how to raise the size limit for one over it).
+fn describe(e: &crate::files::FileError) -> String {
+    use crate::files::FileError;
+    match e {
+        FileError::Io { path, source, .. } => {
+            format!("cannot read scene file {}: {source}", path.display())
+        }
+        FileError::TooLarge { .. } => format!(
+            "cannot read scene file: {e} (a larger limit: --max-scene-mib on the command line, \
+             Scene::from_ron_file_limited in the library)"
+        ),
+        other => format!("cannot read scene file: {other}"),
+    }
+}

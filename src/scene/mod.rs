@@ -9,13 +9,16 @@ mod error;
 mod node;
 pub mod numerics;
 mod parse;
+mod precision;
 mod settings;
 mod validate;
 
 pub use analysis::{Aabb, Analysis, Feature, MaterialTable, NodeInfo};
 pub use error::{Result, SceneError};
 pub use node::{Axis, Checker, CheckerAxes, Material, Node};
+pub use parse::{MAX_SCENE_BYTES, RON_RECURSION_LIMIT};
 pub use settings::{AoSettings, Background, Camera, Light, NormalMethod, Settings, ShadowSettings};
+pub use validate::MAX_DEPTH;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -82,16 +85,27 @@ impl Scene {
     }
 
     /// A stable 64-bit hash of the scene (FNV-1a over its canonical RON text), used as a cache key.
+    /// The text is written with the reader's recursion limit ([`parse::RON_RECURSION_LIMIT`]), so
+    /// every scene that can be read has its own text (a scene too deep to be written hashes its
+    /// debug form instead).
     pub fn content_hash(&self) -> u64 {
-        let text = ron::to_string(self).unwrap_or_default();
+        let text = parse::to_ron_with(self, None).unwrap_or_else(|_| format!("{self:?}"));
         crate::fnv::fnv1a(text.as_bytes())
     }
 
-    /// The scene as pretty RON text, readable by [`Scene::from_ron_str`].
+    /// A SHA-256 of the scene's canonical RON text ([`Scene::content_hash`]'s text): the key of
+    /// the kernel caches, which two different scenes cannot share.
+    pub fn content_key(&self) -> crate::files::sealed::Key {
+        let text = parse::to_ron_with(self, None).unwrap_or_else(|_| format!("{self:?}"));
+        crate::files::sealed::key(&[b"sdfmarch scene", text.as_bytes()])
+    }
+
+    /// The scene as pretty RON text, readable by [`Scene::from_ron_str`] (empty when the tree
+    /// is too deep to be written: deeper than any scene that can be read).
     pub fn to_ron(&self) -> String {
         let cfg = ron::ser::PrettyConfig::new()
             .struct_names(true)
             .depth_limit(64);
-        ron::ser::to_string_pretty(self, cfg).unwrap_or_default()
+        parse::to_ron_with(self, Some(cfg)).unwrap_or_default()
     }
 }

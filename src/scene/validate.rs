@@ -5,7 +5,9 @@ use glam::DVec3;
 
 use super::{Background, Light, Material, Node, Result, Scene, SceneError};
 
-/// Deepest scene tree accepted (the RON reader's recursion limit is of the same order).
+/// Deepest scene tree accepted, the one depth limit: the RON reader's recursion limit
+/// ([`super::RON_RECURSION_LIMIT`]) is far above what a tree this deep needs, so a deeper tree
+/// is refused here, by its path.
 pub const MAX_DEPTH: usize = 200;
 
 fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
@@ -88,7 +90,11 @@ fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
         return Err(bad(
             path,
             "",
-            format!("tree deeper than {MAX_DEPTH} levels"),
+            format!(
+                "the tree is deeper than {MAX_DEPTH} levels, the most sdfmarch renders: flatten \
+                 it (one Union of many children instead of nested Unions, one Translate of the \
+                 summed offsets instead of a chain)"
+            ),
         ));
     }
     let p = format!("{path}.{}", n.kind());

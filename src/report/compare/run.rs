@@ -2,7 +2,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -202,29 +201,21 @@ pub fn run_child_job(path: &Path) -> Result<()> {
     crate::frame::codec::write_frame_file(&render.frame, &job.frame_path)
         .map_err(|e| fail(e.to_string()))?;
     let json = serde_json::to_string(&result).map_err(|e| fail(e.to_string()))?;
-    std::fs::write(&job.info_path, json)
-        .map_err(|e| fail(format!("{}: {e}", job.info_path.display())))
+    crate::files::write_bytes(&job.info_path, json.as_bytes()).map_err(|e| fail(e.to_string()))
 }
 
-/// A scratch folder for one child job, removed on drop.
-pub(super) struct Scratch(PathBuf);
+/// A scratch folder for one child job: private (mode 0700, a random name made with `O_EXCL`
+/// semantics, never an existing folder), removed on drop and on SIGINT/SIGTERM
+/// ([`crate::files::scratch_dir`]).
+pub(super) struct Scratch(crate::files::ScratchDir);
 
 impl Scratch {
-    fn new() -> std::io::Result<Scratch> {
-        static NEXT: AtomicUsize = AtomicUsize::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "sdfmarch-compare-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&dir)?;
-        Ok(Scratch(dir))
+    fn new() -> crate::files::Result<Scratch> {
+        crate::files::scratch_dir("sdfmarch-compare").map(Scratch)
     }
-}
 
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+    fn path(&self) -> &Path {
+        self.0.path()
     }
 }
 
@@ -265,12 +256,12 @@ pub(super) fn render_in_child(
         scene_hash: scene.content_hash(),
         settings: settings.clone(),
         env: env.clone(),
-        frame_path: scratch.0.join("frame.bin"),
-        info_path: scratch.0.join("info.json"),
+        frame_path: scratch.path().join("frame.bin"),
+        info_path: scratch.path().join("info.json"),
     };
-    let job_path = scratch.0.join("job.json");
+    let job_path = scratch.path().join("job.json");
     let json = serde_json::to_string(&job).map_err(|e| e.to_string())?;
-    std::fs::write(&job_path, json).map_err(|e| format!("{}: {e}", job_path.display()))?;
+    crate::files::write_bytes(&job_path, json.as_bytes()).map_err(|e| e.to_string())?;
     let mut cmd = Command::new(&exe);
     cmd.args(CHILD_ARGS).arg(&job_path);
     if side.icd.is_some() {

@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use crate::Precision;
+use crate::files::sealed::{self, Loaded};
 use crate::frame::codec;
 use crate::frame::diff;
-use crate::frame::output as frame_output;
 use crate::frame::{Frame, Outcome};
 use crate::render::{VulkanRenderer, render_cpu};
 use crate::scene::Scene;
@@ -58,8 +58,10 @@ pub fn render_reference(
 
 /// The reference of a scene at a size: read from `cache_dir` when cached there, else rendered
 /// ([`render_reference`]) and written there, in the binary frame format
-/// ([`crate::frame::codec`]) under a name made of its key ([`reference_cache_path`]). A missing,
-/// unreadable or mismatched cache file is recomputed and overwritten.
+/// ([`crate::frame::codec`]) sealed under its key ([`crate::files::sealed`]: the scene's
+/// SHA-256, the size and the reference settings) in a file named after it
+/// ([`reference_cache_path`]). A missing, unreadable, damaged or another key's file is
+/// recomputed and overwritten; a cache that cannot be written is no error (`cached_to: None`).
 pub fn reference(
     scene: &Scene,
     width: u32,
@@ -70,38 +72,42 @@ pub fn reference(
 ) -> Result<(Frame, ReferenceSource)> {
     settings.validate()?;
     let key = settings.cache_key(scene, width, height);
+    let seal = sealed::key(&[
+        b"sdfmarch tradeoff reference",
+        key.as_bytes(),
+        &scene.content_key(),
+    ]);
     let path = cache_dir.map(|d| reference_cache_path(d, &key));
-    if let Some(p) = &path
-        && let Ok(bytes) = std::fs::read(p)
-        && let Ok(frame) = codec::decode(&bytes)
-        && frame.width == width
-        && frame.height == height
-    {
-        return Ok((frame, ReferenceSource::Cached(p.clone())));
+    if let Some(p) = &path {
+        match sealed::read(p, &seal, MAX_REFERENCE_BYTES) {
+            Loaded::Valid(bytes) => {
+                if let Ok(frame) = codec::decode(&bytes)
+                    && frame.width == width
+                    && frame.height == height
+                {
+                    return Ok((frame, ReferenceSource::Cached(p.clone())));
+                }
+                let _ = std::fs::remove_file(p);
+            }
+            Loaded::Damaged(_) => {
+                let _ = std::fs::remove_file(p);
+            }
+            Loaded::Missing | Loaded::Unusable(_) => {}
+        }
     }
     let start = Instant::now();
     let frame = render_reference(scene, width, height, settings, progress);
     let seconds = start.elapsed().as_secs_f64();
-    if let Some(p) = &path {
+    let cached_to = path.filter(|p| {
         let dir = p.parent().unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(|e| TradeoffError::Cache {
-            path: p.clone(),
-            message: format!("cannot create {}: {e}", dir.display()),
-        })?;
-        let bytes = codec::encode(&frame);
-        frame_output::write_file_atomic(p, &bytes).map_err(|e| TradeoffError::Cache {
-            path: p.clone(),
-            message: e.to_string(),
-        })?;
-    }
-    Ok((
-        frame,
-        ReferenceSource::Computed {
-            seconds,
-            cached_to: path,
-        },
-    ))
+        std::fs::create_dir_all(dir).is_ok()
+            && sealed::write(p, &seal, &codec::encode(&frame)).is_ok()
+    });
+    Ok((frame, ReferenceSource::Computed { seconds, cached_to }))
 }
+
+/// Largest cached reference read (a 65536² frame is far larger; references are small).
+const MAX_REFERENCE_BYTES: u64 = 4 << 30;
 
 /// Compares a frame with the reference; `tolerance` is the wrong-pixel threshold on the max abs
 /// linear RGB difference.

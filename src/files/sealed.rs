@@ -1,0 +1,174 @@
+//! Sealed files: a cached artefact stored with the key it was stored under and a SHA-256 of its
+//! bytes, so a file that was cut, altered or copied from another key is found out on load.
+//!
+//! Layout (84-byte header, little-endian): `SDFMSEAL`, format version (u32), the key (32
+//! bytes), the payload's length (u64), the payload's SHA-256 (32 bytes), then the payload.
+//!
+//! ```
+//! use sdfmarch::files::sealed::{self, Loaded};
+//!
+//! let dir = tempfile::tempdir().unwrap();
+//! let path = dir.path().join("entry.bin");
+//! let key = sealed::key(&[b"kernel", b"source text"]);
+//! sealed::write(&path, &key, b"artefact").unwrap();
+//! assert!(matches!(sealed::read(&path, &key, 1 << 20), Loaded::Valid(b) if b == b"artefact"));
+//! let other = sealed::key(&[b"kernel", b"another source"]);
+//! assert!(matches!(sealed::read(&path, &other, 1 << 20), Loaded::Damaged(_)));
+//! ```
+
+use std::path::Path;
+
+use sha2::{Digest, Sha256};
+
+use super::{FileError, Result};
+
+/// A SHA-256 digest: a cache key or a checksum.
+pub type Key = [u8; 32];
+
+/// The first bytes of a sealed file.
+pub const MAGIC: &[u8; 8] = b"SDFMSEAL";
+
+/// The format version this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// Bytes before the payload.
+pub const HEADER_BYTES: usize = 8 + 4 + 32 + 8 + 32;
+
+/// The SHA-256 of `parts`, each prefixed with its length (so `["ab", "c"]` and `["a", "bc"]`
+/// differ): a cache key over everything that determines an artefact.
+pub fn key(parts: &[&[u8]]) -> Key {
+    let mut h = Sha256::new();
+    for p in parts {
+        h.update((p.len() as u64).to_le_bytes());
+        h.update(p);
+    }
+    h.finalize().into()
+}
+
+/// Lower-case hexadecimal of bytes (a key as a file name).
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// `payload` sealed under `key`.
+pub fn seal(key: &Key, payload: &[u8]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&VERSION.to_le_bytes());
+    out.extend_from_slice(key);
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&Sha256::digest(payload));
+    out.extend_from_slice(payload);
+    out
+}
+
+/// Why a sealed file's contents cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SealError {
+    /// No sealed-file header (another format, or cut before the header's end).
+    #[error("it is not a sealed sdfmarch cache file ({0} bytes, no complete header)")]
+    NotSealed(usize),
+    /// Written by another format version.
+    #[error("it has format version {0}, this sdfmarch reads version {VERSION}")]
+    Version(u32),
+    /// Stored under another key: another artefact's file.
+    #[error("it holds the artefact of another key ({0})")]
+    OtherKey(String),
+    /// Shorter or longer than its header says.
+    #[error("it holds {found} payload bytes, its header says {expected}")]
+    Length {
+        /// From the header.
+        expected: u64,
+        /// In the file.
+        found: u64,
+    },
+    /// The payload's checksum differs.
+    #[error("its SHA-256 does not match its contents")]
+    Checksum,
+}
+
+/// The payload of a sealed file, verified against `key`.
+pub fn unseal<'a>(bytes: &'a [u8], key: &Key) -> std::result::Result<&'a [u8], SealError> {
+    if bytes.len() < HEADER_BYTES || &bytes[..8] != MAGIC {
+        return Err(SealError::NotSealed(bytes.len()));
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+    if version != VERSION {
+        return Err(SealError::Version(version));
+    }
+    if &bytes[12..44] != key {
+        return Err(SealError::OtherKey(hex(&bytes[12..20])));
+    }
+    let expected = u64::from_le_bytes(bytes[44..52].try_into().expect("8 bytes"));
+    let payload = &bytes[HEADER_BYTES..];
+    if payload.len() as u64 != expected {
+        return Err(SealError::Length {
+            expected,
+            found: payload.len() as u64,
+        });
+    }
+    if Sha256::digest(payload).as_slice() != &bytes[52..84] {
+        return Err(SealError::Checksum);
+    }
+    Ok(payload)
+}
+
+/// What reading a sealed file found.
+#[derive(Debug)]
+pub enum Loaded {
+    /// No file.
+    Missing,
+    /// The verified payload.
+    Valid(Vec<u8>),
+    /// A file whose contents fail the checks: delete it and store the artefact anew.
+    Damaged(SealError),
+    /// A path that cannot be read as a cache file (a folder, a FIFO, no permission, too large).
+    Unusable(FileError),
+}
+
+/// Reads the sealed file `path` stored under `key`, of at most `limit` payload bytes.
+pub fn read(path: &Path, key: &Key, limit: u64) -> Loaded {
+    match super::read_regular(path, limit.saturating_add(HEADER_BYTES as u64)) {
+        Ok(bytes) => match unseal(&bytes, key) {
+            Ok(payload) => Loaded::Valid(payload.to_vec()),
+            Err(e) => Loaded::Damaged(e),
+        },
+        Err(FileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Loaded::Missing
+        }
+        Err(e) => Loaded::Unusable(e),
+    }
+}
+
+/// Writes `payload` sealed under `key` to `path`, atomically ([`super::write_bytes`]).
+pub fn write(path: &Path, key: &Key, payload: &[u8]) -> Result<()> {
+    super::write_bytes(path, &seal(key, payload))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_damage_is_found() {
+        let k = key(&[b"a"]);
+        let sealed = seal(&k, b"0123456789");
+        assert_eq!(unseal(&sealed, &k).unwrap(), b"0123456789");
+        // Cut anywhere.
+        for n in 0..sealed.len() {
+            assert!(unseal(&sealed[..n], &k).is_err(), "cut at {n}");
+        }
+        // Any byte changed.
+        for i in 0..sealed.len() {
+            let mut bad = sealed.clone();
+            bad[i] ^= 0x40;
+            assert!(unseal(&bad, &k).is_err(), "byte {i} changed");
+        }
+        // Another key's file.
+        assert!(matches!(
+            unseal(&seal(&key(&[b"b"]), b"0123456789"), &k),
+            Err(SealError::OtherKey(_))
+        ));
+        assert_ne!(key(&[b"ab", b"c"]), key(&[b"a", b"bc"]));
+    }
+}
