@@ -1,5 +1,7 @@
-//! FNV-1a, 64 bits: the one hash behind the project's cache keys (scene content, SPIR-V,
-//! kernels with their scene data, the SPIR-V disk cache). Stable across runs and platforms.
+//! FNV-1a, 64 bits: the fast hash of in-memory maps that compare what they find (the pipeline
+//! map checks the SPIR-V and scene data it hashed) and of human-sized identifiers (the scene
+//! hash in tuning keys and reports). Stable across runs and platforms. Keys that must tie a
+//! stored artefact to its content are SHA-256 ([`crate::files::sealed::key`]).
 
 /// A running FNV-1a 64 hash.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

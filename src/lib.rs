@@ -29,7 +29,8 @@
 //! ```
 //!
 //! The modules are layers, each importing only from those below it (docs/architecture.md,
-//! checked by `tests/architecture.rs`): [`scene`] and [`frame`]; [`plan`] and [`abi`]; [`cpu`]
+//! checked by `tests/architecture.rs`): [`files`] (atomic writes, sealed caches, bounded reads)
+//! and [`fnv`]; [`scene`] and [`frame`]; [`plan`] and [`abi`]; [`cpu`]
 //! and [`codegen`]; [`gpu`]; [`render`] (the entry point over both backends); [`report`]. The
 //! most used types are re-exported here.
 

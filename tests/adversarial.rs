@@ -87,7 +87,7 @@ fn assert_error(o: &Output, needles: &[&str]) {
 /// Asserts success.
 #[track_caller]
 fn assert_ok(o: &Output) {
-    assert!(o.status.success(), "{}", text(o));
+    assert!(o.status.success(), "{}: {}", o.status, text(o));
 }
 
 /// A shipped scene's path.

@@ -8,8 +8,8 @@
 //!   reader sees the old file or the new one, never a part, and a link or file planted at a
 //!   predictable name is never followed. A symbolic link to a file is followed: the file it
 //!   names is replaced, the link stays. `-` and `/dev/stdout` are the standard output; FIFOs,
-//!   character devices, sockets and the entries of `/dev` and `/proc` are written in place,
-//!   never replaced. [`check_writable`] says before any work whether a write can succeed.
+//!   character devices, sockets, `/dev/stderr`, `/dev/fd/N` and the entries of `/proc` are
+//!   written in place, never replaced. [`check_writable`] says before any work whether a write can succeed.
 //! - **Interruption**: every temporary file and scratch folder ([`scratch_dir`]) is registered
 //!   while it exists; [`remove_pending`] removes them all, for a signal handler (the command
 //!   line calls it on SIGINT, SIGTERM and SIGHUP).
@@ -111,7 +111,8 @@ fn io_err<'a>(
 pub enum Destination {
     /// The standard output (`-`, `/dev/stdout`).
     Stdout,
-    /// A FIFO, device, socket or an entry of `/dev` or `/proc`: opened and written in place.
+    /// A FIFO, device, socket, `/dev/stderr`, `/dev/fd/N` or an entry of `/proc`: opened and
+    /// written in place.
     InPlace(PathBuf),
     /// A regular file, new or replaced atomically: the file itself (a link followed).
     Replace(PathBuf),
@@ -149,7 +150,11 @@ pub fn destination(path: &Path) -> Result<Destination> {
             source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty path"),
         });
     }
-    let special = path.starts_with("/dev") || path.starts_with("/proc");
+    // `/dev/stderr`, `/dev/fd/N` and `/proc/...` name open files of this process (or the
+    // kernel's): written in place even when they are regular files.
+    let special = path.starts_with("/proc")
+        || path.starts_with("/dev/fd")
+        || path == Path::new("/dev/stderr");
     match std::fs::symlink_metadata(path) {
         Err(e)
             if matches!(

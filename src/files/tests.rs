@@ -178,3 +178,27 @@ fn a_lock_is_exclusive_between_holders() {
         .expect("the lock is free once dropped");
     other.join().unwrap();
 }
+
+#[test]
+fn concurrent_writers_of_one_target_never_share_a_temporary() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("pipeline-cache.bin");
+    let writers: Vec<_> = (0..4u8)
+        .map(|i| {
+            let path = path.clone();
+            std::thread::spawn(move || {
+                for _ in 0..50 {
+                    write_bytes(&path, &[i; 4096]).unwrap();
+                }
+            })
+        })
+        .collect();
+    for w in writers {
+        w.join().unwrap();
+    }
+    // Whole files only, and nothing left beside them.
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(bytes.len(), 4096);
+    assert!(bytes.iter().all(|&b| b == bytes[0]));
+    assert_eq!(names(dir.path()), ["pipeline-cache.bin"]);
+}

@@ -29,6 +29,9 @@ pub enum OutputError {
     /// An unknown AOV name.
     #[error("unknown AOV '{0}' (expected depth, steps, material or outcome)")]
     UnknownAov(String),
+    /// The path cannot be written (a folder, a missing folder, a dangling link, ...).
+    #[error(transparent)]
+    File(#[from] files::FileError),
 }
 
 /// Result of the output layer.
@@ -96,19 +99,13 @@ fn file_err(path: &Path, e: files::FileError) -> OutputError {
             source,
             ..
         } => write_err(path, source),
-        other => OutputError::Write {
-            path: path.to_path_buf(),
-            message: other.to_string(),
-        },
+        other => OutputError::File(other),
     }
 }
 
-/// The image format of an output path: PNG or EXR by the extension; `-` (the standard output)
-/// is PNG.
+/// The image format of an output path: PNG or EXR by the extension; the standard output (`-`)
+/// and special files (`/dev/null`, a FIFO) without one are PNG.
 pub fn image_format(path: &Path) -> Result<ImageFormat> {
-    if path.as_os_str() == "-" {
-        return Ok(ImageFormat::Png);
-    }
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
@@ -116,17 +113,24 @@ pub fn image_format(path: &Path) -> Result<ImageFormat> {
     match ext.as_str() {
         "png" => Ok(ImageFormat::Png),
         "exr" => Ok(ImageFormat::OpenExr),
+        _ if matches!(
+            files::destination(path),
+            Ok(files::Destination::Stdout | files::Destination::InPlace(_))
+        ) =>
+        {
+            Ok(ImageFormat::Png)
+        }
         _ => Err(OutputError::Format {
             path: path.to_path_buf(),
         }),
     }
 }
 
-/// Checks, before a render, that `path` names a supported image format and can be written
-/// ([`check_file_writable`]).
+/// Checks, before a render, that `path` can be written ([`check_file_writable`]) and names a
+/// supported image format.
 pub fn check_writable(path: &Path) -> Result<()> {
-    image_format(path)?;
-    check_file_writable(path)
+    check_file_writable(path)?;
+    image_format(path).map(drop)
 }
 
 /// Writes `bytes` to `path` atomically ([`crate::files::write_bytes`]).

@@ -3,9 +3,12 @@
 //! environment of its SPIR-V version before it reaches a driver, so a cut or corrupted module is
 //! an error with the validator's message, not a crash inside the driver.
 
+use std::collections::BTreeSet;
 use std::ffi::{CStr, c_char, c_void};
+use std::sync::Mutex;
 
 use super::error::{GpuError, Result};
+use crate::files::sealed::{self, Key};
 
 /// `spv_target_env` values (libspirv.h).
 const SPV_ENV_VULKAN_1_1: u32 = 18;
@@ -55,9 +58,35 @@ fn target_env(version: u32) -> Option<u32> {
     }
 }
 
-/// Validates a SPIR-V module with SPIRV-Tools for the Vulkan environment of its version;
-/// the error carries the validator's message and the word it points at.
+/// SHA-256s of the modules that passed, so a module is validated once per process (a kernel
+/// from the disk cache is checked on load and again when its pipeline is made).
+static VALIDATED: Mutex<BTreeSet<Key>> = Mutex::new(BTreeSet::new());
+
+/// Validates a SPIR-V module with SPIRV-Tools for the Vulkan environment of its version (once
+/// per module and process); the error carries the validator's message and the word it points
+/// at.
 pub fn validate_spirv(words: &[u32]) -> Result<()> {
+    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+    let key = sealed::key(&[b"validated SPIR-V", &bytes]);
+    let seen = |k: &Key| {
+        VALIDATED
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .contains(k)
+    };
+    if seen(&key) {
+        return Ok(());
+    }
+    validate_uncached(words)?;
+    VALIDATED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(key);
+    Ok(())
+}
+
+/// [`validate_spirv`] without the memo.
+fn validate_uncached(words: &[u32]) -> Result<()> {
     let bad = |m: String| Err(GpuError::InvalidKernel(m));
     if words.len() < 5 || words[0] != 0x0723_0203 {
         return bad("not a SPIR-V module (no SPIR-V header)".into());

@@ -53,7 +53,7 @@ pub const FILE_NAME: &str = "tuning.json";
 pub const FORMAT_VERSION: u32 = 1;
 
 /// Largest tuning cache file read.
-pub const MAX_FILE_BYTES: u64 = 16 << 20;
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Most tiles an entry may split an image into (each tile is a dispatch): a tile smaller than
 /// this allows is a tampered or foreign entry, not a measured best.

@@ -19,8 +19,10 @@ pub const MAX_SCENE_BYTES: u64 = 64 << 20;
 /// always fits and deeper ones reach validation, which names them.
 pub const RON_RECURSION_LIMIT: usize = 8 * MAX_DEPTH + 64;
 
-/// Stack of the thread that reads and writes RON (the reader recurses once per nesting level).
-const RON_STACK_BYTES: usize = 256 << 20;
+/// Stack of the thread that reads and writes RON (the reader recurses once per nesting level):
+/// text nested to the full [`RON_RECURSION_LIMIT`] parses in under 1 MiB in a debug build, so
+/// this leaves a wide margin whatever the caller's own stack (it is reserved, not used).
+const RON_STACK_BYTES: usize = 64 << 20;
 
 /// The options every RON read and write of a scene uses.
 fn ron_options() -> ron::Options {

@@ -54,8 +54,8 @@ fn problem(v: f64, p: Precision, scale_like: bool) -> Option<String> {
     let (min, max) = range(p);
     if v.abs() > max {
         Some(format!(
-            "{v:e} overflows {p} (its largest number is {max:e}): the render would compute with \
-             infinity; use a smaller value"
+            "{v:e} overflows {p} (its largest number is {max:.3e}): the render would compute \
+             with infinity; use a smaller value"
         ))
     } else if scale_like && v != 0.0 && v.abs() < min {
         let other = match p {
@@ -63,8 +63,8 @@ fn problem(v: f64, p: Precision, scale_like: bool) -> Option<String> {
             Precision::F64 => "",
         };
         Some(format!(
-            "{v:e} vanishes in {p} (below its smallest normal number {min:e}, which the device \
-             flushes to 0): use a value of at least {min:e}{other}"
+            "{v:e} vanishes in {p} (below its smallest normal number {min:.3e}, which devices \
+             flush to 0): use a value of at least {min:.3e}{other}"
         ))
     } else {
         None
@@ -174,8 +174,11 @@ fn walk_node(n: &Node, json: &Value, path: &str, scale: f64, p: Precision) -> Re
 }
 
 impl Scene {
-    /// Checks that every value of the scene can be held in `precision` (see the [module
-    /// documentation](self)); the error names the first value that cannot, by its path.
+    /// Checks that every value of the scene can be held in `precision`: none overflows it, and no
+    /// scale-like value (a radius, a smoothing `k`, a scale factor or a product of nested ones, a
+    /// rate, an epsilon) vanishes in it (below its smallest normal number, which devices flush to
+    /// zero); offsets, positions, directions and colours are checked for overflow only. The
+    /// error names the first value that cannot be held, by its path.
     pub fn check_precision(&self, precision: Precision) -> Result<()> {
         let json = serde_json::to_value(self).map_err(|e| invalid("scene", e.to_string()))?;
         if let Value::Object(map) = &json {
