@@ -162,6 +162,9 @@ impl VulkanRenderer {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
+        // Values the precision cannot hold are refused by path (once per kernel: the key
+        // holds the scene and the precision).
+        scene.check_precision(precision)?;
         let analysis = scene.analyse();
         let kernel = codegen::generate(scene, &analysis, precision, variant);
         let disk_key = spirv_cache_key(&kernel);
@@ -236,7 +239,6 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        scene.check_precision(settings.precision)?;
         let key = (scene.content_key(), settings.precision, settings.variant);
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self

@@ -48,9 +48,11 @@ pub(super) fn to_ron_with<T: serde::Serialize + Sync>(
     value: &T,
     pretty: Option<ron::ser::PrettyConfig>,
 ) -> std::result::Result<String, ron::Error> {
+    // Written as before the limit was raised (no extension header), so hashes stay as they were.
+    let options = ron::Options::default().with_recursion_limit(RON_RECURSION_LIMIT);
     with_ron_stack(|| match pretty {
-        Some(cfg) => ron_options().to_string_pretty(value, cfg),
-        None => ron_options().to_string(value),
+        Some(cfg) => options.to_string_pretty(value, cfg),
+        None => options.to_string(value),
     })
 }
 
@@ -88,5 +90,23 @@ impl Scene {
         let path = path.as_ref();
         let text = crate::files::read_text_limited(path, max_bytes).map_err(SceneError::File)?;
         Scene::from_ron_str(&text, &path.display().to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hashes_and_text_of_ordinary_scenes_are_what_they_were_before_the_limit_was_raised() {
+        // Tuning entries and reports name scenes by this hash: raising the writer's recursion
+        // limit must not change it (nor the text compare's children read).
+        let seed = Scene::seed();
+        let old = ron::to_string(&seed).unwrap();
+        assert_eq!(seed.content_hash(), crate::fnv::fnv1a(old.as_bytes()));
+        let cfg = ron::ser::PrettyConfig::new()
+            .struct_names(true)
+            .depth_limit(64);
+        assert_eq!(seed.to_ron(), ron::ser::to_string_pretty(&seed, cfg).unwrap());
     }
 }
