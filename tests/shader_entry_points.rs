@@ -110,8 +110,9 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
         .filter(|n| n.ends_with(".glsl"))
         .collect();
     let missing: Vec<_> = library.difference(&included).collect();
-    // Test-only helpers included by the *_test.comp entry points are compiled by build.rs too.
-    let tests_cover: BTreeSet<String> = ["dtrig.glsl", "dpow.glsl"]
+    // Test-only helpers included by the *_test.comp entry points are compiled by build.rs too, and
+    // so is fsoft.glsl, included by builtin_probe.comp (and by kernels only on request).
+    let tests_cover: BTreeSet<String> = ["dtrig.glsl", "dpow.glsl", "fsoft.glsl"]
         .iter()
         .map(|s| s.to_string())
         .collect();

@@ -35,6 +35,13 @@ pub const F32_TRIG: (&str, &str) = (
     "#define rsin fsin_spec_min\n#define rsincos fsincos_spec_min\n",
 );
 
+/// The f32 trig defines of [`Kernel::with_software_builtins`] (`fsoft.glsl`).
+pub const F32_TRIG_SOFT: &str = "#define rsin fsin_soft\n#define rsincos fsincos_soft\n";
+/// The f32 pow define of a kernel, and what [`Kernel::with_software_builtins`] puts instead.
+pub const F32_POW: (&str, &str) = ("#define rpow pow\n", "#define rpow fpow_soft\n");
+/// The line [`Kernel::with_software_builtins`] adds after the `PRECISE` line.
+pub const SOFT_INCLUDE: &str = "#include \"fsoft.glsl\"\n";
+
 /// The shading features a kernel compiles in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Enabled {
@@ -215,7 +222,7 @@ fn header_code(
         o.push_str(if f64k {
             "#define rpow dpow\n"
         } else {
-            "#define rpow pow\n"
+            F32_POW.0
         });
     }
     o.push('\n');

@@ -104,6 +104,49 @@ impl std::str::FromStr for Variant {
     }
 }
 
+/// Which builtins an f32 kernel computes with its own software functions
+/// (`shaders/lib/fsoft.glsl`: +, −, ×, ÷ and bit operations only, each `precise`) instead of the
+/// driver's, so that two conformant drivers compute them bit for bit alike
+/// ([`Kernel::with_software_builtins`]). `sdfmarch compare --explain` renders with them to
+/// attribute a difference between drivers to their builtins; `sdfmarch probe` measures them. The
+/// default, none, uses the driver's builtins. f64 kernels use the library's own sin, cos and pow
+/// already (`dtrig.glsl`, `dpow.glsl`), so the option changes nothing there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct SoftBuiltins {
+    /// sin and cos (the twist's, the bend's and the displacement's angles).
+    pub sin_cos: bool,
+    /// pow (the specular term).
+    pub pow: bool,
+}
+
+impl SoftBuiltins {
+    /// No builtin replaced.
+    pub const NONE: SoftBuiltins = SoftBuiltins {
+        sin_cos: false,
+        pow: false,
+    };
+    /// Every builtin the option can replace.
+    pub const ALL: SoftBuiltins = SoftBuiltins {
+        sin_cos: true,
+        pow: true,
+    };
+
+    /// `true` when some builtin is replaced.
+    pub fn any(self) -> bool {
+        self.sin_cos || self.pow
+    }
+
+    /// The replaced builtins in words: `sin/cos`, `pow`, `sin/cos + pow`, or `none`.
+    pub fn name(self) -> &'static str {
+        match (self.sin_cos, self.pow) {
+            (false, false) => "none",
+            (true, false) => "sin/cos",
+            (false, true) => "pow",
+            (true, true) => "sin/cos + pow",
+        }
+    }
+}
+
 /// A generated compute kernel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Kernel {
@@ -173,6 +216,30 @@ impl Kernel {
         self.source = self
             .source
             .replacen(kernel::F32_TRIG.0, kernel::F32_TRIG.1, 1);
+        self
+    }
+
+    /// The same f32 kernel with the builtins `soft` names computed by the kernel's own software
+    /// functions (`fsoft.glsl`; see [`SoftBuiltins`]). f64 kernels, and builtins a kernel does not
+    /// use, are left as they are.
+    pub fn with_software_builtins(mut self, soft: SoftBuiltins) -> Kernel {
+        if self.precision != Precision::F32 || !soft.any() {
+            return self;
+        }
+        let before = self.source.clone();
+        if soft.sin_cos {
+            self.source = self
+                .source
+                .replacen(kernel::F32_TRIG.0, kernel::F32_TRIG_SOFT, 1);
+        }
+        if soft.pow {
+            self.source = self
+                .source
+                .replacen(kernel::F32_POW.0, kernel::F32_POW.1, 1);
+        }
+        if self.source != before && !self.source.contains(kernel::SOFT_INCLUDE) {
+            self.define_after_precise(kernel::SOFT_INCLUDE);
+        }
         self
     }
 

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::Variant;
+use super::{SoftBuiltins, Variant};
 use crate::Precision;
 use crate::codegen;
 
@@ -46,7 +46,7 @@ pub fn spirv_cache_key(kernel: &codegen::Kernel) -> u64 {
         .finish()
 }
 
-pub(super) type SpirvKey = (u64, Precision, Variant);
+pub(super) type SpirvKey = (u64, Precision, Variant, SoftBuiltins);
 
 /// A kernel's pipeline: the kernel and the workgroup size.
 pub(super) type PipelineKey = (SpirvKey, [u32; 2]);

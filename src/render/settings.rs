@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::{DispatchConfig, Variant};
+use super::{DispatchConfig, SoftBuiltins, Variant};
 use crate::Precision;
 
 /// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
@@ -40,10 +40,14 @@ pub struct VulkanSettings {
     pub tiles_per_batch: u32,
     /// Command buffers in flight.
     pub in_flight: u32,
+    /// Builtins the f32 kernel computes with its own software functions instead of the
+    /// driver's ([`SoftBuiltins`]; none by default).
+    pub soft_builtins: SoftBuiltins,
 }
 
 impl Default for VulkanSettings {
-    /// f32, specialised, workgroup 8×8 and the dispatch defaults of [`DispatchConfig`].
+    /// f32, specialised, workgroup 8×8, the driver's builtins and the dispatch defaults of
+    /// [`DispatchConfig`].
     fn default() -> Self {
         let dispatch = DispatchConfig::default();
         VulkanSettings {
@@ -53,6 +57,7 @@ impl Default for VulkanSettings {
             tile: dispatch.tile,
             tiles_per_batch: dispatch.tiles_per_batch,
             in_flight: dispatch.in_flight,
+            soft_builtins: SoftBuiltins::NONE,
         }
     }
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use super::cache::{PipelineKey, SpirvKey};
 use super::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
+    SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
@@ -114,7 +114,10 @@ impl VulkanRenderer {
         precision: Precision,
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        self.compiled_as((scene.content_hash(), precision, variant), scene)
+        self.compiled_as(
+            (scene.content_hash(), precision, variant, SoftBuiltins::NONE),
+            scene,
+        )
     }
 
     /// [`VulkanRenderer::compiled`] under its key.
@@ -123,13 +126,14 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        let (_, precision, variant) = key;
+        let (_, precision, variant, soft) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
         let analysis = scene.analyse();
-        let kernel = codegen::generate(scene, &analysis, precision, variant);
+        let kernel =
+            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
         let file = self.cache_dir.as_ref().map(|d| {
             d.join(SPIRV_CACHE_DIR)
                 .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
@@ -198,7 +202,12 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        let key = (scene.content_hash(), settings.precision, settings.variant);
+        let key = (
+            scene.content_hash(),
+            settings.precision,
+            settings.variant,
+            settings.soft_builtins,
+        );
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self
             .pipelines
