@@ -36,6 +36,10 @@ enum Command {
     /// Render the stiff and extreme scenes on the GPU (f32, f64) and the CPU (f32, f64): NaN/Inf,
     /// holes against the f64 reference, rays out of steps, overshoots, GPU/CPU agreement.
     Stability(cli::stability::StabilityArgs),
+    /// Measure the device's builtins (sin, cos, pow, exp, log, sqrt, inversesqrt, division,
+    /// normalize) against f64 and the Vulkan specification's precision, `precise` against
+    /// contraction, subnormals and the loop limiter.
+    Probe(cli::probe::ProbeArgs),
     /// Benchmark: rays/s of the specialised and all-features Vulkan kernels, the CPU reference
     /// and a hand-written baseline kernel, for the seed scene and scaled scenes; compile times.
     Bench(cli::bench::BenchArgs),
@@ -52,9 +56,11 @@ fn main() {
         Command::Profile(a) => cli::profile::run(a),
         Command::Stability(a) => cli::stability::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Probe(a) => cli::probe::run(a),
     };
+    // 0 pass, 1 a check failed, 2 the tool failed, 3 validation problems (cli/exit.rs).
     if let Err(e) = result {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        std::process::exit(cli::exit::code(&e));
     }
 }

@@ -82,7 +82,7 @@ pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String])
     }
     if !problems.is_empty() {
         eprintln!("error: the Vulkan validation layer reported warnings or errors");
-        std::process::exit(3);
+        std::process::exit(super::exit::VALIDATION);
     }
 }
 

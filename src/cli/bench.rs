@@ -46,7 +46,8 @@ pub struct BenchArgs {
     /// Write the report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Exit with status 1 when a target is missed (they are printed either way).
+    /// Exit with status 1 when a target is missed (they are printed either way; 2 is an error
+    /// of the tool, 3 validation problems).
     #[arg(long)]
     check: bool,
 }
@@ -84,10 +85,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
         exit_on_validation_problems(None, &report.validation_problems);
     }
     if args.check && !report.targets_met() {
-        for t in report.targets.iter().filter(|t| !t.met) {
-            eprintln!("MISSED {}: {:.2} (bound {:.2})", t.what, t.value, t.bound);
+        let missed: Vec<String> = report
+            .targets
+            .iter()
+            .filter(|t| !t.met)
+            .map(|t| format!("{}: {:.2} (bound {:.2})", t.what, t.value, t.bound))
+            .collect();
+        for m in &missed {
+            eprintln!("MISSED {m}");
         }
-        std::process::exit(1);
+        return Err(super::exit::check_failed(format!(
+            "{} of {} targets missed",
+            missed.len(),
+            report.targets.len()
+        )));
     }
     Ok(())
 }

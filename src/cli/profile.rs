@@ -193,21 +193,21 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     }
     let cut = p.loop_limited();
     if !cut.is_empty() {
-        anyhow::bail!(
+        return Err(super::exit::check_failed(format!(
             "{} configurations have pixels that {} did not compute (its loop limit; see the \
              table): render the scene with the CPU reference, or ask for less (max_steps, \
              shadows, AO samples, primitives per union)",
             cut.len(),
             info.name
-        );
+        )));
     }
     let bad = p.mismatches();
     if !bad.is_empty() {
-        anyhow::bail!(
+        return Err(super::exit::check_failed(format!(
             "{} configurations rendered a different image than the default configuration; \
              the dispatch size must never change the result (see the table)",
             bad.len()
-        );
+        )));
     }
     Ok(())
 }

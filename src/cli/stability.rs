@@ -43,7 +43,8 @@ pub struct StabilityArgs {
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
     /// Exit with status 1 when a property of the suite fails (NaN/Inf pixels, holes in a stiff
-    /// case, far cases out of steps, GPU/CPU disagreement); the failures are printed.
+    /// case, far cases out of steps, GPU/CPU disagreement); the failures are printed. Errors of
+    /// the tool exit with 2, validation problems with 3.
     #[arg(long)]
     check: bool,
 }
@@ -124,7 +125,10 @@ pub fn run(args: StabilityArgs) -> Result<()> {
             for f in &failures {
                 eprintln!("FAIL {f}");
             }
-            std::process::exit(1);
+            return Err(super::exit::check_failed(format!(
+                "{} properties of the suite fail",
+                failures.len()
+            )));
         }
         eprintln!("every property holds");
     }

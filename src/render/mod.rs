@@ -143,13 +143,13 @@ fn limit_words(limit: Option<u32>, lanes: u32) -> String {
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;
 
 pub use crate::abi::PixelRecord;
-pub use crate::codegen::Variant;
+pub use crate::codegen::{SoftBuiltins, Variant};
 // The device layer as the reports and the command line see it: they reach the GPU through
 // this module only (tests/architecture.rs).
 pub use crate::gpu::{
     Context, DeviceInfo, DeviceSelector, DispatchConfig, GpuError, GpuOptions, GpuRender, Kernel,
-    Severity, TeardownReport, Timing, ValidationLog, ValidationMessage, list_devices, teardown,
-    validate_workgroup, validation_from_env,
+    PROBE_ITERATIONS, Severity, TeardownReport, Timing, ValidationLog, ValidationMessage,
+    list_devices, teardown, validate_workgroup, validation_from_env,
 };
 
 /// A finished render with its times.

@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod common;
 pub mod compare;
+pub mod probe;
 pub mod profile;
 pub mod stability;
 pub mod tradeoff;
