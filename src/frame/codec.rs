@@ -1,35 +1,96 @@
-//! A compact, lossless binary serialisation of a [`Frame`], used to hand frames from a child
-//! process (`sdfmarch compare` renders some sides in one) back to its parent.
+//! The one binary serialisation of a [`Frame`], lossless, with the metadata that says what it is
+//! a render of ([`FrameMeta`]: scene, size, settings, device, driver): `sdfmarch render --frame`
+//! writes it, `sdfmarch compare` reads it back as a `file:` side (and hands frames from its child
+//! processes to the parent in it), the tradeoff report caches its reference in it.
 //!
-//! Layout, little-endian, no padding: the 8-byte magic `SDFMFRM1`, width and height (`u32`
-//! each), then for the `n = width · height` pixels in row-major order: `n × 4` `f32` linear
-//! RGBA, `n` `f32` depths, `n` `u32` step counts, `n` `u32` material ids and `n` `u8` outcome
-//! codes (0 hit, 1 far, 2 out of steps, 3 loop limit). Every float keeps its exact bits (NaN payloads
-//! included), so a frame read back compares equal, bit for bit, to the one written.
+//! Layout, little-endian, no padding: the 8-byte magic `SDFMFRM2`, width and height (`u32`
+//! each), the metadata's length in bytes (`u32`, 0 for none) and the metadata as UTF-8 JSON, then
+//! for the `n = width · height` pixels in row-major order: `n × 4` `f32` linear RGBA, `n` `f32`
+//! depths, `n` `u32` step counts, `n` `u32` material ids and `n` `u8` outcome codes (0 hit, 1 far,
+//! 2 out of steps, 3 loop limit). Every float keeps its exact bits (NaN payloads included), so a
+//! frame read back compares equal, bit for bit, to the one written. Files of format 1 (magic
+//! `SDFMFRM1`: no metadata field) are still read.
 //!
 //! ```
 //! use sdfmarch::frame::Frame;
-//! use sdfmarch::frame::codec::{decode, encode};
+//! use sdfmarch::frame::codec::{FrameMeta, decode, decode_with_meta, encode, encode_with_meta};
 //!
 //! let mut f = Frame::new(3, 2);
 //! f.color[4] = [0.25, 0.5, 1.0, 1.0];
 //! let bytes = encode(&f);
-//! assert_eq!(bytes.len(), 16 + 6 * 29);
+//! assert_eq!(bytes.len(), 20 + 6 * 29);
 //! assert_eq!(decode(&bytes).unwrap(), f);
+//! let meta = FrameMeta { scene_hash: "00ff".into(), ..FrameMeta::default() };
+//! let (g, m) = decode_with_meta(&encode_with_meta(&f, Some(&meta))).unwrap();
+//! assert_eq!((g, m), (f, Some(meta)));
 //! ```
 
 use std::path::{Path, PathBuf};
 
+use serde::{Deserialize, Serialize};
+
 use crate::frame::{Frame, Outcome};
 
-/// The magic bytes at the start of an encoded frame (format version 1).
-pub const MAGIC: &[u8; 8] = b"SDFMFRM1";
+/// The magic bytes at the start of an encoded frame (format version 2).
+pub const MAGIC: &[u8; 8] = b"SDFMFRM2";
+
+/// The magic of format version 1 (no metadata), still read.
+pub const MAGIC_V1: &[u8; 8] = b"SDFMFRM1";
+
+/// What a saved frame is a render of, stored with it. Text fields are empty where unknown.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FrameMeta {
+    /// The scene's name (its file, or `built-in seed scene`).
+    pub scene: String,
+    /// The scene's content hash, 16 hex digits ([`crate::scene::Scene::content_hash`] is its
+    /// source; the frame layer only stores it).
+    pub scene_hash: String,
+    /// `vulkan` or `cpu`.
+    pub backend: String,
+    /// `f32` or `f64`.
+    pub precision: String,
+    /// The kernel variant (`specialised`, `all-features`); empty for the CPU.
+    pub kernel: String,
+    /// The builtins computed in software (`none`, `sin/cos`, ...); empty for the CPU.
+    pub soft_builtins: String,
+    /// Workgroup size of a Vulkan render (`[0, 0]` for the CPU).
+    pub workgroup: [u32; 2],
+    /// Tile size of a Vulkan render.
+    pub tile: [u32; 2],
+    /// Device name (the CPU model for the CPU reference).
+    pub device: String,
+    /// Device type (`cpu`, `discrete-gpu`, ...; `host` for the CPU reference).
+    pub device_type: String,
+    /// Driver name.
+    pub driver: String,
+    /// Driver information (Mesa: its version and LLVM's).
+    pub driver_info: String,
+    /// Driver version.
+    pub driver_version: String,
+    /// Vulkan API version of the device.
+    pub api_version: String,
+    /// Device UUID.
+    pub device_uuid: String,
+    /// Subgroup size of the device.
+    pub subgroup_size: u32,
+    /// The sdfmarch version that rendered it.
+    pub sdfmarch_version: String,
+    /// The machine it was rendered on (host name), for multi-machine comparisons.
+    pub host: String,
+}
 
 /// Bytes per pixel: RGBA (16), depth (4), steps (4), material (4), outcome (1).
 const PIXEL_BYTES: usize = 29;
 
-/// Length of the header: magic, width, height.
-const HEADER_BYTES: usize = 16;
+/// Length of the header: magic, width, height, metadata length (format 2).
+const HEADER_BYTES: usize = 20;
+
+/// Length of the header of format 1: magic, width, height.
+const HEADER_BYTES_V1: usize = 16;
+
+/// Largest metadata block read (a sanity bound against a corrupt length).
+const MAX_META_BYTES: usize = 1 << 20;
 
 /// Errors of frame serialisation.
 #[derive(Debug, thiserror::Error)]
@@ -55,7 +116,8 @@ pub enum FrameIoError {
 /// Result of frame serialisation.
 pub type Result<T, E = FrameIoError> = std::result::Result<T, E>;
 
-/// The encoded size of a `width × height` frame, `None` when it does not fit in memory.
+/// The encoded size of a `width × height` frame without metadata, `None` when it does not fit
+/// in memory.
 pub fn encoded_len(width: u32, height: u32) -> Option<usize> {
     (width as usize)
         .checked_mul(height as usize)?
@@ -63,12 +125,21 @@ pub fn encoded_len(width: u32, height: u32) -> Option<usize> {
         .checked_add(HEADER_BYTES)
 }
 
-/// Encodes a frame (see the module documentation for the layout).
+/// Encodes a frame without metadata (see the module documentation for the layout).
 ///
 /// # Panics
 ///
 /// When the frame's AOV vectors do not all hold `width · height` entries (a malformed frame).
 pub fn encode(frame: &Frame) -> Vec<u8> {
+    encode_with_meta(frame, None)
+}
+
+/// Encodes a frame with its metadata.
+///
+/// # Panics
+///
+/// As [`encode`].
+pub fn encode_with_meta(frame: &Frame, meta: Option<&FrameMeta>) -> Vec<u8> {
     let n = frame.width as usize * frame.height as usize;
     assert!(
         frame.color.len() == n
@@ -80,10 +151,15 @@ pub fn encode(frame: &Frame) -> Vec<u8> {
         frame.width,
         frame.height
     );
-    let mut out = Vec::with_capacity(HEADER_BYTES + n * PIXEL_BYTES);
+    let meta = meta
+        .map(|m| serde_json::to_vec(m).expect("frame metadata serialises"))
+        .unwrap_or_default();
+    let mut out = Vec::with_capacity(HEADER_BYTES + meta.len() + n * PIXEL_BYTES);
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&frame.width.to_le_bytes());
     out.extend_from_slice(&frame.height.to_le_bytes());
+    out.extend_from_slice(&(meta.len() as u32).to_le_bytes());
+    out.extend_from_slice(&meta);
     for c in &frame.color {
         for v in c {
             out.extend_from_slice(&v.to_bits().to_le_bytes());
@@ -106,12 +182,22 @@ fn u32_at(bytes: &[u8], at: usize) -> u32 {
     u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
 }
 
-fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
+fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameMeta>)> {
     let bad = |message: String| FrameIoError::Format {
         source_name: source_name.to_string(),
         message,
     };
-    if bytes.len() < HEADER_BYTES || &bytes[..8] != MAGIC {
+    let version = match bytes.get(..8) {
+        Some(m) if m == MAGIC => 2,
+        Some(m) if m == MAGIC_V1 => 1,
+        _ => 0,
+    };
+    let header = if version == 2 {
+        HEADER_BYTES
+    } else {
+        HEADER_BYTES_V1
+    };
+    if version == 0 || bytes.len() < header {
         return Err(bad(format!(
             "it does not start with the magic {:?} ({} bytes)",
             String::from_utf8_lossy(MAGIC),
@@ -119,7 +205,27 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
         )));
     }
     let (width, height) = (u32_at(bytes, 8), u32_at(bytes, 12));
+    let meta_len = if version == 2 {
+        u32_at(bytes, 16) as usize
+    } else {
+        0
+    };
+    if meta_len > MAX_META_BYTES || header + meta_len > bytes.len() {
+        return Err(bad(format!(
+            "its metadata claims {meta_len} bytes of {}",
+            bytes.len()
+        )));
+    }
+    let meta = if meta_len == 0 {
+        None
+    } else {
+        let m: FrameMeta = serde_json::from_slice(&bytes[header..header + meta_len])
+            .map_err(|e| bad(format!("its metadata is not valid: {e}")))?;
+        Some(m)
+    };
+    let pixels_at = header + meta_len;
     let expected = encoded_len(width, height)
+        .and_then(|n| n.checked_add(pixels_at - HEADER_BYTES))
         .ok_or_else(|| bad(format!("a {width}x{height} frame does not fit in memory")))?;
     if bytes.len() != expected {
         return Err(bad(format!(
@@ -128,7 +234,7 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
         )));
     }
     let n = width as usize * height as usize;
-    let mut at = HEADER_BYTES;
+    let mut at = pixels_at;
     let mut next = || {
         let v = u32_at(bytes, at);
         at += 4;
@@ -140,7 +246,7 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
     let depth = (0..n).map(|_| f32::from_bits(next())).collect();
     let steps = (0..n).map(|_| next()).collect();
     let material = (0..n).map(|_| next()).collect();
-    let codes = &bytes[HEADER_BYTES + n * 28..];
+    let codes = &bytes[pixels_at + n * 28..];
     let outcome = codes
         .iter()
         .enumerate()
@@ -154,7 +260,7 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(Frame {
+    let frame = Frame {
         width,
         height,
         color,
@@ -162,17 +268,32 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<Frame> {
         steps,
         material,
         outcome,
-    })
+    };
+    Ok((frame, meta))
 }
 
-/// Decodes a frame written by [`encode`].
+/// Decodes a frame written by [`encode`] or [`encode_with_meta`] (its metadata is dropped).
 pub fn decode(bytes: &[u8]) -> Result<Frame> {
+    decode_named(bytes, "<bytes>").map(|(f, _)| f)
+}
+
+/// Decodes a frame and its metadata (`None` when it has none).
+pub fn decode_with_meta(bytes: &[u8]) -> Result<(Frame, Option<FrameMeta>)> {
     decode_named(bytes, "<bytes>")
 }
 
 /// Writes a frame to a file (through a temporary sibling, so a reader never sees a partial
 /// file).
 pub fn write_frame_file(frame: &Frame, path: &Path) -> Result<()> {
+    write_frame_file_with_meta(frame, None, path)
+}
+
+/// Writes a frame and its metadata to a file, as [`write_frame_file`].
+pub fn write_frame_file_with_meta(
+    frame: &Frame,
+    meta: Option<&FrameMeta>,
+    path: &Path,
+) -> Result<()> {
     let io = |source| FrameIoError::Io {
         path: path.to_path_buf(),
         source,
@@ -180,7 +301,7 @@ pub fn write_frame_file(frame: &Frame, path: &Path) -> Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".{}.partial", std::process::id()));
     let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, encode(frame)).map_err(io)?;
+    std::fs::write(&tmp, encode_with_meta(frame, meta)).map_err(io)?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         io(e)
@@ -189,6 +310,11 @@ pub fn write_frame_file(frame: &Frame, path: &Path) -> Result<()> {
 
 /// Reads a frame file written by [`write_frame_file`].
 pub fn read_frame_file(path: &Path) -> Result<Frame> {
+    read_frame_file_with_meta(path).map(|(f, _)| f)
+}
+
+/// Reads a frame file and its metadata (`None` when it has none).
+pub fn read_frame_file_with_meta(path: &Path) -> Result<(Frame, Option<FrameMeta>)> {
     let bytes = std::fs::read(path).map_err(|source| FrameIoError::Io {
         path: path.to_path_buf(),
         source,
@@ -265,8 +391,42 @@ mod tests {
         *wrong.last_mut().unwrap() = 9;
         let e = decode(&wrong).unwrap_err().to_string();
         assert!(e.contains("(4, 2)") && e.contains("code 9"), "{e}");
-        let mut huge = bytes[..16].to_vec();
+        let mut huge = bytes[..20].to_vec();
         huge[8..16].copy_from_slice(&[0xff; 8]);
         assert!(decode(&huge).is_err());
+        let mut meta_len = bytes.clone();
+        meta_len[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = decode(&meta_len).unwrap_err().to_string();
+        assert!(e.contains("metadata"), "{e}");
+    }
+
+    #[test]
+    fn metadata_round_trips_and_format_1_is_read() {
+        let f = sample();
+        let meta = FrameMeta {
+            scene: "scenes/seed.ron".into(),
+            scene_hash: "fadd0eec15f58926".into(),
+            backend: "vulkan".into(),
+            precision: "f32".into(),
+            device: "SwiftShader Device (Subzero)".into(),
+            workgroup: [8, 8],
+            ..FrameMeta::default()
+        };
+        let bytes = encode_with_meta(&f, Some(&meta));
+        let (g, m) = decode_with_meta(&bytes).unwrap();
+        assert_eq!(encode(&g), encode(&f));
+        assert_eq!(m, Some(meta));
+        // Format 1: the same pixels after a 16-byte header without the metadata length.
+        let plain = encode(&f);
+        let mut v1 = MAGIC_V1.to_vec();
+        v1.extend_from_slice(&plain[8..16]);
+        v1.extend_from_slice(&plain[20..]);
+        let (h, m) = decode_with_meta(&v1).unwrap();
+        assert_eq!((encode(&h), m), (plain, None));
+        // Metadata that is not JSON is refused, naming it.
+        let mut broken = encode_with_meta(&f, Some(&FrameMeta::default()));
+        broken[20] = b'x';
+        let e = decode(&broken).unwrap_err().to_string();
+        assert!(e.contains("metadata is not valid"), "{e}");
     }
 }
