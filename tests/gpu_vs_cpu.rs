@@ -5,7 +5,6 @@
 //! Without a Vulkan driver these tests fail, saying what to install; they never skip.
 
 use sdfmarch::codegen::Variant;
-use sdfmarch::frame::Frame;
 use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
@@ -13,75 +12,8 @@ use sdfmarch::scene::{Node, Scene, builder};
 use sdfmarch::{Precision, cpu};
 
 mod common;
+use common::bounds::{F32, F64, IDENTICAL, check};
 use common::renderer;
-
-/// Bounds of a backend comparison, with the reason for each.
-struct Bounds {
-    /// Max abs linear RGB difference on interior pixels (both hit the same material, or both
-    /// missed).
-    interior: f32,
-    /// Most pixels allowed to flip (hit/miss or material), as a share of the image in percent;
-    /// at least `min_flips` pixels are always allowed.
-    flip_percent: f64,
-    /// Flips allowed regardless of size.
-    min_flips: usize,
-}
-
-/// f32 on lavapipe against f32 on the CPU. The kernel is compiled `precise` (no fused
-/// multiply-add), so +, −, ×, ÷ and sqrt round as on the CPU; only the driver's f32 sin, cos and
-/// pow differ from Rust's libm (1 ulp on ~17 % of sin/cos inputs, up to 65 ulp for pow on
-/// lavapipe). Measured at 97×61 (2026-12): worst interior difference 1.7e-5 (seed: the twist's
-/// sin/cos), 9.4e-6 (twist alone), ≤ 6e-7 for scenes without trig; 1.6e-5 over 48 random scenes;
-/// no flips, depth within 1 ulp. The bounds leave ~10× head-room for the marcher amplifying a
-/// last-bit difference into one more or one fewer step near an edge.
-const F32: Bounds = Bounds {
-    interior: 2e-4,
-    flip_percent: 0.05,
-    min_flips: 2,
-};
-
-/// f64 on lavapipe against f64 on the CPU: the kernel's double sin/cos/pow are our own (fdlibm)
-/// polynomials, within 1 ulp of Rust's (tests/gpu_f64_math.rs). Measured: every pixel
-/// bit-identical for every example scene. The bound allows last-bit noise only.
-const F64: Bounds = Bounds {
-    interior: 1e-6,
-    flip_percent: 0.0,
-    min_flips: 0,
-};
-
-/// The specialised and all-features kernels of a scene run the same formulas: measured
-/// bit-identical (f32, all example scenes). Nothing is allowed to differ.
-const IDENTICAL: Bounds = Bounds {
-    interior: 0.0,
-    flip_percent: 0.0,
-    min_flips: 0,
-};
-
-fn check(
-    name: &str,
-    reference: &Frame,
-    actual: &Frame,
-    bounds: &Bounds,
-    exposure: f32,
-) -> DiffStats {
-    let d = diff(reference, actual, bounds.interior).unwrap();
-    let allowed_flips = bounds
-        .min_flips
-        .max((d.pixels() as f64 * bounds.flip_percent / 100.0) as usize);
-    let ok = d.interior_differ == 0
-        && d.flips <= allowed_flips
-        && d.flips_off_edge == 0
-        && actual.non_finite_count() == 0;
-    if !ok {
-        let files = common::write_failure_images(name, reference, actual, exposure);
-        panic!(
-            "{name}: GPU and CPU disagree beyond the bounds (interior {:.1e}, ≤ {allowed_flips} flips, all at an edge):\n{}\nimages: {files}",
-            bounds.interior,
-            d.summary()
-        );
-    }
-    d
-}
 
 fn compare_scene(
     r: &VulkanRenderer,

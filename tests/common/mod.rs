@@ -1,6 +1,9 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod bounds;
+pub mod drivers;
+
 use std::path::{Path, PathBuf};
 
 use sdfmarch::frame::Frame;
