@@ -13,7 +13,8 @@ use sdfmarch::Precision;
 use sdfmarch::frame::diff::Region;
 use sdfmarch::frame::{NO_MATERIAL, Outcome};
 use sdfmarch::report::compare::{
-    self, CompareReport, CompareSettings, DEFAULT_TOLERANCE, Side, SideRender, Thresholds,
+    self, CompareReport, CompareSettings, DEFAULT_TOLERANCE, PairChoice, Side, SideRender,
+    Thresholds,
 };
 use sdfmarch::scene::Scene;
 
@@ -53,6 +54,7 @@ fn run(
         s,
         tolerance,
         thresholds,
+        &PairChoice::All,
         &mut |_, _| {},
     )
     .unwrap_or_else(|e| panic!("{e}"))
@@ -95,6 +97,7 @@ fn a_side_compared_with_itself_is_exact() {
     let exact = Thresholds {
         max_rmse: Some(0.0),
         max_interior_pixels: Some(0),
+        ..Thresholds::default()
     };
     let (report, renders) = run(
         &scene,
@@ -171,6 +174,7 @@ fn lavapipe_against_cpu_f32_stays_within_the_gpu_tests_tolerance() {
             Thresholds {
                 max_rmse: None,
                 max_interior_pixels: Some(0),
+                ..Thresholds::default()
             },
         );
         let d = &report.pairs[0].stats;
@@ -220,14 +224,23 @@ fn a_perturbed_frame_is_caught_and_located() {
     let thresholds = Thresholds {
         max_rmse: None,
         max_interior_pixels: Some(0),
+        ..Thresholds::default()
     };
     let s = CompareSettings {
         width: 97,
         height: 61,
         ..CompareSettings::default()
     };
-    let mut report =
-        compare::build_report("seed", &scene, &s, DEFAULT_TOLERANCE, thresholds, &renders).unwrap();
+    let mut report = compare::build_report(
+        "seed",
+        &scene,
+        &s,
+        DEFAULT_TOLERANCE,
+        thresholds,
+        &PairChoice::All,
+        &renders,
+    )
+    .unwrap();
 
     let shift = &report.pairs[0];
     let d = &shift.stats;
@@ -318,6 +331,7 @@ fn a_missing_icd_or_a_side_that_fails_to_render_is_named() {
             &s,
             DEFAULT_TOLERANCE,
             Thresholds::default(),
+            &PairChoice::All,
             &mut |_, _| {},
         )
         .expect_err("the comparison fails")
@@ -381,6 +395,7 @@ fn an_env_side_renders_in_a_child_that_has_the_variables() {
         Thresholds {
             max_rmse: None,
             max_interior_pixels: Some(0),
+            ..Thresholds::default()
         },
     );
     let cpu_child = &report.sides[1];
@@ -449,7 +464,10 @@ fn the_command_writes_its_outputs_and_exits_by_the_thresholds() {
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
-        out.contains("sdfmarch CPU reference") && out.contains("1-2") && out.contains("PASS"),
+        out.contains("sdfmarch CPU reference")
+            && out.contains("1-2")
+            && out.contains("NO THRESHOLDS GIVEN: 1 pair compared, nothing checked")
+            && !out.contains("PASS"),
         "{out}"
     );
     let json: serde_json::Value = serde_json::from_str(

@@ -261,6 +261,10 @@ const CASES: &[(&str, CaseFn)] = &[
         tiles_and_workgroups,
     ),
     ("spare SIMD lanes: 64 spheres, odd workgroups", spare_lanes),
+    (
+        "compare --explain: the imprecise builtins account for the difference",
+        explained,
+    ),
 ];
 
 /// Runs one driver's suite in this process (the child); returns the exit status.
@@ -518,4 +522,54 @@ fn spare_lanes(s: &Suite) -> Result<String, String> {
     }
     let hits = base.outcome_counts()[0];
     Ok(format!("{hits} hits with 8x8, 4x4, 6x6 and 1x1"))
+}
+
+/// `sdfmarch compare --explain` of the seed, this driver against the CPU: where the probe found
+/// sin/cos more than ten times less precise than the reference's, the software sin/cos must
+/// take away at least 90 % of the interior differences (SwiftShader: 99.8 % measured).
+fn explained(s: &Suite) -> Result<String, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let o = common::run_sdfmarch(
+        dir.path(),
+        &[
+            "compare",
+            "--size",
+            "64x48",
+            "--side",
+            "cpu:f32",
+            "--side",
+            "vulkan",
+            "--explain",
+            "-o",
+            "x",
+        ],
+        &[],
+    );
+    let t = common::output_text(&o);
+    if !o.status.success() {
+        return Err(format!("compare --explain failed: {t}"));
+    }
+    let text =
+        std::fs::read_to_string(dir.path().join("x/compare.json")).map_err(|e| e.to_string())?;
+    let j: serde_json::Value = serde_json::from_str(&text).map_err(|e| e.to_string())?;
+    let ratio =
+        s.probe.max_abs("sin").unwrap_or(0.0) / s.reference.probe.max_abs("sin").unwrap_or(1.0);
+    let Some(e) = j["explanations"].as_array().and_then(|a| a.first()) else {
+        return Ok(format!(
+            "nothing to explain: the pair agrees (sin/cos {ratio:.0}× the reference's error)"
+        ));
+    };
+    let summary = e["summary"].as_str().unwrap_or_default().to_string();
+    let trig = e["swaps"]
+        .as_array()
+        .and_then(|w| w.iter().find(|w| w["swap"] == "sin/cos"))
+        .and_then(|w| w["interior_vanished"].as_f64())
+        .ok_or_else(|| format!("no sin/cos swap in {e}"))?;
+    if ratio > 10.0 && trig < 90.0 {
+        return Err(format!(
+            "sin/cos are {ratio:.0}× less precise than the reference's, but software sin/cos \
+             took away only {trig:.1} % of the interior differences: {summary}"
+        ));
+    }
+    Ok(summary)
 }

@@ -348,6 +348,8 @@ fn the_commands_draw_odd_workgroups_right_and_say_so() {
             "32x24",
             "--workgroup",
             "9x1",
+            "--max-interior-pixels",
+            "0",
         ],
     );
     assert!(ok && out.contains("PASS"), "{out}");

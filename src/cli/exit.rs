@@ -10,8 +10,6 @@
 //! A command signals 1 and 3 by returning [`Exit`] inside its `anyhow::Error`; [`code`] maps an
 //! error to its status, and any other error is 2 (clap's usage errors are 2 as well).
 
-/// Every check passed.
-pub const PASS: i32 = 0;
 /// A check failed.
 pub const CHECK_FAILED: i32 = 1;
 /// The tool failed.

@@ -13,11 +13,13 @@ use super::args::{
 };
 use sdfmarch::Precision;
 use sdfmarch::frame::Frame;
+use sdfmarch::frame::codec::write_frame_file_with_meta;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
     Backend, KernelSource, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu, tuning,
     workgroup_note,
 };
+use sdfmarch::report::compare::render_meta;
 
 /// Vulkan device and dispatch flags.
 #[derive(clap::Args, Clone)]
@@ -61,6 +63,11 @@ pub struct RenderArgs {
     /// AOV heat maps to write beside the output: depth, steps, material, outcome.
     #[arg(long, value_delimiter = ',')]
     aov: Vec<Aov>,
+    /// Also write the frame, lossless (linear float RGBA and every AOV), with what it is a
+    /// render of (scene hash, size, settings, device, driver, host): a side for
+    /// `sdfmarch compare --side file:FILE`, on this machine or another.
+    #[arg(long, value_name = "FILE")]
+    frame: Option<PathBuf>,
     #[command(flatten)]
     gpu: GpuArgs,
 }
@@ -108,6 +115,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
     // that cannot be written.
     check_frame_fits(w, h, None)?;
     output::check_writable(&args.output)?;
+    if let Some(f) = &args.frame {
+        output::check_file_writable(f).context("--frame")?;
+    }
+    let mut meta = None;
     let start = Instant::now();
     let mut extra = String::new();
     let mut not_computed = None;
@@ -176,6 +187,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
                     .unwrap_or_default()
             );
             not_computed = renderer.loop_limit_error(&r.frame);
+            meta = Some(render_meta(
+                &name,
+                &scene,
+                args.precision,
+                Some((&info, &settings)),
+            ));
             r.frame
         }
     };
@@ -186,6 +203,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let path = output::aov_path(&args.output, *aov);
         output::write_aov(&frame, *aov, &path)?;
         eprintln!("wrote {} heat map to {}", aov.name(), path.display());
+    }
+    if let Some(path) = &args.frame {
+        let meta = meta.unwrap_or_else(|| render_meta(&name, &scene, args.precision, None));
+        write_frame_file_with_meta(&frame, Some(&meta), path)
+            .with_context(|| format!("writing the frame of {name}"))?;
+        eprintln!("wrote the frame to {}", path.display());
     }
     let rays = f64::from(w) * f64::from(h);
     let [hit, far, out, cut] = frame.outcome_counts();

@@ -243,6 +243,15 @@ impl Kernel {
         self
     }
 
+    /// The builtins of this kernel that [`Kernel::with_software_builtins`] can replace (sin/cos
+    /// when it has trigonometry, pow when it has a specular term; none in f64).
+    pub fn replaceable_builtins(&self) -> SoftBuiltins {
+        SoftBuiltins {
+            sin_cos: self.source.contains(kernel::F32_TRIG.0),
+            pow: self.source.contains(kernel::F32_POW.0),
+        }
+    }
+
     fn define_after_precise(&mut self, line: &str) {
         let at = if self.is_precise() {
             kernel::PRECISE_ON

@@ -96,12 +96,12 @@ const MAX_META_BYTES: usize = 1 << 20;
 #[derive(Debug, thiserror::Error)]
 pub enum FrameIoError {
     /// Reading or writing a file failed.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, not a separate source, so it is said once).
+        error: std::io::Error,
     },
     /// The bytes are not an encoded frame.
     #[error("{source_name}: not an sdfmarch frame: {message}")]
@@ -294,9 +294,9 @@ pub fn write_frame_file_with_meta(
     meta: Option<&FrameMeta>,
     path: &Path,
 ) -> Result<()> {
-    let io = |source| FrameIoError::Io {
+    let io = |error| FrameIoError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(format!(".{}.partial", std::process::id()));
@@ -315,9 +315,9 @@ pub fn read_frame_file(path: &Path) -> Result<Frame> {
 
 /// Reads a frame file and its metadata (`None` when it has none).
 pub fn read_frame_file_with_meta(path: &Path) -> Result<(Frame, Option<FrameMeta>)> {
-    let bytes = std::fs::read(path).map_err(|source| FrameIoError::Io {
+    let bytes = std::fs::read(path).map_err(|error| FrameIoError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     })?;
     decode_named(&bytes, &path.display().to_string())
 }

@@ -17,6 +17,18 @@ pub fn runtime_flags(scene: &Scene) -> u32 {
     codegen::runtime_flags(&scene.analyse(), scene)
 }
 
+/// The builtins a scene's f32 specialised kernel calls that [`super::SoftBuiltins`] can
+/// replace ([`codegen::Kernel::replaceable_builtins`]).
+pub fn builtin_uses(scene: &Scene) -> super::SoftBuiltins {
+    codegen::generate(
+        scene,
+        &scene.analyse(),
+        crate::Precision::F32,
+        codegen::Variant::Specialised,
+    )
+    .replaceable_builtins()
+}
+
 /// The pipeline of a GLSL kernel that follows [`crate::abi`], compiled as the generated kernels
 /// are (shaderc, optimised; `name` is what errors call it), with its compile and pipeline times.
 pub fn source_kernel(

@@ -36,13 +36,24 @@
 //! assert!("vulkan:".parse::<Side>().is_err());
 //! ```
 
+mod child;
+mod explain;
+mod frames;
 mod model;
 mod output;
+mod pairs;
 mod run;
+mod select;
 
+pub use child::run_child_job;
+use child::*;
+pub use explain::*;
+pub use frames::*;
 pub use model::*;
 pub use output::*;
+pub use pairs::*;
 pub use run::*;
+pub use select::*;
 
 #[cfg(test)]
 mod tests;

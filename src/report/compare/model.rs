@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::frame::diff::{self, DiffStats};
-use crate::render::{DeviceSelector, Variant, VulkanSettings};
+use crate::render::{DeviceSelector, SoftBuiltins, Variant, VulkanSettings};
+
+use super::{Explanation, Limits, PairChoice, Thresholds};
 
 /// The arguments after the executable that make `sdfmarch` run a child job.
 pub const CHILD_ARGS: [&str; 2] = ["compare", "--child-job"];
@@ -86,6 +88,12 @@ pub enum Target {
         /// Index or name part (as [`DeviceSelector`] parses it); `None` for the default device.
         device: Option<String>,
     },
+    /// A frame saved by `sdfmarch render --frame` ([`crate::frame::codec`], with its
+    /// metadata), rendered elsewhere.
+    File {
+        /// The frame file.
+        path: PathBuf,
+    },
 }
 
 impl Target {
@@ -96,6 +104,7 @@ impl Target {
             Target::Cpu { precision: Some(p) } => format!("cpu:{p}"),
             Target::Vulkan { device: None } => "vulkan".into(),
             Target::Vulkan { device: Some(d) } => format!("vulkan:{d}"),
+            Target::File { path } => format!("file:{}", path.display()),
         }
     }
 }
@@ -113,6 +122,8 @@ pub struct Side {
     pub icd: Option<PathBuf>,
     /// Extra environment of an `env:` side, in the order given.
     pub env: Vec<(String, String)>,
+    /// Whether the label was given (`LABEL=`) rather than derived from the spec.
+    pub labelled: bool,
 }
 
 pub(super) fn syntax(text: &str, message: impl Into<String>) -> CompareError {
@@ -122,8 +133,8 @@ pub(super) fn syntax(text: &str, message: impl Into<String>) -> CompareError {
     }
 }
 
-pub(super) const SIDE_FORMS: &str = "expected cpu[:f32|f64], vulkan[:DEVICE], icd:MANIFEST.json[:DEVICE] \
-     or env:K=V[,K=V...]:SIDE, optionally after LABEL=";
+pub(super) const SIDE_FORMS: &str = "expected cpu[:f32|f64], vulkan[:DEVICE], icd:MANIFEST.json[:DEVICE], \
+     file:FRAME or env:K=V[,K=V...]:SIDE, optionally after LABEL=";
 
 impl std::str::FromStr for Side {
     type Err = CompareError;
@@ -149,17 +160,25 @@ impl std::str::FromStr for Side {
             target: Target::Cpu { precision: None },
             icd: None,
             env: Vec::new(),
+            labelled: label.is_some(),
         };
         parse_spec(text, spec, &mut side)?;
-        side.label = label.unwrap_or_else(|| match &side.icd {
-            Some(p) if side.env.is_empty() => format!(
-                "icd:{}",
-                p.file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_else(|| p.display().to_string())
-            ),
+        let file_name = |p: &std::path::Path| {
+            p.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| p.display().to_string())
+        };
+        side.label = label.unwrap_or_else(|| match (&side.icd, &side.target) {
+            (Some(p), _) if side.env.is_empty() => format!("icd:{}", file_name(p)),
+            (None, Target::File { path }) => format!("file:{}", file_name(path)),
             _ => spec.to_string(),
         });
+        if matches!(side.target, Target::File { .. }) && !side.env.is_empty() {
+            return Err(syntax(
+                text,
+                "a file: side is a saved frame; env: cannot change how it was rendered",
+            ));
+        }
         Ok(side)
     }
 }
@@ -219,6 +238,18 @@ pub(super) fn parse_spec(text: &str, spec: &str, side: &mut Side) -> Result<()> 
         };
         return Ok(());
     }
+    if let Some(path) = spec.strip_prefix("file:") {
+        if path.is_empty() {
+            return Err(syntax(
+                text,
+                "file: needs a frame written by `sdfmarch render --frame FILE`",
+            ));
+        }
+        side.target = Target::File {
+            path: PathBuf::from(path),
+        };
+        return Ok(());
+    }
     if spec == "vulkan" {
         side.target = Target::Vulkan { device: None };
         return Ok(());
@@ -253,6 +284,56 @@ pub(super) fn vulkan_device(text: &str, device: Option<&str>) -> Result<Option<S
             Ok(Some(d.trim().to_string()))
         }
     }
+}
+
+/// Makes the sides' labels unique: a label given twice (`LABEL=`) is an error; derived labels
+/// that collide (two manifests of the same file name, `vulkan` twice) get the folder above the
+/// file (`icd:mesa-backports/lvp_icd.json`), then `#N` (the side's number).
+pub fn unique_labels(sides: &mut [Side]) -> Result<()> {
+    for (i, a) in sides.iter().enumerate() {
+        if let Some(j) = sides[i + 1..]
+            .iter()
+            .position(|b| a.labelled && b.labelled && a.label == b.label)
+        {
+            return Err(CompareError::Invalid(format!(
+                "the label '{}' is given to sides {} and {}: labels name the sides in the table \
+                 and the files, so they must differ",
+                a.label,
+                i + 1,
+                i + j + 2
+            )));
+        }
+    }
+    // Every colliding derived label is lengthened together, so that none is left as it was.
+    let colliding = |sides: &[Side]| -> Vec<usize> {
+        (0..sides.len())
+            .filter(|&k| {
+                !sides[k].labelled
+                    && sides
+                        .iter()
+                        .enumerate()
+                        .any(|(j, o)| j != k && o.label == sides[k].label)
+            })
+            .collect()
+    };
+    let parent = |p: &std::path::Path| {
+        let dir = p.parent()?.file_name()?.to_string_lossy().into_owned();
+        Some(format!("{dir}/{}", p.file_name()?.to_string_lossy()))
+    };
+    for k in colliding(sides) {
+        let longer = match (&sides[k].icd, &sides[k].target) {
+            (Some(p), _) if sides[k].env.is_empty() => parent(p).map(|n| format!("icd:{n}")),
+            (None, Target::File { path }) => parent(path).map(|n| format!("file:{n}")),
+            _ => None,
+        };
+        if let Some(l) = longer {
+            sides[k].label = l;
+        }
+    }
+    for k in colliding(sides) {
+        sides[k].label = format!("{}#{}", sides[k].label, k + 1);
+    }
+    Ok(())
 }
 
 impl Side {
@@ -292,6 +373,10 @@ pub struct CompareSettings {
     /// Enable the Vulkan validation layer on the Vulkan sides (its problems are reported). The
     /// default is on when `SDFMARCH_VALIDATION=1` ([`crate::gpu::validation_from_env`]).
     pub validation: bool,
+    /// Builtins the Vulkan sides compute in software (none, except in `--explain`'s
+    /// re-renders).
+    #[serde(default)]
+    pub soft_builtins: SoftBuiltins,
     /// The `sdfmarch` executable that renders child sides; `None` is the running executable
     /// (right for the command; tests of the library pass `CARGO_BIN_EXE_sdfmarch`).
     #[serde(skip)]
@@ -309,6 +394,7 @@ impl Default for CompareSettings {
             workgroup: v.workgroup,
             tile: v.tile,
             validation: crate::render::validation_from_env(),
+            soft_builtins: SoftBuiltins::NONE,
             executable: None,
         }
     }
@@ -321,6 +407,7 @@ impl CompareSettings {
             variant: self.kernel,
             workgroup: self.workgroup,
             tile: self.tile,
+            soft_builtins: self.soft_builtins,
             ..VulkanSettings::default()
         }
     }
@@ -379,6 +466,24 @@ pub struct SideInfo {
     pub validation: Option<ValidationSummary>,
     /// Whether every Vulkan object was freed at teardown (`None` for the CPU).
     pub teardown_clean: Option<bool>,
+    /// A `file:` side's metadata (where, on what and how it was rendered).
+    #[serde(default)]
+    pub frame: Option<crate::frame::codec::FrameMeta>,
+    /// The precision of the builtins `--explain` swaps, as `sdfmarch probe` measured them on
+    /// the side's device (empty unless explaining a Vulkan side).
+    #[serde(default)]
+    pub builtins: Vec<BuiltinPrecision>,
+}
+
+/// A builtin's largest error on a device, from its probe.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BuiltinPrecision {
+    /// The builtin (`sin`, `cos`, `pow`).
+    pub builtin: String,
+    /// Largest absolute error against f64 over the range the kernels call it on.
+    pub max_abs: f64,
+    /// Largest error in ULPs there.
+    pub max_ulps: f64,
 }
 
 impl SideInfo {
@@ -389,15 +494,6 @@ impl SideInfo {
             self.device, self.driver, self.driver_info, self.driver_version
         )
     }
-}
-
-/// Pass thresholds, applied to every pair.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Thresholds {
-    /// Largest RMSE (linear RGB) a pair may have.
-    pub max_rmse: Option<f64>,
-    /// Most interior pixels a pair may have beyond the tolerance.
-    pub max_interior_pixels: Option<usize>,
 }
 
 /// The comparison of two sides.
@@ -420,10 +516,48 @@ pub struct PairReport {
     pub heat_map: Option<PathBuf>,
     /// The difference that maps to the top of the heat map's ramp.
     pub heat_scale: f32,
-    /// Whether the pair is within every threshold.
+    /// How the scale was chosen: `p99` (the 99th percentile of the differing interior pixels'
+    /// largest channel difference, so a few outliers do not darken the rest), `given`
+    /// (`--heat-scale`), or `none` (no interior pixel differs).
+    pub heat_scale_rule: String,
+    /// The limits the pair was held to (empty: nothing checked).
+    pub limits: Limits,
+    /// Whether the pair is within every threshold (and every pixel was computed).
     pub pass: bool,
     /// The thresholds it breaks, in words.
     pub failures: Vec<String>,
+}
+
+impl PairReport {
+    /// `pass`, `FAIL`, or `-` when no threshold applied and nothing failed.
+    pub fn verdict(&self) -> &'static str {
+        if !self.pass {
+            "FAIL"
+        } else if self.limits.is_empty() {
+            "-"
+        } else {
+            "pass"
+        }
+    }
+}
+
+/// A side's distance to the referee (`--reference`), for the ranking.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rank {
+    /// 1-based position in the ranking (1: closest to the referee).
+    pub place: usize,
+    /// The side.
+    pub index: usize,
+    /// Its label.
+    pub label: String,
+    /// Interior pixels beyond the tolerance against the referee.
+    pub interior_differ: usize,
+    /// Flips against the referee.
+    pub flips: usize,
+    /// RMSE against the referee.
+    pub rmse: f64,
+    /// Largest interior difference against the referee.
+    pub max_abs_interior: f32,
 }
 
 /// Shares of the image in percent.
@@ -450,12 +584,23 @@ pub struct CompareReport {
     pub tolerance: f32,
     /// Pass thresholds.
     pub thresholds: Thresholds,
+    /// Which pairs were compared.
+    pub pair_choice: PairChoice,
     /// The sides, in the order given.
     pub sides: Vec<SideInfo>,
-    /// Every pair (i < j), in order.
+    /// The compared pairs, in order.
     pub pairs: Vec<PairReport>,
+    /// With a referee, the other sides from closest to farthest (fewest interior differences
+    /// and flips, then smallest RMSE).
+    pub ranking: Vec<Rank>,
+    /// Warnings about the sides (two sides on the same driver), one line each.
+    pub warnings: Vec<String>,
+    /// Whether any threshold was given (without one nothing was checked, which is not a pass).
+    pub checked: bool,
     /// Whether every pair passes.
     pub pass: bool,
+    /// What `--explain` found, one entry per explained pair.
+    pub explanations: Vec<Explanation>,
     /// The contact sheet, once written.
     pub contact_sheet: Option<PathBuf>,
     /// The JSON report, once written.

@@ -56,6 +56,7 @@ pub fn write_outputs(
     for pair in &mut report.pairs {
         if let Some(s) = heat_scale {
             pair.heat_scale = s;
+            pair.heat_scale_rule = "given".into();
         }
         let path = dir.join(heat_map_name(pair));
         save_png(&heat_map(pair, renders)?, &path)?;
@@ -109,8 +110,17 @@ pub(super) fn clip(text: &str, px: u32, size: u32) -> String {
     }
 }
 
-/// The contact sheet: the sides' tone-mapped renders in a row, each captioned with its label
-/// and device, then every pair's heat map captioned with its metrics.
+/// A heat map's scale in words: `scale 1.2e-3 (p99; max 7.5e-1)`.
+pub fn scale_words(p: &PairReport) -> String {
+    format!(
+        "scale {:.1e} ({}; max {:.1e})",
+        p.heat_scale, p.heat_scale_rule, p.stats.max_abs_interior
+    )
+}
+
+/// The contact sheet: the sides' tone-mapped renders in a row, each captioned with its label,
+/// device, driver and version, then every compared pair's heat map captioned with its metrics
+/// and scale.
 pub fn contact_sheet(
     report: &CompareReport,
     renders: &[SideRender],
@@ -118,7 +128,7 @@ pub fn contact_sheet(
 ) -> Result<RgbImage> {
     use plotters::prelude::*;
     const GAP: u32 = 8;
-    const CAPTION: u32 = 38;
+    const CAPTION: u32 = 54;
     const FOOTER: u32 = 24;
     let (w, h) = (report.settings.width, report.settings.height);
     let (cw, ch) = cell_size(w, h);
@@ -128,7 +138,7 @@ pub fn contact_sheet(
     let sw = GAP + cols * (cw + GAP);
     let sh = GAP + rows * (CAPTION + ch + GAP) + FOOTER;
     let mut sheet: RgbImage = ImageBuffer::from_pixel(sw, sh, Rgb([255, 255, 255]));
-    let mut captions: Vec<(i32, i32, String, String)> = Vec::new();
+    let mut captions: Vec<(i32, i32, String, String, String)> = Vec::new();
     let origin = |slot: u32| {
         let (col, row) = (slot % cols, slot / cols);
         (GAP + col * (cw + GAP), GAP + row * (CAPTION + ch + GAP))
@@ -137,11 +147,21 @@ pub fn contact_sheet(
         let (x, y) = origin(k as u32);
         let img = fit(&crate::frame::output::to_rgb8(&r.frame, exposure), (cw, ch));
         image::imageops::replace(&mut sheet, &img, i64::from(x), i64::from(y + CAPTION));
+        // The driver information first (Mesa's version is there), then the driver's own.
+        let driver = if r.info.driver_info.trim().is_empty() {
+            format!("{} {}", r.info.driver, r.info.driver_version)
+        } else {
+            format!(
+                "{} · {} {}",
+                r.info.driver_info, r.info.driver, r.info.driver_version
+            )
+        };
         captions.push((
             x as i32,
             y as i32,
             clip(&format!("{} · {}", r.info.index, r.info.label), cw, 14),
             clip(&r.info.device, cw, 12),
+            clip(driver.trim(), cw, 12),
         ));
     }
     for (k, p) in report.pairs.iter().enumerate() {
@@ -152,24 +172,16 @@ pub fn contact_sheet(
         captions.push((
             x as i32,
             y as i32,
+            clip(&format!("{} vs {}: {}", p.a, p.b, p.verdict()), cw, 14),
             clip(
                 &format!(
-                    "{} vs {}: {}",
-                    p.a,
-                    p.b,
-                    if p.pass { "pass" } else { "FAIL" }
-                ),
-                cw,
-                14,
-            ),
-            clip(
-                &format!(
-                    "RMSE {:.2e} · {} interior · {} flips · scale {:.1e}",
-                    s.rmse, s.interior_differ, s.flips, p.heat_scale
+                    "RMSE {:.2e} · {} interior · {} flips",
+                    s.rmse, s.interior_differ, s.flips
                 ),
                 cw,
                 12,
             ),
+            clip(&scale_words(p), cw, 12),
         ));
     }
     crate::report::common::plot::ensure_font();
@@ -190,9 +202,10 @@ pub fn contact_sheet(
             root.draw(&Text::new(t.to_string(), pos, style.clone()))
                 .map_err(|e| CompareError::Invalid(format!("drawing the contact sheet: {e}")))
         };
-        for (x, y, line1, line2) in &captions {
+        for (x, y, line1, line2, line3) in &captions {
             draw(line1, (*x, *y + 2), &title)?;
             draw(line2, (*x, *y + 20), &small)?;
+            draw(line3, (*x, *y + 36), &small)?;
         }
         draw(
             &clip(&footer, sw - 2 * GAP, 12),
@@ -223,6 +236,29 @@ pub fn table(report: &CompareReport) -> String {
         report.scene_hash
     );
     out.push_str(&columns(&side_rows(report)));
+    for i in &report.sides {
+        if let Some(m) = &i.frame {
+            let how = if m.backend == "vulkan" {
+                format!(
+                    "{} kernel, workgroup {}x{}, tile {}x{}",
+                    m.kernel, m.workgroup[0], m.workgroup[1], m.tile[0], m.tile[1]
+                )
+            } else {
+                format!("{} CPU reference", m.precision)
+            };
+            out.push_str(&format!(
+                "  side {} '{}' is a saved frame of {}, rendered on {} by sdfmarch {} ({how})\n",
+                i.index,
+                i.label,
+                m.scene,
+                if m.host.is_empty() { "?" } else { &m.host },
+                m.sdfmarch_version,
+            ));
+        }
+    }
+    for w in &report.warnings {
+        out.push_str(&format!("warning: {w}\n"));
+    }
     for i in report.sides.iter().filter(|i| i.backend == "vulkan") {
         let note = crate::render::workgroup_note(&i.device_type, i.subgroup_size, s.workgroup);
         if let Some(note) = note {
@@ -256,7 +292,7 @@ pub fn table(report: &CompareReport) -> String {
         let map = p
             .heat_map
             .as_ref()
-            .map(|m| format!("; heat map {} (scale {:.1e})", m.display(), p.heat_scale))
+            .map(|m| format!("; heat map {} ({})", m.display(), scale_words(p)))
             .unwrap_or_default();
         out.push_str(&format!(
             "  {}-{} {} vs {}: {worst}{region}{map}\n",
@@ -269,14 +305,120 @@ pub fn table(report: &CompareReport) -> String {
     for line in report.unclean_sides() {
         out.push_str(&format!("  {line}\n"));
     }
-    out.push_str(&format!(
-        "\n{}\n",
-        if report.pass {
-            "PASS: every pair is within the thresholds"
-        } else {
-            "FAIL: some pairs exceed the thresholds or have pixels a side did not compute"
+    out.push_str(&ranking_text(report));
+    out.push_str(&explain_text(report));
+    out.push_str(&format!("\n{}\n", verdict_line(report)));
+    out
+}
+
+/// The last line: PASS, FAIL, or that no threshold was given (which is not a pass).
+pub fn verdict_line(report: &CompareReport) -> String {
+    let n = report.pairs.len();
+    if !report.pass {
+        "FAIL: some pairs exceed the thresholds or have pixels a side did not compute".into()
+    } else if !report.checked {
+        format!(
+            "NO THRESHOLDS GIVEN: {n} pair{} compared, nothing checked (give --max-rmse, \
+             --max-interior-pixels or --max-flips to check)",
+            if n == 1 { "" } else { "s" }
+        )
+    } else {
+        "PASS: every pair is within the thresholds".into()
+    }
+}
+
+/// The ranking by distance to the referee, when there is one.
+fn ranking_text(report: &CompareReport) -> String {
+    let Some(r) = report.pair_choice.reference() else {
+        return String::new();
+    };
+    let label = report
+        .sides
+        .get(r - 1)
+        .map(|s| s.label.as_str())
+        .unwrap_or("?");
+    let mut out = format!(
+        "\nranking by distance to the referee, side {r} '{label}' (interior pixels beyond the \
+         tolerance + flips, then RMSE)\n"
+    );
+    let mut rows = vec![
+        [
+            "place",
+            "side",
+            "interior + flips",
+            "RMSE",
+            "max interior |Δ|",
+        ]
+        .map(String::from)
+        .to_vec(),
+    ];
+    for e in &report.ranking {
+        rows.push(vec![
+            e.place.to_string(),
+            format!("{} '{}'", e.index, e.label),
+            format!("{} + {}", e.interior_differ, e.flips),
+            sci(e.rmse),
+            sci(f64::from(e.max_abs_interior)),
+        ]);
+    }
+    out.push_str(&columns(&rows));
+    out
+}
+
+/// What `--explain` found, when it ran.
+fn explain_text(report: &CompareReport) -> String {
+    if report.explanations.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "\nexplain: the differing pairs rendered again with the kernel's software builtins \
+         (what vanishes is the swapped builtins' doing)\n",
+    );
+    for i in report.sides.iter().filter(|i| !i.builtins.is_empty()) {
+        let words: Vec<String> = i
+            .builtins
+            .iter()
+            .map(|b| format!("{} {:.2e} ({:.1} ULP)", b.builtin, b.max_abs, b.max_ulps))
+            .collect();
+        out.push_str(&format!(
+            "  probe of side {} '{}': {}\n",
+            i.index,
+            i.label,
+            words.join(", ")
+        ));
+    }
+    for e in &report.explanations {
+        out.push_str(&format!(
+            "  {}-{} {} vs {}: {} interior, {} flips, RMSE {}\n",
+            e.a,
+            e.b,
+            e.labels.0,
+            e.labels.1,
+            e.interior_differ,
+            e.flips,
+            sci(e.rmse)
+        ));
+        let gone = |before: bool, p: f64| {
+            if before {
+                format!(" ({} % vanish)", super::share(p))
+            } else {
+                String::new()
+            }
+        };
+        for w in &e.swaps {
+            out.push_str(&format!(
+                "      software {}: {} interior{}, {} flips{}, RMSE {}{}\n",
+                w.swap,
+                w.interior_differ,
+                gone(e.interior_differ > 0, w.interior_vanished),
+                w.flips,
+                gone(e.flips > 0, w.flips_vanished),
+                sci(w.rmse),
+                gone(e.rmse > 0.0, w.rmse_vanished)
+            ));
         }
-    ));
+        out.push_str(&format!("      => {}\n", e.summary));
+    }
     out
 }
 
@@ -320,6 +462,7 @@ fn side_rows(report: &CompareReport) -> Vec<Vec<String>> {
                         .trim_end()
                         .to_string()
                 }
+                None if i.frame.is_some() => "file".into(),
                 None => "this".into(),
             },
             format!("{:.3} s", i.wall_s),
@@ -365,7 +508,7 @@ fn pair_rows(report: &CompareReport) -> Vec<Vec<String>> {
                 "{} ({}, {:.3})",
                 d.step_differ, d.max_step_diff, d.mean_step_diff
             ),
-            if p.pass { "pass" } else { "FAIL" }.into(),
+            p.verdict().into(),
         ]);
     }
     rows

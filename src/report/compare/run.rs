@@ -1,15 +1,10 @@
-//! Rendering the sides (here or in a child process) and diffing every pair.
+//! Rendering the sides: here (CPU, Vulkan, saved frames) or in a child process, and the whole
+//! comparison.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
-
-use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::frame::Frame;
-use crate::frame::diff::{self, DiffStats};
 use crate::render::{DeviceSelector, GpuOptions, Severity, VulkanRenderer, render_cpu, teardown};
 use crate::scene::Scene;
 
@@ -49,6 +44,8 @@ impl SideRender {
                 gpu_s: None,
                 validation: None,
                 teardown_clean: None,
+                frame: None,
+                builtins: Vec::new(),
             },
             frame,
         }
@@ -66,6 +63,9 @@ pub(super) fn render_here(
     let (w, h) = (settings.width, settings.height);
     let blank = SideRender::from_frame(index, &side.label, Frame::new(0, 0)).info;
     match &side.target {
+        Target::File { path } => {
+            frames::read_side(path, side, ("the compared scene", scene), settings)
+        }
         Target::Cpu { precision } => {
             let precision = precision.unwrap_or(settings.precision);
             let r = render_cpu(scene, w, h, precision, &|_| {});
@@ -144,180 +144,6 @@ pub(super) fn render_here(
     }
 }
 
-/// The job a parent hands to a child process.
-#[derive(Debug, Serialize, Deserialize)]
-pub(super) struct ChildJob {
-    index: usize,
-    side: String,
-    scene_ron: String,
-    scene_hash: u64,
-    settings: CompareSettings,
-    /// The variables the parent set, which the child reports back as it sees them.
-    env: Vec<(String, String)>,
-    frame_path: PathBuf,
-    info_path: PathBuf,
-}
-
-/// What a child writes beside the frame.
-#[derive(Debug, Serialize, Deserialize)]
-pub(super) struct ChildResult {
-    info: SideInfo,
-    /// The job's variables as the child saw them (`None` when unset).
-    env_seen: Vec<(String, Option<String>)>,
-}
-
-/// Runs a child job (what `sdfmarch compare --child-job FILE` does): renders the job's side in
-/// this process and writes the frame and its description where the job says.
-pub fn run_child_job(path: &Path) -> Result<()> {
-    let fail = |message: String| CompareError::Child {
-        path: path.to_path_buf(),
-        message,
-    };
-    let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
-    let job: ChildJob = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
-    let scene = Scene::from_ron_str(&job.scene_ron, "the parent's scene").map_err(|e| {
-        fail(format!(
-            "the scene did not survive the trip to the child: {e}"
-        ))
-    })?;
-    if scene.content_hash() != job.scene_hash {
-        return Err(fail(format!(
-            "the scene changed on the way to the child (hash {:016x}, expected {:016x})",
-            scene.content_hash(),
-            job.scene_hash
-        )));
-    }
-    let side: Side = job.side.parse()?;
-    let mut render =
-        render_here(job.index, &side, &scene, &job.settings).map_err(CompareError::Render)?;
-    render.info.child_pid = Some(std::process::id());
-    let result = ChildResult {
-        info: render.info,
-        env_seen: job
-            .env
-            .iter()
-            .map(|(k, _)| (k.clone(), std::env::var(k).ok()))
-            .collect(),
-    };
-    crate::frame::codec::write_frame_file(&render.frame, &job.frame_path)
-        .map_err(|e| fail(e.to_string()))?;
-    let json = serde_json::to_string(&result).map_err(|e| fail(e.to_string()))?;
-    std::fs::write(&job.info_path, json)
-        .map_err(|e| fail(format!("{}: {e}", job.info_path.display())))
-}
-
-/// A scratch folder for one child job, removed on drop.
-pub(super) struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new() -> std::io::Result<Scratch> {
-        static NEXT: AtomicUsize = AtomicUsize::new(0);
-        let dir = std::env::temp_dir().join(format!(
-            "sdfmarch-compare-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ));
-        std::fs::create_dir_all(&dir)?;
-        Ok(Scratch(dir))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-/// The last lines of a child's stderr, without the CLI's `error: ` prefix.
-pub(super) fn child_message(stderr: &[u8]) -> String {
-    let text = String::from_utf8_lossy(stderr);
-    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
-    let tail = lines[lines.len().saturating_sub(6)..].join("\n");
-    tail.strip_prefix("error: ").unwrap_or(&tail).to_string()
-}
-
-pub(super) fn render_in_child(
-    index: usize,
-    side: &Side,
-    scene: &Scene,
-    settings: &CompareSettings,
-) -> std::result::Result<SideRender, String> {
-    let mut side = side.clone();
-    if let Some(icd) = &side.icd {
-        let abs = std::fs::canonicalize(icd)
-            .map_err(|e| format!("the ICD manifest {} cannot be read: {e}", icd.display()))?;
-        if !abs.is_file() {
-            return Err(format!("the ICD manifest {} is not a file", icd.display()));
-        }
-        side.icd = Some(abs);
-    }
-    let exe = match &settings.executable {
-        Some(p) => p.clone(),
-        None => std::env::current_exe()
-            .map_err(|e| format!("cannot find the sdfmarch executable for the child: {e}"))?,
-    };
-    let scratch = Scratch::new().map_err(|e| format!("cannot make a scratch folder: {e}"))?;
-    let env = side.child_env();
-    let job = ChildJob {
-        index,
-        side: side.target.spec(),
-        scene_ron: scene.to_ron(),
-        scene_hash: scene.content_hash(),
-        settings: settings.clone(),
-        env: env.clone(),
-        frame_path: scratch.0.join("frame.bin"),
-        info_path: scratch.0.join("info.json"),
-    };
-    let job_path = scratch.0.join("job.json");
-    let json = serde_json::to_string(&job).map_err(|e| e.to_string())?;
-    std::fs::write(&job_path, json).map_err(|e| format!("{}: {e}", job_path.display()))?;
-    let mut cmd = Command::new(&exe);
-    cmd.args(CHILD_ARGS).arg(&job_path);
-    if side.icd.is_some() {
-        // Only the named driver: drop additions the parent's environment may make.
-        cmd.env_remove("VK_ADD_DRIVER_FILES");
-    }
-    cmd.envs(env.iter().map(|(k, v)| (k, v)));
-    let out = cmd
-        .output()
-        .map_err(|e| format!("cannot start the child {}: {e}", exe.display()))?;
-    if !out.status.success() {
-        return Err(format!(
-            "the child process failed ({}): {}",
-            out.status,
-            child_message(&out.stderr)
-        ));
-    }
-    let frame = crate::frame::codec::read_frame_file(&job.frame_path)
-        .map_err(|e| format!("reading the child's frame: {e}"))?;
-    let text = std::fs::read_to_string(&job.info_path)
-        .map_err(|e| format!("reading the child's description: {e}"))?;
-    let result: ChildResult =
-        serde_json::from_str(&text).map_err(|e| format!("the child's description: {e}"))?;
-    for ((k, v), (seen_k, seen)) in env.iter().zip(&result.env_seen) {
-        if k != seen_k || seen.as_deref() != Some(v.as_str()) {
-            return Err(format!(
-                "the child did not see {k}={v} (it saw {})",
-                seen.as_deref().unwrap_or("nothing")
-            ));
-        }
-    }
-    if result.env_seen.len() != env.len() {
-        return Err("the child reported another environment than it was given".into());
-    }
-    if (frame.width, frame.height) != (settings.width, settings.height) {
-        return Err(format!(
-            "the child rendered {}x{}, not {}x{}",
-            frame.width, frame.height, settings.width, settings.height
-        ));
-    }
-    let mut info = result.info;
-    info.label = side.label.clone();
-    info.spec = side.spec.clone();
-    info.env = env;
-    Ok(SideRender { frame, info })
-}
-
 /// Renders one side (`index` is its 1-based position), in this process or in a child; errors
 /// name the side.
 pub fn render_side(
@@ -347,115 +173,29 @@ pub fn render_side(
     Ok(r)
 }
 
-/// Compares side B against side A with an interior tolerance and checks the thresholds.
-pub fn pair_report(
-    a: &SideRender,
-    b: &SideRender,
-    tolerance: f32,
-    thresholds: &Thresholds,
-) -> Result<PairReport> {
-    let stats = diff::diff(&a.frame, &b.frame, tolerance).map_err(|source| CompareError::Diff {
-        a: a.info.index,
-        b: b.info.index,
-        source,
-    })?;
-    let mut failures = Vec::new();
-    // Pixels a side could not compute are no measurement of it, whatever the thresholds.
-    for side in [a, b] {
-        let cut = side.frame.loop_limited();
-        if cut > 0 {
-            failures.push(format!(
-                "side {} '{}' did not compute {cut} pixels: {} ended the kernel's loops early \
-                 (its loop limit; outcome 'loop limit' in the frame)",
-                side.info.index, side.info.label, side.info.device
-            ));
-        }
-    }
-    if let Some(max) = thresholds.max_rmse
-        && (stats.rmse.is_nan() || stats.rmse > max)
-    {
-        failures.push(format!("RMSE {:.3e} > --max-rmse {max:.3e}", stats.rmse));
-    }
-    if let Some(max) = thresholds.max_interior_pixels
-        && stats.interior_differ > max
-    {
-        failures.push(format!(
-            "{} interior pixels beyond the tolerance {tolerance:.1e} > --max-interior-pixels {max}",
-            stats.interior_differ
-        ));
-    }
-    Ok(PairReport {
-        a: a.info.index,
-        b: b.info.index,
-        a_label: a.info.label.clone(),
-        b_label: b.info.label.clone(),
-        percent: PairPercent {
-            agree: stats.percent(stats.agree),
-            interior_differ: stats.percent(stats.interior_differ),
-            flips: stats.percent(stats.flips),
-        },
-        heat_scale: default_heat_scale(&stats),
-        stats,
-        heat_map: None,
-        pass: failures.is_empty(),
-        failures,
-    })
-}
-
-/// The heat map scale when none is given: the largest interior difference (so the ramp spans
-/// what there is), at least 1e-7.
-pub(super) fn default_heat_scale(s: &DiffStats) -> f32 {
-    if s.max_abs_interior.is_finite() {
-        s.max_abs_interior.max(1e-7)
-    } else {
-        1.0
-    }
-}
-
-/// Builds the report of rendered sides: every pair i < j, B against A.
-pub fn build_report(
-    scene_name: &str,
-    scene: &Scene,
+/// Probes the builtins `--explain` swaps on a Vulkan side's device (in a child for `icd:` and
+/// `env:` sides); errors name the side.
+pub fn probe_side(
+    index: usize,
+    side: &Side,
     settings: &CompareSettings,
-    tolerance: f32,
-    thresholds: Thresholds,
-    renders: &[SideRender],
-) -> Result<CompareReport> {
-    if renders.len() < 2 {
-        return Err(CompareError::TooFewSides(renders.len()));
+) -> Result<Vec<BuiltinPrecision>> {
+    let named = |message: String| CompareError::Side {
+        index,
+        label: side.label.clone(),
+        spec: side.spec.clone(),
+        message,
+    };
+    if side.in_child() {
+        probe_in_child(index, side, &Scene::seed(), settings).map_err(named)
+    } else {
+        probe_here(side, settings).map_err(|e| named(e.to_string()))
     }
-    if !(tolerance >= 0.0 && tolerance.is_finite()) {
-        return Err(CompareError::Invalid(format!(
-            "the tolerance must be a finite number ≥ 0, not {tolerance}"
-        )));
-    }
-    let mut pairs = Vec::new();
-    for i in 0..renders.len() {
-        for j in i + 1..renders.len() {
-            pairs.push(pair_report(
-                &renders[i],
-                &renders[j],
-                tolerance,
-                &thresholds,
-            )?);
-        }
-    }
-    Ok(CompareReport {
-        scene: scene_name.to_string(),
-        scene_hash: format!("{:016x}", scene.content_hash()),
-        settings: settings.clone(),
-        tolerance,
-        thresholds,
-        sides: renders.iter().map(|r| r.info.clone()).collect(),
-        pass: pairs.iter().all(|p| p.pass),
-        pairs,
-        contact_sheet: None,
-        json: None,
-    })
 }
 
 /// Renders every side (in order; `progress` hears of each before it starts) and builds the
-/// report. The first error names its side.
+/// report of the chosen pairs. The first error names its side.
+#[allow(clippy::too_many_arguments)]
 pub fn compare(
     scene_name: &str,
     scene: &Scene,
@@ -463,17 +203,37 @@ pub fn compare(
     settings: &CompareSettings,
     tolerance: f32,
     thresholds: Thresholds,
+    pairs: &PairChoice,
     progress: &mut dyn FnMut(usize, &Side),
 ) -> Result<(CompareReport, Vec<SideRender>)> {
     if sides.len() < 2 {
         return Err(CompareError::TooFewSides(sides.len()));
     }
+    // Bad pairs and thresholds fail before any render.
+    thresholds.check_pairs(&pairs.pairs(sides.len())?)?;
     let mut renders = Vec::with_capacity(sides.len());
     for (i, side) in sides.iter().enumerate() {
         progress(i + 1, side);
-        renders.push(render_side(i + 1, side, scene, settings)?);
+        let r = match &side.target {
+            // A saved frame's refusal names the scene it should have been of.
+            Target::File { path } => frames::read_side(path, side, (scene_name, scene), settings)
+                .map(|mut r| {
+                    r.info.index = i + 1;
+                    r
+                })
+                .map_err(|message| CompareError::Side {
+                    index: i + 1,
+                    label: side.label.clone(),
+                    spec: side.spec.clone(),
+                    message,
+                })?,
+            _ => render_side(i + 1, side, scene, settings)?,
+        };
+        renders.push(r);
     }
-    let report = build_report(scene_name, scene, settings, tolerance, thresholds, &renders)?;
+    let report = build_report(
+        scene_name, scene, settings, tolerance, thresholds, pairs, &renders,
+    )?;
     Ok((report, renders))
 }
 
