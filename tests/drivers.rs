@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use sdfmarch::Precision;
 use sdfmarch::frame::Frame;
-use sdfmarch::render::{Context, GpuOptions, SoftBuiltins, VulkanRenderer, VulkanSettings};
+use sdfmarch::render::{SoftBuiltins, VulkanRenderer, VulkanSettings};
 use sdfmarch::report::bench::scaled_scene;
 use sdfmarch::report::probe::{self, ProbeReport, Source};
 use sdfmarch::scene::Scene;

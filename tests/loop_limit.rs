@@ -204,7 +204,7 @@ fn the_commands_say_what_the_driver_did_not_compute() {
     let limit = common::renderer().context().loop_limit().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let tube = write_scene(dir.path(), "tube.ron", &tube(2000.0));
-    let (ok, _, out) = sdfmarch(
+    let (ok, code, out) = sdfmarch(
         dir.path(),
         &["render", &tube, "--size", "4x4", "-o", "t.png"],
     );
@@ -219,7 +219,10 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         );
         return;
     };
-    assert!(!ok, "render must fail: {out}");
+    assert!(
+        !ok && code == Some(2),
+        "render must fail as an error (exit 2): {out}"
+    );
     assert!(
         out.contains("16 NOT COMPUTED (driver loop limit)")
             && out.contains("16 of 16 pixels were not computed on '")
@@ -236,7 +239,7 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         !ok && code == Some(1) && out.contains("side 1 'vulkan' did not compute 16 pixels"),
         "compare fails the pair: {out}"
     );
-    let (ok, _, out) = sdfmarch(
+    let (ok, code, out) = sdfmarch(
         dir.path(),
         &[
             "profile",
@@ -256,8 +259,8 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         ],
     );
     assert!(
-        !ok && out.contains("NOT COMPUTED: 16 pixels (driver loop limit)"),
-        "profile flags the configuration and fails: {out}"
+        !ok && code == Some(1) && out.contains("NOT COMPUTED: 16 pixels (driver loop limit)"),
+        "profile flags the configuration and fails its check (exit 1): {out}"
     );
     // The hand-written 4096-sphere kernel loops over every sphere at every step: 16 steps
     // spend llvmpipe's 65535 iterations.
@@ -311,7 +314,7 @@ fn the_commands_draw_odd_workgroups_right_and_say_so() {
         "{out}"
     );
     assert!(note(&out, " 4x4 leaves SIMD lanes idle"), "{out}");
-    let (ok, _, out) = sdfmarch(
+    let (ok, code, out) = sdfmarch(
         dir.path(),
         &[
             "profile",

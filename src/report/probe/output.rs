@@ -5,18 +5,17 @@ use crate::report::common::table::{columns, sci};
 
 /// `name (driver info, version V)` of the probed device.
 pub fn device_line(d: &ProbedDevice) -> String {
+    let driver = format!("{} {}", d.driver, d.driver_info);
     format!(
-        "{} ({} {}, version {}; {}, Vulkan {}, subgroup {}, shaderFloat64 {})",
+        "{} ({}, version {}; {}, Vulkan {}, subgroup {}, shaderFloat64 {})",
         d.name,
-        d.driver,
-        d.driver_info,
+        driver.trim(),
         d.driver_version,
         d.device_type,
         d.api_version,
         d.subgroup_size,
         if d.shader_float64 { "yes" } else { "no" }
     )
-    .replace("  ", " ")
 }
 
 fn verdict(r: &BuiltinRow) -> String {
