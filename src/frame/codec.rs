@@ -224,8 +224,10 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
         Some(m)
     };
     let pixels_at = header + meta_len;
-    let expected = encoded_len(width, height)
-        .and_then(|n| n.checked_add(pixels_at - HEADER_BYTES))
+    let expected = (width as usize)
+        .checked_mul(height as usize)
+        .and_then(|n| n.checked_mul(PIXEL_BYTES))
+        .and_then(|n| n.checked_add(pixels_at))
         .ok_or_else(|| bad(format!("a {width}x{height} frame does not fit in memory")))?;
     if bytes.len() != expected {
         return Err(bad(format!(

@@ -198,14 +198,15 @@ mod tests {
         assert_eq!(log(1.5), Bound::Abs(2f64.powi(-21)));
         assert_eq!(log(8.0), Bound::Ulps(3.0));
         assert_eq!(division(2f64.powi(127)), Bound::None);
-        // Inherited bounds are a few ULPs of the result where the formula is well conditioned.
+        // Inherited bounds are some ULPs of the result where the formula is well conditioned
+        // (pow(0.5, 2): log2's 2^-21 times 2, the rounded product, exp2's 7 ULP: 26 ULP of 0.25).
         for (b, exact) in [
             (sqrt(2.0), 2f64.sqrt()),
             (pow(0.5, 2.0), 0.25),
             (normalize([3.0, 4.0, 0.0], 0), 0.6),
         ] {
             let u = b.allowed(exact).unwrap() / ulp32(exact);
-            assert!((2.0..12.0).contains(&u), "{b:?} at {exact}: {u} ulp");
+            assert!((2.0..40.0).contains(&u), "{b:?} at {exact}: {u} ulp");
         }
         // pow's bound grows with |y log2 x| (exp2's 3 + 2|u| ULP and log2's error times y).
         let small = pow(0.9, 2.0).allowed(0.81).unwrap() / ulp32(0.81);
