@@ -13,11 +13,13 @@ use super::args::{
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::Frame;
+use sdfmarch::frame::codec::{FrameMeta, write_frame_file_with_meta};
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
     Backend, KernelSource, RenderError, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
     render_cpu, tuning, workgroup_note,
 };
+use sdfmarch::report::compare::render_meta;
 use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.
@@ -83,6 +85,11 @@ pub struct RenderArgs {
     /// outcome.
     #[arg(long, value_delimiter = ',')]
     aov: Vec<Aov>,
+    /// Also write the frame, lossless (linear float RGBA and every AOV), with what it is a
+    /// render of (scene hash, size, settings, device, driver, host): a side for
+    /// `sdfmarch compare --side file:FILE`, on this machine or another.
+    #[arg(long, value_name = "FILE")]
+    frame: Option<PathBuf>,
     #[command(flatten)]
     gpu: GpuArgs,
 }
@@ -157,6 +164,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     check_frame_fits(w, h, None)?;
+    if let Some(f) = &args.frame {
+        output::check_file_writable(f).context("--frame")?;
+    }
     // The standard output carries the image: the summary goes to stderr.
     let to_stdout = files::destination(&args.output)? == files::Destination::Stdout;
     let say = |line: String| {
@@ -167,7 +177,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
     let start = Instant::now();
-    let (frame, extra, not_computed) = match args.backend {
+    let (frame, extra, not_computed, meta) = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
             let f = render_cpu(&scene, w, h, args.precision, &|rows| {
@@ -175,7 +185,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             })
             .frame;
             progress.finish();
-            (f, String::new(), None)
+            let meta = render_meta(&name, &scene, args.precision, None);
+            (f, String::new(), None, meta)
         }
         Backend::Vulkan => render_vulkan(&args, &scene, &name, &say)?,
     };
@@ -186,6 +197,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let path = output::aov_path(&args.output, *aov);
         output::write_aov(&frame, *aov, &path)?;
         eprintln!("wrote {} heat map to {}", aov.name(), path.display());
+    }
+    if let Some(path) = &args.frame {
+        write_frame_file_with_meta(&frame, Some(&meta), path)
+            .with_context(|| format!("writing the frame of {name}"))?;
+        eprintln!("wrote the frame to {}", path.display());
     }
     let rays = f64::from(w) * f64::from(h);
     let [hit, far, out, cut] = frame.outcome_counts();
@@ -208,14 +224,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
 }
 
-/// The Vulkan render of `run`: the frame, the summary's device part and the loop-limit error
-/// when pixels were not computed.
+/// What a render gives `run`: the frame, the summary's device part, the loop-limit error when
+/// pixels were not computed, and what the frame is a render of (for `--frame`).
+type Rendered = (Frame, String, Option<RenderError>, FrameMeta);
+
+/// The Vulkan render of `run`.
 fn render_vulkan(
     args: &RenderArgs,
     scene: &Scene,
     name: &str,
     say: &dyn Fn(String),
-) -> Result<(Frame, String, Option<RenderError>)> {
+) -> Result<Rendered> {
     let (w, h) = args.size;
     let options = gpu_options(&args.gpu.device, args.gpu.validation);
     let cache = (!args.no_cache)
@@ -275,7 +294,8 @@ fn render_vulkan(
             .unwrap_or_default()
     );
     let not_computed = renderer.loop_limit_error(&r.frame);
-    Ok((r.frame, extra, not_computed))
+    let meta = render_meta(name, scene, args.precision, Some((&info, &settings)));
+    Ok((r.frame, extra, not_computed, meta))
 }
 
 fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::Variant;
+use super::{SoftBuiltins, Variant};
 use crate::Precision;
 use crate::codegen;
 use crate::files::sealed::{self, Key, Loaded};
@@ -93,8 +93,8 @@ pub(super) fn load_spirv(file: &Path, key: &Key) -> std::result::Result<Option<V
 }
 
 /// The in-memory key of a scene's kernel: the scene's SHA-256 ([`crate::scene::Scene::content_key`]),
-/// precision and variant.
-pub(super) type SpirvKey = (Key, Precision, Variant);
+/// precision, variant and software builtins.
+pub(super) type SpirvKey = (Key, Precision, Variant, SoftBuiltins);
 
 /// A kernel's pipeline: the kernel and the workgroup size.
 pub(super) type PipelineKey = (SpirvKey, [u32; 2]);

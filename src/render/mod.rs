@@ -49,7 +49,7 @@ pub use cache::{
     spirv_cache_file, spirv_cache_key,
 };
 pub use cpu::render_cpu;
-pub use kernels::{CodegenError, compile_glsl, runtime_flags, source_kernel};
+pub use kernels::{CodegenError, builtin_uses, compile_glsl, runtime_flags, source_kernel};
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use settings::{Backend, VulkanSettings, workgroup_note};
 pub use vulkan::VulkanRenderer;
@@ -140,13 +140,13 @@ fn limit_words(limit: Option<u32>, lanes: u32) -> String {
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;
 
 pub use crate::abi::PixelRecord;
-pub use crate::codegen::Variant;
+pub use crate::codegen::{SoftBuiltins, Variant};
 // The device layer as the reports and the command line see it: they reach the GPU through
 // this module only (tests/architecture.rs).
 pub use crate::gpu::{
     Context, DeviceInfo, DeviceSelector, DispatchConfig, GpuError, GpuOptions, GpuRender, Kernel,
-    Severity, TeardownReport, Timing, ValidationLog, ValidationMessage, list_devices, teardown,
-    validate_workgroup, validation_from_env,
+    PROBE_ITERATIONS, Severity, TeardownReport, Timing, ValidationLog, ValidationMessage,
+    list_devices, teardown, validate_workgroup, validation_from_env,
 };
 
 /// A finished render with its times.

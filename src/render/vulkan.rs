@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 use super::cache::{PipelineKey, SpirvKey, load_spirv};
 use super::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_file, spirv_cache_key,
+    SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
+    spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
@@ -148,7 +149,10 @@ impl VulkanRenderer {
         precision: Precision,
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        self.compiled_as((scene.content_key(), precision, variant), scene)
+        self.compiled_as(
+            (scene.content_key(), precision, variant, SoftBuiltins::NONE),
+            scene,
+        )
     }
 
     /// [`VulkanRenderer::compiled`] under its key.
@@ -157,7 +161,7 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        let (_, precision, variant) = key;
+        let (_, precision, variant, soft) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
@@ -166,7 +170,8 @@ impl VulkanRenderer {
         // holds the scene and the precision).
         scene.check_precision(precision)?;
         let analysis = scene.analyse();
-        let kernel = codegen::generate(scene, &analysis, precision, variant);
+        let kernel =
+            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
         let disk_key = spirv_cache_key(&kernel);
         let file = self
             .cache_dir
@@ -239,7 +244,12 @@ impl VulkanRenderer {
                     .into(),
             });
         }
-        let key = (scene.content_key(), settings.precision, settings.variant);
+        let key = (
+            scene.content_key(),
+            settings.precision,
+            settings.variant,
+            settings.soft_builtins,
+        );
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self
             .pipelines

@@ -107,6 +107,9 @@ mod tests {
         let cfg = ron::ser::PrettyConfig::new()
             .struct_names(true)
             .depth_limit(64);
-        assert_eq!(seed.to_ron(), ron::ser::to_string_pretty(&seed, cfg).unwrap());
+        assert_eq!(
+            seed.to_ron(),
+            ron::ser::to_string_pretty(&seed, cfg).unwrap()
+        );
     }
 }
