@@ -1,17 +1,50 @@
-//! Build script: compiles every entry point (`shaders/{golden,bench,test}/*.comp`) to SPIR-V in
-//! `OUT_DIR` with shaderc, their `#include`s resolved from the library `shaders/lib`, so a broken
-//! shader breaks the build; and writes the table of the library files (`OUT_DIR/library.rs`)
-//! that `codegen` embeds, so the library is the folder, listed nowhere by hand. (Linking shaderc
-//! on Debian: see `.cargo/config.toml`.)
+//! Build script: writes the table of the GLSL library files (`OUT_DIR/library.rs`) that
+//! `codegen` embeds, so the library is the folder `shaders/lib`, listed nowhere by hand; and
+//! completes shaderc's link line where the system's shaderc archive needs it (below), so that
+//! sdfmarch links as a dependency of any crate with no configuration of its own.
+//!
+//! # Linking shaderc
+//!
+//! The `shaderc` crate (feature `prefer-static-linking`) links `libshaderc_combined.a` from
+//! `SHADERC_LIB_DIR`, the Vulkan SDK, pkg-config's `shaderc` or the system's library folder.
+//! Google's and the Vulkan SDK's archive holds glslang and SPIRV-Tools; Debian's and Ubuntu's
+//! (`libshaderc-dev`) holds shaderc's own ten objects only, and glslang's and SPIRV-Tools'
+//! symbols live in their own static archives beside it (`glslang-dev`, `spirv-tools`). When the
+//! archive the `shaderc` crate links does not define glslang, this script adds those archives
+//! to the library's native libraries. They are linked whole (`+whole-archive`): a crate's
+//! native libraries go on the link line before those of the crates it depends on, so with a
+//! linker that reads archives in order (GNU ld) glslang would come before shaderc and resolve
+//! nothing; whole archives do not depend on the order (rust-lld does not either). Being the
+//! library's own native libraries, they reach every binary, test, example and doctest of this
+//! crate and of every crate that depends on it. The build script itself links nothing: the
+//! shaders are compiled at run time and by the tests, not here.
 
 use std::path::{Path, PathBuf};
 
+/// glslang's and SPIRV-Tools' static archives that Debian's `libshaderc_combined.a` needs,
+/// by library name (`lib<name>.a`).
+const GLSLANG_ARCHIVES: [&str; 9] = [
+    "glslang",
+    "MachineIndependent",
+    "GenericCodeGen",
+    "OSDependent",
+    "OGLCompiler",
+    "SPIRV",
+    "SPIRV-Tools-opt",
+    "SPIRV-Tools",
+    "glslang-default-resource-limits",
+];
+
+/// A symbol of glslang that shaderc calls: the archive is self-contained when it defines it.
+const GLSLANG_SYMBOL: &str = "_ZN7glslang17InitializeProcessEv";
+
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
-    println!("cargo:rerun-if-changed=shaders");
+    println!("cargo:rerun-if-changed=shaders/lib");
     println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
+    println!("cargo:rerun-if-env-changed=VULKAN_SDK");
     write_library_table();
-    compile_shaders();
+    link_glslang();
 }
 
 /// `OUT_DIR/library.rs`: `LIBRARY`, every `shaders/lib/*.glsl` by name with its text
@@ -40,48 +73,117 @@ fn write_library_table() {
     std::fs::write(out.join("library.rs"), table).expect("write library.rs");
 }
 
-fn compile_shaders() {
-    let library_dir = Path::new("shaders/lib");
-    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR is set by cargo"));
-    let compiler = shaderc::Compiler::new().expect("shaderc compiler");
-    let mut comps: Vec<PathBuf> = ["golden", "bench", "test"]
-        .iter()
-        .filter_map(|d| std::fs::read_dir(Path::new("shaders").join(d)).ok())
-        .flatten()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "comp"))
-        .collect();
-    comps.sort();
-    for path in comps {
-        let source = std::fs::read_to_string(&path).expect("read shader");
-        let mut options = shaderc::CompileOptions::new().expect("shaderc options");
-        options.set_target_env(
-            shaderc::TargetEnv::Vulkan,
-            shaderc::EnvVersion::Vulkan1_1 as u32,
-        );
-        let include_dir = library_dir.to_path_buf();
-        options.set_include_callback(move |name, _ty, _from, _depth| {
-            let p = include_dir.join(name);
-            std::fs::read_to_string(&p)
-                .map(|content| shaderc::ResolvedInclude {
-                    resolved_name: p.display().to_string(),
-                    content,
-                })
-                .map_err(|e| format!("{}: {e}", p.display()))
-        });
-        let name = path.file_name().unwrap().to_string_lossy().to_string();
-        match compiler.compile_into_spirv(
-            &source,
-            shaderc::ShaderKind::Compute,
-            &name,
-            "main",
-            Some(&options),
-        ) {
-            Ok(artifact) => {
-                let out = out_dir.join(format!("{name}.spv"));
-                std::fs::write(&out, artifact.as_binary_u8()).expect("write spirv");
-            }
-            Err(e) => panic!("shader {} failed to compile:\n{e}", path.display()),
-        }
+/// Adds glslang's and SPIRV-Tools' archives to the library's native libraries when the
+/// `libshaderc_combined.a` the `shaderc` crate links lacks them (see the module documentation).
+fn link_glslang() {
+    let target_os = std::env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
+    if target_os != "linux" {
+        return;
     }
+    let Some(dir) = shaderc_dir() else {
+        return;
+    };
+    let combined = dir.join("libshaderc_combined.a");
+    let Ok(bytes) = std::fs::read(&combined) else {
+        return;
+    };
+    if archive_defines(&bytes, GLSLANG_SYMBOL) {
+        return;
+    }
+    let missing: Vec<String> = GLSLANG_ARCHIVES
+        .iter()
+        .map(|name| format!("lib{name}.a"))
+        .filter(|file| !dir.join(file).is_file())
+        .collect();
+    if !missing.is_empty() {
+        panic!(
+            "{} does not contain glslang, and its static libraries are not beside it: {} missing \
+             in {} (Debian/Ubuntu: apt install glslang-dev spirv-tools; or set SHADERC_LIB_DIR to \
+             a folder with a self-contained libshaderc_combined.a)",
+            combined.display(),
+            missing.join(", "),
+            dir.display()
+        );
+    }
+    println!("cargo:rustc-link-search=native={}", dir.display());
+    for name in GLSLANG_ARCHIVES {
+        println!("cargo:rustc-link-lib=static:+whole-archive={name}");
+    }
+}
+
+/// The folder the `shaderc` crate's build script links shaderc from, found the way it looks:
+/// `SHADERC_LIB_DIR`, then `$VULKAN_SDK/lib`, then pkg-config's `shaderc`, then the system's
+/// library folder.
+fn shaderc_dir() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("SHADERC_LIB_DIR") {
+        return Some(PathBuf::from(dir));
+    }
+    if let Some(sdk) = std::env::var_os("VULKAN_SDK") {
+        return Some(PathBuf::from(sdk).join("lib"));
+    }
+    if let Some(dir) = pkg_config_libdir("shaderc") {
+        return Some(dir);
+    }
+    let arch = match std::env::var("CARGO_CFG_TARGET_ARCH").unwrap_or_default() {
+        a if a == "x86" => "i386".to_string(),
+        a => a,
+    };
+    [
+        format!("/usr/lib/{arch}-linux-gnu"),
+        "/usr/lib64".into(),
+        "/usr/lib".into(),
+    ]
+    .into_iter()
+    .map(PathBuf::from)
+    .find(|d| d.is_dir())
+}
+
+/// `pkg-config --variable=libdir NAME`, when pkg-config is there and knows the package.
+fn pkg_config_libdir(name: &str) -> Option<PathBuf> {
+    let out = std::process::Command::new("pkg-config")
+        .args(["--variable=libdir", name])
+        .output()
+        .ok()?;
+    let dir = String::from_utf8(out.stdout).ok()?;
+    let dir = dir.trim();
+    (out.status.success() && !dir.is_empty()).then(|| PathBuf::from(dir))
+}
+
+/// Whether a Unix `ar` archive's symbol index (GNU `/` or `/SYM64/`) lists `symbol` as defined.
+fn archive_defines(archive: &[u8], symbol: &str) -> bool {
+    let Some(rest) = archive.strip_prefix(b"!<arch>\n") else {
+        return false;
+    };
+    let Some(header) = rest.get(..60) else {
+        return false;
+    };
+    let name = &header[..16];
+    let width = if name.starts_with(b"/SYM64/") {
+        8
+    } else if name.starts_with(b"/ ") {
+        4
+    } else {
+        return false;
+    };
+    let size: usize = match std::str::from_utf8(&header[48..58]) {
+        Ok(s) => s.trim().parse().unwrap_or(0),
+        Err(_) => return false,
+    };
+    let Some(index) = rest.get(60..60 + size) else {
+        return false;
+    };
+    let read = |at: usize| -> Option<usize> {
+        let b = index.get(at..at + width)?;
+        Some(b.iter().fold(0usize, |v, &x| (v << 8) | x as usize))
+    };
+    let Some(count) = read(0) else {
+        return false;
+    };
+    let Some(names) = index.get(width * (count + 1)..) else {
+        return false;
+    };
+    names
+        .split(|&b| b == 0)
+        .take(count)
+        .any(|n| n == symbol.as_bytes())
 }

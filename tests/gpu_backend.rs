@@ -7,10 +7,11 @@ use std::sync::Arc;
 use sdfmarch::abi::*;
 use sdfmarch::gpu::*;
 
-const TEST_PATTERN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/test_pattern.comp.spv"));
+const TEST_PATTERN: &str = include_str!("../shaders/test/test_pattern.comp");
 
 fn spirv() -> Vec<u32> {
-    spirv_words(TEST_PATTERN).expect("test_pattern.comp.spv is SPIR-V")
+    sdfmarch::codegen::compile_glsl("test_pattern.comp", TEST_PATTERN)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A context, or a loud failure that says how to install a driver.

@@ -1,7 +1,7 @@
-//! `shaders/golden/kitchen_sink_f32.comp` and `shaders/golden/kitchen_sink_f64.comp` are generated
-//! kernels that together include every file of the GLSL library, so that build.rs (which compiles
-//! every `shaders/{golden,bench,test}/*.comp` with shaderc) fails the build on a GLSL error
-//! anywhere in the library. This test keeps them equal to what codegen generates now;
+//! Every entry point of `shaders/{golden,bench,test}/*.comp` compiles, so a GLSL error anywhere in
+//! the library fails the suite: `shaders/golden/kitchen_sink_f32.comp` and
+//! `shaders/golden/kitchen_sink_f64.comp` are generated kernels that together include every file
+//! of the GLSL library. This test keeps them equal to what codegen generates now;
 //! `SDFMARCH_BLESS=1 cargo test --test shader_entry_points` rewrites them.
 
 use std::collections::BTreeSet;
@@ -110,7 +110,7 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
         .filter(|n| n.ends_with(".glsl"))
         .collect();
     let missing: Vec<_> = library.difference(&included).collect();
-    // Test-only helpers included by the *_test.comp entry points are compiled by build.rs too.
+    // Test-only helpers included by the *_test.comp entry points are compiled below too.
     let tests_cover: BTreeSet<String> = ["dtrig.glsl", "dpow.glsl"]
         .iter()
         .map(|s| s.to_string())
@@ -123,4 +123,30 @@ fn generated_entry_points_are_current_and_cover_the_whole_library() {
         missing.is_empty(),
         "library files no entry point compiles: {missing:?}"
     );
+}
+
+#[test]
+fn every_entry_point_compiles() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut compiled = Vec::new();
+    for folder in ["golden", "bench", "test"] {
+        let mut files: Vec<_> = std::fs::read_dir(root.join(folder))
+            .unwrap_or_else(|e| panic!("shaders/{folder}: {e}"))
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "comp"))
+            .collect();
+        files.sort();
+        for path in files {
+            let name = format!(
+                "shaders/{folder}/{}",
+                path.file_name().unwrap().to_string_lossy()
+            );
+            let text = std::fs::read_to_string(&path).unwrap();
+            let spirv = codegen::compile_glsl(&name, &text).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(spirv[0], 0x0723_0203, "{name}: SPIR-V magic");
+            compiled.push(name);
+        }
+    }
+    // The two kitchen sinks, the two bench baselines and the four test kernels at least.
+    assert!(compiled.len() >= 8, "{compiled:?}");
 }

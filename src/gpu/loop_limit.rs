@@ -14,12 +14,11 @@
 //! [`crate::frame::Outcome::LoopLimit`]; this probe only measures the limit of one loop.
 
 use super::context::Context;
-use super::error::Result;
-use super::pipeline::spirv_words;
+use super::error::{GpuError, Result};
 use super::tiles::DispatchConfig;
 
-/// The SPIR-V of `shaders/test/loop_limit_probe.comp` (compiled by build.rs).
-const PROBE_SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/loop_limit_probe.comp.spv"));
+/// The probe's GLSL (`shaders/test/loop_limit_probe.comp`), compiled when a context first asks.
+const PROBE_COMP: &str = include_str!("../../shaders/test/loop_limit_probe.comp");
 
 /// Iterations the probe's loop asks for: far more than any known limiter allows.
 pub const PROBE_ITERATIONS: u32 = 1 << 20;
@@ -34,7 +33,8 @@ impl Context {
         if let Some(limit) = *known {
             return Ok(limit);
         }
-        let words = spirv_words(PROBE_SPIRV)?;
+        let words = crate::codegen::compile_glsl("loop_limit_probe.comp", PROBE_COMP)
+            .map_err(|e| GpuError::InvalidKernel(format!("the loop-limit probe: {e}")))?;
         let kernel = self.pipeline(&words, [1, 1])?;
         let config = DispatchConfig {
             tile: [1, 1],
