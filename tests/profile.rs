@@ -212,7 +212,11 @@ fn check_reports(p: &Profile, dir: &Path) {
         serde_json::from_str(&std::fs::read_to_string(&written.json).unwrap()).unwrap();
     assert_eq!(json["entries"].as_array().unwrap().len(), 18);
     assert_eq!(json["width"], W);
-    let png = image::open(&written.png).unwrap().to_rgb8();
+    let png = written
+        .png
+        .as_ref()
+        .expect("the tests build with the feature `plots`");
+    let png = image::open(png).unwrap().to_rgb8();
     assert_eq!(png.dimensions(), p.heat_map().dimensions());
     let mut colours: Vec<[u8; 3]> = png.pixels().map(|p| p.0).collect();
     colours.sort();

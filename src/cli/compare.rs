@@ -8,6 +8,7 @@ use anyhow::{Context as _, Result};
 
 use super::args::{KernelArg, SceneArg, ValidationArg, parse_size, parse_tile, parse_workgroup};
 use sdfmarch::Precision;
+use sdfmarch::report::common::plot;
 use sdfmarch::report::compare::{self, CompareSettings, DEFAULT_TOLERANCE, Side, Thresholds};
 
 /// Exit status when every pair is within the thresholds.
@@ -201,7 +202,7 @@ fn run_compare(args: &CompareArgs) -> Result<Verdict> {
             .contact_sheet
             .as_ref()
             .map(|p| p.display().to_string())
-            .unwrap_or_default(),
+            .unwrap_or_else(|| format!("no contact sheet ({})", plot::NOT_DRAWN)),
         report
             .json
             .as_ref()

@@ -15,6 +15,7 @@ use sdfmarch::Precision;
 use sdfmarch::render::DeviceInfo;
 use sdfmarch::render::tuning::{self, Lookup, TuningCache, TuningKey};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::report::common::plot;
 use sdfmarch::report::profile::{self, ProfileSpec, RankBy};
 use sdfmarch::scene::Scene;
 
@@ -153,11 +154,14 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     let written = p
         .write(&args.output)
         .with_context(|| format!("writing the profile of {name}"))?;
+    let heat_map = match &written.png {
+        Some(png) => png.display().to_string(),
+        None => format!("no heat map ({})", plot::NOT_DRAWN),
+    };
     println!(
-        "wrote {}, {} and {}",
+        "wrote {}, {} and {heat_map}",
         written.csv.display(),
         written.json.display(),
-        written.png.display()
     );
     if args.save {
         let path = tuning::default_path().context("saving to the tuning cache")?;

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::args::{DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_workgroup};
 use sdfmarch::Precision;
 use sdfmarch::render::{Variant, VulkanRenderer};
+use sdfmarch::report::common::plot;
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, ReferenceSettings, Stage, Sweep, SweepAxis,
 };
@@ -204,7 +205,10 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     let written = study
         .write_all(&args.output)
         .with_context(|| format!("writing the tradeoff report {}", args.output.display()))?;
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    let mut names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    if !plot::ENABLED {
+        names.push(format!("no plot ({})", plot::NOT_DRAWN));
+    }
     let printed = printed
         .and_then(|()| writeln!(out, "wrote {}", names.join(", ")))
         .and_then(|()| out.flush());

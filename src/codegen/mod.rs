@@ -15,7 +15,7 @@
 //! background, lights, material table) from the scene data at run time (`params.rs`);
 //! [`runtime_flags`] gives the flags with which both variants produce the same image.
 //!
-//! [`compile`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
+//! [`compile()`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
 //! resolving the `#include`s from the embedded library; [`spirv_local_size_ids`] reads back which
 //! specialization constants set the workgroup size.
 //!
@@ -57,20 +57,22 @@ use crate::scene::{Analysis, Feature, Scene};
 /// Which shading code a kernel compiles in: the one kernel-variant type of the crate (command
 /// line `--kernel`, reports, caches), spelt `specialised` or `all-features` everywhere
 /// ([`Variant::name`]).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Variant {
     /// Only the features the scene uses (the default).
     #[default]
-    #[value(help = "Only the code the scene uses")]
+    #[cfg_attr(feature = "cli", value(help = "Only the code the scene uses"))]
     Specialised,
     /// Every shading feature (AO, soft shadows, specular, checker, material selection) compiled in
     /// and switched at run time by `pc.flags` (see [`runtime_flags`]), the shading parameters
     /// read from the scene data at run time. The distance function is the scene's, as in the
     /// specialised kernel.
-    #[value(help = "Every shading feature, switched at run time")]
+    #[cfg_attr(
+        feature = "cli",
+        value(help = "Every shading feature, switched at run time")
+    )]
     AllFeatures,
 }
 

@@ -6,7 +6,8 @@ use super::{DispatchConfig, Variant};
 use crate::Precision;
 
 /// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
     /// A Vulkan device (compute shader generated for the scene).

@@ -1,16 +1,25 @@
-//! Shared plotting setup: the embedded font that plotters' text uses (no system font lookup),
-//! and the ticks and labels of log axes.
+//! Shared plotting setup: whether plots are drawn at all (the feature `plots`), the embedded
+//! font that plotters' text uses (no system font lookup), and the ticks and labels of log axes.
 
-use std::sync::Once;
+/// Whether this build draws plots: the feature `plots` (on by default). Without it the
+/// commands that plot write everything else and say [`NOT_DRAWN`] in place of the plot.
+pub const ENABLED: bool = cfg!(feature = "plots");
+
+/// What the commands say in place of a plot in a build without the feature `plots`.
+pub const NOT_DRAWN: &str = "not drawn: this sdfmarch was built without the feature `plots`";
 
 /// DejaVu Sans (Bitstream Vera licence, see `assets/fonts/DejaVu-LICENSE.txt`).
+#[cfg(feature = "plots")]
 const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 /// The font family name to use in plotters text styles.
+#[cfg(feature = "plots")]
 pub const FAMILY: &str = "sans-serif";
 
 /// Registers the embedded font with plotters (once per process). Call before drawing text.
+#[cfg(feature = "plots")]
 pub fn ensure_font() {
+    use std::sync::Once;
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The font is embedded and known to parse; a failure would only lose text, not panic.
@@ -60,7 +69,7 @@ pub fn axis_number(v: f64) -> String {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "plots"))]
 mod tests {
     use super::*;
     use plotters::prelude::*;

@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use image::{ImageBuffer, Rgb, RgbImage};
+use image::RgbImage;
+#[cfg(feature = "plots")]
+use image::{ImageBuffer, Rgb};
 
 use crate::frame::diff;
 
@@ -60,9 +62,14 @@ pub fn write_outputs(
         save_png(&heat_map(pair, renders)?, &path)?;
         pair.heat_map = Some(path);
     }
-    let sheet_path = dir.join("contact-sheet.png");
-    save_png(&contact_sheet(report, renders, exposure)?, &sheet_path)?;
-    report.contact_sheet = Some(sheet_path);
+    #[cfg(feature = "plots")]
+    {
+        let sheet_path = dir.join("contact-sheet.png");
+        save_png(&contact_sheet(report, renders, exposure)?, &sheet_path)?;
+        report.contact_sheet = Some(sheet_path);
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = exposure;
     let json_path = dir.join("compare.json");
     report.json = Some(json_path.clone());
     let json = serde_json::to_string_pretty(report).map_err(|e| {
@@ -77,6 +84,7 @@ pub fn write_outputs(
 
 /// Cell size of the contact sheet for a frame: small frames are enlarged by a whole factor
 /// (pixels stay crisp), large ones shrunk to 512 pixels wide.
+#[cfg(feature = "plots")]
 pub(super) fn cell_size(w: u32, h: u32) -> (u32, u32) {
     if w >= 512 {
         let cw = 512;
@@ -87,6 +95,7 @@ pub(super) fn cell_size(w: u32, h: u32) -> (u32, u32) {
     }
 }
 
+#[cfg(feature = "plots")]
 pub(super) fn fit(img: &RgbImage, (cw, ch): (u32, u32)) -> RgbImage {
     let filter = if cw >= img.width() {
         image::imageops::FilterType::Nearest
@@ -97,6 +106,7 @@ pub(super) fn fit(img: &RgbImage, (cw, ch): (u32, u32)) -> RgbImage {
 }
 
 /// Shortens text to about `px` pixels at `size` points (with an ellipsis).
+#[cfg(feature = "plots")]
 pub(super) fn clip(text: &str, px: u32, size: u32) -> String {
     let max = ((px as f32) / (size as f32 * 0.52)).max(4.0) as usize;
     if text.chars().count() <= max {
@@ -109,7 +119,8 @@ pub(super) fn clip(text: &str, px: u32, size: u32) -> String {
 }
 
 /// The contact sheet: the sides' tone-mapped renders in a row, each captioned with its label
-/// and device, then every pair's heat map captioned with its metrics.
+/// and device, then every pair's heat map captioned with its metrics (feature `plots`).
+#[cfg(feature = "plots")]
 pub fn contact_sheet(
     report: &CompareReport,
     renders: &[SideRender],

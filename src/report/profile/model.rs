@@ -388,6 +388,6 @@ pub struct Written {
     pub csv: PathBuf,
     /// The JSON profile.
     pub json: PathBuf,
-    /// The heat map.
-    pub png: PathBuf,
+    /// The heat map; `None` in a build without the feature `plots`.
+    pub png: Option<PathBuf>,
 }

@@ -2,11 +2,15 @@
 
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "plots")]
 use image::RgbImage;
+#[cfg(feature = "plots")]
 use plotters::prelude::*;
+#[cfg(feature = "plots")]
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::render::tuning::TuningEntry;
+#[cfg(feature = "plots")]
 use crate::report::common::plot::{FAMILY, ensure_font};
 
 use super::*;
@@ -328,6 +332,8 @@ impl Profile {
     /// The heat map: one cell per workgroup (column) × tile (row), coloured by speed relative
     /// to the fastest cell (bright = fast), labelled with the median ranking time and the
     /// speed-up over the default; the best cell is outlined in red, the default's in white.
+    /// (Feature `plots`.)
+    #[cfg(feature = "plots")]
     pub fn heat_map(&self) -> RgbImage {
         ensure_font();
         let (cw, ch) = (104i32, 56i32);
@@ -436,7 +442,8 @@ impl Profile {
         RgbImage::from_raw(width, height, buf).expect("the buffer has width × height × 3 bytes")
     }
 
-    /// Writes `<prefix>.csv`, `<prefix>.json` and `<prefix>.png` (each atomically).
+    /// Writes `<prefix>.csv`, `<prefix>.json` and, with the feature `plots`, `<prefix>.png`
+    /// (each atomically).
     pub fn write(&self, prefix: &Path) -> Result<Written> {
         let with = |ext: &str| {
             let mut name = prefix.as_os_str().to_owned();
@@ -447,7 +454,7 @@ impl Profile {
         let written = Written {
             csv: with("csv"),
             json: with("json"),
-            png: with("png"),
+            png: crate::report::common::plot::ENABLED.then(|| with("png")),
         };
         let text = |path: &Path, body: String| {
             crate::frame::output::write_file_atomic(path, body.as_bytes()).map_err(|e| {
@@ -459,14 +466,15 @@ impl Profile {
         };
         text(&written.csv, self.to_csv())?;
         text(&written.json, self.to_json())?;
-        let img = self.heat_map();
-        crate::frame::output::write_atomic(&written.png, |tmp| {
-            img.save(tmp).map_err(|e| e.to_string())
-        })
-        .map_err(|e| ProfileError::Write {
-            path: written.png.clone(),
-            message: e.to_string(),
-        })?;
+        #[cfg(feature = "plots")]
+        if let Some(png) = &written.png {
+            let img = self.heat_map();
+            crate::frame::output::write_atomic(png, |tmp| img.save(tmp).map_err(|e| e.to_string()))
+                .map_err(|e| ProfileError::Write {
+                    path: png.clone(),
+                    message: e.to_string(),
+                })?;
+        }
         Ok(written)
     }
 

@@ -7,6 +7,7 @@ use crate::frame::output as frame_output;
 
 use super::*;
 use crate::report::common::csv::csv_field;
+#[cfg(feature = "plots")]
 use crate::report::common::plot::{axis_number, log_ticks};
 
 impl Tradeoff {
@@ -144,8 +145,8 @@ impl Tradeoff {
         serde_json::to_string_pretty(self).expect("a tradeoff serialises")
     }
 
-    /// Writes `<prefix>.csv`, `<prefix>.json`, `<prefix>.png` and `<prefix>.svg`; returns the
-    /// paths written.
+    /// Writes `<prefix>.csv`, `<prefix>.json` and, with the feature `plots`, `<prefix>.png`
+    /// and `<prefix>.svg`; returns the paths written.
     pub fn write_all(&self, prefix: &Path) -> Result<Vec<PathBuf>> {
         let with = |ext: &str| {
             let mut s = prefix.as_os_str().to_owned();
@@ -153,15 +154,23 @@ impl Tradeoff {
             s.push(ext);
             PathBuf::from(s)
         };
-        let (csv, json, png, svg) = (with("csv"), with("json"), with("png"), with("svg"));
+        let (csv, json) = (with("csv"), with("json"));
         write_text(&csv, &self.to_csv())?;
         write_text(&json, &self.to_json())?;
-        self.write_png(&png)?;
-        self.write_svg(&svg)?;
-        Ok(vec![csv, json, png, svg])
+        #[allow(unused_mut)] // without plots
+        let mut written = vec![csv, json];
+        #[cfg(feature = "plots")]
+        {
+            let (png, svg) = (with("png"), with("svg"));
+            self.write_png(&png)?;
+            self.write_svg(&svg)?;
+            written.extend([png, svg]);
+        }
+        Ok(written)
     }
 
-    /// Writes the plot as PNG.
+    /// Writes the plot as PNG (feature `plots`).
+    #[cfg(feature = "plots")]
     pub fn write_png(&self, path: &Path) -> Result<()> {
         let (w, h) = PLOT_SIZE;
         let mut buf = vec![0u8; w as usize * h as usize * 3];
@@ -178,7 +187,8 @@ impl Tradeoff {
         Ok(())
     }
 
-    /// Writes the plot as SVG.
+    /// Writes the plot as SVG (feature `plots`).
+    #[cfg(feature = "plots")]
     pub fn write_svg(&self, path: &Path) -> Result<()> {
         let mut text = String::new();
         {
@@ -194,6 +204,7 @@ impl Tradeoff {
 
     /// Draws the plot: error against GPU time on log axes, every configuration a dot, the Pareto
     /// front red and joined, the baseline ringed. Zero errors sit on the bottom edge.
+    #[cfg(feature = "plots")]
     fn draw<DB: plotters::prelude::DrawingBackend>(
         &self,
         root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
@@ -310,6 +321,7 @@ impl Tradeoff {
 }
 
 /// Plot size in pixels.
+#[cfg(feature = "plots")]
 pub(super) const PLOT_SIZE: (u32, u32) = (1000, 640);
 
 pub(super) fn write_text(path: &Path, text: &str) -> Result<()> {
