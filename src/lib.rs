@@ -3,52 +3,104 @@
 //! A headless Vulkan compute renderer for signed-distance-function scenes, with a CPU reference
 //! implementation of the same maths that every GPU result is diffed against.
 //!
-//! A [`scene::Scene`] is a tree of SDF primitives, boolean and smooth operators, domain warps and
-//! materials, read from a RON file or built with [`scene::builder`]. The CPU backend
-//! ([`cpu::render`]) sphere-traces it in f32 or f64 and returns a [`frame::Frame`] of linear
-//! RGBA plus per-pixel AOVs.
+//! A [`Scene`] is a tree of SDF primitives, boolean and smooth operators, domain warps and
+//! materials, read from a RON file ([`Scene::from_ron_file`]) or built with [`builder`]. A
+//! [`VulkanRenderer`] generates a compute kernel for it, compiles it (shaderc, linked into the
+//! crate) and renders it on a Vulkan device in tiles; [`render_cpu`] sphere-traces it on the
+//! CPU. Both return a [`Frame`]: linear RGBA plus per-pixel AOVs (distance, steps, material,
+//! [`Outcome`]), which [`frame::output`] writes as PNG or EXR.
 //!
 //! ```
-//! use sdfmarch::scene::builder::*;
-//! use sdfmarch::scene::{Axis, CheckerAxes, Material, Scene};
-//! use sdfmarch::{Precision, cpu};
+//! use sdfmarch::builder::*;
+//! use sdfmarch::{Axis, GpuOptions, Material, Precision, Scene, VulkanRenderer, VulkanSettings};
 //!
-//! let floor = plane([0.0, 1.0, 0.0], 0.0)
-//!     .material(Material::new([0.9, 0.9, 0.9], 8.0, 0.1).with_checker([0.1; 3], 1.0, CheckerAxes::XZ));
 //! let column = rounded_box([0.4, 1.5, 0.4], 0.05)
 //!     .twist(Axis::Y, 1.0)
 //!     .translate([0.0, 1.5, 0.0])
 //!     .material(Material::new([0.4, 0.7, 1.0], 2.0, 0.5));
+//! let floor = plane([0.0, 1.0, 0.0], 0.0).material(Material::new([0.9, 0.9, 0.9], 8.0, 0.1));
 //! let scene = Scene::new(union([column, floor])).with_camera([0.0, 2.0, -6.0], [0.0, 1.0, 0.0], 40.0);
-//! scene.validate().unwrap();
+//! scene.validate()?;
 //!
-//! let frame = cpu::render(&scene, 64, 48, Precision::F32, &|_| {});
-//! assert_eq!(frame.len(), 64 * 48);
-//! assert_eq!(frame.non_finite_count(), 0);
-//! sdfmarch::frame::output::write_image(&frame, scene.exposure as f32, &std::env::temp_dir().join("doc.png")).unwrap();
+//! // The best Vulkan device of the machine (lavapipe runs on the CPU where there is no GPU).
+//! let renderer = VulkanRenderer::new(&GpuOptions::default())?;
+//! let settings = VulkanSettings { precision: Precision::F32, ..VulkanSettings::default() };
+//! let gpu = renderer.render(&scene, 64, 48, &settings, &mut |_tiles_done, _tiles| {})?;
+//! assert_eq!(gpu.frame.len(), 64 * 48);
+//! assert!(renderer.loop_limit_error(&gpu.frame).is_none(), "every pixel was computed");
+//!
+//! // The CPU reference of the same scene agrees with it (within f32 round-off at edges).
+//! let cpu = sdfmarch::render_cpu(&scene, 64, 48, Precision::F32, &|_row| {});
+//! let same = (0..gpu.frame.len()).filter(|&i| gpu.frame.outcome[i] == cpu.frame.outcome[i]).count();
+//! assert!(same >= gpu.frame.len() * 99 / 100, "{same} of {} pixels agree", gpu.frame.len());
+//!
+//! let png = std::env::temp_dir().join("sdfmarch-doc.png");
+//! sdfmarch::frame::output::write_image(&gpu.frame, scene.exposure as f32, &png)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! The modules are layers, each importing only from those below it (docs/architecture.md,
-//! checked by `tests/architecture.rs`): [`scene`] and [`frame`]; [`plan`] and [`abi`]; [`cpu`]
-//! and [`codegen`]; [`gpu`]; [`render`] (the entry point over both backends); [`report`]. The
-//! most used types are re-exported here.
+//! A renderer compiles a scene's kernel once and caches it (and, with
+//! [`VulkanRenderer::with_cache_dir`], keeps it on disk for later processes).
+//!
+//! ## Bring your own device
+//!
+//! An application with its own Vulkan device hands it over with the `unsafe`
+//! [`Context::from_external`] (an [`ExternalDevice`]: its queue family and index, the features
+//! it enabled), wraps the context in a renderer ([`VulkanRenderer::with_context`]), and renders
+//! either to host memory or into a buffer of its own ([`Context::target_buffer`],
+//! [`VulkanRenderer::render_to_buffer`]). The crate re-exports the [`ash`] it is built with.
+//!
+//! ## Features
+//!
+//! - `cli` (default): the `sdfmarch` binary and its dependencies (clap, indicatif, anyhow).
+//! - `plots` (default): the reports' plots (plotters); without it the commands that plot say so.
+//! - `testing`: test inputs (scene catalogue, random scenes, fuzzer) for the test suite.
+//!
+//! A library user needs neither default: `sdfmarch = { version = "0.1", default-features = false }`.
+//!
+//! ## Building
+//!
+//! shaderc is linked statically. Where the system's `libshaderc_combined.a` does not contain
+//! glslang (Debian, Ubuntu: `libshaderc-dev glslang-dev spirv-tools`), the build script links
+//! glslang's and SPIRV-Tools' static archives beside it, so a crate that depends on sdfmarch
+//! needs no configuration of its own; `SHADERC_LIB_DIR` names another folder.
+//!
+//! ## Modules
+//!
+//! [`scene`] (the model, RON, builder, validation, analysis), [`frame`] (frames, images,
+//! diffs) and [`render`] (the renderers, their settings and devices) are the API; the crate's
+//! other layers (docs/architecture.md) are public for its binary and tests only and hidden
+//! from these docs.
 
+#[doc(hidden)]
 pub mod abi;
+#[doc(hidden)]
 pub mod codegen;
+#[doc(hidden)]
 pub mod cpu;
-pub mod fnv;
+pub(crate) mod fnv;
 pub mod frame;
+#[doc(hidden)]
 pub mod gpu;
+#[doc(hidden)]
 pub mod plan;
 pub mod render;
+#[doc(hidden)]
 pub mod report;
 pub mod scene;
 #[cfg(feature = "testing")]
+#[doc(hidden)]
 pub mod testing;
 
-pub use frame::Frame;
-pub use render::{Backend, Variant, VulkanRenderer, VulkanSettings};
-pub use scene::Scene;
+pub use ash;
+pub use frame::output::OutputError;
+pub use frame::{Frame, Outcome};
+pub use render::{
+    Backend, CodegenError, Context, DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures,
+    ExternalDevice, GpuError, GpuOptions, RenderError, Rendered, RenderedToBuffer, TargetBuffer,
+    Variant, VulkanRenderer, VulkanSettings, list_devices, render_cpu,
+};
+pub use scene::{Axis, Background, CheckerAxes, Light, Material, Node, Scene, SceneError, builder};
 
 use serde::{Deserialize, Serialize};
 

@@ -4,6 +4,7 @@
 //! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`codec`] (the
 //! binary frame format) and [`diff`] (frame comparison).
 
+#[doc(hidden)]
 pub mod codec;
 pub mod diff;
 pub mod output;

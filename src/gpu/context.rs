@@ -8,12 +8,16 @@ use std::time::Duration;
 use ash::vk;
 use serde::Serialize;
 
-use super::device::{self, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures};
-use super::dispatch::{self, FaultInjection, GpuRender};
-use super::error::{GpuError, Result, VkContext};
+use super::device::{
+    self, DeviceFeature, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures,
+};
+use super::dispatch::{self, FaultInjection, GpuRender, Output};
+use super::error::Result;
+use super::external::TargetBuffer;
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache};
 use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
+use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
 
 /// Kernels by (SPIR-V hash, workgroup).
@@ -91,97 +95,20 @@ impl Context {
             .expect("selected devices have a compute queue");
         let log = instance.log.clone();
         let device = Arc::new(DeviceShared::new(
-            instance, physical, raw, family, info, enabled, true, &live,
+            instance,
+            physical,
+            raw,
+            (family, 0),
+            info,
+            enabled,
+            true,
+            &live,
         )?);
         Self::finish(device, options, log, live)
     }
 
-    /// Renders on a device the caller owns. The context creates and destroys only its own
-    /// objects (allocator, buffers, pools, pipelines, pipeline cache, query pools); the entry,
-    /// instance and device stay the caller's, who must destroy the device after dropping the
-    /// context (and every [`Kernel`] from it). The instance must be Vulkan 1.1+, and the device
-    /// must have a queue at index 0 of `queue_family`, which must support compute; the caller
-    /// must not use that queue while a render runs. Assumes `shaderFloat64` and `shaderInt64`
-    /// are not enabled (see [`Context::from_external_with_features`]).
-    pub fn from_external(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-    ) -> Result<Context> {
-        Self::from_external_with_features(
-            entry,
-            instance,
-            physical,
-            device,
-            queue_family,
-            EnabledFeatures::default(),
-        )
-    }
-
-    /// [`Context::from_external`], telling which 64-bit shader features the caller enabled on
-    /// the device (they are checked against the device's support).
-    pub fn from_external_with_features(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-        enabled: EnabledFeatures,
-    ) -> Result<Context> {
-        let live = LiveObjects::default();
-        // SAFETY: `physical` is a physical device of the caller's live instance.
-        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
-        // SAFETY: the caller's instance is alive.
-        let physicals = unsafe { instance.enumerate_physical_devices() };
-        let index = physicals
-            .vk("vkEnumeratePhysicalDevices")?
-            .iter()
-            .position(|&p| p == physical)
-            .unwrap_or(0);
-        let info = device::query_info(&instance, physical, index, Some(queue_family))?;
-        let bad = |reason: &str| GpuError::InvalidQueueFamily {
-            device: info.name.clone(),
-            family: queue_family,
-            reason: reason.to_string(),
-        };
-        let Some(family) = families.get(queue_family as usize) else {
-            return Err(bad(&format!(
-                "the device has {} queue families",
-                families.len()
-            )));
-        };
-        if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
-            return Err(bad("it does not support compute"));
-        }
-        for (on, supported, feature) in [
-            (enabled.shader_float64, info.shader_float64, "shaderFloat64"),
-            (enabled.shader_int64, info.shader_int64, "shaderInt64"),
-        ] {
-            if on && !supported {
-                return Err(GpuError::MissingFeature {
-                    device: info.name.clone(),
-                    feature,
-                });
-            }
-        }
-        let instance = Arc::new(InstanceShared::external(entry, instance, &live));
-        let log = instance.log.clone();
-        let device = Arc::new(DeviceShared::new(
-            instance,
-            physical,
-            device,
-            queue_family,
-            info,
-            enabled,
-            false,
-            &live,
-        )?);
-        Self::finish(device, &GpuOptions::default(), log, live)
-    }
-
-    fn finish(
+    /// The context of a device, with its pipeline cache.
+    pub(super) fn finish(
         device: Arc<DeviceShared>,
         options: &GpuOptions,
         log: ValidationLog,
@@ -200,6 +127,11 @@ impl Context {
         })
     }
 
+    /// The handle of the logical device.
+    pub(super) fn device_handle(&self) -> vk::Device {
+        self.device.raw.handle()
+    }
+
     /// The device.
     pub fn info(&self) -> &DeviceInfo {
         &self.device.info
@@ -208,6 +140,14 @@ impl Context {
     /// The shader features enabled on the device.
     pub fn enabled_features(&self) -> EnabledFeatures {
         self.device.enabled
+    }
+
+    /// `Ok` when kernels that need `feature` can run here: it is enabled on the device. Else
+    /// [`super::GpuError::FeatureNotEnabled`] when the device supports it but it was not enabled (a
+    /// device given to [`Context::from_external`] without it), or [`super::GpuError::MissingFeature`]
+    /// when the device lacks it.
+    pub fn require(&self, feature: DeviceFeature) -> Result<()> {
+        self.device.require(feature)
     }
 
     /// Makes the next render fail as if the device had reported an error (see
@@ -339,10 +279,40 @@ impl Context {
             width,
             height,
             config,
+            Output::Host,
             self.fence_timeout,
             self.fault.lock().expect("fault lock").take(),
             progress,
         )
+    }
+
+    /// [`Context::render`] into a buffer of the caller's instead of host memory: every tile's
+    /// records are copied on the device into `target`, record `y * width + x` at byte
+    /// `target.offset() + (y * width + x) * 32` ([`crate::abi::PixelRecord`]'s layout). When
+    /// it returns, the copies are done and visible to later commands on the context's queue
+    /// and to the host (for memory that is not host-coherent, invalidate before reading).
+    /// Refused before any work when `target` belongs to another device or is too small.
+    pub fn render_to_buffer(
+        &self,
+        kernel: &Kernel,
+        width: u32,
+        height: u32,
+        config: &DispatchConfig,
+        target: &TargetBuffer,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Timing> {
+        let out = dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            Output::Buffer(*target),
+            self.fence_timeout,
+            self.fault.lock().expect("fault lock").take(),
+            progress,
+        )?;
+        Ok(out.timing)
     }
 }
 

@@ -371,6 +371,26 @@ pub struct EnabledFeatures {
     pub shader_int64: bool,
 }
 
+/// A shader feature that kernels may need and that a device must both support and have
+/// enabled ([`crate::gpu::Context::require`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DeviceFeature {
+    /// `shaderFloat64`: f64 kernels.
+    ShaderFloat64,
+    /// `shaderInt64`.
+    ShaderInt64,
+}
+
+impl DeviceFeature {
+    /// The Vulkan name of the feature, e.g. `shaderFloat64`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeviceFeature::ShaderFloat64 => "shaderFloat64",
+            DeviceFeature::ShaderInt64 => "shaderInt64",
+        }
+    }
+}
+
 /// Creates a logical device with one compute queue, enabling `shaderFloat64` and
 /// `shaderInt64` where supported.
 pub(crate) fn create_logical_device(
@@ -431,14 +451,15 @@ pub(crate) struct DeviceShared {
 }
 
 impl DeviceShared {
-    /// Wraps a device, creating its allocator. When the allocator cannot be created and
-    /// `owned` is set, the device is destroyed before returning the error.
+    /// Wraps a device, creating its allocator; `queue` is the (family, index) of the queue
+    /// renders use. When the allocator cannot be created and `owned` is set, the device is
+    /// destroyed before returning the error.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         instance: Arc<InstanceShared>,
         physical: vk::PhysicalDevice,
         raw: ash::Device,
-        queue_family: u32,
+        (queue_family, queue_index): (u32, u32),
         info: DeviceInfo,
         enabled: EnabledFeatures,
         owned: bool,
@@ -470,9 +491,9 @@ impl DeviceShared {
             }
         };
         live.add(ObjectKind::Allocator);
-        // SAFETY: the family was created with (or, external, is documented to have) at least one
-        // queue; queue 0 exists.
-        let queue = unsafe { raw.get_device_queue(queue_family, 0) };
+        // SAFETY: the device was created with this queue (ours: queue 0 of the family; external:
+        // the contract of `Context::from_external`).
+        let queue = unsafe { raw.get_device_queue(queue_family, queue_index) };
         Ok(DeviceShared {
             raw,
             physical,
@@ -491,6 +512,22 @@ impl DeviceShared {
     /// our code, which never panics while holding it in the middle of an update).
     pub fn allocator(&self) -> MutexGuard<'_, Allocator> {
         self.allocator.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// `Ok` when `feature` is enabled on the device; else [`GpuError::FeatureNotEnabled`] when
+    /// the physical device supports it, [`GpuError::MissingFeature`] when it does not.
+    pub fn require(&self, feature: DeviceFeature) -> Result<()> {
+        let (enabled, supported) = match feature {
+            DeviceFeature::ShaderFloat64 => (self.enabled.shader_float64, self.info.shader_float64),
+            DeviceFeature::ShaderInt64 => (self.enabled.shader_int64, self.info.shader_int64),
+        };
+        let device = self.info.name.clone();
+        let feature = feature.name();
+        match (enabled, supported) {
+            (true, _) => Ok(()),
+            (false, true) => Err(GpuError::FeatureNotEnabled { device, feature }),
+            (false, false) => Err(GpuError::MissingFeature { device, feature }),
+        }
     }
 
     /// The queue, locked.

@@ -12,6 +12,7 @@ use ash::vk;
 
 use super::device::DeviceShared;
 use super::error::{GpuError, Result, VkContext};
+use super::external::TargetBuffer;
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
 use super::pipeline::Kernel;
@@ -127,10 +128,20 @@ impl Drop for Resources {
     }
 }
 
+/// Where a render's records go.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Output {
+    /// Read back into host memory ([`GpuRender::records`]).
+    Host,
+    /// Copied on the device into a buffer of the caller's.
+    Buffer(TargetBuffer),
+}
+
 struct Dispatcher<'a> {
     device: &'a Arc<DeviceShared>,
     kernel: &'a Kernel,
     plan: &'a TilePlan,
+    output: Output,
     flags: u32,
     timeout: Duration,
     fault: Option<FaultInjection>,
@@ -303,20 +314,8 @@ impl Dispatcher<'_> {
                     );
                 }
             }
-            // Shader writes → host reads of the records (made available by the fence signal).
-            let barrier = vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                .dst_access_mask(vk::AccessFlags::HOST_READ);
-            d.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::PipelineStageFlags::HOST,
-                vk::DependencyFlags::empty(),
-                &[barrier],
-                &[],
-                &[],
-            );
         }
+        self.record_output(cmd, b);
         // SAFETY: the command buffer is in the recording state.
         unsafe { d.end_command_buffer(cmd) }.map_err(|r| vk_err("vkEndCommandBuffer", r))?;
         let cmds = [cmd];
@@ -330,6 +329,80 @@ impl Dispatcher<'_> {
         }
         self.res.slots[s].pending = Some(b);
         Ok(())
+    }
+
+    /// Records the end of batch `b` on `cmd`, after its dispatches: a barrier that makes the
+    /// records visible to the host; or, into a caller's buffer, their copy there (one region
+    /// per row of each tile) and a barrier that makes it visible to whatever comes next.
+    fn record_output(&self, cmd: vk::CommandBuffer, b: usize) {
+        let d = &self.device.raw;
+        let barrier = |src, dst, src_stage, dst_stage| {
+            let barrier = vk::MemoryBarrier::default()
+                .src_access_mask(src)
+                .dst_access_mask(dst);
+            // SAFETY: recording only, on a command buffer in the recording state.
+            unsafe {
+                d.cmd_pipeline_barrier(
+                    cmd,
+                    src_stage,
+                    dst_stage,
+                    vk::DependencyFlags::empty(),
+                    &[barrier],
+                    &[],
+                    &[],
+                )
+            };
+        };
+        let target = match self.output {
+            Output::Host => {
+                // Shader writes → host reads (made available by the fence signal).
+                barrier(
+                    vk::AccessFlags::SHADER_WRITE,
+                    vk::AccessFlags::HOST_READ,
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::PipelineStageFlags::HOST,
+                );
+                return;
+            }
+            Output::Buffer(target) => target,
+        };
+        barrier(
+            vk::AccessFlags::SHADER_WRITE,
+            vk::AccessFlags::TRANSFER_READ,
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::PipelineStageFlags::TRANSFER,
+        );
+        let plan = self.plan;
+        let rb = PIXEL_RECORD_BYTES;
+        let mut regions = Vec::new();
+        for (k, i) in plan.batch_tiles(b).enumerate() {
+            let rect = plan.tile_rect(i);
+            for r in 0..u64::from(rect.h) {
+                let pixel = (u64::from(rect.y) + r) * u64::from(plan.width) + u64::from(rect.x);
+                regions.push(vk::BufferCopy {
+                    src_offset: plan.tile_stride * k as u64 + r * u64::from(rect.w) * rb,
+                    dst_offset: target.offset + pixel * rb,
+                    size: u64::from(rect.w) * rb,
+                });
+            }
+        }
+        let slot = &self.res.slots[b % plan.slots as usize];
+        // SAFETY: recording only; the source is the slot's buffer (transfer source usage),
+        // the destination the caller's buffer, alive, of this device, with transfer
+        // destination usage and `offset + size` bytes long (the contract of
+        // `Context::target_buffer`); `render_to_buffer` checked that the image fits in `size`,
+        // so every region lies in both buffers; tiles do not overlap, nor do their regions.
+        unsafe { d.cmd_copy_buffer(cmd, slot.buffer.raw(), target.buffer, &regions) };
+        // The copy → any later access on this queue (commands of later submissions included),
+        // and the host.
+        barrier(
+            vk::AccessFlags::TRANSFER_WRITE,
+            vk::AccessFlags::MEMORY_READ
+                | vk::AccessFlags::MEMORY_WRITE
+                | vk::AccessFlags::HOST_READ,
+            vk::PipelineStageFlags::TRANSFER,
+            vk::PipelineStageFlags::ALL_COMMANDS | vk::PipelineStageFlags::HOST,
+        );
     }
 
     /// Waits for batch `b`, copies its records into the frame and reads its timestamps.
@@ -356,20 +429,22 @@ impl Dispatcher<'_> {
         // SAFETY: the fence has signalled and no submission uses it any more.
         unsafe { d.reset_fences(&fences) }.map_err(|r| vk_err("vkResetFences", r))?;
         let t1 = Instant::now();
-        slot.buffer.invalidate()?;
-        let bytes = slot
-            .buffer
-            .mapped()
-            .expect("read-back buffers are mapped (checked at creation)");
         let tiles = plan.batch_tiles(b);
-        for (k, i) in tiles.clone().enumerate() {
-            let off = (plan.tile_stride * k as u64) as usize;
-            copy_tile(
-                &bytes[off..],
-                plan.tile_rect(i),
-                plan.width,
-                &mut self.records,
-            );
+        if let Output::Host = self.output {
+            slot.buffer.invalidate()?;
+            let bytes = slot
+                .buffer
+                .mapped()
+                .expect("read-back buffers are mapped (checked at creation)");
+            for (k, i) in tiles.clone().enumerate() {
+                let off = (plan.tile_stride * k as u64) as usize;
+                copy_tile(
+                    &bytes[off..],
+                    plan.tile_rect(i),
+                    plan.width,
+                    &mut self.records,
+                );
+            }
         }
         if let (Some(pool), Some(log)) = (&self.res.query_pool, &mut self.timestamps) {
             let mut ticks = vec![0u64; tiles.len() * 2];
@@ -387,7 +462,8 @@ impl Dispatcher<'_> {
     }
 }
 
-/// Renders `kernel` over a `width`×`height` image, tile by tile.
+/// Renders `kernel` over a `width`×`height` image, tile by tile, into `output` (with a
+/// caller's buffer, [`GpuRender::records`] is empty).
 #[allow(clippy::too_many_arguments)] // crate-internal; Context::render is the public entry point
 pub(crate) fn render(
     device: &Arc<DeviceShared>,
@@ -395,6 +471,7 @@ pub(crate) fn render(
     width: u32,
     height: u32,
     config: &DispatchConfig,
+    output: Output,
     timeout: Duration,
     fault: Option<FaultInjection>,
     progress: &mut dyn FnMut(usize, usize),
@@ -402,6 +479,9 @@ pub(crate) fn render(
     let start = Instant::now();
     if !Arc::ptr_eq(&kernel.device, device) {
         return Err(GpuError::ForeignKernel);
+    }
+    if let Output::Buffer(target) = output {
+        check_target(device, &target, width, height)?;
     }
     let plan = plan_tiles(
         width,
@@ -430,6 +510,7 @@ pub(crate) fn render(
         device,
         kernel,
         plan: &plan,
+        output,
         flags: config.flags,
         timeout,
         fault,
@@ -440,7 +521,10 @@ pub(crate) fn render(
             command_pool,
             device: device.clone(),
         },
-        records: vec![PixelRecord::default(); width as usize * height as usize],
+        records: match output {
+            Output::Host => vec![PixelRecord::default(); width as usize * height as usize],
+            Output::Buffer(_) => Vec::new(),
+        },
         timestamps,
         tiles_done: 0,
         fence_wait: Duration::ZERO,
@@ -489,6 +573,29 @@ pub(crate) fn render(
     };
     out.timing.wall = start.elapsed();
     Ok(out)
+}
+
+/// Refuses a caller's buffer of another device, or too small for the image.
+fn check_target(
+    device: &DeviceShared,
+    target: &TargetBuffer,
+    width: u32,
+    height: u32,
+) -> Result<()> {
+    if target.device != device.raw.handle() {
+        return Err(GpuError::InvalidDispatch(
+            "the target buffer belongs to another device than the context's".into(),
+        ));
+    }
+    let needed = u64::from(width) * u64::from(height) * PIXEL_RECORD_BYTES;
+    if needed > target.size {
+        return Err(GpuError::InvalidDispatch(format!(
+            "a {width}x{height} image needs {needed} bytes of records ({PIXEL_RECORD_BYTES} per \
+             pixel) but the target buffer has {} bytes from offset {}",
+            target.size, target.offset
+        )));
+    }
+    Ok(())
 }
 
 /// The command pool of a render and its descriptor pool (one set per slot of the plan).

@@ -61,7 +61,7 @@ pub enum GpuError {
         device: String,
     },
 
-    /// A queue family passed to [`super::Context::from_external`] cannot be used.
+    /// A queue (family, index) given to [`super::Context::from_external`] cannot be used.
     #[error("queue family {family} of device '{device}' cannot be used: {reason}")]
     InvalidQueueFamily {
         /// Device name.
@@ -72,7 +72,8 @@ pub enum GpuError {
         reason: String,
     },
 
-    /// The kernel needs a device feature that the device lacks (or that was not enabled).
+    /// The kernel needs a device feature that the physical device does not support (or an
+    /// [`super::ExternalDevice`] claims enabled a feature its physical device lacks).
     #[error("device '{device}' lacks {feature}, which the kernel needs")]
     MissingFeature {
         /// Device name.
@@ -80,6 +81,23 @@ pub enum GpuError {
         /// Vulkan feature name, e.g. `shaderFloat64`.
         feature: &'static str,
     },
+
+    /// The kernel needs a feature that the physical device supports but that is not enabled on
+    /// the logical device (one given to [`super::Context::from_external`] without it).
+    #[error(
+        "device '{device}' supports {feature}, which the kernel needs, but it is not enabled on \
+         this logical device: enable it at vkCreateDevice and say so in ExternalDevice::enabled"
+    )]
+    FeatureNotEnabled {
+        /// Device name.
+        device: String,
+        /// Vulkan feature name, e.g. `shaderFloat64`.
+        feature: &'static str,
+    },
+
+    /// A device given to [`super::Context::from_external`] cannot be used.
+    #[error("the external Vulkan device cannot be used: {0}")]
+    InvalidExternalDevice(String),
 
     /// The SPIR-V handed to [`super::Context::pipeline`] cannot be a kernel of this ABI.
     #[error("invalid kernel: {0}")]

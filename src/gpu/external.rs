@@ -1,258 +1,218 @@
-//! [`BareDevice`]: a minimal caller-owned Vulkan device made with plain ash, independent of
-//! [`super::Context`]. It plays the application in tests and examples of
-//! [`super::Context::from_external`] (the crate keeps all `unsafe` in `src/gpu`, so tests
-//! cannot call ash themselves).
+//! Bring your own device: a Vulkan device the caller created and owns ([`ExternalDevice`],
+//! [`Context::from_external`]), and a buffer of theirs that renders write their records into
+//! ([`TargetBuffer`], [`Context::render_to_buffer`]).
 
-use std::ffi::c_char;
+use std::sync::Arc;
 
 use ash::vk;
 
+use super::context::{Context, GpuOptions};
+use super::device::{self, DeviceShared, EnabledFeatures};
 use super::error::{GpuError, Result, VkContext};
-use super::instance::{self, VALIDATION_LAYER, ValidationLog};
+use super::instance::InstanceShared;
+use super::tracking::LiveObjects;
 
-/// An instance and device owned by "the application": created and destroyed here, never by a
-/// context. With validation, its own messenger records into its own [`ValidationLog`], so leaks
-/// of objects a context made on this device show up when the device is destroyed.
-pub struct BareDevice {
-    entry: ash::Entry,
-    instance: ash::Instance,
-    messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-    physical: vk::PhysicalDevice,
-    device: ash::Device,
-    queue_family: u32,
-    log: ValidationLog,
+/// A Vulkan device the caller created and keeps owning, as [`Context::from_external`] takes
+/// it: the loader, instance, physical and logical device, the queue renders submit to, and the
+/// 64-bit shader features the caller enabled when creating the device.
+#[derive(Clone)]
+pub struct ExternalDevice {
+    /// The loader the instance was created with.
+    pub entry: ash::Entry,
+    /// The instance (Vulkan 1.1 or newer).
+    pub instance: ash::Instance,
+    /// The physical device of `device`, one of `instance`'s.
+    pub physical: vk::PhysicalDevice,
+    /// The logical device.
+    pub device: ash::Device,
+    /// The family of the queue renders use; it must support compute.
+    pub queue_family: u32,
+    /// The index of that queue within its family (it was created with the device).
+    pub queue_index: u32,
+    /// The features enabled at `vkCreateDevice` among those kernels may need
+    /// (`shaderFloat64` for f64 kernels, `shaderInt64`). Vulkan cannot be asked which features
+    /// a device was created with, so the caller says it.
+    pub enabled: EnabledFeatures,
 }
 
-impl std::fmt::Debug for BareDevice {
+impl std::fmt::Debug for ExternalDevice {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("BareDevice")
+        f.debug_struct("ExternalDevice")
+            .field("physical", &self.physical)
+            .field("device", &self.device.handle())
             .field("queue_family", &self.queue_family)
+            .field("queue_index", &self.queue_index)
+            .field("enabled", &self.enabled)
             .finish_non_exhaustive()
     }
 }
 
-impl BareDevice {
-    /// Creates a Vulkan 1.1 instance (with the validation layer and a recording messenger when
-    /// `validation`), and a device with one queue of the first compute queue family of the
-    /// first device that has one. No features are enabled.
-    pub fn new(validation: bool) -> Result<BareDevice> {
-        let entry = instance::load_entry()?;
-        let log = ValidationLog::default();
-        let app = vk::ApplicationInfo::default()
-            .application_name(c"sdfmarch-bare-device")
-            .api_version(vk::API_VERSION_1_1);
-        let layers: Vec<*const c_char> = if validation {
-            vec![VALIDATION_LAYER.as_ptr()]
-        } else {
-            vec![]
-        };
-        let exts: Vec<*const c_char> = if validation {
-            vec![ash::ext::debug_utils::NAME.as_ptr()]
-        } else {
-            vec![]
-        };
-        let info = vk::InstanceCreateInfo::default()
-            .application_info(&app)
-            .enabled_layer_names(&layers)
-            .enabled_extension_names(&exts);
-        // SAFETY: valid create info whose pointers outlive the call. (A missing layer makes
-        // the call fail with ERROR_LAYER_NOT_PRESENT, which is returned.)
-        let instance = unsafe { entry.create_instance(&info, None) }
-            .map_err(super::error::create_instance_error)?;
-        match Self::finish(&entry, &instance, validation, &log) {
-            Ok((messenger, physical, device, queue_family)) => Ok(BareDevice {
-                entry,
-                instance,
-                messenger,
-                physical,
-                device,
-                queue_family,
-                log,
-            }),
-            Err(e) => {
-                // SAFETY: `finish` destroyed whatever it created before failing; the instance
-                // has no children left.
-                unsafe { instance.destroy_instance(None) };
-                Err(e)
-            }
+impl Context {
+    /// A context on a device the caller owns. It creates and destroys only its own objects
+    /// (allocator, buffers, pools, pipelines, pipeline cache, query pools); the entry, instance
+    /// and device stay the caller's. What can be checked is checked and refused with an error
+    /// naming the device: that `physical` is one of the instance's and Vulkan 1.1+, that the
+    /// queue family exists and supports compute and has a queue `queue_index`, and that the
+    /// features claimed enabled are supported. Validation messages are the caller's (install
+    /// a messenger on your instance, e.g. with [`super::ValidationLog::messenger_info`]).
+    ///
+    /// # Safety
+    ///
+    /// The caller guarantees, for as long as the context or any [`super::Kernel`] made from it
+    /// lives:
+    /// - `instance` was created from `entry` with `apiVersion` 1.1 or newer; `physical` is one
+    ///   of its physical devices and `device` was created from `physical`; none of them is
+    ///   destroyed before the context and its kernels are dropped;
+    /// - `device` was created with at least `queue_index + 1` queues of `queue_family`;
+    /// - that queue is not used by anyone else while a method of the context runs (Vulkan
+    ///   requires queue submissions to be externally synchronised; the context locks it only
+    ///   against itself);
+    /// - `enabled` names only features that were enabled at `vkCreateDevice` (claiming one
+    ///   that was not makes kernels that use it undefined behaviour);
+    /// - objects the context creates are not destroyed or used by the caller.
+    pub unsafe fn from_external(external: ExternalDevice) -> Result<Context> {
+        let ExternalDevice {
+            entry,
+            instance,
+            physical,
+            device,
+            queue_family,
+            queue_index,
+            enabled,
+        } = external;
+        let live = LiveObjects::default();
+        let info = check_external(&instance, physical, queue_family, queue_index, enabled)?;
+        let instance = Arc::new(InstanceShared::external(entry, instance, &live));
+        let log = instance.log.clone();
+        let device = Arc::new(DeviceShared::new(
+            instance,
+            physical,
+            device,
+            (queue_family, queue_index),
+            info,
+            enabled,
+            false,
+            &live,
+        )?);
+        Self::finish(device, &GpuOptions::default(), log, live)
+    }
+
+    /// A buffer of the caller's that [`Context::render_to_buffer`] writes records into: the
+    /// `size` bytes from `offset` of `buffer`.
+    ///
+    /// # Safety
+    ///
+    /// The caller guarantees, for as long as the returned value (or a copy) is used:
+    /// - `buffer` is a live buffer of this context's device, bound to memory, created with
+    ///   `VK_BUFFER_USAGE_TRANSFER_DST_BIT`, at least `offset + size` bytes long, and either
+    ///   `VK_SHARING_MODE_CONCURRENT` over a set of families that includes the context's queue
+    ///   family, or exclusive and owned by that family;
+    /// - while a render into it runs, nothing else reads or writes those bytes (host or device).
+    pub unsafe fn target_buffer(&self, buffer: vk::Buffer, offset: u64, size: u64) -> TargetBuffer {
+        TargetBuffer {
+            buffer,
+            offset,
+            size,
+            device: self.device_handle(),
         }
-    }
-
-    #[allow(clippy::type_complexity)]
-    fn finish(
-        entry: &ash::Entry,
-        instance: &ash::Instance,
-        validation: bool,
-        log: &ValidationLog,
-    ) -> Result<(
-        Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
-        vk::PhysicalDevice,
-        ash::Device,
-        u32,
-    )> {
-        let messenger = if validation {
-            let loader = ash::ext::debug_utils::Instance::new(entry, instance);
-            // SAFETY: debug utils is enabled; the log outlives the messenger (both owned by
-            // the `BareDevice`, the messenger destroyed first).
-            let m = unsafe {
-                loader.create_debug_utils_messenger(&instance::messenger_info(log), None)
-            }
-            .vk("vkCreateDebugUtilsMessengerEXT")?;
-            Some((loader, m))
-        } else {
-            None
-        };
-        let destroy_messenger =
-            |messenger: &Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>| {
-                if let Some((loader, m)) = messenger {
-                    // SAFETY: created above, destroyed once on this error path.
-                    unsafe { loader.destroy_debug_utils_messenger(*m, None) };
-                }
-            };
-        let found = (|| {
-            // SAFETY: the instance is alive.
-            let physicals = unsafe { instance.enumerate_physical_devices() }
-                .vk("vkEnumeratePhysicalDevices")?;
-            for p in physicals {
-                // SAFETY: `p` was enumerated from the live instance.
-                let families = unsafe { instance.get_physical_device_queue_family_properties(p) };
-                if let Some(f) = families.iter().position(|f| {
-                    f.queue_count > 0 && f.queue_flags.contains(vk::QueueFlags::COMPUTE)
-                }) {
-                    return Ok((p, f as u32));
-                }
-            }
-            Err(GpuError::NoPhysicalDevice)
-        })();
-        let (physical, family) = match found {
-            Ok(x) => x,
-            Err(e) => {
-                destroy_messenger(&messenger);
-                return Err(e);
-            }
-        };
-        let priorities = [1.0f32];
-        let queues = [vk::DeviceQueueCreateInfo::default()
-            .queue_family_index(family)
-            .queue_priorities(&priorities)];
-        let info = vk::DeviceCreateInfo::default().queue_create_infos(&queues);
-        // SAFETY: the family exists and has a queue; the create info outlives the call.
-        match unsafe { instance.create_device(physical, &info, None) } {
-            Ok(device) => Ok((messenger, physical, device, family)),
-            Err(result) => {
-                destroy_messenger(&messenger);
-                Err(GpuError::Vk {
-                    call: "vkCreateDevice",
-                    result,
-                })
-            }
-        }
-    }
-
-    /// The loader (a clone: function tables are cheap to copy; the library stays loaded as long
-    /// as this `BareDevice` lives).
-    pub fn entry(&self) -> ash::Entry {
-        self.entry.clone()
-    }
-
-    /// The instance (a clone of the function table; the handle stays owned here).
-    pub fn instance(&self) -> ash::Instance {
-        self.instance.clone()
-    }
-
-    /// The physical device.
-    pub fn physical(&self) -> vk::PhysicalDevice {
-        self.physical
-    }
-
-    /// The device (a clone of the function table; the handle stays owned here).
-    pub fn device(&self) -> ash::Device {
-        self.device.clone()
-    }
-
-    /// The compute queue family (queue 0 of it exists).
-    pub fn queue_family(&self) -> u32 {
-        self.queue_family
-    }
-
-    /// This instance's own validation messages.
-    pub fn validation_log(&self) -> ValidationLog {
-        self.log.clone()
-    }
-
-    /// Uses the device as an application would: creates a command pool, a command buffer and a
-    /// fence, submits an empty command buffer on queue 0, waits for it and destroys the objects.
-    pub fn exercise(&self) -> Result<()> {
-        let d = &self.device;
-        let pool_info = vk::CommandPoolCreateInfo::default().queue_family_index(self.queue_family);
-        // SAFETY: valid create info on the live device.
-        let pool = unsafe { d.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
-        // SAFETY: the pool, command buffer and fence are created, used and destroyed here; the
-        // queue is not used by anyone else meanwhile (the caller's contract); we wait for the
-        // fence before destroying anything.
-        let result = unsafe {
-            (|| -> Result<()> {
-                let cmd = d
-                    .allocate_command_buffers(
-                        &vk::CommandBufferAllocateInfo::default()
-                            .command_pool(pool)
-                            .level(vk::CommandBufferLevel::PRIMARY)
-                            .command_buffer_count(1),
-                    )
-                    .vk("vkAllocateCommandBuffers")?[0];
-                d.begin_command_buffer(cmd, &vk::CommandBufferBeginInfo::default())
-                    .vk("vkBeginCommandBuffer")?;
-                d.end_command_buffer(cmd).vk("vkEndCommandBuffer")?;
-                let fence = d
-                    .create_fence(&vk::FenceCreateInfo::default(), None)
-                    .vk("vkCreateFence")?;
-                let queue = d.get_device_queue(self.queue_family, 0);
-                let cmds = [cmd];
-                let r = d
-                    .queue_submit(
-                        queue,
-                        &[vk::SubmitInfo::default().command_buffers(&cmds)],
-                        fence,
-                    )
-                    .vk("vkQueueSubmit")
-                    .and_then(|_| {
-                        d.wait_for_fences(&[fence], true, 10_000_000_000)
-                            .vk("vkWaitForFences")
-                    });
-                if r.is_err() {
-                    let _ = d.queue_wait_idle(queue);
-                }
-                d.destroy_fence(fence, None);
-                r
-            })()
-        };
-        // SAFETY: nothing allocated from the pool is pending (waited above).
-        unsafe { d.destroy_command_pool(pool, None) };
-        result
-    }
-
-    /// Destroys the device, the messenger and the instance (the same as dropping it).
-    pub fn destroy(self) {
-        drop(self);
     }
 }
 
-impl Drop for BareDevice {
-    fn drop(&mut self) {
-        // SAFETY: the device, messenger and instance were created by `new` and are destroyed
-        // once, children first. Contexts made from this device must be dropped before (their
-        // objects would otherwise be reported by the validation layer at vkDestroyDevice).
-        unsafe {
-            let _ = self.device.device_wait_idle();
-            self.device.destroy_device(None);
-            let validated = self.messenger.is_some();
-            if let Some((loader, m)) = self.messenger.take() {
-                loader.destroy_debug_utils_messenger(m, None);
-            }
-            self.instance.destroy_instance(None);
-            if validated {
-                self.log.append_summary();
-            }
+/// Checks what can be checked of an external device (see [`Context::from_external`]) and
+/// returns what the backend knows of it.
+fn check_external(
+    instance: &ash::Instance,
+    physical: vk::PhysicalDevice,
+    queue_family: u32,
+    queue_index: u32,
+    enabled: EnabledFeatures,
+) -> Result<device::DeviceInfo> {
+    // SAFETY: the caller's instance is alive (the contract of `from_external`).
+    let physicals = unsafe { instance.enumerate_physical_devices() };
+    let Some(index) = physicals
+        .vk("vkEnumeratePhysicalDevices")?
+        .iter()
+        .position(|&p| p == physical)
+    else {
+        return Err(GpuError::InvalidExternalDevice(
+            "its physical device is not one of the instance's physical devices".into(),
+        ));
+    };
+    // SAFETY: `physical` is one of the live instance's physical devices (checked above).
+    let (api, families) = unsafe {
+        (
+            instance
+                .get_physical_device_properties(physical)
+                .api_version,
+            instance.get_physical_device_queue_family_properties(physical),
+        )
+    };
+    if vk::api_version_major(api) == 1 && vk::api_version_minor(api) == 0 {
+        return Err(GpuError::InvalidExternalDevice(format!(
+            "its physical device offers Vulkan 1.0.{}; 1.1 or newer is required",
+            vk::api_version_patch(api)
+        )));
+    }
+    let info = device::query_info(instance, physical, index, Some(queue_family))?;
+    let bad = |reason: String| GpuError::InvalidQueueFamily {
+        device: info.name.clone(),
+        family: queue_family,
+        reason,
+    };
+    let Some(family) = families.get(queue_family as usize) else {
+        return Err(bad(format!(
+            "the device has {} queue families",
+            families.len()
+        )));
+    };
+    if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
+        return Err(bad("it does not support compute".into()));
+    }
+    if queue_index >= family.queue_count {
+        return Err(bad(format!(
+            "queue index {queue_index} is out of range: the family has {} queues",
+            family.queue_count
+        )));
+    }
+    for (on, supported, feature) in [
+        (enabled.shader_float64, info.shader_float64, "shaderFloat64"),
+        (enabled.shader_int64, info.shader_int64, "shaderInt64"),
+    ] {
+        if on && !supported {
+            return Err(GpuError::MissingFeature {
+                device: info.name.clone(),
+                feature,
+            });
         }
+    }
+    Ok(info)
+}
+
+/// A range of a buffer of the caller's that [`Context::render_to_buffer`] writes pixel
+/// records into (made by the `unsafe` [`Context::target_buffer`], whose contract covers its
+/// use): record `y * width + x` at byte `offset + (y * width + x) * PIXEL_RECORD_BYTES`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TargetBuffer {
+    pub(super) buffer: vk::Buffer,
+    pub(super) offset: u64,
+    pub(super) size: u64,
+    /// The device it belongs to (renders on another context's device are refused).
+    pub(super) device: vk::Device,
+}
+
+impl TargetBuffer {
+    /// The buffer.
+    pub fn buffer(&self) -> vk::Buffer {
+        self.buffer
+    }
+
+    /// Where the first record goes, in bytes from the start of the buffer.
+    pub fn offset(&self) -> u64 {
+        self.offset
+    }
+
+    /// The bytes renders may write, from [`TargetBuffer::offset`].
+    pub fn size(&self) -> u64 {
+        self.size
     }
 }

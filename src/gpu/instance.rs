@@ -144,6 +144,14 @@ impl ValidationLog {
         }
     }
 
+    /// The create info of a debug-utils messenger that records every message (all severities
+    /// and types) into this log: for an instance of the caller's, such as that of an
+    /// [`super::ExternalDevice`]. The log (this handle or a clone) must outlive the messenger,
+    /// whose user data points into it.
+    pub fn messenger_info(&self) -> vk::DebugUtilsMessengerCreateInfoEXT<'static> {
+        messenger_info(self)
+    }
+
     /// The pointer handed to the messenger as user data (the mutex inside the `Arc`).
     pub(crate) fn user_data(&self) -> *mut c_void {
         Arc::as_ptr(&self.0) as *mut c_void
@@ -162,7 +170,7 @@ unsafe extern "system" fn debug_callback(
         return vk::FALSE;
     }
     // SAFETY: `user_data` is `Arc::as_ptr` of the log's mutex, kept alive by the
-    // `InstanceShared` (or `BareDevice`) that owns the messenger until after the messenger and
+    // `InstanceShared` (or the caller's instance) that owns the messenger until after the messenger and
     // the instance are destroyed; `data` is valid for the duration of the call (Vulkan spec).
     let (log, data) = unsafe {
         (

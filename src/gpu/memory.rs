@@ -59,7 +59,7 @@ impl ReadbackBuffer {
     ) -> Result<(ReadbackBuffer, vk::DeviceMemory, u64)> {
         let info = vk::BufferCreateInfo::default()
             .size(size)
-            .usage(vk::BufferUsageFlags::STORAGE_BUFFER)
+            .usage(vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_SRC)
             .sharing_mode(vk::SharingMode::EXCLUSIVE);
         // SAFETY: valid create info (non-zero size, exclusive sharing) on a live device.
         let raw = unsafe { device.raw.create_buffer(&info, None) }

@@ -11,8 +11,8 @@
 //! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
 //! layouts, pipeline, pipeline cache), `tiles` (the tile plan), `dispatch` (tiled rendering),
 //! `timing` (timestamp queries), `tracking` (leak counters), `context` (the context), `external`
-//! (a bare caller-owned device for tests of the external path), `loop_limit` (the probe of a
-//! driver's loop limiter).
+//! (a caller-owned device and buffer: [`ExternalDevice`], [`TargetBuffer`]), `loop_limit` (the
+//! probe of a driver's loop limiter).
 
 mod context;
 mod device;
@@ -30,11 +30,11 @@ mod tracking;
 
 pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from_env};
 pub use device::{
-    DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
+    DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
 pub use dispatch::{FaultInjection, GpuRender};
 pub use error::{GpuError, Result};
-pub use external::BareDevice;
+pub use external::{ExternalDevice, TargetBuffer};
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use loop_limit::PROBE_ITERATIONS;
 pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};

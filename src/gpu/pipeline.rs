@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use ash::vk;
 
-use super::device::{DeviceInfo, DeviceShared};
+use super::device::{DeviceFeature, DeviceInfo, DeviceShared};
 use super::error::{GpuError, Result, VkContext};
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
@@ -305,18 +305,17 @@ fn check_kernel(
             )));
         }
     }
-    let missing = |feature| GpuError::MissingFeature {
-        device: device.info.name.clone(),
-        feature,
-    };
-    if facts.float64 && !device.enabled.shader_float64 {
-        return Err(missing("shaderFloat64"));
+    if facts.float64 {
+        device.require(DeviceFeature::ShaderFloat64)?;
     }
-    if facts.int64 && !device.enabled.shader_int64 {
-        return Err(missing("shaderInt64"));
+    if facts.int64 {
+        device.require(DeviceFeature::ShaderInt64)?;
     }
     if facts.ballot && !device.info.subgroup_ballot {
-        return Err(missing("subgroup ballot operations in compute shaders"));
+        return Err(GpuError::MissingFeature {
+            device: device.info.name.clone(),
+            feature: "subgroup ballot operations in compute shaders",
+        });
     }
 
     // SAFETY: the physical device belongs to the live instance.

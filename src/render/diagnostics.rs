@@ -3,7 +3,7 @@
 //! device ([`VulkanRenderer::render_diagnostics`], decoded by [`decode_gpu_diagnostics`]). The
 //! frames are those of the plain renders: the diagnostics only observe.
 
-use super::{RenderError, Result, VulkanRenderer};
+use super::{Result, VulkanRenderer};
 use crate::Precision;
 use crate::codegen::{self, Variant};
 use crate::frame::{Frame, Outcome};
@@ -77,12 +77,7 @@ impl VulkanRenderer {
         trig: TrigOptions,
     ) -> Result<(Frame, Diagnostics)> {
         let ctx = self.context();
-        if precision == Precision::F64 && !ctx.info().shader_float64 {
-            return Err(RenderError::Unsupported {
-                device: ctx.info().name.clone(),
-                what: "f64 needs shaderFloat64, which this device lacks".into(),
-            });
-        }
+        self.require_precision(precision)?;
         let analysis = scene.analyse();
         let mut kernel =
             codegen::generate(scene, &analysis, precision, Variant::Specialised).with_diagnostics();

@@ -29,10 +29,12 @@
 
 mod cache;
 mod cpu;
+#[doc(hidden)]
 pub mod diagnostics;
 mod kernels;
 mod limits;
 mod settings;
+#[doc(hidden)]
 pub mod tuning;
 mod vulkan;
 
@@ -43,13 +45,18 @@ use crate::codegen;
 use crate::frame::Frame;
 use crate::gpu;
 
-pub use cache::{
-    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_key,
-};
+pub use cache::KernelSource;
+#[doc(hidden)]
+pub use cache::{CompiledKernel, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_key};
 pub use cpu::render_cpu;
-pub use kernels::{CodegenError, compile_glsl, runtime_flags, source_kernel};
+pub use kernels::CodegenError;
+#[doc(hidden)]
+pub use kernels::{compile_glsl, runtime_flags, source_kernel};
+#[doc(hidden)]
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
-pub use settings::{Backend, VulkanSettings, workgroup_note};
+#[doc(hidden)]
+pub use settings::workgroup_note;
+pub use settings::{Backend, VulkanSettings};
 pub use vulkan::VulkanRenderer;
 
 /// Errors of the render layer.
@@ -142,15 +149,33 @@ fn limit_words(limit: Option<u32>, lanes: u32) -> String {
 /// Result of the render layer.
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;
 
-pub use crate::abi::PixelRecord;
+pub use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord};
 pub use crate::codegen::Variant;
 // The device layer as the reports and the command line see it: they reach the GPU through
 // this module only (tests/architecture.rs).
 pub use crate::gpu::{
-    Context, DeviceInfo, DeviceSelector, DispatchConfig, GpuError, GpuOptions, GpuRender, Kernel,
-    Severity, TeardownReport, Timing, ValidationLog, ValidationMessage, list_devices, teardown,
-    validate_workgroup, validation_from_env,
+    Context, DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, ExternalDevice, GpuError,
+    GpuOptions, Severity, TargetBuffer, TeardownReport, Timing, ValidationLog, ValidationMessage,
+    list_devices, teardown, validation_from_env,
 };
+#[doc(hidden)]
+pub use crate::gpu::{DispatchConfig, GpuRender, Kernel, validate_workgroup};
+
+/// A finished render into a buffer of the caller's ([`VulkanRenderer::render_to_buffer`]),
+/// with its times.
+#[derive(Debug, Clone)]
+pub struct RenderedToBuffer {
+    /// Scene → SPIR-V (codegen + shaderc); zero when the SPIR-V was cached.
+    pub compile: Duration,
+    /// SPIR-V → pipeline; zero when the pipeline was cached.
+    pub pipeline: Duration,
+    /// GPU times (timestamps) and host times of the dispatch.
+    pub timing: Timing,
+    /// Wall time of the whole render, compilation included.
+    pub wall: Duration,
+    /// Where the kernel's SPIR-V came from.
+    pub kernel_source: KernelSource,
+}
 
 /// A finished render with its times.
 #[derive(Debug, Clone)]

@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 
 use super::cache::{PipelineKey, SpirvKey};
 use super::{
-    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
+    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, RenderedToBuffer,
+    Result, SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
@@ -191,13 +191,7 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
-        if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
-            return Err(RenderError::Unsupported {
-                device: self.ctx.info().name.clone(),
-                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
-                    .into(),
-            });
-        }
+        self.require_precision(settings.precision)?;
         let key = (scene.content_hash(), settings.precision, settings.variant);
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self
@@ -231,6 +225,25 @@ impl VulkanRenderer {
             .expect("pipeline map lock")
             .insert((key, settings.workgroup), kernel.clone());
         Ok((kernel, compile, pipeline, source, k.flags))
+    }
+
+    /// `Ok` when kernels of `precision` can run on this device: f64 needs `shaderFloat64`
+    /// supported ([`RenderError::Unsupported`] when the device lacks it) and enabled
+    /// ([`gpu::GpuError::FeatureNotEnabled`] for a device given to
+    /// [`Context::from_external`] without it).
+    pub fn require_precision(&self, precision: Precision) -> Result<()> {
+        if precision == Precision::F32 {
+            return Ok(());
+        }
+        match self.ctx.require(gpu::DeviceFeature::ShaderFloat64) {
+            Ok(()) => Ok(()),
+            Err(gpu::GpuError::MissingFeature { device, .. }) => Err(RenderError::Unsupported {
+                device,
+                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
+                    .into(),
+            }),
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// [`RenderError::LoopLimit`] for a frame of this device with pixels the driver did not let
@@ -276,6 +289,39 @@ impl VulkanRenderer {
             timing: Some(out.timing),
             wall: start.elapsed(),
             kernel_source: Some(source),
+        })
+    }
+
+    /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
+    /// (made with [`Context::target_buffer`]; see [`Context::render_to_buffer`] for the layout
+    /// and when the records are visible): nothing is read back to the host. Pixels the
+    /// driver did not let the kernel finish are marked in their records' `outcome`
+    /// ([`crate::frame::Outcome::LoopLimit`]), which only the caller can see.
+    pub fn render_to_buffer(
+        &self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        settings: &VulkanSettings,
+        target: &gpu::TargetBuffer,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RenderedToBuffer> {
+        let start = Instant::now();
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let timing = self.ctx.render_to_buffer(
+            &kernel,
+            width,
+            height,
+            &settings.dispatch(flags),
+            target,
+            progress,
+        )?;
+        Ok(RenderedToBuffer {
+            compile,
+            pipeline,
+            timing,
+            wall: start.elapsed(),
+            kernel_source: source,
         })
     }
 }

@@ -7,6 +7,7 @@ pub mod analysis;
 pub mod builder;
 mod error;
 mod node;
+#[doc(hidden)]
 pub mod numerics;
 mod parse;
 mod settings;

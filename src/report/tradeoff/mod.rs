@@ -12,7 +12,7 @@
 //! once and cached on disk ([`reference()`], [`cache_dir`]), keyed by the scene's content hash, the
 //! image size and the reference settings.
 //!
-//! For each configuration [`run`] measures the GPU time (timestamp queries: the median over
+//! For each configuration [`run()`] measures the GPU time (timestamp queries: the median over
 //! repeats of [`crate::gpu::Timing::gpu_sum_ns`], the sum of the tiles' dispatch times; repeats
 //! go round-robin over the configurations so slow drift of the machine affects all alike) and
 //! the errors against the reference ([`Errors`]): RMSE, max abs, wrong pixels, hole pixels (the

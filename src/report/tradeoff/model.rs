@@ -398,7 +398,7 @@ pub struct Tradeoff {
     pub points: Vec<Point>,
 }
 
-/// A stage of [`run`], for progress display.
+/// A stage of [`run()`], for progress display.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {
     /// Rendering the reference on the CPU: rows done, rows in all.
