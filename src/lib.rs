@@ -19,7 +19,8 @@
 //!     .translate([0.0, 1.5, 0.0])
 //!     .material(Material::new([0.4, 0.7, 1.0], 2.0, 0.5));
 //! let floor = plane([0.0, 1.0, 0.0], 0.0).material(Material::new([0.9, 0.9, 0.9], 8.0, 0.1));
-//! let scene = Scene::new(union([column, floor])).with_camera([0.0, 2.0, -6.0], [0.0, 1.0, 0.0], 40.0);
+//! let scene = Scene::new(union([column, floor]))
+//!     .with_camera([0.0, 2.0, -6.0], [0.0, 1.0, 0.0], 40.0);
 //! scene.validate()?;
 //!
 //! // The best Vulkan device of the machine (lavapipe runs on the CPU where there is no GPU).
@@ -31,8 +32,9 @@
 //!
 //! // The CPU reference of the same scene agrees with it (within f32 round-off at edges).
 //! let cpu = sdfmarch::render_cpu(&scene, 64, 48, Precision::F32, &|_row| {});
-//! let same = (0..gpu.frame.len()).filter(|&i| gpu.frame.outcome[i] == cpu.frame.outcome[i]).count();
-//! assert!(same >= gpu.frame.len() * 99 / 100, "{same} of {} pixels agree", gpu.frame.len());
+//! let n = gpu.frame.len();
+//! let same = (0..n).filter(|&i| gpu.frame.outcome[i] == cpu.frame.outcome[i]).count();
+//! assert!(same >= n * 99 / 100, "{same} of {n} pixels agree");
 //!
 //! let png = std::env::temp_dir().join("sdfmarch-doc.png");
 //! sdfmarch::frame::output::write_image(&gpu.frame, scene.exposure as f32, &png)?;
@@ -56,7 +58,8 @@
 //! - `plots` (default): the reports' plots (plotters); without it the commands that plot say so.
 //! - `testing`: test inputs (scene catalogue, random scenes, fuzzer) for the test suite.
 //!
-//! A library user needs neither default: `sdfmarch = { version = "0.1", default-features = false }`.
+//! A library user needs neither default:
+//! `sdfmarch = { version = "0.1", default-features = false }`.
 //!
 //! ## Building
 //!

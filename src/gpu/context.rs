@@ -143,15 +143,16 @@ impl Context {
     }
 
     /// `Ok` when kernels that need `feature` can run here: it is enabled on the device. Else
-    /// [`super::GpuError::FeatureNotEnabled`] when the device supports it but it was not enabled (a
-    /// device given to [`Context::from_external`] without it), or [`super::GpuError::MissingFeature`]
-    /// when the device lacks it.
+    /// [`super::GpuError::FeatureNotEnabled`] when the device supports it but it was not
+    /// enabled (a device given to [`Context::from_external`] without it), or
+    /// [`super::GpuError::MissingFeature`] when the device lacks it.
     pub fn require(&self, feature: DeviceFeature) -> Result<()> {
         self.device.require(feature)
     }
 
     /// Makes the next render fail as if the device had reported an error (see
     /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device.
+    #[doc(hidden)]
     pub fn inject_fault(&self, fault: FaultInjection) {
         *self.fault.lock().expect("fault lock") = Some(fault);
     }
@@ -203,6 +204,7 @@ impl Context {
     /// (SPIR-V hash, workgroup). The workgroup is checked against the device limits and the
     /// SPIR-V (entry point, spec constant ids, 64-bit capabilities) against the device before
     /// any Vulkan object is created.
+    #[doc(hidden)]
     pub fn pipeline(&self, spirv: &[u32], workgroup: [u32; 2]) -> Result<Arc<Kernel>> {
         self.pipeline_with_data(spirv, workgroup, &[])
     }
@@ -211,6 +213,7 @@ impl Context {
     /// chunk `c` a read-only storage buffer at [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`): the chunks
     /// are uploaded once, with the pipeline, and bound to every dispatch of it. Cached per
     /// (SPIR-V, data, workgroup); no chunks is [`Context::pipeline`].
+    #[doc(hidden)]
     pub fn pipeline_with_data(
         &self,
         spirv: &[u32],
@@ -242,16 +245,19 @@ impl Context {
     }
 
     /// Kernels created so far (distinct SPIR-V/workgroup pairs).
+    #[doc(hidden)]
     pub fn kernel_count(&self) -> usize {
         self.kernels.lock().unwrap_or_else(|e| e.into_inner()).len()
     }
 
     /// The limits tile plans on this device use.
+    #[doc(hidden)]
     pub fn plan_limits(&self) -> PlanLimits {
         PlanLimits::of(&self.device.info)
     }
 
     /// The plan [`Context::render`] would use.
+    #[doc(hidden)]
     pub fn plan(
         &self,
         width: u32,
@@ -265,6 +271,7 @@ impl Context {
     /// Renders `kernel` over a `width`×`height` image in tiles and reads the records back.
     /// `progress(tiles_done, tiles_total)` is called after each batch is read back. The tile
     /// size and batching are checked before any work is submitted.
+    #[doc(hidden)]
     pub fn render(
         &self,
         kernel: &Kernel,
@@ -292,6 +299,7 @@ impl Context {
     /// it returns, the copies are done and visible to later commands on the context's queue
     /// and to the host (for memory that is not host-coherent, invalidate before reading).
     /// Refused before any work when `target` belongs to another device or is too small.
+    #[doc(hidden)]
     pub fn render_to_buffer(
         &self,
         kernel: &Kernel,

@@ -1,6 +1,6 @@
 //! Bring your own device: a Vulkan device the caller created and owns ([`ExternalDevice`],
 //! [`Context::from_external`]), and a buffer of theirs that renders write their records into
-//! ([`TargetBuffer`], [`Context::render_to_buffer`]).
+//! ([`TargetBuffer`], [`Context::target_buffer`]).
 
 use std::sync::Arc;
 
@@ -97,8 +97,9 @@ impl Context {
         Self::finish(device, &GpuOptions::default(), log, live)
     }
 
-    /// A buffer of the caller's that [`Context::render_to_buffer`] writes records into: the
-    /// `size` bytes from `offset` of `buffer`.
+    /// A buffer of the caller's that renders write records into
+    /// ([`crate::render::VulkanRenderer::render_to_buffer`]): the `size` bytes from `offset`
+    /// of `buffer`.
     ///
     /// # Safety
     ///
@@ -188,9 +189,10 @@ fn check_external(
     Ok(info)
 }
 
-/// A range of a buffer of the caller's that [`Context::render_to_buffer`] writes pixel
-/// records into (made by the `unsafe` [`Context::target_buffer`], whose contract covers its
-/// use): record `y * width + x` at byte `offset + (y * width + x) * PIXEL_RECORD_BYTES`.
+/// A range of a buffer of the caller's that renders write pixel records into
+/// ([`crate::render::VulkanRenderer::render_to_buffer`]; made by the `unsafe`
+/// [`Context::target_buffer`], whose contract covers its use): record `y * width + x` at byte
+/// `offset + (y * width + x) * PIXEL_RECORD_BYTES`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TargetBuffer {
     pub(super) buffer: vk::Buffer,

@@ -170,7 +170,7 @@ unsafe extern "system" fn debug_callback(
         return vk::FALSE;
     }
     // SAFETY: `user_data` is `Arc::as_ptr` of the log's mutex, kept alive by the
-    // `InstanceShared` (or the caller's instance) that owns the messenger until after the messenger and
+    // `InstanceShared` (or the caller who made the messenger) until after the messenger and
     // the instance are destroyed; `data` is valid for the duration of the call (Vulkan spec).
     let (log, data) = unsafe {
         (

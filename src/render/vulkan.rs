@@ -108,6 +108,7 @@ impl VulkanRenderer {
     /// variant): from memory after the first time, else generated and taken from the disk
     /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
     /// with the time it took (zero from memory) and where it came from.
+    #[doc(hidden)]
     pub fn compiled(
         &self,
         scene: &Scene,
@@ -166,6 +167,7 @@ impl VulkanRenderer {
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
+    #[doc(hidden)]
     pub fn prepare(
         &self,
         scene: &Scene,
@@ -176,6 +178,7 @@ impl VulkanRenderer {
     }
 
     /// [`VulkanRenderer::prepare`], also saying where the SPIR-V came from.
+    #[doc(hidden)]
     pub fn prepare_with_source(
         &self,
         scene: &Scene,
@@ -293,10 +296,15 @@ impl VulkanRenderer {
     }
 
     /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
-    /// (made with [`Context::target_buffer`]; see [`Context::render_to_buffer`] for the layout
-    /// and when the records are visible): nothing is read back to the host. Pixels the
-    /// driver did not let the kernel finish are marked in their records' `outcome`
-    /// ([`crate::frame::Outcome::LoopLimit`]), which only the caller can see.
+    /// (made with the `unsafe` [`Context::target_buffer`]): nothing is read back to the host.
+    /// Every tile's records are copied into it on the device, record `y * width + x` at byte
+    /// `target.offset() + (y * width + x) * PIXEL_RECORD_BYTES` ([`crate::render::PixelRecord`]'s
+    /// layout: RGBA, distance, steps, material, outcome). When it returns the copies are done
+    /// and visible to later commands on the context's queue and to the host (for memory that is
+    /// not host-coherent, invalidate before reading). A buffer of another device, or too small
+    /// for the image, is refused before any work. Pixels the driver did not let the kernel
+    /// finish are marked in their records' `outcome` ([`crate::frame::Outcome::LoopLimit`]),
+    /// which only the caller can see.
     pub fn render_to_buffer(
         &self,
         scene: &Scene,
