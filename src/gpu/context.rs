@@ -151,7 +151,9 @@ impl Context {
     }
 
     /// Makes the next render fail as if the device had reported an error (see
-    /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device.
+    /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device
+    /// (feature `testing`).
+    #[cfg(feature = "testing")]
     #[doc(hidden)]
     pub fn inject_fault(&self, fault: FaultInjection) {
         *self.fault.lock().expect("fault lock") = Some(fault);

@@ -24,7 +24,7 @@ use crate::frame::{Frame, Outcome};
 /// A device error injected into a render, to test the error paths: when batch `batch` is
 /// harvested, its fence wait reports `result` instead of waiting (the batch was really
 /// submitted, so the render's clean-up runs exactly as after a real fault). Set with
-/// [`crate::gpu::Context::inject_fault`]; used once.
+/// `Context::inject_fault` (feature `testing`); used once.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FaultInjection {
     /// The batch whose wait fails.
