@@ -13,6 +13,7 @@ use sdfmarch::Precision;
 use sdfmarch::frame::codec::read_frame_file_with_meta;
 use sdfmarch::frame::output;
 use sdfmarch::render::SoftBuiltins;
+use sdfmarch::report::common::plot;
 use sdfmarch::report::compare::{
     self, CompareSettings, DEFAULT_TOLERANCE, PairChoice, Side, Target, Thresholds, set_flips,
     set_interior, set_rmse,
@@ -297,7 +298,7 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
             .contact_sheet
             .as_ref()
             .map(|p| p.display().to_string())
-            .unwrap_or_default(),
+            .unwrap_or_else(|| format!("no contact sheet ({})", plot::NOT_DRAWN)),
         report
             .json
             .as_ref()

@@ -13,6 +13,7 @@ use super::args::{
 };
 use sdfmarch::Precision;
 use sdfmarch::render::{Variant, VulkanRenderer};
+use sdfmarch::report::common::plot;
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, ReferenceSettings, Stage, Sweep, SweepAxis,
 };
@@ -211,7 +212,10 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     let written = study
         .write_all(&args.output)
         .with_context(|| format!("writing the tradeoff report {}", args.output.display()))?;
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    let mut names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    if !plot::ENABLED {
+        names.push(format!("no plot ({})", plot::NOT_DRAWN));
+    }
     let printed = printed
         .and_then(|()| writeln!(out, "wrote {}", names.join(", ")))
         .and_then(|()| out.flush());

@@ -140,8 +140,11 @@ mod tests {
 
     #[test]
     fn the_validator_accepts_compiled_kernels_and_refuses_cut_ones() {
-        let bytes = include_bytes!(concat!(env!("OUT_DIR"), "/loop_limit_probe.comp.spv"));
-        let words = super::super::spirv_words(bytes).unwrap();
+        let words = crate::codegen::compile_glsl(
+            "loop_limit_probe.comp",
+            include_str!("../../shaders/test/loop_limit_probe.comp"),
+        )
+        .unwrap();
         validate_spirv(&words).unwrap();
         // Cut at every instruction boundary past the header: each cut module is refused.
         let mut i = 5;

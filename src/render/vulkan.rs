@@ -7,15 +7,15 @@ use std::time::{Duration, Instant};
 
 use super::cache::{PipelineKey, SpirvKey, load_spirv};
 use super::{
-    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
+    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, RenderedToBuffer,
+    Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
     spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
 use crate::files::sealed;
 use crate::frame::Frame;
-use crate::gpu::{Context, GpuOptions, Kernel as GpuKernel};
+use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::scene::Scene;
 
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
@@ -143,6 +143,7 @@ impl VulkanRenderer {
     /// variant): from memory after the first time, else generated and taken from the disk
     /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
     /// with the time it took (zero from memory) and where it came from.
+    #[doc(hidden)]
     pub fn compiled(
         &self,
         scene: &Scene,
@@ -212,6 +213,7 @@ impl VulkanRenderer {
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
+    #[doc(hidden)]
     pub fn prepare(
         &self,
         scene: &Scene,
@@ -222,6 +224,7 @@ impl VulkanRenderer {
     }
 
     /// [`VulkanRenderer::prepare`], also saying where the SPIR-V came from.
+    #[doc(hidden)]
     pub fn prepare_with_source(
         &self,
         scene: &Scene,
@@ -237,13 +240,7 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
-        if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
-            return Err(RenderError::Unsupported {
-                device: self.ctx.info().name.clone(),
-                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
-                    .into(),
-            });
-        }
+        self.require_precision(settings.precision)?;
         let key = (
             scene.content_key(),
             settings.precision,
@@ -282,6 +279,25 @@ impl VulkanRenderer {
             .expect("pipeline map lock")
             .insert((key, settings.workgroup), kernel.clone());
         Ok((kernel, compile, pipeline, source, k.flags))
+    }
+
+    /// `Ok` when kernels of `precision` can run on this device: f64 needs `shaderFloat64`
+    /// supported ([`RenderError::Unsupported`] when the device lacks it) and enabled
+    /// ([`gpu::GpuError::FeatureNotEnabled`] for a device given to
+    /// [`Context::from_external`] without it).
+    pub fn require_precision(&self, precision: Precision) -> Result<()> {
+        if precision == Precision::F32 {
+            return Ok(());
+        }
+        match self.ctx.require(gpu::DeviceFeature::ShaderFloat64) {
+            Ok(()) => Ok(()),
+            Err(gpu::GpuError::MissingFeature { device, .. }) => Err(RenderError::Unsupported {
+                device,
+                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
+                    .into(),
+            }),
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// [`RenderError::LoopLimit`] for a frame of this device with pixels the driver did not let
@@ -327,6 +343,44 @@ impl VulkanRenderer {
             timing: Some(out.timing),
             wall: start.elapsed(),
             kernel_source: Some(source),
+        })
+    }
+
+    /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
+    /// (made with the `unsafe` [`Context::target_buffer`]): nothing is read back to the host.
+    /// Every tile's records are copied into it on the device, record `y * width + x` at byte
+    /// `target.offset() + (y * width + x) * PIXEL_RECORD_BYTES` ([`crate::render::PixelRecord`]'s
+    /// layout: RGBA, distance, steps, material, outcome). When it returns the copies are done
+    /// and visible to later commands on the context's queue and to the host (for memory that is
+    /// not host-coherent, invalidate before reading). A buffer of another device, or too small
+    /// for the image, is refused before any work. Pixels the driver did not let the kernel
+    /// finish are marked in their records' `outcome` ([`crate::frame::Outcome::LoopLimit`]),
+    /// which only the caller can see.
+    pub fn render_to_buffer(
+        &self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        settings: &VulkanSettings,
+        target: &gpu::TargetBuffer,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RenderedToBuffer> {
+        let start = Instant::now();
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let timing = self.ctx.render_to_buffer(
+            &kernel,
+            width,
+            height,
+            &settings.dispatch(flags),
+            target,
+            progress,
+        )?;
+        Ok(RenderedToBuffer {
+            compile,
+            pipeline,
+            timing,
+            wall: start.elapsed(),
+            kernel_source: source,
         })
     }
 }

@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use image::{ImageBuffer, Rgb, RgbImage};
+use image::RgbImage;
+#[cfg(feature = "plots")]
+use image::{ImageBuffer, Rgb};
 
 use crate::frame::diff;
 use crate::report::common::table::{columns, pct, sci};
@@ -62,9 +64,14 @@ pub fn write_outputs(
         save_png(&heat_map(pair, renders)?, &path)?;
         pair.heat_map = Some(path);
     }
-    let sheet_path = dir.join("contact-sheet.png");
-    save_png(&contact_sheet(report, renders, exposure)?, &sheet_path)?;
-    report.contact_sheet = Some(sheet_path);
+    #[cfg(feature = "plots")]
+    {
+        let sheet_path = dir.join("contact-sheet.png");
+        save_png(&contact_sheet(report, renders, exposure)?, &sheet_path)?;
+        report.contact_sheet = Some(sheet_path);
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = exposure;
     let json_path = dir.join("compare.json");
     report.json = Some(json_path.clone());
     let json = serde_json::to_string_pretty(report).map_err(|e| {
@@ -79,6 +86,7 @@ pub fn write_outputs(
 
 /// Cell size of the contact sheet for a frame: small frames are enlarged by a whole factor
 /// (pixels stay crisp), large ones shrunk to 512 pixels wide.
+#[cfg(feature = "plots")]
 pub(super) fn cell_size(w: u32, h: u32) -> (u32, u32) {
     if w >= 512 {
         let cw = 512;
@@ -89,6 +97,7 @@ pub(super) fn cell_size(w: u32, h: u32) -> (u32, u32) {
     }
 }
 
+#[cfg(feature = "plots")]
 pub(super) fn fit(img: &RgbImage, (cw, ch): (u32, u32)) -> RgbImage {
     let filter = if cw >= img.width() {
         image::imageops::FilterType::Nearest
@@ -99,6 +108,7 @@ pub(super) fn fit(img: &RgbImage, (cw, ch): (u32, u32)) -> RgbImage {
 }
 
 /// Shortens text to about `px` pixels at `size` points (with an ellipsis).
+#[cfg(feature = "plots")]
 pub(super) fn clip(text: &str, px: u32, size: u32) -> String {
     let max = ((px as f32) / (size as f32 * 0.52)).max(4.0) as usize;
     if text.chars().count() <= max {
@@ -120,7 +130,8 @@ pub fn scale_words(p: &PairReport) -> String {
 
 /// The contact sheet: the sides' tone-mapped renders in a row, each captioned with its label,
 /// device, driver and version, then every compared pair's heat map captioned with its metrics
-/// and scale.
+/// and scale (feature `plots`).
+#[cfg(feature = "plots")]
 pub fn contact_sheet(
     report: &CompareReport,
     renders: &[SideRender],
