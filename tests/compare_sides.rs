@@ -259,6 +259,95 @@ fn a_referee_ranks_the_sides_and_thresholds_apply_per_pair() {
     }
 }
 
+/// `--reference oracle`: the CPU reference in both precisions and lavapipe judged by the
+/// independent oracle, its excused pixels listed and not counted; `--max-flips` holds its
+/// wrong pixels; the oracle cannot run in a child.
+#[test]
+fn the_oracle_as_referee_judges_every_side() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = sdfmarch(
+        d,
+        &[
+            "compare",
+            "--size",
+            "48x36",
+            "--side",
+            "cpu:f64",
+            "--side",
+            "cpu:f32",
+            "--side",
+            "vulkan",
+            "--reference",
+            "oracle",
+            "--max-flips",
+            "0",
+            "-o",
+            "o",
+        ],
+    );
+    let t = text(&o);
+    assert_eq!(o.status.code(), Some(0), "{t}");
+    assert!(
+        t.contains("ranking by distance to the referee, side 4 'oracle' (wrong pixels")
+            && t.contains("judged by the oracle:")
+            && t.contains("excused, not compared"),
+        "{t}"
+    );
+    let j = json(d, "o/compare.json");
+    assert_eq!(j["sides"][3]["backend"], "oracle");
+    for p in j["pairs"].as_array().unwrap() {
+        let v = &p["oracle"];
+        assert_eq!(p["a"], 4, "{p}");
+        assert_eq!(v["side"], p["b"], "{p}");
+        let wrong = ["phantom", "overshoot", "missed", "material", "non_finite"]
+            .iter()
+            .map(|k| v[k].as_u64().unwrap())
+            .sum::<u64>();
+        assert_eq!(wrong, 0, "{v}");
+        let parts = [
+            "agree",
+            "near_miss",
+            "material_edge",
+            "out_of_steps",
+            "far_plane",
+            "colour_differ",
+        ]
+        .iter()
+        .map(|k| v[k].as_u64().unwrap())
+        .sum::<u64>();
+        assert_eq!(parts, 48 * 36, "every pixel is counted once: {v}");
+    }
+    let ranked: Vec<&str> = j["ranking"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(ranked.len(), 3, "{t}");
+    assert!(j["ranking"][0]["excused"].is_u64(), "{}", j["ranking"]);
+    let o = sdfmarch(
+        d,
+        &[
+            "compare",
+            "--size",
+            "8x6",
+            "--side",
+            "cpu",
+            "--side",
+            "env:A=1:oracle",
+            "-o",
+            "e",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("the oracle renders on the CPU in this process"),
+        "{}",
+        text(&o)
+    );
+}
+
 #[test]
 fn two_sides_on_one_driver_are_warned_of_and_labels_stay_unique() {
     assert!(

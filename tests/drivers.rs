@@ -29,6 +29,7 @@ use sdfmarch::report::probe::{self, ProbeReport, Source};
 use sdfmarch::scene::Scene;
 
 mod common;
+mod oracle_support;
 use common::bounds::{self, Bounds, F32, F64, Sensitivity, within};
 use common::drivers::{Driver, installed_drivers};
 
@@ -265,7 +266,62 @@ const CASES: &[(&str, CaseFn)] = &[
         "compare --explain: the imprecise builtins account for the difference",
         explained,
     ),
+    (
+        "the oracle and the metamorphic relations over CI seeds",
+        relations,
+    ),
 ];
+
+/// The CI seeds of [`relations`]: the first of `tests/relations.rs`'s Vulkan seeds (each
+/// compiles some 20 kernels per precision).
+const RELATION_SEEDS: std::ops::Range<u64> = 0..3;
+
+/// `tests/relations.rs` on this driver: every relation of the first CI seeds and their frames
+/// against the oracle, in f32 (and f64 where the device has shaderFloat64), with the oracle's
+/// tolerance derived from this driver's probe ([`oracle_support::DriverBuiltins`]).
+fn relations(s: &Suite) -> Result<String, String> {
+    use oracle_support::{Backend, DRIVER_BUILTINS, DriverBuiltins, STEPS_SHARE};
+    let d =
+        *DRIVER_BUILTINS.get_or_init(|| DriverBuiltins::from_probe(&s.probe, &s.reference.probe));
+    let mut precisions = vec![Precision::F32];
+    if s.renderer.context().info().shader_float64 {
+        precisions.push(Precision::F64);
+    }
+    let mut all = Vec::new();
+    let cases = std::sync::atomic::AtomicUsize::new(0);
+    let count = |_: &'static str, _: &sdfmarch::oracle::relate::RelationReport| {
+        cases.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    };
+    for seed in RELATION_SEEDS {
+        let scene = oracle_support::scene(seed);
+        for &p in &precisions {
+            all.extend(oracle_support::failures_of(
+                Some(&s.renderer),
+                Backend::Vulkan(p),
+                &format!("seed {seed}"),
+                &scene,
+                seed,
+                STEPS_SHARE,
+                &count,
+            ));
+        }
+    }
+    if !all.is_empty() {
+        return Err(format!("{} failures:\n{}", all.len(), all.join("\n")));
+    }
+    let f64_note = if precisions.len() == 1 {
+        "; f64 SKIPPED: the device lacks shaderFloat64"
+    } else {
+        ""
+    };
+    Ok(format!(
+        "seeds {RELATION_SEEDS:?}: {} relation cases hold, every frame passes the oracle \
+         (f32 tolerance: ULP factor {:.2}, sin/cos error {:.2e}){f64_note}",
+        cases.load(std::sync::atomic::Ordering::Relaxed),
+        d.ulp_factor,
+        d.trig_abs
+    ))
+}
 
 /// Runs one driver's suite in this process (the child); returns the exit status.
 fn child(name: &str) -> i32 {

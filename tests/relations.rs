@@ -12,7 +12,6 @@ use sdfmarch::scene::Scene;
 
 mod common;
 mod oracle_support;
-use oracle_support::relations::{cases, run};
 use oracle_support::*;
 
 /// Seeds of the CPU checks (every relation, f32 and f64).
@@ -51,7 +50,7 @@ fn failures(vk: Option<&VulkanRenderer>, backend: Backend, seed: u64) -> Vec<Str
     )
 }
 
-/// [`failures`] of a named scene (`seed` seeds the relations' choices).
+/// [`oracle_support::failures_of`], the measurements kept for [`print_measured`].
 fn failures_of(
     vk: Option<&VulkanRenderer>,
     backend: Backend,
@@ -60,33 +59,7 @@ fn failures_of(
     seed: u64,
     steps_share: f64,
 ) -> Vec<String> {
-    let mut out = Vec::new();
-    let oracle = Oracle::new(scene).expect("the scenes are valid");
-    let image = oracle.render(W, H, false);
-    match render(vk, backend, scene, W, H, &relations_settings()) {
-        Err(e) => out.push(format!("{name} {backend}: {e}")),
-        Ok(frame) => {
-            let r = judge(&oracle, &image, &frame, backend);
-            if !r.passes((r.pixels as f64 * steps_share) as usize) {
-                out.push(format!("{name} {backend} against the oracle: {r}"));
-            }
-        }
-    }
-    for c in cases(scene, backend, seed) {
-        match run(vk, &c, &oracle, &image) {
-            Err(e) => out.push(format!("{name} {}: {e}", c.relation)),
-            Ok(o) => {
-                measure(c.relation, &o.report);
-                if !o.report.passes() {
-                    out.push(format!(
-                        "{name} {backend} relation '{}' ({}): {}",
-                        c.relation, c.label, o.report
-                    ));
-                }
-            }
-        }
-    }
-    out
+    oracle_support::failures_of(vk, backend, name, scene, seed, steps_share, &measure)
 }
 
 /// What the relations measured: per relation, cases, largest depth difference, flips, excused
@@ -111,13 +84,6 @@ fn print_measured(what: &str) {
     eprintln!("{what}: relation, cases, largest depth difference, flips, excused pixels");
     for (rel, (n, d, f, e)) in m.iter() {
         eprintln!("  {rel:32} {n:5} {d:10.3e} {f:6} {e:6}");
-    }
-}
-
-fn relations_settings() -> sdfmarch::render::VulkanSettings {
-    sdfmarch::render::VulkanSettings {
-        tile: [32, 32],
-        ..Default::default()
     }
 }
 

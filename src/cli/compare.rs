@@ -30,6 +30,12 @@ SIDES ([LABEL=]SPEC):
                                (values cannot contain ':' or ',')
   file:FRAME                   a frame saved by `sdfmarch render --frame FRAME` (on this or
                                another machine); refused when its scene, size or settings differ
+  oracle                       the independent f64 oracle (src/oracle): first surfaces from the
+                               field's sign, on the CPU; slow, use small sizes. A pair with it
+                               is judged by it: wrong pixels (geometry, material) count as
+                               flips, colour beyond the tolerance as interior differences, and
+                               the pixels it cannot judge (near misses, material edges, rays out
+                               of steps) are excused and listed, not counted
   LABEL= names the side (no ':' or '=' in it), e.g. lvp128=env:LP_NATIVE_VECTOR_WIDTH=128:vulkan
 
 Every side renders the same scene, size and settings. Every pair (A before B) is diffed, or

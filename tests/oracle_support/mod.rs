@@ -81,15 +81,123 @@ pub fn render(
     }
 }
 
-/// The tolerance of a backend rendering `scene`: its step divisor and machine epsilon.
+/// How much less precise than f32 rounding the Vulkan device's f32 builtins are, as its probe
+/// measured them: set once per process by `tests/drivers.rs` for the driver a child runs on
+/// ([`DriverBuiltins::from_probe`]); unset, the device rounds like the CPU (the system driver).
+pub static DRIVER_BUILTINS: std::sync::OnceLock<DriverBuiltins> = std::sync::OnceLock::new();
+
+/// A driver's f32 builtins in the oracle's terms (see [`tolerance`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriverBuiltins {
+    /// How many times the reference driver's ULP error the driver's worst arithmetic builtin
+    /// errs (division, `1 / y`, sqrt, inversesqrt, normalize, which every kernel uses): ≥ 1.
+    pub ulp_factor: f64,
+    /// The driver's largest absolute sin/cos error on [−π, π] (the kernels reduce their angles
+    /// there), a relative error of the coordinates a twist, bend or displacement rotates.
+    pub trig_abs: f64,
+}
+
+impl DriverBuiltins {
+    /// From the driver's probe and the reference (system) driver's.
+    pub fn from_probe(
+        driver: &sdfmarch::report::probe::ProbeReport,
+        reference: &sdfmarch::report::probe::ProbeReport,
+    ) -> DriverBuiltins {
+        let ulp_factor = ["x / y", "1 / y", "sqrt", "inversesqrt", "normalize"]
+            .iter()
+            .filter_map(|b| Some(driver.max_ulps(b)? / reference.max_ulps(b)?))
+            .fold(1.0, f64::max);
+        let trig_abs = ["sin", "cos"]
+            .iter()
+            .filter_map(|b| driver.max_abs(b))
+            .fold(0.0, f64::max);
+        DriverBuiltins {
+            ulp_factor,
+            trig_abs,
+        }
+    }
+}
+
+/// Whether a scene's f32 kernel calls sin/cos (a twist, bend or displacement).
+fn uses_trig(scene: &Scene) -> bool {
+    use sdfmarch::codegen::{Variant, generate};
+    let k = generate(
+        scene,
+        &scene.analyse(),
+        Precision::F32,
+        Variant::Specialised,
+    );
+    k.source.contains("#define rsin ")
+}
+
+/// The tolerance of a backend rendering `scene`: its step divisor and machine epsilon. On a
+/// Vulkan device in f32 whose builtins [`DRIVER_BUILTINS`] describes, the machine epsilon is
+/// f32's times its ULP factor, or its sin/cos error where the scene's kernel uses them and that
+/// is larger: derived from the probe, the same for every scene with those builtins.
 pub fn tolerance(scene: &Scene, backend: Backend) -> Tolerance {
+    let mut machine_epsilon = backend.machine_epsilon();
+    if let (Backend::Vulkan(Precision::F32), Some(d)) = (backend, DRIVER_BUILTINS.get()) {
+        machine_epsilon *= d.ulp_factor;
+        if d.trig_abs > machine_epsilon && uses_trig(scene) {
+            machine_epsilon = d.trig_abs;
+        }
+    }
     Tolerance {
         lipschitz: if scene.settings.lipschitz {
             scene.analyse().lipschitz()
         } else {
             1.0
         },
-        machine_epsilon: backend.machine_epsilon(),
+        machine_epsilon,
+    }
+}
+
+/// Everything that fails for one scene on one backend: the oracle check (at most `steps_share`
+/// of the pixels out of steps) and every relation of [`relations::cases`] (`seed` seeds their
+/// choices); `measure` hears of each relation's report.
+pub fn failures_of(
+    vk: Option<&VulkanRenderer>,
+    backend: Backend,
+    name: &str,
+    scene: &Scene,
+    seed: u64,
+    steps_share: f64,
+    measure: &dyn Fn(&'static str, &sdfmarch::oracle::relate::RelationReport),
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let oracle = Oracle::new(scene).expect("the scenes are valid");
+    let image = oracle.render(W, H, false);
+    match render(vk, backend, scene, W, H, &relations_settings()) {
+        Err(e) => out.push(format!("{name} {backend}: {e}")),
+        Ok(frame) => {
+            let r = judge(&oracle, &image, &frame, backend);
+            if !r.passes((r.pixels as f64 * steps_share) as usize) {
+                out.push(format!("{name} {backend} against the oracle: {r}"));
+            }
+        }
+    }
+    for c in relations::cases(scene, backend, seed) {
+        match relations::run(vk, &c, &oracle, &image) {
+            Err(e) => out.push(format!("{name} {}: {e}", c.relation)),
+            Ok(o) => {
+                measure(c.relation, &o.report);
+                if !o.report.passes() {
+                    out.push(format!(
+                        "{name} {backend} relation '{}' ({}): {}",
+                        c.relation, c.label, o.report
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The dispatch settings of the relations' renders (precision from the backend).
+pub fn relations_settings() -> VulkanSettings {
+    VulkanSettings {
+        tile: [32, 32],
+        ..Default::default()
     }
 }
 

@@ -246,5 +246,9 @@ fn run_in_child(
     info.label = side.label.clone();
     info.spec = side.spec.clone();
     info.env = env;
-    Ok(SideRender { frame, info })
+    Ok(SideRender {
+        frame,
+        info,
+        oracle: None,
+    })
 }

@@ -150,6 +150,48 @@ fn summarise(e: &Explanation) -> String {
     }
 }
 
+/// A pair's interior differences, flips and RMSE as the table counts them: against the oracle,
+/// its colour differences, wrong pixels and RMSE over the pixels it compares.
+fn counts(p: &PairReport) -> (usize, usize, f64) {
+    match &p.oracle {
+        Some(v) => (v.colour_differ, v.wrong(), v.rmse),
+        None => (p.stats.interior_differ, p.stats.flips, p.stats.rmse),
+    }
+}
+
+/// [`counts`] (and the largest interior difference) of frames `fa` and `fb` of sides `a` and
+/// `b`: judged by the oracle when one side is the oracle.
+fn distance(
+    renders: &[SideRender],
+    (a, fa): (usize, &crate::frame::Frame),
+    (b, fb): (usize, &crate::frame::Frame),
+    tolerance: f32,
+) -> Result<(usize, usize, f64, f32)> {
+    let judged = match (&renders[a - 1].oracle, &renders[b - 1].oracle) {
+        (Some(o), None) => Some((o, b, fb)),
+        (None, Some(o)) => Some((o, a, fa)),
+        _ => None,
+    };
+    if let Some((o, i, f)) = judged {
+        let materials = o.oracle.scene().analyse().materials.materials;
+        let v = judge(
+            o,
+            i,
+            f,
+            renders[i - 1].info.precision,
+            &materials,
+            tolerance,
+        );
+        return Ok((v.colour_differ, v.wrong(), v.rmse, v.max_colour_diff as f32));
+    }
+    let d = crate::frame::diff::diff(fa, fb, tolerance).map_err(|source| CompareError::Diff {
+        a,
+        b,
+        source,
+    })?;
+    Ok((d.interior_differ, d.flips, d.rmse, d.max_abs_interior))
+}
+
 /// Explains every compared pair that differs (see the module documentation): renders the
 /// Vulkan sides again with each swap, diffs the pairs again, and records each Vulkan side's
 /// probe of the swapped builtins. `progress` hears of each render.
@@ -165,7 +207,7 @@ pub fn explain(
     let differing: Vec<(usize, usize)> = report
         .pairs
         .iter()
-        .filter(|p| p.stats.interior_differ + p.stats.flips > 0)
+        .filter(|p| counts(p).0 + counts(p).1 > 0)
         .map(|p| (p.a, p.b))
         .collect();
     let mut needed: Vec<usize> = differing
@@ -214,33 +256,26 @@ pub fn explain(
             a,
             b,
             labels: (p.a_label.clone(), p.b_label.clone()),
-            interior_differ: p.stats.interior_differ,
-            flips: p.stats.flips,
-            rmse: p.stats.rmse,
+            interior_differ: counts(p).0,
+            flips: counts(p).1,
+            rmse: counts(p).2,
             swaps: Vec::new(),
             rerendered: [a, b].into_iter().filter(|i| needed.contains(i)).collect(),
             summary: String::new(),
         };
         if !e.rerendered.is_empty() {
             for &swap in &swaps {
-                let d = crate::frame::diff::diff(
-                    frame_of(a, swap),
-                    frame_of(b, swap),
-                    report.tolerance,
-                )
-                .map_err(|source| CompareError::Diff { a, b, source })?;
+                let (fa, fb) = (frame_of(a, swap), frame_of(b, swap));
+                let d = distance(renders, (a, fa), (b, fb), report.tolerance)?;
                 e.swaps.push(SwapResult {
                     swap: swap.name().to_string(),
-                    interior_differ: d.interior_differ,
-                    flips: d.flips,
-                    rmse: d.rmse,
-                    max_abs_interior: d.max_abs_interior,
-                    interior_vanished: percent_gone(
-                        e.interior_differ as f64,
-                        d.interior_differ as f64,
-                    ),
-                    flips_vanished: percent_gone(e.flips as f64, d.flips as f64),
-                    rmse_vanished: percent_gone(e.rmse, d.rmse),
+                    interior_differ: d.0,
+                    flips: d.1,
+                    rmse: d.2,
+                    max_abs_interior: d.3,
+                    interior_vanished: percent_gone(e.interior_differ as f64, d.0 as f64),
+                    flips_vanished: percent_gone(e.flips as f64, d.1 as f64),
+                    rmse_vanished: percent_gone(e.rmse, d.2),
                 });
             }
         }

@@ -14,6 +14,8 @@
 //! | `vulkan:DEVICE` | the Vulkan device with that index, or whose name contains `DEVICE` |
 //! | `icd:MANIFEST[:DEVICE]` | the default device (or `DEVICE`) of the driver whose ICD manifest (`.json`) is `MANIFEST`, in a child process whose loader sees only that driver (`VK_DRIVER_FILES` and `VK_ICD_FILENAMES` set to the manifest) |
 //! | `env:K=V[,K=V...]:SPEC` | `SPEC` in a child process with these extra environment variables (values cannot hold `:` or `,`) |
+//! | `file:FRAME` | a frame saved by `sdfmarch render --frame` |
+//! | `oracle` | the independent f64 oracle ([`crate::oracle`]); pairs with it are judged by it ([`OracleVerdict`]) |
 //!
 //! `LABEL` names the side in the table and files (it cannot contain `:` or `=`); without one the
 //! label is the spec itself (for `icd:` sides, `icd:` and the manifest's file name). Child
@@ -40,6 +42,7 @@ mod child;
 mod explain;
 mod frames;
 mod model;
+mod oracle;
 mod output;
 mod pairs;
 mod run;
@@ -50,6 +53,7 @@ use child::*;
 pub use explain::*;
 pub use frames::*;
 pub use model::*;
+pub use oracle::*;
 pub use output::*;
 pub use pairs::*;
 pub use run::*;

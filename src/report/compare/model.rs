@@ -8,7 +8,7 @@ use crate::Precision;
 use crate::frame::diff::{self, DiffStats};
 use crate::render::{DeviceSelector, SoftBuiltins, Variant, VulkanSettings};
 
-use super::{Explanation, Limits, PairChoice, Thresholds};
+use super::{Explanation, Limits, OracleVerdict, PairChoice, Thresholds};
 
 /// The arguments after the executable that make `sdfmarch` run a child job.
 pub const CHILD_ARGS: [&str; 2] = ["compare", "--child-job"];
@@ -94,6 +94,10 @@ pub enum Target {
         /// The frame file.
         path: PathBuf,
     },
+    /// The independent f64 oracle ([`crate::oracle`]): the scene model's first surfaces found
+    /// from the field's sign, shaded by the documented lighting model, on the CPU. Pairs with
+    /// it are judged by [`crate::oracle::check`] ([`OracleVerdict`]).
+    Oracle,
 }
 
 impl Target {
@@ -105,6 +109,7 @@ impl Target {
             Target::Vulkan { device: None } => "vulkan".into(),
             Target::Vulkan { device: Some(d) } => format!("vulkan:{d}"),
             Target::File { path } => format!("file:{}", path.display()),
+            Target::Oracle => "oracle".into(),
         }
     }
 }
@@ -134,7 +139,7 @@ pub(super) fn syntax(text: &str, message: impl Into<String>) -> CompareError {
 }
 
 pub(super) const SIDE_FORMS: &str = "expected cpu[:f32|f64], vulkan[:DEVICE], icd:MANIFEST.json[:DEVICE], \
-     file:FRAME or env:K=V[,K=V...]:SIDE, optionally after LABEL=";
+     file:FRAME, oracle or env:K=V[,K=V...]:SIDE, optionally after LABEL=";
 
 impl std::str::FromStr for Side {
     type Err = CompareError;
@@ -177,6 +182,12 @@ impl std::str::FromStr for Side {
             return Err(syntax(
                 text,
                 "a file: side is a saved frame; env: cannot change how it was rendered",
+            ));
+        }
+        if side.target == Target::Oracle && !side.env.is_empty() {
+            return Err(syntax(
+                text,
+                "the oracle renders on the CPU in this process; env: cannot change it",
             ));
         }
         Ok(side)
@@ -262,6 +273,10 @@ pub(super) fn parse_spec(text: &str, spec: &str, side: &mut Side) -> Result<()> 
     }
     if spec == "cpu" {
         side.target = Target::Cpu { precision: None };
+        return Ok(());
+    }
+    if spec == "oracle" {
+        side.target = Target::Oracle;
         return Ok(());
     }
     if let Some(p) = spec.strip_prefix("cpu:") {
@@ -520,6 +535,9 @@ pub struct PairReport {
     /// largest channel difference, so a few outliers do not darken the rest), `given`
     /// (`--heat-scale`), or `none` (no interior pixel differs).
     pub heat_scale_rule: String,
+    /// With the oracle as one side, the other side's frame judged by the oracle (then
+    /// `--max-interior-pixels` holds its colour differences and `--max-flips` its wrong pixels).
+    pub oracle: Option<OracleVerdict>,
     /// The limits the pair was held to (empty: nothing checked).
     pub limits: Limits,
     /// Whether the pair is within every threshold (and every pixel was computed).
@@ -558,6 +576,9 @@ pub struct Rank {
     pub rmse: f64,
     /// Largest interior difference against the referee.
     pub max_abs_interior: f32,
+    /// With the oracle as the referee: pixels it excused (near misses, material edges, rays
+    /// out of steps, surfaces at the far plane), not counted.
+    pub excused: Option<usize>,
 }
 
 /// Shares of the image in percent.

@@ -309,6 +309,16 @@ pub fn table(report: &CompareReport) -> String {
             "  {}-{} {} vs {}: {worst}{region}{map}\n",
             p.a, p.b, p.a_label, p.b_label
         ));
+        if let Some(v) = &p.oracle {
+            out.push_str(&format!(
+                "      side {} judged by the oracle: {}\n",
+                v.side,
+                v.line()
+            ));
+            for e in &v.examples {
+                out.push_str(&format!("        wrong: {e}\n"));
+            }
+        }
         for f in &p.failures {
             out.push_str(&format!("      FAIL: {f}\n"));
         }
@@ -348,29 +358,50 @@ fn ranking_text(report: &CompareReport) -> String {
         .get(r - 1)
         .map(|s| s.label.as_str())
         .unwrap_or("?");
-    let mut out = format!(
-        "\nranking by distance to the referee, side {r} '{label}' (interior pixels beyond the \
-         tolerance + flips, then RMSE)\n"
-    );
-    let mut rows = vec![
-        [
+    let oracle = report.ranking.iter().any(|e| e.excused.is_some());
+    let mut out = if oracle {
+        format!(
+            "\nranking by distance to the referee, side {r} '{label}' (wrong pixels + colour \
+             differences beyond the tolerance, then RMSE over the pixels it compares; those it \
+             excuses are not counted)\n"
+        )
+    } else {
+        format!(
+            "\nranking by distance to the referee, side {r} '{label}' (interior pixels beyond \
+             the tolerance + flips, then RMSE)\n"
+        )
+    };
+    let mut head = if oracle {
+        vec![
+            "place",
+            "side",
+            "wrong + colour",
+            "excused",
+            "RMSE",
+            "max colour |Δ|",
+        ]
+    } else {
+        vec![
             "place",
             "side",
             "interior + flips",
             "RMSE",
             "max interior |Δ|",
         ]
-        .map(String::from)
-        .to_vec(),
-    ];
+    };
+    let mut rows = vec![head.drain(..).map(String::from).collect::<Vec<_>>()];
     for e in &report.ranking {
-        rows.push(vec![
-            e.place.to_string(),
-            format!("{} '{}'", e.index, e.label),
-            format!("{} + {}", e.interior_differ, e.flips),
-            sci(e.rmse),
-            sci(f64::from(e.max_abs_interior)),
-        ]);
+        let mut row = vec![e.place.to_string(), format!("{} '{}'", e.index, e.label)];
+        match e.excused {
+            Some(x) if oracle => {
+                row.push(format!("{} + {}", e.flips, e.interior_differ));
+                row.push(x.to_string());
+            }
+            _ => row.push(format!("{} + {}", e.interior_differ, e.flips)),
+        }
+        row.push(sci(e.rmse));
+        row.push(sci(f64::from(e.max_abs_interior)));
+        rows.push(row);
     }
     out.push_str(&columns(&rows));
     out

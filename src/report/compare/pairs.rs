@@ -73,21 +73,30 @@ pub fn pair_report(
     {
         failures.push(format!("RMSE {:.3e} > --max-rmse {max:.3e}", stats.rmse));
     }
+    let oracle = oracle::pair_verdict(a, b, tolerance);
+    // Against the oracle, the interior count is its colour differences and the flips its wrong
+    // pixels; the pixels it excuses count in neither.
+    let (interior, flips, what) = match &oracle {
+        Some(v) => (v.colour_differ, v.wrong(), "judged by the oracle: "),
+        None => (stats.interior_differ, stats.flips, ""),
+    };
     if let Some(max) = limits.max_interior_pixels
-        && stats.interior_differ > max
+        && interior > max
     {
         failures.push(format!(
-            "{} interior pixels beyond the tolerance {tolerance:.1e} > --max-interior-pixels {max}",
-            stats.interior_differ
+            "{what}{interior} interior pixels beyond the tolerance {tolerance:.1e} > \
+             --max-interior-pixels {max}"
         ));
     }
     if let Some(max) = limits.max_flips
-        && stats.flips > max
+        && flips > max
     {
-        failures.push(format!(
-            "{} flips (hit/miss or material) > --max-flips {max}",
-            stats.flips
-        ));
+        let kind = if oracle.is_some() {
+            "wrong pixels (geometry or material)"
+        } else {
+            "flips (hit/miss or material)"
+        };
+        failures.push(format!("{what}{flips} {kind} > --max-flips {max}"));
     }
     let (heat_scale, heat_scale_rule) = heat_scale(&a.frame, &b.frame);
     Ok(PairReport {
@@ -104,6 +113,7 @@ pub fn pair_report(
         heat_scale_rule,
         limits: *limits,
         stats,
+        oracle,
         heat_map: None,
         pass: failures.is_empty(),
         failures,
@@ -117,7 +127,8 @@ pub fn same_driver_warnings(sides: &[SideInfo]) -> Vec<String> {
     for (i, a) in sides.iter().enumerate() {
         for b in &sides[i + 1..] {
             let same = if a.device_uuid.is_empty() || b.device_uuid.is_empty() {
-                a.device_type == "host" && b.device_type == "host" && a.precision == b.precision
+                (a.device_type == "host" && b.device_type == "host" && a.precision == b.precision)
+                    || (a.device_type == "oracle" && b.device_type == "oracle")
             } else {
                 (&a.device_uuid, &a.driver_info, &a.driver_version)
                     == (&b.device_uuid, &b.driver_info, &b.driver_version)
@@ -166,19 +177,34 @@ pub fn same_driver_warnings(sides: &[SideInfo]) -> Vec<String> {
 }
 
 /// With a referee, the other sides from closest to farthest: fewest interior differences plus
-/// flips, then smallest RMSE.
+/// flips, then smallest RMSE. With the oracle as the referee: fewest wrong pixels plus colour
+/// differences, then the smallest RMSE over the pixels it compares (those it excuses count in
+/// neither).
 pub fn ranking(pairs: &[PairReport], reference: usize) -> Vec<Rank> {
     let mut r: Vec<Rank> = pairs
         .iter()
         .filter(|p| p.a == reference)
-        .map(|p| Rank {
-            place: 0,
-            index: p.b,
-            label: p.b_label.clone(),
-            interior_differ: p.stats.interior_differ,
-            flips: p.stats.flips,
-            rmse: p.stats.rmse,
-            max_abs_interior: p.stats.max_abs_interior,
+        .map(|p| match &p.oracle {
+            Some(v) => Rank {
+                place: 0,
+                index: p.b,
+                label: p.b_label.clone(),
+                interior_differ: v.colour_differ,
+                flips: v.wrong(),
+                rmse: v.rmse,
+                max_abs_interior: v.max_colour_diff as f32,
+                excused: Some(v.excused()),
+            },
+            None => Rank {
+                place: 0,
+                index: p.b,
+                label: p.b_label.clone(),
+                interior_differ: p.stats.interior_differ,
+                flips: p.stats.flips,
+                rmse: p.stats.rmse,
+                max_abs_interior: p.stats.max_abs_interior,
+                excused: None,
+            },
         })
         .collect();
     r.sort_by(|x, y| {

@@ -17,6 +17,8 @@ pub struct SideRender {
     pub frame: Frame,
     /// The side's description.
     pub info: SideInfo,
+    /// The oracle, when the side is the oracle (to judge the other sides by).
+    pub oracle: Option<std::sync::Arc<OracleRender>>,
 }
 
 impl SideRender {
@@ -48,6 +50,7 @@ impl SideRender {
                 builtins: Vec::new(),
             },
             frame,
+            oracle: None,
         }
     }
 }
@@ -66,6 +69,7 @@ pub(super) fn render_here(
         Target::File { path } => {
             frames::read_side(path, side, ("the compared scene", scene), settings)
         }
+        Target::Oracle => oracle::render_oracle(side, scene, settings),
         Target::Cpu { precision } => {
             let precision = precision.unwrap_or(settings.precision);
             let r = render_cpu(scene, w, h, precision, &|_| {});
@@ -89,6 +93,7 @@ pub(super) fn render_here(
                     wall_s: r.wall.as_secs_f64(),
                     ..blank
                 },
+                oracle: None,
             })
         }
         Target::Vulkan { device } => {
@@ -139,6 +144,7 @@ pub(super) fn render_here(
                     teardown_clean: Some(report.leaked.is_empty()),
                     ..blank
                 },
+                oracle: None,
             })
         }
     }
