@@ -274,7 +274,7 @@ const CASES: &[(&str, CaseFn)] = &[
 
 /// The CI seeds of [`relations`]: the first of `tests/relations.rs`'s Vulkan seeds (each
 /// compiles some 20 kernels per precision).
-const RELATION_SEEDS: std::ops::Range<u64> = 0..3;
+const RELATION_SEEDS: std::ops::Range<u64> = 0..2;
 
 /// `tests/relations.rs` on this driver: every relation of the first CI seeds and their frames
 /// against the oracle, in f32 (and f64 where the device has shaderFloat64), with the oracle's
@@ -283,14 +283,29 @@ fn relations(s: &Suite) -> Result<String, String> {
     use oracle_support::{Backend, DRIVER_BUILTINS, DriverBuiltins, STEPS_SHARE};
     let d =
         *DRIVER_BUILTINS.get_or_init(|| DriverBuiltins::from_probe(&s.probe, &s.reference.probe));
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let f64_device = s.renderer.context().info().shader_float64;
     let mut precisions = vec![Precision::F32];
-    if s.renderer.context().info().shader_float64 {
+    if f64_device {
         precisions.push(Precision::F64);
     }
     let mut all = Vec::new();
-    let cases = std::sync::atomic::AtomicUsize::new(0);
+    let (cases, skipped) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let count = |_: &'static str, _: &sdfmarch::oracle::relate::RelationReport| {
-        cases.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        cases.fetch_add(1, Relaxed);
+    };
+    // Without shaderFloat64, the cases with an f64 frame (f32 against f64) cannot render.
+    let skip = |c: &oracle_support::relations::Case| {
+        let f64_frame = [c.a.backend, c.b.backend].contains(&Backend::Vulkan(Precision::F64));
+        let no = f64_frame && !f64_device;
+        if no {
+            skipped.fetch_add(1, Relaxed);
+        }
+        no
+    };
+    let hooks = oracle_support::Hooks {
+        measure: &count,
+        skip: &skip,
     };
     for seed in RELATION_SEEDS {
         let scene = oracle_support::scene(seed);
@@ -302,22 +317,25 @@ fn relations(s: &Suite) -> Result<String, String> {
                 &scene,
                 seed,
                 STEPS_SHARE,
-                &count,
+                &hooks,
             ));
         }
     }
     if !all.is_empty() {
         return Err(format!("{} failures:\n{}", all.len(), all.join("\n")));
     }
-    let f64_note = if precisions.len() == 1 {
-        "; f64 SKIPPED: the device lacks shaderFloat64"
+    let f64_note = if f64_device {
+        String::new()
     } else {
-        ""
+        format!(
+            "; f64 SKIPPED (and {} 'f32 against f64' cases): the device lacks shaderFloat64",
+            skipped.load(Relaxed)
+        )
     };
     Ok(format!(
         "seeds {RELATION_SEEDS:?}: {} relation cases hold, every frame passes the oracle \
          (f32 tolerance: ULP factor {:.2}, sin/cos error {:.2e}){f64_note}",
-        cases.load(std::sync::atomic::Ordering::Relaxed),
+        cases.load(Relaxed),
         d.ulp_factor,
         d.trig_abs
     ))

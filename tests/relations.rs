@@ -59,7 +59,11 @@ fn failures_of(
     seed: u64,
     steps_share: f64,
 ) -> Vec<String> {
-    oracle_support::failures_of(vk, backend, name, scene, seed, steps_share, &measure)
+    let hooks = oracle_support::Hooks {
+        measure: &measure,
+        skip: &|_| false,
+    };
+    oracle_support::failures_of(vk, backend, name, scene, seed, steps_share, &hooks)
 }
 
 /// What the relations measured: per relation, cases, largest depth difference, flips, excused

@@ -152,9 +152,17 @@ pub fn tolerance(scene: &Scene, backend: Backend) -> Tolerance {
     }
 }
 
+/// What [`failures_of`] tells its caller: each relation's report, and which cases to skip.
+pub struct Hooks<'a> {
+    /// Hears of each relation's report.
+    pub measure: &'a dyn Fn(&'static str, &sdfmarch::oracle::relate::RelationReport),
+    /// True for a case not to run (a device without shaderFloat64 cannot render f64).
+    pub skip: &'a dyn Fn(&relations::Case) -> bool,
+}
+
 /// Everything that fails for one scene on one backend: the oracle check (at most `steps_share`
 /// of the pixels out of steps) and every relation of [`relations::cases`] (`seed` seeds their
-/// choices); `measure` hears of each relation's report.
+/// choices) that `hooks` does not skip.
 pub fn failures_of(
     vk: Option<&VulkanRenderer>,
     backend: Backend,
@@ -162,7 +170,7 @@ pub fn failures_of(
     scene: &Scene,
     seed: u64,
     steps_share: f64,
-    measure: &dyn Fn(&'static str, &sdfmarch::oracle::relate::RelationReport),
+    hooks: &Hooks,
 ) -> Vec<String> {
     let mut out = Vec::new();
     let oracle = Oracle::new(scene).expect("the scenes are valid");
@@ -177,10 +185,13 @@ pub fn failures_of(
         }
     }
     for c in relations::cases(scene, backend, seed) {
+        if (hooks.skip)(&c) {
+            continue;
+        }
         match relations::run(vk, &c, &oracle, &image) {
             Err(e) => out.push(format!("{name} {}: {e}", c.relation)),
             Ok(o) => {
-                measure(c.relation, &o.report);
+                (hooks.measure)(c.relation, &o.report);
                 if !o.report.passes() {
                     out.push(format!(
                         "{name} {backend} relation '{}' ({}): {}",

@@ -84,6 +84,25 @@ pub fn write_outputs(
     Ok(())
 }
 
+/// A side's caption on the contact sheet: `N · label`, the device, and the driver information
+/// (Mesa's version is there) then the driver and its version, so two versions of one driver
+/// look different.
+pub fn caption(info: &SideInfo) -> [String; 3] {
+    let driver = if info.driver_info.trim().is_empty() {
+        format!("{} {}", info.driver, info.driver_version)
+    } else {
+        format!(
+            "{} · {} {}",
+            info.driver_info, info.driver, info.driver_version
+        )
+    };
+    [
+        format!("{} · {}", info.index, info.label),
+        info.device.clone(),
+        driver.trim().to_string(),
+    ]
+}
+
 /// Cell size of the contact sheet for a frame: small frames are enlarged by a whole factor
 /// (pixels stay crisp), large ones shrunk to 512 pixels wide.
 #[cfg(feature = "plots")]
@@ -158,21 +177,13 @@ pub fn contact_sheet(
         let (x, y) = origin(k as u32);
         let img = fit(&crate::frame::output::to_rgb8(&r.frame, exposure), (cw, ch));
         image::imageops::replace(&mut sheet, &img, i64::from(x), i64::from(y + CAPTION));
-        // The driver information first (Mesa's version is there), then the driver's own.
-        let driver = if r.info.driver_info.trim().is_empty() {
-            format!("{} {}", r.info.driver, r.info.driver_version)
-        } else {
-            format!(
-                "{} · {} {}",
-                r.info.driver_info, r.info.driver, r.info.driver_version
-            )
-        };
+        let [label, device, driver] = caption(&r.info);
         captions.push((
             x as i32,
             y as i32,
-            clip(&format!("{} · {}", r.info.index, r.info.label), cw, 14),
-            clip(&r.info.device, cw, 12),
-            clip(driver.trim(), cw, 12),
+            clip(&label, cw, 14),
+            clip(&device, cw, 12),
+            clip(&driver, cw, 12),
         ));
     }
     for (k, p) in report.pairs.iter().enumerate() {

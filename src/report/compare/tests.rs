@@ -300,3 +300,26 @@ fn file_sides_parse_and_refuse_env() {
     let e = "env:A=1:file:/x".parse::<Side>().unwrap_err().to_string();
     assert!(e.contains("saved frame"), "{e}");
 }
+
+#[test]
+fn the_contact_sheet_names_each_sides_driver_and_version() {
+    let mut a = SideRender::from_frame(1, "lavapipe", Frame::new(1, 1)).info;
+    a.device = "llvmpipe (LLVM 15.0.6, 256 bits)".into();
+    a.driver = "llvmpipe".into();
+    a.driver_info = "Mesa 22.3.6 (LLVM 15.0.6)".into();
+    a.driver_version = "0.0.1".into();
+    let mut b = a.clone();
+    b.index = 2;
+    b.label = "mesa25".into();
+    b.driver_info = "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)".into();
+    let (ca, cb) = (caption(&a), caption(&b));
+    assert_eq!(ca[0], "1 · lavapipe");
+    assert_eq!(ca[1], cb[1], "the same device name");
+    assert_eq!(ca[2], "Mesa 22.3.6 (LLVM 15.0.6) · llvmpipe 0.0.1");
+    assert!(cb[2].contains("Mesa 25.0.7") && ca[2] != cb[2], "{cb:?}");
+    let mut s = a.clone();
+    s.driver = "SwiftShader driver".into();
+    s.driver_info = String::new();
+    s.driver_version = "5.0.0".into();
+    assert_eq!(caption(&s)[2], "SwiftShader driver 5.0.0");
+}
