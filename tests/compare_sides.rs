@@ -28,13 +28,13 @@ fn saved_frames_round_trip_and_compare_with_live_sides() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for (args, frame) in [
-        (vec!["--size", "48x32"], "vk.frame"),
+        (vec!["--size", "48x32", "--no-cache"], "vk.frame"),
         (
             vec!["--size", "48x32", "--backend", "cpu", "--precision", "f64"],
             "cpu.frame",
         ),
     ] {
-        let mut a = vec!["render", "-o", "x.png", "--frame", frame, "--no-cache"];
+        let mut a = vec!["render", "-o", "x.png", "--frame", frame];
         a.extend(args);
         let o = sdfmarch(d, &a);
         assert_eq!(o.status.code(), Some(0), "{}", text(&o));

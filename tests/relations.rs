@@ -193,6 +193,12 @@ fn shipped_scenes_pass_the_oracle_on_vulkan() {
         let image = oracle.render(W, H, false);
         for p in [Precision::F32, Precision::F64] {
             let b = Backend::Vulkan(p);
+            // A scene with values this precision loses (stiff/smooth_k_small's k = 1e-40 in
+            // f32) is refused by the renderer, as by the command line: nothing to judge.
+            if let Err(e) = scene.check_precision(p) {
+                eprintln!("{name} {b}: refused, as it should be: {e}");
+                continue;
+            }
             match render(Some(&vk), b, &scene, W, H, &relations_settings()) {
                 Err(e) => all.push(format!("{name} {b}: {e}")),
                 Ok(f) => {
@@ -218,6 +224,13 @@ fn shipped_scenes_hold_every_relation_on_vulkan() {
     let mut all = Vec::new();
     for (i, (name, scene)) in shipped().into_iter().enumerate() {
         for p in [Precision::F32, Precision::F64] {
+            if let Err(e) = scene.check_precision(p) {
+                eprintln!(
+                    "{name} {}: refused, as it should be: {e}",
+                    Backend::Vulkan(p)
+                );
+                continue;
+            }
             all.extend(failures_of(
                 Some(&vk),
                 Backend::Vulkan(p),
