@@ -6,7 +6,7 @@ set -euo pipefail
 
 packages=(
   build-essential pkg-config
-  libshaderc-dev glslang-dev spirv-tools
+  libshaderc-dev glslang-dev glslang-tools spirv-tools
   libvulkan1 libvulkan-dev mesa-vulkan-drivers vulkan-tools vulkan-validationlayers
 )
 

@@ -114,11 +114,14 @@ use serde::{Deserialize, Serialize};
 
 /// Floating-point precision of a render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Precision {
-    /// 32-bit floats.
+    /// 32-bit floats (`f32` in reports, as on the command line; `F32` is read too).
     #[default]
+    #[serde(alias = "F32")]
     F32,
-    /// 64-bit floats.
+    /// 64-bit floats (`f64`).
+    #[serde(alias = "F64")]
     F64,
 }
 

@@ -12,6 +12,10 @@ use clap::{Parser, Subcommand};
     about = "Headless Vulkan compute renderer for SDF scenes"
 )]
 struct Cli {
+    /// Print nothing on the standard error but errors: no progress, notes, warnings or
+    /// summaries (output asked for, such as `-o -` or `--json -`, is still written).
+    #[arg(short, long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -48,6 +52,11 @@ enum Command {
 fn main() {
     cli::signals::install();
     let cli = Cli::parse();
+    if cli.quiet {
+        if let Err(e) = cli::quiet::silence() {
+            eprintln!("warning: --quiet: cannot silence the standard error: {e}");
+        }
+    }
     let result = match cli.command {
         Command::Render(a) => cli::render::run(a),
         Command::Info(a) => cli::info::run(a),
@@ -60,11 +69,16 @@ fn main() {
         Command::Probe(a) => cli::probe::run(a),
     };
     // 0 pass, 1 a check failed, 2 the tool failed, 3 validation problems (cli/exit.rs).
+    cli::quiet::loud();
     if let Err(e) = result {
         eprintln!("error: {e:#}");
         std::process::exit(cli::exit::code(&e));
     }
 }
+
+#[cfg(test)]
+#[path = "../tests/common/doc_commands.rs"]
+mod doc_commands;
 
 #[cfg(test)]
 mod tests {
@@ -137,5 +151,36 @@ mod tests {
             }
         }
         assert!(checked > 60, "only {checked} options checked");
+    }
+
+    /// Every `sdfmarch ...` command shown in README.md and docs/*.md parses: its command and
+    /// flags exist and its values are accepted (tests/doc_commands.rs runs the cheap ones).
+    #[test]
+    fn every_command_shown_in_the_docs_parses() {
+        use clap::Parser as _;
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let commands = super::doc_commands::doc_commands(root);
+        let mut bad = Vec::new();
+        for c in &commands {
+            let argv = std::iter::once("sdfmarch".to_string()).chain(c.args.iter().cloned());
+            if let Err(e) = Cli::try_parse_from(argv) {
+                let first = e.to_string().lines().next().unwrap_or_default().to_string();
+                bad.push(format!(
+                    "{}: sdfmarch {}: {first}",
+                    c.place,
+                    c.args.join(" ")
+                ));
+            }
+        }
+        assert!(
+            commands.len() >= 20,
+            "only {} commands found in the docs",
+            commands.len()
+        );
+        assert!(
+            bad.is_empty(),
+            "commands in the docs that do not parse:\n{}",
+            bad.join("\n")
+        );
     }
 }

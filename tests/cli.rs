@@ -90,9 +90,33 @@ fn exr_output_is_linear_float_and_aovs_are_written() {
             "pixel {i}: the EXR holds the linear frame"
         );
     }
-    for aov in ["depth", "steps", "material", "outcome"] {
-        let img = image::open(dir.path().join(format!("out.{aov}.png"))).unwrap();
-        assert_eq!((img.width(), img.height()), (27, 51), "{aov}");
+    // Each AOV heat map is the frame's size with its legend strip below (at least 160 px
+    // wide for the labels): the ramp from its dark to its bright end, and the range.
+    use sdfmarch::frame::output::{Aov, aov_image, heat};
+    use sdfmarch::report::common::legend::{STRIP, ramp_ends};
+    for (aov, name) in [
+        (Aov::Depth, "depth"),
+        (Aov::Steps, "steps"),
+        (Aov::Material, "material"),
+        (Aov::Outcome, "outcome"),
+    ] {
+        let img = image::open(dir.path().join(format!("out.{name}.png")))
+            .unwrap()
+            .to_rgb8();
+        assert_eq!((img.width(), img.height()), (160, 51 + STRIP), "{name}");
+        let map = image::imageops::crop_imm(&img, 0, 0, 27, 51).to_image();
+        assert_eq!(
+            map,
+            aov_image(&frame, aov),
+            "{name}: the map above the legend"
+        );
+        let (lo, hi) = ramp_ends(&img, 51).unwrap();
+        if matches!(aov, Aov::Depth | Aov::Steps) {
+            let want = (heat(0.0), heat(1.0));
+            assert_eq!((lo.0, hi.0), want, "{name}: the legend's ramp");
+        } else {
+            assert_ne!(lo.0, heat(0.0), "{name}: a categorical map has no ramp");
+        }
     }
     // No temporary file is left behind.
     let names: Vec<String> = std::fs::read_dir(dir.path())
@@ -461,4 +485,80 @@ fn bench_defaults_are_the_seed_at_1024x768_and_1_16_256_4096_primitives() {
     let spec = sdfmarch::report::bench::BenchSpec::default();
     assert_eq!(spec.seed_size, Some((1024, 768)));
     assert_eq!(spec.primitives, [1, 16, 256, 4096]);
+}
+
+#[test]
+fn render_names_its_output_after_the_scene_and_quiet_prints_nothing_but_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_path("primitives.ron");
+    let o = sdfmarch(
+        dir.path(),
+        &["render", &scene, "--backend", "cpu", "--size", "16x12"],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let img = image::open(dir.path().join("primitives.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (16, 12));
+    assert!(
+        !dir.path().join("seed.png").exists(),
+        "seed.png written for another scene"
+    );
+    // The headline rate is the render's, compilation excluded, and the line says so.
+    assert!(text(&o).contains("Mrays/s (render "), "{}", text(&o));
+    assert!(text(&o).contains("compile excluded"), "{}", text(&o));
+    let quiet = sdfmarch(
+        dir.path(),
+        &[
+            "--quiet", "render", &scene, "--size", "16x12", "--aov", "depth", "-o", "q.png",
+        ],
+    );
+    assert!(quiet.status.success(), "{}", text(&quiet));
+    assert!(
+        quiet.stdout.is_empty() && quiet.stderr.is_empty(),
+        "--quiet printed: {}",
+        text(&quiet)
+    );
+    assert!(dir.path().join("q.png").exists() && dir.path().join("q.depth.png").exists());
+    // An error still reaches the terminal, with its status.
+    let bad = sdfmarch(dir.path(), &["render", "missing.ron", "-q"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+    assert!(
+        text(&bad).contains("error: ") && text(&bad).contains("missing.ron"),
+        "{}",
+        text(&bad)
+    );
+}
+
+/// `info --emit glsl` writes a file that glslangValidator (glslang-tools, installed by
+/// scripts/install-deps.sh) compiles for Vulkan as it is, with no include path.
+#[test]
+fn emitted_glsl_compiles_with_glslang_validator_as_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(dir.path(), &["info", "--emit", "glsl", "-o", "k.comp"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let v = std::process::Command::new("glslangValidator")
+        .args(["-V", "--target-env", "vulkan1.1", "-o", "k.spv", "k.comp"])
+        .current_dir(dir.path())
+        .output();
+    let v = v.unwrap_or_else(|e| {
+        panic!("glslangValidator: {e} (install glslang-tools: scripts/install-deps.sh)")
+    });
+    assert!(
+        v.status.success(),
+        "glslangValidator refused the emitted GLSL: {}",
+        text(&v)
+    );
+    let spv = std::fs::read(dir.path().join("k.spv")).unwrap();
+    assert_eq!(&spv[..4], &0x0723_0203u32.to_le_bytes(), "SPIR-V magic");
+    let d = sdfmarch(
+        dir.path(),
+        &["info", "--emit", "spirv", "--debug-info", "-o", "d.spv"],
+    );
+    assert!(d.status.success(), "{}", text(&d));
+    let plain = sdfmarch(dir.path(), &["info", "--emit", "spirv", "-o", "p.spv"]);
+    assert!(plain.status.success(), "{}", text(&plain));
+    let size = |f: &str| std::fs::metadata(dir.path().join(f)).unwrap().len();
+    assert!(
+        size("d.spv") > size("p.spv"),
+        "--debug-info adds names and lines"
+    );
 }

@@ -575,3 +575,68 @@ fn kernel_sizes() {
         }
     }
 }
+
+/// `info --emit glsl`'s text ([`Kernel::standalone_source`]) of every example scene, in both
+/// precisions and variants, compiles with shaderc given no include callback: it needs no file
+/// beside it.
+#[test]
+fn the_standalone_source_compiles_without_includes() {
+    let compiler = shaderc::Compiler::new().unwrap();
+    let mut options = shaderc::CompileOptions::new().unwrap();
+    options.set_target_env(
+        shaderc::TargetEnv::Vulkan,
+        shaderc::EnvVersion::Vulkan1_1 as u32,
+    );
+    for name in ["seed", "primitives", "operators", "warps", "repeat"] {
+        let path = format!("{}/scenes/{name}.ron", env!("CARGO_MANIFEST_DIR"));
+        let scene = Scene::from_ron_file(std::path::Path::new(&path)).unwrap();
+        for p in PRECISIONS {
+            for v in VARIANTS {
+                let source = kernel(&scene, p, v).standalone_source();
+                assert!(
+                    !source.contains("#include"),
+                    "{name} {p} {v:?}: an #include is left"
+                );
+                let r = compiler.compile_into_spirv(
+                    &source,
+                    shaderc::ShaderKind::Compute,
+                    "standalone.comp",
+                    "main",
+                    Some(&options),
+                );
+                assert!(r.is_ok(), "{name} {p} {v:?}: {}", r.err().unwrap());
+            }
+        }
+    }
+}
+
+/// SPIR-V compiled with debug information names the kernel's variables and points into its
+/// source (`OpName` = opcode 5, `OpLine` = 8); the plain compile has no `OpLine`.
+#[test]
+fn debug_info_names_and_lines() {
+    let k = kernel(&Scene::seed(), Precision::F32, Variant::Specialised);
+    let opcodes = |words: &[u32]| -> Vec<u32> {
+        let mut ops = Vec::new();
+        let mut i = 5;
+        while i < words.len() {
+            let (count, op) = (words[i] >> 16, words[i] & 0xffff);
+            ops.push(op);
+            i += count.max(1) as usize;
+        }
+        ops
+    };
+    let debug = opcodes(&codegen::compile_with_debug_info(&k).unwrap());
+    let plain = opcodes(&codegen::compile(&k).unwrap());
+    let count = |ops: &[u32], op: u32| ops.iter().filter(|&&o| o == op).count();
+    assert!(
+        count(&debug, 5) > 50,
+        "{} OpName with --debug-info",
+        count(&debug, 5)
+    );
+    assert!(
+        count(&debug, 8) > 50,
+        "{} OpLine with --debug-info",
+        count(&debug, 8)
+    );
+    assert_eq!(count(&plain, 8), 0, "OpLine without debug info");
+}

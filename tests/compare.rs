@@ -306,9 +306,13 @@ fn a_perturbed_frame_is_caught_and_located() {
     let written = image::open(dir.path().join("diff-1-2.png"))
         .unwrap()
         .to_rgb8();
+    // The map, with its legend strip (ramp and range) below it.
+    let map = compare::heat_map(&report.pairs[0], &renders).unwrap();
+    let top = image::imageops::crop_imm(&written, 0, 0, map.width(), map.height()).to_image();
+    assert_eq!(top, map);
     assert_eq!(
-        written,
-        compare::heat_map(&report.pairs[0], &renders).unwrap()
+        written.height(),
+        map.height() + sdfmarch::report::common::legend::STRIP
     );
     let sheet = image::open(dir.path().join("contact-sheet.png")).unwrap();
     assert!(sheet.width() > 3 * 97 && sheet.height() > 2 * 61);
@@ -476,7 +480,7 @@ fn the_command_writes_its_outputs_and_exits_by_the_thresholds() {
     .unwrap();
     let rmse = json["pairs"][0]["stats"]["rmse"].as_f64().unwrap();
     assert!(rmse > 0.0, "f32 and f64 differ somewhere");
-    assert_eq!(json["sides"][1]["precision"], "F64");
+    assert_eq!(json["sides"][1]["precision"], "f64");
     assert_eq!(json["settings"]["width"], 41);
     for f in ["out/diff-1-2.png", "out/contact-sheet.png"] {
         assert!(image::open(dir.path().join(f)).is_ok(), "{f}");

@@ -187,8 +187,8 @@ fn probe_system_driver() -> Result<PathBuf, String> {
     println!(
         "reference: {} ({}): sin/cos within {:.2e}, pow within {:.2e}; its builtins move the \
          suite scenes by at most {:.2e}",
-        probe.device.name,
-        probe.device.driver_info,
+        probe.device.device.name,
+        probe.device.device.driver_info,
         probe.max_abs("sin").unwrap_or(0.0),
         probe.max_abs("pow").unwrap_or(0.0),
         sensitivity.values().map(|s| s.interior).fold(0.0, f32::max)

@@ -443,3 +443,44 @@ fn timing_of_1024x768() {
     drop(kernel);
     assert_clean(teardown(ctx));
 }
+
+/// Every Vulkan object the backend creates carries a debug name (`VK_EXT_debug_utils`, which
+/// the loader has wherever the validation layer is installed): the device, its queue, and each
+/// buffer, pipeline, layout, pool, fence and query pool of a render. The instance, messenger
+/// and allocator are not device objects; allocations are memory, named through their buffer.
+#[test]
+fn every_vulkan_object_has_a_debug_name() {
+    let ctx = context(true);
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let config = DispatchConfig {
+        tile: [16, 16],
+        tiles_per_batch: 1,
+        in_flight: 2,
+        flags: 0,
+    };
+    let r = ctx
+        .render(&kernel, 33, 17, &config, &mut |_, _| {})
+        .unwrap();
+    check_pattern(&r, "33×17");
+    let live = ctx.live_objects();
+    let not_named = [
+        ObjectKind::Instance,
+        ObjectKind::DebugMessenger,
+        ObjectKind::Allocator,
+        ObjectKind::Allocation,
+    ];
+    let objects: i64 = ObjectKind::ALL
+        .iter()
+        .filter(|k| !not_named.contains(k))
+        .map(|&k| live.created(k))
+        .sum();
+    // The queue is named too; it is not counted as created (the device owns it).
+    assert_eq!(
+        live.named(),
+        objects + 1,
+        "named objects against objects created (+ the queue): {live:?}"
+    );
+    assert!(objects >= 8, "{live:?}");
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}

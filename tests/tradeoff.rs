@@ -204,7 +204,7 @@ fn marked_pareto_set_is_non_dominated_and_outputs_agree() {
         let rmse = j["errors"]["rmse"].as_f64().unwrap();
         assert!((rmse - p.errors.rmse).abs() <= 1e-12 * p.errors.rmse.max(1e-300));
     }
-    assert_eq!(json["timer"], "gpu_sum_ns");
+    assert_eq!(json["timer"], "tile_timestamp_sum");
     let png = image::open(dir.path().join("t.png")).unwrap().to_rgb8();
     assert_eq!(png.dimensions(), (1000, 640));
     // The front is drawn in pure red.

@@ -106,6 +106,12 @@ pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String])
         eprintln!("  {m}");
     }
     if !problems.is_empty() {
+        super::quiet::loud();
+        for m in problems {
+            if super::quiet::on() {
+                eprintln!("  {m}");
+            }
+        }
         eprintln!("error: the Vulkan validation layer reported warnings or errors");
         std::process::exit(super::exit::VALIDATION);
     }

@@ -6,7 +6,7 @@ use sdfmarch::render::list_devices;
 
 #[derive(clap::Args)]
 pub struct DevicesArgs {
-    /// Print JSON instead of a table.
+    /// Print JSON instead of a table (schema `sdfmarch-devices`, docs/schema).
     #[arg(long)]
     json: bool,
 }
@@ -15,7 +15,15 @@ pub struct DevicesArgs {
 pub fn run(args: DevicesArgs) -> Result<()> {
     let list = list_devices().context("listing Vulkan devices")?;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&list)?);
+        #[derive(serde::Serialize)]
+        struct Devices {
+            devices: Vec<sdfmarch::DeviceInfo>,
+        }
+        let json = sdfmarch::report::common::schema::to_json(
+            sdfmarch::report::common::schema::names::DEVICES,
+            &Devices { devices: list },
+        )?;
+        println!("{json}");
         return Ok(());
     }
     for d in &list {

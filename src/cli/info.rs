@@ -39,6 +39,10 @@ pub struct InfoArgs {
     /// Variant of the emitted kernel.
     #[arg(long, value_enum, default_value = "specialised")]
     kernel: Variant,
+    /// With --emit spirv: compile with debug information (OpName for the variables, OpLine
+    /// with the source's lines, the source itself), for debuggers and disassemblers.
+    #[arg(long)]
+    debug_info: bool,
 }
 
 /// Writes the emitted kernel of `scene` to `args.output` (or the standard output).
@@ -55,7 +59,11 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
     output::check_file_writable(&out)?;
     let kernel = codegen::generate(scene, &scene.analyse(), args.precision, args.kernel);
     let bytes: Vec<u8> = match kind {
-        Emit::Glsl => kernel.source.clone().into_bytes(),
+        Emit::Glsl => kernel.standalone_source().into_bytes(),
+        Emit::Spirv if args.debug_info => codegen::compile_with_debug_info(&kernel)?
+            .iter()
+            .flat_map(|w| w.to_le_bytes())
+            .collect(),
         Emit::Spirv => codegen::compile(&kernel)?
             .iter()
             .flat_map(|w| w.to_le_bytes())
@@ -75,6 +83,9 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
 
 /// Runs `sdfmarch info`.
 pub fn run(args: InfoArgs) -> Result<()> {
+    if args.debug_info && args.emit != Some(Emit::Spirv) {
+        anyhow::bail!("--debug-info is for the SPIR-V: give --emit spirv");
+    }
     if args.output.is_some() && args.emit.is_none() {
         anyhow::bail!("--output is where --emit writes: give --emit glsl or --emit spirv");
     }

@@ -62,8 +62,8 @@ pub fn run(args: ProbeArgs) -> Result<()> {
     if args.check && !bad.is_empty() {
         return Err(super::exit::check_failed(format!(
             "{} on {}: {} out of spec (see the table)",
-            report.device.name,
-            report.device.driver_info,
+            report.device.device.name,
+            report.device.device.driver_info,
             bad.len()
         )));
     }

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::args::{
     DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
 };
+use sdfmarch::DeviceInfo;
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::Frame;
@@ -19,7 +20,10 @@ use sdfmarch::render::{
     Backend, KernelSource, RenderError, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
     render_cpu, tuning, workgroup_note,
 };
+use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
+
+use super::render_report::RenderReport;
 use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.
@@ -70,17 +74,22 @@ pub struct RenderArgs {
     scene: SceneArg,
     /// Rendering backend.
     #[arg(long, value_enum, default_value = "vulkan")]
-    backend: Backend,
+    pub(super) backend: Backend,
     /// Image size, WxH.
     #[arg(long, default_value = "1024x768", value_parser = parse_size)]
-    size: (u32, u32),
+    pub(super) size: (u32, u32),
     /// Floating-point precision.
     #[arg(long, default_value = "f32")]
-    precision: Precision,
+    pub(super) precision: Precision,
     /// Output file (.png tone-mapped, .exr linear float; `-`: PNG to the standard output, the
-    /// summary then on stderr).
-    #[arg(short, long, default_value = "seed.png")]
-    output: PathBuf,
+    /// summary then on stderr) [default: the scene file's stem with .png in the current folder;
+    /// seed.png for the built-in scene]
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
+    /// standard output with `-` (the summary line then goes to stderr).
+    #[arg(long, value_name = "FILE|-")]
+    json: Option<PathBuf>,
     /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, steps, material,
     /// outcome.
     #[arg(long, value_delimiter = ',')]
@@ -92,6 +101,23 @@ pub struct RenderArgs {
     frame: Option<PathBuf>,
     #[command(flatten)]
     gpu: GpuArgs,
+}
+
+impl RenderArgs {
+    /// `--output`, else `<scene stem>.png` (`seed.png` for the built-in scene).
+    fn output_path(&self) -> PathBuf {
+        self.output.clone().unwrap_or_else(|| {
+            let stem = self
+                .scene
+                .scene
+                .as_deref()
+                .and_then(|p| p.file_stem())
+                .filter(|s| !s.is_empty());
+            let mut name = stem.map_or_else(|| "seed".into(), |s| s.to_os_string());
+            name.push(".png");
+            PathBuf::from(name)
+        })
+    }
 }
 
 /// A progress bar that stays hidden for renders that finish within a moment.
@@ -131,7 +157,7 @@ impl Progress {
 
 /// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
 /// output or AOV file that cannot be written, AOVs beside the standard output.
-fn check_args(args: &RenderArgs) -> Result<()> {
+fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
     if args.backend == Backend::Cpu {
         let given = args.gpu.given(args.no_cache);
         if !given.is_empty() {
@@ -143,14 +169,23 @@ fn check_args(args: &RenderArgs) -> Result<()> {
             );
         }
     }
-    output::check_writable(&args.output)?;
-    if !args.aov.is_empty() && files::destination(&args.output)? == files::Destination::Stdout {
+    output::check_writable(out)?;
+    let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
+    if !args.aov.is_empty() && image_to_stdout {
         anyhow::bail!(
             "--aov writes files beside the output: give -o FILE, not the standard output"
         );
     }
+    if let Some(json) = &args.json {
+        if image_to_stdout && files::destination(json)? == files::Destination::Stdout {
+            anyhow::bail!(
+                "-o - and --json - both want the standard output: give one of them a FILE"
+            );
+        }
+        output::check_file_writable(json).context("--json")?;
+    }
     for aov in &args.aov {
-        let path = output::aov_path(&args.output, *aov);
+        let path = output::aov_path(out, *aov);
         output::check_file_writable(&path).with_context(|| format!("--aov {}", aov.name()))?;
     }
     Ok(())
@@ -160,24 +195,29 @@ fn check_args(args: &RenderArgs) -> Result<()> {
 pub fn run(args: RenderArgs) -> Result<()> {
     // Refuse what cannot succeed before any work: flags of the other backend, a frame that
     // does not fit in memory, an output that cannot be written, values the precision loses.
-    check_args(&args)?;
+    let out = args.output_path();
+    check_args(&args, &out)?;
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     check_frame_fits(w, h, None)?;
     if let Some(f) = &args.frame {
         output::check_file_writable(f).context("--frame")?;
     }
-    // The standard output carries the image: the summary goes to stderr.
-    let to_stdout = files::destination(&args.output)? == files::Destination::Stdout;
+    // The standard output carries the image or the JSON: the summary goes to stderr.
+    let to_stdout = [Some(&out), args.json.as_ref()]
+        .into_iter()
+        .flatten()
+        .any(|p| files::destination(p).is_ok_and(|d| d == files::Destination::Stdout));
     let say = |line: String| {
-        if to_stdout {
+        if super::quiet::on() {
+        } else if to_stdout {
             eprintln!("{line}");
         } else {
             println!("{line}");
         }
     };
     let start = Instant::now();
-    let (frame, extra, not_computed, meta) = match args.backend {
+    let r = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
             let f = render_cpu(&scene, w, h, args.precision, &|rows| {
@@ -186,47 +226,73 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .frame;
             progress.finish();
             let meta = render_meta(&name, &scene, args.precision, None);
-            (f, String::new(), None, meta)
+            let render_s = start.elapsed().as_secs_f64();
+            Summary::cpu(f, meta, render_s)
         }
         Backend::Vulkan => render_vulkan(&args, &scene, &name, &say)?,
     };
-    let elapsed = start.elapsed().as_secs_f64();
-    output::write_image(&frame, scene.exposure as f32, &args.output)
+    let wall_s = start.elapsed().as_secs_f64();
+    output::write_image(&r.frame, scene.exposure as f32, &out)
         .with_context(|| format!("writing the render of {name}"))?;
     for aov in &args.aov {
-        let path = output::aov_path(&args.output, *aov);
-        output::write_aov(&frame, *aov, &path)?;
+        let path = output::aov_path(&out, *aov);
+        output::write_png(
+            &sdfmarch::report::common::legend::aov_heat_map(&r.frame, *aov),
+            &path,
+        )?;
         eprintln!("wrote {} heat map to {}", aov.name(), path.display());
     }
     if let Some(path) = &args.frame {
-        write_frame_file_with_meta(&frame, Some(&meta), path)
+        write_frame_file_with_meta(&r.frame, Some(&r.meta), path)
             .with_context(|| format!("writing the frame of {name}"))?;
         eprintln!("wrote the frame to {}", path.display());
     }
-    let rays = f64::from(w) * f64::from(h);
-    let [hit, far, out, cut] = frame.outcome_counts();
-    let cut = if cut > 0 {
-        format!(", {cut} NOT COMPUTED (driver loop limit)")
-    } else {
-        String::new()
-    };
-    say(format!(
-        "{w}x{h} {} {} in {:.3} s, {:.2} Mrays/s ({hit} hit, {far} missed, {out} out of steps{cut}){extra} -> {}",
-        args.backend.name(),
-        args.precision,
-        elapsed,
-        rays / elapsed / 1e6,
-        args.output.display()
-    ));
-    match not_computed {
+    let report = RenderReport::new(&args, &name, &out, &r, wall_s);
+    say(report.line());
+    if let Some(path) = &args.json {
+        let json = schema::to_json(schema::names::RENDER, &report)?;
+        files::write_bytes(path, format!("{json}\n").as_bytes())
+            .with_context(|| format!("writing --json {}", path.display()))?;
+    }
+    match r.not_computed {
         Some(e) => Err(e).with_context(|| format!("rendering {name}")),
         None => Ok(()),
     }
 }
 
-/// What a render gives `run`: the frame, the summary's device part, the loop-limit error when
+/// What a render gives `run`: the frame, its times, the device, the loop-limit error when
 /// pixels were not computed, and what the frame is a render of (for `--frame`).
-type Rendered = (Frame, String, Option<RenderError>, FrameMeta);
+pub struct Summary {
+    pub(super) frame: Frame,
+    pub(super) meta: FrameMeta,
+    /// Render time, compilation excluded.
+    pub(super) render_s: f64,
+    /// Scene to pipeline ready (0 on the CPU).
+    pub(super) compile_s: f64,
+    pub(super) kernel_source: Option<KernelSource>,
+    pub(super) gpu_s: Option<f64>,
+    pub(super) tiles: Option<usize>,
+    pub(super) device: Option<DeviceInfo>,
+    pub(super) settings: Option<VulkanSettings>,
+    pub(super) not_computed: Option<RenderError>,
+}
+
+impl Summary {
+    fn cpu(frame: Frame, meta: FrameMeta, render_s: f64) -> Summary {
+        Summary {
+            frame,
+            meta,
+            render_s,
+            compile_s: 0.0,
+            kernel_source: None,
+            gpu_s: None,
+            tiles: None,
+            device: None,
+            settings: None,
+            not_computed: None,
+        }
+    }
+}
 
 /// The Vulkan render of `run`.
 fn render_vulkan(
@@ -234,7 +300,7 @@ fn render_vulkan(
     scene: &Scene,
     name: &str,
     say: &dyn Fn(String),
-) -> Result<Rendered> {
+) -> Result<Summary> {
     let (w, h) = args.size;
     let options = gpu_options(&args.gpu.device, args.gpu.validation);
     let cache = (!args.no_cache)
@@ -272,7 +338,7 @@ fn render_vulkan(
     let r = rendered.with_context(|| format!("rendering {name} on {}", info.name))?;
     args.gpu.validation.report(&renderer);
     say(format!(
-        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.1} ms)",
+        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s)",
         (r.compile + r.pipeline).as_secs_f64(),
         match r.kernel_source {
             Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
@@ -280,22 +346,27 @@ fn render_vulkan(
             _ => "generated and compiled",
         },
         r.compile.as_secs_f64(),
-        r.pipeline.as_secs_f64() * 1e3,
+        r.pipeline.as_secs_f64(),
     ));
-    let extra = format!(
-        " on {} ({} {}){}",
-        info.name,
-        info.driver_name,
-        info.driver_info,
-        r.timing
-            .as_ref()
-            .and_then(|t| t.gpu_sum_ns.map(|g| (g, t.tiles)))
-            .map(|(g, tiles)| format!(", GPU {:.3} s over {tiles} tiles", g * 1e-9))
-            .unwrap_or_default()
-    );
     let not_computed = renderer.loop_limit_error(&r.frame);
     let meta = render_meta(name, scene, args.precision, Some((&info, &settings)));
-    Ok((r.frame, extra, not_computed, meta))
+    let render = r.timing.as_ref().map_or(r.wall, |t| t.wall);
+    Ok(Summary {
+        compile_s: (r.compile + r.pipeline).as_secs_f64(),
+        render_s: render.as_secs_f64(),
+        kernel_source: r.kernel_source,
+        gpu_s: r
+            .timing
+            .as_ref()
+            .and_then(|t| t.gpu_sum_ns)
+            .map(|g| g * 1e-9),
+        tiles: r.timing.as_ref().map(|t| t.tiles),
+        frame: r.frame,
+        meta,
+        device: Some(info),
+        settings: Some(settings),
+        not_computed,
+    })
 }
 
 fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {

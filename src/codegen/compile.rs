@@ -13,9 +13,20 @@ pub fn compile(kernel: &Kernel) -> Result<Vec<u32>> {
     compile_glsl(Kernel::NAME, &kernel.source)
 }
 
+/// [`compile`] with debug information (shaderc's `set_generate_debug_info`): `OpName`s for the
+/// variables and functions, `OpLine`s into the source, and the source in `OpSource`. Not
+/// optimised, so that the names survive.
+pub fn compile_with_debug_info(kernel: &Kernel) -> Result<Vec<u32>> {
+    compile_glsl_options(Kernel::NAME, &kernel.source, true)
+}
+
 /// Compiles any compute shader source (for example [`super::DTRIG_TEST_COMP`]) the way
 /// [`compile`] does; `name` is the name errors refer to.
 pub fn compile_glsl(name: &str, source: &str) -> Result<Vec<u32>> {
+    compile_glsl_options(name, source, false)
+}
+
+fn compile_glsl_options(name: &str, source: &str, debug_info: bool) -> Result<Vec<u32>> {
     let compiler = shaderc::Compiler::new().map_err(|e| CodegenError::Init(e.to_string()))?;
     let mut options =
         shaderc::CompileOptions::new().map_err(|e| CodegenError::Init(e.to_string()))?;
@@ -23,7 +34,12 @@ pub fn compile_glsl(name: &str, source: &str) -> Result<Vec<u32>> {
         shaderc::TargetEnv::Vulkan,
         shaderc::EnvVersion::Vulkan1_1 as u32,
     );
-    options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    if debug_info {
+        options.set_generate_debug_info();
+        options.set_optimization_level(shaderc::OptimizationLevel::Zero);
+    } else {
+        options.set_optimization_level(shaderc::OptimizationLevel::Performance);
+    }
     options.set_include_callback(|requested, _kind, _from, _depth| {
         library_source(requested)
             .map(|content| shaderc::ResolvedInclude {

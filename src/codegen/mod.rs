@@ -43,7 +43,7 @@ use std::collections::BTreeSet;
 
 use serde::{Deserialize, Serialize};
 
-pub use compile::{compile, compile_glsl};
+pub use compile::{compile, compile_glsl, compile_with_debug_info};
 pub use error::{CodegenError, Result};
 pub use library::{
     DPOW_TEST_COMP, DTRIG_TEST_COMP, expand_includes, library_source, library_sources,
@@ -175,6 +175,20 @@ impl Kernel {
     /// The source with the library `#include`s expanded: the text the compiler sees.
     pub fn expanded_source(&self) -> String {
         expand_includes(&self.source)
+    }
+
+    /// The source as one self-contained file (`sdfmarch info --emit glsl`): the includes
+    /// expanded and the include extension line dropped, so `glslangValidator` or `glslc` (or
+    /// shaderc without an include callback) compile it as it is.
+    pub fn standalone_source(&self) -> String {
+        self.expanded_source()
+            .lines()
+            .filter(|l| {
+                !l.trim_start()
+                    .starts_with("#extension GL_GOOGLE_include_directive")
+            })
+            .flat_map(|l| [l, "\n"])
+            .collect()
     }
 
     /// The same kernel with fused multiply-add contraction allowed (`PRECISE` defined empty, so

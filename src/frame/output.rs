@@ -185,25 +185,16 @@ pub fn write_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
     }
 }
 
-/// A heat-map colour for v in [0, 1] (a perceptually ordered blue → yellow ramp).
+/// The one colour ramp of every heat map and plot, for v in [0, 1]: viridis (perceptually
+/// uniform, dark blue → yellow; `colorous`). Not-finite values take the low end.
 pub fn heat(v: f32) -> [u8; 3] {
     let v = if v.is_finite() {
         v.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    const STOPS: [[f32; 3]; 5] = [
-        [0.05, 0.03, 0.25],
-        [0.35, 0.05, 0.55],
-        [0.75, 0.2, 0.4],
-        [0.98, 0.55, 0.1],
-        [0.99, 0.95, 0.45],
-    ];
-    let x = v * (STOPS.len() - 1) as f32;
-    let i = (x.floor() as usize).min(STOPS.len() - 2);
-    let f = x - i as f32;
-    let c = |k: usize| (STOPS[i][k] * (1.0 - f) + STOPS[i + 1][k] * f) * 255.0;
-    [c(0) as u8, c(1) as u8, c(2) as u8]
+    let c = colorous::VIRIDIS.eval_continuous(f64::from(v));
+    [c.r, c.g, c.b]
 }
 
 /// A distinct colour per material id (misses are black).

@@ -23,10 +23,15 @@ pub struct DeviceInfo {
     pub name: String,
     /// `discrete-gpu`, `integrated-gpu`, `virtual-gpu`, `cpu` or `other`.
     pub device_type: String,
-    /// PCI vendor id (or a Khronos vendor id such as 0x10005 for Mesa).
+    /// PCI vendor id (or a Khronos vendor id such as 0x10005 for Mesa); JSON: hex, `"0x10005"`.
+    #[serde(serialize_with = "hex_u32")]
     pub vendor_id: u32,
-    /// Vendor-specific device id.
+    /// Vendor-specific device id; JSON: hex.
+    #[serde(serialize_with = "hex_u32")]
     pub device_id: u32,
+    /// `driverID` (`VkDriverId`) by its Vulkan name without the prefix, e.g. `MESA_LLVMPIPE`;
+    /// empty when the device cannot say.
+    pub driver_id: String,
     /// Driver name (`VkPhysicalDeviceDriverProperties`), empty when the device cannot say.
     pub driver_name: String,
     /// Driver information, e.g. `Mesa 22.3.6 (LLVM 15.0.6)`, empty when the device cannot say.
@@ -37,6 +42,9 @@ pub struct DeviceInfo {
     pub driver_version: String,
     /// Vulkan API version of the device, e.g. `1.3.230`.
     pub api_version: String,
+    /// The Vulkan conformance test suite version the driver passed, e.g. `1.3.1.1`; empty when
+    /// the device cannot say.
+    pub conformance_version: String,
     /// `deviceUUID` as 8-4-4-4-12 hex digits.
     pub device_uuid: String,
     /// `driverUUID` as 8-4-4-4-12 hex digits.
@@ -47,6 +55,11 @@ pub struct DeviceInfo {
     pub shader_int64: bool,
     /// Default subgroup size (`VkPhysicalDeviceSubgroupProperties`), 0 when unknown.
     pub subgroup_size: u32,
+    /// Smallest subgroup size (`minSubgroupSize`, Vulkan 1.3 or `VK_EXT_subgroup_size_control`);
+    /// the default size when the device cannot say.
+    pub subgroup_size_min: u32,
+    /// Largest subgroup size (`maxSubgroupSize`); the default size when the device cannot say.
+    pub subgroup_size_max: u32,
     /// Whether compute shaders may use subgroup ballot operations (`subgroupSupportedStages`
     /// has compute and `subgroupSupportedOperations` has ballot), which the generated kernels
     /// use (`shaders/lib/driver_limits.glsl`).
@@ -59,7 +72,8 @@ pub struct DeviceInfo {
     pub timestamp_compute_and_graphics: bool,
     /// `timestampValidBits` of the compute queue family.
     pub timestamp_valid_bits: u32,
-    /// Nanoseconds per timestamp tick (`timestampPeriod`).
+    /// Nanoseconds per timestamp tick (`timestampPeriod`); JSON `timestamp_period_s`, seconds.
+    #[serde(rename = "timestamp_period_s", serialize_with = "ns_as_s")]
     pub timestamp_period_ns: f32,
     /// `maxComputeWorkGroupSize`.
     pub max_compute_work_group_size: [u32; 3],
@@ -88,6 +102,26 @@ pub fn decode_driver_version(vendor_id: u32, v: u32) -> String {
         ),
         0x8086 if cfg!(windows) => format!("{}.{}", v >> 14, v & 0x3fff),
         _ => format!("{}.{}.{}", v >> 22, (v >> 12) & 0x3ff, v & 0xfff),
+    }
+}
+
+/// Serialises a Vulkan id as `0x` and hex digits (as the specification and vendors write them).
+pub(crate) fn hex_u32<S: serde::Serializer>(v: &u32, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{v:#06x}"))
+}
+
+/// Serialises nanoseconds as seconds (every report's unit).
+fn ns_as_s<S: serde::Serializer>(v: &f32, s: S) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_f64(f64::from(*v) * 1e-9)
+}
+
+/// A `VkDriverId` by its name without `VK_DRIVER_ID_` (ash's spelling), its number when unnamed.
+fn driver_id_name(id: vk::DriverId) -> String {
+    let name = format!("{id:?}");
+    if name.chars().all(|c| c.is_ascii_digit()) {
+        format!("{}", id.as_raw())
+    } else {
+        name
     }
 }
 
@@ -190,7 +224,9 @@ pub(crate) fn query_info(
     let mut driver = vk::PhysicalDeviceDriverProperties::default();
     let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
     let mut ids = vk::PhysicalDeviceIDProperties::default();
+    let mut sizes = vk::PhysicalDeviceSubgroupSizeControlProperties::default();
     let mut have_driver = false;
+    let mut have_sizes = false;
     if vk::api_version_minor(device_api) >= 1 || vk::api_version_major(device_api) > 1 {
         have_driver = vk::api_version_minor(device_api) >= 2
             || vk::api_version_major(device_api) > 1
@@ -201,8 +237,15 @@ pub(crate) fn query_info(
         if have_driver {
             props2 = props2.push_next(&mut driver);
         }
+        have_sizes = vk::api_version_minor(device_api) >= 3
+            || vk::api_version_major(device_api) > 1
+            || has_device_extension(instance, physical, ash::ext::subgroup_size_control::NAME)?;
+        if have_sizes {
+            props2 = props2.push_next(&mut sizes);
+        }
         // SAFETY: the instance is Vulkan 1.1+ (checked at creation), the device is 1.1+ and
-        // the chained structures are core 1.1 (subgroup, ids) or supported (driver).
+        // the chained structures are core 1.1 (subgroup, ids) or supported (driver: 1.2 or
+        // the extension; subgroup sizes: 1.3 or the extension).
         unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
     }
     let family = queue_family.or_else(|| pick_queue_family(&families));
@@ -235,6 +278,17 @@ pub(crate) fn query_info(
         } else {
             String::new()
         },
+        driver_id: if have_driver {
+            driver_id_name(driver.driver_id)
+        } else {
+            String::new()
+        },
+        conformance_version: if have_driver {
+            let c = driver.conformance_version;
+            format!("{}.{}.{}.{}", c.major, c.minor, c.subminor, c.patch)
+        } else {
+            String::new()
+        },
         driver_version_raw: props.driver_version,
         driver_version: decode_driver_version(props.vendor_id, props.driver_version),
         api_version: version_string(device_api),
@@ -243,6 +297,16 @@ pub(crate) fn query_info(
         shader_float64: features.shader_float64 == vk::TRUE,
         shader_int64: features.shader_int64 == vk::TRUE,
         subgroup_size: subgroup.subgroup_size,
+        subgroup_size_min: if have_sizes {
+            sizes.min_subgroup_size
+        } else {
+            subgroup.subgroup_size
+        },
+        subgroup_size_max: if have_sizes {
+            sizes.max_subgroup_size
+        } else {
+            subgroup.subgroup_size
+        },
         subgroup_ballot: subgroup
             .supported_stages
             .contains(vk::ShaderStageFlags::COMPUTE)
@@ -443,6 +507,8 @@ pub(crate) struct DeviceShared {
     /// Enabled shader features.
     pub enabled: EnabledFeatures,
     allocator: ManuallyDrop<Mutex<Allocator>>,
+    /// `VK_EXT_debug_utils`' device functions, when the instance enabled the extension.
+    names: Option<ash::ext::debug_utils::Device>,
     owned: bool,
     /// Object counters.
     pub live: LiveObjects,
@@ -494,7 +560,10 @@ impl DeviceShared {
         // SAFETY: the device was created with this queue (ours: queue 0 of the family; external:
         // the contract of `Context::from_external`).
         let queue = unsafe { raw.get_device_queue(queue_family, queue_index) };
-        Ok(DeviceShared {
+        let names = instance
+            .debug_utils
+            .then(|| ash::ext::debug_utils::Device::new(&instance.raw, &raw));
+        let shared = DeviceShared {
             raw,
             physical,
             queue: Mutex::new(queue),
@@ -502,10 +571,37 @@ impl DeviceShared {
             info,
             enabled,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            names,
             owned,
             live: live.clone(),
             instance,
-        })
+        };
+        if owned {
+            shared.name_object(shared.raw.handle(), "sdfmarch device");
+        }
+        shared.name_object(queue, "sdfmarch compute queue");
+        Ok(shared)
+    }
+
+    /// Gives `object` (created from this device) a debug name through `VK_EXT_debug_utils`,
+    /// shown by the validation layer's messages and by debuggers; nothing without the
+    /// extension. A name that cannot be set is no error (names are for people).
+    pub fn name_object<H: vk::Handle>(&self, object: H, name: &str) {
+        let Some(names) = &self.names else {
+            return;
+        };
+        let Ok(name) = std::ffi::CString::new(name) else {
+            return;
+        };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default()
+            .object_handle(object)
+            .object_name(&name);
+        // SAFETY: the instance enabled VK_EXT_debug_utils (`names` exists only then), `object`
+        // is a live handle of this device (the caller's contract: it was just created from it)
+        // and the info with its name outlives the call.
+        if unsafe { names.set_debug_utils_object_name(&info) }.is_ok() {
+            self.live.add_named();
+        }
     }
 
     /// The allocator (poisoning is ignored: the allocator stays consistent across a panic in

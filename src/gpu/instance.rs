@@ -269,6 +269,9 @@ pub(crate) struct InstanceShared {
     /// The instance.
     pub raw: ash::Instance,
     messenger: Option<(ash::ext::debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    /// Whether `VK_EXT_debug_utils` is enabled (whenever the loader has it), so the devices
+    /// name their objects ([`super::device::DeviceShared::name_object`]).
+    pub debug_utils: bool,
     /// The message store; its mutex is the messenger's user data, so it is dropped only after
     /// the messenger and the instance are destroyed.
     pub log: ValidationLog,
@@ -324,11 +327,16 @@ impl InstanceShared {
                 ));
             }
             layer_names.push(VALIDATION_LAYER.as_ptr());
-            ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
             if has_extension(&layer_exts, ash::ext::validation_features::NAME) {
                 ext_names.push(ash::ext::validation_features::NAME.as_ptr());
                 sync_validation = true;
             }
+        }
+        // Debug names for every object whenever the extension is there (the validation layer's
+        // messages and debuggers show them); validation needs the extension for its messenger.
+        let debug_utils = validation || has_extension(&extensions, ash::ext::debug_utils::NAME);
+        if debug_utils {
+            ext_names.push(ash::ext::debug_utils::NAME.as_ptr());
         }
         let log = ValidationLog::default();
         let app = vk::ApplicationInfo::default()
@@ -365,6 +373,7 @@ impl InstanceShared {
             entry,
             raw,
             messenger: None,
+            debug_utils,
             log,
             owned: true,
             live: live.clone(),
@@ -389,6 +398,7 @@ impl InstanceShared {
             entry,
             raw,
             messenger: None,
+            debug_utils: false,
             log: ValidationLog::default(),
             owned: false,
             live: live.clone(),

@@ -65,6 +65,7 @@ impl ReadbackBuffer {
         let raw = unsafe { device.raw.create_buffer(&info, None) }
             .map_err(|r| site.vk("vkCreateBuffer", r))?;
         device.live.add(ObjectKind::Buffer);
+        device.name_object(raw, &format!("sdfmarch buffer '{name}'"));
         // From here on `buffer` owns `raw`: an early return destroys it.
         let mut buffer = ReadbackBuffer {
             raw,

@@ -9,7 +9,7 @@ use super::device::DeviceShared;
 use super::tracking::ObjectKind;
 
 /// A Vulkan handle that is destroyed with one `vkDestroy*` call.
-pub(crate) trait DeviceObject: Copy {
+pub(crate) trait DeviceObject: Copy + vk::Handle {
     /// The counter this kind of object is tracked under.
     const KIND: ObjectKind;
 
@@ -59,6 +59,8 @@ impl<H: DeviceObject> Owned<H> {
     /// Takes ownership of a handle just created from `device`.
     pub fn new(device: &Arc<DeviceShared>, raw: H) -> Owned<H> {
         device.live.add(H::KIND);
+        let n = device.live.created(H::KIND);
+        device.name_object(raw, &format!("sdfmarch {:?} {n}", H::KIND));
         Owned {
             raw,
             device: device.clone(),

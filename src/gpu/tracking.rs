@@ -70,6 +70,7 @@ struct Counters {
     peak_buffer_bytes: AtomicU64,
     largest_buffer_bytes: AtomicU64,
     largest_memory_block_bytes: AtomicU64,
+    named: AtomicI64,
 }
 
 /// Shared counters of created and destroyed objects. Cloning gives another handle to the same
@@ -118,6 +119,15 @@ impl LiveObjects {
             largest_buffer_bytes: self.0.largest_buffer_bytes.load(Ordering::SeqCst),
             largest_memory_block_bytes: self.0.largest_memory_block_bytes.load(Ordering::SeqCst),
         }
+    }
+
+    /// Vulkan objects given a debug name (`VK_EXT_debug_utils`) so far.
+    pub fn named(&self) -> i64 {
+        self.0.named.load(Ordering::SeqCst)
+    }
+
+    pub(crate) fn add_named(&self) {
+        self.0.named.fetch_add(1, Ordering::SeqCst);
     }
 
     pub(crate) fn add(&self, kind: ObjectKind) {

@@ -13,6 +13,7 @@ use crate::gpu;
 
 /// Where a kernel's SPIR-V came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum KernelSource {
     /// Generated and compiled with shaderc now.
     Compiled,

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod bounds;
+pub mod doc_commands;
 pub mod drivers;
 
 use std::path::{Path, PathBuf};

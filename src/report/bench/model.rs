@@ -387,6 +387,7 @@ pub struct BenchReport {
     /// The host.
     pub machine: Machine,
     /// The Vulkan device.
+    #[serde(serialize_with = "crate::report::common::schema::device_info")]
     pub device: DeviceInfo,
     /// Timed renders per runner and case.
     pub repeats: usize,

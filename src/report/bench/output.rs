@@ -86,7 +86,8 @@ impl BenchReport {
 
     /// The report as pretty JSON.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a bench report serialises")
+        crate::report::common::schema::to_json(crate::report::common::schema::names::BENCH, self)
+            .expect("a bench report serialises")
     }
 }
 

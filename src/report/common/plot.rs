@@ -27,6 +27,163 @@ pub fn ensure_font() {
     });
 }
 
+/// A bitmap backend whose text is laid out glyph by glyph at its own left side bearing: plotters'
+/// `ab_glyph` text (0.3.7) places each glyph's outline at the pen position without the
+/// bearing, so narrow glyphs drift left and leave gaps ("steps 1 28", "RMSE 2. 49e-6"). Every
+/// other call goes to the wrapped backend. Wrap a `BitMapBackend` in it and draw as usual.
+#[cfg(feature = "plots")]
+pub struct Glyphs<B>(pub B);
+
+#[cfg(feature = "plots")]
+mod glyphs {
+    use ab_glyph::{Font as _, FontRef, ScaleFont as _};
+    use plotters_backend::text_anchor::{HPos, VPos};
+    use plotters_backend::{
+        BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingBackend,
+        DrawingErrorKind,
+    };
+
+    use super::{FONT, Glyphs};
+
+    type Res<B> = Result<(), DrawingErrorKind<<B as DrawingBackend>::ErrorType>>;
+
+    /// Where each glyph's coverage goes, relative to the text's origin with the baseline at
+    /// `baseline` below it: `(x, y, coverage)`; returns the text's advance width.
+    pub(super) fn rasterise(
+        size: f32,
+        baseline: f32,
+        text: &str,
+        mut put: impl FnMut(i32, i32, f32),
+    ) -> f32 {
+        let Ok(font) = FontRef::try_from_slice(FONT) else {
+            return 0.0;
+        };
+        let font = font.as_scaled(size);
+        let mut pen = 0.0f32;
+        let mut prev = None;
+        for c in text.chars() {
+            let id = font.glyph_id(c);
+            if let Some(p) = prev {
+                pen += font.kern(p, id);
+            }
+            prev = Some(id);
+            let glyph = id.with_scale_and_position(size, ab_glyph::point(pen, baseline));
+            if let Some(outline) = font.outline_glyph(glyph) {
+                let b = outline.px_bounds();
+                outline
+                    .draw(|x, y, v| put(b.min.x as i32 + x as i32, b.min.y as i32 + y as i32, v));
+            }
+            pen += font.h_advance(id);
+        }
+        pen
+    }
+
+    impl<B: DrawingBackend> DrawingBackend for Glyphs<B> {
+        type ErrorType = B::ErrorType;
+
+        fn get_size(&self) -> (u32, u32) {
+            self.0.get_size()
+        }
+        fn ensure_prepared(&mut self) -> Res<B> {
+            self.0.ensure_prepared()
+        }
+        fn present(&mut self) -> Res<B> {
+            self.0.present()
+        }
+        fn draw_pixel(&mut self, p: BackendCoord, c: BackendColor) -> Res<B> {
+            self.0.draw_pixel(p, c)
+        }
+        fn draw_line<S: BackendStyle>(
+            &mut self,
+            a: BackendCoord,
+            b: BackendCoord,
+            s: &S,
+        ) -> Res<B> {
+            self.0.draw_line(a, b, s)
+        }
+        fn draw_rect<S: BackendStyle>(
+            &mut self,
+            a: BackendCoord,
+            b: BackendCoord,
+            s: &S,
+            fill: bool,
+        ) -> Res<B> {
+            self.0.draw_rect(a, b, s, fill)
+        }
+        fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+            &mut self,
+            path: I,
+            s: &S,
+        ) -> Res<B> {
+            self.0.draw_path(path, s)
+        }
+        fn draw_circle<S: BackendStyle>(
+            &mut self,
+            c: BackendCoord,
+            r: u32,
+            s: &S,
+            fill: bool,
+        ) -> Res<B> {
+            self.0.draw_circle(c, r, s, fill)
+        }
+        fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+            &mut self,
+            vert: I,
+            s: &S,
+        ) -> Res<B> {
+            self.0.fill_polygon(vert, s)
+        }
+        fn blit_bitmap(&mut self, pos: BackendCoord, size: (u32, u32), src: &[u8]) -> Res<B> {
+            self.0.blit_bitmap(pos, size, src)
+        }
+
+        /// plotters' own placement (anchor from the layout box, rotation), with the glyphs
+        /// of [`rasterise`].
+        fn draw_text<S: BackendTextStyle>(
+            &mut self,
+            text: &str,
+            style: &S,
+            pos: BackendCoord,
+        ) -> Res<B> {
+            let color = style.color();
+            if color.alpha == 0.0 {
+                return Ok(());
+            }
+            let ((x0, y0), (x1, y1)) = style
+                .layout_box(text)
+                .map_err(|e| DrawingErrorKind::FontError(Box::new(e)))?;
+            let (width, height) = (x1 - x0, y1 - y0);
+            let dx = match style.anchor().h_pos {
+                HPos::Left => 0,
+                HPos::Right => -width,
+                HPos::Center => -width / 2,
+            };
+            let dy = match style.anchor().v_pos {
+                VPos::Top => 0,
+                VPos::Center => -height / 2,
+                VPos::Bottom => -height,
+            };
+            let trans = style.transform();
+            let (w, h) = self.get_size();
+            // The baseline where plotters puts it: half the size below the origin.
+            let size = style.size() as f32;
+            let mut result = Ok(());
+            rasterise(size, size / 2.0, text, |x, y, v| {
+                let (x, y) = trans.transform(x + dx, y + dy);
+                let (x, y) = (pos.0 + x, pos.1 + y);
+                if result.is_ok() && x >= 0 && y >= 0 && x < w as i32 && y < h as i32 {
+                    let c = BackendColor {
+                        alpha: color.alpha * f64::from(v),
+                        rgb: color.rgb,
+                    };
+                    result = self.0.draw_pixel((x, y), c);
+                }
+            });
+            result
+        }
+    }
+}
+
 /// Tick positions of a log axis from `lo` to `hi`: 1, 2 and 5 times the powers of ten, or every
 /// 1–9 multiple when the axis spans less than two decades.
 pub fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
@@ -106,5 +263,74 @@ mod tests {
             root.present().unwrap();
         }
         assert!(buf.iter().any(|&b| b < 128), "text drew dark pixels");
+    }
+
+    /// The ink columns of `text` drawn at 24 px through [`super::Glyphs`]: runs of columns with
+    /// dark pixels, as (first, last) column.
+    fn ink_runs(text: &str) -> Vec<(usize, usize)> {
+        super::ensure_font();
+        let (w, h) = (200usize, 50usize);
+        let mut buf = vec![255u8; w * h * 3];
+        {
+            let root = super::Glyphs(BitMapBackend::with_buffer(&mut buf, (w as u32, h as u32)))
+                .into_drawing_area();
+            root.draw(&Text::new(text, (10, 10), (super::FAMILY, 24).into_font()))
+                .unwrap();
+            root.present().unwrap();
+        }
+        let inked = |x: usize| (0..h).any(|y| buf[(y * w + x) * 3] < 160);
+        let mut runs = Vec::new();
+        let mut start = None;
+        for x in 0..w {
+            match (inked(x), start) {
+                (true, None) => start = Some(x),
+                (false, Some(s)) => {
+                    runs.push((s, x - 1));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        runs
+    }
+
+    /// Where the font puts each glyph's first ink column when `text` starts at x = `x0`: the
+    /// pen position plus the glyph's left side bearing.
+    fn expected_starts(text: &str, x0: f32, size: f32) -> Vec<i32> {
+        use ab_glyph::{Font as _, FontRef, ScaleFont as _};
+        let font = FontRef::try_from_slice(super::FONT).unwrap();
+        let font = font.as_scaled(size);
+        let mut pen = x0;
+        text.chars()
+            .map(|c| {
+                let id = font.glyph_id(c);
+                let g = id.with_scale_and_position(size, ab_glyph::point(pen, 0.0));
+                pen += font.h_advance(id);
+                font.outline_glyph(g).unwrap().px_bounds().min.x as i32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn glyphs_start_where_the_font_puts_them() {
+        // plotters' own ab_glyph text drops each glyph's left side bearing: "1" (a wide
+        // bearing) drifted left of its advance and "128" read "1 28". Each glyph's first ink
+        // column must be where the font's advances and bearings put it, within 1 px.
+        for text in ["128", "2.49", "0.05"] {
+            let runs = ink_runs(text);
+            let want = expected_starts(text, 10.0, 24.0);
+            let got: Vec<i32> = runs.iter().map(|r| r.0 as i32).collect();
+            assert_eq!(
+                got.len(),
+                want.len(),
+                "{text:?}: ink runs {runs:?}, want {want:?}"
+            );
+            for (g, w) in got.iter().zip(&want) {
+                assert!(
+                    (g - w).abs() <= 1,
+                    "{text:?}: glyphs start at {got:?}, want {want:?} (±1 px)"
+                );
+            }
+        }
     }
 }

@@ -439,7 +439,9 @@ pub struct SideInfo {
     pub device: String,
     /// Device type (`discrete-gpu`, ..., `cpu`; `host` for the CPU reference).
     pub device_type: String,
-    /// Driver name (`sdfmarch CPU reference` for the CPU reference).
+    /// Driver name (`sdfmarch CPU reference` for the CPU reference); JSON `driver_name`, as in
+    /// every report's device.
+    #[serde(rename = "driver_name", alias = "driver")]
     pub driver: String,
     /// Driver information (for Mesa, its version and LLVM's).
     pub driver_info: String,

@@ -61,7 +61,14 @@ pub fn write_outputs(
             pair.heat_scale_rule = "given".into();
         }
         let path = dir.join(heat_map_name(pair));
-        save_png(&heat_map(pair, renders)?, &path)?;
+        let map = crate::report::common::legend::with_legend(
+            &heat_map(pair, renders)?,
+            "largest |difference| of linear RGB (square-root scale)",
+            "0",
+            &format!("{:.2e}", pair.heat_scale),
+            "black: equal; magenta: hit/miss or material differs",
+        );
+        save_png(&map, &path)?;
         pair.heat_map = Some(path);
     }
     #[cfg(feature = "plots")]
@@ -74,11 +81,13 @@ pub fn write_outputs(
     let _ = exposure;
     let json_path = dir.join("compare.json");
     report.json = Some(json_path.clone());
-    let json = serde_json::to_string_pretty(report).map_err(|e| {
-        crate::frame::output::OutputError::Write {
-            path: json_path.clone(),
-            message: e.to_string(),
-        }
+    let json = crate::report::common::schema::to_json(
+        crate::report::common::schema::names::COMPARE,
+        report,
+    )
+    .map_err(|e| crate::frame::output::OutputError::Write {
+        path: json_path.clone(),
+        message: e.to_string(),
     })?;
     crate::frame::output::write_file_atomic(&json_path, json)?;
     Ok(())
@@ -202,7 +211,9 @@ pub fn contact_sheet(
     );
     let mut buf = sheet.into_raw();
     {
-        let root = BitMapBackend::with_buffer(&mut buf, (sw, sh)).into_drawing_area();
+        let root =
+            crate::report::common::plot::Glyphs(BitMapBackend::with_buffer(&mut buf, (sw, sh)))
+                .into_drawing_area();
         let title = (crate::report::common::plot::FAMILY, 14)
             .into_font()
             .color(&BLACK);

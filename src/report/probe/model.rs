@@ -130,22 +130,9 @@ impl Denormals {
 /// The device a probe ran on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ProbedDevice {
-    /// Device name.
-    pub name: String,
-    /// Device type.
-    pub device_type: String,
-    /// Driver name.
-    pub driver: String,
-    /// Driver information (Mesa: its version and LLVM's).
-    pub driver_info: String,
-    /// Driver version, decoded with the vendor's scheme.
-    pub driver_version: String,
-    /// Vulkan API version.
-    pub api_version: String,
-    /// Device UUID.
-    pub device_uuid: String,
-    /// Default subgroup size.
-    pub subgroup_size: u32,
+    /// The device, as every report names it.
+    #[serde(flatten)]
+    pub device: crate::report::common::schema::Device,
     /// Whether the device has `shaderFloat64` (the f64 kernels need it).
     pub shader_float64: bool,
 }

@@ -4,8 +4,9 @@ use super::model::*;
 use crate::report::common::table::{columns, sci};
 
 /// `name (driver info, version V)` of the probed device.
-pub fn device_line(d: &ProbedDevice) -> String {
-    let driver = format!("{} {}", d.driver, d.driver_info);
+pub fn device_line(p: &ProbedDevice) -> String {
+    let d = &p.device;
+    let driver = format!("{} {}", d.driver_name, d.driver_info);
     format!(
         "{} ({}, version {}; {}, Vulkan {}, subgroup {}, shaderFloat64 {})",
         d.name,
@@ -14,7 +15,7 @@ pub fn device_line(d: &ProbedDevice) -> String {
         d.device_type,
         d.api_version,
         d.subgroup_size,
-        if d.shader_float64 { "yes" } else { "no" }
+        if p.shader_float64 { "yes" } else { "no" }
     )
 }
 
@@ -128,5 +129,6 @@ pub fn table(report: &ProbeReport) -> String {
 
 /// The report as pretty JSON.
 pub fn to_json(report: &ProbeReport) -> String {
-    serde_json::to_string_pretty(report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    crate::report::common::schema::to_json(crate::report::common::schema::names::PROBE, report)
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }

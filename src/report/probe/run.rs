@@ -207,14 +207,7 @@ pub fn probe(ctx: &Context, progress: &mut dyn FnMut(&str)) -> Result<ProbeRepor
     })?;
     Ok(ProbeReport {
         device: ProbedDevice {
-            name: info.name.clone(),
-            device_type: info.device_type.clone(),
-            driver: info.driver_name.clone(),
-            driver_info: info.driver_info.clone(),
-            driver_version: info.driver_version.clone(),
-            api_version: info.api_version.clone(),
-            device_uuid: info.device_uuid.clone(),
-            subgroup_size: info.subgroup_size,
+            device: info.into(),
             shader_float64: info.shader_float64,
         },
         rows,

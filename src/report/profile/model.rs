@@ -181,12 +181,28 @@ pub struct Observation<'a> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Stats {
     /// Median (the mean of the two middle samples for an even count).
+    #[serde(
+        rename = "median_s",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub median_ns: f64,
     /// Smallest sample.
+    #[serde(
+        rename = "min_s",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub min_ns: f64,
     /// Largest sample.
+    #[serde(
+        rename = "max_s",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub max_ns: f64,
     /// Every sample, in repeat order.
+    #[serde(
+        rename = "samples_s",
+        serialize_with = "crate::report::common::schema::ns_vec_as_s"
+    )]
     pub samples_ns: Vec<f64>,
 }
 
@@ -194,18 +210,15 @@ impl Stats {
     /// Statistics of at least one sample.
     pub fn of(samples: &[f64]) -> Stats {
         assert!(!samples.is_empty(), "statistics of no samples");
-        let mut s = samples.to_vec();
-        s.sort_by(f64::total_cmp);
-        let n = s.len();
-        let median = if n % 2 == 1 {
-            s[n / 2]
-        } else {
-            (s[n / 2 - 1] + s[n / 2]) / 2.0
-        };
+        let (min, max) = samples
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
         Stats {
-            median_ns: median,
-            min_ns: s[0],
-            max_ns: s[n - 1],
+            median_ns: crate::report::common::stats::median(samples),
+            min_ns: min,
+            max_ns: max,
             samples_ns: samples.to_vec(),
         }
     }
@@ -239,9 +252,17 @@ pub struct Entry {
     /// (median wall − median kernel time) / dispatches: host time per dispatch that is not
     /// spent inside a kernel (recording, submission, waiting, read-back and setup, charged to
     /// the dispatches of the frame).
+    #[serde(
+        rename = "host_overhead_per_dispatch_s",
+        serialize_with = "crate::report::common::schema::opt_ns_as_s"
+    )]
     pub host_overhead_per_dispatch_ns: Option<f64>,
     /// max(0, median GPU time − median kernel time) / dispatches: how long the device sat idle
     /// between dispatches, per dispatch (0 where dispatches overlap on the device).
+    #[serde(
+        rename = "gpu_gap_per_dispatch_s",
+        serialize_with = "crate::report::common::schema::opt_ns_as_s"
+    )]
     pub gpu_gap_per_dispatch_ns: Option<f64>,
     /// The default's median / this median, of the ranking time (> 1: faster than the default).
     pub speedup: f64,
@@ -267,6 +288,10 @@ pub struct Entry {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct OverheadFit {
     /// Nanoseconds per additional dispatch: the median of [`OverheadFit::per_workgroup`].
+    #[serde(
+        rename = "s_per_dispatch",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub ns_per_dispatch: f64,
     /// The fit of each workgroup with at least two different dispatch counts.
     pub per_workgroup: Vec<WorkgroupSlope>,
@@ -278,8 +303,16 @@ pub struct WorkgroupSlope {
     /// The workgroup.
     pub workgroup: [u32; 2],
     /// The slope, nanoseconds per dispatch.
+    #[serde(
+        rename = "s_per_dispatch",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub ns_per_dispatch: f64,
     /// The intercept, nanoseconds (the time the fit gives for zero dispatches).
+    #[serde(
+        rename = "intercept_s",
+        serialize_with = "crate::report::common::schema::ns_as_s"
+    )]
     pub intercept_ns: f64,
     /// Share of the variance of the times the line explains (0..=1).
     pub r_squared: f64,
@@ -293,41 +326,11 @@ pub struct PipelineTime {
     /// Workgroup size.
     pub workgroup: [u32; 2],
     /// Pipeline creation time in milliseconds (0 when the pipeline was cached).
+    #[serde(
+        rename = "pipeline_s",
+        serialize_with = "crate::report::common::schema::ms_as_s"
+    )]
     pub pipeline_ms: f64,
-}
-
-/// The device a profile ran on.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct DeviceSummary {
-    /// Device name.
-    pub name: String,
-    /// Device type.
-    pub device_type: String,
-    /// `deviceUUID`.
-    pub device_uuid: String,
-    /// Driver name.
-    pub driver_name: String,
-    /// Driver information.
-    pub driver_info: String,
-    /// Decoded `driverVersion`.
-    pub driver_version: String,
-    /// Default subgroup size (0 when unknown).
-    pub subgroup_size: u32,
-}
-
-impl DeviceSummary {
-    /// The summary of a device.
-    pub fn of(info: &DeviceInfo) -> DeviceSummary {
-        DeviceSummary {
-            name: info.name.clone(),
-            device_type: info.device_type.clone(),
-            device_uuid: info.device_uuid.clone(),
-            driver_name: info.driver_name.clone(),
-            driver_info: info.driver_info.clone(),
-            driver_version: info.driver_version.clone(),
-            subgroup_size: info.subgroup_size,
-        }
-    }
 }
 
 /// A finished sweep.
@@ -342,7 +345,8 @@ pub struct Profile {
     /// The tuning cache key of this device, driver, scene, size class, precision and variant.
     pub key: TuningKey,
     /// The device.
-    pub device: DeviceSummary,
+    #[serde(serialize_with = "crate::report::common::schema::device_info")]
+    pub device: DeviceInfo,
     /// Whether GPU times come from timestamps (else only wall times exist).
     pub timestamps: bool,
     /// Warm-up renders per configuration.
@@ -357,6 +361,10 @@ pub struct Profile {
     /// timestamps).
     pub rank_by: RankBy,
     /// Scene → SPIR-V time in milliseconds (0 when cached).
+    #[serde(
+        rename = "compile_s",
+        serialize_with = "crate::report::common::schema::ms_as_s"
+    )]
     pub compile_ms: f64,
     /// Pipeline creation per workgroup.
     pub pipelines: Vec<PipelineTime>,
@@ -372,6 +380,10 @@ pub struct Profile {
     pub overhead_gpu: Option<OverheadFit>,
     /// The median, over the configurations with more than one dispatch, of
     /// [`Entry::gpu_gap_per_dispatch_ns`]: how long the device idles per dispatch.
+    #[serde(
+        rename = "gpu_idle_per_dispatch_s",
+        serialize_with = "crate::report::common::schema::opt_ns_as_s"
+    )]
     pub gpu_idle_per_dispatch_ns: Option<f64>,
     /// The host's one-minute load average before and after the sweep (`/proc/loadavg`; `None`
     /// where the system has none): a load above [`Profile::host_cores`] means other processes

@@ -281,16 +281,37 @@ impl Profile {
         out
     }
 
-    /// The entries as CSV (ranked; times in milliseconds, overheads in microseconds; empty
-    /// fields where there are no timestamps).
+    /// The entries as CSV (ranked; times in seconds, rates in rays per second, as in the
+    /// JSON; empty fields where there are no timestamps).
     pub fn to_csv(&self) -> String {
-        let mut out = String::from(
-            "rank,workgroup_x,workgroup_y,tile_w,tile_h,tiles,batches,default,on_grid,\
-             gpu_median_ms,gpu_min_ms,gpu_max_ms,kernel_median_ms,wall_median_ms,wall_min_ms,\
-             wall_max_ms,gpu_mrays_per_s,wall_mrays_per_s,speedup,speedup_wall,\
-             host_overhead_per_dispatch_us,gpu_gap_per_dispatch_us,differing_pixels\n",
-        );
+        const HEADER: [&str; 23] = [
+            "rank",
+            "workgroup_x",
+            "workgroup_y",
+            "tile_w",
+            "tile_h",
+            "tiles",
+            "batches",
+            "default",
+            "on_grid",
+            "gpu_median_s",
+            "gpu_min_s",
+            "gpu_max_s",
+            "kernel_median_s",
+            "wall_median_s",
+            "wall_min_s",
+            "wall_max_s",
+            "gpu_rays_per_s",
+            "wall_rays_per_s",
+            "speedup",
+            "speedup_wall",
+            "host_overhead_per_dispatch_s",
+            "gpu_gap_per_dispatch_s",
+            "differing_pixels",
+        ];
+        let mut rows = Vec::new();
         let opt = |v: Option<f64>| v.map(|v| format!("{v}")).unwrap_or_default();
+        let s = |ns: f64| ns * 1e-9;
         for (i, e) in self.entries.iter().enumerate() {
             let g = e.gpu.as_ref();
             let row = [
@@ -303,30 +324,30 @@ impl Profile {
                 e.batches.to_string(),
                 e.is_default.to_string(),
                 e.on_grid.to_string(),
-                opt(g.map(|g| ms(g.median_ns))),
-                opt(g.map(|g| ms(g.min_ns))),
-                opt(g.map(|g| ms(g.max_ns))),
-                opt(e.kernel.as_ref().map(|k| ms(k.median_ns))),
-                format!("{}", ms(e.wall.median_ns)),
-                format!("{}", ms(e.wall.min_ns)),
-                format!("{}", ms(e.wall.max_ns)),
-                opt(e.gpu_rays_per_s.map(|r| r * 1e-6)),
-                format!("{}", e.wall_rays_per_s * 1e-6),
+                opt(g.map(|g| s(g.median_ns))),
+                opt(g.map(|g| s(g.min_ns))),
+                opt(g.map(|g| s(g.max_ns))),
+                opt(e.kernel.as_ref().map(|k| s(k.median_ns))),
+                format!("{}", s(e.wall.median_ns)),
+                format!("{}", s(e.wall.min_ns)),
+                format!("{}", s(e.wall.max_ns)),
+                opt(e.gpu_rays_per_s),
+                format!("{}", e.wall_rays_per_s),
                 format!("{}", e.speedup),
                 format!("{}", e.speedup_wall),
-                opt(e.host_overhead_per_dispatch_ns.map(|v| v * 1e-3)),
-                opt(e.gpu_gap_per_dispatch_ns.map(|v| v * 1e-3)),
+                opt(e.host_overhead_per_dispatch_ns.map(s)),
+                opt(e.gpu_gap_per_dispatch_ns.map(s)),
                 e.differing_pixels.to_string(),
             ];
-            out += &row.join(",");
-            out.push('\n');
+            rows.push(row.to_vec());
         }
-        out
+        crate::report::common::csv::to_csv(&HEADER, rows)
     }
 
     /// The profile as pretty JSON.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a profile serialises")
+        crate::report::common::schema::to_json(crate::report::common::schema::names::PROFILE, self)
+            .expect("a profile serialises")
     }
 
     /// The heat map: one cell per workgroup (column) × tile (row), coloured by speed relative
@@ -350,7 +371,11 @@ impl Profile {
             .map(|e| self.ranked_ns(e))
             .fold(f64::INFINITY, f64::min);
         {
-            let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+            let root = crate::report::common::plot::Glyphs(BitMapBackend::with_buffer(
+                &mut buf,
+                (width, height),
+            ))
+            .into_drawing_area();
             // Drawing into a memory buffer of the right size cannot fail; errors are ignored so
             // that a font problem costs text, not the report.
             let _ = root.fill(&WHITE);
@@ -404,7 +429,8 @@ impl Profile {
                         continue;
                     };
                     let rel = (best_ns / self.ranked_ns(e)).clamp(0.0, 1.0);
-                    let c = ViridisRGB.get_color(rel as f32);
+                    let [r, g, b] = crate::frame::output::heat(rel as f32);
+                    let c = RGBColor(r, g, b);
                     let _ = root.draw(&Rectangle::new(
                         [(x0 + 1, y0 + 1), (x0 + cw - 1, y0 + ch - 1)],
                         c.filled(),

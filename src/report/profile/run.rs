@@ -266,7 +266,7 @@ pub fn run(
         width: w,
         height: h,
         key: TuningKey::new(info, scene, w, h, spec.precision, spec.variant),
-        device: DeviceSummary::of(info),
+        device: info.clone(),
         timestamps,
         warmup: spec.warmup,
         repeats: spec.repeats,

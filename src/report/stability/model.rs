@@ -289,7 +289,8 @@ pub struct RunStats {
     pub hits: usize,
     /// Mean marching steps per ray.
     pub mean_steps: f64,
-    /// Most steps of a ray.
+    /// Most steps a ray of this render took (the setting is `max_steps` elsewhere).
+    #[serde(rename = "max_steps_taken")]
     pub max_steps: u32,
     /// Largest linear RGB difference from the reference where both hit the same material or
     /// both missed.
@@ -298,7 +299,11 @@ pub struct RunStats {
     pub rmse_vs_ref: f64,
     /// Largest relative depth difference from the reference where both hit the same material.
     pub max_rel_depth_vs_ref: f64,
-    /// Wall time of the render in milliseconds.
+    /// Wall time of the render in milliseconds (seconds in JSON, `wall_s`).
+    #[serde(
+        rename = "wall_s",
+        serialize_with = "crate::report::common::schema::ms_as_s"
+    )]
     pub wall_ms: f64,
 }
 
@@ -413,7 +418,8 @@ impl CaseReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StabilityReport {
     /// The Vulkan device, or `None` when only the CPU ran.
-    pub device: Option<String>,
+    #[serde(serialize_with = "crate::report::common::schema::opt_device_info")]
+    pub device: Option<crate::render::DeviceInfo>,
     /// Image width.
     pub width: u32,
     /// Image height.

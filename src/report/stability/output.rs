@@ -108,7 +108,11 @@ impl StabilityReport {
 
     /// The report as JSON.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default()
+        crate::report::common::schema::to_json(
+            crate::report::common::schema::names::STABILITY,
+            self,
+        )
+        .unwrap_or_default()
     }
 
     /// The report as a text table: per case a header (Lipschitz bound, coordinate scale, hit
@@ -123,8 +127,8 @@ impl StabilityReport {
             self.width,
             self.height,
             self.device
-                .as_deref()
-                .map(|d| format!("GPU = {d}"))
+                .as_ref()
+                .map(|d| format!("GPU = {}", d.name))
                 .unwrap_or_else(|| "CPU only".into())
         );
         let _ = writeln!(

@@ -353,7 +353,7 @@ pub fn run_suite(
         }
     }
     Ok(StabilityReport {
-        device: renderer.map(|r| r.context().info().name.clone()),
+        device: renderer.map(|r| r.context().info().clone()),
         width: options.width,
         height: options.height,
         cases: out,

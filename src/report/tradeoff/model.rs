@@ -174,6 +174,7 @@ impl ReferenceSettings {
 
 /// Where a reference came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ReferenceSource {
     /// Rendered now, in this many seconds; written to the cache file when there is one.
     Computed {
@@ -195,11 +196,13 @@ pub struct Errors {
     pub max_abs: f32,
     /// Wrong pixels: hit/miss state or material differs from the reference, or a linear RGB
     /// channel differs by more than the tolerance.
+    #[serde(rename = "wrong_pixels")]
     pub wrong: usize,
     /// Wrong pixels in percent of the image.
     pub wrong_percent: f64,
     /// Hole pixels: the reference hit a surface, the configuration did not (missed or ran out
     /// of steps).
+    #[serde(rename = "hole_pixels")]
     pub holes: usize,
     /// Hole pixels in percent of the image.
     pub hole_percent: f64,
@@ -211,6 +214,7 @@ pub struct Errors {
 
 /// Which error the Pareto front and the plot use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Metric {
     /// [`Errors::rmse`].
     #[default]
@@ -355,9 +359,17 @@ pub struct Point {
     pub label: String,
     /// True for the baseline (the scene's own settings, f32, specialised).
     pub baseline: bool,
-    /// Median GPU time in milliseconds (timestamp queries, sum over tiles).
+    /// Median GPU time in milliseconds (timestamp queries, sum over tiles); JSON `gpu_s`.
+    #[serde(
+        rename = "gpu_s",
+        serialize_with = "crate::report::common::schema::ms_as_s"
+    )]
     pub gpu_ms: f64,
-    /// Every timed repeat, in milliseconds, in the order run.
+    /// Every timed repeat, in milliseconds, in the order run; JSON `gpu_s_runs`.
+    #[serde(
+        rename = "gpu_s_runs",
+        serialize_with = "crate::report::common::schema::ms_vec_as_s"
+    )]
     pub gpu_ms_runs: Vec<f64>,
     /// The errors against the reference.
     pub errors: Errors,
@@ -376,11 +388,11 @@ pub struct Tradeoff {
     pub width: u32,
     /// Image height.
     pub height: u32,
-    /// Device name.
-    pub device: String,
-    /// Driver name and info.
-    pub driver: String,
-    /// The GPU time used: `Timing::gpu_sum_ns` (the sum of the tiles' timestamp intervals).
+    /// The device.
+    #[serde(serialize_with = "crate::report::common::schema::device_info")]
+    pub device: crate::render::DeviceInfo,
+    /// The GPU time used: `tile_timestamp_sum` (`Timing::gpu_sum_ns`, the sum of the tiles'
+    /// timestamp intervals).
     pub timer: String,
     /// Timed repeats per configuration.
     pub repeats: usize,

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use crate::frame::output as frame_output;
 
 use super::*;
-use crate::report::common::csv::csv_field;
 #[cfg(feature = "plots")]
 use crate::report::common::plot::{axis_number, log_ticks};
 
@@ -32,8 +31,8 @@ impl Tradeoff {
             self.scene,
             self.width,
             self.height,
-            self.device,
-            self.driver,
+            self.device.name,
+            format!("{} {}", self.device.driver_name, self.device.driver_info),
             self.repeats,
             self.reference.settings.max_steps,
             self.reference.settings.hit_epsilon,
@@ -98,51 +97,69 @@ impl Tradeoff {
         o
     }
 
-    /// CSV: a header and one row per configuration, fastest first.
+    /// CSV: a header and one row per configuration, fastest first (the JSON's names).
     pub fn to_csv(&self) -> String {
-        let mut o = String::from(
-            "label,baseline,pareto,max_steps,hit_epsilon,relaxation,lipschitz,normals,ao_samples,\
-             precision,kernel,gpu_ms_median,gpu_ms_min,gpu_ms_max,rmse,max_abs,wrong_pixels,\
-             wrong_percent,hole_pixels,hole_percent,mean_steps,out_of_steps\n",
-        );
-        for p in &self.points {
+        const HEADER: [&str; 22] = [
+            "label",
+            "baseline",
+            "pareto",
+            "max_steps",
+            "hit_epsilon",
+            "relaxation",
+            "lipschitz",
+            "normals",
+            "ao_samples",
+            "precision",
+            "kernel",
+            "gpu_s",
+            "gpu_s_min",
+            "gpu_s_max",
+            "rmse",
+            "max_abs",
+            "wrong_pixels",
+            "wrong_percent",
+            "hole_pixels",
+            "hole_percent",
+            "mean_steps",
+            "out_of_steps",
+        ];
+        let rows = self.points.iter().map(|p| {
             let c = &p.config;
             let e = &p.errors;
             let min = p.gpu_ms_runs.iter().copied().fold(f64::INFINITY, f64::min);
             let max = p.gpu_ms_runs.iter().copied().fold(0.0, f64::max);
-            let _ = writeln!(
-                o,
-                "{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{}",
-                csv_field(&p.label),
-                p.baseline,
-                p.pareto,
-                c.max_steps,
-                c.hit_epsilon,
-                c.relaxation,
-                c.lipschitz,
-                normals_name(c.normals),
-                c.ao_samples,
-                c.precision,
-                c.variant.name(),
-                p.gpu_ms,
-                min,
-                max,
-                e.rmse,
-                e.max_abs,
-                e.wrong,
-                e.wrong_percent,
-                e.holes,
-                e.hole_percent,
-                e.mean_steps,
-                e.out_of_steps
-            );
-        }
-        o
+            vec![
+                p.label.clone(),
+                p.baseline.to_string(),
+                p.pareto.to_string(),
+                c.max_steps.to_string(),
+                format!("{:e}", c.hit_epsilon),
+                c.relaxation.to_string(),
+                c.lipschitz.to_string(),
+                normals_name(c.normals).to_string(),
+                c.ao_samples.to_string(),
+                c.precision.to_string(),
+                c.variant.name().to_string(),
+                (p.gpu_ms * 1e-3).to_string(),
+                (min * 1e-3).to_string(),
+                (max * 1e-3).to_string(),
+                format!("{:e}", e.rmse),
+                format!("{:e}", e.max_abs),
+                e.wrong.to_string(),
+                e.wrong_percent.to_string(),
+                e.holes.to_string(),
+                e.hole_percent.to_string(),
+                e.mean_steps.to_string(),
+                e.out_of_steps.to_string(),
+            ]
+        });
+        crate::report::common::csv::to_csv(&HEADER, rows)
     }
 
     /// Pretty JSON of the whole study.
     pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).expect("a tradeoff serialises")
+        crate::report::common::schema::to_json(crate::report::common::schema::names::TRADEOFF, self)
+            .expect("a tradeoff serialises")
     }
 
     /// Writes `<prefix>.csv`, `<prefix>.json` and, with the feature `plots`, `<prefix>.png`
@@ -176,7 +193,9 @@ impl Tradeoff {
         let mut buf = vec![0u8; w as usize * h as usize * 3];
         {
             use plotters::prelude::*;
-            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            let root =
+                crate::report::common::plot::Glyphs(BitMapBackend::with_buffer(&mut buf, (w, h)))
+                    .into_drawing_area();
             self.draw(&root).map_err(|message| TradeoffError::Plot {
                 path: path.into(),
                 message,
@@ -241,7 +260,7 @@ impl Tradeoff {
         let floor = |y: f64| if y > 0.0 && y.is_finite() { y } else { y0 };
         let title = format!(
             "{}: error against GPU time ({}x{}, {})",
-            self.scene, self.width, self.height, self.device
+            self.scene, self.width, self.height, self.device.name
         );
         let mut chart = ChartBuilder::on(root)
             .caption(title, (crate::report::common::plot::FAMILY, 20))

@@ -1,0 +1,133 @@
+//! `render`'s summary: the line it prints and the JSON of `--json` (schema `sdfmarch-render`,
+//! `docs/schema/render.schema.json`).
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use sdfmarch::Precision;
+use sdfmarch::render::{Backend, KernelSource};
+use sdfmarch::report::common::schema::Device;
+
+use super::render::{RenderArgs, Summary};
+
+/// What `render --json` writes (after the schema header).
+#[derive(Debug, Serialize)]
+pub struct RenderReport {
+    /// The scene file, or `built-in seed scene`.
+    pub scene: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// `vulkan` or `cpu`.
+    pub backend: Backend,
+    /// `f32` or `f64`.
+    pub precision: Precision,
+    /// The image written (`-`: the standard output).
+    pub output: String,
+    /// Wall time from opening the device (or starting the CPU render) to the frame in memory,
+    /// compilation included.
+    pub wall_s: f64,
+    /// Scene to pipeline ready (codegen, shaderc, pipeline), 0 on the CPU backend.
+    pub compile_s: f64,
+    /// The render itself, compilation excluded: what `mrays_per_s` divides by.
+    pub render_s: f64,
+    /// Million rays (pixels) per second of [`RenderReport::render_s`].
+    pub mrays_per_s: f64,
+    /// Where the kernel came from (`compiled`, `memory`, `disk`); `null` on the CPU backend.
+    pub kernel_source: Option<KernelSource>,
+    /// Summed GPU time of the tiles (timestamps), when the device has them.
+    pub gpu_s: Option<f64>,
+    /// Tiles dispatched (Vulkan).
+    pub tiles: Option<usize>,
+    /// Workgroup size (Vulkan).
+    pub workgroup: Option<[u32; 2]>,
+    /// Tile size (Vulkan).
+    pub tile: Option<[u32; 2]>,
+    /// `specialised` or `all-features` (Vulkan).
+    pub kernel: Option<sdfmarch::Variant>,
+    /// Pixels whose ray hit a surface.
+    pub hit_pixels: usize,
+    /// Pixels whose ray missed.
+    pub missed_pixels: usize,
+    /// Pixels whose ray ran out of steps.
+    pub out_of_steps_pixels: usize,
+    /// Pixels the driver did not let the kernel finish (its loop limit).
+    pub not_computed_pixels: usize,
+    /// The Vulkan device; `null` on the CPU backend.
+    pub device: Option<Device>,
+}
+
+impl RenderReport {
+    /// The report of a finished render.
+    pub fn new(
+        args: &RenderArgs,
+        scene: &str,
+        out: &Path,
+        r: &Summary,
+        wall_s: f64,
+    ) -> RenderReport {
+        let (w, h) = args.size;
+        let [hit, far, steps, cut] = r.frame.outcome_counts();
+        let render_s = r.render_s.max(f64::MIN_POSITIVE);
+        RenderReport {
+            scene: scene.to_string(),
+            width: w,
+            height: h,
+            backend: args.backend,
+            precision: args.precision,
+            output: out.display().to_string(),
+            wall_s,
+            compile_s: r.compile_s,
+            render_s: r.render_s,
+            mrays_per_s: f64::from(w) * f64::from(h) / render_s / 1e6,
+            kernel_source: r.kernel_source,
+            gpu_s: r.gpu_s,
+            tiles: r.tiles,
+            workgroup: r.settings.as_ref().map(|s| s.workgroup),
+            tile: r.settings.as_ref().map(|s| s.tile),
+            kernel: r.settings.as_ref().map(|s| s.variant),
+            hit_pixels: hit,
+            missed_pixels: far,
+            out_of_steps_pixels: steps,
+            not_computed_pixels: cut,
+            device: r.device.as_ref().map(Device::from),
+        }
+    }
+
+    /// The summary line: size, backend, precision, Mrays/s of the render time (compile
+    /// excluded, and it says so), the wall time, the outcomes, the device and GPU time.
+    pub fn line(&self) -> String {
+        let cut = if self.not_computed_pixels > 0 {
+            format!(
+                ", {} NOT COMPUTED (driver loop limit)",
+                self.not_computed_pixels
+            )
+        } else {
+            String::new()
+        };
+        let device = self.device.as_ref().map_or(String::new(), |d| {
+            format!(" on {} ({} {})", d.name, d.driver_name, d.driver_info)
+        });
+        let gpu = match (self.gpu_s, self.tiles) {
+            (Some(g), Some(t)) => format!(", GPU {g:.3} s over {t} tiles"),
+            _ => String::new(),
+        };
+        format!(
+            "{}x{} {} {}: {:.2} Mrays/s (render {:.3} s, compile excluded; wall {:.3} s) ({} hit, \
+             {} missed, {} out of steps{cut}){device}{gpu} -> {}",
+            self.width,
+            self.height,
+            self.backend.name(),
+            self.precision,
+            self.mrays_per_s,
+            self.render_s,
+            self.wall_s,
+            self.hit_pixels,
+            self.missed_pixels,
+            self.out_of_steps_pixels,
+            self.output
+        )
+    }
+}
