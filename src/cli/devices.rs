@@ -11,39 +11,53 @@ pub struct DevicesArgs {
     json: bool,
 }
 
-/// Runs `sdfmarch devices`.
+/// Runs `sdfmarch devices`. A reader that stops early (`| head`) ends the output quietly.
 pub fn run(args: DevicesArgs) -> Result<()> {
     let list = list_devices().context("listing Vulkan devices")?;
-    if args.json {
+    let text = if args.json {
         #[derive(serde::Serialize)]
         struct Devices {
             devices: Vec<sdfmarch::DeviceInfo>,
         }
-        let json = sdfmarch::report::common::schema::to_json(
+        sdfmarch::report::common::schema::to_json(
             sdfmarch::report::common::schema::names::DEVICES,
             &Devices { devices: list },
-        )?;
-        println!("{json}");
-        return Ok(());
+        )? + "\n"
+    } else {
+        list.iter().map(describe).collect()
+    };
+    use std::io::Write as _;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.context("writing to the standard output"),
     }
-    for d in &list {
-        println!(
-            "[{}] {} ({})\n    driver {} {} (version {}), Vulkan {}\n    UUID {}\n    f64 {}, subgroup {}, timestamps {} ({} ns/tick), max workgroup {:?} / {} invocations",
-            d.index,
-            d.name,
-            d.device_type,
-            d.driver_name,
-            d.driver_info,
-            d.driver_version,
-            d.api_version,
-            d.device_uuid,
-            if d.shader_float64 { "yes" } else { "no" },
-            d.subgroup_size,
-            if d.timestamps { "yes" } else { "no" },
-            d.timestamp_period_ns,
-            d.max_compute_work_group_size,
-            d.max_compute_work_group_invocations
-        );
-    }
-    Ok(())
+}
+
+/// The table's entry of one device.
+fn describe(d: &sdfmarch::DeviceInfo) -> String {
+    format!(
+        "[{}] {} ({}), vendor {:#06x} device {:#06x}\n    driver {} {} {} (version {}), Vulkan {}, \
+         conformance {}\n    UUID {}\n    f64 {}, subgroup {} ({}-{}), timestamps {} ({} ns/tick), \
+         max workgroup {:?} / {} invocations\n",
+        d.index,
+        d.name,
+        d.device_type,
+        d.vendor_id,
+        d.device_id,
+        d.driver_id,
+        d.driver_name,
+        d.driver_info,
+        d.driver_version,
+        d.api_version,
+        d.conformance_version,
+        d.device_uuid,
+        if d.shader_float64 { "yes" } else { "no" },
+        d.subgroup_size,
+        d.subgroup_size_min,
+        d.subgroup_size_max,
+        if d.timestamps { "yes" } else { "no" },
+        d.timestamp_period_ns,
+        d.max_compute_work_group_size,
+        d.max_compute_work_group_invocations
+    )
 }
