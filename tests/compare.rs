@@ -197,6 +197,19 @@ fn lavapipe_against_cpu_f32_stays_within_the_gpu_tests_tolerance() {
     eprintln!("lavapipe vs CPU f32, worst interior difference {worst:.3e}");
 }
 
+/// The written heat map is `map` with its legend strip (ramp and range) below it.
+fn assert_map_with_legend(written: &image::RgbImage, map: &image::RgbImage) {
+    let (w, h) = map.dimensions();
+    assert_eq!(
+        &image::imageops::crop_imm(written, 0, 0, w, h).to_image(),
+        map
+    );
+    assert_eq!(
+        written.height(),
+        h + sdfmarch::report::common::legend::STRIP
+    );
+}
+
 #[test]
 fn a_perturbed_frame_is_caught_and_located() {
     let scene = Scene::seed();
@@ -306,13 +319,9 @@ fn a_perturbed_frame_is_caught_and_located() {
     let written = image::open(dir.path().join("diff-1-2.png"))
         .unwrap()
         .to_rgb8();
-    // The map, with its legend strip (ramp and range) below it.
-    let map = compare::heat_map(&report.pairs[0], &renders).unwrap();
-    let top = image::imageops::crop_imm(&written, 0, 0, map.width(), map.height()).to_image();
-    assert_eq!(top, map);
-    assert_eq!(
-        written.height(),
-        map.height() + sdfmarch::report::common::legend::STRIP
+    assert_map_with_legend(
+        &written,
+        &compare::heat_map(&report.pairs[0], &renders).unwrap(),
     );
     let sheet = image::open(dir.path().join("contact-sheet.png")).unwrap();
     assert!(sheet.width() > 3 * 97 && sheet.height() > 2 * 61);

@@ -115,6 +115,11 @@ fn ns_as_s<S: serde::Serializer>(v: &f32, s: S) -> std::result::Result<S::Ok, S:
     s.serialize_f64(f64::from(*v) * 1e-9)
 }
 
+/// `major.minor.subminor.patch` of a conformance version.
+fn conformance(c: vk::ConformanceVersion) -> String {
+    format!("{}.{}.{}.{}", c.major, c.minor, c.subminor, c.patch)
+}
+
 /// A `VkDriverId` by its name without `VK_DRIVER_ID_` (ash's spelling), its number when unnamed.
 fn driver_id_name(id: vk::DriverId) -> String {
     let name = format!("{id:?}");
@@ -278,17 +283,12 @@ pub(crate) fn query_info(
         } else {
             String::new()
         },
-        driver_id: if have_driver {
-            driver_id_name(driver.driver_id)
-        } else {
-            String::new()
-        },
-        conformance_version: if have_driver {
-            let c = driver.conformance_version;
-            format!("{}.{}.{}.{}", c.major, c.minor, c.subminor, c.patch)
-        } else {
-            String::new()
-        },
+        driver_id: have_driver
+            .then(|| driver_id_name(driver.driver_id))
+            .unwrap_or_default(),
+        conformance_version: have_driver
+            .then(|| conformance(driver.conformance_version))
+            .unwrap_or_default(),
         driver_version_raw: props.driver_version,
         driver_version: decode_driver_version(props.vendor_id, props.driver_version),
         api_version: version_string(device_api),

@@ -26,13 +26,14 @@ impl Tradeoff {
         let mut o = String::new();
         let _ = writeln!(
             o,
-            "{} at {}x{} on {} ({}); GPU time = median of {} timestamp sums; reference: CPU f64, \
-             {} steps, eps {:e} (floor {:e}), {}",
+            "{} at {}x{} on {} ({} {}); GPU time = median of {} timestamp sums; reference: CPU \
+             f64, {} steps, eps {:e} (floor {:e}), {}",
             self.scene,
             self.width,
             self.height,
             self.device.name,
-            format!("{} {}", self.device.driver_name, self.device.driver_info),
+            self.device.driver_name,
+            self.device.driver_info,
             self.repeats,
             self.reference.settings.max_steps,
             self.reference.settings.hit_epsilon,
