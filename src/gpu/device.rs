@@ -115,6 +115,19 @@ fn ns_as_s<S: serde::Serializer>(v: &f32, s: S) -> std::result::Result<S::Ok, S:
     s.serialize_f64(f64::from(*v) * 1e-9)
 }
 
+/// The driver's ID and conformance version, when the device has driver properties (`have`);
+/// empty strings when it does not.
+fn driver_ids(have: bool, d: &vk::PhysicalDeviceDriverProperties) -> (String, String) {
+    if have {
+        (
+            driver_id_name(d.driver_id),
+            conformance(d.conformance_version),
+        )
+    } else {
+        Default::default()
+    }
+}
+
 /// `major.minor.subminor.patch` of a conformance version.
 fn conformance(c: vk::ConformanceVersion) -> String {
     format!("{}.{}.{}.{}", c.major, c.minor, c.subminor, c.patch)
@@ -253,6 +266,7 @@ pub(crate) fn query_info(
         // the extension; subgroup sizes: 1.3 or the extension).
         unsafe { instance.get_physical_device_properties2(physical, &mut props2) };
     }
+    let (driver_id, conformance_version) = driver_ids(have_driver, &driver);
     let family = queue_family.or_else(|| pick_queue_family(&families));
     let valid_bits = family
         .and_then(|f| families.get(f as usize))
@@ -283,12 +297,8 @@ pub(crate) fn query_info(
         } else {
             String::new()
         },
-        driver_id: have_driver
-            .then(|| driver_id_name(driver.driver_id))
-            .unwrap_or_default(),
-        conformance_version: have_driver
-            .then(|| conformance(driver.conformance_version))
-            .unwrap_or_default(),
+        driver_id,
+        conformance_version,
         driver_version_raw: props.driver_version,
         driver_version: decode_driver_version(props.vendor_id, props.driver_version),
         api_version: version_string(device_api),
