@@ -6,7 +6,7 @@
 use image::{Rgb, RgbImage};
 
 use crate::frame::Frame;
-use crate::frame::output::{Aov, aov_image, heat};
+use crate::frame::output::{Aov, aov_image};
 
 /// Height of the legend strip in pixels.
 pub const STRIP: u32 = 36;
@@ -20,6 +20,7 @@ pub fn with_legend(img: &RgbImage, caption: &str, lo: &str, hi: &str, extra: &st
     use plotters::style::text_anchor::{HPos, Pos, VPos};
 
     use super::plot::{FAMILY, Glyphs, ensure_font};
+    use crate::frame::output::heat;
 
     ensure_font();
     let (w, h) = (img.width().max(160), img.height() + STRIP);
@@ -129,6 +130,7 @@ pub fn ramp_ends(img: &RgbImage, height: u32) -> Option<(Rgb<u8>, Rgb<u8>)> {
 #[cfg(all(test, feature = "plots"))]
 mod tests {
     use super::*;
+    use crate::frame::output::heat;
 
     #[test]
     fn the_strip_holds_the_ramp_and_the_range_labels() {
