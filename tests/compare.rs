@@ -197,6 +197,19 @@ fn lavapipe_against_cpu_f32_stays_within_the_gpu_tests_tolerance() {
     eprintln!("lavapipe vs CPU f32, worst interior difference {worst:.3e}");
 }
 
+/// The written heat map is `map` with its legend strip (ramp and range) below it.
+fn assert_map_with_legend(written: &image::RgbImage, map: &image::RgbImage) {
+    let (w, h) = map.dimensions();
+    assert_eq!(
+        &image::imageops::crop_imm(written, 0, 0, w, h).to_image(),
+        map
+    );
+    assert_eq!(
+        written.height(),
+        h + sdfmarch::report::common::legend::STRIP
+    );
+}
+
 #[test]
 fn a_perturbed_frame_is_caught_and_located() {
     let scene = Scene::seed();
@@ -306,9 +319,9 @@ fn a_perturbed_frame_is_caught_and_located() {
     let written = image::open(dir.path().join("diff-1-2.png"))
         .unwrap()
         .to_rgb8();
-    assert_eq!(
-        written,
-        compare::heat_map(&report.pairs[0], &renders).unwrap()
+    assert_map_with_legend(
+        &written,
+        &compare::heat_map(&report.pairs[0], &renders).unwrap(),
     );
     let sheet = image::open(dir.path().join("contact-sheet.png")).unwrap();
     assert!(sheet.width() > 3 * 97 && sheet.height() > 2 * 61);
@@ -476,7 +489,7 @@ fn the_command_writes_its_outputs_and_exits_by_the_thresholds() {
     .unwrap();
     let rmse = json["pairs"][0]["stats"]["rmse"].as_f64().unwrap();
     assert!(rmse > 0.0, "f32 and f64 differ somewhere");
-    assert_eq!(json["sides"][1]["precision"], "F64");
+    assert_eq!(json["sides"][1]["precision"], "f64");
     assert_eq!(json["settings"]["width"], 41);
     for f in ["out/diff-1-2.png", "out/contact-sheet.png"] {
         assert!(image::open(dir.path().join(f)).is_ok(), "{f}");
