@@ -655,3 +655,56 @@ fn ordinary_scenes_keep_their_epsilons_in_both_precisions() {
         }
     }
 }
+
+/// `stability --check` fails on ghosts. The fixture stands for a defect of the shared plan
+/// (fault injection, `run_case_with_truth`): a unit sphere rendered with the hit epsilon the
+/// f32 guard once gave it under a scale-down (0.024 absolute, defect 2 of docs/correctness.md:
+/// drawn 2.4 % too large), judged by the oracle against the scene as written. The CPU f64
+/// reference marches the same inflated epsilon, so against it there is no ghost; the oracle sees
+/// the ring of pixels outside the sphere, and the check names them. The scene as written has
+/// none.
+#[test]
+fn the_check_fails_on_ghost_pixels_against_the_oracle() {
+    let truth = Scene::new(sphere(1.0)).with_camera([0.0, 0.0, -3.0], [0.0; 3], 45.0);
+    let mut defect = truth.clone();
+    defect.settings.hit_epsilon_floor = 0.024;
+    let case = |scene: &Scene| Case {
+        group: "fixture".into(),
+        name: "inflated_epsilon".into(),
+        scene: scene.clone(),
+    };
+    let options = Options {
+        width: 48,
+        height: 36,
+        ..Options::default()
+    };
+    let rep = stability::run_case_with_truth(&case(&defect), &options, None, &truth).unwrap();
+    for r in &rep.runs {
+        let k = r.oracle.expect("judged by the oracle");
+        assert_eq!(
+            r.ghosts, 0,
+            "{}: the converged reference sees no ghost",
+            r.label
+        );
+        assert!(k.ghosts >= 8, "{}: {k:?}", r.label);
+        assert_eq!(k.holes + k.overshoots, 0, "{}: {k:?}", r.label);
+        eprintln!("{}: {k:?}", r.label);
+    }
+    let f = report_of(&rep).failures();
+    assert!(
+        f.len() == rep.runs.len() && f.iter().all(|l| l.contains("ghost pixels")),
+        "{f:?}"
+    );
+    let clean = run_case(&case(&truth), &options, None).unwrap();
+    assert!(
+        report_of(&clean).failures().is_empty(),
+        "{:?}",
+        report_of(&clean).failures()
+    );
+    assert!(
+        clean
+            .runs
+            .iter()
+            .all(|r| r.oracle.is_some_and(|k| k.ghosts == 0))
+    );
+}

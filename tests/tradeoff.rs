@@ -14,8 +14,8 @@ use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::VulkanRenderer;
 use sdfmarch::report::tradeoff::{
-    self, Metric, Options, ReferenceSettings, ReferenceSource, Sweep, SweepAxis, Tradeoff,
-    dominates,
+    self, Metric, Options, Reference, ReferenceSettings, ReferenceSource, Sweep, SweepAxis,
+    Tradeoff, dominates,
 };
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, NormalMethod, Scene};
@@ -44,11 +44,15 @@ fn assert_clean_teardown(r: VulkanRenderer) {
     assert!(report.is_clean(), "teardown: {report}");
 }
 
+/// Options of the tests of marching itself: against the converged reference, which shares
+/// the plan, so that what is measured is the march's convergence (the oracle's test is
+/// `the_error_against_the_oracle_is_split_into_geometry_shading_and_boundaries`).
 fn options(w: u32, h: u32, cache: &Path) -> Options {
     Options {
         width: w,
         height: h,
         repeats: 2,
+        against: Reference::Converged,
         cache_dir: Some(cache.to_path_buf()),
         ..Options::default()
     }
@@ -442,4 +446,76 @@ fn cli_rejects_bad_input_by_name() {
         assert!(!t.contains("panicked"), "{args:?}: {t}");
     }
     assert_eq!(std::fs::read_dir(cache.path()).unwrap().count(), 0);
+}
+
+/// `tradeoff` against the oracle (the default): every configuration's error is split into
+/// geometry (hit-mask and material flips, depth) and shading (interior colour), and into the
+/// pixels next to a silhouette, material edge or checker boundary of the oracle's image and the
+/// rest, the parts' squares summing to the whole (relative 1e-9) and the wrong pixels split
+/// exactly. On the seed at 64×48 the most accurate configuration's error lies mostly on the
+/// boundary pixels: the floor is aliasing (measured in docs/tradeoff.md).
+#[test]
+fn the_error_against_the_oracle_is_split_into_geometry_shading_and_boundaries() {
+    let cache = tempfile::tempdir().unwrap();
+    let r = renderer();
+    let sweep = Sweep {
+        max_steps: vec![64, 1024],
+        hit_epsilon: vec![5e-4, 2e-5],
+        ..Sweep::none()
+    };
+    let o = Options {
+        width: 64,
+        height: 48,
+        repeats: 1,
+        cache_dir: Some(cache.path().to_path_buf()),
+        ..Options::default()
+    };
+    assert_eq!(o.against, Reference::Oracle, "the oracle is the default");
+    let study = tradeoff::run(&r, &Scene::seed(), "seed", &sweep, &o, &|_| {}).unwrap();
+    assert_eq!(study.reference.kind, Reference::Oracle);
+    assert!(
+        study.table().contains("the independent oracle"),
+        "{}",
+        study.table()
+    );
+    let b = study.reference.boundary_pixels;
+    assert!(b > 64 && b < 64 * 48 / 2, "{b} boundary pixels");
+    for p in &study.points {
+        let (e, s) = (&p.errors, &p.errors.split);
+        let whole = e.rmse * e.rmse;
+        let parts = [
+            s.geometry_rmse.powi(2) + s.shading_rmse.powi(2) + s.background_rmse.powi(2),
+            s.boundary_rmse.powi(2) + s.rest_rmse.powi(2),
+        ];
+        for sum in parts {
+            assert!(
+                (sum - whole).abs() <= 1e-9 * whole.max(1e-30),
+                "{}: {sum} vs {whole}",
+                p.label
+            );
+        }
+        assert_eq!(s.boundary_wrong + s.rest_wrong, e.wrong, "{}", p.label);
+        assert!(
+            s.hit_flips >= e.holes,
+            "{}: holes are hit-mask flips",
+            p.label
+        );
+    }
+    let best = study
+        .points
+        .iter()
+        .find(|p| p.config.max_steps == 1024 && p.config.hit_epsilon == 2e-5)
+        .unwrap();
+    let s = &best.errors.split;
+    eprintln!("{}\nbest: {s:?}", study.table());
+    assert!(
+        s.boundary_rmse > s.rest_rmse,
+        "the floor at 1024 steps, eps 2e-5 lies on the boundaries: {s:?}"
+    );
+    // The second study reads the oracle's image from the cache.
+    let again = tradeoff::run(&r, &Scene::seed(), "seed", &sweep, &o, &|_| {}).unwrap();
+    assert!(matches!(again.reference.source, ReferenceSource::Cached(_)));
+    assert_eq!(again.points[0].errors, study.points[0].errors);
+    drop((study, again));
+    assert_clean_teardown(r);
 }

@@ -1,6 +1,7 @@
 //! The commands of the `sdfmarch` binary, one file each, and the flags they share (`args`).
 pub mod args;
 pub mod bench;
+pub mod budget;
 pub mod compare;
 pub mod devices;
 pub mod info;

@@ -63,6 +63,8 @@ pub struct RenderArgs {
     aov: Vec<Aov>,
     #[command(flatten)]
     gpu: GpuArgs,
+    #[command(flatten)]
+    budget: super::budget::BudgetArgs,
 }
 
 /// A progress bar that stays hidden for renders that finish within a moment.
@@ -102,8 +104,14 @@ impl Progress {
 
 /// Runs `sdfmarch render`.
 pub fn run(args: RenderArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
+    let (mut scene, name) = args.scene.load()?;
     let (w, h) = args.size;
+    if args.budget.max_error.is_some() && args.backend == Backend::Cpu {
+        anyhow::bail!(
+            "--max-error: the error-budget study times configurations on a Vulkan device; \
+             use --backend vulkan"
+        );
+    }
     // Refuse what cannot succeed before any work: a frame that does not fit in memory, an output
     // that cannot be written.
     check_frame_fits(w, h, None)?;
@@ -134,7 +142,21 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .context("opening the Vulkan device")?;
             let info = renderer.context().info().clone();
             let mut settings = vulkan_settings(&args.gpu, args.precision);
-            if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
+            let user_wg = args.gpu.workgroup.map(|(x, y)| [x, y]);
+            if let Some(s) = super::budget::apply(
+                &args.budget,
+                &renderer,
+                &scene,
+                (w, h),
+                user_wg,
+                &mut settings,
+            )? {
+                scene = s;
+            }
+            if args.gpu.tile.is_none()
+                && args.gpu.workgroup.is_none()
+                && args.budget.max_error.is_none()
+            {
                 super::profile::apply_tuning(&info, &scene, w, h, &mut settings);
             }
             let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);

@@ -37,13 +37,17 @@ pub struct StabilityArgs {
     /// Skip the runs with Lipschitz handling off.
     #[arg(long)]
     no_lipschitz_off: bool,
+    /// Do not judge the renders against the independent oracle (faster; no ghost check).
+    #[arg(long)]
+    no_oracle: bool,
     #[command(flatten)]
     validation: ValidationArg,
     /// Write the report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Exit with status 1 when a property of the suite fails (NaN/Inf pixels, holes in a stiff
-    /// case, far cases out of steps, GPU/CPU disagreement); the failures are printed.
+    /// Exit with status 1 when a property of the suite fails (NaN/Inf pixels, ghost pixels
+    /// against the oracle, holes in a stiff case, far cases out of steps, GPU/CPU
+    /// disagreement); the failures are printed.
     #[arg(long)]
     check: bool,
 }
@@ -95,6 +99,7 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         height: args.size.1,
         lipschitz_off: !args.no_lipschitz_off,
         workgroup: [args.workgroup.0, args.workgroup.1],
+        oracle: !args.no_oracle,
     };
     let report = stability::run_suite(&cases, &options, renderer.as_ref(), &mut |i, n, id| {
         eprintln!("[{}/{n}] {id}", i + 1)

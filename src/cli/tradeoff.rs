@@ -1,5 +1,6 @@
 //! `sdfmarch tradeoff`: sweeps the marcher's settings for a scene and reports each
-//! configuration's GPU time against its error from a converged CPU f64 reference.
+//! configuration's GPU time against its error from the independent oracle (or a converged CPU
+//! f64 reference), split into geometry and shading, boundary pixels and the rest.
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -11,7 +12,7 @@ use super::args::{DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, p
 use sdfmarch::Precision;
 use sdfmarch::render::{Variant, VulkanRenderer};
 use sdfmarch::report::tradeoff::{
-    self, Metric, Options, ReferenceSettings, Stage, Sweep, SweepAxis,
+    self, Metric, Options, Reference, ReferenceSettings, Stage, Sweep, SweepAxis,
 };
 use sdfmarch::scene::NormalMethod;
 
@@ -68,10 +69,15 @@ pub struct TradeoffArgs {
     /// Error used for the Pareto front and the plot: rmse, max-abs, wrong, holes.
     #[arg(long, default_value = "rmse")]
     metric: Metric,
-    /// Max steps of the reference.
+    /// What the errors are measured against: oracle (the independent oracle of the scene model,
+    /// f64, surfaces from the field's sign) or converged (the CPU reference of the same plan in
+    /// f64 with tight marching, --reference-steps and --reference-epsilon).
+    #[arg(long, default_value = "oracle")]
+    reference: Reference,
+    /// Max steps of the converged reference.
     #[arg(long, default_value_t = ReferenceSettings::default().max_steps)]
     reference_steps: u32,
-    /// Relative hit epsilon of the reference.
+    /// Relative hit epsilon of the converged reference.
     #[arg(long, default_value_t = ReferenceSettings::default().hit_epsilon)]
     reference_epsilon: f64,
     /// Do not read or write the reference cache.
@@ -149,6 +155,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         repeats: args.repeats,
         tolerance: args.tolerance,
         metric: args.metric,
+        against: args.reference,
         reference: ReferenceSettings {
             max_steps: args.reference_steps,
             hit_epsilon: args.reference_epsilon,
@@ -175,7 +182,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     );
     let progress = |s: Stage| {
         let (msg, done, total) = match s {
-            Stage::Reference(d, t) => ("reference (CPU f64) rows", d, t),
+            Stage::Reference(d, t) => ("reference rows", d, t),
             Stage::Compile(d, t) => ("compiling and diffing configurations", d, t),
             Stage::Timing(d, t) => ("timed renders", d, t),
         };

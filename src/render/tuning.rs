@@ -295,6 +295,10 @@ pub struct TuningCache {
     pub version: u32,
     /// The entries, at most one per slot ([`TuningKey::same_slot`]).
     pub entries: Vec<TuningEntry>,
+    /// The error-budget studies of `sdfmarch render --max-error`, at most one per key and
+    /// sample count ([`StudyEntry`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub studies: Vec<StudyEntry>,
 }
 
 impl Default for TuningCache {
@@ -302,6 +306,7 @@ impl Default for TuningCache {
         TuningCache {
             version: FORMAT_VERSION,
             entries: Vec::new(),
+            studies: Vec::new(),
         }
     }
 }
@@ -385,6 +390,41 @@ impl TuningCache {
                 None
             }
         }
+    }
+}
+
+/// One error-budget study (`sdfmarch render --max-error`): every configuration of the marcher
+/// it measured, with its time and its errors against the oracle on a sample of the pixels, keyed like
+/// the dispatch entries ([`TuningKey`]: device, driver, scene, size class of the full image, and
+/// the precision and kernel variant of the scene's own settings the speed-up is measured
+/// against). The study itself is the report layer's (`report::tradeoff::BudgetStudy`), kept here
+/// as JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyEntry {
+    /// What it applies to (exactly: another driver's study is not used).
+    pub key: TuningKey,
+    /// The pixels of the image the oracle computed for it.
+    pub samples: u64,
+    /// The study.
+    pub study: serde_json::Value,
+    /// When it was saved, seconds since the Unix epoch.
+    pub saved_unix_s: u64,
+}
+
+impl TuningCache {
+    /// The study for exactly this key and sample count.
+    pub fn lookup_study(&self, key: &TuningKey, samples: u64) -> Option<&StudyEntry> {
+        self.studies
+            .iter()
+            .find(|e| &e.key == key && e.samples == samples)
+    }
+
+    /// Adds a study, replacing the one of the same slot ([`TuningKey::same_slot`]) and sample
+    /// count, whatever its driver.
+    pub fn insert_study(&mut self, entry: StudyEntry) {
+        self.studies
+            .retain(|e| !(e.key.same_slot(&entry.key) && e.samples == entry.samples));
+        self.studies.push(entry);
     }
 }
 

@@ -244,18 +244,43 @@ pub struct Options {
     pub lipschitz_off: bool,
     /// Workgroup size of the GPU renders.
     pub workgroup: [u32; 2],
+    /// Also judge every render against the independent oracle ([`crate::oracle`]): holes,
+    /// ghosts and silhouettes the shared plan cannot see ([`OracleCounts`]).
+    pub oracle: bool,
 }
 
 impl Default for Options {
-    /// 97×61 (the size the suite's epsilons are chosen for), Lipschitz-off runs on, 8×8.
+    /// 97×61 (the size the suite's epsilons are chosen for), Lipschitz-off runs on, 8×8, the
+    /// oracle on.
     fn default() -> Self {
         Options {
             width: 97,
             height: 61,
             lipschitz_off: true,
             workgroup: [8, 8],
+            oracle: true,
         }
     }
+}
+
+/// A render judged against the independent oracle ([`crate::oracle::check`]), which finds the
+/// scene model's surfaces from the sign of its own field: what the renderer may do is its
+/// stop band (its epsilon, step divisor and precision), anything beyond is counted here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct OracleCounts {
+    /// Ghosts: hits where no surface lies within the renderer's stop radius (the oracle's
+    /// phantoms): a surface drawn where the scene has none.
+    pub ghosts: usize,
+    /// Hits behind the oracle's first surface (the march stepped into or through a solid).
+    pub overshoots: usize,
+    /// Misses where the oracle hits inside its coverage (all eight neighbours hit).
+    pub holes: usize,
+    /// Misses on the oracle's silhouette.
+    pub silhouette: usize,
+    /// Hits with a material found nowhere near the hit point.
+    pub material: usize,
+    /// Hits short of the oracle's surface within the renderer's tolerance (accepted).
+    pub near_misses: usize,
 }
 
 /// One render of a case, measured against the reference.
@@ -300,6 +325,8 @@ pub struct RunStats {
     pub max_rel_depth_vs_ref: f64,
     /// Wall time of the render in milliseconds.
     pub wall_ms: f64,
+    /// The render judged against the oracle ([`Options::oracle`]).
+    pub oracle: Option<OracleCounts>,
 }
 
 /// GPU against CPU in one precision.

@@ -44,7 +44,8 @@ pub(super) fn sci(v: f64) -> String {
 
 impl StabilityReport {
     /// The properties of the issue that fail, one line each (empty when all hold):
-    /// no NaN/Inf pixel in any render; with Lipschitz handling on, no holes and no overshoots in
+    /// no NaN/Inf pixel in any render; no ghost pixel against the oracle in any render (where
+    /// the oracle judged); with Lipschitz handling on, no holes and no overshoots in
     /// a stiff case; no ray out of steps in a far case (`far_*`, where the distance-relative
     /// epsilon must keep the march converging); GPU and CPU agree in both precisions; the
     /// trig study's reduced kernels agree.
@@ -58,6 +59,15 @@ impl StabilityReport {
                         c.id(),
                         r.label,
                         r.non_finite
+                    ));
+                }
+                if let Some(k) = r.oracle.filter(|k| k.ghosts > 0) {
+                    out.push(format!(
+                        "{} {}: {} ghost pixels (a surface where the oracle finds none within the \
+                         stop radius)",
+                        c.id(),
+                        r.label,
+                        k.ghosts
                     ));
                 }
                 if !r.lipschitz {
@@ -129,7 +139,7 @@ impl StabilityReport {
         );
         let _ = writeln!(
             o,
-            "holes: reference hit inside its coverage, render missed; edge: missed on the reference's silhouette;\nghosts: hit where the reference missed; out: ran out of steps; over: rays with an overshooting step;\nfallback: degenerate normals; max|Δ|/depth: interior colour / relative depth difference from the reference;\nms: wall time of the render (GPU: with generating and compiling its kernel)."
+            "holes: reference hit inside its coverage, render missed; edge: missed on the reference's silhouette;\nghosts: hit where the reference missed; out: ran out of steps; over: rays with an overshooting step;\nfallback: degenerate normals; max|Δ|/depth: interior colour / relative depth difference from the reference;\nms: wall time of the render (GPU: with generating and compiling its kernel);\noracle: against the independent oracle (surfaces from the sign of the scene model's field):\nghost = hit with no surface within the stop radius, over = hit behind the first surface,\nhole = missed inside the oracle's coverage, sil = missed on its silhouette, mat = wrong material."
         );
         for c in &self.cases {
             let e32 = &c.epsilons_f32;
@@ -148,7 +158,7 @@ impl StabilityReport {
             );
             let _ = writeln!(
                 o,
-                "  {:<14} {:>7} {:>5} {:>5} {:>6} {:>5} {:>5} {:>8} {:>6} {:>12} {:>8} {:>8} {:>8}",
+                "  {:<14} {:>7} {:>5} {:>5} {:>6} {:>5} {:>5} {:>8} {:>6} {:>12} {:>8} {:>8} {:>8}  oracle: ghost/over/hole/sil/mat",
                 "run",
                 "NaN/Inf",
                 "holes",
@@ -161,12 +171,12 @@ impl StabilityReport {
                 "steps mean/max",
                 "max|Δ|",
                 "depth",
-                "ms"
+                "ms",
             );
             for r in &c.runs {
                 let _ = writeln!(
                     o,
-                    "  {:<14} {:>7} {:>5} {:>5} {:>6} {:>5} {:>5} {:>8} {:>6} {:>12} {:>8} {:>8} {:>8.1}",
+                    "  {:<14} {:>7} {:>5} {:>5} {:>6} {:>5} {:>5} {:>8} {:>6} {:>12} {:>8} {:>8} {:>8.1}  {}",
                     r.label,
                     r.non_finite,
                     r.holes,
@@ -179,7 +189,11 @@ impl StabilityReport {
                     format!("{:.1}/{}", r.mean_steps, r.max_steps),
                     sci(f64::from(r.max_abs_vs_ref)),
                     sci(r.max_rel_depth_vs_ref),
-                    r.wall_ms
+                    r.wall_ms,
+                    r.oracle.map_or("-".to_string(), |k| format!(
+                        "{}/{}/{}/{}/{}",
+                        k.ghosts, k.overshoots, k.holes, k.silhouette, k.material
+                    ))
                 );
             }
             if !c.agreement.is_empty() {

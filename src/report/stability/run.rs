@@ -6,6 +6,8 @@ use std::time::Instant;
 use crate::Precision;
 use crate::frame::Frame;
 use crate::frame::diff;
+use crate::oracle::check::{self, IssueKind, Tolerance};
+use crate::oracle::{Oracle, OracleImage};
 use crate::render::diagnostics::{Diagnostics, TrigOptions, cpu_diagnostics};
 use crate::render::{Backend, VulkanRenderer};
 use crate::scene::numerics;
@@ -169,6 +171,7 @@ pub fn run_stats(
         rmse_vs_ref: d.rmse,
         max_rel_depth_vs_ref: max_rel_depth,
         wall_ms,
+        oracle: None,
     })
 }
 
@@ -205,8 +208,37 @@ pub fn run_case(
     options: &Options,
     renderer: Option<&VulkanRenderer>,
 ) -> Result<CaseReport> {
+    run_case_judged(case, options, renderer, &case.scene)
+}
+
+/// [`run_case`] with the oracle judging against `truth` instead of the case's scene: **fault
+/// injection** for the tests of the ghost check. A case whose renders draw what `truth` lacks
+/// stands for a defect of the shared plan (e.g. the precision guard that once inflated the f32
+/// hit epsilon under a scale-down and drew objects 2.4 % too large), which the converged
+/// reference, marched by the same plan, cannot see.
+#[cfg(feature = "testing")]
+pub fn run_case_with_truth(
+    case: &Case,
+    options: &Options,
+    renderer: Option<&VulkanRenderer>,
+    truth: &Scene,
+) -> Result<CaseReport> {
+    run_case_judged(case, options, renderer, truth)
+}
+
+fn run_case_judged(
+    case: &Case,
+    options: &Options,
+    renderer: Option<&VulkanRenderer>,
+    truth: &Scene,
+) -> Result<CaseReport> {
     let (w, h) = (options.width, options.height);
     let scene = &case.scene;
+    let judge = if options.oracle {
+        Some(OracleJudge::new(truth, w, h)?)
+    } else {
+        None
+    };
     let analysis = scene.analyse();
     let timed_cpu = |s: &Scene, p| {
         let start = Instant::now();
@@ -236,7 +268,9 @@ pub fn run_case(
     let mut runs = Vec::new();
     let mut agreements = Vec::new();
     let push = |label: &str, backend, p, lipschitz, r: &(Frame, Diagnostics), ms| {
-        run_stats(label, backend, p, lipschitz, &r.0, &r.1, &reference.0, ms)
+        let mut stats = run_stats(label, backend, p, lipschitz, &r.0, &r.1, &reference.0, ms)?;
+        stats.oracle = judge.as_ref().map(|j| j.counts(scene, lipschitz, p, &r.0));
+        Ok::<_, StabilityError>(stats)
     };
     runs.push(push(
         label::REFERENCE,
@@ -313,6 +347,56 @@ pub fn run_case(
         }
     }
     Ok(case_report(case, &analysis, runs, agreements))
+}
+
+/// The oracle's image of a case, to judge its renders.
+struct OracleJudge {
+    oracle: Oracle,
+    image: OracleImage,
+}
+
+impl OracleJudge {
+    fn new(scene: &Scene, w: u32, h: u32) -> Result<OracleJudge> {
+        let oracle = Oracle::new(scene).map_err(|e| StabilityError::Suite {
+            path: "oracle".into(),
+            message: e.to_string(),
+        })?;
+        let image = oracle.render(w, h, false);
+        Ok(OracleJudge { oracle, image })
+    }
+
+    /// The counts of a render of `scene` (Lipschitz division as given, precision p).
+    fn counts(&self, scene: &Scene, lipschitz: bool, p: Precision, frame: &Frame) -> OracleCounts {
+        let tol = Tolerance {
+            lipschitz: if lipschitz {
+                scene.analyse().lipschitz()
+            } else {
+                1.0
+            },
+            machine_epsilon: match p {
+                Precision::F32 => f64::from(f32::EPSILON),
+                Precision::F64 => f64::EPSILON,
+            },
+        };
+        let materials = scene.analyse().materials.materials;
+        let r = check::against(&self.oracle, &self.image, frame, &materials, &tol);
+        let mut c = OracleCounts {
+            near_misses: r.near_miss,
+            ..OracleCounts::default()
+        };
+        let truth = self.image.to_frame();
+        for f in &r.failures {
+            match f.kind {
+                IssueKind::Phantom => c.ghosts += 1,
+                IssueKind::Overshoot => c.overshoots += 1,
+                IssueKind::Missed if inside_coverage(&truth, truth.index(f.x, f.y)) => c.holes += 1,
+                IssueKind::Missed => c.silhouette += 1,
+                IssueKind::Material => c.material += 1,
+                _ => {}
+            }
+        }
+        c
+    }
 }
 
 /// The report of a case from its runs and agreements, with what the analysis says of it.

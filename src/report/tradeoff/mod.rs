@@ -34,14 +34,18 @@
 //! assert_eq!(pareto_front(&[(1.0, 0.1), (2.0, 0.2), (3.0, 0.01)]), vec![true, false, true]);
 //! ```
 
+mod budget;
 mod model;
 mod output;
 mod run;
 mod sweep;
+mod truth;
 
+pub use budget::*;
 pub use model::*;
 pub use run::*;
 pub use sweep::*;
+pub use truth::*;
 
 #[cfg(test)]
 mod tests;

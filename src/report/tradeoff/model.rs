@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::frame::diff::DiffError;
 use crate::frame::output::OutputError;
@@ -62,6 +62,21 @@ pub enum TradeoffError {
         /// What failed.
         message: String,
     },
+    /// No configuration of a budget study is within the error budget.
+    #[error(
+        "no configuration meets --max-error {max_error:e} ({metric}): the best error the study \
+         reached is {best:e} ({best_label}); raise --max-error to at least that"
+    )]
+    Unreachable {
+        /// The metric.
+        metric: String,
+        /// The budget asked for.
+        max_error: f64,
+        /// The smallest error of the study.
+        best: f64,
+        /// The configuration that reached it.
+        best_label: String,
+    },
     /// A frame comparison failed.
     #[error(transparent)]
     Diff(#[from] DiffError),
@@ -93,6 +108,18 @@ pub(super) fn serialize_normals<S: Serializer>(
     s: S,
 ) -> std::result::Result<S::Ok, S::Error> {
     s.serialize_str(normals_name(*n))
+}
+
+pub(super) fn deserialize_normals<'de, D: Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<NormalMethod, D::Error> {
+    match String::deserialize(d)?.as_str() {
+        "central" => Ok(NormalMethod::Central),
+        "tetrahedron" => Ok(NormalMethod::Tetrahedron),
+        o => Err(serde::de::Error::custom(format!(
+            "unknown normal method '{o}' (expected central or tetrahedron)"
+        ))),
+    }
 }
 
 /// How the reference is marched: the scene's settings with these replaced, Lipschitz division
@@ -187,7 +214,7 @@ pub enum ReferenceSource {
 }
 
 /// The errors of a frame against the reference.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Errors {
     /// Root mean square linear RGB difference over all pixels and channels.
     pub rmse: f64,
@@ -207,10 +234,12 @@ pub struct Errors {
     pub mean_steps: f64,
     /// Pixels whose ray ran out of steps.
     pub out_of_steps: usize,
+    /// The error split into geometry and shading, boundary pixels and the rest.
+    pub split: ErrorSplit,
 }
 
 /// Which error the Pareto front and the plot use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum Metric {
     /// [`Errors::rmse`].
     #[default]
@@ -282,7 +311,9 @@ pub struct Options {
     pub tolerance: f32,
     /// The error of the Pareto front and the plot.
     pub metric: Metric,
-    /// How the reference is marched.
+    /// What the configurations are measured against (the oracle by default).
+    pub against: Reference,
+    /// How the converged reference is marched (for [`Reference::Converged`]).
     pub reference: ReferenceSettings,
     /// Reference cache folder (`None`: no cache).
     pub cache_dir: Option<PathBuf>,
@@ -299,6 +330,7 @@ impl Default for Options {
             repeats: 5,
             tolerance: 0.01,
             metric: Metric::Rmse,
+            against: Reference::Oracle,
             reference: ReferenceSettings::default(),
             cache_dir: cache_dir(),
             dispatch: VulkanSettings {
@@ -331,7 +363,9 @@ impl Options {
 /// The reference of a study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReferenceInfo {
-    /// How it was marched.
+    /// What it is.
+    pub kind: Reference,
+    /// How it was marched (the converged reference).
     pub settings: ReferenceSettings,
     /// Its cache key.
     pub key: String,
@@ -340,10 +374,13 @@ pub struct ReferenceInfo {
     /// Pixels that hit a surface.
     pub hits: usize,
     /// Pixels whose ray ran out of steps (0 for a converged reference: more steps would then
-    /// change nothing).
+    /// change nothing; 0 for the oracle).
     pub out_of_steps: usize,
-    /// Mean steps per pixel.
+    /// Mean steps per pixel (0 for the oracle, which samples instead of stepping).
     pub mean_steps: f64,
+    /// Pixels next to a silhouette, material edge or checker boundary of the reference
+    /// ([`boundary_mask`]).
+    pub boundary_pixels: usize,
 }
 
 /// One measured configuration.

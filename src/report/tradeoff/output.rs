@@ -15,6 +15,11 @@ impl Tradeoff {
         self.points.iter().filter(|p| p.pareto)
     }
 
+    /// `n` pixels in percent of the image.
+    pub fn percent(&self, n: usize) -> f64 {
+        100.0 * n as f64 / (f64::from(self.width) * f64::from(self.height)).max(1.0)
+    }
+
     /// The baseline point.
     pub fn baseline(&self) -> Option<&Point> {
         self.points.iter().find(|p| p.baseline)
@@ -24,23 +29,36 @@ impl Tradeoff {
     /// `*` marking the Pareto front.
     pub fn table(&self) -> String {
         let mut o = String::new();
+        let source = match &self.reference.source {
+            ReferenceSource::Computed { seconds, .. } => format!("computed in {seconds:.2} s"),
+            ReferenceSource::Cached(p) => format!("cached ({})", p.display()),
+        };
+        let what = match self.reference.kind {
+            Reference::Oracle => {
+                "the independent oracle (f64, surfaces from the field's sign)".into()
+            }
+            Reference::Converged => format!(
+                "CPU f64, {} steps, eps {:e} (floor {:e})",
+                self.reference.settings.max_steps,
+                self.reference.settings.hit_epsilon,
+                self.reference.settings.hit_epsilon_floor
+            ),
+        };
         let _ = writeln!(
             o,
-            "{} at {}x{} on {} ({}); GPU time = median of {} timestamp sums; reference: CPU f64, \
-             {} steps, eps {:e} (floor {:e}), {}",
-            self.scene,
-            self.width,
-            self.height,
-            self.device,
-            self.driver,
-            self.repeats,
-            self.reference.settings.max_steps,
-            self.reference.settings.hit_epsilon,
-            self.reference.settings.hit_epsilon_floor,
-            match &self.reference.source {
-                ReferenceSource::Computed { seconds, .. } => format!("computed in {seconds:.2} s"),
-                ReferenceSource::Cached(p) => format!("cached ({})", p.display()),
-            }
+            "{} at {}x{} on {} ({}); GPU time = median of {} timestamp sums; reference: {what}, \
+             {source}",
+            self.scene, self.width, self.height, self.device, self.driver, self.repeats,
+        );
+        let _ = writeln!(
+            o,
+            "RMSE split (shares, each squared sums to RMSE²): geo = hit-mask or material flips, \
+             shade = both hit the same material, edge = the {} pixels ({:.1} %) next to a \
+             silhouette, material edge or checker boundary, rest = the others; wrong% split the \
+             same way; depth = largest relative depth difference where both hit",
+            self.reference.boundary_pixels,
+            100.0 * self.reference.boundary_pixels as f64
+                / (f64::from(self.width) * f64::from(self.height)).max(1.0)
         );
         let _ = writeln!(
             o,
@@ -51,7 +69,7 @@ impl Tradeoff {
         );
         let _ = writeln!(
             o,
-            "  {:>6} {:>8} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7}  label",
+            "  {:>6} {:>8} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>8}  label",
             "steps",
             "eps",
             "ω",
@@ -66,13 +84,20 @@ impl Tradeoff {
             "wrong%",
             "holes%",
             "steps/px",
+            "geo",
+            "shade",
+            "edge",
+            "rest",
+            "edge%",
+            "rest%",
+            "depth",
         );
         for p in &self.points {
             let c = &p.config;
             let e = &p.errors;
             let _ = writeln!(
                 o,
-                "{:>1} {:>6} {:>8.1e} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9.3} {:>9.3e} {:>8.3e} {:>7.3} {:>7.3} {:>8.1}  {}",
+                "{:>1} {:>6} {:>8.1e} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9.3} {:>9.3e} {:>8.3e} {:>7.3} {:>7.3} {:>8.1} {:>8.2e} {:>8.2e} {:>8.2e} {:>8.2e} {:>6.2} {:>6.2} {:>8.1e}  {}",
                 if p.pareto { "*" } else { "" },
                 c.max_steps,
                 c.hit_epsilon,
@@ -88,6 +113,13 @@ impl Tradeoff {
                 e.wrong_percent,
                 e.hole_percent,
                 e.mean_steps,
+                e.split.geometry_rmse,
+                e.split.shading_rmse,
+                e.split.boundary_rmse,
+                e.split.rest_rmse,
+                self.percent(e.split.boundary_wrong),
+                self.percent(e.split.rest_wrong),
+                e.split.depth_max_rel,
                 p.label
             );
         }
@@ -102,7 +134,9 @@ impl Tradeoff {
         let mut o = String::from(
             "label,baseline,pareto,max_steps,hit_epsilon,relaxation,lipschitz,normals,ao_samples,\
              precision,kernel,gpu_ms_median,gpu_ms_min,gpu_ms_max,rmse,max_abs,wrong_pixels,\
-             wrong_percent,hole_pixels,hole_percent,mean_steps,out_of_steps\n",
+             wrong_percent,hole_pixels,hole_percent,mean_steps,out_of_steps,hit_flips,\
+             material_flips,depth_max_rel,depth_rms_rel,geometry_rmse,shading_rmse,\
+             background_rmse,boundary_rmse,rest_rmse,boundary_wrong,rest_wrong\n",
         );
         for p in &self.points {
             let c = &p.config;
@@ -111,7 +145,7 @@ impl Tradeoff {
             let max = p.gpu_ms_runs.iter().copied().fold(0.0, f64::max);
             let _ = writeln!(
                 o,
-                "{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{}",
+                "{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{:e},{:e},{},{},{},{},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{}",
                 csv_field(&p.label),
                 p.baseline,
                 p.pareto,
@@ -133,7 +167,18 @@ impl Tradeoff {
                 e.holes,
                 e.hole_percent,
                 e.mean_steps,
-                e.out_of_steps
+                e.out_of_steps,
+                e.split.hit_flips,
+                e.split.material_flips,
+                e.split.depth_max_rel,
+                e.split.depth_rms_rel,
+                e.split.geometry_rmse,
+                e.split.shading_rmse,
+                e.split.background_rmse,
+                e.split.boundary_rmse,
+                e.split.rest_rmse,
+                e.split.boundary_wrong,
+                e.split.rest_wrong
             );
         }
         o

@@ -8,7 +8,6 @@ use std::time::Instant;
 use crate::Precision;
 use crate::frame::codec;
 use crate::frame::diff;
-use crate::frame::output as frame_output;
 use crate::frame::{Frame, Outcome};
 use crate::render::{VulkanRenderer, render_cpu};
 use crate::scene::Scene;
@@ -83,16 +82,7 @@ pub fn reference(
     let frame = render_reference(scene, width, height, settings, progress);
     let seconds = start.elapsed().as_secs_f64();
     if let Some(p) = &path {
-        let dir = p.parent().unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).map_err(|e| TradeoffError::Cache {
-            path: p.clone(),
-            message: format!("cannot create {}: {e}", dir.display()),
-        })?;
-        let bytes = codec::encode(&frame);
-        frame_output::write_file_atomic(p, &bytes).map_err(|e| TradeoffError::Cache {
-            path: p.clone(),
-            message: e.to_string(),
-        })?;
+        write_cached(p, &frame)?;
     }
     Ok((
         frame,
@@ -103,9 +93,14 @@ pub fn reference(
     ))
 }
 
-/// Compares a frame with the reference; `tolerance` is the wrong-pixel threshold on the max abs
-/// linear RGB difference.
-pub fn errors(reference: &Frame, frame: &Frame, tolerance: f32) -> Result<Errors> {
+/// Compares a frame with the reference; `boundary` is the reference's [`boundary_mask`] and
+/// `tolerance` the wrong-pixel threshold on the max abs linear RGB difference.
+pub fn errors(
+    reference: &Frame,
+    frame: &Frame,
+    boundary: &[bool],
+    tolerance: f32,
+) -> Result<Errors> {
     let d = diff::diff(reference, frame, tolerance)?;
     let holes = (0..reference.len())
         .filter(|&i| reference.is_hit(i) && !frame.is_hit(i))
@@ -120,6 +115,7 @@ pub fn errors(reference: &Frame, frame: &Frame, tolerance: f32) -> Result<Errors
         hole_percent: d.percent(holes),
         mean_steps: frame.mean_steps(),
         out_of_steps: frame.outcome_counts()[Outcome::MaxSteps as usize],
+        split: split(reference, frame, boundary, tolerance),
     })
 }
 
@@ -164,27 +160,28 @@ pub fn run(
     let scenes = configured_scenes(scene, &configs, &baseline)?;
 
     let (w, h) = (options.width, options.height);
-    let (reference, source) = reference(
-        scene,
-        w,
-        h,
-        &options.reference,
-        options.cache_dir.as_deref(),
-        &|r| progress(Stage::Reference(r as usize, h as usize)),
-    )?;
-    let ref_out = reference.outcome_counts()[Outcome::MaxSteps as usize];
+    let (reference, source) = reference_of(scene, options, &|r| {
+        progress(Stage::Reference(r as usize, h as usize))
+    })?;
+    let (hits, ref_out) = reference_counts(&reference);
     if ref_out > 0 {
         notes.push(format!(
             "the reference ran out of steps at {ref_out} pixels: raise --reference-steps"
         ));
     }
+    let boundary = boundary_mask(scene, &reference);
     let ref_info = ReferenceInfo {
+        kind: options.against,
         settings: options.reference.clone(),
-        key: options.reference.cache_key(scene, w, h),
+        key: match options.against {
+            Reference::Oracle => oracle_cache_key(scene, w, h),
+            Reference::Converged => options.reference.cache_key(scene, w, h),
+        },
         source,
-        hits: reference.outcome_counts()[Outcome::Hit as usize],
+        hits,
         out_of_steps: ref_out,
         mean_steps: reference.mean_steps(),
+        boundary_pixels: boundary.iter().filter(|&&b| b).count(),
     };
 
     let render = |i: usize| -> Result<(Frame, f64)> {
@@ -211,7 +208,7 @@ pub fn run(
     for i in 0..n {
         progress(Stage::Compile(i, n));
         let (frame, _) = render(i)?;
-        errs.push(errors(&reference, &frame, options.tolerance)?);
+        errs.push(errors(&reference, &frame, &boundary, options.tolerance)?);
     }
     progress(Stage::Compile(n, n));
     let mut runs = vec![Vec::with_capacity(options.repeats); n];

@@ -1,6 +1,6 @@
 //! The sweep: the marcher configurations a study renders, axis by axis or as a grid.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::Precision;
 use crate::render::{Variant, VulkanSettings};
@@ -9,7 +9,7 @@ use crate::scene::{AoSettings, NormalMethod, Scene};
 use super::*;
 
 /// One set of marcher settings to measure.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Config {
     /// Maximum sphere-tracing steps.
     pub max_steps: u32,
@@ -20,7 +20,10 @@ pub struct Config {
     /// Divide steps by the scene's Lipschitz bound.
     pub lipschitz: bool,
     /// Normal estimate.
-    #[serde(serialize_with = "serialize_normals")]
+    #[serde(
+        serialize_with = "serialize_normals",
+        deserialize_with = "deserialize_normals"
+    )]
     pub normals: NormalMethod,
     /// Ambient-occlusion samples (0 = AO off; spacing and strength stay the scene's).
     pub ao_samples: u32,
