@@ -244,3 +244,80 @@ fn the_study_is_kept_in_the_tuning_cache_and_reused() {
     assert_eq!(s5, StudySource::Cached);
     assert!(teardown(r.into_context()).is_clean());
 }
+
+/// `sdfmarch render --max-error` as a user runs it (the default sweep, 49 configurations on the
+/// seed): the first run measures the study and says what it chose, its predicted error and
+/// speed-up and writes the image; the second reads the study from the tuning cache; a budget
+/// no configuration meets is refused with the best error reachable and a non-zero exit, and
+/// writes no image; bad values are refused by flag.
+#[test]
+fn render_with_a_budget_says_what_it_chose_and_refuses_what_it_cannot_meet() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        common::run_sdfmarch(
+            dir.path(),
+            args,
+            &[("SDFMARCH_CACHE_DIR", cache.path().as_os_str())],
+        )
+    };
+    let base = [
+        "render",
+        "--size",
+        "64x48",
+        "--samples",
+        "1536",
+        "--validation",
+    ];
+    let with =
+        |extra: &[&'static str]| -> Vec<&str> { base.iter().chain(extra).copied().collect() };
+    let o = run(&with(&["--max-error", "0.2", "-o", "a.png"]));
+    let t = common::output_text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("budget study: 49 configurations at 64x48"),
+        "{t}"
+    );
+    assert!(
+        t.contains("max-error 2e-1 (rmse): chose") && t.contains("predicted rmse ≤"),
+        "{t}"
+    );
+    assert!(t.contains("x the speed of the scene's own settings"), "{t}");
+    assert!(t.contains(" 0 warnings or errors"), "{t}");
+    assert!(dir.path().join("a.png").is_file());
+    let o = run(&with(&[
+        "--max-error",
+        "12",
+        "--metric",
+        "wrong",
+        "-o",
+        "b.png",
+    ]));
+    let t = common::output_text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains("from the tuning cache") && !t.contains("against the oracle at"),
+        "{t}"
+    );
+    let o = run(&with(&["--max-error", "1e-6", "-o", "c.png"]));
+    let t = common::output_text(&o);
+    assert!(!o.status.success(), "{t}");
+    assert!(
+        t.contains("no configuration meets --max-error 1e-6 (rmse): the best error"),
+        "{t}"
+    );
+    assert!(!dir.path().join("c.png").exists());
+    for (args, flag) in [
+        (&["--max-error=-1"][..], "--max-error"),
+        (&["--max-error", "0.1", "--samples", "0"][..], "--samples"),
+        (
+            &["--max-error", "0.1", "--backend", "cpu"][..],
+            "--max-error",
+        ),
+        (&["--metric", "wrong"][..], "--max-error"),
+    ] {
+        let o = run(&with(args));
+        let t = common::output_text(&o);
+        assert!(!o.status.success() && t.contains(flag), "{args:?}: {t}");
+    }
+}

@@ -461,6 +461,7 @@ fn the_error_against_the_oracle_is_split_into_geometry_shading_and_boundaries() 
     let sweep = Sweep {
         max_steps: vec![64, 1024],
         hit_epsilon: vec![5e-4, 2e-5],
+        grid: vec![SweepAxis::Steps, SweepAxis::Epsilon],
         ..Sweep::none()
     };
     let o = Options {
@@ -479,7 +480,9 @@ fn the_error_against_the_oracle_is_split_into_geometry_shading_and_boundaries() 
         study.table()
     );
     let b = study.reference.boundary_pixels;
-    assert!(b > 64 && b < 64 * 48 / 2, "{b} boundary pixels");
+    // The seed's checker cells shrink towards the horizon: at 64×48 half the pixels are next
+    // to a boundary.
+    assert!(b > 64 && b < 64 * 48 * 3 / 4, "{b} boundary pixels");
     for p in &study.points {
         let (e, s) = (&p.errors, &p.errors.split);
         let whole = e.rmse * e.rmse;

@@ -126,12 +126,12 @@ pub struct BudgetSweep {
 }
 
 impl Default for BudgetSweep {
-    /// Steps 64–1024 × epsilon 1e-3, 2e-4, 5e-5 × ω 1, 1.5; workgroups 8×8, 16×8, 8×4; the
-    /// one-at-a-time variations (37 configurations for a scene with AO).
+    /// Steps 64–1024 × epsilon 1e-3, 2e-4, 5e-5, 2e-5 × ω 1, 1.5; workgroups 8×8, 16×8, 8×4;
+    /// the one-at-a-time variations (49 configurations for the seed).
     fn default() -> Self {
         BudgetSweep {
             max_steps: vec![64, 128, 256, 512, 1024],
-            hit_epsilon: vec![1e-3, 2e-4, 5e-5],
+            hit_epsilon: vec![1e-3, 2e-4, 5e-5, 2e-5],
             relaxation: vec![1.0, 1.5],
             workgroups: vec![[8, 8], [16, 8], [8, 4]],
             one_at_a_time: true,
