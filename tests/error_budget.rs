@@ -181,7 +181,7 @@ fn a_too_small_budget_is_refused_with_the_best_error_reachable() {
         other => panic!("expected a refusal, got {other:?}"),
     }
     let e = tradeoff::choose(&study, Metric::Rmse, best * 0.5).unwrap_err();
-    assert!(e.to_string().contains(&format!("{best:e}")), "{e}");
+    assert!(e.to_string().contains(&format!("{best:.4e}")), "{e}");
     // At exactly the best error the best configuration is chosen.
     assert_eq!(
         tradeoff::choose(&study, Metric::Rmse, best)

@@ -62,16 +62,18 @@ pub fn apply(
             forget_study(p, renderer, scene, &options);
         }
     }
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let (study, source) = tradeoff::study(renderer, scene, &options, &|done, total| {
-        if done % 8 == 0 {
+        if tty && done % 8 == 0 {
             eprint!("\rbudget study: {done}/{total} renders");
         }
     })
     .context("the error-budget study")?;
     if source == StudySource::Measured {
         eprintln!(
-            "\rbudget study: {} configurations at {}x{}, against the oracle at {} pixels, in \
+            "{}budget study: {} configurations at {}x{}, against the oracle at {} pixels, in \
              {:.1} s{}",
+            if tty { "\r" } else { "" },
             study.points.len(),
             study.size[0],
             study.size[1],

@@ -116,7 +116,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     // that cannot be written.
     check_frame_fits(w, h, None)?;
     output::check_writable(&args.output)?;
-    let start = Instant::now();
+    let mut start = Instant::now();
     let mut extra = String::new();
     let mut not_computed = None;
     let frame: Frame = match args.backend {
@@ -152,6 +152,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 &mut settings,
             )? {
                 scene = s;
+                // The summary's time is the render's, not the study's.
+                start = Instant::now();
             }
             if args.gpu.tile.is_none()
                 && args.gpu.workgroup.is_none()

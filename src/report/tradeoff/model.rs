@@ -65,7 +65,7 @@ pub enum TradeoffError {
     /// No configuration of a budget study is within the error budget.
     #[error(
         "no configuration meets --max-error {max_error:e} ({metric}): the best error the study \
-         reached is {best:e} ({best_label}); raise --max-error to at least that"
+         reached is {best:.4e} ({best_label}); raise --max-error to at least that"
     )]
     Unreachable {
         /// The metric.
