@@ -139,9 +139,6 @@ fn forget_study(
     options: &BudgetOptions,
 ) {
     use sdfmarch::render::tuning::{TuningCache, TuningKey};
-    let Ok(mut cache) = TuningCache::load(path) else {
-        return;
-    };
     let key = TuningKey::new(
         renderer.context().info(),
         scene,
@@ -150,9 +147,8 @@ fn forget_study(
         options.precision,
         options.variant,
     );
-    let before = cache.studies.len();
-    cache.studies.retain(|e| !e.key.same_slot(&key));
-    if cache.studies.len() != before {
-        let _ = cache.save(path);
-    }
+    // A cache that cannot be read or written keeps its study; the new one replaces it anyway.
+    let _ = TuningCache::update(path, |cache| {
+        cache.studies.retain(|e| !e.key.same_slot(&key))
+    });
 }

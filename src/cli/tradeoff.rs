@@ -8,9 +8,13 @@ use std::path::PathBuf;
 use anyhow::{Context as _, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::args::{DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_workgroup};
+use super::args::{
+    DeviceArg, SceneArg, ValidationArg, check_prefix_outputs, gpu_options, parse_size,
+    parse_workgroup,
+};
 use sdfmarch::Precision;
 use sdfmarch::render::{Variant, VulkanRenderer};
+use sdfmarch::report::common::plot;
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, Reference, ReferenceSettings, Stage, Sweep, SweepAxis,
 };
@@ -147,8 +151,12 @@ impl TradeoffArgs {
 
 /// Runs `sdfmarch tradeoff`.
 pub fn run(args: TradeoffArgs) -> Result<()> {
-    let (scene, name) = args.scene.load()?;
+    check_prefix_outputs(&args.output, &["csv", "json", "png", "svg"])?;
     let sweep = args.sweep();
+    // The reference is f64; the sweep renders in its precisions.
+    let mut precisions = sweep.precision.clone();
+    precisions.push(Precision::F64);
+    let (scene, name) = args.scene.load_for(&precisions)?;
     let mut options = Options {
         width: args.size.0,
         height: args.size.1,
@@ -211,7 +219,10 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     let written = study
         .write_all(&args.output)
         .with_context(|| format!("writing the tradeoff report {}", args.output.display()))?;
-    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    let mut names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    if !plot::ENABLED {
+        names.push(format!("no plot ({})", plot::NOT_DRAWN));
+    }
     let printed = printed
         .and_then(|()| writeln!(out, "wrote {}", names.join(", ")))
         .and_then(|()| out.flush());

@@ -15,7 +15,7 @@
 //! background, lights, material table) from the scene data at run time (`params.rs`);
 //! [`runtime_flags`] gives the flags with which both variants produce the same image.
 //!
-//! [`compile`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
+//! [`compile()`] turns a kernel into SPIR-V with shaderc (Vulkan 1.1, optimised for performance),
 //! resolving the `#include`s from the embedded library; [`spirv_local_size_ids`] reads back which
 //! specialization constants set the workgroup size.
 //!
@@ -57,20 +57,22 @@ use crate::scene::{Analysis, Feature, Scene};
 /// Which shading code a kernel compiles in: the one kernel-variant type of the crate (command
 /// line `--kernel`, reports, caches), spelt `specialised` or `all-features` everywhere
 /// ([`Variant::name`]).
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Variant {
     /// Only the features the scene uses (the default).
     #[default]
-    #[value(help = "Only the code the scene uses")]
+    #[cfg_attr(feature = "cli", value(help = "Only the code the scene uses"))]
     Specialised,
     /// Every shading feature (AO, soft shadows, specular, checker, material selection) compiled in
     /// and switched at run time by `pc.flags` (see [`runtime_flags`]), the shading parameters
     /// read from the scene data at run time. The distance function is the scene's, as in the
     /// specialised kernel.
-    #[value(help = "Every shading feature, switched at run time")]
+    #[cfg_attr(
+        feature = "cli",
+        value(help = "Every shading feature, switched at run time")
+    )]
     AllFeatures,
 }
 
@@ -101,6 +103,49 @@ impl std::str::FromStr for Variant {
             .into_iter()
             .find(|v| v.name() == s)
             .ok_or_else(|| format!("'{s}': expected specialised or all-features"))
+    }
+}
+
+/// Which builtins an f32 kernel computes with its own software functions
+/// (`shaders/lib/fsoft.glsl`: +, −, ×, ÷ and bit operations only, each `precise`) instead of the
+/// driver's, so that two conformant drivers compute them bit for bit alike
+/// ([`Kernel::with_software_builtins`]). `sdfmarch compare --explain` renders with them to
+/// attribute a difference between drivers to their builtins; `sdfmarch probe` measures them. The
+/// default, none, uses the driver's builtins. f64 kernels use the library's own sin, cos and pow
+/// already (`dtrig.glsl`, `dpow.glsl`), so the option changes nothing there.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub struct SoftBuiltins {
+    /// sin and cos (the twist's, the bend's and the displacement's angles).
+    pub sin_cos: bool,
+    /// pow (the specular term).
+    pub pow: bool,
+}
+
+impl SoftBuiltins {
+    /// No builtin replaced.
+    pub const NONE: SoftBuiltins = SoftBuiltins {
+        sin_cos: false,
+        pow: false,
+    };
+    /// Every builtin the option can replace.
+    pub const ALL: SoftBuiltins = SoftBuiltins {
+        sin_cos: true,
+        pow: true,
+    };
+
+    /// `true` when some builtin is replaced.
+    pub fn any(self) -> bool {
+        self.sin_cos || self.pow
+    }
+
+    /// The replaced builtins in words: `sin/cos`, `pow`, `sin/cos + pow`, or `none`.
+    pub fn name(self) -> &'static str {
+        match (self.sin_cos, self.pow) {
+            (false, false) => "none",
+            (true, false) => "sin/cos",
+            (false, true) => "pow",
+            (true, true) => "sin/cos + pow",
+        }
     }
 }
 
@@ -174,6 +219,39 @@ impl Kernel {
             .source
             .replacen(kernel::F32_TRIG.0, kernel::F32_TRIG.1, 1);
         self
+    }
+
+    /// The same f32 kernel with the builtins `soft` names computed by the kernel's own software
+    /// functions (`fsoft.glsl`; see [`SoftBuiltins`]). f64 kernels, and builtins a kernel does not
+    /// use, are left as they are.
+    pub fn with_software_builtins(mut self, soft: SoftBuiltins) -> Kernel {
+        if self.precision != Precision::F32 || !soft.any() {
+            return self;
+        }
+        let before = self.source.clone();
+        if soft.sin_cos {
+            self.source = self
+                .source
+                .replacen(kernel::F32_TRIG.0, kernel::F32_TRIG_SOFT, 1);
+        }
+        if soft.pow {
+            self.source = self
+                .source
+                .replacen(kernel::F32_POW.0, kernel::F32_POW.1, 1);
+        }
+        if self.source != before && !self.source.contains(kernel::SOFT_INCLUDE) {
+            self.define_after_precise(kernel::SOFT_INCLUDE);
+        }
+        self
+    }
+
+    /// The builtins of this kernel that [`Kernel::with_software_builtins`] can replace (sin/cos
+    /// when it has trigonometry, pow when it has a specular term; none in f64).
+    pub fn replaceable_builtins(&self) -> SoftBuiltins {
+        SoftBuiltins {
+            sin_cos: self.source.contains(kernel::F32_TRIG.0),
+            pow: self.source.contains(kernel::F32_POW.0),
+        }
     }
 
     fn define_after_precise(&mut self, line: &str) {

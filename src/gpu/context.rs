@@ -8,12 +8,16 @@ use std::time::Duration;
 use ash::vk;
 use serde::Serialize;
 
-use super::device::{self, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures};
-use super::dispatch::{self, FaultInjection, GpuRender};
-use super::error::{GpuError, Result, VkContext};
+use super::device::{
+    self, DeviceFeature, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures,
+};
+use super::dispatch::{self, FaultInjection, GpuRender, Output};
+use super::error::Result;
+use super::external::TargetBuffer;
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache};
 use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
+use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
 
 /// Kernels by (SPIR-V hash, workgroup).
@@ -91,97 +95,20 @@ impl Context {
             .expect("selected devices have a compute queue");
         let log = instance.log.clone();
         let device = Arc::new(DeviceShared::new(
-            instance, physical, raw, family, info, enabled, true, &live,
+            instance,
+            physical,
+            raw,
+            (family, 0),
+            info,
+            enabled,
+            true,
+            &live,
         )?);
         Self::finish(device, options, log, live)
     }
 
-    /// Renders on a device the caller owns. The context creates and destroys only its own
-    /// objects (allocator, buffers, pools, pipelines, pipeline cache, query pools); the entry,
-    /// instance and device stay the caller's, who must destroy the device after dropping the
-    /// context (and every [`Kernel`] from it). The instance must be Vulkan 1.1+, and the device
-    /// must have a queue at index 0 of `queue_family`, which must support compute; the caller
-    /// must not use that queue while a render runs. Assumes `shaderFloat64` and `shaderInt64`
-    /// are not enabled (see [`Context::from_external_with_features`]).
-    pub fn from_external(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-    ) -> Result<Context> {
-        Self::from_external_with_features(
-            entry,
-            instance,
-            physical,
-            device,
-            queue_family,
-            EnabledFeatures::default(),
-        )
-    }
-
-    /// [`Context::from_external`], telling which 64-bit shader features the caller enabled on
-    /// the device (they are checked against the device's support).
-    pub fn from_external_with_features(
-        entry: ash::Entry,
-        instance: ash::Instance,
-        physical: vk::PhysicalDevice,
-        device: ash::Device,
-        queue_family: u32,
-        enabled: EnabledFeatures,
-    ) -> Result<Context> {
-        let live = LiveObjects::default();
-        // SAFETY: `physical` is a physical device of the caller's live instance.
-        let families = unsafe { instance.get_physical_device_queue_family_properties(physical) };
-        // SAFETY: the caller's instance is alive.
-        let physicals = unsafe { instance.enumerate_physical_devices() };
-        let index = physicals
-            .vk("vkEnumeratePhysicalDevices")?
-            .iter()
-            .position(|&p| p == physical)
-            .unwrap_or(0);
-        let info = device::query_info(&instance, physical, index, Some(queue_family))?;
-        let bad = |reason: &str| GpuError::InvalidQueueFamily {
-            device: info.name.clone(),
-            family: queue_family,
-            reason: reason.to_string(),
-        };
-        let Some(family) = families.get(queue_family as usize) else {
-            return Err(bad(&format!(
-                "the device has {} queue families",
-                families.len()
-            )));
-        };
-        if !family.queue_flags.contains(vk::QueueFlags::COMPUTE) {
-            return Err(bad("it does not support compute"));
-        }
-        for (on, supported, feature) in [
-            (enabled.shader_float64, info.shader_float64, "shaderFloat64"),
-            (enabled.shader_int64, info.shader_int64, "shaderInt64"),
-        ] {
-            if on && !supported {
-                return Err(GpuError::MissingFeature {
-                    device: info.name.clone(),
-                    feature,
-                });
-            }
-        }
-        let instance = Arc::new(InstanceShared::external(entry, instance, &live));
-        let log = instance.log.clone();
-        let device = Arc::new(DeviceShared::new(
-            instance,
-            physical,
-            device,
-            queue_family,
-            info,
-            enabled,
-            false,
-            &live,
-        )?);
-        Self::finish(device, &GpuOptions::default(), log, live)
-    }
-
-    fn finish(
+    /// The context of a device, with its pipeline cache.
+    pub(super) fn finish(
         device: Arc<DeviceShared>,
         options: &GpuOptions,
         log: ValidationLog,
@@ -200,6 +127,11 @@ impl Context {
         })
     }
 
+    /// The handle of the logical device.
+    pub(super) fn device_handle(&self) -> vk::Device {
+        self.device.raw.handle()
+    }
+
     /// The device.
     pub fn info(&self) -> &DeviceInfo {
         &self.device.info
@@ -210,8 +142,19 @@ impl Context {
         self.device.enabled
     }
 
+    /// `Ok` when kernels that need `feature` can run here: it is enabled on the device. Else
+    /// [`super::GpuError::FeatureNotEnabled`] when the device supports it but it was not
+    /// enabled (a device given to [`Context::from_external`] without it), or
+    /// [`super::GpuError::MissingFeature`] when the device lacks it.
+    pub fn require(&self, feature: DeviceFeature) -> Result<()> {
+        self.device.require(feature)
+    }
+
     /// Makes the next render fail as if the device had reported an error (see
-    /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device.
+    /// [`FaultInjection`]): a test hook for the error paths, which otherwise need a faulty device
+    /// (feature `testing`).
+    #[cfg(feature = "testing")]
+    #[doc(hidden)]
     pub fn inject_fault(&self, fault: FaultInjection) {
         *self.fault.lock().expect("fault lock") = Some(fault);
     }
@@ -252,6 +195,13 @@ impl Context {
         self.cache.rejected.as_deref()
     }
 
+    /// A problem of the pipeline cache file worth a warning: damaged (cut, altered, not a
+    /// cache file: it was deleted, and is rebuilt) or unusable (a folder, unreadable); `None`
+    /// when it was absent, used, or another device's.
+    pub fn pipeline_cache_problem(&self) -> Option<&str> {
+        self.cache.problem.as_deref()
+    }
+
     /// Writes the pipeline cache to `path`; returns its size in bytes.
     pub fn save_pipeline_cache(&self, path: &Path) -> Result<usize> {
         let _kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
@@ -263,6 +213,7 @@ impl Context {
     /// (SPIR-V hash, workgroup). The workgroup is checked against the device limits and the
     /// SPIR-V (entry point, spec constant ids, 64-bit capabilities) against the device before
     /// any Vulkan object is created.
+    #[doc(hidden)]
     pub fn pipeline(&self, spirv: &[u32], workgroup: [u32; 2]) -> Result<Arc<Kernel>> {
         self.pipeline_with_data(spirv, workgroup, &[])
     }
@@ -271,6 +222,7 @@ impl Context {
     /// chunk `c` a read-only storage buffer at [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`): the chunks
     /// are uploaded once, with the pipeline, and bound to every dispatch of it. Cached per
     /// (SPIR-V, data, workgroup); no chunks is [`Context::pipeline`].
+    #[doc(hidden)]
     pub fn pipeline_with_data(
         &self,
         spirv: &[u32],
@@ -302,16 +254,19 @@ impl Context {
     }
 
     /// Kernels created so far (distinct SPIR-V/workgroup pairs).
+    #[doc(hidden)]
     pub fn kernel_count(&self) -> usize {
         self.kernels.lock().unwrap_or_else(|e| e.into_inner()).len()
     }
 
     /// The limits tile plans on this device use.
+    #[doc(hidden)]
     pub fn plan_limits(&self) -> PlanLimits {
         PlanLimits::of(&self.device.info)
     }
 
     /// The plan [`Context::render`] would use.
+    #[doc(hidden)]
     pub fn plan(
         &self,
         width: u32,
@@ -325,6 +280,7 @@ impl Context {
     /// Renders `kernel` over a `width`×`height` image in tiles and reads the records back.
     /// `progress(tiles_done, tiles_total)` is called after each batch is read back. The tile
     /// size and batching are checked before any work is submitted.
+    #[doc(hidden)]
     pub fn render(
         &self,
         kernel: &Kernel,
@@ -339,10 +295,41 @@ impl Context {
             width,
             height,
             config,
+            Output::Host,
             self.fence_timeout,
             self.fault.lock().expect("fault lock").take(),
             progress,
         )
+    }
+
+    /// [`Context::render`] into a buffer of the caller's instead of host memory: every tile's
+    /// records are copied on the device into `target`, record `y * width + x` at byte
+    /// `target.offset() + (y * width + x) * 32` ([`crate::abi::PixelRecord`]'s layout). When
+    /// it returns, the copies are done and visible to later commands on the context's queue
+    /// and to the host (for memory that is not host-coherent, invalidate before reading).
+    /// Refused before any work when `target` belongs to another device or is too small.
+    #[doc(hidden)]
+    pub fn render_to_buffer(
+        &self,
+        kernel: &Kernel,
+        width: u32,
+        height: u32,
+        config: &DispatchConfig,
+        target: &TargetBuffer,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Timing> {
+        let out = dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            Output::Buffer(*target),
+            self.fence_timeout,
+            self.fault.lock().expect("fault lock").take(),
+            progress,
+        )?;
+        Ok(out.timing)
     }
 }
 

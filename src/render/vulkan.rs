@@ -5,13 +5,15 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use super::cache::{PipelineKey, SpirvKey};
+use super::cache::{PipelineKey, SpirvKey, load_spirv};
 use super::{
-    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, Result,
-    SPIRV_CACHE_DIR, VulkanSettings, check_frame_fits, spirv_cache_key,
+    CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, RenderedToBuffer,
+    Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
+    spirv_cache_key,
 };
 use crate::Precision;
 use crate::codegen::{self, Variant};
+use crate::files::sealed;
 use crate::frame::Frame;
 use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::scene::Scene;
@@ -26,7 +28,8 @@ pub struct VulkanRenderer {
     /// data, megabytes for large groups, on every render).
     pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
     cache_dir: Option<PathBuf>,
-    cache_warning: Mutex<Option<String>>,
+    /// The disk caches' problems so far, each once, in order.
+    cache_warnings: Mutex<Vec<String>>,
 }
 
 impl std::fmt::Debug for VulkanRenderer {
@@ -50,28 +53,47 @@ impl VulkanRenderer {
             spirv: Mutex::new(HashMap::new()),
             pipelines: Mutex::new(HashMap::new()),
             cache_dir: None,
-            cache_warning: Mutex::new(None),
+            cache_warnings: Mutex::new(Vec::new()),
         }
     }
 
     /// Opens a device with a kernel cache folder (created if missing): compiled SPIR-V is kept
-    /// in `dir/spirv/<hash>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
+    /// in `dir/spirv/<key>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
     /// `dir/pipeline-cache.bin` (loaded now when it fits the device, saved after each new
-    /// pipeline), so a later process renders the same scene without compiling it.
-    /// `options.pipeline_cache_path` is replaced.
+    /// pipeline), both sealed with their key and checksum ([`crate::files::sealed`]) and
+    /// verified on load, so a later process renders the same scene without compiling it.
+    /// `options.pipeline_cache_path` is replaced. The caches are an optimisation: a folder that
+    /// cannot be used means a renderer without a disk cache and a warning
+    /// ([`VulkanRenderer::cache_warnings`]), never an error; a damaged entry is reported,
+    /// deleted and rebuilt.
     pub fn with_cache_dir(options: &GpuOptions, dir: impl Into<PathBuf>) -> Result<VulkanRenderer> {
         let dir = dir.into();
-        std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR)).map_err(|source| {
-            RenderError::CacheDir {
-                path: dir.clone(),
-                source,
-            }
-        })?;
+        let made = std::fs::create_dir_all(dir.join(SPIRV_CACHE_DIR))
+            .and_then(|()| std::fs::metadata(dir.join(SPIRV_CACHE_DIR)))
+            .and_then(|m| {
+                if m.is_dir() {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::other("not a folder"))
+                }
+            });
+        if let Err(e) = made {
+            let r = Self::new(options)?;
+            r.warn(format!(
+                "cannot use the kernel cache folder {} ({e}): rendering without a kernel cache",
+                dir.display()
+            ));
+            return Ok(r);
+        }
         let options = GpuOptions {
             pipeline_cache_path: Some(dir.join(PIPELINE_CACHE_FILE)),
             ..options.clone()
         };
         let mut r = Self::with_context(Context::new(&options)?);
+        if let Some(problem) = r.ctx.pipeline_cache_problem() {
+            let problem = problem.to_string();
+            r.warn(problem);
+        }
         r.cache_dir = Some(dir);
         Ok(r)
     }
@@ -81,17 +103,30 @@ impl VulkanRenderer {
         self.cache_dir.as_deref()
     }
 
-    /// The last problem writing the disk caches (they are an optimisation: a render does not
-    /// fail because its kernel could not be saved).
+    /// The last problem of the disk caches (see [`VulkanRenderer::cache_warnings`]).
     pub fn cache_warning(&self) -> Option<String> {
-        self.cache_warning
+        self.cache_warnings
+            .lock()
+            .expect("cache warning lock")
+            .last()
+            .cloned()
+    }
+
+    /// Every problem of the disk caches so far, each once: a folder that cannot be used, a
+    /// damaged entry (deleted and rebuilt), an entry that could not be saved. The caches are
+    /// an optimisation: a render does not fail because of them.
+    pub fn cache_warnings(&self) -> Vec<String> {
+        self.cache_warnings
             .lock()
             .expect("cache warning lock")
             .clone()
     }
 
     fn warn(&self, what: String) {
-        *self.cache_warning.lock().expect("cache warning lock") = Some(what);
+        let mut list = self.cache_warnings.lock().expect("cache warning lock");
+        if !list.contains(&what) {
+            list.push(what);
+        }
     }
 
     /// The device context.
@@ -108,13 +143,17 @@ impl VulkanRenderer {
     /// variant): from memory after the first time, else generated and taken from the disk
     /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
     /// with the time it took (zero from memory) and where it came from.
+    #[doc(hidden)]
     pub fn compiled(
         &self,
         scene: &Scene,
         precision: Precision,
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        self.compiled_as((scene.content_hash(), precision, variant), scene)
+        self.compiled_as(
+            (scene.content_key(), precision, variant, SoftBuiltins::NONE),
+            scene,
+        )
     }
 
     /// [`VulkanRenderer::compiled`] under its key.
@@ -123,30 +162,38 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        let (_, precision, variant) = key;
+        let (_, precision, variant, soft) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
+        // Values the precision cannot hold are refused by path (once per kernel: the key
+        // holds the scene and the precision).
+        scene.check_precision(precision)?;
         let analysis = scene.analyse();
-        let kernel = codegen::generate(scene, &analysis, precision, variant);
-        let file = self.cache_dir.as_ref().map(|d| {
-            d.join(SPIRV_CACHE_DIR)
-                .join(format!("{:016x}.spv", spirv_cache_key(&kernel)))
-        });
-        let cached = file
+        let kernel =
+            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
+        let disk_key = spirv_cache_key(&kernel);
+        let file = self
+            .cache_dir
             .as_ref()
-            .and_then(|f| std::fs::read(f).ok())
-            .and_then(|bytes| gpu::spirv_words(&bytes).ok());
+            .map(|d| spirv_cache_file(d, &disk_key));
+        let cached = match file.as_ref().map(|f| load_spirv(f, &disk_key)) {
+            Some(Ok(words)) => words,
+            Some(Err(why)) => {
+                self.warn(why);
+                None
+            }
+            None => None,
+        };
         let (spirv, source) = match cached {
             Some(words) => (words, KernelSource::Disk),
             None => {
                 let words = codegen::compile(&kernel)?;
                 if let Some(f) = &file {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    let written = crate::frame::output::write_file_atomic(f, &bytes);
-                    if let Err(e) = written {
-                        self.warn(format!("could not save SPIR-V to {}: {e}", f.display()));
+                    if let Err(e) = sealed::write(f, &disk_key, &bytes) {
+                        self.warn(format!("could not save the kernel to the cache: {e}"));
                     }
                 }
                 (words, KernelSource::Compiled)
@@ -166,6 +213,7 @@ impl VulkanRenderer {
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
+    #[doc(hidden)]
     pub fn prepare(
         &self,
         scene: &Scene,
@@ -176,6 +224,7 @@ impl VulkanRenderer {
     }
 
     /// [`VulkanRenderer::prepare`], also saying where the SPIR-V came from.
+    #[doc(hidden)]
     pub fn prepare_with_source(
         &self,
         scene: &Scene,
@@ -191,14 +240,13 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
-        if settings.precision == Precision::F64 && !self.ctx.info().shader_float64 {
-            return Err(RenderError::Unsupported {
-                device: self.ctx.info().name.clone(),
-                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
-                    .into(),
-            });
-        }
-        let key = (scene.content_hash(), settings.precision, settings.variant);
+        self.require_precision(settings.precision)?;
+        let key = (
+            scene.content_key(),
+            settings.precision,
+            settings.variant,
+            settings.soft_builtins,
+        );
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let known = self
             .pipelines
@@ -231,6 +279,25 @@ impl VulkanRenderer {
             .expect("pipeline map lock")
             .insert((key, settings.workgroup), kernel.clone());
         Ok((kernel, compile, pipeline, source, k.flags))
+    }
+
+    /// `Ok` when kernels of `precision` can run on this device: f64 needs `shaderFloat64`
+    /// supported ([`RenderError::Unsupported`] when the device lacks it) and enabled
+    /// ([`gpu::GpuError::FeatureNotEnabled`] for a device given to
+    /// [`Context::from_external`] without it).
+    pub fn require_precision(&self, precision: Precision) -> Result<()> {
+        if precision == Precision::F32 {
+            return Ok(());
+        }
+        match self.ctx.require(gpu::DeviceFeature::ShaderFloat64) {
+            Ok(()) => Ok(()),
+            Err(gpu::GpuError::MissingFeature { device, .. }) => Err(RenderError::Unsupported {
+                device,
+                what: "f64 needs shaderFloat64, which this device lacks (use --precision f32)"
+                    .into(),
+            }),
+            Err(e) => Err(e.into()),
+        }
     }
 
     /// [`RenderError::LoopLimit`] for a frame of this device with pixels the driver did not let
@@ -276,6 +343,44 @@ impl VulkanRenderer {
             timing: Some(out.timing),
             wall: start.elapsed(),
             kernel_source: Some(source),
+        })
+    }
+
+    /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
+    /// (made with the `unsafe` [`Context::target_buffer`]): nothing is read back to the host.
+    /// Every tile's records are copied into it on the device, record `y * width + x` at byte
+    /// `target.offset() + (y * width + x) * PIXEL_RECORD_BYTES` ([`crate::render::PixelRecord`]'s
+    /// layout: RGBA, distance, steps, material, outcome). When it returns the copies are done
+    /// and visible to later commands on the context's queue and to the host (for memory that is
+    /// not host-coherent, invalidate before reading). A buffer of another device, or too small
+    /// for the image, is refused before any work. Pixels the driver did not let the kernel
+    /// finish are marked in their records' `outcome` ([`crate::frame::Outcome::LoopLimit`]),
+    /// which only the caller can see.
+    pub fn render_to_buffer(
+        &self,
+        scene: &Scene,
+        width: u32,
+        height: u32,
+        settings: &VulkanSettings,
+        target: &gpu::TargetBuffer,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RenderedToBuffer> {
+        let start = Instant::now();
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let timing = self.ctx.render_to_buffer(
+            &kernel,
+            width,
+            height,
+            &settings.dispatch(flags),
+            target,
+            progress,
+        )?;
+        Ok(RenderedToBuffer {
+            compile,
+            pipeline,
+            timing,
+            wall: start.elapsed(),
+            kernel_source: source,
         })
     }
 }

@@ -531,8 +531,7 @@ fn keep_study(path: &Path, key: TuningKey, s: &BudgetStudy, options: &BudgetOpti
         path: path.to_path_buf(),
         message,
     };
-    let mut cache = TuningCache::load(path).map_err(|e| cache_err(e.to_string()))?;
-    cache.insert_study(StudyEntry {
+    let entry = StudyEntry {
         key,
         samples: options.samples as u64,
         study: serde_json::to_value(s).map_err(|e| cache_err(e.to_string()))?,
@@ -540,6 +539,8 @@ fn keep_study(path: &Path, key: TuningKey, s: &BudgetStudy, options: &BudgetOpti
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs())
             .unwrap_or(0),
-    });
-    cache.save(path).map_err(|e| cache_err(e.to_string()))
+    };
+    // Under the cache's file lock, so that a concurrent `profile --save` loses nothing.
+    TuningCache::update(path, |cache| cache.insert_study(entry))
+        .map_err(|e| cache_err(e.to_string()))
 }

@@ -15,8 +15,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::frame::output as frame_output;
-use crate::frame::{Frame, NO_MATERIAL, Outcome, codec};
+use crate::frame::{Frame, NO_MATERIAL, Outcome};
 use crate::oracle::{Oracle, OracleImage};
 use crate::scene::{CheckerAxes, Material, Scene};
 
@@ -150,7 +149,8 @@ pub fn gather(frame: &Frame, pixels: &[usize]) -> Frame {
 }
 
 /// The oracle's frame of a scene at a size ([`render_oracle`]), read from `cache_dir` when
-/// cached there, else rendered and written there ([`oracle_cache_path`]).
+/// cached there, else rendered and written there ([`oracle_cache_path`]), sealed under its key
+/// and the scene's content ([`crate::files::sealed`]) as the converged reference is.
 pub fn oracle_reference(
     scene: &Scene,
     width: u32,
@@ -159,40 +159,22 @@ pub fn oracle_reference(
     progress: &(dyn Fn(u32) + Sync),
 ) -> Result<(Frame, ReferenceSource)> {
     let key = oracle_cache_key(scene, width, height);
+    let seal = crate::files::sealed::key(&[
+        b"sdfmarch tradeoff oracle",
+        key.as_bytes(),
+        &scene.content_key(),
+    ]);
     let path = cache_dir.map(|d| oracle_cache_path(d, &key));
     if let Some(p) = &path
-        && let Ok(bytes) = std::fs::read(p)
-        && let Ok(frame) = codec::decode(&bytes)
-        && (frame.width, frame.height) == (width, height)
+        && let Some(frame) = cached_frame(p, &seal, width, height)
     {
         return Ok((frame, ReferenceSource::Cached(p.clone())));
     }
     let start = Instant::now();
     let frame = render_oracle(scene, width, height, progress)?;
     let seconds = start.elapsed().as_secs_f64();
-    if let Some(p) = &path {
-        write_cached(p, &frame)?;
-    }
-    Ok((
-        frame,
-        ReferenceSource::Computed {
-            seconds,
-            cached_to: path,
-        },
-    ))
-}
-
-/// Writes a reference frame to its cache file, creating the folder.
-pub(super) fn write_cached(p: &Path, frame: &Frame) -> Result<()> {
-    let dir = p.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|e| TradeoffError::Cache {
-        path: p.to_path_buf(),
-        message: format!("cannot create {}: {e}", dir.display()),
-    })?;
-    frame_output::write_file_atomic(p, codec::encode(frame)).map_err(|e| TradeoffError::Cache {
-        path: p.to_path_buf(),
-        message: e.to_string(),
-    })
+    let cached_to = path.filter(|p| store_frame(p, &seal, &frame));
+    Ok((frame, ReferenceSource::Computed { seconds, cached_to }))
 }
 
 /// What a pixel of a reference shows, for finding boundaries: hit or not, material, and the
