@@ -234,11 +234,7 @@ fn run_case_judged(
 ) -> Result<CaseReport> {
     let (w, h) = (options.width, options.height);
     let scene = &case.scene;
-    let judge = if options.oracle {
-        Some(OracleJudge::new(truth, w, h)?)
-    } else {
-        None
-    };
+    let judge = judge_of(options, truth)?;
     let analysis = scene.analyse();
     let timed_cpu = |s: &Scene, p| {
         let start = Instant::now();
@@ -347,6 +343,15 @@ fn run_case_judged(
         }
     }
     Ok(case_report(case, &analysis, runs, agreements))
+}
+
+/// The oracle's judge of a case's renders, when the options ask for it.
+fn judge_of(options: &Options, truth: &Scene) -> Result<Option<OracleJudge>> {
+    let (w, h) = (options.width, options.height);
+    options
+        .oracle
+        .then(|| OracleJudge::new(truth, w, h))
+        .transpose()
 }
 
 /// The oracle's image of a case, to judge its renders.
