@@ -101,6 +101,8 @@ pub struct RenderArgs {
     frame: Option<PathBuf>,
     #[command(flatten)]
     gpu: GpuArgs,
+    #[command(flatten)]
+    budget: super::budget::BudgetArgs,
 }
 
 impl RenderArgs {
@@ -158,6 +160,12 @@ impl Progress {
 /// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
 /// output or AOV file that cannot be written, AOVs beside the standard output.
 fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
+    if args.backend == Backend::Cpu && args.budget.max_error.is_some() {
+        anyhow::bail!(
+            "--max-error: the error-budget study times configurations on a Vulkan device; use \
+             --backend vulkan"
+        );
+    }
     if args.backend == Backend::Cpu {
         let given = args.gpu.given(args.no_cache);
         if !given.is_empty() {
@@ -231,7 +239,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         Backend::Vulkan => render_vulkan(&args, &scene, &name, &say)?,
     };
-    let wall_s = start.elapsed().as_secs_f64();
+    // The summary's time is the render's, not the budget study's (`--max-error`).
+    let wall_s = start.elapsed().as_secs_f64() - r.studied_s;
     output::write_image(&r.frame, scene.exposure as f32, &out)
         .with_context(|| format!("writing the render of {name}"))?;
     for aov in &args.aov {
@@ -275,6 +284,8 @@ pub struct Summary {
     pub(super) device: Option<DeviceInfo>,
     pub(super) settings: Option<VulkanSettings>,
     pub(super) not_computed: Option<RenderError>,
+    /// Seconds of the error-budget study before the render (`--max-error`; 0 without).
+    pub(super) studied_s: f64,
 }
 
 impl Summary {
@@ -290,6 +301,7 @@ impl Summary {
             device: None,
             settings: None,
             not_computed: None,
+            studied_s: 0.0,
         }
     }
 }
@@ -319,7 +331,19 @@ fn render_vulkan(
     .context("opening the Vulkan device")?;
     let info = renderer.context().info().clone();
     let mut settings = vulkan_settings(&args.gpu, args.precision);
-    if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() {
+    let study_start = Instant::now();
+    let user_wg = args.gpu.workgroup.map(|(x, y)| [x, y]);
+    let chosen = super::budget::apply(
+        &args.budget,
+        &renderer,
+        scene,
+        (w, h),
+        user_wg,
+        &mut settings,
+    )?;
+    let studied = study_start.elapsed().as_secs_f64();
+    let scene = chosen.as_ref().unwrap_or(scene);
+    if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {
         super::profile::apply_tuning(&info, scene, w, h, &mut settings);
     }
     let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
@@ -366,6 +390,7 @@ fn render_vulkan(
         device: Some(info),
         settings: Some(settings),
         not_computed,
+        studied_s: studied,
     })
 }
 

@@ -15,6 +15,11 @@ impl Tradeoff {
         self.points.iter().filter(|p| p.pareto)
     }
 
+    /// `n` pixels in percent of the image.
+    pub fn percent(&self, n: usize) -> f64 {
+        100.0 * n as f64 / (f64::from(self.width) * f64::from(self.height)).max(1.0)
+    }
+
     /// The baseline point.
     pub fn baseline(&self) -> Option<&Point> {
         self.points.iter().find(|p| p.baseline)
@@ -24,10 +29,25 @@ impl Tradeoff {
     /// `*` marking the Pareto front.
     pub fn table(&self) -> String {
         let mut o = String::new();
+        let source = match &self.reference.source {
+            ReferenceSource::Computed { seconds, .. } => format!("computed in {seconds:.2} s"),
+            ReferenceSource::Cached(p) => format!("cached ({})", p.display()),
+        };
+        let what = match self.reference.kind {
+            Reference::Oracle => {
+                "the independent oracle (f64, surfaces from the field's sign)".into()
+            }
+            Reference::Converged => format!(
+                "CPU f64, {} steps, eps {:e} (floor {:e})",
+                self.reference.settings.max_steps,
+                self.reference.settings.hit_epsilon,
+                self.reference.settings.hit_epsilon_floor
+            ),
+        };
         let _ = writeln!(
             o,
-            "{} at {}x{} on {} ({} {}); GPU time = median of {} timestamp sums; reference: CPU \
-             f64, {} steps, eps {:e} (floor {:e}), {}",
+            "{} at {}x{} on {} ({} {}); GPU time = median of {} timestamp sums; reference: {what}, \
+             {source}",
             self.scene,
             self.width,
             self.height,
@@ -35,13 +55,16 @@ impl Tradeoff {
             self.device.driver_name,
             self.device.driver_info,
             self.repeats,
-            self.reference.settings.max_steps,
-            self.reference.settings.hit_epsilon,
-            self.reference.settings.hit_epsilon_floor,
-            match &self.reference.source {
-                ReferenceSource::Computed { seconds, .. } => format!("computed in {seconds:.2} s"),
-                ReferenceSource::Cached(p) => format!("cached ({})", p.display()),
-            }
+        );
+        let _ = writeln!(
+            o,
+            "RMSE split (shares, each squared sums to RMSE²): geo = hit-mask or material flips, \
+             shade = both hit the same material, edge = the {} pixels ({:.1} %) next to a \
+             silhouette, material edge or checker boundary, rest = the others; wrong% split the \
+             same way; depth = largest relative depth difference where both hit",
+            self.reference.boundary_pixels,
+            100.0 * self.reference.boundary_pixels as f64
+                / (f64::from(self.width) * f64::from(self.height)).max(1.0)
         );
         let _ = writeln!(
             o,
@@ -52,7 +75,7 @@ impl Tradeoff {
         );
         let _ = writeln!(
             o,
-            "  {:>6} {:>8} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7}  label",
+            "  {:>6} {:>8} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9} {:>9} {:>8} {:>7} {:>7} {:>7} {:>8} {:>8} {:>8} {:>8} {:>6} {:>6} {:>8}  label",
             "steps",
             "eps",
             "ω",
@@ -67,13 +90,20 @@ impl Tradeoff {
             "wrong%",
             "holes%",
             "steps/px",
+            "geo",
+            "shade",
+            "edge",
+            "rest",
+            "edge%",
+            "rest%",
+            "depth",
         );
         for p in &self.points {
             let c = &p.config;
             let e = &p.errors;
             let _ = writeln!(
                 o,
-                "{:>1} {:>6} {:>8.1e} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9.3} {:>9.3e} {:>8.3e} {:>7.3} {:>7.3} {:>8.1}  {}",
+                "{:>1} {:>6} {:>8.1e} {:>4} {:>3} {:>5} {:>3} {:>4} {:>5} {:>9.3} {:>9.3e} {:>8.3e} {:>7.3} {:>7.3} {:>8.1} {:>8.2e} {:>8.2e} {:>8.2e} {:>8.2e} {:>6.2} {:>6.2} {:>8.1e}  {}",
                 if p.pareto { "*" } else { "" },
                 c.max_steps,
                 c.hit_epsilon,
@@ -89,6 +119,13 @@ impl Tradeoff {
                 e.wrong_percent,
                 e.hole_percent,
                 e.mean_steps,
+                e.split.geometry_rmse,
+                e.split.shading_rmse,
+                e.split.boundary_rmse,
+                e.split.rest_rmse,
+                self.percent(e.split.boundary_wrong),
+                self.percent(e.split.rest_wrong),
+                e.split.depth_max_rel,
                 p.label
             );
         }
@@ -100,7 +137,7 @@ impl Tradeoff {
 
     /// CSV: a header and one row per configuration, fastest first (the JSON's names).
     pub fn to_csv(&self) -> String {
-        const HEADER: [&str; 22] = [
+        const HEADER: [&str; 33] = [
             "label",
             "baseline",
             "pareto",
@@ -123,6 +160,17 @@ impl Tradeoff {
             "hole_percent",
             "mean_steps",
             "out_of_steps",
+            "hit_flips",
+            "material_flips",
+            "depth_max_rel",
+            "depth_rms_rel",
+            "geometry_rmse",
+            "shading_rmse",
+            "background_rmse",
+            "boundary_rmse",
+            "rest_rmse",
+            "boundary_wrong",
+            "rest_wrong",
         ];
         let rows = self.points.iter().map(|p| {
             let c = &p.config;
@@ -152,6 +200,17 @@ impl Tradeoff {
                 e.hole_percent.to_string(),
                 e.mean_steps.to_string(),
                 e.out_of_steps.to_string(),
+                e.split.hit_flips.to_string(),
+                e.split.material_flips.to_string(),
+                format!("{:e}", e.split.depth_max_rel),
+                format!("{:e}", e.split.depth_rms_rel),
+                format!("{:e}", e.split.geometry_rmse),
+                format!("{:e}", e.split.shading_rmse),
+                format!("{:e}", e.split.background_rmse),
+                format!("{:e}", e.split.boundary_rmse),
+                format!("{:e}", e.split.rest_rmse),
+                e.split.boundary_wrong.to_string(),
+                e.split.rest_wrong.to_string(),
             ]
         });
         crate::report::common::csv::to_csv(&HEADER, rows)

@@ -78,40 +78,57 @@ pub fn reference(
         &scene.content_key(),
     ]);
     let path = cache_dir.map(|d| reference_cache_path(d, &key));
-    if let Some(p) = &path {
-        match sealed::read(p, &seal, MAX_REFERENCE_BYTES) {
-            Loaded::Valid(bytes) => {
-                if let Ok(frame) = codec::decode(&bytes)
-                    && frame.width == width
-                    && frame.height == height
-                {
-                    return Ok((frame, ReferenceSource::Cached(p.clone())));
-                }
-                let _ = std::fs::remove_file(p);
-            }
-            Loaded::Damaged(_) => {
-                let _ = std::fs::remove_file(p);
-            }
-            Loaded::Missing | Loaded::Unusable(_) => {}
-        }
+    if let Some(p) = &path
+        && let Some(frame) = cached_frame(p, &seal, width, height)
+    {
+        return Ok((frame, ReferenceSource::Cached(p.clone())));
     }
     let start = Instant::now();
     let frame = render_reference(scene, width, height, settings, progress);
     let seconds = start.elapsed().as_secs_f64();
-    let cached_to = path.filter(|p| {
-        let dir = p.parent().unwrap_or(Path::new("."));
-        std::fs::create_dir_all(dir).is_ok()
-            && sealed::write(p, &seal, &codec::encode(&frame)).is_ok()
-    });
+    let cached_to = path.filter(|p| store_frame(p, &seal, &frame));
     Ok((frame, ReferenceSource::Computed { seconds, cached_to }))
 }
 
 /// Largest cached reference read (a 65536² frame is far larger; references are small).
 const MAX_REFERENCE_BYTES: u64 = 4 << 30;
 
-/// Compares a frame with the reference; `tolerance` is the wrong-pixel threshold on the max abs
-/// linear RGB difference.
-pub fn errors(reference: &Frame, frame: &Frame, tolerance: f32) -> Result<Errors> {
+/// A cached reference frame of a size sealed under `seal`; a damaged file or one of another
+/// size is removed.
+pub(super) fn cached_frame(p: &Path, seal: &[u8; 32], width: u32, height: u32) -> Option<Frame> {
+    match sealed::read(p, seal, MAX_REFERENCE_BYTES) {
+        Loaded::Valid(bytes) => {
+            if let Ok(frame) = codec::decode(&bytes)
+                && frame.width == width
+                && frame.height == height
+            {
+                return Some(frame);
+            }
+            let _ = std::fs::remove_file(p);
+        }
+        Loaded::Damaged(_) => {
+            let _ = std::fs::remove_file(p);
+        }
+        Loaded::Missing | Loaded::Unusable(_) => {}
+    }
+    None
+}
+
+/// Writes a reference frame sealed under `seal`, creating the folder; false when it cannot
+/// (a cache that cannot be written is no error).
+pub(super) fn store_frame(p: &Path, seal: &[u8; 32], frame: &Frame) -> bool {
+    let dir = p.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).is_ok() && sealed::write(p, seal, &codec::encode(frame)).is_ok()
+}
+
+/// Compares a frame with the reference; `boundary` is the reference's [`boundary_mask`] and
+/// `tolerance` the wrong-pixel threshold on the max abs linear RGB difference.
+pub fn errors(
+    reference: &Frame,
+    frame: &Frame,
+    boundary: &[bool],
+    tolerance: f32,
+) -> Result<Errors> {
     let d = diff::diff(reference, frame, tolerance)?;
     let holes = (0..reference.len())
         .filter(|&i| reference.is_hit(i) && !frame.is_hit(i))
@@ -126,6 +143,7 @@ pub fn errors(reference: &Frame, frame: &Frame, tolerance: f32) -> Result<Errors
         hole_percent: d.percent(holes),
         mean_steps: frame.mean_steps(),
         out_of_steps: frame.outcome_counts()[Outcome::MaxSteps as usize],
+        split: split(reference, frame, boundary, tolerance),
     })
 }
 
@@ -170,27 +188,28 @@ pub fn run(
     let scenes = configured_scenes(scene, &configs, &baseline)?;
 
     let (w, h) = (options.width, options.height);
-    let (reference, source) = reference(
-        scene,
-        w,
-        h,
-        &options.reference,
-        options.cache_dir.as_deref(),
-        &|r| progress(Stage::Reference(r as usize, h as usize)),
-    )?;
-    let ref_out = reference.outcome_counts()[Outcome::MaxSteps as usize];
+    let (reference, source) = reference_of(scene, options, &|r| {
+        progress(Stage::Reference(r as usize, h as usize))
+    })?;
+    let (hits, ref_out) = reference_counts(&reference);
     if ref_out > 0 {
         notes.push(format!(
             "the reference ran out of steps at {ref_out} pixels: raise --reference-steps"
         ));
     }
+    let boundary = boundary_mask(scene, &reference);
     let ref_info = ReferenceInfo {
+        kind: options.against,
         settings: options.reference.clone(),
-        key: options.reference.cache_key(scene, w, h),
+        key: match options.against {
+            Reference::Oracle => oracle_cache_key(scene, w, h),
+            Reference::Converged => options.reference.cache_key(scene, w, h),
+        },
         source,
-        hits: reference.outcome_counts()[Outcome::Hit as usize],
+        hits,
         out_of_steps: ref_out,
         mean_steps: reference.mean_steps(),
+        boundary_pixels: boundary.iter().filter(|&&b| b).count(),
     };
 
     let render = |i: usize| -> Result<(Frame, f64)> {
@@ -217,7 +236,7 @@ pub fn run(
     for i in 0..n {
         progress(Stage::Compile(i, n));
         let (frame, _) = render(i)?;
-        errs.push(errors(&reference, &frame, options.tolerance)?);
+        errs.push(errors(&reference, &frame, &boundary, options.tolerance)?);
     }
     progress(Stage::Compile(n, n));
     let mut runs = vec![Vec::with_capacity(options.repeats); n];
