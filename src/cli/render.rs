@@ -15,8 +15,8 @@ use sdfmarch::Precision;
 use sdfmarch::frame::Frame;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
-    Backend, KernelSource, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu, tuning,
-    workgroup_note,
+    Backend, KernelSource, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu_with,
+    tuning, workgroup_note,
 };
 
 /// Vulkan device and dispatch flags.
@@ -114,9 +114,14 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let frame: Frame = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
-            let f = render_cpu(&scene, w, h, args.precision, &|rows| {
-                progress.set(u64::from(rows))
-            })
+            let f = render_cpu_with(
+                &scene,
+                w,
+                h,
+                args.precision,
+                args.gpu.kernel.kernel,
+                &|rows| progress.set(u64::from(rows)),
+            )
             .frame;
             progress.finish();
             f

@@ -46,7 +46,7 @@ use crate::gpu;
 pub use cache::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_key,
 };
-pub use cpu::render_cpu;
+pub use cpu::{render_cpu, render_cpu_with};
 pub use kernels::{CodegenError, compile_glsl, runtime_flags, source_kernel};
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use settings::{Backend, VulkanSettings, workgroup_note};
