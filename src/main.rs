@@ -36,12 +36,17 @@ enum Command {
     /// Render the stiff and extreme scenes on the GPU (f32, f64) and the CPU (f32, f64): NaN/Inf,
     /// holes against the f64 reference, rays out of steps, overshoots, GPU/CPU agreement.
     Stability(cli::stability::StabilityArgs),
+    /// Measure the device's builtins (sin, cos, pow, exp, log, sqrt, inversesqrt, division,
+    /// normalize) against f64 and the Vulkan specification's precision, `precise` against
+    /// contraction, subnormals and the loop limiter.
+    Probe(cli::probe::ProbeArgs),
     /// Benchmark: rays/s of the specialised and all-features Vulkan kernels, the CPU reference
     /// and a hand-written baseline kernel, for the seed scene and scaled scenes; compile times.
     Bench(cli::bench::BenchArgs),
 }
 
 fn main() {
+    cli::signals::install();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(a) => cli::render::run(a),
@@ -52,9 +57,85 @@ fn main() {
         Command::Profile(a) => cli::profile::run(a),
         Command::Stability(a) => cli::stability::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Probe(a) => cli::probe::run(a),
     };
+    // 0 pass, 1 a check failed, 2 the tool failed, 3 validation problems (cli/exit.rs).
     if let Err(e) = result {
         eprintln!("error: {e:#}");
-        std::process::exit(1);
+        std::process::exit(cli::exit::code(&e));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::Cli;
+
+    /// A value each option accepts, for the parse test: its default, its first possible value,
+    /// or one by its name.
+    fn sample(arg: &clap::Arg) -> String {
+        if let Some(v) = arg.get_default_values().first() {
+            return v.to_string_lossy().into_owned();
+        }
+        if let Some(v) = arg.get_possible_values().first() {
+            return v.get_name().to_string();
+        }
+        match arg.get_id().as_str() {
+            "device" => "0",
+            "aov" => "depth",
+            "normals" => "central",
+            "lipschitz" => "on",
+            "precision" => "f32",
+            "kernel" => "specialised",
+            "axes" => "steps",
+            "side" | "sides" => "cpu",
+            "fence_timeout" => "5",
+            "workgroup" | "workgroups" | "tile" | "tiles" | "size" | "scaled_size" => "8x8",
+            "epsilon" | "relaxation" | "heat_scale" | "max_rmse" => "0.5",
+            _ => "1",
+        }
+        .to_string()
+    }
+
+    #[test]
+    fn the_scene_after_any_option_of_any_command_is_the_scene() {
+        let mut cli = Cli::command();
+        cli.build();
+        let mut checked = 0;
+        for sub in cli.get_subcommands() {
+            if !sub.get_arguments().any(|a| a.get_id() == "scene") {
+                continue;
+            }
+            let options = sub
+                .get_arguments()
+                .filter(|a| a.get_long().is_some_and(|l| l != "help" && l != "version"));
+            for arg in options {
+                let long = format!("--{}", arg.get_long().unwrap());
+                let takes = arg.get_num_args().is_some_and(|n| n.takes_values());
+                assert!(
+                    arg.get_num_args().is_none_or(|n| n.max_values() <= 1),
+                    "{} {long} takes several values: it can swallow the scene",
+                    sub.get_name()
+                );
+                let mut argv = vec!["sdfmarch".to_string(), sub.get_name().to_string(), long];
+                if takes {
+                    argv.push(sample(arg));
+                }
+                argv.push("scene.ron".into());
+                let m = Cli::command()
+                    .try_get_matches_from(&argv)
+                    .unwrap_or_else(|e| panic!("{argv:?} does not parse: {e}"));
+                let (_, sm) = m.subcommand().expect("a subcommand");
+                let scene = sm.get_one::<std::path::PathBuf>("scene");
+                assert_eq!(
+                    scene.map(|p| p.to_str().unwrap()),
+                    Some("scene.ron"),
+                    "{argv:?}: the scene was swallowed"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 60, "only {checked} options checked");
     }
 }

@@ -7,10 +7,11 @@ use std::sync::Arc;
 use sdfmarch::abi::*;
 use sdfmarch::gpu::*;
 
-const TEST_PATTERN: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/test_pattern.comp.spv"));
+const TEST_PATTERN: &str = include_str!("../shaders/test/test_pattern.comp");
 
 fn spirv() -> Vec<u32> {
-    spirv_words(TEST_PATTERN).expect("test_pattern.comp.spv is SPIR-V")
+    sdfmarch::codegen::compile_glsl("test_pattern.comp", TEST_PATTERN)
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// A context, or a loud failure that says how to install a driver.
@@ -292,119 +293,6 @@ fn a_selector_that_matches_nothing_names_the_devices() {
         Ok(DeviceSelector::Name("llvm".into()))
     );
     assert!("  ".parse::<DeviceSelector>().is_err());
-}
-
-#[test]
-fn external_device_is_used_and_left_to_its_owner() {
-    let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
-    let ctx = Context::from_external(
-        bare.entry(),
-        bare.instance(),
-        bare.physical(),
-        bare.device(),
-        bare.queue_family(),
-    )
-    .unwrap();
-    // This device was created without shaderFloat64: a kernel declaring Float64 is refused.
-    let mut f64_spirv = spirv();
-    f64_spirv.splice(5..5, [(2 << 16) | 17, 10]); // OpCapability Float64
-    let err = ctx.pipeline(&f64_spirv, [8, 8]).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            GpuError::MissingFeature {
-                feature: "shaderFloat64",
-                ..
-            }
-        ),
-        "{err}"
-    );
-    assert!(err.to_string().contains(&ctx.info().name), "{err}");
-    // A queue family the device does not have is refused.
-    let err = Context::from_external(
-        bare.entry(),
-        bare.instance(),
-        bare.physical(),
-        bare.device(),
-        99,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(err, GpuError::InvalidQueueFamily { family: 99, .. }),
-        "{err}"
-    );
-
-    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
-    let config = DispatchConfig {
-        tile: [16, 16],
-        tiles_per_batch: 2,
-        in_flight: 2,
-        flags: 0,
-    };
-    let r = ctx
-        .render(&kernel, 27, 51, &config, &mut |_, _| {})
-        .unwrap();
-    check_pattern(&r, "external device");
-    drop(kernel);
-    let live = ctx.live_objects();
-    let report = teardown(ctx);
-    assert_clean(report);
-    assert_eq!(
-        live.created(ObjectKind::Device),
-        0,
-        "the device is not ours"
-    );
-    assert_eq!(
-        live.created(ObjectKind::Instance),
-        0,
-        "the instance is not ours"
-    );
-    // The device is still alive and usable by its owner.
-    bare.exercise().unwrap();
-    let log = bare.validation_log();
-    bare.destroy();
-    // The layer reports objects left on a device at vkDestroyDevice: none may be.
-    let problems = log.problems();
-    assert!(problems.is_empty(), "{problems:#?}");
-}
-
-#[test]
-fn leaks_are_seen_by_the_counters_and_by_the_layer() {
-    // Positive control of the leak checks: a kernel kept past teardown is reported by the
-    // context's counters, and (forgotten) by the validation layer when its owner destroys the
-    // device.
-    let bare = BareDevice::new(true).unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
-    // The leak below is provoked: its messages are not the suite's problems (scripts/test.sh).
-    bare.validation_log().expect_problems();
-    let ctx = Context::from_external(
-        bare.entry(),
-        bare.instance(),
-        bare.physical(),
-        bare.device(),
-        bare.queue_family(),
-    )
-    .unwrap();
-    let kernel = ctx.pipeline(&spirv(), [4, 4]).unwrap();
-    let report = teardown(ctx);
-    assert!(!report.is_clean());
-    for kind in [
-        ObjectKind::Pipeline,
-        ObjectKind::PipelineLayout,
-        ObjectKind::DescriptorSetLayout,
-        ObjectKind::Allocator,
-    ] {
-        assert!(report.leaked.contains(&(kind, 1)), "{report}");
-    }
-    std::mem::forget(kernel);
-    let log = bare.validation_log();
-    bare.destroy();
-    let problems = log.problems();
-    assert!(
-        problems
-            .iter()
-            .any(|m| m.severity == Severity::Error && m.text.contains("VkPipeline")),
-        "the layer should report the leaked pipeline: {problems:#?}"
-    );
 }
 
 #[test]

@@ -46,7 +46,8 @@ pub struct BenchArgs {
     /// Write the report as JSON to this file.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-    /// Exit with status 1 when a target is missed (they are printed either way).
+    /// Exit with status 1 when a target is missed (they are printed either way; 2 is an error
+    /// of the tool, 3 validation problems).
     #[arg(long)]
     check: bool,
 }
@@ -67,11 +68,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         gpu: gpu_options(&args.device, args.validation),
     };
     spec.validate()?;
-    // The compile measurement needs empty caches: a private folder, removed afterwards.
-    let cache = std::env::temp_dir().join(format!("sdfmarch-bench-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&cache);
-    let result = bench::run(&spec, &cache, &mut |what| eprintln!("{what}"));
-    let _ = std::fs::remove_dir_all(&cache);
+    // The compile measurement needs empty caches: a private scratch folder (0700, random
+    // name), removed afterwards and on SIGINT/SIGTERM.
+    let cache = sdfmarch::files::scratch_dir("sdfmarch-bench")?;
+    let result = bench::run(&spec, cache.path(), &mut |what| eprintln!("{what}"));
+    drop(cache);
     let report = result.context("bench")?;
     print!("{}", report.table());
     if let Some(path) = &args.json {
@@ -84,10 +85,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
         exit_on_validation_problems(None, &report.validation_problems);
     }
     if args.check && !report.targets_met() {
-        for t in report.targets.iter().filter(|t| !t.met) {
-            eprintln!("MISSED {}: {:.2} (bound {:.2})", t.what, t.value, t.bound);
+        let missed: Vec<String> = report
+            .targets
+            .iter()
+            .filter(|t| !t.met)
+            .map(|t| format!("{}: {:.2} (bound {:.2})", t.what, t.value, t.bound))
+            .collect();
+        for m in &missed {
+            eprintln!("MISSED {m}");
         }
-        std::process::exit(1);
+        return Err(super::exit::check_failed(format!(
+            "{} of {} targets missed",
+            missed.len(),
+            report.targets.len()
+        )));
     }
     Ok(())
 }
