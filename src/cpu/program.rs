@@ -587,21 +587,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         | Node::Torus { .. }
         | Node::Cylinder { .. }
         | Node::Capsule { .. } => lower_primitive(n, mat),
-        Node::Union(c) if ctx.top.is_some_and(|t| t.contains_key(&me)) => {
-            let plan = &ctx.top.expect("checked")[&me];
-            march_union(n, c, plan, ctx, me, index)
-        }
-        Node::Union(c) => {
-            let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
-            let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
-            match plan {
-                None => CNode::Union(children),
-                Some(plan) => {
-                    let first_mat = a.nodes[cull::first_leaf(n, me)].material;
-                    culled_union(children, plan, first_mat)
-                }
-            }
-        }
+        Node::Union(c) => lower_union(n, c, ctx, me, index),
         Node::Intersection(c) => {
             CNode::Intersection(c.iter().map(|c| lower(c, ctx, index)).collect())
         }
@@ -692,6 +678,29 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         },
         // Materials are resolved to ids on the leaves; the node itself evaluates its child.
         Node::Material { child, .. } => lower(child, ctx, index),
+    }
+}
+
+/// A union lowered: a top union of the march ([`MarchUnion`]), a culled union, or a plain one.
+fn lower_union<T: Real>(
+    n: &Node,
+    c: &[Node],
+    ctx: &mut Lowering,
+    me: usize,
+    index: &mut usize,
+) -> CNode<T> {
+    if let Some(plan) = ctx.top.and_then(|t| t.get(&me)) {
+        return march_union(n, c, plan, ctx, me, index);
+    }
+    let a = ctx.analysis;
+    let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
+    let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
+    match plan {
+        None => CNode::Union(children),
+        Some(plan) => {
+            let first_mat = a.nodes[cull::first_leaf(n, me)].material;
+            culled_union(children, plan, first_mat)
+        }
     }
 }
 

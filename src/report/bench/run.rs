@@ -201,7 +201,6 @@ pub(super) fn measure_case(
         let label = format!("{name} hand-written kernel");
         let (kernel, compile, pipeline) =
             source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
-        // Dispatched as the generated kernels are: the same tiles, batches and ring.
         let dispatch = VulkanSettings {
             workgroup: spec.workgroup,
             tile: spec.tile,
