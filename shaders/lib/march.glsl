@@ -1,15 +1,8 @@
-// march.glsl — Shader::march_span of src/cpu/shade.rs with relaxation 1: plain sphere tracing
-// from t0, each step the distance MARCH_MAP(q).d times MARCH_SCALE (map and INV_LIPSCHITZ unless
-// the kernel defines them: the naive march; the plan's map_march and 1 for the scene-aware
-// one), a hit when d < max(floor, rel * t), a miss past `limit`, a defined stop on a NaN
-// distance. Needs the settings constants.
+// march.glsl — Shader::march of src/cpu/shade.rs with relaxation 1: plain sphere tracing, each
+// step the distance divided by the scene's Lipschitz bound, a hit when d < max(floor, rel * t),
+// a miss past FAR, a defined stop on a NaN distance. Needs map() and the settings constants.
 // With SDF_DIAGNOSTICS (Kernel::with_diagnostics) it counts overshoots as Shader::march_diagnostic
 // does: samples after a step whose scaled distance is below -epsilon(t).
-#ifndef MARCH_MAP
-#define MARCH_MAP map
-#define MARCH_SCALE INV_LIPSCHITZ
-#endif
-
 struct MarchResult {
     real t;
     uint steps;
@@ -17,12 +10,12 @@ struct MarchResult {
     uint mat;
 };
 
-MarchResult march_from(real3 ro, real3 rd, real t0, real limit) {
-    PRECISE real t = t0;
+MarchResult march(real3 ro, real3 rd, real limit) {
+    PRECISE real t = real(0.0);
     for (uint i = 0u; i < MAX_STEPS; i++) {
         PRECISE real3 q = ro + rd * t;
-        Sample s = MARCH_MAP(q);
-        PRECISE real d = s.d * MARCH_SCALE;
+        Sample s = map(q);
+        PRECISE real d = s.d * INV_LIPSCHITZ;
         PRECISE real eps = hit_epsilon(t);
 #ifdef SDF_DIAGNOSTICS
         if (i > 0u && d < -eps) {
@@ -42,9 +35,4 @@ MarchResult march_from(real3 ro, real3 rd, real t0, real limit) {
         }
     }
     return MarchResult(t, MAX_STEPS, OUTCOME_MAX_STEPS, 0u);
-}
-
-// Shader::march_within: the march from the eye.
-MarchResult march(real3 ro, real3 rd, real limit) {
-    return march_from(ro, rd, real(0.0), limit);
 }

@@ -18,7 +18,7 @@ use sdfmarch::frame::codec::{FrameMeta, write_frame_file_with_meta};
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
     Backend, KernelSource, RenderError, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
-    render_cpu_with, tuning, workgroup_note,
+    render_cpu, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
@@ -54,9 +54,7 @@ impl GpuArgs {
             ("--tile", self.tile.is_some()),
             ("--workgroup", self.workgroup.is_some()),
             ("--validation", self.validation.validation),
-            // The CPU reference traces primary rays as --kernel specialised or naive does
-            // (plan::march::Algorithm); the all-features variant is Vulkan's only.
-            ("--kernel", self.kernel == Some(Variant::AllFeatures)),
+            ("--kernel", self.kernel.is_some()),
             ("--no-cache", no_cache),
         ]
         .into_iter()
@@ -230,8 +228,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let r = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
-            let variant = args.gpu.kernel.unwrap_or(Variant::Specialised);
-            let f = render_cpu_with(&scene, w, h, args.precision, variant, &|rows| {
+            let f = render_cpu(&scene, w, h, args.precision, &|rows| {
                 progress.set(u64::from(rows))
             })
             .frame;

@@ -13,7 +13,6 @@ use super::{Kernel, Variant};
 use crate::Precision;
 use crate::abi::flags;
 use crate::frame::{NO_MATERIAL, Outcome};
-use crate::plan::march::{MarchPlan, Rest};
 use crate::plan::trig;
 use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
@@ -59,7 +58,6 @@ struct Enabled {
 const INCLUDE_ORDER: &[&str] = &[
     "cull.glsl",
     "ray_bounds.glsl",
-    "analytic.glsl",
     "sdf_sphere.glsl",
     "sdf_box.glsl",
     "sdf_plane.glsl",
@@ -114,7 +112,6 @@ pub fn generate(
     } else {
         params::Params::default()
     };
-    let plan = MarchPlan::new(scene, analysis, variant.algorithm());
     let mut map = generate_map(
         &scene.root,
         analysis,
@@ -122,7 +119,6 @@ pub fn generate(
         en.materials,
         s.culling,
         &block.values,
-        plan.as_ref(),
     );
     // Without room for the block (the scene data full), the parameters stay constants.
     let placed = map.params_at.map(|(chunk, at)| params::Placed {
@@ -135,11 +131,8 @@ pub fn generate(
         .bounds
         .as_deref()
         .and_then(|b| crate::plan::cull::ray_bounds(scene, b));
-    if ray_bounds.is_some() || plan.as_ref().is_some_and(|p| p.rest_bounds.is_some()) {
+    if ray_bounds.is_some() {
         map.includes.insert("ray_bounds.glsl");
-    }
-    if plan.as_ref().is_some_and(|p| !p.analytic.is_empty()) {
-        map.includes.insert("analytic.glsl");
     }
     let features = kernel_features(analysis, variant);
 
@@ -151,7 +144,7 @@ pub fn generate(
         lights_code(&mut o, scene, lit);
     }
     o.push('\n');
-    library_code(&mut o, scene, lit, &map, en, ray_bounds, plan.as_ref());
+    library_code(&mut o, scene, lit, &map, en, ray_bounds);
 
     let leaves: Vec<u32> = if map.leaf_materials.is_empty() {
         vec![0]
@@ -413,7 +406,6 @@ fn library_code(
     map: &MapCode,
     en: Enabled,
     ray_bounds: Option<Aabb>,
-    plan: Option<&MarchPlan>,
 ) {
     let s = &scene.settings;
     let f64k = lit.0 == Precision::F64;
@@ -438,24 +430,12 @@ fn library_code(
     o.push('\n');
     o.push_str(&map.code);
     o.push('\n');
-    if relaxed {
-        o.push_str("#include \"march_relaxed.glsl\"\n");
+    o.push_str(if relaxed {
+        "#include \"march_relaxed.glsl\"\n"
     } else {
-        let field = match plan.map(|p| &p.rest) {
-            Some(Rest::Unions(_)) => Some(("map_march", lit.s(1.0))),
-            Some(Rest::Field { inv_lipschitz }) => Some(("map", lit.s(*inv_lipschitz))),
-            _ => None,
-        };
-        if let Some((field, scale)) = field {
-            let _ = writeln!(o, "#define MARCH_MAP {field}");
-            let _ = writeln!(o, "#define MARCH_SCALE ({scale})");
-        }
-        o.push_str("#include \"march.glsl\"\n");
-    }
-    match plan {
-        Some(plan) => super::primary::scene_aware_code(o, plan, lit),
-        None => march_primary_code(o, ray_bounds, lit),
-    }
+        "#include \"march.glsl\"\n"
+    });
+    march_primary_code(o, ray_bounds, lit);
     o.push_str(match s.normals {
         NormalMethod::Central => "#include \"normal_central.glsl\"\n",
         NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",

@@ -4,7 +4,6 @@
 //! ([`view`]), and the constants and transforms both lower the tree with.
 
 pub mod cull;
-pub mod march;
 pub mod repeat;
 pub mod trig;
 pub mod view;
