@@ -103,6 +103,7 @@ mod tests {
             "precision" => "f32",
             "kernel" => "specialised",
             "axes" => "steps",
+            "metric" => "rmse",
             "side" | "sides" => "cpu",
             "fence_timeout" => "5",
             "workgroup" | "workgroups" | "tile" | "tiles" | "size" | "scaled_size" => "8x8",
@@ -132,7 +133,14 @@ mod tests {
                     "{} {long} takes several values: it can swallow the scene",
                     sub.get_name()
                 );
-                let mut argv = vec!["sdfmarch".to_string(), sub.get_name().to_string(), long];
+                let mut argv = vec!["sdfmarch".to_string(), sub.get_name().to_string()];
+                // The error budget's options require the budget (`requires = "max_error"`).
+                if sub.get_name() == "render"
+                    && ["metric", "samples", "restudy"].contains(&arg.get_id().as_str())
+                {
+                    argv.extend(["--max-error".to_string(), "0.1".to_string()]);
+                }
+                argv.push(long);
                 if takes {
                     argv.push(sample(arg));
                 }
