@@ -518,7 +518,11 @@ fn the_error_against_the_oracle_is_split_into_geometry_shading_and_boundaries() 
     // The second study reads the oracle's image from the cache.
     let again = tradeoff::run(&r, &Scene::seed(), "seed", &sweep, &o, &|_| {}).unwrap();
     assert!(matches!(again.reference.source, ReferenceSource::Cached(_)));
-    assert_eq!(again.points[0].errors, study.points[0].errors);
+    // The points are ordered by GPU time, which varies between runs: match them by label.
+    for p in &study.points {
+        let q = again.points.iter().find(|q| q.label == p.label);
+        assert_eq!(q.map(|q| &q.errors), Some(&p.errors), "{}", p.label);
+    }
     drop((study, again));
     assert_clean_teardown(r);
 }
