@@ -10,20 +10,18 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::args::{
     DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
 };
-use sdfmarch::DeviceInfo;
 use sdfmarch::Precision;
 use sdfmarch::files;
-use sdfmarch::frame::Frame;
-use sdfmarch::frame::codec::{FrameMeta, write_frame_file_with_meta};
+use sdfmarch::frame::codec::write_frame_file_with_meta;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
-    Backend, KernelSource, RenderError, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
-    render_cpu, tuning, workgroup_note,
+    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu,
+    tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
 
-use super::render_report::RenderReport;
+use super::render_report::{RenderReport, Summary};
 use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.
@@ -256,7 +254,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("writing the frame of {name}"))?;
         eprintln!("wrote the frame to {}", path.display());
     }
-    let report = RenderReport::new(&args, &name, &out, &r, wall_s);
+    let report = RenderReport::new(
+        (args.size, args.backend, args.precision),
+        &name,
+        &out,
+        &r,
+        wall_s,
+    );
     say(report.line());
     if let Some(path) = &args.json {
         let json = schema::to_json(schema::names::RENDER, &report)?;
@@ -266,43 +270,6 @@ pub fn run(args: RenderArgs) -> Result<()> {
     match r.not_computed {
         Some(e) => Err(e).with_context(|| format!("rendering {name}")),
         None => Ok(()),
-    }
-}
-
-/// What a render gives `run`: the frame, its times, the device, the loop-limit error when
-/// pixels were not computed, and what the frame is a render of (for `--frame`).
-pub struct Summary {
-    pub(super) frame: Frame,
-    pub(super) meta: FrameMeta,
-    /// Render time, compilation excluded.
-    pub(super) render_s: f64,
-    /// Scene to pipeline ready (0 on the CPU).
-    pub(super) compile_s: f64,
-    pub(super) kernel_source: Option<KernelSource>,
-    pub(super) gpu_s: Option<f64>,
-    pub(super) tiles: Option<usize>,
-    pub(super) device: Option<DeviceInfo>,
-    pub(super) settings: Option<VulkanSettings>,
-    pub(super) not_computed: Option<RenderError>,
-    /// Seconds of the error-budget study before the render (`--max-error`; 0 without).
-    pub(super) studied_s: f64,
-}
-
-impl Summary {
-    fn cpu(frame: Frame, meta: FrameMeta, render_s: f64) -> Summary {
-        Summary {
-            frame,
-            meta,
-            render_s,
-            compile_s: 0.0,
-            kernel_source: None,
-            gpu_s: None,
-            tiles: None,
-            device: None,
-            settings: None,
-            not_computed: None,
-            studied_s: 0.0,
-        }
     }
 }
 

@@ -6,10 +6,10 @@ use std::path::Path;
 use serde::Serialize;
 
 use sdfmarch::Precision;
-use sdfmarch::render::{Backend, KernelSource};
+use sdfmarch::frame::Frame;
+use sdfmarch::frame::codec::FrameMeta;
+use sdfmarch::render::{Backend, DeviceInfo, KernelSource, RenderError, VulkanSettings};
 use sdfmarch::report::common::schema::Device;
-
-use super::render::{RenderArgs, Summary};
 
 /// What `render --json` writes (after the schema header).
 #[derive(Debug, Serialize)]
@@ -62,21 +62,21 @@ pub struct RenderReport {
 impl RenderReport {
     /// The report of a finished render.
     pub fn new(
-        args: &RenderArgs,
+        (size, backend, precision): ((u32, u32), Backend, Precision),
         scene: &str,
         out: &Path,
         r: &Summary,
         wall_s: f64,
     ) -> RenderReport {
-        let (w, h) = args.size;
+        let (w, h) = size;
         let [hit, far, steps, cut] = r.frame.outcome_counts();
         let render_s = r.render_s.max(f64::MIN_POSITIVE);
         RenderReport {
             scene: scene.to_string(),
             width: w,
             height: h,
-            backend: args.backend,
-            precision: args.precision,
+            backend,
+            precision,
             output: out.display().to_string(),
             wall_s,
             compile_s: r.compile_s,
@@ -129,5 +129,42 @@ impl RenderReport {
             self.out_of_steps_pixels,
             self.output
         )
+    }
+}
+
+/// What a render gives `run`: the frame, its times, the device, the loop-limit error when
+/// pixels were not computed, and what the frame is a render of (for `--frame`).
+pub struct Summary {
+    pub(super) frame: Frame,
+    pub(super) meta: FrameMeta,
+    /// Render time, compilation excluded.
+    pub(super) render_s: f64,
+    /// Scene to pipeline ready (0 on the CPU).
+    pub(super) compile_s: f64,
+    pub(super) kernel_source: Option<KernelSource>,
+    pub(super) gpu_s: Option<f64>,
+    pub(super) tiles: Option<usize>,
+    pub(super) device: Option<DeviceInfo>,
+    pub(super) settings: Option<VulkanSettings>,
+    pub(super) not_computed: Option<RenderError>,
+    /// Seconds of the error-budget study before the render (`--max-error`; 0 without).
+    pub(super) studied_s: f64,
+}
+
+impl Summary {
+    pub(super) fn cpu(frame: Frame, meta: FrameMeta, render_s: f64) -> Summary {
+        Summary {
+            frame,
+            meta,
+            render_s,
+            compile_s: 0.0,
+            kernel_source: None,
+            gpu_s: None,
+            tiles: None,
+            device: None,
+            settings: None,
+            not_computed: None,
+            studied_s: 0.0,
+        }
     }
 }
