@@ -4,7 +4,7 @@
 //! tuning cache and reused.
 //!
 //! Sizes are small (the oracle is f64 per pixel): images of 64×48, studies that judge half of
-//! their pixels, and a sweep of 7 configurations. GPU tests run on the default Vulkan device (lavapipe here) with
+//! their pixels (every pixel for max-abs), and a sweep of 8 configurations. GPU tests run on the default Vulkan device (lavapipe here) with
 //! validation on; without a driver they fail, saying what to install.
 
 use std::path::Path;
@@ -28,14 +28,15 @@ const FULL: (u32, u32) = (64, 48);
 /// Pixels judged by the oracle in a study: half of the image.
 const SAMPLES: usize = 1536;
 
-/// A small sweep: the scene's own settings and steps 32, 128, 1024 × epsilon 1e-3, 5e-5 —
-/// 7 configurations at most.
+/// A small sweep: the scene's own settings and steps 32, 128, 1024 × epsilon 1e-3, 5e-5, and
+/// the scene's own settings on 16×16 tiles — 8 configurations at most.
 fn sweep() -> BudgetSweep {
     BudgetSweep {
         max_steps: vec![32, 128, 1024],
         hit_epsilon: vec![1e-3, 5e-5],
         relaxation: vec![1.0],
         workgroups: vec![[8, 8]],
+        tiles: vec![[256, 256], [16, 16]],
         one_at_a_time: false,
     }
 }
@@ -67,6 +68,7 @@ fn full_size_error(
     let s = chosen.config.apply(scene);
     let settings = chosen.config.vulkan_settings(&VulkanSettings {
         workgroup: chosen.workgroup,
+        tile: chosen.tile,
         ..VulkanSettings::default()
     });
     let frame = r
@@ -192,6 +194,63 @@ fn a_too_small_budget_is_refused_with_the_best_error_reachable() {
     assert!(teardown(r.into_context()).is_clean());
 }
 
+/// Max-abs, the largest error of any pixel, is bounded by no sample: a study that judged half
+/// of the pixels is refused for it, naming both counts; a study of every pixel gives the exact
+/// maximum, and every configuration it finds within a max-abs budget renders within it at full
+/// size (and the study's tile variant draws the baseline's picture).
+#[test]
+fn max_abs_is_chosen_only_from_a_study_of_every_pixel_and_then_holds() {
+    let cache = tempfile::tempdir().unwrap();
+    let r = renderer();
+    let scene = random(3);
+    let sampled = options(cache.path());
+    let (study, _) = tradeoff::study(&r, &scene, &sampled, &|_, _| {}).unwrap();
+    let e = tradeoff::choose(&study, Metric::MaxAbs, 1.0).unwrap_err();
+    assert!(
+        matches!(e, TradeoffError::SampledMaximum { samples, total: 3072 } if samples == study.samples && samples < 3072),
+        "{e:?}"
+    );
+    let counts = format!("{} of the 3072 pixels", study.samples);
+    assert!(e.to_string().contains(&counts), "{e}");
+    let every = BudgetOptions {
+        samples: (FULL.0 * FULL.1) as usize,
+        ..sampled
+    };
+    let (study, _) = tradeoff::study(&r, &scene, &every, &|_, _| {}).unwrap();
+    assert_eq!(study.samples, 3072);
+    let oracle = render_oracle(&scene, FULL.0, FULL.1, &|_| {}).unwrap();
+    let mut rows = Vec::new();
+    for e in budgets(&study, Metric::MaxAbs) {
+        tradeoff::choose(&study, Metric::MaxAbs, e).unwrap();
+        for p in study
+            .points
+            .iter()
+            .filter(|p| f64::from(p.upper.max_abs) <= e)
+        {
+            let measured = full_size_error(&r, &scene, &p.candidate, &oracle, Metric::MaxAbs);
+            rows.push(format!(
+                "max-abs ≤ {e:.4e}: '{}' measured {measured:.4e}",
+                p.label
+            ));
+            assert!(
+                measured <= e,
+                "over budget at full size:\n{}",
+                rows.join("\n")
+            );
+        }
+    }
+    let baseline = &study.points[0];
+    let tiled = study
+        .points
+        .iter()
+        .find(|p| p.candidate.tile == [16, 16])
+        .expect("the sweep's tile variant");
+    assert_eq!(tiled.label, "tile 16x16");
+    assert_eq!(tiled.errors, baseline.errors, "a tile changes no pixel");
+    eprintln!("{}", rows.join("\n"));
+    assert!(teardown(r.into_context()).is_clean());
+}
+
 /// The study is kept in the tuning cache, keyed like the dispatch entries (device, driver,
 /// scene, size class, precision, variant) and the sample count: the second request is
 /// answered from it; another sample count or scene is measured again; the dispatch entries of
@@ -245,7 +304,7 @@ fn the_study_is_kept_in_the_tuning_cache_and_reused() {
     assert!(teardown(r.into_context()).is_clean());
 }
 
-/// `sdfmarch render --max-error` as a user runs it (the default sweep, 49 configurations on the
+/// `sdfmarch render --max-error` as a user runs it (the default sweep, 51 configurations on the
 /// seed): the first run measures the study and says what it chose, its predicted error and
 /// speed-up and writes the image; the second reads the study from the tuning cache; a budget
 /// no configuration meets is refused with the best error reachable and a non-zero exit, and
@@ -275,7 +334,7 @@ fn render_with_a_budget_says_what_it_chose_and_refuses_what_it_cannot_meet() {
     let t = common::output_text(&o);
     assert!(o.status.success(), "{t}");
     assert!(
-        t.contains("budget study: 49 configurations at 64x48"),
+        t.contains("budget study: 51 configurations at 64x48"),
         "{t}"
     );
     assert!(
@@ -315,6 +374,10 @@ fn render_with_a_budget_says_what_it_chose_and_refuses_what_it_cannot_meet() {
             "--max-error",
         ),
         (&["--metric", "wrong"][..], "--max-error"),
+        (
+            &["--max-error", "0.5", "--metric", "max-abs"][..],
+            "--samples 1536 with --metric max-abs",
+        ),
     ] {
         let o = run(&with(args));
         let t = common::output_text(&o);

@@ -22,23 +22,34 @@ pub struct BudgetArgs {
     #[arg(long, default_value = "rmse", requires = "max_error")]
     pub metric: Metric,
     /// Pixels of the image the oracle computes for the budget study (a stratified sample;
-    /// the whole image when it has fewer).
-    #[arg(long, default_value_t = tradeoff::SAMPLES, requires = "max_error", value_name = "N")]
-    pub samples: usize,
+    /// the whole image when it has fewer) [default: 16384; every pixel for --metric max-abs,
+    /// since no sample bounds a maximum]
+    #[arg(long, requires = "max_error", value_name = "N")]
+    pub samples: Option<usize>,
     /// Measure the study again even when the tuning cache holds one (the new one replaces it).
     #[arg(long, requires = "max_error")]
     pub restudy: bool,
 }
 
+/// The dispatch shape the user fixed on the command line (kept, not studied).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UserDispatch {
+    /// `--workgroup`.
+    pub workgroup: Option<[u32; 2]>,
+    /// `--tile`.
+    pub tile: Option<[u32; 2]>,
+}
+
 /// Applies `--max-error` (when given): runs or reuses the study, prints the choice and returns
 /// the scene with the chosen marcher settings, with `settings` set to the chosen precision,
-/// variant and workgroup (a `--workgroup` given by the user is kept and not studied).
+/// variant, workgroup and tile (a `--workgroup` or `--tile` given by the user is kept and not
+/// studied).
 pub fn apply(
     args: &BudgetArgs,
     renderer: &VulkanRenderer,
     scene: &Scene,
     size: (u32, u32),
-    user_workgroup: Option<[u32; 2]>,
+    user: UserDispatch,
     settings: &mut VulkanSettings,
 ) -> Result<Option<Scene>> {
     let Some(max_error) = args.max_error else {
@@ -50,12 +61,12 @@ pub fn apply(
     let mut options = BudgetOptions::new(size.0, size.1);
     options.precision = settings.precision;
     options.variant = settings.variant;
-    if args.samples == 0 {
-        anyhow::bail!("--samples 0: must be at least 1");
-    }
-    options.samples = args.samples;
-    if let Some(wg) = user_workgroup {
+    options.samples = samples(args, size)?;
+    if let Some(wg) = user.workgroup {
         options.sweep.workgroups = vec![wg];
+    }
+    if let Some(tile) = user.tile {
+        options.sweep.tiles = vec![tile];
     }
     if args.restudy {
         if let Some(p) = &options.tuning_cache {
@@ -98,7 +109,7 @@ pub fn apply(
     let c = &choice.chosen.candidate;
     println!(
         "max-error {max_error:e} ({}): chose {} (steps {}, eps {:e}, ω {}, Lipschitz {}, {} \
-         normals, AO {}, {}, {}, workgroup {}x{}); predicted {} ≤ {:.4e} (bound; {:.4e} over the \
+         normals, AO {}, {}, {}, workgroup {}x{}, tile {}x{}); predicted {} ≤ {:.4e} (bound; {:.4e} over the \
          {} pixels judged); {:.2}x the speed of the scene's own settings (GPU {:.3} ms against \
          {:.3} ms at {}x{}; their {} bound {:.4e})",
         args.metric.name(),
@@ -113,6 +124,8 @@ pub fn apply(
         c.config.variant.name(),
         c.workgroup[0],
         c.workgroup[1],
+        c.tile[0],
+        c.tile[1],
         args.metric.name(),
         choice.predicted,
         choice.estimate,
@@ -128,7 +141,34 @@ pub fn apply(
     settings.precision = c.config.precision;
     settings.variant = c.config.variant;
     settings.workgroup = c.workgroup;
+    settings.tile = c.tile;
     Ok(Some(c.config.apply(scene)))
+}
+
+/// The pixels the study judges: `--samples`, by default [`tradeoff::SAMPLES`] — and every
+/// pixel for max-abs, which a smaller sample is refused for (no sample bounds a maximum).
+fn samples(args: &BudgetArgs, (w, h): (u32, u32)) -> Result<usize> {
+    let total = w as usize * h as usize;
+    let max_abs = args.metric == Metric::MaxAbs;
+    match args.samples {
+        Some(0) => anyhow::bail!("--samples 0: must be at least 1"),
+        Some(n) if max_abs && n < total => anyhow::bail!(
+            "--samples {n} with --metric max-abs: a maximum is bounded only by every pixel \
+             ({w}x{h} = {total}); leave --samples out, or use --metric rmse, wrong or holes"
+        ),
+        Some(n) => Ok(n),
+        None if max_abs => {
+            if total > tradeoff::SAMPLES {
+                eprintln!(
+                    "note: --metric max-abs: the budget study judges every one of the {total} \
+                     pixels against the oracle (about 0.1 ms each on 2 cores), since no sample \
+                     bounds a maximum"
+                );
+            }
+            Ok(total)
+        }
+        None => Ok(tradeoff::SAMPLES),
+    }
 }
 
 /// Removes the study of this render from the tuning cache (for `--restudy`).

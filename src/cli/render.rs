@@ -299,15 +299,11 @@ fn render_vulkan(
     let info = renderer.context().info().clone();
     let mut settings = vulkan_settings(&args.gpu, args.precision);
     let study_start = Instant::now();
-    let user_wg = args.gpu.workgroup.map(|(x, y)| [x, y]);
-    let chosen = super::budget::apply(
-        &args.budget,
-        &renderer,
-        scene,
-        (w, h),
-        user_wg,
-        &mut settings,
-    )?;
+    let user = super::budget::UserDispatch {
+        workgroup: args.gpu.workgroup.map(|(x, y)| [x, y]),
+        tile: args.gpu.tile.map(|(x, y)| [x, y]),
+    };
+    let chosen = super::budget::apply(&args.budget, &renderer, scene, (w, h), user, &mut settings)?;
     let studied = study_start.elapsed().as_secs_f64();
     let scene = chosen.as_ref().unwrap_or(scene);
     if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {

@@ -29,7 +29,7 @@ use crate::scene::{NormalMethod, Scene};
 use super::*;
 
 /// Version of the study's definition; a cached study of another version is measured again.
-pub const STUDY_VERSION: u32 = 1;
+pub const STUDY_VERSION: u32 = 2;
 
 /// Pixels the oracle computes for a study by default (about 1.5 s on 2 cores).
 pub const SAMPLES: usize = 16384;
@@ -74,7 +74,8 @@ pub fn sample_pixels(width: u32, height: u32, n: usize) -> Vec<usize> {
 /// larger of the largest squared error seen and [`UNSEEN_SQUARED_ERROR`]: the last term is
 /// what a few bad pixels the sample missed may add, as the Wilson bound's `z²/n` does for a
 /// rate); wrong and hole
-/// percentages by the Wilson score bound; max-abs the sample's (not a bound). The margins are
+/// percentages by the Wilson score bound; max-abs the sample's, which is a bound (the exact
+/// maximum) only for a sample of every pixel ([`choose`] refuses it otherwise). The margins are
 /// scaled by `f = √((N − n)/(N − 1))`, the finite-population correction: a sample of every
 /// pixel is exact.
 pub fn upper_bounds(reference: &Frame, frame: &Frame, e: &Errors, total: usize, z: f64) -> Errors {
@@ -120,6 +121,8 @@ pub struct BudgetSweep {
     pub relaxation: Vec<f64>,
     /// Workgroup sizes tried on the scene's own settings (the first is the default).
     pub workgroups: Vec<[u32; 2]>,
+    /// Tile sizes tried on the scene's own settings (the first is the default).
+    pub tiles: Vec<[u32; 2]>,
     /// Also the scene's own settings with Lipschitz division switched, tetrahedron normals, no
     /// AO and half the AO samples, f64 and the all-features kernel.
     pub one_at_a_time: bool,
@@ -127,38 +130,50 @@ pub struct BudgetSweep {
 
 impl Default for BudgetSweep {
     /// Steps 64–1024 × epsilon 1e-3, 2e-4, 5e-5, 2e-5 × ω 1, 1.5; workgroups 8×8, 16×8, 8×4;
-    /// the one-at-a-time variations (49 configurations for the seed).
+    /// tiles 256×256, 128×128, 512×512; the one-at-a-time variations (51 configurations for
+    /// the seed).
     fn default() -> Self {
         BudgetSweep {
             max_steps: vec![64, 128, 256, 512, 1024],
             hit_epsilon: vec![1e-3, 2e-4, 5e-5, 2e-5],
             relaxation: vec![1.0, 1.5],
             workgroups: vec![[8, 8], [16, 8], [8, 4]],
+            tiles: vec![[256, 256], [128, 128], [512, 512]],
             one_at_a_time: true,
         }
     }
 }
 
-/// One configuration of a study: marcher settings and workgroup.
+/// One configuration of a study: marcher settings and dispatch shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Candidate {
     /// The marcher's settings.
     pub config: Config,
     /// The workgroup size.
     pub workgroup: [u32; 2],
+    /// The tile size.
+    pub tile: [u32; 2],
 }
 
 impl BudgetSweep {
     /// The candidates around `baseline` (the scene's own settings at the user's precision and
-    /// variant, first, on the first workgroup); duplicates removed.
+    /// variant, first, on the first workgroup and tile); duplicates removed. The marcher's
+    /// settings are varied on the first workgroup and tile, the dispatch shapes on the
+    /// baseline (the picture does not depend on them: tests/relations.rs).
     pub fn candidates(&self, baseline: &Config, scene: &Scene) -> Vec<Candidate> {
         let wg = self.workgroups.first().copied().unwrap_or([8, 8]);
+        let tile = self.tiles.first().copied().unwrap_or(DEFAULT_TILE);
         let mut out = vec![Candidate {
             config: baseline.clone(),
             workgroup: wg,
+            tile,
         }];
-        let mut push = |config: Config, workgroup| {
-            let c = Candidate { config, workgroup };
+        let mut push = |config: Config, workgroup, tile| {
+            let c = Candidate {
+                config,
+                workgroup,
+                tile,
+            };
             if !out.contains(&c) {
                 out.push(c);
             }
@@ -172,18 +187,21 @@ impl BudgetSweep {
                         relaxation,
                         ..baseline.clone()
                     };
-                    push(c, wg);
+                    push(c, wg, tile);
                 }
             }
         }
         for &w in self.workgroups.iter().skip(1) {
-            push(baseline.clone(), w);
+            push(baseline.clone(), w, tile);
+        }
+        for &t in self.tiles.iter().skip(1) {
+            push(baseline.clone(), wg, t);
         }
         if self.one_at_a_time {
             let mut vary = |f: &dyn Fn(&mut Config)| {
                 let mut c = baseline.clone();
                 f(&mut c);
-                push(c, wg);
+                push(c, wg, tile);
             };
             if scene.analyse().lipschitz() > 1.0 {
                 vary(&|c| c.lipschitz = !c.lipschitz);
@@ -304,10 +322,14 @@ impl BudgetOptions {
     }
 }
 
-/// The render settings of a candidate (the default tile).
+/// The tile of a candidate on the scene's own dispatch: that of [`VulkanSettings::default`].
+pub const DEFAULT_TILE: [u32; 2] = [256, 256];
+
+/// The render settings of a candidate.
 pub fn candidate_settings(c: &Candidate) -> VulkanSettings {
     let base = VulkanSettings {
         workgroup: c.workgroup,
+        tile: c.tile,
         ..VulkanSettings::default()
     };
     c.config.vulkan_settings(&base)
@@ -402,17 +424,24 @@ fn configured_scenes(scene: &Scene, c: &[Candidate], baseline: &Config) -> Resul
         .collect()
 }
 
-/// A candidate's label: its configuration's, and the workgroup where it is not the default.
+/// A candidate's label: its configuration's, and the workgroup and tile where they are not
+/// the defaults.
 fn label_of(c: &Candidate, baseline: &Config) -> String {
+    let mut parts = Vec::new();
     let label = c.config.label(baseline);
-    if c.workgroup == [8, 8] {
-        return label;
+    if label != "baseline" {
+        parts.push(label);
     }
-    let wg = format!("workgroup {}x{}", c.workgroup[0], c.workgroup[1]);
-    if label == "baseline" {
-        wg
+    if c.workgroup != [8, 8] {
+        parts.push(format!("workgroup {}x{}", c.workgroup[0], c.workgroup[1]));
+    }
+    if c.tile != DEFAULT_TILE {
+        parts.push(format!("tile {}x{}", c.tile[0], c.tile[1]));
+    }
+    if parts.is_empty() {
+        "baseline".to_string()
     } else {
-        format!("{label}, {wg}")
+        parts.join(", ")
     }
 }
 
@@ -441,8 +470,17 @@ fn time_render(
 }
 
 /// The fastest candidate of a study whose error in `metric` is at most `max_error`; when none
-/// is, [`TradeoffError::Unreachable`] with the smallest error of the study.
+/// is, [`TradeoffError::Unreachable`] with the smallest error of the study. Max-abs is only
+/// chosen from a study of every pixel ([`TradeoffError::SampledMaximum`] otherwise): a sample
+/// bounds no maximum.
 pub fn choose(study: &BudgetStudy, metric: Metric, max_error: f64) -> Result<Choice> {
+    let total = study.size[0] as usize * study.size[1] as usize;
+    if metric == Metric::MaxAbs && study.samples < total {
+        return Err(TradeoffError::SampledMaximum {
+            samples: study.samples,
+            total,
+        });
+    }
     let baseline = study
         .points
         .first()

@@ -77,6 +77,19 @@ pub enum TradeoffError {
         /// The configuration that reached it.
         best_label: String,
     },
+    /// A maximum asked of a study that judged only a sample of the pixels: no sample bounds
+    /// the largest error of every pixel.
+    #[error(
+        "--metric max-abs bounds the largest error of every pixel, and no sample bounds a \
+         maximum: this study judged {samples} of the {total} pixels; study every pixel \
+         (--samples {total}, the default for max-abs) or use --metric rmse, wrong or holes"
+    )]
+    SampledMaximum {
+        /// The pixels the study judged.
+        samples: usize,
+        /// The pixels of the image.
+        total: usize,
+    },
     /// A frame comparison failed.
     #[error(transparent)]
     Diff(#[from] DiffError),

@@ -74,6 +74,40 @@ fn grid_and_one_at_a_time() {
 }
 
 #[test]
+fn a_budget_study_varies_workgroups_and_tiles_on_the_scene_own_settings() {
+    let scene = Scene::seed();
+    let b = Config::of_scene(&scene);
+    let sweep = BudgetSweep {
+        max_steps: vec![64],
+        hit_epsilon: vec![1e-3],
+        relaxation: vec![1.0],
+        workgroups: vec![[8, 8], [16, 8]],
+        tiles: vec![[256, 256], [128, 64]],
+        one_at_a_time: false,
+    };
+    let c = sweep.candidates(&b, &scene);
+    // baseline, steps 64 eps 1e-3, workgroup 16x8, tile 128x64.
+    assert_eq!(c.len(), 4, "{c:#?}");
+    assert_eq!((c[0].workgroup, c[0].tile), ([8, 8], [256, 256]));
+    let tiled = c
+        .iter()
+        .find(|x| x.tile == [128, 64])
+        .expect("a tile candidate");
+    assert_eq!((&tiled.config, tiled.workgroup), (&b, [8, 8]));
+    assert_eq!(super::budget::candidate_settings(tiled).tile, [128, 64]);
+    let wide = c
+        .iter()
+        .find(|x| x.workgroup == [16, 8])
+        .expect("a workgroup candidate");
+    assert_eq!((&wide.config, wide.tile), (&b, [256, 256]));
+    assert_eq!(
+        crate::render::VulkanSettings::default().tile,
+        super::budget::DEFAULT_TILE,
+        "the study's default tile is the renderer's"
+    );
+}
+
+#[test]
 fn sweep_validation_names_the_parameter() {
     let bad = Sweep {
         relaxation: vec![2.0],
