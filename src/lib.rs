@@ -95,6 +95,7 @@ pub mod plan;
 pub mod render;
 #[doc(hidden)]
 pub mod report;
+pub mod rng;
 pub mod scene;
 #[cfg(feature = "testing")]
 #[doc(hidden)]

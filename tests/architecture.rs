@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 /// `main` is the binary's root (`src/main.rs`), `cli` its commands; `(root)` is what `src/lib.rs`
 /// itself defines (`Precision`).
 const LAYERS: &[&[&str]] = &[
-    &["(root)", "fnv", "files"],
+    &["(root)", "fnv", "rng", "files"],
     &["scene", "frame"],
     &["plan", "oracle", "abi"],
     &["cpu", "codegen"],

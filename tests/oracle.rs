@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use sdfmarch::Precision;
 use sdfmarch::frame::Outcome;
 use sdfmarch::oracle::analytic::Analytic;
-use sdfmarch::oracle::generate::{Kind, Profile, Rng, kind_pairs, material};
+use sdfmarch::oracle::generate::{Kind, Profile, kind_pairs, material, rng as oracle_rng};
 use sdfmarch::oracle::scenes::random_scene;
 use sdfmarch::oracle::{Oracle, OracleImage};
 use sdfmarch::render::VulkanSettings;
@@ -30,7 +30,7 @@ const SHIPPED_STEPS_SHARE: f64 = 0.03;
 /// A random scene of analytic primitives: spheres, sharp boxes and planes under unions,
 /// translations and materials.
 fn analytic_scene(seed: u64) -> Scene {
-    let mut rng = Rng::new(seed);
+    let mut rng = oracle_rng(seed);
     let mut kids = Vec::new();
     for _ in 0..rng.int(1, 6) {
         let n = match rng.int(0, 2) {
@@ -201,7 +201,7 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
     let mut worst = 0.0f64;
     for seed in 0..8u64 {
         let mut scene = analytic_scene(seed);
-        let mut rng = Rng::new(seed);
+        let mut rng = oracle_rng(seed);
         scene.background = sdfmarch::scene::Background::Gradient {
             top: rng.vec(0.2, 0.8),
             bottom: rng.vec(0.0, 0.3),
@@ -360,7 +360,7 @@ fn shipped_scenes_pass_the_oracle_on_the_cpu() {
 /// the repetition equals the field of the explicit union of its copies.
 #[test]
 fn the_oracles_repetition_is_the_union_of_its_copies_in_value() {
-    let mut rng = Rng::new(77);
+    let mut rng = oracle_rng(77);
     for case in 0..20 {
         let child = match case % 4 {
             0 => sphere(rng.range(0.1, 0.9)).translate(rng.vec(-0.5, 0.5)),

@@ -14,61 +14,14 @@ use glam::DVec3;
 use crate::scene::builder::*;
 use crate::scene::{Axis, CheckerAxes, Material, Node};
 
-/// SplitMix64, the generator's own seeded source of randomness.
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
+use crate::rng::Rng;
 
-impl Rng {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed ^ 0x6A09_E667_F3BC_C909)
-    }
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    /// Uniform integer in [lo, hi].
-    pub fn int(&mut self, lo: u32, hi: u32) -> u32 {
-        lo + (self.next_u64() % u64::from(hi - lo + 1)) as u32
-    }
-    /// True with probability p.
-    pub fn chance(&mut self, p: f64) -> bool {
-        self.unit() < p
-    }
-    /// A vector with components in [lo, hi).
-    pub fn vec(&mut self, lo: f64, hi: f64) -> DVec3 {
-        DVec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
-    }
-    /// A random unit vector.
-    pub fn unit_vec(&mut self) -> DVec3 {
-        loop {
-            let v = self.vec(-1.0, 1.0);
-            let l = v.length();
-            if l > 0.1 && l <= 1.0 {
-                return v / l;
-            }
-        }
-    }
-    /// One of the items.
-    pub fn pick<T: Copy>(&mut self, items: &[T]) -> T {
-        items[self.int(0, items.len() as u32 - 1) as usize]
-    }
-    /// A random axis.
-    pub fn axis(&mut self) -> Axis {
-        self.pick(&[Axis::X, Axis::Y, Axis::Z])
-    }
+/// The salt of the generator's sequences (the seeds of tests/oracle-regressions name them).
+pub const SALT: u64 = 0x6A09_E667_F3BC_C909;
+
+/// The generator's source of randomness for a seed: [`Rng`] with [`SALT`].
+pub fn rng(seed: u64) -> Rng {
+    Rng::with_salt(seed, SALT)
 }
 
 /// The kinds of [`Node`], one per variant.
@@ -263,7 +216,7 @@ impl Generator {
     /// A generator of a seed and profile.
     pub fn new(seed: u64, profile: Profile) -> Generator {
         Generator {
-            rng: Rng::new(seed),
+            rng: rng(seed),
             profile,
         }
     }
@@ -395,7 +348,7 @@ impl Generator {
                 } else {
                     self.rng.range(-4.0, 4.0)
                 };
-                let axis = self.rng.axis();
+                let axis = self.rng.pick(&Axis::ALL);
                 self.node(d).twist(axis, rate)
             }
             Kind::Bend => {
@@ -408,7 +361,7 @@ impl Generator {
             }
             Kind::Repeat => self.repeat(d),
             Kind::Mirror => {
-                let axis = self.rng.axis();
+                let axis = self.rng.pick(&Axis::ALL);
                 let child = self.node(d);
                 if self.rng.chance(0.4) {
                     child.mirror(axis)

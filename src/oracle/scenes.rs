@@ -6,7 +6,8 @@
 use glam::DVec3;
 
 use super::field::Field;
-use super::generate::{Generator, Kind, Profile, Rng, kind_pairs, material};
+use super::generate::{Generator, Kind, Profile, kind_pairs, material};
+use crate::rng::Rng;
 use crate::scene::builder::*;
 use crate::scene::{
     AoSettings, Background, Camera, Light, Node, NormalMethod, Scene, Settings, ShadowSettings,

@@ -15,6 +15,9 @@ pub enum Axis {
 }
 
 impl Axis {
+    /// The three axes, x first.
+    pub const ALL: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
+
     /// Index of the axis in a vector (x = 0, y = 1, z = 2).
     pub fn index(self) -> usize {
         match self {

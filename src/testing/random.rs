@@ -10,47 +10,7 @@ use crate::scene::{
     Settings, ShadowSettings,
 };
 
-/// SplitMix64: a small, fast, seedable generator (no dependency needed for test data).
-#[derive(Debug, Clone)]
-pub struct Rng(u64);
-
-impl Rng {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    /// Uniform integer in [0, n).
-    pub fn below(&mut self, n: u32) -> u32 {
-        (self.next_u64() % u64::from(n.max(1))) as u32
-    }
-    /// True with probability p.
-    pub fn chance(&mut self, p: f64) -> bool {
-        self.unit() < p
-    }
-    /// A vector with components in [lo, hi).
-    pub fn vec(&mut self, lo: f64, hi: f64) -> DVec3 {
-        DVec3::new(self.range(lo, hi), self.range(lo, hi), self.range(lo, hi))
-    }
-    fn axis(&mut self) -> Axis {
-        [Axis::X, Axis::Y, Axis::Z][self.below(3) as usize]
-    }
-}
+pub use crate::rng::Rng;
 
 fn material(rng: &mut Rng) -> Material {
     let mut m = Material::new(
@@ -108,7 +68,7 @@ fn node(rng: &mut Rng, depth: u32) -> Node {
             rng.range(-180.0, 180.0),
         ),
         8 => node(rng, d).scale(rng.range(0.5, 1.5)),
-        9 => node(rng, d).twist(rng.axis(), rng.range(-3.0, 3.0)),
+        9 => node(rng, d).twist(rng.pick(&Axis::ALL), rng.range(-3.0, 3.0)),
         10 => node(rng, d).bend(rng.range(-1.0, 1.0)),
         11 => {
             let period = DVec3::new(
@@ -128,7 +88,7 @@ fn node(rng: &mut Rng, depth: u32) -> Node {
                 .scale(0.6)
                 .repeat_n(period, [1 + rng.below(3), 1, 1 + rng.below(3)])
         }
-        12 => node(rng, d).mirror(rng.axis()),
+        12 => node(rng, d).mirror(rng.pick(&Axis::ALL)),
         13 => node(rng, d).round(rng.range(0.0, 0.1)),
         14 => node(rng, d).onion(rng.range(0.02, 0.1)),
         15 => node(rng, d).displace(rng.range(0.0, 0.06), rng.range(2.0, 10.0)),

@@ -5,10 +5,11 @@
 use glam::DVec3;
 use sdfmarch::codegen::Variant;
 use sdfmarch::frame::Frame;
-use sdfmarch::oracle::generate::Rng;
+use sdfmarch::oracle::generate::rng as oracle_rng;
 use sdfmarch::oracle::relate::{self, GeometryTolerance, RelationReport};
 use sdfmarch::oracle::{Oracle, OracleImage};
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::rng::Rng;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::numerics::effective_epsilons;
 use sdfmarch::scene::{Axis, Light, Material, Node, Scene};
@@ -175,7 +176,7 @@ fn identity_wrappers(n: &Node, m: &Material, rng: &mut Rng) -> Vec<(&'static str
         | Node::Torus { .. }
         | Node::Cylinder { .. }
         | Node::Capsule { .. } => {
-            let mirror_axis = rng.axis();
+            let mirror_axis = rng.pick(&Axis::ALL);
             out.push((
                 "mirror of a symmetric shape",
                 n.clone().mirror(mirror_axis),
@@ -196,7 +197,7 @@ fn identity_wrappers(n: &Node, m: &Material, rng: &mut Rng) -> Vec<(&'static str
         _ => {}
     }
     if let Node::Sphere { .. } = n {
-        let axis = rng.axis();
+        let axis = rng.pick(&Axis::ALL);
         out.push((
             "twist of a sphere",
             n.clone().twist(axis, rate),
@@ -289,7 +290,7 @@ fn with_unreachable(scene: &Scene) -> Scene {
 
 /// Every case of every relation for one scene on one backend.
 pub fn cases(scene: &Scene, backend: Backend, seed: u64) -> Vec<Case> {
-    let mut rng = Rng::new(seed ^ 0xC0FFEE);
+    let mut rng = oracle_rng(seed ^ 0xC0FFEE);
     let mut out = plan_cases(scene, backend, &mut rng);
     out.extend(identity_cases(scene, backend, &mut rng));
     out.extend(scene_cases(scene, backend, &mut rng));
