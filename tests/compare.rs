@@ -150,13 +150,20 @@ fn a_driver_by_its_icd_manifest_renders_in_a_child_what_the_device_renders_here(
     );
     assert_eq!(child.label, "icd:lvp_icd.x86_64.json");
     // The report states each side's device, driver and version.
-    for i in [here, child] {
-        assert!(i.device.contains("llvmpipe"), "{}", i.device);
-        assert_eq!(i.driver, "llvmpipe");
+    for i in [&here.device, &child.device] {
+        assert!(i.name.contains("llvmpipe"), "{}", i.name);
+        assert_eq!(i.driver_name, "llvmpipe");
         assert!(i.driver_info.contains("Mesa"), "{}", i.driver_info);
         assert!(!i.driver_version.is_empty() && i.api_version.starts_with("1."));
+        assert!(
+            i.vendor_id.starts_with("0x") && i.driver_id == "MESA_LLVMPIPE",
+            "{i:?}"
+        );
     }
-    assert_eq!(here.device_uuid, child.device_uuid);
+    assert_eq!(
+        here.device, child.device,
+        "one device, whichever process saw it"
+    );
     assert_eq!(renders[1].frame.len(), 97 * 61);
     assert_clean(&report);
 }
@@ -415,9 +422,9 @@ fn an_env_side_renders_in_a_child_that_has_the_variables() {
     let pid = cpu_child.child_pid.expect("the env side ran in a child");
     assert_ne!(pid, std::process::id());
     assert!(
-        cpu_child.device.ends_with("(1 rayon thread)"),
+        cpu_child.device.name.ends_with("(1 rayon thread)"),
         "the child did not run with RAYON_NUM_THREADS=1: {}",
-        cpu_child.device
+        cpu_child.device.name
     );
     assert_eq!(cpu_child.env.len(), 2);
     // The CPU reference does not depend on its thread count.
@@ -425,10 +432,21 @@ fn an_env_side_renders_in_a_child_that_has_the_variables() {
 
     // LP_NATIVE_VECTOR_WIDTH=128: lavapipe compiles for 128-bit vectors (4 lanes a subgroup).
     let (wide, narrow) = (&report.sides[2], &report.sides[3]);
-    assert!(wide.device.contains("256 bits"), "{}", wide.device);
-    assert!(narrow.device.contains("128 bits"), "{}", narrow.device);
+    assert!(
+        wide.device.name.contains("256 bits"),
+        "{}",
+        wide.device.name
+    );
+    assert!(
+        narrow.device.name.contains("128 bits"),
+        "{}",
+        narrow.device.name
+    );
     assert!(narrow.child_pid.is_some() && wide.child_pid.is_none());
-    assert_eq!((wide.subgroup_size, narrow.subgroup_size), (8, 4));
+    assert_eq!(
+        (wide.device.subgroup_size, narrow.device.subgroup_size),
+        (8, 4)
+    );
     let vs = |a, b| {
         &report
             .pairs

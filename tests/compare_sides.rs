@@ -100,7 +100,22 @@ fn saved_frames_round_trip_and_compare_with_live_sides() {
     for p in j["pairs"].as_array().unwrap() {
         assert_eq!(p["stats"]["identical"], 48 * 32, "{p}");
     }
-    assert_eq!(j["sides"][0]["device"], j["sides"][1]["device"]);
+    // The frame file records what identifies its device and driver (not the vendor ids).
+    let (saved, live) = (&j["sides"][0]["device"], &j["sides"][1]["device"]);
+    for k in [
+        "name",
+        "device_type",
+        "driver_name",
+        "driver_info",
+        "driver_version",
+    ] {
+        assert_eq!(saved[k], live[k], "{k}");
+    }
+    assert_eq!(saved["device_uuid"], live["device_uuid"]);
+    assert!(
+        live["vendor_id"].as_str().unwrap().starts_with("0x"),
+        "{live}"
+    );
     // The frame and its live side are the same driver: said so.
     assert!(
         t.contains("warning: sides 1 'file:vk.frame' and 2 'vulkan' are the same driver"),

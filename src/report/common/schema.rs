@@ -27,7 +27,7 @@ pub mod names {
     /// `render --json`.
     pub const RENDER: (&str, u32) = ("sdfmarch-render", 1);
     /// `compare`'s `PREFIX.json`.
-    pub const COMPARE: (&str, u32) = ("sdfmarch-compare", 1);
+    pub const COMPARE: (&str, u32) = ("sdfmarch-compare", 2);
     /// `bench --json`.
     pub const BENCH: (&str, u32) = ("sdfmarch-bench", 1);
     /// `profile`'s `PREFIX.json`.
@@ -94,6 +94,22 @@ impl From<&DeviceInfo> for Device {
             subgroup_size: d.subgroup_size,
             subgroup_size_min: d.subgroup_size_min,
             subgroup_size_max: d.subgroup_size_max,
+        }
+    }
+}
+
+impl Device {
+    /// The CPU reference as a device: `name` (the CPU model), type `host`, the driver
+    /// `sdfmarch CPU reference` at the crate's version, the target (`x86_64-linux`) as driver
+    /// information; no ids.
+    pub fn cpu_reference(name: String) -> Device {
+        Device {
+            name,
+            device_type: "host".into(),
+            driver_name: "sdfmarch CPU reference".into(),
+            driver_info: format!("{}-{}", std::env::consts::ARCH, std::env::consts::OS),
+            driver_version: TOOL_VERSION.into(),
+            ..Device::default()
         }
     }
 }

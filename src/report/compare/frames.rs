@@ -7,6 +7,7 @@ use std::path::Path;
 use crate::Precision;
 use crate::frame::codec::{self, FrameMeta};
 use crate::render::{DeviceInfo, VulkanSettings};
+use crate::report::common::schema::Device;
 use crate::scene::Scene;
 
 use super::*;
@@ -148,14 +149,18 @@ pub(super) fn read_side(
         .precision
         .parse::<Precision>()
         .unwrap_or(settings.precision);
-    i.device = meta.device.clone();
-    i.device_type = meta.device_type.clone();
-    i.driver = meta.driver.clone();
-    i.driver_info = meta.driver_info.clone();
-    i.driver_version = meta.driver_version.clone();
-    i.api_version = meta.api_version.clone();
-    i.device_uuid = meta.device_uuid.clone();
-    i.subgroup_size = meta.subgroup_size;
+    // A frame file records the fields of its device that identify it and its driver.
+    i.device = Device {
+        name: meta.device.clone(),
+        device_type: meta.device_type.clone(),
+        driver_name: meta.driver.clone(),
+        driver_info: meta.driver_info.clone(),
+        driver_version: meta.driver_version.clone(),
+        api_version: meta.api_version.clone(),
+        device_uuid: meta.device_uuid.clone(),
+        subgroup_size: meta.subgroup_size,
+        ..Device::default()
+    };
     i.frame = Some(meta);
     Ok(r)
 }

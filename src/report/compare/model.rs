@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::Precision;
 use crate::frame::diff::{self, DiffStats};
 use crate::render::{DeviceSelector, SoftBuiltins, Variant, VulkanSettings};
+use crate::report::common::schema::Device;
 
 use super::{Explanation, Limits, OracleVerdict, PairChoice, Thresholds};
 
@@ -450,24 +451,11 @@ pub struct SideInfo {
     pub backend: String,
     /// Precision of the render.
     pub precision: Precision,
-    /// Device name (the CPU model for the CPU reference).
-    pub device: String,
-    /// Device type (`discrete-gpu`, ..., `cpu`; `host` for the CPU reference).
-    pub device_type: String,
-    /// Driver name (`sdfmarch CPU reference` for the CPU reference); JSON `driver_name`, as in
-    /// every report's device.
-    #[serde(rename = "driver_name", alias = "driver")]
-    pub driver: String,
-    /// Driver information (for Mesa, its version and LLVM's).
-    pub driver_info: String,
-    /// Driver version, decoded with the vendor's scheme (the crate version for the CPU).
-    pub driver_version: String,
-    /// Vulkan API version of the device (empty for the CPU).
-    pub api_version: String,
-    /// Device UUID (empty for the CPU).
-    pub device_uuid: String,
-    /// The device's default subgroup size (0 for the CPU).
-    pub subgroup_size: u32,
+    /// The device and driver it rendered on, in the shape of every report's device: for the
+    /// CPU reference the CPU model (and rayon threads) as `name`, `device_type` `host`, the
+    /// driver `sdfmarch CPU reference`; `oracle` for the oracle; `name` `given frame` for a
+    /// frame handed in by the caller.
+    pub device: Device,
     /// Process id of the child that rendered the side; `None` when rendered in-process.
     pub child_pid: Option<u32>,
     /// The extra environment the child was given (`icd:` adds `VK_DRIVER_FILES` and
@@ -508,7 +496,10 @@ impl SideInfo {
     pub fn description(&self) -> String {
         format!(
             "{} ({} {}, version {})",
-            self.device, self.driver, self.driver_info, self.driver_version
+            self.device.name,
+            self.device.driver_name,
+            self.device.driver_info,
+            self.device.driver_version
         )
     }
 }

@@ -36,6 +36,7 @@ use crate::Precision;
 use crate::frame::{Frame, NO_MATERIAL, Outcome};
 use crate::oracle::check::{self, IssueKind, Tolerance};
 use crate::oracle::{Oracle, OracleImage, shade, trace};
+use crate::report::common::schema::Device;
 use crate::scene::{Material, Scene};
 
 use super::*;
@@ -155,11 +156,14 @@ pub(super) fn render_oracle(
     i.spec = side.spec.clone();
     i.backend = "oracle".into();
     i.precision = Precision::F64;
-    i.device = crate::report::common::machine::cpu_model().unwrap_or_else(|| "host CPU".into());
-    i.device_type = "oracle".into();
-    i.driver = "sdfmarch oracle".into();
-    i.driver_info = "f64, first surfaces from the field's sign".into();
-    i.driver_version = env!("CARGO_PKG_VERSION").into();
+    i.device = Device {
+        name: crate::report::common::machine::cpu_model().unwrap_or_else(|| "host CPU".into()),
+        device_type: "oracle".into(),
+        driver_name: "sdfmarch oracle".into(),
+        driver_info: "f64, first surfaces from the field's sign".into(),
+        driver_version: env!("CARGO_PKG_VERSION").into(),
+        ..Device::default()
+    };
     i.wall_s = start.elapsed().as_secs_f64();
     r.oracle = Some(Arc::new(OracleRender { oracle, image }));
     Ok(r)

@@ -97,17 +97,15 @@ pub fn write_outputs(
 /// (Mesa's version is there) then the driver and its version, so two versions of one driver
 /// look different.
 pub fn caption(info: &SideInfo) -> [String; 3] {
-    let driver = if info.driver_info.trim().is_empty() {
-        format!("{} {}", info.driver, info.driver_version)
+    let d = &info.device;
+    let driver = if d.driver_info.trim().is_empty() {
+        format!("{} {}", d.driver_name, d.driver_version)
     } else {
-        format!(
-            "{} · {} {}",
-            info.driver_info, info.driver, info.driver_version
-        )
+        format!("{} · {} {}", d.driver_info, d.driver_name, d.driver_version)
     };
     [
         format!("{} · {}", info.index, info.label),
-        info.device.clone(),
+        d.name.clone(),
         driver.trim().to_string(),
     ]
 }
@@ -293,7 +291,11 @@ pub fn table(report: &CompareReport) -> String {
         out.push_str(&format!("warning: {w}\n"));
     }
     for i in report.sides.iter().filter(|i| i.backend == "vulkan") {
-        let note = crate::render::workgroup_note(&i.device_type, i.subgroup_size, s.workgroup);
+        let note = crate::render::workgroup_note(
+            &i.device.device_type,
+            i.device.subgroup_size,
+            s.workgroup,
+        );
         if let Some(note) = note {
             out.push_str(&format!("note: side {} '{}': {note}\n", i.index, i.label));
         }
@@ -501,18 +503,20 @@ fn side_rows(report: &CompareReport) -> Vec<Vec<String>> {
             i.index.to_string(),
             i.label.clone(),
             format!("{} {}", i.backend, i.precision),
-            i.device.clone(),
-            format!("{} {}", i.driver, i.driver_info).trim().to_string(),
-            i.driver_version.clone(),
-            if i.api_version.is_empty() {
+            i.device.name.clone(),
+            format!("{} {}", i.device.driver_name, i.device.driver_info)
+                .trim()
+                .to_string(),
+            i.device.driver_version.clone(),
+            if i.device.api_version.is_empty() {
                 "-".into()
             } else {
-                i.api_version.clone()
+                i.device.api_version.clone()
             },
-            if i.subgroup_size == 0 {
+            if i.device.subgroup_size == 0 {
                 "-".into()
             } else {
-                i.subgroup_size.to_string()
+                i.device.subgroup_size.to_string()
             },
             match i.child_pid {
                 Some(pid) => {

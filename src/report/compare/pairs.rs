@@ -64,7 +64,7 @@ pub fn pair_report(
             failures.push(format!(
                 "side {} '{}' did not compute {cut} pixels: {} ended the kernel's loops early \
                  (its loop limit; outcome 'loop limit' in the frame)",
-                side.info.index, side.info.label, side.info.device
+                side.info.index, side.info.label, side.info.device.name
             ));
         }
     }
@@ -126,12 +126,13 @@ pub fn same_driver_warnings(sides: &[SideInfo]) -> Vec<String> {
     let mut out = Vec::new();
     for (i, a) in sides.iter().enumerate() {
         for b in &sides[i + 1..] {
-            let same = if a.device_uuid.is_empty() || b.device_uuid.is_empty() {
-                (a.device_type == "host" && b.device_type == "host" && a.precision == b.precision)
-                    || (a.device_type == "oracle" && b.device_type == "oracle")
+            let (da, db) = (&a.device, &b.device);
+            let same = if da.device_uuid.is_empty() || db.device_uuid.is_empty() {
+                (da.device_type == "host" && db.device_type == "host" && a.precision == b.precision)
+                    || (da.device_type == "oracle" && db.device_type == "oracle")
             } else {
-                (&a.device_uuid, &a.driver_info, &a.driver_version)
-                    == (&b.device_uuid, &b.driver_info, &b.driver_version)
+                (&da.device_uuid, &da.driver_info, &da.driver_version)
+                    == (&db.device_uuid, &db.driver_info, &db.driver_version)
             };
             if !same {
                 continue;
@@ -165,10 +166,10 @@ pub fn same_driver_warnings(sides: &[SideInfo]) -> Vec<String> {
                 b.index,
                 b.label,
                 a.description(),
-                if a.device_uuid.is_empty() {
+                if da.device_uuid.is_empty() {
                     "-"
                 } else {
-                    &a.device_uuid
+                    &da.device_uuid
                 }
             ));
         }

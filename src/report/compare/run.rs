@@ -6,6 +6,7 @@ use std::time::Instant;
 use crate::Precision;
 use crate::frame::Frame;
 use crate::render::{DeviceSelector, GpuOptions, Severity, VulkanRenderer, render_cpu, teardown};
+use crate::report::common::schema::Device;
 use crate::scene::Scene;
 
 use super::*;
@@ -31,14 +32,10 @@ impl SideRender {
                 spec: "frame".into(),
                 backend: "frame".into(),
                 precision: Precision::F32,
-                device: "given frame".into(),
-                device_type: String::new(),
-                driver: String::new(),
-                driver_info: String::new(),
-                driver_version: String::new(),
-                api_version: String::new(),
-                device_uuid: String::new(),
-                subgroup_size: 0,
+                device: Device {
+                    name: "given frame".into(),
+                    ..Device::default()
+                },
                 child_pid: None,
                 env: Vec::new(),
                 wall_s: 0.0,
@@ -80,16 +77,12 @@ pub(super) fn render_here(
                     spec: side.spec.clone(),
                     backend: "cpu".into(),
                     precision,
-                    device: format!(
+                    device: Device::cpu_reference(format!(
                         "{} ({threads} rayon thread{})",
                         crate::report::common::machine::cpu_model()
                             .unwrap_or_else(|| "host CPU".into()),
                         if threads == 1 { "" } else { "s" }
-                    ),
-                    device_type: "host".into(),
-                    driver: "sdfmarch CPU reference".into(),
-                    driver_info: format!("{}-{}", std::env::consts::ARCH, std::env::consts::OS),
-                    driver_version: env!("CARGO_PKG_VERSION").into(),
+                    )),
                     wall_s: r.wall.as_secs_f64(),
                     ..blank
                 },
@@ -117,14 +110,7 @@ pub(super) fn render_here(
                     spec: side.spec.clone(),
                     backend: "vulkan".into(),
                     precision: settings.precision,
-                    device: dev.name,
-                    device_type: dev.device_type,
-                    driver: dev.driver_name,
-                    driver_info: dev.driver_info,
-                    driver_version: dev.driver_version,
-                    api_version: dev.api_version,
-                    device_uuid: dev.device_uuid,
-                    subgroup_size: dev.subgroup_size,
+                    device: Device::from(&dev),
                     wall_s: r.wall.as_secs_f64(),
                     compile_s: (r.compile + r.pipeline).as_secs_f64(),
                     gpu_s: r

@@ -198,9 +198,9 @@ fn the_referee_ranks_the_sides_and_same_drivers_are_warned_of() {
         SideRender::from_frame(4, "same", frame_with(3, 0.5)),
     ];
     for r in &mut renders[2..] {
-        r.info.device_uuid = "0011".into();
-        r.info.driver_info = "Mesa 25.0.7".into();
-        r.info.driver_version = "0.0.1".into();
+        r.info.device.device_uuid = "0011".into();
+        r.info.device.driver_info = "Mesa 25.0.7".into();
+        r.info.device.driver_version = "0.0.1".into();
     }
     renders[3].info.env = vec![("LP_NATIVE_VECTOR_WIDTH".into(), "128".into())];
     let r = build_report(
@@ -304,22 +304,22 @@ fn file_sides_parse_and_refuse_env() {
 #[test]
 fn the_contact_sheet_names_each_sides_driver_and_version() {
     let mut a = SideRender::from_frame(1, "lavapipe", Frame::new(1, 1)).info;
-    a.device = "llvmpipe (LLVM 15.0.6, 256 bits)".into();
-    a.driver = "llvmpipe".into();
-    a.driver_info = "Mesa 22.3.6 (LLVM 15.0.6)".into();
-    a.driver_version = "0.0.1".into();
+    a.device.name = "llvmpipe (LLVM 15.0.6, 256 bits)".into();
+    a.device.driver_name = "llvmpipe".into();
+    a.device.driver_info = "Mesa 22.3.6 (LLVM 15.0.6)".into();
+    a.device.driver_version = "0.0.1".into();
     let mut b = a.clone();
     b.index = 2;
     b.label = "mesa25".into();
-    b.driver_info = "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)".into();
+    b.device.driver_info = "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)".into();
     let (ca, cb) = (caption(&a), caption(&b));
     assert_eq!(ca[0], "1 · lavapipe");
     assert_eq!(ca[1], cb[1], "the same device name");
     assert_eq!(ca[2], "Mesa 22.3.6 (LLVM 15.0.6) · llvmpipe 0.0.1");
     assert!(cb[2].contains("Mesa 25.0.7") && ca[2] != cb[2], "{cb:?}");
     let mut s = a.clone();
-    s.driver = "SwiftShader driver".into();
-    s.driver_info = String::new();
-    s.driver_version = "5.0.0".into();
+    s.device.driver_name = "SwiftShader driver".into();
+    s.device.driver_info = String::new();
+    s.device.driver_version = "5.0.0".into();
     assert_eq!(caption(&s)[2], "SwiftShader driver 5.0.0");
 }
