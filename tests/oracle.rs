@@ -211,6 +211,12 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
         let image = oracle.render(W, H, true);
         let frame = sdfmarch::cpu::render(&scene, W, H, Precision::F64, &|_| {});
         let materials = scene.analyse().materials.materials;
+        // The renderer's own f64 depth: the frame keeps f32, and on an exact hit (the plane,
+        // spheres and boxes are intersected in closed form) the central-difference normal near
+        // a box edge turns by about the f32 rounding of t over the normal offset.
+        let shader = sdfmarch::cpu::Shader::<f64>::new(&scene, &scene.analyse(), W, H);
+        let eye = sdfmarch::cpu::vec3::V3::of(scene.camera.eye);
+        let depth = |x: u32, y: u32| shader.march_primary(eye, shader.ray_dir(x, y)).t;
         let same = |x: u32, y: u32| {
             let i = frame.index(x, y);
             match image.at(x, y).hit {
@@ -235,7 +241,8 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
                 let c = match px.hit {
                     None => px.rgb.unwrap(),
                     Some(h) => {
-                        let t = f64::from(frame.depth[i]);
+                        let t = depth(x, y);
+                        assert!((t - f64::from(frame.depth[i])).abs() <= 1e-6 * t);
                         let p = scene.camera.eye + px.dir * t;
                         let st = &scene.settings;
                         let e = st
@@ -391,5 +398,61 @@ fn the_oracles_repetition_is_the_union_of_its_copies_in_value() {
                 "case {case} at {p}: repetition {da} against its copies {db}"
             );
         }
+    }
+}
+
+/// The scene-aware march (`src/plan/march.rs`) is at least as close to the oracle as the naive
+/// one on the seed and the bench's wall of 16 spheres (exact intersections: fewer near misses,
+/// smaller depth errors), on the CPU reference and on Vulkan (`--kernel naive` on both), and
+/// neither draws a wrong pixel.
+#[test]
+fn the_scene_aware_march_is_at_least_as_close_to_the_oracle_as_the_naive_one() {
+    use sdfmarch::plan::march::Algorithm;
+    use sdfmarch::render::Variant;
+    let vk = common::renderer();
+    let scenes = [
+        ("seed", Scene::seed()),
+        (
+            "scaled-16",
+            sdfmarch::report::bench::scaled_scene(16).unwrap(),
+        ),
+    ];
+    for (name, scene) in scenes {
+        let oracle = Oracle::new(&scene).unwrap();
+        let image = oracle.render(W, H, false);
+        let b = Backend::Cpu(Precision::F32);
+        let cpu = |a| sdfmarch::cpu::render_with(&scene, W, H, Precision::F32, a, &|_| {});
+        let gpu = |variant| {
+            let s = VulkanSettings {
+                variant,
+                ..VulkanSettings::default()
+            };
+            vk.render(&scene, W, H, &s, &mut |_, _| {}).unwrap().frame
+        };
+        let naive = judge(&oracle, &image, &cpu(Algorithm::Naive), b);
+        let aware = judge(&oracle, &image, &cpu(Algorithm::SceneAware), b);
+        let gpu_naive = judge(&oracle, &image, &gpu(Variant::Naive), b);
+        let gpu_aware = judge(&oracle, &image, &gpu(Variant::Specialised), b);
+        println!("{name}: naive {naive}{name}: scene-aware {aware}");
+        for (what, r) in [
+            ("cpu naive", &naive),
+            ("cpu scene-aware", &aware),
+            ("vulkan naive", &gpu_naive),
+            ("vulkan scene-aware", &gpu_aware),
+        ] {
+            assert!(passes(r), "{name} {what}: {r}");
+        }
+        assert!(
+            aware.agree >= naive.agree,
+            "{name}: {aware} against {naive}"
+        );
+        assert!(
+            aware.max_depth_error <= naive.max_depth_error,
+            "{name}: {aware} against {naive}"
+        );
+        assert!(
+            gpu_aware.agree >= gpu_naive.agree,
+            "{name}: {gpu_aware} against {gpu_naive}"
+        );
     }
 }

@@ -45,10 +45,11 @@ fn with(scene: &Scene, relaxation: f64, culling: bool) -> Scene {
     s
 }
 
-/// The pixels where the oracle (docs/correctness.md) calls either frame's stop a near miss (a
-/// ray that passed within its tolerance of a surface it does not cross first) or a material
-/// edge.
-fn near_misses(scene: &Scene, plain: &Frame, relaxed: &Frame) -> Vec<bool> {
+/// The oracle's verdicts (docs/correctness.md) on the two frames: per pixel whether either stop
+/// is excused (a near miss — a ray that passed within its tolerance of a surface it does not
+/// cross first — or a material edge), and the pixels where either is wrong, with what the oracle
+/// says there.
+fn judged(scene: &Scene, plain: &Frame, relaxed: &Frame) -> (Vec<bool>, Vec<Wrong>) {
     use sdfmarch::oracle::{Oracle, check};
     let oracle = Oracle::new(scene).expect("a valid scene");
     let image = oracle.render(plain.width, plain.height, false);
@@ -58,22 +59,43 @@ fn near_misses(scene: &Scene, plain: &Frame, relaxed: &Frame) -> Vec<bool> {
         machine_epsilon: f64::from(f32::EPSILON),
     };
     let materials = &a.materials.materials;
-    let p = check::against(&oracle, &image, plain, materials, &tol).excused;
-    let r = check::against(&oracle, &image, relaxed, materials, &tol).excused;
-    p.iter().zip(&r).map(|(a, b)| *a || *b).collect()
+    let p = check::against(&oracle, &image, plain, materials, &tol);
+    let r = check::against(&oracle, &image, relaxed, materials, &tol);
+    let excused = p.excused.iter().zip(&r.excused).map(|(a, b)| *a || *b);
+    let wrong = [("ω = 1", &p), ("relaxed", &r)]
+        .iter()
+        .flat_map(|(which, rep)| rep.failures.iter().map(move |f| (f.x, f.y, *which, *f)))
+        .collect();
+    (excused.collect(), wrong)
 }
 
+/// A pixel the oracle finds wrong: column, row, which frame, the verdict.
+type Wrong = (u32, u32, &'static str, sdfmarch::oracle::check::PixelIssue);
+
 /// Checks that `relaxed` shows the geometry of `plain` (the same scene at ω = 1):
-/// - hit/miss and material differ at no more than 2 pixels (0.1 % at these sizes), each next to
-///   an edge: at a silhouette a grazing ray passes within the epsilon of the surface, and plain
-///   tracing converges there while relaxed samples may step past (measured: at most 1 such pixel
-///   over every scene, ω and precision below);
+/// - hit/miss and material differ at no more than 2 pixels (0.1 % at these sizes) that the
+///   oracle does not excuse, each next to an edge: at a silhouette a grazing ray passes within
+///   the epsilon of the surface, and plain tracing converges there while relaxed samples may
+///   step past (measured: at most 1 such pixel over every scene, ω and precision below). Where
+///   the plan intersects a shape exactly at ω = 1, a grazing ray within the epsilon of it is a
+///   miss there and a hit for the relaxed march, which stops in that band, and at an occlusion
+///   edge the exact sphere and the marched floor behind it meet: the oracle calls such a stop a
+///   near miss or a material edge (measured: 4 pixels on `primitives`, 6 on the seed at ω 1.2);
+///   those are not counted with the 2, but together with the next item they stay under 1 % of
+///   the pixels;
 /// - where both hit, the depths differ by at most 4 epsilons (`max(floor, rel · t)` of the
-///   settings): both marches stop inside the band where the distance is below the epsilon, which
-///   a ray crossing a surface at angle θ to its normal traverses over `eps / cos θ` (measured: at
-///   most 1.64 epsilons) — except where a ray grazes a surface within the epsilon and stops there
-///   in one march but passes on to the surface behind in the other, which the oracle calls a
-///   near miss: such pixels count with the flips (measured: 1, random-22 at ω 1.2, once its
+///   settings), or else the oracle finds both stops right. Two marches stop inside the band
+///   where the distance is below the epsilon, which a ray crossing a surface at angle θ to its
+///   normal traverses over `eps / cos θ` (measured between two marches: at most 1.64 epsilons).
+///   But at ω = 1 the scene-aware plan (`plan::march`) intersects a top sphere, box or plane
+///   exactly, while a relaxed march (which that plan leaves naive) stops up to `eps / cos θ`
+///   before it: near a silhouette that is more than 4 epsilons (measured: 4.75 on the unit
+///   sphere). Such a pixel passes when the oracle judges neither frame wrong there (its band
+///   `stop radius / |slope|` is exactly the grazing allowance); a relaxed march that hit another
+///   surface or passed through one would be wrong for it;
+/// - except where a ray grazes a surface within the epsilon and stops there in one march but
+///   passes on to the surface behind in the other, which the oracle calls a near miss: such
+///   pixels count with the excused ones above (measured: 1, random-22 at ω 1.2, once its
 ///   twist's far field took the distance to its box).
 fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scene) {
     let d = diff(plain, relaxed, f32::INFINITY).unwrap();
@@ -87,39 +109,48 @@ fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scen
             && (f64::from(relaxed.depth[i]) - t).abs() > 4.0 * eps_at(t)
     };
     let apart: Vec<usize> = (0..plain.len()).filter(|&i| far_apart(i)).collect();
-    let excused = if apart.is_empty() {
-        vec![false; plain.len()]
+    let (excused, wrong) = if apart.is_empty() && d.flips <= 2 {
+        (vec![false; plain.len()], Vec::new())
     } else {
-        near_misses(scene, plain, relaxed)
+        judged(scene, plain, relaxed)
     };
-    let switches: Vec<usize> = apart.into_iter().filter(|&i| excused[i]).collect();
+    // Pixels whose hit state or material differs, or whose depths are apart.
+    let flipped = |i: usize| {
+        plain.is_hit(i) != relaxed.is_hit(i)
+            || (plain.is_hit(i) && plain.material[i] != relaxed.material[i])
+    };
+    let differing: Vec<usize> = (0..plain.len())
+        .filter(|&i| flipped(i) || apart.contains(&i))
+        .collect();
+    let switches: Vec<usize> = differing.iter().copied().filter(|&i| excused[i]).collect();
+    let unexcused = differing
+        .iter()
+        .filter(|&&i| flipped(i) && !excused[i])
+        .count();
     let hits = |f: &Frame| (0..f.len()).filter(|&i| f.is_hit(i)).count();
     assert!(
-        d.flips + switches.len() <= 2 && d.flips_off_edge == 0,
-        "{name}: relaxed marching changed what {} pixels hit ({} not next to an edge; {} more \
-         switched surfaces at an occlusion edge; at most 2 in all, each at an edge): {} hit \
-         pixels at ω = 1, {} relaxed",
+        unexcused <= 2 && d.flips_off_edge == 0 && switches.len() * 100 <= plain.len(),
+        "{name}: relaxed marching changed what {} pixels hit ({unexcused} not excused by the \
+         oracle, at most 2; {} not next to an edge, none allowed; {} pixels differing as near \
+         misses or material edges the oracle excuses, at most 1 %): {} hit pixels at ω = 1, {} \
+         relaxed",
         d.flips,
         d.flips_off_edge,
         switches.len(),
         hits(plain),
         hits(relaxed)
     );
-    for i in 0..plain.len() {
-        if plain.is_hit(i) && relaxed.is_hit(i) && !switches.contains(&i) {
-            let t = f64::from(plain.depth[i]);
-            let eps = s.hit_epsilon_floor.max(s.hit_epsilon * t);
-            let dt = (f64::from(relaxed.depth[i]) - t).abs();
-            assert!(
-                dt <= 4.0 * eps,
-                "{name}: pixel ({}, {}) hit at depth {} relaxed against {t} at ω = 1: {:.2} \
-                 epsilons apart (at most 4 allowed)",
-                i as u32 % plain.width,
-                i as u32 / plain.width,
-                relaxed.depth[i],
-                dt / eps
-            );
-        }
+    for &i in apart.iter().filter(|i| !switches.contains(i)) {
+        let (x, y) = (i as u32 % plain.width, i as u32 / plain.width);
+        let t = f64::from(plain.depth[i]);
+        let here: Vec<&Wrong> = wrong.iter().filter(|w| (w.0, w.1) == (x, y)).collect();
+        assert!(
+            here.is_empty(),
+            "{name}: pixel ({x}, {y}) hit at depth {} relaxed against {t} at ω = 1: {:.2} \
+             epsilons apart (more than 4), and the oracle finds a stop wrong: {here:?}",
+            relaxed.depth[i],
+            (f64::from(relaxed.depth[i]) - t).abs() / eps_at(t)
+        );
     }
 }
 

@@ -1,7 +1,8 @@
 //! Every entry point of `shaders/{golden,bench,test}/*.comp` compiles, so a GLSL error anywhere in
-//! the library fails the suite: `shaders/golden/kitchen_sink_f32.comp` and
-//! `shaders/golden/kitchen_sink_f64.comp` are generated kernels that together include every file
-//! of the GLSL library. This test keeps them equal to what codegen generates now;
+//! the library fails the suite: `shaders/golden/kitchen_sink_f32.comp`,
+//! `shaders/golden/kitchen_sink_f64.comp` and `shaders/golden/scene_aware_f32.comp` (the
+//! scene-aware march's exact intersections) are generated kernels that together include every
+//! file of the GLSL library. This test keeps them equal to what codegen generates now;
 //! `SDFMARCH_BLESS=1 cargo test --test shader_entry_points` rewrites them.
 
 use std::collections::BTreeSet;
@@ -56,8 +57,18 @@ fn entry_points() -> Vec<(&'static str, String)> {
         let (first, rest) = k.source.split_once('\n').unwrap();
         format!("{first}\n{header}{rest}")
     };
+    // The scene-aware march (analytic_*.glsl): the seed (an exact floor and spheres, a guarded
+    // twisted column) with a rotated box beside it, f32.
+    let mut exact = Scene::seed();
+    exact.root = union([
+        exact.root.clone(),
+        cuboid([0.3, 0.2, 0.4])
+            .rotate([0.0, 1.0, 0.0], 30.0)
+            .translate([2.5, 0.2, 1.0]),
+    ]);
     vec![
         ("kitchen_sink_f32.comp", generate(&a, Precision::F32)),
+        ("scene_aware_f32.comp", generate(&exact, Precision::F32)),
         ("kitchen_sink_f64.comp", generate(&b, Precision::F64)),
     ]
 }

@@ -27,6 +27,7 @@ use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::vec3::V3;
 use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
+use sdfmarch::plan::march::Algorithm;
 use sdfmarch::render::diagnostics::TrigOptions;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{
@@ -269,11 +270,20 @@ fn extreme_cases_have_no_nan_converge_far_away_and_f64_removes_the_far_error_of_
                     assert!(x.out_of_steps < 300, "{}: {x:?}", x.label);
                     assert_eq!(x.holes + x.edge_misses + x.ghosts, 0, "{}", x.label);
                 }
-                // They are the horizon row (rays parallel to the plane, whose distance never
-                // shrinks: 20000 steps of 0.05 to the far plane) and its neighbours: above it the
-                // distance grows too slowly to reach the far plane (1000) in 256 steps, below it
-                // rays meet the plane at 0.9° and need about ln(θ/ε_rel)/θ ≈ 220 steps or more.
-                let f = sdfmarch::cpu::render(&c.scene, 97, 61, Precision::F64, &|_| {});
+                // Marched (`--kernel naive`: the scene-aware plan intersects the lone plane
+                // exactly, in one step, and no ray runs out), they are the horizon row (rays
+                // parallel to the plane, whose distance never shrinks: 20000 steps of 0.05 to the
+                // far plane) and its neighbours: above it the distance grows too slowly to reach
+                // the far plane (1000) in 256 steps, below it rays meet the plane at 0.9° and need
+                // about ln(θ/ε_rel)/θ ≈ 220 steps or more.
+                let render =
+                    |a| sdfmarch::cpu::render_with(&c.scene, 97, 61, Precision::F64, a, &|_| {});
+                let exact = render(Algorithm::SceneAware);
+                assert!(
+                    (0..exact.len())
+                        .all(|i| exact.outcome[i] != sdfmarch::frame::Outcome::MaxSteps)
+                );
+                let f = render(Algorithm::Naive);
                 let rows: BTreeSet<u32> = (0..f.len())
                     .filter(|&i| f.outcome[i] == sdfmarch::frame::Outcome::MaxSteps)
                     .map(|i| i as u32 / f.width)
@@ -657,15 +667,18 @@ fn ordinary_scenes_keep_their_epsilons_in_both_precisions() {
 }
 
 /// `stability --check` fails on ghosts. The fixture stands for a defect of the shared plan
-/// (fault injection, `run_case_with_truth`): a unit sphere rendered with the hit epsilon the
-/// f32 guard once gave it under a scale-down (0.024 absolute, defect 2 of docs/correctness.md:
-/// drawn 2.4 % too large), judged by the oracle against the scene as written. The CPU f64
-/// reference marches the same inflated epsilon, so against it there is no ghost; the oracle sees
-/// the ring of pixels outside the sphere, and the check names them. The scene as written has
+/// (fault injection, `run_case_with_truth`): a rounded cube (marched: the scene-aware plan
+/// intersects a lone sphere exactly, whatever its epsilon, so a sphere would show no ghost)
+/// rendered with the hit epsilon the f32 guard once gave a unit sphere under a scale-down (0.024
+/// absolute, defect 2 of docs/correctness.md: drawn 2.4 % too large), judged by the oracle
+/// against the scene as written. The CPU f64 reference marches the same inflated epsilon, so
+/// against it there is no ghost; the oracle sees the ring of pixels outside the cube, and the
+/// check names them. The scene as written has
 /// none.
 #[test]
 fn the_check_fails_on_ghost_pixels_against_the_oracle() {
-    let truth = Scene::new(sphere(1.0)).with_camera([0.0, 0.0, -3.0], [0.0; 3], 45.0);
+    let truth =
+        Scene::new(rounded_box([0.7, 0.7, 0.7], 0.3)).with_camera([0.9, 0.7, -3.0], [0.0; 3], 45.0);
     let mut defect = truth.clone();
     defect.settings.hit_epsilon_floor = 0.024;
     let case = |scene: &Scene| Case {

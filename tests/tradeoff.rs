@@ -12,7 +12,7 @@ use sdfmarch::Precision;
 use sdfmarch::frame::Outcome;
 use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
-use sdfmarch::render::VulkanRenderer;
+use sdfmarch::render::{Variant, VulkanRenderer};
 use sdfmarch::report::tradeoff::{
     self, Metric, Options, Reference, ReferenceSettings, ReferenceSource, Sweep, SweepAxis,
     Tradeoff, dominates,
@@ -58,7 +58,10 @@ fn options(w: u32, h: u32, cache: &Path) -> Options {
     }
 }
 
-/// Error falls as max steps grow. The configurations march in f32 with a tight hit epsilon
+/// Error falls as max steps grow, for the march itself: the configurations run `--kernel naive`
+/// (the whole field marched, no exact intersections), since the scene-aware plan intersects the
+/// floor exactly and marches only the column's box, so it barely needs the steps (measured:
+/// 2.7 % holes at 16 steps, none from 128). The configurations march in f32 with a tight hit epsilon
 /// (relative 1e-5, floor 1e-6: ten times the reference's, about as tight as f32 allows at this
 /// range), so the step limit is what they lack: below ~1024 steps rays that the reference sees
 /// hit run out of steps and show the background (holes). Measured (97×61, lavapipe): RMSE 0.393
@@ -81,6 +84,8 @@ fn error_falls_as_max_steps_grow() {
     let steps = vec![16, 32, 64, 128, 256, 512, 1024, 2048];
     let sweep = Sweep {
         max_steps: steps.clone(),
+        variant: vec![Variant::Naive],
+        grid: vec![SweepAxis::Steps, SweepAxis::Kernel],
         ..Sweep::none()
     };
     let r = renderer();
@@ -96,10 +101,14 @@ fn error_falls_as_max_steps_grow() {
         &|_| {},
     )
     .unwrap();
-    let mut pts: Vec<_> = study.points.iter().collect();
+    let mut pts: Vec<_> = study
+        .points
+        .iter()
+        .filter(|p| p.config.variant == Variant::Naive)
+        .collect();
     pts.sort_by_key(|p| p.config.max_steps);
     let got: Vec<u32> = pts.iter().map(|p| p.config.max_steps).collect();
-    assert_eq!(got, steps, "one point per step count (the baseline is 256)");
+    assert_eq!(got, steps, "one naive point per step count");
     let rows: Vec<String> = pts
         .iter()
         .map(|p| {

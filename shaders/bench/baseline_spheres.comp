@@ -2,7 +2,7 @@
 // scaled_scene: a square wall of SPHERE_COUNT spheres facing the camera) as a user would write
 // them by hand: one monolithic compute shader, the spheres in a storage buffer that `map` loops
 // over, plain GLSL built-ins, the compiler free to fuse multiply-adds, dispatched over the whole
-// image in one go. The bench defines SPHERE_COUNT and passes the spheres (centre, radius) as the
+// image in the generated kernels' tiles, marching only within the wall's box. The bench defines SPHERE_COUNT and WALL_HALF_DEPTH (the radius) and passes the spheres (centre, radius) as the
 // scene data at binding 1 (src/abi.rs); the default below only lets the build check compile it.
 //
 // Same shading as the generated kernel of that scene: one material, one point light with diffuse
@@ -14,7 +14,10 @@
 
 #ifndef SPHERE_COUNT
 #define SPHERE_COUNT 16
+#define WALL_HALF_DEPTH 0.35
 #endif
+// The wall's edge (src/report/bench/model.rs WALL).
+const float WALL = 4.0;
 
 // The ABI (src/abi.rs): workgroup size, the record buffer at binding 0, the push constants.
 #include "abi.glsl"
@@ -104,11 +107,22 @@ void main() {
     float v = (1.0 - 2.0 * (float(pixel.y) + 0.5) / size.y) * tanHalf;
     vec3 rd = normalize(fw + right * u + up * v);
 
-    float t = 0.0;
+    // Only the part of the ray inside the wall's box (grown by the hit reach) is marched; a
+    // ray that misses it is not marched at all.
+    vec3 inv = 1.0 / rd;
+    vec3 lo = vec3(-0.5 * WALL, -0.5 * WALL, -WALL_HALF_DEPTH) - 0.02;
+    vec3 hi = vec3(0.5 * WALL, 0.5 * WALL, WALL_HALF_DEPTH) + 0.02;
+    vec3 ta = (lo - EYE) * inv;
+    vec3 tb = (hi - EYE) * inv;
+    vec3 tmin = min(ta, tb);
+    vec3 tmax = max(ta, tb);
+    float t0 = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
+    float t1 = min(min(tmax.x, tmax.y), min(tmax.z, FAR));
+    float t = t0 <= t1 ? t0 : FAR;
     uint steps = 0u;
-    uint outcome = 2u;
+    uint outcome = 1u;
     int mat = 0;
-    for (int i = 0; i < MAX_STEPS; i++) {
+    for (int i = 0; i < MAX_STEPS && t0 <= t1; i++) {
         steps++;
         vec2 h = map(EYE + rd * t);
         float d = h.x * STEP_SCALE;
@@ -118,8 +132,7 @@ void main() {
             break;
         }
         t += d;
-        if (t > FAR) {
-            outcome = 1u;
+        if (t > t1) {
             break;
         }
     }

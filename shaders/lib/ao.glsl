@@ -1,6 +1,10 @@
 // ao.glsl — Shader::ambient_occlusion, the seed's AO: 1 - strength * sum (h_i - d(p + n h_i)) / 2^i
-// over AO_SAMPLES samples AO_SPACING apart, clamped to [0, 1].
+// over AO_SAMPLES samples AO_SPACING apart, clamped to [0, 1], on the scene model's field: the
+// warps' far fields off (Shader::model_map; warp_far.glsl).
 real ambient_occlusion(real3 p, real3 n) {
+#ifdef HAS_FAR_FIELDS
+    far_fields_on = false;
+#endif
     PRECISE real occ = real(0.0);
     PRECISE real w = real(1.0);
     for (uint i = 1u; i <= AO_SAMPLES; i++) {
@@ -10,6 +14,9 @@ real ambient_occlusion(real3 p, real3 n) {
         occ = occ + (h - d) * w;
         w = w * real(0.5);
     }
+#ifdef HAS_FAR_FIELDS
+    far_fields_on = true;
+#endif
     PRECISE real a = clamp_r(real(1.0) - AO_STRENGTH * occ, real(0.0), real(1.0));
     return a;
 }

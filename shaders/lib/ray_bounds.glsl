@@ -24,3 +24,27 @@ real ray_box_exit(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
     }
     return t0 > t1 ? real(-1.0) : t1;
 }
+
+// sdf::ray_box_span: where the segment enters and leaves the grown box, as (t0, t1); t0 > t1
+// when it misses it.
+real ray_box_span(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow, out real t1) {
+    PRECISE real t0 = real(0.0);
+    t1 = far;
+    for (int i = 0; i < 3; i++) {
+        PRECISE real a = lo[i] - grow;
+        PRECISE real b = hi[i] + grow;
+        if (rd[i] == real(0.0)) {
+            if (ro[i] < a || ro[i] > b) {
+                t1 = real(-1.0);
+                return real(0.0);
+            }
+        } else {
+            PRECISE real inv = real(1.0) / rd[i];
+            PRECISE real ta = (a - ro[i]) * inv;
+            PRECISE real tb = (b - ro[i]) * inv;
+            t0 = max(t0, min(ta, tb));
+            t1 = min(t1, max(ta, tb));
+        }
+    }
+    return t0;
+}

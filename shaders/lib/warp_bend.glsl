@@ -13,7 +13,7 @@ real3 bend_point(real3 p, real rate) {
 real bend_far_field(real d, real3 p, real rate, real reach_radius, real reach_stretch, real3 lo,
                     real3 hi) {
     PRECISE real rad = sqrt(p.x * p.x + p.y * p.y);
-    if (rad > reach_radius) {
+    if (far_fields_on && rad > reach_radius) {
         PRECISE real a = abs(rate) * rad;
         PRECISE real s = real(1.0) + a;
         PRECISE real f = reach_stretch / s;

@@ -19,7 +19,7 @@ real twist_far_field(real d, real3 p, int ia, int ib, real rate, real reach_radi
     real a = p[ia];
     real b = p[ib];
     PRECISE real rad = sqrt(a * a + b * b);
-    if (rad > reach_radius) {
+    if (far_fields_on && rad > reach_radius) {
         PRECISE real x = abs(rate) * rad;
         PRECISE real s = (x + sqrt(x * x + real(4.0))) * real(0.5);
         PRECISE real f = reach_stretch / s;

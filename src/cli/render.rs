@@ -15,8 +15,8 @@ use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
-    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu,
-    tuning, workgroup_note,
+    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
+    render_cpu_with, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
@@ -52,7 +52,9 @@ impl GpuArgs {
             ("--tile", self.tile.is_some()),
             ("--workgroup", self.workgroup.is_some()),
             ("--validation", self.validation.validation),
-            ("--kernel", self.kernel.is_some()),
+            // The CPU reference traces primary rays as --kernel specialised or naive does
+            // (plan::march::Algorithm); the all-features variant is Vulkan's only.
+            ("--kernel", self.kernel == Some(Variant::AllFeatures)),
             ("--no-cache", no_cache),
         ]
         .into_iter()
@@ -226,7 +228,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let r = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
-            let f = render_cpu(&scene, w, h, args.precision, &|rows| {
+            let variant = args.gpu.kernel.unwrap_or(Variant::Specialised);
+            let f = render_cpu_with(&scene, w, h, args.precision, variant, &|rows| {
                 progress.set(u64::from(rows))
             })
             .frame;

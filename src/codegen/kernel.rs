@@ -13,6 +13,7 @@ use super::{Kernel, Variant};
 use crate::Precision;
 use crate::abi::flags;
 use crate::frame::{NO_MATERIAL, Outcome};
+use crate::plan::march::{MarchPlan, Rest};
 use crate::plan::trig;
 use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
@@ -58,6 +59,9 @@ struct Enabled {
 const INCLUDE_ORDER: &[&str] = &[
     "cull.glsl",
     "ray_bounds.glsl",
+    "analytic_plane.glsl",
+    "analytic_sphere.glsl",
+    "analytic_box.glsl",
     "sdf_sphere.glsl",
     "sdf_box.glsl",
     "sdf_plane.glsl",
@@ -112,6 +116,7 @@ pub fn generate(
     } else {
         params::Params::default()
     };
+    let plan = MarchPlan::new(scene, analysis, variant.algorithm());
     let mut map = generate_map(
         &scene.root,
         analysis,
@@ -119,6 +124,7 @@ pub fn generate(
         en.materials,
         s.culling,
         &block.values,
+        plan.as_ref(),
     );
     // Without room for the block (the scene data full), the parameters stay constants.
     let placed = map.params_at.map(|(chunk, at)| params::Placed {
@@ -131,8 +137,16 @@ pub fn generate(
         .bounds
         .as_deref()
         .and_then(|b| crate::plan::cull::ray_bounds(scene, b));
-    if ray_bounds.is_some() {
+    if ray_bounds.is_some() || plan.as_ref().is_some_and(|p| p.rest_bounds.is_some()) {
         map.includes.insert("ray_bounds.glsl");
+    }
+    // Only the closed forms the plan's exact shapes use.
+    for a in plan.iter().flat_map(|p| &p.analytic) {
+        map.includes.insert(match a.shape {
+            crate::plan::march::Shape::Plane { .. } => "analytic_plane.glsl",
+            crate::plan::march::Shape::Sphere { .. } => "analytic_sphere.glsl",
+            crate::plan::march::Shape::Cuboid { .. } => "analytic_box.glsl",
+        });
     }
     let features = kernel_features(analysis, variant);
 
@@ -144,7 +158,7 @@ pub fn generate(
         lights_code(&mut o, scene, lit);
     }
     o.push('\n');
-    library_code(&mut o, scene, lit, &map, en, ray_bounds);
+    library_code(&mut o, scene, lit, &map, en, ray_bounds, plan.as_ref());
 
     let leaves: Vec<u32> = if map.leaf_materials.is_empty() {
         vec![0]
@@ -406,6 +420,7 @@ fn library_code(
     map: &MapCode,
     en: Enabled,
     ray_bounds: Option<Aabb>,
+    plan: Option<&MarchPlan>,
 ) {
     let s = &scene.settings;
     let f64k = lit.0 == Precision::F64;
@@ -430,12 +445,24 @@ fn library_code(
     o.push('\n');
     o.push_str(&map.code);
     o.push('\n');
-    o.push_str(if relaxed {
-        "#include \"march_relaxed.glsl\"\n"
+    if relaxed {
+        o.push_str("#include \"march_relaxed.glsl\"\n");
     } else {
-        "#include \"march.glsl\"\n"
-    });
-    march_primary_code(o, ray_bounds, lit);
+        let field = match plan.map(|p| &p.rest) {
+            Some(Rest::Unions(_)) => Some(("map_march", lit.s(1.0))),
+            Some(Rest::Field { inv_lipschitz }) => Some(("map", lit.s(*inv_lipschitz))),
+            _ => None,
+        };
+        if let Some((field, scale)) = field {
+            let _ = writeln!(o, "#define MARCH_MAP {field}");
+            let _ = writeln!(o, "#define MARCH_SCALE ({scale})");
+        }
+        o.push_str("#include \"march.glsl\"\n");
+    }
+    match plan {
+        Some(plan) => super::primary::scene_aware_code(o, plan, lit),
+        None => march_primary_code(o, ray_bounds, lit),
+    }
     o.push_str(match s.normals {
         NormalMethod::Central => "#include \"normal_central.glsl\"\n",
         NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",

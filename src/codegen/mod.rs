@@ -37,6 +37,7 @@ mod library;
 pub mod literal;
 mod map;
 mod params;
+mod primary;
 mod spirv;
 
 use std::collections::BTreeSet;
@@ -52,10 +53,11 @@ pub use spirv::{LocalSizeIds, spirv_local_size_ids, spirv_words};
 
 use crate::Precision;
 use crate::abi::flags;
+use crate::plan::march::Algorithm;
 use crate::scene::{Analysis, Feature, Scene};
 
 /// Which shading code a kernel compiles in: the one kernel-variant type of the crate (command
-/// line `--kernel`, reports, caches), spelt `specialised` or `all-features` everywhere
+/// line `--kernel`, reports, caches), spelt `specialised`, `all-features` or `naive` everywhere
 /// ([`Variant::name`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
@@ -74,11 +76,29 @@ pub enum Variant {
         value(help = "Every shading feature, switched at run time")
     )]
     AllFeatures,
+    /// The specialised kernel with primary rays traced by the algorithm before the scene-aware
+    /// plan ([`crate::plan::march::Algorithm::Naive`]): for measuring what the plan gains.
+    #[cfg_attr(
+        feature = "cli",
+        value(help = "The specialised kernel, marched without the scene-aware plan")
+    )]
+    Naive,
 }
 
 impl Variant {
-    /// Both variants, the specialised first.
+    /// The two shading variants, the specialised first.
     pub const ALL: [Variant; 2] = [Variant::Specialised, Variant::AllFeatures];
+
+    /// Every variant, [`Variant::Naive`] last.
+    pub const EVERY: [Variant; 3] = [Variant::Specialised, Variant::AllFeatures, Variant::Naive];
+
+    /// How the variant traces primary rays.
+    pub fn algorithm(self) -> Algorithm {
+        match self {
+            Variant::Naive => Algorithm::Naive,
+            _ => Algorithm::SceneAware,
+        }
+    }
 
     /// The name of the variant on the command line, in reports and in caches: `specialised` or
     /// `all-features`.
@@ -86,6 +106,7 @@ impl Variant {
         match self {
             Variant::Specialised => "specialised",
             Variant::AllFeatures => "all-features",
+            Variant::Naive => "naive",
         }
     }
 }
@@ -99,10 +120,10 @@ impl std::fmt::Display for Variant {
 impl std::str::FromStr for Variant {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
-        Variant::ALL
+        Variant::EVERY
             .into_iter()
             .find(|v| v.name() == s)
-            .ok_or_else(|| format!("'{s}': expected specialised or all-features"))
+            .ok_or_else(|| format!("'{s}': expected specialised, all-features or naive"))
     }
 }
 

@@ -1,6 +1,7 @@
 //! The CPU reference: sphere tracing and shading of a scene in f32 or f64, parallel over rows
 //! with rayon. This code is the specification the GPU kernel is checked against.
 
+pub mod analytic;
 pub mod diagnostic;
 pub mod program;
 pub mod real;
@@ -14,6 +15,7 @@ use rayon::prelude::*;
 
 use crate::Precision;
 use crate::frame::Frame;
+use crate::plan::march::Algorithm;
 use crate::scene::Scene;
 use real::Real;
 pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};
@@ -27,9 +29,28 @@ pub fn render(
     precision: Precision,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Frame {
+    render_with(
+        scene,
+        width,
+        height,
+        precision,
+        Algorithm::SceneAware,
+        progress,
+    )
+}
+
+/// [`render`] with primary rays traced by `algorithm` ([`crate::plan::march`]).
+pub fn render_with(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    precision: Precision,
+    algorithm: Algorithm,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Frame {
     match precision {
-        Precision::F32 => render_in::<f32>(scene, width, height, progress),
-        Precision::F64 => render_in::<f64>(scene, width, height, progress),
+        Precision::F32 => render_in::<f32>(scene, width, height, algorithm, progress),
+        Precision::F64 => render_in::<f64>(scene, width, height, algorithm, progress),
     }
 }
 
@@ -37,10 +58,11 @@ fn render_in<T: Real>(
     scene: &Scene,
     width: u32,
     height: u32,
+    algorithm: Algorithm,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Frame {
     let analysis = scene.analyse();
-    let shader = Shader::<T>::new(scene, &analysis, width, height);
+    let shader = Shader::<T>::with_algorithm(scene, &analysis, width, height, algorithm);
     let mut frame = Frame::new(width, height);
     let done = std::sync::atomic::AtomicU32::new(0);
     let rows: Vec<Vec<PixelResult>> = (0..height)

@@ -2,12 +2,16 @@
 //! materials resolved to ids on the leaves, warp reaches attached, unions planned for culling
 //! ([`crate::plan::cull`]). Built once per render.
 
+use std::collections::BTreeMap;
+
 use glam::DVec3;
 
+use super::analytic::CShape;
 use super::real::Real;
 use super::vec3::V3;
 use crate::plan::cull::{self, LowerBound, Part, UnionPlan};
 use crate::plan::inverse_rotation_rows;
+use crate::plan::march::{Algorithm, MarchPlan, Rest, TopUnion};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Scene};
 
@@ -62,6 +66,8 @@ pub enum CNode<T> {
     Union(Vec<CNode<T>>),
     /// A union evaluated with culling (same result as `Union`, see [`crate::plan::cull`]).
     CulledUnion(Box<CulledUnion<T>>),
+    /// A top union of the march's distance ([`crate::plan::march::TopUnion`]).
+    MarchUnion(Box<MarchUnion<T>>),
     Intersection(Vec<CNode<T>>),
     Subtract(Box<CNode<T>>, Box<CNode<T>>),
     SmoothUnion {
@@ -257,19 +263,83 @@ pub struct CulledUnion<T> {
     pub first_mat: u32,
 }
 
+/// One child of a [`MarchUnion`] ([`crate::plan::march::MarchChild`]).
+#[derive(Debug, Clone)]
+pub struct MarchPart<T> {
+    /// Pre-order index (ties go to the smaller).
+    pub order: u32,
+    /// `1 / L` of the child.
+    pub inv_lipschitz: T,
+    /// `L` of the child.
+    pub lipschitz: T,
+    /// The bound it is skipped behind.
+    pub guard: Option<Bound<T>>,
+    /// The child.
+    pub node: CNode<T>,
+}
+
+/// A top union of the march's distance: the minimum of its children's distances, each divided
+/// by its own Lipschitz bound, costly children behind their bounds.
+#[derive(Debug, Clone)]
+pub struct MarchUnion<T> {
+    /// The children in evaluation order.
+    pub parts: Vec<MarchPart<T>>,
+    /// Scale of the absolute margin.
+    pub scale: T,
+    /// The relative margin.
+    pub rel: T,
+    /// Material id before any child is taken.
+    pub first_mat: u32,
+}
+
+/// What the march of a primary ray evaluates besides the exact intersections.
+#[derive(Debug, Clone)]
+pub enum CRest<T> {
+    /// Nothing.
+    Empty,
+    /// The whole field times `1 / L`.
+    Field(T),
+    /// The tree with [`CNode::MarchUnion`]s at its top.
+    Tree(CNode<T>),
+}
+
+/// The scene-aware plan of primary rays ([`crate::plan::march::MarchPlan`]) lowered.
+#[derive(Debug, Clone)]
+pub struct MarchProgram<T> {
+    /// Exact intersections with their material ids.
+    pub analytic: Vec<(CShape<T>, u32)>,
+    /// What is marched.
+    pub rest: CRest<T>,
+    /// The rest's box, capped at [`crate::plan::BIG`].
+    pub bounds: Option<(V3<T>, V3<T>)>,
+    /// The largest Lipschitz bound of the rest.
+    pub lipschitz: T,
+}
+
 /// The lowered scene tree.
 #[derive(Debug, Clone)]
 pub struct Program<T> {
     /// Root node.
     pub root: CNode<T>,
+    /// The tree without the warps' far fields: the scene model's field, which ambient
+    /// occlusion reads (`None`: the same as `root`).
+    pub model: Option<CNode<T>>,
     /// The box primary rays must touch to be marched ([`cull::ray_bounds`]), capped at
     /// [`crate::plan::BIG`].
     pub ray_bounds: Option<(V3<T>, V3<T>)>,
+    /// The scene-aware plan of primary rays; `None`: they are marched naively.
+    pub march: Option<MarchProgram<T>>,
 }
 
 impl<T: Real> Program<T> {
-    /// Lowers a scene with its analysis (culled unions when `scene.settings.culling`).
+    /// Lowers a scene with its analysis (culled unions when `scene.settings.culling`), primary
+    /// rays planned by [`Algorithm::SceneAware`].
     pub fn new(scene: &Scene, analysis: &Analysis) -> Self {
+        Self::with_algorithm(scene, analysis, Algorithm::SceneAware)
+    }
+
+    /// [`Program::new`] with primary rays traced by `algorithm`.
+    pub fn with_algorithm(scene: &Scene, analysis: &Analysis, algorithm: Algorithm) -> Self {
         let mut index = 0;
         let bounds = if scene.settings.culling {
             Some(cull::lower_bounds(&scene.root, analysis))
@@ -279,13 +349,51 @@ impl<T: Real> Program<T> {
         let mut ctx = Lowering {
             analysis,
             bounds: bounds.as_deref(),
+            top: None,
+            far_fields: true,
         };
+        let root = lower(&scene.root, &mut ctx, &mut index);
+        // The model's field for shading, where a warp has a far field to leave out.
+        let model = analysis.nodes.iter().any(|n| n.reach.is_some()).then(|| {
+            ctx.far_fields = false;
+            lower(&scene.root, &mut ctx, &mut 0)
+        });
+        let march = MarchPlan::new(scene, analysis, algorithm).map(|plan| {
+            let rest = match &plan.rest {
+                Rest::Empty => CRest::Empty,
+                Rest::Field { inv_lipschitz } => CRest::Field(T::of(*inv_lipschitz)),
+                Rest::Unions(unions) => {
+                    let mut index = 0;
+                    let mut top = Lowering {
+                        analysis,
+                        bounds: bounds.as_deref(),
+                        top: Some(unions),
+                        far_fields: true,
+                    };
+                    CRest::Tree(lower(&scene.root, &mut top, &mut index))
+                }
+            };
+            MarchProgram {
+                analytic: plan
+                    .analytic
+                    .iter()
+                    .map(|a| (CShape::of(&a.shape), a.material))
+                    .collect(),
+                rest,
+                bounds: plan
+                    .rest_bounds
+                    .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
+                lipschitz: T::of(plan.rest_lipschitz),
+            }
+        });
         Program {
-            root: lower(&scene.root, &mut ctx, &mut index),
+            root,
+            model,
             ray_bounds: bounds
                 .as_deref()
                 .and_then(|b| cull::ray_bounds(scene, b))
                 .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
+            march,
         }
     }
 
@@ -310,6 +418,42 @@ impl<T: Real> Program<T> {
 struct Lowering<'a> {
     analysis: &'a Analysis,
     bounds: Option<&'a [Option<LowerBound>]>,
+    /// The top unions of the march's distance, when lowering it.
+    top: Option<&'a BTreeMap<usize, TopUnion>>,
+    /// Whether warps get their far fields (not in [`Program::model`]).
+    far_fields: bool,
+}
+
+/// A top union of the march lowered ([`MarchUnion`]); leaves `index` after the union's subtree.
+fn march_union<T: Real>(
+    n: &Node,
+    children: &[Node],
+    plan: &TopUnion,
+    ctx: &mut Lowering,
+    me: usize,
+    index: &mut usize,
+) -> CNode<T> {
+    let parts = plan
+        .children
+        .iter()
+        .map(|c| {
+            *index = c.node;
+            MarchPart {
+                order: c.node as u32,
+                inv_lipschitz: T::of(c.inv_lipschitz),
+                lipschitz: T::of(c.lipschitz),
+                guard: c.guard.as_ref().map(Bound::of),
+                node: lower(&children[c.position], ctx, index),
+            }
+        })
+        .collect();
+    *index = me + n.node_count();
+    CNode::MarchUnion(Box::new(MarchUnion {
+        parts,
+        scale: T::of(plan.scale),
+        rel: T::epsilon() * T::of(cull::MARGIN_ULPS),
+        first_mat: plan.first_mat,
+    }))
 }
 
 fn boxed<T: Real>(n: &Node, a: &mut Lowering, i: &mut usize) -> Box<CNode<T>> {
@@ -408,7 +552,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
     let info = &a.nodes[*index];
     *index += 1;
     let mat = info.material;
-    let reach = info.reach;
+    let reach = info.reach.filter(|_| ctx.far_fields);
     let t = T::of;
     match n {
         Node::Sphere { .. }
@@ -417,17 +561,7 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         | Node::Torus { .. }
         | Node::Cylinder { .. }
         | Node::Capsule { .. } => lower_primitive(n, mat),
-        Node::Union(c) => {
-            let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
-            let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
-            match plan {
-                None => CNode::Union(children),
-                Some(plan) => {
-                    let first_mat = a.nodes[cull::first_leaf(n, me)].material;
-                    culled_union(children, plan, first_mat)
-                }
-            }
-        }
+        Node::Union(c) => lower_union(n, c, ctx, me, index),
         Node::Intersection(c) => {
             CNode::Intersection(c.iter().map(|c| lower(c, ctx, index)).collect())
         }
@@ -518,6 +652,29 @@ fn lower<T: Real>(n: &Node, ctx: &mut Lowering, index: &mut usize) -> CNode<T> {
         },
         // Materials are resolved to ids on the leaves; the node itself evaluates its child.
         Node::Material { child, .. } => lower(child, ctx, index),
+    }
+}
+
+/// A union lowered: a top union of the march ([`MarchUnion`]), a culled union, or a plain one.
+fn lower_union<T: Real>(
+    n: &Node,
+    c: &[Node],
+    ctx: &mut Lowering,
+    me: usize,
+    index: &mut usize,
+) -> CNode<T> {
+    if let Some(plan) = ctx.top.and_then(|t| t.get(&me)) {
+        return march_union(n, c, plan, ctx, me, index);
+    }
+    let a = ctx.analysis;
+    let children: Vec<CNode<T>> = c.iter().map(|c| lower(c, ctx, index)).collect();
+    let plan = ctx.bounds.and_then(|b| cull::plan_union(c, me, b));
+    match plan {
+        None => CNode::Union(children),
+        Some(plan) => {
+            let first_mat = a.nodes[cull::first_leaf(n, me)].material;
+            culled_union(children, plan, first_mat)
+        }
     }
 }
 

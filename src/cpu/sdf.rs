@@ -1,7 +1,7 @@
 //! Distance evaluation of the lowered scene: the formulas every backend implements. The GLSL
 //! library in `shaders/` follows these line by line, in the same order of operations.
 
-use super::program::{Bound, CNode, CulledUnion, GroupNode, Reach, UnionPart};
+use super::program::{Bound, CNode, CulledUnion, GroupNode, MarchUnion, Reach, UnionPart};
 use super::real::{Real, clamp};
 use super::trig;
 use super::vec3::V3;
@@ -76,6 +76,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             acc
         }
         CNode::CulledUnion(u) => culled_union(u, p),
+        CNode::MarchUnion(u) => march_union(u, p),
         CNode::Intersection(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
@@ -425,6 +426,65 @@ fn culled_union<T: Real>(u: &CulledUnion<T>, p: V3<T>) -> Sample<T> {
         }
     }
     s(near.d, near.mat)
+}
+
+/// A top union of the march ([`crate::plan::march`]): the minimum by (distance, pre-order
+/// index) of the children's distances each times its `1 / L`; a guarded child is skipped where
+/// its bound exceeds the threshold times its `L`.
+fn march_union<T: Real>(u: &MarchUnion<T>, p: V3<T>) -> Sample<T> {
+    let big = T::of(crate::plan::BIG);
+    let margin = cull_margin(p, u.scale, u.rel);
+    let mut best = big;
+    let mut mat = u.first_mat;
+    let mut order = u32::MAX;
+    let mut thr = cull_threshold(best, margin, u.rel);
+    for part in &u.parts {
+        if let Some(g) = &part.guard {
+            if culls(g, p, thr * part.lipschitz) {
+                continue;
+            }
+        }
+        let c = eval(&part.node, p);
+        let d = c.d * part.inv_lipschitz;
+        if d < best || (d == best && part.order < order) {
+            best = d;
+            mat = c.mat;
+            order = part.order;
+            thr = cull_threshold(best, margin, u.rel);
+        }
+    }
+    s(best, mat)
+}
+
+/// Where the segment `ro + t·rd`, `t ∈ [0, far]`, enters and leaves the box [lo, hi] grown by
+/// `grow` on every side: `None` when it misses the box (`ray_box_span` in
+/// `shaders/lib/ray_bounds.glsl`, the same slab test as [`ray_box_exit`]).
+pub fn ray_box_span<T: Real>(
+    ro: V3<T>,
+    rd: V3<T>,
+    lo: V3<T>,
+    hi: V3<T>,
+    far: T,
+    grow: T,
+) -> Option<(T, T)> {
+    let mut t0 = T::zero();
+    let mut t1 = far;
+    for i in 0..3 {
+        let a = lo[i] - grow;
+        let b = hi[i] + grow;
+        if rd[i] == T::zero() {
+            if ro[i] < a || ro[i] > b {
+                return None;
+            }
+        } else {
+            let inv = T::one() / rd[i];
+            let ta = (a - ro[i]) * inv;
+            let tb = (b - ro[i]) * inv;
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+    }
+    if t0 > t1 { None } else { Some((t0, t1)) }
 }
 
 /// Where the segment `ro + t·rd`, `t ∈ [0, far]`, leaves the box [lo, hi] grown by `grow` on

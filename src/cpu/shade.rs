@@ -1,12 +1,13 @@
 //! Marching, normals, ambient occlusion, soft shadows and shading of the CPU reference. The GLSL
 //! kernel (`shaders/lib/march.glsl`, `shaders/shade.glsl`) follows these in the same order.
 
-use super::program::Program;
+use super::program::{CRest, Program};
 use super::real::{Real, clamp};
 use super::sdf::{Sample, eval};
 use super::vec3::V3;
 use crate::Precision;
 use crate::frame::Outcome;
+use crate::plan::march::Algorithm;
 use crate::plan::view::View;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
@@ -103,8 +104,20 @@ pub struct PixelResult {
 }
 
 impl<T: Real> Shader<T> {
-    /// Prepares a scene for rendering at a size.
+    /// Prepares a scene for rendering at a size, primary rays traced by
+    /// [`Algorithm::SceneAware`].
     pub fn new(scene: &Scene, analysis: &Analysis, width: u32, height: u32) -> Self {
+        Self::with_algorithm(scene, analysis, width, height, Algorithm::SceneAware)
+    }
+
+    /// [`Shader::new`] with primary rays traced by `algorithm` ([`crate::plan::march`]).
+    pub fn with_algorithm(
+        scene: &Scene,
+        analysis: &Analysis,
+        width: u32,
+        height: u32,
+        algorithm: Algorithm,
+    ) -> Self {
         let view = View::new(&scene.camera, width, height);
         let s = &scene.settings;
         let precision = if std::mem::size_of::<T>() == 4 {
@@ -158,7 +171,7 @@ impl<T: Real> Shader<T> {
             Background::Gradient { top, bottom } => (V3::of(*top), V3::of(*bottom)),
         };
         Shader {
-            program: Program::new(scene, analysis),
+            program: Program::with_algorithm(scene, analysis, algorithm),
             materials,
             lights,
             background,
@@ -202,6 +215,13 @@ impl<T: Real> Shader<T> {
         eval(&self.program.root, p)
     }
 
+    /// The scene model's field at a world point: [`Shader::map`] without the warps' far fields
+    /// (which bound the distance for marching but rescale the values away from the surfaces),
+    /// the `f` of the documented lighting model (`oracle::shade`) that ambient occlusion reads.
+    pub fn model_map(&self, p: V3<T>) -> Sample<T> {
+        eval(self.program.model.as_ref().unwrap_or(&self.program.root), p)
+    }
+
     /// The hit epsilon at distance t: `max(floor, rel · t)`.
     pub fn epsilon(&self, t: T) -> T {
         self.eps_floor.max(self.eps_rel * t)
@@ -232,8 +252,28 @@ impl<T: Real> Shader<T> {
     /// (at most the far plane): where a primary ray leaves the scene's bounds
     /// ([`super::program::Program::ray_limit`]).
     pub fn march_within(&self, ro: V3<T>, rd: V3<T>, limit: T) -> MarchEnd<T> {
+        self.march_span(
+            ro,
+            rd,
+            T::zero(),
+            limit,
+            &|q| self.map(q),
+            self.inv_lipschitz,
+        )
+    }
+
+    /// The march of `march_within` from `t0`, sampling `field` scaled by `scale`.
+    fn march_span(
+        &self,
+        ro: V3<T>,
+        rd: V3<T>,
+        t0: T,
+        limit: T,
+        field: &dyn Fn(V3<T>) -> Sample<T>,
+        scale: T,
+    ) -> MarchEnd<T> {
         let zero = T::zero();
-        let mut t = zero;
+        let mut t = t0;
         let mut omega = self.relaxation;
         let mut prev_radius = zero;
         let mut step = zero;
@@ -246,8 +286,8 @@ impl<T: Real> Shader<T> {
             overshoots,
         };
         for i in 0..self.max_steps {
-            let sample = self.map(ro + rd * t);
-            let d = sample.d * self.inv_lipschitz;
+            let sample = field(ro + rd * t);
+            let d = sample.d * scale;
             let eps = self.epsilon(t);
             if i > 0 && d < -eps {
                 overshoots += 1;
@@ -280,6 +320,69 @@ impl<T: Real> Shader<T> {
             }
         }
         end(t, self.max_steps, Outcome::MaxSteps, 0, overshoots)
+    }
+
+    /// How a primary ray from `ro` ends: with the scene-aware plan ([`crate::plan::march`]) the
+    /// nearest exact intersection and a march of the rest within its bounds up to it, else the
+    /// naive march: rays that miss the scene's bounds are not marched, the others only until
+    /// they leave them (`cull::ray_bounds`). `march_primary` in the kernel.
+    pub fn march_primary(&self, ro: V3<T>, rd: V3<T>) -> MarchEnd<T> {
+        let miss = MarchEnd {
+            t: self.far,
+            steps: 0,
+            outcome: Outcome::Far,
+            mat: 0,
+            overshoots: 0,
+        };
+        let widen = T::of(1.001);
+        let Some(plan) = &self.program.march else {
+            let reach = self.epsilon(self.far) / self.inv_lipschitz;
+            return match self.program.ray_limit(ro, rd, self.far, reach) {
+                None => miss,
+                Some(limit) => self.march_within(ro, rd, limit),
+            };
+        };
+        let eps0 = self.epsilon(T::zero());
+        let mut exact: Option<(T, u32)> = None;
+        for (shape, mat) in &plan.analytic {
+            if let Some(t) = super::analytic::intersect(shape, ro, rd, eps0) {
+                if t <= self.far && exact.is_none_or(|(te, _)| t < te) {
+                    exact = Some((t, *mat));
+                }
+            }
+        }
+        // An exact hit counts its intersection as one step (so 0 steps means not marched).
+        let hit = |(t, mat): (T, u32), steps: u32| MarchEnd {
+            t,
+            steps: steps + 1,
+            outcome: Outcome::Hit,
+            mat,
+            overshoots: 0,
+        };
+        let limit = exact.map_or(self.far, |(t, _)| t);
+        let (field, scale): (&dyn Fn(V3<T>) -> Sample<T>, T) = match &plan.rest {
+            CRest::Empty => return exact.map_or(miss, |e| hit(e, 0)),
+            CRest::Field(inv) => (&|q| self.map(q), *inv),
+            CRest::Tree(root) => (&|q| eval(root, q), T::one()),
+        };
+        let (t0, t1) = match plan.bounds {
+            None => (T::zero(), limit),
+            Some((lo, hi)) => {
+                let reach = self.epsilon(self.far) * plan.lipschitz;
+                match super::sdf::ray_box_span(ro, rd, lo, hi, limit * widen, reach * widen) {
+                    None => return exact.map_or(miss, |e| hit(e, 0)),
+                    Some((t0, t1)) => (t0, t1.min(limit)),
+                }
+            }
+        };
+        let m = self.march_span(ro, rd, t0, t1, field, scale);
+        match exact {
+            Some(e) if m.outcome == Outcome::Far => MarchEnd {
+                overshoots: m.overshoots,
+                ..hit(e, m.steps)
+            },
+            _ => m,
+        }
     }
 
     /// The surface normal at p (finite differences with offset e); degenerate gradients fall back
@@ -332,7 +435,8 @@ impl<T: Real> Shader<T> {
         }
     }
 
-    /// The seed's ambient occlusion: `1 - strength · Σ (h_i - d(p + n h_i)) / 2^i`, clamped.
+    /// The seed's ambient occlusion: `1 - strength · Σ (h_i - f(p + n h_i)) / 2^i`, clamped, on
+    /// the model's field `f` ([`Shader::model_map`]).
     pub fn ambient_occlusion(&self, p: V3<T>, n: V3<T>) -> T {
         let Some((samples, spacing, strength)) = self.ao else {
             return T::one();
@@ -341,14 +445,17 @@ impl<T: Real> Shader<T> {
         let mut w = T::one();
         for i in 1..=samples {
             let h = spacing * T::of(f64::from(i));
-            let d = self.map(p + n * h).d;
+            let d = self.model_map(p + n * h).d;
             occ = occ + (h - d) * w;
             w = w * T::of(0.5);
         }
         clamp(T::one() - strength * occ, T::zero(), T::one())
     }
 
-    /// Soft shadow factor towards a light (1 = lit), marching from p along l up to `max_t`.
+    /// Soft shadow factor towards a light (1 = lit), marching from p along l up to `max_t`: the
+    /// penumbra `hardness · d / t` on the distance itself (the model's `f`, not divided by the
+    /// Lipschitz bound), each step `d / L` (at least the epsilon) on the field with its far
+    /// fields, so that no step passes an occluder.
     pub fn soft_shadow(&self, p: V3<T>, l: V3<T>, start: T, max_t: T) -> T {
         let Some((hardness, steps)) = self.shadows else {
             return T::one();
@@ -356,12 +463,12 @@ impl<T: Real> Shader<T> {
         let mut res = T::one();
         let mut t = start;
         for _ in 0..steps {
-            let h = self.map(p + l * t).d * self.inv_lipschitz;
-            res = res.min(hardness * h / t);
+            let d = self.map(p + l * t).d;
+            res = res.min(hardness * d / t);
             if res < T::of(1e-3) || t > max_t {
                 break;
             }
-            t = t + h.max(self.epsilon(t));
+            t = t + (d * self.inv_lipschitz).max(self.epsilon(t));
         }
         clamp(res, T::zero(), T::one())
     }
@@ -431,19 +538,7 @@ impl<T: Real> Shader<T> {
     /// [`Shader::pixel`] with the pixel's diagnostics.
     pub fn pixel_diagnostic(&self, x: u32, y: u32) -> (PixelResult, PixelDiagnostics) {
         let rd = self.ray_dir(x, y);
-        // Rays that miss the scene's bounds are not marched, the others only until they leave
-        // them (cull::ray_bounds).
-        let reach = self.epsilon(self.far) / self.inv_lipschitz;
-        let m = match self.program.ray_limit(self.eye, rd, self.far, reach) {
-            None => MarchEnd {
-                t: self.far,
-                steps: 0,
-                outcome: Outcome::Far,
-                mat: 0,
-                overshoots: 0,
-            },
-            Some(limit) => self.march_within(self.eye, rd, limit),
-        };
+        let m = self.march_primary(self.eye, rd);
         let (t, steps, outcome, mat) = (m.t, m.steps, m.outcome, m.mat);
         let mut diag = PixelDiagnostics {
             overshoots: m.overshoots,

@@ -4,6 +4,7 @@
 //! ([`view`]), and the constants and transforms both lower the tree with.
 
 pub mod cull;
+pub mod march;
 pub mod repeat;
 pub mod trig;
 pub mod view;

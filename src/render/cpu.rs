@@ -4,6 +4,7 @@ use std::time::{Duration, Instant};
 
 use super::Rendered;
 use crate::Precision;
+use crate::codegen::Variant;
 use crate::cpu;
 use crate::scene::Scene;
 
@@ -15,8 +16,35 @@ pub fn render_cpu(
     precision: Precision,
     progress: &(dyn Fn(u32) + Sync),
 ) -> Rendered {
+    render_cpu_with(
+        scene,
+        width,
+        height,
+        precision,
+        Variant::Specialised,
+        progress,
+    )
+}
+
+/// [`render_cpu`] with primary rays traced as `variant`'s kernel traces them
+/// ([`Variant::algorithm`]; the shading variants draw the same picture on the CPU).
+pub fn render_cpu_with(
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    precision: Precision,
+    variant: Variant,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Rendered {
     let start = Instant::now();
-    let frame = cpu::render(scene, width, height, precision, progress);
+    let frame = cpu::render_with(
+        scene,
+        width,
+        height,
+        precision,
+        variant.algorithm(),
+        progress,
+    );
     Rendered {
         frame,
         compile: Duration::ZERO,

@@ -52,7 +52,7 @@ pub use cache::{
     CompiledKernel, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_file,
     spirv_cache_key,
 };
-pub use cpu::render_cpu;
+pub use cpu::{render_cpu, render_cpu_with};
 pub use kernels::CodegenError;
 #[doc(hidden)]
 pub use kernels::{builtin_uses, compile_glsl, runtime_flags, source_kernel};

@@ -9,17 +9,19 @@
 //! (`shaders/lib/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
 //! walked through their BVH with the same skip pointers.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 
 use glam::DVec3;
 
 mod group;
+mod march;
 mod repeat;
 
 use super::literal::Lit;
 use crate::Precision;
 use crate::plan::cull::{self, LowerBound, Part, PrimKind, UnionPlan};
+use crate::plan::march::{MarchPlan, Rest, TopUnion};
 use crate::plan::{BIG, inverse_rotation_rows};
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
@@ -59,6 +61,8 @@ struct Gen<'a> {
     leaf_materials: Vec<u32>,
     /// Lower bounds of every node when culling.
     bounds: Option<Vec<Option<LowerBound>>>,
+    /// The top unions of the march's distance, while generating `map_march`.
+    top: Option<&'a BTreeMap<usize, TopUnion>>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -69,9 +73,52 @@ const MAP_POINT: &str = "p";
 /// Where data lies in the scene data: (chunk, first element).
 type DataAt = (usize, usize);
 
+/// `map_march`, the march's distance of a plan whose rest is a tree of top unions.
+fn march_map(g: &mut Gen, root: &Node, plan: &MarchPlan) -> Option<String> {
+    let Rest::Unions(unions) = &plan.rest else {
+        return None;
+    };
+    // A generator of its own (it borrows the plan), carrying on the map's data, includes and
+    // materials.
+    let mut sub = Gen {
+        analysis: g.analysis,
+        lit: g.lit,
+        track: g.track,
+        body: String::new(),
+        data: std::mem::take(&mut g.data),
+        index: 0,
+        includes: std::mem::take(&mut g.includes),
+        trig: g.trig,
+        leaf_materials: std::mem::take(&mut g.leaf_materials),
+        bounds: g.bounds.take(),
+        top: Some(unions),
+    };
+    let (d, m) = sub.node(root, MAP_POINT);
+    let mat = if sub.track {
+        m
+    } else {
+        format!("{}u", sub.leaf_materials.first().copied().unwrap_or(0))
+    };
+    g.data = sub.data;
+    g.includes = sub.includes;
+    g.trig = sub.trig;
+    g.leaf_materials = sub.leaf_materials;
+    g.bounds = sub.bounds;
+    let mut code = String::new();
+    code.push_str(
+        "\n// The march's distance (src/plan/march.rs): exact children left out, each top child\n// divided by its own Lipschitz bound, costly ones behind their bounds.\n",
+    );
+    let _ = writeln!(code, "Sample map_march(real3 {MAP_POINT}) {{");
+    code.push_str(&sub.body);
+    let _ = writeln!(code, "    return Sample({d}, {mat});");
+    code.push_str("}\n");
+    Some(code)
+}
+
 /// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
 /// unions as [`crate::cpu::program::Program`] does for the same setting; `params` (4 values an
-/// element, possibly none) are placed in the scene data after the map's own.
+/// element, possibly none) are placed in the scene data after the map's own; with `march` (a
+/// scene-aware plan whose rest is a tree), `map_march` follows `map`.
 pub fn generate_map(
     root: &Node,
     analysis: &Analysis,
@@ -79,6 +126,7 @@ pub fn generate_map(
     track: bool,
     culling: bool,
     params: &[f64],
+    march: Option<&MarchPlan>,
 ) -> MapCode {
     let mut g = Gen {
         analysis,
@@ -91,10 +139,13 @@ pub fn generate_map(
         trig: false,
         leaf_materials: Vec::new(),
         bounds: culling.then(|| cull::lower_bounds(root, analysis)),
+        top: None,
     };
     // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
     // `p0` once, the point of a transform at the root, so such a scene did not compile).
     let (d, m) = g.node(root, MAP_POINT);
+    let map_body = std::mem::take(&mut g.body);
+    let march_code = march.and_then(|plan| march_map(&mut g, root, plan));
     // Run-time parameters (the all-features kernel's shading data) after the map's own data.
     let params_at = if params.is_empty() {
         None
@@ -123,9 +174,12 @@ pub fn generate_map(
     }
     code.push_str("// The scene's distance and nearest material (src/cpu/sdf.rs eval).\n");
     let _ = writeln!(code, "Sample map(real3 {MAP_POINT}) {{");
-    code.push_str(&g.body);
+    code.push_str(&map_body);
     let _ = writeln!(code, "    return Sample({d}, {mat});");
     code.push_str("}\n");
+    if let Some(march) = march_code {
+        code.push_str(&march);
+    }
     MapCode {
         code,
         params_at,
@@ -508,6 +562,10 @@ impl Gen<'_> {
     /// A boolean or smooth operator.
     fn operator(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
         match n {
+            Node::Union(c) if self.top.is_some_and(|t| t.contains_key(&i)) => {
+                let top = self.top.expect("checked");
+                self.march_union(i, n, c, &top[&i], p)
+            }
             Node::Union(c) => {
                 let plan = self.bounds.as_ref().and_then(|b| cull::plan_union(c, i, b));
                 match plan {

@@ -91,8 +91,14 @@ pub const MIN_TIMED_S: f64 = 0.6;
 /// Most timed renders per runner and case.
 pub const MAX_REPEATS: usize = 60;
 
-/// The hand-written kernel of the seed scene.
-pub const BASELINE_SEED: &str = include_str!("../../../shaders/bench/baseline_seed.comp");
+/// The seed scene's hand-written kernel the bench measures against: analytic floor and spheres,
+/// the column marched within its box by its own Lipschitz bound.
+pub const OPTIMISED_SEED: &str = include_str!("../../../shaders/bench/optimised_seed.comp");
+
+/// Largest share of a hand-written kernel's pixels (flipped or beyond [`Agreement::TOLERANCE`])
+/// that may differ from the generated kernel's, percent: beyond it, or with pixels the driver
+/// did not compute, its picture is wrong and its case cannot meet a target.
+pub const HAND_DIFFER_PERCENT: f64 = 1.0;
 
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
 pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/bench/baseline_spheres.comp");
@@ -108,6 +114,7 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
         return None;
     };
     let mut data = Vec::with_capacity(children.len() * 16);
+    let mut depth = 0.0f64;
     for c in children {
         let crate::scene::Node::Translate { offset, child } = c else {
             return None;
@@ -115,13 +122,16 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
         let crate::scene::Node::Sphere { radius } = child.as_ref() else {
             return None;
         };
+        depth = depth.max(offset.z.abs() + radius);
         for v in [offset.x, offset.y, offset.z, *radius] {
             data.extend((v as f32).to_le_bytes());
         }
     }
     let source = BASELINE_SPHERES.replacen(
         "#version 450\n",
-        &format!("#version 450\n#define SPHERE_COUNT {primitives}\n"),
+        &format!(
+            "#version 450\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n"
+        ),
         1,
     );
     Some((source, vec![data]))
@@ -210,9 +220,11 @@ pub enum Runner {
     Specialised,
     /// The Vulkan backend with the all-features kernel.
     AllFeatures,
+    /// The Vulkan backend with the specialised kernel marched naively (`--kernel naive`).
+    Naive,
     /// The CPU reference in f32 (rayon over rows).
     Cpu,
-    /// The hand-written monolithic kernel, one dispatch.
+    /// The hand-written kernel, dispatched in the generated kernels' tiles.
     HandWritten,
 }
 
@@ -222,6 +234,7 @@ impl Runner {
         match self {
             Runner::Specialised => "vulkan specialised",
             Runner::AllFeatures => "vulkan all-features",
+            Runner::Naive => "vulkan naive",
             Runner::Cpu => "cpu f32",
             Runner::HandWritten => "hand-written glsl",
         }

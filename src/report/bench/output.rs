@@ -34,9 +34,16 @@ impl BenchReport {
         let _ = writeln!(
             o,
             "method:  1 untimed + at least {} timed renders per runner (more for short renders), \
-             round-robin; median host wall time with the kernel ready; workgroup {}×{}, tiles {}×{} \
-             (hand-written: one dispatch)",
-            self.repeats, self.workgroup[0], self.workgroup[1], self.tile[0], self.tile[1]
+             round-robin; median host wall time with the kernel ready; every Vulkan runner \
+             (hand-written included) in tiles {}×{} of workgroups {}×{}, {} tiles a batch, \
+             {} batches in flight; cpu: rayon over rows",
+            self.repeats,
+            self.tile[0],
+            self.tile[1],
+            self.workgroup[0],
+            self.workgroup[1],
+            crate::render::VulkanSettings::default().tiles_per_batch,
+            crate::render::VulkanSettings::default().in_flight
         );
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
@@ -153,7 +160,8 @@ fn case_text(o: &mut String, c: &Case) {
     let ratio = |a, b| c.ratio(a, b).map_or("-".into(), |r| format!("{r:.2}×"));
     let _ = writeln!(
         o,
-        "  ratios: specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        "  ratios: specialised/naive {}, specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        ratio(Runner::Specialised, Runner::Naive),
         ratio(Runner::Specialised, Runner::HandWritten),
         ratio(Runner::Specialised, Runner::AllFeatures),
         ratio(Runner::Specialised, Runner::Cpu),
@@ -176,6 +184,7 @@ fn scaling_text(o: &mut String, cases: &[Case]) {
         for r in [
             Runner::Specialised,
             Runner::AllFeatures,
+            Runner::Naive,
             Runner::Cpu,
             Runner::HandWritten,
         ] {

@@ -95,6 +95,7 @@ pub(super) enum Prepared<'a> {
     Hand {
         ctx: &'a Context,
         kernel: std::sync::Arc<Kernel>,
+        dispatch: DispatchConfig,
         compile: Duration,
         pipeline: Duration,
     },
@@ -127,9 +128,14 @@ impl Prepared<'_> {
                     frame: r.frame,
                 })
             }
-            Prepared::Hand { ctx, kernel, .. } => {
+            Prepared::Hand {
+                ctx,
+                kernel,
+                dispatch,
+                ..
+            } => {
                 let start = Instant::now();
-                let r = ctx.render(kernel, w, h, &one_dispatch(w, h), &mut |_, _| {})?;
+                let r = ctx.render(kernel, w, h, dispatch, &mut |_, _| {})?;
                 let frame = r.to_frame();
                 Ok(Timed {
                     wall: start.elapsed().as_secs_f64(),
@@ -167,6 +173,7 @@ pub(super) fn measure_case(
     for (runner, variant) in [
         (Runner::Specialised, Variant::Specialised),
         (Runner::AllFeatures, Variant::AllFeatures),
+        (Runner::Naive, Variant::Naive),
     ] {
         let settings = VulkanSettings {
             precision: Precision::F32,
@@ -194,11 +201,18 @@ pub(super) fn measure_case(
         let label = format!("{name} hand-written kernel");
         let (kernel, compile, pipeline) =
             source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
+        let dispatch = VulkanSettings {
+            workgroup: spec.workgroup,
+            tile: spec.tile,
+            ..VulkanSettings::default()
+        }
+        .dispatch(0);
         runners.push((
             Runner::HandWritten,
             Prepared::Hand {
                 ctx,
                 kernel,
+                dispatch,
                 compile,
                 pipeline,
             },
@@ -331,7 +345,7 @@ pub fn run(
             "seed",
             &Scene::seed(),
             size,
-            Some((BASELINE_SEED.to_string(), Vec::new())),
+            Some((OPTIMISED_SEED.to_string(), Vec::new())),
             progress,
         )?);
     }
@@ -379,7 +393,8 @@ pub fn run(
 }
 
 /// The project's lavapipe targets that `cases` can check: specialised ≥ 1.0× hand-written (each
-/// case), Vulkan ≥ 2× the CPU reference (seed), specialised ≥ 1.2× all-features (`scaled-1`, the
+/// case; 0 when the hand-written picture is wrong), the seed's GPU time ≥ 5× faster than the naive
+/// algorithm's, Vulkan ≥ 2× the CPU reference (seed), specialised ≥ 1.2× all-features (`scaled-1`, the
 /// sphere-only scene), and `scaled-4096` at most 20× the time of `scaled-16` (medians).
 pub fn targets(cases: &[Case]) -> Vec<Target> {
     let case = |name: &str| cases.iter().find(|c| c.name == name);
@@ -401,10 +416,32 @@ pub fn targets(cases: &[Case]) -> Vec<Target> {
         }
     };
     for c in cases {
+        // A hand-written kernel that draws a wrong picture fails its case: its time is not of
+        // the scene.
+        let wrong = c.run(Runner::HandWritten).is_some_and(|m| {
+            m.not_computed > 0
+                || m.agreement
+                    .is_some_and(|a| a.percent_differing() > HAND_DIFFER_PERCENT)
+        });
+        let what = if wrong {
+            format!(
+                "{}: specialised / hand-written (the hand-written image is WRONG: a failed case)",
+                c.name
+            )
+        } else {
+            format!("{}: specialised / hand-written", c.name)
+        };
+        let ratio = c.ratio(Runner::Specialised, Runner::HandWritten);
+        push(what, ratio.map(|r| if wrong { 0.0 } else { r }), 1.0, true);
+    }
+    if let Some(c) = case("seed") {
+        let gpu = |r| c.run(r).and_then(|m| m.gpu_s);
         push(
-            format!("{}: specialised / hand-written", c.name),
-            c.ratio(Runner::Specialised, Runner::HandWritten),
-            1.0,
+            "seed: GPU time naive / specialised".into(),
+            gpu(Runner::Naive)
+                .zip(gpu(Runner::Specialised))
+                .map(|(n, s)| n / s),
+            5.0,
             true,
         );
     }

@@ -1,14 +1,10 @@
-// baseline_seed.comp — the seed scene (scenes/seed.ron) as a user would write it by hand: one
-// monolithic compute shader, plain GLSL built-ins (length, normalize, reflect, mix, pow), the
-// compiler free to fuse multiply-adds, no specialisation machinery, dispatched over the whole image
-// in one go. `sdfmarch bench` measures the generated kernels against it.
-//
-// Same scene and shading as the generated kernel: the twisted column, two spheres, the checker
-// floor; one point light with diffuse + Phong specular; the seed's five-sample ambient occlusion;
-// the gradient background; steps scaled by the scene's Lipschitz bound and the twist's far-field
-// rescaling (the constants `sdfmarch info` prints). It follows src/abi.rs (record layout, push
-// constants, workgroup size from specialization constants 0 and 1), so the backend's Context can
-// dispatch it as one tile covering the image.
+// optimised_seed.comp — the seed scene (scenes/seed.ron) as a Vulkan engineer would write it by
+// hand for speed: the floor and the two spheres intersected analytically, only the twisted column
+// marched, and only inside its bounding box, its steps divided by its own Lipschitz bound (the
+// twist's 1.3676); normals and AO evaluate the column only where its box is nearer than the
+// best distance so far. Plain GLSL built-ins, the compiler free to fuse multiply-adds. `sdfmarch
+// bench` dispatches it in the generated kernel's tiles and requires its picture to agree with
+// the generated kernel's. It follows src/abi.rs, so the backend's Context runs it.
 #version 450
 #extension GL_GOOGLE_include_directive : enable
 #extension GL_KHR_shader_subgroup_ballot : enable
@@ -34,12 +30,17 @@ const float EPS_REL = 5e-4;
 const float EPS_FLOOR = 1e-4;
 const float NORMAL_EPS = 1e-3;
 
-// The twist (rate 1) stretches space by at most 1.3676 within the column's radius 0.6364: steps
-// are scaled by 1 / 1.3676, and beyond that radius the column's distance is scaled down by
-// stretch(R) / stretch(r) so the bound keeps holding.
+// The twist (rate 1) stretches space by at most 1.3676 within the column's radius 0.6364: the
+// column's steps are scaled by 1 / 1.3676, and beyond that radius its distance is scaled down by
+// stretch(R) / stretch(r) so the bound keeps holding — except in the AO samples, which read the
+// scene model's field (docs/correctness.md, defect 6): `farField` is off there.
 const float STEP_SCALE = 0.73120654;
+// The column's box (its radius about the y axis, y from 0 to 3).
+const vec3 COLUMN_LO = vec3(-0.6364, 0.0, -0.6364);
+const vec3 COLUMN_HI = vec3(0.6364, 3.0, 0.6364);
 const float TWIST_REACH = 0.6363961;
 const float TWIST_REACH_STRETCH = 1.3676026;
+bool farField = true;
 
 float sdRoundBox(vec3 p, vec3 b, float r) {
     vec3 q = abs(p) - b;
@@ -47,24 +48,47 @@ float sdRoundBox(vec3 p, vec3 b, float r) {
 }
 
 // (distance, material id): 1 column, 2 red sphere, 3 green sphere, 4 floor.
-vec2 map(vec3 p) {
+float column(vec3 p) {
     vec3 q = p - vec3(0.0, 1.5, 0.0);
     float c = cos(q.y);
     float s = sin(q.y);
     vec3 tq = q;
     tq.zx = mat2(c, s, -s, c) * q.zx;
-    float column = sdRoundBox(tq, vec3(0.4, 1.45, 0.4), 0.05);
+    float d = sdRoundBox(tq, vec3(0.4, 1.45, 0.4), 0.05);
     float r = length(q.zx);
-    if (r > TWIST_REACH) {
-        column *= TWIST_REACH_STRETCH / ((r + sqrt(r * r + 4.0)) * 0.5);
+    if (farField && r > TWIST_REACH) {
+        d *= TWIST_REACH_STRETCH / ((r + sqrt(r * r + 4.0)) * 0.5);
     }
-    vec2 res = vec2(column, 1.0);
+    return d;
+}
+
+float boxDistance(vec3 p, vec3 lo, vec3 hi) {
+    return length(max(max(lo - p, p - hi), vec3(0.0)));
+}
+
+// (distance, material id): 1 column, 2 red sphere, 3 green sphere, 4 floor; the column only
+// where its box is nearer than the rest (the box distance is below the column's distance).
+vec2 map(vec3 p) {
+    vec2 res = vec2(p.y, 4.0);
     float red = length(p - vec3(-1.6, 0.7, -0.4)) - 0.7;
     if (red < res.x) res = vec2(red, 2.0);
     float green = length(p - vec3(1.5, 0.55, -0.9)) - 0.55;
     if (green < res.x) res = vec2(green, 3.0);
-    if (p.y < res.x) res = vec2(p.y, 4.0);
+    if (boxDistance(p, COLUMN_LO, COLUMN_HI) < res.x) {
+        float c = column(p);
+        if (c <= res.x) res = vec2(c, 1.0);
+    }
     return res;
+}
+
+// The first entry of the ray into a sphere, or a negative value.
+float raySphere(vec3 ro, vec3 rd, vec3 c, float r) {
+    vec3 oc = ro - c;
+    float b = dot(oc, rd);
+    vec3 h = oc - b * rd;
+    float disc = r * r - dot(h, h);
+    if (disc < 0.0 || b > 0.0) return -1.0;
+    return -b - sqrt(disc);
 }
 
 vec3 calcNormal(vec3 p, float e) {
@@ -80,11 +104,13 @@ vec3 calcNormal(vec3 p, float e) {
 float ambientOcclusion(vec3 p, vec3 n) {
     float occ = 0.0;
     float w = 1.0;
+    farField = false;
     for (int i = 1; i <= 5; i++) {
         float h = 0.1 * float(i);
         occ += (h - map(p + n * h).x) * w;
         w *= 0.5;
     }
+    farField = true;
     return clamp(1.0 - 3.0 * occ, 0.0, 1.0);
 }
 
@@ -130,23 +156,43 @@ void main() {
     float v = (1.0 - 2.0 * (float(pixel.y) + 0.5) / size.y) * tanHalf;
     vec3 rd = normalize(fw + right * u + up * v);
 
-    float t = 0.0;
-    uint steps = 0u;
-    uint outcome = 2u;
+    // The exact hits: the floor y = 0 and the two spheres.
+    float t = FAR;
+    uint outcome = 1u;
     int mat = 0;
-    for (int i = 0; i < MAX_STEPS; i++) {
-        steps++;
-        vec2 h = map(EYE + rd * t);
-        float d = h.x * STEP_SCALE;
-        if (d < max(EPS_FLOOR, EPS_REL * t)) {
-            outcome = 0u;
-            mat = int(h.y);
-            break;
-        }
-        t += d;
-        if (t > FAR) {
-            outcome = 1u;
-            break;
+    if (rd.y < 0.0 && -EYE.y / rd.y <= FAR) {
+        t = -EYE.y / rd.y;
+        outcome = 0u;
+        mat = 4;
+    }
+    float ts = raySphere(EYE, rd, vec3(-1.6, 0.7, -0.4), 0.7);
+    if (ts >= 0.0 && ts < t) { t = ts; outcome = 0u; mat = 2; }
+    ts = raySphere(EYE, rd, vec3(1.5, 0.55, -0.9), 0.55);
+    if (ts >= 0.0 && ts < t) { t = ts; outcome = 0u; mat = 3; }
+    // The column, marched only within its box (grown by the hit reach) and before the exact hit.
+    uint steps = 0u;
+    vec3 inv = 1.0 / rd;
+    vec3 ta = (COLUMN_LO - 0.05 - EYE) * inv;
+    vec3 tb = (COLUMN_HI + 0.05 - EYE) * inv;
+    vec3 tmin = min(ta, tb);
+    vec3 tmax = max(ta, tb);
+    float t0 = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
+    float t1 = min(min(tmax.x, tmax.y), min(tmax.z, t));
+    if (t0 <= t1) {
+        float tc = t0;
+        for (int i = 0; i < MAX_STEPS; i++) {
+            steps++;
+            float d = column(EYE + rd * tc) * STEP_SCALE;
+            if (d < max(EPS_FLOOR, EPS_REL * tc)) {
+                t = tc;
+                outcome = 0u;
+                mat = 1;
+                break;
+            }
+            tc += d;
+            if (tc > t1) {
+                break;
+            }
         }
     }
 

@@ -1,0 +1,95 @@
+//! The march's distance `map_march` ([`crate::plan::march`]): the tree with its top unions
+//! replaced by `MarchUnion`s of `src/cpu/sdf.rs` (each child's distance times its own `1 / L`,
+//! costly children behind their bounds, exact children left out), in the same order.
+
+use std::fmt::Write as _;
+
+use super::Gen;
+use crate::Precision;
+use crate::plan::BIG;
+use crate::plan::cull::{self, LowerBound};
+use crate::plan::march::TopUnion;
+use crate::scene::Node;
+
+impl Gen<'_> {
+    /// The guard test of a child: true where its bound (times `l`) does not exceed `thr`.
+    fn march_guard(&self, b: &LowerBound, p: &str, thr: &str) -> String {
+        let lo = self.v3(cull::capped(b.aabb.min));
+        let hi = self.v3(cull::capped(b.aabb.max));
+        match &b.radial {
+            None => format!("!cull_box({p}, {lo}, {hi}, {thr})"),
+            Some(r) => format!(
+                "!cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, {thr})",
+                self.v3(r.centre),
+                r.plane.0,
+                r.plane.1,
+                self.s(r.rate),
+                self.s(r.stretch)
+            ),
+        }
+    }
+
+    /// A top union of the march (`march_union` in src/cpu/sdf.rs).
+    pub(super) fn march_union(
+        &mut self,
+        i: usize,
+        n: &Node,
+        children: &[Node],
+        plan: &TopUnion,
+        p: &str,
+    ) -> (String, String) {
+        self.includes.insert("cull.glsl");
+        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
+        let track = self.track;
+        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
+        if track {
+            self.line(format!("uint mid_{i} = {}u;", plan.first_mat));
+            self.line(format!("uint idx_{i} = 0xffffffffu;"));
+        }
+        self.line(format!(
+            "PRECISE real m{i} = cull_margin({p}, {}, {rel});",
+            self.s(plan.scale)
+        ));
+        self.line(format!(
+            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
+        ));
+        for c in &plan.children {
+            match &c.guard {
+                None => self.line("{"),
+                Some(b) => {
+                    let l = self.s(c.lipschitz);
+                    self.line(format!("PRECISE real g{} = t{i} * {l};", c.node));
+                    let test = self.march_guard(b, p, &format!("g{}", c.node));
+                    self.line(format!("CULL_WHERE({test}) {{"));
+                }
+            }
+            self.index = c.node;
+            let (dc, mc) = self.node(&children[c.position], p);
+            let e = format!("e{}", c.node);
+            self.line(format!(
+                "    PRECISE real {e} = {dc} * {};",
+                self.s(c.inv_lipschitz)
+            ));
+            let mut take = String::new();
+            if track {
+                let _ = write!(
+                    take,
+                    "if ({e} < d{i} || ({e} == d{i} && {node}u < idx_{i})) {{ d{i} = {e}; mid_{i} = {mc}; idx_{i} = {node}u; ",
+                    node = c.node
+                );
+            } else {
+                let _ = write!(take, "if ({e} < d{i}) {{ d{i} = {e}; ");
+            }
+            let _ = write!(take, "t{i} = cull_threshold(d{i}, m{i}, {rel}); }}");
+            self.line(format!("    {take}"));
+            self.line("}");
+        }
+        self.index = i + n.node_count();
+        let m = if track {
+            format!("mid_{i}")
+        } else {
+            format!("{}u", plan.first_mat)
+        };
+        (format!("d{i}"), m)
+    }
+}

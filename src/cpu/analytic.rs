@@ -1,0 +1,127 @@
+//! Exact ray intersections of the top children the march plan intersects in closed form
+//! ([`crate::plan::march`]); `shaders/lib/analytic_{plane,sphere,box}.glsl` follow these in the
+//! same order of operations. Each returns the `t` where the ray `ro + t·rd` (unit `rd`) first
+//! enters the solid, `0` when `ro` is already within `eps0` of it or inside (as the march stops
+//! at its first sample), or `None` when it never does.
+
+use super::real::Real;
+use super::vec3::V3;
+use crate::plan::march::Shape;
+
+/// The first entry of the ray into a shape (see the module documentation).
+pub fn intersect<T: Real>(shape: &CShape<T>, ro: V3<T>, rd: V3<T>, eps0: T) -> Option<T> {
+    match shape {
+        CShape::Plane { n, offset } => ray_plane(ro, rd, *n, *offset, eps0),
+        CShape::Sphere { c, r } => ray_sphere(ro, rd, *c, *r, eps0),
+        CShape::Cuboid { c, rows, half } => ray_box(ro, rd, *c, rows, *half, eps0),
+    }
+}
+
+/// The half-space `dot(p, n) + offset ≤ 0`.
+fn ray_plane<T: Real>(ro: V3<T>, rd: V3<T>, n: V3<T>, offset: T, eps0: T) -> Option<T> {
+    let d0 = ro.dot(n) + offset;
+    if d0 < eps0 {
+        return Some(T::zero());
+    }
+    let den = rd.dot(n);
+    if den >= T::zero() {
+        return None;
+    }
+    Some(-d0 / den)
+}
+
+/// The ball `|p − c| ≤ r`: `t = −b − sqrt(r² − |oc − b·rd|²)`, `b = oc·rd`.
+fn ray_sphere<T: Real>(ro: V3<T>, rd: V3<T>, c: V3<T>, r: T, eps0: T) -> Option<T> {
+    let oc = ro - c;
+    if oc.length() - r < eps0 {
+        return Some(T::zero());
+    }
+    let b = oc.dot(rd);
+    if b >= T::zero() {
+        return None;
+    }
+    let h = oc - rd * b;
+    let disc = r * r - h.dot(h);
+    if disc < T::zero() {
+        return None;
+    }
+    Some((-b - disc.sqrt()).max(T::zero()))
+}
+
+/// The box `|rows · (p − c)| ≤ half` (slab test in the box's frame).
+fn ray_box<T: Real>(
+    ro: V3<T>,
+    rd: V3<T>,
+    c: V3<T>,
+    rows: &[V3<T>; 3],
+    half: V3<T>,
+    eps0: T,
+) -> Option<T> {
+    let w = ro - c;
+    let lo = V3::new(rows[0].dot(w), rows[1].dot(w), rows[2].dot(w));
+    let ld = V3::new(rows[0].dot(rd), rows[1].dot(rd), rows[2].dot(rd));
+    let q = lo.abs() - half;
+    let zero = T::zero();
+    let outside = V3::new(q.x.max(zero), q.y.max(zero), q.z.max(zero)).length();
+    let inside = q.x.max(q.y.max(q.z)).min(zero);
+    if outside + inside < eps0 {
+        return Some(zero);
+    }
+    let mut t0 = zero;
+    let mut t1 = T::of(crate::plan::BIG);
+    for i in 0..3 {
+        if ld[i] == zero {
+            if lo[i].abs() > half[i] {
+                return None;
+            }
+        } else {
+            let inv = T::one() / ld[i];
+            let ta = (-half[i] - lo[i]) * inv;
+            let tb = (half[i] - lo[i]) * inv;
+            t0 = t0.max(ta.min(tb));
+            t1 = t1.min(ta.max(tb));
+        }
+    }
+    if t0 > t1 { None } else { Some(t0) }
+}
+
+/// A top child intersected exactly ([`crate::plan::march::Analytic`]), in the marcher's
+/// precision.
+#[derive(Debug, Clone, Copy)]
+#[allow(missing_docs)]
+pub enum CShape<T> {
+    Plane {
+        n: V3<T>,
+        offset: T,
+    },
+    Sphere {
+        c: V3<T>,
+        r: T,
+    },
+    Cuboid {
+        c: V3<T>,
+        rows: [V3<T>; 3],
+        half: V3<T>,
+    },
+}
+
+impl<T: Real> CShape<T> {
+    /// The shape in the marcher's precision.
+    pub(super) fn of(s: &Shape) -> CShape<T> {
+        match *s {
+            Shape::Plane { normal, offset } => CShape::Plane {
+                n: V3::of(normal),
+                offset: T::of(offset),
+            },
+            Shape::Sphere { centre, radius } => CShape::Sphere {
+                c: V3::of(centre),
+                r: T::of(radius),
+            },
+            Shape::Cuboid { centre, rows, half } => CShape::Cuboid {
+                c: V3::of(centre),
+                rows: rows.map(V3::of),
+                half: V3::of(half),
+            },
+        }
+    }
+}
