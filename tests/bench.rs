@@ -168,6 +168,11 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
     let again = first.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
     assert_eq!(again.kernel_source, Some(KernelSource::Memory));
     assert!(again.compile.is_zero());
+    // The new pipeline was warmed up (the driver's deferred compile, a dispatch of one
+    // workgroup, before the render), the known one is not again; the pictures are the same.
+    assert!(!a.warmup.is_zero() && again.warmup.is_zero());
+    assert!(again.pipeline.is_zero());
+    assert_eq!(a.frame, again.frame);
     assert!(first.cache_warning().is_none());
     drop(first);
     assert!(

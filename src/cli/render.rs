@@ -332,8 +332,9 @@ fn render_vulkan(
     let r = rendered.with_context(|| format!("rendering {name} on {}", info.name))?;
     args.gpu.validation.report(&renderer);
     say(format!(
-        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s)",
-        (r.compile + r.pipeline).as_secs_f64(),
+        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s; driver \
+         warm-up {:.3} s)",
+        (r.compile + r.pipeline + r.warmup).as_secs_f64(),
         match r.kernel_source {
             Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
             Some(KernelSource::Memory) => "SPIR-V from memory",
@@ -341,12 +342,13 @@ fn render_vulkan(
         },
         r.compile.as_secs_f64(),
         r.pipeline.as_secs_f64(),
+        r.warmup.as_secs_f64(),
     ));
     let not_computed = renderer.loop_limit_error(&r.frame);
     let meta = render_meta(name, scene, args.precision, Some((&info, &settings)));
     let render = r.timing.as_ref().map_or(r.wall, |t| t.wall);
     Ok(Summary {
-        compile_s: (r.compile + r.pipeline).as_secs_f64(),
+        compile_s: (r.compile + r.pipeline + r.warmup).as_secs_f64(),
         render_s: render.as_secs_f64(),
         kernel_source: r.kernel_source,
         gpu_s: r

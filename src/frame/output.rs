@@ -159,13 +159,18 @@ pub fn write_png(img: &ImageBuffer<Rgb<u8>, Vec<u8>>, path: &Path) -> Result<()>
     })
 }
 
-/// The tone-mapped 8-bit RGB image of a frame.
+/// The tone-mapped 8-bit RGB image of a frame (pixels in parallel).
 pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
-    ImageBuffer::from_fn(frame.width, frame.height, |x, y| {
-        let c = frame.color[frame.index(x, y)];
-        let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
-        Rgb([q(c[0]), q(c[1]), q(c[2])])
-    })
+    use rayon::prelude::*;
+    let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+    let mut bytes = vec![0u8; frame.color.len() * 3];
+    bytes
+        .par_chunks_mut(3)
+        .zip(frame.color.par_iter())
+        .for_each(|(out, c)| {
+            out.copy_from_slice(&[q(c[0]), q(c[1]), q(c[2])]);
+        });
+    ImageBuffer::from_raw(frame.width, frame.height, bytes).expect("3 bytes per pixel")
 }
 
 /// Writes a frame as PNG (tone-mapped) or EXR (linear float RGBA), chosen by the extension.

@@ -52,15 +52,39 @@ pub struct GpuRender {
 impl GpuRender {
     /// The records as a [`Frame`].
     pub fn to_frame(&self) -> Frame {
+        use rayon::prelude::*;
         let mut f = Frame::new(self.width, self.height);
-        for (i, r) in self.records.iter().enumerate() {
-            f.color[i] = r.rgba;
-            f.depth[i] = r.t;
-            f.steps[i] = r.steps;
-            f.material[i] = r.material;
-            // A code the ABI does not define (a kernel bug) reads as out of steps, as it always did.
-            f.outcome[i] = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps);
-        }
+        let r = &self.records;
+        // Each channel filled in parallel.
+        rayon::join(
+            || {
+                rayon::join(
+                    || f.color.par_iter_mut().zip(r).for_each(|(c, r)| *c = r.rgba),
+                    || f.depth.par_iter_mut().zip(r).for_each(|(d, r)| *d = r.t),
+                )
+            },
+            || {
+                rayon::join(
+                    || {
+                        f.steps
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(s, r)| *s = r.steps)
+                    },
+                    || {
+                        f.material
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(m, r)| *m = r.material);
+                        // A code the ABI does not define (a kernel bug) reads as out of steps,
+                        // as it always did.
+                        f.outcome.par_iter_mut().zip(r).for_each(|(o, r)| {
+                            *o = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps)
+                        });
+                    },
+                )
+            },
+        );
         f
     }
 }

@@ -49,6 +49,7 @@ pub fn render_cpu_with(
         frame,
         compile: Duration::ZERO,
         pipeline: Duration::ZERO,
+        warmup: Duration::ZERO,
         timing: None,
         wall: start.elapsed(),
         kernel_source: None,

@@ -168,6 +168,10 @@ pub struct RenderedToBuffer {
     pub compile: Duration,
     /// SPIR-V → pipeline; zero when the pipeline was cached.
     pub pipeline: Duration,
+    /// The driver's deferred compile: a new pipeline's warm-up dispatch over one workgroup
+    /// before the render (zero when the pipeline was cached). Ready = compile + pipeline +
+    /// warm-up.
+    pub warmup: Duration,
     /// GPU times (timestamps) and host times of the dispatch.
     pub timing: Timing,
     /// Wall time of the whole render, compilation included.
@@ -185,6 +189,10 @@ pub struct Rendered {
     pub compile: Duration,
     /// SPIR-V → pipeline; zero when the pipeline was cached.
     pub pipeline: Duration,
+    /// The driver's deferred compile: a new pipeline's warm-up dispatch over one workgroup
+    /// before the render (zero when the pipeline was cached). Ready = compile + pipeline +
+    /// warm-up.
+    pub warmup: Duration,
     /// GPU times (timestamps) and host times of the dispatch; `None` on the CPU backend.
     pub timing: Option<Timing>,
     /// Wall time of the whole render, compilation included.

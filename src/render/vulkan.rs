@@ -212,7 +212,8 @@ impl VulkanRenderer {
         Ok((compiled, took, source))
     }
 
-    /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times.
+    /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times
+    /// (the pipeline's including the driver's warm-up dispatch, [`Rendered::warmup`]).
     #[doc(hidden)]
     pub fn prepare(
         &self,
@@ -230,16 +231,15 @@ impl VulkanRenderer {
         scene: &Scene,
         settings: &VulkanSettings,
     ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource)> {
-        let (kernel, compile, pipeline, source, _) = self.prepared(scene, settings)?;
-        Ok((kernel, compile, pipeline, source))
+        let p = self.prepared(scene, settings)?;
+        Ok((p.kernel, p.compile, p.pipeline + p.warmup, p.source))
     }
 
-    /// [`VulkanRenderer::prepare_with_source`] with the kernel's `pc.flags`.
-    fn prepared(
-        &self,
-        scene: &Scene,
-        settings: &VulkanSettings,
-    ) -> Result<(Arc<GpuKernel>, Duration, Duration, KernelSource, u32)> {
+    /// [`VulkanRenderer::prepare_with_source`] with the kernel's `pc.flags` and the driver's
+    /// warm-up: a new pipeline is dispatched once over one workgroup (a 1 × 1 image), so that a
+    /// driver that compiles the kernel at its first dispatch (lavapipe compiles it with LLVM
+    /// then) does it before the render is timed, and the time is reported as part of "ready".
+    fn prepared(&self, scene: &Scene, settings: &VulkanSettings) -> Result<Prepared> {
         self.require_precision(settings.precision)?;
         let key = (
             scene.content_key(),
@@ -255,7 +255,14 @@ impl VulkanRenderer {
             .get(&(key, settings.workgroup))
             .cloned();
         if let Some(kernel) = known {
-            return Ok((kernel, compile, Duration::ZERO, source, k.flags));
+            return Ok(Prepared {
+                kernel,
+                compile,
+                pipeline: Duration::ZERO,
+                warmup: Duration::ZERO,
+                source,
+                flags: k.flags,
+            });
         }
         let start = Instant::now();
         let before = self.ctx.kernel_count();
@@ -274,11 +281,22 @@ impl VulkanRenderer {
         } else {
             Duration::ZERO
         };
+        let start = Instant::now();
+        self.ctx
+            .render(&kernel, 1, 1, &settings.dispatch(k.flags), &mut |_, _| {})?;
+        let warmup = start.elapsed();
         self.pipelines
             .lock()
             .expect("pipeline map lock")
             .insert((key, settings.workgroup), kernel.clone());
-        Ok((kernel, compile, pipeline, source, k.flags))
+        Ok(Prepared {
+            kernel,
+            compile,
+            pipeline,
+            warmup,
+            source,
+            flags: k.flags,
+        })
     }
 
     /// `Ok` when kernels of `precision` can run on this device: f64 needs `shaderFloat64`
@@ -332,17 +350,22 @@ impl VulkanRenderer {
     ) -> Result<Rendered> {
         let start = Instant::now();
         check_frame_fits(width, height, None)?;
-        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
-        let out = self
-            .ctx
-            .render(&kernel, width, height, &settings.dispatch(flags), progress)?;
+        let p = self.prepared(scene, settings)?;
+        let out = self.ctx.render(
+            &p.kernel,
+            width,
+            height,
+            &settings.dispatch(p.flags),
+            progress,
+        )?;
         Ok(Rendered {
             frame: out.to_frame(),
-            compile,
-            pipeline,
+            compile: p.compile,
+            pipeline: p.pipeline,
+            warmup: p.warmup,
             timing: Some(out.timing),
             wall: start.elapsed(),
-            kernel_source: Some(source),
+            kernel_source: Some(p.source),
         })
     }
 
@@ -366,21 +389,33 @@ impl VulkanRenderer {
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<RenderedToBuffer> {
         let start = Instant::now();
-        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let p = self.prepared(scene, settings)?;
         let timing = self.ctx.render_to_buffer(
-            &kernel,
+            &p.kernel,
             width,
             height,
-            &settings.dispatch(flags),
+            &settings.dispatch(p.flags),
             target,
             progress,
         )?;
         Ok(RenderedToBuffer {
-            compile,
-            pipeline,
+            compile: p.compile,
+            pipeline: p.pipeline,
+            warmup: p.warmup,
             timing,
             wall: start.elapsed(),
-            kernel_source: source,
+            kernel_source: p.source,
         })
     }
+}
+
+/// A kernel ready to dispatch, with what getting it ready took.
+struct Prepared {
+    kernel: Arc<GpuKernel>,
+    compile: Duration,
+    pipeline: Duration,
+    /// The warm-up dispatch of a new pipeline (zero for a known one).
+    warmup: Duration,
+    source: KernelSource,
+    flags: u32,
 }

@@ -353,22 +353,27 @@ impl Case {
 /// Compilation of the seed scene's specialised kernel, cold and with warm caches.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompileReport {
-    /// Scene to pipeline ready with empty caches: GLSL generation, shaderc, pipeline creation.
+    /// Scene to kernel ready with empty caches: GLSL generation, shaderc, pipeline creation and
+    /// the driver's deferred compile (the warm-up dispatch).
     pub cold_s: f64,
     /// Of which GLSL generation and shaderc.
     pub cold_compile_s: f64,
     /// Of which pipeline creation.
     pub cold_pipeline_s: f64,
+    /// Of which the warm-up dispatch of one workgroup (the driver's deferred compile).
+    pub cold_warmup_s: f64,
     /// The first render's wall time, compilation included.
     pub cold_render_s: f64,
     /// Scene to pipeline ready for a new renderer (as a new process) on the same cache folder:
     /// GLSL generation, SPIR-V read from the disk cache, pipeline creation primed by the saved
-    /// pipeline cache.
+    /// pipeline cache, the warm-up dispatch.
     pub warm_s: f64,
     /// Of which generation and the SPIR-V read.
     pub warm_compile_s: f64,
     /// Of which pipeline creation.
     pub warm_pipeline_s: f64,
+    /// Of which the warm-up dispatch.
+    pub warm_warmup_s: f64,
     /// Where the warm render's SPIR-V came from (the disk cache, unless it could not be used).
     pub warm_source: KernelSource,
     /// That second render's wall time, everything included.

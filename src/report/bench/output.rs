@@ -214,20 +214,22 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms); first render {:.3} s",
+        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up {:.1} ms); first render {:.3} s",
         k.cold_s,
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,
+        k.cold_warmup_s * 1e3,
         k.cold_render_s
     );
     let _ = writeln!(
         o,
-        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache); render {:.3} s{}",
+        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache, driver warm-up {:.1} ms); render {:.3} s{}",
         k.warm_s,
         k.warm_source,
         k.warm_compile_s,
         k.warm_pipeline_s * 1e3,
         k.pipeline_cache_bytes,
+        k.warm_warmup_s * 1e3,
         k.warm_render_s,
         if k.identical {
             ", image identical"

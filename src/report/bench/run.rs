@@ -306,13 +306,15 @@ pub(super) fn measure_compile(
     found.extend(problems(r.context()));
     let cache = dir.join(crate::render::PIPELINE_CACHE_FILE);
     Ok(CompileReport {
-        cold_s: (cold.compile + cold.pipeline).as_secs_f64(),
+        cold_s: (cold.compile + cold.pipeline + cold.warmup).as_secs_f64(),
         cold_compile_s: cold.compile.as_secs_f64(),
         cold_pipeline_s: cold.pipeline.as_secs_f64(),
+        cold_warmup_s: cold.warmup.as_secs_f64(),
         cold_render_s: cold.wall.as_secs_f64(),
-        warm_s: (warm.compile + warm.pipeline).as_secs_f64(),
+        warm_s: (warm.compile + warm.pipeline + warm.warmup).as_secs_f64(),
         warm_compile_s: warm.compile.as_secs_f64(),
         warm_pipeline_s: warm.pipeline.as_secs_f64(),
+        warm_warmup_s: warm.warmup.as_secs_f64(),
         warm_source: warm.kernel_source.unwrap_or(KernelSource::Compiled),
         warm_render_s: warm.wall.as_secs_f64(),
         pipeline_cache_bytes: std::fs::metadata(&cache).map_or(0, |m| m.len()),
