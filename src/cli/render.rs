@@ -15,8 +15,8 @@ use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::{
-    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu,
-    tuning, workgroup_note,
+    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
+    render_cpu_with, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
@@ -52,7 +52,9 @@ impl GpuArgs {
             ("--tile", self.tile.is_some()),
             ("--workgroup", self.workgroup.is_some()),
             ("--validation", self.validation.validation),
-            ("--kernel", self.kernel.is_some()),
+            // The CPU reference traces primary rays as --kernel specialised or naive does
+            // (plan::march::Algorithm); the all-features variant is Vulkan's only.
+            ("--kernel", self.kernel == Some(Variant::AllFeatures)),
             ("--no-cache", no_cache),
         ]
         .into_iter()
@@ -226,7 +228,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let r = match args.backend {
         Backend::Cpu => {
             let progress = Progress::new(u64::from(h), "rows");
-            let f = render_cpu(&scene, w, h, args.precision, &|rows| {
+            let variant = args.gpu.kernel.unwrap_or(Variant::Specialised);
+            let f = render_cpu_with(&scene, w, h, args.precision, variant, &|rows| {
                 progress.set(u64::from(rows))
             })
             .frame;
@@ -325,8 +328,9 @@ fn render_vulkan(
     let r = rendered.with_context(|| format!("rendering {name} on {}", info.name))?;
     args.gpu.validation.report(&renderer);
     say(format!(
-        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s)",
-        (r.compile + r.pipeline).as_secs_f64(),
+        "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s; driver \
+         warm-up {:.3} s)",
+        (r.compile + r.pipeline + r.warmup).as_secs_f64(),
         match r.kernel_source {
             Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
             Some(KernelSource::Memory) => "SPIR-V from memory",
@@ -334,12 +338,13 @@ fn render_vulkan(
         },
         r.compile.as_secs_f64(),
         r.pipeline.as_secs_f64(),
+        r.warmup.as_secs_f64(),
     ));
     let not_computed = renderer.loop_limit_error(&r.frame);
     let meta = render_meta(name, scene, args.precision, Some((&info, &settings)));
     let render = r.timing.as_ref().map_or(r.wall, |t| t.wall);
     Ok(Summary {
-        compile_s: (r.compile + r.pipeline).as_secs_f64(),
+        compile_s: (r.compile + r.pipeline + r.warmup).as_secs_f64(),
         render_s: render.as_secs_f64(),
         kernel_source: r.kernel_source,
         gpu_s: r

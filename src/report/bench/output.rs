@@ -34,9 +34,16 @@ impl BenchReport {
         let _ = writeln!(
             o,
             "method:  1 untimed + at least {} timed renders per runner (more for short renders), \
-             round-robin; median host wall time with the kernel ready; workgroup {}×{}, tiles {}×{} \
-             (hand-written: one dispatch)",
-            self.repeats, self.workgroup[0], self.workgroup[1], self.tile[0], self.tile[1]
+             round-robin; median host wall time with the kernel ready; every Vulkan runner \
+             (hand-written included) in tiles {}×{} of workgroups {}×{}, {} tiles a batch, \
+             {} batches in flight; cpu: rayon over rows",
+            self.repeats,
+            self.tile[0],
+            self.tile[1],
+            self.workgroup[0],
+            self.workgroup[1],
+            crate::render::VulkanSettings::default().tiles_per_batch,
+            crate::render::VulkanSettings::default().in_flight
         );
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
@@ -153,7 +160,8 @@ fn case_text(o: &mut String, c: &Case) {
     let ratio = |a, b| c.ratio(a, b).map_or("-".into(), |r| format!("{r:.2}×"));
     let _ = writeln!(
         o,
-        "  ratios: specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        "  ratios: specialised/naive {}, specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        ratio(Runner::Specialised, Runner::Naive),
         ratio(Runner::Specialised, Runner::HandWritten),
         ratio(Runner::Specialised, Runner::AllFeatures),
         ratio(Runner::Specialised, Runner::Cpu),
@@ -176,6 +184,7 @@ fn scaling_text(o: &mut String, cases: &[Case]) {
         for r in [
             Runner::Specialised,
             Runner::AllFeatures,
+            Runner::Naive,
             Runner::Cpu,
             Runner::HandWritten,
         ] {
@@ -205,20 +214,22 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms); first render {:.3} s",
+        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up {:.1} ms); first render {:.3} s",
         k.cold_s,
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,
+        k.cold_warmup_s * 1e3,
         k.cold_render_s
     );
     let _ = writeln!(
         o,
-        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache); render {:.3} s{}",
+        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache, driver warm-up {:.1} ms); render {:.3} s{}",
         k.warm_s,
         k.warm_source,
         k.warm_compile_s,
         k.warm_pipeline_s * 1e3,
         k.pipeline_cache_bytes,
+        k.warm_warmup_s * 1e3,
         k.warm_render_s,
         if k.identical {
             ", image identical"
