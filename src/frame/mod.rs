@@ -1,13 +1,18 @@
 //! The rendered frame: linear f32 RGBA plus per-pixel AOVs (hit distance, step count, material
 //! id, how the ray ended). Every backend produces one; diffs and writers consume it.
 //!
-//! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`codec`] (the
-//! binary frame format) and [`diff`] (frame comparison).
+//! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`stream`]
+//! (tiles in any order to rows in order), [`encode`] (the streaming PNG and EXR encoders),
+//! [`part`] (a shard's partial frame file), [`codec`] (the binary frame format) and [`diff`]
+//! (frame comparison).
 
 #[doc(hidden)]
 pub mod codec;
 pub mod diff;
+pub mod encode;
 pub mod output;
+pub mod part;
+pub mod stream;
 
 use serde::{Deserialize, Serialize};
 

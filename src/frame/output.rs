@@ -4,10 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use image::{ImageBuffer, ImageFormat, Rgb, Rgba};
+use image::{ImageBuffer, ImageFormat, Rgb};
 
 use crate::files;
-use crate::frame::{Frame, Outcome, tone_map};
+use crate::frame::{Frame, Outcome, encode, tone_map};
 
 /// Errors of the output layer.
 #[derive(Debug, thiserror::Error)]
@@ -29,6 +29,10 @@ pub enum OutputError {
     /// An unknown AOV name.
     #[error("unknown AOV '{0}' (expected depth, steps, material or outcome)")]
     UnknownAov(String),
+    /// A streamed image went wrong: rows missing, twice or out of place, or the encoder
+    /// failed.
+    #[error("streaming the image: {0}")]
+    Stream(String),
     /// The path cannot be written (a folder, a missing folder, a dangling link, ...).
     #[error(transparent)]
     File(#[from] files::FileError),
@@ -151,10 +155,12 @@ pub fn check_folder_writable(dir: &Path) -> Result<()> {
     files::check_folder_writable(dir).map_err(|e| file_err(dir, e))
 }
 
-/// Saves an 8-bit RGB image as PNG at `path` ([`write_atomic`]).
+/// Saves an 8-bit RGB image as PNG at `path` ([`write_atomic`]), with the `sRGB` chunk
+/// ([`crate::frame::encode`]).
 pub fn write_png(img: &ImageBuffer<Rgb<u8>, Vec<u8>>, path: &Path) -> Result<()> {
     write_atomic(path, |tmp| {
-        img.save_with_format(tmp, ImageFormat::Png)
+        let file = std::fs::File::create(tmp).map_err(|e| e.to_string())?;
+        encode::write_png_rgb8(file, img.width(), img.height(), img.as_raw())
             .map_err(|e| e.to_string())
     })
 }
@@ -168,21 +174,10 @@ pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
     })
 }
 
-/// Writes a frame as PNG (tone-mapped) or EXR (linear float RGBA), chosen by the extension.
+/// Writes a frame as PNG (tone-mapped, sRGB chunk) or EXR (linear float RGBA and every AOV as
+/// a channel), chosen by the extension ([`crate::frame::encode`]).
 pub fn write_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
-    match image_format(path)? {
-        ImageFormat::OpenExr => {
-            let data: Vec<f32> = frame.color.iter().flat_map(|c| c.iter().copied()).collect();
-            let img: ImageBuffer<Rgba<f32>, Vec<f32>> =
-                ImageBuffer::from_raw(frame.width, frame.height, data)
-                    .ok_or_else(|| write_err(path, "frame size mismatch"))?;
-            write_atomic(path, |tmp| {
-                img.save_with_format(tmp, ImageFormat::OpenExr)
-                    .map_err(|e| e.to_string())
-            })
-        }
-        _ => write_png(&to_rgb8(frame, exposure), path),
-    }
+    encode::write_frame_image(frame, exposure, path)
 }
 
 /// The one colour ramp of every heat map and plot, for v in [0, 1]: viridis (perceptually

@@ -1,0 +1,326 @@
+//! Streaming image encoders: rows go into the file as they come, so an image of any size is
+//! written with only the rows in flight in memory.
+//!
+//! - **PNG** (the `png` crate's `StreamWriter`): 8-bit RGB, one row at a time, with an `sRGB`
+//!   chunk (rendering intent perceptual). The stored value of a channel is the seed's tone map
+//!   of the linear value, `round(255 · (1 − exp(−exposure · c)))` ([`crate::frame::tone_map`]),
+//!   taken as the display-encoded (sRGB) signal: the tone curve is the transfer, no second
+//!   sRGB curve is applied on top (docs/scale.md, "Images").
+//! - **EXR** (the `exr` crate's block writer): scanline blocks of 16 rows, ZIP16 compressed
+//!   (lossless), increasing line order; channels, sorted as EXR wants them: `A`, `B`, `G`, `R`
+//!   (linear f32, alpha 1 where a ray hit), `depth` (f32, the distance along the ray where
+//!   marching ended), `material`, `outcome`, `steps` (u32: the material id, `u32::MAX` for a
+//!   miss; the outcome code 0 hit, 1 far, 2 out of steps, 3 loop limit; the marching steps).
+//!
+//! The bytes depend only on the pixels, never on how the rows were grouped into bands: the PNG
+//! encoder is fed one row per write and the EXR encoder assembles its own 16-row blocks, so a
+//! frame written at once and one streamed band by band, or merged from shards, are the same
+//! file.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+
+use exr::block::writer::ChunksWriter;
+use exr::block::{BlockIndex, UncompressedBlock};
+use exr::meta::attribute::{ChannelDescription, LineOrder, SampleType};
+use exr::meta::header::Header;
+use exr::meta::{BlockDescription, Headers};
+use exr::prelude::{Compression, SmallVec, Text, Vec2};
+use image::ImageFormat;
+
+use super::output::{OutputError, Result, image_format, write_atomic};
+use super::stream::{BandSink, band_of};
+use super::{Frame, tone_map};
+
+/// Rows per EXR block (ZIP16).
+const EXR_LINES: u32 = 16;
+
+/// The EXR channels, in the (sorted) order of the file.
+pub const EXR_CHANNELS: [&str; 8] = ["A", "B", "G", "R", "depth", "material", "outcome", "steps"];
+
+/// Writes the image at `path` (PNG or EXR by its extension, [`image_format`]) from the rows
+/// `produce` gives the sink it is handed, top to bottom, each once, `width` pixels wide, `height`
+/// rows in all. The file is written atomically ([`write_atomic`]): when `produce` fails, or gives
+/// too few rows, nothing is left at `path` and its error is returned.
+pub fn write_streamed<T, E: From<OutputError>>(
+    path: &Path,
+    (width, height): (u32, u32),
+    exposure: f32,
+    produce: impl FnOnce(&mut dyn BandSink) -> std::result::Result<T, E>,
+) -> std::result::Result<T, E> {
+    let format = image_format(path)?;
+    let mut produce = Some(produce);
+    let mut produced: Option<std::result::Result<T, E>> = None;
+    let written = write_atomic(path, |tmp| {
+        let file = File::create(tmp).map_err(|e| e.to_string())?;
+        let mut once = Some(produce.take().ok_or("written twice")?);
+        let mut run = |sink: &mut dyn BandSink| {
+            let Some(produce) = once.take() else {
+                return false;
+            };
+            let r = produce(sink);
+            let ok = r.is_ok();
+            produced = Some(r);
+            ok
+        };
+        match format {
+            // The PNG encoder writes whole chunks: no buffer needed (nor one whose drop would
+            // swallow an error).
+            ImageFormat::OpenExr => write_exr(BufWriter::new(file), width, height, &mut run),
+            _ => write_png_rows(file, width, height, exposure, &mut run),
+        }
+    });
+    match (produced, written) {
+        (Some(Err(e)), _) => Err(e),
+        (_, Err(e)) => Err(e.into()),
+        (Some(Ok(t)), Ok(())) => Ok(t),
+        (None, Ok(())) => Err(OutputError::Stream("nothing was rendered".into()).into()),
+    }
+}
+
+/// Writes a whole frame as PNG (tone-mapped) or EXR (every channel), by the extension.
+pub fn write_frame_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
+    write_streamed(path, (frame.width, frame.height), exposure, |sink| {
+        sink.band(0, frame)
+    })
+}
+
+fn failed(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// Checks at the end that every row came.
+fn check_rows(done: u32, height: u32) -> std::result::Result<(), String> {
+    if done == height {
+        Ok(())
+    } else {
+        Err(format!("{done} of {height} rows were written"))
+    }
+}
+
+/// The PNG encoder of 8-bit RGB rows, with the sRGB chunk.
+fn png_stream<W: Write + 'static>(
+    out: W,
+    width: u32,
+    height: u32,
+) -> std::result::Result<png::StreamWriter<'static, W>, String> {
+    let mut enc = png::Encoder::new(out, width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.write_header()
+        .and_then(|w| w.into_stream_writer())
+        .map_err(failed)
+}
+
+/// Writes 8-bit RGB pixels (`width × height × 3` bytes, row-major) as PNG with the sRGB chunk.
+pub fn write_png_rgb8(
+    out: impl Write + 'static,
+    width: u32,
+    height: u32,
+    rgb: &[u8],
+) -> Result<()> {
+    let err = |m: String| OutputError::Stream(m);
+    let mut w = png_stream(out, width, height).map_err(err)?;
+    let row = width as usize * 3;
+    for r in rgb.chunks(row.max(1)).take(height as usize) {
+        w.write_all(r).map_err(|e| err(e.to_string()))?;
+    }
+    w.finish().map_err(|e| err(e.to_string()))
+}
+
+/// Tone-mapped rows into a PNG stream.
+struct PngRows<W: Write + 'static> {
+    writer: Option<png::StreamWriter<'static, W>>,
+    exposure: f32,
+    row: Vec<u8>,
+    done: u32,
+    height: u32,
+}
+
+impl<W: Write + 'static> BandSink for PngRows<W> {
+    fn band(&mut self, _y: u32, band: &Frame) -> Result<()> {
+        let w = band.width as usize;
+        let q = |v: f32| (tone_map(v, self.exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+        let writer = self.writer.as_mut().expect("open until finished");
+        for r in 0..band.height as usize {
+            if self.done == self.height {
+                return Err(OutputError::Stream("more rows than the image has".into()));
+            }
+            for (d, c) in self
+                .row
+                .chunks_exact_mut(3)
+                .zip(&band.color[r * w..(r + 1) * w])
+            {
+                d.copy_from_slice(&[q(c[0]), q(c[1]), q(c[2])]);
+            }
+            writer
+                .write_all(&self.row)
+                .map_err(|e| OutputError::Stream(e.to_string()))?;
+            self.done += 1;
+        }
+        Ok(())
+    }
+}
+
+fn write_png_rows<W: Write + 'static>(
+    out: W,
+    width: u32,
+    height: u32,
+    exposure: f32,
+    run: &mut dyn FnMut(&mut dyn BandSink) -> bool,
+) -> std::result::Result<(), String> {
+    let mut sink = PngRows {
+        writer: Some(png_stream(out, width, height)?),
+        exposure,
+        row: vec![0; width as usize * 3],
+        done: 0,
+        height,
+    };
+    if !run(&mut sink) {
+        return Err("the render failed".into());
+    }
+    check_rows(sink.done, height)?;
+    let writer = sink.writer.take().expect("open until finished");
+    writer.finish().map_err(failed)
+}
+
+/// The EXR header of a frame: scanline blocks, ZIP16, increasing lines, [`EXR_CHANNELS`].
+fn exr_header(width: u32, height: u32) -> Header {
+    let channels: SmallVec<[ChannelDescription; 5]> = EXR_CHANNELS
+        .iter()
+        .map(|&name| {
+            let float = matches!(name, "A" | "B" | "G" | "R" | "depth");
+            let ty = if float {
+                SampleType::F32
+            } else {
+                SampleType::U32
+            };
+            ChannelDescription::new(name, ty, !matches!(name, "B" | "G" | "R"))
+        })
+        .collect();
+    Header::new(
+        Text::from("sdfmarch"),
+        (width as usize, height as usize),
+        channels,
+    )
+    .with_encoding(
+        Compression::ZIP16,
+        BlockDescription::ScanLines,
+        LineOrder::Increasing,
+    )
+}
+
+/// Rows gathered into 16-row blocks, each compressed and written when complete.
+struct ExrRows<'w, W: std::io::Write + std::io::Seek> {
+    writer: &'w mut exr::block::writer::ChunkWriter<W>,
+    headers: &'w [Header],
+    block: Frame,
+    lines: u32,
+    done: u32,
+    height: u32,
+}
+
+impl<W: std::io::Write + std::io::Seek> ExrRows<'_, W> {
+    fn emit(&mut self) -> Result<()> {
+        let (w, n) = (self.block.width as usize, self.lines as usize);
+        let y = self.done - self.lines;
+        let b = &self.block;
+        let mut data = Vec::with_capacity(w * n * 4 * EXR_CHANNELS.len());
+        for r in 0..n {
+            let px = r * w..(r + 1) * w;
+            for c in [3, 2, 1, 0] {
+                b.color[px.clone()]
+                    .iter()
+                    .for_each(|v| data.extend_from_slice(&v[c].to_ne_bytes()));
+            }
+            b.depth[px.clone()]
+                .iter()
+                .for_each(|v| data.extend_from_slice(&v.to_ne_bytes()));
+            b.material[px.clone()]
+                .iter()
+                .for_each(|v| data.extend_from_slice(&v.to_ne_bytes()));
+            b.outcome[px.clone()]
+                .iter()
+                .for_each(|v| data.extend_from_slice(&(*v as u32).to_ne_bytes()));
+            b.steps[px]
+                .iter()
+                .for_each(|v| data.extend_from_slice(&v.to_ne_bytes()));
+        }
+        let block = UncompressedBlock {
+            index: BlockIndex {
+                layer: 0,
+                pixel_position: Vec2(0, y as usize),
+                pixel_size: Vec2(w, n),
+                level: Vec2(0, 0),
+            },
+            data,
+        };
+        let err = |e: exr::error::Error| OutputError::Stream(e.to_string());
+        let chunk = block.compress_to_chunk(self.headers).map_err(err)?;
+        self.writer
+            .write_chunk((y / EXR_LINES) as usize, chunk)
+            .map_err(err)?;
+        self.lines = 0;
+        Ok(())
+    }
+}
+
+impl<W: std::io::Write + std::io::Seek> BandSink for ExrRows<'_, W> {
+    fn band(&mut self, _y: u32, band: &Frame) -> Result<()> {
+        for r in 0..band.height {
+            if self.done == self.height {
+                return Err(OutputError::Stream("more rows than the image has".into()));
+            }
+            let row = band_of(band, r, 1);
+            let at = self.lines as usize * band.width as usize..;
+            let at = at.start..at.start + band.width as usize;
+            let b = &mut self.block;
+            b.color[at.clone()].copy_from_slice(&row.color);
+            b.depth[at.clone()].copy_from_slice(&row.depth);
+            b.steps[at.clone()].copy_from_slice(&row.steps);
+            b.material[at.clone()].copy_from_slice(&row.material);
+            b.outcome[at].copy_from_slice(&row.outcome);
+            self.lines += 1;
+            self.done += 1;
+            if self.lines == EXR_LINES || self.done == self.height {
+                self.emit()?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn write_exr<W: Write + std::io::Seek>(
+    out: W,
+    width: u32,
+    height: u32,
+    run: &mut dyn FnMut(&mut dyn BandSink) -> bool,
+) -> std::result::Result<(), String> {
+    let headers: Headers = SmallVec::from_elem(exr_header(width, height), 1);
+    let kept = headers.clone();
+    let mut rows_done = 0;
+    exr::block::write(out, headers, true, |_meta, writer| {
+        let mut sink = ExrRows {
+            writer,
+            headers: &kept,
+            block: Frame::new(width, EXR_LINES.min(height)),
+            lines: 0,
+            done: 0,
+            height,
+        };
+        let ok = run(&mut sink);
+        rows_done = sink.done;
+        if ok {
+            Ok(())
+        } else {
+            Err(exr::error::Error::Aborted)
+        }
+    })
+    .map_err(|e| match e {
+        exr::error::Error::Aborted => "the render failed".to_string(),
+        e => e.to_string(),
+    })?;
+    check_rows(rows_done, height)
+}

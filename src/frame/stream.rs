@@ -1,0 +1,313 @@
+//! Streaming frames: tiles arrive in any order, whole rows leave in order, and only the rows in
+//! flight are in host memory.
+//!
+//! A backend hands finished tiles to a [`TileSink`]; the [`Assembler`] is one: it keeps the rows
+//! that are not complete yet and passes each row, once every tile of it has arrived and every
+//! row above it has gone, to a [`BandSink`] (an image encoder, [`Stats`], a partial frame file,
+//! or several at once through [`Tee`]). A *band* is a [`Frame`] of `width × n` pixels whose top
+//! row is row `y` of the image.
+//!
+//! ```
+//! use sdfmarch::frame::Frame;
+//! use sdfmarch::frame::stream::{Assembler, Collect, TileSink};
+//!
+//! let mut whole = Collect::new(4, 2);
+//! let mut a = Assembler::new(4, 0..2, &mut whole);
+//! let mut right = Frame::new(2, 2);
+//! right.steps = vec![1, 2, 3, 4];
+//! a.tile(2, 0, &right).unwrap(); // the right half first: nothing is complete yet
+//! assert_eq!(a.rows_pending(), 2);
+//! a.tile(0, 0, &Frame::new(2, 2)).unwrap();
+//! a.finish().unwrap();
+//! assert_eq!(whole.into_frame().steps, vec![0, 0, 1, 2, 0, 0, 3, 4]);
+//! ```
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+use super::output::{OutputError, Result};
+use super::{Frame, Outcome};
+
+/// Receives whole rows of an image, top to bottom, each row exactly once.
+pub trait BandSink {
+    /// Rows `y .. y + band.height` of the image (`band.width` is the image's width).
+    fn band(&mut self, y: u32, band: &Frame) -> Result<()>;
+}
+
+/// Receives finished tiles, in any order.
+pub trait TileSink {
+    /// The tile whose top-left pixel is (`x`, `y`) of the image.
+    fn tile(&mut self, x: u32, y: u32, tile: &Frame) -> Result<()>;
+}
+
+/// One row being assembled, with the number of its pixels filled so far.
+struct Row {
+    pixels: Frame,
+    filled: u32,
+    covered: Vec<bool>,
+}
+
+/// Turns tiles in any order into rows in order ([`TileSink`] → [`BandSink`]), holding only the
+/// rows that are not complete yet or wait for a row above them.
+pub struct Assembler<'s> {
+    width: u32,
+    rows: Range<u32>,
+    next: u32,
+    pending: BTreeMap<u32, Row>,
+    sink: &'s mut dyn BandSink,
+}
+
+impl<'s> Assembler<'s> {
+    /// An assembler of rows `rows` (of an image `width` wide) into `sink`.
+    pub fn new(width: u32, rows: Range<u32>, sink: &'s mut dyn BandSink) -> Assembler<'s> {
+        Assembler {
+            width,
+            next: rows.start,
+            rows,
+            pending: BTreeMap::new(),
+            sink,
+        }
+    }
+
+    /// Rows held (begun, or complete but waiting for a row above).
+    pub fn rows_pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    /// Checks that every row arrived and went to the sink.
+    pub fn finish(self) -> Result<()> {
+        if self.next == self.rows.end && self.pending.is_empty() {
+            Ok(())
+        } else {
+            Err(stream_err(format!(
+                "rows {}..{} were not complete when the render ended",
+                self.next, self.rows.end
+            )))
+        }
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        while let Some(row) = self.pending.get(&self.next) {
+            if row.filled < self.width {
+                break;
+            }
+            let row = self.pending.remove(&self.next).expect("the row just seen");
+            self.sink.band(self.next, &row.pixels)?;
+            self.next += 1;
+        }
+        Ok(())
+    }
+}
+
+impl TileSink for Assembler<'_> {
+    fn tile(&mut self, x: u32, y: u32, tile: &Frame) -> Result<()> {
+        let fits = u64::from(x) + u64::from(tile.width) <= u64::from(self.width)
+            && y >= self.rows.start
+            && u64::from(y) + u64::from(tile.height) <= u64::from(self.rows.end);
+        if !fits || y < self.next {
+            return Err(stream_err(format!(
+                "a {}x{} tile at ({x}, {y}) lies outside rows {}..{} not yet written of a \
+                 {}-pixel-wide image",
+                tile.width, tile.height, self.next, self.rows.end, self.width
+            )));
+        }
+        let w = tile.width as usize;
+        for r in 0..tile.height {
+            let row = self.pending.entry(y + r).or_insert_with(|| Row {
+                pixels: Frame::new(self.width, 1),
+                filled: 0,
+                covered: vec![false; self.width as usize],
+            });
+            let dst = x as usize..x as usize + w;
+            if row.covered[dst.clone()].iter().any(|&c| c) {
+                return Err(stream_err(format!("row {} received twice", y + r)));
+            }
+            row.covered[dst].fill(true);
+            let src = r as usize * w..(r as usize + 1) * w;
+            let dst = x as usize..x as usize + w;
+            let p = &mut row.pixels;
+            p.color[dst.clone()].copy_from_slice(&tile.color[src.clone()]);
+            p.depth[dst.clone()].copy_from_slice(&tile.depth[src.clone()]);
+            p.steps[dst.clone()].copy_from_slice(&tile.steps[src.clone()]);
+            p.material[dst.clone()].copy_from_slice(&tile.material[src.clone()]);
+            p.outcome[dst].copy_from_slice(&tile.outcome[src]);
+            row.filled += tile.width;
+        }
+        self.flush()
+    }
+}
+
+impl BandSink for Assembler<'_> {
+    /// A band is a tile as wide as the image.
+    fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
+        self.tile(0, y, band)
+    }
+}
+
+fn stream_err(message: String) -> OutputError {
+    OutputError::Stream(message)
+}
+
+/// The counts a report needs of a streamed frame: outcomes, pixels, non-finite channels,
+/// steps.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Stats {
+    /// Pixels per [`Outcome`] code (hit, far, out of steps, loop limit).
+    pub outcomes: [usize; 4],
+    /// Pixels seen.
+    pub pixels: usize,
+    /// Colour channels that are NaN or infinite.
+    pub non_finite: usize,
+    /// Sum of the step counts.
+    pub steps: u64,
+}
+
+impl Stats {
+    /// The stats of a whole frame.
+    pub fn of(frame: &Frame) -> Stats {
+        let mut s = Stats::default();
+        s.add(frame);
+        s
+    }
+
+    fn add(&mut self, band: &Frame) {
+        for o in &band.outcome {
+            self.outcomes[*o as usize] += 1;
+        }
+        self.pixels += band.len();
+        self.non_finite += band.non_finite_count();
+        self.steps += band.steps.iter().map(|&s| u64::from(s)).sum::<u64>();
+    }
+
+    /// Pixels the device did not compute ([`Outcome::LoopLimit`]).
+    pub fn loop_limited(&self) -> usize {
+        self.outcomes[Outcome::LoopLimit as usize]
+    }
+}
+
+impl BandSink for Stats {
+    fn band(&mut self, _y: u32, band: &Frame) -> Result<()> {
+        self.add(band);
+        Ok(())
+    }
+}
+
+/// Several sinks fed the same rows, in order.
+pub struct Tee<'a>(pub Vec<&'a mut dyn BandSink>);
+
+impl BandSink for Tee<'_> {
+    fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
+        self.0.iter_mut().try_for_each(|s| s.band(y, band))
+    }
+}
+
+/// A whole frame in memory, filled band by band (for what needs every pixel at once: heat
+/// maps normalised to the frame, `--frame`, the reports).
+pub struct Collect {
+    frame: Frame,
+}
+
+impl Collect {
+    /// An empty `width × height` frame to fill.
+    pub fn new(width: u32, height: u32) -> Collect {
+        Collect {
+            frame: Frame::new(width, height),
+        }
+    }
+
+    /// The frame.
+    pub fn into_frame(self) -> Frame {
+        self.frame
+    }
+}
+
+impl BandSink for Collect {
+    fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
+        let start = self.frame.index(0, y);
+        let n = band.len();
+        if band.width != self.frame.width || start + n > self.frame.len() {
+            return Err(stream_err(format!(
+                "a {}x{} band at row {y} does not fit a {}x{} frame",
+                band.width, band.height, self.frame.width, self.frame.height
+            )));
+        }
+        let f = &mut self.frame;
+        f.color[start..start + n].copy_from_slice(&band.color);
+        f.depth[start..start + n].copy_from_slice(&band.depth);
+        f.steps[start..start + n].copy_from_slice(&band.steps);
+        f.material[start..start + n].copy_from_slice(&band.material);
+        f.outcome[start..start + n].copy_from_slice(&band.outcome);
+        Ok(())
+    }
+}
+
+/// Rows `y .. y + n` of a frame, as a band.
+pub fn band_of(frame: &Frame, y: u32, n: u32) -> Frame {
+    let a = frame.index(0, y);
+    let b = frame.index(0, y + n);
+    Frame {
+        width: frame.width,
+        height: n,
+        color: frame.color[a..b].to_vec(),
+        depth: frame.depth[a..b].to_vec(),
+        steps: frame.steps[a..b].to_vec(),
+        material: frame.material[a..b].to_vec(),
+        outcome: frame.outcome[a..b].to_vec(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn numbered(w: u32, h: u32) -> Frame {
+        let mut f = Frame::new(w, h);
+        for (i, s) in f.steps.iter_mut().enumerate() {
+            *s = i as u32;
+        }
+        f
+    }
+
+    #[test]
+    fn tiles_in_any_order_come_out_as_the_frame_in_row_order() {
+        let whole = numbered(7, 5);
+        let mut got = Collect::new(7, 5);
+        let mut a = Assembler::new(7, 0..5, &mut got);
+        // Tiles of 3x2 in reverse order: nothing leaves before the top-left tile arrives.
+        let mut tiles = Vec::new();
+        for ty in (0..5).step_by(2) {
+            for tx in (0..7).step_by(3) {
+                let (w, h) = (3.min(7 - tx), 2.min(5 - ty));
+                let mut t = Frame::new(w, h);
+                for r in 0..h {
+                    for c in 0..w {
+                        t.steps[(r * w + c) as usize] = whole.steps[whole.index(tx + c, ty + r)];
+                    }
+                }
+                tiles.push((tx, ty, t));
+            }
+        }
+        for (x, y, t) in tiles.iter().rev() {
+            a.tile(*x, *y, t).unwrap();
+        }
+        assert_eq!(a.rows_pending(), 0);
+        a.finish().unwrap();
+        assert_eq!(got.into_frame(), whole);
+    }
+
+    #[test]
+    fn missing_overlapping_and_outside_tiles_are_refused() {
+        let mut sink = Stats::default();
+        let mut a = Assembler::new(4, 0..2, &mut sink);
+        a.tile(0, 0, &Frame::new(4, 1)).unwrap();
+        let e = a.tile(0, 0, &Frame::new(4, 1)).unwrap_err();
+        assert!(e.to_string().contains("outside rows 1..2"), "{e}");
+        assert!(a.tile(2, 1, &Frame::new(4, 1)).is_err());
+        a.tile(0, 1, &Frame::new(2, 1)).unwrap();
+        let e = a.tile(1, 1, &Frame::new(2, 1)).unwrap_err();
+        assert!(e.to_string().contains("row 1 received twice"), "{e}");
+        let e = a.finish().unwrap_err();
+        assert!(e.to_string().contains("rows 1..2"), "{e}");
+        assert_eq!(sink.pixels, 4);
+    }
+}
