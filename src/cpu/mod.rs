@@ -65,3 +65,64 @@ fn render_in<T: Real>(
     }
     frame
 }
+
+/// Renders rows `rows` of a `width`×`height` image on the CPU in bands of at most `band_rows`
+/// rows, handing each band to `sink` in order (rows in parallel within a band): host memory
+/// holds one band, never the frame. The pixels are [`render`]'s. `progress` is called with the
+/// rows finished so far. The first error of `sink` ends the render and is returned.
+#[allow(clippy::too_many_arguments)] // the render's inputs, its rows and where they go
+pub fn render_bands<E>(
+    scene: &Scene,
+    (width, height): (u32, u32),
+    precision: Precision,
+    rows: std::ops::Range<u32>,
+    band_rows: u32,
+    sink: &mut dyn FnMut(u32, &Frame) -> Result<(), E>,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<(), E> {
+    match precision {
+        Precision::F32 => {
+            bands_in::<f32, E>(scene, (width, height), rows, band_rows, sink, progress)
+        }
+        Precision::F64 => {
+            bands_in::<f64, E>(scene, (width, height), rows, band_rows, sink, progress)
+        }
+    }
+}
+
+fn bands_in<T: Real, E>(
+    scene: &Scene,
+    (width, height): (u32, u32),
+    rows: std::ops::Range<u32>,
+    band_rows: u32,
+    sink: &mut dyn FnMut(u32, &Frame) -> Result<(), E>,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<(), E> {
+    let analysis = scene.analyse();
+    let shader = Shader::<T>::new(scene, &analysis, width, height);
+    let done = std::sync::atomic::AtomicU32::new(0);
+    let mut y = rows.start;
+    while y < rows.end {
+        let n = band_rows.max(1).min(rows.end - y);
+        let pixels: Vec<Vec<PixelResult>> = (y..y + n)
+            .into_par_iter()
+            .map(|row| {
+                let r = (0..width).map(|x| shader.pixel(x, row)).collect();
+                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+                r
+            })
+            .collect();
+        let mut band = Frame::new(width, n);
+        for (i, r) in pixels.into_iter().flatten().enumerate() {
+            let hit = r.outcome == crate::frame::Outcome::Hit;
+            band.color[i] = [r.rgb[0], r.rgb[1], r.rgb[2], if hit { 1.0 } else { 0.0 }];
+            band.depth[i] = r.t;
+            band.steps[i] = r.steps;
+            band.material[i] = r.material;
+            band.outcome[i] = r.outcome;
+        }
+        sink(y, &band)?;
+        y += n;
+    }
+    Ok(())
+}

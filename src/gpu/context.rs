@@ -302,6 +302,38 @@ impl Context {
         )
     }
 
+    /// Renders rows `rows` of a `width`×`height` image of `kernel` in tiles, handing each tile
+    /// to `sink` as its batch is read back (the tiles of a batch in row-major order, batches in
+    /// order): host memory holds the ring's read-back buffers and what `sink` keeps, never the
+    /// frame. Pixels are those of the whole image's render (the kernel sees the image's size
+    /// and each tile's place in it), so rows rendered apart and put together are the frame.
+    /// `progress(tiles_done, tiles_total)` counts the tiles of `rows`.
+    #[doc(hidden)]
+    #[allow(clippy::too_many_arguments)] // the render's inputs, its rows and where they go
+    pub fn render_stream(
+        &self,
+        kernel: &Kernel,
+        width: u32,
+        height: u32,
+        rows: std::ops::Range<u32>,
+        config: &DispatchConfig,
+        sink: &mut dyn crate::frame::stream::TileSink,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Timing> {
+        let out = dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            Output::Stream { rows, sink },
+            self.fence_timeout,
+            self.fault.lock().expect("fault lock").take(),
+            progress,
+        )?;
+        Ok(out.timing)
+    }
+
     /// [`Context::render`] into a buffer of the caller's instead of host memory: every tile's
     /// records are copied on the device into `target`, record `y * width + x` at byte
     /// `target.offset() + (y * width + x) * 32` ([`crate::abi::PixelRecord`]'s layout). When

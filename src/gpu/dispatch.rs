@@ -5,6 +5,7 @@
 //! Device memory is bounded by the plan: `slots × tiles_per_batch × tile stride` bytes,
 //! whatever the image size ([`TilePlan::max_device_bytes`]).
 
+use std::ops::Range;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -19,6 +20,7 @@ use super::pipeline::Kernel;
 use super::tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, plan_tiles};
 use super::timing::{self, TimestampLog, Timing};
 use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord, PushConstants};
+use crate::frame::stream::TileSink;
 use crate::frame::{Frame, Outcome};
 
 /// A device error injected into a render, to test the error paths: when batch `batch` is
@@ -81,6 +83,22 @@ fn decode_record(c: &[u8]) -> PixelRecord {
     }
 }
 
+/// A tile's records (row stride = tile width, as the ABI says) as a frame of the tile's size.
+fn tile_frame(bytes: &[u8], rect: TileRect) -> Frame {
+    let rb = PIXEL_RECORD_BYTES as usize;
+    let n = rect.w as usize * rect.h as usize;
+    let mut f = Frame::new(rect.w, rect.h);
+    for (i, c) in bytes[..n * rb].chunks_exact(rb).enumerate() {
+        let r = decode_record(c);
+        f.color[i] = r.rgba;
+        f.depth[i] = r.t;
+        f.steps[i] = r.steps;
+        f.material[i] = r.material;
+        f.outcome[i] = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps);
+    }
+    f
+}
+
 /// Copies a tile's records (row stride = tile width, as the ABI says) into the frame.
 fn copy_tile(bytes: &[u8], rect: TileRect, width: u32, records: &mut [PixelRecord]) {
     let rb = PIXEL_RECORD_BYTES as usize;
@@ -129,19 +147,39 @@ impl Drop for Resources {
 }
 
 /// Where a render's records go.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum Output {
+pub(crate) enum Output<'s> {
     /// Read back into host memory ([`GpuRender::records`]).
     Host,
     /// Copied on the device into a buffer of the caller's.
     Buffer(TargetBuffer),
+    /// Rows `rows` of the image only, each tile read back and handed to `sink` as its batch
+    /// completes (tiles in batch order; nothing of the frame is kept).
+    Stream {
+        /// The rows rendered.
+        rows: Range<u32>,
+        /// Where the tiles go.
+        sink: &'s mut dyn TileSink,
+    },
 }
 
-struct Dispatcher<'a> {
+impl Output<'_> {
+    /// The first row rendered and the rows rendered.
+    fn rows(&self, height: u32) -> (u32, u32) {
+        match self {
+            Output::Stream { rows, .. } => (rows.start, rows.end.saturating_sub(rows.start)),
+            _ => (0, height),
+        }
+    }
+}
+
+struct Dispatcher<'a, 's> {
     device: &'a Arc<DeviceShared>,
     kernel: &'a Kernel,
     plan: &'a TilePlan,
-    output: Output,
+    output: Output<'s>,
+    /// The image row of the plan's row 0 (streamed rows), and the image's height.
+    y0: u32,
+    image_height: u32,
     flags: u32,
     timeout: Duration,
     fault: Option<FaultInjection>,
@@ -154,7 +192,7 @@ struct Dispatcher<'a> {
     setup: Duration,
 }
 
-impl Dispatcher<'_> {
+impl Dispatcher<'_, '_> {
     fn timeout_ns(&self) -> u64 {
         u64::try_from(self.timeout.as_nanos()).unwrap_or(u64::MAX)
     }
@@ -286,9 +324,9 @@ impl Dispatcher<'_> {
                     &[offset],
                 );
                 let push = PushConstants {
-                    tile_origin: [rect.x, rect.y],
+                    tile_origin: [rect.x, rect.y + self.y0],
                     tile_size: [rect.w, rect.h],
-                    image_size: [plan.width, plan.height],
+                    image_size: [plan.width, self.image_height],
                     flags: self.flags,
                     pad: 0,
                 };
@@ -353,8 +391,8 @@ impl Dispatcher<'_> {
                 )
             };
         };
-        let target = match self.output {
-            Output::Host => {
+        let target = match &self.output {
+            Output::Host | Output::Stream { .. } => {
                 // Shader writes → host reads (made available by the fence signal).
                 barrier(
                     vk::AccessFlags::SHADER_WRITE,
@@ -364,7 +402,7 @@ impl Dispatcher<'_> {
                 );
                 return;
             }
-            Output::Buffer(target) => target,
+            Output::Buffer(target) => *target,
         };
         barrier(
             vk::AccessFlags::SHADER_WRITE,
@@ -430,7 +468,7 @@ impl Dispatcher<'_> {
         unsafe { d.reset_fences(&fences) }.map_err(|r| vk_err("vkResetFences", r))?;
         let t1 = Instant::now();
         let tiles = plan.batch_tiles(b);
-        if let Output::Host = self.output {
+        if !matches!(self.output, Output::Buffer(_)) {
             slot.buffer.invalidate()?;
             let bytes = slot
                 .buffer
@@ -438,12 +476,13 @@ impl Dispatcher<'_> {
                 .expect("read-back buffers are mapped (checked at creation)");
             for (k, i) in tiles.clone().enumerate() {
                 let off = (plan.tile_stride * k as u64) as usize;
-                copy_tile(
-                    &bytes[off..],
-                    plan.tile_rect(i),
-                    plan.width,
-                    &mut self.records,
-                );
+                let rect = plan.tile_rect(i);
+                match &mut self.output {
+                    Output::Stream { sink, .. } => {
+                        sink.tile(rect.x, rect.y + self.y0, &tile_frame(&bytes[off..], rect))?
+                    }
+                    _ => copy_tile(&bytes[off..], rect, plan.width, &mut self.records),
+                }
             }
         }
         if let (Some(pool), Some(log)) = (&self.res.query_pool, &mut self.timestamps) {
@@ -463,7 +502,7 @@ impl Dispatcher<'_> {
 }
 
 /// Renders `kernel` over a `width`×`height` image, tile by tile, into `output` (with a
-/// caller's buffer, [`GpuRender::records`] is empty).
+/// caller's buffer or a stream, [`GpuRender::records`] is empty).
 #[allow(clippy::too_many_arguments)] // crate-internal; Context::render is the public entry point
 pub(crate) fn render(
     device: &Arc<DeviceShared>,
@@ -471,7 +510,7 @@ pub(crate) fn render(
     width: u32,
     height: u32,
     config: &DispatchConfig,
-    output: Output,
+    output: Output<'_>,
     timeout: Duration,
     fault: Option<FaultInjection>,
     progress: &mut dyn FnMut(usize, usize),
@@ -480,12 +519,19 @@ pub(crate) fn render(
     if !Arc::ptr_eq(&kernel.device, device) {
         return Err(GpuError::ForeignKernel);
     }
-    if let Output::Buffer(target) = output {
-        check_target(device, &target, width, height)?;
+    if let Output::Buffer(target) = &output {
+        check_target(device, target, width, height)?;
+    }
+    let (y0, rows) = output.rows(height);
+    if u64::from(y0) + u64::from(rows) > u64::from(height) {
+        return Err(GpuError::InvalidDispatch(format!(
+            "rows {y0}..{} of a {height}-row image",
+            u64::from(y0) + u64::from(rows)
+        )));
     }
     let plan = plan_tiles(
         width,
-        height,
+        rows,
         kernel.workgroup(),
         config,
         &PlanLimits::of(&device.info),
@@ -506,11 +552,17 @@ pub(crate) fn render(
             device.info.timestamp_period_ns,
         )
     });
+    let records = match output {
+        Output::Host => vec![PixelRecord::default(); width as usize * height as usize],
+        Output::Buffer(_) | Output::Stream { .. } => Vec::new(),
+    };
     let mut disp = Dispatcher {
         device,
         kernel,
         plan: &plan,
         output,
+        y0,
+        image_height: height,
         flags: config.flags,
         timeout,
         fault,
@@ -521,10 +573,7 @@ pub(crate) fn render(
             command_pool,
             device: device.clone(),
         },
-        records: match output {
-            Output::Host => vec![PixelRecord::default(); width as usize * height as usize],
-            Output::Buffer(_) => Vec::new(),
-        },
+        records,
         timestamps,
         tiles_done: 0,
         fence_wait: Duration::ZERO,

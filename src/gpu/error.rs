@@ -180,6 +180,9 @@ pub enum GpuError {
     /// A kernel of another [`super::Context`] was passed to [`super::Context::render`].
     #[error("the kernel was created by another context (another device)")]
     ForeignKernel,
+    /// The sink a streamed render hands its tiles to failed (an image encoder, a file).
+    #[error("the render's output failed: {0}")]
+    Output(#[from] crate::frame::output::OutputError),
 
     /// The device ran out of device memory.
     #[error("out of device memory while rendering {tile} (batch {batch})")]

@@ -26,3 +26,20 @@ pub fn render_cpu(
         kernel_source: None,
     }
 }
+
+/// Renders rows `rows` of a scene with the CPU reference in bands of at most `band_rows` rows,
+/// each handed to `sink` in order ([`crate::cpu::render_bands`]); returns the time it took.
+#[allow(clippy::too_many_arguments)] // the render's inputs, its rows and where they go
+pub fn render_cpu_bands<E>(
+    scene: &Scene,
+    size: (u32, u32),
+    precision: Precision,
+    rows: std::ops::Range<u32>,
+    band_rows: u32,
+    sink: &mut dyn FnMut(u32, &crate::frame::Frame) -> Result<(), E>,
+    progress: &(dyn Fn(u32) + Sync),
+) -> Result<Duration, E> {
+    let start = Instant::now();
+    cpu::render_bands(scene, size, precision, rows, band_rows, sink, progress)?;
+    Ok(start.elapsed())
+}

@@ -52,7 +52,7 @@ pub use cache::{
     CompiledKernel, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_file,
     spirv_cache_key,
 };
-pub use cpu::render_cpu;
+pub use cpu::{render_cpu, render_cpu_bands};
 pub use kernels::CodegenError;
 #[doc(hidden)]
 pub use kernels::{builtin_uses, compile_glsl, runtime_flags, source_kernel};
@@ -160,8 +160,8 @@ pub use crate::gpu::{
 #[doc(hidden)]
 pub use crate::gpu::{DispatchConfig, GpuRender, Kernel, PROBE_ITERATIONS, validate_workgroup};
 
-/// A finished render into a buffer of the caller's ([`VulkanRenderer::render_to_buffer`]),
-/// with its times.
+/// A finished render into a buffer of the caller's ([`VulkanRenderer::render_to_buffer`]) or
+/// into a sink ([`VulkanRenderer::render_stream`]), with its times.
 #[derive(Debug, Clone)]
 pub struct RenderedToBuffer {
     /// Scene → SPIR-V (codegen + shaderc); zero when the SPIR-V was cached.

@@ -304,7 +304,12 @@ impl VulkanRenderer {
     /// the kernel finish ([`Frame::loop_limited`]), naming the device and its loop limit
     /// ([`Context::loop_limit`], probed on first use); `None` when every pixel was computed.
     pub fn loop_limit_error(&self, frame: &Frame) -> Option<RenderError> {
-        let pixels = frame.loop_limited();
+        self.loop_limit_error_of(frame.loop_limited(), frame.len())
+    }
+
+    /// [`VulkanRenderer::loop_limit_error`] of a streamed frame: `pixels` of `total` were not
+    /// computed.
+    pub fn loop_limit_error_of(&self, pixels: usize, total: usize) -> Option<RenderError> {
         if pixels == 0 {
             return None;
         }
@@ -314,7 +319,7 @@ impl VulkanRenderer {
             driver: format!("{} {}", info.driver_name, info.driver_info),
             limit: self.ctx.loop_limit().ok().flatten(),
             pixels,
-            total: frame.len(),
+            total,
             lanes: info.subgroup_size,
         })
     }
@@ -343,6 +348,42 @@ impl VulkanRenderer {
             timing: Some(out.timing),
             wall: start.elapsed(),
             kernel_source: Some(source),
+        })
+    }
+
+    /// Renders rows `rows` of a `width`×`height` image of a scene, handing each tile to `sink`
+    /// as it is read back ([`Context::render_stream`]): nothing of the frame is kept, so any
+    /// size fits in host memory (with [`crate::frame::stream::Assembler`] as the sink, rows
+    /// in order for a streaming encoder). Pixels are those of [`VulkanRenderer::render`]'s
+    /// frame, whatever `rows` are. `progress(tiles_done, tiles_total)` counts the tiles of
+    /// `rows`.
+    #[allow(clippy::too_many_arguments)] // the render's inputs, its rows and where they go
+    pub fn render_stream(
+        &self,
+        scene: &Scene,
+        (width, height): (u32, u32),
+        rows: std::ops::Range<u32>,
+        settings: &VulkanSettings,
+        sink: &mut dyn crate::frame::stream::TileSink,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<RenderedToBuffer> {
+        let start = Instant::now();
+        let (kernel, compile, pipeline, source, flags) = self.prepared(scene, settings)?;
+        let timing = self.ctx.render_stream(
+            &kernel,
+            width,
+            height,
+            rows,
+            &settings.dispatch(flags),
+            sink,
+            progress,
+        )?;
+        Ok(RenderedToBuffer {
+            compile,
+            pipeline,
+            timing,
+            wall: start.elapsed(),
+            kernel_source: source,
         })
     }
 
