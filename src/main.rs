@@ -24,6 +24,9 @@ struct Cli {
 enum Command {
     /// Render a scene (the built-in seed scene when none is given).
     Render(cli::render::RenderArgs),
+    /// Merge the partial frame files of `render --shard I/N` into one image (refusing missing,
+    /// duplicate or mismatched shards).
+    Merge(cli::merge::MergeArgs),
     /// Describe a scene: features, bounds, Lipschitz bounds; or print its kernel.
     Info(cli::info::InfoArgs),
     /// List the Vulkan devices.
@@ -59,6 +62,7 @@ fn main() {
     }
     let result = match cli.command {
         Command::Render(a) => cli::render::run(a),
+        Command::Merge(a) => cli::merge::run(a),
         Command::Info(a) => cli::info::run(a),
         Command::Devices(a) => cli::devices::run(a),
         Command::Compare(a) => cli::compare::run(a),
@@ -106,6 +110,7 @@ mod tests {
             "metric" => "rmse",
             "side" | "sides" => "cpu",
             "fence_timeout" => "5",
+            "shard" => "1/2",
             "workgroup" | "workgroups" | "tile" | "tiles" | "size" | "scaled_size" => "8x8",
             "epsilon" | "relaxation" | "heat_scale" | "max_rmse" => "0.5",
             _ => "1",

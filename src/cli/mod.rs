@@ -6,6 +6,7 @@ pub mod compare;
 pub mod devices;
 pub mod exit;
 pub mod info;
+pub mod merge;
 pub mod probe;
 pub mod profile;
 pub mod quiet;

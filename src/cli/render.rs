@@ -13,10 +13,13 @@ use super::args::{
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
+use sdfmarch::frame::encode::write_streamed;
 use sdfmarch::frame::output::{self, Aov};
+use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
+use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
 use sdfmarch::render::{
-    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits, render_cpu,
-    tuning, workgroup_note,
+    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
+    render_cpu_bands, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
@@ -97,10 +100,32 @@ pub struct RenderArgs {
     /// `sdfmarch compare --side file:FILE`, on this machine or another.
     #[arg(long, value_name = "FILE")]
     frame: Option<PathBuf>,
+    /// Render shard I of N only (1-based): a deterministic share of the tiles (a contiguous
+    /// run of whole tile rows), written with what it is a render of to a partial frame file
+    /// (-o, default `<stem>.shard-I-of-N.sdfpart`) for `sdfmarch merge` (docs/scale.md).
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    shard: Option<(u32, u32)>,
     #[command(flatten)]
     gpu: GpuArgs,
     #[command(flatten)]
     budget: super::budget::BudgetArgs,
+}
+
+/// Parses `--shard I/N`: 1 ≤ I ≤ N.
+fn parse_shard(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("'{s}': expected I/N, e.g. 2/8"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("'{s}': '{v}' is not a shard number ({e})"))
+    };
+    let (i, n) = (num(i)?, num(n)?);
+    if i == 0 || i > n {
+        return Err(format!("'{s}': the shard I must be in 1..=N"));
+    }
+    Ok((i, n))
 }
 
 impl RenderArgs {
@@ -114,7 +139,10 @@ impl RenderArgs {
                 .and_then(|p| p.file_stem())
                 .filter(|s| !s.is_empty());
             let mut name = stem.map_or_else(|| "seed".into(), |s| s.to_os_string());
-            name.push(".png");
+            match self.shard {
+                Some((i, n)) => name.push(format!(".shard-{i}-of-{n}.sdfpart")),
+                None => name.push(".png"),
+            }
             PathBuf::from(name)
         })
     }
@@ -175,7 +203,29 @@ fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
             );
         }
     }
-    output::check_writable(out)?;
+    if args.shard.is_some() {
+        let given: Vec<&str> = [
+            ("--aov", !args.aov.is_empty()),
+            ("--frame", args.frame.is_some()),
+            (
+                "-o -",
+                files::destination(out)? == files::Destination::Stdout,
+            ),
+        ]
+        .into_iter()
+        .filter_map(|(n, g)| g.then_some(n))
+        .collect();
+        if !given.is_empty() {
+            anyhow::bail!(
+                "--shard writes a partial frame file for `sdfmarch merge`; {} need the whole \
+                 frame: give them to merge's image, or render without --shard",
+                given.join(", ")
+            );
+        }
+        output::check_file_writable(out).context("--shard's partial frame file")?;
+    } else {
+        output::check_writable(out)?;
+    }
     let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
     if !args.aov.is_empty() && image_to_stdout {
         anyhow::bail!(
@@ -205,7 +255,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
     check_args(&args, &out)?;
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
-    check_frame_fits(w, h, None)?;
+    // Only heat maps (normalised to the whole frame) and --frame keep the frame: the image
+    // itself streams, rows in flight only.
+    let keep_frame = !args.aov.is_empty() || args.frame.is_some();
+    if keep_frame {
+        check_frame_fits(w, h, None).context("--aov and --frame keep the whole frame")?;
+    }
     if let Some(f) = &args.frame {
         output::check_file_writable(f).context("--frame")?;
     }
@@ -223,36 +278,68 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
     let start = Instant::now();
-    let r = match args.backend {
-        Backend::Cpu => {
-            let progress = Progress::new(u64::from(h), "rows");
-            let f = render_cpu(&scene, w, h, args.precision, &|rows| {
-                progress.set(u64::from(rows))
-            })
-            .frame;
-            progress.finish();
-            let meta = render_meta(&name, &scene, args.precision, None);
-            let render_s = start.elapsed().as_secs_f64();
-            Summary::cpu(f, meta, render_s)
-        }
-        Backend::Vulkan => render_vulkan(&args, &scene, &name, &say)?,
+    let job = match args.backend {
+        Backend::Cpu => None,
+        Backend::Vulkan => Some(prepare_vulkan(&args, &scene)?),
     };
+    let scene = job
+        .as_ref()
+        .and_then(|j| j.chosen.as_ref())
+        .unwrap_or(&scene);
+    let meta = render_meta(
+        &name,
+        scene,
+        args.precision,
+        job.as_ref().map(|j| (&j.info, &j.settings)),
+    );
+    let tile = job
+        .as_ref()
+        .map_or(CPU_SHARD_TILE, |j| j.settings.tile)
+        .map(|t| t.max(1));
+    let rows = rows_of(args.shard, h, tile)?;
+    let mut stats = Stats::default();
+    let mut collect = keep_frame.then(|| Collect::new(w, h));
+    let mut produce = |sink: &mut dyn BandSink| -> Result<Summary> {
+        let mut sinks: Vec<&mut dyn BandSink> = vec![sink, &mut stats];
+        if let Some(c) = collect.as_mut() {
+            sinks.push(c);
+        }
+        let mut tee = Tee(sinks);
+        match &job {
+            None => render_cpu_job(&args, scene, rows.clone(), &mut tee),
+            Some(j) => render_vulkan_job(&args, j, scene, rows.clone(), &mut tee, &say),
+        }
+    };
+    let mut r = match args.shard {
+        None => write_streamed(&out, (w, h), scene.exposure as f32, &mut produce),
+        Some((i, n)) => {
+            let header = PartHeader {
+                shard: i,
+                shards: n,
+                width: w,
+                height: h,
+                rows: [rows.start, rows.end],
+                tile,
+                tiles: shard_tiles(w, rows.clone(), tile),
+                exposure: scene.exposure as f32,
+                meta: meta.clone(),
+            };
+            write_part(&out, &header, &mut produce)
+        }
+    }
+    .with_context(|| format!("rendering {name} to {}", out.display()))?;
+    r.stats = stats;
+    r.meta = meta;
+    if let Some(j) = &job {
+        r.not_computed = j
+            .renderer
+            .loop_limit_error_of(r.stats.loop_limited(), r.stats.pixels);
+        r.studied_s = j.studied_s;
+    }
     // The summary's time is the render's, not the budget study's (`--max-error`).
     let wall_s = start.elapsed().as_secs_f64() - r.studied_s;
-    output::write_image(&r.frame, scene.exposure as f32, &out)
-        .with_context(|| format!("writing the render of {name}"))?;
-    for aov in &args.aov {
-        let path = output::aov_path(&out, *aov);
-        output::write_png(
-            &sdfmarch::report::common::legend::aov_heat_map(&r.frame, *aov),
-            &path,
-        )?;
-        eprintln!("wrote {} heat map to {}", aov.name(), path.display());
-    }
-    if let Some(path) = &args.frame {
-        write_frame_file_with_meta(&r.frame, Some(&r.meta), path)
-            .with_context(|| format!("writing the frame of {name}"))?;
-        eprintln!("wrote the frame to {}", path.display());
+    if let Some(frame) = collect.map(Collect::into_frame) {
+        write_full_frame_outputs(&args, &out, &frame, &r, &name)?;
     }
     let report = RenderReport::new(
         (args.size, args.backend, args.precision),
@@ -273,13 +360,88 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
 }
 
-/// The Vulkan render of `run`.
-fn render_vulkan(
+/// The rows a render covers: all of them, or shard I/N's ([`shard_rows`]).
+fn rows_of(shard: Option<(u32, u32)>, h: u32, tile: [u32; 2]) -> Result<std::ops::Range<u32>> {
+    let Some((i, n)) = shard else {
+        return Ok(0..h);
+    };
+    let th = tile[1].min(h);
+    shard_rows(h, th, i, n).with_context(|| {
+        format!(
+            "--shard {i}/{n}: the {h} rows make {} tile rows of {th} (the tile height): give at \
+             most that many shards, or a smaller --tile",
+            h.div_ceil(th)
+        )
+    })
+}
+
+/// What needs the whole frame: the AOV heat maps (normalised to it) and `--frame`.
+fn write_full_frame_outputs(
+    args: &RenderArgs,
+    out: &std::path::Path,
+    frame: &sdfmarch::frame::Frame,
+    r: &Summary,
+    name: &str,
+) -> Result<()> {
+    for aov in &args.aov {
+        let path = output::aov_path(out, *aov);
+        output::write_png(
+            &sdfmarch::report::common::legend::aov_heat_map(frame, *aov),
+            &path,
+        )?;
+        eprintln!("wrote {} heat map to {}", aov.name(), path.display());
+    }
+    if let Some(path) = &args.frame {
+        write_frame_file_with_meta(frame, Some(&r.meta), path)
+            .with_context(|| format!("writing the frame of {name}"))?;
+        eprintln!("wrote the frame to {}", path.display());
+    }
+    Ok(())
+}
+
+/// Rows of the CPU reference into `sink`, in bands of about [`CPU_BAND_PIXELS`] pixels.
+fn render_cpu_job(
     args: &RenderArgs,
     scene: &Scene,
-    name: &str,
-    say: &dyn Fn(String),
+    rows: std::ops::Range<u32>,
+    sink: &mut dyn BandSink,
 ) -> Result<Summary> {
+    let (w, h) = args.size;
+    let progress = Progress::new(u64::from(rows.end - rows.start), "rows");
+    let band_rows = (CPU_BAND_PIXELS / u64::from(w)).clamp(1, u64::from(h)) as u32;
+    let took = render_cpu_bands(
+        scene,
+        (w, h),
+        args.precision,
+        rows,
+        band_rows,
+        &mut |y, band| sink.band(y, band),
+        &|done| progress.set(u64::from(done)),
+    );
+    progress.finish();
+    let took = took.context("writing the rendered rows")?;
+    Ok(Summary::cpu(took.as_secs_f64()))
+}
+
+/// The tile grid of a CPU render's shards (`--shard`): tile rows of 64.
+const CPU_SHARD_TILE: [u32; 2] = [256, 64];
+
+/// Pixels the CPU reference renders at once (one band of rows; rows in parallel within it).
+const CPU_BAND_PIXELS: u64 = 1 << 18;
+
+/// The Vulkan device, settings and scene of a render, ready before its output opens.
+struct VulkanJob {
+    renderer: VulkanRenderer,
+    info: sdfmarch::render::DeviceInfo,
+    settings: VulkanSettings,
+    /// The scene with the marcher settings `--max-error` chose.
+    chosen: Option<Scene>,
+    /// Seconds of the error-budget study.
+    studied_s: f64,
+}
+
+/// Opens the device, runs the error-budget study (`--max-error`) and applies the tuning cache.
+fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
     let (w, h) = args.size;
     let options = gpu_options(&args.gpu.device, args.gpu.validation);
     let cache = (!args.no_cache)
@@ -308,56 +470,74 @@ fn render_vulkan(
         user_wg,
         &mut settings,
     )?;
-    let studied = study_start.elapsed().as_secs_f64();
-    let scene = chosen.as_ref().unwrap_or(scene);
+    let studied_s = study_start.elapsed().as_secs_f64();
     if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {
-        super::profile::apply_tuning(&info, scene, w, h, &mut settings);
+        super::profile::apply_tuning(&info, chosen.as_ref().unwrap_or(scene), w, h, &mut settings);
     }
     let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
     if let Some(note) = note {
         eprintln!("note: {note}");
     }
+    Ok(VulkanJob {
+        renderer,
+        info,
+        settings,
+        chosen,
+        studied_s,
+    })
+}
+
+/// Rows of the Vulkan render into `sink`: tiles as they are read back, assembled into rows.
+fn render_vulkan_job(
+    args: &RenderArgs,
+    job: &VulkanJob,
+    scene: &Scene,
+    rows: std::ops::Range<u32>,
+    sink: &mut dyn BandSink,
+    say: &dyn Fn(String),
+) -> Result<Summary> {
+    let (w, h) = args.size;
+    let info = &job.info;
     let progress = Progress::new(1, "tiles");
-    let rendered = renderer.render(scene, w, h, &settings, &mut |done, total| {
-        progress.bar.set_length(total as u64);
-        progress.set(done as u64)
-    });
+    let mut assembler = Assembler::new(w, rows.clone(), sink);
+    let rendered = job.renderer.render_stream(
+        scene,
+        (w, h),
+        rows,
+        &job.settings,
+        &mut assembler,
+        &mut |done, total| {
+            progress.bar.set_length(total as u64);
+            progress.set(done as u64)
+        },
+    );
     progress.finish();
-    for warning in renderer.cache_warnings() {
+    for warning in job.renderer.cache_warnings() {
         eprintln!("warning: {warning}");
     }
-    let r = rendered.with_context(|| format!("rendering {name} on {}", info.name))?;
-    args.gpu.validation.report(&renderer);
+    let r = rendered.with_context(|| format!("rendering on {}", info.name))?;
+    assembler.finish()?;
+    args.gpu.validation.report(&job.renderer);
     say(format!(
         "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s)",
         (r.compile + r.pipeline).as_secs_f64(),
         match r.kernel_source {
-            Some(KernelSource::Disk) => "SPIR-V from the kernel cache",
-            Some(KernelSource::Memory) => "SPIR-V from memory",
+            KernelSource::Disk => "SPIR-V from the kernel cache",
+            KernelSource::Memory => "SPIR-V from memory",
             _ => "generated and compiled",
         },
         r.compile.as_secs_f64(),
         r.pipeline.as_secs_f64(),
     ));
-    let not_computed = renderer.loop_limit_error(&r.frame);
-    let meta = render_meta(name, scene, args.precision, Some((&info, &settings)));
-    let render = r.timing.as_ref().map_or(r.wall, |t| t.wall);
     Ok(Summary {
         compile_s: (r.compile + r.pipeline).as_secs_f64(),
-        render_s: render.as_secs_f64(),
-        kernel_source: r.kernel_source,
-        gpu_s: r
-            .timing
-            .as_ref()
-            .and_then(|t| t.gpu_sum_ns)
-            .map(|g| g * 1e-9),
-        tiles: r.timing.as_ref().map(|t| t.tiles),
-        frame: r.frame,
-        meta,
-        device: Some(info),
-        settings: Some(settings),
-        not_computed,
-        studied_s: studied,
+        render_s: r.timing.wall.as_secs_f64(),
+        kernel_source: Some(r.kernel_source),
+        gpu_s: r.timing.gpu_sum_ns.map(|g| g * 1e-9),
+        tiles: Some(r.timing.tiles),
+        device: Some(info.clone()),
+        settings: Some(job.settings),
+        ..Summary::cpu(0.0)
     })
 }
 

@@ -6,8 +6,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use sdfmarch::Precision;
-use sdfmarch::frame::Frame;
 use sdfmarch::frame::codec::FrameMeta;
+use sdfmarch::frame::stream::Stats;
 use sdfmarch::render::{Backend, DeviceInfo, KernelSource, RenderError, VulkanSettings};
 use sdfmarch::report::common::schema::Device;
 
@@ -69,7 +69,7 @@ impl RenderReport {
         wall_s: f64,
     ) -> RenderReport {
         let (w, h) = size;
-        let [hit, far, steps, cut] = r.frame.outcome_counts();
+        let [hit, far, steps, cut] = r.stats.outcomes;
         let render_s = r.render_s.max(f64::MIN_POSITIVE);
         RenderReport {
             scene: scene.to_string(),
@@ -132,10 +132,10 @@ impl RenderReport {
     }
 }
 
-/// What a render gives `run`: the frame, its times, the device, the loop-limit error when
-/// pixels were not computed, and what the frame is a render of (for `--frame`).
+/// What a render gives `run`: the counts of its (streamed) frame, its times, the device, the
+/// loop-limit error when pixels were not computed, and what the frame is a render of.
 pub struct Summary {
-    pub(super) frame: Frame,
+    pub(super) stats: Stats,
     pub(super) meta: FrameMeta,
     /// Render time, compilation excluded.
     pub(super) render_s: f64,
@@ -152,10 +152,11 @@ pub struct Summary {
 }
 
 impl Summary {
-    pub(super) fn cpu(frame: Frame, meta: FrameMeta, render_s: f64) -> Summary {
+    /// A CPU render's summary (the counts and the metadata are filled in after the render).
+    pub(super) fn cpu(render_s: f64) -> Summary {
         Summary {
-            frame,
-            meta,
+            stats: Stats::default(),
+            meta: FrameMeta::default(),
             render_s,
             compile_s: 0.0,
             kernel_source: None,
