@@ -1,6 +1,7 @@
 //! Every `sdfmarch ...` command shown in README.md and docs/*.md runs as shown (the binary's
 //! own test, `every_command_shown_in_the_docs_parses`, checks that all of them parse). The
-//! cheap commands — `render`, `info`, `devices`, `--help`, and `compare` between the default
+//! cheap commands — `render`, `info`, `devices`, `merge` (of the shards rendered by the
+//! commands shown before it, in order), `--help`, and `compare` between the default
 //! Vulkan device and the CPU — run for real in a scratch folder that has the repository's
 //! `scenes/`, with `--size` cut to at most 64×48 (a render of that size is enough to show the
 //! command works); a command the docs show failing (an `error:` line follows it) must fail
@@ -22,7 +23,7 @@ fn runs(c: &DocCommand) -> bool {
         return true;
     }
     match sub {
-        "render" | "info" | "devices" => true,
+        "render" | "info" | "devices" | "merge" => true,
         "compare" => c
             .args
             .iter()

@@ -1,0 +1,357 @@
+//! Scale: a large render streams its image with bounded host memory (peak RSS of a child
+//! process, not a time), shards rendered in parallel merge into the single render's bytes, bad
+//! sets of shards are refused by name, the EXR carries every AOV as a float or u32 channel (read
+//! back with the `exr` crate) and the PNG has its sRGB chunk (docs/scale.md).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use sdfmarch::frame::codec::read_frame_file;
+use sdfmarch::frame::output::write_image;
+
+/// A cheap scene: one sphere, few steps, no AO, so a large image renders in seconds.
+const SPHERE: &str = "Scene(
+    camera: (eye: (0.0, 0.0, -4.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), fov: 30.0),
+    lights: [Point(position: (-4.0, 6.0, -6.0), color: (1.0, 1.0, 1.0), intensity: 1.0)],
+    background: Gradient(top: (0.35, 0.45, 0.7), bottom: (0.05, 0.05, 0.08)),
+    ambient: (0.2, 0.2, 0.2),
+    exposure: 1.6,
+    settings: (max_steps: 32, ao: None),
+    root: Sphere(radius: 1.0),
+)";
+
+fn sdfmarch() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
+}
+
+fn run_ok(dir: &Path, args: &[&str]) -> String {
+    let out = sdfmarch().args(args).current_dir(dir).output().unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "sdfmarch {}: {text}", args.join(" "));
+    text
+}
+
+/// Runs `sdfmarch args` and returns (exit code, stderr).
+fn run_err(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let out = sdfmarch().args(args).current_dir(dir).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The high-water mark of a child's resident set (`VmHWM` of /proc/PID/status), in KiB,
+/// sampled until it exits (the mark only grows, so the last sample is the peak up to then).
+fn peak_rss_kib(mut cmd: Command) -> (u64, std::process::ExitStatus) {
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&status_file) {
+            let hwm = text
+                .lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok());
+            peak = peak.max(hwm.unwrap_or(0));
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            return (peak, status);
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_large_render_streams_its_image_within_a_bounded_resident_set() {
+    // 8192x1024: the whole-frame path held ~60 B a pixel (records and frame), ~540 MB here;
+    // streaming holds the rows in flight: the bound is 256 MiB for the process, driver included.
+    const BOUND_KIB: u64 = 256 * 1024;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("sphere.ron"), SPHERE).unwrap();
+    for out in ["big.png", "big.exr"] {
+        let mut cmd = sdfmarch();
+        cmd.current_dir(dir.path()).args([
+            "render",
+            "sphere.ron",
+            "--size",
+            "8192x1024",
+            "-o",
+            out,
+        ]);
+        let (kib, status) = peak_rss_kib(cmd);
+        assert!(status.success(), "render -o {out}: {status}");
+        assert!(kib > 0, "no VmHWM read for the child");
+        assert!(
+            kib <= BOUND_KIB,
+            "render 8192x1024 -o {out}: peak RSS {} MiB > {} MiB",
+            kib / 1024,
+            BOUND_KIB / 1024
+        );
+        let len = std::fs::metadata(dir.path().join(out)).unwrap().len();
+        assert!(len > 0, "{out} is empty");
+    }
+    let img = image::open(dir.path().join("big.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (8192, 1024));
+}
+
+/// Renders `args` in `shards` shards with `xargs -P`, merges them to PNG and EXR and checks
+/// both are byte-identical to the single render's.
+fn shards_match_the_single_render(dir: &Path, args: &[&str], shards: u32) {
+    let mut whole = args.to_vec();
+    whole.extend(["-o", "whole.png"]);
+    run_ok(dir, &whole);
+    let mut whole = args.to_vec();
+    whole.extend(["-o", "whole.exr"]);
+    run_ok(dir, &whole);
+    let list: String = (1..=shards).map(|i| format!("{i}\n")).collect();
+    let mut xargs = Command::new("xargs")
+        .args(["-P", "4", "-I{}", env!("CARGO_BIN_EXE_sdfmarch")])
+        .args(args)
+        .args([
+            "--shard",
+            &format!("{{}}/{shards}"),
+            "-o",
+            "part-{}.sdfpart",
+        ])
+        .current_dir(dir)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    use std::io::Write as _;
+    xargs
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(list.as_bytes())
+        .unwrap();
+    let out = xargs.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "xargs -P: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Given in reverse order: merge sorts them by shard.
+    let parts: Vec<String> = (1..=shards)
+        .rev()
+        .map(|i| format!("part-{i}.sdfpart"))
+        .collect();
+    for image in ["merged.png", "merged.exr"] {
+        let mut merge = vec!["merge"];
+        merge.extend(parts.iter().map(String::as_str));
+        merge.extend(["-o", image]);
+        run_ok(dir, &merge);
+        let ext = &image[7..];
+        let a = std::fs::read(dir.join(format!("whole.{ext}"))).unwrap();
+        let b = std::fs::read(dir.join(image)).unwrap();
+        assert!(
+            a == b,
+            "{args:?} in {shards} shards: merged .{ext} ({} bytes) differs from the single \
+             render's ({} bytes), first at byte {:?}",
+            b.len(),
+            a.len(),
+            a.iter().zip(&b).position(|(x, y)| x != y)
+        );
+    }
+}
+
+#[test]
+fn shards_run_in_parallel_merge_into_the_single_render_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    // Vulkan: 5 tile rows of 32 in 4 shards (one shard of 2 tile rows); a width that is not a
+    // multiple of the tile.
+    shards_match_the_single_render(
+        dir.path(),
+        &["render", "--size", "150x130", "--tile", "32x32"],
+        4,
+    );
+    // The CPU reference (tile rows of 64): 3 shards of a 72x150 image.
+    let dir = tempfile::tempdir().unwrap();
+    shards_match_the_single_render(
+        dir.path(),
+        &["render", "--backend", "cpu", "--size", "72x150"],
+        3,
+    );
+}
+
+#[test]
+fn missing_duplicate_mismatched_and_truncated_shards_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["render", "--size", "64x96", "--tile", "32x32"];
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let out = format!("p{i}.sdfpart");
+        let mut args = base.to_vec();
+        args.extend(["--shard", &shard, "-o", &out]);
+        run_ok(d, &args);
+    }
+    // Shard 2 of another render: another size.
+    run_ok(
+        d,
+        &[
+            "render",
+            "--size",
+            "64x97",
+            "--tile",
+            "32x32",
+            "--shard",
+            "2/3",
+            "-o",
+            "other.sdfpart",
+        ],
+    );
+    let bytes = std::fs::read(d.join("p3.sdfpart")).unwrap();
+    std::fs::write(d.join("cut.sdfpart"), &bytes[..bytes.len() - 29]).unwrap();
+    let cases: [(&[&str], &[&str]); 5] = [
+        (
+            &["p1.sdfpart", "p3.sdfpart"],
+            &["shard 2 of 3 missing", "hold shards 1, 3"],
+        ),
+        (
+            &["p1.sdfpart", "p2.sdfpart", "p2.sdfpart", "p3.sdfpart"],
+            &["shard 2/3 given twice", "p2.sdfpart"],
+        ),
+        (
+            &["p1.sdfpart", "other.sdfpart", "p3.sdfpart"],
+            &[
+                "other.sdfpart",
+                "p1.sdfpart",
+                "image size",
+                "64x97",
+                "64x96",
+            ],
+        ),
+        (
+            &["p1.sdfpart", "p2.sdfpart", "cut.sdfpart"],
+            &["cut.sdfpart", "truncated"],
+        ),
+        (
+            &["p1.sdfpart", "scene.ron"],
+            &["scene.ron", "not a partial frame file"],
+        ),
+    ];
+    std::fs::write(d.join("scene.ron"), SPHERE).unwrap();
+    for (parts, words) in cases {
+        let mut args = vec!["merge"];
+        args.extend_from_slice(parts);
+        args.extend(["-o", "merged.png"]);
+        let (code, err) = run_err(d, &args);
+        assert_eq!(code, Some(2), "merge {parts:?}: exit {code:?}: {err}");
+        for w in words {
+            assert!(err.contains(w), "merge {parts:?}: '{w}' not in: {err}");
+        }
+        assert!(
+            !d.join("merged.png").exists(),
+            "merge {parts:?} left an image"
+        );
+    }
+    // A shard the image has no tile rows for, and shards with what needs the whole frame.
+    let (code, err) = run_err(d, &["render", "--size", "64x96", "--shard", "2/3"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--shard 2/3") && err.contains("tile rows"),
+        "{err}"
+    );
+    let (code, err) = run_err(
+        d,
+        &[
+            "render", "--size", "64x96", "--shard", "1/1", "--aov", "depth",
+        ],
+    );
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--aov"), "{err}");
+    let (code, err) = run_err(d, &["render", "--shard", "0/3"]);
+    assert_eq!(code, Some(2), "{err}");
+}
+
+#[test]
+fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (out, frame) in [("v.exr", "v.frame"), ("v.png", "w.frame")] {
+        run_ok(
+            d,
+            &[
+                "render", "--size", "67x45", "--tile", "16x16", "-o", out, "--frame", frame,
+            ],
+        );
+    }
+    let frame = read_frame_file(&d.join("v.frame")).unwrap();
+    let img = exr::prelude::read_all_flat_layers_from_file(d.join("v.exr")).unwrap();
+    let layer = &img.layer_data[0];
+    assert_eq!(
+        (layer.size.0, layer.size.1),
+        (67, 45),
+        "the EXR's data window"
+    );
+    let names: Vec<String> = layer
+        .channel_data
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
+    assert_eq!(
+        names,
+        ["A", "B", "G", "R", "depth", "material", "outcome", "steps"]
+    );
+    use exr::prelude::FlatSamples;
+    let n = frame.len();
+    for ch in &layer.channel_data.list {
+        let name = ch.name.to_string();
+        let (want_f, want_u): (Vec<f32>, Vec<u32>) = match name.as_str() {
+            "R" => (frame.color.iter().map(|c| c[0]).collect(), vec![]),
+            "G" => (frame.color.iter().map(|c| c[1]).collect(), vec![]),
+            "B" => (frame.color.iter().map(|c| c[2]).collect(), vec![]),
+            "A" => (frame.color.iter().map(|c| c[3]).collect(), vec![]),
+            "depth" => (frame.depth.clone(), vec![]),
+            "steps" => (vec![], frame.steps.clone()),
+            "material" => (vec![], frame.material.clone()),
+            "outcome" => (vec![], frame.outcome.iter().map(|&o| o as u32).collect()),
+            other => panic!("unexpected channel {other}"),
+        };
+        match &ch.sample_data {
+            FlatSamples::F32(v) => {
+                assert_eq!(v.len(), n, "{name}");
+                let bad = v
+                    .iter()
+                    .zip(&want_f)
+                    .position(|(a, b)| a.to_bits() != b.to_bits());
+                assert_eq!(bad, None, "{name}: first pixel differing from the frame");
+            }
+            FlatSamples::U32(v) => {
+                assert_eq!(v, &want_u, "{name}: differs from the frame");
+            }
+            FlatSamples::F16(_) => panic!("{name} is f16"),
+        }
+    }
+    // The frame has misses and hits: the channels were not trivially equal.
+    assert!(frame.material.contains(&sdfmarch::frame::NO_MATERIAL));
+    assert!(frame.outcome.contains(&sdfmarch::frame::Outcome::Hit));
+
+    // The PNG: the sRGB chunk, and the streamed file is the whole frame's file, byte for byte.
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(d.join("v.png")).unwrap(),
+    ));
+    let reader = decoder.read_info().unwrap();
+    assert!(
+        reader.info().srgb.is_some(),
+        "no sRGB chunk in the rendered PNG"
+    );
+    let frame = read_frame_file(&d.join("w.frame")).unwrap();
+    write_image(&frame, 1.6, &d.join("whole.png")).unwrap();
+    assert!(
+        std::fs::read(d.join("whole.png")).unwrap() == std::fs::read(d.join("v.png")).unwrap(),
+        "the streamed PNG differs from the PNG of the whole frame"
+    );
+}
