@@ -312,10 +312,12 @@ fn write_exr<W: Write + std::io::Seek>(
         };
         let ok = run(&mut sink);
         rows_done = sink.done;
-        if ok {
-            Ok(())
-        } else {
+        if !ok {
             Err(exr::error::Error::Aborted)
+        } else if let Err(short) = check_rows(sink.done, height) {
+            Err(exr::error::Error::Invalid(short.into()))
+        } else {
+            Ok(())
         }
     })
     .map_err(|e| match e {
@@ -323,4 +325,49 @@ fn write_exr<W: Write + std::io::Seek>(
         e => e.to_string(),
     })?;
     check_rows(rows_done, height)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_or_short_stream_leaves_the_previous_file_and_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in ["out.png", "out.exr"] {
+            let path = dir.path().join(name);
+            std::fs::write(&path, b"the previous image").unwrap();
+            // The render fails after a row: its error comes back, the file is untouched.
+            let err = write_streamed(&path, (4, 3), 1.0, |sink| {
+                sink.band(0, &Frame::new(4, 1))?;
+                Err::<(), _>(OutputError::Stream("the device was lost".into()))
+            })
+            .unwrap_err();
+            assert!(err.to_string().contains("device was lost"), "{err}");
+            // Too few rows: refused, naming the count.
+            let err = write_streamed(&path, (4, 3), 1.0, |sink| sink.band(0, &Frame::new(4, 2)))
+                .unwrap_err();
+            assert!(err.to_string().contains("2 of 3 rows"), "{name}: {err}");
+            assert_eq!(std::fs::read(&path).unwrap(), b"the previous image");
+            // Rows in bands of any height give the same bytes as the whole frame at once.
+            let mut f = Frame::new(5, 37);
+            for (i, c) in f.color.iter_mut().enumerate() {
+                *c = [i as f32 * 0.01, 0.5, 1.0 / (i as f32 + 1.0), 1.0];
+            }
+            write_frame_image(&f, 1.0, &path).unwrap();
+            let whole = std::fs::read(&path).unwrap();
+            write_streamed(&path, (5, 37), 1.0, |sink| {
+                for (y, n) in [(0, 3), (3, 17), (20, 1), (21, 16)] {
+                    sink.band(y, &band_of(&f, y, n))?;
+                }
+                Ok::<(), OutputError>(())
+            })
+            .unwrap();
+            assert!(
+                std::fs::read(&path).unwrap() == whole,
+                "{name}: banding changed the bytes"
+            );
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
 }
