@@ -498,22 +498,5 @@ pub fn ray_box_exit<T: Real>(
     far: T,
     grow: T,
 ) -> Option<T> {
-    let mut t0 = T::zero();
-    let mut t1 = far;
-    for i in 0..3 {
-        let a = lo[i] - grow;
-        let b = hi[i] + grow;
-        if rd[i] == T::zero() {
-            if ro[i] < a || ro[i] > b {
-                return None;
-            }
-        } else {
-            let inv = T::one() / rd[i];
-            let ta = (a - ro[i]) * inv;
-            let tb = (b - ro[i]) * inv;
-            t0 = t0.max(ta.min(tb));
-            t1 = t1.min(ta.max(tb));
-        }
-    }
-    if t0 > t1 { None } else { Some(t1) }
+    ray_box_span(ro, rd, lo, hi, far, grow).map(|(_, t1)| t1)
 }

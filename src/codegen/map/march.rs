@@ -14,19 +14,7 @@ use crate::scene::Node;
 impl Gen<'_> {
     /// The guard test of a child: true where its bound (times `l`) does not exceed `thr`.
     fn march_guard(&self, b: &LowerBound, p: &str, thr: &str) -> String {
-        let lo = self.v3(cull::capped(b.aabb.min));
-        let hi = self.v3(cull::capped(b.aabb.max));
-        match &b.radial {
-            None => format!("!cull_box({p}, {lo}, {hi}, {thr})"),
-            Some(r) => format!(
-                "!cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, {thr})",
-                self.v3(r.centre),
-                r.plane.0,
-                r.plane.1,
-                self.s(r.rate),
-                self.s(r.stretch)
-            ),
-        }
+        format!("!{}", self.cull_test(b, p, thr))
     }
 
     /// A top union of the march (`march_union` in src/cpu/sdf.rs).

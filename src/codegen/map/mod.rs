@@ -206,6 +206,24 @@ impl Gen<'_> {
         self.lit.v3(v)
     }
 
+    /// The culling test of a bound at `p`: true where the bound (its box, or its radial bound
+    /// for a twist or bend) is farther than `thr` (`cull_box` / `cull_radial` in the library).
+    fn cull_test(&self, b: &LowerBound, p: &str, thr: &str) -> String {
+        let lo = self.v3(cull::capped(b.aabb.min));
+        let hi = self.v3(cull::capped(b.aabb.max));
+        match &b.radial {
+            None => format!("cull_box({p}, {lo}, {hi}, {thr})"),
+            Some(r) => format!(
+                "cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, {thr})",
+                self.v3(r.centre),
+                r.plane.0,
+                r.plane.1,
+                self.s(r.rate),
+                self.s(r.stretch)
+            ),
+        }
+    }
+
     /// The box of the warp at pre-order `i` (its bounds, capped as the CPU reference's
     /// `Reach`), as literals, for its far field (`warp_far.glsl`).
     fn far_box(&self, i: usize) -> (String, String) {
@@ -340,19 +358,7 @@ impl Gen<'_> {
                     match guard {
                         None => self.line("{"),
                         Some(b) => {
-                            let lo = self.v3(cull::capped(b.aabb.min));
-                            let hi = self.v3(cull::capped(b.aabb.max));
-                            let test = match &b.radial {
-                                None => format!("cull_box({p}, {lo}, {hi}, t{i})"),
-                                Some(r) => format!(
-                                    "cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, t{i})",
-                                    self.v3(r.centre),
-                                    r.plane.0,
-                                    r.plane.1,
-                                    self.s(r.rate),
-                                    self.s(r.stretch)
-                                ),
-                            };
+                            let test = self.cull_test(b, p, &format!("t{i}"));
                             self.line(format!("CULL_WHERE(!{test}) {{"));
                         }
                     }
