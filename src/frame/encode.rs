@@ -29,8 +29,8 @@ use exr::meta::{BlockDescription, Headers};
 use exr::prelude::{Compression, SmallVec, Text, Vec2};
 use image::ImageFormat;
 
-use super::output::{OutputError, Result, image_format, write_atomic};
 use super::stream::{BandSink, band_of};
+use super::target::{OutputError, Result, image_format, write_atomic};
 use super::{Frame, tone_map};
 
 /// Rows per EXR block (ZIP16).

@@ -13,6 +13,7 @@ pub mod encode;
 pub mod output;
 pub mod part;
 pub mod stream;
+mod target;
 
 use serde::{Deserialize, Serialize};
 

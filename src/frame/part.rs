@@ -23,8 +23,8 @@ use serde::{Deserialize, Serialize};
 
 use super::codec::FrameMeta;
 use super::encode::write_streamed;
-use super::output::{OutputError, write_atomic};
 use super::stream::BandSink;
+use super::target::{OutputError, write_atomic};
 use super::{Frame, Outcome};
 
 /// The magic bytes at the start of a partial frame file.
@@ -190,7 +190,7 @@ struct PartRows<W: Write> {
 }
 
 impl<W: Write> BandSink for PartRows<W> {
-    fn band(&mut self, y: u32, band: &Frame) -> super::output::Result<()> {
+    fn band(&mut self, y: u32, band: &Frame) -> super::target::Result<()> {
         if y != self.next || band.width != self.width || y + band.height > self.end {
             return Err(OutputError::Stream(format!(
                 "rows {y}..{} do not follow row {} of the shard's rows ..{}",

@@ -25,7 +25,7 @@
 use std::collections::BTreeMap;
 use std::ops::Range;
 
-use super::output::{OutputError, Result};
+use super::target::{OutputError, Result};
 use super::{Frame, Outcome};
 
 /// Receives whole rows of an image, top to bottom, each row exactly once.
