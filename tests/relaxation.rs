@@ -49,18 +49,21 @@ fn with(scene: &Scene, relaxation: f64, culling: bool) -> Scene {
 /// is excused (a near miss — a ray that passed within its tolerance of a surface it does not
 /// cross first — or a material edge), and the pixels where either is wrong, with what the oracle
 /// says there.
-fn judged(scene: &Scene, plain: &Frame, relaxed: &Frame) -> (Vec<bool>, Vec<Wrong>) {
+fn judged(truth: &Truth, scene: &Scene, plain: &Frame, relaxed: &Frame) -> (Vec<bool>, Vec<Wrong>) {
     use sdfmarch::oracle::{Oracle, check};
-    let oracle = Oracle::new(scene).expect("a valid scene");
-    let image = oracle.render(plain.width, plain.height, false);
+    let (oracle, image) = truth.get_or_init(|| {
+        let oracle = Oracle::new(scene).expect("a valid scene");
+        let image = oracle.render(plain.width, plain.height, false);
+        (oracle, image)
+    });
     let a = scene.analyse();
     let tol = check::Tolerance {
         lipschitz: a.lipschitz(),
         machine_epsilon: f64::from(f32::EPSILON),
     };
     let materials = &a.materials.materials;
-    let p = check::against(&oracle, &image, plain, materials, &tol);
-    let r = check::against(&oracle, &image, relaxed, materials, &tol);
+    let p = check::against(oracle, image, plain, materials, &tol);
+    let r = check::against(oracle, image, relaxed, materials, &tol);
     let excused = p.excused.iter().zip(&r.excused).map(|(a, b)| *a || *b);
     let wrong = [("ω = 1", &p), ("relaxed", &r)]
         .iter()
@@ -68,6 +71,11 @@ fn judged(scene: &Scene, plain: &Frame, relaxed: &Frame) -> (Vec<bool>, Vec<Wron
         .collect();
     (excused.collect(), wrong)
 }
+
+/// The oracle of a scene and its image at the test's size, made the first time a frame of the
+/// scene needs judging: neither depends on ω or culling, which are all that differ between the
+/// frames judged against it.
+type Truth = std::cell::OnceCell<(sdfmarch::oracle::Oracle, sdfmarch::oracle::OracleImage)>;
 
 /// A pixel the oracle finds wrong: column, row, which frame, the verdict.
 type Wrong = (u32, u32, &'static str, sdfmarch::oracle::check::PixelIssue);
@@ -97,7 +105,7 @@ type Wrong = (u32, u32, &'static str, sdfmarch::oracle::check::PixelIssue);
 ///   passes on to the surface behind in the other, which the oracle calls a near miss: such
 ///   pixels count with the excused ones above (measured: 1, random-22 at ω 1.2, once its
 ///   twist's far field took the distance to its box).
-fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scene) {
+fn assert_same_geometry(name: &str, truth: &Truth, plain: &Frame, relaxed: &Frame, scene: &Scene) {
     let d = diff(plain, relaxed, f32::INFINITY).unwrap();
     let s = &scene.settings;
     let eps_at = |t: f64| s.hit_epsilon_floor.max(s.hit_epsilon * t);
@@ -112,7 +120,7 @@ fn assert_same_geometry(name: &str, plain: &Frame, relaxed: &Frame, scene: &Scen
     let (excused, wrong) = if apart.is_empty() && d.flips <= 2 {
         (vec![false; plain.len()], Vec::new())
     } else {
-        judged(scene, plain, relaxed)
+        judged(truth, scene, plain, relaxed)
     };
     // Pixels whose hit state or material differs, or whose depths are apart.
     let flipped = |i: usize| {
@@ -166,6 +174,7 @@ fn relaxed_marching_hits_what_plain_marching_hits_on_the_cpu() {
         scenes.push((format!("random-{seed}"), s));
     }
     for (name, scene) in &scenes {
+        let truth = Truth::new();
         for p in [Precision::F32, Precision::F64] {
             let plain = cpu::render(&with(scene, 1.0, true), 48, 36, p, &|_| {});
             for culling in [true, false] {
@@ -173,7 +182,7 @@ fn relaxed_marching_hits_what_plain_marching_hits_on_the_cpu() {
                     let s = with(scene, omega, culling);
                     let relaxed = cpu::render(&s, 48, 36, p, &|_| {});
                     let what = format!("{name} {p} ω {omega} culling {culling}");
-                    assert_same_geometry(&what, &plain, &relaxed, &s);
+                    assert_same_geometry(&what, &truth, &plain, &relaxed, &s);
                 }
             }
         }
@@ -196,11 +205,13 @@ fn relaxed_marching_hits_what_plain_marching_hits_on_lavapipe() {
             .frame
     };
     for (name, scene) in &scenes {
+        let truth = Truth::new();
         let plain = render(&with(scene, 1.0, true));
         for omega in [1.2, 1.8] {
             let s = with(scene, omega, true);
             let relaxed = render(&s);
-            assert_same_geometry(&format!("{name} lavapipe ω {omega}"), &plain, &relaxed, &s);
+            let what = format!("{name} lavapipe ω {omega}");
+            assert_same_geometry(&what, &truth, &plain, &relaxed, &s);
             // The kernel marches as the CPU reference does (the backends' own comparison is
             // tests/gpu_vs_cpu.rs): the same pixels hit.
             let reference = cpu::render(&s, 48, 36, Precision::F32, &|_| {});
