@@ -105,9 +105,10 @@ pub use ash;
 pub use frame::output::OutputError;
 pub use frame::{Frame, Outcome};
 pub use render::{
-    Backend, CodegenError, Context, DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures,
-    ExternalDevice, GpuError, GpuOptions, RenderError, Rendered, RenderedToBuffer, TargetBuffer,
-    Variant, VulkanRenderer, VulkanSettings, list_devices, render_cpu,
+    Backend, CodegenError, Context, CpuReference, DeviceFeature, DeviceInfo, DeviceSelector,
+    EnabledFeatures, ExternalDevice, GpuError, GpuOptions, RenderBackend, RenderError, Rendered,
+    RenderedToBuffer, TargetBuffer, Variant, VulkanRenderer, VulkanSettings, list_devices,
+    render_cpu,
 };
 pub use scene::{Axis, Background, CheckerAxes, Light, Material, Node, Scene, SceneError, builder};
 

@@ -28,6 +28,7 @@ use sdfmarch::report::bench::scaled_scene;
 use sdfmarch::report::probe::{self, ProbeReport, Source};
 use sdfmarch::scene::Scene;
 
+mod backend_suite;
 mod common;
 mod oracle_support;
 use common::bounds::{self, Bounds, F32, F64, Sensitivity, within};
@@ -270,11 +271,28 @@ const CASES: &[(&str, CaseFn)] = &[
         "the oracle and the metamorphic relations over CI seeds",
         relations,
     ),
+    ("the backend suite (tests/backend_suite)", backend_cases),
 ];
+
+/// Every case of the backend suite (`tests/backend_suite`, stamped out for the CPU reference and
+/// the system driver by `tests/backends.rs`) on this driver.
+fn backend_cases(s: &Suite) -> Result<String, String> {
+    let mut failures = Vec::new();
+    for (name, case) in backend_suite::CASES {
+        if let Err(e) = case(&s.renderer) {
+            failures.push(format!("{name}: {e}"));
+        }
+    }
+    if failures.is_empty() {
+        Ok(format!("{} cases hold", backend_suite::CASES.len()))
+    } else {
+        Err(failures.join("\n"))
+    }
+}
 
 /// The CI seeds of [`relations`]: the first of `tests/relations.rs`'s Vulkan seeds (each
 /// compiles some 20 kernels per precision).
-const RELATION_SEEDS: std::ops::Range<u64> = 0..2;
+const RELATION_SEEDS: std::ops::Range<u64> = 0..1;
 
 /// `tests/relations.rs` on this driver: every relation of the first CI seeds and their frames
 /// against the oracle, in f32 (and f64 where the device has shaderFloat64), with the oracle's

@@ -20,13 +20,15 @@
 //! so a render in a later process skips shaderc ([`KernelSource::Disk`]) and primes pipeline
 //! creation from the saved cache.
 //!
-//! Files: `settings` (the one [`Backend`], [`VulkanSettings`] and the one [`Variant`]), `cache`
+//! Files: `backend` (the one [`RenderBackend`] interface over both, [`CpuReference`]),
+//! `settings` (the one [`Backend`], [`VulkanSettings`] and the one [`Variant`]), `cache`
 //! (the kernel caches' keys and files), `limits` (host memory), `vulkan` ([`VulkanRenderer`]),
 //! `cpu` ([`render_cpu`]), `diagnostics` (the kernels and CPU renders with the stability
 //! report's per-pixel diagnostics), `kernels` (hand-written GLSL kernels and raw dispatches, for
 //! the bench and the profile), `tuning` (the tuning cache). The reports and the command line
 //! reach the devices and the code generator through this module only.
 
+mod backend;
 mod cache;
 mod cpu;
 #[doc(hidden)]
@@ -46,6 +48,7 @@ use crate::gpu;
 #[cfg(doc)]
 use crate::scene::Scene;
 
+pub use backend::{CpuReference, RenderBackend};
 pub use cache::KernelSource;
 #[doc(hidden)]
 pub use cache::{
