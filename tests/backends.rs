@@ -37,7 +37,6 @@ fn run(backend: &dyn RenderBackend, name: &str) {
 macro_rules! backend_suite {
     ($backend:ident, $make:expr) => {
         mod $backend {
-            use super::*;
             backend_suite!(@cases $make;
                 awkward_sizes_render_whole_frames,
                 the_aovs_agree_with_each_other,
