@@ -9,6 +9,7 @@ use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::gpu::teardown;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::{Node, Scene, builder};
+use sdfmarch::testing::catalog;
 use sdfmarch::{Precision, cpu};
 
 mod common;
@@ -73,36 +74,6 @@ fn each_primitive_operator_and_warp_alone_matches_the_reference() {
     assert_clean_teardown(r);
 }
 
-/// Where a node kind stands in the list of all of them. An exhaustive match: a new kind does not
-/// compile until [`every_node_kind_at_the_root_matches_the_reference`] covers it.
-fn kind_slot(n: &Node) -> usize {
-    match n {
-        Node::Sphere { .. } => 0,
-        Node::Cuboid { .. } => 1,
-        Node::Plane { .. } => 2,
-        Node::Torus { .. } => 3,
-        Node::Cylinder { .. } => 4,
-        Node::Capsule { .. } => 5,
-        Node::Union(_) => 6,
-        Node::Intersection(_) => 7,
-        Node::Subtract { .. } => 8,
-        Node::SmoothUnion { .. } => 9,
-        Node::SmoothIntersection { .. } => 10,
-        Node::SmoothSubtract { .. } => 11,
-        Node::Translate { .. } => 12,
-        Node::Rotate { .. } => 13,
-        Node::Scale { .. } => 14,
-        Node::Twist { .. } => 15,
-        Node::Bend { .. } => 16,
-        Node::Repeat { .. } => 17,
-        Node::Mirror { .. } => 18,
-        Node::Round { .. } => 19,
-        Node::Onion { .. } => 20,
-        Node::Displace { .. } => 21,
-        Node::Material { .. } => 22,
-    }
-}
-
 /// Regression (issue 14): a transform at the root (node 0) named its point `p0`, the name of
 /// `map`'s parameter, so the kernel did not compile (`'p0' : redefinition`); every shipped and
 /// random scene starts with a Union or a Material, so nothing caught it. Each single-feature
@@ -111,8 +82,8 @@ fn kind_slot(n: &Node) -> usize {
 #[test]
 fn every_node_kind_at_the_root_matches_the_reference() {
     let r = renderer();
-    let mut covered = [false; 23];
-    let mut scenes = sdfmarch::testing::catalog::single_feature_scenes();
+    let mut covered = [false; catalog::NODE_KINDS];
+    let mut scenes = catalog::single_feature_scenes();
     // The kinds whose catalogue scene has another node above them, framed like the sphere.
     let framed = scenes[0].1.clone();
     for (name, root) in [
@@ -132,7 +103,7 @@ fn every_node_kind_at_the_root_matches_the_reference() {
         if let Node::Material { child, .. } = scene.root {
             scene.root = *child;
         }
-        covered[kind_slot(&scene.root)] = true;
+        covered[catalog::kind_slot(&scene.root)] = true;
         for culling in [true, false] {
             scene.settings.culling = culling;
             for p in [Precision::F32, Precision::F64] {

@@ -125,3 +125,63 @@ impl Node {
         intersection([self, cuboid([1.0, 1.0, 1.0])])
     }
 }
+
+/// How many node kinds there are: one slot of [`kind_slot`] each.
+pub const NODE_KINDS: usize = 23;
+
+/// The slot of a node's kind, `0..NODE_KINDS`: an exhaustive `match`, so a new kind of [`Node`]
+/// does not compile until it has a slot, and the test below fails until the catalogue
+/// ([`single_feature_scenes`]) has a scene with it (and `tests/gpu_vs_cpu.rs` one with it at the
+/// root).
+pub fn kind_slot(n: &Node) -> usize {
+    match n {
+        Node::Sphere { .. } => 0,
+        Node::Cuboid { .. } => 1,
+        Node::Plane { .. } => 2,
+        Node::Torus { .. } => 3,
+        Node::Cylinder { .. } => 4,
+        Node::Capsule { .. } => 5,
+        Node::Union(_) => 6,
+        Node::Intersection(_) => 7,
+        Node::Subtract { .. } => 8,
+        Node::SmoothUnion { .. } => 9,
+        Node::SmoothIntersection { .. } => 10,
+        Node::SmoothSubtract { .. } => 11,
+        Node::Translate { .. } => 12,
+        Node::Rotate { .. } => 13,
+        Node::Scale { .. } => 14,
+        Node::Twist { .. } => 15,
+        Node::Bend { .. } => 16,
+        Node::Repeat { .. } => 17,
+        Node::Mirror { .. } => 18,
+        Node::Round { .. } => 19,
+        Node::Onion { .. } => 20,
+        Node::Displace { .. } => 21,
+        Node::Material { .. } => 22,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn walk(n: &Node, covered: &mut [bool; NODE_KINDS]) {
+        covered[kind_slot(n)] = true;
+        for (_, c) in n.children() {
+            walk(c, covered);
+        }
+    }
+
+    #[test]
+    fn every_node_kind_is_in_a_catalogue_scene() {
+        let mut covered = [false; NODE_KINDS];
+        for (_, scene) in single_feature_scenes() {
+            walk(&scene.root, &mut covered);
+        }
+        let missing: Vec<usize> = (0..NODE_KINDS).filter(|&k| !covered[k]).collect();
+        assert!(
+            missing.is_empty(),
+            "kind slots with no catalogue scene: {missing:?}"
+        );
+    }
+}
