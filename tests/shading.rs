@@ -69,35 +69,24 @@ fn ambient_occlusion_reads_the_scene_models_field() {
         );
         let oracle = Oracle::new(&scene).unwrap();
         let shader = Shader::<f64>::new(&scene, &analysis, W, H);
-        let eye = V3::of(scene.camera.eye);
         let (mut worst, mut checked, mut far_worst) = (0.0f64, 0, 0.0f64);
-        for y in 0..H {
-            for x in 0..W {
-                let rd = shader.ray_dir(x, y);
-                let m = shader.march_primary(eye, rd);
-                if m.outcome != Outcome::Hit {
-                    continue;
-                }
-                let p = eye + rd * m.t;
-                let pd = DVec3::new(p.x, p.y, p.z);
-                let n = oracle.gradient(pd).normalize();
-                if !n.is_finite() {
-                    continue;
-                }
-                let ours = shader.ambient_occlusion(p, V3::of(n));
-                let model =
-                    sdfmarch::oracle::shade::ambient_occlusion(&scene, oracle.field(), pd, n);
-                let d = (ours - model).abs();
-                assert!(
-                    d <= 1e-9,
-                    "{name} ({x}, {y}) at {pd}: AO {ours} against the model's {model} \
-                     (|Δ| {d:.3e}, at most 1e-9)"
-                );
-                worst = worst.max(d);
-                checked += 1;
-                far_worst =
-                    far_worst.max((far_field_ao(&scene, &shader, p, V3::of(n)) - model).abs());
+        for Hit { x, y, p, .. } in hits(&scene, &shader) {
+            let pd = DVec3::new(p.x, p.y, p.z);
+            let n = oracle.gradient(pd).normalize();
+            if !n.is_finite() {
+                continue;
             }
+            let ours = shader.ambient_occlusion(p, V3::of(n));
+            let model = sdfmarch::oracle::shade::ambient_occlusion(&scene, oracle.field(), pd, n);
+            let d = (ours - model).abs();
+            assert!(
+                d <= 1e-9,
+                "{name} ({x}, {y}) at {pd}: AO {ours} against the model's {model} \
+                 (|Δ| {d:.3e}, at most 1e-9)"
+            );
+            worst = worst.max(d);
+            checked += 1;
+            far_worst = far_worst.max((far_field_ao(&scene, &shader, p, V3::of(n)) - model).abs());
         }
         assert!(checked > 500, "{name}: {checked} hit pixels");
         eprintln!(
@@ -109,6 +98,41 @@ fn ambient_occlusion_reads_the_scene_models_field() {
             "{name}: the far fields are not reached ({far_worst})"
         );
     }
+}
+
+/// A pixel whose primary ray the CPU reference (f64) hits: where, along which direction, the
+/// material and the distance.
+struct Hit {
+    x: u32,
+    y: u32,
+    p: V3<f64>,
+    rd: V3<f64>,
+    mat: u32,
+    t: f64,
+}
+
+/// Every pixel of the W×H image of `scene` whose primary ray `shader` hits.
+fn hits(scene: &Scene, shader: &Shader<f64>) -> Vec<Hit> {
+    let eye = V3::of(scene.camera.eye);
+    let mut out = Vec::new();
+    for y in 0..H {
+        for x in 0..W {
+            let rd = shader.ray_dir(x, y);
+            let m = shader.march_primary(eye, rd);
+            if m.outcome == Outcome::Hit {
+                let (mat, t) = (m.mat, m.t);
+                out.push(Hit {
+                    x,
+                    y,
+                    p: eye + rd * t,
+                    rd,
+                    mat,
+                    t,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// The AO sum of `oracle::shade` on the marcher's field, far fields included.
@@ -130,35 +154,19 @@ fn shading_error(scene: &Scene) -> (usize, f64, f64) {
     let analysis = scene.analyse();
     let oracle = Oracle::new(scene).unwrap();
     let shader = Shader::<f64>::new(scene, &analysis, W, H);
-    let eye = V3::of(scene.camera.eye);
     let (mut n, mut over, mut worst) = (0usize, 0usize, 0.0f64);
-    for y in 0..H {
-        for x in 0..W {
-            let rd = shader.ray_dir(x, y);
-            let m = shader.march_primary(eye, rd);
-            if m.outcome != Outcome::Hit {
-                continue;
-            }
-            let p = eye + rd * m.t;
-            let e = scene.settings.normal_epsilon.max(shader.epsilon(m.t));
-            let normal = shader.normal(p, e, -rd);
-            let ours = shader.shade(p, normal, rd, m.mat, m.t);
-            let v = |a: V3<f64>| DVec3::new(a.x, a.y, a.z);
-            let model = sdfmarch::oracle::shade::surface(
-                scene,
-                oracle.field(),
-                oracle.spacing(),
-                v(p),
-                v(normal),
-                v(rd),
-                m.mat,
-                m.t,
-            );
-            let d = (v(ours) - model).abs().max_element();
-            n += 1;
-            over += usize::from(d > 0.01);
-            worst = worst.max(d);
-        }
+    for Hit { p, rd, mat, t, .. } in hits(scene, &shader) {
+        let e = scene.settings.normal_epsilon.max(shader.epsilon(t));
+        let normal = shader.normal(p, e, -rd);
+        let ours = shader.shade(p, normal, rd, mat, t);
+        let v = |a: V3<f64>| DVec3::new(a.x, a.y, a.z);
+        let (field, spacing) = (oracle.field(), oracle.spacing());
+        let model =
+            sdfmarch::oracle::shade::surface(scene, field, spacing, v(p), v(normal), v(rd), mat, t);
+        let d = (v(ours) - model).abs().max_element();
+        n += 1;
+        over += usize::from(d > 0.01);
+        worst = worst.max(d);
     }
     (n, over as f64 / n.max(1) as f64, worst)
 }
