@@ -5,9 +5,7 @@
 use std::fmt::Write as _;
 
 use super::Gen;
-use crate::Precision;
-use crate::plan::BIG;
-use crate::plan::cull::{self, LowerBound};
+use crate::plan::cull::LowerBound;
 use crate::plan::march::TopUnion;
 use crate::scene::Node;
 
@@ -26,21 +24,8 @@ impl Gen<'_> {
         plan: &TopUnion,
         p: &str,
     ) -> (String, String) {
-        self.includes.insert("cull.glsl");
-        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
+        let rel = self.culled_start(i, plan.first_mat, plan.scale, p);
         let track = self.track;
-        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
-        if track {
-            self.line(format!("uint mid_{i} = {}u;", plan.first_mat));
-            self.line(format!("uint idx_{i} = 0xffffffffu;"));
-        }
-        self.line(format!(
-            "PRECISE real m{i} = cull_margin({p}, {}, {rel});",
-            self.s(plan.scale)
-        ));
-        self.line(format!(
-            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
-        ));
         for c in &plan.children {
             match &c.guard {
                 None => self.line("{"),

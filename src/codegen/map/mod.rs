@@ -313,6 +313,28 @@ impl Gen<'_> {
         }
     }
 
+    /// The start of a culled union `i` (and of the march's top union): `cull.glsl`, the best
+    /// distance so far `d{i}` (and, when materials are tracked, its material `mid_{i}` starting
+    /// at `first_mat` and child `idx_{i}`), the margin `m{i}` at `p` for the union's `scale` and
+    /// the threshold `t{i}`; returns the margin's relative term as a literal.
+    fn culled_start(&mut self, i: usize, first_mat: u32, scale: f64, p: &str) -> String {
+        self.includes.insert("cull.glsl");
+        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
+        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
+        if self.track {
+            self.line(format!("uint mid_{i} = {first_mat}u;"));
+            self.line(format!("uint idx_{i} = 0xffffffffu;"));
+        }
+        let scale = self.s(scale);
+        self.line(format!(
+            "PRECISE real m{i} = cull_margin({p}, {scale}, {rel});"
+        ));
+        self.line(format!(
+            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
+        ));
+        rel
+    }
+
     /// A union evaluated with its culling plan (`culled_union` in src/cpu/sdf.rs).
     fn culled_union(
         &mut self,
@@ -322,25 +344,12 @@ impl Gen<'_> {
         plan: &UnionPlan,
         p: &str,
     ) -> (String, String) {
-        self.includes.insert("cull.glsl");
         let mut at = i;
         self.register_leaves(n, &mut at);
         let end = at;
-        let rel = self.s(cull::margin_rel(self.lit.0 == Precision::F64));
         let first_mat = self.analysis.nodes[cull::first_leaf(n, i)].material;
+        let rel = self.culled_start(i, first_mat, plan.scale, p);
         let track = self.track;
-        self.line(format!("PRECISE real d{i} = {};", self.s(BIG)));
-        if track {
-            self.line(format!("uint mid_{i} = {first_mat}u;"));
-            self.line(format!("uint idx_{i} = 0xffffffffu;"));
-        }
-        self.line(format!(
-            "PRECISE real m{i} = cull_margin({p}, {}, {rel});",
-            self.s(plan.scale)
-        ));
-        self.line(format!(
-            "PRECISE real t{i} = cull_threshold(d{i}, m{i}, {rel});"
-        ));
         let take = |d: &str, m: &str, child: &str| {
             if track {
                 format!(
