@@ -23,6 +23,81 @@ pub struct DeviceArg {
     pub fence_timeout: Option<Duration>,
 }
 
+/// `render`'s devices: `--device` (one device as every command takes it, `all`, or a list of
+/// indices `0,2`), `--allow-mixed` and `--fence-timeout`.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct RenderDeviceArg {
+    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them; `all`, or
+    /// indices `0,2`, shares the tiles among several devices (docs/scale.md).
+    #[arg(long)]
+    pub device: Option<DeviceChoice>,
+    /// Let a multi-device render mix devices of different drivers (the image is then a mosaic
+    /// of their pixels; the summary says which tiles each device rendered).
+    #[arg(long)]
+    pub allow_mixed: bool,
+    /// Seconds a batch of tiles may run on the device before the render fails with a fence
+    /// timeout naming the tile [default: 60].
+    #[arg(long, value_name = "SECONDS", value_parser = parse_seconds)]
+    pub fence_timeout: Option<Duration>,
+}
+
+impl RenderDeviceArg {
+    /// The one device's flags, for everything but the devices of a multi-device render.
+    pub fn single(&self) -> DeviceArg {
+        DeviceArg {
+            device: match &self.device {
+                Some(DeviceChoice::One(s)) => Some(s.clone()),
+                _ => None,
+            },
+            fence_timeout: self.fence_timeout,
+        }
+    }
+}
+
+/// `render --device`: one device, every device, or a list of indices.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DeviceChoice {
+    /// One device, by index or name.
+    One(DeviceSelector),
+    /// `all`: every device with a compute queue.
+    All,
+    /// `0,2`: these indices of `sdfmarch devices`.
+    List(Vec<usize>),
+}
+
+impl std::str::FromStr for DeviceChoice {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let t = s.trim();
+        if t.eq_ignore_ascii_case("all") {
+            return Ok(DeviceChoice::All);
+        }
+        if !t.contains(',') {
+            return t.parse().map(DeviceChoice::One);
+        }
+        let list = t
+            .split(',')
+            .map(|v| {
+                v.trim().parse::<usize>().map_err(|_| {
+                    format!(
+                        "'{s}': '{}' is not a device index (a list of devices is indices, as                          `sdfmarch devices` numbers them, e.g. 0,2)",
+                        v.trim()
+                    )
+                })
+            })
+            .collect::<std::result::Result<Vec<usize>, String>>()?;
+        if let Some(i) = list
+            .iter()
+            .enumerate()
+            .find_map(|(k, i)| list[..k].contains(i).then_some(i))
+        {
+            return Err(format!("'{s}': device {i} is given twice"));
+        }
+        Ok(DeviceChoice::List(list))
+    }
+}
+
 /// Longest accepted `--fence-timeout`: a day.
 pub const MAX_FENCE_TIMEOUT_S: f64 = 86_400.0;
 

@@ -7,6 +7,7 @@ pub mod devices;
 pub mod exit;
 pub mod info;
 pub mod merge;
+pub mod multidevice;
 pub mod probe;
 pub mod profile;
 pub mod quiet;

@@ -8,7 +8,7 @@ use anyhow::{Context as _, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::args::{
-    DeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
+    RenderDeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
 };
 use sdfmarch::Precision;
 use sdfmarch::files;
@@ -19,7 +19,7 @@ use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
 use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
 use sdfmarch::render::{
     Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
-    render_cpu_bands, tuning, workgroup_note,
+    render_cpu_bands, render_multi, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
@@ -31,7 +31,7 @@ use sdfmarch::scene::Scene;
 #[derive(clap::Args, Clone)]
 pub struct GpuArgs {
     #[command(flatten)]
-    device: DeviceArg,
+    device: RenderDeviceArg,
     /// Tile size WxH dispatched at a time (clamped to the image) [default: 256x256, or the
     /// tuning cache's entry when neither --tile nor --workgroup is given]
     #[arg(long, value_parser = parse_tile)]
@@ -51,6 +51,7 @@ impl GpuArgs {
     fn given(&self, no_cache: bool) -> Vec<&'static str> {
         [
             ("--device", self.device.device.is_some()),
+            ("--allow-mixed", self.device.allow_mixed),
             ("--fence-timeout", self.device.fence_timeout.is_some()),
             ("--tile", self.tile.is_some()),
             ("--workgroup", self.workgroup.is_some()),
@@ -334,7 +335,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     r.meta = meta;
     if let Some(j) = &job {
         r.not_computed = j
-            .renderer
+            .limited_renderer(&r)
             .loop_limit_error_of(r.stats.loop_limited(), r.stats.pixels);
         r.studied_s = j.studied_s;
     }
@@ -435,6 +436,11 @@ const CPU_BAND_PIXELS: u64 = 1 << 18;
 /// The Vulkan device, settings and scene of a render, ready before its output opens.
 struct VulkanJob {
     renderer: VulkanRenderer,
+    /// The other devices of a multi-device render (`--device all`, `--device 0,2`), after
+    /// `renderer`: empty for one device.
+    others: Vec<VulkanRenderer>,
+    /// Whether `--device` named several devices (even when only one was found).
+    multi: bool,
     info: sdfmarch::render::DeviceInfo,
     settings: VulkanSettings,
     /// The scene with the marcher settings `--max-error` chose.
@@ -443,10 +449,33 @@ struct VulkanJob {
     studied_s: f64,
 }
 
+impl VulkanJob {
+    /// The renderer of the device whose pixels hit the loop limit (the first device when none
+    /// or one device did).
+    fn limited_renderer(&self, r: &Summary) -> &VulkanRenderer {
+        let pos = r
+            .shares
+            .as_ref()
+            .and_then(|s| s.iter().position(|s| s.loop_limited > 0));
+        match pos {
+            Some(p) if p > 0 => &self.others[p - 1],
+            _ => &self.renderer,
+        }
+    }
+
+    /// Every renderer of the job, the first device first.
+    fn renderers(&self) -> Vec<&VulkanRenderer> {
+        std::iter::once(&self.renderer)
+            .chain(&self.others)
+            .collect()
+    }
+}
+
 /// Opens the device, runs the error-budget study (`--max-error`) and applies the tuning cache.
 fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
     let (w, h) = args.size;
-    let options = gpu_options(&args.gpu.device, args.gpu.validation);
+    let devices = super::multidevice::choose(&args.gpu.device)?;
+    let options = gpu_options(&args.gpu.device.single(), args.gpu.validation);
     let cache = (!args.no_cache)
         .then(tuning::cache_dir)
         .and_then(|d| match d {
@@ -456,11 +485,22 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
                 None
             }
         });
-    let renderer = match cache {
-        Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
-        None => VulkanRenderer::new(&options),
-    }
-    .context("opening the Vulkan device")?;
+    let multi = devices.is_some();
+    let (renderer, others) = match devices {
+        Some(list) => {
+            let mut all = super::multidevice::open(&list, &options, cache.as_deref())?;
+            let first = all.remove(0);
+            (first, all)
+        }
+        None => (
+            match cache {
+                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
+                None => VulkanRenderer::new(&options),
+            }
+            .context("opening the Vulkan device")?,
+            Vec::new(),
+        ),
+    };
     let info = renderer.context().info().clone();
     let mut settings = vulkan_settings(&args.gpu, args.precision);
     let study_start = Instant::now();
@@ -479,6 +519,8 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
     }
     Ok(VulkanJob {
         renderer,
+        others,
+        multi,
         info,
         settings,
         chosen,
@@ -495,6 +537,9 @@ fn render_vulkan_job(
     sink: &mut dyn BandSink,
     say: &dyn Fn(String),
 ) -> Result<Summary> {
+    if job.multi {
+        return render_multi_job(args, job, scene, rows, sink, say);
+    }
     let (w, h) = args.size;
     let info = &job.info;
     let progress = Progress::new(1, "tiles");
@@ -538,6 +583,64 @@ fn render_vulkan_job(
         tiles: Some(r.timing.tiles),
         device: Some(info.clone()),
         settings: Some(job.settings),
+        ..Summary::cpu(0.0)
+    })
+}
+
+/// [`render_vulkan_job`] on several devices: the tiles shared among them, a line per device.
+fn render_multi_job(
+    args: &RenderArgs,
+    job: &VulkanJob,
+    scene: &Scene,
+    rows: std::ops::Range<u32>,
+    sink: &mut dyn BandSink,
+    say: &dyn Fn(String),
+) -> Result<Summary> {
+    let (w, h) = args.size;
+    let progress = Progress::new(1, "tiles");
+    let mut assembler = Assembler::new(w, rows.clone(), sink);
+    let renderers = job.renderers();
+    let rendered = render_multi(
+        &renderers,
+        scene,
+        (w, h),
+        rows,
+        &job.settings,
+        &mut assembler,
+        &mut |done, total| {
+            progress.bar.set_length(total as u64);
+            progress.set(done as u64)
+        },
+    );
+    progress.finish();
+    for r in &renderers {
+        for warning in r.cache_warnings() {
+            eprintln!("warning: {warning}");
+        }
+    }
+    let r = rendered.with_context(|| format!("rendering on {} devices", renderers.len()))?;
+    assembler.finish()?;
+    for renderer in &renderers {
+        args.gpu.validation.report(renderer);
+    }
+    let ready = r.ready.as_secs_f64();
+    say(format!(
+        "compile (scene to pipeline ready, each device its own): {ready:.3} s"
+    ));
+    let mixed = super::multidevice::is_mixed(&r);
+    for (i, s) in r.shares.iter().enumerate() {
+        say(super::multidevice::share_line(i, s, r.tiles, mixed));
+    }
+    let gpu: Option<f64> = r.shares.iter().map(|s| s.gpu_ns).sum();
+    Ok(Summary {
+        compile_s: ready,
+        render_s: r.render.as_secs_f64(),
+        kernel_source: Some(r.shares[0].kernel_source),
+        gpu_s: gpu.map(|g| g * 1e-9),
+        tiles: Some(r.tiles),
+        device: Some(job.info.clone()),
+        settings: Some(job.settings),
+        shares: Some(r.shares),
         ..Summary::cpu(0.0)
     })
 }

@@ -8,7 +8,9 @@ use serde::Serialize;
 use sdfmarch::Precision;
 use sdfmarch::frame::codec::FrameMeta;
 use sdfmarch::frame::stream::Stats;
-use sdfmarch::render::{Backend, DeviceInfo, KernelSource, RenderError, VulkanSettings};
+use sdfmarch::render::{
+    Backend, DeviceInfo, DeviceShare, KernelSource, RenderError, VulkanSettings,
+};
 use sdfmarch::report::common::schema::Device;
 
 /// What `render --json` writes (after the schema header).
@@ -55,8 +57,54 @@ pub struct RenderReport {
     pub out_of_steps_pixels: usize,
     /// Pixels the driver did not let the kernel finish (its loop limit).
     pub not_computed_pixels: usize,
-    /// The Vulkan device; `null` on the CPU backend.
+    /// The Vulkan device; `null` on the CPU backend. The first device of a multi-device
+    /// render.
     pub device: Option<Device>,
+    /// A multi-device render's devices (`--device all`, `--device 0,2`), each with its share
+    /// of the tiles; absent for one device.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub devices: Option<Vec<ShareReport>>,
+}
+
+/// One device of a multi-device render, in `render --json`'s `devices`.
+#[derive(Debug, Serialize)]
+pub struct ShareReport {
+    /// The device.
+    pub device: Device,
+    /// Tiles it rendered.
+    pub tiles: usize,
+    /// Which: indices into the image's tiles, row-major over the grid of `tile`, sorted.
+    pub tile_indices: Vec<usize>,
+    /// Pixels of its tiles.
+    pub pixels: u64,
+    /// Summed GPU time of its tiles (timestamps), when the device has them.
+    pub gpu_s: Option<f64>,
+    /// Host time it spent rendering its tiles.
+    pub busy_s: f64,
+    /// Million rays (pixels) per second of `busy_s`.
+    pub mrays_per_s: f64,
+    /// Scene to pipeline ready on this device.
+    pub compile_s: f64,
+    /// Where its kernel came from.
+    pub kernel_source: KernelSource,
+}
+
+impl From<&DeviceShare> for ShareReport {
+    fn from(s: &DeviceShare) -> ShareReport {
+        let mut tile_indices = s.tiles.clone();
+        tile_indices.sort_unstable();
+        ShareReport {
+            device: Device::from(&s.device),
+            tiles: s.tiles.len(),
+            tile_indices,
+            pixels: s.pixels,
+            gpu_s: s.gpu_ns.map(|g| g * 1e-9),
+            busy_s: s.busy.as_secs_f64(),
+            mrays_per_s: s.mrays_per_s(),
+            compile_s: (s.compile + s.pipeline + s.warmup).as_secs_f64(),
+            kernel_source: s.kernel_source,
+        }
+    }
 }
 
 impl RenderReport {
@@ -93,6 +141,10 @@ impl RenderReport {
             out_of_steps_pixels: steps,
             not_computed_pixels: cut,
             device: r.device.as_ref().map(Device::from),
+            devices: r
+                .shares
+                .as_ref()
+                .map(|s| s.iter().map(ShareReport::from).collect()),
         }
     }
 
@@ -107,9 +159,12 @@ impl RenderReport {
         } else {
             String::new()
         };
-        let device = self.device.as_ref().map_or(String::new(), |d| {
-            format!(" on {} ({} {})", d.name, d.driver_name, d.driver_info)
-        });
+        let device = match (&self.devices, &self.device) {
+            (Some(list), _) if list.len() == 1 => " on 1 device".to_string(),
+            (Some(list), _) => format!(" on {} devices", list.len()),
+            (None, Some(d)) => format!(" on {} ({} {})", d.name, d.driver_name, d.driver_info),
+            (None, None) => String::new(),
+        };
         let gpu = match (self.gpu_s, self.tiles) {
             (Some(g), Some(t)) => format!(", GPU {g:.3} s over {t} tiles"),
             _ => String::new(),
@@ -146,6 +201,8 @@ pub struct Summary {
     pub(super) tiles: Option<usize>,
     pub(super) device: Option<DeviceInfo>,
     pub(super) settings: Option<VulkanSettings>,
+    /// Each device's share of a multi-device render.
+    pub(super) shares: Option<Vec<DeviceShare>>,
     pub(super) not_computed: Option<RenderError>,
     /// Seconds of the error-budget study before the render (`--max-error`; 0 without).
     pub(super) studied_s: f64,
@@ -164,6 +221,7 @@ impl Summary {
             tiles: None,
             device: None,
             settings: None,
+            shares: None,
             not_computed: None,
             studied_s: 0.0,
         }

@@ -326,10 +326,45 @@ impl Context {
             width,
             height,
             config,
-            Output::Stream { rows, sink },
+            Output::Stream {
+                cols: 0..width,
+                rows,
+                sink,
+            },
             self.fence_timeout,
             self.fault.lock().expect("fault lock").take(),
             progress,
+        )?;
+        Ok(out.timing)
+    }
+
+    /// [`Context::render_stream`] of one region of the image: the pixels of `region` of a
+    /// `width`×`height` image, in tiles of `config.tile`, each handed to `sink` (at its place in
+    /// the image) as it is read back. Pixels are those of the whole image's render: a
+    /// multi-device render gives each device regions of one image.
+    #[doc(hidden)]
+    pub fn render_region(
+        &self,
+        kernel: &Kernel,
+        (width, height): (u32, u32),
+        region: super::TileRect,
+        config: &DispatchConfig,
+        sink: &mut dyn crate::frame::stream::TileSink,
+    ) -> Result<Timing> {
+        let out = dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            Output::Stream {
+                cols: region.x..region.x.saturating_add(region.w),
+                rows: region.y..region.y.saturating_add(region.h),
+                sink,
+            },
+            self.fence_timeout,
+            self.fault.lock().expect("fault lock").take(),
+            &mut |_, _| {},
         )?;
         Ok(out.timing)
     }

@@ -176,9 +176,11 @@ pub(crate) enum Output<'s> {
     Host,
     /// Copied on the device into a buffer of the caller's.
     Buffer(TargetBuffer),
-    /// Rows `rows` of the image only, each tile read back and handed to `sink` as its batch
-    /// completes (tiles in batch order; nothing of the frame is kept).
+    /// Columns `cols` of rows `rows` of the image only, each tile read back and handed to
+    /// `sink` as its batch completes (tiles in batch order; nothing of the frame is kept).
     Stream {
+        /// The columns rendered (the whole width but for one region of a multi-device render).
+        cols: Range<u32>,
         /// The rows rendered.
         rows: Range<u32>,
         /// Where the tiles go.
@@ -194,6 +196,14 @@ impl Output<'_> {
             _ => (0, height),
         }
     }
+
+    /// The first column rendered and the columns rendered.
+    fn cols(&self, width: u32) -> (u32, u32) {
+        match self {
+            Output::Stream { cols, .. } => (cols.start, cols.end.saturating_sub(cols.start)),
+            _ => (0, width),
+        }
+    }
 }
 
 struct Dispatcher<'a, 's> {
@@ -201,9 +211,10 @@ struct Dispatcher<'a, 's> {
     kernel: &'a Kernel,
     plan: &'a TilePlan,
     output: Output<'s>,
-    /// The image row of the plan's row 0 (streamed rows), and the image's height.
+    /// The image pixel of the plan's pixel (0, 0) (streamed regions), and the image's size.
+    x0: u32,
     y0: u32,
-    image_height: u32,
+    image_size: [u32; 2],
     flags: u32,
     timeout: Duration,
     fault: Option<FaultInjection>,
@@ -348,9 +359,9 @@ impl Dispatcher<'_, '_> {
                     &[offset],
                 );
                 let push = PushConstants {
-                    tile_origin: [rect.x, rect.y + self.y0],
+                    tile_origin: [rect.x + self.x0, rect.y + self.y0],
                     tile_size: [rect.w, rect.h],
-                    image_size: [plan.width, self.image_height],
+                    image_size: self.image_size,
                     flags: self.flags,
                     pad: 0,
                 };
@@ -502,9 +513,11 @@ impl Dispatcher<'_, '_> {
                 let off = (plan.tile_stride * k as u64) as usize;
                 let rect = plan.tile_rect(i);
                 match &mut self.output {
-                    Output::Stream { sink, .. } => {
-                        sink.tile(rect.x, rect.y + self.y0, &tile_frame(&bytes[off..], rect))?
-                    }
+                    Output::Stream { sink, .. } => sink.tile(
+                        rect.x + self.x0,
+                        rect.y + self.y0,
+                        &tile_frame(&bytes[off..], rect),
+                    )?,
                     _ => copy_tile(&bytes[off..], rect, plan.width, &mut self.records),
                 }
             }
@@ -547,14 +560,17 @@ pub(crate) fn render(
         check_target(device, target, width, height)?;
     }
     let (y0, rows) = output.rows(height);
-    if u64::from(y0) + u64::from(rows) > u64::from(height) {
-        return Err(GpuError::InvalidDispatch(format!(
-            "rows {y0}..{} of a {height}-row image",
-            u64::from(y0) + u64::from(rows)
-        )));
+    let (x0, cols) = output.cols(width);
+    for (start, n, of, what) in [(y0, rows, height, "rows"), (x0, cols, width, "columns")] {
+        if u64::from(start) + u64::from(n) > u64::from(of) {
+            return Err(GpuError::InvalidDispatch(format!(
+                "{what} {start}..{} of a {width}x{height} image",
+                u64::from(start) + u64::from(n)
+            )));
+        }
     }
     let plan = plan_tiles(
-        width,
+        cols,
         rows,
         kernel.workgroup(),
         config,
@@ -585,8 +601,9 @@ pub(crate) fn render(
         kernel,
         plan: &plan,
         output,
+        x0,
         y0,
-        image_height: height,
+        image_size: [width, height],
         flags: config.flags,
         timeout,
         fault,

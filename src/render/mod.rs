@@ -33,6 +33,7 @@ mod cpu;
 pub mod diagnostics;
 mod kernels;
 mod limits;
+mod multi;
 mod settings;
 #[doc(hidden)]
 pub mod tuning;
@@ -58,6 +59,7 @@ pub use kernels::CodegenError;
 pub use kernels::{builtin_uses, compile_glsl, runtime_flags, source_kernel};
 #[doc(hidden)]
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
+pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};
 #[doc(hidden)]
 pub use settings::workgroup_note;
 pub use settings::{Backend, VulkanSettings};
@@ -126,6 +128,18 @@ pub enum RenderError {
         /// The device's subgroup size: the invocations that share a limit on llvmpipe.
         lanes: u32,
     },
+    /// One device of a multi-device render ([`render_multi`]) failed; the others were stopped.
+    #[error("device {position} of the render, [{index}] {device}: {source}")]
+    OnDevice {
+        /// Its place in the render's device list (0-based).
+        position: usize,
+        /// Its index in `sdfmarch devices`.
+        index: usize,
+        /// Its name and driver.
+        device: String,
+        /// What went wrong.
+        source: Box<RenderError>,
+    },
 }
 
 /// What [`RenderError::LoopLimit`] says of the driver's limit.
@@ -158,7 +172,9 @@ pub use crate::gpu::{
     list_devices, teardown, validation_from_env,
 };
 #[doc(hidden)]
-pub use crate::gpu::{DispatchConfig, GpuRender, Kernel, PROBE_ITERATIONS, validate_workgroup};
+pub use crate::gpu::{
+    DispatchConfig, GpuRender, Kernel, PROBE_ITERATIONS, TileRect, validate_workgroup,
+};
 
 /// A finished render into a buffer of the caller's ([`VulkanRenderer::render_to_buffer`]) or
 /// into a sink ([`VulkanRenderer::render_stream`]), with its times.

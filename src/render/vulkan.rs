@@ -239,7 +239,7 @@ impl VulkanRenderer {
     /// warm-up: a new pipeline is dispatched once over one workgroup (a 1 × 1 image), so that a
     /// driver that compiles the kernel at its first dispatch (lavapipe compiles it with LLVM
     /// then) does it before the render is timed, and the time is reported as part of "ready".
-    fn prepared(&self, scene: &Scene, settings: &VulkanSettings) -> Result<Prepared> {
+    pub(super) fn prepared(&self, scene: &Scene, settings: &VulkanSettings) -> Result<Prepared> {
         self.require_precision(settings.precision)?;
         let key = (
             scene.content_key(),
@@ -452,12 +452,12 @@ impl VulkanRenderer {
 }
 
 /// A kernel ready to dispatch, with what getting it ready took.
-struct Prepared {
-    kernel: Arc<GpuKernel>,
-    compile: Duration,
-    pipeline: Duration,
+pub(super) struct Prepared {
+    pub(super) kernel: Arc<GpuKernel>,
+    pub(super) compile: Duration,
+    pub(super) pipeline: Duration,
     /// The warm-up dispatch of a new pipeline (zero for a known one).
-    warmup: Duration,
-    source: KernelSource,
-    flags: u32,
+    pub(super) warmup: Duration,
+    pub(super) source: KernelSource,
+    pub(super) flags: u32,
 }

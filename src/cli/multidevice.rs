@@ -1,0 +1,194 @@
+//! `render --device all` or `--device 0,2`: which devices a render shares its tiles among (checked
+//! before any work), opening them, and the summary's lines per device.
+
+use anyhow::{Context as _, Result, bail};
+
+use sdfmarch::render::{
+    DeviceInfo, DeviceSelector, DeviceShare, GpuOptions, MultiRendered, VulkanRenderer,
+    list_devices, same_driver,
+};
+
+use super::args::{DeviceChoice, RenderDeviceArg};
+
+/// The devices `--device` names when it names several (`all`, `0,2`): `None` for one device
+/// (the single-device render). `all` on a machine with one device renders on it and says so.
+/// Refused: an index out of range (naming the flag and the devices), devices of different
+/// drivers without `--allow-mixed`.
+pub fn choose(arg: &RenderDeviceArg) -> Result<Option<Vec<DeviceInfo>>> {
+    let (flag, wanted) = match &arg.device {
+        Some(DeviceChoice::All) => ("all".to_string(), None),
+        Some(DeviceChoice::List(l)) => (list_words(l), Some(l.clone())),
+        _ => {
+            if arg.allow_mixed {
+                bail!(
+                    "--allow-mixed applies to a render on several devices: give --device all or --device 0,2"
+                );
+            }
+            return Ok(None);
+        }
+    };
+    let all = list_devices().context("listing Vulkan devices for --device")?;
+    let listing = all
+        .iter()
+        .map(|d| {
+            format!(
+                "[{}] {} ({} {})",
+                d.index, d.name, d.driver_name, d.driver_info
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ");
+    let chosen: Vec<DeviceInfo> = match wanted {
+        None => all
+            .iter()
+            .filter(|d| d.queue_family.is_some())
+            .cloned()
+            .collect(),
+        Some(list) => list
+            .iter()
+            .map(|&i| {
+                all.iter().find(|d| d.index == i).cloned().with_context(|| {
+                    format!("--device {flag}: there is no device {i}; the devices are: {listing}")
+                })
+            })
+            .collect::<Result<_>>()?,
+    };
+    if chosen.is_empty() {
+        bail!("--device {flag}: no device has a compute queue; the devices are: {listing}");
+    }
+    if let Some(d) = chosen.iter().find(|d| d.queue_family.is_none()) {
+        bail!(
+            "--device {flag}: device [{}] {} has no compute queue",
+            d.index,
+            d.name
+        );
+    }
+    if chosen.len() == 1 {
+        let d = &chosen[0];
+        eprintln!(
+            "note: --device {flag}: one device only, [{}] {}: rendering on it alone",
+            d.index, d.name
+        );
+        return Ok(Some(chosen));
+    }
+    let mixed = chosen.iter().any(|d| !same_driver(d, &chosen[0]));
+    if mixed && !arg.allow_mixed {
+        bail!(
+            "--device {flag}: the devices run different drivers ({}): the image would be a mosaic \
+             of the drivers' pixels; give --allow-mixed to render it anyway (the summary then \
+             says which tiles each device rendered), or choose devices of one driver",
+            chosen.iter().map(short).collect::<Vec<_>>().join(", ")
+        );
+    }
+    Ok(Some(chosen))
+}
+
+/// `0,2` of a list.
+fn list_words(l: &[usize]) -> String {
+    l.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// `[1] llvmpipe (Mesa 25.0.7)`.
+fn short(d: &DeviceInfo) -> String {
+    format!(
+        "[{}] {} ({} {})",
+        d.index, d.name, d.driver_name, d.driver_info
+    )
+}
+
+/// Opens each device (with the kernel cache folder when there is one), in order.
+pub fn open(
+    devices: &[DeviceInfo],
+    options: &GpuOptions,
+    cache: Option<&std::path::Path>,
+) -> Result<Vec<VulkanRenderer>> {
+    devices
+        .iter()
+        .map(|d| {
+            let options = GpuOptions {
+                device: Some(DeviceSelector::Index(d.index)),
+                ..options.clone()
+            };
+            match cache {
+                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
+                None => VulkanRenderer::new(&options),
+            }
+            .with_context(|| format!("opening Vulkan device {}", short(d)))
+        })
+        .collect()
+}
+
+/// Whether the devices of a render run different drivers.
+pub fn is_mixed(r: &MultiRendered) -> bool {
+    r.shares
+        .iter()
+        .any(|s| !same_driver(&s.device, &r.shares[0].device))
+}
+
+/// The summary's line of one device: its tiles, pixels, GPU time and Mrays/s of the time it was
+/// busy; with the tiles it rendered when the devices are of different drivers (`mixed`).
+pub fn share_line(position: usize, s: &DeviceShare, total_tiles: usize, mixed: bool) -> String {
+    let gpu = s.gpu_ns.map_or("no timestamps".to_string(), |g| {
+        format!("GPU {:.3} s", g * 1e-9)
+    });
+    let which = if mixed {
+        format!("; tiles {}", ranges(&s.tiles))
+    } else {
+        String::new()
+    };
+    format!(
+        "device {position} {}: {} of {total_tiles} tiles, {} pixels, {gpu}, {:.2} Mrays/s (busy \
+         {:.3} s){which}",
+        short(&s.device),
+        s.tiles.len(),
+        s.pixels,
+        s.mrays_per_s(),
+        s.busy.as_secs_f64(),
+    )
+}
+
+/// Tile indices as sorted ranges: `0-3,7,9-10`.
+pub fn ranges(tiles: &[usize]) -> String {
+    let mut t = tiles.to_vec();
+    t.sort_unstable();
+    let mut out: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < t.len() {
+        let mut j = i;
+        while j + 1 < t.len() && t[j + 1] == t[j] + 1 {
+            j += 1;
+        }
+        out.push(if i == j {
+            t[i].to_string()
+        } else {
+            format!("{}-{}", t[i], t[j])
+        });
+        i = j + 1;
+    }
+    out.join(",")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tile_ranges_are_sorted_and_joined() {
+        assert_eq!(ranges(&[9, 0, 1, 2, 3, 7, 10]), "0-3,7,9-10");
+        assert_eq!(ranges(&[]), "");
+    }
+
+    #[test]
+    fn device_lists_parse_and_refuse_duplicates() {
+        assert_eq!("all".parse(), Ok(DeviceChoice::All));
+        assert_eq!("0, 2".parse(), Ok(DeviceChoice::List(vec![0, 2])));
+        assert_eq!("1".parse(), Ok(DeviceChoice::One(DeviceSelector::Index(1))));
+        let dup = "0,0".parse::<DeviceChoice>().unwrap_err();
+        assert!(dup.contains("device 0 is given twice"), "{dup}");
+        let name = "0,llvm".parse::<DeviceChoice>().unwrap_err();
+        assert!(name.contains("'llvm' is not a device index"), "{name}");
+    }
+}
