@@ -228,6 +228,15 @@ struct Dispatcher<'a, 's> {
 }
 
 impl Dispatcher<'_, '_> {
+    /// Where batch `b` is, for errors: its first tile at its place in the image (a streamed
+    /// region's plan starts at the region's corner).
+    fn site(&self, b: usize) -> super::error::TileSite {
+        let mut site = self.plan.site(b);
+        site.tile.x += self.x0;
+        site.tile.y += self.y0;
+        site
+    }
+
     fn timeout_ns(&self) -> u64 {
         u64::try_from(self.timeout.as_nanos()).unwrap_or(u64::MAX)
     }
@@ -236,7 +245,7 @@ impl Dispatcher<'_, '_> {
     fn new_slot(&mut self, b: usize) -> Result<()> {
         let t0 = Instant::now();
         let d = &self.device.raw;
-        let site = self.plan.site(b);
+        let site = self.site(b);
         let timeout = self.timeout;
         let vk_err = |call, r| site.vk(call, r, timeout);
         let s = self.res.slots.len();
@@ -322,7 +331,7 @@ impl Dispatcher<'_, '_> {
     fn submit(&mut self, b: usize) -> Result<()> {
         let plan = self.plan;
         let d = &self.device.raw;
-        let site = plan.site(b);
+        let site = self.site(b);
         let timeout = self.timeout;
         let vk_err = |call, r| site.vk(call, r, timeout);
         let s = b % plan.slots as usize;
@@ -481,7 +490,7 @@ impl Dispatcher<'_, '_> {
     /// Waits for batch `b`, copies its records into the frame and reads its timestamps.
     fn harvest(&mut self, b: usize, progress: &mut dyn FnMut(usize, usize)) -> Result<()> {
         let plan = self.plan;
-        let site = plan.site(b);
+        let site = self.site(b);
         let timeout = self.timeout;
         let timeout_ns = self.timeout_ns();
         let vk_err = |call, r| site.vk(call, r, timeout);
