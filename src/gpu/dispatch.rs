@@ -568,16 +568,7 @@ pub(crate) fn render(
     if let Output::Buffer(target) = &output {
         check_target(device, target, width, height)?;
     }
-    let (y0, rows) = output.rows(height);
-    let (x0, cols) = output.cols(width);
-    for (start, n, of, what) in [(y0, rows, height, "rows"), (x0, cols, width, "columns")] {
-        if u64::from(start) + u64::from(n) > u64::from(of) {
-            return Err(GpuError::InvalidDispatch(format!(
-                "{what} {start}..{} of a {width}x{height} image",
-                u64::from(start) + u64::from(n)
-            )));
-        }
-    }
+    let ([x0, y0], [cols, rows]) = region(&output, width, height)?;
     let plan = plan_tiles(
         cols,
         rows,
@@ -672,6 +663,22 @@ pub(crate) fn render(
     };
     out.timing.wall = start.elapsed();
     Ok(out)
+}
+
+/// The first pixel and the size of the part of a `width`×`height` image `output` wants (the
+/// whole image but for a stream), refused when it does not lie in the image.
+fn region(output: &Output<'_>, width: u32, height: u32) -> Result<([u32; 2], [u32; 2])> {
+    let (y0, rows) = output.rows(height);
+    let (x0, cols) = output.cols(width);
+    for (start, n, of, what) in [(y0, rows, height, "rows"), (x0, cols, width, "columns")] {
+        if u64::from(start) + u64::from(n) > u64::from(of) {
+            return Err(GpuError::InvalidDispatch(format!(
+                "{what} {start}..{} of a {width}x{height} image",
+                u64::from(start) + u64::from(n)
+            )));
+        }
+    }
+    Ok(([x0, y0], [cols, rows]))
 }
 
 /// Refuses a caller's buffer of another device, or too small for the image.
