@@ -8,9 +8,9 @@
 //! of different drivers give a mosaic of the drivers' pixels ([`same_driver`]).
 
 use std::ops::Range;
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{SyncSender, sync_channel};
-use std::sync::{Barrier, Mutex};
 use std::time::{Duration, Instant};
 
 use super::vulkan::Prepared;
@@ -23,6 +23,8 @@ use crate::scene::Scene;
 /// What one device of a multi-device render did.
 #[derive(Debug, Clone)]
 pub struct DeviceShare {
+    /// Its place in the render's device list.
+    pub position: usize,
     /// The device.
     pub device: DeviceInfo,
     /// The tiles it rendered, as indices into the image's tiles (row-major over the grid of
@@ -156,9 +158,10 @@ impl TileSink for Pieces {
 /// Renders rows `rows` of a `width`×`height` image of `scene` on every renderer, sharing the
 /// tiles of `settings.tile` among them (see the module documentation), each tile handed to
 /// `sink` as it is done; `progress(tiles_done, tiles_total)` is called on the caller's thread.
-/// Every device starts with one tile before any takes a second, so each gets work when there
-/// are at least as many tiles as devices. A device's failure stops the others and is returned
-/// naming the device ([`RenderError::OnDevice`]).
+/// Each device has `settings.in_flight` threads pulling tiles (one tile in flight each, so the
+/// device renders one while the host reads another back), and device `d` starts with tile `d`,
+/// so each device gets work when there are at least as many tiles as devices. A device's
+/// failure stops the others and is returned naming the device ([`RenderError::OnDevice`]).
 pub fn render_multi(
     renderers: &[&VulkanRenderer],
     scene: &Scene,
@@ -179,36 +182,41 @@ pub fn render_multi(
     let ready = start.elapsed();
     let grid = Grid::new(width, &rows, settings.tile);
     let queue = Queue {
-        next: AtomicUsize::new(0),
+        next: AtomicUsize::new(renderers.len()),
         stop: AtomicBool::new(false),
         tiles: grid.tiles,
     };
-    let barrier = Barrier::new(renderers.len());
+    let workers = settings.in_flight.max(1) as usize;
     let started = Instant::now();
-    let results: Mutex<Vec<Option<Result<DeviceShare>>>> =
-        Mutex::new((0..renderers.len()).map(|_| None).collect());
-    let (tx, rx) = sync_channel::<Done>(2 * renderers.len());
+    let results: Mutex<Vec<Result<DeviceShare>>> = Mutex::new(Vec::new());
+    let (tx, rx) = sync_channel::<Done>(2 * renderers.len() * workers);
     let mut sink_error = None;
     std::thread::scope(|s| {
         for (d, (r, p)) in renderers.iter().zip(&prepared).enumerate() {
-            let tx = tx.clone();
-            let (queue, barrier, results, grid) = (&queue, &barrier, &results, &grid);
-            let size = (width, height);
-            s.spawn(move || {
+            for w in 0..workers {
+                let tx = tx.clone();
+                let (queue, results) = (&queue, &results);
                 let job = DeviceJob {
                     renderer: r,
                     prepared: p,
                     settings,
-                    size,
+                    size: (width, height),
                     grid,
                     queue,
                 };
-                let share = job.run(d, barrier, &tx);
-                if share.is_err() {
-                    queue.stop.store(true, Ordering::Relaxed);
-                }
-                results.lock().expect("results lock")[d] = Some(share);
-            });
+                s.spawn(move || {
+                    let first = if w == 0 {
+                        (d < grid.tiles).then_some(d)
+                    } else {
+                        queue.pull()
+                    };
+                    let share = job.run(d, first, &tx);
+                    if share.is_err() {
+                        queue.stop.store(true, Ordering::Relaxed);
+                    }
+                    results.lock().expect("results lock").push(share);
+                });
+            }
         }
         drop(tx);
         let mut done = 0;
@@ -231,17 +239,37 @@ pub fn render_multi(
     if let Some(e) = sink_error {
         return Err(GpuError::from(e).into());
     }
-    let mut shares = Vec::with_capacity(renderers.len());
-    for r in results.into_inner().expect("results lock") {
-        shares.push(r.expect("every device thread reports")?);
-    }
+    let parts = results.into_inner().expect("results lock");
     Ok(MultiRendered {
-        shares,
+        shares: merge_shares(renderers.len(), parts)?,
         tile: grid.tile,
         tiles: grid.tiles,
         render,
         ready,
     })
+}
+
+/// The workers' shares merged per device (the first error, by device, when any failed).
+fn merge_shares(devices: usize, parts: Vec<Result<DeviceShare>>) -> Result<Vec<DeviceShare>> {
+    let mut parts: Vec<(usize, DeviceShare)> = parts
+        .into_iter()
+        .map(|p| p.map(|s| (s.position, s)))
+        .collect::<Result<_>>()?;
+    parts.sort_by_key(|(d, _)| *d);
+    let mut out: Vec<DeviceShare> = Vec::with_capacity(devices);
+    for (d, s) in parts {
+        match out.get_mut(d) {
+            Some(m) => {
+                m.tiles.extend(&s.tiles);
+                m.pixels += s.pixels;
+                m.loop_limited += s.loop_limited;
+                m.gpu_ns = m.gpu_ns.zip(s.gpu_ns).map(|(a, b)| a + b);
+                m.busy = m.busy.max(s.busy);
+            }
+            None => out.push(s),
+        }
+    }
+    Ok(out)
 }
 
 /// `e` of device `d`, naming it.
@@ -255,26 +283,26 @@ fn on_device(d: usize, r: &VulkanRenderer, e: RenderError) -> RenderError {
     }
 }
 
-/// One device's part of a multi-device render.
+/// One device's part of a multi-device render (one of its workers).
+#[derive(Clone, Copy)]
 struct DeviceJob<'a> {
     renderer: &'a VulkanRenderer,
     prepared: &'a Prepared,
     settings: &'a VulkanSettings,
     size: (u32, u32),
-    grid: &'a Grid,
+    grid: Grid,
     queue: &'a Queue,
 }
 
 impl DeviceJob<'_> {
-    /// Pulls tiles until the queue is empty (or stopped), rendering each and sending it on;
-    /// device `d`'s first tile is pulled before `barrier`, so every device gets one.
-    fn run(&self, d: usize, barrier: &Barrier, tx: &SyncSender<Done>) -> Result<DeviceShare> {
-        let first = self.queue.pull();
-        barrier.wait();
+    /// Renders tile `first`, then pulls tiles until the queue is empty (or stopped), rendering
+    /// each and sending it on, as device `d`.
+    fn run(&self, d: usize, first: Option<usize>, tx: &SyncSender<Done>) -> Result<DeviceShare> {
         let start = Instant::now();
         let info = self.renderer.context().info();
         let p = self.prepared;
         let mut share = DeviceShare {
+            position: d,
             device: info.clone(),
             tiles: Vec::new(),
             pixels: 0,
