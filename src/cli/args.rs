@@ -81,7 +81,8 @@ impl std::str::FromStr for DeviceChoice {
             .map(|v| {
                 v.trim().parse::<usize>().map_err(|_| {
                     format!(
-                        "'{s}': '{}' is not a device index (a list of devices is indices, as                          `sdfmarch devices` numbers them, e.g. 0,2)",
+                        "'{s}': '{}' is not a device index (a list of devices is indices, as \
+                         `sdfmarch devices` numbers them, e.g. 0,2)",
                         v.trim()
                     )
                 })

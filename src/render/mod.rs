@@ -129,7 +129,7 @@ pub enum RenderError {
         lanes: u32,
     },
     /// One device of a multi-device render ([`render_multi`]) failed; the others were stopped.
-    #[error("device {position} of the render, [{index}] {device}: {source}")]
+    #[error("device {position} of the render, [{index}] {device}: {error}")]
     OnDevice {
         /// Its place in the render's device list (0-based).
         position: usize,
@@ -138,7 +138,7 @@ pub enum RenderError {
         /// Its name and driver.
         device: String,
         /// What went wrong.
-        source: Box<RenderError>,
+        error: Box<RenderError>,
     },
 }
 

@@ -278,8 +278,12 @@ fn on_device(d: usize, r: &VulkanRenderer, e: RenderError) -> RenderError {
     RenderError::OnDevice {
         position: d,
         index: info.index,
-        device: format!("{} ({} {})", info.name, info.driver_name, info.driver_info),
-        source: Box::new(e),
+        device: format!(
+            "{} ({})",
+            info.name,
+            format!("{} {}", info.driver_name, info.driver_info).trim()
+        ),
+        error: Box::new(e),
     }
 }
 
