@@ -13,7 +13,7 @@ use std::process::Output;
 
 use ash::vk;
 use sdfmarch::frame::Frame;
-use sdfmarch::frame::codec::read_frame_file;
+use sdfmarch::frame::codec::{read_frame_file, read_frame_file_with_meta};
 use sdfmarch::frame::stream::{Assembler, Collect};
 use sdfmarch::gpu::FaultInjection;
 use sdfmarch::render::{RenderError, VulkanRenderer, VulkanSettings, render_multi};
@@ -355,7 +355,10 @@ fn mixed_render(other: PathBuf) {
     assert_shared(&tiles, TILES);
     let devices: Value =
         serde_json::from_str(&ok(sdfmarch(d, &icds, &["devices", "--json"]), "devices")).unwrap();
-    let m = read_frame_file(&d.join("m.frame")).unwrap();
+    let (m, meta) = read_frame_file_with_meta(&d.join("m.frame")).unwrap();
+    // The frame says it is a mosaic (merge and compare do not take it for one device's).
+    let meta = meta.expect("the frame's metadata");
+    assert!(meta.device.starts_with("mosaic of 2 devices: "), "{meta:?}");
     for (k, share) in v["devices"].as_array().unwrap().iter().enumerate() {
         let i = index_of(&devices, &share["device"]).to_string();
         let file = format!("d{i}.frame");

@@ -8,6 +8,8 @@ use sdfmarch::render::{
     list_devices, same_driver,
 };
 
+use sdfmarch::frame::codec::FrameMeta;
+
 use super::args::{DeviceChoice, RenderDeviceArg};
 
 /// The devices `--device` names when it names several (`all`, `0,2`): `None` for one device
@@ -119,6 +121,30 @@ pub fn open(
             .with_context(|| format!("opening Vulkan device {}", short(d)))
         })
         .collect()
+}
+
+/// What a frame of `renderers` is a render of: `meta` (the first device's), but for devices
+/// of different drivers, whose device and driver information name every device
+/// (`mosaic of 2 devices: A + B`), so that `merge` and `compare` do not take the mosaic for a
+/// render of the first device.
+pub fn mosaic_meta(renderers: &[&VulkanRenderer], mut meta: FrameMeta) -> FrameMeta {
+    let infos: Vec<&DeviceInfo> = renderers.iter().map(|r| r.context().info()).collect();
+    if infos.iter().all(|d| same_driver(d, infos[0])) {
+        return meta;
+    }
+    let join = |f: &dyn Fn(&DeviceInfo) -> String| {
+        infos.iter().map(|d| f(d)).collect::<Vec<_>>().join(" + ")
+    };
+    meta.device = format!(
+        "mosaic of {} devices: {}",
+        infos.len(),
+        join(&|d| d.name.clone())
+    );
+    meta.driver = join(&|d| d.driver_name.clone());
+    meta.driver_info = join(&|d| d.driver_info.clone());
+    meta.driver_version = join(&|d| d.driver_version.clone());
+    meta.device_uuid = join(&|d| d.device_uuid.clone());
+    meta
 }
 
 /// Whether the devices of a render run different drivers.

@@ -295,6 +295,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         args.precision,
         job.as_ref().map(|j| (&j.info, &j.settings)),
     );
+    let meta = match &job {
+        Some(j) => super::multidevice::mosaic_meta(&j.renderers(), meta),
+        None => meta,
+    };
     let tile = job
         .as_ref()
         .map_or(CPU_SHARD_TILE, |j| j.settings.tile)
