@@ -54,7 +54,8 @@ impl RenderDeviceArg {
     }
 }
 
-/// `render --device`: one device, every device, or a list of indices.
+/// `render --device`: one device, every device, or a list of indices (commas with a number
+/// among them; a name with commas and no number part is a name, as before).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum DeviceChoice {
     /// One device, by index or name.
@@ -73,7 +74,9 @@ impl std::str::FromStr for DeviceChoice {
         if t.eq_ignore_ascii_case("all") {
             return Ok(DeviceChoice::All);
         }
-        if !t.contains(',') {
+        // A name may hold commas (`llvmpipe (LLVM 15.0.6, 256 bits)`): a list has a number.
+        let numbered = t.split(',').any(|v| v.trim().parse::<usize>().is_ok());
+        if !t.contains(',') || !numbered {
             return t.parse().map(DeviceChoice::One);
         }
         let list = t

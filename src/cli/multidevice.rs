@@ -216,5 +216,11 @@ mod tests {
         assert!(dup.contains("device 0 is given twice"), "{dup}");
         let name = "0,llvm".parse::<DeviceChoice>().unwrap_err();
         assert!(name.contains("'llvm' is not a device index"), "{name}");
+        assert_eq!(
+            "LLVM 15.0.6, 256 bits".parse(),
+            Ok(DeviceChoice::One(DeviceSelector::Name(
+                "LLVM 15.0.6, 256 bits".into()
+            )))
+        );
     }
 }
