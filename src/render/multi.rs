@@ -161,7 +161,8 @@ impl TileSink for Pieces {
 /// Each device has `settings.in_flight` threads pulling tiles (one tile in flight each, so the
 /// device renders one while the host reads another back), and device `d` starts with tile `d`,
 /// so each device gets work when there are at least as many tiles as devices. A device's
-/// failure stops the others and is returned naming the device ([`RenderError::OnDevice`]).
+/// failure stops the others and is returned naming the device ([`RenderError::OnDevice`]); no
+/// renderer at all is refused ([`GpuError::InvalidDispatch`]).
 pub fn render_multi(
     renderers: &[&VulkanRenderer],
     scene: &Scene,
@@ -171,6 +172,12 @@ pub fn render_multi(
     sink: &mut dyn TileSink,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<MultiRendered> {
+    if renderers.is_empty() {
+        return Err(GpuError::InvalidDispatch(
+            "a render shared among devices needs at least one device".into(),
+        )
+        .into());
+    }
     let start = Instant::now();
     let mut prepared = Vec::with_capacity(renderers.len());
     for (d, r) in renderers.iter().enumerate() {
