@@ -5,7 +5,15 @@
 //! GLSL side (std430 / push_constant layouts):
 //! ```glsl
 //! layout(local_size_x_id = 0, local_size_y_id = 1) in;
-//! struct PixelRecord { vec4 rgba; float t; uint steps; uint material; uint outcome; };
+//! struct PixelRecord {             // std430: 48 bytes, 16-byte aligned
+//!     vec4 rgba;                   // offset 0
+//!     float t;                     // 16
+//!     uint steps;                  // 20
+//!     uint material;               // 24
+//!     uint outcome;                // 28
+//!     vec3 normal;                 // 32 (a vec3 aligns to 16)
+//!     float pad;                   // 44
+//! };
 //! layout(std430, set = 0, binding = 0) writeonly buffer Out { PixelRecord px[]; };
 //! layout(push_constant) uniform Push {
 //!     uvec2 tile_origin; uvec2 tile_size; uvec2 image_size; uint flags; uint pad;
@@ -18,7 +26,7 @@
 //! ```
 
 /// Bytes of one [`PixelRecord`].
-pub const PIXEL_RECORD_BYTES: u64 = 32;
+pub const PIXEL_RECORD_BYTES: u64 = 48;
 
 /// One pixel as the kernel writes it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -34,6 +42,11 @@ pub struct PixelRecord {
     pub material: u32,
     /// 0 hit, 1 far, 2 out of steps, 3 loop limit ([`crate::frame::Outcome`]).
     pub outcome: u32,
+    /// World-space unit surface normal of the shaded hit (the one shading used, fallback
+    /// included); zeros on a miss and on a pixel not computed.
+    pub normal: [f32; 3],
+    /// Padding to 48 bytes (std430 rounds the struct to its 16-byte alignment).
+    pub pad: f32,
 }
 
 /// The push constants of one dispatch (one tile).
@@ -109,27 +122,30 @@ impl PushConstants {
 }
 
 impl PixelRecord {
+    /// Decodes one record from its [`PIXEL_RECORD_BYTES`] bytes (little-endian).
+    ///
+    /// # Panics
+    ///
+    /// When `c` is shorter than a record.
+    pub fn decode(c: &[u8]) -> PixelRecord {
+        let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
+        let f = |i: usize| f32::from_bits(w(i));
+        PixelRecord {
+            rgba: [f(0), f(1), f(2), f(3)],
+            t: f(4),
+            steps: w(5),
+            material: w(6),
+            outcome: w(7),
+            normal: [f(8), f(9), f(10)],
+            pad: f(11),
+        }
+    }
+
     /// Decodes records from the bytes of a read-back buffer (little-endian).
     pub fn decode_all(bytes: &[u8]) -> Vec<PixelRecord> {
         bytes
             .chunks_exact(PIXEL_RECORD_BYTES as usize)
-            .map(|c| {
-                let w = |i: usize| {
-                    u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]])
-                };
-                PixelRecord {
-                    rgba: [
-                        f32::from_bits(w(0)),
-                        f32::from_bits(w(1)),
-                        f32::from_bits(w(2)),
-                        f32::from_bits(w(3)),
-                    ],
-                    t: f32::from_bits(w(4)),
-                    steps: w(5),
-                    material: w(6),
-                    outcome: w(7),
-                }
-            })
+            .map(PixelRecord::decode)
             .collect()
     }
 }

@@ -69,7 +69,7 @@ fn exr_output_is_linear_float_and_aovs_are_written() {
             "-o",
             "out.exr",
             "--aov",
-            "depth,steps,material,outcome",
+            "depth,normal,steps,material,outcome",
         ],
     );
     assert!(o.status.success(), "{}", text(&o));
@@ -96,6 +96,7 @@ fn exr_output_is_linear_float_and_aovs_are_written() {
     use sdfmarch::report::common::legend::{STRIP, ramp_ends};
     for (aov, name) in [
         (Aov::Depth, "depth"),
+        (Aov::Normal, "normal"),
         (Aov::Steps, "steps"),
         (Aov::Material, "material"),
         (Aov::Outcome, "outcome"),
@@ -116,6 +117,14 @@ fn exr_output_is_linear_float_and_aovs_are_written() {
             assert_eq!((lo.0, hi.0), want, "{name}: the legend's ramp");
         } else {
             assert_ne!(lo.0, heat(0.0), "{name}: a categorical map has no ramp");
+        }
+        if aov == Aov::Normal {
+            // The bottom middle pixel sees the floor: normal (0, 1, 0), colour (128, 255, 128).
+            assert_eq!(
+                img.get_pixel(13, 50).0,
+                [128, 255, 128],
+                "the floor's normal"
+            );
         }
     }
     // No temporary file is left behind.

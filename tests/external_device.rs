@@ -41,6 +41,8 @@ fn expected(x: u32, y: u32) -> PixelRecord {
         steps: x ^ y,
         material: y,
         outcome: (x + y) % 3,
+        normal: [x as f32 * 0.5, -(y as f32), 0.25],
+        pad: 0.0,
     }
 }
 
@@ -230,9 +232,9 @@ impl AppBuffer {
 
     /// The records at `offset`, `n` of them.
     fn records(&self, offset: u64, n: usize) -> Vec<PixelRecord> {
-        let bytes = &self.bytes()[offset as usize..offset as usize + n * 32];
+        let bytes = &self.bytes()[offset as usize..offset as usize + n * 48];
         bytes
-            .chunks_exact(32)
+            .chunks_exact(48)
             .map(|c| {
                 let w = |i: usize| u32::from_le_bytes(c[i * 4..i * 4 + 4].try_into().unwrap());
                 PixelRecord {
@@ -241,6 +243,8 @@ impl AppBuffer {
                     steps: w(5),
                     material: w(6),
                     outcome: w(7),
+                    normal: [8, 9, 10].map(|i| f32::from_bits(w(i))),
+                    pad: f32::from_bits(w(11)),
                 }
             })
             .collect()
@@ -330,7 +334,7 @@ fn a_device_the_application_made_renders_to_host_and_into_its_buffer() {
         expected(26, 50),
         "host read-back"
     );
-    let buffer = app.buffer(&device, 96 + 27 * 51 * 32 + 64);
+    let buffer = app.buffer(&device, 96 + 27 * 51 * 48 + 64);
     check_render_to_buffer(&ctx, &kernel, &buffer, 96);
     drop(kernel);
 
@@ -342,12 +346,12 @@ fn a_device_the_application_made_renders_to_host_and_into_its_buffer() {
         .render(&scene, 40, 30, &settings, &mut |_, _| {})
         .unwrap()
         .frame;
-    let scene_buffer = app.buffer(&device, 40 * 30 * 32);
+    let scene_buffer = app.buffer(&device, 40 * 30 * 48);
     // SAFETY: as in `check_render_to_buffer`, with no offset and exactly the image's size.
     let target = unsafe {
         renderer
             .context()
-            .target_buffer(scene_buffer.buffer, 0, 40 * 30 * 32)
+            .target_buffer(scene_buffer.buffer, 0, 40 * 30 * 48)
     };
     let r = renderer
         .render_to_buffer(&scene, 40, 30, &settings, &target, &mut |_, _| {})
@@ -371,6 +375,11 @@ fn a_device_the_application_made_renders_to_host_and_into_its_buffer() {
         );
         assert_eq!(rec.steps, frame.steps[i], "steps ({x}, {y})");
         assert_eq!(rec.outcome, frame.outcome[i] as u32, "outcome ({x}, {y})");
+        assert_eq!(
+            rec.normal.map(f32::to_bits),
+            frame.normal[i].map(f32::to_bits),
+            "normal ({x}, {y})"
+        );
     }
 
     let ctx = renderer.into_context();
@@ -517,20 +526,20 @@ fn a_target_buffer_too_small_or_of_another_device_is_refused() {
     let ctx = app.context(&device, EnabledFeatures::default());
     let other_ctx = app.context(&other, EnabledFeatures::default());
     let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
-    let buffer = app.buffer(&device, 27 * 51 * 32);
+    let buffer = app.buffer(&device, 27 * 51 * 48);
     // SAFETY: the app's buffer of `device`, with transfer-destination usage; the size given
     // is one record short of the image, which the render must refuse before writing.
-    let short: TargetBuffer = unsafe { ctx.target_buffer(buffer.buffer, 0, 27 * 51 * 32 - 32) };
+    let short: TargetBuffer = unsafe { ctx.target_buffer(buffer.buffer, 0, 27 * 51 * 48 - 48) };
     let err = ctx
         .render_to_buffer(&kernel, 27, 51, &config(), &short, &mut |_, _| {})
         .unwrap_err();
     assert!(
-        matches!(err, GpuError::InvalidDispatch(_)) && err.to_string().contains("44064 bytes"),
+        matches!(err, GpuError::InvalidDispatch(_)) && err.to_string().contains("66096 bytes"),
         "{err}"
     );
     assert_eq!(buffer.touched_outside(0, 0), 0, "nothing was written");
     // SAFETY: the buffer is of `device`, not of `other`'s; the render must refuse it.
-    let foreign = unsafe { other_ctx.target_buffer(buffer.buffer, 0, 27 * 51 * 32) };
+    let foreign = unsafe { other_ctx.target_buffer(buffer.buffer, 0, 27 * 51 * 48) };
     let other_kernel = other_ctx.pipeline(&spirv(), [8, 8]).unwrap();
     let err = other_ctx
         .render_to_buffer(&other_kernel, 27, 51, &config(), &short, &mut |_, _| {})

@@ -35,6 +35,8 @@ fn expected(x: u32, y: u32) -> PixelRecord {
         steps: x ^ y,
         material: y,
         outcome: (x + y) % 3,
+        normal: [x as f32 * 0.5, -(y as f32), 0.25],
+        pad: 0.0,
     }
 }
 

@@ -161,7 +161,7 @@ fn every_node_kind_at_the_root_matches_the_reference() {
 #[test]
 fn random_scenes_match_the_reference() {
     let r = renderer();
-    let mut worst = 0.0f32;
+    let (mut worst, mut worst_normal) = (0.0f32, 0.0f32);
     for seed in 0..48 {
         let scene = sdfmarch::testing::random::random_scene(seed, 4);
         let d = compare_scene(
@@ -173,8 +173,12 @@ fn random_scenes_match_the_reference() {
             Precision::F32,
         );
         worst = worst.max(d.max_abs_interior);
+        worst_normal = worst_normal.max(d.max_normal_diff);
     }
-    eprintln!("random scenes: worst interior difference {worst:.3e}");
+    eprintln!(
+        "random scenes: worst interior difference {worst:.3e}, worst normal difference \
+         {worst_normal:.3e}"
+    );
     assert_clean_teardown(r);
 }
 

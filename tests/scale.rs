@@ -212,8 +212,12 @@ fn missing_duplicate_mismatched_and_truncated_shards_are_refused_by_name() {
         ],
     );
     let bytes = std::fs::read(d.join("p3.sdfpart")).unwrap();
-    std::fs::write(d.join("cut.sdfpart"), &bytes[..bytes.len() - 29]).unwrap();
-    let cases: [(&[&str], &[&str]); 5] = [
+    std::fs::write(d.join("cut.sdfpart"), &bytes[..bytes.len() - 41]).unwrap();
+    // A part of format version 1 (before normals): refused by its version, not read wrongly.
+    let mut old = std::fs::read(d.join("p2.sdfpart")).unwrap();
+    old[7] = b'1';
+    std::fs::write(d.join("old.sdfpart"), old).unwrap();
+    let cases: [(&[&str], &[&str]); 6] = [
         (
             &["p1.sdfpart", "p3.sdfpart"],
             &["shard 2 of 3 missing", "hold shards 1, 3"],
@@ -235,6 +239,15 @@ fn missing_duplicate_mismatched_and_truncated_shards_are_refused_by_name() {
         (
             &["p1.sdfpart", "p2.sdfpart", "cut.sdfpart"],
             &["cut.sdfpart", "truncated"],
+        ),
+        (
+            &["p1.sdfpart", "old.sdfpart", "p3.sdfpart"],
+            &[
+                "old.sdfpart",
+                "format version 1",
+                "SDFMPRT1",
+                "render the shard again",
+            ],
         ),
         (
             &["p1.sdfpart", "scene.ron"],
@@ -303,7 +316,10 @@ fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
         .collect();
     assert_eq!(
         names,
-        ["A", "B", "G", "R", "depth", "material", "outcome", "steps"]
+        [
+            "A", "B", "G", "R", "depth", "material", "normal.X", "normal.Y", "normal.Z", "outcome",
+            "steps"
+        ]
     );
     use exr::prelude::FlatSamples;
     let n = frame.len();
@@ -315,6 +331,9 @@ fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
             "B" => (frame.color.iter().map(|c| c[2]).collect(), vec![]),
             "A" => (frame.color.iter().map(|c| c[3]).collect(), vec![]),
             "depth" => (frame.depth.clone(), vec![]),
+            "normal.X" => (frame.normal.iter().map(|n| n[0]).collect(), vec![]),
+            "normal.Y" => (frame.normal.iter().map(|n| n[1]).collect(), vec![]),
+            "normal.Z" => (frame.normal.iter().map(|n| n[2]).collect(), vec![]),
             "steps" => (vec![], frame.steps.clone()),
             "material" => (vec![], frame.material.clone()),
             "outcome" => (vec![], frame.outcome.iter().map(|&o| o as u32).collect()),
@@ -338,6 +357,7 @@ fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
     // The frame has misses and hits: the channels were not trivially equal.
     assert!(frame.material.contains(&sdfmarch::frame::NO_MATERIAL));
     assert!(frame.outcome.contains(&sdfmarch::frame::Outcome::Hit));
+    check_seed_normals(&frame);
 
     // The PNG: the sRGB chunk, and the streamed file is the whole frame's file, byte for byte.
     let decoder = png::Decoder::new(std::io::BufReader::new(
@@ -353,5 +373,51 @@ fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
     assert!(
         std::fs::read(d.join("whole.png")).unwrap() == std::fs::read(d.join("v.png")).unwrap(),
         "the streamed PNG differs from the PNG of the whole frame"
+    );
+}
+
+/// The normals of a frame of the seed scene: unit length on hits, zeros elsewhere, `(0, 1, 0)` on
+/// the floor away from the other surfaces, and along the radius on the red sphere (centre
+/// (−1.6, 0.7, −0.4), radius 0.7) above its contact with the floor, within 1e-3 a component.
+fn check_seed_normals(frame: &sdfmarch::frame::Frame) {
+    use glam::DVec3;
+    let scene = sdfmarch::scene::Scene::seed();
+    let analysis = scene.analyse();
+    let shader = sdfmarch::cpu::Shader::<f64>::new(&scene, &analysis, frame.width, frame.height);
+    let (centre, radius) = (DVec3::new(-1.6, 0.7, -0.4), 0.7);
+    let green = DVec3::new(1.5, 0.55, -0.9);
+    let (mut floor, mut sphere) = (0, 0);
+    for i in 0..frame.len() {
+        let n = frame.normal[i];
+        if !frame.is_hit(i) {
+            assert_eq!(n, [0.0; 3], "pixel {i} missed: its normal is zero");
+            continue;
+        }
+        let len = n.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>().sqrt();
+        assert!((len - 1.0).abs() < 1e-5, "pixel {i}: |n| = {len}");
+        let (x, y) = (i as u32 % frame.width, i as u32 / frame.width);
+        let d = shader.ray_dir(x, y);
+        let p = scene.camera.eye + DVec3::new(d.x, d.y, d.z) * f64::from(frame.depth[i]);
+        let n = DVec3::new(f64::from(n[0]), f64::from(n[1]), f64::from(n[2]));
+        let clear = |c: DVec3, r: f64| (p - c).length() - r > 0.05;
+        let column = p.x.hypot(p.z) < 0.8;
+        let want = if p.y.abs() < 1e-3 && clear(centre, radius) && clear(green, 0.55) && !column {
+            floor += 1;
+            DVec3::Y
+        } else if ((p - centre).length() - radius).abs() < 1e-3 && p.y > 0.1 {
+            sphere += 1;
+            (p - centre).normalize()
+        } else {
+            continue;
+        };
+        let off = (n - want).abs().max_element();
+        assert!(
+            off < 1e-3,
+            "pixel ({x}, {y}) at {p}: normal {n}, expected {want}"
+        );
+    }
+    assert!(
+        floor > 100 && sphere > 20,
+        "{floor} floor and {sphere} sphere pixels checked"
     );
 }

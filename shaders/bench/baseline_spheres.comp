@@ -143,16 +143,20 @@ void main() {
         vec3 n = calcNormal(p, max(NORMAL_EPS, max(EPS_FLOOR, EPS_REL * t)));
         rec.rgba = vec4(shade(p, n, rd, mat), 1.0);
         rec.material = uint(mat);
+        rec.normal = n;
     } else {
         rec.rgba = vec4(mix(BG_BOTTOM, BG_TOP, 0.5 + 0.5 * rd.y), 0.0);
         rec.material = 0xffffffffu;
+        rec.normal = vec3(0.0);
     }
+    rec.pad = 0.0;
     rec.t = t;
     rec.steps = steps;
     rec.outcome = outcome;
     if (loops_were_cut()) {
         rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
         rec.material = 0xffffffffu;
+        rec.normal = vec3(0.0);
         rec.outcome = 3u;
     }
     px[local.y * pc.tile_size.x + local.x] = rec;

@@ -1,6 +1,7 @@
 // pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
-// written to record local.y * tile_size.x + local.x (the buffer holds one tile). Needs march_primary(),
-// calc_normal(), select_material(), shade() and background(). With SDF_DIAGNOSTICS the alpha
+// written to record local.y * tile_size.x + local.x (the buffer holds one tile), with the shaded
+// hit's normal (zeros on a miss). Needs march_primary(), calc_normal(), select_material(), shade()
+// and background(). With SDF_DIAGNOSTICS the alpha
 // channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback). A pixel whose
 // loops the driver cut short (driver_limits.glsl) is written as OUTCOME_LOOP_LIMIT, magenta, not
 // as the picture it could not finish.
@@ -25,10 +26,13 @@ void main() {
         real3 n = calc_normal(p, e, -rd);
         rec.rgba = vec4(vec3(shade(p, n, rd, mat, m.t)), 1.0);
         rec.material = mat;
+        rec.normal = vec3(n);
     } else {
         rec.rgba = vec4(vec3(background(rd)), 0.0);
         rec.material = NO_MATERIAL;
+        rec.normal = vec3(0.0);
     }
+    rec.pad = 0.0;
 #ifdef SDF_DIAGNOSTICS
     rec.rgba.a = float(2u * diag_overshoots + diag_normal_fallback);
 #endif
@@ -38,6 +42,7 @@ void main() {
     if (loops_were_cut()) {
         rec.rgba = vec4(1.0, 0.0, 1.0, 0.0);
         rec.material = NO_MATERIAL;
+        rec.normal = vec3(0.0);
         rec.outcome = OUTCOME_LOOP_LIMIT;
     }
     px[local.y * pc.tile_size.x + local.x] = rec;

@@ -85,5 +85,7 @@ void main() {
     r.steps = 0u;
     r.material = 0u;
     r.outcome = 0u;
+    r.normal = vec3(0.0);
+    r.pad = 0.0;
     px[local.y * pc.tile_size.x + local.x] = r;
 }

@@ -23,5 +23,7 @@ void main() {
     rec.steps = ran;
     rec.material = 0u;
     rec.outcome = 0u;
+    rec.normal = vec3(0.0);
+    rec.pad = 0.0;
     px[0] = rec;
 }

@@ -1,30 +1,12 @@
 // Test kernel of the Vulkan backend (tests/gpu_backend.rs): follows the ABI of src/abi.rs
-// exactly and writes a deterministic pattern per global pixel (x, y):
+// exactly (it includes shaders/lib/abi.glsl) and writes a deterministic pattern per global pixel (x, y):
 //   rgba = (x, y, (x*y) mod 7, 1), t = x + 1000 y, steps = x ^ y, material = y,
-//   outcome = (x + y) mod 3.
+//   outcome = (x + y) mod 3, normal = (x / 2, -y, 0.25), pad = 0.
 #version 450
 
-layout(local_size_x_id = 0, local_size_y_id = 1) in;
+#extension GL_GOOGLE_include_directive : enable
 
-struct PixelRecord {
-    vec4 rgba;
-    float t;
-    uint steps;
-    uint material;
-    uint outcome;
-};
-
-layout(std430, set = 0, binding = 0) writeonly buffer Out {
-    PixelRecord px[];
-};
-
-layout(push_constant) uniform Push {
-    uvec2 tile_origin;
-    uvec2 tile_size;
-    uvec2 image_size;
-    uint flags;
-    uint pad;
-} pc;
+#include "abi.glsl"
 
 void main() {
     uvec2 local = gl_GlobalInvocationID.xy;
@@ -38,4 +20,6 @@ void main() {
     px[i].steps = p.x ^ p.y;
     px[i].material = p.y;
     px[i].outcome = (p.x + p.y) % 3u;
+    px[i].normal = vec3(0.5 * float(p.x), -float(p.y), 0.25);
+    px[i].pad = 0.0;
 }

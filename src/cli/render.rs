@@ -93,8 +93,8 @@ pub struct RenderArgs {
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
     json: Option<PathBuf>,
-    /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, steps, material,
-    /// outcome.
+    /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, normal (RGB =
+    /// 0.5 + 0.5 n), steps, material, outcome.
     #[arg(long, value_delimiter = ',')]
     aov: Vec<Aov>,
     /// Also write the frame, lossless (linear float RGBA and every AOV), with what it is a

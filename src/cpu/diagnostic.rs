@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::real::Real;
 use super::shade::{PixelDiagnostics, Shader};
 use crate::Precision;
-use crate::frame::{Frame, Outcome};
+use crate::frame::Frame;
 use crate::scene::Scene;
 
 /// Per-pixel diagnostics of a render, row-major like the frame.
@@ -69,12 +69,7 @@ fn render_in<T: Real>(scene: &Scene, width: u32, height: u32) -> (Frame, Diagnos
     let mut frame = Frame::new(width, height);
     let mut diag = Diagnostics::new(frame.len());
     for (i, (r, d)) in rows.into_iter().flatten().enumerate() {
-        let alpha = if r.outcome == Outcome::Hit { 1.0 } else { 0.0 };
-        frame.color[i] = [r.rgb[0], r.rgb[1], r.rgb[2], alpha];
-        frame.depth[i] = r.t;
-        frame.steps[i] = r.steps;
-        frame.material[i] = r.material;
-        frame.outcome[i] = r.outcome;
+        super::put(&mut frame, i, &r);
         diag.set(i, d);
     }
     (frame, diag)

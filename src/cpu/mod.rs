@@ -74,18 +74,24 @@ fn render_in<T: Real>(
         })
         .collect();
     for (i, r) in rows.into_iter().flatten().enumerate() {
-        let alpha = if r.outcome == crate::frame::Outcome::Hit {
-            1.0
-        } else {
-            0.0
-        };
-        frame.color[i] = [r.rgb[0], r.rgb[1], r.rgb[2], alpha];
-        frame.depth[i] = r.t;
-        frame.steps[i] = r.steps;
-        frame.material[i] = r.material;
-        frame.outcome[i] = r.outcome;
+        put(&mut frame, i, &r);
     }
     frame
+}
+
+/// Pixel `i` of `frame` from its result (alpha 1 on a hit, 0 elsewhere).
+pub(crate) fn put(frame: &mut Frame, i: usize, r: &PixelResult) {
+    let alpha = if r.outcome == crate::frame::Outcome::Hit {
+        1.0
+    } else {
+        0.0
+    };
+    frame.color[i] = [r.rgb[0], r.rgb[1], r.rgb[2], alpha];
+    frame.depth[i] = r.t;
+    frame.normal[i] = r.normal;
+    frame.steps[i] = r.steps;
+    frame.material[i] = r.material;
+    frame.outcome[i] = r.outcome;
 }
 
 /// Renders rows `rows` of a `width`×`height` image on the CPU in bands of at most `band_rows`
@@ -140,12 +146,7 @@ fn bands_in<T: Real, E>(
             .collect();
         let mut band = Frame::new(width, n);
         for (i, r) in pixels.into_iter().flatten().enumerate() {
-            let hit = r.outcome == crate::frame::Outcome::Hit;
-            band.color[i] = [r.rgb[0], r.rgb[1], r.rgb[2], if hit { 1.0 } else { 0.0 }];
-            band.depth[i] = r.t;
-            band.steps[i] = r.steps;
-            band.material[i] = r.material;
-            band.outcome[i] = r.outcome;
+            put(&mut band, i, &r);
         }
         sink(y, &band)?;
         y += n;

@@ -95,6 +95,8 @@ pub struct PixelResult {
     pub rgb: [f32; 3],
     /// Distance along the ray where the march ended.
     pub t: f32,
+    /// World-space unit normal of the shaded hit (zeros on a miss).
+    pub normal: [f32; 3],
     /// Marching steps taken.
     pub steps: u32,
     /// Material id of the hit (or [`crate::frame::NO_MATERIAL`]).
@@ -544,18 +546,20 @@ impl<T: Real> Shader<T> {
             overshoots: m.overshoots,
             normal_fallback: false,
         };
-        let (rgb, material) = if outcome == Outcome::Hit {
+        let (rgb, material, normal) = if outcome == Outcome::Hit {
             let p = self.eye + rd * t;
             let e = self.normal_eps.max(self.epsilon(t));
             let (n, fell_back) = self.normal_checked(p, e, -rd);
             diag.normal_fallback = fell_back;
-            (self.shade(p, n, rd, mat, t), mat)
+            let normal = [n.x.f32(), n.y.f32(), n.z.f32()];
+            (self.shade(p, n, rd, mat, t), mat, normal)
         } else {
-            (self.background(rd), crate::frame::NO_MATERIAL)
+            (self.background(rd), crate::frame::NO_MATERIAL, [0.0; 3])
         };
         let result = PixelResult {
             rgb: [rgb.x.f32(), rgb.y.f32(), rgb.z.f32()],
             t: t.f32(),
+            normal,
             steps,
             material,
             outcome,

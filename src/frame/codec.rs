@@ -3,13 +3,15 @@
 //! writes it, `sdfmarch compare` reads it back as a `file:` side (and hands frames from its child
 //! processes to the parent in it), the tradeoff report caches its reference in it.
 //!
-//! Layout, little-endian, no padding: the 8-byte magic `SDFMFRM2`, width and height (`u32`
-//! each), the metadata's length in bytes (`u32`, 0 for none) and the metadata as UTF-8 JSON, then
-//! for the `n = width · height` pixels in row-major order: `n × 4` `f32` linear RGBA, `n` `f32`
-//! depths, `n` `u32` step counts, `n` `u32` material ids and `n` `u8` outcome codes (0 hit, 1 far,
-//! 2 out of steps, 3 loop limit). Every float keeps its exact bits (NaN payloads included), so a
-//! frame read back compares equal, bit for bit, to the one written. Files of format 1 (magic
-//! `SDFMFRM1`: no metadata field) are still read.
+//! Layout (format 3), little-endian, no padding: the 8-byte magic `SDFMFRM3`, width and height
+//! (`u32` each), the metadata's length in bytes (`u32`, 0 for none) and the metadata as UTF-8
+//! JSON, then for the `n = width · height` pixels in row-major order: `n × 4` `f32` linear RGBA,
+//! `n` `f32` depths, `n × 3` `f32` normals (x, y, z of a pixel together), `n` `u32` step counts,
+//! `n` `u32` material ids and `n` `u8` outcome codes (0 hit, 1 far, 2 out of steps, 3 loop
+//! limit): 41 bytes a pixel. Every float keeps its exact bits (NaN payloads included), so a
+//! frame read back compares equal, bit for bit, to the one written. Files of format 2 (magic
+//! `SDFMFRM2`: no normals, 29 bytes a pixel) and format 1 (`SDFMFRM1`: neither normals nor a
+//! metadata field) are still read, their normals as zeros.
 //!
 //! ```
 //! use sdfmarch::frame::Frame;
@@ -18,7 +20,7 @@
 //! let mut f = Frame::new(3, 2);
 //! f.color[4] = [0.25, 0.5, 1.0, 1.0];
 //! let bytes = encode(&f);
-//! assert_eq!(bytes.len(), 20 + 6 * 29);
+//! assert_eq!(bytes.len(), 20 + 6 * 41);
 //! assert_eq!(decode(&bytes).unwrap(), f);
 //! let meta = FrameMeta { scene_hash: "00ff".into(), ..FrameMeta::default() };
 //! let (g, m) = decode_with_meta(&encode_with_meta(&f, Some(&meta))).unwrap();
@@ -31,8 +33,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::frame::{Frame, Outcome};
 
-/// The magic bytes at the start of an encoded frame (format version 2).
-pub const MAGIC: &[u8; 8] = b"SDFMFRM2";
+/// The magic bytes at the start of an encoded frame (format version 3).
+pub const MAGIC: &[u8; 8] = b"SDFMFRM3";
+
+/// The magic of format version 2 (no normals), still read.
+pub const MAGIC_V2: &[u8; 8] = b"SDFMFRM2";
 
 /// The magic of format version 1 (no metadata), still read.
 pub const MAGIC_V1: &[u8; 8] = b"SDFMFRM1";
@@ -80,10 +85,13 @@ pub struct FrameMeta {
     pub host: String,
 }
 
-/// Bytes per pixel: RGBA (16), depth (4), steps (4), material (4), outcome (1).
-const PIXEL_BYTES: usize = 29;
+/// Bytes per pixel: RGBA (16), depth (4), normal (12), steps (4), material (4), outcome (1).
+const PIXEL_BYTES: usize = 41;
 
-/// Length of the header: magic, width, height, metadata length (format 2).
+/// Bytes per pixel of formats 1 and 2 (no normals).
+const PIXEL_BYTES_V2: usize = 29;
+
+/// Length of the header: magic, width, height, metadata length (formats 2 and 3).
 const HEADER_BYTES: usize = 20;
 
 /// Length of the header of format 1: magic, width, height.
@@ -144,6 +152,7 @@ pub fn encode_with_meta(frame: &Frame, meta: Option<&FrameMeta>) -> Vec<u8> {
     assert!(
         frame.color.len() == n
             && frame.depth.len() == n
+            && frame.normal.len() == n
             && frame.steps.len() == n
             && frame.material.len() == n
             && frame.outcome.len() == n,
@@ -168,6 +177,9 @@ pub fn encode_with_meta(frame: &Frame, meta: Option<&FrameMeta>) -> Vec<u8> {
     for d in &frame.depth {
         out.extend_from_slice(&d.to_bits().to_le_bytes());
     }
+    for v in frame.normal.iter().flatten() {
+        out.extend_from_slice(&v.to_bits().to_le_bytes());
+    }
     for s in &frame.steps {
         out.extend_from_slice(&s.to_le_bytes());
     }
@@ -188,11 +200,12 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
         message,
     };
     let version = match bytes.get(..8) {
-        Some(m) if m == MAGIC => 2,
+        Some(m) if m == MAGIC => 3,
+        Some(m) if m == MAGIC_V2 => 2,
         Some(m) if m == MAGIC_V1 => 1,
         _ => 0,
     };
-    let header = if version == 2 {
+    let header = if version >= 2 {
         HEADER_BYTES
     } else {
         HEADER_BYTES_V1
@@ -205,7 +218,7 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
         )));
     }
     let (width, height) = (u32_at(bytes, 8), u32_at(bytes, 12));
-    let meta_len = if version == 2 {
+    let meta_len = if version >= 2 {
         u32_at(bytes, 16) as usize
     } else {
         0
@@ -224,9 +237,14 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
         Some(m)
     };
     let pixels_at = header + meta_len;
+    let pixel_bytes = if version == 3 {
+        PIXEL_BYTES
+    } else {
+        PIXEL_BYTES_V2
+    };
     let expected = (width as usize)
         .checked_mul(height as usize)
-        .and_then(|n| n.checked_mul(PIXEL_BYTES))
+        .and_then(|n| n.checked_mul(pixel_bytes))
         .and_then(|n| n.checked_add(pixels_at))
         .ok_or_else(|| bad(format!("a {width}x{height} frame does not fit in memory")))?;
     if bytes.len() != expected {
@@ -235,8 +253,20 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
             bytes.len()
         )));
     }
+    let frame = decode_pixels(&bytes[pixels_at..], (width, height), version == 3, &bad)?;
+    Ok((frame, meta))
+}
+
+/// The pixels of a frame from their bytes (`with_normals`: format 3's layout, else the normals
+/// are zeros), the length already checked.
+fn decode_pixels(
+    bytes: &[u8],
+    (width, height): (u32, u32),
+    with_normals: bool,
+    bad: &dyn Fn(String) -> FrameIoError,
+) -> Result<Frame> {
     let n = width as usize * height as usize;
-    let mut at = pixels_at;
+    let mut at = 0;
     let mut next = || {
         let v = u32_at(bytes, at);
         at += 4;
@@ -246,9 +276,16 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
         .map(|_| std::array::from_fn(|_| f32::from_bits(next())))
         .collect();
     let depth = (0..n).map(|_| f32::from_bits(next())).collect();
+    let normal = if with_normals {
+        (0..n)
+            .map(|_| std::array::from_fn(|_| f32::from_bits(next())))
+            .collect()
+    } else {
+        vec![[0.0; 3]; n]
+    };
     let steps = (0..n).map(|_| next()).collect();
     let material = (0..n).map(|_| next()).collect();
-    let codes = &bytes[pixels_at + n * 28..];
+    let codes = &bytes[at..];
     let outcome = codes
         .iter()
         .enumerate()
@@ -262,16 +299,16 @@ fn decode_named(bytes: &[u8], source_name: &str) -> Result<(Frame, Option<FrameM
             })
         })
         .collect::<Result<Vec<_>>>()?;
-    let frame = Frame {
+    Ok(Frame {
         width,
         height,
         color,
         depth,
+        normal,
         steps,
         material,
         outcome,
-    };
-    Ok((frame, meta))
+    })
 }
 
 /// Decodes a frame written by [`encode`] or [`encode_with_meta`] (its metadata is dropped).
@@ -327,6 +364,7 @@ mod tests {
             let v = i as f32 * 0.37;
             f.color[i] = [v, -v, v * 1e-30, 1.0];
             f.depth[i] = 1.0 + v;
+            f.normal[i] = [v, 0.5, -1.0 / (v + 1.0)];
             f.steps[i] = i as u32 * 7;
             f.material[i] = if i % 3 == 0 { NO_MATERIAL } else { i as u32 };
             f.outcome[i] = Outcome::ALL[i % 4];
@@ -334,6 +372,7 @@ mod tests {
         // Special values survive bit for bit.
         f.color[2] = [f32::NAN, f32::INFINITY, -0.0, f32::MIN_POSITIVE / 4.0];
         f.depth[4] = f32::from_bits(0x7fc0_1234);
+        f.normal[3] = [f32::from_bits(0x7fc0_4321), -0.0, f32::NEG_INFINITY];
         f
     }
 
@@ -350,6 +389,10 @@ mod tests {
                     .map(|c| c.map(f32::to_bits))
                     .collect::<Vec<_>>(),
                 f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>(),
+                f.normal
+                    .iter()
+                    .map(|n| n.map(f32::to_bits))
+                    .collect::<Vec<_>>(),
             )
         };
         assert_eq!(bits(&f), bits(&g));
@@ -367,6 +410,7 @@ mod tests {
         let mut f = sample();
         f.color[2] = [0.0; 4];
         f.depth[4] = 2.0;
+        f.normal[3] = [0.0, 1.0, 0.0];
         write_frame_file(&f, &path).unwrap();
         assert_eq!(read_frame_file(&path).unwrap(), f);
         let missing = read_frame_file(&dir.join("missing.frame")).unwrap_err();
@@ -410,11 +454,21 @@ mod tests {
         let (g, m) = decode_with_meta(&bytes).unwrap();
         assert_eq!(encode(&g), encode(&f));
         assert_eq!(m, Some(meta));
-        // Format 1: the same pixels after a 16-byte header without the metadata length.
+        // Formats 2 and 1: the pixels without normals (read as zeros), format 1 after a 16-byte
+        // header without the metadata length.
+        let mut f = f;
+        f.normal.iter_mut().for_each(|n| *n = [0.0; 3]);
         let plain = encode(&f);
+        let n = f.len();
+        let (rgba_depth, normals) = (20 + n * 20, n * 12);
+        let mut v2 = MAGIC_V2.to_vec();
+        v2.extend_from_slice(&plain[8..rgba_depth]);
+        v2.extend_from_slice(&plain[rgba_depth + normals..]);
+        let (h, m) = decode_with_meta(&v2).unwrap();
+        assert_eq!((encode(&h), m), (plain.clone(), None));
         let mut v1 = MAGIC_V1.to_vec();
-        v1.extend_from_slice(&plain[8..16]);
-        v1.extend_from_slice(&plain[20..]);
+        v1.extend_from_slice(&v2[8..16]);
+        v1.extend_from_slice(&v2[20..]);
         let (h, m) = decode_with_meta(&v1).unwrap();
         assert_eq!((encode(&h), m), (plain, None));
         // Metadata that is not JSON is refused, naming it.

@@ -107,6 +107,10 @@ pub struct DiffStats {
     pub max_depth_ulps: u64,
     /// Mean depth difference in ulps over those pixels.
     pub mean_depth_ulps: f64,
+    /// Largest absolute difference of a normal component ([`Frame::normal`]) over pixels where
+    /// both hit the same material; informative, in no verdict of its own (a frame file of
+    /// format 2, without normals, reads its normals as zeros).
+    pub max_normal_diff: f32,
     /// Largest step-count difference.
     pub max_step_diff: u32,
     /// Mean absolute step-count difference.
@@ -141,7 +145,7 @@ impl DiffStats {
         format!(
             "{}x{}: max|Δ| {:.3e} (interior {:.3e}, tolerance {:.1e}), RMSE {:.3e}, PSNR {:.1} dB; \
              {} agree, {} interior beyond tolerance, {} flips ({} off an edge); depth ≤ {} ulps; \
-             steps differ at {} pixels (max {}); {worst}",
+             normals ≤ {:.1e}; steps differ at {} pixels (max {}); {worst}",
             self.width,
             self.height,
             self.max_abs,
@@ -154,6 +158,7 @@ impl DiffStats {
             self.flips,
             self.flips_off_edge,
             self.max_depth_ulps,
+            self.max_normal_diff,
             self.step_differ,
             self.max_step_diff,
         )
@@ -199,6 +204,14 @@ pub fn ulps(a: f32, b: f32) -> u64 {
     key(a).abs_diff(key(b))
 }
 
+/// The largest absolute difference of pixel i's normal components (infinite for NaN).
+fn normal_diff(a: &Frame, b: &Frame, i: usize) -> f32 {
+    (0..3)
+        .map(|k| (a.normal[i][k] - b.normal[i][k]).abs())
+        .map(|d| if d.is_nan() { f32::INFINITY } else { d })
+        .fold(0.0, f32::max)
+}
+
 /// Compares two frames with an interior tolerance (max abs per linear RGB channel).
 pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
     if a.width != b.width || a.height != b.height {
@@ -222,6 +235,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
         worst: None,
         max_depth_ulps: 0,
         mean_depth_ulps: 0.0,
+        max_normal_diff: 0.0,
         max_step_diff: 0,
         mean_step_diff: 0.0,
         step_differ: 0,
@@ -269,6 +283,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
                     s.max_depth_ulps = s.max_depth_ulps.max(u);
                     depth_sum += u.min(1 << 40) as f64;
                     depth_n += 1;
+                    s.max_normal_diff = s.max_normal_diff.max(normal_diff(a, b, i));
                 }
             } else {
                 s.flips += 1;

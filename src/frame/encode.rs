@@ -9,8 +9,10 @@
 //! - **EXR** (the `exr` crate's block writer): scanline blocks of 16 rows, ZIP16 compressed
 //!   (lossless), increasing line order; channels, sorted as EXR wants them: `A`, `B`, `G`, `R`
 //!   (linear f32, alpha 1 where a ray hit), `depth` (f32, the distance along the ray where
-//!   marching ended), `material`, `outcome`, `steps` (u32: the material id, `u32::MAX` for a
-//!   miss; the outcome code 0 hit, 1 far, 2 out of steps, 3 loop limit; the marching steps).
+//!   marching ended), `material` (u32: the material id, `u32::MAX` for a miss), `normal.X`,
+//!   `normal.Y`, `normal.Z` (f32: the world-space unit normal of the shaded hit, zeros on a
+//!   miss; one layer `normal` in OpenEXR's `layer.channel` naming), `outcome`, `steps` (u32: the
+//!   outcome code 0 hit, 1 far, 2 out of steps, 3 loop limit; the marching steps).
 //!
 //! The bytes depend only on the pixels, never on how the rows were grouped into bands: the PNG
 //! encoder is fed one row per write and the EXR encoder assembles its own 16-row blocks, so a
@@ -37,7 +39,9 @@ use super::{Frame, tone_map};
 const EXR_LINES: u32 = 16;
 
 /// The EXR channels, in the (sorted) order of the file.
-pub const EXR_CHANNELS: [&str; 8] = ["A", "B", "G", "R", "depth", "material", "outcome", "steps"];
+pub const EXR_CHANNELS: [&str; 11] = [
+    "A", "B", "G", "R", "depth", "material", "normal.X", "normal.Y", "normal.Z", "outcome", "steps",
+];
 
 /// Writes the image at `path` (PNG or EXR by its extension, [`image_format`]) from the rows
 /// `produce` gives the sink it is handed, top to bottom, each once, `width` pixels wide, `height`
@@ -191,7 +195,7 @@ fn exr_header(width: u32, height: u32) -> Header {
     let channels: SmallVec<[ChannelDescription; 5]> = EXR_CHANNELS
         .iter()
         .map(|&name| {
-            let float = matches!(name, "A" | "B" | "G" | "R" | "depth");
+            let float = !matches!(name, "material" | "outcome" | "steps");
             let ty = if float {
                 SampleType::F32
             } else {
@@ -241,6 +245,11 @@ impl<W: std::io::Write + std::io::Seek> ExrRows<'_, W> {
             b.material[px.clone()]
                 .iter()
                 .for_each(|v| data.extend_from_slice(&v.to_ne_bytes()));
+            for c in 0..3 {
+                b.normal[px.clone()]
+                    .iter()
+                    .for_each(|v| data.extend_from_slice(&v[c].to_ne_bytes()));
+            }
             b.outcome[px.clone()]
                 .iter()
                 .for_each(|v| data.extend_from_slice(&(*v as u32).to_ne_bytes()));
@@ -279,6 +288,7 @@ impl<W: std::io::Write + std::io::Seek> BandSink for ExrRows<'_, W> {
             let b = &mut self.block;
             b.color[at.clone()].copy_from_slice(&row.color);
             b.depth[at.clone()].copy_from_slice(&row.depth);
+            b.normal[at.clone()].copy_from_slice(&row.normal);
             b.steps[at.clone()].copy_from_slice(&row.steps);
             b.material[at.clone()].copy_from_slice(&row.material);
             b.outcome[at].copy_from_slice(&row.outcome);
@@ -353,6 +363,9 @@ mod tests {
             let mut f = Frame::new(5, 37);
             for (i, c) in f.color.iter_mut().enumerate() {
                 *c = [i as f32 * 0.01, 0.5, 1.0 / (i as f32 + 1.0), 1.0];
+            }
+            for (i, n) in f.normal.iter_mut().enumerate() {
+                *n = [0.0, (i as f32).sin(), (i as f32).cos()];
             }
             write_frame_image(&f, 1.0, &path).unwrap();
             let whole = std::fs::read(&path).unwrap();

@@ -1,5 +1,5 @@
-//! The rendered frame: linear f32 RGBA plus per-pixel AOVs (hit distance, step count, material
-//! id, how the ray ended). Every backend produces one; diffs and writers consume it.
+//! The rendered frame: linear f32 RGBA plus per-pixel AOVs (hit distance, surface normal, step
+//! count, material id, how the ray ended). Every backend produces one; diffs and writers consume it.
 //!
 //! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`stream`]
 //! (tiles in any order to rows in order), [`encode`] (the streaming PNG and EXR encoders),
@@ -64,6 +64,9 @@ pub struct Frame {
     pub color: Vec<[f32; 4]>,
     /// Distance along the ray where marching ended.
     pub depth: Vec<f32>,
+    /// World-space unit surface normal of the shaded hit (the normal shading used, the
+    /// fallback toward the eye included); `[0, 0, 0]` where the ray missed or was not computed.
+    pub normal: Vec<[f32; 3]>,
     /// Marching steps per pixel.
     pub steps: Vec<u32>,
     /// Material id per pixel ([`NO_MATERIAL`] for misses).
@@ -81,6 +84,7 @@ impl Frame {
             height,
             color: vec![[0.0; 4]; n],
             depth: vec![0.0; n],
+            normal: vec![[0.0; 3]; n],
             steps: vec![0; n],
             material: vec![NO_MATERIAL; n],
             outcome: vec![Outcome::Far; n],

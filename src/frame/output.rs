@@ -17,6 +17,8 @@ pub use super::target::{OutputError, Result, image_format, write_atomic};
 pub enum Aov {
     /// Hit distance t.
     Depth,
+    /// Surface normal, as the colour `0.5 + 0.5 n` (misses black).
+    Normal,
     /// Marching steps.
     Steps,
     /// Material id.
@@ -30,6 +32,7 @@ impl std::str::FromStr for Aov {
     fn from_str(s: &str) -> Result<Aov> {
         match s.trim() {
             "depth" => Ok(Aov::Depth),
+            "normal" => Ok(Aov::Normal),
             "steps" => Ok(Aov::Steps),
             "material" => Ok(Aov::Material),
             "outcome" => Ok(Aov::Outcome),
@@ -43,6 +46,7 @@ impl Aov {
     pub fn name(self) -> &'static str {
         match self {
             Aov::Depth => "depth",
+            Aov::Normal => "normal",
             Aov::Steps => "steps",
             Aov::Material => "material",
             Aov::Outcome => "outcome",
@@ -130,8 +134,17 @@ fn material_colour(id: u32) -> [u8; 3] {
     ]
 }
 
+/// The colour of pixel i's normal: `round(255 · (0.5 + 0.5 n))` per axis (x red, y green, z blue),
+/// black where the ray missed.
+fn normal_colour(frame: &Frame, i: usize) -> [u8; 3] {
+    if !frame.is_hit(i) {
+        return [0, 0, 0];
+    }
+    frame.normal[i].map(|v| ((0.5 + 0.5 * v) * 255.0 + 0.5).clamp(0.0, 255.0) as u8)
+}
+
 /// The heat-map image of an AOV. Depth and steps are normalised to the frame's range of hit
-/// pixels (depth) or all pixels (steps); misses are black in the depth map.
+/// pixels (depth) or all pixels (steps); misses are black in the depth and normal maps.
 pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
     let n = frame.len();
     let px: Vec<[u8; 3]> = match aov {
@@ -151,6 +164,7 @@ pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
                 })
                 .collect()
         }
+        Aov::Normal => (0..n).map(|i| normal_colour(frame, i)).collect(),
         Aov::Steps => {
             let hi = frame.steps.iter().copied().max().unwrap_or(1).max(1) as f32;
             frame.steps.iter().map(|&s| heat(s as f32 / hi)).collect()

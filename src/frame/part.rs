@@ -9,10 +9,13 @@
 //! precision, kernel, workgroup, device, driver). [`merge`] checks that the parts are the `N`
 //! shards of one render, each once, and streams their rows, in order, into one image.
 //!
-//! Layout, little-endian: the 8-byte magic `SDFMPRT1`, the header's length (`u32`) and the
-//! header as UTF-8 JSON, then for each row, top to bottom: `width × 4` `f32` RGBA, `width` `f32`
-//! depths, `width` `u32` steps, `width` `u32` material ids, `width` `u8` outcome codes (29 bytes
-//! a pixel); nothing after the last row. A file of any other length is refused as truncated.
+//! Layout (format version 2), little-endian: the 8-byte magic `SDFMPRT2`, the header's length
+//! (`u32`) and the header as UTF-8 JSON, then for each row, top to bottom: `width × 4` `f32`
+//! RGBA, `width` `f32` depths, `width × 3` `f32` normals (x, y, z of a pixel together), `width`
+//! `u32` steps, `width` `u32` material ids, `width` `u8` outcome codes (41 bytes a pixel);
+//! nothing after the last row. A file of any other length is refused as truncated. A part of
+//! another format version (version 1, `SDFMPRT1`, had no normals) is refused, naming its
+//! version: shards are rendered again, not converted.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
@@ -27,11 +30,15 @@ use super::stream::BandSink;
 use super::target::{OutputError, write_atomic};
 use super::{Frame, Outcome};
 
-/// The magic bytes at the start of a partial frame file.
-pub const PART_MAGIC: &[u8; 8] = b"SDFMPRT1";
+/// The magic bytes at the start of a partial frame file (format version 2).
+pub const PART_MAGIC: &[u8; 8] = b"SDFMPRT2";
 
-/// Bytes a pixel takes in a partial frame file.
-pub const PART_PIXEL_BYTES: u64 = 29;
+/// The magic's first seven bytes, common to every format version (the eighth is the version).
+const PART_MAGIC_STEM: &[u8; 7] = b"SDFMPRT";
+
+/// Bytes a pixel takes in a partial frame file: RGBA 16, depth 4, normal 12, steps 4,
+/// material 4, outcome 1.
+pub const PART_PIXEL_BYTES: u64 = 41;
 
 /// Largest header accepted (a tile list of a 65535² image at 16-pixel tiles fits).
 const MAX_HEADER_BYTES: u32 = 1 << 28;
@@ -210,6 +217,10 @@ impl<W: Write> BandSink for PartRows<W> {
             for v in &band.depth[px.clone()] {
                 self.buf.extend_from_slice(&v.to_le_bytes());
             }
+            for n in &band.normal[px.clone()] {
+                n.iter()
+                    .for_each(|v| self.buf.extend_from_slice(&v.to_le_bytes()));
+            }
             for v in &band.steps[px.clone()] {
                 self.buf.extend_from_slice(&v.to_le_bytes());
             }
@@ -296,8 +307,17 @@ impl PartReader {
         input
             .read_exact(&mut head)
             .map_err(|_| bad("shorter than its 12-byte start".into()))?;
+        if &head[..7] == PART_MAGIC_STEM && head[7] != PART_MAGIC[7] {
+            return Err(bad(format!(
+                "it is of format version {} ({:?}), from another sdfmarch; this one reads \
+                 version 2 ({:?}): render the shard again",
+                char::from(head[7]),
+                String::from_utf8_lossy(&head[..8]),
+                "SDFMPRT2"
+            )));
+        }
         if &head[..8] != PART_MAGIC {
-            return Err(bad(format!("it does not start with {:?}", "SDFMPRT1")));
+            return Err(bad(format!("it does not start with {:?}", "SDFMPRT2")));
         }
         let n = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
         if n > MAX_HEADER_BYTES || u64::from(n) + 12 > len {
@@ -351,9 +371,12 @@ impl PartReader {
                     band.color[i][c] = f32::from_le_bytes(word(x * 4 + c));
                 }
                 band.depth[i] = f32::from_le_bytes(word(4 * w + x));
-                band.steps[i] = u32::from_le_bytes(word(5 * w + x));
-                band.material[i] = u32::from_le_bytes(word(6 * w + x));
-                let code = row[28 * w + x];
+                for c in 0..3 {
+                    band.normal[i][c] = f32::from_le_bytes(word(5 * w + x * 3 + c));
+                }
+                band.steps[i] = u32::from_le_bytes(word(8 * w + x));
+                band.material[i] = u32::from_le_bytes(word(9 * w + x));
+                let code = row[40 * w + x];
                 band.outcome[i] =
                     Outcome::from_code(u32::from(code)).ok_or_else(|| PartError::Format {
                         path: self.path.clone(),

@@ -128,6 +128,7 @@ impl TileSink for Assembler<'_> {
             let p = &mut row.pixels;
             p.color[dst.clone()].copy_from_slice(&tile.color[src.clone()]);
             p.depth[dst.clone()].copy_from_slice(&tile.depth[src.clone()]);
+            p.normal[dst.clone()].copy_from_slice(&tile.normal[src.clone()]);
             p.steps[dst.clone()].copy_from_slice(&tile.steps[src.clone()]);
             p.material[dst.clone()].copy_from_slice(&tile.material[src.clone()]);
             p.outcome[dst].copy_from_slice(&tile.outcome[src]);
@@ -234,6 +235,7 @@ impl BandSink for Collect {
         let f = &mut self.frame;
         f.color[start..start + n].copy_from_slice(&band.color);
         f.depth[start..start + n].copy_from_slice(&band.depth);
+        f.normal[start..start + n].copy_from_slice(&band.normal);
         f.steps[start..start + n].copy_from_slice(&band.steps);
         f.material[start..start + n].copy_from_slice(&band.material);
         f.outcome[start..start + n].copy_from_slice(&band.outcome);
@@ -250,6 +252,7 @@ pub fn band_of(frame: &Frame, y: u32, n: u32) -> Frame {
         height: n,
         color: frame.color[a..b].to_vec(),
         depth: frame.depth[a..b].to_vec(),
+        normal: frame.normal[a..b].to_vec(),
         steps: frame.steps[a..b].to_vec(),
         material: frame.material[a..b].to_vec(),
         outcome: frame.outcome[a..b].to_vec(),
@@ -264,6 +267,7 @@ mod tests {
         let mut f = Frame::new(w, h);
         for (i, s) in f.steps.iter_mut().enumerate() {
             *s = i as u32;
+            f.normal[i] = [i as f32, 0.5, -1.0];
         }
         f
     }
@@ -281,7 +285,9 @@ mod tests {
                 let mut t = Frame::new(w, h);
                 for r in 0..h {
                     for c in 0..w {
-                        t.steps[(r * w + c) as usize] = whole.steps[whole.index(tx + c, ty + r)];
+                        let (k, j) = ((r * w + c) as usize, whole.index(tx + c, ty + r));
+                        t.steps[k] = whole.steps[j];
+                        t.normal[k] = whole.normal[j];
                     }
                 }
                 tiles.push((tx, ty, t));

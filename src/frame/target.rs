@@ -26,7 +26,7 @@ pub enum OutputError {
         path: PathBuf,
     },
     /// An unknown AOV name.
-    #[error("unknown AOV '{0}' (expected depth, steps, material or outcome)")]
+    #[error("unknown AOV '{0}' (expected depth, normal, steps, material or outcome)")]
     UnknownAov(String),
     /// A streamed image went wrong: rows missing, twice or out of place, or the encoder
     /// failed.

@@ -62,7 +62,13 @@ impl GpuRender {
             || {
                 rayon::join(
                     || f.color.par_iter_mut().zip(r).for_each(|(c, r)| *c = r.rgba),
-                    || f.depth.par_iter_mut().zip(r).for_each(|(d, r)| *d = r.t),
+                    || {
+                        f.depth.par_iter_mut().zip(r).for_each(|(d, r)| *d = r.t);
+                        f.normal
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(n, r)| *n = r.normal);
+                    },
                 )
             },
             || {
@@ -91,31 +97,16 @@ impl GpuRender {
     }
 }
 
-fn decode_record(c: &[u8]) -> PixelRecord {
-    let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
-    PixelRecord {
-        rgba: [
-            f32::from_bits(w(0)),
-            f32::from_bits(w(1)),
-            f32::from_bits(w(2)),
-            f32::from_bits(w(3)),
-        ],
-        t: f32::from_bits(w(4)),
-        steps: w(5),
-        material: w(6),
-        outcome: w(7),
-    }
-}
-
 /// A tile's records (row stride = tile width, as the ABI says) as a frame of the tile's size.
 fn tile_frame(bytes: &[u8], rect: TileRect) -> Frame {
     let rb = PIXEL_RECORD_BYTES as usize;
     let n = rect.w as usize * rect.h as usize;
     let mut f = Frame::new(rect.w, rect.h);
     for (i, c) in bytes[..n * rb].chunks_exact(rb).enumerate() {
-        let r = decode_record(c);
+        let r = PixelRecord::decode(c);
         f.color[i] = r.rgba;
         f.depth[i] = r.t;
+        f.normal[i] = r.normal;
         f.steps[i] = r.steps;
         f.material[i] = r.material;
         f.outcome[i] = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps);
@@ -132,7 +123,7 @@ fn copy_tile(bytes: &[u8], rect: TileRect, width: u32, records: &mut [PixelRecor
         let start = (rect.y as usize + r) * width as usize + rect.x as usize;
         let dst = &mut records[start..start + rect.w as usize];
         for (d, c) in dst.iter_mut().zip(src.chunks_exact(rb)) {
-            *d = decode_record(c);
+            *d = PixelRecord::decode(c);
         }
     }
 }

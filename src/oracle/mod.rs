@@ -106,8 +106,8 @@ impl OracleImage {
         self.pixels.iter().filter(|p| p.hit.is_some()).count()
     }
 
-    /// The image as a [`Frame`] (colour, depth, outcome; materials as the oracle's ids), to be
-    /// written with the output module.
+    /// The image as a [`Frame`] (colour, depth, normal, outcome; materials as the oracle's ids),
+    /// to be written with the output module.
     pub fn to_frame(&self) -> Frame {
         let mut f = Frame::new(self.width, self.height);
         for (i, p) in self.pixels.iter().enumerate() {
@@ -116,6 +116,7 @@ impl OracleImage {
             f.color[i] = [c.x, c.y, c.z, if hit { 1.0 } else { 0.0 }];
             if let Some(h) = p.hit {
                 f.depth[i] = h.t as f32;
+                f.normal[i] = h.normal.as_vec3().to_array();
                 f.material[i] = h.material;
                 f.outcome[i] = Outcome::Hit;
             } else {

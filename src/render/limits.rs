@@ -2,9 +2,10 @@
 
 use super::{RenderError, Result};
 
-/// Host bytes a render needs per pixel at its peak: the frame (16 B colour + 4 depth + 4 steps +
-/// 4 material + 1 outcome) and the read-back records it is built from (32 B), rounded up.
-pub const HOST_BYTES_PER_PIXEL: u64 = 64;
+/// Host bytes a render needs per pixel at its peak: the frame (16 B colour, 4 depth, 12 normal,
+/// 4 steps, 4 material, 1 outcome: 41 B) and the read-back records it is built from (48 B,
+/// [`crate::abi::PIXEL_RECORD_BYTES`]), rounded up.
+pub const HOST_BYTES_PER_PIXEL: u64 = 96;
 
 /// Available host memory in bytes (Linux `MemAvailable`), or `None` where unknown.
 pub fn available_host_memory() -> Option<u64> {

@@ -17,6 +17,8 @@ pub struct Bounds {
     pub flip_percent: f64,
     /// Flips allowed regardless of size.
     pub min_flips: usize,
+    /// Max abs difference of a normal component on pixels where both hit the same material.
+    pub normal: f32,
 }
 
 /// f32 on lavapipe against f32 on the CPU. The kernel is compiled `precise` (no fused
@@ -26,20 +28,26 @@ pub struct Bounds {
 /// difference 1.7e-5 (seed: the twist's sin/cos), 9.4e-6 (twist alone), ≤ 6e-7 for scenes
 /// without trig; 1.6e-5 over 48 random scenes; no flips, depth within 1 ulp. The bounds leave
 /// ~10× head-room for the marcher amplifying a last-bit difference into one more or one fewer
-/// step near an edge.
+/// step near an edge. Normals (a component, where both hit the same material): measured ≤ 2.1e-5
+/// over the example scenes and every node alone, 3.3e-5 over the 48 random scenes; bound 1e-3,
+/// 30× head-room (a normal divides a difference of field values by the offset 2e, so a
+/// last-bit difference of the field is magnified in it).
 pub const F32: Bounds = Bounds {
     interior: 2e-4,
     flip_percent: 0.05,
     min_flips: 2,
+    normal: 1e-3,
 };
 
 /// f64 on the device against f64 on the CPU: the kernel's double sin/cos/pow are our own
 /// (fdlibm) polynomials, within 1 ulp of Rust's (tests/gpu_f64_math.rs). Measured: every pixel
-/// bit-identical for every example scene. The bound allows last-bit noise only.
+/// bit-identical for every example scene (normals included). The bound allows last-bit noise
+/// only.
 pub const F64: Bounds = Bounds {
     interior: 1e-6,
     flip_percent: 0.0,
     min_flips: 0,
+    normal: 1e-6,
 };
 
 /// The specialised and all-features kernels of a scene run the same formulas: measured
@@ -48,6 +56,7 @@ pub const IDENTICAL: Bounds = Bounds {
     interior: 0.0,
     flip_percent: 0.0,
     min_flips: 0,
+    normal: 0.0,
 };
 
 /// Checks `actual` against `reference` within `bounds`; on failure writes the images and panics
@@ -80,6 +89,7 @@ pub fn within(
     let ok = d.interior_differ == 0
         && d.flips <= allowed_flips
         && d.flips_off_edge == 0
+        && d.max_normal_diff <= bounds.normal
         && actual.non_finite_count() == 0;
     if ok {
         return Ok(d);
@@ -87,8 +97,9 @@ pub fn within(
     let files = super::write_failure_images(name, reference, actual, exposure);
     Err(format!(
         "{name}: device and CPU disagree beyond the bounds (interior {:.1e}, ≤ {allowed_flips} \
-         flips, all at an edge):\n{}\nimages: {files}",
+         flips, all at an edge, normals within {:.0e}):\n{}\nimages: {files}",
         bounds.interior,
+        bounds.normal,
         d.summary()
     ))
 }
@@ -176,6 +187,7 @@ pub fn derived_f32(
         interior: F32.interior + (k * f64::from(reference.interior)) as f32,
         flip_percent: F32.flip_percent,
         min_flips: F32.min_flips + (k * reference.flips as f64).ceil() as usize,
+        normal: F32.normal,
     };
     let why = format!(
         "interior ≤ {:.2e} = {:.0e} + {k:.0} × {:.2e}, flips ≤ max({}, {:.2} %) ({worst} is {k:.0}× \

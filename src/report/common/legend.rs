@@ -77,8 +77,8 @@ pub fn with_legend(img: &RgbImage, _: &str, _: &str, _: &str, _: &str) -> RgbIma
 }
 
 /// The heat map of an AOV with its legend: depth (near bright, far dark; misses black) and
-/// steps (0 dark to the most bright) on the ramp with their range; material and outcome have
-/// their own colours and a legend line naming them.
+/// steps (0 dark to the most bright) on the ramp with their range; normal, material and outcome
+/// have their own colours and a legend line naming them.
 pub fn aov_heat_map(frame: &Frame, aov: Aov) -> RgbImage {
     let img: RgbImage = aov_image(frame, aov);
     let n = frame.len();
@@ -100,6 +100,13 @@ pub fn aov_heat_map(frame: &Frame, aov: Aov) -> RgbImage {
                 "black: missed",
             )
         }
+        Aov::Normal => with_legend(
+            &img,
+            "world-space normal",
+            "",
+            "",
+            "RGB = 0.5 + 0.5 (x, y, z); black: missed",
+        ),
         Aov::Steps => {
             let hi = frame.steps.iter().copied().max().unwrap_or(0);
             with_legend(&img, "marching steps", "0", &hi.to_string(), "")

@@ -154,6 +154,7 @@ pub(super) fn same_bits(a: &PixelRecord, b: &PixelRecord) -> bool {
         && a.steps == b.steps
         && a.material == b.material
         && a.outcome == b.outcome
+        && a.normal.map(f32::to_bits) == b.normal.map(f32::to_bits)
 }
 
 /// Pixels whose records differ bit-wise (all of them when the sizes differ).

@@ -76,5 +76,7 @@ fn differing_records_compares_bits() {
     b[1].rgba[0] = -0.0;
     b[3].steps = 1;
     assert_eq!(differing_records(&a, &b), 2);
+    b[2].normal[1] = 1.0;
+    assert_eq!(differing_records(&a, &b), 3);
     assert_eq!(differing_records(&a, &b[..2]), 4);
 }

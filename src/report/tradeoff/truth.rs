@@ -141,6 +141,7 @@ pub fn gather(frame: &Frame, pixels: &[usize]) -> Frame {
     for (k, &i) in pixels.iter().enumerate() {
         out.color[k] = frame.color[i];
         out.depth[k] = frame.depth[i];
+        out.normal[k] = frame.normal[i];
         out.steps[k] = frame.steps[i];
         out.material[k] = frame.material[i];
         out.outcome[k] = frame.outcome[i];
