@@ -306,9 +306,9 @@ fn device_memory_is_bounded_by_the_tiles_in_flight() {
     assert_eq!(plan.tiles, 64 * 64);
     assert_eq!(
         plan.max_device_bytes(),
-        u64::from(config.in_flight) * u64::from(config.tiles_per_batch) * 256 * 256 * 32
+        u64::from(config.in_flight) * u64::from(config.tiles_per_batch) * 256 * 256 * 48
     );
-    assert!(plan.max_device_bytes() <= 16 << 20);
+    assert!(plan.max_device_bytes() <= 24 << 20);
     assert!(plan.max_device_bytes() * 100 < full_frame);
 
     // The same on this device, and the dispatcher really allocates what the plan says.

@@ -102,10 +102,10 @@ pub fn aov_heat_map(frame: &Frame, aov: Aov) -> RgbImage {
         }
         Aov::Normal => with_legend(
             &img,
-            "world-space normal",
+            "normal: rgb = (n + 1) / 2",
             "",
             "",
-            "RGB = 0.5 + 0.5 (x, y, z); black: missed",
+            "black: missed",
         ),
         Aov::Steps => {
             let hi = frame.steps.iter().copied().max().unwrap_or(0);
