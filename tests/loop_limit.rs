@@ -74,7 +74,7 @@ fn the_probe_measures_the_drivers_loop_limit() {
 }
 
 /// Every pixel is either what the CPU reference drew (hit or miss alike) or marked not
-/// computed; never anything else.
+/// computed, with a zero normal; never anything else.
 fn assert_computed_or_marked(name: &str, gpu: &Frame, cpu: &Frame) {
     for i in 0..gpu.len() {
         let (g, c) = (gpu.outcome[i], cpu.outcome[i]);
@@ -82,6 +82,9 @@ fn assert_computed_or_marked(name: &str, gpu: &Frame, cpu: &Frame) {
             g == Outcome::LoopLimit || g == c,
             "{name}: pixel {i} is {g:?} on the device but {c:?} on the CPU reference"
         );
+        if g == Outcome::LoopLimit {
+            assert_eq!(gpu.normal[i], [0.0; 3], "{name}: pixel {i} not computed");
+        }
     }
 }
 

@@ -100,13 +100,7 @@ pub fn aov_heat_map(frame: &Frame, aov: Aov) -> RgbImage {
                 "black: missed",
             )
         }
-        Aov::Normal => with_legend(
-            &img,
-            "normal: rgb = (n + 1) / 2",
-            "",
-            "",
-            "black: missed",
-        ),
+        Aov::Normal => with_legend(&img, "normal: rgb = (n + 1) / 2", "", "", "black: missed"),
         Aov::Steps => {
             let hi = frame.steps.iter().copied().max().unwrap_or(0);
             with_legend(&img, "marching steps", "0", &hi.to_string(), "")
