@@ -125,7 +125,11 @@ fn frames_too_large_for_memory_are_refused_with_a_size_that_fits() {
         check_frame_fits(fit_w + 2, fit_h + 1, Some(1 << 30)).is_err(),
         "the fit is the largest"
     );
-    assert_eq!(fit_w, 2 * fit_h, "the fit keeps the shape");
+    // Each side is floored on its own: the shape is kept to a pixel (96 B a pixel: 4729x2364).
+    assert!(
+        fit_w.abs_diff(2 * fit_h) <= 1,
+        "the fit keeps the shape: {fit_w}x{fit_h}"
+    );
     assert!(check_frame_fits(1024, 768, Some(1 << 30)).is_ok());
 }
 

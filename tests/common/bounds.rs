@@ -147,8 +147,11 @@ pub struct Sensitivity {
 /// and pow on (0, 1] in absolute error; division, sqrt, inversesqrt and normalize, which every
 /// kernel uses, in ULPs); `reference` is how much the builtins move the scene on the reference
 /// device ([`Sensitivity`]). Interior bound: `F32.interior + k · reference.interior`; flips:
-/// `F32`'s allowance plus `k · reference.flips`. A linear model (the colour error grows in
-/// proportion to the builtin's), measured, not chosen. Returns the bounds, `k` and the reason.
+/// `F32`'s allowance plus `k · reference.flips`; normals: `F32.normal` grown as the interior
+/// bound grew (× interior / `F32.interior`: a normal is a difference of field values over 2e, so
+/// a builtin's error moves it in proportion, e.g. SwiftShader's sin/cos within 1.9e-4 turn the
+/// seed's normals by up to 4.1e-3 and a random scene's by 3.3e-2). A linear model (the colour
+/// error grows in proportion to the builtin's), measured, not chosen. Returns the bounds, `k` and the reason.
 pub fn derived_f32(
     driver: &ProbeReport,
     reference_probe: &ProbeReport,
@@ -183,20 +186,22 @@ pub fn derived_f32(
         .iter()
         .copied()
         .fold(("none", 1.0), |a, b| if b.1 > a.1 { b } else { a });
+    let interior = F32.interior + (k * f64::from(reference.interior)) as f32;
     let bounds = Bounds {
-        interior: F32.interior + (k * f64::from(reference.interior)) as f32,
+        interior,
         flip_percent: F32.flip_percent,
         min_flips: F32.min_flips + (k * reference.flips as f64).ceil() as usize,
-        normal: F32.normal,
+        normal: F32.normal * interior / F32.interior,
     };
     let why = format!(
-        "interior ≤ {:.2e} = {:.0e} + {k:.0} × {:.2e}, flips ≤ max({}, {:.2} %) ({worst} is {k:.0}× \
-         the reference's error; the builtins move this scene by {:.2e} there)",
+        "interior ≤ {:.2e} = {:.0e} + {k:.0} × {:.2e}, flips ≤ max({}, {:.2} %), normals ≤ {:.1e} \
+         ({worst} is {k:.0}× the reference's error; the builtins move this scene by {:.2e} there)",
         bounds.interior,
         F32.interior,
         reference.interior,
         bounds.min_flips,
         bounds.flip_percent,
+        bounds.normal,
         reference.interior
     );
     (bounds, k, why)
