@@ -416,6 +416,7 @@ fn check_seed_normals(frame: &sdfmarch::frame::Frame) {
             "pixel ({x}, {y}) at {p}: normal {n}, expected {want}"
         );
     }
+    eprintln!("normals checked on {floor} floor and {sphere} red-sphere pixels");
     assert!(
         floor > 100 && sphere > 20,
         "{floor} floor and {sphere} sphere pixels checked"
