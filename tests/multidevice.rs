@@ -79,6 +79,7 @@ fn rows_of(f: &Frame, rows: std::ops::Range<u32>) -> Frame {
     out.steps.copy_from_slice(&f.steps[a..b]);
     out.material.copy_from_slice(&f.material[a..b]);
     out.outcome.copy_from_slice(&f.outcome[a..b]);
+    out.normal.copy_from_slice(&f.normal[a..b]);
     out
 }
 

@@ -43,8 +43,9 @@ fn render(b: &dyn RenderBackend, scene: &Scene, w: u32, h: u32) -> Result<Frame,
         .map_err(|e| format!("{} at {w}x{h}: {e}", b.device_name()))
 }
 
-/// Every pixel's AOVs agree: a hit has alpha 1, a material and a finite depth ≥ 0; a miss has
-/// alpha 0 and no material; colours are finite; no pixel is left uncomputed. Tolerance: exact.
+/// Every pixel's AOVs agree: a hit has alpha 1, a material, a finite depth ≥ 0 and a unit normal
+/// (within 1e-4 of length 1); a miss has alpha 0, no material and a zero normal; colours are
+/// finite; no pixel is left uncomputed. Tolerance: exact but for the normal's length.
 fn check_aovs(what: &str, f: &Frame) -> Result<(), String> {
     for i in 0..f.len() {
         let (x, y) = (i as u32 % f.width, i as u32 / f.width);
@@ -61,6 +62,13 @@ fn check_aovs(what: &str, f: &Frame) -> Result<(), String> {
             ))
         } else if hit && !(f.depth[i].is_finite() && f.depth[i] >= 0.0) {
             Some(format!("a hit at depth {}", f.depth[i]))
+        } else if hit && (length(f.normal[i]) - 1.0).abs() > 1e-4 {
+            Some(format!(
+                "a hit with normal {:?} (not unit length)",
+                f.normal[i]
+            ))
+        } else if !hit && f.normal[i] != [0.0; 3] {
+            Some(format!("a miss with normal {:?} (not zero)", f.normal[i]))
         } else if !hit && (c[3] != 0.0 || f.material[i] != NO_MATERIAL) {
             let o = f.outcome[i];
             Some(format!(
@@ -75,6 +83,10 @@ fn check_aovs(what: &str, f: &Frame) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+fn length(n: [f32; 3]) -> f32 {
+    (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt()
 }
 
 /// 1×1, a column, a row, sizes prime to every tile and workgroup: the frame has w·h pixels and
@@ -104,8 +116,8 @@ fn aovs_agree(b: &dyn RenderBackend) -> Result<String, String> {
 }
 
 /// The centre pixel of an odd square image is the ray through the centre of the view at any
-/// size ((x + ½) / w = ½ exactly for x = (w − 1) / 2): colour, depth, steps, material and
-/// outcome are the same at 1×1, 3×3 and 9×9. Tolerance: exact (the same ray through the same
+/// size ((x + ½) / w = ½ exactly for x = (w − 1) / 2): colour, normal, depth, steps, material
+/// and outcome are the same at 1×1, 3×3 and 9×9. Tolerance: exact (the same ray through the same
 /// code), but steps and colour only where culling cannot differ per tile (it cannot: the bounds
 /// are per ray).
 fn centre_ray(b: &dyn RenderBackend) -> Result<String, String> {
@@ -120,7 +132,7 @@ fn centre_ray(b: &dyn RenderBackend) -> Result<String, String> {
             if got != want {
                 return Err(format!(
                     "{name}: the centre pixel at {n}x{n} is {got:?}, at 1x1 {want:?} \
-                     (colour, depth, steps, material, outcome)"
+                     (colour, normal, depth, steps, material, outcome)"
                 ));
             }
         }
@@ -128,12 +140,13 @@ fn centre_ray(b: &dyn RenderBackend) -> Result<String, String> {
     Ok(format!("{} scenes at 1x1, 3x3, 9x9", all.len()))
 }
 
-type Pixel = ([u32; 4], u32, u32, u32, Outcome);
+type Pixel = ([u32; 4], [u32; 3], u32, u32, u32, Outcome);
 
 fn pixel(f: &Frame, i: usize) -> Pixel {
     let c = f.color[i].map(f32::to_bits);
     (
         c,
+        f.normal[i].map(f32::to_bits),
         f.depth[i].to_bits(),
         f.steps[i],
         f.material[i],
