@@ -435,6 +435,23 @@ fn kernel_does_not_depend_on_image_size() {
 }
 
 #[test]
+fn a_kernel_whose_scene_does_not_fit_is_refused_with_the_reason() {
+    let mut k = kernel(&sphere_only(), Precision::F32, Variant::Specialised);
+    assert!(k.too_large.is_none(), "one sphere fits");
+    k.too_large = Some("a Sphere group of 2000000 primitives needs ...".into());
+    match codegen::compile(&k) {
+        Err(e @ CodegenError::TooLarge(_)) => {
+            let e = e.to_string();
+            assert!(
+                e.starts_with("the scene is too large for a kernel: a Sphere group"),
+                "{e}"
+            );
+        }
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}
+
+#[test]
 fn glsl_error_names_the_generated_line() {
     let mut k = kernel(&sphere_only(), Precision::F32, Variant::Specialised);
     let mut lines: Vec<&str> = k.source.lines().collect();

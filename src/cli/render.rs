@@ -183,6 +183,27 @@ impl Progress {
     fn finish(&self) {
         self.bar.finish_and_clear();
     }
+
+    /// A spinner for the kernel's preparation (plan, GLSL, SPIR-V, pipeline, the driver's
+    /// compile at the first dispatch), shown once it has taken 400 ms: a million primitives
+    /// take minutes. It ends at the first tile ([`Progress::set`] of the tile bar).
+    fn preparing(what: String) -> ProgressBar {
+        let spinner = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
+        spinner.set_style(
+            ProgressStyle::with_template("{elapsed_precise} {spinner} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        spinner.set_message(what);
+        let later = spinner.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(std::time::Duration::from_millis(400));
+            if !later.is_finished() {
+                later.set_draw_target(ProgressDrawTarget::stderr());
+                later.enable_steady_tick(std::time::Duration::from_millis(120));
+            }
+        });
+        spinner
+    }
 }
 
 /// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
@@ -498,6 +519,10 @@ fn render_vulkan_job(
     let (w, h) = args.size;
     let info = &job.info;
     let progress = Progress::new(1, "tiles");
+    let preparing = Progress::preparing(format!(
+        "preparing the kernel of {} primitives (plan, GLSL, SPIR-V, pipeline, driver)",
+        scene.root.primitive_count()
+    ));
     let mut assembler = Assembler::new(w, rows.clone(), sink);
     let rendered = job.renderer.render_stream(
         scene,
@@ -506,10 +531,12 @@ fn render_vulkan_job(
         &job.settings,
         &mut assembler,
         &mut |done, total| {
+            preparing.finish_and_clear();
             progress.bar.set_length(total as u64);
             progress.set(done as u64)
         },
     );
+    preparing.finish_and_clear();
     progress.finish();
     for warning in job.renderer.cache_warnings() {
         eprintln!("warning: {warning}");

@@ -9,7 +9,12 @@ const CONTEXT_LINES: usize = 2;
 
 /// Compiles a kernel to SPIR-V words (Vulkan 1.1, optimised for performance). A GLSL error is
 /// reported as [`CodegenError::Compile`], naming and quoting the line it points at.
+/// A kernel whose scene does not fit ([`Kernel::too_large`]) is refused as
+/// [`CodegenError::TooLarge`].
 pub fn compile(kernel: &Kernel) -> Result<Vec<u32>> {
+    if let Some(why) = &kernel.too_large {
+        return Err(CodegenError::TooLarge(why.clone()));
+    }
     compile_glsl(Kernel::NAME, &kernel.source)
 }
 

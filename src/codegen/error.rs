@@ -24,6 +24,9 @@ pub enum CodegenError {
     /// Some other shaderc failure (internal error, invalid stage, …).
     #[error("shaderc failed: {0}")]
     Shaderc(String),
+    /// The scene does not fit a kernel (its scene data beyond the storage buffers' limits).
+    #[error("the scene is too large for a kernel: {0}")]
+    TooLarge(String),
     /// The SPIR-V words are not a module this reflection understands.
     #[error("malformed SPIR-V: {0}")]
     Spirv(String),

@@ -183,7 +183,8 @@ pub fn generate(
         precision,
         variant,
         features,
-        data: data_bytes(&map.data, precision),
+        data: data_bytes(std::mem::take(&mut map.data), precision),
+        too_large: map.too_large.take(),
     }
 }
 
@@ -484,14 +485,25 @@ fn library_code(
 }
 
 /// The scene data in the kernel's precision, little-endian.
-fn data_bytes(data: &[Vec<f64>], precision: Precision) -> Vec<Vec<u8>> {
-    data.iter()
-        .map(|chunk| match precision {
-            Precision::F32 => chunk
-                .iter()
-                .flat_map(|v| (*v as f32).to_le_bytes())
-                .collect(),
-            Precision::F64 => chunk.iter().flat_map(|v| v.to_le_bytes()).collect(),
+fn data_bytes(data: Vec<Vec<f64>>, precision: Precision) -> Vec<Vec<u8>> {
+    // Chunk by chunk, each dropped once converted: a large scene's data is not held twice over.
+    data.into_iter()
+        .map(|chunk| {
+            let width = if precision == Precision::F32 { 4 } else { 8 };
+            let mut bytes = Vec::with_capacity(chunk.len() * width);
+            match precision {
+                Precision::F32 => {
+                    for v in chunk {
+                        bytes.extend_from_slice(&(v as f32).to_le_bytes());
+                    }
+                }
+                Precision::F64 => {
+                    for v in chunk {
+                        bytes.extend_from_slice(&v.to_le_bytes());
+                    }
+                }
+            }
+            bytes
         })
         .collect()
 }

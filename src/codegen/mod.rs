@@ -187,6 +187,10 @@ pub struct Kernel {
     /// chunk `c` at binding [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`. Empty when it reads
     /// none; otherwise render it with [`crate::gpu::Context::pipeline_with_data`].
     pub data: Vec<Vec<u8>>,
+    /// Why the scene does not fit a kernel (its scene data beyond the limits of
+    /// [`crate::abi::SCENE_DATA_MAX_CHUNKS`] buffers of [`crate::abi::SCENE_DATA_CHUNK_BYTES`]),
+    /// when it does not: [`compile`] refuses such a kernel.
+    pub too_large: Option<String>,
 }
 
 impl Kernel {

@@ -47,7 +47,7 @@ pub const GROUP_MIN: usize = 64;
 /// many. Every group is a walk in the generated code, so fewer, larger groups keep the kernel
 /// small: with groups of 64, 4096 spheres took 42 s to compile and 13 s to become a pipeline on
 /// lavapipe, and each evaluation checked 64 group roots.
-pub const GROUP_MAX: usize = 1 << 16;
+pub const GROUP_MAX: usize = 1 << 21;
 
 /// Fewest guarded (costly, bounded) children of a union, without a group, for which culling is
 /// planned. Culling a small union costs more than it saves: on the seed scene (four children,
@@ -211,7 +211,7 @@ pub const GRID_CELLS_PER_ITEM: usize = 32;
 pub const GRID_ENTRIES_PER_ITEM: usize = 128;
 
 /// Most cells or entries of one grid, whatever the item count.
-pub const GRID_MAX: usize = 1 << 22;
+pub const GRID_MAX: usize = 1 << 23;
 
 /// A uniform grid over a group's box grown by one cell, listing for every cell the items whose
 /// boxes come within [`GroupGrid::reach`] of it (plus a slack for rounding). At a point `p`

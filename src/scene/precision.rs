@@ -78,12 +78,16 @@ fn invalid(path: &str, message: String) -> SceneError {
     }
 }
 
+/// A path built only when an error names it (a scene of a million nodes is checked without
+/// writing a million paths).
+type Path<'a> = &'a dyn Fn() -> String;
+
 /// Checks every number under `value` at `path` (`field`: the name it was found under).
-fn walk(value: &Value, path: &str, field: &str, p: Precision) -> Result<()> {
+fn walk(value: &Value, path: Path, field: &str, p: Precision) -> Result<()> {
     match value {
         Value::Number(n) => match n.as_f64() {
             Some(v) => match problem(v, p, !ADDITIVE.contains(&field)) {
-                Some(m) => Err(invalid(path, m)),
+                Some(m) => Err(invalid(&path(), m)),
                 None => Ok(()),
             },
             None => Ok(()),
@@ -92,10 +96,12 @@ fn walk(value: &Value, path: &str, field: &str, p: Precision) -> Result<()> {
             // A vector's components keep the vector's name; a list's items get their index.
             let vector = items.iter().all(Value::is_number);
             for (i, v) in items.iter().enumerate() {
-                let here = if vector {
-                    path.to_string()
-                } else {
-                    format!("{path}[{i}]")
+                let here = || {
+                    if vector {
+                        path()
+                    } else {
+                        format!("{}[{i}]", path())
+                    }
                 };
                 walk(v, &here, field, p)?;
             }
@@ -110,7 +116,7 @@ fn walk(value: &Value, path: &str, field: &str, p: Precision) -> Result<()> {
                 return walk(v, path, field, p);
             }
             for (k, v) in map {
-                walk(v, &format!("{path}.{k}"), k, p)?;
+                walk(v, &|| format!("{}.{k}", path()), k, p)?;
             }
             Ok(())
         }
@@ -126,17 +132,102 @@ fn body(json: &Value) -> &Value {
     }
 }
 
-/// Checks a node's own values, then its children's, with the product of the scales above
-/// (`scale`).
-fn walk_node(n: &Node, json: &Value, path: &str, scale: f64, p: Precision) -> Result<()> {
-    let here = format!("{path}.{}", n.kind());
-    let b = body(json);
-    if let Value::Object(map) = b {
+/// The node with its children left out (empty lists, a unit sphere for a boxed child): what
+/// is serialised of each node, so that a scene of a million nodes is never one JSON value.
+fn shallow(n: &Node) -> Node {
+    let leaf = || Box::new(Node::Sphere { radius: 1.0 });
+    match n {
+        Node::Union(_) => Node::Union(Vec::new()),
+        Node::Intersection(_) => Node::Intersection(Vec::new()),
+        Node::SmoothUnion { k, .. } => Node::SmoothUnion {
+            k: *k,
+            children: Vec::new(),
+        },
+        Node::SmoothIntersection { k, .. } => Node::SmoothIntersection {
+            k: *k,
+            children: Vec::new(),
+        },
+        Node::Subtract { .. } => Node::Subtract {
+            base: leaf(),
+            cut: leaf(),
+        },
+        Node::SmoothSubtract { k, .. } => Node::SmoothSubtract {
+            k: *k,
+            base: leaf(),
+            cut: leaf(),
+        },
+        Node::Translate { offset, .. } => Node::Translate {
+            offset: *offset,
+            child: leaf(),
+        },
+        Node::Rotate { axis, degrees, .. } => Node::Rotate {
+            axis: *axis,
+            degrees: *degrees,
+            child: leaf(),
+        },
+        Node::Scale { factor, .. } => Node::Scale {
+            factor: *factor,
+            child: leaf(),
+        },
+        Node::Twist { axis, rate, .. } => Node::Twist {
+            axis: *axis,
+            rate: *rate,
+            child: leaf(),
+        },
+        Node::Bend { rate, .. } => Node::Bend {
+            rate: *rate,
+            child: leaf(),
+        },
+        Node::Repeat { period, count, .. } => Node::Repeat {
+            period: *period,
+            count: *count,
+            child: leaf(),
+        },
+        Node::Mirror { axis, .. } => Node::Mirror {
+            axis: *axis,
+            child: leaf(),
+        },
+        Node::Round { radius, .. } => Node::Round {
+            radius: *radius,
+            child: leaf(),
+        },
+        Node::Onion { thickness, .. } => Node::Onion {
+            thickness: *thickness,
+            child: leaf(),
+        },
+        Node::Displace {
+            amplitude,
+            frequency,
+            ..
+        } => Node::Displace {
+            amplitude: *amplitude,
+            frequency: *frequency,
+            child: leaf(),
+        },
+        Node::Material { material, .. } => Node::Material {
+            material: material.clone(),
+            child: leaf(),
+        },
+        leaf @ (Node::Sphere { .. }
+        | Node::Cuboid { .. }
+        | Node::Plane { .. }
+        | Node::Torus { .. }
+        | Node::Cylinder { .. }
+        | Node::Capsule { .. }) => leaf.clone(),
+    }
+}
+
+/// Checks a node's own values (its serde form without its children, [`shallow`]), then its
+/// children's, with the product of the scales above (`scale`).
+fn walk_node(n: &Node, path: Path, scale: f64, p: Precision) -> Result<()> {
+    let here = || format!("{}.{}", path(), n.kind());
+    let json = serde_json::to_value(shallow(n)).map_err(|e| invalid(&here(), e.to_string()))?;
+    if let Value::Object(map) = body(&json) {
         for (k, v) in map
             .iter()
             .filter(|(k, _)| !CHILD_KEYS.contains(&k.as_str()))
         {
-            walk(v, &format!("{here}.{k}"), k, p)?;
+            walk(v, &|| format!("{}.{k}", here()), k, p)?;
         }
     }
     let scale = match n {
@@ -144,7 +235,7 @@ fn walk_node(n: &Node, json: &Value, path: &str, scale: f64, p: Precision) -> Re
             let s = scale * factor;
             if let Some(m) = problem(s, p, true) {
                 return Err(invalid(
-                    &format!("{here}.factor"),
+                    &format!("{}.factor", here()),
                     format!("with the scales above it the scale is {m}"),
                 ));
             }
@@ -153,22 +244,7 @@ fn walk_node(n: &Node, json: &Value, path: &str, scale: f64, p: Precision) -> Re
         _ => scale,
     };
     for (seg, child) in n.children() {
-        let cj = match seg.as_str() {
-            "" => &b["child"],
-            ".base" => &b["base"],
-            ".cut" => &b["cut"],
-            index => {
-                let i: usize = index
-                    .trim_matches(['[', ']'])
-                    .parse()
-                    .expect("children segments are [i], .base, .cut or empty");
-                match b {
-                    Value::Array(items) => &items[i],
-                    _ => &b["children"][i],
-                }
-            }
-        };
-        walk_node(child, cj, &format!("{here}{seg}"), scale, p)?;
+        walk_node(child, &|| format!("{}{seg}", here()), scale, p)?;
     }
     Ok(())
 }
@@ -180,13 +256,28 @@ impl Scene {
     /// zero); offsets, positions, directions and colours are checked for overflow only. The
     /// error names the first value that cannot be held, by its path.
     pub fn check_precision(&self, precision: Precision) -> Result<()> {
-        let json = serde_json::to_value(self).map_err(|e| invalid("scene", e.to_string()))?;
+        // Everything but the tree as one value (the root a leaf), then the tree node by node.
+        let top = self.clone_without_root();
+        let json = serde_json::to_value(&top).map_err(|e| invalid("scene", e.to_string()))?;
         if let Value::Object(map) = &json {
             for (k, v) in map.iter().filter(|(k, _)| k.as_str() != "root") {
-                walk(v, k, k, precision)?;
+                walk(v, &|| k.clone(), k, precision)?;
             }
         }
-        walk_node(&self.root, &json["root"], "root", 1.0, precision)
+        walk_node(&self.root, &|| "root".into(), 1.0, precision)
+    }
+
+    /// The scene with a leaf for its tree (the rest cloned, the tree not).
+    fn clone_without_root(&self) -> Scene {
+        Scene {
+            camera: self.camera.clone(),
+            lights: self.lights.clone(),
+            background: self.background.clone(),
+            ambient: self.ambient,
+            exposure: self.exposure,
+            settings: self.settings.clone(),
+            root: Node::Sphere { radius: 1.0 },
+        }
     }
 
     /// [`Scene::validate`] and [`Scene::check_precision`] for each of `precisions`.

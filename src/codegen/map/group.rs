@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{DataAt, Gen};
+use super::{DataAt, DataLimits, Gen};
 use crate::plan::cull::{self, GroupPlan, PrimKind};
 use crate::scene::Node;
 
@@ -26,6 +26,9 @@ struct Layout<'p> {
     /// Chunk and first element of the nodes.
     nc: usize,
     nodes_at: usize,
+    /// Chunk and first element of the items.
+    ic: usize,
+    items_at: usize,
 }
 
 impl Layout<'_> {
@@ -33,6 +36,27 @@ impl Layout<'_> {
     fn node(&self, n: &str, half: &str) -> String {
         format!("sd{}[{}u + 2u * {n}{half}]", self.nc, self.nodes_at)
     }
+}
+
+/// Most members of a group evaluated one after the other, in the code, when the scene data has
+/// no room for the group; a larger group without room is refused ([`data_full`]).
+pub const INLINE_MAX: usize = 256;
+
+/// The refusal of a group of `n` primitives whose `need` bytes do not fit beside the `used`
+/// bytes of scene data already placed, naming the limit.
+fn data_full(kind: PrimKind, n: usize, need: usize, used: usize, limits: DataLimits) -> String {
+    let mib = |b: usize| b as f64 / f64::from(1 << 20);
+    format!(
+        "the scene data of its culled unions does not fit: a {kind:?} group of {n} primitives \
+         needs {:.1} MiB beside the {:.1} MiB placed, and a kernel's scene data is at most {} \
+         storage buffers of {} MiB (the Vulkan minimums of maxPerStageDescriptorStorageBuffers, \
+         less the output buffer, and maxStorageBufferRange); use fewer primitives (groups of \
+         at most {INLINE_MAX} are written into the kernel instead)",
+        mib(need),
+        mib(used),
+        limits.chunks,
+        mib(limits.chunk_bytes),
+    )
 }
 
 impl Gen<'_> {
@@ -65,8 +89,19 @@ impl Gen<'_> {
                 })
             });
         let Some(((nc, nodes_at), (ic, items_at))) = room else {
-            // No room: the members one by one, unguarded.
             self.data_rollback(&saved);
+            if ni > INLINE_MAX {
+                // A member's code is some 200 bytes of GLSL: a million of them would take
+                // minutes and gigabytes to compile.
+                if self.too_large.is_none() {
+                    let e = self.elem_bytes();
+                    let used: usize = self.data.iter().map(|c| c.len() / 4).sum();
+                    let need = (nn * 2 + ni * stride) * e;
+                    self.too_large = Some(data_full(group.kind, ni, need, used * e, self.limits));
+                }
+                return;
+            }
+            // No room: the members one by one, unguarded.
             let indices = cull::child_indices(children, i);
             for item in &group.items {
                 let child = &children[item.child];
@@ -93,9 +128,11 @@ impl Gen<'_> {
             nn,
             nc,
             nodes_at,
+            ic,
+            items_at,
         };
         let grid = group.grid.as_ref().and_then(|g| {
-            self.grid_data(g, &items, stride)
+            self.grid_data(g)
                 .map(|(cells, entries)| (g, cells, entries))
         });
         self.line(format!(
@@ -246,9 +283,10 @@ impl Gen<'_> {
             "    for (uint j{i} = gfirst{i}; j{i} < gend{i}; j{i}++) {{"
         ));
         self.line(format!(
-            "        uint k{i} = {entries_at}u + {stride}u * j{i};"
+            "        uint k{i} = {}u + {stride}u * uint(sd{ec}[{entries_at}u + (j{i} >> 2)][j{i} & 3u]);",
+            l.items_at
         ));
-        for line in self.item_code(l, ec, take) {
+        for line in self.item_code(l, l.ic, take) {
             self.line(format!("    {line}"));
         }
         self.line("    }");
@@ -346,16 +384,12 @@ impl Gen<'_> {
     }
 
     /// The scene data of a group's grid: the cells' (first entry, count) pairs, two cells to an
-    /// element, and each entry's copy of its item's data (`stride` elements, from `items`, the
-    /// group's item data). Returns where the cells and the entries are, or `None` (no grid: the
-    /// BVH alone) when they do not fit.
-    pub(super) fn grid_data(
-        &mut self,
-        grid: &cull::GroupGrid,
-        items: &[f64],
-        stride: usize,
-    ) -> Option<(DataAt, DataAt)> {
-        let width = 4 * stride;
+    /// element, and the entries, the item positions of the lists, four to an element (exact
+    /// in either precision: a group has at most [`cull::GROUP_MAX`] items). Returns where the
+    /// cells and the entries are, or `None` (no grid: the BVH alone) when they do not fit.
+    /// The entries were once copies of their items' data (16 bytes or more each, against 4):
+    /// 100 000 spheres needed 130 MB of scene data that way.
+    pub(super) fn grid_data(&mut self, grid: &cull::GroupGrid) -> Option<(DataAt, DataAt)> {
         let mut cells = Vec::with_capacity(grid.cells.len().div_ceil(2) * 4);
         for &(first, count) in &grid.cells {
             cells.extend([f64::from(first), f64::from(count)]);
@@ -364,16 +398,14 @@ impl Gen<'_> {
         let saved = self.data_mark();
         let cells_at = self.alloc(cells.len() / 4)?;
         self.data[cells_at.0].extend_from_slice(&cells);
-        let Some(entries_at) = self.alloc(grid.entries.len() * stride) else {
+        drop(cells);
+        let Some(entries_at) = self.alloc(grid.entries.len().div_ceil(4)) else {
             self.data_rollback(&saved);
             return None;
         };
         let chunk = &mut self.data[entries_at.0];
-        chunk.reserve(grid.entries.len() * width);
-        for &e in &grid.entries {
-            let e = e as usize;
-            chunk.extend_from_slice(&items[e * width..(e + 1) * width]);
-        }
+        chunk.extend(grid.entries.iter().map(|&e| f64::from(e)));
+        chunk.resize(chunk.len().next_multiple_of(4), 0.0);
         Some((cells_at, entries_at))
     }
 }

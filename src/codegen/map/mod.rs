@@ -45,6 +45,9 @@ pub struct MapCode {
     /// The scene data the code reads, one read-only storage buffer per chunk (`sd0`, `sd1`, … at bindings
     /// [`crate::abi::SCENE_DATA_FIRST_BINDING`]…), 4 values per element, in f64.
     pub data: Vec<Vec<f64>>,
+    /// Why the scene does not fit the kernel (a group too large to be evaluated member by
+    /// member found no room in the scene data), when it does not.
+    pub too_large: Option<String>,
 }
 
 struct Gen<'a> {
@@ -63,6 +66,28 @@ struct Gen<'a> {
     bounds: Option<Vec<Option<LowerBound>>>,
     /// The top unions of the march's distance, while generating `map_march`.
     top: Option<&'a BTreeMap<usize, TopUnion>>,
+    /// The first group that found no room ([`MapCode::too_large`]).
+    too_large: Option<String>,
+    /// The scene data's limits: bytes of a chunk, chunks.
+    limits: DataLimits,
+}
+
+/// The limits of the scene data: bytes of one chunk (storage buffer) and the number of chunks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DataLimits {
+    /// Bytes of one chunk.
+    pub chunk_bytes: usize,
+    /// Chunks.
+    pub chunks: usize,
+}
+
+impl DataLimits {
+    /// What every Vulkan device offers ([`crate::abi::SCENE_DATA_CHUNK_BYTES`],
+    /// [`crate::abi::SCENE_DATA_MAX_CHUNKS`]).
+    pub const VULKAN: DataLimits = DataLimits {
+        chunk_bytes: crate::abi::SCENE_DATA_CHUNK_BYTES as usize,
+        chunks: crate::abi::SCENE_DATA_MAX_CHUNKS as usize,
+    };
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -92,6 +117,8 @@ fn march_map(g: &mut Gen, root: &Node, plan: &MarchPlan) -> Option<String> {
         leaf_materials: std::mem::take(&mut g.leaf_materials),
         bounds: g.bounds.take(),
         top: Some(unions),
+        too_large: g.too_large.take(),
+        limits: g.limits,
     };
     let (d, m) = sub.node(root, MAP_POINT);
     let mat = if sub.track {
@@ -104,6 +131,7 @@ fn march_map(g: &mut Gen, root: &Node, plan: &MarchPlan) -> Option<String> {
     g.trig = sub.trig;
     g.leaf_materials = sub.leaf_materials;
     g.bounds = sub.bounds;
+    g.too_large = sub.too_large;
     let mut code = String::new();
     code.push_str(
         "\n// The march's distance (src/plan/march.rs): exact children left out, each top child\n// divided by its own Lipschitz bound, costly ones behind their bounds.\n",
@@ -128,6 +156,23 @@ pub fn generate_map(
     params: &[f64],
     march: Option<&MarchPlan>,
 ) -> MapCode {
+    generate_map_within(
+        (root, analysis),
+        (lit, track, culling),
+        params,
+        march,
+        DataLimits::VULKAN,
+    )
+}
+
+/// [`generate_map`] with the scene data within `limits`.
+pub fn generate_map_within(
+    (root, analysis): (&Node, &Analysis),
+    (lit, track, culling): (Lit, bool, bool),
+    params: &[f64],
+    march: Option<&MarchPlan>,
+    limits: DataLimits,
+) -> MapCode {
     let mut g = Gen {
         analysis,
         lit,
@@ -140,6 +185,8 @@ pub fn generate_map(
         leaf_materials: Vec::new(),
         bounds: culling.then(|| cull::lower_bounds(root, analysis)),
         top: None,
+        too_large: None,
+        limits,
     };
     // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
     // `p0` once, the point of a transform at the root, so such a scene did not compile).
@@ -188,6 +235,7 @@ pub fn generate_map(
         leaf_materials: g.leaf_materials,
         data: g.data,
         bounds: g.bounds,
+        too_large: g.too_large,
     }
 }
 
@@ -418,21 +466,26 @@ impl Gen<'_> {
         }
     }
 
+    /// Bytes of one element of the scene data (a `vec4` or a `dvec4`).
+    fn elem_bytes(&self) -> usize {
+        match self.lit.0 {
+            Precision::F32 => 16,
+            Precision::F64 => 32,
+        }
+    }
+
     /// Room for `len` elements in a chunk of the scene data: (chunk, first element), or `None`
     /// when every chunk is full.
     fn alloc(&mut self, len: usize) -> Option<(usize, usize)> {
-        let bytes = match self.lit.0 {
-            Precision::F32 => 16,
-            Precision::F64 => 32,
-        };
-        let cap = crate::abi::SCENE_DATA_CHUNK_BYTES as usize / bytes;
+        let bytes = self.elem_bytes();
+        let cap = self.limits.chunk_bytes / bytes;
         if len > cap {
             return None;
         }
         if let Some(c) = self.data.iter().position(|c| c.len() / 4 + len <= cap) {
             return Some((c, self.data[c].len() / 4));
         }
-        if self.data.len() < crate::abi::SCENE_DATA_MAX_CHUNKS as usize {
+        if self.data.len() < self.limits.chunks {
             self.data.push(Vec::new());
             return Some((self.data.len() - 1, 0));
         }
@@ -709,4 +762,46 @@ enum Fold {
     Max,
     SmoothMin(f64),
     SmoothMax(f64),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Scene;
+    use crate::scene::builder::{sphere, union};
+
+    fn spheres(n: usize) -> Scene {
+        Scene::new(union(
+            (0..n).map(|i| sphere(0.1).translate([i as f64, 0.0, 0.0])),
+        ))
+    }
+
+    fn map_within(scene: &Scene, limits: DataLimits) -> MapCode {
+        let a = scene.analyse();
+        let lit = Lit(Precision::F32);
+        generate_map_within((&scene.root, &a), (lit, false, true), &[], None, limits)
+    }
+
+    #[test]
+    fn a_group_beyond_the_scene_data_is_refused_naming_the_limit_and_a_small_one_inlined() {
+        let tight = DataLimits {
+            chunk_bytes: 1024,
+            chunks: 1,
+        };
+        // 300 spheres: a group of 300 (BVH and items, some 10 KiB) cannot fit in 1 KiB.
+        let m = map_within(&spheres(300), tight);
+        let why = m.too_large.expect("refused");
+        assert!(why.contains("Sphere group of 300 primitives"), "{why}");
+        assert!(
+            why.contains("at most 1 storage buffers of 0.0009765625 MiB"),
+            "{why}"
+        );
+        // 100: evaluated one by one in the code instead, no refusal.
+        let m = map_within(&spheres(100), tight);
+        assert!(m.too_large.is_none());
+        assert!(m.code.matches("sd_sphere(").count() >= 100, "inlined");
+        // Within the real limits both fit, the group's data in a buffer.
+        let m = map_within(&spheres(300), DataLimits::VULKAN);
+        assert!(m.too_large.is_none() && !m.data.is_empty());
+    }
 }
