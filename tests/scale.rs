@@ -1,7 +1,8 @@
 //! Scale: a large render streams its image with bounded host memory (peak RSS of a child
 //! process, not a time), shards rendered in parallel merge into the single render's bytes, bad
 //! sets of shards are refused by name, the EXR carries every AOV as a float or u32 channel (read
-//! back with the `exr` crate) and the PNG has its sRGB chunk (docs/scale.md).
+//! back with the `exr` crate), the PNG has its sRGB chunk, and a scene of 50 000 primitives
+//! renders within a bounded resident set (docs/scale.md).
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -354,4 +355,58 @@ fn exr_channels_hold_every_aov_and_png_has_the_srgb_chunk() {
         std::fs::read(d.join("whole.png")).unwrap() == std::fs::read(d.join("v.png")).unwrap(),
         "the streamed PNG differs from the PNG of the whole frame"
     );
+}
+
+/// A flat grid of `n` spheres (the scene of docs/scale.md's large-scene figures), as RON.
+fn sphere_grid(n: usize) -> String {
+    let side = (n as f64).sqrt().ceil() as usize;
+    let step = 20.0 / side as f64;
+    let items: Vec<String> = (0..n)
+        .map(|i| {
+            let (x, z) = (i % side, i / side);
+            format!(
+                "Translate(offset: ({:.4}, 0.0, {:.4}), child: Sphere(radius: {:.4}))",
+                -10.0 + x as f64 * step,
+                -10.0 + z as f64 * step,
+                0.4 * step
+            )
+        })
+        .collect();
+    format!(
+        "Scene(camera: (eye: (0.0, 8.0, -14.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), \
+         fov: 50.0), lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), \
+         intensity: 1.0)], root: Union([{}]))",
+        items.join(",\n")
+    )
+}
+
+#[test]
+fn a_scene_of_50000_primitives_renders_within_a_bounded_resident_set() {
+    // 50 000 spheres at 64x48: the scene, its plan and its scene data (BVH, cell lists) and
+    // the driver. Cell-list entries that copied their items' data (16 B each, against 4), the
+    // scene checked as one JSON value and the data held twice over took 425 MiB; now ~240 MiB.
+    const BOUND_KIB: u64 = 320 * 1024;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("grid.ron"), sphere_grid(50_000)).unwrap();
+    let mut cmd = sdfmarch();
+    cmd.current_dir(dir.path()).args([
+        "render",
+        "grid.ron",
+        "--no-cache",
+        "--size",
+        "64x48",
+        "-o",
+        "grid.png",
+    ]);
+    let (kib, status) = peak_rss_kib(cmd);
+    assert!(status.success(), "render grid.ron: {status}");
+    assert!(kib > 0, "no VmHWM read for the child");
+    assert!(
+        kib <= BOUND_KIB,
+        "50 000 spheres at 64x48: peak RSS {} MiB > {} MiB",
+        kib / 1024,
+        BOUND_KIB / 1024
+    );
+    let img = image::open(dir.path().join("grid.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (64, 48));
 }
