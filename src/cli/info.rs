@@ -58,6 +58,7 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
     }
     output::check_file_writable(&out)?;
     let kernel = codegen::generate(scene, &scene.analyse(), args.precision, args.kernel);
+    codegen::fits(&kernel)?;
     let bytes: Vec<u8> = match kind {
         Emit::Glsl => kernel.standalone_source().into_bytes(),
         Emit::Spirv if args.debug_info => codegen::compile_with_debug_info(&kernel)?

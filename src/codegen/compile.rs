@@ -12,16 +12,23 @@ const CONTEXT_LINES: usize = 2;
 /// A kernel whose scene does not fit ([`Kernel::too_large`]) is refused as
 /// [`CodegenError::TooLarge`].
 pub fn compile(kernel: &Kernel) -> Result<Vec<u32>> {
-    if let Some(why) = &kernel.too_large {
-        return Err(CodegenError::TooLarge(why.clone()));
-    }
+    fits(kernel)?;
     compile_glsl(Kernel::NAME, &kernel.source)
+}
+
+/// [`CodegenError::TooLarge`] for a kernel whose scene does not fit ([`Kernel::too_large`]).
+pub fn fits(kernel: &Kernel) -> Result<()> {
+    match &kernel.too_large {
+        Some(why) => Err(CodegenError::TooLarge(why.clone())),
+        None => Ok(()),
+    }
 }
 
 /// [`compile`] with debug information (shaderc's `set_generate_debug_info`): `OpName`s for the
 /// variables and functions, `OpLine`s into the source, and the source in `OpSource`. Not
 /// optimised, so that the names survive.
 pub fn compile_with_debug_info(kernel: &Kernel) -> Result<Vec<u32>> {
+    fits(kernel)?;
     compile_glsl_options(Kernel::NAME, &kernel.source, true)
 }
 

@@ -46,7 +46,10 @@ pub const GROUP_MIN: usize = 64;
 /// Most primitives in one group: larger sets are split into compact groups of at most this
 /// many. Every group is a walk in the generated code, so fewer, larger groups keep the kernel
 /// small: with groups of 64, 4096 spheres took 42 s to compile and 13 s to become a pipeline on
-/// lavapipe, and each evaluation checked 64 group roots.
+/// lavapipe, and each evaluation checked 64 group roots; with groups of 65536, 300 000 spheres
+/// (8 groups, 130 000 SPIR-V words) kept llvmpipe compiling past the 60 s fence timeout of the
+/// first dispatch, and 1 000 000 (16 groups) for minutes (docs/scale.md). 2²¹ is the most the
+/// kernel's float words hold exactly: a BVH leaf's `8 · start + count` stays below 2²⁴.
 pub const GROUP_MAX: usize = 1 << 21;
 
 /// Fewest guarded (costly, bounded) children of a union, without a group, for which culling is
@@ -210,7 +213,9 @@ pub const GRID_CELLS_PER_ITEM: usize = 32;
 /// Most cell-list entries per item of a group (the cell is grown until the lists fit).
 pub const GRID_ENTRIES_PER_ITEM: usize = 128;
 
-/// Most cells or entries of one grid, whatever the item count.
+/// Most cells or entries of one grid, whatever the item count (a grid's cells, 8 bytes each in
+/// the scene data, then fill at most half a storage buffer of 128 MiB; its entries, 4 bytes, a
+/// quarter; the first entry of a cell, a float word of the kernel, stays below 2²⁴).
 pub const GRID_MAX: usize = 1 << 23;
 
 /// A uniform grid over a group's box grown by one cell, listing for every cell the items whose
@@ -267,6 +272,10 @@ fn build_grid(boxes: &[Aabb], root: &Aabb) -> Option<GroupGrid> {
     let cells_max = (GRID_CELLS_PER_ITEM * n).min(GRID_MAX) as u64;
     let entries_max = (GRID_ENTRIES_PER_ITEM * n).min(GRID_MAX);
     'size: for _ in 0..64 {
+        if cell > ext.max_element() {
+            // Three cells an axis at most: a larger cell lists no fewer entries.
+            return None;
+        }
         let origin = root.min - DVec3::splat(cell);
         let dims = [0, 1, 2].map(|i| (((ext[i] + 2.0 * cell) / cell).ceil() as u32).max(1));
         let count: u64 = dims.iter().map(|&d| u64::from(d)).product();
@@ -306,7 +315,13 @@ fn build_grid(boxes: &[Aabb], root: &Aabb) -> Option<GroupGrid> {
                     }
                 }
                 if pairs.len() > entries_max {
-                    cell *= 1.25;
+                    // Far from fitting (the lists of the items so far, projected to all of
+                    // them, twice the limit or more), grow the cell by the root of the excess
+                    // (entries fall at least as the square of the cell where items are sparse):
+                    // a million spheres made 64 tries of 8 million entries each, 10 s.
+                    let projected = pairs.len() as f64 * n as f64 / (item + 1) as f64;
+                    let excess = projected / entries_max as f64;
+                    cell *= if excess >= 2.0 { excess.sqrt() } else { 1.25 };
                     continue 'size;
                 }
             }

@@ -6,8 +6,8 @@
 //!
 //! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as `src/cpu/sdf.rs`
 //! evaluates `CNode::CulledUnion`: children in the planned order behind their bounds
-//! (`shaders/lib/cull.glsl`), groups of primitives as constant arrays (declared before `map`)
-//! walked through their BVH with the same skip pointers.
+//! (`shaders/lib/cull.glsl`), groups of primitives in the scene data (read-only storage
+//! buffers declared before `map`) walked through their BVH with the same skip pointers.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
