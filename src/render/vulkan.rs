@@ -401,14 +401,7 @@ impl VulkanRenderer {
             sink,
             progress,
         )?;
-        Ok(RenderedToBuffer {
-            compile: p.compile,
-            pipeline: p.pipeline,
-            warmup: p.warmup,
-            timing,
-            wall: start.elapsed(),
-            kernel_source: p.source,
-        })
+        Ok(p.rendered(timing, start))
     }
 
     /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
@@ -440,14 +433,7 @@ impl VulkanRenderer {
             target,
             progress,
         )?;
-        Ok(RenderedToBuffer {
-            compile: p.compile,
-            pipeline: p.pipeline,
-            warmup: p.warmup,
-            timing,
-            wall: start.elapsed(),
-            kernel_source: p.source,
-        })
+        Ok(p.rendered(timing, start))
     }
 }
 
@@ -460,4 +446,19 @@ pub(super) struct Prepared {
     pub(super) warmup: Duration,
     pub(super) source: KernelSource,
     pub(super) flags: u32,
+}
+
+impl Prepared {
+    /// What a render with this kernel returns: its times, the dispatch's `timing` and the wall
+    /// time since `start`.
+    fn rendered(&self, timing: super::Timing, start: Instant) -> RenderedToBuffer {
+        RenderedToBuffer {
+            compile: self.compile,
+            pipeline: self.pipeline,
+            warmup: self.warmup,
+            timing,
+            wall: start.elapsed(),
+            kernel_source: self.source,
+        }
+    }
 }
