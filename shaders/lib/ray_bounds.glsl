@@ -1,9 +1,9 @@
 // ray_bounds.glsl — the test that keeps primary rays which miss the scene's bounds (grown by the
 // marcher's hit reach) from being marched, and ends the others where they leave them:
-// Program::ray_limit and sdf::ray_box_span / sdf::ray_box_exit in src/cpu, in the same order of
+// Program::ray_limit and slab::ray_box_span / slab::ray_box_exit in src/cpu, in the same order of
 // operations.
 
-// sdf::ray_box_span: where the segment ro + t rd, t in [0, far], enters and leaves
+// slab::ray_box_span: where the segment ro + t rd, t in [0, far], enters and leaves
 // [lo - grow, hi + grow], as (t0, t1); t0 > t1 when it misses the box.
 real ray_box_span(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow, out real t1) {
     PRECISE real t0 = real(0.0);
@@ -27,7 +27,7 @@ real ray_box_span(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow, o
     return t0;
 }
 
-// sdf::ray_box_exit: where the segment leaves the grown box (ray_box_span's t1); -1 when it
+// slab::ray_box_exit: where the segment leaves the grown box (ray_box_span's t1); -1 when it
 // misses the box.
 real ray_box_exit(real3 ro, real3 rd, real3 lo, real3 hi, real far, real grow) {
     PRECISE real t1;

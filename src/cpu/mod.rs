@@ -8,6 +8,7 @@ pub mod real;
 pub mod repeat;
 pub mod sdf;
 pub mod shade;
+pub mod slab;
 pub mod trig;
 pub mod vec3;
 

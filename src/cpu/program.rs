@@ -115,7 +115,7 @@ pub enum CNode<T> {
         period: V3<T>,
         inv: V3<T>,
         half: Option<V3<T>>,
-        near: Option<super::repeat::Near<T>>,
+        near: Option<Near<T>>,
         child: Box<CNode<T>>,
     },
     Mirror {
@@ -401,14 +401,14 @@ impl<T: Real> Program<T> {
     /// ray bounds grown by `reach` (the largest distance at which the marcher reports a hit:
     /// `epsilon(far) · L`), so it cannot hit anything and is not marched; else the smaller of
     /// `far` and where it leaves them, beyond which it cannot hit anything either
-    /// ([`super::sdf::ray_box_exit`]; the box and the far end are widened by 0.1 % of `reach`
+    /// ([`super::slab::ray_box_exit`]; the box and the far end are widened by 0.1 % of `reach`
     /// and `far`, and the box by [`cull::ray_bounds`]'s margin, against rounding).
     pub fn ray_limit(&self, ro: V3<T>, rd: V3<T>, far: T, reach: T) -> Option<T> {
         let widen = T::of(1.001);
         match &self.ray_bounds {
             None => Some(far),
             Some((lo, hi)) => {
-                super::sdf::ray_box_exit(ro, rd, *lo, *hi, far * widen, reach * widen)
+                super::slab::ray_box_exit(ro, rd, *lo, *hi, far * widen, reach * widen)
                     .map(|exit| exit.min(far))
             }
         }
@@ -742,7 +742,7 @@ fn lower_repeat<T: Real>(
         period: V3::of(period),
         inv: V3::of(repeat_inverse(period)),
         half: count.map(repeat_half),
-        near: (ring.max_element() > 0.0).then(|| super::repeat::Near {
+        near: (ring.max_element() > 0.0).then(|| Near {
             lo: V3::of(cull::capped(child_bounds.min)),
             hi: V3::of(cull::capped(child_bounds.max)),
             ring: V3::of(ring),
@@ -766,4 +766,15 @@ fn repeat_half<T: Real>(count: [u32; 3]) -> V3<T> {
         f64::from(count[1] - 1) * 0.5,
         f64::from(count[2] - 1) * 0.5,
     ))
+}
+
+/// The neighbour data of a lowered repetition (read by [`super::repeat::union_of_copies`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Near<T> {
+    /// Minimum corner of the child's box (child space), capped at [`crate::plan::BIG`].
+    pub lo: V3<T>,
+    /// Maximum corner of the child's box.
+    pub hi: V3<T>,
+    /// [`crate::plan::repeat::ring`] per axis.
+    pub ring: V3<T>,
 }

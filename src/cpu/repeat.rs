@@ -23,21 +23,11 @@
 //! unbounded along a repeated axis (no box to choose neighbours by) keeps the own copy only along
 //! that axis.
 
+use super::program::Near;
 use super::real::Real;
 use super::sdf::{Sample, box_d2};
 use super::vec3::V3;
 use crate::plan::BIG;
-
-/// The neighbour data of a lowered repetition.
-#[derive(Debug, Clone, Copy)]
-pub struct Near<T> {
-    /// Minimum corner of the child's box (child space), capped at [`BIG`].
-    pub lo: V3<T>,
-    /// Maximum corner of the child's box.
-    pub hi: V3<T>,
-    /// [`crate::plan::repeat::ring`] per axis.
-    pub ring: V3<T>,
-}
 
 /// The range `[j0, j1]` of neighbour offsets along one axis (see the module documentation) for
 /// coordinate `x`, own cell `c`, period `per` (`inv` = 1/per), child interval `[lo, hi]`, ring

@@ -371,7 +371,7 @@ impl<T: Real> Shader<T> {
             None => (T::zero(), limit),
             Some((lo, hi)) => {
                 let reach = self.epsilon(self.far) * plan.lipschitz;
-                match super::sdf::ray_box_span(ro, rd, lo, hi, limit * widen, reach * widen) {
+                match super::slab::ray_box_span(ro, rd, lo, hi, limit * widen, reach * widen) {
                     None => return exact.map_or(miss, |e| hit(e, 0)),
                     Some((t0, t1)) => (t0, t1.min(limit)),
                 }
