@@ -92,6 +92,7 @@ pub mod gpu;
 pub mod oracle;
 #[doc(hidden)]
 pub mod plan;
+mod precision;
 pub mod render;
 #[doc(hidden)]
 pub mod report;
@@ -104,6 +105,7 @@ pub mod testing;
 pub use ash;
 pub use frame::output::OutputError;
 pub use frame::{Frame, Outcome};
+pub use precision::Precision;
 pub use render::{
     Backend, CodegenError, Context, CpuReference, DeviceFeature, DeviceInfo, DeviceSelector,
     EnabledFeatures, ExternalDevice, GpuError, GpuOptions, RenderBackend, RenderError, Rendered,
@@ -111,38 +113,3 @@ pub use render::{
     render_cpu,
 };
 pub use scene::{Axis, Background, CheckerAxes, Light, Material, Node, Scene, SceneError, builder};
-
-use serde::{Deserialize, Serialize};
-
-/// Floating-point precision of a render.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum Precision {
-    /// 32-bit floats (`f32` in reports, as on the command line; `F32` is read too).
-    #[default]
-    #[serde(alias = "F32")]
-    F32,
-    /// 64-bit floats (`f64`).
-    #[serde(alias = "F64")]
-    F64,
-}
-
-impl std::fmt::Display for Precision {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Precision::F32 => "f32",
-            Precision::F64 => "f64",
-        })
-    }
-}
-
-impl std::str::FromStr for Precision {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "f32" => Ok(Precision::F32),
-            "f64" => Ok(Precision::F64),
-            o => Err(format!("unknown precision '{o}' (expected f32 or f64)")),
-        }
-    }
-}

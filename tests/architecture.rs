@@ -18,9 +18,9 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first: a module may import from a lower layer only (and from itself).
 /// Modules on one layer do not import each other. `oracle` may not exist yet (another branch).
 /// `main` is the binary's root (`src/main.rs`), `cli` its commands; `(root)` is what `src/lib.rs`
-/// itself defines (`Precision`).
+/// itself defines (the curated re-exports; `Precision` is in `precision`).
 const LAYERS: &[&[&str]] = &[
-    &["(root)", "fnv", "rng", "files"],
+    &["(root)", "fnv", "precision", "rng", "files"],
     &["scene", "frame"],
     &["plan", "oracle", "abi"],
     &["cpu", "codegen"],
@@ -656,5 +656,5 @@ fn the_checks_read_paths_groups_and_sizes_right() {
     // A name the crate root re-exports is its module's, not the root's.
     let src = root().join("src");
     assert_eq!(top(&["VulkanRenderer".into()], false, &src), "render");
-    assert_eq!(top(&["Precision".into()], false, &src), "(root)");
+    assert_eq!(top(&["Precision".into()], false, &src), "precision");
 }

@@ -10,12 +10,12 @@ use super::literal::Lit;
 use super::map::{MapCode, generate_map};
 use super::params;
 use super::{Kernel, Variant};
-use crate::Precision;
 use crate::abi::flags;
 use crate::frame::{NO_MATERIAL, Outcome};
 use crate::plan::march::{MarchPlan, Rest};
 use crate::plan::trig;
 use crate::plan::view::View;
+use crate::precision::Precision;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{
     Aabb, Analysis, AoSettings, Background, CheckerAxes, Feature, Light, Material, NormalMethod,

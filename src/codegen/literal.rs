@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 
-use crate::Precision;
+use crate::precision::Precision;
 
 /// Literal formatting for one precision.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

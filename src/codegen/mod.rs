@@ -51,9 +51,9 @@ pub use library::{
 };
 pub use spirv::{LocalSizeIds, spirv_local_size_ids, spirv_words};
 
-use crate::Precision;
 use crate::abi::flags;
 use crate::plan::march::Algorithm;
+use crate::precision::Precision;
 use crate::scene::{Analysis, Feature, Scene};
 
 /// Which shading code a kernel compiles in: the one kernel-variant type of the crate (command

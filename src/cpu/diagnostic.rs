@@ -6,8 +6,8 @@ use rayon::prelude::*;
 
 use super::real::Real;
 use super::shade::{PixelDiagnostics, Shader};
-use crate::Precision;
 use crate::frame::Frame;
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 /// Per-pixel diagnostics of a render, row-major like the frame.

@@ -14,9 +14,9 @@ pub mod vec3;
 
 use rayon::prelude::*;
 
-use crate::Precision;
 use crate::frame::Frame;
 use crate::plan::march::Algorithm;
+use crate::precision::Precision;
 use crate::scene::Scene;
 use real::Real;
 pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};

@@ -5,10 +5,10 @@ use super::program::{CRest, Program};
 use super::real::{Real, clamp};
 use super::sdf::{Sample, eval};
 use super::vec3::V3;
-use crate::Precision;
 use crate::frame::Outcome;
 use crate::plan::march::Algorithm;
 use crate::plan::view::View;
+use crate::precision::Precision;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
 

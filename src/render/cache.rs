@@ -6,10 +6,10 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::{SoftBuiltins, Variant};
-use crate::Precision;
 use crate::codegen;
 use crate::files::sealed::{self, Key, Loaded};
 use crate::gpu;
+use crate::precision::Precision;
 
 /// Where a kernel's SPIR-V came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]

@@ -3,9 +3,9 @@
 use std::time::{Duration, Instant};
 
 use super::Rendered;
-use crate::Precision;
 use crate::codegen::Variant;
 use crate::cpu;
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 /// Renders a scene with the CPU reference, timed.

@@ -4,9 +4,9 @@
 //! frames are those of the plain renders: the diagnostics only observe.
 
 use super::{Result, VulkanRenderer};
-use crate::Precision;
 use crate::codegen::{self, Variant};
 use crate::frame::{Frame, Outcome};
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 pub use crate::cpu::diagnostic::Diagnostics;

@@ -23,7 +23,7 @@ pub fn builtin_uses(scene: &Scene) -> super::SoftBuiltins {
     codegen::generate(
         scene,
         &scene.analyse(),
-        crate::Precision::F32,
+        crate::precision::Precision::F32,
         codegen::Variant::Specialised,
     )
     .replaceable_builtins()

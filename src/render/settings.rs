@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 use super::{DispatchConfig, SoftBuiltins, Variant};
-use crate::Precision;
+use crate::precision::Precision;
 
 /// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]

@@ -37,10 +37,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::Precision;
 use crate::codegen::Variant;
 use crate::files::FileError;
 use crate::gpu::{DeviceInfo, DispatchConfig, PlanLimits, plan_tiles, validate_workgroup};
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 /// The environment variable that overrides the cache directory.

@@ -11,11 +11,11 @@ use super::{
     Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
     spirv_cache_key,
 };
-use crate::Precision;
 use crate::codegen::{self, Variant};
 use crate::files::sealed;
 use crate::frame::Frame;
 use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and

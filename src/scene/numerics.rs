@@ -31,7 +31,7 @@
 use serde::Serialize;
 
 use super::{Analysis, Scene};
-use crate::Precision;
+use crate::precision::Precision;
 
 /// G: the hit epsilon is kept at least G machine epsilons of the magnitudes involved.
 pub const PRECISION_GUARD: f64 = 2.0;

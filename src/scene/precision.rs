@@ -13,7 +13,7 @@
 use serde_json::Value;
 
 use super::{Node, Result, Scene, SceneError};
-use crate::Precision;
+use crate::precision::Precision;
 
 /// Fields whose vanishing changes nothing that matters (a zero offset, a zero colour
 /// component): checked for overflow only.

@@ -171,9 +171,9 @@ pub fn exercise(text: &str) -> bool {
     if let Some(sh) = &mut scene.settings.shadows {
         sh.max_steps = sh.max_steps.min(16);
     }
-    let frame = crate::cpu::render(&scene, 3, 2, crate::Precision::F32, &|_| {});
+    let frame = crate::cpu::render(&scene, 3, 2, crate::precision::Precision::F32, &|_| {});
     let _ = frame.non_finite_count();
-    let frame = crate::cpu::render(&scene, 2, 1, crate::Precision::F64, &|_| {});
+    let frame = crate::cpu::render(&scene, 2, 1, crate::precision::Precision::F64, &|_| {});
     let _ = frame.non_finite_count();
     true
 }

@@ -19,10 +19,10 @@ mod march;
 mod repeat;
 
 use super::literal::Lit;
-use crate::Precision;
 use crate::plan::cull::{self, LowerBound, Part, PrimKind, UnionPlan};
 use crate::plan::march::{MarchPlan, Rest, TopUnion};
 use crate::plan::{BIG, inverse_rotation_rows};
+use crate::precision::Precision;
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
 

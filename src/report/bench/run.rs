@@ -4,8 +4,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use crate::Precision;
 use crate::frame::Frame;
+use crate::precision::Precision;
 use crate::render::{
     Context, DispatchConfig, GpuOptions, Kernel, KernelSource, Variant, VulkanRenderer,
     VulkanSettings, render_cpu, source_kernel,

@@ -87,7 +87,7 @@ pub fn swaps_for(scene: &Scene, settings: &CompareSettings) -> Vec<SoftBuiltins>
     if uses.sin_cos && uses.pow {
         out.push(SoftBuiltins::ALL);
     }
-    if settings.precision != crate::Precision::F32 {
+    if settings.precision != crate::precision::Precision::F32 {
         out.clear();
     }
     out

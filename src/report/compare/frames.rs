@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use crate::Precision;
 use crate::frame::codec::{self, FrameMeta};
+use crate::precision::Precision;
 use crate::render::{DeviceInfo, VulkanSettings};
 use crate::report::common::schema::Device;
 use crate::scene::Scene;

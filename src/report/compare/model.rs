@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::Precision;
 use crate::frame::diff::{self, DiffStats};
+use crate::precision::Precision;
 use crate::render::{DeviceSelector, SoftBuiltins, Variant, VulkanSettings};
 use crate::report::common::schema::Device;
 

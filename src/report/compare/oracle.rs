@@ -32,10 +32,10 @@ use std::sync::Arc;
 use glam::DVec3;
 use serde::Serialize;
 
-use crate::Precision;
 use crate::frame::{Frame, NO_MATERIAL, Outcome};
 use crate::oracle::check::{self, IssueKind, Tolerance};
 use crate::oracle::{Oracle, OracleImage, shade, trace};
+use crate::precision::Precision;
 use crate::report::common::schema::Device;
 use crate::scene::{Material, Scene};
 

@@ -3,8 +3,8 @@
 
 use std::time::Instant;
 
-use crate::Precision;
 use crate::frame::Frame;
+use crate::precision::Precision;
 use crate::render::{DeviceSelector, GpuOptions, Severity, VulkanRenderer, render_cpu, teardown};
 use crate::report::common::schema::Device;
 use crate::scene::Scene;

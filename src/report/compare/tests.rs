@@ -1,7 +1,7 @@
 use std::path::Path;
 
-use crate::Precision;
 use crate::frame::Frame;
+use crate::precision::Precision;
 use crate::scene::Scene;
 
 use super::*;

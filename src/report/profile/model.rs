@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::Precision;
+use crate::precision::Precision;
 use crate::render::tuning::TuningKey;
 use crate::render::{
     Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, RenderError, Variant, VulkanSettings,

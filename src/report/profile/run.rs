@@ -5,8 +5,8 @@ use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::Duration;
 
-use crate::Precision;
 use crate::frame::Outcome;
+use crate::precision::Precision;
 use crate::render::tuning::TuningKey;
 use crate::render::{
     self, Context, DeviceInfo, GpuError, Kernel, PixelRecord, RenderError, VulkanRenderer,

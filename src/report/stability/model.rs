@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::Precision;
 use crate::frame::diff::{self, DiffStats};
+use crate::precision::Precision;
 use crate::render::{Backend, RenderError};
 use crate::scene::numerics::{Epsilons, Warning};
 use crate::scene::{Scene, SceneError};

@@ -3,11 +3,11 @@
 
 use std::time::Instant;
 
-use crate::Precision;
 use crate::frame::Frame;
 use crate::frame::diff;
 use crate::oracle::check::{self, IssueKind, Tolerance};
 use crate::oracle::{Oracle, OracleImage};
+use crate::precision::Precision;
 use crate::render::diagnostics::{Diagnostics, TrigOptions, cpu_diagnostics};
 use crate::render::{Backend, VulkanRenderer};
 use crate::scene::numerics;

@@ -19,8 +19,8 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::Precision;
 use crate::frame::Frame;
+use crate::precision::Precision;
 use crate::render::tuning::{StudyEntry, TuningCache, TuningKey};
 use crate::render::{Variant, VulkanRenderer, VulkanSettings};
 use crate::report::common::stats::median;

@@ -5,11 +5,11 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::Precision;
 use crate::files::sealed::{self, Loaded};
 use crate::frame::codec;
 use crate::frame::diff;
 use crate::frame::{Frame, Outcome};
+use crate::precision::Precision;
 use crate::render::{VulkanRenderer, render_cpu};
 use crate::scene::Scene;
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::Precision;
+use crate::precision::Precision;
 use crate::render::{Variant, VulkanSettings};
 use crate::scene::{AoSettings, NormalMethod, Scene};
 
