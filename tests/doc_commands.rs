@@ -84,3 +84,14 @@ fn every_cheap_command_shown_in_the_docs_runs() {
     assert!(ran >= 10, "only {ran} commands of the docs ran");
     assert!(bad.is_empty(), "{}", bad.join("\n\n"));
 }
+
+/// README.md is a tour, not a copy of docs/: at most 300 lines (issue 18), one H1.
+#[test]
+fn the_readme_stays_within_its_size() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+        .expect("README.md");
+    let lines = readme.lines().count();
+    assert!(lines <= 300, "README.md has {lines} lines, at most 300");
+    let h1 = readme.lines().filter(|l| l.starts_with("# ")).count();
+    assert_eq!(h1, 1, "README.md has {h1} top-level headings");
+}
