@@ -35,14 +35,15 @@ pub use read::{read_regular, read_text_limited};
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     /// An I/O operation failed.
-    #[error("cannot {action} {}: {source}", path.display())]
+    #[error("cannot {action} {}: {cause}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,
         /// What was being done (`write`, `read`, `create a temporary file in`, ...).
         action: &'static str,
-        /// The cause.
-        source: std::io::Error,
+        /// The cause (said in the message, so not also given as the error's `source`, which a
+        /// chain of causes would print a second time).
+        cause: std::io::Error,
     },
     /// A file was expected, a folder was found.
     #[error("{} is a folder, not a file", path.display())]
@@ -99,10 +100,10 @@ fn io_err<'a>(
     path: &'a Path,
     action: &'static str,
 ) -> impl FnOnce(std::io::Error) -> FileError + 'a {
-    move |source| FileError::Io {
+    move |cause| FileError::Io {
         path: path.to_path_buf(),
         action,
-        source,
+        cause,
     }
 }
 
@@ -147,7 +148,7 @@ pub fn destination(path: &Path) -> Result<Destination> {
         return Err(FileError::Io {
             path: path.into(),
             action: "write",
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty path"),
+            cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty path"),
         });
     }
     // `/dev/stderr`, `/dev/fd/N` and `/proc/...` name open files of this process (or the
@@ -402,7 +403,7 @@ pub fn write_with(
     let failed = |message: String| FileError::Io {
         path: path.to_path_buf(),
         action: "write",
-        source: std::io::Error::other(message),
+        cause: std::io::Error::other(message),
     };
     match destination(path)? {
         Destination::Replace(target) => {

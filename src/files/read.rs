@@ -49,7 +49,7 @@ pub fn read_text_limited(path: &Path, limit: u64) -> Result<String> {
     String::from_utf8(bytes).map_err(|e| FileError::Io {
         path: path.into(),
         action: "read",
-        source: std::io::Error::new(
+        cause: std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
         ),

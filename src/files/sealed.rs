@@ -133,7 +133,7 @@ pub fn read(path: &Path, key: &Key, limit: u64) -> Loaded {
             Ok(payload) => Loaded::Valid(payload.to_vec()),
             Err(e) => Loaded::Damaged(e),
         },
-        Err(FileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+        Err(FileError::Io { cause, .. }) if cause.kind() == std::io::ErrorKind::NotFound => {
             Loaded::Missing
         }
         Err(e) => Loaded::Unusable(e),

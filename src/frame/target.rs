@@ -61,9 +61,9 @@ pub(super) fn file_err(path: &Path, e: files::FileError) -> OutputError {
     match e {
         files::FileError::Io {
             action: "write",
-            source,
+            cause,
             ..
-        } => write_err(path, source),
+        } => write_err(path, cause),
         other => OutputError::File(other),
     }
 }

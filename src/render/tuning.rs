@@ -377,7 +377,7 @@ impl TuningCache {
     pub fn load(path: &Path) -> Result<TuningCache> {
         let text = match crate::files::read_text_limited(path, MAX_FILE_BYTES) {
             Ok(t) => t,
-            Err(FileError::Io { source, .. }) if source.kind() == std::io::ErrorKind::NotFound => {
+            Err(FileError::Io { cause, .. }) if cause.kind() == std::io::ErrorKind::NotFound => {
                 return Ok(TuningCache::default());
             }
             Err(e) => {

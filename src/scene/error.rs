@@ -48,8 +48,8 @@ pub type Result<T, E = SceneError> = std::result::Result<T, E>;
 fn describe(e: &crate::files::FileError) -> String {
     use crate::files::FileError;
     match e {
-        FileError::Io { path, source, .. } => {
-            format!("cannot read scene file {}: {source}", path.display())
+        FileError::Io { path, cause, .. } => {
+            format!("cannot read scene file {}: {cause}", path.display())
         }
         FileError::TooLarge { .. } => format!(
             "cannot read scene file: {e} (a larger limit: --max-scene-mib on the command line, \
