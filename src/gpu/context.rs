@@ -289,17 +289,7 @@ impl Context {
         config: &DispatchConfig,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<GpuRender> {
-        dispatch::render(
-            &self.device,
-            kernel,
-            width,
-            height,
-            config,
-            Output::Host,
-            self.fence_timeout,
-            self.fault.lock().expect("fault lock").take(),
-            progress,
-        )
+        self.dispatch(kernel, (width, height), config, Output::Host, progress)
     }
 
     /// Renders rows `rows` of a `width`×`height` image of `kernel` in tiles, handing each tile
@@ -320,19 +310,15 @@ impl Context {
         sink: &mut dyn crate::frame::stream::TileSink,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<Timing> {
-        let out = dispatch::render(
-            &self.device,
+        let out = self.dispatch(
             kernel,
-            width,
-            height,
+            (width, height),
             config,
             Output::Stream {
                 cols: 0..width,
                 rows,
                 sink,
             },
-            self.fence_timeout,
-            self.fault.lock().expect("fault lock").take(),
             progress,
         )?;
         Ok(out.timing)
@@ -351,22 +337,42 @@ impl Context {
         config: &DispatchConfig,
         sink: &mut dyn crate::frame::stream::TileSink,
     ) -> Result<Timing> {
-        let out = dispatch::render(
-            &self.device,
+        let out = self.dispatch(
             kernel,
-            width,
-            height,
+            (width, height),
             config,
             Output::Stream {
                 cols: region.x..region.x.saturating_add(region.w),
                 rows: region.y..region.y.saturating_add(region.h),
                 sink,
             },
-            self.fence_timeout,
-            self.fault.lock().expect("fault lock").take(),
             &mut |_, _| {},
         )?;
         Ok(out.timing)
+    }
+
+    /// [`dispatch::render`] on this context's device, with its fence timeout and the fault
+    /// injected for the next render (taken).
+    fn dispatch(
+        &self,
+        kernel: &Kernel,
+        (width, height): (u32, u32),
+        config: &DispatchConfig,
+        output: Output<'_>,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<GpuRender> {
+        let fault = self.fault.lock().expect("fault lock").take();
+        dispatch::render(
+            &self.device,
+            kernel,
+            width,
+            height,
+            config,
+            output,
+            self.fence_timeout,
+            fault,
+            progress,
+        )
     }
 
     /// [`Context::render`] into a buffer of the caller's instead of host memory: every tile's
@@ -386,15 +392,11 @@ impl Context {
         target: &TargetBuffer,
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<Timing> {
-        let out = dispatch::render(
-            &self.device,
+        let out = self.dispatch(
             kernel,
-            width,
-            height,
+            (width, height),
             config,
             Output::Buffer(*target),
-            self.fence_timeout,
-            self.fault.lock().expect("fault lock").take(),
             progress,
         )?;
         Ok(out.timing)
