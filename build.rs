@@ -41,10 +41,58 @@ const GLSLANG_SYMBOL: &str = "_ZN7glslang17InitializeProcessEv";
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=shaders/lib");
+    println!("cargo:rerun-if-changed=src");
     println!("cargo:rerun-if-env-changed=SHADERC_LIB_DIR");
     println!("cargo:rerun-if-env-changed=VULKAN_SDK");
     write_library_table();
+    write_build_id();
     link_glslang();
+}
+
+/// `SDFMARCH_BUILD_ID`: a fingerprint of the sources a kernel is made from (every file under
+/// `src/` and `shaders/lib/`, by path and content), part of the kernel cache's key, so that a
+/// build whose code generator, plan or library differs never takes another build's kernel
+/// from the cache, even at the same crate version.
+fn write_build_id() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut files = Vec::new();
+    for dir in ["src", "shaders/lib"] {
+        collect_files(&root.join(dir), &mut files);
+    }
+    files.sort();
+    // FNV-1a, 64 bits, twice with different offsets: a fingerprint, not a security measure.
+    let mut h = [0xcbf2_9ce4_8422_2325u64, 0x8422_2325_cbf2_9ce4u64];
+    let mut feed = |bytes: &[u8]| {
+        for &b in bytes {
+            for v in &mut h {
+                *v = (*v ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    };
+    for f in &files {
+        let rel = f.strip_prefix(root).unwrap_or(f);
+        feed(rel.to_string_lossy().as_bytes());
+        feed(&std::fs::read(f).unwrap_or_default());
+    }
+    println!(
+        "cargo:rustc-env=SDFMARCH_BUILD_ID={:016x}{:016x}",
+        h[0], h[1]
+    );
+}
+
+/// Every file under `dir`, recursively.
+fn collect_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            collect_files(&p, out);
+        } else {
+            out.push(p);
+        }
+    }
 }
 
 /// `OUT_DIR/library.rs`: `LIBRARY`, every `shaders/lib/*.glsl` by name with its text

@@ -167,7 +167,6 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
     assert_eq!(a.kernel_source, Some(KernelSource::Compiled));
     let again = first.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
     assert_eq!(again.kernel_source, Some(KernelSource::Memory));
-    assert!(again.compile.is_zero());
     // The new pipeline was warmed up (the driver's deferred compile, a dispatch of one
     // workgroup, before the render), the known one is not again; the pictures are the same.
     assert!(!a.warmup.is_zero() && again.warmup.is_zero());
@@ -181,8 +180,14 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
             .is_file()
     );
     let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
     let b = second.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
     assert_eq!(b.kernel_source, Some(KernelSource::Disk));
+    assert_eq!(
+        sdfmarch::codegen::kernels_generated_on_this_thread(),
+        generated,
+        "a kernel from the disk cache was generated (planned) again"
+    );
     assert_eq!(a.frame, b.frame);
     drop(second);
     // A damaged cache entry is not trusted: the kernel is compiled again, the image unchanged.

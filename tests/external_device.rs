@@ -12,7 +12,7 @@ use sdfmarch::gpu::{
     ObjectKind, Severity, TargetBuffer, ValidationLog, teardown,
 };
 use sdfmarch::render::{
-    PIXEL_RECORD_BYTES, PixelRecord, RenderError, VulkanRenderer, VulkanSettings,
+    KernelSource, PIXEL_RECORD_BYTES, PixelRecord, RenderError, VulkanRenderer, VulkanSettings,
 };
 use sdfmarch::{Precision, Scene};
 
@@ -357,7 +357,7 @@ fn a_device_the_application_made_renders_to_host_and_into_its_buffer() {
         .render_to_buffer(&scene, 40, 30, &settings, &target, &mut |_, _| {})
         .unwrap();
     assert!(
-        r.compile.is_zero() && r.pipeline.is_zero() && r.warmup.is_zero(),
+        r.kernel_source == KernelSource::Memory && r.pipeline.is_zero() && r.warmup.is_zero(),
         "the kernel was cached"
     );
     let records = scene_buffer.records(0, 40 * 30);

@@ -329,7 +329,19 @@ pub fn generate(
     precision: Precision,
     variant: Variant,
 ) -> Kernel {
+    GENERATED.with(|n| n.set(n.get() + 1));
     kernel::generate(scene, analysis, precision, variant)
+}
+
+thread_local! {
+    static GENERATED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// How many kernels [`generate`] has made (plans and scene data built) on the calling thread:
+/// for tests that show a cached kernel skips the code generator.
+#[doc(hidden)]
+pub fn kernels_generated_on_this_thread() -> u64 {
+    GENERATED.with(|n| n.get())
 }
 
 /// The `pc.flags` with which the [`Variant::AllFeatures`] kernel of a scene renders the same image

@@ -129,8 +129,12 @@ pub enum Loaded {
 /// Reads the sealed file `path` stored under `key`, of at most `limit` payload bytes.
 pub fn read(path: &Path, key: &Key, limit: u64) -> Loaded {
     match super::read_regular(path, limit.saturating_add(HEADER_BYTES as u64)) {
-        Ok(bytes) => match unseal(&bytes, key) {
-            Ok(payload) => Loaded::Valid(payload.to_vec()),
+        Ok(mut bytes) => match unseal(&bytes, key) {
+            Ok(_) => {
+                // The payload moved to the front in place: no second buffer of its size.
+                bytes.drain(..HEADER_BYTES);
+                Loaded::Valid(bytes)
+            }
             Err(e) => Loaded::Damaged(e),
         },
         Err(FileError::Io { cause, .. }) if cause.kind() == std::io::ErrorKind::NotFound => {

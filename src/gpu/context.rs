@@ -15,7 +15,7 @@ use super::dispatch::{self, FaultInjection, GpuRender, Output};
 use super::error::Result;
 use super::external::TargetBuffer;
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
-use super::pipeline::{self, Kernel, PipelineCache};
+use super::pipeline::{self, Kernel, PipelineCache, SceneData};
 use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
 use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
@@ -215,7 +215,7 @@ impl Context {
     /// any Vulkan object is created.
     #[doc(hidden)]
     pub fn pipeline(&self, spirv: &[u32], workgroup: [u32; 2]) -> Result<Arc<Kernel>> {
-        self.pipeline_with_data(spirv, workgroup, &[])
+        self.pipeline_with_data(spirv, workgroup, &SceneData::from([]))
     }
 
     /// [`Context::pipeline`] for a kernel that reads scene data ([`crate::codegen::Kernel::data`]:
@@ -227,17 +227,19 @@ impl Context {
         &self,
         spirv: &[u32],
         workgroup: [u32; 2],
-        data: &[Vec<u8>],
+        data: &SceneData,
     ) -> Result<Arc<Kernel>> {
         pipeline::validate_workgroup(&self.device.info, workgroup)?;
         let mut hash = crate::fnv::Fnv1a::resume(pipeline::spirv_hash(spirv));
-        for chunk in data {
-            hash.write(&(chunk.len() as u64).to_le_bytes()).write(chunk);
+        for chunk in data.iter() {
+            hash.write(&(chunk.len() as u64).to_le_bytes())
+                .write_words(chunk);
         }
         let key = (hash.finish(), workgroup);
         let mut kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
         if let Some(k) = kernels.get(&key) {
-            if k.spirv() == spirv && k.scene_data() == data {
+            let same_data = Arc::ptr_eq(k.scene_data(), data) || **k.scene_data() == **data;
+            if k.spirv() == spirv && same_data {
                 return Ok(k.clone());
             }
         }

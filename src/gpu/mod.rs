@@ -39,7 +39,7 @@ pub use error::{GpuError, Result};
 pub use external::{ExternalDevice, TargetBuffer};
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use loop_limit::PROBE_ITERATIONS;
-pub use pipeline::{Kernel, spirv_hash, spirv_words, validate_workgroup};
+pub use pipeline::{Kernel, SceneData, spirv_hash, spirv_words, validate_workgroup};
 pub use spirv_val::validate_spirv;
 pub use tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles};
 pub use timing::{Timing, tick_delta, timestamp_mask};

@@ -16,6 +16,10 @@ use super::object::Owned;
 use crate::abi;
 use crate::files::sealed::{self, Loaded};
 
+/// A kernel's scene data chunks (chunk `c` bound at [`abi::SCENE_DATA_FIRST_BINDING`] + `c`),
+/// shared: the kernel keeps them (its context's pipeline map compares them) without a copy.
+pub type SceneData = Arc<[Vec<u8>]>;
+
 /// A compiled compute kernel: a pipeline specialised for one workgroup size.
 pub struct Kernel {
     pipeline: Owned<vk::Pipeline>,
@@ -29,7 +33,7 @@ pub struct Kernel {
     /// `data_ranges`, when the kernel has any.
     data: Option<ReadbackBuffer>,
     data_ranges: Vec<(u64, u64)>,
-    data_chunks: Vec<Vec<u8>>,
+    data_chunks: SceneData,
     pub(crate) device: Arc<DeviceShared>,
 }
 
@@ -71,7 +75,7 @@ impl Kernel {
     }
 
     /// The scene data chunks the kernel was created with (empty when it has none).
-    pub fn scene_data(&self) -> &[Vec<u8>] {
+    pub fn scene_data(&self) -> &SceneData {
         &self.data_chunks
     }
 
@@ -230,7 +234,7 @@ pub(crate) fn create_kernel(
     cache: vk::PipelineCache,
     spirv: &[u32],
     workgroup: [u32; 2],
-    data: &[Vec<u8>],
+    data: &SceneData,
 ) -> Result<Kernel> {
     check_kernel(device, spirv, workgroup, data)?;
     let chunks = data.len() as u32;
@@ -239,22 +243,30 @@ pub(crate) fn create_kernel(
     // Chunks at offsets aligned to 256 (the largest minStorageBufferOffsetAlignment allowed).
     let mut chunk_ranges = Vec::with_capacity(data.len());
     let mut packed = Vec::new();
-    for c in data {
+    for c in data.iter() {
         let offset = (packed.len() as u64).next_multiple_of(256);
-        packed.resize(offset as usize, 0);
-        packed.extend_from_slice(c);
         chunk_ranges.push((offset, c.len() as u64));
+        if data.len() > 1 {
+            packed.resize(offset as usize, 0);
+            packed.extend_from_slice(c);
+        }
     }
-    let data_chunks = data.to_vec();
+    // One chunk (any scene below 128 MiB of data) is uploaded as it is, not packed first.
+    let upload: &[u8] = match &data[..] {
+        [one] => one,
+        _ => &packed,
+    };
     let data_buffer = if data.is_empty() {
         None
     } else {
         Some(ReadbackBuffer::upload(
             device,
-            &packed,
+            upload,
             "sdfmarch scene data",
         )?)
     };
+    drop(packed);
+    let data_chunks = data.clone();
     let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
     // SAFETY: the code is SPIR-V that passed SPIRV-Tools' validator and outlives the call.
     let module = unsafe { d.create_shader_module(&module_info, None) };

@@ -42,6 +42,6 @@ pub fn source_kernel(
     let words = compile_glsl(name, source)?;
     let compile = start.elapsed();
     let start = Instant::now();
-    let kernel = ctx.pipeline_with_data(&words, workgroup, data)?;
+    let kernel = ctx.pipeline_with_data(&words, workgroup, &data.to_vec().into())?;
     Ok((kernel, compile, start.elapsed()))
 }

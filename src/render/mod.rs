@@ -11,14 +11,16 @@
 //! assert_eq!(r.frame.len(), 97 * 61);
 //! // A second render of the same scene reuses the SPIR-V and the pipeline.
 //! let again = renderer.render(&scene, 97, 61, &VulkanSettings::default(), &mut |_, _| {}).unwrap();
-//! assert!(again.compile.is_zero() && again.pipeline.is_zero());
+//! // (`compile` is then what finding it took: the scene's key.)
+//! assert!(again.pipeline.is_zero() && again.warmup.is_zero());
 //! assert_eq!(again.kernel_source, Some(KernelSource::Memory));
 //! assert_eq!(again.frame, r.frame);
 //! ```
 //!
-//! [`VulkanRenderer::with_cache_dir`] also keeps the SPIR-V and the Vulkan pipeline cache on disk,
-//! so a render in a later process skips shaderc ([`KernelSource::Disk`]) and primes pipeline
-//! creation from the saved cache.
+//! [`VulkanRenderer::with_cache_dir`] also keeps each kernel (SPIR-V, the plan's scene data and
+//! flags) and the Vulkan pipeline cache on disk, so a render in a later process skips the plan,
+//! the code generator and shaderc ([`KernelSource::Disk`]) and primes pipeline creation from the
+//! saved cache.
 //!
 //! Files: `backend` (the one [`RenderBackend`] interface over both, [`CpuReference`]),
 //! `settings` (the one [`Backend`], [`VulkanSettings`] and the one [`Variant`]), `cache`
@@ -53,8 +55,8 @@ pub use backend::{CpuReference, RenderBackend};
 pub use cache::KernelSource;
 #[doc(hidden)]
 pub use cache::{
-    CompiledKernel, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, spirv_cache_file,
-    spirv_cache_key,
+    CompiledKernel, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, kernel_cache_file,
+    kernel_cache_key,
 };
 pub use cpu::{render_cpu, render_cpu_bands, render_cpu_with};
 pub use kernels::CodegenError;

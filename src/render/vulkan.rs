@@ -5,11 +5,11 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use super::cache::{PipelineKey, SpirvKey, load_spirv};
+use super::cache::{PipelineKey, SpirvKey, encode_kernel, load_kernel};
 use super::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, RenderedToBuffer,
-    Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, spirv_cache_file,
-    spirv_cache_key,
+    Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, kernel_cache_file,
+    kernel_cache_key,
 };
 use crate::codegen::{self, Variant};
 use crate::files::sealed;
@@ -57,8 +57,8 @@ impl VulkanRenderer {
         }
     }
 
-    /// Opens a device with a kernel cache folder (created if missing): compiled SPIR-V is kept
-    /// in `dir/spirv/<key>.spv` ([`spirv_cache_key`]) and the Vulkan pipeline cache in
+    /// Opens a device with a kernel cache folder (created if missing): each compiled kernel
+    /// (SPIR-V, scene data, flags) is kept in `dir/spirv/<key>.spv` ([`kernel_cache_key`]) and the Vulkan pipeline cache in
     /// `dir/pipeline-cache.bin` (loaded now when it fits the device, saved after each new
     /// pipeline), both sealed with their key and checksum ([`crate::files::sealed`]) and
     /// verified on load, so a later process renders the same scene without compiling it.
@@ -140,8 +140,9 @@ impl VulkanRenderer {
     }
 
     /// The kernel of a scene (SPIR-V and scene data), compiled once per (scene, precision,
-    /// variant): from memory after the first time, else generated and taken from the disk
-    /// cache when there is one and it holds this kernel, else compiled (and saved). Returns it
+    /// variant): from memory after the first time, else from the disk cache when there is one
+    /// and it holds this kernel (nothing planned, generated or compiled), else generated and
+    /// compiled (and saved). Returns it
     /// with the time it took (zero from memory) and where it came from.
     #[doc(hidden)]
     pub fn compiled(
@@ -167,43 +168,43 @@ impl VulkanRenderer {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
         let start = Instant::now();
-        // Values the precision cannot hold are refused by path (once per kernel: the key
-        // holds the scene and the precision).
-        scene.check_precision(precision)?;
-        let analysis = scene.analyse();
-        let kernel =
-            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
-        let disk_key = spirv_cache_key(&kernel);
+        let file_key = kernel_cache_key(&key);
         let file = self
             .cache_dir
             .as_ref()
-            .map(|d| spirv_cache_file(d, &disk_key));
-        let cached = match file.as_ref().map(|f| load_spirv(f, &disk_key)) {
-            Some(Ok(words)) => words,
+            .map(|d| kernel_cache_file(d, &file_key));
+        let cached = match file.as_ref().map(|f| load_kernel(f, &file_key)) {
+            Some(Ok(k)) => k,
             Some(Err(why)) => {
                 self.warn(why);
                 None
             }
             None => None,
         };
-        let (spirv, source) = match cached {
-            Some(words) => (words, KernelSource::Disk),
+        let (compiled, source) = match cached {
+            // Saved only after the scene passed the precision check below, under a key that
+            // holds the scene and the precision: nothing to check again.
+            Some(k) => (Arc::new(k), KernelSource::Disk),
             None => {
-                let words = codegen::compile(&kernel)?;
-                if let Some(f) = &file {
-                    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                    if let Err(e) = sealed::write(f, &disk_key, &bytes) {
-                        self.warn(format!("could not save the kernel to the cache: {e}"));
-                    }
+                // Values the precision cannot hold are refused by path (once per kernel: the
+                // key holds the scene and the precision).
+                scene.check_precision(precision)?;
+                let analysis = scene.analyse();
+                let kernel = codegen::generate(scene, &analysis, precision, variant)
+                    .with_software_builtins(soft);
+                let compiled = CompiledKernel {
+                    spirv: codegen::compile(&kernel)?,
+                    data: kernel.data.into(),
+                    flags: codegen::runtime_flags(&analysis, scene),
+                };
+                if let Some(f) = &file
+                    && let Err(e) = sealed::write(f, &file_key, &encode_kernel(&compiled))
+                {
+                    self.warn(format!("could not save the kernel to the cache: {e}"));
                 }
-                (words, KernelSource::Compiled)
+                (Arc::new(compiled), KernelSource::Compiled)
             }
         };
-        let compiled = Arc::new(CompiledKernel {
-            spirv,
-            data: kernel.data,
-            flags: codegen::runtime_flags(&analysis, scene),
-        });
         let took = start.elapsed();
         self.spirv
             .lock()
@@ -241,13 +242,18 @@ impl VulkanRenderer {
     /// then) does it before the render is timed, and the time is reported as part of "ready".
     pub(super) fn prepared(&self, scene: &Scene, settings: &VulkanSettings) -> Result<Prepared> {
         self.require_precision(settings.precision)?;
+        // The scene's key (its canonical text hashed) is part of getting the kernel: timed
+        // with it, so a kernel from memory or disk reports what finding it cost.
+        let start = Instant::now();
         let key = (
             scene.content_key(),
             settings.precision,
             settings.variant,
             settings.soft_builtins,
         );
+        let keyed = start.elapsed();
         let (k, compile, source) = self.compiled_as(key, scene)?;
+        let compile = compile + keyed;
         let known = self
             .pipelines
             .lock()

@@ -112,6 +112,88 @@ fn another_scenes_kernel_under_this_key_is_refused_and_rebuilt() {
     );
 }
 
+/// A union of 400 spheres on a 20 × 20 grid: more than a kernel holds as literals, so its
+/// kernel reads its culling structures (BVH, cell lists) from scene data.
+fn sphere_field() -> String {
+    let items: Vec<String> = (0..400)
+        .map(|i| {
+            let (x, z) = (f64::from(i % 20), f64::from(i / 20));
+            format!(
+                "Translate(offset: ({:.2}, 0.0, {:.2}), child: Sphere(radius: 0.4))",
+                x - 9.5,
+                z - 9.5
+            )
+        })
+        .collect();
+    format!(
+        "Scene(camera: (eye: (0.0, 8.0, -14.0), target: (0.0, 0.0, 0.0), fov: 50.0), \
+         lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), intensity: 1.0)], \
+         root: Union([{}]))",
+        items.join(", ")
+    )
+}
+
+#[test]
+fn a_kernel_with_scene_data_comes_from_the_cache_whole_and_a_changed_byte_of_it_is_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("field.ron"), sphere_field()).unwrap();
+    let args = ["render", "field.ron", "--size", "32x24", "-o", "f.png"];
+    let first = run(d, &args);
+    assert_ok(&first);
+    assert!(
+        text(&first).contains("generated and compiled"),
+        "{}",
+        text(&first)
+    );
+    let want = pixels(&d.join("f.png"));
+    let entries = spirv_entries(d);
+    assert_eq!(entries.len(), 1, "{entries:?}");
+    let bytes = std::fs::read(&entries[0]).unwrap();
+    // The entry holds the SPIR-V and, after it, the scene data (well beyond the module).
+    let module_at = bytes
+        .windows(4)
+        .position(|w| w == 0x0723_0203u32.to_le_bytes())
+        .expect("the entry holds a SPIR-V module");
+    assert!(
+        bytes.len() > module_at + 4 * 1024,
+        "no scene data in the entry"
+    );
+    let again = run(d, &args);
+    assert_ok(&again);
+    let t = text(&again);
+    assert!(
+        t.contains("SPIR-V from the kernel cache") && !t.contains("warning:"),
+        "{t}"
+    );
+    assert_eq!(
+        pixels(&d.join("f.png")),
+        want,
+        "another image from the cache"
+    );
+    // One byte of the scene data (the entry's last byte) changed: found, rebuilt, same image.
+    let mut bad = bytes.clone();
+    *bad.last_mut().unwrap() ^= 0x10;
+    std::fs::write(&entries[0], &bad).unwrap();
+    let o = run(d, &args);
+    assert_ok(&o);
+    let t = text(&o);
+    assert!(
+        t.contains("damaged") && t.contains("generated and compiled"),
+        "{t}"
+    );
+    assert_eq!(
+        pixels(&d.join("f.png")),
+        want,
+        "a damaged entry changed the image"
+    );
+    assert_eq!(
+        std::fs::read(&entries[0]).unwrap(),
+        bytes,
+        "not rebuilt as it was"
+    );
+}
+
 #[test]
 fn a_damaged_pipeline_cache_is_reported_deleted_and_rebuilt() {
     let dir = tempfile::tempdir().unwrap();
