@@ -229,8 +229,15 @@ impl SceneArg {
         match &self.scene {
             None => Ok((Scene::seed(), "built-in seed scene".to_string())),
             Some(p) => {
-                let scene = Scene::from_ron_file_limited(p, self.max_scene_mib << 20)?;
-                Ok((scene, p.display().to_string()))
+                let mib =
+                    std::fs::metadata(p).map_or(0.0, |m| m.len() as f64 / (1u64 << 20) as f64);
+                let reading = super::progress::Progress::spinner(format!(
+                    "reading the scene {} ({mib:.1} MiB: parse, validate)",
+                    p.display()
+                ));
+                let scene = Scene::from_ron_file_limited(p, self.max_scene_mib << 20);
+                reading.finish_and_clear();
+                Ok((scene?, p.display().to_string()))
             }
         }
     }

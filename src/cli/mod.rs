@@ -10,6 +10,7 @@ pub mod merge;
 pub mod multidevice;
 pub mod probe;
 pub mod profile;
+pub mod progress;
 pub mod quiet;
 pub mod render;
 pub mod render_report;

@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context as _, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::args::{
     RenderDeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
@@ -24,6 +23,7 @@ use sdfmarch::render::{
 use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
 
+use super::progress::Progress;
 use super::render_report::{RenderReport, Summary};
 use sdfmarch::scene::Scene;
 
@@ -148,62 +148,6 @@ impl RenderArgs {
             }
             PathBuf::from(name)
         })
-    }
-}
-
-/// A progress bar that stays hidden for renders that finish within a moment.
-struct Progress {
-    bar: ProgressBar,
-    start: Instant,
-    shown: std::sync::atomic::AtomicBool,
-}
-
-impl Progress {
-    fn new(total: u64, unit: &str) -> Progress {
-        let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
-        bar.set_style(
-            ProgressStyle::with_template(&format!(
-                "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} (eta {{eta}})"
-            ))
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        Progress {
-            bar,
-            start: Instant::now(),
-            shown: false.into(),
-        }
-    }
-    fn set(&self, pos: u64) {
-        use std::sync::atomic::Ordering;
-        if !self.shown.load(Ordering::Relaxed) && self.start.elapsed().as_millis() > 400 {
-            self.shown.store(true, Ordering::Relaxed);
-            self.bar.set_draw_target(ProgressDrawTarget::stderr());
-        }
-        self.bar.set_position(pos.max(self.bar.position()));
-    }
-    fn finish(&self) {
-        self.bar.finish_and_clear();
-    }
-
-    /// A spinner for the kernel's preparation (plan, GLSL, SPIR-V, pipeline, the driver's
-    /// compile at the first dispatch), shown once it has taken 400 ms: a million primitives
-    /// take minutes. It ends at the first tile ([`Progress::set`] of the tile bar).
-    fn preparing(what: String) -> ProgressBar {
-        let spinner = ProgressBar::with_draw_target(None, ProgressDrawTarget::hidden());
-        spinner.set_style(
-            ProgressStyle::with_template("{elapsed_precise} {spinner} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-        );
-        spinner.set_message(what);
-        let later = spinner.clone();
-        std::thread::spawn(move || {
-            std::thread::sleep(std::time::Duration::from_millis(400));
-            if !later.is_finished() {
-                later.set_draw_target(ProgressDrawTarget::stderr());
-                later.enable_steady_tick(std::time::Duration::from_millis(120));
-            }
-        });
-        spinner
     }
 }
 
@@ -568,7 +512,7 @@ fn render_vulkan_job(
     let (w, h) = args.size;
     let info = &job.info;
     let progress = Progress::new(1, "tiles");
-    let preparing = Progress::preparing(format!(
+    let preparing = Progress::spinner(format!(
         "preparing the kernel of {} primitives (plan, GLSL, SPIR-V, pipeline, driver)",
         scene.root.primitive_count()
     ));
