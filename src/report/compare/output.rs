@@ -335,6 +335,13 @@ pub fn table(report: &CompareReport) -> String {
         ));
         if let Some(v) = &p.oracle {
             out.push_str(&format!(
+                "      (the row above compares the two images as drawn: a renderer stops within its \
+                 epsilon of a surface and shades that point, the oracle shades the surface itself; \
+                 the verdict below judges side {} pixel by pixel at both points. Depths are along \
+                 the ray: a ray grazing a surface stops up to epsilon / sin(angle) before it)\n",
+                v.side
+            ));
+            out.push_str(&format!(
                 "      side {} judged by the oracle: {}\n",
                 v.side,
                 v.line()
