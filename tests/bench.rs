@@ -1,10 +1,11 @@
-//! The benchmark's correctness (no timings are asserted): every runner renders the picture the
-//! specialised kernel renders, the hand-written baselines draw the same scenes, the report holds
-//! what it claims, the disk caches make a second renderer skip compilation, bad specs are refused.
+//! The benchmark's correctness (no timings are asserted): every runner's picture is right by the
+//! oracle (near misses allowed), a runner the oracle calls wrong fails its case, the hand-written
+//! baselines draw the same scenes, the report holds what it claims, the disk caches make a second
+//! renderer skip compilation, bad specs are refused.
 
 use sdfmarch::gpu::GpuOptions;
 use sdfmarch::render::{KernelSource, VulkanRenderer, VulkanSettings};
-use sdfmarch::report::bench::{self, Agreement, BenchSpec, Runner};
+use sdfmarch::report::bench::{self, Agreement, BenchSpec, OracleJudgement, Runner, Verdict};
 use sdfmarch::scene::Scene;
 
 fn options() -> GpuOptions {
@@ -14,16 +15,75 @@ fn options() -> GpuOptions {
     }
 }
 
+/// One case of the small bench: every runner's picture right by the oracle at the judged size,
+/// the report's numbers consistent, the images against the specialised kernel's as expected.
+fn check_case(c: &bench::Case) {
+    let judged = if c.name == "seed" {
+        (48, 32)
+    } else if c.primitives <= 16 {
+        (64, 48)
+    } else {
+        (32, 24)
+    };
+    for m in &c.runs {
+        // Every runner's picture is right by the oracle, the hand-written ones included:
+        // no wrong pixel, at most near misses at grazed silhouettes.
+        let j = m.oracle.as_ref().expect("every runner is judged");
+        assert!(
+            (j.width, j.height) == judged && j.wrong == 0 && j.verdict != Verdict::Wrong,
+            "{} {:?}: {j:?}",
+            c.name,
+            m.runner
+        );
+        assert_eq!(j.agree + j.near + j.other_excused, j.pixels, "{j:?}");
+        assert!(m.dispatch.contains("tiles 256×256") || m.runner == Runner::Cpu);
+        assert_eq!(m.samples_s.len(), c.repeats, "{} {:?}", c.name, m.runner);
+        assert!(c.repeats >= 2 && c.repeats <= bench::MAX_REPEATS);
+        assert!(m.median_s > 0.0 && m.rays_per_s.is_finite());
+        let expected_rays = f64::from(c.width) * f64::from(c.height) / m.median_s;
+        assert!((m.rays_per_s - expected_rays).abs() <= 1e-9 * expected_rays);
+    }
+    let agreement = |r| c.run(r).unwrap().agreement.unwrap();
+    // The all-features kernel renders the same bits; the CPU reference within the GPU
+    // tests' f32 bound; the hand-written kernel (built-ins, fused multiply-adds) nearly.
+    let all = agreement(Runner::AllFeatures);
+    assert_eq!(
+        (all.hit_flips, all.max_abs),
+        (0, 0.0),
+        "{}: {all:?}",
+        c.name
+    );
+    let cpu = agreement(Runner::Cpu);
+    assert!(
+        cpu.hit_flips == 0 && cpu.max_abs <= 2e-4,
+        "{}: {cpu:?}",
+        c.name
+    );
+    // The hand-written sphere kernel is a sphere tracer: it takes rays grazing a silhouette
+    // within its hit epsilon as hits (near misses to the oracle: `examples/oracle_closeness`
+    // on scaled-16 at 128×96 finds 80), where the generated kernel intersects the spheres
+    // exactly; at these small sizes they are up to 2.5 % of the pixels.
+    let hand = agreement(Runner::HandWritten);
+    assert!(hand.percent_differing() <= 2.5, "{}: {hand:?}", c.name);
+    assert!(
+        c.coverage_percent > 5.0 && c.coverage_percent < 95.0,
+        "{}",
+        c.name
+    );
+}
+
 #[test]
 fn a_small_bench_measures_every_runner_on_the_same_pictures() {
     let cache = tempfile::tempdir().unwrap();
     let spec = BenchSpec {
         seed_size: Some((48, 32)),
         // Large enough that the silhouettes (where a sphere tracer takes grazing rays within its
-        // hit epsilon as hits and the exact intersection does not) stay under 1 % of the pixels.
+        // hit epsilon as hits and the exact intersection does not) stay under 2.5 % of the pixels.
         scaled_size: (128, 96),
         primitives: vec![1, 16, 256],
         repeats: 2,
+        // The oracle judges seed 48×32, 1 and 16 spheres at 64×48, 256 at 32×24.
+        oracle_width: 64,
         gpu: options(),
         ..BenchSpec::default()
     };
@@ -50,40 +110,7 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
             "{}",
             c.name
         );
-        for m in &c.runs {
-            assert_eq!(m.samples_s.len(), c.repeats, "{} {:?}", c.name, m.runner);
-            assert!(c.repeats >= 2 && c.repeats <= bench::MAX_REPEATS);
-            assert!(m.median_s > 0.0 && m.rays_per_s.is_finite());
-            let expected_rays = f64::from(c.width) * f64::from(c.height) / m.median_s;
-            assert!((m.rays_per_s - expected_rays).abs() <= 1e-9 * expected_rays);
-        }
-        let agreement = |r| c.run(r).unwrap().agreement.unwrap();
-        // The all-features kernel renders the same bits; the CPU reference within the GPU
-        // tests' f32 bound; the hand-written kernel (built-ins, fused multiply-adds) nearly.
-        let all = agreement(Runner::AllFeatures);
-        assert_eq!(
-            (all.hit_flips, all.max_abs),
-            (0, 0.0),
-            "{}: {all:?}",
-            c.name
-        );
-        let cpu = agreement(Runner::Cpu);
-        assert!(
-            cpu.hit_flips == 0 && cpu.max_abs <= 2e-4,
-            "{}: {cpu:?}",
-            c.name
-        );
-        // The hand-written sphere kernel is a sphere tracer: it takes rays grazing a silhouette
-        // within its hit epsilon as hits (near misses to the oracle: `examples/oracle_closeness`
-        // on scaled-16 at 128×96 finds 80), where the generated kernel intersects the spheres
-        // exactly; at these small sizes they are up to 2.5 % of the pixels.
-        let hand = agreement(Runner::HandWritten);
-        assert!(hand.percent_differing() <= 2.5, "{}: {hand:?}", c.name);
-        assert!(
-            c.coverage_percent > 5.0 && c.coverage_percent < 95.0,
-            "{}",
-            c.name
-        );
+        check_case(c);
     }
     // Equal screen coverage across the scaled scenes (the spheres fill 38 % of the wall).
     let cov: Vec<f64> = report.cases[1..]
@@ -110,15 +137,19 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         "{whats:?}"
     );
     assert!(whats.contains(&"scaled-1 (sphere only): specialised / all-features"));
+    assert!(whats.contains(&"scaled-256: vulkan specialised / cpu f32"));
     for t in &report.targets {
-        assert_eq!(
-            t.met,
-            if t.at_least {
-                t.value >= t.bound
-            } else {
-                t.value <= t.bound
-            }
-        );
+        let holds = if t.at_least {
+            t.value >= t.bound
+        } else {
+            t.value <= t.bound
+        };
+        assert_eq!(t.met, holds && t.wrong_pictures.is_empty(), "{t:?}");
+        if t.what
+            .ends_with("runners whose picture the oracle calls wrong")
+        {
+            assert!(t.met && t.value == 0.0, "{t:?}");
+        }
     }
     let table = report.table();
     for needle in [
@@ -126,6 +157,7 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         "device:",
         "compile (seed, scene to pipeline ready",
         "second render",
+        "judged by the oracle at 64×48",
         "targets:",
     ] {
         assert!(table.contains(needle), "{needle} missing from\n{table}");
@@ -133,6 +165,7 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
     let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
     assert_eq!(json["cases"].as_array().unwrap().len(), 4);
     assert!(heard.iter().any(|h| h.contains("hand-written")));
+    assert!(heard.iter().any(|h| h.contains("judged by the oracle")));
 }
 
 #[test]
@@ -149,8 +182,20 @@ fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
             .unwrap()
             .frame;
         // Grazing rays within the tracer's hit epsilon (see above): at most 2.5 %.
-        let a = Agreement::of(&out.render.to_frame(), &reference);
+        let frame = out.render.to_frame();
+        let a = Agreement::of(&frame, &reference);
         assert!(a.percent_differing() <= 2.5, "{n} spheres: {a:?}");
+        // The frame carries the scene's material ids, as the generated kernel's does (the
+        // oracle calls a hit with another material wrong).
+        let hits = (0..frame.len()).filter(|&i| frame.material[i] != sdfmarch::frame::NO_MATERIAL);
+        assert!(
+            hits.clone().count() > 100
+                && hits
+                    .clone()
+                    .all(|i| reference.material[i] == sdfmarch::frame::NO_MATERIAL
+                        || frame.material[i] == reference.material[i]),
+            "{n} spheres: material ids differ"
+        );
     }
     assert!(bench::baseline_spheres(15).is_none(), "not a square");
     let report = sdfmarch::gpu::teardown(r.into_context());
@@ -226,6 +271,7 @@ fn bad_bench_specs_are_refused_before_any_work() {
     bad(&|s| s.primitives = vec![0], "0 primitives");
     bad(&|s| s.scaled_size = (0, 10), "scaled size");
     bad(&|s| s.workgroup = [0, 8], "workgroup");
+    bad(&|s| s.oracle_width = 0, "oracle width");
     bad(
         &|s| {
             s.seed_size = None;
@@ -264,10 +310,37 @@ fn timed_case(name: &str, times: [f64; 4]) -> bench::Case {
                 gpu_s: None,
                 compile_s: None,
                 pipeline_s: None,
+                dispatch: runner.dispatch([256, 256], [8, 8]),
                 agreement: None,
+                oracle: None,
                 not_computed: 0,
             })
             .collect(),
+    }
+}
+
+/// An oracle judgement with `wrong` wrong and `near` near-miss pixels of 1000.
+fn judgement(wrong: usize, near: usize) -> OracleJudgement {
+    let verdict = if wrong > 1 {
+        Verdict::Wrong
+    } else if near > 0 {
+        Verdict::Near
+    } else {
+        Verdict::Agree
+    };
+    OracleJudgement {
+        width: 40,
+        height: 25,
+        pixels: 1000,
+        agree: 1000 - wrong - near,
+        near,
+        wrong,
+        colour_differ: 0,
+        other_excused: 0,
+        not_computed: 0,
+        max_depth_error: 0.0,
+        examples: Vec::new(),
+        verdict,
     }
 }
 
@@ -279,13 +352,18 @@ fn the_targets_compare_the_runners_the_issue_names() {
         timed_case("seed", [0.30, 0.31, 3.0, 0.33]),
         timed_case("scaled-1", [0.010, 0.013, 0.02, 0.009]),
         timed_case("scaled-16", [0.020, 0.022, 0.2, 0.06]),
+        timed_case("scaled-256", [0.1, 0.12, 0.2, 2.0]),
         timed_case("scaled-4096", [0.45, 0.6, 0.2, 17.0]),
     ];
+    let mut cases = cases.to_vec();
+    cases[3].primitives = 256;
+    cases[4].primitives = 4096;
     let t = bench::targets(&cases);
     let get = |what: &str| {
         t.iter()
             .find(|x| x.what == what)
             .unwrap_or_else(|| panic!("no target '{what}' in {t:#?}"))
+            .clone()
     };
     let close = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.abs();
     let seed_hand = get("seed: specialised / hand-written");
@@ -294,18 +372,80 @@ fn the_targets_compare_the_runners_the_issue_names() {
     assert!(close(one_hand.value, 0.009 / 0.010) && !one_hand.met);
     let cpu = get("seed: vulkan specialised / cpu f32");
     assert!(close(cpu.value, 10.0) && cpu.met && cpu.bound == 2.0);
+    // lavapipe at least as fast as the CPU reference from 256 primitives up.
+    let big = get("scaled-256: vulkan specialised / cpu f32");
+    assert!(close(big.value, 2.0) && big.met && big.bound == 1.0);
+    let huge = get("scaled-4096: vulkan specialised / cpu f32");
+    assert!(close(huge.value, 0.2 / 0.45) && !huge.met && huge.bound == 1.0);
     let all = get("scaled-1 (sphere only): specialised / all-features");
     assert!(close(all.value, 1.3) && all.met && all.bound == 1.2);
     let cost = get("specialised time: scaled-4096 / scaled-16");
-    assert!(close(cost.value, 22.5) && !cost.met && cost.bound == 20.0 && !cost.at_least);
+    assert!(close(cost.value, 22.5) && !cost.met && cost.bound == 10.0 && !cost.at_least);
+    assert!(get("seed: runners whose picture the oracle calls wrong").met);
     // Without the cases a target needs, it is not listed (not counted as met).
     let t = bench::targets(&cases[1..2]);
     let whats: Vec<&str> = t.iter().map(|x| x.what.as_str()).collect();
     assert_eq!(
         whats,
         [
+            "scaled-1: runners whose picture the oracle calls wrong",
             "scaled-1: specialised / hand-written",
             "scaled-1 (sphere only): specialised / all-features"
         ]
     );
+    assert!(!whats.contains(&"scaled-1: vulkan specialised / cpu f32"));
+}
+
+/// A runner whose picture the oracle calls wrong fails its case, our own kernels too, and
+/// every target that compares it is missed whatever its value; near misses fail nothing.
+#[test]
+fn a_runner_wrong_by_the_oracle_fails_its_case() {
+    let mut seed = timed_case("seed", [0.30, 0.31, 3.0, 0.33]);
+    let mut sixteen = timed_case("scaled-16", [0.020, 0.022, 0.2, 0.06]);
+    let mut many = timed_case("scaled-4096", [0.1, 0.12, 0.2, 17.0]);
+    many.primitives = 4096;
+    for c in [&mut seed, &mut sixteen, &mut many] {
+        for m in &mut c.runs {
+            m.oracle = Some(judgement(0, 12));
+        }
+    }
+    let right = bench::targets(&[seed.clone(), sixteen.clone(), many.clone()]);
+    assert!(
+        right.iter().all(|t| t.wrong_pictures.is_empty()),
+        "near misses are no failure: {right:#?}"
+    );
+    assert!(
+        right
+            .iter()
+            .find(|t| t.what == "seed: specialised / hand-written")
+            .unwrap()
+            .met
+    );
+    // The specialised kernel wrong on the seed, the hand-written one on 16 spheres.
+    seed.runs[0].oracle = Some(judgement(30, 0));
+    sixteen.runs[3].oracle = Some(judgement(30, 0));
+    assert_eq!(seed.wrong(), [Runner::Specialised]);
+    let t = bench::targets(&[seed, sixteen, many]);
+    let get = |what: &str| t.iter().find(|x| x.what == what).unwrap();
+    let failed = get("seed: runners whose picture the oracle calls wrong");
+    assert!(!failed.met && failed.value == 1.0, "{failed:?}");
+    assert_eq!(failed.wrong_pictures, ["seed: vulkan specialised"]);
+    for what in [
+        "seed: specialised / hand-written",
+        "seed: vulkan specialised / cpu f32",
+        "scaled-16: specialised / hand-written",
+    ] {
+        let x = get(what);
+        assert!(
+            !x.met && x.value >= x.bound && !x.wrong_pictures.is_empty(),
+            "{x:?}"
+        );
+    }
+    assert!(
+        get("scaled-16: runners whose picture the oracle calls wrong").wrong_pictures
+            == ["scaled-16: hand-written glsl"]
+    );
+    // 4096 against 16 compares the specialised kernels only: right in both.
+    let cost = get("specialised time: scaled-4096 / scaled-16");
+    assert!(cost.met && cost.wrong_pictures.is_empty(), "{cost:?}");
 }

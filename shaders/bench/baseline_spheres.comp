@@ -48,13 +48,14 @@ const float EPS_FLOOR = 1e-4;
 const float NORMAL_EPS = 1e-3;
 const float STEP_SCALE = 1.0;
 
-// (distance, material id); the wall's one material has id 0.
+// (distance, material id); the wall's one material has id 1 in the scene's material table (id 0
+// is the default material, which the scene does not use), the id the frame must carry.
 vec2 map(vec3 p) {
     float d = 1e30;
     for (int i = 0; i < SPHERE_COUNT; i++) {
         d = min(d, length(p - spheres[i].xyz) - spheres[i].w);
     }
-    return vec2(d, 0.0);
+    return vec2(d, 1.0);
 }
 
 vec3 calcNormal(vec3 p, float e) {

@@ -1,6 +1,7 @@
-//! `sdfmarch bench`: rays per second of the Vulkan kernels (specialised, all-features), the CPU
-//! reference and a hand-written baseline kernel, measured in one run on this machine, with the
-//! ratios, compile times, the cached second render and the project's targets.
+//! `sdfmarch bench`: rays per second of the Vulkan kernels (specialised, all-features, naive), the
+//! CPU reference and a hand-written baseline kernel, measured in one run on this machine, every
+//! runner's picture judged by the oracle, with the ratios, compile times, the cached second
+//! render and the project's targets.
 
 use std::path::PathBuf;
 
@@ -30,6 +31,11 @@ pub struct BenchArgs {
     /// Leave out the CPU reference.
     #[arg(long)]
     no_cpu: bool,
+    /// Width at which the oracle judges every runner's picture (the seed and scenes of up to 16
+    /// primitives; halved per 16× more primitives; never wider than the case). A runner whose
+    /// picture it calls wrong fails its case.
+    #[arg(long, default_value_t = bench::ORACLE_WIDTH)]
+    oracle_width: u32,
     /// Timed renders per runner and case (after one untimed render).
     #[arg(long, default_value = "3")]
     repeats: usize,
@@ -65,6 +71,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         workgroup: [args.workgroup.0, args.workgroup.1],
         tile: [args.tile.0, args.tile.1],
         cpu: !args.no_cpu,
+        oracle_width: args.oracle_width,
         gpu: gpu_options(&args.device, args.validation),
     };
     spec.validate()?;

@@ -9,18 +9,25 @@
 //! kernel ready (compilation is reported on its own, [`CompileReport`]). The Vulkan runners go
 //! through [`crate::render::VulkanRenderer::render`] (tiles, the scene's culling); the hand-written
 //! kernels (`shaders/bench/optimised_seed.comp`, `shaders/bench/baseline_spheres.comp`) are
-//! dispatched in the same tiles. Every runner's image is compared with the specialised kernel's,
-//! so the ratios compare renders of the same picture ([`Agreement`]); a hand-written kernel whose
-//! picture differs ([`HAND_DIFFER_PERCENT`]) fails its case's target.
+//! dispatched in the same tiles. Then every runner renders the case once more, untimed, at a
+//! reduced size ([`oracle_size`]), and the independent oracle judges that picture with the
+//! compare report's judge ([`judge_frame`]): a runner whose picture it calls wrong
+//! ([`Verdict::Wrong`]: more than [`ORACLE_WRONG_PERCENT`] of the pixels wrong, or pixels not
+//! computed) fails its case, whoever wrote its kernel; near misses are reported. Each image is
+//! also shown against the specialised kernel's ([`Agreement`]), for information.
 //!
-//! Ratios are taken within the run; [`BenchReport::targets`] checks the project's targets
-//! (specialised ≥ 1.0× hand-written, the seed's GPU time ≥ 5× faster than the naive algorithm's,
-//! Vulkan ≥ 2× CPU, specialised ≥ 1.2× all-features on a
-//! sphere-only scene, 4096 primitives ≤ 20× the cost of 16).
+//! Ratios are taken within the run; [`targets`] checks the project's targets (no wrong picture
+//! in any case, specialised ≥ 1.0× hand-written, the seed's GPU time ≥ 5× faster than the naive
+//! algorithm's, Vulkan ≥ 2× CPU on the seed and ≥ 1.0× at 256, 4096 and 16384 primitives,
+//! specialised ≥ 1.2× all-features on a sphere-only scene, 4096 primitives ≤ 10× the cost of 16).
 
 mod model;
 mod output;
 mod run;
+mod targets;
+mod verdict;
 
 pub use model::*;
 pub use run::*;
+pub use targets::*;
+pub use verdict::*;

@@ -8,6 +8,8 @@ use crate::frame::{Frame, Outcome};
 use crate::render::{DeviceInfo, GpuOptions, KernelSource, VulkanSettings};
 use crate::report::common::machine::Machine;
 
+use super::{ORACLE_WIDTH, OracleJudgement, Verdict};
+
 use crate::scene::builder::{sphere, union};
 use crate::scene::{AoSettings, Background, Camera, Light, Material, Scene, Settings};
 
@@ -76,6 +78,9 @@ pub enum BenchError {
     /// A kernel did not compile.
     #[error(transparent)]
     Codegen(#[from] crate::render::CodegenError),
+    /// The oracle refused the scene.
+    #[error(transparent)]
+    Oracle(#[from] crate::oracle::OracleError),
     /// A bad option.
     #[error("invalid bench: {0}")]
     Invalid(String),
@@ -94,11 +99,6 @@ pub const MAX_REPEATS: usize = 60;
 /// The seed scene's hand-written kernel the bench measures against: analytic floor and spheres,
 /// the column marched within its box by its own Lipschitz bound.
 pub const OPTIMISED_SEED: &str = include_str!("../../../shaders/bench/optimised_seed.comp");
-
-/// Largest share of a hand-written kernel's pixels (flipped or beyond [`Agreement::TOLERANCE`])
-/// that may differ from the generated kernel's, percent: beyond it, or with pixels the driver
-/// did not compute, its picture is wrong and its case cannot meet a target.
-pub const HAND_DIFFER_PERCENT: f64 = 1.0;
 
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
 pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/bench/baseline_spheres.comp");
@@ -155,6 +155,9 @@ pub struct BenchSpec {
     pub tile: [u32; 2],
     /// Time the CPU reference too.
     pub cpu: bool,
+    /// Width at which the oracle judges every runner's picture of the cases of up to
+    /// [`ORACLE_FULL_PRIMITIVES`] primitives (less for larger scenes: [`oracle_size`]).
+    pub oracle_width: u32,
     /// The device and validation.
     pub gpu: GpuOptions,
 }
@@ -169,6 +172,7 @@ impl Default for BenchSpec {
             workgroup: VulkanSettings::default().workgroup,
             tile: VulkanSettings::default().tile,
             cpu: true,
+            oracle_width: ORACLE_WIDTH,
             gpu: GpuOptions::default(),
         }
     }
@@ -205,6 +209,9 @@ impl BenchSpec {
         if self.seed_size.is_none() && self.primitives.is_empty() {
             return invalid("nothing to measure: no seed case and no primitive counts".into());
         }
+        if self.oracle_width == 0 {
+            return invalid("oracle width must be at least 1".into());
+        }
         if self.tile.contains(&0) || self.workgroup.contains(&0) {
             return invalid("tile and workgroup sizes must be at least 1".into());
         }
@@ -239,9 +246,25 @@ impl Runner {
             Runner::HandWritten => "hand-written glsl",
         }
     }
+
+    /// How it is dispatched: the Vulkan runners (the hand-written kernels included) in tiles of
+    /// workgroups, batched as the renderer batches them; the CPU reference over rows.
+    pub fn dispatch(self, tile: [u32; 2], workgroup: [u32; 2]) -> String {
+        match self {
+            Runner::Cpu => "rayon over rows, one task a row".into(),
+            _ => {
+                let s = VulkanSettings::default();
+                format!(
+                    "tiles {}×{} of workgroups {}×{}, {} tiles a batch, {} batches in flight",
+                    tile[0], tile[1], workgroup[0], workgroup[1], s.tiles_per_batch, s.in_flight
+                )
+            }
+        }
+    }
 }
 
-/// How a runner's image compares with the specialised kernel's (linear RGB).
+/// How a runner's image compares with the specialised kernel's (linear RGB): shown beside the
+/// oracle's verdict, which alone decides whether a picture is right ([`OracleJudgement`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Agreement {
     /// Pixels that hit in one image and not in the other.
@@ -307,8 +330,12 @@ pub struct Measurement {
     pub compile_s: Option<f64>,
     /// Pipeline creation, seconds.
     pub pipeline_s: Option<f64>,
+    /// How it is dispatched ([`Runner::dispatch`]).
+    pub dispatch: String,
     /// The image against the specialised kernel's (`None` for the specialised kernel itself).
     pub agreement: Option<Agreement>,
+    /// Its picture judged by the oracle at a reduced size (`None`: not judged).
+    pub oracle: Option<OracleJudgement>,
     /// Pixels of its image the driver did not let the kernel finish
     /// ([`crate::frame::Outcome::LoopLimit`]): its time is then that of a cut-short render.
     pub not_computed: usize,
@@ -342,6 +369,20 @@ impl Case {
     /// The measurement of a runner.
     pub fn run(&self, r: Runner) -> Option<&Measurement> {
         self.runs.iter().find(|m| m.runner == r)
+    }
+
+    /// The runners whose picture the oracle calls wrong ([`Verdict::Wrong`]): each fails the
+    /// case.
+    pub fn wrong(&self) -> Vec<Runner> {
+        self.runs
+            .iter()
+            .filter(|m| {
+                m.oracle
+                    .as_ref()
+                    .is_some_and(|o| o.verdict == Verdict::Wrong)
+            })
+            .map(|m| m.runner)
+            .collect()
     }
 
     /// Rays/s of `a` over rays/s of `b`.
@@ -395,7 +436,10 @@ pub struct Target {
     pub bound: f64,
     /// `true` when the value must be at least the bound, `false` when at most.
     pub at_least: bool,
-    /// Whether the target holds.
+    /// Runners compared whose pictures the oracle calls wrong (`CASE: RUNNER`): a target with
+    /// any is not met, whatever its value.
+    pub wrong_pictures: Vec<String>,
+    /// Whether the target holds: the bound holds and no picture compared is wrong.
     pub met: bool,
 }
 

@@ -76,9 +76,17 @@ impl BenchReport {
         if !self.targets.is_empty() {
             let _ = writeln!(o, "\ntargets:");
             for t in &self.targets {
+                let wrong = if t.wrong_pictures.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " — WRONG picture by the oracle: {} (a failed case)",
+                        t.wrong_pictures.join(", ")
+                    )
+                };
                 let _ = writeln!(
                     o,
-                    "  {:<8} {}: {:.2} ({} {:.2})",
+                    "  {:<8} {}: {:.2} ({} {:.2}){wrong}",
                     if t.met { "met" } else { "MISSED" },
                     t.what,
                     t.value,
@@ -114,9 +122,17 @@ fn case_text(o: &mut String, c: &Case) {
         c.mean_steps,
         c.repeats
     );
+    if let Some(j) = c.runs.iter().find_map(|m| m.oracle.as_ref()) {
+        let _ = writeln!(
+            o,
+            "  every runner's picture judged by the oracle at {}×{} (wrong: more than {} % of \
+             the pixels wrong, or any not computed; near misses are reported, not failures)",
+            j.width, j.height, ORACLE_WRONG_PERCENT
+        );
+    }
     let _ = writeln!(
         o,
-        "  {:<20} {:>10} {:>10} {:>10} {:>12} {:>9} {:>10}  image vs specialised",
+        "  {:<20} {:>10} {:>10} {:>10} {:>12} {:>9} {:>10}  oracle's verdict | image vs specialised",
         "runner", "median s", "GPU s", "Mrays/s", "vs special.", "compile s", "pipeline ms"
     );
     let base = c.run(Runner::Specialised).map(|m| m.rays_per_s);
@@ -144,9 +160,10 @@ fn case_text(o: &mut String, c: &Case) {
                 a.max_abs
             ),
         };
+        let verdict = r.oracle.as_ref().map_or("not judged".into(), |j| j.cell());
         let _ = writeln!(
             o,
-            "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {cut}{image}",
+            "  {:<20} {:>10.4} {:>10} {:>10.3} {:>12} {:>9} {:>10}  {cut}{verdict} | {image}",
             r.runner.name(),
             r.median_s,
             r.gpu_s.map_or("-".into(), |g| format!("{g:.4}")),

@@ -104,11 +104,11 @@ pub(super) enum Prepared<'a> {
 pub(super) struct Timed {
     wall: f64,
     gpu: Option<f64>,
-    frame: Frame,
+    pub(super) frame: Frame,
 }
 
 impl Prepared<'_> {
-    fn render(&self, scene: &Scene, w: u32, h: u32) -> Result<Timed> {
+    pub(super) fn render(&self, scene: &Scene, w: u32, h: u32) -> Result<Timed> {
         match self {
             Prepared::Vulkan {
                 renderer, settings, ..
@@ -159,16 +159,15 @@ impl Prepared<'_> {
     }
 }
 
-/// Measures one case: every runner once untimed, then `repeats` timed renders round-robin.
-pub(super) fn measure_case(
+/// The runners of a case, compiled and ready: the Vulkan kernels, the CPU reference (when
+/// `spec.cpu`), the hand-written kernel (when given).
+fn prepare_runners<'a>(
     spec: &BenchSpec,
-    renderer: &VulkanRenderer,
+    renderer: &'a VulkanRenderer,
     name: &str,
     scene: &Scene,
-    (w, h): (u32, u32),
     hand: Option<(String, Vec<Vec<u8>>)>,
-    progress: &mut dyn FnMut(&str),
-) -> Result<Case> {
+) -> Result<Vec<(Runner, Prepared<'a>)>> {
     let mut runners: Vec<(Runner, Prepared)> = Vec::new();
     for (runner, variant) in [
         (Runner::Specialised, Variant::Specialised),
@@ -218,6 +217,21 @@ pub(super) fn measure_case(
             },
         ));
     }
+    Ok(runners)
+}
+
+/// Measures one case: every runner once untimed, then `repeats` timed renders round-robin,
+/// then every runner's picture judged by the oracle.
+pub(super) fn measure_case(
+    spec: &BenchSpec,
+    renderer: &VulkanRenderer,
+    name: &str,
+    scene: &Scene,
+    (w, h): (u32, u32),
+    hand: Option<(String, Vec<Vec<u8>>)>,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Case> {
+    let runners = prepare_runners(spec, renderer, name, scene, hand)?;
     let mut frames: Vec<Option<Frame>> = vec![None; runners.len()];
     let mut samples: Vec<Vec<(f64, Option<f64>)>> = vec![Vec::new(); runners.len()];
     let mut fastest = f64::INFINITY;
@@ -242,6 +256,9 @@ pub(super) fn measure_case(
             samples[i].push((t.wall, t.gpu));
         }
     }
+    let primitives = leaves(&scene.root);
+    let judged = oracle_size((w, h), primitives, spec.oracle_width);
+    let mut verdicts = judge_runners(scene, &runners, judged, progress, name)?.into_iter();
     let reference = frames[0].take().expect("the specialised kernel rendered");
     let mut runs = Vec::new();
     for (i, (runner, p)) in runners.iter().enumerate() {
@@ -252,6 +269,14 @@ pub(super) fn measure_case(
             .min_by(|a, b| (a.0 - m).abs().total_cmp(&(b.0 - m).abs()))
             .and_then(|s| s.1);
         let (compile, pipeline) = p.times();
+        let not_computed = frames[i].as_ref().unwrap_or(&reference).loop_limited();
+        // Pixels not computed at the timed size make the picture wrong too.
+        let oracle = verdicts.next().map(|mut j| {
+            if not_computed > 0 {
+                j.verdict = Verdict::Wrong;
+            }
+            j
+        });
         runs.push(Measurement {
             runner: *runner,
             samples_s: walls,
@@ -260,8 +285,10 @@ pub(super) fn measure_case(
             gpu_s: at_median,
             compile_s: compile,
             pipeline_s: pipeline,
+            dispatch: runner.dispatch(spec.tile, spec.workgroup),
             agreement: frames[i].as_ref().map(|f| Agreement::of(f, &reference)),
-            not_computed: frames[i].as_ref().unwrap_or(&reference).loop_limited(),
+            oracle,
+            not_computed,
         });
     }
     let pixels = reference.len().max(1) as f64;
@@ -271,7 +298,7 @@ pub(super) fn measure_case(
     Ok(Case {
         name: name.to_string(),
         repeats,
-        primitives: leaves(&scene.root),
+        primitives,
         width: w,
         height: h,
         coverage_percent: 100.0 * hit as f64 / pixels,
@@ -392,85 +419,4 @@ pub fn run(
     report.targets = report.check_targets();
     report.wall_s = start.elapsed().as_secs_f64();
     Ok(report)
-}
-
-/// The project's lavapipe targets that `cases` can check: specialised ≥ 1.0× hand-written (each
-/// case; 0 when the hand-written picture is wrong), the seed's GPU time ≥ 5× faster than the naive
-/// algorithm's, Vulkan ≥ 2× the CPU reference (seed), specialised ≥ 1.2× all-features (`scaled-1`, the
-/// sphere-only scene), and `scaled-4096` at most 20× the time of `scaled-16` (medians).
-pub fn targets(cases: &[Case]) -> Vec<Target> {
-    let case = |name: &str| cases.iter().find(|c| c.name == name);
-    let mut out = Vec::new();
-    let mut push = |what: String, value: Option<f64>, bound: f64, at_least: bool| {
-        if let Some(value) = value {
-            let met = if at_least {
-                value >= bound
-            } else {
-                value <= bound
-            };
-            out.push(Target {
-                what,
-                value,
-                bound,
-                at_least,
-                met,
-            });
-        }
-    };
-    for c in cases {
-        // A hand-written kernel that draws a wrong picture fails its case: its time is not of
-        // the scene.
-        let wrong = c.run(Runner::HandWritten).is_some_and(|m| {
-            m.not_computed > 0
-                || m.agreement
-                    .is_some_and(|a| a.percent_differing() > HAND_DIFFER_PERCENT)
-        });
-        let what = if wrong {
-            format!(
-                "{}: specialised / hand-written (the hand-written image is WRONG: a failed case)",
-                c.name
-            )
-        } else {
-            format!("{}: specialised / hand-written", c.name)
-        };
-        let ratio = c.ratio(Runner::Specialised, Runner::HandWritten);
-        push(what, ratio.map(|r| if wrong { 0.0 } else { r }), 1.0, true);
-    }
-    if let Some(c) = case("seed") {
-        let gpu = |r| c.run(r).and_then(|m| m.gpu_s);
-        push(
-            "seed: GPU time naive / specialised".into(),
-            gpu(Runner::Naive)
-                .zip(gpu(Runner::Specialised))
-                .map(|(n, s)| n / s),
-            5.0,
-            true,
-        );
-    }
-    if let Some(c) = case("seed") {
-        push(
-            "seed: vulkan specialised / cpu f32".into(),
-            c.ratio(Runner::Specialised, Runner::Cpu),
-            2.0,
-            true,
-        );
-    }
-    if let Some(c) = case("scaled-1") {
-        push(
-            "scaled-1 (sphere only): specialised / all-features".into(),
-            c.ratio(Runner::Specialised, Runner::AllFeatures),
-            1.2,
-            true,
-        );
-    }
-    if let (Some(a), Some(b)) = (case("scaled-4096"), case("scaled-16")) {
-        let t = |c: &Case| c.run(Runner::Specialised).map(|m| m.median_s);
-        push(
-            "specialised time: scaled-4096 / scaled-16".into(),
-            t(a).zip(t(b)).map(|(a, b)| a / b),
-            20.0,
-            false,
-        );
-    }
-    out
 }

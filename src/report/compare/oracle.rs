@@ -50,6 +50,16 @@ pub struct OracleRender {
     pub image: OracleImage,
 }
 
+impl OracleRender {
+    /// The oracle of a (valid) scene and its shaded image at `width × height`, to judge frames
+    /// of that size with ([`judge`]).
+    pub fn new(scene: &Scene, width: u32, height: u32) -> crate::oracle::Result<OracleRender> {
+        let oracle = Oracle::new(scene)?;
+        let image = oracle.render(width, height, true);
+        Ok(OracleRender { oracle, image })
+    }
+}
+
 /// A side's frame judged by the oracle (see the module documentation). Counts are pixels.
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct OracleVerdict {
