@@ -454,3 +454,38 @@ fn a_runner_wrong_by_the_oracle_fails_its_case() {
     let cost = get("specialised time: scaled-4096 / scaled-16");
     assert!(cost.met && cost.wrong_pictures.is_empty(), "{cost:?}");
 }
+
+#[test]
+fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
+    let report = |cold_s: f64, warm_s: f64, warm_source| bench::CompileReport {
+        cold_s,
+        cold_compile_s: 0.0,
+        cold_pipeline_s: 0.0,
+        cold_warmup_s: 0.0,
+        cold_render_s: 0.0,
+        warm_s,
+        warm_compile_s: 0.0,
+        warm_pipeline_s: 0.0,
+        warm_warmup_s: 0.0,
+        warm_source,
+        warm_render_s: 0.0,
+        pipeline_cache_bytes: 0,
+        identical: true,
+    };
+    let met = |r: &bench::CompileReport| {
+        bench::compile_targets(r)
+            .iter()
+            .map(|t| t.met)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(met(&report(0.149, 0.019, KernelSource::Disk)), [true, true]);
+    assert_eq!(
+        met(&report(0.151, 0.021, KernelSource::Disk)),
+        [false, false]
+    );
+    // A warm figure whose kernel was compiled again measured something else.
+    assert_eq!(
+        met(&report(0.1, 0.01, KernelSource::Compiled)),
+        [true, false]
+    );
+}

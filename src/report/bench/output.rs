@@ -10,7 +10,9 @@ impl BenchReport {
 
     /// The project's targets that this run's cases can check ([`targets`]).
     pub fn check_targets(&self) -> Vec<Target> {
-        targets(&self.cases)
+        let mut t = targets(&self.cases);
+        t.extend(self.compile.iter().flat_map(compile_targets));
+        t
     }
 
     /// True when every target holds.

@@ -1,6 +1,7 @@
 //! The project's targets (issue 16) checked on a run's cases.
 
 use super::*;
+use crate::render::KernelSource;
 
 /// Primitive counts at which lavapipe must be at least as fast as the CPU reference.
 pub const VULKAN_OVER_CPU_PRIMITIVES: [usize; 3] = [256, 4096, 16384];
@@ -71,6 +72,36 @@ pub fn targets(cases: &[Case]) -> Vec<Target> {
     }
     out.retain(|t| t.value.is_finite());
     out
+}
+
+/// Largest cold "ready" of the seed's kernel, seconds: shaderc, pipeline and the driver's
+/// deferred compile with empty caches.
+pub const COLD_READY_S: f64 = 0.150;
+
+/// Largest warm "ready" of the seed's kernel, seconds: a new renderer (as a new process) on
+/// the same cache folder.
+pub const WARM_READY_S: f64 = 0.020;
+
+/// The compile targets of issue 16 on the seed: cold ready ≤ [`COLD_READY_S`], warm ready ≤
+/// [`WARM_READY_S`] (the warm one only when its kernel came from the disk cache: otherwise
+/// it measured another thing and is missed).
+pub fn compile_targets(c: &CompileReport) -> Vec<Target> {
+    let mut warm = target(
+        "seed: ready with warm caches (s)".into(),
+        Some(c.warm_s),
+        (WARM_READY_S, false),
+        &[],
+    );
+    warm.met &= c.warm_source == KernelSource::Disk;
+    vec![
+        target(
+            "seed: ready with empty caches (s)".into(),
+            Some(c.cold_s),
+            (COLD_READY_S, false),
+            &[],
+        ),
+        warm,
+    ]
 }
 
 /// Rays/s of `a` over `b` in case `c`, at least `bound`.
