@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use sdfmarch::abi::*;
+use sdfmarch::frame::stream::{Assembler, Collect};
 use sdfmarch::gpu::*;
 
 const TEST_PATTERN: &str = include_str!("../shaders/test/test_pattern.comp");
@@ -337,7 +338,10 @@ fn device_memory_is_bounded_by_the_tiles_in_flight() {
         stats.largest_memory_block_bytes < 2 * r.plan.slot_bytes,
         "{stats:?}"
     );
-    assert_eq!(stats.live_buffer_bytes, 0);
+    // The ring's buffers are kept for the next render, until released.
+    assert_eq!(stats.live_buffer_bytes, r.plan.max_device_bytes());
+    assert_eq!(ctx.release_buffers(), r.plan.max_device_bytes());
+    assert_eq!(ctx.memory_stats().live_buffer_bytes, 0);
     drop(kernel);
     assert_clean(teardown(ctx));
 }
@@ -483,6 +487,106 @@ fn every_vulkan_object_has_a_debug_name() {
         "named objects against objects created (+ the queue): {live:?}"
     );
     assert!(objects >= 8, "{live:?}");
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}
+
+/// Buffers and device memory allocations created so far.
+fn allocations(live: &LiveObjects) -> (i64, i64) {
+    (
+        live.created(ObjectKind::Buffer),
+        live.created(ObjectKind::Allocation),
+    )
+}
+
+#[test]
+fn read_back_buffers_are_reused_across_renders_and_freed_with_the_context() {
+    let ctx = context(true);
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let live = ctx.live_objects();
+    let small = DispatchConfig {
+        tile: [16, 16],
+        tiles_per_batch: 2,
+        in_flight: 2,
+        flags: 0,
+    };
+    let (w, h) = (41, 37);
+    let first = ctx.render(&kernel, w, h, &small, &mut |_, _| {}).unwrap();
+    check_pattern(&first, "first");
+    let after_first = allocations(&live);
+    let slot = first.plan.slot_bytes;
+    assert_eq!(ctx.pooled_buffers(), (2, 2 * slot));
+
+    // The same size again, as records, as a frame and as a stream: no new buffer.
+    let again = ctx.render(&kernel, w, h, &small, &mut |_, _| {}).unwrap();
+    check_pattern(&again, "again");
+    let frame = ctx
+        .render_frame(&kernel, w, h, &small, &mut |_, _| {})
+        .unwrap();
+    assert!(
+        frame.frame == first.to_frame(),
+        "render_frame differs from to_frame"
+    );
+    let mut collect = Collect::new(w, h);
+    ctx.render_stream(
+        &kernel,
+        w,
+        h,
+        0..h,
+        &small,
+        &mut Assembler::new(w, 0..h, &mut collect),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert!(collect.into_frame() == frame.frame, "the stream differs");
+    // A smaller image fits in the same buffers.
+    let tiny = ctx.render(&kernel, 5, 3, &small, &mut |_, _| {}).unwrap();
+    check_pattern(&tiny, "tiny");
+    assert_eq!(allocations(&live), after_first, "{live:?}");
+    assert_eq!(ctx.pooled_buffers(), (2, 2 * slot));
+
+    // A larger tile needs larger buffers: the pool grows to them (the small ones are freed),
+    // and the small tile then renders in them.
+    let large = DispatchConfig {
+        tile: [32, 32],
+        ..small
+    };
+    let big = ctx.render(&kernel, w, h, &large, &mut |_, _| {}).unwrap();
+    check_pattern(&big, "large tiles");
+    assert_eq!(allocations(&live).0, after_first.0 + 2, "{live:?}");
+    let grown = allocations(&live);
+    assert_eq!(ctx.pooled_buffers(), (2, 2 * big.plan.slot_bytes));
+    check_pattern(
+        &ctx.render(&kernel, w, h, &small, &mut |_, _| {}).unwrap(),
+        "small tiles in large buffers",
+    );
+    assert_eq!(allocations(&live), grown, "{live:?}");
+
+    // A failed render frees the buffers it took (both slots were in flight when batch 0's
+    // wait failed) instead of keeping them; the next render allocates its own.
+    ctx.inject_fault(FaultInjection {
+        batch: 0,
+        result: ash::vk::Result::ERROR_DEVICE_LOST,
+    });
+    ctx.render(&kernel, w, h, &small, &mut |_, _| {})
+        .unwrap_err();
+    assert_eq!(ctx.pooled_buffers(), (0, 0));
+    check_pattern(
+        &ctx.render(&kernel, w, h, &small, &mut |_, _| {}).unwrap(),
+        "after a failure",
+    );
+    assert_eq!(allocations(&live).0, grown.0 + 2, "{live:?}");
+
+    // Released, the memory is gone until the next render takes its own again.
+    assert!(ctx.release_buffers() >= 2 * slot);
+    assert_eq!(ctx.pooled_buffers(), (0, 0));
+    assert_eq!(ctx.memory_stats().live_buffer_bytes, 0);
+    check_pattern(
+        &ctx.render(&kernel, w, h, &small, &mut |_, _| {}).unwrap(),
+        "after release",
+    );
+    assert_eq!(ctx.pooled_buffers(), (2, 2 * slot));
+    // Torn down with buffers still pooled: every one destroyed and freed, validation clean.
     drop(kernel);
     assert_clean(teardown(ctx));
 }

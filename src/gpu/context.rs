@@ -11,11 +11,12 @@ use serde::Serialize;
 use super::device::{
     self, DeviceFeature, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures,
 };
-use super::dispatch::{self, FaultInjection, GpuRender, Output};
+use super::dispatch::{self, FaultInjection, FrameRender, GpuRender, Output};
 use super::error::Result;
 use super::external::TargetBuffer;
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache};
+use super::pool::BufferPool;
 use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
 use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
@@ -56,11 +57,16 @@ impl Default for GpuOptions {
 }
 
 /// A Vulkan device ready to run kernels. Renders wait only on their own fences; the device is
-/// waited for idle only at teardown (and only when the context created it).
+/// waited for idle only at teardown (and only when the context created it). The read-back
+/// buffers of a render are kept for the next one (at most four, the largest; see
+/// [`Context::release_buffers`]), so renders of a size rendered before allocate no device
+/// memory.
 pub struct Context {
-    // Field order is drop order: kernels and cache go before the device they were made from.
+    // Field order is drop order: kernels, cache and pooled buffers go before the device they
+    // were made from.
     kernels: Mutex<KernelMap>,
     cache: PipelineCache,
+    buffers: BufferPool,
     device: Arc<DeviceShared>,
     fence_timeout: Duration,
     fault: Mutex<Option<FaultInjection>>,
@@ -118,6 +124,7 @@ impl Context {
         Ok(Context {
             kernels: Mutex::new(HashMap::new()),
             cache,
+            buffers: BufferPool::default(),
             device,
             fence_timeout: options.fence_timeout,
             fault: Mutex::new(None),
@@ -182,6 +189,19 @@ impl Context {
     /// Buffer memory statistics so far.
     pub fn memory_stats(&self) -> MemoryStats {
         self.live.memory()
+    }
+
+    /// Frees the read-back buffers kept for later renders (the next render allocates its own
+    /// again); returns their bytes. Buffers of renders running now go back to the pool when
+    /// they end.
+    pub fn release_buffers(&self) -> u64 {
+        self.buffers.clear()
+    }
+
+    /// The read-back buffers kept for later renders, and their bytes.
+    #[doc(hidden)]
+    pub fn pooled_buffers(&self) -> (usize, u64) {
+        self.buffers.held()
     }
 
     /// Bytes of pipeline cache data loaded from [`GpuOptions::pipeline_cache_path`] (0 when the
@@ -290,6 +310,28 @@ impl Context {
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<GpuRender> {
         self.dispatch(kernel, (width, height), config, Output::Host, progress)
+            .map(|(r, _)| r)
+    }
+
+    /// [`Context::render`] into a [`crate::frame::Frame`]: each batch's records are decoded
+    /// from the read-back buffers straight into the frame's channels (rows in parallel), so host
+    /// memory holds the frame and no copy of the records; the frame equals
+    /// [`GpuRender::to_frame`]'s of [`Context::render`].
+    #[doc(hidden)]
+    pub fn render_frame(
+        &self,
+        kernel: &Kernel,
+        width: u32,
+        height: u32,
+        config: &DispatchConfig,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<FrameRender> {
+        let (r, frame) = self.dispatch(kernel, (width, height), config, Output::Frame, progress)?;
+        Ok(FrameRender {
+            frame,
+            plan: r.plan,
+            timing: r.timing,
+        })
     }
 
     /// Renders rows `rows` of a `width`×`height` image of `kernel` in tiles, handing each tile
@@ -321,7 +363,7 @@ impl Context {
             },
             progress,
         )?;
-        Ok(out.timing)
+        Ok(out.0.timing)
     }
 
     /// [`Context::render_stream`] of one region of the image: the pixels of `region` of a
@@ -348,29 +390,28 @@ impl Context {
             },
             &mut |_, _| {},
         )?;
-        Ok(out.timing)
+        Ok(out.0.timing)
     }
 
-    /// [`dispatch::render`] on this context's device, with its fence timeout and the fault
-    /// injected for the next render (taken).
+    /// [`dispatch::render`] on this context's device and buffer pool, with its fence timeout
+    /// and the fault injected for the next render (taken).
     fn dispatch(
         &self,
         kernel: &Kernel,
-        (width, height): (u32, u32),
+        size: (u32, u32),
         config: &DispatchConfig,
         output: Output<'_>,
         progress: &mut dyn FnMut(usize, usize),
-    ) -> Result<GpuRender> {
+    ) -> Result<(GpuRender, crate::frame::Frame)> {
         let fault = self.fault.lock().expect("fault lock").take();
         dispatch::render(
             &self.device,
+            &self.buffers,
             kernel,
-            width,
-            height,
+            size,
             config,
             output,
-            self.fence_timeout,
-            fault,
+            (self.fence_timeout, fault),
             progress,
         )
     }
@@ -399,7 +440,7 @@ impl Context {
             Output::Buffer(*target),
             progress,
         )?;
-        Ok(out.timing)
+        Ok(out.0.timing)
     }
 }
 
@@ -466,6 +507,7 @@ mod tests {
         send_sync::<Context>();
         send_sync::<Kernel>();
         send_sync::<GpuRender>();
+        send_sync::<FrameRender>();
         send_sync::<ValidationLog>();
         send_sync::<LiveObjects>();
     }

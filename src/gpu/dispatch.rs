@@ -3,7 +3,11 @@
 //! fence and command buffer.
 //!
 //! Device memory is bounded by the plan: `slots × tiles_per_batch × tile stride` bytes,
-//! whatever the image size ([`TilePlan::max_device_bytes`]).
+//! whatever the image size ([`TilePlan::max_device_bytes`]). The read-back buffers come from
+//! the context's [`BufferPool`] and go back to it when the render ends well, so a render of a
+//! size the context rendered before allocates no device memory; host memory is the output's
+//! (the records, or the frame decoded from the buffers directly, or one tile frame reused for
+//! a stream's tiles).
 
 use std::ops::Range;
 use std::sync::Arc;
@@ -17,11 +21,13 @@ use super::external::TargetBuffer;
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
 use super::pipeline::Kernel;
+use super::pool::BufferPool;
+use super::records::{self, copy_tile, decode_tiles};
 use super::tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, plan_tiles};
 use super::timing::{self, TimestampLog, Timing};
 use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord, PushConstants};
+use crate::frame::Frame;
 use crate::frame::stream::TileSink;
-use crate::frame::{Frame, Outcome};
 
 /// A device error injected into a render, to test the error paths: when batch `batch` is
 /// harvested, its fence wait reports `result` instead of waiting (the batch was really
@@ -51,81 +57,16 @@ pub struct GpuRender {
     pub timing: Timing,
 }
 
-impl GpuRender {
-    /// The records as a [`Frame`].
-    pub fn to_frame(&self) -> Frame {
-        use rayon::prelude::*;
-        let mut f = Frame::new(self.width, self.height);
-        let r = &self.records;
-        // Each channel filled in parallel.
-        rayon::join(
-            || {
-                rayon::join(
-                    || f.color.par_iter_mut().zip(r).for_each(|(c, r)| *c = r.rgba),
-                    || {
-                        f.depth.par_iter_mut().zip(r).for_each(|(d, r)| *d = r.t);
-                        f.normal
-                            .par_iter_mut()
-                            .zip(r)
-                            .for_each(|(n, r)| *n = r.normal);
-                    },
-                )
-            },
-            || {
-                rayon::join(
-                    || {
-                        f.steps
-                            .par_iter_mut()
-                            .zip(r)
-                            .for_each(|(s, r)| *s = r.steps)
-                    },
-                    || {
-                        f.material
-                            .par_iter_mut()
-                            .zip(r)
-                            .for_each(|(m, r)| *m = r.material);
-                        // A code the ABI does not define (a kernel bug) reads as out of steps,
-                        // as it always did.
-                        f.outcome.par_iter_mut().zip(r).for_each(|(o, r)| {
-                            *o = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps)
-                        });
-                    },
-                )
-            },
-        );
-        f
-    }
-}
-
-/// A tile's records (row stride = tile width, as the ABI says) as a frame of the tile's size.
-fn tile_frame(bytes: &[u8], rect: TileRect) -> Frame {
-    let rb = PIXEL_RECORD_BYTES as usize;
-    let n = rect.w as usize * rect.h as usize;
-    let mut f = Frame::new(rect.w, rect.h);
-    for (i, c) in bytes[..n * rb].chunks_exact(rb).enumerate() {
-        let r = PixelRecord::decode(c);
-        f.color[i] = r.rgba;
-        f.depth[i] = r.t;
-        f.normal[i] = r.normal;
-        f.steps[i] = r.steps;
-        f.material[i] = r.material;
-        f.outcome[i] = Outcome::from_code(r.outcome).unwrap_or(Outcome::MaxSteps);
-    }
-    f
-}
-
-/// Copies a tile's records (row stride = tile width, as the ABI says) into the frame.
-fn copy_tile(bytes: &[u8], rect: TileRect, width: u32, records: &mut [PixelRecord]) {
-    let rb = PIXEL_RECORD_BYTES as usize;
-    let row_bytes = rect.w as usize * rb;
-    for r in 0..rect.h as usize {
-        let src = &bytes[r * row_bytes..(r + 1) * row_bytes];
-        let start = (rect.y as usize + r) * width as usize + rect.x as usize;
-        let dst = &mut records[start..start + rect.w as usize];
-        for (d, c) in dst.iter_mut().zip(src.chunks_exact(rb)) {
-            *d = PixelRecord::decode(c);
-        }
-    }
+/// A finished render decoded straight into a frame ([`super::Context::render_frame`]): the
+/// frame of the image and its times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRender {
+    /// The image, every channel.
+    pub frame: Frame,
+    /// The plan it was rendered with.
+    pub plan: TilePlan,
+    /// Times.
+    pub timing: Timing,
 }
 
 /// One ring slot: everything a batch in flight owns.
@@ -165,6 +106,9 @@ impl Drop for Resources {
 pub(crate) enum Output<'s> {
     /// Read back into host memory ([`GpuRender::records`]).
     Host,
+    /// Read back and decoded into the channels of a frame ([`FrameRender::frame`]), with no
+    /// records kept besides.
+    Frame,
     /// Copied on the device into a buffer of the caller's.
     Buffer(TargetBuffer),
     /// Columns `cols` of rows `rows` of the image only, each tile read back and handed to
@@ -199,6 +143,7 @@ impl Output<'_> {
 
 struct Dispatcher<'a, 's> {
     device: &'a Arc<DeviceShared>,
+    pool: &'a BufferPool,
     kernel: &'a Kernel,
     plan: &'a TilePlan,
     output: Output<'s>,
@@ -211,6 +156,12 @@ struct Dispatcher<'a, 's> {
     fault: Option<FaultInjection>,
     res: Resources,
     records: Vec<PixelRecord>,
+    /// The frame of [`Output::Frame`] (empty otherwise).
+    frame: Frame,
+    /// The frame each tile of a stream is decoded into in turn (its memory reused).
+    tile: Frame,
+    /// The timestamps of a batch (reused).
+    ticks: Vec<u64>,
     timestamps: Option<TimestampLog>,
     tiles_done: usize,
     fence_wait: Duration,
@@ -240,7 +191,7 @@ impl Dispatcher<'_, '_> {
         let timeout = self.timeout;
         let vk_err = |call, r| site.vk(call, r, timeout);
         let s = self.res.slots.len();
-        let buffer = ReadbackBuffer::new(
+        let buffer = self.pool.take(
             self.device,
             self.plan.slot_bytes,
             &format!("sdfmarch tile records, slot {s}"),
@@ -427,7 +378,7 @@ impl Dispatcher<'_, '_> {
             };
         };
         let target = match &self.output {
-            Output::Host | Output::Stream { .. } => {
+            Output::Host | Output::Frame | Output::Stream { .. } => {
                 // Shader writes → host reads (made available by the fence signal).
                 barrier(
                     vk::AccessFlags::SHADER_WRITE,
@@ -478,6 +429,52 @@ impl Dispatcher<'_, '_> {
         );
     }
 
+    /// Reads the records of the batch of `tiles` back from slot `s` into the output on the
+    /// host (nothing for a caller's buffer).
+    fn read_back(&mut self, s: usize, tiles: Range<usize>) -> Result<()> {
+        let plan = self.plan;
+        let slot = &self.res.slots[s];
+        if matches!(self.output, Output::Buffer(_)) {
+            return Ok(());
+        }
+        slot.buffer.invalidate()?;
+        let bytes = slot
+            .buffer
+            .mapped()
+            .expect("read-back buffers are mapped (checked at creation)");
+        let at = |k: usize| (plan.tile_stride * k as u64) as usize;
+        match &mut self.output {
+            Output::Frame => {
+                let batch: Vec<(usize, TileRect)> = tiles
+                    .enumerate()
+                    .map(|(k, i)| (at(k), plan.tile_rect(i)))
+                    .collect();
+                decode_tiles(&mut self.frame, bytes, &batch);
+            }
+            Output::Stream { sink, .. } => {
+                for (k, i) in tiles.enumerate() {
+                    let rect = plan.tile_rect(i);
+                    records::reshape(&mut self.tile, rect.w, rect.h);
+                    let origin = TileRect { x: 0, y: 0, ..rect };
+                    decode_tiles(&mut self.tile, bytes, &[(at(k), origin)]);
+                    sink.tile(rect.x + self.x0, rect.y + self.y0, &self.tile)?;
+                }
+            }
+            Output::Host => {
+                for (k, i) in tiles.enumerate() {
+                    copy_tile(
+                        &bytes[at(k)..],
+                        plan.tile_rect(i),
+                        plan.width,
+                        &mut self.records,
+                    );
+                }
+            }
+            Output::Buffer(_) => {}
+        }
+        Ok(())
+    }
+
     /// Waits for batch `b`, copies its records into the frame and reads its timestamps.
     fn harvest(&mut self, b: usize, progress: &mut dyn FnMut(usize, usize)) -> Result<()> {
         let plan = self.plan;
@@ -503,29 +500,13 @@ impl Dispatcher<'_, '_> {
         unsafe { d.reset_fences(&fences) }.map_err(|r| vk_err("vkResetFences", r))?;
         let t1 = Instant::now();
         let tiles = plan.batch_tiles(b);
-        if !matches!(self.output, Output::Buffer(_)) {
-            slot.buffer.invalidate()?;
-            let bytes = slot
-                .buffer
-                .mapped()
-                .expect("read-back buffers are mapped (checked at creation)");
-            for (k, i) in tiles.clone().enumerate() {
-                let off = (plan.tile_stride * k as u64) as usize;
-                let rect = plan.tile_rect(i);
-                match &mut self.output {
-                    Output::Stream { sink, .. } => sink.tile(
-                        rect.x + self.x0,
-                        rect.y + self.y0,
-                        &tile_frame(&bytes[off..], rect),
-                    )?,
-                    _ => copy_tile(&bytes[off..], rect, plan.width, &mut self.records),
-                }
-            }
-        }
+        self.read_back(s, tiles.clone())?;
         if let (Some(pool), Some(log)) = (&self.res.query_pool, &mut self.timestamps) {
-            let mut ticks = vec![0u64; tiles.len() * 2];
+            let ticks = &mut self.ticks;
+            ticks.clear();
+            ticks.resize(tiles.len() * 2, 0);
             let base = s as u32 * plan.tiles_per_batch * 2;
-            timing::read_timestamps(self.device, pool.raw(), base, &mut ticks)
+            timing::read_timestamps(self.device, pool.raw(), base, ticks)
                 .map_err(|r| vk_err("vkGetQueryPoolResults", r))?;
             for (k, i) in tiles.clone().enumerate() {
                 log.record(i, ticks[2 * k], ticks[2 * k + 1]);
@@ -538,20 +519,21 @@ impl Dispatcher<'_, '_> {
     }
 }
 
-/// Renders `kernel` over a `width`×`height` image, tile by tile, into `output` (with a
-/// caller's buffer or a stream, [`GpuRender::records`] is empty).
+/// Renders `kernel` over a `width`×`height` image, tile by tile, into `output`, its read-back
+/// buffers from `pool` (and back into it when the render ends well). Returns the records of
+/// [`Output::Host`] ([`GpuRender::records`], empty otherwise) and the frame of
+/// [`Output::Frame`] (0×0 otherwise).
 #[allow(clippy::too_many_arguments)] // crate-internal; Context::render is the public entry point
 pub(crate) fn render(
     device: &Arc<DeviceShared>,
+    pool: &BufferPool,
     kernel: &Kernel,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
     config: &DispatchConfig,
     output: Output<'_>,
-    timeout: Duration,
-    fault: Option<FaultInjection>,
+    (timeout, fault): (Duration, Option<FaultInjection>),
     progress: &mut dyn FnMut(usize, usize),
-) -> Result<GpuRender> {
+) -> Result<(GpuRender, Frame)> {
     let start = Instant::now();
     if !Arc::ptr_eq(&kernel.device, device) {
         return Err(GpuError::ForeignKernel);
@@ -567,15 +549,7 @@ pub(crate) fn render(
         config,
         &PlanLimits::of(&device.info),
     )?;
-    let (command_pool, descriptor_pool) = create_pools(device, kernel, &plan)?;
-    let query_pool = if device.info.timestamps {
-        Some(timing::create_query_pool(
-            device,
-            plan.slots * plan.tiles_per_batch * 2,
-        )?)
-    } else {
-        None
-    };
+    let res = create_resources(device, kernel, &plan)?;
     let timestamps = device.info.timestamps.then(|| {
         TimestampLog::new(
             plan.tiles,
@@ -583,12 +557,17 @@ pub(crate) fn render(
             device.info.timestamp_period_ns,
         )
     });
-    let records = match output {
-        Output::Host => vec![PixelRecord::default(); width as usize * height as usize],
-        Output::Buffer(_) | Output::Stream { .. } => Vec::new(),
+    let (records, frame) = match output {
+        Output::Host => (
+            vec![PixelRecord::default(); width as usize * height as usize],
+            Frame::new(0, 0),
+        ),
+        Output::Frame => (Vec::new(), Frame::new(width, height)),
+        Output::Buffer(_) | Output::Stream { .. } => (Vec::new(), Frame::new(0, 0)),
     };
     let mut disp = Dispatcher {
         device,
+        pool,
         kernel,
         plan: &plan,
         output,
@@ -598,52 +577,27 @@ pub(crate) fn render(
         flags: config.flags,
         timeout,
         fault,
-        res: Resources {
-            slots: Vec::with_capacity(plan.slots as usize),
-            query_pool,
-            descriptor_pool,
-            command_pool,
-            device: device.clone(),
-        },
+        res,
         records,
+        frame,
+        tile: Frame::new(0, 0),
+        ticks: Vec::new(),
         timestamps,
         tiles_done: 0,
         fence_wait: Duration::ZERO,
         readback: Duration::ZERO,
         setup: start.elapsed(),
     };
-    let slots = plan.slots as usize;
-    for b in 0..plan.batches {
-        let s = b % slots;
-        if s == disp.res.slots.len() {
-            disp.new_slot(b)?;
-        } else if let Some(prev) = disp.res.slots[s].pending {
-            disp.harvest(prev, progress)?;
-        }
-        disp.submit(b)?;
-    }
-    for b in plan.batches.saturating_sub(slots)..plan.batches {
-        disp.harvest(b, progress)?;
-    }
-    let (tile_ns, gpu_sum_ns, gpu_span_ns) = match disp.timestamps.take() {
-        Some(log) => {
-            let (t, sum, span) = log.finish();
-            (Some(t), Some(sum), Some(span))
-        }
-        None => (None, None, None),
-    };
-    let timing = Timing {
-        tile_ns,
-        gpu_sum_ns,
-        gpu_span_ns,
-        wall: Duration::ZERO,
-        setup: disp.setup,
-        fence_wait: disp.fence_wait,
-        readback: disp.readback,
-        tiles: plan.tiles,
-        batches: plan.batches,
-    };
+    disp.run(progress)?;
+    let timing = disp.timing();
     let records = std::mem::take(&mut disp.records);
+    let frame = std::mem::replace(&mut disp.frame, Frame::new(0, 0));
+    // Every batch was harvested: the buffers are free for the next render.
+    pool.give_back(
+        std::mem::take(&mut disp.res.slots)
+            .into_iter()
+            .map(|s| s.buffer),
+    );
     drop(disp);
     let mut out = GpuRender {
         width,
@@ -653,7 +607,75 @@ pub(crate) fn render(
         timing,
     };
     out.timing.wall = start.elapsed();
-    Ok(out)
+    Ok((out, frame))
+}
+
+impl Dispatcher<'_, '_> {
+    /// Submits every batch, a ring of `slots` in flight, and harvests them all.
+    fn run(&mut self, progress: &mut dyn FnMut(usize, usize)) -> Result<()> {
+        let plan = self.plan;
+        let slots = plan.slots as usize;
+        for b in 0..plan.batches {
+            let s = b % slots;
+            if s == self.res.slots.len() {
+                self.new_slot(b)?;
+            } else if let Some(prev) = self.res.slots[s].pending {
+                self.harvest(prev, progress)?;
+            }
+            self.submit(b)?;
+        }
+        for b in plan.batches.saturating_sub(slots)..plan.batches {
+            self.harvest(b, progress)?;
+        }
+        Ok(())
+    }
+
+    /// The times of the finished render (its wall time still to be set).
+    fn timing(&mut self) -> Timing {
+        let (tile_ns, gpu_sum_ns, gpu_span_ns) = match self.timestamps.take() {
+            Some(log) => {
+                let (t, sum, span) = log.finish();
+                (Some(t), Some(sum), Some(span))
+            }
+            None => (None, None, None),
+        };
+        Timing {
+            tile_ns,
+            gpu_sum_ns,
+            gpu_span_ns,
+            wall: Duration::ZERO,
+            setup: self.setup,
+            fence_wait: self.fence_wait,
+            readback: self.readback,
+            tiles: self.plan.tiles,
+            batches: self.plan.batches,
+        }
+    }
+}
+
+/// The pools of a render (command, descriptor and, with timestamps, query pool); slots come
+/// with their first batches.
+fn create_resources(
+    device: &Arc<DeviceShared>,
+    kernel: &Kernel,
+    plan: &TilePlan,
+) -> Result<Resources> {
+    let (command_pool, descriptor_pool) = create_pools(device, kernel, plan)?;
+    let query_pool = if device.info.timestamps {
+        Some(timing::create_query_pool(
+            device,
+            plan.slots * plan.tiles_per_batch * 2,
+        )?)
+    } else {
+        None
+    };
+    Ok(Resources {
+        slots: Vec::with_capacity(plan.slots as usize),
+        query_pool,
+        descriptor_pool,
+        command_pool,
+        device: device.clone(),
+    })
 }
 
 /// The first pixel and the size of the part of a `width`×`height` image `output` wants (the

@@ -12,7 +12,8 @@ use super::tracking::ObjectKind;
 
 /// A host-visible storage buffer the GPU writes and the host reads back
 /// (`MemoryLocation::GpuToCpu`, a dedicated allocation of exactly its size, so the device
-/// memory a render holds is what its plan says). Destroyed and freed on drop.
+/// memory a render holds is what its plan says; kept between renders by the context's
+/// [`super::pool::BufferPool`]). Destroyed and freed on drop.
 pub(crate) struct ReadbackBuffer {
     raw: vk::Buffer,
     allocation: Option<Allocation>,
@@ -125,6 +126,11 @@ impl ReadbackBuffer {
             ));
         }
         Ok(buffer)
+    }
+
+    /// Its size in bytes.
+    pub fn size(&self) -> u64 {
+        self.size
     }
 
     /// The raw buffer.

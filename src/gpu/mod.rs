@@ -8,7 +8,9 @@
 //!
 //! Files, one concern each: `error` (errors), `instance` (entry, instance, validation
 //! messenger), `device` (enumeration, [`DeviceInfo`], selection, logical device, queue,
-//! allocator), `object` (RAII of device objects), `memory` (buffers), `pipeline` (shader module,
+//! allocator), `object` (RAII of device objects), `memory` (buffers), `pool` (the read-back
+//! buffers a context keeps between renders), `records` (records read back into records or a
+//! frame), `pipeline` (shader module,
 //! layouts, pipeline, pipeline cache), `spirv_val` (SPIRV-Tools' validator, run on every module
 //! before a driver sees it), `tiles` (the tile plan), `dispatch` (tiled rendering), `timing`
 //! (timestamp queries), `tracking` (leak counters), `context` (the context), `external` (a
@@ -25,6 +27,8 @@ mod loop_limit;
 mod memory;
 mod object;
 mod pipeline;
+mod pool;
+mod records;
 mod spirv_val;
 mod tiles;
 mod timing;
@@ -34,7 +38,7 @@ pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from
 pub use device::{
     DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
-pub use dispatch::{FaultInjection, GpuRender};
+pub use dispatch::{FaultInjection, FrameRender, GpuRender};
 pub use error::{GpuError, Result};
 pub use external::{ExternalDevice, TargetBuffer};
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};

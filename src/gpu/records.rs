@@ -1,0 +1,294 @@
+//! Records read back from the device, into host memory: into one record per pixel
+//! ([`GpuRender::records`]), or decoded straight into the channels of a [`Frame`] (a whole
+//! image's, rows in parallel, or one reused tile's for a stream), so a frame costs its own
+//! memory and no copy of the records besides.
+
+use rayon::prelude::*;
+
+use super::dispatch::GpuRender;
+use super::tiles::TileRect;
+use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord};
+use crate::frame::{Frame, Outcome};
+
+/// A code the ABI does not define (a kernel bug) reads as out of steps, as it always did.
+fn outcome(code: u32) -> Outcome {
+    Outcome::from_code(code).unwrap_or(Outcome::MaxSteps)
+}
+
+impl GpuRender {
+    /// The records as a [`Frame`].
+    pub fn to_frame(&self) -> Frame {
+        let mut f = Frame::new(self.width, self.height);
+        let r = &self.records;
+        // Each channel filled in parallel.
+        rayon::join(
+            || {
+                rayon::join(
+                    || f.color.par_iter_mut().zip(r).for_each(|(c, r)| *c = r.rgba),
+                    || {
+                        f.depth.par_iter_mut().zip(r).for_each(|(d, r)| *d = r.t);
+                        f.normal
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(n, r)| *n = r.normal);
+                    },
+                )
+            },
+            || {
+                rayon::join(
+                    || {
+                        f.steps
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(s, r)| *s = r.steps)
+                    },
+                    || {
+                        f.material
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(m, r)| *m = r.material);
+                        f.outcome
+                            .par_iter_mut()
+                            .zip(r)
+                            .for_each(|(o, r)| *o = outcome(r.outcome));
+                    },
+                )
+            },
+        );
+        f
+    }
+}
+
+/// Copies a tile's records (row stride = tile width, as the ABI says) into the frame's records.
+pub(super) fn copy_tile(bytes: &[u8], rect: TileRect, width: u32, records: &mut [PixelRecord]) {
+    let rb = PIXEL_RECORD_BYTES as usize;
+    let row_bytes = rect.w as usize * rb;
+    for r in 0..rect.h as usize {
+        let src = &bytes[r * row_bytes..(r + 1) * row_bytes];
+        let start = (rect.y as usize + r) * width as usize + rect.x as usize;
+        let dst = &mut records[start..start + rect.w as usize];
+        for (d, c) in dst.iter_mut().zip(src.chunks_exact(rb)) {
+            *d = PixelRecord::decode(c);
+        }
+    }
+}
+
+/// Makes `frame` a `w`×`h` frame, keeping its vectors' memory (its pixels are left as they
+/// were or defaulted: the caller writes every one).
+pub(super) fn reshape(frame: &mut Frame, w: u32, h: u32) {
+    let n = w as usize * h as usize;
+    frame.width = w;
+    frame.height = h;
+    frame.color.resize(n, [0.0; 4]);
+    frame.depth.resize(n, 0.0);
+    frame.normal.resize(n, [0.0; 3]);
+    frame.steps.resize(n, 0);
+    frame.material.resize(n, crate::frame::NO_MATERIAL);
+    frame.outcome.resize(n, Outcome::Far);
+}
+
+/// One row of every channel of a frame.
+struct RowMut<'a> {
+    color: &'a mut [[f32; 4]],
+    depth: &'a mut [f32],
+    normal: &'a mut [[f32; 3]],
+    steps: &'a mut [u32],
+    material: &'a mut [u32],
+    outcome: &'a mut [Outcome],
+}
+
+impl RowMut<'_> {
+    /// Decodes the records `bytes` into the row's pixels from column `x` on.
+    fn decode(&mut self, x: usize, bytes: &[u8]) {
+        for (k, c) in bytes.chunks_exact(PIXEL_RECORD_BYTES as usize).enumerate() {
+            let r = PixelRecord::decode(c);
+            let i = x + k;
+            self.color[i] = r.rgba;
+            self.depth[i] = r.t;
+            self.normal[i] = r.normal;
+            self.steps[i] = r.steps;
+            self.material[i] = r.material;
+            self.outcome[i] = outcome(r.outcome);
+        }
+    }
+}
+
+/// Rows `top..bottom` of `frame`, each borrowed apart.
+fn rows_mut(frame: &mut Frame, top: u32, bottom: u32) -> Vec<RowMut<'_>> {
+    let w = frame.width as usize;
+    let span = top as usize * w..bottom as usize * w;
+    frame.color[span.clone()]
+        .chunks_mut(w)
+        .zip(frame.depth[span.clone()].chunks_mut(w))
+        .zip(frame.normal[span.clone()].chunks_mut(w))
+        .zip(frame.steps[span.clone()].chunks_mut(w))
+        .zip(frame.material[span.clone()].chunks_mut(w))
+        .zip(frame.outcome[span].chunks_mut(w))
+        .map(
+            |(((((color, depth), normal), steps), material), outcome)| RowMut {
+                color,
+                depth,
+                normal,
+                steps,
+                material,
+                outcome,
+            },
+        )
+        .collect()
+}
+
+/// Decodes the records of `tiles` into `frame` at their places, rows in parallel: each tile's
+/// records start at its byte offset in `bytes`, row stride its width (as the ABI says).
+pub(super) fn decode_tiles(frame: &mut Frame, bytes: &[u8], tiles: &[(usize, TileRect)]) {
+    let (Some(top), Some(bottom)) = (
+        tiles.iter().map(|(_, r)| r.y).min(),
+        tiles.iter().map(|(_, r)| r.y + r.h).max(),
+    ) else {
+        return;
+    };
+    let rb = PIXEL_RECORD_BYTES as usize;
+    rows_mut(frame, top, bottom)
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(k, mut row)| {
+            let y = top + k as u32;
+            for &(offset, rect) in tiles.iter().filter(|(_, r)| (r.y..r.y + r.h).contains(&y)) {
+                let start = offset + (y - rect.y) as usize * rect.w as usize * rb;
+                row.decode(rect.x as usize, &bytes[start..start + rect.w as usize * rb]);
+            }
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Records whose every field says which pixel of the image it is.
+    fn record(i: u32) -> PixelRecord {
+        let f = i as f32;
+        PixelRecord {
+            rgba: [f, f + 0.25, f + 0.5, 1.0],
+            t: f * 2.0,
+            steps: i,
+            material: i * 3,
+            outcome: i % 5,
+            normal: [f, -f, 0.5],
+            pad: 0.0,
+        }
+    }
+
+    /// A record's bytes as the kernel writes them (little-endian, ABI order).
+    fn bytes(records: &[PixelRecord]) -> Vec<u8> {
+        let mut out = Vec::new();
+        for r in records {
+            let words = [
+                r.rgba[0].to_bits(),
+                r.rgba[1].to_bits(),
+                r.rgba[2].to_bits(),
+                r.rgba[3].to_bits(),
+                r.t.to_bits(),
+                r.steps,
+                r.material,
+                r.outcome,
+                r.normal[0].to_bits(),
+                r.normal[1].to_bits(),
+                r.normal[2].to_bits(),
+                r.pad.to_bits(),
+            ];
+            out.extend(words.iter().flat_map(|w| w.to_le_bytes()));
+        }
+        out
+    }
+
+    #[test]
+    fn tiles_decoded_into_a_frame_equal_the_records_frame() {
+        let (w, h) = (7u32, 5u32);
+        let all: Vec<PixelRecord> = (0..w * h).map(record).collect();
+        let mut records = vec![PixelRecord::default(); all.len()];
+        let whole_tile = TileRect { x: 0, y: 0, w, h };
+        copy_tile(&bytes(&all), whole_tile, w, &mut records);
+        assert_eq!(records, all);
+        let whole = GpuRender {
+            width: w,
+            height: h,
+            records: all.clone(),
+            plan: super::super::tiles::plan_tiles(
+                w,
+                h,
+                [1, 1],
+                &Default::default(),
+                &super::super::tiles::PlanLimits::VULKAN_MINIMUM,
+            )
+            .unwrap(),
+            timing: super::super::Timing {
+                tile_ns: None,
+                gpu_sum_ns: None,
+                gpu_span_ns: None,
+                wall: Default::default(),
+                setup: Default::default(),
+                fence_wait: Default::default(),
+                readback: Default::default(),
+                tiles: 1,
+                batches: 1,
+            },
+        }
+        .to_frame();
+        assert_eq!(
+            whole.outcome[4],
+            Outcome::MaxSteps,
+            "code 4 is not the ABI's"
+        );
+        assert_eq!(whole.material[2], 6);
+        // Two tiles of a batch side by side and one below, each in its own stretch of bytes
+        // laid out with the tile's width as row stride, at offsets with a gap between.
+        let rects = [
+            TileRect {
+                x: 0,
+                y: 0,
+                w: 4,
+                h: 3,
+            },
+            TileRect {
+                x: 4,
+                y: 0,
+                w: 3,
+                h: 3,
+            },
+            TileRect {
+                x: 0,
+                y: 3,
+                w: 7,
+                h: 2,
+            },
+        ];
+        let (mut buf, mut tiles) = (Vec::new(), Vec::new());
+        for rect in rects {
+            tiles.push((buf.len(), rect));
+            for y in rect.y..rect.y + rect.h {
+                let row = (y * w + rect.x) as usize;
+                buf.extend(bytes(&all[row..row + rect.w as usize]));
+            }
+            buf.extend([0u8; 48]);
+        }
+        let mut frame = Frame::new(w, h);
+        decode_tiles(&mut frame, &buf, &tiles[..2]);
+        decode_tiles(&mut frame, &buf, &tiles[2..]);
+        assert_eq!(frame, whole);
+        // A reused tile frame, reshaped from larger to smaller and back.
+        let mut tile = Frame::new(0, 0);
+        for &(offset, rect) in [tiles[2], tiles[1], tiles[2]].iter() {
+            reshape(&mut tile, rect.w, rect.h);
+            let at = TileRect { x: 0, y: 0, ..rect };
+            decode_tiles(&mut tile, &buf, &[(offset, at)]);
+            for y in 0..rect.h {
+                for x in 0..rect.w {
+                    let i = tile.index(x, y);
+                    let j = whole.index(rect.x + x, rect.y + y);
+                    assert_eq!(tile.color[i], whole.color[j]);
+                    assert_eq!(tile.outcome[i], whole.outcome[j]);
+                    assert_eq!(tile.steps[i], whole.steps[j]);
+                }
+            }
+        }
+    }
+}
