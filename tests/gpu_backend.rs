@@ -590,3 +590,35 @@ fn read_back_buffers_are_reused_across_renders_and_freed_with_the_context() {
     drop(kernel);
     assert_clean(teardown(ctx));
 }
+
+#[test]
+fn renders_at_once_on_one_context_share_its_buffers() {
+    let ctx = context(true);
+    let kernel = ctx.pipeline(&spirv(), [8, 8]).unwrap();
+    let config = DispatchConfig {
+        tile: [16, 16],
+        tiles_per_batch: 1,
+        in_flight: 2,
+        flags: 0,
+    };
+    std::thread::scope(|s| {
+        for t in 0..3u32 {
+            let (ctx, kernel) = (&ctx, &kernel);
+            s.spawn(move || {
+                for _ in 0..4 {
+                    let r = ctx
+                        .render(kernel, 30 + t, 20, &config, &mut |_, _| {})
+                        .unwrap();
+                    check_pattern(&r, &format!("thread {t}"));
+                }
+            });
+        }
+    });
+    // Each render took two buffers; at most four are kept, every other one was freed.
+    let (kept, _) = ctx.pooled_buffers();
+    assert!((2..=4).contains(&kept), "{kept} buffers kept");
+    let live = ctx.live_objects();
+    assert_eq!(live.live(ObjectKind::Buffer), kept as i64, "{live:?}");
+    drop(kernel);
+    assert_clean(teardown(ctx));
+}

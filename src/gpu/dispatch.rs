@@ -190,11 +190,11 @@ impl Dispatcher<'_, '_> {
         let site = self.site(b);
         let timeout = self.timeout;
         let vk_err = |call, r| site.vk(call, r, timeout);
-        let s = self.res.slots.len();
         let buffer = self.pool.take(
             self.device,
             self.plan.slot_bytes,
-            &format!("sdfmarch tile records, slot {s}"),
+            // Kept by the context for later renders, where it may serve another slot.
+            &format!("sdfmarch tile records, {} bytes", self.plan.slot_bytes),
             site,
             self.timeout,
         )?;
