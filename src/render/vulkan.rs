@@ -362,7 +362,7 @@ impl VulkanRenderer {
         let start = Instant::now();
         check_frame_fits(width, height, None)?;
         let p = self.prepared(scene, settings)?;
-        let out = self.ctx.render(
+        let out = self.ctx.render_frame(
             &p.kernel,
             width,
             height,
@@ -370,7 +370,7 @@ impl VulkanRenderer {
             progress,
         )?;
         Ok(Rendered {
-            frame: out.to_frame(),
+            frame: out.frame,
             compile: p.compile,
             pipeline: p.pipeline,
             warmup: p.warmup,
