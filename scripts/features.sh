@@ -40,3 +40,7 @@ out=$("$bin" compare --size 16x12 --side cpu:f32 --side cpu:f64 --out c 2>&1) \
 grep -q 'no contact sheet (not drawn' <<<"$out" || fail "compare does not say the contact sheet is not drawn: $out"
 [ -s c/compare.json ] && [ ! -e c/contact-sheet.png ] || fail "compare wrote $(ls c)"
 echo "features: the library builds without default features; without plots, profile, tradeoff and compare say so"
+
+# The library's documentation builds without a broken link or another rustdoc warning.
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet
+echo "features: the documentation builds without warnings"

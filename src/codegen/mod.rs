@@ -189,7 +189,7 @@ pub struct Kernel {
     pub data: Vec<Vec<u8>>,
     /// Why the scene does not fit a kernel (its scene data beyond the limits of
     /// [`crate::abi::SCENE_DATA_MAX_CHUNKS`] buffers of [`crate::abi::SCENE_DATA_CHUNK_BYTES`]),
-    /// when it does not: [`compile`] refuses such a kernel.
+    /// when it does not: [`compile()`] refuses such a kernel.
     pub too_large: Option<String>,
 }
 

@@ -22,7 +22,7 @@ pub struct Reach<T> {
     pub radius: T,
     /// The stretch at R: `stretch(|rate| · R)`.
     pub stretch: T,
-    /// Minimum corner of the warp's bounds (in its input space), capped at [`BIG`].
+    /// Minimum corner of the warp's bounds (in its input space), capped at [`crate::plan::BIG`].
     pub lo: V3<T>,
     /// Maximum corner of the warp's bounds.
     pub hi: V3<T>,

@@ -11,12 +11,13 @@ use serde::Serialize;
 use super::device::{
     self, DeviceFeature, DeviceInfo, DeviceSelector, DeviceShared, EnabledFeatures,
 };
-use super::dispatch::{self, FaultInjection, FrameRender, GpuRender, Output};
+use super::dispatch::{self, FaultInjection, Output};
 use super::error::Result;
-use super::external::TargetBuffer;
 use super::instance::{InstanceShared, ValidationLog, ValidationMessage};
 use super::pipeline::{self, Kernel, PipelineCache, SceneData};
 use super::pool::BufferPool;
+use super::records::{FrameRender, GpuRender};
+use super::target::TargetBuffer;
 use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
 use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};

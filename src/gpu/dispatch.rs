@@ -17,13 +17,14 @@ use ash::vk;
 
 use super::device::DeviceShared;
 use super::error::{GpuError, Result, VkContext};
-use super::external::TargetBuffer;
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
 use super::pipeline::Kernel;
 use super::pool::BufferPool;
-use super::records::{self, copy_tile, decode_tiles};
-use super::tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, plan_tiles};
+use super::records::{self, GpuRender, copy_tile, decode_tiles};
+use super::rect::TileRect;
+use super::target::TargetBuffer;
+use super::tiles::{DispatchConfig, PlanLimits, TilePlan, plan_tiles};
 use super::timing::{self, TimestampLog, Timing};
 use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord, PushConstants};
 use crate::frame::Frame;
@@ -40,33 +41,6 @@ pub struct FaultInjection {
     /// The error the wait reports, e.g. `ERROR_DEVICE_LOST`, `ERROR_OUT_OF_DEVICE_MEMORY`,
     /// `TIMEOUT`.
     pub result: vk::Result,
-}
-
-/// A finished render: the records of the whole image and its times.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GpuRender {
-    /// Image width.
-    pub width: u32,
-    /// Image height.
-    pub height: u32,
-    /// One record per pixel, row-major from the top-left pixel.
-    pub records: Vec<PixelRecord>,
-    /// The plan it was rendered with.
-    pub plan: TilePlan,
-    /// Times.
-    pub timing: Timing,
-}
-
-/// A finished render decoded straight into a frame ([`super::Context::render_frame`]): the
-/// frame of the image and its times.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FrameRender {
-    /// The image, every channel.
-    pub frame: Frame,
-    /// The plan it was rendered with.
-    pub plan: TilePlan,
-    /// Times.
-    pub timing: Timing,
 }
 
 /// One ring slot: everything a batch in flight owns.

@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use ash::vk;
 
-use super::tiles::TileRect;
+use super::rect::TileRect;
 
 /// What the no-driver errors suggest when no loader variable explains them.
 const INSTALL_DRIVER: &str = ": install a driver, e.g. `apt-get install libvulkan1 \

@@ -10,6 +10,7 @@ use super::context::{Context, GpuOptions};
 use super::device::{self, DeviceShared, EnabledFeatures};
 use super::error::{GpuError, Result, VkContext};
 use super::instance::InstanceShared;
+use super::target::TargetBuffer;
 use super::tracking::LiveObjects;
 
 /// A Vulkan device the caller created and keeps owning, as [`Context::from_external`] takes
@@ -187,34 +188,4 @@ fn check_external(
         }
     }
     Ok(info)
-}
-
-/// A range of a buffer of the caller's that renders write pixel records into
-/// ([`crate::render::VulkanRenderer::render_to_buffer`]; made by the `unsafe`
-/// [`Context::target_buffer`], whose contract covers its use): record `y * width + x` at byte
-/// `offset + (y * width + x) * PIXEL_RECORD_BYTES`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct TargetBuffer {
-    pub(super) buffer: vk::Buffer,
-    pub(super) offset: u64,
-    pub(super) size: u64,
-    /// The device it belongs to (renders on another context's device are refused).
-    pub(super) device: vk::Device,
-}
-
-impl TargetBuffer {
-    /// The buffer.
-    pub fn buffer(&self) -> vk::Buffer {
-        self.buffer
-    }
-
-    /// Where the first record goes, in bytes from the start of the buffer.
-    pub fn offset(&self) -> u64 {
-        self.offset
-    }
-
-    /// The bytes renders may write, from [`TargetBuffer::offset`].
-    pub fn size(&self) -> u64 {
-        self.size
-    }
 }

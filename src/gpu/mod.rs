@@ -29,7 +29,9 @@ mod object;
 mod pipeline;
 mod pool;
 mod records;
+mod rect;
 mod spirv_val;
+mod target;
 mod tiles;
 mod timing;
 mod tracking;
@@ -38,13 +40,16 @@ pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from
 pub use device::{
     DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
 };
-pub use dispatch::{FaultInjection, FrameRender, GpuRender};
+pub use dispatch::FaultInjection;
 pub use error::{GpuError, Result};
-pub use external::{ExternalDevice, TargetBuffer};
+pub use external::ExternalDevice;
 pub use instance::{SUITE_LOG_ENV, Severity, VALIDATION_LAYER, ValidationLog, ValidationMessage};
 pub use loop_limit::PROBE_ITERATIONS;
 pub use pipeline::{Kernel, SceneData, spirv_hash, spirv_words, validate_workgroup};
+pub use records::{FrameRender, GpuRender};
+pub use rect::TileRect;
 pub use spirv_val::validate_spirv;
-pub use tiles::{DispatchConfig, PlanLimits, TilePlan, TileRect, max_device_bytes, plan_tiles};
+pub use target::TargetBuffer;
+pub use tiles::{DispatchConfig, PlanLimits, TilePlan, max_device_bytes, plan_tiles};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};

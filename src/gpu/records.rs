@@ -5,10 +5,38 @@
 
 use rayon::prelude::*;
 
-use super::dispatch::GpuRender;
-use super::tiles::TileRect;
+use super::rect::TileRect;
+use super::tiles::TilePlan;
+use super::timing::Timing;
 use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord};
 use crate::frame::{Frame, Outcome};
+
+/// A finished render: the records of the whole image and its times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpuRender {
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// One record per pixel, row-major from the top-left pixel.
+    pub records: Vec<PixelRecord>,
+    /// The plan it was rendered with.
+    pub plan: TilePlan,
+    /// Times.
+    pub timing: Timing,
+}
+
+/// A finished render decoded straight into a frame ([`super::Context::render_frame`]): the
+/// frame of the image and its times.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRender {
+    /// The image, every channel.
+    pub frame: Frame,
+    /// The plan it was rendered with.
+    pub plan: TilePlan,
+    /// Times.
+    pub timing: Timing,
+}
 
 /// A code the ABI does not define (a kernel bug) reads as out of steps, as it always did.
 fn outcome(code: u32) -> Outcome {

@@ -8,30 +8,8 @@ use serde::Serialize;
 
 use super::device::DeviceInfo;
 use super::error::{GpuError, Result, TileSite};
+use super::rect::TileRect;
 use crate::abi::PIXEL_RECORD_BYTES;
-
-/// A rectangle of pixels: one tile.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-pub struct TileRect {
-    /// Left pixel.
-    pub x: u32,
-    /// Top pixel.
-    pub y: u32,
-    /// Width (edge tiles may be narrower than the nominal tile).
-    pub w: u32,
-    /// Height (edge tiles may be shorter).
-    pub h: u32,
-}
-
-impl std::fmt::Display for TileRect {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "tile (x={}, y={}, w={}, h={})",
-            self.x, self.y, self.w, self.h
-        )
-    }
-}
 
 /// How to split a render into tiles and batches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]

@@ -7,7 +7,7 @@
 //!
 //! Coverage is tied to [`Node`]: [`Kind::of`] and [`Generator::make`] match every variant without
 //! a wildcard, so a new node kind without generator support does not compile. Scenes around the
-//! trees (camera, lights, settings, scales): [`super::generate::scene`].
+//! trees (camera, lights, settings, scales): [`super::scenes::random_scene`].
 
 use glam::DVec3;
 

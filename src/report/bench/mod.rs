@@ -16,7 +16,7 @@
 //! computed) fails its case, whoever wrote its kernel; near misses are reported. Each image is
 //! also shown against the specialised kernel's ([`Agreement`]), for information.
 //!
-//! Ratios are taken within the run; [`targets`] checks the project's targets (no wrong picture
+//! Ratios are taken within the run; [`targets()`] checks the project's targets (no wrong picture
 //! in any case, specialised ≥ 1.0× hand-written, the seed's GPU time ≥ 5× faster than the naive
 //! algorithm's, Vulkan ≥ 2× CPU on the seed and ≥ 1.0× at 256, 4096 and 16384 primitives,
 //! specialised ≥ 1.2× all-features on a sphere-only scene, 4096 primitives ≤ 10× the cost of 16).

@@ -156,7 +156,7 @@ pub struct BenchSpec {
     /// Time the CPU reference too.
     pub cpu: bool,
     /// Width at which the oracle judges every runner's picture of the cases of up to
-    /// [`ORACLE_FULL_PRIMITIVES`] primitives (less for larger scenes: [`oracle_size`]).
+    /// [`super::ORACLE_FULL_PRIMITIVES`] primitives (less for larger scenes: [`super::oracle_size`]).
     pub oracle_width: u32,
     /// The device and validation.
     pub gpu: GpuOptions,
