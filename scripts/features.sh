@@ -7,6 +7,7 @@
 # Called by scripts/test.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+root="$PWD"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$PWD/target}"
 quick=(--config 'profile.dev.package.sdfmarch.opt-level=0'
        --config 'profile.dev.package.sdfmarch.debug=false')
@@ -42,5 +43,5 @@ grep -q 'no contact sheet (not drawn' <<<"$out" || fail "compare does not say th
 echo "features: the library builds without default features; without plots, profile, tradeoff and compare say so"
 
 # The library's documentation builds without a broken link or another rustdoc warning.
-RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet
+(cd "$root" && RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --lib --quiet)
 echo "features: the documentation builds without warnings"
