@@ -36,7 +36,13 @@ fn check_case(c: &bench::Case) {
             m.runner
         );
         assert_eq!(j.agree + j.near + j.other_excused, j.pixels, "{j:?}");
-        assert!(m.dispatch.contains("tiles 256×256") || m.runner == Runner::Cpu);
+        let on_cpu = matches!(m.runner, Runner::Cpu | Runner::CpuPort);
+        let shape = if on_cpu {
+            "rayon, one task a row, "
+        } else {
+            "tiles 256×256"
+        };
+        assert!(m.dispatch.contains(shape), "{:?}: {}", m.runner, m.dispatch);
         assert_eq!(m.samples_s.len(), c.repeats, "{} {:?}", c.name, m.runner);
         assert!(c.repeats >= 2 && c.repeats <= bench::MAX_REPEATS);
         assert!(m.median_s > 0.0 && m.rays_per_s.is_finite());
@@ -65,6 +71,12 @@ fn check_case(c: &bench::Case) {
     // exactly; at these small sizes they are up to 2.5 % of the pixels.
     let hand = agreement(Runner::HandWritten);
     assert!(hand.percent_differing() <= 2.5, "{}: {hand:?}", c.name);
+    // So is the hand-written rust port (the same algorithms, in Rust's f32).
+    let port = agreement(Runner::CpuPort);
+    assert!(port.percent_differing() <= 2.5, "{}: {port:?}", c.name);
+    let ratio = c.cpu_reference_over_port.expect("both cpu runners timed");
+    let time = |r| c.run(r).unwrap().median_s;
+    assert!((ratio - time(Runner::Cpu) / time(Runner::CpuPort)).abs() <= 1e-9 * ratio);
     assert!(
         c.coverage_percent > 5.0 && c.coverage_percent < 95.0,
         "{}",
@@ -105,6 +117,7 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
                 Runner::AllFeatures,
                 Runner::Naive,
                 Runner::Cpu,
+                Runner::CpuPort,
                 Runner::HandWritten
             ],
             "{}",
@@ -158,12 +171,31 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         "compile (seed, scene to pipeline ready",
         "second render",
         "judged by the oracle at 64×48",
+        "hand-written rust",
+        "cpu reference / cpu port (median times",
         "targets:",
     ] {
         assert!(table.contains(needle), "{needle} missing from\n{table}");
     }
     let json: serde_json::Value = serde_json::from_str(&report.to_json()).unwrap();
     assert_eq!(json["cases"].as_array().unwrap().len(), 4);
+    assert_eq!(json["cases"][0]["runs"][4]["runner"], "cpu-port");
+    assert!(
+        json["cases"][0]["cpu_reference_over_port"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
+    // With both cpu runners (tests/schemas.rs runs the bench without them).
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/schema/bench.schema.json");
+    let schema: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let validator = jsonschema::validator_for(&schema).unwrap();
+    let errors: Vec<String> = validator
+        .iter_errors(&json)
+        .map(|e| e.to_string())
+        .collect();
+    assert!(errors.is_empty(), "{errors:#?}");
     assert!(heard.iter().any(|h| h.contains("hand-written")));
     assert!(heard.iter().any(|h| h.contains("judged by the oracle")));
 }
@@ -200,6 +232,38 @@ fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
     assert!(bench::baseline_spheres(15).is_none(), "not a square");
     let report = sdfmarch::gpu::teardown(r.into_context());
     assert!(report.is_clean(), "{report}");
+}
+
+/// The hand-written rust port draws the seed and a scaled scene right by the oracle (near misses
+/// at grazed silhouettes allowed: the sphere port is a sphere tracer), with the scenes' material
+/// ids; without a device.
+#[test]
+fn the_cpu_port_draws_the_seed_and_the_scaled_scenes_right_by_the_oracle() {
+    use sdfmarch::report::compare::OracleRender;
+    let (w, h) = (64, 48);
+    for (name, scene, port) in [
+        ("seed", Scene::seed(), bench::CpuPort::Seed),
+        (
+            "scaled-16",
+            bench::scaled_scene(16).unwrap(),
+            bench::CpuPort::spheres(16).unwrap(),
+        ),
+    ] {
+        let frame = port.render(w, h);
+        let oracle = OracleRender::new(&scene, w, h).unwrap();
+        let j = bench::judge_frame(&oracle, &scene, &frame);
+        assert!(
+            j.verdict != Verdict::Wrong && j.wrong == 0 && j.not_computed == 0,
+            "{name}: {j:?}"
+        );
+        assert!(j.agree > j.pixels * 9 / 10, "{name}: {j:?}");
+        let hits = frame.outcome_counts()[0];
+        assert!(
+            hits > frame.len() / 10 && hits < frame.len(),
+            "{name}: {hits}"
+        );
+    }
+    assert_eq!(bench::CpuPort::spheres(15), None, "not a square");
 }
 
 #[test]
@@ -304,6 +368,7 @@ fn timed_case(name: &str, times: [f64; 4]) -> bench::Case {
         coverage_percent: 20.0,
         skipped_percent: 50.0,
         mean_steps: 3.0,
+        cpu_reference_over_port: None,
         runs: runners
             .iter()
             .zip(times)

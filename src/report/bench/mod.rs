@@ -21,12 +21,14 @@
 //! algorithm's, Vulkan ≥ 2× CPU on the seed and ≥ 1.0× at 256, 4096 and 16384 primitives,
 //! specialised ≥ 1.2× all-features on a sphere-only scene, 4096 primitives ≤ 10× the cost of 16).
 
+mod cpu_port;
 mod model;
 mod output;
 mod run;
 mod targets;
 mod verdict;
 
+pub use cpu_port::*;
 pub use model::*;
 pub use run::*;
 pub use targets::*;

@@ -8,7 +8,7 @@ use crate::frame::{Frame, Outcome};
 use crate::render::{DeviceInfo, GpuOptions, KernelSource, VulkanSettings};
 use crate::report::common::machine::Machine;
 
-use super::{ORACLE_WIDTH, OracleJudgement, Verdict};
+use super::{CpuPort, ORACLE_WIDTH, OracleJudgement, Verdict};
 
 use crate::scene::builder::{sphere, union};
 use crate::scene::{AoSettings, Background, Camera, Light, Material, Scene, Settings};
@@ -103,9 +103,10 @@ pub const OPTIMISED_SEED: &str = include_str!("../../../shaders/bench/optimised_
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
 pub const BASELINE_SPHERES: &str = include_str!("../../../shaders/bench/baseline_spheres.comp");
 
-/// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
-/// and scene data (the spheres' centres and radius as `vec4`s, std430).
-pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
+/// The spheres of [`scaled_scene`]`(primitives)`, read back from its tree: each one's centre and
+/// radius, and the wall's half depth (the largest `|z| + radius`). `None` unless `primitives` is
+/// a positive square. What the hand-written kernels ([`baseline_spheres`], [`CpuPort`]) draw.
+pub fn scaled_spheres(primitives: u32) -> Option<(Vec<[f64; 4]>, f64)> {
     let scene = scaled_scene(primitives)?;
     let crate::scene::Node::Material { child, .. } = &scene.root else {
         return None;
@@ -113,7 +114,7 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
     let crate::scene::Node::Union(children) = child.as_ref() else {
         return None;
     };
-    let mut data = Vec::with_capacity(children.len() * 16);
+    let mut spheres = Vec::with_capacity(children.len());
     let mut depth = 0.0f64;
     for c in children {
         let crate::scene::Node::Translate { offset, child } = c else {
@@ -123,10 +124,20 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
             return None;
         };
         depth = depth.max(offset.z.abs() + radius);
-        for v in [offset.x, offset.y, offset.z, *radius] {
-            data.extend((v as f32).to_le_bytes());
-        }
+        spheres.push([offset.x, offset.y, offset.z, *radius]);
     }
+    Some((spheres, depth))
+}
+
+/// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
+/// and scene data (the spheres' centres and radius as `vec4`s, std430).
+pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
+    let (spheres, depth) = scaled_spheres(primitives)?;
+    let data: Vec<u8> = spheres
+        .iter()
+        .flatten()
+        .flat_map(|&v| (v as f32).to_le_bytes())
+        .collect();
     let source = BASELINE_SPHERES.replacen(
         "#version 450\n",
         &format!(
@@ -233,6 +244,9 @@ pub enum Runner {
     Cpu,
     /// The hand-written kernel, dispatched in the generated kernels' tiles.
     HandWritten,
+    /// The hand-written scalar CPU port of the scene ([`CpuPort`]): the hand-written kernel's
+    /// algorithm in plain f32 Rust, rayon over rows.
+    CpuPort,
 }
 
 impl Runner {
@@ -244,14 +258,16 @@ impl Runner {
             Runner::Naive => "vulkan naive",
             Runner::Cpu => "cpu f32",
             Runner::HandWritten => "hand-written glsl",
+            Runner::CpuPort => "hand-written rust",
         }
     }
 
     /// How it is dispatched: the Vulkan runners (the hand-written kernels included) in tiles of
-    /// workgroups, batched as the renderer batches them; the CPU reference over rows.
+    /// workgroups, batched as the renderer batches them; the CPU reference and the CPU port
+    /// over rows, one rayon task a row, on rayon's threads.
     pub fn dispatch(self, tile: [u32; 2], workgroup: [u32; 2]) -> String {
         match self {
-            Runner::Cpu => "rayon over rows, one task a row".into(),
+            Runner::Cpu | Runner::CpuPort => CpuPort::dispatch(),
             _ => {
                 let s = VulkanSettings::default();
                 format!(
@@ -363,6 +379,10 @@ pub struct Case {
     pub mean_steps: f64,
     /// The measurements, specialised first.
     pub runs: Vec<Measurement>,
+    /// The CPU reference's median time over the CPU port's ([`Runner::CpuPort`]): how much
+    /// slower the tree interpreter is than a plain scalar port of the same algorithm (`None`
+    /// without both). Informational: no target bounds it.
+    pub cpu_reference_over_port: Option<f64>,
 }
 
 impl Case {

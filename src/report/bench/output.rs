@@ -38,14 +38,15 @@ impl BenchReport {
             "method:  1 untimed + at least {} timed renders per runner (more for short renders), \
              round-robin; median host wall time with the kernel ready; every Vulkan runner \
              (hand-written included) in tiles {}×{} of workgroups {}×{}, {} tiles a batch, \
-             {} batches in flight; cpu: rayon over rows",
+             {} batches in flight; the cpu reference and the hand-written rust port: {}",
             self.repeats,
             self.tile[0],
             self.tile[1],
             self.workgroup[0],
             self.workgroup[1],
             crate::render::VulkanSettings::default().tiles_per_batch,
-            crate::render::VulkanSettings::default().in_flight
+            crate::render::VulkanSettings::default().in_flight,
+            CpuPort::dispatch()
         );
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
@@ -72,6 +73,7 @@ impl BenchReport {
             case_text(&mut o, c);
         }
         scaling_text(&mut o, &self.cases);
+        port_text(&mut o, &self.cases);
         if let Some(k) = &self.compile {
             compile_text(&mut o, k);
         }
@@ -179,12 +181,14 @@ fn case_text(o: &mut String, c: &Case) {
     let ratio = |a, b| c.ratio(a, b).map_or("-".into(), |r| format!("{r:.2}×"));
     let _ = writeln!(
         o,
-        "  ratios: specialised/naive {}, specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}",
+        "  ratios: specialised/naive {}, specialised/hand-written {}, specialised/all-features {}, specialised/cpu {}, all-features/cpu {}, specialised/cpu port {}, cpu port/cpu {}",
         ratio(Runner::Specialised, Runner::Naive),
         ratio(Runner::Specialised, Runner::HandWritten),
         ratio(Runner::Specialised, Runner::AllFeatures),
         ratio(Runner::Specialised, Runner::Cpu),
         ratio(Runner::AllFeatures, Runner::Cpu),
+        ratio(Runner::Specialised, Runner::CpuPort),
+        ratio(Runner::CpuPort, Runner::Cpu),
     );
 }
 
@@ -205,6 +209,7 @@ fn scaling_text(o: &mut String, cases: &[Case]) {
             Runner::AllFeatures,
             Runner::Naive,
             Runner::Cpu,
+            Runner::CpuPort,
             Runner::HandWritten,
         ] {
             let times: Vec<Option<f64>> = scaled
@@ -224,6 +229,24 @@ fn scaling_text(o: &mut String, cases: &[Case]) {
                 .collect();
             let _ = writeln!(o, "  {:<20} {}", r.name(), cells.join("  "));
         }
+    }
+}
+
+/// The CPU reference's time over the hand-written CPU port's, per case: informational, no
+/// target bounds it.
+fn port_text(o: &mut String, cases: &[Case]) {
+    use std::fmt::Write as _;
+    let cells: Vec<String> = cases
+        .iter()
+        .filter_map(|c| Some(format!("{}: {:.2}×", c.name, c.cpu_reference_over_port?)))
+        .collect();
+    if !cells.is_empty() {
+        let _ = writeln!(
+            o,
+            "\ncpu reference / cpu port (median times; how much slower the tree interpreter is \
+             than the hand-written rust port; informational, no target): {}",
+            cells.join("  ")
+        );
     }
 }
 

@@ -92,6 +92,7 @@ pub(super) enum Prepared<'a> {
         pipeline: Duration,
     },
     Cpu,
+    Port(CpuPort),
     Hand {
         ctx: &'a Context,
         kernel: std::sync::Arc<Kernel>,
@@ -128,6 +129,15 @@ impl Prepared<'_> {
                     frame: r.frame,
                 })
             }
+            Prepared::Port(port) => {
+                let start = Instant::now();
+                let frame = port.render(w, h);
+                Ok(Timed {
+                    wall: start.elapsed().as_secs_f64(),
+                    gpu: None,
+                    frame,
+                })
+            }
             Prepared::Hand {
                 ctx,
                 kernel,
@@ -154,19 +164,27 @@ impl Prepared<'_> {
             | Prepared::Hand {
                 compile, pipeline, ..
             } => (Some(compile.as_secs_f64()), Some(pipeline.as_secs_f64())),
-            Prepared::Cpu => (None, None),
+            Prepared::Cpu | Prepared::Port(_) => (None, None),
         }
     }
 }
 
-/// The runners of a case, compiled and ready: the Vulkan kernels, the CPU reference (when
-/// `spec.cpu`), the hand-written kernel (when given).
+/// The hand-written baselines of a case: the GLSL kernel (source and scene data) and the CPU
+/// port, where the bench has them.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Baselines {
+    pub(super) glsl: Option<(String, Vec<Vec<u8>>)>,
+    pub(super) port: Option<CpuPort>,
+}
+
+/// The runners of a case, compiled and ready: the Vulkan kernels, the CPU reference and the
+/// CPU port (when `spec.cpu`, the port where given), the hand-written kernel (when given).
 fn prepare_runners<'a>(
     spec: &BenchSpec,
     renderer: &'a VulkanRenderer,
     name: &str,
     scene: &Scene,
-    hand: Option<(String, Vec<Vec<u8>>)>,
+    baselines: Baselines,
 ) -> Result<Vec<(Runner, Prepared<'a>)>> {
     let mut runners: Vec<(Runner, Prepared)> = Vec::new();
     for (runner, variant) in [
@@ -194,8 +212,11 @@ fn prepare_runners<'a>(
     }
     if spec.cpu {
         runners.push((Runner::Cpu, Prepared::Cpu));
+        if let Some(port) = baselines.port {
+            runners.push((Runner::CpuPort, Prepared::Port(port)));
+        }
     }
-    if let Some((source, data)) = hand {
+    if let Some((source, data)) = baselines.glsl {
         let ctx = renderer.context();
         let label = format!("{name} hand-written kernel");
         let (kernel, compile, pipeline) =
@@ -228,10 +249,10 @@ pub(super) fn measure_case(
     name: &str,
     scene: &Scene,
     (w, h): (u32, u32),
-    hand: Option<(String, Vec<Vec<u8>>)>,
+    baselines: Baselines,
     progress: &mut dyn FnMut(&str),
 ) -> Result<Case> {
-    let runners = prepare_runners(spec, renderer, name, scene, hand)?;
+    let runners = prepare_runners(spec, renderer, name, scene, baselines)?;
     let mut frames: Vec<Option<Frame>> = vec![None; runners.len()];
     let mut samples: Vec<Vec<(f64, Option<f64>)>> = vec![Vec::new(); runners.len()];
     let mut fastest = f64::INFINITY;
@@ -295,7 +316,16 @@ pub(super) fn measure_case(
     let [hit, ..] = reference.outcome_counts();
     let skipped = reference.steps.iter().filter(|&&s| s == 0).count();
     let steps: f64 = reference.steps.iter().map(|&s| f64::from(s)).sum();
+    let time = |r| {
+        runs.iter()
+            .find(|m: &&Measurement| m.runner == r)
+            .map(|m| m.median_s)
+    };
+    let cpu_reference_over_port = time(Runner::Cpu)
+        .zip(time(Runner::CpuPort))
+        .map(|(a, b)| a / b);
     Ok(Case {
+        cpu_reference_over_port,
         name: name.to_string(),
         repeats,
         primitives,
@@ -374,7 +404,10 @@ pub fn run(
             "seed",
             &Scene::seed(),
             size,
-            Some((OPTIMISED_SEED.to_string(), Vec::new())),
+            Baselines {
+                glsl: Some((OPTIMISED_SEED.to_string(), Vec::new())),
+                port: Some(CpuPort::Seed),
+            },
             progress,
         )?);
     }
@@ -386,7 +419,10 @@ pub fn run(
             &format!("scaled-{n}"),
             &scene,
             spec.scaled_size,
-            baseline_spheres(n),
+            Baselines {
+                glsl: baseline_spheres(n),
+                port: CpuPort::spheres(n),
+            },
             progress,
         )?);
     }

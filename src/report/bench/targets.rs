@@ -112,6 +112,7 @@ fn ratio(c: &Case, a: Runner, b: Runner, bound: f64) -> Target {
         Runner::Naive => "naive",
         Runner::Cpu => "cpu f32",
         Runner::HandWritten => "hand-written",
+        Runner::CpuPort => "cpu port",
     };
     let what = match (a, b) {
         (Runner::Specialised, Runner::Cpu) => format!("{}: vulkan specialised / cpu f32", c.name),
