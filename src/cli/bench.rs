@@ -1,5 +1,6 @@
 //! `sdfmarch bench`: rays per second of the Vulkan kernels (specialised, all-features, naive), the
-//! CPU reference and a hand-written baseline kernel, measured in one run on this machine, every
+//! CPU reference, a hand-written baseline kernel and its hand-written scalar Rust port, measured
+//! in one run on this machine, every
 //! runner's picture judged by the oracle, with the ratios, compile times, the cached second
 //! render and the project's targets.
 
@@ -28,7 +29,7 @@ pub struct BenchArgs {
     /// Leave out the seed scene (and the compile measurement, which uses it).
     #[arg(long)]
     no_seed: bool,
-    /// Leave out the CPU reference.
+    /// Leave out the CPU reference and the hand-written rust port.
     #[arg(long)]
     no_cpu: bool,
     /// Width at which the oracle judges every runner's picture (the seed and scenes of up to 16

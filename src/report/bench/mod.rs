@@ -1,5 +1,6 @@
 //! The `bench` report: rays per second of the Vulkan backend (specialised, all-features and
-//! naive kernels), the CPU reference and a hand-written kernel, measured in one run on one
+//! naive kernels), the CPU reference, a hand-written kernel and its hand-written scalar CPU
+//! port ([`CpuPort`], rayon over rows like the reference), measured in one run on one
 //! machine, for the seed scene and for scenes of growing primitive count at equal screen coverage
 //! ([`scaled_scene`]); compile times and the render after a cold start with warm caches.
 //!
@@ -16,7 +17,8 @@
 //! computed) fails its case, whoever wrote its kernel; near misses are reported. Each image is
 //! also shown against the specialised kernel's ([`Agreement`]), for information.
 //!
-//! Ratios are taken within the run; [`targets`] checks the project's targets (no wrong picture
+//! Ratios are taken within the run (the CPU reference's time over the port's, per case, is
+//! reported beside them, informational: [`Case::cpu_reference_over_port`]); [`targets`] checks the project's targets (no wrong picture
 //! in any case, specialised ≥ 1.0× hand-written, the seed's GPU time ≥ 5× faster than the naive
 //! algorithm's, Vulkan ≥ 2× CPU on the seed and ≥ 1.0× at 256, 4096 and 16384 primitives,
 //! specialised ≥ 1.2× all-features on a sphere-only scene, 4096 primitives ≤ 10× the cost of 16).
