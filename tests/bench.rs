@@ -515,6 +515,21 @@ fn a_runner_wrong_by_the_oracle_fails_its_case() {
         get("scaled-16: runners whose picture the oracle calls wrong").wrong_pictures
             == ["scaled-16: hand-written glsl"]
     );
+    // The hand-written rust port is judged like every runner: a wrong picture fails its case.
+    let mut one = timed_case("scaled-1", [0.010, 0.013, 0.02, 0.009]);
+    let mut port = one.runs[2].clone();
+    port.runner = Runner::CpuPort;
+    port.oracle = Some(judgement(30, 0));
+    one.runs.push(port);
+    assert_eq!(one.wrong(), [Runner::CpuPort]);
+    let t = bench::targets(&[one]);
+    let failed = &t[0];
+    assert!(
+        failed.what == "scaled-1: runners whose picture the oracle calls wrong"
+            && !failed.met
+            && failed.wrong_pictures == ["scaled-1: hand-written rust"],
+        "{failed:?}"
+    );
     // 4096 against 16 compares the specialised kernels only: right in both.
     let cost = get("specialised time: scaled-4096 / scaled-16");
     assert!(cost.met && cost.wrong_pictures.is_empty(), "{cost:?}");
