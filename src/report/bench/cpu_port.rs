@@ -181,10 +181,10 @@ impl CpuPort {
 
     /// How it is dispatched.
     pub fn dispatch() -> String {
-        format!(
-            "rayon, one task a row, {} threads",
-            rayon::current_num_threads()
-        )
+        match rayon::current_num_threads() {
+            1 => "rayon, one task a row, 1 thread".into(),
+            n => format!("rayon, one task a row, {n} threads"),
+        }
     }
 
     /// Renders the scene at `width × height`: rows in parallel, one rayon task a row.

@@ -33,12 +33,23 @@ impl BenchReport {
             "device:  {} ({}), driver {} {} (version {}), Vulkan {}",
             d.name, d.device_type, d.driver_name, d.driver_info, d.driver_version, d.api_version
         );
+        let cpu = self
+            .cases
+            .iter()
+            .flat_map(|c| &c.runs)
+            .find(|r| r.runner == Runner::Cpu)
+            .map_or("no cpu runners".into(), |r| {
+                format!(
+                    "the cpu reference and the hand-written rust port: {}",
+                    r.dispatch
+                )
+            });
         let _ = writeln!(
             o,
             "method:  1 untimed + at least {} timed renders per runner (more for short renders), \
              round-robin; median host wall time with the kernel ready; every Vulkan runner \
              (hand-written included) in tiles {}×{} of workgroups {}×{}, {} tiles a batch, \
-             {} batches in flight; the cpu reference and the hand-written rust port: {}",
+             {} batches in flight; {cpu}",
             self.repeats,
             self.tile[0],
             self.tile[1],
@@ -46,7 +57,6 @@ impl BenchReport {
             self.workgroup[1],
             crate::render::VulkanSettings::default().tiles_per_batch,
             crate::render::VulkanSettings::default().in_flight,
-            CpuPort::dispatch()
         );
         if let Some(w) = m.load_warning() {
             let _ = writeln!(o, "warning: {w}");
