@@ -626,3 +626,39 @@ fn a_large_scene_says_on_a_terminal_that_it_is_being_read_and_prepared() {
     let quiet = run(" --quiet");
     assert!(!quiet.contains("reading the scene"), "{quiet}");
 }
+
+#[test]
+fn a_scene_whose_kernel_code_would_take_minutes_to_compile_is_refused_at_once() {
+    // 500 rotated boxes cannot be grouped: ~300 KiB of GLSL, which shaderc takes minutes over.
+    let items: Vec<String> = (0..500)
+        .map(|i| {
+            format!(
+                "Translate(offset: ({}, 0.0, {}), child: Rotate(axis: (0.0, 1.0, 0.0), \
+                 degrees: {}.0, child: Box(half: (0.3, 0.3, 0.3))))",
+                i % 23,
+                i / 23,
+                i * 7 % 90
+            )
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let scene = format!(
+        "Scene(camera: (eye: (0.0, 30.0, -60.0), target: (0.0, 0.0, 0.0), fov: 50.0), \
+         lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), intensity: 1.0)], \
+         root: Union([{}]))",
+        items.join(",\n")
+    );
+    std::fs::write(dir.path().join("boxes.ron"), scene).unwrap();
+    for args in [
+        &["render", "boxes.ron", "--size", "16x12"][..],
+        &["info", "boxes.ron", "--emit", "spirv", "-o", "k.spv"][..],
+    ] {
+        let o = sdfmarch(dir.path(), args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(
+            t.contains("KiB of GLSL") && t.contains("at most 256 KiB"),
+            "{args:?}: {t}"
+        );
+    }
+}
