@@ -15,6 +15,7 @@ use std::fmt::Write as _;
 use glam::DVec3;
 
 mod group;
+mod limits;
 mod march;
 mod repeat;
 
@@ -25,6 +26,8 @@ use crate::plan::{BIG, inverse_rotation_rows};
 use crate::precision::Precision;
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
+pub use limits::DataLimits;
+use limits::code_too_large;
 
 /// The generated distance function and what it needs.
 #[derive(Debug, Clone)]
@@ -70,49 +73,6 @@ struct Gen<'a> {
     too_large: Option<String>,
     /// The scene data's limits: bytes of a chunk, chunks.
     limits: DataLimits,
-}
-
-/// The limits of what a scene's kernel holds: bytes of one scene data chunk (storage buffer),
-/// the number of chunks, and bytes of GLSL of the distance function.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct DataLimits {
-    /// Bytes of one chunk.
-    pub chunk_bytes: usize,
-    /// Chunks.
-    pub chunks: usize,
-    /// Bytes of the distance function's GLSL (`map` and `map_march`): members of a union that
-    /// cannot be grouped (rotated, scaled or warped ones, mixed kinds) are code each, and
-    /// shaderc's optimiser grows worse than linearly with them.
-    pub code_bytes: usize,
-}
-
-impl DataLimits {
-    /// What every Vulkan device offers ([`crate::abi::SCENE_DATA_CHUNK_BYTES`],
-    /// [`crate::abi::SCENE_DATA_MAX_CHUNKS`]).
-    pub const VULKAN: DataLimits = DataLimits {
-        chunk_bytes: crate::abi::SCENE_DATA_CHUNK_BYTES as usize,
-        chunks: crate::abi::SCENE_DATA_MAX_CHUNKS as usize,
-        code_bytes: MAX_MAP_CODE_BYTES,
-    };
-}
-
-/// The largest distance function compiled: 256 KiB of GLSL. Measured on lavapipe's 2-core host
-/// (release build): a union of 250 rotated boxes is 165 KiB and takes shaderc 51 s (4 MB of
-/// SPIR-V), 500 are 317 KiB and take 192 s, 2000 (1.2 MiB) fail inside shaderc after minutes
-/// with an internal error (ID overflow).
-pub const MAX_MAP_CODE_BYTES: usize = 256 << 10;
-
-/// Why a distance function of `bytes` is refused (beyond `limit`).
-fn code_too_large(bytes: usize, limit: usize) -> String {
-    format!(
-        "its distance function is {} KiB of GLSL, and a kernel's is at most {} KiB (shaderc \
-         takes minutes beyond it and fails near 1 MiB): the members of a union that cannot be \
-         grouped (rotated, scaled or warped ones, or of mixed kinds) are code each; members of \
-         one kind that are only translated (and given materials) are read from the scene data \
-         whatever their number",
-        bytes.div_ceil(1024),
-        limit >> 10
-    )
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
