@@ -433,6 +433,16 @@ fn a_tiny_bench_run_prints_the_report() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
     assert_eq!(json["cases"].as_array().unwrap().len(), 2);
+    // Not on a terminal, the progress is one line per step of the run (case or compile), not
+    // one per timed render.
+    let err = String::from_utf8_lossy(&o.stderr);
+    let steps: Vec<&str> = err
+        .lines()
+        .filter(|l| {
+            l.starts_with("seed:") || l.starts_with("scaled-1:") || l.starts_with("compile:")
+        })
+        .collect();
+    assert_eq!(steps.len(), 3, "{err}");
 }
 
 #[test]

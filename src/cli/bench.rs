@@ -79,7 +79,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // The compile measurement needs empty caches: a private scratch folder (0700, random
     // name), removed afterwards and on SIGINT/SIGTERM.
     let cache = sdfmarch::files::scratch_dir("sdfmarch-bench")?;
-    let result = bench::run(&spec, cache.path(), &mut |what| eprintln!("{what}"));
+    let mut status = BenchStatus::new();
+    let result = bench::run(&spec, cache.path(), &mut |what| status.say(what));
+    status.finish();
     drop(cache);
     let report = result.context("bench")?;
     print!("{}", report.table());
@@ -109,4 +111,37 @@ pub fn run(args: BenchArgs) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// What the bench is doing, on the standard error: on a terminal one spinner line with the
+/// current step (each sample's), elsewhere (a log, a pipe) one line per case as it starts, so
+/// a log is not a line per timed render.
+struct BenchStatus {
+    spinner: indicatif::ProgressBar,
+    terminal: bool,
+    case: String,
+}
+
+impl BenchStatus {
+    fn new() -> BenchStatus {
+        use std::io::IsTerminal;
+        BenchStatus {
+            spinner: super::progress::Progress::spinner("bench: starting".into()),
+            terminal: std::io::stderr().is_terminal(),
+            case: String::new(),
+        }
+    }
+
+    fn say(&mut self, what: &str) {
+        let case = what.split(':').next().unwrap_or_default();
+        if !self.terminal && case != self.case {
+            eprintln!("{what}");
+        }
+        self.case = case.to_string();
+        self.spinner.set_message(what.to_string());
+    }
+
+    fn finish(&self) {
+        self.spinner.finish_and_clear();
+    }
 }

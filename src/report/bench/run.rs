@@ -428,14 +428,11 @@ pub fn run(
     }
     let mut validation_problems = problems(renderer.context());
     drop(renderer);
-    progress("compile: cold and warm caches");
     let compile = match spec.seed_size {
-        Some(size) => Some(measure_compile(
-            spec,
-            cache_dir,
-            size,
-            &mut validation_problems,
-        )?),
+        Some(size) => Some({
+            progress("compile: cold and warm caches");
+            measure_compile(spec, cache_dir, size, &mut validation_problems)?
+        }),
         None => None,
     };
     let mut machine = machine_before;
