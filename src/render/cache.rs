@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::{SoftBuiltins, Variant};
-
 use crate::files::sealed::{self, Key, Loaded};
 use crate::gpu;
 use crate::precision::Precision;
@@ -47,7 +46,7 @@ pub const SPIRV_CACHE_DIR: &str = "spirv";
 
 /// Largest kernel cache entry read: the SPIR-V (a few MiB at most) and the scene data (at most
 /// [`crate::abi::SCENE_DATA_MAX_CHUNKS`] chunks of [`crate::abi::SCENE_DATA_CHUNK_BYTES`]).
-pub const MAX_SPIRV_BYTES: u64 =
+pub const MAX_KERNEL_ENTRY_BYTES: u64 =
     (256 << 20) + crate::abi::SCENE_DATA_MAX_CHUNKS as u64 * crate::abi::SCENE_DATA_CHUNK_BYTES;
 
 /// What determines a kernel's SPIR-V besides its source: the compiler and its options
@@ -107,8 +106,8 @@ pub(super) fn encode_kernel(k: &CompiledKernel) -> Vec<u8> {
 
 /// The kernel of a payload written by [`encode_kernel`], its SPIR-V validated
 /// ([`gpu::validate_spirv`]); `Err(why)` for anything else. The last scene data chunk (the only
-/// one below [`crate::abi::SCENE_DATA_CHUNK_BYTES`] of data) is the payload's own buffer, its
-/// bytes moved to the front: no second buffer of the data's size is made.
+/// one of a scene with less than [`crate::abi::SCENE_DATA_CHUNK_BYTES`] of data) is the
+/// payload's own buffer, its bytes moved to the front: no second buffer of its size is made.
 pub(super) fn decode_kernel(mut bytes: Vec<u8>) -> std::result::Result<CompiledKernel, String> {
     let mut r = Reader {
         bytes: &bytes,
@@ -199,7 +198,7 @@ pub(super) fn load_kernel(
             file.display()
         ))
     };
-    match sealed::read(file, key, MAX_SPIRV_BYTES) {
+    match sealed::read(file, key, MAX_KERNEL_ENTRY_BYTES) {
         Loaded::Missing => Ok(None),
         Loaded::Unusable(e) => Err(format!(
             "cannot read the kernel cache entry ({e}): the kernel is compiled without it"

@@ -55,8 +55,8 @@ pub use backend::{CpuReference, RenderBackend};
 pub use cache::KernelSource;
 #[doc(hidden)]
 pub use cache::{
-    CompiledKernel, MAX_SPIRV_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR, kernel_cache_file,
-    kernel_cache_key,
+    CompiledKernel, MAX_KERNEL_ENTRY_BYTES, PIPELINE_CACHE_FILE, SPIRV_CACHE_DIR,
+    kernel_cache_file, kernel_cache_key,
 };
 pub use cpu::{render_cpu, render_cpu_bands, render_cpu_with};
 pub use kernels::CodegenError;
