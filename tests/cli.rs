@@ -582,32 +582,12 @@ fn emitted_glsl_compiles_with_glslang_validator_as_is() {
     );
 }
 
-/// A union of `n` spheres on a square grid.
-fn sphere_grid(n: usize) -> String {
-    let side = (n as f64).sqrt().ceil() as usize;
-    let items: Vec<String> = (0..n)
-        .map(|i| {
-            format!(
-                "Translate(offset: ({}, 0.0, {}), child: Sphere(radius: 0.3))",
-                (i % side) as f64 - side as f64 / 2.0,
-                (i / side) as f64 - side as f64 / 2.0
-            )
-        })
-        .collect();
-    format!(
-        "Scene(camera: (eye: (0.0, 30.0, -60.0), target: (0.0, 0.0, 0.0), fov: 50.0), \
-         lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), intensity: 1.0)], \
-         root: Union([{}]))",
-        items.join(",\n")
-    )
-}
-
 #[test]
 fn a_large_scene_says_on_a_terminal_that_it_is_being_read_and_prepared() {
     // `script` gives the command a terminal (indicatif draws only on one); the progress is
     // shown from the first moment (SDFMARCH_PROGRESS_AFTER_MS=0) instead of after 400 ms.
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("grid.ron"), sphere_grid(20_000)).unwrap();
+    std::fs::write(dir.path().join("grid.ron"), common::sphere_grid(20_000)).unwrap();
     let bin = env!("CARGO_BIN_EXE_sdfmarch");
     let run = |extra: &str| {
         let o = std::process::Command::new("script")

@@ -11,6 +11,9 @@ use std::time::Duration;
 use sdfmarch::frame::codec::read_frame_file;
 use sdfmarch::frame::output::write_image;
 
+#[path = "common/mod.rs"]
+mod common;
+
 /// A cheap scene: one sphere, few steps, no AO, so a large image renders in seconds.
 const SPHERE: &str = "Scene(
     camera: (eye: (0.0, 0.0, -4.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), fov: 30.0),
@@ -424,29 +427,6 @@ fn check_seed_normals(frame: &sdfmarch::frame::Frame) {
     );
 }
 
-/// A flat grid of `n` spheres (the scene of docs/scale.md's large-scene figures), as RON.
-fn sphere_grid(n: usize) -> String {
-    let side = (n as f64).sqrt().ceil() as usize;
-    let step = 20.0 / side as f64;
-    let items: Vec<String> = (0..n)
-        .map(|i| {
-            let (x, z) = (i % side, i / side);
-            format!(
-                "Translate(offset: ({:.4}, 0.0, {:.4}), child: Sphere(radius: {:.4}))",
-                -10.0 + x as f64 * step,
-                -10.0 + z as f64 * step,
-                0.4 * step
-            )
-        })
-        .collect();
-    format!(
-        "Scene(camera: (eye: (0.0, 8.0, -14.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), \
-         fov: 50.0), lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), \
-         intensity: 1.0)], root: Union([{}]))",
-        items.join(",\n")
-    )
-}
-
 #[test]
 fn a_scene_of_50000_primitives_renders_within_a_bounded_resident_set() {
     // 50 000 spheres at 64x48: the scene, its plan and its scene data (BVH, cell lists) and
@@ -454,7 +434,7 @@ fn a_scene_of_50000_primitives_renders_within_a_bounded_resident_set() {
     // scene checked as one JSON value and the data held twice over took 425 MiB; now ~240 MiB.
     const BOUND_KIB: u64 = 320 * 1024;
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("grid.ron"), sphere_grid(50_000)).unwrap();
+    std::fs::write(dir.path().join("grid.ron"), common::sphere_grid(50_000)).unwrap();
     let mut cmd = sdfmarch();
     cmd.current_dir(dir.path()).args([
         "render",

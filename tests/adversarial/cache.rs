@@ -112,32 +112,13 @@ fn another_scenes_kernel_under_this_key_is_refused_and_rebuilt() {
     );
 }
 
-/// A union of 400 spheres on a 20 × 20 grid: more than a kernel holds as literals, so its
-/// kernel reads its culling structures (BVH, cell lists) from scene data.
-fn sphere_field() -> String {
-    let items: Vec<String> = (0..400)
-        .map(|i| {
-            let (x, z) = (f64::from(i % 20), f64::from(i / 20));
-            format!(
-                "Translate(offset: ({:.2}, 0.0, {:.2}), child: Sphere(radius: 0.4))",
-                x - 9.5,
-                z - 9.5
-            )
-        })
-        .collect();
-    format!(
-        "Scene(camera: (eye: (0.0, 8.0, -14.0), target: (0.0, 0.0, 0.0), fov: 50.0), \
-         lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), intensity: 1.0)], \
-         root: Union([{}]))",
-        items.join(", ")
-    )
-}
-
 #[test]
 fn a_kernel_with_scene_data_comes_from_the_cache_whole_and_a_changed_byte_of_it_is_found() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    std::fs::write(d.join("field.ron"), sphere_field()).unwrap();
+    // 400 spheres: more than a kernel holds as literals, so it reads its culling structures
+    // (BVH, cell lists) from scene data.
+    std::fs::write(d.join("field.ron"), common::sphere_grid(400)).unwrap();
     let args = ["render", "field.ron", "--size", "32x24", "-o", "f.png"];
     let first = run(d, &args);
     assert_ok(&first);

@@ -102,3 +102,26 @@ pub fn renderer() -> VulkanRenderer {
         )
     })
 }
+
+/// A flat grid of `n` spheres (the scene of docs/scale.md's large-scene figures), as RON.
+pub fn sphere_grid(n: usize) -> String {
+    let side = (n as f64).sqrt().ceil() as usize;
+    let step = 20.0 / side as f64;
+    let items: Vec<String> = (0..n)
+        .map(|i| {
+            let (x, z) = (i % side, i / side);
+            format!(
+                "Translate(offset: ({:.4}, 0.0, {:.4}), child: Sphere(radius: {:.4}))",
+                -10.0 + x as f64 * step,
+                -10.0 + z as f64 * step,
+                0.4 * step
+            )
+        })
+        .collect();
+    format!(
+        "Scene(camera: (eye: (0.0, 8.0, -14.0), target: (0.0, 0.0, 0.0), up: (0.0, 1.0, 0.0), \
+         fov: 50.0), lights: [Point(position: (-4.0, 7.0, -6.0), color: (1.0, 1.0, 1.0), \
+         intensity: 1.0)], root: Union([{}]))",
+        items.join(",\n")
+    )
+}
