@@ -144,13 +144,15 @@ impl Prepared<'_> {
                 dispatch,
                 ..
             } => {
+                // The path the generated kernels' renders take (VulkanRenderer::render): records
+                // decoded straight from the read-back buffers into the frame, so the host work
+                // is the same on both sides of the ratio.
                 let start = Instant::now();
-                let r = ctx.render(kernel, w, h, dispatch, &mut |_, _| {})?;
-                let frame = r.to_frame();
+                let r = ctx.render_frame(kernel, w, h, dispatch, &mut |_, _| {})?;
                 Ok(Timed {
                     wall: start.elapsed().as_secs_f64(),
                     gpu: r.timing.gpu_span_ns.map(|n| n * 1e-9),
-                    frame,
+                    frame: r.frame,
                 })
             }
         }
