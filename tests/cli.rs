@@ -652,3 +652,33 @@ fn a_scene_whose_kernel_code_would_take_minutes_to_compile_is_refused_at_once() 
         );
     }
 }
+
+#[test]
+fn a_shard_reports_the_rays_per_second_of_its_own_pixels() {
+    // A third of a 64×48 image: its rays per second are of its 1024 pixels, not the image's
+    // 3072 (the summary said 41 870 Mrays/s for a shard of a 65535² image).
+    let dir = tempfile::tempdir().unwrap();
+    let o = sdfmarch(
+        dir.path(),
+        &[
+            "render",
+            "--size",
+            "64x48",
+            "--tile",
+            "16x16",
+            "--shard",
+            "1/3",
+            "-o",
+            "s.sdfpart",
+            "--json",
+            "r.json",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("r.json")).unwrap()).unwrap();
+    let pixels = json["hit_pixels"].as_u64().unwrap() + json["missed_pixels"].as_u64().unwrap();
+    assert_eq!(pixels, 1024);
+    let rays = json["mrays_per_s"].as_f64().unwrap() * json["render_s"].as_f64().unwrap() * 1e6;
+    assert!((rays - 1024.0).abs() < 1.0, "{rays} rays for 1024 pixels");
+}

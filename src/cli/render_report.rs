@@ -129,7 +129,8 @@ impl RenderReport {
             wall_s,
             compile_s: r.compile_s,
             render_s: r.render_s,
-            mrays_per_s: f64::from(w) * f64::from(h) / render_s / 1e6,
+            // The pixels this process rendered: a shard's share, not the whole image's.
+            mrays_per_s: r.stats.pixels as f64 / render_s / 1e6,
             kernel_source: r.kernel_source,
             gpu_s: r.gpu_s,
             tiles: r.tiles,
