@@ -141,11 +141,56 @@ impl PixelRecord {
         }
     }
 
+    /// The record's [`PIXEL_RECORD_BYTES`] bytes as the kernel writes them (little-endian, in
+    /// the ABI's order): the inverse of [`PixelRecord::decode`].
+    pub fn encode(&self) -> [u8; PIXEL_RECORD_BYTES as usize] {
+        let words = [
+            self.rgba[0].to_bits(),
+            self.rgba[1].to_bits(),
+            self.rgba[2].to_bits(),
+            self.rgba[3].to_bits(),
+            self.t.to_bits(),
+            self.steps,
+            self.material,
+            self.outcome,
+            self.normal[0].to_bits(),
+            self.normal[1].to_bits(),
+            self.normal[2].to_bits(),
+            self.pad.to_bits(),
+        ];
+        let mut out = [0u8; PIXEL_RECORD_BYTES as usize];
+        for (o, w) in out.chunks_exact_mut(4).zip(words) {
+            o.copy_from_slice(&w.to_le_bytes());
+        }
+        out
+    }
+
     /// Decodes records from the bytes of a read-back buffer (little-endian).
     pub fn decode_all(bytes: &[u8]) -> Vec<PixelRecord> {
         bytes
             .chunks_exact(PIXEL_RECORD_BYTES as usize)
             .map(PixelRecord::decode)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_decodes_from_what_it_encodes() {
+        let r = PixelRecord {
+            rgba: [0.25, -1.5, f32::MAX, 1.0],
+            t: 7.0e-3,
+            steps: 3,
+            material: u32::MAX,
+            outcome: 2,
+            normal: [0.0, -0.0, 1.0],
+            pad: 0.0,
+        };
+        let bytes = r.encode();
+        assert_eq!(PixelRecord::decode(&bytes), r);
+        assert_eq!(&bytes[20..24], &3u32.to_le_bytes(), "steps at byte 20");
     }
 }

@@ -205,27 +205,9 @@ mod tests {
         }
     }
 
-    /// A record's bytes as the kernel writes them (little-endian, ABI order).
+    /// The records' bytes as the kernel writes them ([`PixelRecord::encode`]).
     fn bytes(records: &[PixelRecord]) -> Vec<u8> {
-        let mut out = Vec::new();
-        for r in records {
-            let words = [
-                r.rgba[0].to_bits(),
-                r.rgba[1].to_bits(),
-                r.rgba[2].to_bits(),
-                r.rgba[3].to_bits(),
-                r.t.to_bits(),
-                r.steps,
-                r.material,
-                r.outcome,
-                r.normal[0].to_bits(),
-                r.normal[1].to_bits(),
-                r.normal[2].to_bits(),
-                r.pad.to_bits(),
-            ];
-            out.extend(words.iter().flat_map(|w| w.to_le_bytes()));
-        }
-        out
+        records.iter().flat_map(PixelRecord::encode).collect()
     }
 
     #[test]
