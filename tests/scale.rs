@@ -107,6 +107,43 @@ fn a_large_render_streams_its_image_within_a_bounded_resident_set() {
     assert_eq!((img.width(), img.height()), (8192, 1024));
 }
 
+#[test]
+fn the_largest_image_is_accepted_and_a_share_of_it_renders_within_a_bounded_resident_set() {
+    // 65535×65535, the largest --size: nothing is sized by the whole image. One shard of 4096
+    // (16 rows of 256×16 tiles, a million pixels) renders and writes its part file within the
+    // same 256 MiB bound.
+    const BOUND_KIB: u64 = 256 * 1024;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("sphere.ron"), SPHERE).unwrap();
+    let mut cmd = sdfmarch();
+    cmd.current_dir(dir.path()).args([
+        "render",
+        "sphere.ron",
+        "--size",
+        "65535x65535",
+        "--tile",
+        "256x16",
+        "--shard",
+        "1/4096",
+        "-o",
+        "share.sdfpart",
+    ]);
+    let (kib, status) = peak_rss_kib(cmd);
+    assert!(
+        status.success(),
+        "render 65535x65535 --shard 1/4096: {status}"
+    );
+    assert!(
+        kib > 0 && kib <= BOUND_KIB,
+        "peak RSS {} MiB > {} MiB",
+        kib / 1024,
+        BOUND_KIB / 1024
+    );
+    let part = std::fs::read(dir.path().join("share.sdfpart")).unwrap();
+    // 16 rows of 65535 pixels at 41 bytes a pixel, and a header.
+    assert!(part.len() as u64 >= 16 * 65535 * 41, "{} bytes", part.len());
+}
+
 /// Renders `args` in `shards` shards with `xargs -P`, merges them to PNG and EXR and checks
 /// both are byte-identical to the single render's.
 fn shards_match_the_single_render(dir: &Path, args: &[&str], shards: u32) {
