@@ -16,6 +16,16 @@ pub enum Precision {
     F64,
 }
 
+impl Precision {
+    /// The value `v` as this precision holds it (rounded to nearest, widened back to f64).
+    pub fn round(self, v: f64) -> f64 {
+        match self {
+            Precision::F32 => f64::from(v as f32),
+            Precision::F64 => v,
+        }
+    }
+}
+
 impl std::fmt::Display for Precision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {

@@ -3,10 +3,10 @@
 
 use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::program::Program;
-use sdfmarch::cpu::real::Real;
 use sdfmarch::cpu::sdf::eval;
-use sdfmarch::cpu::vec3::V3;
 use sdfmarch::frame::{NO_MATERIAL, Outcome};
+use sdfmarch::plan::real::Real;
+use sdfmarch::plan::vec3::V3;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Node, Scene, Settings};
 use sdfmarch::{Precision, cpu};

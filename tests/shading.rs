@@ -10,9 +10,9 @@
 
 use glam::DVec3;
 use sdfmarch::cpu::Shader;
-use sdfmarch::cpu::vec3::V3;
 use sdfmarch::frame::Outcome;
 use sdfmarch::oracle::Oracle;
+use sdfmarch::plan::vec3::V3;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Scene, ShadowSettings};
 

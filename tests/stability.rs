@@ -24,10 +24,10 @@ use std::path::Path;
 use sdfmarch::Precision;
 use sdfmarch::codegen::{self, Variant};
 use sdfmarch::cpu::Shader;
-use sdfmarch::cpu::vec3::V3;
 use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
 use sdfmarch::plan::march::Algorithm;
+use sdfmarch::plan::vec3::V3;
 use sdfmarch::render::diagnostics::TrigOptions;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{

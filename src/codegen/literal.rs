@@ -1,5 +1,5 @@
 //! Scene parameters as GLSL literals, converted exactly as the CPU reference converts them
-//! ([`crate::cpu::real::Real::of`]): f32 values print as the shortest decimal that round-trips
+//! ([`crate::plan::real::Real::of`]): f32 values print as the shortest decimal that round-trips
 //! (checked through the f64 parse glslang performs), f64 values with the `lf` suffix.
 
 use glam::DVec3;
@@ -13,10 +13,7 @@ pub struct Lit(pub Precision);
 impl Lit {
     /// The value `v` as the kernel's precision sees it (`T::of(v)`, widened back to f64).
     pub fn conv(self, v: f64) -> f64 {
-        match self.0 {
-            Precision::F32 => f64::from(v as f32),
-            Precision::F64 => v,
-        }
+        self.0.round(v)
     }
 
     /// The scalar literal of `T::of(v)`.

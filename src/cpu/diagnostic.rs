@@ -4,9 +4,9 @@
 
 use rayon::prelude::*;
 
-use super::real::Real;
 use super::shade::{PixelDiagnostics, Shader};
 use crate::frame::Frame;
+use crate::plan::real::Real;
 use crate::precision::Precision;
 use crate::scene::Scene;
 

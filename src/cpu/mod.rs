@@ -4,21 +4,19 @@
 pub mod analytic;
 pub mod diagnostic;
 pub mod program;
-pub mod real;
 pub mod repeat;
 pub mod sdf;
 pub mod shade;
 pub mod slab;
 pub mod trig;
-pub mod vec3;
 
 use rayon::prelude::*;
 
 use crate::frame::Frame;
 use crate::plan::march::Algorithm;
+use crate::plan::real::Real;
 use crate::precision::Precision;
 use crate::scene::Scene;
-use real::Real;
 pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};
 
 /// Renders a scene on the CPU. `progress` is called with the number of rows finished so far

@@ -1,10 +1,12 @@
 //! Distance evaluation of the lowered scene: the formulas every backend implements. The GLSL
 //! library in `shaders/` follows these line by line, in the same order of operations.
 
-use super::program::{Bound, CNode, CulledUnion, GroupNode, MarchUnion, Reach, UnionPart};
-use super::real::{Real, clamp};
 use super::trig;
-use super::vec3::V3;
+use crate::plan::real::{Real, clamp};
+use crate::plan::tree::{
+    Bound, CulledUnion, GroupNode, Item, LNode, MarchUnion, Op, Reach, UnionPart,
+};
+use crate::plan::vec3::V3;
 
 /// A distance sample: signed distance and the material id of the nearest surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,15 +59,15 @@ pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
 }
 
 /// Evaluates a node at a point of its local space.
-pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
-    match n {
-        CNode::Sphere { .. }
-        | CNode::Cuboid { .. }
-        | CNode::Plane { .. }
-        | CNode::Torus { .. }
-        | CNode::Cylinder { .. }
-        | CNode::Capsule { .. } => eval_primitive(n, p),
-        CNode::Union(children) => {
+pub fn eval<T: Real>(n: &LNode<T>, p: V3<T>) -> Sample<T> {
+    match &n.op {
+        Op::Sphere { .. }
+        | Op::Cuboid { .. }
+        | Op::Plane { .. }
+        | Op::Torus { .. }
+        | Op::Cylinder { .. }
+        | Op::Capsule { .. } => eval_primitive(&n.op, p),
+        Op::Union(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
                 let b = eval(c, p);
@@ -75,9 +77,9 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             acc
         }
-        CNode::CulledUnion(u) => culled_union(u, p),
-        CNode::MarchUnion(u) => march_union(u, p),
-        CNode::Intersection(children) => {
+        Op::CulledUnion(u) => culled_union(u, p),
+        Op::MarchUnion(u) => march_union(u, p),
+        Op::Intersection(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
                 let b = eval(c, p);
@@ -87,12 +89,12 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             acc
         }
-        CNode::Subtract(base, cut) => {
+        Op::Subtract(base, cut) => {
             let a = eval(base, p);
             let b = eval(cut, p);
             s(a.d.max(-b.d), a.mat)
         }
-        CNode::SmoothUnion { k, children } => {
+        Op::SmoothUnion { k, children } => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
                 let b = eval(c, p);
@@ -100,7 +102,7 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             acc
         }
-        CNode::SmoothIntersection { k, children } => {
+        Op::SmoothIntersection { k, children } => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
                 let b = eval(c, p);
@@ -108,36 +110,36 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             }
             acc
         }
-        CNode::SmoothSubtract { k, base, cut } => {
+        Op::SmoothSubtract { k, base, cut } => {
             let a = eval(base, p);
             let b = eval(cut, p);
             let r = smooth_max(a, s(-b.d, a.mat), *k);
             s(r.d, a.mat)
         }
-        CNode::Translate { offset, child } => eval(child, p - *offset),
-        CNode::Rotate { rows, child } => eval(
+        Op::Translate { offset, child } => eval(child, p - *offset),
+        Op::Rotate { rows, child } => eval(
             child,
             V3::new(rows[0].dot(p), rows[1].dot(p), rows[2].dot(p)),
         ),
-        CNode::Scale { s: f, inv, child } => {
+        Op::Scale { s: f, inv, child } => {
             let r = eval(child, p * *inv);
             s(r.d * *f, r.mat)
         }
-        CNode::Twist { .. } | CNode::Bend { .. } | CNode::Repeat { .. } => eval_warp(n, p),
-        CNode::Mirror { axis, child } => {
+        Op::Twist { .. } | Op::Bend { .. } | Op::Repeat { .. } => eval_warp(&n.op, p),
+        Op::Mirror { axis, child } => {
             let mut q = p;
             q[*axis] = q[*axis].abs();
             eval(child, q)
         }
-        CNode::Round { r, child } => {
+        Op::Round { r, child } => {
             let c = eval(child, p);
             s(c.d - *r, c.mat)
         }
-        CNode::Onion { t, child } => {
+        Op::Onion { t, child } => {
             let c = eval(child, p);
             s(c.d.abs() - *t, c.mat)
         }
-        CNode::Displace { amp, freq, child } => {
+        Op::Displace { amp, freq, child } => {
             let c = eval(child, p);
             s(c.d + *amp * noise(p, *freq), c.mat)
         }
@@ -145,22 +147,22 @@ pub fn eval<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
 }
 
 /// Evaluates a primitive leaf.
-fn eval_primitive<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+fn eval_primitive<T: Real>(n: &Op<T>, p: V3<T>) -> Sample<T> {
     let zero = T::zero();
     match n {
-        CNode::Sphere { r, mat } => s(p.length() - *r, *mat),
-        CNode::Cuboid { b, r, mat } => {
+        Op::Sphere { r, mat } => s(p.length() - *r, *mat),
+        Op::Cuboid { b, r, mat } => {
             let q = p.abs() - *b;
             let outside = q.max_s(zero).length();
             let inside = q.max_element().min(zero);
             s(outside + inside - *r, *mat)
         }
-        CNode::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
-        CNode::Torus { major, minor, mat } => {
+        Op::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
+        Op::Torus { major, minor, mat } => {
             let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
             s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
         }
-        CNode::Cylinder { r, h, mat } => {
+        Op::Cylinder { r, h, mat } => {
             let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
             let dy = p.y.abs() - *h;
             let inside = dx.max(dy).min(zero);
@@ -168,7 +170,7 @@ fn eval_primitive<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
             let oy = dy.max(zero);
             s(inside + (ox * ox + oy * oy).sqrt(), *mat)
         }
-        CNode::Capsule { r, h, mat } => {
+        Op::Capsule { r, h, mat } => {
             let y = p.y - clamp(p.y, -*h, *h);
             s(V3::new(p.x, y, p.z).length() - *r, *mat)
         }
@@ -177,11 +179,11 @@ fn eval_primitive<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
 }
 
 /// Evaluates a twist, bend or repetition: its child at the warped point.
-fn eval_warp<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
+fn eval_warp<T: Real>(n: &Op<T>, p: V3<T>) -> Sample<T> {
     let zero = T::zero();
     let half = T::of(0.5);
     match n {
-        CNode::Twist {
+        Op::Twist {
             axis,
             plane,
             rate,
@@ -204,7 +206,7 @@ fn eval_warp<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
                 }
             }
         }
-        CNode::Bend { rate, reach, child } => {
+        Op::Bend { rate, reach, child } => {
             let angle = *rate * p.x;
             let (sn, c) = trig::sin_cos(angle);
             let q = V3::new(c * p.x - sn * p.y, sn * p.x + c * p.y, p.z);
@@ -217,7 +219,7 @@ fn eval_warp<T: Real>(n: &CNode<T>, p: V3<T>) -> Sample<T> {
                 }
             }
         }
-        CNode::Repeat {
+        Op::Repeat {
             period,
             inv,
             half: limit,
@@ -335,11 +337,11 @@ impl<T: Real> Nearest<T> {
         }
     }
 
-    fn take_item(&mut self, item: &super::program::Item<T>, p: V3<T>) {
+    fn take_item(&mut self, item: &Item<T>, p: V3<T>) {
         self.offer(eval(&item.prim, p - item.offset), item.child);
     }
 
-    fn take_items(&mut self, items: &[super::program::Item<T>], p: V3<T>) {
+    fn take_items(&mut self, items: &[Item<T>], p: V3<T>) {
         for item in items {
             self.take_item(item, p);
         }

@@ -2,11 +2,11 @@
 //! kernel (`shaders/lib/march.glsl`, `shaders/shade.glsl`) follows these in the same order.
 
 use super::program::{CRest, Program};
-use super::real::{Real, clamp};
 use super::sdf::{Sample, eval};
-use super::vec3::V3;
 use crate::frame::Outcome;
 use crate::plan::march::Algorithm;
+use crate::plan::real::{Real, clamp};
+use crate::plan::vec3::V3;
 use crate::plan::view::View;
 use crate::precision::Precision;
 use crate::scene::numerics::{effective_epsilons, normal_noise};

@@ -1,7 +1,7 @@
 //! Sine and cosine of warp and noise angles, range-reduced to [−π, π] first, with the constants
 //! of [`crate::plan::trig`] (which explains the reduction).
 
-use super::real::Real;
+use crate::plan::real::Real;
 use crate::plan::trig::{INV_TWO_PI, TWO_PI_HI, TWO_PI_LO};
 
 /// `x` reduced to about [−π, π]: `x − 2πk` for the nearest whole k (see the module documentation;

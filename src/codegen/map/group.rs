@@ -4,8 +4,8 @@
 use glam::DVec3;
 
 use super::{DataAt, DataLimits, Gen};
-use crate::plan::cull::{self, GroupPlan, PrimKind};
-use crate::scene::Node;
+use crate::plan::cull::{self, PrimKind};
+use crate::plan::tree::{Group, LNode, Op};
 
 /// Where a placed group's data lies and how its items are laid out.
 struct Layout<'p> {
@@ -66,8 +66,7 @@ impl Gen<'_> {
     pub(super) fn group(
         &mut self,
         i: usize,
-        children: &[Node],
-        group: &GroupPlan,
+        group: &Group<f64>,
         p: &str,
         take: &dyn Fn(&str, &str, &str) -> String,
     ) {
@@ -77,7 +76,7 @@ impl Gen<'_> {
         let (file, call) = Self::prim_call(group.kind, &i.to_string());
         let uses_b = group.kind != PrimKind::Sphere;
         let stride = 1 + usize::from(uses_b) + usize::from(self.track);
-        let (nodes, items) = self.group_data(children, group, uses_b);
+        let (nodes, items) = self.group_data(group, uses_b);
         let saved = self.data_mark();
         let room = self
             .alloc(nn * 2)
@@ -101,23 +100,23 @@ impl Gen<'_> {
                 }
                 return;
             }
-            // No room: the members one by one, unguarded.
-            let indices = cull::child_indices(children, i);
+            // No room: the members one by one, unguarded (each with its translation).
             for item in &group.items {
-                let child = &children[item.child];
-                self.index = indices[item.child];
-                let (dc, mc) = self.node(child, p);
+                let translated = item.translate.map(|at| LNode {
+                    at,
+                    op: Op::Translate {
+                        offset: item.offset,
+                        child: Box::new(item.prim.clone()),
+                    },
+                });
+                let (dc, mc) = self.node(translated.as_ref().unwrap_or(&item.prim), p);
                 let t = take(&dc, &mc, &format!("{}u", item.child));
                 self.line(t);
             }
             return;
         };
         self.includes.insert(file);
-        let root = &group.nodes[0].aabb;
-        let (rlo, rhi) = (
-            self.v3(cull::capped(root.min)),
-            self.v3(cull::capped(root.max)),
-        );
+        let (rlo, rhi) = (self.v(group.nodes[0].lo), self.v(group.nodes[0].hi));
         let l = Layout {
             i,
             p,
@@ -132,7 +131,7 @@ impl Gen<'_> {
             items_at,
         };
         let grid = group.grid.as_ref().and_then(|g| {
-            self.grid_data(g)
+            self.grid_data(&g.plan)
                 .map(|(cells, entries)| (g, cells, entries))
         });
         self.line(format!(
@@ -148,7 +147,7 @@ impl Gen<'_> {
         leaf.extend(self.item_code(&l, ic, take));
         leaf.push("}".to_string());
         if let Some((g, cells, entries)) = &grid {
-            self.cell_lists_code(&l, g, *cells, *entries, take);
+            self.cell_lists_code(&l, &g.plan, *cells, *entries, take);
         }
         self.descent_code(&l, &leaf, grid.is_some());
         self.walk_code(&l, &leaf, grid.is_some());
@@ -157,51 +156,36 @@ impl Gen<'_> {
 
     /// The group's data: nodes (lo, skip), (hi, 8 · start + count); items (offset, p0)[, params]
     /// [, (mat, child)].
-    fn group_data(
-        &self,
-        children: &[Node],
-        group: &GroupPlan,
-        uses_b: bool,
-    ) -> (Vec<f64>, Vec<f64>) {
+    fn group_data(&self, group: &Group<f64>, uses_b: bool) -> (Vec<f64>, Vec<f64>) {
         let nn = group.nodes.len();
         let ni = group.items.len();
         let stride = 1 + usize::from(uses_b) + usize::from(self.track);
         // Nodes: (lo, skip), (hi, 8 · start + count); items: (offset, p0)[, params][, (mat, child)].
         let mut nodes = Vec::with_capacity(nn * 8);
         for n in &group.nodes {
-            let lo = cull::capped(n.aabb.min);
-            let hi = cull::capped(n.aabb.max);
+            let (lo, hi) = (n.lo, n.hi);
             let count = n.end - n.start;
             nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
             nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + count)]);
         }
         let mut items = Vec::with_capacity(ni * stride * 4);
         for item in &group.items {
-            let o = item.single.offset;
-            let (p0, rest) = match cull::single_prim(&children[item.child]) {
-                Node::Sphere { radius } => (*radius, [0.0; 4]),
-                Node::Cuboid { half, rounding } => {
-                    let bb = *half - DVec3::splat(*rounding);
-                    (*rounding, [bb.x, bb.y, bb.z, 0.0])
+            let o = item.offset;
+            let (p0, rest, mat) = match &item.prim.op {
+                Op::Sphere { r, mat } => (*r, [0.0; 4], mat),
+                Op::Cuboid { b, r, mat } => (*r, [b.x, b.y, b.z, 0.0], mat),
+                Op::Torus { major, minor, mat } => (*major, [*minor, 0.0, 0.0, 0.0], mat),
+                Op::Cylinder { r, h, mat } | Op::Capsule { r, h, mat } => {
+                    (*r, [*h, 0.0, 0.0, 0.0], mat)
                 }
-                Node::Torus { major, minor } => (*major, [*minor, 0.0, 0.0, 0.0]),
-                Node::Cylinder {
-                    radius,
-                    half_height,
-                }
-                | Node::Capsule {
-                    radius,
-                    half_height,
-                } => (*radius, [*half_height, 0.0, 0.0, 0.0]),
-                other => unreachable!("a group holds primitives, not {}", other.kind()),
+                other => unreachable!("a group holds primitives, not {other:?}"),
             };
             items.extend([o.x, o.y, o.z, p0]);
             if uses_b {
                 items.extend(rest);
             }
             if self.track {
-                let mat = self.analysis.nodes[item.single.prim].material;
-                items.extend([f64::from(mat), item.child as f64, 0.0, 0.0]);
+                items.extend([f64::from(*mat), f64::from(item.child), 0.0, 0.0]);
             }
         }
         (nodes, items)

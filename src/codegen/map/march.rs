@@ -5,13 +5,11 @@
 use std::fmt::Write as _;
 
 use super::Gen;
-use crate::plan::cull::LowerBound;
-use crate::plan::march::TopUnion;
-use crate::scene::Node;
+use crate::plan::tree::{Bound, MarchUnion};
 
 impl Gen<'_> {
     /// The guard test of a child: true where its bound (times `l`) does not exceed `thr`.
-    fn march_guard(&self, b: &LowerBound, p: &str, thr: &str) -> String {
+    fn march_guard(&self, b: &Bound<f64>, p: &str, thr: &str) -> String {
         format!("!{}", self.cull_test(b, p, thr))
     }
 
@@ -19,26 +17,23 @@ impl Gen<'_> {
     pub(super) fn march_union(
         &mut self,
         i: usize,
-        n: &Node,
-        children: &[Node],
-        plan: &TopUnion,
+        u: &MarchUnion<f64>,
         p: &str,
     ) -> (String, String) {
-        let rel = self.culled_start(i, plan.first_mat, plan.scale, p);
+        let rel = self.culled_start(i, u.first_mat, u.scale, p);
         let track = self.track;
-        for c in &plan.children {
+        for c in &u.parts {
             match &c.guard {
                 None => self.line("{"),
                 Some(b) => {
                     let l = self.s(c.lipschitz);
-                    self.line(format!("PRECISE real g{} = t{i} * {l};", c.node));
-                    let test = self.march_guard(b, p, &format!("g{}", c.node));
+                    self.line(format!("PRECISE real g{} = t{i} * {l};", c.order));
+                    let test = self.march_guard(b, p, &format!("g{}", c.order));
                     self.line(format!("CULL_WHERE({test}) {{"));
                 }
             }
-            self.index = c.node;
-            let (dc, mc) = self.node(&children[c.position], p);
-            let e = format!("e{}", c.node);
+            let (dc, mc) = self.node(&c.node, p);
+            let e = format!("e{}", c.order);
             self.line(format!(
                 "    PRECISE real {e} = {dc} * {};",
                 self.s(c.inv_lipschitz)
@@ -48,7 +43,7 @@ impl Gen<'_> {
                 let _ = write!(
                     take,
                     "if ({e} < d{i} || ({e} == d{i} && {node}u < idx_{i})) {{ d{i} = {e}; mid_{i} = {mc}; idx_{i} = {node}u; ",
-                    node = c.node
+                    node = c.order
                 );
             } else {
                 let _ = write!(take, "if ({e} < d{i}) {{ d{i} = {e}; ");
@@ -57,11 +52,10 @@ impl Gen<'_> {
             self.line(format!("    {take}"));
             self.line("}");
         }
-        self.index = i + n.node_count();
         let m = if track {
             format!("mid_{i}")
         } else {
-            format!("{}u", plan.first_mat)
+            format!("{}u", u.first_mat)
         };
         (format!("d{i}"), m)
     }

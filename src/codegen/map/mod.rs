@@ -1,15 +1,16 @@
-//! The scene's distance function as GLSL: `Sample map(real3 p)`, straight-line code generated
-//! from the tree in the pre-order of [`crate::scene::Analysis::nodes`], each parameter baked in
-//! as a literal converted as [`crate::cpu::program::Program`] converts it, each node following
-//! its formula in `src/cpu/sdf.rs`. Material ids are tracked per node (`mid_N` variables) only
-//! when asked to; otherwise the single material is a constant of the result.
+//! The scene's distance function as GLSL: `Sample map(real3 p)`, straight-line code written out
+//! from the lowered tree of [`crate::plan::lower`] (the one the CPU reference evaluates), each
+//! node's variables named by its pre-order index in the scene, each parameter baked in as a
+//! literal of the kernel's precision, each node following its formula in `src/cpu/sdf.rs`.
+//! Material ids are tracked per node (`mid_N` variables) only when asked to; otherwise the single
+//! material is a constant of the result.
 //!
-//! With culling, unions follow their [`crate::plan::cull::UnionPlan`] exactly as `src/cpu/sdf.rs`
-//! evaluates `CNode::CulledUnion`: children in the planned order behind their bounds
-//! (`shaders/lib/cull.glsl`), groups of primitives in the scene data (read-only storage
-//! buffers declared before `map`) walked through their BVH with the same skip pointers.
+//! Culled unions follow their plan exactly as `src/cpu/sdf.rs` evaluates `Op::CulledUnion`:
+//! children in the planned order behind their bounds (`shaders/lib/cull.glsl`), groups of
+//! primitives in the scene data (read-only storage buffers declared before `map`) walked through
+//! their BVH with the same skip pointers.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
 use glam::DVec3;
@@ -20,11 +21,13 @@ mod march;
 mod repeat;
 
 use super::literal::Lit;
-use crate::plan::cull::{self, LowerBound, Part, PrimKind, UnionPlan};
-use crate::plan::march::{MarchPlan, Rest, TopUnion};
-use crate::plan::{BIG, inverse_rotation_rows};
+use crate::plan::BIG;
+use crate::plan::cull::{self, LowerBound, PrimKind};
+use crate::plan::lower::Lowering;
+use crate::plan::march::{MarchPlan, Rest};
+use crate::plan::tree::{Bound, CulledUnion, LNode, Op, UnionPart};
+use crate::plan::vec3::V3;
 use crate::precision::Precision;
-use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node};
 pub use limits::DataLimits;
 use limits::code_too_large;
@@ -61,14 +64,9 @@ struct Gen<'a> {
     /// Scene data of culled unions' groups, in chunks (values, converted to the precision by
     /// the kernel).
     data: Vec<Vec<f64>>,
-    index: usize,
     includes: BTreeSet<&'static str>,
     trig: bool,
     leaf_materials: Vec<u32>,
-    /// Lower bounds of every node when culling.
-    bounds: Option<Vec<Option<LowerBound>>>,
-    /// The top unions of the march's distance, while generating `map_march`.
-    top: Option<&'a BTreeMap<usize, TopUnion>>,
     /// The first group that found no room ([`MapCode::too_large`]).
     too_large: Option<String>,
     /// The scene data's limits: bytes of a chunk, chunks.
@@ -83,53 +81,30 @@ const MAP_POINT: &str = "p";
 /// Where data lies in the scene data: (chunk, first element).
 type DataAt = (usize, usize);
 
-/// `map_march`, the march's distance of a plan whose rest is a tree of top unions.
-fn march_map(g: &mut Gen, root: &Node, plan: &MarchPlan) -> Option<String> {
-    let Rest::Unions(unions) = &plan.rest else {
-        return None;
-    };
-    // A generator of its own (it borrows the plan), carrying on the map's data, includes and
-    // materials.
-    let mut sub = Gen {
-        analysis: g.analysis,
-        lit: g.lit,
-        track: g.track,
-        body: String::new(),
-        data: std::mem::take(&mut g.data),
-        index: 0,
-        includes: std::mem::take(&mut g.includes),
-        trig: g.trig,
-        leaf_materials: std::mem::take(&mut g.leaf_materials),
-        bounds: g.bounds.take(),
-        top: Some(unions),
-        too_large: g.too_large.take(),
-        limits: g.limits,
-    };
-    let (d, m) = sub.node(root, MAP_POINT);
-    let mat = if sub.track {
+/// `map_march`, the march's distance of a plan whose rest is a tree of top unions (`tree`, the
+/// scene lowered with them).
+fn march_map(g: &mut Gen, tree: &LNode<f64>) -> String {
+    let map_body = std::mem::take(&mut g.body);
+    let (d, m) = g.node(tree, MAP_POINT);
+    let mat = if g.track {
         m
     } else {
-        format!("{}u", sub.leaf_materials.first().copied().unwrap_or(0))
+        format!("{}u", g.leaf_materials.first().copied().unwrap_or(0))
     };
-    g.data = sub.data;
-    g.includes = sub.includes;
-    g.trig = sub.trig;
-    g.leaf_materials = sub.leaf_materials;
-    g.bounds = sub.bounds;
-    g.too_large = sub.too_large;
+    let body = std::mem::replace(&mut g.body, map_body);
     let mut code = String::new();
     code.push_str(
         "\n// The march's distance (src/plan/march.rs): exact children left out, each top child\n// divided by its own Lipschitz bound, costly ones behind their bounds.\n",
     );
     let _ = writeln!(code, "Sample map_march(real3 {MAP_POINT}) {{");
-    code.push_str(&sub.body);
+    code.push_str(&body);
     let _ = writeln!(code, "    return Sample({d}, {mat});");
     code.push_str("}\n");
-    Some(code)
+    code
 }
 
 /// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
-/// unions as [`crate::cpu::program::Program`] does for the same setting; `params` (4 values an
+/// unions (the tree is lowered as the CPU reference lowers it for the same setting); `params` (4 values an
 /// element, possibly none) are placed in the scene data after the map's own; with `march` (a
 /// scene-aware plan whose rest is a tree), `map_march` follows `map`.
 pub fn generate_map(
@@ -158,26 +133,44 @@ pub fn generate_map_within(
     march: Option<&MarchPlan>,
     limits: DataLimits,
 ) -> MapCode {
+    let bounds = culling.then(|| cull::lower_bounds(root, analysis));
+    let lowering = Lowering {
+        analysis,
+        bounds: bounds.as_deref(),
+        top: None,
+        far_fields: true,
+        precision: lit.0,
+    };
     let mut g = Gen {
         analysis,
         lit,
         track,
         body: String::new(),
         data: Vec::new(),
-        index: 0,
         includes: BTreeSet::new(),
         trig: false,
         leaf_materials: Vec::new(),
-        bounds: culling.then(|| cull::lower_bounds(root, analysis)),
-        top: None,
         too_large: None,
         limits,
     };
+    // The materials in the order the plain code meets them (planned unions do not reorder the
+    // material switch).
+    g.register_leaves(root, &mut 0);
     // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
     // `p0` once, the point of a transform at the root, so such a scene did not compile).
-    let (d, m) = g.node(root, MAP_POINT);
+    let (d, m) = g.node(&lowering.lower(root), MAP_POINT);
     let map_body = std::mem::take(&mut g.body);
-    let march_code = march.and_then(|plan| march_map(&mut g, root, plan));
+    let march_code = march.and_then(|plan| match &plan.rest {
+        Rest::Unions(unions) => {
+            let tree = Lowering {
+                top: Some(unions),
+                ..lowering
+            }
+            .lower(root);
+            Some(march_map(&mut g, &tree))
+        }
+        _ => None,
+    });
     // Run-time parameters (the all-features kernel's shading data) after the map's own data.
     let params_at = if params.is_empty() {
         None
@@ -222,7 +215,7 @@ pub fn generate_map_within(
         trig: g.trig,
         leaf_materials: g.leaf_materials,
         data: g.data,
-        bounds: g.bounds,
+        bounds,
         too_large: g.too_large,
     }
 }
@@ -242,16 +235,21 @@ impl Gen<'_> {
         self.lit.v3(v)
     }
 
+    /// The literal of a lowered vector.
+    fn v(&self, v: V3<f64>) -> String {
+        self.lit.v3(v.f64())
+    }
+
     /// The culling test of a bound at `p`: true where the bound (its box, or its radial bound
     /// for a twist or bend) is farther than `thr` (`cull_box` / `cull_radial` in the library).
-    fn cull_test(&self, b: &LowerBound, p: &str, thr: &str) -> String {
-        let lo = self.v3(cull::capped(b.aabb.min));
-        let hi = self.v3(cull::capped(b.aabb.max));
+    fn cull_test(&self, b: &Bound<f64>, p: &str, thr: &str) -> String {
+        let lo = self.v(b.lo);
+        let hi = self.v(b.hi);
         match &b.radial {
             None => format!("cull_box({p}, {lo}, {hi}, {thr})"),
             Some(r) => format!(
                 "cull_radial({p}, {lo}, {hi}, {}, {}, {}, {}, {}, {thr})",
-                self.v3(r.centre),
+                self.v(r.centre),
                 r.plane.0,
                 r.plane.1,
                 self.s(r.rate),
@@ -260,25 +258,15 @@ impl Gen<'_> {
         }
     }
 
-    /// The box of the warp at pre-order `i` (its bounds, capped as the CPU reference's
-    /// `Reach`), as literals, for its far field (`warp_far.glsl`).
-    fn far_box(&self, i: usize) -> (String, String) {
-        let b = self.analysis.nodes[i].bounds;
-        (self.v3(cull::capped(b.min)), self.v3(cull::capped(b.max)))
-    }
-
     /// A primitive: `real dN = call;` with the leaf's material literal.
     fn leaf(&mut self, i: usize, mat: u32, call: String, file: &'static str) -> (String, String) {
         self.includes.insert(file);
-        if !self.leaf_materials.contains(&mat) {
-            self.leaf_materials.push(mat);
-        }
         self.line(format!("PRECISE real d{i} = {call};"));
         (format!("d{i}"), format!("{mat}u"))
     }
 
     /// A fold over children (union, intersection, smooth union, smooth intersection).
-    fn fold(&mut self, i: usize, children: &[Node], p: &str, op: Fold) -> (String, String) {
+    fn fold(&mut self, i: usize, children: &[LNode<f64>], p: &str, op: Fold) -> (String, String) {
         let Some((first, rest)) = children.split_first() else {
             // Validation rejects empty lists; stay compilable with an empty (far) result.
             self.line(format!("PRECISE real d{i} = {};", self.s(crate::plan::BIG)));
@@ -325,7 +313,7 @@ impl Gen<'_> {
     }
 
     /// Registers the leaf materials of a subtree in pre-order (the order the plain code meets
-    /// them), so planning a union does not reorder the material switch.
+    /// them).
     fn register_leaves(&mut self, n: &Node, index: &mut usize) {
         let me = *index;
         *index += 1;
@@ -372,19 +360,9 @@ impl Gen<'_> {
     }
 
     /// A union evaluated with its culling plan (`culled_union` in src/cpu/sdf.rs).
-    fn culled_union(
-        &mut self,
-        i: usize,
-        n: &Node,
-        children: &[Node],
-        plan: &UnionPlan,
-        p: &str,
-    ) -> (String, String) {
-        let mut at = i;
-        self.register_leaves(n, &mut at);
-        let end = at;
-        let first_mat = self.analysis.nodes[cull::first_leaf(n, i)].material;
-        let rel = self.culled_start(i, first_mat, plan.scale, p);
+    fn culled_union(&mut self, i: usize, u: &CulledUnion<f64>, p: &str) -> (String, String) {
+        let first_mat = u.first_mat;
+        let rel = self.culled_start(i, first_mat, u.scale, p);
         let track = self.track;
         let take = |d: &str, m: &str, child: &str| {
             if track {
@@ -397,9 +375,9 @@ impl Gen<'_> {
                 )
             }
         };
-        for part in &plan.parts {
+        for part in &u.parts {
             match part {
-                Part::Child { child, node, guard } => {
+                UnionPart::Child { child, guard, node } => {
                     match guard {
                         None => self.line("{"),
                         Some(b) => {
@@ -407,16 +385,14 @@ impl Gen<'_> {
                             self.line(format!("CULL_WHERE(!{test}) {{"));
                         }
                     }
-                    self.index = *node;
-                    let (dc, mc) = self.node(&children[*child], p);
+                    let (dc, mc) = self.node(node, p);
                     let t = take(&dc, &mc, &format!("{child}u"));
                     self.line(format!("    {t}"));
                     self.line("}");
                 }
-                Part::Group(group) => self.group(i, children, group, p, &take),
+                UnionPart::Group(group) => self.group(i, group, p, &take),
             }
         }
-        self.index = end;
         let m = if track {
             format!("mid_{i}")
         } else {
@@ -491,160 +467,134 @@ impl Gen<'_> {
 
     /// Emits node `n` evaluated at the point variable `p`; returns (distance variable, material
     /// expression).
-    fn node(&mut self, n: &Node, p: &str) -> (String, String) {
-        let i = self.index;
-        self.index += 1;
-        let info = &self.analysis.nodes[i];
-        let mat = info.material;
-        let reach = info.reach;
-        if !matches!(n, Node::Material { .. }) {
-            let path = info.path.clone();
-            self.line(format!("// {path}"));
-        }
-        match n {
-            Node::Sphere { .. }
-            | Node::Cuboid { .. }
-            | Node::Plane { .. }
-            | Node::Torus { .. }
-            | Node::Cylinder { .. }
-            | Node::Capsule { .. } => self.primitive(i, mat, n, p),
-            Node::Union(_)
-            | Node::Intersection(_)
-            | Node::SmoothUnion { .. }
-            | Node::SmoothIntersection { .. }
-            | Node::Subtract { .. }
-            | Node::SmoothSubtract { .. } => self.operator(i, n, p),
-            Node::Translate { .. } | Node::Rotate { .. } | Node::Scale { .. } => {
-                self.transform(i, n, p)
+    fn node(&mut self, n: &LNode<f64>, p: &str) -> (String, String) {
+        let i = n.at as usize;
+        let path = self.analysis.nodes[i].path.clone();
+        self.line(format!("// {path}"));
+        match &n.op {
+            Op::Sphere { .. }
+            | Op::Cuboid { .. }
+            | Op::Plane { .. }
+            | Op::Torus { .. }
+            | Op::Cylinder { .. }
+            | Op::Capsule { .. } => self.primitive(i, &n.op, p),
+            Op::Union(_)
+            | Op::CulledUnion(_)
+            | Op::MarchUnion(_)
+            | Op::Intersection(_)
+            | Op::SmoothUnion { .. }
+            | Op::SmoothIntersection { .. }
+            | Op::Subtract { .. }
+            | Op::SmoothSubtract { .. } => self.operator(i, &n.op, p),
+            Op::Translate { .. } | Op::Rotate { .. } | Op::Scale { .. } => {
+                self.transform(i, &n.op, p)
             }
-            Node::Twist { .. } | Node::Bend { .. } => self.twist_or_bend(i, n, p, reach),
-            Node::Repeat {
+            Op::Twist { .. } | Op::Bend { .. } => self.twist_or_bend(i, &n.op, p),
+            Op::Repeat {
                 period,
-                count,
+                half,
+                near,
                 child,
-            } => self.repeat(i, *period, *count, child, p),
-            Node::Mirror { axis, child } => {
-                let name = AXES[axis.index()];
+                ..
+            } => self.repeat(i, period.f64(), half.map(V3::f64), near.as_ref(), child, p),
+            _ => self.unary(i, &n.op, p),
+        }
+    }
+
+    /// A mirror or an operator on its child's distance (rounding, onion, displacement).
+    fn unary(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
+        match op {
+            Op::Mirror { axis, child } => {
+                let name = AXES[*axis];
                 self.line(format!("PRECISE real3 p{i} = {p};"));
                 self.line(format!("p{i}.{name} = abs(p{i}.{name});"));
                 self.node(child, &format!("p{i}"))
             }
-            Node::Round { radius, child } => {
+            Op::Round { r, child } => {
                 let (dc, mc) = self.node(child, p);
-                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*radius)));
+                self.line(format!("PRECISE real d{i} = {dc} - {};", self.s(*r)));
                 (format!("d{i}"), mc)
             }
-            Node::Onion { thickness, child } => {
+            Op::Onion { t, child } => {
                 let (dc, mc) = self.node(child, p);
-                self.line(format!(
-                    "PRECISE real d{i} = abs({dc}) - {};",
-                    self.s(*thickness)
-                ));
+                self.line(format!("PRECISE real d{i} = abs({dc}) - {};", self.s(*t)));
                 (format!("d{i}"), mc)
             }
-            Node::Displace {
-                amplitude,
-                frequency,
-                child,
-            } => {
+            Op::Displace { amp, freq, child } => {
                 self.includes.insert("op_displace.glsl");
                 self.trig = true;
                 let (dc, mc) = self.node(child, p);
                 self.line(format!(
                     "PRECISE real d{i} = {dc} + {} * noise3({p}, {});",
-                    self.s(*amplitude),
-                    self.s(*frequency)
+                    self.s(*amp),
+                    self.s(*freq)
                 ));
                 (format!("d{i}"), mc)
             }
-            // Materials are resolved to ids on the leaves; the node evaluates its child.
-            Node::Material { child, .. } => self.node(child, p),
+            other => unreachable!("not a unary node: {other:?}"),
         }
     }
 
     /// A primitive leaf.
-    fn primitive(&mut self, i: usize, mat: u32, n: &Node, p: &str) -> (String, String) {
-        match n {
-            Node::Sphere { radius } => {
-                let call = format!("sd_sphere({p}, {})", self.s(*radius));
-                self.leaf(i, mat, call, "sdf_sphere.glsl")
-            }
-            Node::Cuboid { half, rounding } => {
-                let call = format!(
-                    "sd_box({p}, {}, {})",
-                    self.v3(*half - DVec3::splat(*rounding)),
-                    self.s(*rounding)
-                );
-                self.leaf(i, mat, call, "sdf_box.glsl")
-            }
-            Node::Plane { normal, offset } => {
-                let call = format!(
-                    "sd_plane({p}, {}, {})",
-                    self.v3(normal.normalize()),
-                    self.s(*offset)
-                );
-                self.leaf(i, mat, call, "sdf_plane.glsl")
-            }
-            Node::Torus { major, minor } => {
-                let call = format!("sd_torus({p}, {}, {})", self.s(*major), self.s(*minor));
-                self.leaf(i, mat, call, "sdf_torus.glsl")
-            }
-            Node::Cylinder {
-                radius,
-                half_height,
-            } => {
-                let call = format!(
-                    "sd_cylinder({p}, {}, {})",
-                    self.s(*radius),
-                    self.s(*half_height)
-                );
-                self.leaf(i, mat, call, "sdf_cylinder.glsl")
-            }
-            Node::Capsule {
-                radius,
-                half_height,
-            } => {
-                let call = format!(
-                    "sd_capsule({p}, {}, {})",
-                    self.s(*radius),
-                    self.s(*half_height)
-                );
-                self.leaf(i, mat, call, "sdf_capsule.glsl")
-            }
-            other => unreachable!("not a primitive node: {}", other.kind()),
-        }
+    fn primitive(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
+        let (call, file, mat) = match op {
+            Op::Sphere { r, mat } => (
+                format!("sd_sphere({p}, {})", self.s(*r)),
+                "sdf_sphere.glsl",
+                mat,
+            ),
+            Op::Cuboid { b, r, mat } => (
+                format!("sd_box({p}, {}, {})", self.v(*b), self.s(*r)),
+                "sdf_box.glsl",
+                mat,
+            ),
+            Op::Plane { n, offset, mat } => (
+                format!("sd_plane({p}, {}, {})", self.v(*n), self.s(*offset)),
+                "sdf_plane.glsl",
+                mat,
+            ),
+            Op::Torus { major, minor, mat } => (
+                format!("sd_torus({p}, {}, {})", self.s(*major), self.s(*minor)),
+                "sdf_torus.glsl",
+                mat,
+            ),
+            Op::Cylinder { r, h, mat } => (
+                format!("sd_cylinder({p}, {}, {})", self.s(*r), self.s(*h)),
+                "sdf_cylinder.glsl",
+                mat,
+            ),
+            Op::Capsule { r, h, mat } => (
+                format!("sd_capsule({p}, {}, {})", self.s(*r), self.s(*h)),
+                "sdf_capsule.glsl",
+                mat,
+            ),
+            other => unreachable!("not a primitive node: {other:?}"),
+        };
+        self.leaf(i, *mat, call, file)
     }
 
     /// A boolean or smooth operator.
-    fn operator(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
-        match n {
-            Node::Union(c) if self.top.is_some_and(|t| t.contains_key(&i)) => {
-                let top = self.top.expect("checked");
-                self.march_union(i, n, c, &top[&i], p)
-            }
-            Node::Union(c) => {
-                let plan = self.bounds.as_ref().and_then(|b| cull::plan_union(c, i, b));
-                match plan {
-                    Some(plan) => self.culled_union(i, n, c, &plan, p),
-                    None => self.fold(i, c, p, Fold::Min),
-                }
-            }
-            Node::Intersection(c) => self.fold(i, c, p, Fold::Max),
-            Node::SmoothUnion { k, children } => {
+    fn operator(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
+        match op {
+            Op::MarchUnion(u) => self.march_union(i, u, p),
+            Op::CulledUnion(u) => self.culled_union(i, u, p),
+            Op::Union(c) => self.fold(i, c, p, Fold::Min),
+            Op::Intersection(c) => self.fold(i, c, p, Fold::Max),
+            Op::SmoothUnion { k, children } => {
                 self.includes.insert("op_smooth_min.glsl");
                 self.fold(i, children, p, Fold::SmoothMin(*k))
             }
-            Node::SmoothIntersection { k, children } => {
+            Op::SmoothIntersection { k, children } => {
                 self.includes.insert("op_smooth_max.glsl");
                 self.fold(i, children, p, Fold::SmoothMax(*k))
             }
-            Node::Subtract { base, cut } => {
+            Op::Subtract(base, cut) => {
                 let (da, ma) = self.node(base, p);
                 let (db, _) = self.node(cut, p);
                 self.line(format!("PRECISE real d{i} = max({da}, -{db});"));
                 (format!("d{i}"), ma)
             }
-            Node::SmoothSubtract { k, base, cut } => {
+            Op::SmoothSubtract { k, base, cut } => {
                 self.includes.insert("op_smooth_max.glsl");
                 let (da, ma) = self.node(base, p);
                 let (db, _) = self.node(cut, p);
@@ -658,97 +608,75 @@ impl Gen<'_> {
                 self.line("}");
                 (format!("d{i}"), ma)
             }
-            other => unreachable!("not a operator node: {}", other.kind()),
+            other => unreachable!("not an operator node: {other:?}"),
         }
     }
 
     /// A translation, rotation or uniform scale.
-    fn transform(&mut self, i: usize, n: &Node, p: &str) -> (String, String) {
-        match n {
-            Node::Translate { offset, child } => {
-                self.line(format!("PRECISE real3 p{i} = {p} - {};", self.v3(*offset)));
+    fn transform(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
+        match op {
+            Op::Translate { offset, child } => {
+                self.line(format!("PRECISE real3 p{i} = {p} - {};", self.v(*offset)));
                 self.node(child, &format!("p{i}"))
             }
-            Node::Rotate {
-                axis,
-                degrees,
-                child,
-            } => {
-                let rows = inverse_rotation_rows(*axis, *degrees);
-                let r: Vec<String> = rows.iter().map(|r| self.v3(*r)).collect();
+            Op::Rotate { rows, child } => {
+                let r: Vec<String> = rows.iter().map(|r| self.v(*r)).collect();
                 self.line(format!(
                     "PRECISE real3 p{i} = real3(dot3({}, {p}), dot3({}, {p}), dot3({}, {p}));",
                     r[0], r[1], r[2]
                 ));
                 self.node(child, &format!("p{i}"))
             }
-            Node::Scale { factor, child } => {
-                self.line(format!(
-                    "PRECISE real3 p{i} = {p} * {};",
-                    self.s(1.0 / factor)
-                ));
+            Op::Scale { s, inv, child } => {
+                self.line(format!("PRECISE real3 p{i} = {p} * {};", self.s(*inv)));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
-                self.line(format!("PRECISE real d{i} = {dc} * {};", self.s(*factor)));
+                self.line(format!("PRECISE real d{i} = {dc} * {};", self.s(*s)));
                 (format!("d{i}"), mc)
             }
-            other => unreachable!("not a transform node: {}", other.kind()),
+            other => unreachable!("not a transform node: {other:?}"),
         }
     }
 
     /// A twist or a bend, rescaled beyond its reach.
-    fn twist_or_bend(
-        &mut self,
-        i: usize,
-        n: &Node,
-        p: &str,
-        reach: Option<f64>,
-    ) -> (String, String) {
-        match n {
-            Node::Twist { axis, rate, child } => {
+    fn twist_or_bend(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
+        self.includes.insert("warp_far.glsl");
+        self.trig = true;
+        match op {
+            Op::Twist {
+                axis,
+                plane: (a, b),
+                rate,
+                reach,
+                child,
+            } => {
                 self.includes.insert("warp_twist.glsl");
-                self.includes.insert("warp_far.glsl");
-                self.trig = true;
-                let (a, b) = axis.plane();
-                let ax = axis.index();
                 let rate_s = self.s(*rate);
                 self.line(format!(
-                    "PRECISE real3 p{i} = twist_point({p}, {rate_s}, {ax}, {a}, {b});"
+                    "PRECISE real3 p{i} = twist_point({p}, {rate_s}, {axis}, {a}, {b});"
                 ));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
-                match reach {
-                    None => (dc, mc),
-                    Some(r) => {
-                        let radius = self.s(r);
-                        let stretch = self.s(shear_norm(rate.abs() * r));
-                        let (lo, hi) = self.far_box(i);
-                        self.line(format!(
-                            "PRECISE real d{i} = twist_far_field({dc}, {p}, {a}, {b}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
-                        ));
-                        (format!("d{i}"), mc)
-                    }
-                }
+                let Some(r) = reach else { return (dc, mc) };
+                let (radius, stretch) = (self.s(r.radius), self.s(r.stretch));
+                let (lo, hi) = (self.v(r.lo), self.v(r.hi));
+                self.line(format!(
+                    "PRECISE real d{i} = twist_far_field({dc}, {p}, {a}, {b}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
+                ));
+                (format!("d{i}"), mc)
             }
-            Node::Bend { rate, child } => {
+            Op::Bend { rate, reach, child } => {
                 self.includes.insert("warp_bend.glsl");
-                self.includes.insert("warp_far.glsl");
-                self.trig = true;
                 let rate_s = self.s(*rate);
                 self.line(format!("PRECISE real3 p{i} = bend_point({p}, {rate_s});"));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
-                match reach {
-                    None => (dc, mc),
-                    Some(r) => {
-                        let radius = self.s(r);
-                        let stretch = self.s(bend_stretch(rate.abs() * r));
-                        let (lo, hi) = self.far_box(i);
-                        self.line(format!(
-                            "PRECISE real d{i} = bend_far_field({dc}, {p}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
-                        ));
-                        (format!("d{i}"), mc)
-                    }
-                }
+                let Some(r) = reach else { return (dc, mc) };
+                let (radius, stretch) = (self.s(r.radius), self.s(r.stretch));
+                let (lo, hi) = (self.v(r.lo), self.v(r.hi));
+                self.line(format!(
+                    "PRECISE real d{i} = bend_far_field({dc}, {p}, {rate_s}, {radius}, {stretch}, {lo}, {hi});"
+                ));
+                (format!("d{i}"), mc)
             }
-            other => unreachable!("not a twist or bend node: {}", other.kind()),
+            other => unreachable!("not a twist or bend node: {other:?}"),
         }
     }
 }

@@ -7,8 +7,7 @@ use glam::DVec3;
 
 use super::{AXES, Gen};
 use crate::plan::BIG;
-use crate::plan::cull::capped;
-use crate::scene::Node;
+use crate::plan::tree::{LNode, Near};
 
 /// One repeated axis: index, name, period, 1/period literal, the own-cell expression and, for a
 /// counted repetition, `(count − 1)/2`.
@@ -22,19 +21,19 @@ struct Axis {
 }
 
 impl Gen<'_> {
-    /// A repetition, unbounded or limited to `count` copies per axis.
+    /// A repetition, unbounded or limited to `(half · 2 + 1)` copies per axis, with the
+    /// neighbours its lowering checks.
     pub(super) fn repeat(
         &mut self,
         i: usize,
         period: DVec3,
-        count: Option<[u32; 3]>,
-        child: &Node,
+        half: Option<DVec3>,
+        near: Option<&Near<f64>>,
+        child: &LNode<f64>,
         p: &str,
     ) -> (String, String) {
-        let child_bounds = self.analysis.nodes[i + 1].bounds;
-        let window_hi = self.analysis.nodes[i].value_window.1;
-        let mut ring = crate::plan::repeat::ring(period, &child_bounds, window_hi);
-        let axes = self.repeat_axes(period, count, p, &mut ring);
+        let mut ring = near.map_or([0; 3], |n| [0, 1, 2].map(|a| n.ring[a] as u32));
+        let axes = self.repeat_axes(period, half, p, &mut ring);
         self.includes.insert("warp_repeat_near.glsl");
         self.line(format!("PRECISE real3 c{i} = real3(0.0);"));
         for a in &axes {
@@ -45,8 +44,8 @@ impl Gen<'_> {
             return self.node(child, &format!("p{i}"));
         }
         self.includes.insert("warp_far.glsl");
-        let lo = self.v3(capped(child_bounds.min));
-        let hi = self.v3(capped(child_bounds.max));
+        let near = near.expect("a ring comes with its neighbour data");
+        let (lo, hi) = (self.v(near.lo), self.v(near.hi));
         self.line(format!("PRECISE real d{i} = real(0.0);"));
         if self.track {
             self.line(format!("uint mid_{i} = 0u;"));
@@ -84,7 +83,7 @@ impl Gen<'_> {
     fn repeat_axes(
         &mut self,
         period: DVec3,
-        count: Option<[u32; 3]>,
+        half: Option<DVec3>,
         p: &str,
         ring: &mut [u32; 3],
     ) -> Vec<Axis> {
@@ -96,7 +95,7 @@ impl Gen<'_> {
                 continue;
             }
             let inv = self.s(if per > 0.0 { 1.0 / per } else { 0.0 });
-            let half = count.map(|c| f64::from(c[ax] - 1) * 0.5);
+            let half = half.map(|h| h[ax]);
             let cell = match half {
                 None => format!("repeat_cell({p}.{name}, {inv})"),
                 Some(h) => {

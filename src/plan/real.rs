@@ -1,9 +1,14 @@
-//! The scalar type of the CPU reference: one generic source for f32 and f64.
+//! The marcher's scalar type: one generic source for f32 and f64 (the lowered tree holds it, the
+//! CPU reference computes in it).
 
 use num_traits::{Float, FloatConst};
 
+use crate::precision::Precision;
+
 /// A float the reference marcher can run in (f32 or f64).
 pub trait Real: Float + FloatConst + Send + Sync + std::fmt::Debug + 'static {
+    /// The precision this type is.
+    const PRECISION: Precision;
     /// Converts a scene parameter (always f64 in the scene model) to this precision, rounding to
     /// nearest as the GPU's literal parsing does.
     fn of(v: f64) -> Self;
@@ -16,6 +21,7 @@ pub trait Real: Float + FloatConst + Send + Sync + std::fmt::Debug + 'static {
 }
 
 impl Real for f32 {
+    const PRECISION: Precision = Precision::F32;
     fn of(v: f64) -> Self {
         v as f32
     }
@@ -28,6 +34,7 @@ impl Real for f32 {
 }
 
 impl Real for f64 {
+    const PRECISION: Precision = Precision::F64;
     fn of(v: f64) -> Self {
         v
     }

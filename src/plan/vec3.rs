@@ -1,4 +1,5 @@
-//! A small generic 3-vector for the reference marcher (glam is f32/f64-specific).
+//! A small generic 3-vector of a [`Real`] for the lowered tree and the reference marcher (glam is
+//! f32/f64-specific).
 
 use std::ops::{Add, Index, IndexMut, Mul, Neg, Sub};
 
@@ -27,6 +28,10 @@ impl<T: Real> V3<T> {
     /// Converted from a glam f64 vector.
     pub fn of(v: glam::DVec3) -> Self {
         V3::new(T::of(v.x), T::of(v.y), T::of(v.z))
+    }
+    /// Widened to a glam f64 vector.
+    pub fn f64(self) -> glam::DVec3 {
+        glam::DVec3::new(self.x.f64(), self.y.f64(), self.z.f64())
     }
     /// Dot product, summed x, y, z in order (as GLSL's `dot` is written out in the shaders).
     pub fn dot(self, o: Self) -> T {
