@@ -106,6 +106,8 @@ pub use ash;
 pub use frame::output::OutputError;
 pub use frame::{Frame, Outcome};
 pub use precision::Precision;
+#[doc(hidden)]
+pub use precision::{real, vec3};
 pub use render::{
     Backend, CodegenError, Context, CpuReference, DeviceFeature, DeviceInfo, DeviceSelector,
     EnabledFeatures, ExternalDevice, GpuError, GpuOptions, RenderBackend, RenderError, Rendered,

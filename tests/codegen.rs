@@ -438,12 +438,12 @@ fn kernel_does_not_depend_on_image_size() {
 fn a_kernel_whose_scene_does_not_fit_is_refused_with_the_reason() {
     let mut k = kernel(&sphere_only(), Precision::F32, Variant::Specialised);
     assert!(k.too_large.is_none(), "one sphere fits");
-    k.too_large = Some("a Sphere group of 2000000 primitives needs ...".into());
+    k.too_large = Some("a sphere group of 2000000 primitives needs ...".into());
     match codegen::compile(&k) {
         Err(e @ CodegenError::TooLarge(_)) => {
             let e = e.to_string();
             assert!(
-                e.starts_with("the scene is too large for a kernel: a Sphere group"),
+                e.starts_with("the scene is too large for a kernel: a sphere group"),
                 "{e}"
             );
         }

@@ -5,10 +5,10 @@ use sdfmarch::cpu::Shader;
 use sdfmarch::cpu::program::Program;
 use sdfmarch::cpu::sdf::eval;
 use sdfmarch::frame::{NO_MATERIAL, Outcome};
-use sdfmarch::plan::real::Real;
-use sdfmarch::plan::vec3::V3;
+use sdfmarch::real::Real;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Node, Scene, Settings};
+use sdfmarch::vec3::V3;
 use sdfmarch::{Precision, cpu};
 
 use sdfmarch::testing::random::Rng;

@@ -215,7 +215,7 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
         // spheres and boxes are intersected in closed form) the central-difference normal near
         // a box edge turns by about the f32 rounding of t over the normal offset.
         let shader = sdfmarch::cpu::Shader::<f64>::new(&scene, &scene.analyse(), W, H);
-        let eye = sdfmarch::plan::vec3::V3::of(scene.camera.eye);
+        let eye = sdfmarch::vec3::V3::of(scene.camera.eye);
         let depth = |x: u32, y: u32| shader.march_primary(eye, shader.ray_dir(x, y)).t;
         let same = |x: u32, y: u32| {
             let i = frame.index(x, y);

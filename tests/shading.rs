@@ -12,9 +12,9 @@ use glam::DVec3;
 use sdfmarch::cpu::Shader;
 use sdfmarch::frame::Outcome;
 use sdfmarch::oracle::Oracle;
-use sdfmarch::plan::vec3::V3;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::{Axis, CheckerAxes, Material, Scene, ShadowSettings};
+use sdfmarch::vec3::V3;
 
 /// The scenes: the seed (a twisted column among spheres over a checker floor), a column twisted
 /// at rate 3 (Lipschitz bound 1.99) and a bent box over a floor, each with the seed's AO and

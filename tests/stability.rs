@@ -27,7 +27,6 @@ use sdfmarch::cpu::Shader;
 use sdfmarch::frame::diff::diff;
 use sdfmarch::gpu::teardown;
 use sdfmarch::plan::march::Algorithm;
-use sdfmarch::plan::vec3::V3;
 use sdfmarch::render::diagnostics::TrigOptions;
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
 use sdfmarch::report::stability::{
@@ -36,6 +35,7 @@ use sdfmarch::report::stability::{
 use sdfmarch::scene::Scene;
 use sdfmarch::scene::builder::*;
 use sdfmarch::scene::numerics::{self, WarningKind};
+use sdfmarch::vec3::V3;
 
 mod common;
 use common::renderer;

@@ -55,6 +55,10 @@ struct Enabled {
     runtime: bool,
 }
 
+/// Where the primitives' files (`sdf_NAME.glsl`, in [`crate::scene::PrimKind`] order) go in
+/// [`INCLUDE_ORDER`].
+const PRIMITIVES: &str = "sdf_*.glsl";
+
 /// The library files in the order they are included (a file comes after what it calls).
 const INCLUDE_ORDER: &[&str] = &[
     "cull.glsl",
@@ -62,12 +66,7 @@ const INCLUDE_ORDER: &[&str] = &[
     "analytic_plane.glsl",
     "analytic_sphere.glsl",
     "analytic_box.glsl",
-    "sdf_sphere.glsl",
-    "sdf_box.glsl",
-    "sdf_plane.glsl",
-    "sdf_torus.glsl",
-    "sdf_cylinder.glsl",
-    "sdf_capsule.glsl",
+    PRIMITIVES,
     "op_smooth_min.glsl",
     "op_smooth_max.glsl",
     "op_displace.glsl",
@@ -439,7 +438,11 @@ fn library_code(
         o.push_str("#include \"dpow.glsl\"\n");
     }
     for f in INCLUDE_ORDER {
-        if map.includes.contains(f) {
+        if *f == PRIMITIVES {
+            for k in &map.prims {
+                let _ = writeln!(o, "#include \"sdf_{}.glsl\"", k.name);
+            }
+        } else if map.includes.contains(f) {
             let _ = writeln!(o, "#include \"{f}\"");
         }
     }

@@ -6,8 +6,8 @@ use rayon::prelude::*;
 
 use super::shade::{PixelDiagnostics, Shader};
 use crate::frame::Frame;
-use crate::plan::real::Real;
 use crate::precision::Precision;
+use crate::real::Real;
 use crate::scene::Scene;
 
 /// Per-pixel diagnostics of a render, row-major like the frame.

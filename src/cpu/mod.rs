@@ -14,8 +14,8 @@ use rayon::prelude::*;
 
 use crate::frame::Frame;
 use crate::plan::march::Algorithm;
-use crate::plan::real::Real;
 use crate::precision::Precision;
+use crate::real::Real;
 use crate::scene::Scene;
 pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};
 

@@ -6,10 +6,10 @@ use super::analytic::CShape;
 use crate::plan::cull;
 use crate::plan::lower::Lowering;
 use crate::plan::march::{Algorithm, MarchPlan, Rest};
-use crate::plan::real::Real;
 use crate::plan::tree::LNode;
-use crate::plan::vec3::V3;
+use crate::real::Real;
 use crate::scene::{Analysis, Scene};
+use crate::vec3::V3;
 
 /// What the march of a primary ray evaluates besides the exact intersections.
 #[derive(Debug, Clone)]

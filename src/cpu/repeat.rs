@@ -25,9 +25,9 @@
 
 use super::sdf::{Sample, box_d2};
 use crate::plan::BIG;
-use crate::plan::real::Real;
 use crate::plan::tree::Near;
-use crate::plan::vec3::V3;
+use crate::real::Real;
+use crate::vec3::V3;
 
 /// The range `[j0, j1]` of neighbour offsets along one axis (see the module documentation) for
 /// coordinate `x`, own cell `c`, period `per` (`inv` = 1/per), child interval `[lo, hi]`, ring

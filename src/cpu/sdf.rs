@@ -2,11 +2,12 @@
 //! library in `shaders/` follows these line by line, in the same order of operations.
 
 use super::trig;
-use crate::plan::real::{Real, clamp};
 use crate::plan::tree::{
     Bound, CulledUnion, GroupNode, Item, LNode, MarchUnion, Op, Reach, UnionPart,
 };
-use crate::plan::vec3::V3;
+use crate::real::{Real, clamp};
+use crate::scene::Prim;
+use crate::vec3::V3;
 
 /// A distance sample: signed distance and the material id of the nearest surface.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,12 +62,7 @@ pub fn noise<T: Real>(p: V3<T>, f: T) -> T {
 /// Evaluates a node at a point of its local space.
 pub fn eval<T: Real>(n: &LNode<T>, p: V3<T>) -> Sample<T> {
     match &n.op {
-        Op::Sphere { .. }
-        | Op::Cuboid { .. }
-        | Op::Plane { .. }
-        | Op::Torus { .. }
-        | Op::Cylinder { .. }
-        | Op::Capsule { .. } => eval_primitive(&n.op, p),
+        Op::Prim { prim, mat } => s(eval_primitive(prim, p), *mat),
         Op::Union(children) => {
             let mut acc = eval(&children[0], p);
             for c in &children[1..] {
@@ -146,35 +142,34 @@ pub fn eval<T: Real>(n: &LNode<T>, p: V3<T>) -> Sample<T> {
     }
 }
 
-/// Evaluates a primitive leaf.
-fn eval_primitive<T: Real>(n: &Op<T>, p: V3<T>) -> Sample<T> {
+/// The distance of a primitive ([`Prim`]; `shaders/lib/sdf_NAME.glsl` follows each formula).
+pub fn eval_primitive<T: Real>(prim: &Prim<T>, p: V3<T>) -> T {
     let zero = T::zero();
-    match n {
-        Op::Sphere { r, mat } => s(p.length() - *r, *mat),
-        Op::Cuboid { b, r, mat } => {
-            let q = p.abs() - *b;
+    match *prim {
+        Prim::Sphere { r } => p.length() - r,
+        Prim::Cuboid { b, r } => {
+            let q = p.abs() - b;
             let outside = q.max_s(zero).length();
             let inside = q.max_element().min(zero);
-            s(outside + inside - *r, *mat)
+            outside + inside - r
         }
-        Op::Plane { n, offset, mat } => s(p.dot(*n) + *offset, *mat),
-        Op::Torus { major, minor, mat } => {
-            let qx = (p.x * p.x + p.z * p.z).sqrt() - *major;
-            s((qx * qx + p.y * p.y).sqrt() - *minor, *mat)
+        Prim::Plane { n, offset } => p.dot(n) + offset,
+        Prim::Torus { major, minor } => {
+            let qx = (p.x * p.x + p.z * p.z).sqrt() - major;
+            (qx * qx + p.y * p.y).sqrt() - minor
         }
-        Op::Cylinder { r, h, mat } => {
-            let dx = (p.x * p.x + p.z * p.z).sqrt() - *r;
-            let dy = p.y.abs() - *h;
+        Prim::Cylinder { r, h } => {
+            let dx = (p.x * p.x + p.z * p.z).sqrt() - r;
+            let dy = p.y.abs() - h;
             let inside = dx.max(dy).min(zero);
             let ox = dx.max(zero);
             let oy = dy.max(zero);
-            s(inside + (ox * ox + oy * oy).sqrt(), *mat)
+            inside + (ox * ox + oy * oy).sqrt()
         }
-        Op::Capsule { r, h, mat } => {
-            let y = p.y - clamp(p.y, -*h, *h);
-            s(V3::new(p.x, y, p.z).length() - *r, *mat)
+        Prim::Capsule { r, h } => {
+            let y = p.y - clamp(p.y, -h, h);
+            V3::new(p.x, y, p.z).length() - r
         }
-        other => unreachable!("not a primitive: {other:?}"),
     }
 }
 

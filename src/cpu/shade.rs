@@ -5,12 +5,12 @@ use super::program::{CRest, Program};
 use super::sdf::{Sample, eval};
 use crate::frame::Outcome;
 use crate::plan::march::Algorithm;
-use crate::plan::real::{Real, clamp};
-use crate::plan::vec3::V3;
 use crate::plan::view::View;
 use crate::precision::Precision;
+use crate::real::{Real, clamp};
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
+use crate::vec3::V3;
 
 /// A material in the marcher's precision.
 #[derive(Debug, Clone)]

@@ -1,8 +1,8 @@
 //! Sine and cosine of warp and noise angles, range-reduced to [−π, π] first, with the constants
 //! of [`crate::plan::trig`] (which explains the reduction).
 
-use crate::plan::real::Real;
 use crate::plan::trig::{INV_TWO_PI, TWO_PI_HI, TWO_PI_LO};
+use crate::real::Real;
 
 /// `x` reduced to about [−π, π]: `x − 2πk` for the nearest whole k (see the module documentation;
 /// k is rounded from `x / 2π`, so |r| can pass π by a few ulps of x).

@@ -37,7 +37,7 @@
 use glam::DVec3;
 
 use crate::scene::analysis::{Aabb, bend_stretch, shear_norm, smooth_union_depth};
-use crate::scene::{Analysis, Node, Scene};
+use crate::scene::{Analysis, Node, Prim, PrimKind, Scene};
 
 /// Smallest number of same-kind single primitives of a union that is walked through a BVH
 /// (fewer are evaluated one after the other).
@@ -118,17 +118,6 @@ impl LowerBound {
         }
         s
     }
-}
-
-/// The primitive kind of a group.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[allow(missing_docs)]
-pub enum PrimKind {
-    Sphere,
-    Cuboid,
-    Torus,
-    Cylinder,
-    Capsule,
 }
 
 /// A child of a union that is a single bounded primitive, possibly translated (material
@@ -410,12 +399,7 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
     let first = kids.first().copied().flatten();
     let plain = |b: Option<LowerBound>| b.filter(|b| b.radial.is_none());
     let bound = match n {
-        Node::Sphere { .. }
-        | Node::Cuboid { .. }
-        | Node::Torus { .. }
-        | Node::Cylinder { .. }
-        | Node::Capsule { .. }
-        | Node::Plane { .. } => LowerBound::boxed(info.bounds),
+        crate::any_primitive!() => LowerBound::boxed(info.bounds),
         Node::Union(_) => hull(&kids).and_then(LowerBound::boxed),
         Node::SmoothUnion { k, children } => hull(&kids)
             .and_then(|h| LowerBound::boxed(h.expand(smooth_union_depth(*k, children.len())))),
@@ -513,16 +497,9 @@ fn unwrap_single(n: &Node) -> (&Node, Option<DVec3>, usize) {
 /// The child as a single (possibly translated) bounded primitive, if it is one.
 pub fn single(n: &Node, index: usize) -> Option<Single> {
     let (n, offset, depth) = unwrap_single(n);
-    let kind = match n {
-        Node::Sphere { .. } => PrimKind::Sphere,
-        Node::Cuboid { .. } => PrimKind::Cuboid,
-        Node::Torus { .. } => PrimKind::Torus,
-        Node::Cylinder { .. } => PrimKind::Cylinder,
-        Node::Capsule { .. } => PrimKind::Capsule,
-        _ => return None,
-    };
+    let prim = Prim::<f64>::of(n).filter(Prim::groupable)?;
     Some(Single {
-        kind,
+        kind: prim.kind(),
         offset: offset.unwrap_or(DVec3::ZERO),
         translated: offset.is_some(),
         prim: index + depth,

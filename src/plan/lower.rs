@@ -1,5 +1,6 @@
 //! The one lowering of the scene tree into [`super::tree`], shared by the CPU reference and the
-//! GLSL emitter: parameters converted to the marcher's precision, materials resolved to ids on
+//! GLSL emitter: parameters converted to the marcher's precision (a primitive's by
+//! [`crate::scene::Prim::of`]), materials resolved to ids on
 //! the leaves, warp reaches attached, repetitions given the neighbours they check, unions planned
 //! for culling ([`super::cull`]) or as the march's top unions ([`super::march`]).
 
@@ -10,15 +11,15 @@ use glam::DVec3;
 use super::cull::{self, LowerBound, Part, UnionPlan};
 use super::inverse_rotation_rows;
 use super::march::TopUnion;
-use super::real::Real;
 use super::tree::{
     Bound, CulledUnion, Grid, Group, GroupNode, Item, LNode, MarchPart, MarchUnion, Near, Op,
     Reach, UnionPart,
 };
-use super::vec3::V3;
 use crate::precision::Precision;
+use crate::real::Real;
 use crate::scene::analysis::{bend_stretch, shear_norm};
-use crate::scene::{Analysis, Node};
+use crate::scene::{Analysis, Node, Prim};
+use crate::vec3::V3;
 
 /// How a tree is lowered.
 #[derive(Debug, Clone, Copy)]
@@ -65,12 +66,10 @@ fn lower<T: Real>(n: &Node, ctx: &Lowering, index: &mut usize) -> LNode<T> {
     *index += 1;
     let t = T::of;
     let op = match n {
-        Node::Sphere { .. }
-        | Node::Cuboid { .. }
-        | Node::Plane { .. }
-        | Node::Torus { .. }
-        | Node::Cylinder { .. }
-        | Node::Capsule { .. } => lower_primitive(n, ctx.analysis.nodes[me].material),
+        crate::any_primitive!() => Op::Prim {
+            prim: Prim::of(n).expect("a primitive"),
+            mat: ctx.analysis.nodes[me].material,
+        },
         Node::Union(c) => return lower_union(n, c, ctx, me, index),
         Node::Intersection(c) => Op::Intersection(list(c, ctx, index)),
         Node::Subtract { base, cut } => {
@@ -296,46 +295,6 @@ fn culled_union<T: Real>(
         rel,
         first_mat,
     }))
-}
-
-/// A primitive leaf with its material id.
-fn lower_primitive<T: Real>(n: &Node, mat: u32) -> Op<T> {
-    let t = T::of;
-    match n {
-        Node::Sphere { radius } => Op::Sphere { r: t(*radius), mat },
-        Node::Cuboid { half, rounding } => Op::Cuboid {
-            b: V3::of(*half - DVec3::splat(*rounding)),
-            r: t(*rounding),
-            mat,
-        },
-        Node::Plane { normal, offset } => Op::Plane {
-            n: V3::of(normal.normalize()),
-            offset: t(*offset),
-            mat,
-        },
-        Node::Torus { major, minor } => Op::Torus {
-            major: t(*major),
-            minor: t(*minor),
-            mat,
-        },
-        Node::Cylinder {
-            radius,
-            half_height,
-        } => Op::Cylinder {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
-        Node::Capsule {
-            radius,
-            half_height,
-        } => Op::Capsule {
-            r: t(*radius),
-            h: t(*half_height),
-            mat,
-        },
-        other => unreachable!("not a primitive: {}", other.kind()),
-    }
 }
 
 /// A repetition lowered with the neighbours it checks (`src/cpu/repeat.rs`): the child's box and

@@ -6,9 +6,10 @@
 //! a literal of the kernel's precision). Every node keeps its pre-order index in the scene tree
 //! (the generated code's variable names and comments).
 
-use super::cull::{self, LowerBound, PrimKind};
-use super::real::Real;
-use super::vec3::V3;
+use super::cull::{self, LowerBound};
+use crate::real::Real;
+use crate::scene::{Prim, PrimKind};
+use crate::vec3::V3;
 
 /// The far-field rescaling of a twist or bend (see [`crate::scene::NodeInfo::reach`]).
 #[derive(Debug, Clone, Copy)]
@@ -37,35 +38,9 @@ pub struct LNode<T> {
 #[derive(Debug, Clone)]
 #[allow(missing_docs)]
 pub enum Op<T> {
-    Sphere {
-        r: T,
-        mat: u32,
-    },
-    /// `b` = half − rounding, `r` = rounding.
-    Cuboid {
-        b: V3<T>,
-        r: T,
-        mat: u32,
-    },
-    /// `n` is the normalised normal.
-    Plane {
-        n: V3<T>,
-        offset: T,
-        mat: u32,
-    },
-    Torus {
-        major: T,
-        minor: T,
-        mat: u32,
-    },
-    Cylinder {
-        r: T,
-        h: T,
-        mat: u32,
-    },
-    Capsule {
-        r: T,
-        h: T,
+    /// A primitive with its material id.
+    Prim {
+        prim: Prim<T>,
         mat: u32,
     },
     Union(Vec<LNode<T>>),

@@ -271,13 +271,8 @@ impl MaterialTable {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 #[allow(missing_docs)]
 pub enum Feature {
-    Sphere,
-    Box,
-    RoundedBox,
-    Plane,
-    Torus,
-    Cylinder,
-    Capsule,
+    /// A primitive (shown by its RON name).
+    Primitive(super::PrimKind),
     Union,
     Intersection,
     Subtract,
@@ -308,7 +303,10 @@ pub enum Feature {
 
 impl std::fmt::Display for Feature {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{self:?}")
+        match self {
+            Feature::Primitive(k) => write!(f, "{}", k.node_name()),
+            _ => write!(f, "{self:?}"),
+        }
     }
 }
 
@@ -420,12 +418,13 @@ impl Analysis {
         let mut reach = None;
         let f = &mut self.features;
         let (bounds, lipschitz) = match n {
-            Node::Sphere { .. }
-            | Node::Cuboid { .. }
-            | Node::Plane { .. }
-            | Node::Torus { .. }
-            | Node::Cylinder { .. }
-            | Node::Capsule { .. } => primitive_bounds(n, f),
+            crate::any_primitive!() => {
+                let bounds = super::primitive::bounds(n);
+                f.insert(Feature::Primitive(
+                    super::Prim::<f64>::of(n).expect("a primitive").kind(),
+                ));
+                (bounds, 1.0)
+            }
             Node::Union(_) => {
                 f.insert(Feature::Union);
                 (kids.iter().fold(first, |b, k| b.union(k.0)), max_l)
@@ -516,54 +515,6 @@ impl Analysis {
     }
 }
 
-/// The bounds and Lipschitz bound (1) of a primitive, its feature recorded.
-fn primitive_bounds(n: &Node, f: &mut BTreeSet<Feature>) -> (Aabb, f64) {
-    match n {
-        Node::Sphere { radius } => {
-            f.insert(Feature::Sphere);
-            (Aabb::centred(DVec3::splat(*radius)), 1.0)
-        }
-        Node::Cuboid { half, rounding } => {
-            f.insert(if *rounding > 0.0 {
-                Feature::RoundedBox
-            } else {
-                Feature::Box
-            });
-            (Aabb::centred(*half), 1.0)
-        }
-        Node::Plane { normal, offset } => {
-            f.insert(Feature::Plane);
-            (plane_bounds(*normal, *offset), 1.0)
-        }
-        Node::Torus { major, minor } => {
-            f.insert(Feature::Torus);
-            let r = major + minor;
-            (Aabb::centred(DVec3::new(r, *minor, r)), 1.0)
-        }
-        Node::Cylinder {
-            radius,
-            half_height,
-        } => {
-            f.insert(Feature::Cylinder);
-            (
-                Aabb::centred(DVec3::new(*radius, *half_height, *radius)),
-                1.0,
-            )
-        }
-        Node::Capsule {
-            radius,
-            half_height,
-        } => {
-            f.insert(Feature::Capsule);
-            (
-                Aabb::centred(DVec3::new(*radius, half_height + radius, *radius)),
-                1.0,
-            )
-        }
-        other => unreachable!("not a primitive: {}", other.kind()),
-    }
-}
-
 /// The bounds, Lipschitz bound and reach of a twist or bend over its child's bounds `first`
 /// and Lipschitz bound `max_l`, its feature recorded; `margin` is the upper end of its
 /// [`value_window`] (see [`warp_reach`]).
@@ -600,20 +551,4 @@ fn warp_bounds(
         }
         other => unreachable!("not a twist or bend: {}", other.kind()),
     }
-}
-
-/// Bounds of the half space `dot(p, n) + offset ≤ 0`: finite on one side when n is axis-aligned.
-fn plane_bounds(normal: DVec3, offset: f64) -> Aabb {
-    let n = normal.normalize();
-    let mut b = Aabb::INFINITE;
-    for i in 0..3 {
-        if (n[i].abs() - 1.0).abs() < 1e-12 {
-            if n[i] > 0.0 {
-                b.max[i] = -offset;
-            } else {
-                b.min[i] = offset;
-            }
-        }
-    }
-    b
 }

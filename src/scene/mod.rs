@@ -11,6 +11,7 @@ mod node;
 pub mod numerics;
 mod parse;
 mod precision;
+mod primitive;
 mod settings;
 mod validate;
 
@@ -18,6 +19,7 @@ pub use analysis::{Aabb, Analysis, Feature, MaterialTable, NodeInfo};
 pub use error::{Result, SceneError};
 pub use node::{Axis, Checker, CheckerAxes, Material, Node};
 pub use parse::{MAX_SCENE_BYTES, RON_RECURSION_LIMIT};
+pub use primitive::{Arg, Prim, PrimKind};
 pub use settings::{AoSettings, Background, Camera, Light, NormalMethod, Settings, ShadowSettings};
 pub use validate::MAX_DEPTH;
 

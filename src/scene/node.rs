@@ -292,6 +292,22 @@ pub enum Node {
     },
 }
 
+/// The pattern of every primitive variant of [`Node`] — a new primitive is added here, beside
+/// its variant — so that matches on nodes stay exhaustive without listing the primitives (their
+/// parameters are handled in `scene/primitive.rs`).
+#[macro_export]
+#[doc(hidden)]
+macro_rules! any_primitive {
+    () => {
+        $crate::scene::Node::Sphere { .. }
+            | $crate::scene::Node::Cuboid { .. }
+            | $crate::scene::Node::Plane { .. }
+            | $crate::scene::Node::Torus { .. }
+            | $crate::scene::Node::Cylinder { .. }
+            | $crate::scene::Node::Capsule { .. }
+    };
+}
+
 impl Node {
     /// The lower-case name of the node kind, used in node paths (`root.union[2].twist.rate`).
     pub fn kind(&self) -> &'static str {
@@ -326,12 +342,7 @@ impl Node {
     /// relative to this node's path; unary nodes use an empty segment).
     pub fn children(&self) -> Vec<(String, &Node)> {
         match self {
-            Node::Sphere { .. }
-            | Node::Cuboid { .. }
-            | Node::Plane { .. }
-            | Node::Torus { .. }
-            | Node::Cylinder { .. }
-            | Node::Capsule { .. } => Vec::new(),
+            crate::any_primitive!() => Vec::new(),
             Node::Union(c)
             | Node::Intersection(c)
             | Node::SmoothUnion { children: c, .. }

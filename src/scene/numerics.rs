@@ -129,14 +129,11 @@ pub fn smallest_feature(n: &super::Node) -> f64 {
     fn walk(n: &Node, scale: f64, out: &mut f64) {
         let mut here = |v: f64| *out = out.min(v * scale);
         match n {
-            Node::Sphere { radius } => here(*radius),
-            Node::Cuboid { half, .. } => here(half.min_element()),
-            Node::Torus { minor, .. } => here(*minor),
-            Node::Cylinder {
-                radius,
-                half_height,
-            } => here(radius.min(*half_height)),
-            Node::Capsule { radius, .. } => here(*radius),
+            crate::any_primitive!() => {
+                if let Some(v) = super::primitive::smallest_feature(n) {
+                    here(v);
+                }
+            }
             Node::Onion { thickness, .. } => here(*thickness),
             _ => {}
         }

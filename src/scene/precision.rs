@@ -208,12 +208,7 @@ fn shallow(n: &Node) -> Node {
             material: material.clone(),
             child: leaf(),
         },
-        leaf @ (Node::Sphere { .. }
-        | Node::Cuboid { .. }
-        | Node::Plane { .. }
-        | Node::Torus { .. }
-        | Node::Cylinder { .. }
-        | Node::Capsule { .. }) => leaf.clone(),
+        leaf @ (crate::any_primitive!()) => leaf.clone(),
     }
 }
 

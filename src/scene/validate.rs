@@ -10,7 +10,7 @@ use super::{Background, Light, Material, Node, Result, Scene, SceneError};
 /// is refused here, by its path.
 pub const MAX_DEPTH: usize = 200;
 
-fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
+pub(super) fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
     SceneError::Invalid {
         path: if field.is_empty() {
             path.to_string()
@@ -21,7 +21,7 @@ fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
     }
 }
 
-fn finite(path: &str, field: &str, v: f64) -> Result<f64> {
+pub(super) fn finite(path: &str, field: &str, v: f64) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -29,7 +29,7 @@ fn finite(path: &str, field: &str, v: f64) -> Result<f64> {
     }
 }
 
-fn positive(path: &str, field: &str, v: f64) -> Result<f64> {
+pub(super) fn positive(path: &str, field: &str, v: f64) -> Result<f64> {
     finite(path, field, v)?;
     if v > 0.0 {
         Ok(v)
@@ -38,7 +38,7 @@ fn positive(path: &str, field: &str, v: f64) -> Result<f64> {
     }
 }
 
-fn non_negative(path: &str, field: &str, v: f64) -> Result<f64> {
+pub(super) fn non_negative(path: &str, field: &str, v: f64) -> Result<f64> {
     finite(path, field, v)?;
     if v >= 0.0 {
         Ok(v)
@@ -47,7 +47,7 @@ fn non_negative(path: &str, field: &str, v: f64) -> Result<f64> {
     }
 }
 
-fn finite3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
+pub(super) fn finite3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -55,7 +55,7 @@ fn finite3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
     }
 }
 
-fn nonzero3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
+pub(super) fn nonzero3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
     finite3(path, field, v)?;
     if v.length() > 1e-12 {
         Ok(v)
@@ -100,45 +100,7 @@ fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
     let p = format!("{path}.{}", n.kind());
     let p = p.as_str();
     match n {
-        Node::Sphere { radius } => {
-            positive(p, "radius", *radius)?;
-        }
-        Node::Cuboid { half, rounding } => {
-            finite3(p, "half", *half)?;
-            if half.min_element() <= 0.0 {
-                return Err(bad(p, "half", "every half extent must be > 0"));
-            }
-            non_negative(p, "rounding", *rounding)?;
-            if *rounding > half.min_element() {
-                return Err(bad(
-                    p,
-                    "rounding",
-                    "must not exceed the smallest half extent",
-                ));
-            }
-        }
-        Node::Plane { normal, offset } => {
-            nonzero3(p, "normal", *normal)?;
-            finite(p, "offset", *offset)?;
-        }
-        Node::Torus { major, minor } => {
-            positive(p, "major", *major)?;
-            positive(p, "minor", *minor)?;
-        }
-        Node::Cylinder {
-            radius,
-            half_height,
-        } => {
-            positive(p, "radius", *radius)?;
-            positive(p, "half_height", *half_height)?;
-        }
-        Node::Capsule {
-            radius,
-            half_height,
-        } => {
-            positive(p, "radius", *radius)?;
-            non_negative(p, "half_height", *half_height)?;
-        }
+        crate::any_primitive!() => super::primitive::check(n, p)?,
         Node::Union(c) | Node::Intersection(c) => {
             if c.is_empty() {
                 return Err(bad(p, "", "must have at least one child"));

@@ -3,9 +3,11 @@
 
 use glam::DVec3;
 
+use super::prim::pack;
 use super::{DataAt, DataLimits, Gen};
-use crate::plan::cull::{self, PrimKind};
-use crate::plan::tree::{Group, LNode, Op};
+use crate::plan::cull;
+use crate::plan::tree::{Group, Item, LNode, Op};
+use crate::scene::{Prim, PrimKind};
 
 /// Where a placed group's data lies and how its items are laid out.
 struct Layout<'p> {
@@ -47,16 +49,25 @@ pub const INLINE_MAX: usize = 256;
 fn data_full(kind: PrimKind, n: usize, need: usize, used: usize, limits: DataLimits) -> String {
     let mib = |b: usize| b as f64 / f64::from(1 << 20);
     format!(
-        "the scene data of its culled unions does not fit: a {kind:?} group of {n} primitives \
+        "the scene data of its culled unions does not fit: a {} group of {n} primitives \
          needs {:.1} MiB beside the {:.1} MiB placed, and a kernel's scene data is at most {} \
          storage buffers of {} MiB (the Vulkan minimums of maxPerStageDescriptorStorageBuffers, \
          less the output buffer, and maxStorageBufferRange); use fewer primitives (groups of \
          at most {INLINE_MAX} are written into the kernel instead)",
+        kind.name,
         mib(need),
         mib(used),
         limits.chunks,
         mib(limits.chunk_bytes),
     )
+}
+
+/// The primitive of a group item and its material id.
+fn item_prim(item: &Item<f64>) -> (&Prim<f64>, u32) {
+    match &item.prim.op {
+        Op::Prim { prim, mat } => (prim, *mat),
+        other => unreachable!("a group holds primitives, not {other:?}"),
+    }
 }
 
 impl Gen<'_> {
@@ -73,8 +84,14 @@ impl Gen<'_> {
         let v4 = self.v4_type();
         let nn = group.nodes.len();
         let ni = group.items.len();
-        let (file, call) = Self::prim_call(group.kind, &i.to_string());
-        let uses_b = group.kind != PrimKind::Sphere;
+        let first = item_prim(&group.items[0]).0;
+        let packed = pack(first, &i.to_string());
+        let call = format!(
+            "sd_{}(q{i}, {})",
+            group.kind.name,
+            packed.call_args.join(", ")
+        );
+        let uses_b = !packed.rest.is_empty();
         let stride = 1 + usize::from(uses_b) + usize::from(self.track);
         let (nodes, items) = self.group_data(group, uses_b);
         let saved = self.data_mark();
@@ -115,7 +132,7 @@ impl Gen<'_> {
             }
             return;
         };
-        self.includes.insert(file);
+        self.prims.insert(group.kind);
         let (rlo, rhi) = (self.v(group.nodes[0].lo), self.v(group.nodes[0].hi));
         let l = Layout {
             i,
@@ -135,8 +152,8 @@ impl Gen<'_> {
                 .map(|(cells, entries)| (g, cells, entries))
         });
         self.line(format!(
-            "CULL_WHERE(!cull_box({p}, {rlo}, {rhi}, t{i})) {{ // {:?} group of {ni}: BVH of {nn} nodes at sd{nc}[{nodes_at}], primitives at sd{ic}[{items_at}]",
-            group.kind
+            "CULL_WHERE(!cull_box({p}, {rlo}, {rhi}, t{i})) {{ // {} group of {ni}: BVH of {nn} nodes at sd{nc}[{nodes_at}], primitives at sd{ic}[{items_at}]",
+            group.kind.name
         ));
         // The items of the leaf whose second word is w{i}.
         let mut leaf = Vec::new();
@@ -171,21 +188,16 @@ impl Gen<'_> {
         let mut items = Vec::with_capacity(ni * stride * 4);
         for item in &group.items {
             let o = item.offset;
-            let (p0, rest, mat) = match &item.prim.op {
-                Op::Sphere { r, mat } => (*r, [0.0; 4], mat),
-                Op::Cuboid { b, r, mat } => (*r, [b.x, b.y, b.z, 0.0], mat),
-                Op::Torus { major, minor, mat } => (*major, [*minor, 0.0, 0.0, 0.0], mat),
-                Op::Cylinder { r, h, mat } | Op::Capsule { r, h, mat } => {
-                    (*r, [*h, 0.0, 0.0, 0.0], mat)
-                }
-                other => unreachable!("a group holds primitives, not {other:?}"),
-            };
-            items.extend([o.x, o.y, o.z, p0]);
+            let (prim, mat) = item_prim(item);
+            let packed = pack(prim, "");
+            items.extend([o.x, o.y, o.z, packed.first]);
             if uses_b {
+                let mut rest = [0.0; 4];
+                rest[..packed.rest.len()].copy_from_slice(&packed.rest);
                 items.extend(rest);
             }
             if self.track {
-                items.extend([f64::from(*mat), f64::from(item.child), 0.0, 0.0]);
+                items.extend([f64::from(mat), f64::from(item.child), 0.0, 0.0]);
             }
         }
         (nodes, items)

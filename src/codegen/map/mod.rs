@@ -18,17 +18,18 @@ use glam::DVec3;
 mod group;
 mod limits;
 mod march;
+mod prim;
 mod repeat;
 
 use super::literal::Lit;
 use crate::plan::BIG;
-use crate::plan::cull::{self, LowerBound, PrimKind};
+use crate::plan::cull::{self, LowerBound};
 use crate::plan::lower::Lowering;
 use crate::plan::march::{MarchPlan, Rest};
 use crate::plan::tree::{Bound, CulledUnion, LNode, Op, UnionPart};
-use crate::plan::vec3::V3;
 use crate::precision::Precision;
-use crate::scene::{Analysis, Node};
+use crate::scene::{Analysis, Node, PrimKind};
+use crate::vec3::V3;
 pub use limits::DataLimits;
 use limits::code_too_large;
 
@@ -37,8 +38,10 @@ use limits::code_too_large;
 pub struct MapCode {
     /// The GLSL of `map`.
     pub code: String,
-    /// Library files the code calls into.
+    /// Library files the code calls into (besides the primitives' files).
     pub includes: BTreeSet<&'static str>,
+    /// The primitives the code calls (`shaders/lib/sdf_NAME.glsl` each), in [`PrimKind`] order.
+    pub prims: BTreeSet<PrimKind>,
     /// True when sin/cos are used (twist, bend, displace).
     pub trig: bool,
     /// Material ids of the leaves, in the order first met.
@@ -65,6 +68,7 @@ struct Gen<'a> {
     /// the kernel).
     data: Vec<Vec<f64>>,
     includes: BTreeSet<&'static str>,
+    prims: BTreeSet<PrimKind>,
     trig: bool,
     leaf_materials: Vec<u32>,
     /// The first group that found no room ([`MapCode::too_large`]).
@@ -148,6 +152,7 @@ pub fn generate_map_within(
         body: String::new(),
         data: Vec::new(),
         includes: BTreeSet::new(),
+        prims: BTreeSet::new(),
         trig: false,
         leaf_materials: Vec::new(),
         too_large: None,
@@ -212,6 +217,7 @@ pub fn generate_map_within(
         code,
         params_at,
         includes: g.includes,
+        prims: g.prims,
         trig: g.trig,
         leaf_materials: g.leaf_materials,
         data: g.data,
@@ -256,13 +262,6 @@ impl Gen<'_> {
                 self.s(r.stretch)
             ),
         }
-    }
-
-    /// A primitive: `real dN = call;` with the leaf's material literal.
-    fn leaf(&mut self, i: usize, mat: u32, call: String, file: &'static str) -> (String, String) {
-        self.includes.insert(file);
-        self.line(format!("PRECISE real d{i} = {call};"));
-        (format!("d{i}"), format!("{mat}u"))
     }
 
     /// A fold over children (union, intersection, smooth union, smooth intersection).
@@ -401,30 +400,6 @@ impl Gen<'_> {
         (format!("d{i}"), m)
     }
 
-    /// The GLSL distance call of a group primitive of `kind` at `q{tag}` from its data `a{tag}`
-    /// (offset, p0) and `b{tag}` (parameters), with the library file it needs.
-    fn prim_call(kind: PrimKind, tag: &str) -> (&'static str, String) {
-        match kind {
-            PrimKind::Sphere => ("sdf_sphere.glsl", format!("sd_sphere(q{tag}, a{tag}.w)")),
-            PrimKind::Cuboid => (
-                "sdf_box.glsl",
-                format!("sd_box(q{tag}, b{tag}.xyz, a{tag}.w)"),
-            ),
-            PrimKind::Torus => (
-                "sdf_torus.glsl",
-                format!("sd_torus(q{tag}, a{tag}.w, b{tag}.x)"),
-            ),
-            PrimKind::Cylinder => (
-                "sdf_cylinder.glsl",
-                format!("sd_cylinder(q{tag}, a{tag}.w, b{tag}.x)"),
-            ),
-            PrimKind::Capsule => (
-                "sdf_capsule.glsl",
-                format!("sd_capsule(q{tag}, a{tag}.w, b{tag}.x)"),
-            ),
-        }
-    }
-
     /// The length of every chunk of the scene data, to go back to with
     /// [`Gen::data_rollback`].
     fn data_mark(&self) -> Vec<usize> {
@@ -472,12 +447,7 @@ impl Gen<'_> {
         let path = self.analysis.nodes[i].path.clone();
         self.line(format!("// {path}"));
         match &n.op {
-            Op::Sphere { .. }
-            | Op::Cuboid { .. }
-            | Op::Plane { .. }
-            | Op::Torus { .. }
-            | Op::Cylinder { .. }
-            | Op::Capsule { .. } => self.primitive(i, &n.op, p),
+            Op::Prim { prim, mat } => self.primitive(i, prim, *mat, p),
             Op::Union(_)
             | Op::CulledUnion(_)
             | Op::MarchUnion(_)
@@ -533,44 +503,6 @@ impl Gen<'_> {
             }
             other => unreachable!("not a unary node: {other:?}"),
         }
-    }
-
-    /// A primitive leaf.
-    fn primitive(&mut self, i: usize, op: &Op<f64>, p: &str) -> (String, String) {
-        let (call, file, mat) = match op {
-            Op::Sphere { r, mat } => (
-                format!("sd_sphere({p}, {})", self.s(*r)),
-                "sdf_sphere.glsl",
-                mat,
-            ),
-            Op::Cuboid { b, r, mat } => (
-                format!("sd_box({p}, {}, {})", self.v(*b), self.s(*r)),
-                "sdf_box.glsl",
-                mat,
-            ),
-            Op::Plane { n, offset, mat } => (
-                format!("sd_plane({p}, {}, {})", self.v(*n), self.s(*offset)),
-                "sdf_plane.glsl",
-                mat,
-            ),
-            Op::Torus { major, minor, mat } => (
-                format!("sd_torus({p}, {}, {})", self.s(*major), self.s(*minor)),
-                "sdf_torus.glsl",
-                mat,
-            ),
-            Op::Cylinder { r, h, mat } => (
-                format!("sd_cylinder({p}, {}, {})", self.s(*r), self.s(*h)),
-                "sdf_cylinder.glsl",
-                mat,
-            ),
-            Op::Capsule { r, h, mat } => (
-                format!("sd_capsule({p}, {}, {})", self.s(*r), self.s(*h)),
-                "sdf_capsule.glsl",
-                mat,
-            ),
-            other => unreachable!("not a primitive node: {other:?}"),
-        };
-        self.leaf(i, *mat, call, file)
     }
 
     /// A boolean or smooth operator.

@@ -26,7 +26,7 @@ fn a_group_beyond_the_scene_data_is_refused_naming_the_limit_and_a_small_one_inl
     // 300 spheres: a group of 300 (BVH and items, some 10 KiB) cannot fit in 1 KiB.
     let m = map_within(&spheres(300), tight);
     let why = m.too_large.expect("refused");
-    assert!(why.contains("Sphere group of 300 primitives"), "{why}");
+    assert!(why.contains("a sphere group of 300 primitives"), "{why}");
     assert!(
         why.contains("at most 1 storage buffers of 0.0009765625 MiB"),
         "{why}"

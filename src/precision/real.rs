@@ -3,7 +3,7 @@
 
 use num_traits::{Float, FloatConst};
 
-use crate::precision::Precision;
+use super::Precision;
 
 /// A float the reference marcher can run in (f32 or f64).
 pub trait Real: Float + FloatConst + Send + Sync + std::fmt::Debug + 'static {

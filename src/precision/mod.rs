@@ -1,5 +1,10 @@
 //! The floating-point precision of a render, below every layer (the scene checks values against
-//! it, the plan, both backends and the reports take it).
+//! it, the plan, both backends and the reports take it), and the numbers the marcher computes in
+//! it: the scalar [`real::Real`] (f32 or f64) and its vector [`vec3::V3`], in which a primitive's
+//! parameters are held from the scene layer up (`crate::real`, `crate::vec3` at the crate root).
+
+pub mod real;
+pub mod vec3;
 
 use serde::{Deserialize, Serialize};
 
