@@ -236,14 +236,20 @@ impl Generator {
     /// children.
     pub fn pair(&mut self, parent: Kind, child: Kind, depth: u32) -> Node {
         let d = depth.max(2);
-        // A repetition may come wrapped in an intersection that bounds it: take the first node
-        // of the kind asked for.
-        let n = (0..16)
-            .map(|_| self.make(parent, d))
-            .find(|n| Kind::of(n) == parent)
-            .unwrap_or_else(|| self.make(parent, d));
-        let c = self.make(child, d - 1);
+        let n = self.make_kind(parent, d);
+        let c = self.make_kind(child, d - 1);
         with_first_child(n, c)
+    }
+
+    /// A node of `kind`: a repetition may come wrapped in an intersection that bounds it, so
+    /// the first of up to 16 draws of the kind asked for (the parent and the child of a forced
+    /// pair alike: with the child drawn once, whether a pair with a repetition below was ever
+    /// generated was luck).
+    fn make_kind(&mut self, kind: Kind, depth: u32) -> Node {
+        (0..16)
+            .map(|_| self.make(kind, depth))
+            .find(|n| Kind::of(n) == kind)
+            .unwrap_or_else(|| self.make(kind, depth))
     }
 
     /// A random subtree of at most `depth` levels (a primitive at depth 0).
