@@ -11,7 +11,7 @@ mod node;
 pub mod numerics;
 mod parse;
 mod precision;
-mod primitive;
+pub(crate) mod primitive;
 mod settings;
 mod validate;
 

@@ -248,21 +248,29 @@ pub(super) fn smallest_feature(n: &Node) -> Option<f64> {
     }
 }
 
+/// One node of every primitive, in [`PrimKind`] order (for the unit tests of the places that
+/// follow from this file).
+#[cfg(test)]
+pub(crate) fn one_of_each() -> Vec<Node> {
+    use crate::scene::builder::{capsule, cylinder, plane, rounded_box, sphere, torus};
+    vec![
+        sphere(1.0),
+        rounded_box([1.0, 0.5, 0.25], 0.1),
+        plane([0.0, 1.0, 0.0], 1.0),
+        torus(1.0, 0.25),
+        cylinder(0.5, 1.0),
+        capsule(0.25, 0.5),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::builder::{capsule, cylinder, plane, rounded_box, sphere, torus};
+    use crate::scene::builder::{rounded_box, sphere};
 
     #[test]
     fn a_primitive_is_named_as_its_node_and_only_leaves_are_primitives() {
-        let leaves = [
-            sphere(1.0),
-            rounded_box([1.0, 0.5, 0.25], 0.1),
-            plane([0.0, 1.0, 0.0], 1.0),
-            torus(1.0, 0.25),
-            cylinder(0.5, 1.0),
-            capsule(0.25, 0.5),
-        ];
+        let leaves = one_of_each();
         let mut orders = Vec::new();
         for n in &leaves {
             let prim = Prim::<f32>::of(n).expect("a primitive");

@@ -110,15 +110,7 @@ mod tests {
 
     #[test]
     fn every_primitive_has_its_library_file_and_fits_a_group_item() {
-        use crate::scene::builder::{capsule, cylinder, plane, rounded_box, sphere, torus};
-        for n in [
-            sphere(1.0),
-            rounded_box([1.0, 0.5, 0.25], 0.1),
-            plane([0.0, 1.0, 0.0], 1.0),
-            torus(1.0, 0.25),
-            cylinder(0.5, 1.0),
-            capsule(0.25, 0.5),
-        ] {
+        for n in crate::scene::primitive::one_of_each() {
             let prim = Prim::<f64>::of(&n).expect("a primitive");
             let name = prim.kind().name;
             let file = format!("sdf_{name}.glsl");
