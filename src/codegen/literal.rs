@@ -1,5 +1,5 @@
 //! Scene parameters as GLSL literals, converted exactly as the CPU reference converts them
-//! ([`crate::real::Real::of`]): f32 values print as the shortest decimal that round-trips
+//! ([`crate::precision::real::Real::of`]): f32 values print as the shortest decimal that round-trips
 //! (checked through the f64 parse glslang performs), f64 values with the `lf` suffix.
 
 use glam::DVec3;

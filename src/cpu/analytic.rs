@@ -5,8 +5,8 @@
 //! at its first sample), or `None` when it never does.
 
 use crate::plan::march::Shape;
-use crate::real::Real;
-use crate::vec3::V3;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 
 /// The first entry of the ray into a shape (see the module documentation).
 pub fn intersect<T: Real>(shape: &CShape<T>, ro: V3<T>, rd: V3<T>, eps0: T) -> Option<T> {

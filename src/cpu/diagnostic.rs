@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::shade::{PixelDiagnostics, Shader};
 use crate::frame::Frame;
 use crate::precision::Precision;
-use crate::real::Real;
+use crate::precision::real::Real;
 use crate::scene::Scene;
 
 /// Per-pixel diagnostics of a render, row-major like the frame.

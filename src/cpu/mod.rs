@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use crate::frame::Frame;
 use crate::plan::march::Algorithm;
 use crate::precision::Precision;
-use crate::real::Real;
+use crate::precision::real::Real;
 use crate::scene::Scene;
 pub use shade::{MarchEnd, PixelDiagnostics, PixelResult, Shader};
 

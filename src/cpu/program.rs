@@ -7,9 +7,9 @@ use crate::plan::cull;
 use crate::plan::lower::Lowering;
 use crate::plan::march::{Algorithm, MarchPlan, Rest};
 use crate::plan::tree::LNode;
-use crate::real::Real;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 use crate::scene::{Analysis, Scene};
-use crate::vec3::V3;
 
 /// What the march of a primary ray evaluates besides the exact intersections.
 #[derive(Debug, Clone)]

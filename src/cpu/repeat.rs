@@ -26,8 +26,8 @@
 use super::sdf::{Sample, box_d2};
 use crate::plan::BIG;
 use crate::plan::tree::Near;
-use crate::real::Real;
-use crate::vec3::V3;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 
 /// The range `[j0, j1]` of neighbour offsets along one axis (see the module documentation) for
 /// coordinate `x`, own cell `c`, period `per` (`inv` = 1/per), child interval `[lo, hi]`, ring

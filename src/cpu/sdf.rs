@@ -5,9 +5,9 @@ use super::trig;
 use crate::plan::tree::{
     Bound, CulledUnion, GroupNode, Item, LNode, MarchUnion, Op, Reach, UnionPart,
 };
-use crate::real::{Real, clamp};
+use crate::precision::real::{Real, clamp};
+use crate::precision::vec3::V3;
 use crate::scene::Prim;
-use crate::vec3::V3;
 
 /// A distance sample: signed distance and the material id of the nearest surface.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -7,10 +7,10 @@ use crate::frame::Outcome;
 use crate::plan::march::Algorithm;
 use crate::plan::view::View;
 use crate::precision::Precision;
-use crate::real::{Real, clamp};
+use crate::precision::real::{Real, clamp};
+use crate::precision::vec3::V3;
 use crate::scene::numerics::{effective_epsilons, normal_noise};
 use crate::scene::{Analysis, Background, CheckerAxes, Light, NormalMethod, Scene};
-use crate::vec3::V3;
 
 /// A material in the marcher's precision.
 #[derive(Debug, Clone)]

@@ -2,8 +2,8 @@
 //! scene's bounds (`shaders/lib/ray_bounds.glsl` follows these functions in the same order of
 //! operations).
 
-use crate::real::Real;
-use crate::vec3::V3;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 
 /// Where the segment `ro + t·rd`, `t ∈ [0, far]`, enters and leaves the box [lo, hi] grown by
 /// `grow` on every side: `None` when it misses the box (`ray_box_span` in

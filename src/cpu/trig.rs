@@ -2,7 +2,7 @@
 //! of [`crate::plan::trig`] (which explains the reduction).
 
 use crate::plan::trig::{INV_TWO_PI, TWO_PI_HI, TWO_PI_LO};
-use crate::real::Real;
+use crate::precision::real::Real;
 
 /// `x` reduced to about [−π, π]: `x − 2πk` for the nearest whole k (see the module documentation;
 /// k is rounded from `x / 2π`, so |r| can pass π by a few ulps of x).

@@ -399,7 +399,7 @@ fn visit(n: &Node, a: &Analysis, index: &mut usize, out: &mut [Option<LowerBound
     let first = kids.first().copied().flatten();
     let plain = |b: Option<LowerBound>| b.filter(|b| b.radial.is_none());
     let bound = match n {
-        crate::any_primitive!() => LowerBound::boxed(info.bounds),
+        crate::scene::any_primitive!() => LowerBound::boxed(info.bounds),
         Node::Union(_) => hull(&kids).and_then(LowerBound::boxed),
         Node::SmoothUnion { k, children } => hull(&kids)
             .and_then(|h| LowerBound::boxed(h.expand(smooth_union_depth(*k, children.len())))),

@@ -16,10 +16,10 @@ use super::tree::{
     Reach, UnionPart,
 };
 use crate::precision::Precision;
-use crate::real::Real;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 use crate::scene::analysis::{bend_stretch, shear_norm};
 use crate::scene::{Analysis, Node, Prim};
-use crate::vec3::V3;
 
 /// How a tree is lowered.
 #[derive(Debug, Clone, Copy)]
@@ -66,7 +66,7 @@ fn lower<T: Real>(n: &Node, ctx: &Lowering, index: &mut usize) -> LNode<T> {
     *index += 1;
     let t = T::of;
     let op = match n {
-        crate::any_primitive!() => Op::Prim {
+        crate::scene::any_primitive!() => Op::Prim {
             prim: Prim::of(n).expect("a primitive"),
             mat: ctx.analysis.nodes[me].material,
         },

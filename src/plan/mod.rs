@@ -1,6 +1,6 @@
 //! The plan: what both backends execute, derived from the scene and shared by the CPU reference
 //! ([`crate::cpu`]) and the GLSL emitter ([`crate::codegen`]): the one lowering of the scene tree
-//! ([`lower`] into [`tree`], in the marcher's scalar [`crate::real`] and vector [`crate::vec3`]), the culling
+//! ([`lower`] into [`tree`], in the marcher's scalar [`crate::precision::real`] and vector [`crate::precision::vec3`]), the culling
 //! plan of unions and the per-node lower bounds ([`cull`]), the scene-aware plan of primary rays
 //! ([`march`]), the neighbours of a repetition ([`repeat`]), the range reduction of angles
 //! ([`trig`]), the camera basis ([`view`]), and the constants both use.

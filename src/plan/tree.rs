@@ -7,9 +7,9 @@
 //! (the generated code's variable names and comments).
 
 use super::cull::{self, LowerBound};
-use crate::real::Real;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 use crate::scene::{Prim, PrimKind};
-use crate::vec3::V3;
 
 /// The far-field rescaling of a twist or bend (see [`crate::scene::NodeInfo::reach`]).
 #[derive(Debug, Clone, Copy)]

@@ -418,7 +418,7 @@ impl Analysis {
         let mut reach = None;
         let f = &mut self.features;
         let (bounds, lipschitz) = match n {
-            crate::any_primitive!() => {
+            crate::scene::any_primitive!() => {
                 let bounds = super::primitive::bounds(n);
                 f.insert(Feature::Primitive(
                     super::Prim::<f64>::of(n).expect("a primitive").kind(),

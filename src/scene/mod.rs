@@ -5,6 +5,7 @@
 
 pub mod analysis;
 pub mod builder;
+mod checks;
 mod error;
 mod node;
 #[doc(hidden)]
@@ -17,6 +18,7 @@ mod validate;
 
 pub use analysis::{Aabb, Analysis, Feature, MaterialTable, NodeInfo};
 pub use error::{Result, SceneError};
+pub(crate) use node::any_primitive;
 pub use node::{Axis, Checker, CheckerAxes, Material, Node};
 pub use parse::{MAX_SCENE_BYTES, RON_RECURSION_LIMIT};
 pub use primitive::{Arg, Prim, PrimKind};

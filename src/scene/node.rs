@@ -295,8 +295,6 @@ pub enum Node {
 /// The pattern of every primitive variant of [`Node`] — a new primitive is added here, beside
 /// its variant — so that matches on nodes stay exhaustive without listing the primitives (their
 /// parameters are handled in `scene/primitive.rs`).
-#[macro_export]
-#[doc(hidden)]
 macro_rules! any_primitive {
     () => {
         $crate::scene::Node::Sphere { .. }
@@ -307,6 +305,7 @@ macro_rules! any_primitive {
             | $crate::scene::Node::Capsule { .. }
     };
 }
+pub(crate) use any_primitive;
 
 impl Node {
     /// The lower-case name of the node kind, used in node paths (`root.union[2].twist.rate`).
@@ -342,7 +341,7 @@ impl Node {
     /// relative to this node's path; unary nodes use an empty segment).
     pub fn children(&self) -> Vec<(String, &Node)> {
         match self {
-            crate::any_primitive!() => Vec::new(),
+            any_primitive!() => Vec::new(),
             Node::Union(c)
             | Node::Intersection(c)
             | Node::SmoothUnion { children: c, .. }

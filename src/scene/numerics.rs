@@ -129,7 +129,7 @@ pub fn smallest_feature(n: &super::Node) -> f64 {
     fn walk(n: &Node, scale: f64, out: &mut f64) {
         let mut here = |v: f64| *out = out.min(v * scale);
         match n {
-            crate::any_primitive!() => {
+            crate::scene::any_primitive!() => {
                 if let Some(v) = super::primitive::smallest_feature(n) {
                     here(v);
                 }

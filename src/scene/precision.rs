@@ -208,7 +208,7 @@ fn shallow(n: &Node) -> Node {
             material: material.clone(),
             child: leaf(),
         },
-        leaf @ (crate::any_primitive!()) => leaf.clone(),
+        leaf @ (crate::scene::any_primitive!()) => leaf.clone(),
     }
 }
 

@@ -11,12 +11,12 @@
 
 use glam::DVec3;
 
-use super::validate::{bad, finite, finite3, non_negative, nonzero3, positive};
+use super::checks::{bad, finite, finite3, non_negative, nonzero3, positive};
 use serde::Serialize;
 
 use super::{Aabb, Node, Result};
-use crate::real::Real;
-use crate::vec3::V3;
+use crate::precision::real::Real;
+use crate::precision::vec3::V3;
 
 /// A primitive's parameters as the marcher evaluates them, in its precision `T`.
 #[derive(Debug, Clone, Copy, PartialEq)]

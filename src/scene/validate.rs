@@ -3,66 +3,13 @@
 
 use glam::DVec3;
 
-use super::{Background, Light, Material, Node, Result, Scene, SceneError};
+use super::checks::{bad, finite, finite3, non_negative, nonzero3, positive};
+use super::{Background, Light, Material, Node, Result, Scene};
 
 /// Deepest scene tree accepted, the one depth limit: the RON reader's recursion limit
 /// ([`super::RON_RECURSION_LIMIT`]) is far above what a tree this deep needs, so a deeper tree
 /// is refused here, by its path.
 pub const MAX_DEPTH: usize = 200;
-
-pub(super) fn bad(path: &str, field: &str, message: impl Into<String>) -> SceneError {
-    SceneError::Invalid {
-        path: if field.is_empty() {
-            path.to_string()
-        } else {
-            format!("{path}.{field}")
-        },
-        message: message.into(),
-    }
-}
-
-pub(super) fn finite(path: &str, field: &str, v: f64) -> Result<f64> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(bad(path, field, "must be finite"))
-    }
-}
-
-pub(super) fn positive(path: &str, field: &str, v: f64) -> Result<f64> {
-    finite(path, field, v)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(bad(path, field, format!("must be > 0 (got {v})")))
-    }
-}
-
-pub(super) fn non_negative(path: &str, field: &str, v: f64) -> Result<f64> {
-    finite(path, field, v)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(bad(path, field, format!("must be >= 0 (got {v})")))
-    }
-}
-
-pub(super) fn finite3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(bad(path, field, "must be finite"))
-    }
-}
-
-pub(super) fn nonzero3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
-    finite3(path, field, v)?;
-    if v.length() > 1e-12 {
-        Ok(v)
-    } else {
-        Err(bad(path, field, "must have non-zero length"))
-    }
-}
 
 fn colour(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
     finite3(path, field, v)?;
@@ -100,7 +47,7 @@ fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
     let p = format!("{path}.{}", n.kind());
     let p = p.as_str();
     match n {
-        crate::any_primitive!() => super::primitive::check(n, p)?,
+        crate::scene::any_primitive!() => super::primitive::check(n, p)?,
         Node::Union(c) | Node::Intersection(c) => {
             if c.is_empty() {
                 return Err(bad(p, "", "must have at least one child"));

@@ -28,8 +28,8 @@ use crate::plan::lower::Lowering;
 use crate::plan::march::{MarchPlan, Rest};
 use crate::plan::tree::{Bound, CulledUnion, LNode, Op, UnionPart};
 use crate::precision::Precision;
+use crate::precision::vec3::V3;
 use crate::scene::{Analysis, Node, PrimKind};
-use crate::vec3::V3;
 pub use limits::DataLimits;
 use limits::code_too_large;
 

@@ -85,7 +85,7 @@ impl Gen<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vec3::V3;
+    use crate::precision::vec3::V3;
 
     #[test]
     fn a_group_item_packs_the_first_scalar_beside_the_offset_and_the_rest_in_order() {
