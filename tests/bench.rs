@@ -68,12 +68,20 @@ fn check_case(c: &bench::Case) {
     // The hand-written sphere kernel is a sphere tracer: it takes rays grazing a silhouette
     // within its hit epsilon as hits (near misses to the oracle: `examples/oracle_closeness`
     // on scaled-16 at 128×96 finds 80), where the generated kernel intersects the spheres
-    // exactly; at these small sizes they are up to 2.5 % of the pixels.
+    // exactly; at these small sizes they are up to 2.5 % of the pixels. A wall of more than
+    // MAX_TOP spheres is intersected exactly too (plan::spheres), and at 128×96 a wall of 256
+    // is mostly silhouettes (a sphere some 8 pixels across): up to 10 % there. Both pictures
+    // are right by the oracle (checked above, for every runner).
+    let bound = if c.primitives <= sdfmarch::plan::march::MAX_TOP {
+        2.5
+    } else {
+        10.0
+    };
     let hand = agreement(Runner::HandWritten);
-    assert!(hand.percent_differing() <= 2.5, "{}: {hand:?}", c.name);
+    assert!(hand.percent_differing() <= bound, "{}: {hand:?}", c.name);
     // So is the hand-written rust port (the same algorithms, in Rust's f32).
     let port = agreement(Runner::CpuPort);
-    assert!(port.percent_differing() <= 2.5, "{}: {port:?}", c.name);
+    assert!(port.percent_differing() <= bound, "{}: {port:?}", c.name);
     let ratio = c.cpu_reference_over_port.expect("both cpu runners timed");
     let time = |r| c.run(r).unwrap().median_s;
     assert!((ratio - time(Runner::Cpu) / time(Runner::CpuPort)).abs() <= 1e-9 * ratio);
@@ -209,8 +217,14 @@ fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
             bench::render_source_once(r.context(), "baseline", &source, &data, 128, 96, [8, 8])
                 .unwrap();
         let scene = bench::scaled_scene(n).unwrap();
+        // Against the generated kernel's naive march, a sphere tracer as the baseline is (the
+        // scene-aware one intersects the spheres exactly).
+        let naive = VulkanSettings {
+            variant: sdfmarch::render::Variant::Naive,
+            ..VulkanSettings::default()
+        };
         let reference = r
-            .render(&scene, 128, 96, &VulkanSettings::default(), &mut |_, _| {})
+            .render(&scene, 128, 96, &naive, &mut |_, _| {})
             .unwrap()
             .frame;
         // Grazing rays within the tracer's hit epsilon (see above): at most 2.5 %.

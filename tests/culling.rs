@@ -3,7 +3,8 @@
 
 use sdfmarch::frame::{Frame, Outcome};
 use sdfmarch::gpu::teardown;
-use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::plan::march::Algorithm;
+use sdfmarch::render::{Variant, VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::Scene;
 use sdfmarch::{Precision, cpu};
 
@@ -85,8 +86,21 @@ fn columns() -> Scene {
 }
 
 fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> (usize, usize) {
-    let a = cpu::render(scene, w, h, p, &|_| {});
-    let b = cpu::render(&unculled(scene), w, h, p, &|_| {});
+    cpu_check_with(name, scene, (w, h), p, Algorithm::SceneAware)
+}
+
+/// [`cpu_check`] with primary rays traced by `algorithm` (the naive march still walks a wall of
+/// spheres through the culled union and the ray bounds; the scene-aware plan intersects it
+/// exactly, `plan::spheres`).
+fn cpu_check_with(
+    name: &str,
+    scene: &Scene,
+    (w, h): (u32, u32),
+    p: Precision,
+    algorithm: Algorithm,
+) -> (usize, usize) {
+    let a = cpu::render_with(scene, w, h, p, algorithm, &|_| {});
+    let b = cpu::render_with(&unculled(scene), w, h, p, algorithm, &|_| {});
     assert_same_image(name, &a, &b)
 }
 
@@ -201,7 +215,14 @@ fn grid_cells_list_every_item_within_their_reach() {
 fn cpu_culling_keeps_the_image_of_scaled_and_random_scenes() {
     for n in [1, 16, 256] {
         let scene = sdfmarch::report::bench::scaled_scene(n).unwrap();
-        let (skipped, ended) = cpu_check(&format!("scaled-{n}"), &scene, 97, 61, Precision::F32);
+        cpu_check(&format!("scaled-{n}"), &scene, 97, 61, Precision::F32);
+        let (skipped, ended) = cpu_check_with(
+            &format!("scaled-{n}-naive"),
+            &scene,
+            (97, 61),
+            Precision::F32,
+            Algorithm::Naive,
+        );
         eprintln!("scaled-{n}: {skipped} rays skipped, {ended} ended where they left the bounds");
         if n == 256 {
             assert!(skipped > 0 && ended > 0, "rays miss the wall or pass it");
@@ -257,8 +278,14 @@ fn gpu_culling_keeps_the_image() {
     gpu_check(&r, "columns", &columns(), 97, 61, &s);
     // One group of 100 spheres walked through its BVH (scene data in a storage buffer); the
     // unculled kernel evaluates them one after the other.
+    // (In the naive march: the scene-aware plan intersects a wall of spheres exactly.)
     let big = sdfmarch::report::bench::scaled_scene(100).unwrap();
-    let (skipped, ended) = gpu_check(&r, "scaled-100", &big, 61, 41, &s);
+    gpu_check(&r, "scaled-100", &big, 61, 41, &s);
+    let naive = VulkanSettings {
+        variant: Variant::Naive,
+        ..s
+    };
+    let (skipped, ended) = gpu_check(&r, "scaled-100-naive", &big, 61, 41, &naive);
     assert!(skipped > 0, "rays that miss the wall are not marched");
     assert!(
         ended > 0,

@@ -136,8 +136,12 @@ pub fn generate(
         .bounds
         .as_deref()
         .and_then(|b| crate::plan::cull::ray_bounds(scene, b));
-    if ray_bounds.is_some() || plan.as_ref().is_some_and(|p| p.rest_bounds.is_some()) {
+    let walled = plan.as_ref().is_some_and(|p| p.spheres.is_some());
+    if ray_bounds.is_some() || plan.as_ref().is_some_and(|p| p.rest_bounds.is_some()) || walled {
         map.includes.insert("ray_bounds.glsl");
+    }
+    if walled {
+        map.includes.insert("analytic_sphere.glsl");
     }
     // Only the closed forms the plan's exact shapes use.
     for a in plan.iter().flat_map(|p| &p.analytic) {
@@ -464,7 +468,7 @@ fn library_code(
         o.push_str("#include \"march.glsl\"\n");
     }
     match plan {
-        Some(plan) => super::primary::scene_aware_code(o, plan, lit),
+        Some(plan) => super::primary::scene_aware_code(o, plan, lit, map.spheres_at),
         None => march_primary_code(o, ray_bounds, lit),
     }
     o.push_str(match s.normals {

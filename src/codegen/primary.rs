@@ -5,11 +5,19 @@
 use std::fmt::Write as _;
 
 use super::literal::Lit;
+use super::map::DataAt;
 use crate::plan::cull::capped;
 use crate::plan::march::{MarchPlan, Rest, Shape};
+use crate::precision::Precision;
 
-/// Appends `march_primary` for `plan`.
-pub fn scene_aware_code(o: &mut String, plan: &MarchPlan, lit: Lit) {
+/// Appends `march_primary` for `plan` (`spheres_at`: where its exact spheres' BVH lies in the
+/// scene data, [`super::map::MapCode::spheres_at`]).
+pub fn scene_aware_code(
+    o: &mut String,
+    plan: &MarchPlan,
+    lit: Lit,
+    spheres_at: Option<(DataAt, DataAt)>,
+) {
     o.push_str(
         "// Shader::march_primary with the scene-aware plan (src/plan/march.rs): the nearest exact\n// intersection, then the rest marched within its bounds up to it.\n",
     );
@@ -44,6 +52,9 @@ pub fn scene_aware_code(o: &mut String, plan: &MarchPlan, lit: Lit) {
             a.material
         );
     }
+    if let (Some(s), Some(at)) = (&plan.spheres, spheres_at) {
+        sphere_walk_code(o, s.nodes.len(), at, lit);
+    }
     o.push_str("    MarchResult none = MarchResult(FAR, 0u, OUTCOME_FAR, 0u);\n");
     // An exact hit counts its intersection as one step (0 steps: not marched).
     o.push_str("    MarchResult found = MarchResult(te, 1u, OUTCOME_HIT, me);\n");
@@ -74,4 +85,39 @@ pub fn scene_aware_code(o: &mut String, plan: &MarchPlan, lit: Lit) {
     o.push_str("    MarchResult m = march_from(ro, rd, t0, t1);\n");
     o.push_str("    if (exact && m.outcome == OUTCOME_FAR) {\n        found.steps = m.steps + 1u;\n        return found;\n    }\n");
     o.push_str("    return m;\n}\n");
+}
+
+/// The walk through the exact spheres' BVH of `nn` nodes (`Spheres::nearest` in
+/// src/cpu/spheres.rs): a node is skipped where the ray's segment up to the best exact hit so far
+/// misses its box grown by eps0; a tie between spheres goes to the smaller tree order, one with
+/// an unrolled exact child to the unrolled one.
+fn sphere_walk_code(o: &mut String, nn: usize, ((nc, n0), (bc, b0)): (DataAt, DataAt), lit: Lit) {
+    let v4 = match lit.0 {
+        Precision::F32 => "vec4",
+        Precision::F64 => "dvec4",
+    };
+    let _ = writeln!(
+        o,
+        "    {{ // the exact spheres: a BVH of {nn} nodes at sd{nc}[{n0}], spheres at sd{bc}[{b0}]"
+    );
+    o.push_str("        uint bo = 0u;\n");
+    let _ = writeln!(o, "        for (uint n = 0u; n < {nn}u; ) {{");
+    let _ = writeln!(o, "            {v4} lo = sd{nc}[{n0}u + 2u * n];");
+    let _ = writeln!(o, "            {v4} hi = sd{nc}[{n0}u + 2u * n + 1u];");
+    o.push_str("            PRECISE real lim = exact ? te : FAR;\n");
+    o.push_str("            PRECISE real s1;\n");
+    o.push_str("            PRECISE real s0 = ray_box_span(ro, rd, real3(lo.xyz), real3(hi.xyz), lim * real(1.001), eps0 * real(1.001), s1);\n");
+    o.push_str("            if (s0 > s1) { n = uint(lo.w); continue; }\n");
+    o.push_str("            uint w = uint(hi.w);\n");
+    o.push_str("            for (uint j = w >> 3; j < (w >> 3) + (w & 7u); j++) {\n");
+    let _ = writeln!(o, "                {v4} a = sd{bc}[{b0}u + 2u * j];");
+    let _ = writeln!(o, "                {v4} b = sd{bc}[{b0}u + 2u * j + 1u];");
+    o.push_str(
+        "                PRECISE real t = ray_sphere(ro, rd, real3(a.xyz), real(a.w), eps0);\n",
+    );
+    o.push_str("                uint ord = uint(b.y);\n");
+    o.push_str("                if (t >= real(0.0) && t <= FAR && (!exact || t < te || (t == te && ord < bo))) { te = t; me = uint(b.x); exact = true; bo = ord; }\n");
+    o.push_str("            }\n");
+    o.push_str("            n = n + 1u;\n");
+    o.push_str("        }\n    }\n");
 }

@@ -31,7 +31,7 @@ fn ray_plane<T: Real>(ro: V3<T>, rd: V3<T>, n: V3<T>, offset: T, eps0: T) -> Opt
 }
 
 /// The ball `|p − c| ≤ r`: `t = −b − sqrt(r² − |oc − b·rd|²)`, `b = oc·rd`.
-fn ray_sphere<T: Real>(ro: V3<T>, rd: V3<T>, c: V3<T>, r: T, eps0: T) -> Option<T> {
+pub(super) fn ray_sphere<T: Real>(ro: V3<T>, rd: V3<T>, c: V3<T>, r: T, eps0: T) -> Option<T> {
     let oc = ro - c;
     if oc.length() - r < eps0 {
         return Some(T::zero());

@@ -8,6 +8,7 @@ pub mod repeat;
 pub mod sdf;
 pub mod shade;
 pub mod slab;
+pub mod spheres;
 pub mod trig;
 
 use rayon::prelude::*;

@@ -3,6 +3,7 @@
 //! and the scene-aware plan of primary rays. Built once per render.
 
 use super::analytic::CShape;
+use super::spheres::Spheres;
 use crate::plan::cull;
 use crate::plan::lower::Lowering;
 use crate::plan::march::{Algorithm, MarchPlan, Rest};
@@ -25,8 +26,10 @@ pub enum CRest<T> {
 /// The scene-aware plan of primary rays ([`crate::plan::march::MarchPlan`]) lowered.
 #[derive(Debug, Clone)]
 pub struct MarchProgram<T> {
-    /// Exact intersections with their material ids.
+    /// Exact intersections with their material ids (unrolled).
     pub analytic: Vec<(CShape<T>, u32)>,
+    /// The exact spheres walked through their BVH after them.
+    pub spheres: Option<Spheres<T>>,
     /// What is marched.
     pub rest: CRest<T>,
     /// The rest's box, capped at [`crate::plan::BIG`].
@@ -98,6 +101,7 @@ impl<T: Real> Program<T> {
                     .iter()
                     .map(|a| (CShape::of(&a.shape), a.material))
                     .collect(),
+                spheres: plan.spheres.as_ref().map(Spheres::of),
                 rest,
                 bounds: plan
                     .rest_bounds

@@ -353,6 +353,9 @@ impl<T: Real> Shader<T> {
                 }
             }
         }
+        if let Some(s) = &plan.spheres {
+            exact = s.nearest(ro, rd, eps0, self.far, exact);
+        }
         // An exact hit counts its intersection as one step (so 0 steps means not marched).
         let hit = |(t, mat): (T, u32), steps: u32| MarchEnd {
             t,

@@ -674,6 +674,15 @@ fn build_group(
     }
 }
 
+/// A BVH over `boxes` (depth-first, skip pointers, leaves of at most [`LEAF_SIZE`]) and the
+/// item order of its leaves (positions into `boxes`).
+pub fn bvh(boxes: &[Aabb]) -> (Vec<BvhNode>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..boxes.len()).collect();
+    let mut nodes = Vec::new();
+    build_node(boxes, &mut order, 0, &mut nodes);
+    (nodes, order)
+}
+
 /// Builds the subtree over `order` (item positions `base..base + order.len()` once placed):
 /// a leaf for few items, else a median split along the longest axis of the box centres.
 fn build_node(boxes: &[Aabb], order: &mut [usize], base: u32, nodes: &mut Vec<BvhNode>) {

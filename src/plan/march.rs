@@ -9,7 +9,9 @@
 //!   sharp box (through translations, rotations, scales, materials, one-child unions, rounding of
 //!   a sphere or a plane, and mirrors of a centred sphere or box): each primary ray intersects
 //!   them in closed form (`cpu/analytic.rs`, `shaders/lib/analytic_*.glsl`) and is marched only
-//!   against the rest, up to the nearest exact hit;
+//!   against the rest, up to the nearest exact hit; a top of more than [`MAX_TOP`] children of
+//!   which all but at most [`MAX_TOP`] are spheres (a wall of spheres) gets its spheres in a BVH
+//!   that each ray walks ([`super::spheres`]) instead of unrolled;
 //! - **the rest's bounds** ([`MarchPlan::rest_bounds`]): the march starts where the ray enters
 //!   the box of what remains (grown by the marcher's hit reach) and ends where it leaves it; a ray
 //!   that misses it costs only the exact intersections;
@@ -27,8 +29,9 @@
 //! reads the model's field without the warps' far fields (`Shader::model_map`), and the soft
 //! shadow's penumbra takes the distance undivided by the Lipschitz bound (its steps are). [`Algorithm::Naive`] (`--kernel naive`) keeps the algorithm before
 //! this plan: every primary ray marched through the whole field divided by the scene's
-//! Lipschitz bound. Scenes with over-relaxation, more than [`MAX_TOP`] top children, or nothing
-//! to gain are marched naively either way (`MarchPlan::new` returns `None`).
+//! Lipschitz bound. Scenes with over-relaxation, more than [`MAX_TOP`] top children besides a
+//! wall of spheres, or nothing to gain are marched naively either way (`MarchPlan::new` returns
+//! `None`).
 
 use std::collections::BTreeMap;
 
@@ -36,6 +39,7 @@ use glam::DVec3;
 
 use super::cull::{self, LowerBound};
 use super::inverse_rotation_rows;
+use super::spheres::SphereBvh;
 use crate::scene::{Aabb, Analysis, Node, Scene};
 
 /// How primary rays are traced.
@@ -219,8 +223,11 @@ pub enum Rest {
 /// The plan of a scene's primary rays (see the [module documentation](self)).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MarchPlan {
-    /// Exact intersections, in tree order.
+    /// Exact intersections, in tree order (unrolled).
     pub analytic: Vec<Analytic>,
+    /// The exact spheres of a top too wide to unroll, walked through their BVH after the
+    /// unrolled ones ([`super::spheres`]).
+    pub spheres: Option<SphereBvh>,
     /// What is marched.
     pub rest: Rest,
     /// The box holding the rest's surface, grown against rounding in the ray test (before the
@@ -249,10 +256,19 @@ impl MarchPlan {
             marched_l: 1.0f64,
         };
         let kept = b.visit(&scene.root, 0, Vec::new());
-        if b.top > MAX_TOP {
-            return None;
-        }
-        let (analytic, unions) = (b.analytic, b.unions);
+        let exact = std::mem::take(&mut b.analytic);
+        let (spheres, analytic) = if b.top > MAX_TOP {
+            // A wall of spheres: walked through a BVH, if what is left to unroll is small.
+            let (spheres, others) = SphereBvh::split(exact);
+            let walled = spheres.as_ref().map_or(0, |s| s.balls.len());
+            if spheres.is_none() || b.top - walled > MAX_TOP {
+                return None;
+            }
+            (spheres, others)
+        } else {
+            (None, exact)
+        };
+        let unions = b.unions;
         let rest = if !kept {
             Rest::Empty
         } else if unions.is_empty() {
@@ -279,6 +295,7 @@ impl MarchPlan {
         };
         Some(MarchPlan {
             analytic,
+            spheres,
             rest,
             rest_bounds,
             rest_lipschitz,

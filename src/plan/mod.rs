@@ -9,6 +9,7 @@ pub mod cull;
 pub mod lower;
 pub mod march;
 pub mod repeat;
+pub mod spheres;
 pub mod tree;
 pub mod trig;
 pub mod view;

@@ -4,10 +4,39 @@
 
 use std::fmt::Write as _;
 
-use super::Gen;
+use super::{DataAt, Gen};
+use crate::plan::cull::capped;
+use crate::plan::spheres::SphereBvh;
 use crate::plan::tree::{Bound, MarchUnion};
 
 impl Gen<'_> {
+    /// The exact spheres' BVH in the scene data (`march_primary` walks it): nodes (lo, skip),
+    /// (hi, 8 · start + count); spheres (centre, radius), (material, tree order, 0, 0). Returns
+    /// where the nodes and the spheres lie, or `None` when they do not fit.
+    pub(super) fn sphere_data(&mut self, s: &SphereBvh) -> Option<(DataAt, DataAt)> {
+        let mut nodes = Vec::with_capacity(s.nodes.len() * 8);
+        for n in &s.nodes {
+            let (lo, hi) = (capped(n.aabb.min), capped(n.aabb.max));
+            nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
+            nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + (n.end - n.start))]);
+        }
+        let mut balls = Vec::with_capacity(s.balls.len() * 8);
+        for b in &s.balls {
+            let c = b.centre;
+            balls.extend([c.x, c.y, c.z, b.radius]);
+            balls.extend([f64::from(b.material), f64::from(b.order), 0.0, 0.0]);
+        }
+        let saved = self.data_mark();
+        let nodes_at = self.alloc(s.nodes.len() * 2)?;
+        self.data[nodes_at.0].extend_from_slice(&nodes);
+        let Some(balls_at) = self.alloc(s.balls.len() * 2) else {
+            self.data_rollback(&saved);
+            return None;
+        };
+        self.data[balls_at.0].extend_from_slice(&balls);
+        Some((nodes_at, balls_at))
+    }
+
     /// The guard test of a child: true where its bound (times `l`) does not exceed `thr`.
     fn march_guard(&self, b: &Bound<f64>, p: &str, thr: &str) -> String {
         format!("!{}", self.cull_test(b, p, thr))

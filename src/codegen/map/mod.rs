@@ -48,6 +48,9 @@ pub struct MapCode {
     pub leaf_materials: Vec<u32>,
     /// The lower bounds of every node, when culling ([`cull::lower_bounds`]).
     pub bounds: Option<Vec<Option<LowerBound>>>,
+    /// Where the exact spheres' BVH of the march plan lies: (nodes, spheres), each (chunk, first
+    /// element) (`march_primary` walks it).
+    pub spheres_at: Option<(DataAt, DataAt)>,
     /// Where the run-time parameters given to [`generate_map`] lie: (chunk, first element);
     /// `None` when none were given or they found no room.
     pub params_at: Option<(usize, usize)>,
@@ -83,7 +86,7 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 const MAP_POINT: &str = "p";
 
 /// Where data lies in the scene data: (chunk, first element).
-type DataAt = (usize, usize);
+pub type DataAt = (usize, usize);
 
 /// `map_march`, the march's distance of a plan whose rest is a tree of top unions (`tree`, the
 /// scene lowered with them).
@@ -176,6 +179,16 @@ pub fn generate_map_within(
         }
         _ => None,
     });
+    let spheres_at = march.and_then(|p| p.spheres.as_ref()).and_then(|s| {
+        let at = g.sphere_data(s);
+        if at.is_none() && g.too_large.is_none() {
+            g.too_large = Some(format!(
+                "the BVH of its {} exactly intersected spheres does not fit in the scene data",
+                s.balls.len()
+            ));
+        }
+        at
+    });
     // Run-time parameters (the all-features kernel's shading data) after the map's own data.
     let params_at = if params.is_empty() {
         None
@@ -215,6 +228,7 @@ pub fn generate_map_within(
     }
     MapCode {
         code,
+        spheres_at,
         params_at,
         includes: g.includes,
         prims: g.prims,
