@@ -104,7 +104,7 @@ mod tests {
     use glam::DVec3;
 
     use super::*;
-    use crate::plan::march::{Analytic, Shape};
+    use crate::plan::spheres::Ball;
     use crate::rng::Rng;
 
     /// The nearest sphere by brute force, with the walk's tie rule.
@@ -124,22 +124,19 @@ mod tests {
     #[test]
     fn the_walk_finds_the_nearest_sphere_as_trying_every_one_does() {
         let mut rng = Rng::new(7);
-        let exact: Vec<Analytic> = (0..500)
-            .map(|i| Analytic {
-                shape: Shape::Sphere {
-                    centre: DVec3::new(
-                        rng.range(-10.0, 10.0),
-                        rng.range(-1.0, 1.0),
-                        rng.range(-10.0, 10.0),
-                    ),
-                    radius: rng.range(0.05, 0.8),
-                },
+        let balls: Vec<Ball> = (0..500)
+            .map(|i| Ball {
+                centre: DVec3::new(
+                    rng.range(-10.0, 10.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-10.0, 10.0),
+                ),
+                radius: rng.range(0.05, 0.8),
                 material: i % 7,
+                order: i,
             })
             .collect();
-        let (bvh, others) = SphereBvh::split(exact);
-        assert!(others.is_empty());
-        let s = Spheres::<f32>::of(&bvh.expect("a wall of spheres"));
+        let s = Spheres::<f32>::of(&SphereBvh::new(balls));
         let mut hits = 0;
         for _ in 0..4000 {
             let ro = V3::of(DVec3::new(

@@ -39,7 +39,7 @@ use glam::DVec3;
 
 use super::cull::{self, LowerBound};
 use super::inverse_rotation_rows;
-use super::spheres::SphereBvh;
+use super::spheres::{BVH_MIN, Ball, SphereBvh};
 use crate::scene::{Aabb, Analysis, Node, Scene};
 
 /// How primary rays are traced.
@@ -259,7 +259,7 @@ impl MarchPlan {
         let exact = std::mem::take(&mut b.analytic);
         let (spheres, analytic) = if b.top > MAX_TOP {
             // A wall of spheres: walked through a BVH, if what is left to unroll is small.
-            let (spheres, others) = SphereBvh::split(exact);
+            let (spheres, others) = split_spheres(exact);
             let walled = spheres.as_ref().map_or(0, |s| s.balls.len());
             if spheres.is_none() || b.top - walled > MAX_TOP {
                 return None;
@@ -301,6 +301,28 @@ impl MarchPlan {
             rest_lipschitz,
         })
     }
+}
+
+/// The exact spheres among `exact` in a BVH (each with its tree order), or `None` when they are
+/// fewer than [`BVH_MIN`]; with the other exact children.
+fn split_spheres(exact: Vec<Analytic>) -> (Option<SphereBvh>, Vec<Analytic>) {
+    let mut balls = Vec::new();
+    let mut others = Vec::new();
+    for (order, a) in exact.iter().enumerate() {
+        match a.shape {
+            Shape::Sphere { centre, radius } => balls.push(Ball {
+                centre,
+                radius,
+                material: a.material,
+                order: order as u32,
+            }),
+            _ => others.push(*a),
+        }
+    }
+    if balls.len() < BVH_MIN {
+        return (None, exact);
+    }
+    (Some(SphereBvh::new(balls)), others)
 }
 
 fn inv(lipschitz_on: bool, l: f64) -> f64 {

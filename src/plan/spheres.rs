@@ -7,7 +7,6 @@
 use glam::DVec3;
 
 use super::cull::{self, BvhNode};
-use super::march::{Analytic, Shape};
 use crate::scene::Aabb;
 
 /// Fewest exact spheres walked through a BVH rather than unrolled, when the top has more than
@@ -44,32 +43,15 @@ pub fn margin(b: &Ball) -> f64 {
 }
 
 impl SphereBvh {
-    /// The BVH of the exact spheres among `exact` (each with its tree order), or `None` when
-    /// they are fewer than [`BVH_MIN`]; returns the other exact children too.
-    pub fn split(exact: Vec<Analytic>) -> (Option<SphereBvh>, Vec<Analytic>) {
-        let mut balls = Vec::new();
-        let mut others = Vec::new();
-        for (order, a) in exact.iter().enumerate() {
-            match a.shape {
-                Shape::Sphere { centre, radius } => balls.push(Ball {
-                    centre,
-                    radius,
-                    material: a.material,
-                    order: order as u32,
-                }),
-                _ => others.push(*a),
-            }
-        }
-        if balls.len() < BVH_MIN {
-            return (None, exact);
-        }
+    /// The BVH of `balls`.
+    pub fn new(balls: Vec<Ball>) -> SphereBvh {
         let boxes: Vec<Aabb> = balls
             .iter()
             .map(|b| Aabb::centred(DVec3::splat(b.radius + margin(b))).translated(b.centre))
             .collect();
         let (nodes, order) = cull::bvh(&boxes);
         let balls = order.into_iter().map(|i| balls[i]).collect();
-        (Some(SphereBvh { nodes, balls }), others)
+        SphereBvh { nodes, balls }
     }
 }
 
