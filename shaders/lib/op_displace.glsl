@@ -1,5 +1,5 @@
 // op_displace.glsl — sdf::noise: sin(f x) sin(f y) sin(f z), added to the distance by
-// CNode::Displace; each phase range-reduced (trig_reduce.glsl).
+// Op::Displace; each phase range-reduced (trig_reduce.glsl).
 real noise3(real3 p, real f) {
     PRECISE real fx = p.x * f;
     PRECISE real fy = p.y * f;

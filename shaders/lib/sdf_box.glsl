@@ -1,4 +1,4 @@
-// sdf_box.glsl — CNode::Cuboid of src/cpu/sdf.rs (b = half - rounding, r = rounding).
+// sdf_box.glsl — Prim::Cuboid of src/cpu/sdf.rs (b = half - rounding, r = rounding).
 real sd_box(real3 p, real3 b, real r) {
     PRECISE real3 q = abs(p) - b;
     PRECISE real outside = len3(max(q, real3(0.0)));

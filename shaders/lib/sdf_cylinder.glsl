@@ -1,4 +1,4 @@
-// sdf_cylinder.glsl — CNode::Cylinder of src/cpu/sdf.rs (capped, along y).
+// sdf_cylinder.glsl — Prim::Cylinder of src/cpu/sdf.rs (capped, along y).
 real sd_cylinder(real3 p, real r, real h) {
     PRECISE real dx = sqrt(p.x * p.x + p.z * p.z) - r;
     PRECISE real dy = abs(p.y) - h;

@@ -1,4 +1,4 @@
-// warp_bend.glsl — CNode::Bend of src/cpu/sdf.rs: the (x, y) plane is rotated by rate * x (the
+// warp_bend.glsl — Op::Bend of src/cpu/sdf.rs: the (x, y) plane is rotated by rate * x (the
 // angle range-reduced, trig_reduce.glsl); beyond the reach radius the distance is
 // max(d * stretch(R) / stretch(r), distance to the warp's box) (sdf::far_field, bend stretch
 // 1 + a; warp_box_distance in warp_far.glsl).

@@ -1,4 +1,4 @@
-// warp_twist.glsl — CNode::Twist of src/cpu/sdf.rs: the plane (ia, ib) across `axis` is rotated
+// warp_twist.glsl — Op::Twist of src/cpu/sdf.rs: the plane (ia, ib) across `axis` is rotated
 // by rate * p[axis] (the angle range-reduced, trig_reduce.glsl); beyond the reach radius the
 // distance is max(d * stretch(R) / stretch(r), distance to the warp's box) (sdf::far_field with
 // the twist stretch (a + sqrt(a^2 + 4)) / 2; warp_box_distance in warp_far.glsl).
