@@ -168,11 +168,7 @@ pub fn generate(
     } else {
         map.leaf_materials.clone()
     };
-    let v4 = if lit.0 == Precision::F64 {
-        "dvec4"
-    } else {
-        "vec4"
-    };
+    let v4 = lit.v4();
     match placed {
         Some(_) => params::materials_code(&mut o, v4),
         None => materials_code(&mut o, materials, &leaves, lit, en),

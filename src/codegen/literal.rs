@@ -11,6 +11,14 @@ use crate::precision::Precision;
 pub struct Lit(pub Precision);
 
 impl Lit {
+    /// The GLSL vec4 type of the precision (`vec4`, `dvec4`): an element of the scene data.
+    pub fn v4(self) -> &'static str {
+        match self.0 {
+            Precision::F32 => "vec4",
+            Precision::F64 => "dvec4",
+        }
+    }
+
     /// The value `v` as the kernel's precision sees it (`T::of(v)`, widened back to f64).
     pub fn conv(self, v: f64) -> f64 {
         self.0.round(v)

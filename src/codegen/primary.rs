@@ -8,7 +8,6 @@ use super::literal::Lit;
 use super::map::DataAt;
 use crate::plan::cull::capped;
 use crate::plan::march::{MarchPlan, Rest, Shape};
-use crate::precision::Precision;
 
 /// Appends `march_primary` for `plan` (`spheres_at`: where its exact spheres' BVH lies in the
 /// scene data, [`super::map::MapCode::spheres_at`]).
@@ -92,10 +91,7 @@ pub fn scene_aware_code(
 /// misses its box grown by eps0; a tie between spheres goes to the smaller tree order, one with
 /// an unrolled exact child to the unrolled one.
 fn sphere_walk_code(o: &mut String, nn: usize, ((nc, n0), (bc, b0)): (DataAt, DataAt), lit: Lit) {
-    let v4 = match lit.0 {
-        Precision::F32 => "vec4",
-        Precision::F64 => "dvec4",
-    };
+    let v4 = lit.v4();
     let _ = writeln!(
         o,
         "    {{ // the exact spheres: a BVH of {nn} nodes at sd{nc}[{n0}], spheres at sd{bc}[{b0}]"

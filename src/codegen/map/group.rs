@@ -81,7 +81,7 @@ impl Gen<'_> {
         p: &str,
         take: &dyn Fn(&str, &str, &str) -> String,
     ) {
-        let v4 = self.v4_type();
+        let v4 = self.lit.v4();
         let nn = group.nodes.len();
         let ni = group.items.len();
         let first = item_prim(&group.items[0]).0;

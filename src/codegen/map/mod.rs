@@ -203,7 +203,7 @@ pub fn generate_map_within(
     };
     let mut code = String::new();
     if !g.data.is_empty() {
-        let v4 = g.v4_type();
+        let v4 = g.lit.v4();
         code.push_str("// BVH nodes and primitives of culled unions' groups (src/cpu/cull.rs).\n");
         for (c, chunk) in g.data.iter().enumerate() {
             let _ = writeln!(
@@ -339,14 +339,6 @@ impl Gen<'_> {
         }
         for (_, c) in kids {
             self.register_leaves(c, index);
-        }
-    }
-
-    /// The vec4 type of the precision.
-    fn v4_type(&self) -> &'static str {
-        match self.lit.0 {
-            Precision::F32 => "vec4",
-            Precision::F64 => "dvec4",
         }
     }
 
