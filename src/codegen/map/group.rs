@@ -62,6 +62,20 @@ fn data_full(kind: PrimKind, n: usize, need: usize, used: usize, limits: DataLim
     )
 }
 
+/// BVH nodes as scene data, two elements each: (lo, skip), (hi, 8 · start + count) — the layout
+/// the group walks and the exact spheres' walk read. `nodes` yields (lo, hi, skip, start, end).
+pub(super) fn bvh_data(
+    nodes: impl Iterator<Item = (DVec3, DVec3, u32, u32, u32)>,
+    len: usize,
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(len * 8);
+    for (lo, hi, skip, start, end) in nodes {
+        out.extend([lo.x, lo.y, lo.z, f64::from(skip)]);
+        out.extend([hi.x, hi.y, hi.z, f64::from(8 * start + (end - start))]);
+    }
+    out
+}
+
 /// The primitive of a group item and its material id.
 fn item_prim(item: &Item<f64>) -> (&Prim<f64>, u32) {
     match &item.prim.op {
@@ -178,13 +192,13 @@ impl Gen<'_> {
         let ni = group.items.len();
         let stride = 1 + usize::from(uses_b) + usize::from(self.track);
         // Nodes: (lo, skip), (hi, 8 · start + count); items: (offset, p0)[, params][, (mat, child)].
-        let mut nodes = Vec::with_capacity(nn * 8);
-        for n in &group.nodes {
-            let (lo, hi) = (n.lo, n.hi);
-            let count = n.end - n.start;
-            nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
-            nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + count)]);
-        }
+        let nodes = bvh_data(
+            group
+                .nodes
+                .iter()
+                .map(|n| (n.lo.f64(), n.hi.f64(), n.skip, n.start, n.end)),
+            nn,
+        );
         let mut items = Vec::with_capacity(ni * stride * 4);
         for item in &group.items {
             let o = item.offset;

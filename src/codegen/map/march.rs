@@ -14,12 +14,11 @@ impl Gen<'_> {
     /// (hi, 8 · start + count); spheres (centre, radius), (material, tree order, 0, 0). Returns
     /// where the nodes and the spheres lie, or `None` when they do not fit.
     pub(super) fn sphere_data(&mut self, s: &SphereBvh) -> Option<(DataAt, DataAt)> {
-        let mut nodes = Vec::with_capacity(s.nodes.len() * 8);
-        for n in &s.nodes {
+        let boxes = s.nodes.iter().map(|n| {
             let (lo, hi) = (capped(n.aabb.min), capped(n.aabb.max));
-            nodes.extend([lo.x, lo.y, lo.z, f64::from(n.skip)]);
-            nodes.extend([hi.x, hi.y, hi.z, f64::from(8 * n.start + (n.end - n.start))]);
-        }
+            (lo, hi, n.skip, n.start, n.end)
+        });
+        let nodes = super::group::bvh_data(boxes, s.nodes.len());
         let mut balls = Vec::with_capacity(s.balls.len() * 8);
         for b in &s.balls {
             let c = b.centre;
