@@ -194,7 +194,8 @@ fn a_finer_spacing_changes_almost_nothing() {
 /// same material (4-neighbours too), the oracle's colour of the CPU reference's own hit point
 /// (its stop, up to ε before the surface: the geometry is judged elsewhere) with the central
 /// differences of the CPU's offset there (near a crease they straddle the other surface in both)
-/// differs from the CPU's colour by at most 1e-5 in linear RGB: the same model, in f64 (the frame
+/// — or, where the CPU's hit is exact (`MarchEnd::exact`: shaded with its surface's own
+/// normal), of 1e-4 of it, the normal's limit — differs from the CPU's colour by at most 1e-5 in linear RGB: the same model, in f64 (the frame
 /// holds f32 colours and an f32 depth).
 #[test]
 fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
@@ -216,7 +217,7 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
         // a box edge turns by about the f32 rounding of t over the normal offset.
         let shader = sdfmarch::cpu::Shader::<f64>::new(&scene, &scene.analyse(), W, H);
         let eye = sdfmarch::vec3::V3::of(scene.camera.eye);
-        let depth = |x: u32, y: u32| shader.march_primary(eye, shader.ray_dir(x, y)).t;
+        let primary = |x: u32, y: u32| shader.march_primary(eye, shader.ray_dir(x, y));
         let same = |x: u32, y: u32| {
             let i = frame.index(x, y);
             match image.at(x, y).hit {
@@ -241,13 +242,18 @@ fn oracle_shading_matches_the_cpu_reference_on_exact_scenes() {
                 let c = match px.hit {
                     None => px.rgb.unwrap(),
                     Some(h) => {
-                        let t = depth(x, y);
+                        let m = primary(x, y);
+                        let t = m.t;
                         assert!((t - f64::from(frame.depth[i])).abs() <= 1e-6 * t);
                         let p = scene.camera.eye + px.dir * t;
                         let st = &scene.settings;
+                        // An exact hit is shaded with its surface's own normal: the limit of
+                        // the oracle's differences (an offset of 1e-4 of the renderer's, which
+                        // f64 resolves to ~1e-9).
                         let e = st
                             .normal_epsilon
-                            .max(st.hit_epsilon_floor.max(st.hit_epsilon * t));
+                            .max(st.hit_epsilon_floor.max(st.hit_epsilon * t))
+                            * if m.exact.is_some() { 1e-4 } else { 1.0 };
                         let n = sdfmarch::oracle::trace::gradient(oracle.field(), p, e).normalize();
                         let (field, spacing) = (oracle.field(), oracle.spacing());
                         sdfmarch::oracle::shade::surface(

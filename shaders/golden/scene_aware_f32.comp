@@ -152,6 +152,24 @@ Sample map_march(real3 p) {
 #define MARCH_MAP map_march
 #define MARCH_SCALE (1.0)
 #include "march.glsl"
+#define EXACT_NORMALS
+// The exact surface of march_primary's hit: exact_hit, which one, a wall sphere's centre.
+bool exact_hit = false;
+uint exact_surface = 0u;
+real3 exact_centre = real3(0.0);
+// Shader::exact_normal: the normal at p of the exact surface march_primary hit.
+real3 exact_normal(real3 p, real3 fallback) {
+    switch (exact_surface) {
+    case 0u:
+        return sphere_normal(p, real3(-1.6, 0.7, -0.4), fallback);
+    case 1u:
+        return sphere_normal(p, real3(1.5, 0.55, -0.9), fallback);
+    case 2u:
+        return real3(0.0, 1.0, 0.0);
+    default:
+        return box_normal(p, real3(2.5, 0.2, 1.0), real3(0.8660254, 0.0, -0.5), real3(0.0, 1.0, 0.0), real3(0.5, 0.0, 0.8660254), real3(0.3, 0.2, 0.4));
+    }
+}
 // Shader::march_primary with the scene-aware plan (src/plan/march.rs): the nearest exact
 // intersection, then the rest marched within its bounds up to it.
 MarchResult march_primary(real3 ro, real3 rd) {
@@ -161,19 +179,19 @@ MarchResult march_primary(real3 ro, real3 rd) {
     bool exact = false;
     {
         PRECISE real t = ray_sphere(ro, rd, real3(-1.6, 0.7, -0.4), 0.7, eps0);
-        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 2u; exact = true; }
+        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 2u; exact = true; exact_surface = 0u; }
     }
     {
         PRECISE real t = ray_sphere(ro, rd, real3(1.5, 0.55, -0.9), 0.55, eps0);
-        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 3u; exact = true; }
+        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 3u; exact = true; exact_surface = 1u; }
     }
     {
         PRECISE real t = ray_plane(ro, rd, real3(0.0, 1.0, 0.0), 0.0, eps0);
-        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 4u; exact = true; }
+        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 4u; exact = true; exact_surface = 2u; }
     }
     {
         PRECISE real t = ray_box(ro, rd, real3(2.5, 0.2, 1.0), real3(0.8660254, 0.0, -0.5), real3(0.0, 1.0, 0.0), real3(0.5, 0.0, 0.8660254), real3(0.3, 0.2, 0.4), eps0);
-        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 0u; exact = true; }
+        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) { te = t; me = 0u; exact = true; exact_surface = 3u; }
     }
     MarchResult none = MarchResult(FAR, 0u, OUTCOME_FAR, 0u);
     MarchResult found = MarchResult(te, 1u, OUTCOME_HIT, me);
@@ -182,12 +200,14 @@ MarchResult march_primary(real3 ro, real3 rd) {
     PRECISE real t1;
     PRECISE real t0 = ray_box_span(ro, rd, real3(-0.6473461, -0.01095, -0.6473461), real3(0.6473461, 3.01095, 0.6473461), limit * real(1.001), reach * real(1.001), t1);
     if (t0 > t1) {
+        exact_hit = exact;
         return exact ? found : none;
     }
     t1 = min(t1, limit);
     MarchResult m = march_from(ro, rd, t0, t1);
     if (exact && m.outcome == OUTCOME_FAR) {
         found.steps = m.steps + 1u;
+        exact_hit = exact;
         return found;
     }
     return m;

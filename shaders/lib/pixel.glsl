@@ -1,7 +1,10 @@
 // pixel.glsl — the entry point: Shader::pixel for the pixel tile_origin + gl_GlobalInvocationID.xy,
 // written to record local.y * tile_size.x + local.x (the buffer holds one tile), with the shaded
 // hit's normal (zeros on a miss). Needs march_primary(), calc_normal(), select_material(), shade()
-// and background(). With SDF_DIAGNOSTICS the alpha
+// and background(); a scene-aware kernel with exact children defines EXACT_NORMALS and
+// exact_normal() (codegen/primary.rs, analytic_*.glsl), shading an exact hit (exact_hit) with its
+// surface's normal, and ALL_HITS_EXACT where nothing is marched (no calc_normal then). With
+// SDF_DIAGNOSTICS the alpha
 // channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback). A pixel whose
 // loops the driver cut short (driver_limits.glsl) is written as OUTCOME_LOOP_LIMIT, magenta, not
 // as the picture it could not finish.
@@ -22,8 +25,18 @@ void main() {
     if (m.outcome == OUTCOME_HIT) {
         uint mat = select_material(m.mat);
         PRECISE real3 p = CAM_EYE + rd * m.t;
-        real e = max(NORMAL_EPS, hit_epsilon(m.t));
-        real3 n = calc_normal(p, e, -rd);
+#if defined(ALL_HITS_EXACT)
+        real3 n = exact_normal(p, -rd);
+#elif defined(EXACT_NORMALS)
+        real3 n;
+        if (exact_hit) {
+            n = exact_normal(p, -rd);
+        } else {
+            n = calc_normal(p, max(NORMAL_EPS, hit_epsilon(m.t)), -rd);
+        }
+#else
+        real3 n = calc_normal(p, max(NORMAL_EPS, hit_epsilon(m.t)), -rd);
+#endif
         rec.rgba = vec4(vec3(shade(p, n, rd, mat, m.t)), 1.0);
         rec.material = mat;
         rec.normal = vec3(n);

@@ -467,10 +467,13 @@ fn library_code(
         Some(plan) => super::primary::scene_aware_code(o, plan, lit, map.spheres_at),
         None => march_primary_code(o, ray_bounds, lit),
     }
-    o.push_str(match s.normals {
-        NormalMethod::Central => "#include \"normal_central.glsl\"\n",
-        NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",
-    });
+    // Where every hit is exact, every normal is its surface's own (primary.rs): no field's.
+    if !plan.is_some_and(super::primary::all_hits_exact) {
+        o.push_str(match s.normals {
+            NormalMethod::Central => "#include \"normal_central.glsl\"\n",
+            NormalMethod::Tetrahedron => "#include \"normal_tetrahedron.glsl\"\n",
+        });
+    }
     if en.ao {
         o.push_str("#include \"ao.glsl\"\n");
     }

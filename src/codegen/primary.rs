@@ -17,13 +17,23 @@ pub fn scene_aware_code(
     lit: Lit,
     spheres_at: Option<(DataAt, DataAt)>,
 ) {
+    let exact_children = has_exact_children(plan);
+    if exact_children {
+        exact_normal_code(o, plan, lit);
+    }
+    // Where the exact hit is what march_primary returns, pixel.glsl shades it with its normal.
+    let mark = if exact_children {
+        "exact_hit = exact;\n    "
+    } else {
+        ""
+    };
     o.push_str(
         "// Shader::march_primary with the scene-aware plan (src/plan/march.rs): the nearest exact\n// intersection, then the rest marched within its bounds up to it.\n",
     );
     o.push_str("MarchResult march_primary(real3 ro, real3 rd) {\n");
     o.push_str("    PRECISE real eps0 = hit_epsilon(real(0.0));\n");
     o.push_str("    PRECISE real te = FAR;\n    uint me = 0u;\n    bool exact = false;\n");
-    for a in &plan.analytic {
+    for (k, a) in plan.analytic.iter().enumerate() {
         let call = match a.shape {
             Shape::Plane { normal, offset } => format!(
                 "ray_plane(ro, rd, {}, {}, eps0)",
@@ -47,18 +57,18 @@ pub fn scene_aware_code(
         let _ = writeln!(o, "    {{\n        PRECISE real t = {call};");
         let _ = writeln!(
             o,
-            "        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) {{ te = t; me = {}u; exact = true; }}\n    }}",
+            "        if (t >= real(0.0) && t <= FAR && (!exact || t < te)) {{ te = t; me = {}u; exact = true; exact_surface = {k}u; }}\n    }}",
             a.material
         );
     }
     if let (Some(s), Some(at)) = (&plan.spheres, spheres_at) {
-        sphere_walk_code(o, s.nodes.len(), at, lit);
+        sphere_walk_code(o, s.nodes.len(), at, lit, plan.analytic.len());
     }
     o.push_str("    MarchResult none = MarchResult(FAR, 0u, OUTCOME_FAR, 0u);\n");
     // An exact hit counts its intersection as one step (0 steps: not marched).
     o.push_str("    MarchResult found = MarchResult(te, 1u, OUTCOME_HIT, me);\n");
     if plan.rest == Rest::Empty {
-        o.push_str("    return exact ? found : none;\n}\n");
+        let _ = writeln!(o, "    {mark}return exact ? found : none;\n}}");
         return;
     }
     o.push_str("    PRECISE real limit = exact ? te : FAR;\n");
@@ -77,20 +87,45 @@ pub fn scene_aware_code(
                 o,
                 "    PRECISE real t0 = ray_box_span(ro, rd, {lo}, {hi}, limit * real(1.001), reach * real(1.001), t1);"
             );
-            o.push_str("    if (t0 > t1) {\n        return exact ? found : none;\n    }\n");
+            let _ = writeln!(
+                o,
+                "    if (t0 > t1) {{\n        {}return exact ? found : none;\n    }}",
+                mark.replace("\n    ", "\n        ")
+            );
             o.push_str("    t1 = min(t1, limit);\n");
         }
     }
     o.push_str("    MarchResult m = march_from(ro, rd, t0, t1);\n");
-    o.push_str("    if (exact && m.outcome == OUTCOME_FAR) {\n        found.steps = m.steps + 1u;\n        return found;\n    }\n");
+    let _ = writeln!(
+        o,
+        "    if (exact && m.outcome == OUTCOME_FAR) {{\n        found.steps = m.steps + 1u;\n        {}return found;\n    }}",
+        mark.replace("\n    ", "\n        ")
+    );
     o.push_str("    return m;\n}\n");
+}
+
+/// Whether the plan intersects any child exactly.
+fn has_exact_children(plan: &MarchPlan) -> bool {
+    !plan.analytic.is_empty() || plan.spheres.is_some()
+}
+
+/// Whether every hit of a primary ray is an exact one (nothing is marched): the kernel then
+/// needs no normal of the field.
+pub fn all_hits_exact(plan: &MarchPlan) -> bool {
+    has_exact_children(plan) && plan.rest == Rest::Empty
 }
 
 /// The walk through the exact spheres' BVH of `nn` nodes (`Spheres::nearest` in
 /// src/cpu/spheres.rs): a node is skipped where the ray's segment up to the best exact hit so far
 /// misses its box grown by eps0; a tie between spheres goes to the smaller tree order, one with
 /// an unrolled exact child to the unrolled one.
-fn sphere_walk_code(o: &mut String, nn: usize, ((nc, n0), (bc, b0)): (DataAt, DataAt), lit: Lit) {
+fn sphere_walk_code(
+    o: &mut String,
+    nn: usize,
+    ((nc, n0), (bc, b0)): (DataAt, DataAt),
+    lit: Lit,
+    surface: usize,
+) {
     let v4 = lit.v4();
     let _ = writeln!(
         o,
@@ -112,8 +147,58 @@ fn sphere_walk_code(o: &mut String, nn: usize, ((nc, n0), (bc, b0)): (DataAt, Da
         "                PRECISE real t = ray_sphere(ro, rd, real3(a.xyz), real(a.w), eps0);\n",
     );
     o.push_str("                uint ord = uint(b.y);\n");
-    o.push_str("                if (t >= real(0.0) && t <= FAR && (!exact || t < te || (t == te && ord < bo))) { te = t; me = uint(b.x); exact = true; bo = ord; }\n");
+    let _ = writeln!(
+        o,
+        "                if (t >= real(0.0) && t <= FAR && (!exact || t < te || (t == te && ord < bo))) {{ te = t; me = uint(b.x); exact = true; bo = ord; exact_surface = {surface}u; exact_centre = real3(a.xyz); }}"
+    );
     o.push_str("            }\n");
     o.push_str("            n = n + 1u;\n");
     o.push_str("        }\n    }\n");
+}
+
+/// The exact surface state `march_primary` leaves for pixel.glsl, and `exact_normal` (the
+/// `Shader::exact_normal` of src/cpu/shade.rs): the normal of the surface it hit, by the unrolled
+/// child's index (the plane's own normal, `sphere_normal` of analytic_sphere.glsl, `box_normal`
+/// of analytic_box.glsl) or, past
+/// them, the wall sphere whose centre it kept. `ALL_HITS_EXACT` where nothing is marched.
+fn exact_normal_code(o: &mut String, plan: &MarchPlan, lit: Lit) {
+    o.push_str("#define EXACT_NORMALS\n");
+    if all_hits_exact(plan) {
+        o.push_str("#define ALL_HITS_EXACT\n");
+    }
+    o.push_str("// The exact surface of march_primary's hit: exact_hit, which one, a wall sphere's centre.\n");
+    o.push_str(
+        "bool exact_hit = false;\nuint exact_surface = 0u;\nreal3 exact_centre = real3(0.0);\n",
+    );
+    o.push_str(
+        "// Shader::exact_normal: the normal at p of the exact surface march_primary hit.\n",
+    );
+    o.push_str("real3 exact_normal(real3 p, real3 fallback) {\n    switch (exact_surface) {\n");
+    let last = plan.analytic.len() - usize::from(plan.spheres.is_none());
+    for (k, a) in plan.analytic.iter().enumerate() {
+        let value = match a.shape {
+            Shape::Plane { normal, .. } => lit.v3(normal),
+            Shape::Sphere { centre, .. } => {
+                format!("sphere_normal(p, {}, fallback)", lit.v3(centre))
+            }
+            Shape::Cuboid { centre, rows, half } => format!(
+                "box_normal(p, {}, {}, {}, {}, {})",
+                lit.v3(centre),
+                lit.v3(rows[0]),
+                lit.v3(rows[1]),
+                lit.v3(rows[2]),
+                lit.v3(half)
+            ),
+        };
+        let case = if k == last {
+            "default:".to_string()
+        } else {
+            format!("case {k}u:")
+        };
+        let _ = writeln!(o, "    {case}\n        return {value};");
+    }
+    if plan.spheres.is_some() {
+        o.push_str("    default: // a wall sphere\n        return sphere_normal(p, exact_centre, fallback);\n");
+    }
+    o.push_str("    }\n}\n");
 }

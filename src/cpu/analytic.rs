@@ -2,11 +2,63 @@
 //! ([`crate::plan::march`]); `shaders/lib/analytic_{plane,sphere,box}.glsl` follow these in the
 //! same order of operations. Each returns the `t` where the ray `ro + t·rd` (unit `rd`) first
 //! enters the solid, `0` when `ro` is already within `eps0` of it or inside (as the march stops
-//! at its first sample), or `None` when it never does.
+//! at its first sample), or `None` when it never does. A hit on one of them is shaded with the
+//! shape's own normal ([`CShape::normal`]; `sphere_normal` and `box_normal` in the same GLSL files), not the field's
+//! finite differences.
 
 use crate::plan::march::Shape;
 use crate::precision::real::Real;
 use crate::precision::vec3::V3;
+
+/// Which exact surface a primary ray's nearest exact hit lies on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Surface {
+    /// The plan's unrolled exact child `i` ([`crate::plan::march::MarchPlan::analytic`]).
+    Analytic(usize),
+    /// Sphere `i` (leaf order) of the wall's BVH ([`super::spheres::Spheres::balls`]).
+    Ball(usize),
+}
+
+/// The nearest exact hit of a primary ray so far: where, the material, and the surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExactHit<T> {
+    /// Distance along the ray.
+    pub t: T,
+    /// Material id of the surface.
+    pub mat: u32,
+    /// The surface hit.
+    pub surface: Surface,
+}
+
+/// The unit normal of a sphere at `p`, `(p − c) / |p − c|`, or `None` where that is degenerate
+/// (`p` at the centre: a squared length not above the smallest normal number, or infinite).
+/// `sphere_normal` of analytic_sphere.glsl.
+pub fn sphere_normal<T: Real>(p: V3<T>, c: V3<T>) -> Option<V3<T>> {
+    let g = p - c;
+    let len2 = g.dot(g);
+    if len2 > T::min_positive_value() && len2.is_finite() {
+        Some(g * (T::one() / len2.sqrt()))
+    } else {
+        None
+    }
+}
+
+/// The outward normal of the box `|rows · (p − c)| ≤ half` at `p`: the row of the axis whose
+/// `|q_i| − half_i` is largest (ties to the first), signed as `q_i` (`q = rows · (p − c)`).
+/// `box_normal` of analytic_box.glsl.
+fn box_normal<T: Real>(p: V3<T>, c: V3<T>, rows: &[V3<T>; 3], half: V3<T>) -> V3<T> {
+    let w = p - c;
+    let q = V3::new(rows[0].dot(w), rows[1].dot(w), rows[2].dot(w));
+    let a = q.abs() - half;
+    let mut i = 0;
+    if a.y > a[i] {
+        i = 1;
+    }
+    if a.z > a[i] {
+        i = 2;
+    }
+    if q[i] < T::zero() { -rows[i] } else { rows[i] }
+}
 
 /// The first entry of the ray into a shape (see the module documentation).
 pub fn intersect<T: Real>(shape: &CShape<T>, ro: V3<T>, rd: V3<T>, eps0: T) -> Option<T> {
@@ -106,6 +158,16 @@ pub enum CShape<T> {
 }
 
 impl<T: Real> CShape<T> {
+    /// The shape's outward unit normal at a point `p` of its surface (any point for a plane),
+    /// `None` where it is degenerate (a sphere's centre).
+    pub fn normal(&self, p: V3<T>) -> Option<V3<T>> {
+        match self {
+            CShape::Plane { n, .. } => Some(*n),
+            CShape::Sphere { c, .. } => sphere_normal(p, *c),
+            CShape::Cuboid { c, rows, half } => Some(box_normal(p, *c, rows, *half)),
+        }
+    }
+
     /// The shape in the marcher's precision.
     pub(super) fn of(s: &Shape) -> CShape<T> {
         match *s {

@@ -1,6 +1,7 @@
 //! Marching, normals, ambient occlusion, soft shadows and shading of the CPU reference. The GLSL
 //! kernel (`shaders/lib/march.glsl`, `shaders/shade.glsl`) follows these in the same order.
 
+use super::analytic::{ExactHit, Surface};
 use super::program::{CRest, Program};
 use super::sdf::{Sample, eval};
 use crate::frame::Outcome;
@@ -75,6 +76,9 @@ pub struct MarchEnd<T> {
     /// is below `-epsilon(t)`, i.e. the step landed inside a surface by more than the hit
     /// epsilon. A Lipschitz-safe march has none.
     pub overshoots: u32,
+    /// The exact surface of a hit the scene-aware plan found in closed form (`None` for a hit
+    /// of the march, and for every other end): shaded with that surface's own normal.
+    pub exact: Option<Surface>,
 }
 
 /// Per-pixel diagnostics of the stability report (also produced by the diagnostic GPU kernel,
@@ -286,6 +290,7 @@ impl<T: Real> Shader<T> {
             outcome,
             mat,
             overshoots,
+            exact: None,
         };
         for i in 0..self.max_steps {
             let sample = field(ro + rd * t);
@@ -335,6 +340,7 @@ impl<T: Real> Shader<T> {
             outcome: Outcome::Far,
             mat: 0,
             overshoots: 0,
+            exact: None,
         };
         let widen = T::of(1.001);
         let Some(plan) = &self.program.march else {
@@ -345,11 +351,15 @@ impl<T: Real> Shader<T> {
             };
         };
         let eps0 = self.epsilon(T::zero());
-        let mut exact: Option<(T, u32)> = None;
-        for (shape, mat) in &plan.analytic {
+        let mut exact: Option<ExactHit<T>> = None;
+        for (i, (shape, mat)) in plan.analytic.iter().enumerate() {
             if let Some(t) = super::analytic::intersect(shape, ro, rd, eps0) {
-                if t <= self.far && exact.is_none_or(|(te, _)| t < te) {
-                    exact = Some((t, *mat));
+                if t <= self.far && exact.is_none_or(|h| t < h.t) {
+                    exact = Some(ExactHit {
+                        t,
+                        mat: *mat,
+                        surface: Surface::Analytic(i),
+                    });
                 }
             }
         }
@@ -357,14 +367,15 @@ impl<T: Real> Shader<T> {
             exact = s.nearest(ro, rd, eps0, self.far, exact);
         }
         // An exact hit counts its intersection as one step (so 0 steps means not marched).
-        let hit = |(t, mat): (T, u32), steps: u32| MarchEnd {
-            t,
+        let hit = |h: ExactHit<T>, steps: u32| MarchEnd {
+            t: h.t,
             steps: steps + 1,
             outcome: Outcome::Hit,
-            mat,
+            mat: h.mat,
             overshoots: 0,
+            exact: Some(h.surface),
         };
-        let limit = exact.map_or(self.far, |(t, _)| t);
+        let limit = exact.map_or(self.far, |h| h.t);
         let (field, scale): (&dyn Fn(V3<T>) -> Sample<T>, T) = match &plan.rest {
             CRest::Empty => return exact.map_or(miss, |e| hit(e, 0)),
             CRest::Field(inv) => (&|q| self.map(q), *inv),
@@ -387,6 +398,19 @@ impl<T: Real> Shader<T> {
                 ..hit(e, m.steps)
             },
             _ => m,
+        }
+    }
+
+    /// The normal of an exact surface at its point `p` ([`super::analytic::CShape::normal`]; a
+    /// wall sphere's `(p − c) / |p − c|`), `None` where that is degenerate.
+    pub fn exact_normal(&self, surface: Surface, p: V3<T>) -> Option<V3<T>> {
+        let plan = self.program.march.as_ref()?;
+        match surface {
+            Surface::Analytic(i) => plan.analytic.get(i)?.0.normal(p),
+            Surface::Ball(i) => {
+                let b = plan.spheres.as_ref()?.balls.get(i)?;
+                super::analytic::sphere_normal(p, b.c)
+            }
         }
     }
 
@@ -551,8 +575,13 @@ impl<T: Real> Shader<T> {
         };
         let (rgb, material, normal) = if outcome == Outcome::Hit {
             let p = self.eye + rd * t;
-            let e = self.normal_eps.max(self.epsilon(t));
-            let (n, fell_back) = self.normal_checked(p, e, -rd);
+            // An exact hit takes its surface's own normal; the march's, the field's.
+            let (n, fell_back) = match m.exact {
+                Some(surface) => self
+                    .exact_normal(surface, p)
+                    .map_or((-rd, true), |n| (n, false)),
+                None => self.normal_checked(p, self.normal_eps.max(self.epsilon(t)), -rd),
+            };
             diag.normal_fallback = fell_back;
             let normal = [n.x.f32(), n.y.f32(), n.z.f32()];
             (self.shade(p, n, rd, mat, t), mat, normal)

@@ -1,7 +1,7 @@
 //! The walk of a primary ray through the exact spheres' BVH ([`crate::plan::spheres`]);
 //! `march_primary` of `src/codegen/primary.rs` follows it in the same order of operations.
 
-use super::analytic::ray_sphere;
+use super::analytic::{ExactHit, Surface, ray_sphere};
 use super::slab::ray_box_span;
 use crate::plan::spheres::SphereBvh;
 use crate::plan::tree::GroupNode;
@@ -68,28 +68,33 @@ impl<T: Real> Spheres<T> {
         rd: V3<T>,
         eps0: T,
         far: T,
-        mut best: Option<(T, u32)>,
-    ) -> Option<(T, u32)> {
+        mut best: Option<ExactHit<T>>,
+    ) -> Option<ExactHit<T>> {
         let widen = T::of(1.001);
         let mut best_order = 0u32;
         let mut i = 0usize;
         while i < self.nodes.len() {
             let n = &self.nodes[i];
-            let limit = best.map_or(far, |(t, _)| t);
+            let limit = best.map_or(far, |h| h.t);
             if ray_box_span(ro, rd, n.lo, n.hi, limit * widen, eps0 * widen).is_none() {
                 i = n.skip as usize;
                 continue;
             }
-            for b in &self.balls[n.start as usize..n.end as usize] {
+            for k in n.start as usize..n.end as usize {
+                let b = &self.balls[k];
                 let Some(t) = ray_sphere(ro, rd, b.c, b.r, eps0) else {
                     continue;
                 };
                 let nearer = match best {
                     None => true,
-                    Some((te, _)) => t < te || (t == te && b.order < best_order),
+                    Some(h) => t < h.t || (t == h.t && b.order < best_order),
                 };
                 if t <= far && nearer {
-                    best = Some((t, b.mat));
+                    best = Some(ExactHit {
+                        t,
+                        mat: b.mat,
+                        surface: Surface::Ball(k),
+                    });
                     best_order = b.order;
                 }
             }
@@ -151,7 +156,7 @@ mod tests {
             );
             let rd = (V3::of(target) - ro).normalize();
             let eps0 = 1e-4;
-            let walked = s.nearest(ro, rd, eps0, 100.0, None);
+            let walked = s.nearest(ro, rd, eps0, 100.0, None).map(|h| (h.t, h.mat));
             assert_eq!(
                 walked,
                 brute(&s, ro, rd, eps0),
