@@ -657,3 +657,39 @@ fn debug_info_names_and_lines() {
     );
     assert_eq!(count(&plain, 8), 0, "OpLine without debug info");
 }
+
+/// Ambient occlusion over a field that is one group of primitives walks the group once for all
+/// its samples (src/codegen/map/ao.rs; tests/culling.rs checks the picture is the same); with
+/// more samples than it unrolls, with the run-time parameters' kernel, or beside other children
+/// of the union, each sample evaluates the field (ao.glsl).
+#[test]
+fn ambient_occlusion_over_one_group_walks_it_once() {
+    const SHARED: &str = "in one walk of the group's BVH";
+    const PER_SAMPLE: &str = "PRECISE real d = map(q).d;";
+    let wall = sdfmarch::report::bench::scaled_scene(256).expect("a square");
+    for p in PRECISIONS {
+        let text = kernel(&wall, p, Variant::Specialised).expanded_source();
+        assert!(text.contains(SHARED) && !text.contains(PER_SAMPLE), "{p}");
+        let text = kernel(&wall, p, Variant::AllFeatures).expanded_source();
+        assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE), "{p}");
+    }
+    let mut many = wall.clone();
+    many.settings.ao = Some(AoSettings {
+        samples: codegen::AO_WALK_MAX_SAMPLES + 1,
+        ..AoSettings::default()
+    });
+    let text = kernel(&many, Precision::F32, Variant::Specialised).expanded_source();
+    assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE));
+    let Node::Material { child, .. } = &wall.root else {
+        panic!("the scaled scene is a material over a union")
+    };
+    let Node::Union(spheres) = child.as_ref() else {
+        panic!("the scaled scene is a union of spheres")
+    };
+    let mut mixed = wall.clone();
+    let mut children = spheres.clone();
+    children.push(torus(0.5, 0.1));
+    mixed.root = union(children);
+    let text = kernel(&mixed, Precision::F32, Variant::Specialised).expanded_source();
+    assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE));
+}

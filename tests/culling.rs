@@ -85,6 +85,35 @@ fn columns() -> Scene {
     Scene::new(union(children)).with_camera([0.0, 1.6, -5.0], [0.0, 0.7, 0.0], 50.0)
 }
 
+/// A wall of 12 × 12 boxes of two sizes at three depths with ambient occlusion: one group whose
+/// items carry a second element (the half extents), so its ambient occlusion walks the group
+/// once for all samples (codegen/map/ao.rs).
+fn box_wall() -> Scene {
+    use sdfmarch::scene::builder::{cuboid, union};
+    use sdfmarch::scene::{AoSettings, Material};
+    let mut children = Vec::new();
+    for j in 0..12 {
+        for i in 0..12 {
+            let (x, y) = (-1.8 + 0.33 * f64::from(i), -1.8 + 0.33 * f64::from(j));
+            let half = if (i + j) % 3 == 0 {
+                [0.1; 3]
+            } else {
+                [0.12, 0.08, 0.1]
+            };
+            let z = 0.1 * f64::from((i * 7 + j) % 5) - 0.2;
+            children.push(cuboid(half).translate([x, y, z]));
+        }
+    }
+    let mut scene = Scene::new(union(children).material(Material::new([0.5, 0.6, 0.7], 8.0, 0.3)))
+        .with_camera([1.0, 1.5, -6.0], [0.0, 0.0, 0.0], 45.0);
+    scene.settings.ao = Some(AoSettings {
+        samples: 4,
+        spacing: 0.08,
+        strength: 2.5,
+    });
+    scene
+}
+
 fn cpu_check(name: &str, scene: &Scene, w: u32, h: u32, p: Precision) -> (usize, usize) {
     cpu_check_with(name, scene, (w, h), p, Algorithm::SceneAware)
 }
@@ -279,8 +308,12 @@ fn gpu_culling_keeps_the_image() {
     // One group of 100 spheres walked through its BVH (scene data in a storage buffer); the
     // unculled kernel evaluates them one after the other.
     // (In the naive march: the scene-aware plan intersects a wall of spheres exactly.)
+    // Its ambient occlusion walks the group once for all samples, the unculled kernel's
+    // evaluates the field once per sample: the same picture (spheres, and boxes, whose items
+    // carry a second element).
     let big = sdfmarch::report::bench::scaled_scene(100).unwrap();
     gpu_check(&r, "scaled-100", &big, 61, 41, &s);
+    gpu_check(&r, "box-wall", &box_wall(), 61, 41, &s);
     let naive = VulkanSettings {
         variant: Variant::Naive,
         ..s
@@ -296,6 +329,7 @@ fn gpu_culling_keeps_the_image() {
         ..s
     };
     gpu_check(&r, "columns-f64", &columns(), 41, 29, &f64s);
+    gpu_check(&r, "box-wall-f64", &box_wall(), 41, 29, &f64s);
     gpu_check(
         &r,
         "scaled-256-f64",

@@ -475,7 +475,14 @@ fn library_code(
         });
     }
     if en.ao {
-        o.push_str("#include \"ao.glsl\"\n");
+        // A field of one group: the samples share one walk of it (map/ao.rs), unrolled; the
+        // run-time parameters' kernel has no sample count to unroll.
+        match (&map.ao_group, &s.ao, map.params_at) {
+            (Some(g), Some(ao), None) if ao.samples <= super::map::AO_WALK_MAX_SAMPLES => {
+                o.push_str(&super::map::ao_group_code(g, ao.samples));
+            }
+            _ => o.push_str("#include \"ao.glsl\"\n"),
+        }
     }
     if en.shadows {
         o.push_str("#include \"shadow.glsl\"\n");

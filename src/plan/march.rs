@@ -24,8 +24,14 @@
 //!   [`super::cull`] and ties to the smaller pre-order index, so the value is the minimum whatever
 //!   the order.
 //!
-//! Normals, ambient occlusion and soft shadows evaluate the whole scene's field, as the naive
-//! algorithm does, with the values the documented lighting model defines: ambient occlusion
+//! A hit on an exact child is shaded with that surface's own normal (`Shader::exact_normal`: a
+//! plane's normal, a sphere's `(p − c)/|p − c|`, a box's face normal), the limit of the field's
+//! differences, which are then not taken at all where every hit is exact (a kernel without
+//! marched children has no `calc_normal`); a marched hit takes the field's differences.
+//! Ambient occlusion and soft shadows evaluate the whole scene's field, as the naive
+//! algorithm does, with the values the documented lighting model defines (over a field that is
+//! one group of a culled union, the kernel's ambient occlusion walks the group once for all its
+//! samples, codegen/map/ao.rs, with the same values): ambient occlusion
 //! reads the model's field without the warps' far fields (`Shader::model_map`), and the soft
 //! shadow's penumbra takes the distance undivided by the Lipschitz bound (its steps are). [`Algorithm::Naive`] (`--kernel naive`) keeps the algorithm before
 //! this plan: every primary ray marched through the whole field divided by the scene's

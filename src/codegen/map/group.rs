@@ -147,6 +147,23 @@ impl Gen<'_> {
             return;
         };
         self.prims.insert(group.kind);
+        let ao_call = format!(
+            "sd_{}(q_ao, {})",
+            group.kind.name,
+            pack(first, "_ao").call_args.join(", ")
+        );
+        self.placed_group = Some(super::AoGroup {
+            call: ao_call,
+            uses_b,
+            stride,
+            nn,
+            nodes: (nc, nodes_at),
+            items: (ic, items_at),
+            v4,
+            scale: String::new(),
+            rel: String::new(),
+            big: String::new(),
+        });
         let (rlo, rhi) = (self.v(group.nodes[0].lo), self.v(group.nodes[0].hi));
         let l = Layout {
             i,

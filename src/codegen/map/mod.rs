@@ -15,6 +15,7 @@ use std::fmt::Write as _;
 
 use glam::DVec3;
 
+mod ao;
 mod group;
 mod limits;
 mod march;
@@ -30,6 +31,7 @@ use crate::plan::tree::{Bound, CulledUnion, LNode, Op, UnionPart};
 use crate::precision::Precision;
 use crate::precision::vec3::V3;
 use crate::scene::{Analysis, Node, PrimKind};
+pub use ao::{AO_WALK_MAX_SAMPLES, AoGroup, ao_group_code};
 pub use limits::DataLimits;
 use limits::code_too_large;
 
@@ -60,6 +62,9 @@ pub struct MapCode {
     /// Why the scene does not fit the kernel (a group too large to be evaluated member by
     /// member found no room in the scene data), when it does not.
     pub too_large: Option<String>,
+    /// Where the whole field is one group in the scene data: what ambient occlusion's shared
+    /// walk needs ([`ao_group_code`]).
+    pub ao_group: Option<AoGroup>,
 }
 
 struct Gen<'a> {
@@ -76,6 +81,13 @@ struct Gen<'a> {
     leaf_materials: Vec<u32>,
     /// The first group that found no room ([`MapCode::too_large`]).
     too_large: Option<String>,
+    /// The node index of the root when it is a culled union of one group, nothing else.
+    ao_root: Option<usize>,
+    /// The last group placed in the scene data, as ambient occlusion would walk it (without
+    /// the union's margins).
+    placed_group: Option<AoGroup>,
+    /// [`MapCode::ao_group`].
+    ao_group: Option<AoGroup>,
     /// The scene data's limits: bytes of a chunk, chunks.
     limits: DataLimits,
 }
@@ -159,6 +171,9 @@ pub fn generate_map_within(
         trig: false,
         leaf_materials: Vec::new(),
         too_large: None,
+        ao_root: None,
+        placed_group: None,
+        ao_group: None,
         limits,
     };
     // The materials in the order the plain code meets them (planned unions do not reorder the
@@ -166,7 +181,14 @@ pub fn generate_map_within(
     g.register_leaves(root, &mut 0);
     // Node i's variables are dN, pN, mN, …: the parameter is `p`, which no node takes (it was
     // `p0` once, the point of a transform at the root, so such a scene did not compile).
-    let (d, m) = g.node(&lowering.lower(root), MAP_POINT);
+    let lowered = lowering.lower(root);
+    if let Op::CulledUnion(u) = &lowered.op
+        && let [UnionPart::Group(_)] = u.parts.as_slice()
+    {
+        g.ao_root = Some(lowered.at as usize);
+    }
+    let (d, m) = g.node(&lowered, MAP_POINT);
+    drop(lowered);
     let map_body = std::mem::take(&mut g.body);
     let march_code = march.and_then(|plan| match &plan.rest {
         Rest::Unions(unions) => {
@@ -237,6 +259,7 @@ pub fn generate_map_within(
         data: g.data,
         bounds,
         too_large: g.too_large,
+        ao_group: g.ao_group,
     }
 }
 
@@ -397,6 +420,14 @@ impl Gen<'_> {
                 }
                 UnionPart::Group(group) => self.group(i, group, p, &take),
             }
+        }
+        if self.ao_root == Some(i) {
+            self.ao_group = self.placed_group.take().map(|g| AoGroup {
+                scale: self.s(u.scale),
+                rel: rel.clone(),
+                big: self.s(BIG),
+                ..g
+            });
         }
         let m = if track {
             format!("mid_{i}")

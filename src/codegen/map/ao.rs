@@ -1,0 +1,140 @@
+//! Ambient occlusion over a scene whose whole field is one group of a culled union (a wall of
+//! primitives in the scene data): `ao.glsl`'s sum, its samples' distances found in one walk of
+//! the group's BVH instead of one `map` each.
+//!
+//! Each sample keeps its own minimum, margin and threshold, exactly as `map` keeps them for its
+//! point, and a node is culled only where it culls every sample, so each sample's distance is
+//! the minimum over a superset of what `map` visits for it: the same value (a minimum of the
+//! same items' distances, computed the same way). The CPU reference evaluates the samples one by
+//! one (`Shader::ambient_occlusion`); the pictures are bit-identical. Measured on lavapipe: a
+//! wall of 4096 spheres at 512×384, GPU time 0.062 → 0.053 s (median of 8 renders each).
+
+use std::fmt::Write as _;
+
+/// Most samples the walk is written for (it unrolls them); more are evaluated one by one.
+pub const AO_WALK_MAX_SAMPLES: u32 = 8;
+
+/// What the walk needs of the group: its data's places and its items' distance.
+#[derive(Debug, Clone)]
+pub struct AoGroup {
+    /// The primitive's call on `q_ao` (and `a_ao`, `b_ao`).
+    pub(super) call: String,
+    /// Items carry a second element.
+    pub(super) uses_b: bool,
+    /// Elements per item.
+    pub(super) stride: usize,
+    /// BVH nodes; chunk and first element of the nodes; of the items.
+    pub(super) nn: usize,
+    pub(super) nodes: (usize, usize),
+    pub(super) items: (usize, usize),
+    /// `vec4` or `dvec4`.
+    pub(super) v4: &'static str,
+    /// The union's margin scale and relative margin, as literals.
+    pub(super) scale: String,
+    pub(super) rel: String,
+    /// The minimum's start value (`plan::BIG`) as a literal.
+    pub(super) big: String,
+}
+
+impl AoGroup {
+    fn node(&self, n: &str, half: &str) -> String {
+        format!("sd{}[{}u + 2u * {n}{half}]", self.nodes.0, self.nodes.1)
+    }
+
+    /// The items of the leaf whose second word is `w`, each offered to every sample.
+    fn leaf(&self, samples: u32, indent: &str) -> Vec<String> {
+        let (ic, at) = self.items;
+        let v4 = self.v4;
+        let mut out = vec![
+            "for (uint j = w >> 3; j < (w >> 3) + (w & 7u); j++) {".to_string(),
+            format!("    uint k = {at}u + {}u * j;", self.stride),
+            format!("    {v4} a_ao = sd{ic}[k];"),
+        ];
+        if self.uses_b {
+            out.push(format!("    {v4} b_ao = sd{ic}[k + 1u];"));
+        }
+        for s in 0..samples {
+            out.push(format!(
+                "    {{ PRECISE real3 q_ao = q{s} - a_ao.xyz; PRECISE real e = {}; if (e < d{s}) {{ d{s} = e; t{s} = cull_threshold(d{s}, m{s}, {}); }} }}",
+                self.call, self.rel
+            ));
+        }
+        out.push("}".to_string());
+        out.into_iter().map(|l| format!("{indent}{l}")).collect()
+    }
+}
+
+/// `ambient_occlusion` (ao.glsl) over the group with `samples` samples: the sample points and
+/// their culling state as `map` sets them up, a near-first descent from the first sample (for
+/// tight thresholds), then every node depth-first, culled where it culls every sample, then the
+/// same sum in the same order as ao.glsl.
+pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
+    let mut o = String::new();
+    o.push_str("// ao.glsl's ambient_occlusion for a scene whose field is one group: its samples' distances\n");
+    o.push_str(
+        "// in one walk of the group's BVH (src/codegen/map/ao.rs), each the minimum map finds.\n",
+    );
+    o.push_str("real ambient_occlusion(real3 p, real3 n) {\n");
+    for s in 0..samples {
+        let _ = writeln!(o, "    PRECISE real h{s} = AO_SPACING * real({}u);", s + 1);
+        let _ = writeln!(o, "    PRECISE real3 q{s} = p + n * h{s};");
+        let _ = writeln!(o, "    PRECISE real d{s} = {};", g.big);
+        let _ = writeln!(
+            o,
+            "    PRECISE real m{s} = cull_margin(q{s}, {}, {});",
+            g.scale, g.rel
+        );
+        let _ = writeln!(
+            o,
+            "    PRECISE real t{s} = cull_threshold(d{s}, m{s}, {});",
+            g.rel
+        );
+    }
+    let v4 = g.v4;
+    o.push_str("    uint g = 0u;\n");
+    let _ = writeln!(o, "    uint w = uint({}.w);", g.node("g", " + 1u"));
+    o.push_str("    while ((w & 7u) == 0u) {\n        uint l = g + 1u;\n");
+    let _ = writeln!(o, "        {v4} llo = {};", g.node("l", ""));
+    let _ = writeln!(o, "        {v4} lhi = {};", g.node("l", " + 1u"));
+    o.push_str("        uint r = uint(llo.w);\n");
+    let _ = writeln!(
+        o,
+        "        bool left = cull_box_d2(q0, llo.xyz, lhi.xyz) <= cull_box_d2(q0, {}.xyz, {}.xyz);",
+        g.node("r", ""),
+        g.node("r", " + 1u")
+    );
+    o.push_str("        g = left ? l : r;\n");
+    let _ = writeln!(o, "        w = uint({}.w);\n    }}", g.node("g", " + 1u"));
+    for l in g.leaf(samples, "    ") {
+        let _ = writeln!(o, "{l}");
+    }
+    let _ = writeln!(o, "    uint nn = 0u;\n    while (nn < {}u) {{", g.nn);
+    o.push_str("        if (nn == g) { nn = nn + 1u; continue; }\n");
+    let _ = writeln!(o, "        {v4} lo = {};", g.node("nn", ""));
+    let _ = writeln!(o, "        {v4} hi = {};", g.node("nn", " + 1u"));
+    let culls: Vec<String> = (0..samples)
+        .map(|s| format!("cull_box(q{s}, lo.xyz, hi.xyz, t{s})"))
+        .collect();
+    let _ = writeln!(
+        o,
+        "        if ({}) {{ nn = uint(lo.w); continue; }}",
+        culls.join(" && ")
+    );
+    o.push_str("        w = uint(hi.w);\n");
+    for l in g.leaf(samples, "        ") {
+        let _ = writeln!(o, "{l}");
+    }
+    o.push_str("        nn = (w & 7u) != 0u ? uint(lo.w) : nn + 1u;\n    }\n");
+    o.push_str("    PRECISE real occ = real(0.0);\n    PRECISE real wt = real(1.0);\n");
+    for s in 0..samples {
+        let _ = writeln!(
+            o,
+            "    occ = occ + (h{s} - d{s}) * wt;\n    wt = wt * real(0.5);"
+        );
+    }
+    o.push_str(
+        "    PRECISE real a = clamp_r(real(1.0) - AO_STRENGTH * occ, real(0.0), real(1.0));\n",
+    );
+    o.push_str("    return a;\n}\n");
+    o
+}
