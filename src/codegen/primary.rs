@@ -4,6 +4,8 @@
 
 use std::fmt::Write as _;
 
+use glam::DVec3;
+
 use super::literal::Lit;
 use super::map::DataAt;
 use crate::plan::cull::capped;
@@ -45,14 +47,12 @@ pub fn scene_aware_code(
                 lit.v3(centre),
                 lit.s(radius)
             ),
-            Shape::Cuboid { centre, rows, half } => format!(
-                "ray_box(ro, rd, {}, {}, {}, {}, {}, eps0)",
-                lit.v3(centre),
-                lit.v3(rows[0]),
-                lit.v3(rows[1]),
-                lit.v3(rows[2]),
-                lit.v3(half)
-            ),
+            Shape::Cuboid { centre, rows, half } => {
+                format!(
+                    "ray_box(ro, rd, {}, eps0)",
+                    box_args(lit, centre, rows, half)
+                )
+            }
         };
         let _ = writeln!(o, "    {{\n        PRECISE real t = {call};");
         let _ = writeln!(
@@ -102,6 +102,18 @@ pub fn scene_aware_code(
         mark.replace("\n    ", "\n        ")
     );
     o.push_str("    return m;\n}\n");
+}
+
+/// A box's centre, rows and half extents as the arguments of ray_box and box_normal.
+fn box_args(lit: Lit, centre: DVec3, rows: [DVec3; 3], half: DVec3) -> String {
+    format!(
+        "{}, {}, {}, {}, {}",
+        lit.v3(centre),
+        lit.v3(rows[0]),
+        lit.v3(rows[1]),
+        lit.v3(rows[2]),
+        lit.v3(half)
+    )
 }
 
 /// Whether the plan intersects any child exactly.
@@ -181,14 +193,9 @@ fn exact_normal_code(o: &mut String, plan: &MarchPlan, lit: Lit) {
             Shape::Sphere { centre, .. } => {
                 format!("sphere_normal(p, {}, fallback)", lit.v3(centre))
             }
-            Shape::Cuboid { centre, rows, half } => format!(
-                "box_normal(p, {}, {}, {}, {}, {})",
-                lit.v3(centre),
-                lit.v3(rows[0]),
-                lit.v3(rows[1]),
-                lit.v3(rows[2]),
-                lit.v3(half)
-            ),
+            Shape::Cuboid { centre, rows, half } => {
+                format!("box_normal(p, {})", box_args(lit, centre, rows, half))
+            }
         };
         let case = if k == last {
             "default:".to_string()
