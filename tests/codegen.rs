@@ -660,8 +660,8 @@ fn debug_info_names_and_lines() {
 
 /// Ambient occlusion over a field that is one group of primitives walks the group once for all
 /// its samples (src/codegen/map/ao.rs; tests/culling.rs checks the picture is the same); with
-/// more samples than it unrolls, with the run-time parameters' kernel, or beside other children
-/// of the union, each sample evaluates the field (ao.glsl).
+/// more samples than it unrolls, more items than it walks once, with the run-time parameters'
+/// kernel, or beside other children of the union, each sample evaluates the field (ao.glsl).
 #[test]
 fn ambient_occlusion_over_one_group_walks_it_once() {
     const SHARED: &str = "in one walk of the group's BVH";
@@ -679,6 +679,10 @@ fn ambient_occlusion_over_one_group_walks_it_once() {
         ..AoSettings::default()
     });
     let text = kernel(&many, Precision::F32, Variant::Specialised).expanded_source();
+    assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE));
+    let dense = sdfmarch::report::bench::scaled_scene(16384).expect("a square");
+    const { assert!(16384 > codegen::AO_WALK_MAX_ITEMS) };
+    let text = kernel(&dense, Precision::F32, Variant::Specialised).expanded_source();
     assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE));
     let Node::Material { child, .. } = &wall.root else {
         panic!("the scaled scene is a material over a union")

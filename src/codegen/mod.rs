@@ -49,7 +49,7 @@ pub use error::{CodegenError, Result};
 pub use library::{
     DPOW_TEST_COMP, DTRIG_TEST_COMP, expand_includes, library_source, library_sources,
 };
-pub use map::AO_WALK_MAX_SAMPLES;
+pub use map::{AO_WALK_MAX_ITEMS, AO_WALK_MAX_SAMPLES};
 pub use spirv::{LocalSizeIds, spirv_local_size_ids, spirv_words};
 
 use crate::abi::flags;

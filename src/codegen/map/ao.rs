@@ -6,13 +6,20 @@
 //! point, and a node is culled only where it culls every sample, so each sample's distance is
 //! the minimum over a superset of what `map` visits for it: the same value (a minimum of the
 //! same items' distances, computed the same way). The CPU reference evaluates the samples one by
-//! one (`Shader::ambient_occlusion`); the pictures are bit-identical. Measured on lavapipe: a
-//! wall of 4096 spheres at 512×384, GPU time 0.062 → 0.053 s (median of 8 renders each).
+//! one (`Shader::ambient_occlusion`); the pictures are bit-identical. Groups of at most
+//! [`AO_WALK_MAX_ITEMS`] items (beyond, the samples' nodes overlap too little to gain).
 
 use std::fmt::Write as _;
 
 /// Most samples the walk is written for (it unrolls them); more are evaluated one by one.
 pub const AO_WALK_MAX_SAMPLES: u32 = 8;
+
+/// Most items of a group walked once for all samples; larger groups are walked per sample.
+/// Measured on lavapipe (walls of spheres at 512×384, AO of 5 samples, GPU time, median of 6–8
+/// renders each, shared walk against per-sample): 256 spheres 0.025 against 0.032 s, 4096 0.050
+/// against 0.054 s, 16384 0.085 against 0.069 s — the denser the wall, the less the samples'
+/// visited nodes overlap, and the shared walk tests every visited node for every sample.
+pub const AO_WALK_MAX_ITEMS: usize = 4096;
 
 /// What the walk needs of the group: its data's places and its items' distance.
 #[derive(Debug, Clone)]

@@ -152,7 +152,7 @@ impl Gen<'_> {
             group.kind.name,
             pack(first, "_ao").call_args.join(", ")
         );
-        self.placed_group = Some(super::AoGroup {
+        self.placed_group = (ni <= super::AO_WALK_MAX_ITEMS).then(|| super::AoGroup {
             call: ao_call,
             uses_b,
             stride,
