@@ -58,7 +58,7 @@ impl<T: Real> Spheres<T> {
         }
     }
 
-    /// The nearest exact hit of the ray: `best` (the unrolled exact children's, as (t, material))
+    /// The nearest exact hit of the ray: `best` (the unrolled exact children's)
     /// or a sphere's nearer one within `far`. A node is skipped where the ray's segment up to the
     /// best hit so far misses its box grown by `eps0` (where a sphere counts as hit at t = 0);
     /// a tie between spheres goes to the smaller tree order, one with an unrolled child to it.
