@@ -3,11 +3,13 @@
 // mirrors its Rust namesake in sdf.rs in the same order of operations. `rel` is the
 // relative margin (128 ulps of the precision), passed by the generated code.
 
-// Runs the statement after it only where `go` holds, and skips it entirely when it holds for no
-// invocation. An `if` would not do: SIMD-on-CPU drivers such as llvmpipe run both sides of every
-// branch under a lane mask, but leave a loop as soon as no lane is in it. The loop runs at most
-// once (the update clears cull_go); its start value goes through pc.pad only so the compiler
-// cannot turn it back into an `if`.
+// Runs the statement after it only where `go` holds: a loop that runs at most once (the update
+// clears cull_go); its start value goes through pc.pad only so the compiler cannot turn it back
+// into an `if`. It was meant to skip the statement where `go` holds for no invocation, as a loop
+// is left once no lane is in it; but measured on llvmpipe (Mesa 22.3.6 and 25.0.7) a loop runs its
+// first pass under an empty lane mask too (the seed's shading behind such a loop that no lane
+// entered: GPU time unchanged; left out of the kernel: a third less), so there it skips nothing,
+// as an `if` would not (llvmpipe runs both sides of every branch under a lane mask).
 #define CULL_WHERE(go) for (uint cull_go = (go) ? 1u + pc.pad : 0u; cull_go != 0u; cull_go = 0u)
 
 // sdf::cull_margin: the absolute margin at p, rel * (|p.x| + |p.y| + |p.z| + scale).
