@@ -28,12 +28,5 @@ real ray_sphere(real3 ro, real3 rd, real3 c, real r, real eps0) {
 real3 sphere_normal(real3 p, real3 c, real3 fallback) {
     PRECISE real3 g = p - c;
     PRECISE real len2 = dot3(g, g);
-    if (len2 > MIN_POSITIVE && !isinf(len2)) {
-        PRECISE real3 n = g * (real(1.0) / sqrt(len2));
-        return n;
-    }
-#ifdef SDF_DIAGNOSTICS
-    diag_normal_fallback = 1u;
-#endif
-    return fallback;
+    return unit_or_fallback(g, len2, len2 > MIN_POSITIVE && !isinf(len2), fallback);
 }

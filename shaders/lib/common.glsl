@@ -46,3 +46,17 @@ real hit_epsilon(real t) {
     PRECISE real r = max(EPS_FLOOR, EPS_REL * t);
     return r;
 }
+
+// The unit normal g / |g| (len2 = |g|^2) where `ok` (the caller's test that g is no degenerate
+// gradient), else `fallback` (the reversed ray direction), counted as a normal fallback with
+// SDF_DIAGNOSTICS: the end of normal_*.glsl and of sphere_normal (analytic_sphere.glsl).
+real3 unit_or_fallback(real3 g, real len2, bool ok, real3 fallback) {
+    if (ok) {
+        PRECISE real3 n = g * (real(1.0) / sqrt(len2));
+        return n;
+    }
+#ifdef SDF_DIAGNOSTICS
+    diag_normal_fallback = 1u;
+#endif
+    return fallback;
+}

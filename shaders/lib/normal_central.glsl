@@ -23,12 +23,5 @@ real3 calc_normal(real3 p, real e, real3 fallback) {
     PRECISE real len2 = dot3(g, g);
     PRECISE real noise = NORMAL_NOISE_ABS + NORMAL_NOISE_REL * m;
     PRECISE real noise2 = noise * noise;
-    if (len2 > MIN_POSITIVE && len2 > noise2 && !isinf(len2)) {
-        PRECISE real3 n = g * (real(1.0) / sqrt(len2));
-        return n;
-    }
-#ifdef SDF_DIAGNOSTICS
-    diag_normal_fallback = 1u;
-#endif
-    return fallback;
+    return unit_or_fallback(g, len2, len2 > MIN_POSITIVE && len2 > noise2 && !isinf(len2), fallback);
 }
