@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
 
+use sdfmarch::frame::encode::PngCompression;
 use sdfmarch::frame::output;
 use sdfmarch::frame::part;
 
@@ -17,13 +18,17 @@ pub struct MergeArgs {
     /// standard output).
     #[arg(short, long)]
     output: PathBuf,
+    /// How hard a PNG is compressed (lossless either way): `fast` (fdeflate), `balanced`
+    /// (zlib level 6: some 40 % smaller, an order of magnitude slower) or `best` (level 9).
+    #[arg(long, value_enum, default_value = "fast")]
+    png_compression: PngCompression,
 }
 
 /// Runs `sdfmarch merge`: refuses missing, duplicate or mismatched shards by name, then
 /// streams their rows into the image (written atomically).
 pub fn run(args: MergeArgs) -> Result<()> {
     output::check_writable(&args.output)?;
-    let h = part::merge(&args.parts, &args.output)
+    let h = part::merge(&args.parts, &args.output, args.png_compression)
         .with_context(|| format!("merging into {}", args.output.display()))?;
     if !super::quiet::on() {
         eprintln!(

@@ -12,7 +12,7 @@ use super::args::{
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
-use sdfmarch::frame::encode::write_streamed;
+use sdfmarch::frame::encode::{PngCompression, write_streamed};
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
 use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
@@ -90,6 +90,10 @@ pub struct RenderArgs {
     /// seed.png for the built-in scene]
     #[arg(short, long)]
     output: Option<PathBuf>,
+    /// How hard a PNG output is compressed (lossless either way): `fast` (fdeflate), `balanced`
+    /// (zlib level 6: some 40 % smaller, an order of magnitude slower) or `best` (level 9).
+    #[arg(long, value_enum, default_value = "fast")]
+    png_compression: PngCompression,
     /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
@@ -283,7 +287,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
     let mut r = match args.shard {
-        None => write_streamed(&out, (w, h), scene.exposure as f32, &mut produce),
+        None => {
+            let look = (scene.exposure as f32, args.png_compression);
+            write_streamed(&out, (w, h), look, &mut produce)
+        }
         Some((i, n)) => {
             let header = PartHeader {
                 shard: i,

@@ -2,7 +2,8 @@
 //! written with only the rows in flight in memory.
 //!
 //! - **PNG** (the `png` crate's `StreamWriter`): 8-bit RGB, one row at a time, with an `sRGB`
-//!   chunk (rendering intent perceptual). The stored value of a channel is the seed's tone map
+//!   chunk (rendering intent perceptual), compressed as [`PngCompression`] says (by default
+//!   `fast`: fdeflate, the `image` crate's default). The stored value of a channel is the seed's tone map
 //!   of the linear value, `round(255 · (1 − exp(−exposure · c)))` ([`crate::frame::tone_map`]),
 //!   taken as the display-encoded (sRGB) signal: the tone curve is the transfer, no second
 //!   sRGB curve is applied on top (docs/scale.md, "Images").
@@ -35,6 +36,32 @@ use super::stream::{BandSink, band_of};
 use super::target::{OutputError, Result, image_format, write_atomic};
 use super::{Frame, tone_map};
 
+/// How hard the PNG encoder compresses (lossless in every case: the pixels are the same).
+/// Measured on the seed at 1024×768 (docs/bench.md): `fast` 258 kB in 2 ms, `balanced` 154 kB
+/// in 34 ms, `best` slower still for a few per cent less.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+pub enum PngCompression {
+    /// fdeflate, tuned for PNG: an order of magnitude faster than zlib's default level at
+    /// 1.7× the size (the `image` crate's default, and the first release's files).
+    #[default]
+    Fast,
+    /// zlib's default level 6 (flate2).
+    Balanced,
+    /// zlib's level 9 (flate2).
+    Best,
+}
+
+impl PngCompression {
+    fn png(self) -> png::Compression {
+        match self {
+            PngCompression::Fast => png::Compression::Fast,
+            PngCompression::Balanced => png::Compression::Balanced,
+            PngCompression::Best => png::Compression::High,
+        }
+    }
+}
+
 /// Rows per EXR block (ZIP16).
 const EXR_LINES: u32 = 16;
 
@@ -45,12 +72,13 @@ pub const EXR_CHANNELS: [&str; 11] = [
 
 /// Writes the image at `path` (PNG or EXR by its extension, [`image_format`]) from the rows
 /// `produce` gives the sink it is handed, top to bottom, each once, `width` pixels wide, `height`
-/// rows in all. The file is written atomically ([`write_atomic`]): when `produce` fails, or gives
-/// too few rows, nothing is left at `path` and its error is returned.
+/// rows in all; a PNG tone-mapped at `exposure` and compressed as `png` says. The file is
+/// written atomically ([`write_atomic`]): when `produce` fails, or gives too few rows, nothing is
+/// left at `path` and its error is returned.
 pub fn write_streamed<T, E: From<OutputError>>(
     path: &Path,
     (width, height): (u32, u32),
-    exposure: f32,
+    (exposure, png): (f32, PngCompression),
     produce: impl FnOnce(&mut dyn BandSink) -> std::result::Result<T, E>,
 ) -> std::result::Result<T, E> {
     let format = image_format(path)?;
@@ -72,7 +100,7 @@ pub fn write_streamed<T, E: From<OutputError>>(
             // The PNG encoder writes whole chunks: no buffer needed (nor one whose drop would
             // swallow an error).
             ImageFormat::OpenExr => write_exr(BufWriter::new(file), width, height, &mut run),
-            _ => write_png_rows(file, width, height, exposure, &mut run),
+            _ => write_png_rows(file, (width, height), (exposure, png), &mut run),
         }
     });
     match (produced, written) {
@@ -83,9 +111,11 @@ pub fn write_streamed<T, E: From<OutputError>>(
     }
 }
 
-/// Writes a whole frame as PNG (tone-mapped) or EXR (every channel), by the extension.
+/// Writes a whole frame as PNG (tone-mapped, [`PngCompression::default`]) or EXR (every
+/// channel), by the extension.
 pub fn write_frame_image(frame: &Frame, exposure: f32, path: &Path) -> Result<()> {
-    write_streamed(path, (frame.width, frame.height), exposure, |sink| {
+    let look = (exposure, PngCompression::default());
+    write_streamed(path, (frame.width, frame.height), look, |sink| {
         sink.band(0, frame)
     })
 }
@@ -106,19 +136,21 @@ fn check_rows(done: u32, height: u32) -> std::result::Result<(), String> {
 /// The PNG encoder of 8-bit RGB rows, with the sRGB chunk.
 fn png_stream<W: Write + 'static>(
     out: W,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
+    compression: PngCompression,
 ) -> std::result::Result<png::StreamWriter<'static, W>, String> {
     let mut enc = png::Encoder::new(out, width, height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
+    enc.set_compression(compression.png());
     enc.write_header()
         .and_then(|w| w.into_stream_writer())
         .map_err(failed)
 }
 
-/// Writes 8-bit RGB pixels (`width × height × 3` bytes, row-major) as PNG with the sRGB chunk.
+/// Writes 8-bit RGB pixels (`width × height × 3` bytes, row-major) as PNG with the sRGB chunk
+/// ([`PngCompression::default`]).
 pub fn write_png_rgb8(
     out: impl Write + 'static,
     width: u32,
@@ -126,7 +158,7 @@ pub fn write_png_rgb8(
     rgb: &[u8],
 ) -> Result<()> {
     let err = |m: String| OutputError::Stream(m);
-    let mut w = png_stream(out, width, height).map_err(err)?;
+    let mut w = png_stream(out, (width, height), PngCompression::default()).map_err(err)?;
     let row = width as usize * 3;
     for r in rgb.chunks(row.max(1)).take(height as usize) {
         w.write_all(r).map_err(|e| err(e.to_string()))?;
@@ -170,13 +202,12 @@ impl<W: Write + 'static> BandSink for PngRows<W> {
 
 fn write_png_rows<W: Write + 'static>(
     out: W,
-    width: u32,
-    height: u32,
-    exposure: f32,
+    (width, height): (u32, u32),
+    (exposure, compression): (f32, PngCompression),
     run: &mut dyn FnMut(&mut dyn BandSink) -> bool,
 ) -> std::result::Result<(), String> {
     let mut sink = PngRows {
-        writer: Some(png_stream(out, width, height)?),
+        writer: Some(png_stream(out, (width, height), compression)?),
         exposure,
         row: vec![0; width as usize * 3],
         done: 0,
@@ -341,6 +372,59 @@ fn write_exr<W: Write + std::io::Seek>(
 mod tests {
     use super::*;
 
+    /// The 8-bit RGB pixels of a PNG file.
+    fn decoded(path: &Path) -> (u32, u32, Vec<u8>) {
+        let dec = png::Decoder::new(std::io::BufReader::new(File::open(path).unwrap()));
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size().unwrap()];
+        let info = r.next_frame(&mut buf).unwrap();
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    #[test]
+    fn every_png_compression_keeps_the_pixels() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut f = Frame::new(67, 29);
+        for (i, c) in f.color.iter_mut().enumerate() {
+            let x = (i % 67) as f32;
+            *c = [
+                x * 0.02,
+                (i as f32 * 0.37).sin().abs(),
+                1.0 / (x + 1.0),
+                1.0,
+            ];
+        }
+        f.color[5] = [f32::NAN, f32::INFINITY, -1.0, 1.0];
+        let mut files = Vec::new();
+        for png in [
+            PngCompression::Fast,
+            PngCompression::Balanced,
+            PngCompression::Best,
+        ] {
+            let path = dir.path().join(format!("{png:?}.png"));
+            write_streamed(&path, (67, 29), (0.8, png), |sink| sink.band(0, &f)).unwrap();
+            files.push((png, std::fs::read(&path).unwrap().len(), decoded(&path)));
+        }
+        let q = |v: f32| (tone_map(v, 0.8) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+        let want: Vec<u8> = f
+            .color
+            .iter()
+            .flat_map(|c| [q(c[0]), q(c[1]), q(c[2])])
+            .collect();
+        for (png, bytes, (w, h, rgb)) in &files {
+            assert_eq!((*w, *h), (67, 29), "{png:?}");
+            assert!(rgb == &want, "{png:?}: the pixels changed");
+            assert!(*bytes > 0);
+        }
+        // The harder settings compress this image at least as well as the fast one.
+        assert!(
+            files[1].1 <= files[0].1 && files[2].1 <= files[1].1,
+            "{:?}",
+            files.iter().map(|f| f.1).collect::<Vec<_>>()
+        );
+    }
+
     #[test]
     fn a_failed_or_short_stream_leaves_the_previous_file_and_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
@@ -348,14 +432,15 @@ mod tests {
             let path = dir.path().join(name);
             std::fs::write(&path, b"the previous image").unwrap();
             // The render fails after a row: its error comes back, the file is untouched.
-            let err = write_streamed(&path, (4, 3), 1.0, |sink| {
+            let look = (1.0, PngCompression::default());
+            let err = write_streamed(&path, (4, 3), look, |sink| {
                 sink.band(0, &Frame::new(4, 1))?;
                 Err::<(), _>(OutputError::Stream("the device was lost".into()))
             })
             .unwrap_err();
             assert!(err.to_string().contains("device was lost"), "{err}");
             // Too few rows: refused, naming the count.
-            let err = write_streamed(&path, (4, 3), 1.0, |sink| sink.band(0, &Frame::new(4, 2)))
+            let err = write_streamed(&path, (4, 3), look, |sink| sink.band(0, &Frame::new(4, 2)))
                 .unwrap_err();
             assert!(err.to_string().contains("2 of 3 rows"), "{name}: {err}");
             assert_eq!(std::fs::read(&path).unwrap(), b"the previous image");
@@ -369,7 +454,7 @@ mod tests {
             }
             write_frame_image(&f, 1.0, &path).unwrap();
             let whole = std::fs::read(&path).unwrap();
-            write_streamed(&path, (5, 37), 1.0, |sink| {
+            write_streamed(&path, (5, 37), look, |sink| {
                 for (y, n) in [(0, 3), (3, 17), (20, 1), (21, 16)] {
                     sink.band(y, &band_of(&f, y, n))?;
                 }

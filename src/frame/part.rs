@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::codec::FrameMeta;
-use super::encode::write_streamed;
+use super::encode::{PngCompression, write_streamed};
 use super::stream::BandSink;
 use super::target::{OutputError, write_atomic};
 use super::{Frame, Outcome};
@@ -477,11 +477,12 @@ pub fn open_shards(parts: &[PathBuf]) -> Result<Vec<PartReader>> {
 }
 
 /// Merges the shards `parts` (any order) into the image `out` (PNG or EXR by its extension,
-/// written atomically), streaming their rows; returns the header of the first shard.
-pub fn merge(parts: &[PathBuf], out: &Path) -> Result<PartHeader> {
+/// written atomically; a PNG compressed as `png` says), streaming their rows; returns the
+/// header of the first shard.
+pub fn merge(parts: &[PathBuf], out: &Path, png: PngCompression) -> Result<PartHeader> {
     let mut readers = open_shards(parts)?;
     let h = readers[0].header.clone();
-    write_streamed(out, (h.width, h.height), h.exposure, |sink| {
+    write_streamed(out, (h.width, h.height), (h.exposure, png), |sink| {
         for r in &mut readers {
             let mut y = r.header.rows[0];
             while let Some(band) = r.rows(64)? {
