@@ -48,12 +48,15 @@ struct Row {
 }
 
 /// Turns tiles in any order into rows in order ([`TileSink`] → [`BandSink`]), holding only the
-/// rows that are not complete yet or wait for a row above them.
+/// rows that are not complete yet or wait for a row above them. A row handed on is kept for
+/// the next row begun, so a render allocates (and the system zeroes) only as many rows as are
+/// ever pending at once, not one per row of the image.
 pub struct Assembler<'s> {
     width: u32,
     rows: Range<u32>,
     next: u32,
     pending: BTreeMap<u32, Row>,
+    spare: Vec<Row>,
     sink: &'s mut dyn BandSink,
 }
 
@@ -65,6 +68,7 @@ impl<'s> Assembler<'s> {
             next: rows.start,
             rows,
             pending: BTreeMap::new(),
+            spare: Vec::new(),
             sink,
         }
     }
@@ -91,9 +95,14 @@ impl<'s> Assembler<'s> {
             if row.filled < self.width {
                 break;
             }
-            let row = self.pending.remove(&self.next).expect("the row just seen");
+            let mut row = self.pending.remove(&self.next).expect("the row just seen");
             self.sink.band(self.next, &row.pixels)?;
             self.next += 1;
+            // Every pixel of a row is written once before it is handed on, so a spare row
+            // needs only its coverage cleared.
+            row.filled = 0;
+            row.covered.fill(false);
+            self.spare.push(row);
         }
         Ok(())
     }
@@ -113,10 +122,14 @@ impl TileSink for Assembler<'_> {
         }
         let w = tile.width as usize;
         for r in 0..tile.height {
-            let row = self.pending.entry(y + r).or_insert_with(|| Row {
-                pixels: Frame::new(self.width, 1),
-                filled: 0,
-                covered: vec![false; self.width as usize],
+            let spare = &mut self.spare;
+            let width = self.width;
+            let row = self.pending.entry(y + r).or_insert_with(|| {
+                spare.pop().unwrap_or_else(|| Row {
+                    pixels: Frame::new(width, 1),
+                    filled: 0,
+                    covered: vec![false; width as usize],
+                })
             });
             let dst = x as usize..x as usize + w;
             if row.covered[dst.clone()].iter().any(|&c| c) {
@@ -299,6 +312,46 @@ mod tests {
         assert_eq!(a.rows_pending(), 0);
         a.finish().unwrap();
         assert_eq!(got.into_frame(), whole);
+    }
+
+    #[test]
+    fn rows_handed_on_are_reused_and_carry_nothing_over() {
+        // Tile rows in order: the rows of the first are reused by the later ones, whose pixels
+        // (every channel) replace all of the old ones.
+        let whole = numbered(7, 6);
+        let mut got = Collect::new(7, 6);
+        let mut a = Assembler::new(7, 0..6, &mut got);
+        for ty in (0..6).step_by(2) {
+            for tx in (0..7).step_by(3) {
+                let w = 3.min(7 - tx);
+                let mut t = Frame::new(w, 2);
+                for r in 0..2 {
+                    for c in 0..w {
+                        let (k, j) = ((r * w + c) as usize, whole.index(tx + c, ty + r));
+                        t.color[k] = [j as f32, 1.0, 2.0, 3.0];
+                        t.depth[k] = j as f32 * 0.5;
+                        t.steps[k] = whole.steps[j];
+                        t.normal[k] = whole.normal[j];
+                        t.material[k] = j as u32;
+                        t.outcome[k] = Outcome::ALL[j % 4];
+                    }
+                }
+                a.tile(tx, ty, &t).unwrap();
+            }
+        }
+        // Two rows were ever made (a tile row's), each used three times.
+        assert_eq!((a.pending.len(), a.spare.len()), (0, 2));
+        a.finish().unwrap();
+        let got = got.into_frame();
+        for j in 0..42 {
+            assert_eq!(got.color[j], [j as f32, 1.0, 2.0, 3.0]);
+            assert_eq!(got.depth[j], j as f32 * 0.5);
+            assert_eq!(
+                (got.material[j], got.outcome[j]),
+                (j as u32, Outcome::ALL[j % 4])
+            );
+        }
+        assert_eq!((got.steps, got.normal), (whole.steps, whole.normal));
     }
 
     #[test]
