@@ -359,8 +359,17 @@ fn pipelines_are_cached_in_memory_and_on_disk() {
     assert!(!Arc::ptr_eq(&a, &c));
     assert!(a.creation_time().as_nanos() > 0);
     assert_eq!(ctx.pipeline_cache_loaded_bytes(), 0);
-    let saved = ctx.save_pipeline_cache(&path).unwrap();
-    assert!(saved >= 32);
+    let (saved, written) = ctx.save_pipeline_cache(&path).unwrap();
+    assert!(saved >= 32 && written);
+    // The same data again: the file is left as it is (the same inode: no temporary renamed
+    // over it).
+    let inode = |p: &std::path::Path| std::os::unix::fs::MetadataExt::ino(&p.metadata().unwrap());
+    let before = inode(&path);
+    assert_eq!(ctx.save_pipeline_cache(&path).unwrap(), (saved, false));
+    assert_eq!(inode(&path), before);
+    // Another file is written.
+    let other = dir.path().join("other.bin");
+    assert_eq!(ctx.save_pipeline_cache(&other).unwrap(), (saved, true));
     drop((a, b, c));
     assert_clean(teardown(ctx));
 

@@ -223,8 +223,10 @@ impl Context {
         self.cache.problem.as_deref()
     }
 
-    /// Writes the pipeline cache to `path`; returns its size in bytes.
-    pub fn save_pipeline_cache(&self, path: &Path) -> Result<usize> {
+    /// Writes the pipeline cache to `path`, unless the file holds its data already (this
+    /// context loaded it from there, or wrote it, and the driver added nothing since); returns
+    /// the data's size in bytes and whether the file was written.
+    pub fn save_pipeline_cache(&self, path: &Path) -> Result<(usize, bool)> {
         let _kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
         self.cache.save(&self.device, path)
     }

@@ -3,8 +3,8 @@
 //! layout (the ABI's push constants), the compute pipeline with the workgroup size as
 //! specialization constants, and the context's `VkPipelineCache`.
 
-use std::path::Path;
-use std::sync::Arc;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use ash::vk;
@@ -480,6 +480,15 @@ pub(crate) struct PipelineCache {
     /// A problem worth a warning: the file was damaged (cut, altered, not a cache file: it was
     /// deleted) or cannot be read (a folder, no permission). Another device's file is not one.
     pub problem: Option<String>,
+    /// The file this cache knows the contents of (it was loaded from it or last wrote it) and
+    /// the SHA-256 of those contents: a save of the same data to it writes nothing.
+    on_disk: Mutex<Option<(PathBuf, [u8; 32])>>,
+}
+
+/// The SHA-256 of pipeline cache data.
+fn digest(data: &[u8]) -> [u8; 32] {
+    use sha2::Digest as _;
+    sha2::Sha256::digest(data).into()
 }
 
 /// Checks a pipeline cache header (`VkPipelineCacheHeaderVersionOne`) against the device.
@@ -544,11 +553,15 @@ impl PipelineCache {
         let mut initial = Vec::new();
         let mut rejected = None;
         let mut problem = None;
+        let mut on_disk = None;
         if let Some(path) = path {
             match sealed::read(path, &key, MAX_PIPELINE_CACHE_BYTES) {
                 Loaded::Missing => {}
                 Loaded::Valid(data) => match check_cache_header(&data, &props) {
-                    None => initial = data,
+                    None => {
+                        on_disk = Some((path.to_path_buf(), digest(&data)));
+                        initial = data;
+                    }
                     Some(why) => rejected = Some(why),
                 },
                 Loaded::Damaged(sealed::SealError::OtherKey(k)) => {
@@ -579,6 +592,7 @@ impl PipelineCache {
             loaded_bytes: initial.len(),
             rejected: rejected.or_else(|| problem.clone()),
             problem,
+            on_disk: Mutex::new(on_disk),
         })
     }
 
@@ -588,17 +602,29 @@ impl PipelineCache {
     }
 
     /// Writes the cache data to `path`, sealed under this device's key, atomically (a private
-    /// temporary renamed into place: concurrent savers never share a temporary).
-    pub fn save(&self, device: &DeviceShared, path: &Path) -> Result<usize> {
+    /// temporary renamed into place: concurrent savers never share a temporary) — unless `path`
+    /// holds that data already (this cache was loaded from it, or wrote it, and the driver
+    /// added nothing since: a driver whose pipeline cache stays empty, such as lavapipe, or
+    /// pipelines it had cached). Returns the data's size in bytes and whether it was written.
+    pub fn save(&self, device: &DeviceShared, path: &Path) -> Result<(usize, bool)> {
         // SAFETY: the cache is a live object of this device; pipeline creation that writes it
         // is externally synchronised by the context's pipeline map lock.
         let data = unsafe { device.raw.get_pipeline_cache_data(self.raw()) }
             .vk("vkGetPipelineCacheData")?;
+        let sum = digest(&data);
+        let mut on_disk = self.on_disk.lock().unwrap_or_else(|e| e.into_inner());
+        if on_disk
+            .as_ref()
+            .is_some_and(|(p, d)| p == path && *d == sum)
+        {
+            return Ok((data.len(), false));
+        }
         sealed::write(path, &self.key, &data).map_err(|e| GpuError::PipelineCacheIo {
             path: path.to_path_buf(),
             source: std::io::Error::other(e.to_string()),
         })?;
-        Ok(data.len())
+        *on_disk = Some((path.to_path_buf(), sum));
+        Ok((data.len(), true))
     }
 }
 
