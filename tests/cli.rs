@@ -682,3 +682,70 @@ fn a_shard_reports_the_rays_per_second_of_its_own_pixels() {
     let rays = json["mrays_per_s"].as_f64().unwrap() * json["render_s"].as_f64().unwrap() * 1e6;
     assert!((rays - 1024.0).abs() < 1.0, "{rays} rays for 1024 pixels");
 }
+
+#[test]
+fn png_compression_keeps_the_pixels_and_is_refused_where_no_png_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let render = |extra: &[&str]| {
+        let mut args = vec!["render", "--backend", "cpu", "--size", "64x48"];
+        args.extend_from_slice(extra);
+        sdfmarch(d, &args)
+    };
+    for (name, level) in [
+        ("fast.png", None),
+        ("balanced.png", Some("balanced")),
+        ("best.png", Some("best")),
+    ] {
+        let mut args = vec!["-o", name];
+        if let Some(l) = level {
+            args.extend(["--png-compression", l]);
+        }
+        let o = render(&args);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let pixels = |name: &str| image::open(d.join(name)).unwrap().to_rgb8();
+    assert_eq!(pixels("fast.png"), pixels("balanced.png"));
+    assert_eq!(pixels("fast.png"), pixels("best.png"));
+    let size = |name: &str| std::fs::metadata(d.join(name)).unwrap().len();
+    assert!(
+        size("balanced.png") < size("fast.png"),
+        "{} {}",
+        size("balanced.png"),
+        size("fast.png")
+    );
+    // No PNG to compress: refused before any render, naming the flag.
+    for args in [
+        &["-o", "x.exr", "--png-compression", "best"][..],
+        &[
+            "--shard",
+            "1/2",
+            "-o",
+            "x.sdfpart",
+            "--png-compression",
+            "fast",
+        ][..],
+    ] {
+        let o = render(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(
+            text(&o).contains("--png-compression"),
+            "{args:?}: {}",
+            text(&o)
+        );
+    }
+    assert!(!d.join("x.exr").exists() && !d.join("x.sdfpart").exists());
+    let o = sdfmarch(
+        d,
+        &[
+            "merge",
+            "x.sdfpart",
+            "-o",
+            "m.exr",
+            "--png-compression",
+            "best",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("EXR"), "{}", text(&o));
+}

@@ -9,6 +9,7 @@ use anyhow::{Context as _, Result};
 use super::args::{
     RenderDeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
 };
+use image::ImageFormat;
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
@@ -90,10 +91,11 @@ pub struct RenderArgs {
     /// seed.png for the built-in scene]
     #[arg(short, long)]
     output: Option<PathBuf>,
-    /// How hard a PNG output is compressed (lossless either way): `fast` (fdeflate), `balanced`
-    /// (zlib level 6: some 40 % smaller, an order of magnitude slower) or `best` (level 9).
-    #[arg(long, value_enum, default_value = "fast")]
-    png_compression: PngCompression,
+    /// How hard the PNG image is compressed (lossless either way): `fast` (fdeflate, the
+    /// default), `balanced` (zlib level 6: some 40 % smaller, an order of magnitude slower) or
+    /// `best` (level 9). Refused where the output is no PNG (`.exr`, `--shard`).
+    #[arg(long, value_enum)]
+    png_compression: Option<PngCompression>,
     /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
@@ -179,6 +181,7 @@ fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
         let given: Vec<&str> = [
             ("--aov", !args.aov.is_empty()),
             ("--frame", args.frame.is_some()),
+            ("--png-compression", args.png_compression.is_some()),
             (
                 "-o -",
                 files::destination(out)? == files::Destination::Stdout,
@@ -188,15 +191,27 @@ fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
         .filter_map(|(n, g)| g.then_some(n))
         .collect();
         if !given.is_empty() {
+            let (verb, them) = if given.len() == 1 {
+                ("needs", "it")
+            } else {
+                ("need", "them")
+            };
             anyhow::bail!(
-                "--shard writes a partial frame file for `sdfmarch merge`; {} need the whole \
-                 frame: give them to merge's image, or render without --shard",
+                "--shard writes a partial frame file for `sdfmarch merge`; {} {verb} the whole \
+                 frame: give {them} to merge's image, or render without --shard",
                 given.join(", ")
             );
         }
         output::check_file_writable(out).context("--shard's partial frame file")?;
     } else {
         output::check_writable(out)?;
+        if args.png_compression.is_some() && output::image_format(out)? != ImageFormat::Png {
+            anyhow::bail!(
+                "--png-compression: {} is an EXR image (ZIP-compressed, lossless); the flag \
+                 applies to a PNG output",
+                out.display()
+            );
+        }
     }
     let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
     if !args.aov.is_empty() && image_to_stdout {
@@ -288,7 +303,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     let mut r = match args.shard {
         None => {
-            let look = (scene.exposure as f32, args.png_compression);
+            let look = (
+                scene.exposure as f32,
+                args.png_compression.unwrap_or_default(),
+            );
             write_streamed(&out, (w, h), look, &mut produce)
         }
         Some((i, n)) => {
