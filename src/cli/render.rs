@@ -138,6 +138,11 @@ fn parse_shard(s: &str) -> std::result::Result<(u32, u32), String> {
 }
 
 impl RenderArgs {
+    /// `--png-compression`, else the default (`fast`).
+    fn png(&self) -> PngCompression {
+        self.png_compression.unwrap_or_default()
+    }
+
     /// `--output`, else `<scene stem>.png` (`seed.png` for the built-in scene).
     fn output_path(&self) -> PathBuf {
         self.output.clone().unwrap_or_else(|| {
@@ -302,13 +307,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
     };
     let mut r = match args.shard {
-        None => {
-            let look = (
-                scene.exposure as f32,
-                args.png_compression.unwrap_or_default(),
-            );
-            write_streamed(&out, (w, h), look, &mut produce)
-        }
+        None => write_streamed(
+            &out,
+            (w, h),
+            (scene.exposure as f32, args.png()),
+            &mut produce,
+        ),
         Some((i, n)) => {
             let header = PartHeader {
                 shard: i,
