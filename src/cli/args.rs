@@ -7,7 +7,10 @@ use std::time::Duration;
 
 use anyhow::{Context as _, Result};
 
+use image::ImageFormat;
 use sdfmarch::Precision;
+use sdfmarch::frame::encode::PngCompression;
+use sdfmarch::frame::output;
 use sdfmarch::render::{DeviceSelector, GpuOptions, Variant, VulkanRenderer, validation_from_env};
 use sdfmarch::scene::Scene;
 
@@ -169,6 +172,41 @@ pub struct KernelArg {
     /// Kernel variant.
     #[arg(long, value_enum, default_value = "specialised")]
     pub kernel: Variant,
+}
+
+/// `--png-compression`, of the commands that write a PNG image.
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct PngArg {
+    /// How hard the PNG image is compressed (lossless either way): `fast` (fdeflate, the
+    /// default), `balanced` (zlib level 6: some 40 % smaller, an order of magnitude slower) or
+    /// `best` (level 9). Refused where the image is no PNG (`.exr`, a `render --shard` part).
+    #[arg(long, value_enum)]
+    pub png_compression: Option<PngCompression>,
+}
+
+impl PngArg {
+    /// Whether the flag was given.
+    pub fn given(&self) -> bool {
+        self.png_compression.is_some()
+    }
+
+    /// The flag's compression, else the default (`fast`).
+    pub fn value(&self) -> PngCompression {
+        self.png_compression.unwrap_or_default()
+    }
+
+    /// The compression of the image `out` ([`PngArg::value`]); refused, naming the flag, when
+    /// it was given and `out` is an EXR image.
+    pub fn for_image(&self, out: &std::path::Path) -> Result<PngCompression> {
+        if self.given() && output::image_format(out)? != ImageFormat::Png {
+            anyhow::bail!(
+                "--png-compression: {} is an EXR image (ZIP-compressed, lossless); the flag \
+                 applies to a PNG image",
+                out.display()
+            );
+        }
+        Ok(self.value())
+    }
 }
 
 /// Prints how many validation `problems` (warnings and errors; of `messages` in all, when

@@ -7,13 +7,13 @@ use std::time::Instant;
 use anyhow::{Context as _, Result};
 
 use super::args::{
-    RenderDeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile, parse_workgroup,
+    PngArg, RenderDeviceArg, SceneArg, ValidationArg, gpu_options, parse_size, parse_tile,
+    parse_workgroup,
 };
-use image::ImageFormat;
 use sdfmarch::Precision;
 use sdfmarch::files;
 use sdfmarch::frame::codec::write_frame_file_with_meta;
-use sdfmarch::frame::encode::{PngCompression, write_streamed};
+use sdfmarch::frame::encode::write_streamed;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
 use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
@@ -91,11 +91,8 @@ pub struct RenderArgs {
     /// seed.png for the built-in scene]
     #[arg(short, long)]
     output: Option<PathBuf>,
-    /// How hard the PNG image is compressed (lossless either way): `fast` (fdeflate, the
-    /// default), `balanced` (zlib level 6: some 40 % smaller, an order of magnitude slower) or
-    /// `best` (level 9). Refused where the output is no PNG (`.exr`, `--shard`).
-    #[arg(long, value_enum)]
-    png_compression: Option<PngCompression>,
+    #[command(flatten)]
+    png: PngArg,
     /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
@@ -138,11 +135,6 @@ fn parse_shard(s: &str) -> std::result::Result<(u32, u32), String> {
 }
 
 impl RenderArgs {
-    /// `--png-compression`, else the default (`fast`).
-    fn png(&self) -> PngCompression {
-        self.png_compression.unwrap_or_default()
-    }
-
     /// `--output`, else `<scene stem>.png` (`seed.png` for the built-in scene).
     fn output_path(&self) -> PathBuf {
         self.output.clone().unwrap_or_else(|| {
@@ -186,7 +178,7 @@ fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
         let given: Vec<&str> = [
             ("--aov", !args.aov.is_empty()),
             ("--frame", args.frame.is_some()),
-            ("--png-compression", args.png_compression.is_some()),
+            ("--png-compression", args.png.given()),
             (
                 "-o -",
                 files::destination(out)? == files::Destination::Stdout,
@@ -210,13 +202,7 @@ fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
         output::check_file_writable(out).context("--shard's partial frame file")?;
     } else {
         output::check_writable(out)?;
-        if args.png_compression.is_some() && output::image_format(out)? != ImageFormat::Png {
-            anyhow::bail!(
-                "--png-compression: {} is an EXR image (ZIP-compressed, lossless); the flag \
-                 applies to a PNG output",
-                out.display()
-            );
-        }
+        args.png.for_image(out)?;
     }
     let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
     if !args.aov.is_empty() && image_to_stdout {
@@ -310,7 +296,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         None => write_streamed(
             &out,
             (w, h),
-            (scene.exposure as f32, args.png()),
+            (scene.exposure as f32, args.png.value()),
             &mut produce,
         ),
         Some((i, n)) => {

@@ -481,14 +481,9 @@ pub(crate) struct PipelineCache {
     /// deleted) or cannot be read (a folder, no permission). Another device's file is not one.
     pub problem: Option<String>,
     /// The file this cache knows the contents of (it was loaded from it or last wrote it) and
-    /// the SHA-256 of those contents: a save of the same data to it writes nothing.
-    on_disk: Mutex<Option<(PathBuf, [u8; 32])>>,
-}
-
-/// The SHA-256 of pipeline cache data.
-fn digest(data: &[u8]) -> [u8; 32] {
-    use sha2::Digest as _;
-    sha2::Sha256::digest(data).into()
+    /// the SHA-256 of those contents ([`sealed::key`]): a save of the same data to it writes
+    /// nothing.
+    on_disk: Mutex<Option<(PathBuf, sealed::Key)>>,
 }
 
 /// Checks a pipeline cache header (`VkPipelineCacheHeaderVersionOne`) against the device.
@@ -559,7 +554,7 @@ impl PipelineCache {
                 Loaded::Missing => {}
                 Loaded::Valid(data) => match check_cache_header(&data, &props) {
                     None => {
-                        on_disk = Some((path.to_path_buf(), digest(&data)));
+                        on_disk = Some((path.to_path_buf(), sealed::key(&[&data])));
                         initial = data;
                     }
                     Some(why) => rejected = Some(why),
@@ -611,7 +606,7 @@ impl PipelineCache {
         // is externally synchronised by the context's pipeline map lock.
         let data = unsafe { device.raw.get_pipeline_cache_data(self.raw()) }
             .vk("vkGetPipelineCacheData")?;
-        let sum = digest(&data);
+        let sum = sealed::key(&[&data]);
         let mut on_disk = self.on_disk.lock().unwrap_or_else(|e| e.into_inner());
         if on_disk
             .as_ref()
