@@ -13,6 +13,7 @@ use super::{Kernel, Variant};
 use crate::abi::flags;
 use crate::frame::{NO_MATERIAL, Outcome};
 use crate::plan::march::{MarchPlan, Rest};
+use crate::plan::shadow::ShadowPlan;
 use crate::plan::trig;
 use crate::plan::view::View;
 use crate::precision::Precision;
@@ -485,6 +486,10 @@ fn library_code(
         }
     }
     if en.shadows {
+        // Shadows that have left the scene end where the plan shows it (src/plan/shadow.rs).
+        if let Some(exit) = plan.and_then(|p| ShadowPlan::new(scene, p)) {
+            super::shadow::shadow_clear_code(o, &exit, lit);
+        }
         o.push_str("#include \"shadow.glsl\"\n");
     }
     if en.checker {

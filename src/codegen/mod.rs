@@ -38,6 +38,7 @@ pub mod literal;
 mod map;
 mod params;
 mod primary;
+mod shadow;
 mod spirv;
 
 use std::collections::BTreeSet;

@@ -7,6 +7,7 @@ pub mod program;
 pub mod repeat;
 pub mod sdf;
 pub mod shade;
+pub mod shadow;
 pub mod slab;
 pub mod spheres;
 pub mod trig;

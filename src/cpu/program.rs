@@ -3,10 +3,12 @@
 //! and the scene-aware plan of primary rays. Built once per render.
 
 use super::analytic::CShape;
+use super::shadow::ShadowExit;
 use super::spheres::Spheres;
 use crate::plan::cull;
 use crate::plan::lower::Lowering;
 use crate::plan::march::{Algorithm, MarchPlan, Rest};
+use crate::plan::shadow::ShadowPlan;
 use crate::plan::tree::LNode;
 use crate::precision::real::Real;
 use crate::precision::vec3::V3;
@@ -36,6 +38,8 @@ pub struct MarchProgram<T> {
     pub bounds: Option<(V3<T>, V3<T>)>,
     /// The largest Lipschitz bound of the rest.
     pub lipschitz: T,
+    /// Where a soft shadow that has left the scene ends ([`crate::plan::shadow`]).
+    pub shadow: Option<ShadowExit<T>>,
 }
 
 /// The lowered scene tree.
@@ -107,6 +111,7 @@ impl<T: Real> Program<T> {
                     .rest_bounds
                     .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
                 lipschitz: T::of(plan.rest_lipschitz),
+                shadow: ShadowPlan::new(scene, &plan).map(|s| ShadowExit::of(&s)),
             }
         });
         Program {

@@ -484,22 +484,49 @@ impl<T: Real> Shader<T> {
     /// Soft shadow factor towards a light (1 = lit), marching from p along l up to `max_t`: the
     /// penumbra `hardness · d / t` on the distance itself (the model's `f`, not divided by the
     /// Lipschitz bound), each step `d / L` (at least the epsilon) on the field with its far
-    /// fields, so that no step passes an occluder.
+    /// fields, so that no step passes an occluder; ended where the scene-aware plan shows that
+    /// no later sample can lower the penumbra ([`crate::plan::shadow`]).
     pub fn soft_shadow(&self, p: V3<T>, l: V3<T>, start: T, max_t: T) -> T {
+        self.soft_shadow_samples(p, l, start, max_t, true).0
+    }
+
+    /// [`Shader::soft_shadow`] with the number of samples taken; with `exit` false the march
+    /// goes on past the plan's end (as the naive algorithm's does), which must give the same
+    /// bits.
+    pub fn soft_shadow_samples(
+        &self,
+        p: V3<T>,
+        l: V3<T>,
+        start: T,
+        max_t: T,
+        exit: bool,
+    ) -> (T, u32) {
         let Some((hardness, steps)) = self.shadows else {
-            return T::one();
+            return (T::one(), 0);
         };
+        let plan = self
+            .program
+            .march
+            .as_ref()
+            .and_then(|m| m.shadow.as_ref())
+            .filter(|_| exit);
         let mut res = T::one();
         let mut t = start;
+        let mut taken = 0;
         for _ in 0..steps {
-            let d = self.map(p + l * t).d;
+            let q = p + l * t;
+            let d = self.map(q).d;
+            taken += 1;
             res = res.min(hardness * d / t);
             if res < T::of(1e-3) || t > max_t {
                 break;
             }
+            if plan.is_some_and(|s| s.clear(q, l, t, res, hardness)) {
+                break;
+            }
             t = t + (d * self.inv_lipschitz).max(self.epsilon(t));
         }
-        clamp(res, T::zero(), T::one())
+        (clamp(res, T::zero(), T::one()), taken)
     }
 
     /// The albedo of a material at a world point (checker pattern applied).

@@ -357,11 +357,17 @@ fn rest_box(scene: &Scene) -> Option<Aabb> {
 
 /// The tree without the children the plan intersects exactly (`None` when nothing is left).
 fn rest_node(n: &Node) -> Option<Node> {
+    strip(n, &|s| s.size() <= MAX_EXACT_SIZE)
+}
+
+/// The tree without the top children whose exact shape `drop` takes (`None` when nothing is
+/// left), walked through the top as [`MarchPlan::new`] walks it.
+pub(super) fn strip(n: &Node, drop: &dyn Fn(&Shape) -> bool) -> Option<Node> {
     let wrap =
-        |child: &Node, f: &dyn Fn(Box<Node>) -> Node| rest_node(child).map(|c| f(Box::new(c)));
+        |child: &Node, f: &dyn Fn(Box<Node>) -> Node| strip(child, drop).map(|c| f(Box::new(c)));
     match n {
         Node::Union(children) => {
-            let kept: Vec<Node> = children.iter().filter_map(rest_node).collect();
+            let kept: Vec<Node> = children.iter().filter_map(|c| strip(c, drop)).collect();
             (!kept.is_empty()).then_some(Node::Union(kept))
         }
         Node::Translate { offset, child } => wrap(child, &|c| Node::Translate {
@@ -390,7 +396,7 @@ fn rest_node(n: &Node) -> Option<Node> {
             child: c,
         }),
         other => shape(other, 0)
-            .is_none_or(|(s, _)| s.size() > MAX_EXACT_SIZE)
+            .is_none_or(|(s, _)| !drop(&s))
             .then(|| other.clone()),
     }
 }

@@ -2,13 +2,14 @@
 //! ([`crate::cpu`]) and the GLSL emitter ([`crate::codegen`]): the one lowering of the scene tree
 //! ([`lower`] into [`tree`], in the marcher's scalar [`crate::precision::real`] and vector [`crate::precision::vec3`]), the culling
 //! plan of unions and the per-node lower bounds ([`cull`]), the scene-aware plan of primary rays
-//! ([`march`]), the neighbours of a repetition ([`repeat`]), the range reduction of angles
+//! ([`march`]), the neighbours of a repetition ([`repeat`]), the end of shadow rays that have left the scene ([`shadow`]), the range reduction of angles
 //! ([`trig`]), the camera basis ([`view`]), and the constants both use.
 
 pub mod cull;
 pub mod lower;
 pub mod march;
 pub mod repeat;
+pub mod shadow;
 pub mod spheres;
 pub mod tree;
 pub mod trig;
