@@ -166,38 +166,58 @@ pub fn write_png_rgb8(
     w.finish().map_err(|e| err(e.to_string()))
 }
 
-/// Tone-mapped rows into a PNG stream.
+/// Tone-mapped rows into a PNG stream: the rows handed on together are tone-mapped in
+/// parallel, then compressed in order.
 struct PngRows<W: Write + 'static> {
     writer: Option<png::StreamWriter<'static, W>>,
     exposure: f32,
-    row: Vec<u8>,
+    rgb: Vec<u8>,
     done: u32,
     height: u32,
 }
 
 impl<W: Write + 'static> BandSink for PngRows<W> {
-    fn band(&mut self, _y: u32, band: &Frame) -> Result<()> {
-        let w = band.width as usize;
-        let q = |v: f32| (tone_map(v, self.exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
-        let writer = self.writer.as_mut().expect("open until finished");
-        for r in 0..band.height as usize {
-            if self.done == self.height {
-                return Err(OutputError::Stream("more rows than the image has".into()));
-            }
-            for (d, c) in self
-                .row
-                .chunks_exact_mut(3)
-                .zip(&band.color[r * w..(r + 1) * w])
-            {
-                d.copy_from_slice(&[q(c[0]), q(c[1]), q(c[2])]);
-            }
-            writer
-                .write_all(&self.row)
-                .map_err(|e| OutputError::Stream(e.to_string()))?;
-            self.done += 1;
+    fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
+        self.bands(y, &[band])
+    }
+
+    fn bands(&mut self, _y: u32, bands: &[&Frame]) -> Result<()> {
+        let rows: u32 = bands.iter().map(|b| b.height).sum();
+        if u64::from(self.done) + u64::from(rows) > u64::from(self.height) {
+            return Err(OutputError::Stream("more rows than the image has".into()));
         }
+        let width = bands.first().map_or(0, |b| b.width as usize);
+        if width == 0 {
+            self.done += rows;
+            return Ok(());
+        }
+        self.rgb.resize(rows as usize * width * 3, 0);
+        tone_map_rows(&mut self.rgb, bands, width, self.exposure);
+        let writer = self.writer.as_mut().expect("open until finished");
+        writer
+            .write_all(&self.rgb)
+            .map_err(|e| OutputError::Stream(e.to_string()))?;
+        self.done += rows;
         Ok(())
     }
+}
+
+/// The 8-bit tone-mapped RGB of `bands` (each `width` wide) into `rgb`, row by row in
+/// parallel.
+fn tone_map_rows(rgb: &mut [u8], bands: &[&Frame], width: usize, exposure: f32) {
+    use rayon::prelude::*;
+    let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+    let src: Vec<&[[f32; 4]]> = bands
+        .iter()
+        .flat_map(|b| b.color.chunks(width.max(1)))
+        .collect();
+    rgb.par_chunks_mut(width * 3)
+        .zip(src)
+        .for_each(|(out, row)| {
+            for (d, c) in out.chunks_exact_mut(3).zip(row) {
+                d.copy_from_slice(&[q(c[0]), q(c[1]), q(c[2])]);
+            }
+        });
 }
 
 fn write_png_rows<W: Write + 'static>(
@@ -209,7 +229,7 @@ fn write_png_rows<W: Write + 'static>(
     let mut sink = PngRows {
         writer: Some(png_stream(out, (width, height), compression)?),
         exposure,
-        row: vec![0; width as usize * 3],
+        rgb: Vec::new(),
         done: 0,
         height,
     };
@@ -423,6 +443,50 @@ mod tests {
             "{:?}",
             files.iter().map(|f| f.1).collect::<Vec<_>>()
         );
+    }
+
+    #[test]
+    fn bands_handed_on_together_are_tone_mapped_as_one_by_one() {
+        // Rows in one call (a tile row completed), in several, and one band: the same pixels,
+        // those of the whole frame's tone map; more rows than the image has are refused.
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (37, 11);
+        let mut f = Frame::new(w, h);
+        for (i, c) in f.color.iter_mut().enumerate() {
+            *c = [
+                (i as f32 * 0.013).fract() * 3.0,
+                (i % 7) as f32 * 0.2,
+                0.5,
+                1.0,
+            ];
+        }
+        let rows: Vec<Frame> = (0..h)
+            .map(|y| super::super::stream::band_of(&f, y, 1))
+            .collect();
+        let refs: Vec<&Frame> = rows.iter().collect();
+        let want = super::super::output::to_rgb8(&f, 1.3).into_raw();
+        let fast = (1.3, PngCompression::Fast);
+        type Produce<'a> = &'a dyn Fn(&mut dyn BandSink) -> Result<()>;
+        let ways: [(&str, Produce); 3] = [
+            ("all rows at once", &|s| s.bands(0, &refs)),
+            ("in three calls", &|s| {
+                s.bands(0, &refs[..4])?;
+                s.bands(4, &refs[4..5])?;
+                s.bands(5, &refs[5..])
+            }),
+            ("one band", &|s| s.band(0, &f)),
+        ];
+        for (how, produce) in ways {
+            let path = dir.path().join("b.png");
+            write_streamed(&path, (w, h), fast, |s| produce(s)).unwrap();
+            assert!(
+                decoded(&path) == (w, h, want.clone()),
+                "{how}: the pixels changed"
+            );
+        }
+        let path = dir.path().join("over.png");
+        let over = write_streamed(&path, (w, h - 1), fast, |s| s.bands(0, &refs));
+        assert!(over.is_err() && !path.exists());
     }
 
     #[test]

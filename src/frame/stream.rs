@@ -32,6 +32,19 @@ use super::{Frame, Outcome};
 pub trait BandSink {
     /// Rows `y .. y + band.height` of the image (`band.width` is the image's width).
     fn band(&mut self, y: u32, band: &Frame) -> Result<()>;
+
+    /// Consecutive bands at once, the first at row `y`, each below the one before: by default
+    /// each in turn to [`BandSink::band`]; a sink with work to share over threads (the PNG
+    /// encoder's tone map) takes them together. The [`Assembler`] hands on every row that a
+    /// tile completes in one call.
+    fn bands(&mut self, y: u32, bands: &[&Frame]) -> Result<()> {
+        let mut at = y;
+        for band in bands {
+            self.band(at, band)?;
+            at += band.height;
+        }
+        Ok(())
+    }
 }
 
 /// Receives finished tiles, in any order.
@@ -90,16 +103,27 @@ impl<'s> Assembler<'s> {
         }
     }
 
+    /// Hands on every complete row below those handed on, in one [`BandSink::bands`].
     fn flush(&mut self) -> Result<()> {
-        while let Some(row) = self.pending.get(&self.next) {
-            if row.filled < self.width {
-                break;
-            }
-            let mut row = self.pending.remove(&self.next).expect("the row just seen");
-            self.sink.band(self.next, &row.pixels)?;
-            self.next += 1;
-            // Every pixel of a row is written once before it is handed on, so a spare row
-            // needs only its coverage cleared.
+        let mut ready = Vec::new();
+        let mut y = self.next;
+        while self
+            .pending
+            .get(&y)
+            .is_some_and(|row| row.filled == self.width)
+        {
+            ready.push(self.pending.remove(&y).expect("the row just seen"));
+            y += 1;
+        }
+        if ready.is_empty() {
+            return Ok(());
+        }
+        let bands: Vec<&Frame> = ready.iter().map(|r| &r.pixels).collect();
+        self.sink.bands(self.next, &bands)?;
+        self.next = y;
+        // Every pixel of a row is written once before it is handed on, so a spare row needs
+        // only its coverage cleared.
+        for mut row in ready {
             row.filled = 0;
             row.covered.fill(false);
             self.spare.push(row);
@@ -193,6 +217,19 @@ impl Stats {
         self.steps += band.steps.iter().map(|&s| u64::from(s)).sum::<u64>();
     }
 
+    fn sum(a: Stats, b: Stats) -> Stats {
+        let mut outcomes = a.outcomes;
+        for (o, n) in outcomes.iter_mut().zip(b.outcomes) {
+            *o += n;
+        }
+        Stats {
+            outcomes,
+            pixels: a.pixels + b.pixels,
+            non_finite: a.non_finite + b.non_finite,
+            steps: a.steps + b.steps,
+        }
+    }
+
     /// Pixels the device did not compute ([`Outcome::LoopLimit`]).
     pub fn loop_limited(&self) -> usize {
         self.outcomes[Outcome::LoopLimit as usize]
@@ -204,6 +241,17 @@ impl BandSink for Stats {
         self.add(band);
         Ok(())
     }
+
+    /// Counted in parallel, band by band.
+    fn bands(&mut self, _y: u32, bands: &[&Frame]) -> Result<()> {
+        use rayon::prelude::*;
+        let counted = bands
+            .par_iter()
+            .map(|b| Stats::of(b))
+            .reduce(Stats::default, Stats::sum);
+        *self = Stats::sum(*self, counted);
+        Ok(())
+    }
 }
 
 /// Several sinks fed the same rows, in order.
@@ -212,6 +260,10 @@ pub struct Tee<'a>(pub Vec<&'a mut dyn BandSink>);
 impl BandSink for Tee<'_> {
     fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
         self.0.iter_mut().try_for_each(|s| s.band(y, band))
+    }
+
+    fn bands(&mut self, y: u32, bands: &[&Frame]) -> Result<()> {
+        self.0.iter_mut().try_for_each(|s| s.bands(y, bands))
     }
 }
 
@@ -312,6 +364,62 @@ mod tests {
         assert_eq!(a.rows_pending(), 0);
         a.finish().unwrap();
         assert_eq!(got.into_frame(), whole);
+    }
+
+    /// Records the rows of each call.
+    #[derive(Default)]
+    struct Calls(Vec<(u32, Vec<u32>)>);
+
+    impl BandSink for Calls {
+        fn band(&mut self, y: u32, band: &Frame) -> Result<()> {
+            self.0.push((y, vec![band.height]));
+            Ok(())
+        }
+        fn bands(&mut self, y: u32, bands: &[&Frame]) -> Result<()> {
+            self.0.push((y, bands.iter().map(|b| b.height).collect()));
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_rows_a_tile_completes_are_handed_on_in_one_call() {
+        // A 6x5 image in tiles of 3x2 (the last tile row 1 high), the right tiles first: each
+        // left tile completes its two rows, handed on together; a lower tile row arriving
+        // first waits for the rows above it, then all leave at once.
+        let mut calls = Calls::default();
+        let mut a = Assembler::new(6, 0..5, &mut calls);
+        let t = |h| Frame::new(3, h);
+        a.tile(3, 0, &t(2)).unwrap();
+        a.tile(0, 0, &t(2)).unwrap();
+        a.tile(3, 4, &t(1)).unwrap();
+        a.tile(0, 4, &t(1)).unwrap();
+        a.tile(3, 2, &t(2)).unwrap();
+        a.tile(0, 2, &t(2)).unwrap();
+        a.finish().unwrap();
+        assert_eq!(calls.0, vec![(0, vec![1, 1]), (2, vec![1, 1, 1])]);
+    }
+
+    #[test]
+    fn stats_counted_in_parallel_are_the_whole_frames() {
+        let mut whole = numbered(9, 7);
+        for (i, o) in whole.outcome.iter_mut().enumerate() {
+            *o = [
+                Outcome::Hit,
+                Outcome::Far,
+                Outcome::MaxSteps,
+                Outcome::LoopLimit,
+            ][i % 4];
+            whole.color[i] = [i as f32, if i % 5 == 0 { f32::NAN } else { 0.0 }, 0.0, 1.0];
+        }
+        let mut stats = Stats::default();
+        let mut a = Assembler::new(9, 0..7, &mut stats);
+        for y in [0, 3, 6] {
+            a.tile(0, y, &band_of(&whole, y, if y == 6 { 1 } else { 3 }))
+                .unwrap();
+        }
+        a.finish().unwrap();
+        assert_eq!(stats, Stats::of(&whole));
+        assert_eq!(stats.outcomes, [16, 16, 16, 15]);
     }
 
     #[test]
