@@ -33,7 +33,9 @@
 //! one group of a culled union, the kernel's ambient occlusion walks the group once for all its
 //! samples, codegen/map/ao.rs, with the same values): ambient occlusion
 //! reads the model's field without the warps' far fields (`Shader::model_map`), and the soft
-//! shadow's penumbra takes the distance undivided by the Lipschitz bound (its steps are). [`Algorithm::Naive`] (`--kernel naive`) keeps the algorithm before
+//! shadow's penumbra takes the distance undivided by the Lipschitz bound (its steps are); a
+//! shadow ray ends where the plan of [`super::shadow`] shows that no later sample can lower its
+//! penumbra (the same result). [`Algorithm::Naive`] (`--kernel naive`) keeps the algorithm before
 //! this plan: every primary ray marched through the whole field divided by the scene's
 //! Lipschitz bound. Scenes with over-relaxation, more than [`MAX_TOP`] top children besides a
 //! wall of spheres, or nothing to gain are marched naively either way (`MarchPlan::new` returns
