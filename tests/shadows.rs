@@ -108,7 +108,7 @@ fn shadowed(mut scene: Scene) -> Scene {
 
 fn planned(scene: &Scene) -> bool {
     MarchPlan::new(scene, &scene.analyse(), Algorithm::SceneAware)
-        .and_then(|m| ShadowPlan::new(scene, &m))
+        .and_then(|m| ShadowPlan::new(&m))
         .is_some()
 }
 

@@ -487,7 +487,7 @@ fn library_code(
     }
     if en.shadows {
         // Shadows that have left the scene end where the plan shows it (src/plan/shadow.rs).
-        if let Some(exit) = plan.and_then(|p| ShadowPlan::new(scene, p)) {
+        if let Some(exit) = plan.and_then(ShadowPlan::new) {
             super::shadow::shadow_clear_code(o, &exit, lit);
         }
         o.push_str("#include \"shadow.glsl\"\n");

@@ -111,7 +111,7 @@ impl<T: Real> Program<T> {
                     .rest_bounds
                     .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
                 lipschitz: T::of(plan.rest_lipschitz),
-                shadow: ShadowPlan::new(scene, &plan).map(|s| ShadowExit::of(&s)),
+                shadow: ShadowPlan::new(&plan).map(|s| ShadowExit::of(&s)),
             }
         });
         Program {

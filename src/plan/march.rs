@@ -243,6 +243,47 @@ pub struct MarchPlan {
     pub rest_bounds: Option<Aabb>,
     /// The largest Lipschitz bound of what is marched (the hit reach is `epsilon(far) · L`).
     pub rest_lipschitz: f64,
+    /// The box of the top children other than the exact planes (those marched and the exact
+    /// spheres and boxes), from their lower bounds: the shadow's end ([`super::shadow`]).
+    pub beside_planes: Beside,
+}
+
+/// Where the top children other than the exact planes lie, by their lower bounds
+/// ([`cull::lower_bounds`]: each child's field is at least the distance to its box).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Beside {
+    /// No such child: the top is all planes.
+    Nothing,
+    /// In this box (world space, finite).
+    Within(Aabb),
+    /// A child has no bound of a finite box alone (none at all, an infinite side, or the
+    /// radial factor of a twist or bend).
+    Unbounded,
+}
+
+impl Beside {
+    /// With a top child whose lower bound in its parent's space is `bound`, under `chain`.
+    fn with(self, bound: Option<LowerBound>, chain: &[Step]) -> Beside {
+        let world = bound.filter(|b| b.radial.is_none()).map(|b| {
+            chain.iter().rev().fold(b.aabb, |a, step| match *step {
+                Step::Translate(o) => a.translated(o),
+                Step::Rotate(_, axis, degrees) => a.rotated(axis, degrees),
+                Step::Scale(f) => a.scaled(f),
+            })
+        });
+        match (self, world) {
+            (Beside::Unbounded, _) => Beside::Unbounded,
+            (_, Some(b))
+                if !(b.is_finite()
+                    && b.min.abs().max(b.max.abs()).max_element() < crate::plan::BIG) =>
+            {
+                Beside::Unbounded
+            }
+            (_, None) => Beside::Unbounded,
+            (Beside::Nothing, Some(b)) => Beside::Within(b),
+            (Beside::Within(a), Some(b)) => Beside::Within(a.union(b)),
+        }
+    }
 }
 
 impl MarchPlan {
@@ -262,6 +303,7 @@ impl MarchPlan {
             unions: BTreeMap::new(),
             top: 0,
             marched_l: 1.0f64,
+            beside: Beside::Nothing,
         };
         let kept = b.visit(&scene.root, 0, Vec::new());
         let exact = std::mem::take(&mut b.analytic);
@@ -307,6 +349,7 @@ impl MarchPlan {
             rest,
             rest_bounds,
             rest_lipschitz,
+            beside_planes: b.beside,
         })
     }
 }
@@ -359,17 +402,11 @@ fn rest_box(scene: &Scene) -> Option<Aabb> {
 
 /// The tree without the children the plan intersects exactly (`None` when nothing is left).
 fn rest_node(n: &Node) -> Option<Node> {
-    strip(n, &|s| s.size() <= MAX_EXACT_SIZE)
-}
-
-/// The tree without the top children whose exact shape `drop` takes (`None` when nothing is
-/// left), walked through the top as [`MarchPlan::new`] walks it.
-pub(super) fn strip(n: &Node, drop: &dyn Fn(&Shape) -> bool) -> Option<Node> {
     let wrap =
-        |child: &Node, f: &dyn Fn(Box<Node>) -> Node| strip(child, drop).map(|c| f(Box::new(c)));
+        |child: &Node, f: &dyn Fn(Box<Node>) -> Node| rest_node(child).map(|c| f(Box::new(c)));
     match n {
         Node::Union(children) => {
-            let kept: Vec<Node> = children.iter().filter_map(|c| strip(c, drop)).collect();
+            let kept: Vec<Node> = children.iter().filter_map(rest_node).collect();
             (!kept.is_empty()).then_some(Node::Union(kept))
         }
         Node::Translate { offset, child } => wrap(child, &|c| Node::Translate {
@@ -398,7 +435,7 @@ pub(super) fn strip(n: &Node, drop: &dyn Fn(&Shape) -> bool) -> Option<Node> {
             child: c,
         }),
         other => shape(other, 0)
-            .is_none_or(|(s, _)| !drop(&s))
+            .is_none_or(|(s, _)| s.size() > MAX_EXACT_SIZE)
             .then(|| other.clone()),
     }
 }
@@ -479,7 +516,8 @@ fn shape(n: &Node, index: usize) -> Option<(Shape, usize)> {
 #[derive(Debug, Clone, Copy)]
 enum Step {
     Translate(DVec3),
-    Rotate([DVec3; 3]),
+    /// The inverse rotation's rows, with the axis and angle.
+    Rotate([DVec3; 3], DVec3, f64),
     Scale(f64),
 }
 
@@ -493,6 +531,8 @@ struct Builder<'a> {
     top: usize,
     /// The largest Lipschitz bound of a marched child.
     marched_l: f64,
+    /// The box of the top children met that are not exact planes.
+    beside: Beside,
 }
 
 impl Builder<'_> {
@@ -516,18 +556,22 @@ impl Builder<'_> {
                 degrees,
                 child,
             } => push(
-                Step::Rotate(inverse_rotation_rows(*axis, *degrees)),
+                Step::Rotate(inverse_rotation_rows(*axis, *degrees), *axis, *degrees),
                 child,
                 self,
             ),
             Node::Scale { factor, child } => push(Step::Scale(*factor), child, self),
             leaf => {
                 self.top += 1;
-                match shape(leaf, index).filter(|(s, _)| s.size() <= MAX_EXACT_SIZE) {
+                let exact = shape(leaf, index).filter(|(s, _)| s.size() <= MAX_EXACT_SIZE);
+                if !matches!(exact, Some((Shape::Plane { .. }, _))) {
+                    self.beside = self.beside.with(self.bounds[index], &chain);
+                }
+                match exact {
                     Some((s, at)) => {
                         let world = chain.iter().rev().fold(s, |s, step| match *step {
                             Step::Translate(o) => s.translated(o),
-                            Step::Rotate(r) => s.rotated(r),
+                            Step::Rotate(r, ..) => s.rotated(r),
                             Step::Scale(f) => s.scaled(f),
                         });
                         self.analytic.push(Analytic {

@@ -8,7 +8,8 @@
 //! sample has `hardness · d / t ≥ res`, the minimum is `res` already, so ending the march there
 //! returns the same bits. The plan proves that from lower bounds of the field that are *convex
 //! along the ray*: the top's exact planes (their fields, affine) and one box holding every other
-//! top child ([`crate::plan::cull::lower_bounds`]: the field is at least the distance to it).
+//! top child ([`MarchPlan::beside_planes`], from [`crate::plan::cull::lower_bounds`]: the field
+//! is at least the distance to it).
 //! A convex lower bound `g` with slope `s` at the sample `t` gives `g(t + u) ≥ g(t) + s·u`, and
 //! `(a + b·u) / (t + u)` over `u ≥ 0` is never below `min(a / t, b)`; so the march may end when,
 //! for every bound, `hardness · (g − m) ≥ res · t · (1 + rel)` and `hardness · (s − 2·rel) ≥
@@ -22,9 +23,8 @@
 
 use glam::DVec3;
 
-use super::cull;
-use super::march::{MAX_EXACT_SIZE, MarchPlan, Shape, strip};
-use crate::scene::{Aabb, Scene};
+use super::march::{Beside, MarchPlan, Shape};
+use crate::scene::Aabb;
 
 /// The bounds a shadow ray is tested against (see the [module documentation](self)).
 #[derive(Debug, Clone, PartialEq)]
@@ -42,7 +42,7 @@ pub struct ShadowPlan {
 impl ShadowPlan {
     /// The plan of a scene whose primary rays follow `march`, or `None` where a shadow ray
     /// cannot be shown to have left the scene.
-    pub fn new(scene: &Scene, march: &MarchPlan) -> Option<ShadowPlan> {
+    pub fn new(march: &MarchPlan) -> Option<ShadowPlan> {
         let planes: Vec<(DVec3, f64)> = march
             .analytic
             .iter()
@@ -51,10 +51,10 @@ impl ShadowPlan {
                 _ => None,
             })
             .collect();
-        let is_plane = |s: &Shape| matches!(s, Shape::Plane { .. }) && s.size() <= MAX_EXACT_SIZE;
-        let hull = match strip(&scene.root, &is_plane) {
-            None => None,
-            Some(others) => Some(convex_box(scene, others)?),
+        let hull = match march.beside_planes {
+            Beside::Nothing => None,
+            Beside::Within(b) => Some(b),
+            Beside::Unbounded => return None,
         };
         let mut scale = planes.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
         if let Some(h) = hull {
@@ -68,25 +68,15 @@ impl ShadowPlan {
     }
 }
 
-/// The box of `root`'s lower bound, where it is a plain (finite) box.
-fn convex_box(scene: &Scene, root: crate::scene::Node) -> Option<Aabb> {
-    let mut others = scene.clone();
-    others.root = root;
-    let analysis = others.analyse();
-    let bound = cull::lower_bounds(&others.root, &analysis)[0]?;
-    let b = bound.aabb;
-    let finite = b.is_finite() && b.min.abs().max(b.max.abs()).max_element() < super::BIG;
-    (bound.radial.is_none() && finite).then_some(b)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::plan::march::Algorithm;
+    use crate::scene::Scene;
 
     fn plan_of(scene: &Scene) -> Option<ShadowPlan> {
         let march = MarchPlan::new(scene, &scene.analyse(), Algorithm::SceneAware)?;
-        ShadowPlan::new(scene, &march)
+        ShadowPlan::new(&march)
     }
 
     #[test]
