@@ -124,6 +124,9 @@ fn write_library_table() {
 /// Adds glslang's and SPIRV-Tools' archives to the library's native libraries when the
 /// `libshaderc_combined.a` the `shaderc` crate links lacks them (see the module documentation).
 fn link_glslang() {
+    // What the tests read: "trimmed" (glslang's SPIR-V archive linked without its
+    // disassembler, below), "whole", or "bundled" (shaderc's archive linked as it is).
+    println!("cargo:rustc-env=SDFMARCH_GLSLANG_SPIRV=bundled");
     let target_os = std::env::var("CARGO_CFG_TARGET_OS").unwrap_or_default();
     if target_os != "linux" {
         return;
@@ -154,9 +157,110 @@ fn link_glslang() {
         );
     }
     println!("cargo:rustc-link-search=native={}", dir.display());
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR is set by cargo"));
     for name in GLSLANG_ARCHIVES {
+        let name = if name == "SPIRV" {
+            let trimmed = trimmed_spirv(&dir.join("libSPIRV.a"), &out);
+            let how = if trimmed.is_some() {
+                "trimmed"
+            } else {
+                "whole"
+            };
+            println!("cargo:rustc-env=SDFMARCH_GLSLANG_SPIRV={how}");
+            trimmed.unwrap_or(name)
+        } else {
+            name
+        };
         println!("cargo:rustc-link-lib=static:+whole-archive={name}");
     }
+}
+
+/// glslang's SPIR-V archive without the members no other object needs, by library name, in
+/// `out` (`None`: link the archive as it is).
+///
+/// Linked whole, every member of `libSPIRV.a` is in every binary, and so is its static
+/// initialiser: `doc.cpp`'s builds glslang's table of every opcode's operands at process
+/// start (7.6 ms and 1 786 of the 2 196 page faults of `sdfmarch --version`). `doc.cpp.o` and
+/// `disassemble.cpp.o` (glslang's SPIR-V disassembler, the only user of the table; shaderc
+/// disassembles with SPIRV-Tools) are left out when `nm` shows that nothing else in the link
+/// refers to what they define; when `ar` or `nm` is missing or fails, or something does refer
+/// to them, the whole archive is linked as before.
+fn trimmed_spirv(archive: &Path, out: &Path) -> Option<&'static str> {
+    const DROPPED: [&str; 2] = ["doc.cpp.o", "disassemble.cpp.o"];
+    const TRIMMED: &str = "sdfmarch_glslang_spirv";
+    let dir = out.join("glslang-spirv-objects");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).ok()?;
+    run("ar", &dir, &["x".as_ref(), archive.as_os_str()])?;
+    let members: Vec<String> = std::fs::read_dir(&dir)
+        .ok()?
+        .filter_map(|e| Some(e.ok()?.file_name().to_str()?.to_string()))
+        .collect();
+    if !DROPPED.iter().all(|d| members.iter().any(|m| m == d)) {
+        return None;
+    }
+    let dropped_defines = nm_symbols(&dir, &DROPPED, "--defined-only")?;
+    // Everything else linked whole refers to nothing they define.
+    let lib = archive.parent()?;
+    let kept: Vec<&str> = members
+        .iter()
+        .map(String::as_str)
+        .filter(|m| !DROPPED.contains(m))
+        .collect();
+    let mut undefined = nm_symbols(&dir, &kept, "--undefined-only")?;
+    for name in GLSLANG_ARCHIVES.iter().filter(|n| **n != "SPIRV") {
+        let file = format!("lib{name}.a");
+        undefined.extend(nm_symbols(lib, &[file.as_str()], "--undefined-only")?);
+    }
+    undefined.extend(nm_symbols(
+        lib,
+        &["libshaderc_combined.a"],
+        "--undefined-only",
+    )?);
+    if undefined.iter().any(|u| dropped_defines.contains(u)) {
+        return None;
+    }
+    let target = out.join(format!("lib{TRIMMED}.a"));
+    let _ = std::fs::remove_file(&target);
+    let mut args: Vec<&std::ffi::OsStr> = vec!["rcs".as_ref(), target.as_os_str()];
+    args.extend(kept.iter().map(std::ffi::OsStr::new));
+    run("ar", &dir, &args)?;
+    println!("cargo:rustc-link-search=native={}", out.display());
+    Some(TRIMMED)
+}
+
+/// Runs `program` in `dir`; its standard output, or `None` when it cannot run or fails.
+fn run(program: &str, dir: &Path, args: &[&std::ffi::OsStr]) -> Option<String> {
+    let out = std::process::Command::new(program)
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
+/// The symbols `nm <which>` lists for `files` in `dir` (`--defined-only`: the external ones
+/// each defines; `--undefined-only`: those each needs).
+fn nm_symbols(
+    dir: &Path,
+    files: &[&str],
+    which: &str,
+) -> Option<std::collections::BTreeSet<String>> {
+    let mut args: Vec<&std::ffi::OsStr> = vec![which.as_ref(), "--extern-only".as_ref()];
+    args.extend(files.iter().map(std::ffi::OsStr::new));
+    let listed = run("nm", dir, &args)?;
+    Some(
+        listed
+            .lines()
+            .filter_map(|l| {
+                let fields: Vec<&str> = l.split_whitespace().collect();
+                // "ADDRESS TYPE NAME" or "TYPE NAME" (undefined); skip "file.o:" headers.
+                (fields.len() >= 2).then(|| fields[fields.len() - 1].to_string())
+            })
+            .collect(),
+    )
 }
 
 /// The folder the `shaderc` crate's build script links shaderc from, found the way it looks:

@@ -697,3 +697,22 @@ fn ambient_occlusion_over_one_group_walks_it_once() {
     let text = kernel(&mixed, Precision::F32, Variant::Specialised).expanded_source();
     assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE));
 }
+
+/// Where the build script links glslang's own SPIR-V archive (Debian's split shaderc), it
+/// leaves out glslang's disassembler and its opcode tables, whose static initialiser ran in
+/// every process (build.rs `trimmed_spirv`): this test binary, linked like every other, holds
+/// none of their symbols, and shaderc still compiles (the tests above).
+#[test]
+fn glslangs_disassembler_is_not_linked_where_the_build_trims_it() {
+    let how = env!("SDFMARCH_GLSLANG_SPIRV");
+    assert!(["trimmed", "whole", "bundled"].contains(&how), "{how}");
+    if how != "trimmed" {
+        eprintln!("glslang's SPIR-V archive is linked {how}: nothing to check");
+        return;
+    }
+    let me = std::fs::read(std::env::current_exe().unwrap()).unwrap();
+    // spv::Parameterize(), which doc.cpp's initialiser calls (so no linker drops it).
+    let symbol = b"_ZN3spv12ParameterizeEv";
+    let found = me.windows(symbol.len()).any(|w| w == symbol);
+    assert!(!found, "glslang's doc.cpp is linked");
+}
