@@ -342,6 +342,80 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
 }
 
 #[test]
+fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
+    // What `render` does with a cache folder: the kernel is read on another thread while the
+    // device opens, and the renderer takes it (reported as from the disk cache, not compiled).
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Scene::seed();
+    let s = VulkanSettings::default();
+    let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    let a = first.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    drop(first);
+    let ahead = std::thread::scope(|t| {
+        t.spawn(|| VulkanRenderer::read_ahead(dir.path(), &scene, &s))
+            .join()
+            .unwrap()
+    });
+    let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    second.adopt(ahead);
+    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
+    let b = second.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(b.kernel_source, Some(KernelSource::Disk));
+    assert_eq!(
+        sdfmarch::codegen::kernels_generated_on_this_thread(),
+        generated
+    );
+    assert_eq!(a.frame, b.frame);
+    // Read ahead for other settings (f64) or another scene: nothing cached, compiled as usual.
+    let f64s = VulkanSettings {
+        precision: sdfmarch::Precision::F64,
+        ..s
+    };
+    second.adopt(VulkanRenderer::read_ahead(dir.path(), &scene, &f64s));
+    let other = bench::scaled_scene(16).unwrap();
+    second.adopt(VulkanRenderer::read_ahead(dir.path(), &other, &s));
+    let c = second.render(&other, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
+    assert!(second.cache_warning().is_none());
+    drop(second);
+    // A damaged entry read ahead: deleted and reported once adopted, the kernel compiled anew.
+    for entry in dir
+        .path()
+        .join(sdfmarch::render::SPIRV_CACHE_DIR)
+        .read_dir()
+        .unwrap()
+    {
+        std::fs::write(entry.unwrap().path(), b"not spir-v").unwrap();
+    }
+    let ahead = VulkanRenderer::read_ahead(dir.path(), &scene, &s);
+    let third = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    third.adopt(ahead);
+    let warning = third.cache_warning().expect("the damaged entry reported");
+    assert!(warning.contains("damaged"), "{warning}");
+    let d = third.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(d.kernel_source, Some(KernelSource::Compiled));
+    assert_eq!(a.frame, d.frame);
+    let report = sdfmarch::gpu::teardown(third.into_context());
+    assert!(report.is_clean(), "{report}");
+    // A renderer without a cache folder ignores what was read ahead, problems included.
+    let plain = VulkanRenderer::new(&options()).unwrap();
+    plain.adopt(VulkanRenderer::read_ahead(
+        &dir.path().join("not-a-folder").join("x"),
+        &scene,
+        &s,
+    ));
+    std::fs::write(dir.path().join("not-a-folder"), b"a file").unwrap();
+    plain.adopt(VulkanRenderer::read_ahead(
+        &dir.path().join("not-a-folder"),
+        &scene,
+        &s,
+    ));
+    assert!(plain.cache_warning().is_none());
+    let e = plain.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(e.kernel_source, Some(KernelSource::Compiled));
+}
+
+#[test]
 fn bad_bench_specs_are_refused_before_any_work() {
     let bad = |f: &dyn Fn(&mut BenchSpec), needle: &str| {
         let mut spec = BenchSpec::default();

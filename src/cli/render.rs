@@ -17,6 +17,7 @@ use sdfmarch::frame::encode::write_streamed;
 use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
 use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
+use sdfmarch::gpu::GpuOptions;
 use sdfmarch::render::{
     Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
     render_cpu_bands, render_multi, tuning, workgroup_note,
@@ -477,11 +478,7 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
             (first, all)
         }
         None => (
-            match cache {
-                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
-                None => VulkanRenderer::new(&options),
-            }
-            .context("opening the Vulkan device")?,
+            open_reading_ahead(args, scene, &options, cache)?,
             Vec::new(),
         ),
     };
@@ -509,6 +506,29 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         settings,
         chosen,
         studied_s,
+    })
+}
+
+/// Opens the device, with the kernel cache folder `cache` when there is one; meanwhile another
+/// thread reads the scene's kernel from it ([`VulkanRenderer::read_ahead`]: it needs no device).
+fn open_reading_ahead(
+    args: &RenderArgs,
+    scene: &Scene,
+    options: &GpuOptions,
+    cache: Option<PathBuf>,
+) -> Result<VulkanRenderer> {
+    let Some(dir) = cache else {
+        return VulkanRenderer::new(options).context("opening the Vulkan device");
+    };
+    let settings = vulkan_settings(&args.gpu, args.precision);
+    std::thread::scope(|s| {
+        let ahead = s.spawn(|| VulkanRenderer::read_ahead(&dir, scene, &settings));
+        let renderer =
+            VulkanRenderer::with_cache_dir(options, &dir).context("opening the Vulkan device")?;
+        if let Ok(ahead) = ahead.join() {
+            renderer.adopt(ahead);
+        }
+        Ok(renderer)
     })
 }
 

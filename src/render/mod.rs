@@ -68,7 +68,7 @@ pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};
 #[doc(hidden)]
 pub use settings::workgroup_note;
 pub use settings::{Backend, VulkanSettings};
-pub use vulkan::VulkanRenderer;
+pub use vulkan::{KernelReadAhead, VulkanRenderer};
 
 /// Errors of the render layer.
 #[derive(Debug, thiserror::Error)]

@@ -18,6 +18,15 @@ use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::precision::Precision;
 use crate::scene::Scene;
 
+/// A scene's kernel read from a kernel cache folder ahead of the renderer that renders it
+/// ([`VulkanRenderer::read_ahead`], [`VulkanRenderer::adopt`]).
+#[derive(Debug)]
+pub struct KernelReadAhead {
+    key: SpirvKey,
+    read: std::result::Result<Option<CompiledKernel>, String>,
+    took: Duration,
+}
+
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
 /// pipelines per (SPIR-V, scene data, workgroup size); with a cache folder also on disk.
 pub struct VulkanRenderer {
@@ -27,6 +36,9 @@ pub struct VulkanRenderer {
     /// straight to its pipeline (the context would hash and compare the SPIR-V and the scene
     /// data, megabytes for large groups, on every render).
     pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
+    /// Kernels read from the cache folder ahead of their first render, with the time the read
+    /// took ([`VulkanRenderer::adopt`]).
+    read_ahead: Mutex<HashMap<SpirvKey, (Arc<CompiledKernel>, Duration)>>,
     cache_dir: Option<PathBuf>,
     /// The disk caches' problems so far, each once, in order.
     cache_warnings: Mutex<Vec<String>>,
@@ -52,6 +64,7 @@ impl VulkanRenderer {
             ctx,
             spirv: Mutex::new(HashMap::new()),
             pipelines: Mutex::new(HashMap::new()),
+            read_ahead: Mutex::new(HashMap::new()),
             cache_dir: None,
             cache_warnings: Mutex::new(Vec::new()),
         }
@@ -96,6 +109,51 @@ impl VulkanRenderer {
         }
         r.cache_dir = Some(dir);
         Ok(r)
+    }
+
+    /// Reads the kernel of `scene` under `settings` from the kernel cache folder `dir` (the
+    /// folder given to [`VulkanRenderer::with_cache_dir`]) as that renderer's first render of
+    /// it would, for another thread to do while the device opens: reading, checking and
+    /// validating a cached kernel takes a few milliseconds that need no device. Nothing is
+    /// compiled: a missing entry is nothing read; a damaged one is deleted and reported. Hand
+    /// the result to [`VulkanRenderer::adopt`].
+    pub fn read_ahead(dir: &Path, scene: &Scene, settings: &VulkanSettings) -> KernelReadAhead {
+        let start = Instant::now();
+        let key = (
+            scene.content_key(),
+            settings.precision,
+            settings.variant,
+            settings.soft_builtins,
+        );
+        let file_key = kernel_cache_key(&key);
+        let read = load_kernel(&kernel_cache_file(dir, &file_key), &file_key);
+        KernelReadAhead {
+            key,
+            read,
+            took: start.elapsed(),
+        }
+    }
+
+    /// Takes a kernel [read ahead](VulkanRenderer::read_ahead) from this renderer's cache
+    /// folder: the first render of its scene under its settings takes it instead of reading
+    /// the folder (reported as from the kernel cache, [`KernelSource::Disk`], in the time the
+    /// read took, on whichever thread), and a problem the read met becomes a cache warning
+    /// ([`VulkanRenderer::cache_warnings`]). A renderer without a cache folder (one that could
+    /// not use it, and has said so) ignores it.
+    pub fn adopt(&self, ahead: KernelReadAhead) {
+        if self.cache_dir.is_none() {
+            return;
+        }
+        match ahead.read {
+            Ok(Some(k)) => {
+                self.read_ahead
+                    .lock()
+                    .expect("read-ahead lock")
+                    .insert(ahead.key, (Arc::new(k), ahead.took));
+            }
+            Ok(None) => {}
+            Err(why) => self.warn(why),
+        }
     }
 
     /// The cache folder, when there is one.
@@ -166,6 +224,18 @@ impl VulkanRenderer {
         let (_, precision, variant, soft) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
+        }
+        let ahead = self
+            .read_ahead
+            .lock()
+            .expect("read-ahead lock")
+            .remove(&key);
+        if let Some((k, took)) = ahead {
+            self.spirv
+                .lock()
+                .expect("spirv cache lock")
+                .insert(key, k.clone());
+            return Ok((k, took, KernelSource::Disk));
         }
         let start = Instant::now();
         let file_key = kernel_cache_key(&key);
