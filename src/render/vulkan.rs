@@ -18,6 +18,16 @@ use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::precision::Precision;
 use crate::scene::Scene;
 
+/// The key of a scene's kernel under `settings` (its content key hashes the scene's text).
+fn spirv_key(scene: &Scene, settings: &VulkanSettings) -> SpirvKey {
+    (
+        scene.content_key(),
+        settings.precision,
+        settings.variant,
+        settings.soft_builtins,
+    )
+}
+
 /// A scene's kernel read from a kernel cache folder ahead of the renderer that renders it
 /// ([`VulkanRenderer::read_ahead`], [`VulkanRenderer::adopt`]).
 #[derive(Debug)]
@@ -119,12 +129,7 @@ impl VulkanRenderer {
     /// the result to [`VulkanRenderer::adopt`].
     pub fn read_ahead(dir: &Path, scene: &Scene, settings: &VulkanSettings) -> KernelReadAhead {
         let start = Instant::now();
-        let key = (
-            scene.content_key(),
-            settings.precision,
-            settings.variant,
-            settings.soft_builtins,
-        );
+        let key = spirv_key(scene, settings);
         let file_key = kernel_cache_key(&key);
         let read = load_kernel(&kernel_cache_file(dir, &file_key), &file_key);
         KernelReadAhead {
@@ -315,12 +320,7 @@ impl VulkanRenderer {
         // The scene's key (its canonical text hashed) is part of getting the kernel: timed
         // with it, so a kernel from memory or disk reports what finding it cost.
         let start = Instant::now();
-        let key = (
-            scene.content_key(),
-            settings.precision,
-            settings.variant,
-            settings.soft_builtins,
-        );
+        let key = spirv_key(scene, settings);
         let keyed = start.elapsed();
         let (k, compile, source) = self.compiled_as(key, scene)?;
         let compile = compile + keyed;
