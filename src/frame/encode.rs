@@ -34,7 +34,7 @@ use image::ImageFormat;
 
 use super::stream::{BandSink, band_of};
 use super::target::{OutputError, Result, image_format, write_atomic};
-use super::{Frame, tone_map};
+use super::{Frame, tone_map_u8};
 
 /// How hard the PNG encoder compresses (lossless in every case: the pixels are the same).
 /// Measured on the seed at 1024×768 (docs/bench.md): `fast` 258 kB in 2 ms, `balanced` 154 kB
@@ -202,11 +202,11 @@ impl<W: Write + 'static> BandSink for PngRows<W> {
     }
 }
 
-/// The 8-bit tone-mapped RGB of `bands` (each `width` wide) into `rgb`, row by row in
-/// parallel.
-fn tone_map_rows(rgb: &mut [u8], bands: &[&Frame], width: usize, exposure: f32) {
+/// The 8-bit tone-mapped RGB ([`tone_map_u8`]) of `bands` (each `width` wide) into `rgb`, row
+/// by row in parallel.
+pub(super) fn tone_map_rows(rgb: &mut [u8], bands: &[&Frame], width: usize, exposure: f32) {
     use rayon::prelude::*;
-    let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+    let q = |v: f32| tone_map_u8(v, exposure);
     let src: Vec<&[[f32; 4]]> = bands
         .iter()
         .flat_map(|b| b.color.chunks(width.max(1)))
@@ -426,7 +426,7 @@ mod tests {
             write_streamed(&path, (67, 29), (0.8, png), |sink| sink.band(0, &f)).unwrap();
             files.push((png, std::fs::read(&path).unwrap().len(), decoded(&path)));
         }
-        let q = |v: f32| (tone_map(v, 0.8) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
+        let q = |v: f32| tone_map_u8(v, 0.8);
         let want: Vec<u8> = f
             .color
             .iter()

@@ -151,3 +151,8 @@ pub fn tone_map(c: f32, exposure: f32) -> f32 {
         0.0
     }
 }
+
+/// The 8-bit value an image stores for a linear channel: [`tone_map`] scaled to 255 and rounded.
+pub fn tone_map_u8(c: f32, exposure: f32) -> u8 {
+    (tone_map(c, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
+}

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use image::{ImageBuffer, Rgb};
 
 use crate::files;
-use crate::frame::{Frame, Outcome, encode, tone_map};
+use crate::frame::{Frame, Outcome, encode};
 
 use super::target::file_err;
 pub use super::target::{OutputError, Result, image_format, write_atomic};
@@ -89,17 +89,12 @@ pub fn write_png(img: &ImageBuffer<Rgb<u8>, Vec<u8>>, path: &Path) -> Result<()>
     })
 }
 
-/// The tone-mapped 8-bit RGB image of a frame (pixels in parallel).
+/// The tone-mapped 8-bit RGB image of a frame (rows in parallel, as the PNG encoder maps them).
 pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
-    use rayon::prelude::*;
-    let q = |v: f32| (tone_map(v, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8;
     let mut bytes = vec![0u8; frame.color.len() * 3];
-    bytes
-        .par_chunks_mut(3)
-        .zip(frame.color.par_iter())
-        .for_each(|(out, c)| {
-            out.copy_from_slice(&[q(c[0]), q(c[1]), q(c[2])]);
-        });
+    if frame.width > 0 {
+        encode::tone_map_rows(&mut bytes, &[frame], frame.width as usize, exposure);
+    }
     ImageBuffer::from_raw(frame.width, frame.height, bytes).expect("3 bytes per pixel")
 }
 

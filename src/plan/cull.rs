@@ -251,7 +251,7 @@ fn build_grid(boxes: &[Aabb], root: &Aabb) -> Option<GroupGrid> {
         .collect();
     sides.sort_by(f64::total_cmp);
     let ext = root.max - root.min;
-    let scale = root.min.abs().max(root.max.abs()).max_element();
+    let scale = root.max_abs();
     let mut cell = (GRID_CELL_SHARE * sides[n / 2])
         .max(ext.max_element() / 4096.0)
         .max(scale * 1e-5);

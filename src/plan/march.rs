@@ -273,12 +273,7 @@ impl Beside {
         });
         match (self, world) {
             (Beside::Unbounded, _) => Beside::Unbounded,
-            (_, Some(b))
-                if !(b.is_finite()
-                    && b.min.abs().max(b.max.abs()).max_element() < crate::plan::BIG) =>
-            {
-                Beside::Unbounded
-            }
+            (_, Some(b)) if !(b.is_finite() && b.max_abs() < crate::plan::BIG) => Beside::Unbounded,
             (_, None) => Beside::Unbounded,
             (Beside::Nothing, Some(b)) => Beside::Within(b),
             (Beside::Within(a), Some(b)) => Beside::Within(a.union(b)),

@@ -58,7 +58,7 @@ impl ShadowPlan {
         };
         let mut scale = planes.iter().map(|p| p.1.abs()).fold(0.0, f64::max);
         if let Some(h) = hull {
-            scale = scale.max(h.min.abs().max(h.max.abs()).max_element());
+            scale = scale.max(h.max_abs());
         }
         Some(ShadowPlan {
             planes,

@@ -226,23 +226,36 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
-        let (_, precision, variant, soft) = key;
         if let Some(k) = self.spirv.lock().expect("spirv cache lock").get(&key) {
             return Ok((k.clone(), Duration::ZERO, KernelSource::Memory));
         }
+        let start = Instant::now();
         let ahead = self
             .read_ahead
             .lock()
             .expect("read-ahead lock")
             .remove(&key);
-        if let Some((k, took)) = ahead {
-            self.spirv
-                .lock()
-                .expect("spirv cache lock")
-                .insert(key, k.clone());
-            return Ok((k, took, KernelSource::Disk));
-        }
-        let start = Instant::now();
+        let (compiled, took, source) = match ahead {
+            Some((k, took)) => (k, took, KernelSource::Disk),
+            None => {
+                let (k, source) = self.read_or_compile(key, scene)?;
+                (k, start.elapsed(), source)
+            }
+        };
+        self.spirv
+            .lock()
+            .expect("spirv cache lock")
+            .insert(key, compiled.clone());
+        Ok((compiled, took, source))
+    }
+
+    /// The kernel under `key` from the disk cache, else generated and compiled (and saved).
+    fn read_or_compile(
+        &self,
+        key: SpirvKey,
+        scene: &Scene,
+    ) -> Result<(Arc<CompiledKernel>, KernelSource)> {
+        let (_, precision, variant, soft) = key;
         let file_key = kernel_cache_key(&key);
         let file = self
             .cache_dir
@@ -256,36 +269,28 @@ impl VulkanRenderer {
             }
             None => None,
         };
-        let (compiled, source) = match cached {
-            // Saved only after the scene passed the precision check below, under a key that
-            // holds the scene and the precision: nothing to check again.
-            Some(k) => (Arc::new(k), KernelSource::Disk),
-            None => {
-                // Values the precision cannot hold are refused by path (once per kernel: the
-                // key holds the scene and the precision).
-                scene.check_precision(precision)?;
-                let analysis = scene.analyse();
-                let kernel = codegen::generate(scene, &analysis, precision, variant)
-                    .with_software_builtins(soft);
-                let compiled = CompiledKernel {
-                    spirv: codegen::compile(&kernel)?,
-                    data: kernel.data.into(),
-                    flags: codegen::runtime_flags(&analysis, scene),
-                };
-                if let Some(f) = &file
-                    && let Err(e) = sealed::write(f, &file_key, &encode_kernel(&compiled))
-                {
-                    self.warn(format!("could not save the kernel to the cache: {e}"));
-                }
-                (Arc::new(compiled), KernelSource::Compiled)
-            }
+        // Saved only after the scene passed the precision check below, under a key that holds
+        // the scene and the precision: nothing to check again.
+        if let Some(k) = cached {
+            return Ok((Arc::new(k), KernelSource::Disk));
+        }
+        // Values the precision cannot hold are refused by path (once per kernel: the key holds
+        // the scene and the precision).
+        scene.check_precision(precision)?;
+        let analysis = scene.analyse();
+        let kernel =
+            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
+        let compiled = CompiledKernel {
+            spirv: codegen::compile(&kernel)?,
+            data: kernel.data.into(),
+            flags: codegen::runtime_flags(&analysis, scene),
         };
-        let took = start.elapsed();
-        self.spirv
-            .lock()
-            .expect("spirv cache lock")
-            .insert(key, compiled.clone());
-        Ok((compiled, took, source))
+        if let Some(f) = &file
+            && let Err(e) = sealed::write(f, &file_key, &encode_kernel(&compiled))
+        {
+            self.warn(format!("could not save the kernel to the cache: {e}"));
+        }
+        Ok((Arc::new(compiled), KernelSource::Compiled))
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times

@@ -56,6 +56,10 @@ impl Aabb {
     pub fn is_finite(&self) -> bool {
         self.min.is_finite() && self.max.is_finite()
     }
+    /// The largest absolute coordinate of either corner.
+    pub fn max_abs(&self) -> f64 {
+        self.min.abs().max(self.max.abs()).max_element()
+    }
     /// The centre (finite boxes only).
     pub fn centre(&self) -> DVec3 {
         (self.min + self.max) * 0.5
