@@ -414,8 +414,9 @@ impl Case {
 /// Compilation of the seed scene's specialised kernel, cold and with warm caches.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompileReport {
-    /// Scene to kernel ready with empty caches: GLSL generation, shaderc, pipeline creation and
-    /// the driver's deferred compile (the warm-up dispatch).
+    /// Scene to kernel ready with empty caches — ours and the driver's: the seed's kernel with
+    /// a loop bound no cache has seen ([`super::seed_new_to_every_cache`]) — GLSL generation,
+    /// shaderc, pipeline creation and the driver's deferred compile (the warm-up dispatch).
     pub cold_s: f64,
     /// Of which GLSL generation and shaderc.
     pub cold_compile_s: f64,
@@ -443,6 +444,8 @@ pub struct CompileReport {
     pub pipeline_cache_bytes: u64,
     /// The two renders' images are bit-identical.
     pub identical: bool,
+    /// The step limit of the seed the two renders drew ([`super::seed_new_to_every_cache`]).
+    pub max_steps: u32,
 }
 
 /// A project target checked on the run's numbers.

@@ -266,7 +266,8 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile (seed, scene to pipeline ready, empty caches): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up {:.1} ms); first render {:.3} s",
+        "compile (seed, scene to pipeline ready, empty caches, the driver's too: the seed's kernel with max_steps {}, new to every cache): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
+        k.max_steps,
         k.cold_s,
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,

@@ -340,15 +340,42 @@ pub(super) fn measure_case(
     })
 }
 
-/// Compiles and renders the seed scene with an empty cache folder, then again with a new
-/// renderer on the same folder (what a second process sees).
+/// The seed scene as no cache has seen it: its step limit raised by `nonce` (1 to
+/// [`COMPILE_NONCES`]), which no ray of the seed reaches (it takes at most a few hundred
+/// steps fewer), so the picture is the seed's while the kernel's loop bound — a constant in its
+/// code — is new to every cache keyed on the code: the driver's own (Mesa's shader cache, which
+/// keys the translated shader, would otherwise hand back the seed's compile from the runs before
+/// and hide the driver's deferred compile), ours, shaderc's.
+pub fn seed_new_to_every_cache(nonce: u32) -> Scene {
+    let mut scene = Scene::seed();
+    scene.settings.max_steps += nonce.clamp(1, COMPILE_NONCES);
+    scene
+}
+
+/// How many step limits [`seed_new_to_every_cache`] draws from: two bench runs on one machine
+/// meet the same driver cache entry once in this many.
+pub const COMPILE_NONCES: u32 = 4096;
+
+/// A nonce for [`seed_new_to_every_cache`] from the clock and the process id.
+fn compile_nonce() -> u32 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos() ^ (d.as_secs() as u32));
+    let mixed = crate::fnv::fnv1a(&[nanos.to_le_bytes(), std::process::id().to_le_bytes()].concat());
+    1 + (mixed % u64::from(COMPILE_NONCES)) as u32
+}
+
+/// Compiles and renders the seed scene, new to every cache ([`seed_new_to_every_cache`]), with
+/// an empty cache folder, then again with a new renderer on the same folder (what a second
+/// process sees).
 pub(super) fn measure_compile(
     spec: &BenchSpec,
     dir: &Path,
     (w, h): (u32, u32),
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
-    let scene = Scene::seed();
+    let nonce = compile_nonce();
+    let scene = seed_new_to_every_cache(nonce);
     let settings = VulkanSettings {
         workgroup: spec.workgroup,
         tile: spec.tile,
@@ -378,6 +405,7 @@ pub(super) fn measure_compile(
         warm_render_s: warm.wall.as_secs_f64(),
         pipeline_cache_bytes: std::fs::metadata(&cache).map_or(0, |m| m.len()),
         identical: cold.frame == warm.frame,
+        max_steps: scene.settings.max_steps,
     })
 }
 
