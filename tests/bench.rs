@@ -640,6 +640,7 @@ fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
         pipeline_cache_bytes: 0,
         identical: true,
         max_steps: 257,
+        scene: "seed".into(),
     };
     let met = |r: &bench::CompileReport| {
         bench::compile_targets(r)
@@ -669,11 +670,13 @@ fn the_compile_measurement_draws_the_seed_with_a_kernel_no_cache_has_seen() {
     let steps = |s: &Scene| s.settings.max_steps;
     assert_eq!(steps(&first), steps(&seed) + 1);
     assert_eq!(steps(&bench::seed_new_to_every_cache(0)), steps(&first));
-    assert_eq!(steps(&bench::seed_new_to_every_cache(u32::MAX)), steps(&last));
+    assert_eq!(
+        steps(&bench::seed_new_to_every_cache(u32::MAX)),
+        steps(&last)
+    );
     // A kernel of its own for every nonce: no driver cache keyed on the code has it.
-    let glsl = |s: &Scene| {
-        codegen::generate(s, &s.analyse(), Precision::F32, Variant::Specialised).source
-    };
+    let glsl =
+        |s: &Scene| codegen::generate(s, &s.analyse(), Precision::F32, Variant::Specialised).source;
     assert_ne!(glsl(&first), glsl(&seed));
     assert_ne!(glsl(&first), glsl(&last));
     // The seed's picture, bit for bit: no ray of the seed reaches its step limit.

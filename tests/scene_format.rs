@@ -182,4 +182,54 @@ fn builder_scenes_round_trip_through_ron() {
     let back = Scene::from_ron_str(&text, "round-trip").unwrap();
     assert_eq!(back, scene);
     assert_eq!(back.content_hash(), scene.content_hash());
+    assert_eq!(back.content_key(), scene.content_key());
+}
+
+#[test]
+fn the_kernel_cache_key_tells_every_two_scenes_apart() {
+    let seed = Scene::seed();
+    let key = seed.content_key();
+    assert_eq!(key, Scene::seed().content_key());
+    // Values a text form may write alike: NaN and the infinities, -0 and 0, the last bit.
+    let with_radius = |r: f64| Scene::new(sphere(r));
+    let radii = [
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        0.0,
+        -0.0,
+        1.0,
+        1.0 + f64::EPSILON,
+    ];
+    let keys: Vec<_> = radii
+        .iter()
+        .map(|&r| with_radius(r).content_key())
+        .collect();
+    for (i, a) in keys.iter().enumerate() {
+        for (j, b) in keys.iter().enumerate().skip(i + 1) {
+            assert_ne!(a, b, "radius {} and {} share a key", radii[i], radii[j]);
+        }
+    }
+    // The same children in another order, or one more level, is another scene.
+    let ab = Scene::new(union(vec![sphere(1.0), sphere(2.0)]));
+    let ba = Scene::new(union(vec![sphere(2.0), sphere(1.0)]));
+    assert_ne!(ab.content_key(), ba.content_key());
+    let nested = Scene::new(union(vec![union(vec![sphere(1.0)]), sphere(2.0)]));
+    assert_ne!(ab.content_key(), nested.content_key());
+    let mut steps = Scene::seed();
+    steps.settings.max_steps += 1;
+    assert_ne!(steps.content_key(), key);
+}
+
+#[test]
+fn a_tree_too_deep_to_render_still_has_a_key() {
+    // Deeper than any scene that can be read or rendered: keyed by its text (or its debug
+    // form), not by a recursive walk that could overflow the stack.
+    let mut node = sphere(1.0);
+    for _ in 0..sdfmarch::scene::MAX_DEPTH + 5 {
+        node = node.translate([0.0, 0.0, 0.0]);
+    }
+    let deep = Scene::new(node);
+    assert_eq!(deep.content_key(), deep.content_key());
+    assert_ne!(deep.content_key(), Scene::new(sphere(1.0)).content_key());
 }

@@ -26,7 +26,8 @@ pub struct BenchArgs {
     /// Primitive counts of the scaled scenes (squares), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "1,16,256,4096")]
     primitives: Vec<u32>,
-    /// Leave out the seed scene (and the compile measurement, which uses it).
+    /// Leave out the seed scene (and its compile measurement; the largest scaled scene has its
+    /// own).
     #[arg(long)]
     no_seed: bool,
     /// Leave out the CPU reference and the hand-written rust port.

@@ -45,6 +45,19 @@ pub fn key(parts: &[&[u8]]) -> Key {
     h.finalize().into()
 }
 
+/// The SHA-256 of `label` (length-prefixed, as in [`key`]) followed by `value` in postcard's
+/// binary form, written straight into the hash: exact bits for every float (NaN and infinities
+/// included, which a text form may merge), a length before every list, an index for every enum
+/// variant, so two different values of one type never write the same bytes. `None` when the
+/// value cannot be serialised.
+pub fn key_of<T: serde::Serialize>(label: &[u8], value: &T) -> Option<Key> {
+    let mut h = Sha256::new();
+    h.update((label.len() as u64).to_le_bytes());
+    h.update(label);
+    postcard::to_io(value, &mut h).ok()?;
+    Some(h.finalize().into())
+}
+
 /// Lower-case hexadecimal of bytes (a key as a file name).
 pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()

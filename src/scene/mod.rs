@@ -98,11 +98,20 @@ impl Scene {
         crate::fnv::fnv1a(text.as_bytes())
     }
 
-    /// A SHA-256 of the scene's canonical RON text ([`Scene::content_hash`]'s text): the key of
-    /// the kernel caches, which two different scenes cannot share.
+    /// A SHA-256 of the scene's exact binary form ([`crate::files::sealed::key_of`]: every
+    /// float's bits, every list's length, every variant's index): the key of the kernel caches,
+    /// which two different scenes cannot share. No text is written, so it costs a fraction of
+    /// [`Scene::content_hash`] (16384 spheres: ~3 ms against ~8 ms). A tree deeper than a scene
+    /// that can be read ([`MAX_DEPTH`]) is keyed by its canonical text as `content_hash` hashes it.
     pub fn content_key(&self) -> crate::files::sealed::Key {
+        const LABEL: &[u8] = b"sdfmarch scene";
+        if !self.root.deeper_than(MAX_DEPTH + 1)
+            && let Some(k) = crate::files::sealed::key_of(LABEL, self)
+        {
+            return k;
+        }
         let text = parse::to_ron_with(self, None).unwrap_or_else(|_| format!("{self:?}"));
-        crate::files::sealed::key(&[b"sdfmarch scene", text.as_bytes()])
+        crate::files::sealed::key(&[b"sdfmarch scene (text)", text.as_bytes()])
     }
 
     /// The scene as pretty RON text, readable by [`Scene::from_ron_str`] (empty when the tree

@@ -368,6 +368,45 @@ impl Node {
         }
     }
 
+    /// Calls `f` on each child of this node, in [`Node::children`]'s order, without naming them.
+    pub fn for_each_child<'a>(&'a self, mut f: impl FnMut(&'a Node)) {
+        match self {
+            any_primitive!() => {}
+            Node::Union(c)
+            | Node::Intersection(c)
+            | Node::SmoothUnion { children: c, .. }
+            | Node::SmoothIntersection { children: c, .. } => c.iter().for_each(f),
+            Node::Subtract { base, cut } | Node::SmoothSubtract { base, cut, .. } => {
+                f(base);
+                f(cut);
+            }
+            Node::Translate { child, .. }
+            | Node::Rotate { child, .. }
+            | Node::Scale { child, .. }
+            | Node::Twist { child, .. }
+            | Node::Bend { child, .. }
+            | Node::Repeat { child, .. }
+            | Node::Mirror { child, .. }
+            | Node::Round { child, .. }
+            | Node::Onion { child, .. }
+            | Node::Displace { child, .. }
+            | Node::Material { child, .. } => f(child),
+        }
+    }
+
+    /// Whether this subtree is more than `levels` nodes deep (this one is the first level),
+    /// found without recursion, so any tree can be asked.
+    pub fn deeper_than(&self, levels: usize) -> bool {
+        let mut stack = vec![(self, 1usize)];
+        while let Some((n, depth)) = stack.pop() {
+            if depth > levels {
+                return true;
+            }
+            n.for_each_child(|c| stack.push((c, depth + 1)));
+        }
+        false
+    }
+
     /// Number of nodes in this subtree, this one included.
     pub fn node_count(&self) -> usize {
         1 + self

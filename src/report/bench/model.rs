@@ -444,8 +444,10 @@ pub struct CompileReport {
     pub pipeline_cache_bytes: u64,
     /// The two renders' images are bit-identical.
     pub identical: bool,
-    /// The step limit of the seed the two renders drew ([`super::seed_new_to_every_cache`]).
+    /// The step limit of the scene the two renders drew ([`super::seed_new_to_every_cache`]).
     pub max_steps: u32,
+    /// The scene: `seed`, or the largest scaled scene (`scaled-4096`).
+    pub scene: String,
 }
 
 /// A project target checked on the run's numbers.
@@ -484,6 +486,9 @@ pub struct BenchReport {
     pub cases: Vec<Case>,
     /// Compile times and the warm-cache render of the seed scene.
     pub compile: Option<CompileReport>,
+    /// The same on the largest scaled scene (the warm target holds at every size; its cold
+    /// compile has no target).
+    pub compile_scaled: Option<CompileReport>,
     /// The targets.
     pub targets: Vec<Target>,
     /// Total wall time of the bench, seconds.

@@ -12,6 +12,7 @@ impl BenchReport {
     pub fn check_targets(&self) -> Vec<Target> {
         let mut t = targets(&self.cases);
         t.extend(self.compile.iter().flat_map(compile_targets));
+        t.extend(self.compile_scaled.iter().flat_map(compile_targets));
         t
     }
 
@@ -84,7 +85,7 @@ impl BenchReport {
         }
         scaling_text(&mut o, &self.cases);
         port_text(&mut o, &self.cases);
-        if let Some(k) = &self.compile {
+        for k in self.compile.iter().chain(&self.compile_scaled) {
             compile_text(&mut o, k);
         }
         if !self.targets.is_empty() {
@@ -266,7 +267,8 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile (seed, scene to pipeline ready, empty caches, the driver's too: the seed's kernel with max_steps {}, new to every cache): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
+        "compile ({}, scene to pipeline ready, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
+        k.scene,
         k.max_steps,
         k.cold_s,
         k.cold_compile_s,

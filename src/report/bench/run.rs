@@ -347,8 +347,26 @@ pub(super) fn measure_case(
 /// keys the translated shader, would otherwise hand back the seed's compile from the runs before
 /// and hide the driver's deferred compile), ours, shaderc's.
 pub fn seed_new_to_every_cache(nonce: u32) -> Scene {
-    let mut scene = Scene::seed();
+    new_to_every_cache(Scene::seed(), nonce)
+}
+
+/// `scene` with its step limit raised by `nonce` as [`seed_new_to_every_cache`] raises the seed's.
+fn new_to_every_cache(mut scene: Scene, nonce: u32) -> Scene {
     scene.settings.max_steps += nonce.clamp(1, COMPILE_NONCES);
+    scene
+}
+
+/// [`new_to_every_cache`] for a scene whose kernel may march nothing (a scaled scene's spheres
+/// are intersected exactly, and a step limit no loop uses leaves no trace in the driver's
+/// code): its background's red also raised by `nonce` units of 2⁻²² (at most ~0.001, under
+/// half a step of an 8-bit image), a constant every kernel with a missed ray uses.
+fn new_to_every_cache_anyhow(scene: Scene, nonce: u32) -> Scene {
+    let mut scene = new_to_every_cache(scene, nonce);
+    let nudge = f64::from(nonce.clamp(1, COMPILE_NONCES)) * (-22f64).exp2();
+    match &mut scene.background {
+        crate::scene::Background::Color(c) => c.x += nudge,
+        crate::scene::Background::Gradient { top, .. } => top.x += nudge,
+    }
     scene
 }
 
@@ -361,21 +379,26 @@ fn compile_nonce() -> u32 {
     let nanos = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.subsec_nanos() ^ (d.as_secs() as u32));
-    let mixed = crate::fnv::fnv1a(&[nanos.to_le_bytes(), std::process::id().to_le_bytes()].concat());
+    let mixed =
+        crate::fnv::fnv1a(&[nanos.to_le_bytes(), std::process::id().to_le_bytes()].concat());
     1 + (mixed % u64::from(COMPILE_NONCES)) as u32
 }
 
-/// Compiles and renders the seed scene, new to every cache ([`seed_new_to_every_cache`]), with
-/// an empty cache folder, then again with a new renderer on the same folder (what a second
-/// process sees).
+/// Compiles and renders `scene` (the seed or a scaled scene, `name`), new to every cache
+/// ([`seed_new_to_every_cache`]), with an empty cache folder, then again with a new renderer on
+/// the same folder (what a second process sees).
 pub(super) fn measure_compile(
     spec: &BenchSpec,
     dir: &Path,
+    (name, scene): (&str, Scene),
     (w, h): (u32, u32),
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
-    let nonce = compile_nonce();
-    let scene = seed_new_to_every_cache(nonce);
+    let scene = if name == "seed" {
+        new_to_every_cache(scene, compile_nonce())
+    } else {
+        new_to_every_cache_anyhow(scene, compile_nonce())
+    };
     let settings = VulkanSettings {
         workgroup: spec.workgroup,
         tile: spec.tile,
@@ -406,6 +429,7 @@ pub(super) fn measure_compile(
         pipeline_cache_bytes: std::fs::metadata(&cache).map_or(0, |m| m.len()),
         identical: cold.frame == warm.frame,
         max_steps: scene.settings.max_steps,
+        scene: name.to_string(),
     })
 }
 
@@ -461,7 +485,24 @@ pub fn run(
     let compile = match spec.seed_size {
         Some(size) => Some({
             progress("compile: cold and warm caches");
-            measure_compile(spec, cache_dir, size, &mut validation_problems)?
+            let seed = ("seed", Scene::seed());
+            measure_compile(spec, cache_dir, seed, size, &mut validation_problems)?
+        }),
+        None => None,
+    };
+    // The warm target holds at every size: measured on the largest scaled scene too.
+    let compile_scaled = match spec.primitives.iter().max() {
+        Some(&n) => Some({
+            let name = format!("scaled-{n}");
+            progress(&format!("compile: cold and warm caches, {name}"));
+            let scene = (name.as_str(), scaled_scene(n).expect("validated"));
+            measure_compile(
+                spec,
+                cache_dir,
+                scene,
+                spec.scaled_size,
+                &mut validation_problems,
+            )?
         }),
         None => None,
     };
@@ -475,6 +516,7 @@ pub fn run(
         tile: spec.tile,
         cases,
         compile,
+        compile_scaled,
         targets: Vec::new(),
         wall_s: 0.0,
         validation_problems,

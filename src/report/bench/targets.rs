@@ -85,14 +85,18 @@ pub const WARM_READY_S: f64 = 0.020;
 /// The compile targets of issue 16 on the seed: cold ready ≤ [`COLD_READY_S`], warm ready ≤
 /// [`WARM_READY_S`] (the warm one only when its kernel came from the disk cache: otherwise
 /// it measured another thing and is missed).
+/// On a scaled scene only the warm one: the cold bound is the seed's.
 pub fn compile_targets(c: &CompileReport) -> Vec<Target> {
     let mut warm = target(
-        "seed: ready with warm caches (s)".into(),
+        format!("{}: ready with warm caches (s)", c.scene),
         Some(c.warm_s),
         (WARM_READY_S, false),
         &[],
     );
     warm.met &= c.warm_source == KernelSource::Disk;
+    if c.scene != "seed" {
+        return vec![warm];
+    }
     vec![
         target(
             "seed: ready with empty caches (s)".into(),
