@@ -340,31 +340,21 @@ impl Node {
     /// The children of this node with the path segment that names each (`[2]`, `.base`, …
     /// relative to this node's path; unary nodes use an empty segment).
     pub fn children(&self) -> Vec<(String, &Node)> {
+        let mut out = Vec::new();
+        self.for_each_child(|c| out.push((self.child_segment(out.len()), c)));
+        out
+    }
+
+    /// The path segment of this node's `i`-th child ([`Node::children`]).
+    fn child_segment(&self, i: usize) -> String {
         match self {
-            any_primitive!() => Vec::new(),
-            Node::Union(c)
-            | Node::Intersection(c)
-            | Node::SmoothUnion { children: c, .. }
-            | Node::SmoothIntersection { children: c, .. } => c
-                .iter()
-                .enumerate()
-                .map(|(i, n)| (format!("[{i}]"), n))
-                .collect(),
-            Node::Subtract { base, cut } | Node::SmoothSubtract { base, cut, .. } => vec![
-                (".base".to_string(), base.as_ref()),
-                (".cut".to_string(), cut.as_ref()),
-            ],
-            Node::Translate { child, .. }
-            | Node::Rotate { child, .. }
-            | Node::Scale { child, .. }
-            | Node::Twist { child, .. }
-            | Node::Bend { child, .. }
-            | Node::Repeat { child, .. }
-            | Node::Mirror { child, .. }
-            | Node::Round { child, .. }
-            | Node::Onion { child, .. }
-            | Node::Displace { child, .. }
-            | Node::Material { child, .. } => vec![(String::new(), child.as_ref())],
+            Node::Union(_)
+            | Node::Intersection(_)
+            | Node::SmoothUnion { .. }
+            | Node::SmoothIntersection { .. } => format!("[{i}]"),
+            Node::Subtract { .. } | Node::SmoothSubtract { .. } if i == 0 => ".base".into(),
+            Node::Subtract { .. } | Node::SmoothSubtract { .. } => ".cut".into(),
+            _ => String::new(),
         }
     }
 
