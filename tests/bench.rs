@@ -416,6 +416,60 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
 }
 
 #[test]
+fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
+    // What `render` does on a cache miss: the kernel is compiled on another thread while the
+    // device opens; the renderer takes it (compiled, nothing generated on the render's thread)
+    // and saves it, so the next process reads it.
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Scene::seed();
+    let s = VulkanSettings::default();
+    let ahead = std::thread::scope(|t| {
+        t.spawn(|| VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s))
+            .join()
+            .unwrap()
+    });
+    let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    first.adopt(ahead);
+    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
+    let a = first.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(a.kernel_source, Some(KernelSource::Compiled));
+    assert!(
+        a.compile > std::time::Duration::ZERO,
+        "its compile time is reported"
+    );
+    assert_eq!(
+        sdfmarch::codegen::kernels_generated_on_this_thread(),
+        generated
+    );
+    assert!(first.cache_warning().is_none());
+    drop(first);
+    // Saved by the renderer: a second one reads it, and so does compile_ahead (nothing compiled).
+    let again = VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s);
+    let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    second.adopt(again);
+    let b = second.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(b.kernel_source, Some(KernelSource::Disk));
+    assert_eq!(a.frame, b.frame);
+    drop(second);
+    // Without a cache folder: compiled ahead all the same, and taken by a plain renderer.
+    let plain = VulkanRenderer::new(&options()).unwrap();
+    plain.adopt(std::thread::scope(|t| {
+        t.spawn(|| VulkanRenderer::compile_ahead(None, &scene, &s))
+            .join()
+            .unwrap()
+    }));
+    let c = plain.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
+    assert_eq!(
+        sdfmarch::codegen::kernels_generated_on_this_thread(),
+        generated
+    );
+    assert_eq!(a.frame, c.frame);
+    let report = sdfmarch::gpu::teardown(plain.into_context());
+    assert!(report.is_clean(), "{report}");
+}
+
+#[test]
 fn bad_bench_specs_are_refused_before_any_work() {
     let bad = |f: &dyn Fn(&mut BenchSpec), needle: &str| {
         let mut spec = BenchSpec::default();

@@ -510,21 +510,30 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
 }
 
 /// Opens the device, with the kernel cache folder `cache` when there is one; meanwhile another
-/// thread reads the scene's kernel from it ([`VulkanRenderer::read_ahead`]: it needs no device).
+/// thread reads the scene's kernel from it, or where it has none compiles it
+/// ([`VulkanRenderer::compile_ahead`]: neither needs the device). With `--max-error` the scene
+/// rendered is the study's choice, not known yet: the kernel is only read ahead.
 fn open_reading_ahead(
     args: &RenderArgs,
     scene: &Scene,
     options: &GpuOptions,
     cache: Option<PathBuf>,
 ) -> Result<VulkanRenderer> {
-    let Some(dir) = cache else {
-        return VulkanRenderer::new(options).context("opening the Vulkan device");
-    };
     let settings = vulkan_settings(&args.gpu, args.precision);
+    let studied = args.budget.max_error.is_some();
+    if studied && cache.is_none() {
+        return VulkanRenderer::new(options).context("opening the Vulkan device");
+    }
     std::thread::scope(|s| {
-        let ahead = s.spawn(|| VulkanRenderer::read_ahead(&dir, scene, &settings));
-        let renderer =
-            VulkanRenderer::with_cache_dir(options, &dir).context("opening the Vulkan device")?;
+        let ahead = s.spawn(|| match (&cache, studied) {
+            (Some(dir), true) => VulkanRenderer::read_ahead(dir, scene, &settings),
+            _ => VulkanRenderer::compile_ahead(cache.as_deref(), scene, &settings),
+        });
+        let renderer = match &cache {
+            Some(dir) => VulkanRenderer::with_cache_dir(options, dir),
+            None => VulkanRenderer::new(options),
+        }
+        .context("opening the Vulkan device")?;
         if let Ok(ahead) = ahead.join() {
             renderer.adopt(ahead);
         }

@@ -18,7 +18,7 @@ use crate::gpu::{self, Context, GpuOptions, Kernel as GpuKernel};
 use crate::precision::Precision;
 use crate::scene::Scene;
 
-/// The key of a scene's kernel under `settings` (its content key hashes the scene's text).
+/// The key of a scene's kernel under `settings` (its content key hashes the scene's binary form).
 fn spirv_key(scene: &Scene, settings: &VulkanSettings) -> SpirvKey {
     (
         scene.content_key(),
@@ -28,14 +28,21 @@ fn spirv_key(scene: &Scene, settings: &VulkanSettings) -> SpirvKey {
     )
 }
 
-/// A scene's kernel read from a kernel cache folder ahead of the renderer that renders it
-/// ([`VulkanRenderer::read_ahead`], [`VulkanRenderer::adopt`]).
+/// A scene's kernel read from a kernel cache folder, or compiled, ahead of the renderer that
+/// renders it ([`VulkanRenderer::read_ahead`], [`VulkanRenderer::compile_ahead`],
+/// [`VulkanRenderer::adopt`]).
 #[derive(Debug)]
 pub struct KernelReadAhead {
     key: SpirvKey,
     read: std::result::Result<Option<CompiledKernel>, String>,
+    /// Where the kernel came from: the disk cache, or compiled here (then saved when adopted).
+    source: KernelSource,
     took: Duration,
 }
+
+/// A kernel taken from [`VulkanRenderer::adopt`]: the kernel, the time it took, where it came
+/// from.
+type Ahead = (Arc<CompiledKernel>, Duration, KernelSource);
 
 /// Renders scenes on one Vulkan device; caches SPIR-V per (scene, precision, variant) and
 /// pipelines per (SPIR-V, scene data, workgroup size); with a cache folder also on disk.
@@ -48,7 +55,7 @@ pub struct VulkanRenderer {
     pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
     /// Kernels read from the cache folder ahead of their first render, with the time the read
     /// took ([`VulkanRenderer::adopt`]).
-    read_ahead: Mutex<HashMap<SpirvKey, (Arc<CompiledKernel>, Duration)>>,
+    read_ahead: Mutex<HashMap<SpirvKey, Ahead>>,
     cache_dir: Option<PathBuf>,
     /// The disk caches' problems so far, each once, in order.
     cache_warnings: Mutex<Vec<String>>,
@@ -135,6 +142,43 @@ impl VulkanRenderer {
         KernelReadAhead {
             key,
             read,
+            source: KernelSource::Disk,
+            took: start.elapsed(),
+        }
+    }
+
+    /// [`VulkanRenderer::read_ahead`] from `dir` when there is one, and where it holds no such
+    /// kernel, the kernel generated and compiled (plan, code generator, shaderc: a tenth of a
+    /// second and more that need no device either, so a first render of a scene compiles while
+    /// the device opens), saved to the cache folder by [`VulkanRenderer::adopt`] (the renderer
+    /// makes the folder). A scene the kernel cannot be made of (values its precision cannot
+    /// hold, a kernel too large, a compile error) is left to the render, which reports it. A
+    /// renderer without a cache folder still takes a compiled kernel.
+    pub fn compile_ahead(
+        dir: Option<&Path>,
+        scene: &Scene,
+        settings: &VulkanSettings,
+    ) -> KernelReadAhead {
+        let start = Instant::now();
+        let read = match dir {
+            Some(d) => Self::read_ahead(d, scene, settings),
+            None => KernelReadAhead {
+                key: spirv_key(scene, settings),
+                read: Ok(None),
+                source: KernelSource::Compiled,
+                took: Duration::ZERO,
+            },
+        };
+        if !matches!(read.read, Ok(None)) {
+            return read;
+        }
+        let Ok(compiled) = compile_kernel(read.key, scene) else {
+            return read;
+        };
+        KernelReadAhead {
+            key: read.key,
+            read: Ok(Some(compiled)),
+            source: KernelSource::Compiled,
             took: start.elapsed(),
         }
     }
@@ -145,16 +189,28 @@ impl VulkanRenderer {
     /// read took, on whichever thread), and a problem the read met becomes a cache warning
     /// ([`VulkanRenderer::cache_warnings`]). A renderer without a cache folder (one that could
     /// not use it, and has said so) ignores it.
+    ///
+    /// A kernel [compiled ahead](VulkanRenderer::compile_ahead) is taken by any renderer,
+    /// saved to its cache folder when it has one, and reported as compiled
+    /// ([`KernelSource::Compiled`]) in the time it took.
     pub fn adopt(&self, ahead: KernelReadAhead) {
-        if self.cache_dir.is_none() {
+        let compiled = ahead.source == KernelSource::Compiled;
+        if self.cache_dir.is_none() && !compiled {
             return;
         }
         match ahead.read {
             Ok(Some(k)) => {
+                let saved = match &self.cache_dir {
+                    Some(dir) if compiled => save_kernel(dir, ahead.key, &k),
+                    _ => None,
+                };
+                if let Some(why) = saved {
+                    self.warn(why);
+                }
                 self.read_ahead
                     .lock()
                     .expect("read-ahead lock")
-                    .insert(ahead.key, (Arc::new(k), ahead.took));
+                    .insert(ahead.key, (Arc::new(k), ahead.took, ahead.source));
             }
             Ok(None) => {}
             Err(why) => self.warn(why),
@@ -236,7 +292,7 @@ impl VulkanRenderer {
             .expect("read-ahead lock")
             .remove(&key);
         let (compiled, took, source) = match ahead {
-            Some((k, took)) => (k, took, KernelSource::Disk),
+            Some(found) => found,
             None => {
                 let (k, source) = self.read_or_compile(key, scene)?;
                 (k, start.elapsed(), source)
@@ -255,7 +311,6 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, KernelSource)> {
-        let (_, precision, variant, soft) = key;
         let file_key = kernel_cache_key(&key);
         let file = self
             .cache_dir
@@ -269,26 +324,18 @@ impl VulkanRenderer {
             }
             None => None,
         };
-        // Saved only after the scene passed the precision check below, under a key that holds
-        // the scene and the precision: nothing to check again.
+        // Saved only after the scene passed the precision check of compile_kernel, under a key
+        // that holds the scene and the precision: nothing to check again.
         if let Some(k) = cached {
             return Ok((Arc::new(k), KernelSource::Disk));
         }
-        // Values the precision cannot hold are refused by path (once per kernel: the key holds
-        // the scene and the precision).
-        scene.check_precision(precision)?;
-        let analysis = scene.analyse();
-        let kernel =
-            codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
-        let compiled = CompiledKernel {
-            spirv: codegen::compile(&kernel)?,
-            data: kernel.data.into(),
-            flags: codegen::runtime_flags(&analysis, scene),
-        };
-        if let Some(f) = &file
-            && let Err(e) = sealed::write(f, &file_key, &encode_kernel(&compiled))
+        let compiled = compile_kernel(key, scene)?;
+        if let Some(why) = self
+            .cache_dir
+            .as_ref()
+            .and_then(|d| save_kernel(d, key, &compiled))
         {
-            self.warn(format!("could not save the kernel to the cache: {e}"));
+            self.warn(why);
         }
         Ok((Arc::new(compiled), KernelSource::Compiled))
     }
@@ -542,4 +589,28 @@ impl Prepared {
             kernel_source: self.source,
         }
     }
+}
+
+/// The kernel of `scene` under `key`, generated and compiled. Values the precision cannot hold
+/// are refused by path (once per kernel: the key holds the scene and the precision).
+fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
+    let (_, precision, variant, soft) = key;
+    scene.check_precision(precision)?;
+    let analysis = scene.analyse();
+    let kernel =
+        codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
+    Ok(CompiledKernel {
+        spirv: codegen::compile(&kernel)?,
+        data: kernel.data.into(),
+        flags: codegen::runtime_flags(&analysis, scene),
+    })
+}
+
+/// Saves a compiled kernel to the cache folder `dir` under `key`; why it could not be, if so.
+fn save_kernel(dir: &Path, key: SpirvKey, compiled: &CompiledKernel) -> Option<String> {
+    let file_key = kernel_cache_key(&key);
+    let file = kernel_cache_file(dir, &file_key);
+    sealed::write(&file, &file_key, &encode_kernel(compiled))
+        .err()
+        .map(|e| format!("could not save the kernel to the cache: {e}"))
 }
