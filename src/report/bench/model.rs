@@ -66,6 +66,32 @@ pub fn scaled_scene(primitives: u32) -> Option<Scene> {
     })
 }
 
+/// A flat grid of `primitives` spheres seen from above at an angle (the scene of docs/scale.md's
+/// large-scene figures, `sphere_grid` of the tests): spheres that are no wall, so the plan
+/// culls them with its BVH and cell lists, whose scene data a warm process reads, checks and
+/// uploads. `None` for zero.
+pub fn floor_grid_scene(primitives: u32) -> Option<Scene> {
+    if primitives == 0 {
+        return None;
+    }
+    let side = f64::from(primitives).sqrt().ceil();
+    let step = 20.0 / side;
+    let spheres = (0..primitives).map(|i| {
+        let (x, z) = (f64::from(i) % side, (f64::from(i) / side).floor());
+        sphere(0.4 * step).translate([-10.0 + x * step, 0.0, -10.0 + z * step])
+    });
+    let mut scene = scaled_scene(1).expect("one sphere");
+    scene.root = union(spheres.collect::<Vec<_>>());
+    scene.camera = Camera {
+        eye: DVec3::new(0.0, 8.0, -14.0),
+        target: DVec3::ZERO,
+        up: DVec3::Y,
+        fov: 50.0,
+    };
+    scene.settings = Settings::default();
+    Some(scene)
+}
+
 /// Errors of the bench report.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
@@ -486,9 +512,10 @@ pub struct BenchReport {
     pub cases: Vec<Case>,
     /// Compile times and the warm-cache render of the seed scene.
     pub compile: Option<CompileReport>,
-    /// The same on the largest scaled scene (the warm target holds at every size; its cold
-    /// compile has no target).
-    pub compile_scaled: Option<CompileReport>,
+    /// The same on the largest scaled scene and on a [floor grid](floor_grid_scene) of as many
+    /// spheres (the warm target holds at every size of scene; their cold compiles have no
+    /// target); empty without scaled scenes.
+    pub compile_scaled: Vec<CompileReport>,
     /// The targets.
     pub targets: Vec<Target>,
     /// Total wall time of the bench, seconds.

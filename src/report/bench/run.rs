@@ -490,22 +490,28 @@ pub fn run(
         }),
         None => None,
     };
-    // The warm target holds at every size: measured on the largest scaled scene too.
-    let compile_scaled = match spec.primitives.iter().max() {
-        Some(&n) => Some({
-            let name = format!("scaled-{n}");
+    // The warm target holds at every size of scene: measured on the largest scaled scene (a
+    // wall, intersected exactly) and on a floor grid of as many spheres (culled by its BVH
+    // and cell lists) too.
+    let mut compile_scaled = Vec::new();
+    if let Some(&n) = spec.primitives.iter().max() {
+        let scenes = [
+            (format!("scaled-{n}"), scaled_scene(n)),
+            (format!("floor-grid-{n}"), floor_grid_scene(n)),
+        ];
+        for (name, scene) in scenes {
             progress(&format!("compile: cold and warm caches, {name}"));
-            let scene = (name.as_str(), scaled_scene(n).expect("validated"));
-            measure_compile(
+            let scene = (name.as_str(), scene.expect("validated"));
+            let found = &mut validation_problems;
+            compile_scaled.push(measure_compile(
                 spec,
                 cache_dir,
                 scene,
                 spec.scaled_size,
-                &mut validation_problems,
-            )?
-        }),
-        None => None,
-    };
+                found,
+            )?);
+        }
+    }
     let mut machine = machine_before;
     machine.load_after = Machine::now().load_before;
     let mut report = BenchReport {
