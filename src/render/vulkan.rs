@@ -53,8 +53,8 @@ pub struct VulkanRenderer {
     /// straight to its pipeline (the context would hash and compare the SPIR-V and the scene
     /// data, megabytes for large groups, on every render).
     pipelines: Mutex<HashMap<PipelineKey, Arc<GpuKernel>>>,
-    /// Kernels read from the cache folder ahead of their first render, with the time the read
-    /// took ([`VulkanRenderer::adopt`]).
+    /// Kernels read from the cache folder, or compiled, ahead of their first render, with the
+    /// time that took and where they came from ([`VulkanRenderer::adopt`]).
     read_ahead: Mutex<HashMap<SpirvKey, Ahead>>,
     cache_dir: Option<PathBuf>,
     /// The disk caches' problems so far, each once, in order.
