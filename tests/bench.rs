@@ -681,6 +681,7 @@ fn a_runner_wrong_by_the_oracle_fails_its_case() {
 fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
     let report = |cold_s: f64, warm_s: f64, warm_source| bench::CompileReport {
         cold_s,
+        cold_compiler_startup_s: 0.0,
         cold_compile_s: 0.0,
         cold_pipeline_s: 0.0,
         cold_warmup_s: 0.0,

@@ -716,3 +716,19 @@ fn glslangs_disassembler_is_not_linked_where_the_build_trims_it() {
     let found = me.windows(symbol.len()).any(|w| w == symbol);
     assert!(!found, "glslang's doc.cpp is linked");
 }
+
+#[test]
+fn the_compiler_starts_once_a_process() {
+    // glslang's built-in tables live while a compiler does: the process keeps one, started at
+    // its first compile, so later compiles (every kernel of a sweep) do not build them again.
+    let seed = Scene::seed();
+    codegen::compile(&kernel(&seed, Precision::F32, Variant::Specialised)).unwrap();
+    let first = codegen::compiler_startup().expect("started by the first compile");
+    codegen::compile_glsl(
+        "again",
+        "#version 450\nlayout(local_size_x = 1) in;\nvoid main() {}\n",
+    )
+    .unwrap();
+    codegen::compile(&kernel(&seed, Precision::F64, Variant::AllFeatures)).unwrap();
+    assert_eq!(codegen::compiler_startup(), Some(first), "started again");
+}

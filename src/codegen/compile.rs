@@ -38,7 +38,46 @@ pub fn compile_glsl(name: &str, source: &str) -> Result<Vec<u32>> {
     compile_glsl_options(name, source, false)
 }
 
+/// The first line of every generated kernel: glslang keeps its built-in symbol tables per
+/// version, so the compiler's start-up compiles a shader of this version.
+pub(super) const KERNEL_VERSION: &str = "#version 450\n";
+
+/// A compiler kept alive for the process, and how long its start-up took. glslang builds its
+/// built-in symbol tables (every stage's, for a version) at the first compile and drops them
+/// when shaderc releases its last compiler: with a compiler made and released per compile,
+/// every compile built them again, some 0.07 s of each (a kernel of the seed 0.12 s, 0.05 s
+/// without). `None` when no compiler could be made (each compile then reports why).
+static COMPILER: std::sync::OnceLock<Option<(shaderc::Compiler, std::time::Duration)>> =
+    std::sync::OnceLock::new();
+
+/// Makes the process's compiler and builds glslang's tables for the kernels' header, once.
+fn compiler_started() -> Option<&'static (shaderc::Compiler, std::time::Duration)> {
+    COMPILER
+        .get_or_init(|| {
+            let start = std::time::Instant::now();
+            let compiler = shaderc::Compiler::new().ok()?;
+            let warm = format!("{KERNEL_VERSION}layout(local_size_x = 1) in;\nvoid main() {{}}\n");
+            let _ = compiler.compile_into_spirv(
+                &warm,
+                shaderc::ShaderKind::Compute,
+                "start-up",
+                "main",
+                None,
+            );
+            Some((compiler, start.elapsed()))
+        })
+        .as_ref()
+}
+
+/// How long the compiler's start-up took in this process (glslang's built-in symbol tables for
+/// the kernels' version: a new process pays it once, at its first compile), or `None` before
+/// the first compile. [`compile`] and [`compile_glsl`] start it when it has not started.
+pub fn compiler_startup() -> Option<std::time::Duration> {
+    COMPILER.get()?.as_ref().map(|(_, took)| *took)
+}
+
 fn compile_glsl_options(name: &str, source: &str, debug_info: bool) -> Result<Vec<u32>> {
+    compiler_started();
     let compiler = shaderc::Compiler::new().map_err(|e| CodegenError::Init(e.to_string()))?;
     let mut options =
         shaderc::CompileOptions::new().map_err(|e| CodegenError::Init(e.to_string()))?;

@@ -204,7 +204,7 @@ fn header_code(
     en: Enabled,
 ) {
     let f64k = precision == Precision::F64;
-    o.push_str("#version 450\n");
+    o.push_str(super::compile::KERNEL_VERSION);
     o.push_str("#extension GL_GOOGLE_include_directive : enable\n");
     // driver_limits.glsl finds the lanes a SIMD-on-CPU driver runs past the workgroup.
     o.push_str("#extension GL_KHR_shader_subgroup_ballot : enable\n");

@@ -45,7 +45,7 @@ use std::collections::BTreeSet;
 
 use serde::{Deserialize, Serialize};
 
-pub use compile::{compile, compile_glsl, compile_with_debug_info, fits};
+pub use compile::{compile, compile_glsl, compile_with_debug_info, compiler_startup, fits};
 pub use error::{CodegenError, Result};
 pub use library::{
     DPOW_TEST_COMP, DTRIG_TEST_COMP, expand_includes, library_source, library_sources,

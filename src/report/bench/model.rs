@@ -441,9 +441,14 @@ impl Case {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompileReport {
     /// Scene to kernel ready with empty caches — ours and the driver's: the seed's kernel with
-    /// a loop bound no cache has seen ([`super::seed_new_to_every_cache`]) — GLSL generation,
-    /// shaderc, pipeline creation and the driver's deferred compile (the warm-up dispatch).
+    /// a loop bound no cache has seen ([`super::seed_new_to_every_cache`]) — as a new process
+    /// is: the compiler's start-up, GLSL generation, shaderc, pipeline creation and the
+    /// driver's deferred compile (the warm-up dispatch).
     pub cold_s: f64,
+    /// Of which the compiler's start-up (glslang's built-in symbol tables,
+    /// [`crate::codegen::compiler_startup`]), which a new process pays at its first compile: in
+    /// the bench's process it was paid before, so it is added here.
+    pub cold_compiler_startup_s: f64,
     /// Of which GLSL generation and shaderc.
     pub cold_compile_s: f64,
     /// Of which pipeline creation.

@@ -267,10 +267,11 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile ({}, scene to pipeline ready, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
+        "compile ({}, scene to pipeline ready as a new process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (the compiler's start-up {:.1} ms, generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
         k.scene,
         k.max_steps,
         k.cold_s,
+        k.cold_compiler_startup_s * 1e3,
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,
         k.cold_warmup_s * 1e3,

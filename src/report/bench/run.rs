@@ -414,8 +414,11 @@ pub(super) fn measure_compile(
     let warm = r.render(&scene, w, h, &settings, &mut |_, _| {})?;
     found.extend(problems(r.context()));
     let cache = dir.join(crate::render::PIPELINE_CACHE_FILE);
+    // This process's compiler started at its first compile; a new process pays that once.
+    let startup = crate::codegen::compiler_startup().unwrap_or_default();
     Ok(CompileReport {
-        cold_s: (cold.compile + cold.pipeline + cold.warmup).as_secs_f64(),
+        cold_s: (startup + cold.compile + cold.pipeline + cold.warmup).as_secs_f64(),
+        cold_compiler_startup_s: startup.as_secs_f64(),
         cold_compile_s: cold.compile.as_secs_f64(),
         cold_pipeline_s: cold.pipeline.as_secs_f64(),
         cold_warmup_s: cold.warmup.as_secs_f64(),
