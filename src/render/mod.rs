@@ -61,7 +61,7 @@ pub use cache::{
 pub use cpu::{render_cpu, render_cpu_bands, render_cpu_with};
 pub use kernels::CodegenError;
 #[doc(hidden)]
-pub use kernels::{builtin_uses, compile_glsl, runtime_flags, source_kernel};
+pub use kernels::{builtin_uses, compile_glsl, compiler_startup, runtime_flags, source_kernel};
 #[doc(hidden)]
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};

@@ -446,7 +446,7 @@ pub struct CompileReport {
     /// driver's deferred compile (the warm-up dispatch).
     pub cold_s: f64,
     /// Of which the compiler's start-up (glslang's built-in symbol tables,
-    /// [`crate::codegen::compiler_startup`]), which a new process pays at its first compile: in
+    /// [`crate::render::compiler_startup`]), which a new process pays at its first compile: in
     /// the bench's process it was paid before, so it is added here.
     pub cold_compiler_startup_s: f64,
     /// Of which GLSL generation and shaderc.

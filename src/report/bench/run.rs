@@ -415,7 +415,7 @@ pub(super) fn measure_compile(
     found.extend(problems(r.context()));
     let cache = dir.join(crate::render::PIPELINE_CACHE_FILE);
     // This process's compiler started at its first compile; a new process pays that once.
-    let startup = crate::codegen::compiler_startup().unwrap_or_default();
+    let startup = crate::render::compiler_startup().unwrap_or_default();
     Ok(CompileReport {
         cold_s: (startup + cold.compile + cold.pipeline + cold.warmup).as_secs_f64(),
         cold_compiler_startup_s: startup.as_secs_f64(),
