@@ -280,6 +280,17 @@ fn the_cpu_port_draws_the_seed_and_the_scaled_scenes_right_by_the_oracle() {
     assert_eq!(bench::CpuPort::spheres(15), None, "not a square");
 }
 
+/// A render of `scene` at 33×21 with the default settings (the cache tests' picture).
+fn small(r: &VulkanRenderer, scene: &Scene) -> sdfmarch::render::Rendered {
+    r.render(scene, 33, 21, &VulkanSettings::default(), &mut |_, _| {})
+        .unwrap()
+}
+
+/// `f` run on a thread of its own (as `render` reads or compiles a kernel ahead).
+fn on_another_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    std::thread::scope(|t| t.spawn(f).join().unwrap())
+}
+
 #[test]
 fn a_second_renderer_on_the_cache_folder_skips_compilation() {
     let dir = tempfile::tempdir().unwrap();
@@ -349,17 +360,13 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     let scene = Scene::seed();
     let s = VulkanSettings::default();
     let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
-    let a = first.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let a = small(&first, &scene);
     drop(first);
-    let ahead = std::thread::scope(|t| {
-        t.spawn(|| VulkanRenderer::read_ahead(dir.path(), &scene, &s))
-            .join()
-            .unwrap()
-    });
+    let ahead = on_another_thread(|| VulkanRenderer::read_ahead(dir.path(), &scene, &s));
     let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     second.adopt(ahead);
     let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
-    let b = second.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let b = small(&second, &scene);
     assert_eq!(b.kernel_source, Some(KernelSource::Disk));
     assert_eq!(
         sdfmarch::codegen::kernels_generated_on_this_thread(),
@@ -374,7 +381,7 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     second.adopt(VulkanRenderer::read_ahead(dir.path(), &scene, &f64s));
     let other = bench::scaled_scene(16).unwrap();
     second.adopt(VulkanRenderer::read_ahead(dir.path(), &other, &s));
-    let c = second.render(&other, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let c = small(&second, &other);
     assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
     assert!(second.cache_warning().is_none());
     drop(second);
@@ -392,7 +399,7 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     third.adopt(ahead);
     let warning = third.cache_warning().expect("the damaged entry reported");
     assert!(warning.contains("damaged"), "{warning}");
-    let d = third.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let d = small(&third, &scene);
     assert_eq!(d.kernel_source, Some(KernelSource::Compiled));
     assert_eq!(a.frame, d.frame);
     let report = sdfmarch::gpu::teardown(third.into_context());
@@ -411,7 +418,7 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
         &s,
     ));
     assert!(plain.cache_warning().is_none());
-    let e = plain.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let e = small(&plain, &scene);
     assert_eq!(e.kernel_source, Some(KernelSource::Compiled));
 }
 
@@ -423,15 +430,11 @@ fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
     let dir = tempfile::tempdir().unwrap();
     let scene = Scene::seed();
     let s = VulkanSettings::default();
-    let ahead = std::thread::scope(|t| {
-        t.spawn(|| VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s))
-            .join()
-            .unwrap()
-    });
+    let ahead = on_another_thread(|| VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s));
     let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     first.adopt(ahead);
     let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
-    let a = first.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let a = small(&first, &scene);
     assert_eq!(a.kernel_source, Some(KernelSource::Compiled));
     assert!(
         a.compile > std::time::Duration::ZERO,
@@ -447,18 +450,16 @@ fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
     let again = VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s);
     let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     second.adopt(again);
-    let b = second.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let b = small(&second, &scene);
     assert_eq!(b.kernel_source, Some(KernelSource::Disk));
     assert_eq!(a.frame, b.frame);
     drop(second);
     // Without a cache folder: compiled ahead all the same, and taken by a plain renderer.
     let plain = VulkanRenderer::new(&options()).unwrap();
-    plain.adopt(std::thread::scope(|t| {
-        t.spawn(|| VulkanRenderer::compile_ahead(None, &scene, &s))
-            .join()
-            .unwrap()
+    plain.adopt(on_another_thread(|| {
+        VulkanRenderer::compile_ahead(None, &scene, &s)
     }));
-    let c = plain.render(&scene, 33, 21, &s, &mut |_, _| {}).unwrap();
+    let c = small(&plain, &scene);
     assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
     assert_eq!(
         sdfmarch::codegen::kernels_generated_on_this_thread(),

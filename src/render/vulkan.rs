@@ -137,8 +137,7 @@ impl VulkanRenderer {
     pub fn read_ahead(dir: &Path, scene: &Scene, settings: &VulkanSettings) -> KernelReadAhead {
         let start = Instant::now();
         let key = spirv_key(scene, settings);
-        let file_key = kernel_cache_key(&key);
-        let read = load_kernel(&kernel_cache_file(dir, &file_key), &file_key);
+        let read = read_kernel(dir, key);
         KernelReadAhead {
             key,
             read,
@@ -311,12 +310,7 @@ impl VulkanRenderer {
         key: SpirvKey,
         scene: &Scene,
     ) -> Result<(Arc<CompiledKernel>, KernelSource)> {
-        let file_key = kernel_cache_key(&key);
-        let file = self
-            .cache_dir
-            .as_ref()
-            .map(|d| kernel_cache_file(d, &file_key));
-        let cached = match file.as_ref().map(|f| load_kernel(f, &file_key)) {
+        let cached = match self.cache_dir.as_ref().map(|d| read_kernel(d, key)) {
             Some(Ok(k)) => k,
             Some(Err(why)) => {
                 self.warn(why);
@@ -604,6 +598,12 @@ fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
         data: kernel.data.into(),
         flags: codegen::runtime_flags(&analysis, scene),
     })
+}
+
+/// The kernel under `key` in the cache folder `dir` ([`load_kernel`]).
+fn read_kernel(dir: &Path, key: SpirvKey) -> std::result::Result<Option<CompiledKernel>, String> {
+    let file_key = kernel_cache_key(&key);
+    load_kernel(&kernel_cache_file(dir, &file_key), &file_key)
 }
 
 /// Saves a compiled kernel to the cache folder `dir` under `key`; why it could not be, if so.

@@ -384,8 +384,8 @@ fn compile_nonce() -> u32 {
     1 + (mixed % u64::from(COMPILE_NONCES)) as u32
 }
 
-/// Compiles and renders `scene` (the seed or a scaled scene, `name`), new to every cache
-/// ([`seed_new_to_every_cache`]), with an empty cache folder, then again with a new renderer on
+/// Compiles and renders `scene` (the seed or a scaled scene, `name`, already new to every cache:
+/// [`seed_new_to_every_cache`]), with an empty cache folder, then again with a new renderer on
 /// the same folder (what a second process sees).
 pub(super) fn measure_compile(
     spec: &BenchSpec,
@@ -394,11 +394,6 @@ pub(super) fn measure_compile(
     (w, h): (u32, u32),
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
-    let scene = if name == "seed" {
-        new_to_every_cache(scene, compile_nonce())
-    } else {
-        new_to_every_cache_anyhow(scene, compile_nonce())
-    };
     let settings = VulkanSettings {
         workgroup: spec.workgroup,
         tile: spec.tile,
@@ -488,7 +483,7 @@ pub fn run(
     let compile = match spec.seed_size {
         Some(size) => Some({
             progress("compile: cold and warm caches");
-            let seed = ("seed", Scene::seed());
+            let seed = ("seed", seed_new_to_every_cache(compile_nonce()));
             measure_compile(spec, cache_dir, seed, size, &mut validation_problems)?
         }),
         None => None,
@@ -504,7 +499,8 @@ pub fn run(
         ];
         for (name, scene) in scenes {
             progress(&format!("compile: cold and warm caches, {name}"));
-            let scene = (name.as_str(), scene.expect("validated"));
+            let scene = new_to_every_cache_anyhow(scene.expect("validated"), compile_nonce());
+            let scene = (name.as_str(), scene);
             let found = &mut validation_problems;
             compile_scaled.push(measure_compile(
                 spec,
