@@ -15,6 +15,13 @@
 //!     float pad;                   // 44
 //! };
 //! layout(std430, set = 0, binding = 0) writeonly buffer Out { PixelRecord px[]; };
+//! // or, in a kernel whose render needs no more than colour, steps and outcome
+//! // (SDF_COLOUR_RECORD, RecordLayout::Colour):
+//! struct ColourRecord {            // std430: 16 bytes
+//!     vec3 rgb;                    // offset 0
+//!     uint ends;                   // 12: steps << 2 | outcome
+//! };
+//! layout(std430, set = 0, binding = 0) writeonly buffer Out { ColourRecord px[]; };
 //! layout(push_constant) uniform Push {
 //!     uvec2 tile_origin; uvec2 tile_size; uvec2 image_size; uint flags; uint pad;
 //! } pc;
@@ -27,6 +34,107 @@
 
 /// Bytes of one [`PixelRecord`].
 pub const PIXEL_RECORD_BYTES: u64 = 48;
+
+/// Bytes of one [`ColourRecord`].
+pub const COLOUR_RECORD_BYTES: u64 = 16;
+
+/// The record a kernel writes for each pixel: the whole [`PixelRecord`], or only what a render
+/// of colour needs ([`ColourRecord`]: colour, steps and how the ray ended, a third of the bytes).
+/// The host reads a kernel's layout from its SPIR-V (the array stride of its output buffer), so
+/// a kernel and the code that decodes its records cannot disagree.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RecordLayout {
+    /// [`PixelRecord`]: every channel of a [`crate::frame::Frame`].
+    #[default]
+    Full,
+    /// [`ColourRecord`]: colour, steps and outcome; no depth, normal or material.
+    Colour,
+}
+
+impl RecordLayout {
+    /// Bytes of one record.
+    pub fn bytes(self) -> u64 {
+        match self {
+            RecordLayout::Full => PIXEL_RECORD_BYTES,
+            RecordLayout::Colour => COLOUR_RECORD_BYTES,
+        }
+    }
+
+    /// The layout whose records are `bytes` long, if any.
+    pub fn of_stride(bytes: u64) -> Option<RecordLayout> {
+        [RecordLayout::Full, RecordLayout::Colour]
+            .into_iter()
+            .find(|l| l.bytes() == bytes)
+    }
+
+    /// `full` or `colour`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RecordLayout::Full => "full",
+            RecordLayout::Colour => "colour",
+        }
+    }
+}
+
+/// One pixel as a [`RecordLayout::Colour`] kernel writes it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ColourRecord {
+    /// Linear RGB.
+    pub rgb: [f32; 3],
+    /// `steps << COLOUR_RECORD_STEP_SHIFT | outcome` (steps are at most a million, so they fit).
+    pub ends: u32,
+}
+
+/// Bits of [`ColourRecord::ends`] below the steps: the outcome's code.
+pub const COLOUR_RECORD_STEP_SHIFT: u32 = 2;
+
+impl ColourRecord {
+    /// Decodes one record from its [`COLOUR_RECORD_BYTES`] bytes (little-endian).
+    ///
+    /// # Panics
+    ///
+    /// When `c` is shorter than a record.
+    pub fn decode(c: &[u8]) -> ColourRecord {
+        let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
+        let f = |i: usize| f32::from_bits(w(i));
+        ColourRecord {
+            rgb: [f(0), f(1), f(2)],
+            ends: w(3),
+        }
+    }
+
+    /// The record's bytes as the kernel writes them: the inverse of [`ColourRecord::decode`].
+    pub fn encode(&self) -> [u8; COLOUR_RECORD_BYTES as usize] {
+        let words = [
+            self.rgb[0].to_bits(),
+            self.rgb[1].to_bits(),
+            self.rgb[2].to_bits(),
+            self.ends,
+        ];
+        let mut out = [0u8; COLOUR_RECORD_BYTES as usize];
+        for (o, w) in out.chunks_exact_mut(4).zip(words) {
+            o.copy_from_slice(&w.to_le_bytes());
+        }
+        out
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u32 {
+        self.ends >> COLOUR_RECORD_STEP_SHIFT
+    }
+
+    /// How the ray ended, as [`PixelRecord::outcome`] codes it.
+    pub fn outcome(&self) -> u32 {
+        self.ends & ((1 << COLOUR_RECORD_STEP_SHIFT) - 1)
+    }
+
+    /// The colour with the alpha a [`PixelRecord`] has: 1 on a hit, 0 elsewhere.
+    pub fn rgba(&self) -> [f32; 4] {
+        let [r, g, b] = self.rgb;
+        [r, g, b, if self.outcome() == 0 { 1.0 } else { 0.0 }]
+    }
+}
 
 /// One pixel as the kernel writes it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -192,5 +300,23 @@ mod tests {
         let bytes = r.encode();
         assert_eq!(PixelRecord::decode(&bytes), r);
         assert_eq!(&bytes[20..24], &3u32.to_le_bytes(), "steps at byte 20");
+    }
+
+    #[test]
+    fn a_colour_record_decodes_from_what_it_encodes_and_unpacks_its_ends() {
+        for (steps, outcome, alpha) in [(0, 0, 1.0), (1_000_000, 2, 0.0), (7, 3, 0.0), (3, 1, 0.0)]
+        {
+            let r = ColourRecord {
+                rgb: [0.25, -1.5, f32::MAX],
+                ends: steps << COLOUR_RECORD_STEP_SHIFT | outcome,
+            };
+            let bytes = r.encode();
+            assert_eq!(ColourRecord::decode(&bytes), r);
+            assert_eq!((r.steps(), r.outcome()), (steps, outcome));
+            assert_eq!(r.rgba(), [0.25, -1.5, f32::MAX, alpha]);
+        }
+        assert_eq!(RecordLayout::of_stride(16), Some(RecordLayout::Colour));
+        assert_eq!(RecordLayout::of_stride(48), Some(RecordLayout::Full));
+        assert_eq!(RecordLayout::of_stride(32), None);
     }
 }

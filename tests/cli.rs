@@ -749,3 +749,42 @@ fn png_compression_keeps_the_pixels_and_is_refused_where_no_png_is_written() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("EXR"), "{}", text(&o));
 }
+
+/// `render` of a PNG alone has the kernel write colour records (colour, steps, outcome), and
+/// a render whose outputs need more (heat maps of depth, an EXR) the full record: the PNGs of
+/// both are the same bytes, and so are the counts the summary prints.
+#[test]
+fn a_png_render_writes_colour_records_and_draws_what_the_full_record_draws() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = scene_path("seed.ron");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", seed.as_str(), "--size", "64x48"];
+        args.extend_from_slice(extra);
+        let o = sdfmarch(dir.path(), &args);
+        assert!(o.status.success(), "{}", text(&o));
+        // "(N hit, M missed, K out of steps)"
+        let out = text(&o);
+        let line = out
+            .lines()
+            .find(|l| l.contains(" hit, "))
+            .unwrap()
+            .to_string();
+        let at = line.find(" hit, ").unwrap();
+        let open = line[..at].rfind('(').unwrap();
+        let close = open + line[open..].find(')').unwrap();
+        line[open..=close].to_string()
+    };
+    let colour = run(&["-o", "a.png"]);
+    let full = run(&["-o", "b.png", "--aov", "depth"]);
+    assert_eq!(colour, full, "the summary's counts");
+    let a = std::fs::read(dir.path().join("a.png")).unwrap();
+    assert_eq!(a, std::fs::read(dir.path().join("b.png")).unwrap());
+    run(&["-o", "c.exr"]);
+    let exr = image::open(dir.path().join("c.exr")).unwrap().to_rgba32f();
+    assert_eq!((exr.width(), exr.height()), (64, 48));
+    // Two kernels in the cache: the colour record's and the full record's.
+    let kernels = std::fs::read_dir(dir.path().join(".cache/kernels/spirv"))
+        .map(|d| d.count())
+        .unwrap_or(0);
+    assert_eq!(kernels, 2, "one kernel per record");
+}

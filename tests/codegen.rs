@@ -732,3 +732,34 @@ fn the_compiler_starts_once_a_process() {
     codegen::compile(&kernel(&seed, Precision::F64, Variant::AllFeatures)).unwrap();
     assert_eq!(codegen::compiler_startup(), Some(first), "started again");
 }
+
+/// A kernel made to write colour records says so, compiles in both precisions, and keeps its
+/// full record when it carries diagnostics (written to the full record's alpha); a GLSL kernel of
+/// the caller's gets the define after its `#version` line.
+#[test]
+fn the_colour_record_is_one_define_and_diagnostics_keep_the_full_record() {
+    for p in PRECISIONS {
+        let full = kernel(&Scene::seed(), p, Variant::Specialised);
+        assert_eq!(full.record_layout(), abi::RecordLayout::Full);
+        let colour = full.clone().with_colour_record();
+        assert_eq!(colour.record_layout(), abi::RecordLayout::Colour);
+        assert_eq!(colour.clone().with_colour_record(), colour, "applied once");
+        assert_eq!(
+            full.clone().with_record_layout(abi::RecordLayout::Full),
+            full
+        );
+        let words = codegen::compile(&colour).unwrap_or_else(|e| panic!("{p}: {e}"));
+        assert_ne!(words, codegen::compile(&full).unwrap());
+        let diagnostics = full.with_diagnostics().with_colour_record();
+        assert_eq!(diagnostics.record_layout(), abi::RecordLayout::Full);
+    }
+    let source = "// a comment\n#version 450\nvoid main() {}\n";
+    assert_eq!(
+        codegen::source_with_record_layout(source, abi::RecordLayout::Colour),
+        "// a comment\n#version 450\n#define SDF_COLOUR_RECORD\nvoid main() {}\n"
+    );
+    assert_eq!(
+        codegen::source_with_record_layout(source, abi::RecordLayout::Full),
+        source
+    );
+}

@@ -631,3 +631,68 @@ fn renders_at_once_on_one_context_share_its_buffers() {
     drop(kernel);
     assert_clean(teardown(ctx));
 }
+
+/// A kernel writing colour records (the test pattern with `SDF_COLOUR_RECORD`): the host reads
+/// the layout from its SPIR-V, decodes frames without surface channels, whole or streamed, and
+/// refuses to hand out its records as PixelRecords; a record of a size the ABI does not define
+/// is refused when the pipeline is made.
+#[test]
+fn a_colour_record_kernel_is_read_by_its_stride_and_decoded_into_colour_only_frames() {
+    let ctx = context(true);
+    let source = sdfmarch::codegen::source_with_record_layout(TEST_PATTERN, RecordLayout::Colour);
+    let words = sdfmarch::codegen::compile_glsl("test_pattern.comp", &source).unwrap();
+    let kernel = ctx.pipeline(&words, [8, 8]).unwrap();
+    assert_eq!(kernel.record_layout(), RecordLayout::Colour);
+    assert_eq!(
+        ctx.pipeline(&spirv(), [8, 8]).unwrap().record_layout(),
+        RecordLayout::Full
+    );
+    let config = DispatchConfig {
+        tile: [16, 8],
+        tiles_per_batch: 3,
+        in_flight: 2,
+        flags: 0,
+    };
+    let (w, h) = (37, 21);
+    let check = |f: &sdfmarch::frame::Frame, what: &str| {
+        assert!(!f.has_surface(), "{what}");
+        assert_eq!((f.width, f.height), (w, h), "{what}");
+        for y in 0..h {
+            for x in 0..w {
+                let want = expected(x, y);
+                let i = f.index(x, y);
+                let alpha = if want.outcome == 0 { 1.0 } else { 0.0 };
+                let [r, g, b, _] = want.rgba;
+                assert_eq!(f.color[i], [r, g, b, alpha], "{what}: ({x}, {y})");
+                assert_eq!(f.steps[i], want.steps, "{what}: ({x}, {y})");
+                assert_eq!(f.outcome[i] as u32, want.outcome, "{what}: ({x}, {y})");
+            }
+        }
+    };
+    let frame = ctx
+        .render_frame(&kernel, w, h, &config, &mut |_, _| {})
+        .unwrap();
+    assert_eq!(frame.plan.record, RecordLayout::Colour);
+    assert_eq!(frame.plan.tile_bytes, 16 * 8 * COLOUR_RECORD_BYTES);
+    check(&frame.frame, "render_frame");
+    let mut whole = Collect::new(w, h);
+    let mut rows = Assembler::new(w, 0..h, &mut whole);
+    ctx.render_stream(&kernel, w, h, 0..h, &config, &mut rows, &mut |_, _| {})
+        .unwrap();
+    rows.finish().unwrap();
+    check(&whole.into_frame(), "render_stream");
+    let refused = ctx
+        .render(&kernel, w, h, &config, &mut |_, _| {})
+        .unwrap_err();
+    assert!(refused.to_string().contains("render_frame"), "{refused}");
+
+    let odd = "#version 450\nlayout(local_size_x_id = 0, local_size_y_id = 1) in;\n\
+        struct R { vec4 a; vec4 b; };\n\
+        layout(std430, set = 0, binding = 0) writeonly buffer Out { R px[]; };\n\
+        void main() { px[gl_GlobalInvocationID.x].a = vec4(1.0); }\n";
+    let words = sdfmarch::codegen::compile_glsl("odd.comp", odd).unwrap();
+    let err = ctx.pipeline(&words, [8, 8]).unwrap_err().to_string();
+    assert!(err.contains("array stride is 32 bytes"), "{err}");
+    drop((kernel, frame));
+    assert_clean(teardown(ctx));
+}

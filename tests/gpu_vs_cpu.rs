@@ -7,7 +7,7 @@
 use sdfmarch::codegen::Variant;
 use sdfmarch::frame::diff::{DiffStats, diff};
 use sdfmarch::gpu::teardown;
-use sdfmarch::render::{VulkanRenderer, VulkanSettings};
+use sdfmarch::render::{RecordLayout, VulkanRenderer, VulkanSettings};
 use sdfmarch::scene::{Node, Scene, builder};
 use sdfmarch::testing::catalog;
 use sdfmarch::{Precision, cpu};
@@ -203,6 +203,72 @@ fn tile_and_workgroup_sizes_do_not_change_the_image() {
             "tile {tile:?} workgroup {wg:?} changed the image: {}",
             diff(&base, &f, 0.0).unwrap().summary()
         );
+    }
+    assert_clean_teardown(r);
+}
+
+/// The colour record (what `sdfmarch render` of a PNG writes: a third of the bytes) draws the
+/// full record's picture bit for bit — colour, steps, outcome — for every example scene (f32,
+/// and the seed in f64 and in the other two variants) and for a grid of spheres the kernel culls
+/// through its scene data; its frames hold no surface channels.
+#[test]
+fn the_colour_record_draws_the_full_records_picture_without_its_surface() {
+    let r = renderer();
+    let grid = Scene::from_ron_str(&common::sphere_grid(300), "grid.ron").unwrap();
+    let mut cases: Vec<(String, Scene, Precision, Variant)> = common::example_scenes()
+        .into_iter()
+        .map(|(name, scene)| (name, scene, Precision::F32, Variant::Specialised))
+        .collect();
+    cases.push((
+        "sphere grid".into(),
+        grid,
+        Precision::F32,
+        Variant::Specialised,
+    ));
+    for (p, v) in [
+        (Precision::F64, Variant::Specialised),
+        (Precision::F32, Variant::AllFeatures),
+        (Precision::F32, Variant::Naive),
+    ] {
+        cases.push(("seed".into(), Scene::seed(), p, v));
+    }
+    for (name, scene, precision, variant) in cases {
+        let render = |record| {
+            let s = VulkanSettings {
+                precision,
+                variant,
+                record,
+                tile: [32, 16],
+                ..VulkanSettings::default()
+            };
+            r.render(&scene, 61, 37, &s, &mut |_, _| {}).unwrap().frame
+        };
+        let full = render(RecordLayout::Full);
+        let colour = render(RecordLayout::Colour);
+        let what = format!("{name} {precision} {variant:?}");
+        assert!(full.has_surface() && !colour.has_surface(), "{what}");
+        assert!(
+            colour.depth.is_empty() && colour.material.is_empty(),
+            "{what}"
+        );
+        for i in 0..full.len() {
+            let same = full.color[i].map(f32::to_bits) == colour.color[i].map(f32::to_bits)
+                && full.steps[i] == colour.steps[i]
+                && full.outcome[i] == colour.outcome[i];
+            assert!(
+                same,
+                "{what}: pixel ({}, {}): full {:?} {} {:?}, colour {:?} {} {:?}",
+                i % 61,
+                i / 61,
+                full.color[i],
+                full.steps[i],
+                full.outcome[i],
+                colour.color[i],
+                colour.steps[i],
+                colour.outcome[i]
+            );
+        }
+        assert!(full.outcome_counts()[0] > 0, "{what}: something is hit");
     }
     assert_clean_teardown(r);
 }

@@ -12,8 +12,8 @@ use std::path::Path;
 use std::process::Output;
 
 use sdfmarch::Precision;
-use sdfmarch::abi::PixelRecord;
 use sdfmarch::codegen::Variant;
+use sdfmarch::frame::Frame;
 use sdfmarch::gpu::{GpuOptions, teardown};
 use sdfmarch::render::VulkanRenderer;
 use sdfmarch::render::tuning::{
@@ -48,17 +48,9 @@ fn assert_clean_teardown(r: VulkanRenderer) {
     assert!(report.is_clean(), "teardown: {report}");
 }
 
-fn bits(r: &PixelRecord) -> [u32; 8] {
-    [
-        r.rgba[0].to_bits(),
-        r.rgba[1].to_bits(),
-        r.rgba[2].to_bits(),
-        r.rgba[3].to_bits(),
-        r.t.to_bits(),
-        r.steps,
-        r.material,
-        r.outcome,
-    ]
+fn bits(f: &Frame, i: usize) -> [u32; 6] {
+    let [r, g, b, a] = f.color[i].map(f32::to_bits);
+    [r, g, b, a, f.steps[i], f.outcome[i] as u32]
 }
 
 #[test]
@@ -80,14 +72,16 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
     );
 
     // Every render, as the sweep sees it: the first is the default's (the reference).
-    let mut first: Option<(Configuration, Vec<[u32; 8]>)> = None;
+    let mut first: Option<(Configuration, Vec<[u32; 6]>)> = None;
     let mut renders: HashMap<Configuration, usize> = HashMap::new();
     let mut differing = Vec::new();
     let mut last_done = 0;
     let p = profile::run(&r, &scene, "seed", &spec, &mut |o| {
         assert_eq!(o.done, last_done + 1, "renders are reported in order");
         last_done = o.done;
-        let b: Vec<[u32; 8]> = o.render.records.iter().map(bits).collect();
+        let f = &o.render.frame;
+        assert!(!f.has_surface(), "the sweep times the colour record");
+        let b: Vec<[u32; 6]> = (0..f.len()).map(|i| bits(f, i)).collect();
         let (c0, reference) = first.get_or_insert_with(|| (o.config, b.clone()));
         assert_eq!(*c0, default, "the default configuration renders first");
         let n = reference.iter().zip(&b).filter(|(x, y)| x != y).count();
@@ -102,7 +96,7 @@ fn a_sweep_times_every_configuration_and_never_changes_the_image() {
 
     // The image is a real picture (hits and misses), so equality is not trivially true.
     let (_, reference) = first.as_ref().unwrap();
-    let hits = reference.iter().filter(|b| b[7] == 0).count();
+    let hits = reference.iter().filter(|b| b[5] == 0).count();
     assert!(
         hits > 100 && hits < reference.len() - 100,
         "{hits} hits of {}",

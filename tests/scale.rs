@@ -76,35 +76,44 @@ fn peak_rss_kib(mut cmd: Command) -> (u64, std::process::ExitStatus) {
 
 #[test]
 fn a_large_render_streams_its_image_within_a_bounded_resident_set() {
-    // 8192x1024: the whole-frame path held ~60 B a pixel (records and frame), ~540 MB here;
-    // streaming holds the rows in flight: the bound is 256 MiB for the process, driver included.
-    const BOUND_KIB: u64 = 256 * 1024;
+    // 8192 pixels wide: the whole-frame path held ~60 B a pixel (records and frame), ~540 MB at
+    // 1024 rows; streaming holds the rows in flight (one row of tiles, 256 rows: 8192 × 256 ×
+    // 41 B = 86 MB with every channel, as an EXR needs, half that for a PNG's colour-only
+    // frame), so three times the rows cost no more, and the process stays within a bound,
+    // driver included (measured at stop 31, lavapipe: PNG 174 MiB, EXR 250 MiB, 264 MiB when
+    // LLVM compiles the kernel in the process).
+    const SLACK_KIB: u64 = 32 * 1024;
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("sphere.ron"), SPHERE).unwrap();
-    for out in ["big.png", "big.exr"] {
-        let mut cmd = sdfmarch();
-        cmd.current_dir(dir.path()).args([
-            "render",
-            "sphere.ron",
-            "--size",
-            "8192x1024",
-            "-o",
-            out,
-        ]);
-        let (kib, status) = peak_rss_kib(cmd);
-        assert!(status.success(), "render -o {out}: {status}");
-        assert!(kib > 0, "no VmHWM read for the child");
+    for (out, bound_mib) in [("big.png", 256), ("big.exr", 320)] {
+        let peak = |rows: u32| {
+            let mut cmd = sdfmarch();
+            let size = format!("8192x{rows}");
+            cmd.current_dir(dir.path())
+                .args(["render", "sphere.ron", "--size", &size, "-o", out]);
+            let (kib, status) = peak_rss_kib(cmd);
+            assert!(status.success(), "render {size} -o {out}: {status}");
+            assert!(kib > 0, "no VmHWM read for the child");
+            let len = std::fs::metadata(dir.path().join(out)).unwrap().len();
+            assert!(len > 0, "{out} is empty");
+            kib
+        };
+        let (short, tall) = (peak(512), peak(1536));
         assert!(
-            kib <= BOUND_KIB,
-            "render 8192x1024 -o {out}: peak RSS {} MiB > {} MiB",
-            kib / 1024,
-            BOUND_KIB / 1024
+            tall <= short + SLACK_KIB,
+            "-o {out}: peak RSS {} MiB at 8192x1536 against {} MiB at 8192x512: the memory \
+             grows with the rows",
+            tall / 1024,
+            short / 1024
         );
-        let len = std::fs::metadata(dir.path().join(out)).unwrap().len();
-        assert!(len > 0, "{out} is empty");
+        assert!(
+            tall <= bound_mib * 1024,
+            "render 8192x1536 -o {out}: peak RSS {} MiB > {bound_mib} MiB",
+            tall / 1024
+        );
     }
     let img = image::open(dir.path().join("big.png")).unwrap();
-    assert_eq!((img.width(), img.height()), (8192, 1024));
+    assert_eq!((img.width(), img.height()), (8192, 1536));
 }
 
 #[test]

@@ -160,5 +160,5 @@ void main() {
         rec.normal = vec3(0.0);
         rec.outcome = 3u;
     }
-    px[local.y * pc.tile_size.x + local.x] = rec;
+    write_record(local.y * pc.tile_size.x + local.x, rec);
 }

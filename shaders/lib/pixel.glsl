@@ -7,8 +7,13 @@
 // SDF_DIAGNOSTICS the alpha
 // channel carries the pixel's diagnostics instead (2 * overshoots + normal fallback). A pixel whose
 // loops the driver cut short (driver_limits.glsl) is written as OUTCOME_LOOP_LIMIT, magenta, not
-// as the picture it could not finish.
+// as the picture it could not finish. With SDF_COLOUR_RECORD only the colour, steps and outcome
+// are written (abi.glsl's write_record).
 #include "driver_limits.glsl"
+
+#if defined(SDF_COLOUR_RECORD) && defined(SDF_DIAGNOSTICS)
+#error "the diagnostics are written to the full record's alpha: SDF_COLOUR_RECORD has none"
+#endif
 
 void main() {
     if (outside_workgroup()) {
@@ -58,5 +63,5 @@ void main() {
         rec.normal = vec3(0.0);
         rec.outcome = OUTCOME_LOOP_LIMIT;
     }
-    px[local.y * pc.tile_size.x + local.x] = rec;
+    write_record(local.y * pc.tile_size.x + local.x, rec);
 }

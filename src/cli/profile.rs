@@ -128,7 +128,8 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     let configs = profile::configurations(renderer.context(), &spec)
         .with_context(|| format!("checking the sweep on {}", info.name))?;
     eprintln!(
-        "profiling {name} at {w}x{h} on {} ({} {}): {} configurations, {} warm-up + {} timed renders each",
+        "profiling {name} at {w}x{h} on {} ({} {}): {} configurations, {} warm-up + {} timed renders each, \
+         the kernel writing the colour record a PNG render writes",
         info.name,
         info.driver_name,
         info.driver_info,

@@ -19,7 +19,7 @@ use sdfmarch::frame::part::{PartHeader, shard_rows, shard_tiles, write_part};
 use sdfmarch::frame::stream::{Assembler, BandSink, Collect, Stats, Tee};
 use sdfmarch::gpu::GpuOptions;
 use sdfmarch::render::{
-    Backend, KernelSource, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
+    Backend, KernelSource, RecordLayout, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
     render_cpu_bands, render_multi, tuning, workgroup_note,
 };
 use sdfmarch::report::common::schema;
@@ -456,6 +456,19 @@ impl VulkanJob {
     }
 }
 
+/// The record the kernel writes: only colour, steps and outcome
+/// ([`RecordLayout::Colour`], a third of the bytes) when every output is a PNG of the image and
+/// its statistics; the whole record for an EXR (which holds depth, normal and material), heat
+/// maps, `--frame` and `--shard`'s partial frame file.
+fn record_for(args: &RenderArgs) -> RecordLayout {
+    let png = output::image_format(&args.output_path()).is_ok_and(|f| f == image::ImageFormat::Png);
+    if png && args.aov.is_empty() && args.frame.is_none() && args.shard.is_none() {
+        RecordLayout::Colour
+    } else {
+        RecordLayout::Full
+    }
+}
+
 /// Opens the device, runs the error-budget study (`--max-error`) and applies the tuning cache.
 fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
     let (w, h) = args.size;
@@ -483,7 +496,7 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         ),
     };
     let info = renderer.context().info().clone();
-    let mut settings = vulkan_settings(&args.gpu, args.precision);
+    let mut settings = vulkan_settings(args);
     let study_start = Instant::now();
     let user = super::budget::UserDispatch {
         workgroup: args.gpu.workgroup.map(|(x, y)| [x, y]),
@@ -519,7 +532,7 @@ fn open_reading_ahead(
     options: &GpuOptions,
     cache: Option<PathBuf>,
 ) -> Result<VulkanRenderer> {
-    let settings = vulkan_settings(&args.gpu, args.precision);
+    let settings = vulkan_settings(args);
     let studied = args.budget.max_error.is_some();
     if studied && cache.is_none() {
         return VulkanRenderer::new(options).context("opening the Vulkan device");
@@ -664,9 +677,11 @@ fn render_multi_job(
     })
 }
 
-fn vulkan_settings(a: &GpuArgs, precision: Precision) -> VulkanSettings {
+fn vulkan_settings(args: &RenderArgs) -> VulkanSettings {
+    let a = &args.gpu;
     VulkanSettings {
-        precision,
+        precision: args.precision,
+        record: record_for(args),
         variant: a.kernel.unwrap_or(Variant::Specialised),
         workgroup: a
             .workgroup

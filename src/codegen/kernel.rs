@@ -29,6 +29,8 @@ pub const PRECISE_ON: &str = "#define PRECISE precise\n";
 pub const PRECISE_OFF: &str = "#define PRECISE\n";
 /// The line [`Kernel::with_diagnostics`] adds after [`PRECISE_ON`] (or [`PRECISE_OFF`]).
 pub const DIAGNOSTICS_ON: &str = "#define SDF_DIAGNOSTICS\n";
+/// The line [`Kernel::with_colour_record`] adds after [`PRECISE_ON`] (or [`PRECISE_OFF`]).
+pub const COLOUR_RECORD_ON: &str = "#define SDF_COLOUR_RECORD\n";
 /// The line [`Kernel::without_trig_reduction`] adds after the `PRECISE` line.
 pub const NO_TRIG_REDUCTION: &str = "#define SDF_NO_TRIG_REDUCTION\n";
 /// The f32 trig defines of a kernel, and what [`Kernel::with_spec_minimum_trig`] puts instead.

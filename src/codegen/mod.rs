@@ -53,7 +53,7 @@ pub use library::{
 pub use map::{AO_WALK_MAX_ITEMS, AO_WALK_MAX_SAMPLES};
 pub use spirv::{LocalSizeIds, spirv_local_size_ids, spirv_words};
 
-use crate::abi::flags;
+use crate::abi::{RecordLayout, flags};
 use crate::plan::march::Algorithm;
 use crate::precision::Precision;
 use crate::scene::{Analysis, Feature, Scene};
@@ -241,6 +241,35 @@ impl Kernel {
         self
     }
 
+    /// The same kernel writing a [`crate::abi::ColourRecord`] per pixel (colour, steps and
+    /// outcome: [`RecordLayout::Colour`]) instead of the whole [`crate::abi::PixelRecord`], for a
+    /// render whose outputs need nothing else; the picture is the same. A kernel with
+    /// diagnostics (which it writes to the full record's alpha) comes back unchanged.
+    pub fn with_colour_record(mut self) -> Kernel {
+        if self.record_layout() == RecordLayout::Full && !self.has_diagnostics() {
+            self.define_after_precise(kernel::COLOUR_RECORD_ON);
+        }
+        self
+    }
+
+    /// The same kernel writing the records of `layout` ([`Kernel::with_colour_record`] for
+    /// [`RecordLayout::Colour`]; a kernel is generated with [`RecordLayout::Full`]).
+    pub fn with_record_layout(self, layout: RecordLayout) -> Kernel {
+        match layout {
+            RecordLayout::Full => self,
+            RecordLayout::Colour => self.with_colour_record(),
+        }
+    }
+
+    /// The record the kernel writes per pixel.
+    pub fn record_layout(&self) -> RecordLayout {
+        if self.source.contains(kernel::COLOUR_RECORD_ON) {
+            RecordLayout::Colour
+        } else {
+            RecordLayout::Full
+        }
+    }
+
     /// The same kernel without the range reduction of warp and noise angles (`trig_reduce.glsl`
     /// passes them through): sin/cos see the raw angles, as before the reduction existed. For
     /// the stability report's trig study only; the CPU reference always reduces.
@@ -321,6 +350,25 @@ impl Kernel {
             .filter_map(library::include_name)
             .collect()
     }
+}
+
+/// A GLSL kernel of the caller's that follows [`crate::abi`] (writing its records with
+/// `abi.glsl`'s `write_record`), made to write `layout`'s records: for
+/// [`RecordLayout::Colour`] the define of [`Kernel::with_colour_record`] after its `#version`
+/// line (at the start when it has none).
+pub fn source_with_record_layout(source: &str, layout: RecordLayout) -> String {
+    if layout == RecordLayout::Full {
+        return source.to_string();
+    }
+    let at = source.find("#version").map_or(0, |v| {
+        source[v..].find('\n').map_or(source.len(), |n| v + n + 1)
+    });
+    format!(
+        "{}{}{}",
+        &source[..at],
+        kernel::COLOUR_RECORD_ON,
+        &source[at..]
+    )
 }
 
 /// Generates the compute kernel of a scene (see the [module documentation](self)). `analysis`

@@ -137,7 +137,8 @@ pub fn encoded_len(width: u32, height: u32) -> Option<usize> {
 ///
 /// # Panics
 ///
-/// When the frame's AOV vectors do not all hold `width · height` entries (a malformed frame).
+/// When the frame's AOV vectors do not all hold `width · height` entries (a malformed frame, or
+/// a [`Frame::colour_only`] one).
 pub fn encode(frame: &Frame) -> Vec<u8> {
     encode_with_meta(frame, None)
 }
@@ -333,6 +334,15 @@ pub fn write_frame_file_with_meta(
     meta: Option<&FrameMeta>,
     path: &Path,
 ) -> Result<()> {
+    if !frame.has_surface() {
+        return Err(FrameIoError::Io {
+            path: path.to_path_buf(),
+            error: std::io::Error::other(
+                "a frame file holds every channel, and this frame has no depth, normal or \
+                 material (it was rendered for colour only)",
+            ),
+        });
+    }
     crate::files::write_bytes(path, &encode_with_meta(frame, meta)).map_err(|e| FrameIoError::Io {
         path: path.to_path_buf(),
         error: std::io::Error::other(e.to_string()),

@@ -17,6 +17,13 @@ pub enum DiffError {
     /// The frames have different sizes.
     #[error("frame sizes differ: {0}x{1} against {2}x{3}")]
     SizeMismatch(u32, u32, u32, u32),
+    /// A frame has no surface channels ([`Frame::has_surface`]): the diff compares depths,
+    /// normals and materials too.
+    #[error(
+        "frame {0} has no depth, normal or material (it was rendered for colour only): a diff \
+         compares every channel"
+    )]
+    NoSurface(char),
 }
 
 /// Result of the diff layer.
@@ -212,6 +219,17 @@ fn normal_diff(a: &Frame, b: &Frame, i: usize) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// Refuses a frame without its surface channels.
+fn both_have_surfaces(a: &Frame, b: &Frame) -> Result<()> {
+    match [('a', a), ('b', b)]
+        .into_iter()
+        .find_map(|(c, f)| (!f.has_surface()).then_some(c))
+    {
+        Some(which) => Err(DiffError::NoSurface(which)),
+        None => Ok(()),
+    }
+}
+
 /// Compares two frames with an interior tolerance (max abs per linear RGB channel).
 pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
     if a.width != b.width || a.height != b.height {
@@ -219,6 +237,7 @@ pub fn diff(a: &Frame, b: &Frame, tolerance: f32) -> Result<DiffStats> {
             a.width, a.height, b.width, b.height,
         ));
     }
+    both_have_surfaces(a, b)?;
     let mut s = DiffStats {
         width: a.width,
         height: a.height,
@@ -324,6 +343,7 @@ pub fn difference_image(a: &Frame, b: &Frame, scale: f32) -> Result<ImageBuffer<
             a.width, a.height, b.width, b.height,
         ));
     }
+    both_have_surfaces(a, b)?;
     Ok(ImageBuffer::from_fn(a.width, a.height, |x, y| {
         let i = a.index(x, y);
         if class(a, i) != class(b, i) {

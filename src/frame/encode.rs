@@ -32,7 +32,7 @@ use exr::meta::{BlockDescription, Headers};
 use exr::prelude::{Compression, SmallVec, Text, Vec2};
 use image::ImageFormat;
 
-use super::stream::{BandSink, band_of};
+use super::stream::BandSink;
 use super::target::{OutputError, Result, image_format, write_atomic};
 use super::{Frame, tone_map_u8};
 
@@ -329,20 +329,16 @@ impl<W: std::io::Write + std::io::Seek> ExrRows<'_, W> {
 
 impl<W: std::io::Write + std::io::Seek> BandSink for ExrRows<'_, W> {
     fn band(&mut self, _y: u32, band: &Frame) -> Result<()> {
+        if !band.has_surface() {
+            return Err(OutputError::NoSurface("an EXR".into()));
+        }
         for r in 0..band.height {
             if self.done == self.height {
                 return Err(OutputError::Stream("more rows than the image has".into()));
             }
-            let row = band_of(band, r, 1);
-            let at = self.lines as usize * band.width as usize..;
-            let at = at.start..at.start + band.width as usize;
-            let b = &mut self.block;
-            b.color[at.clone()].copy_from_slice(&row.color);
-            b.depth[at.clone()].copy_from_slice(&row.depth);
-            b.normal[at.clone()].copy_from_slice(&row.normal);
-            b.steps[at.clone()].copy_from_slice(&row.steps);
-            b.material[at.clone()].copy_from_slice(&row.material);
-            b.outcome[at].copy_from_slice(&row.outcome);
+            let w = band.width as usize;
+            let row = r as usize * w..(r as usize + 1) * w;
+            self.block.copy_pixels(self.lines as usize * w, band, row);
             self.lines += 1;
             self.done += 1;
             if self.lines == EXR_LINES || self.done == self.height {
@@ -391,6 +387,7 @@ fn write_exr<W: Write + std::io::Seek>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::frame::stream::band_of;
 
     /// The 8-bit RGB pixels of a PNG file.
     fn decoded(path: &Path) -> (u32, u32, Vec<u8>) {

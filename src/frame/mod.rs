@@ -53,7 +53,9 @@ impl Outcome {
     }
 }
 
-/// A rendered image with its AOVs, row-major from the top-left pixel.
+/// A rendered image with its AOVs, row-major from the top-left pixel. A frame of a render whose
+/// outputs need only colour ([`Frame::colour_only`]: a PNG, its statistics) holds no surface
+/// channels: `depth`, `normal` and `material` are empty ([`Frame::has_surface`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
     /// Width in pixels.
@@ -88,6 +90,64 @@ impl Frame {
             steps: vec![0; n],
             material: vec![NO_MATERIAL; n],
             outcome: vec![Outcome::Far; n],
+        }
+    }
+
+    /// A frame of a size with colour, steps and outcome only (every pixel black and missed),
+    /// and no surface channels: what a kernel writing [`crate::abi::ColourRecord`]s fills.
+    pub fn colour_only(width: u32, height: u32) -> Frame {
+        let n = width as usize * height as usize;
+        Frame {
+            width,
+            height,
+            color: vec![[0.0; 4]; n],
+            depth: Vec::new(),
+            normal: Vec::new(),
+            steps: vec![0; n],
+            material: Vec::new(),
+            outcome: vec![Outcome::Far; n],
+        }
+    }
+
+    /// A new frame of a size with the channels this one has ([`Frame::new`] or
+    /// [`Frame::colour_only`]).
+    pub fn blank_like(&self, width: u32, height: u32) -> Frame {
+        if self.has_surface() {
+            Frame::new(width, height)
+        } else {
+            Frame::colour_only(width, height)
+        }
+    }
+
+    /// True when the frame has its surface channels (depth, normal, material) for every pixel;
+    /// false for a [`Frame::colour_only`] frame of at least one pixel.
+    pub fn has_surface(&self) -> bool {
+        let n = self.len();
+        self.depth.len() == n && self.normal.len() == n && self.material.len() == n
+    }
+
+    /// Drops the surface channels (a frame as small as colour-only outputs need).
+    pub fn drop_surface(&mut self) {
+        self.depth = Vec::new();
+        self.normal = Vec::new();
+        self.material = Vec::new();
+    }
+
+    /// Copies the pixels `from` of `src` to this frame's pixels from index `at` on: colour,
+    /// steps and outcome, and the surface channels where both frames have them.
+    ///
+    /// # Panics
+    ///
+    /// When a range lies outside its frame.
+    pub fn copy_pixels(&mut self, at: usize, src: &Frame, from: std::ops::Range<usize>) {
+        let to = at..at + from.len();
+        self.color[to.clone()].copy_from_slice(&src.color[from.clone()]);
+        self.steps[to.clone()].copy_from_slice(&src.steps[from.clone()]);
+        self.outcome[to.clone()].copy_from_slice(&src.outcome[from.clone()]);
+        if self.has_surface() && src.has_surface() {
+            self.depth[to.clone()].copy_from_slice(&src.depth[from.clone()]);
+            self.normal[to.clone()].copy_from_slice(&src.normal[from.clone()]);
+            self.material[to].copy_from_slice(&src.material[from]);
         }
     }
 

@@ -140,6 +140,11 @@ fn normal_colour(frame: &Frame, i: usize) -> [u8; 3] {
 
 /// The heat-map image of an AOV. Depth and steps are normalised to the frame's range of hit
 /// pixels (depth) or all pixels (steps); misses are black in the depth and normal maps.
+///
+/// # Panics
+///
+/// For depth, normal and material of a frame without them ([`Frame::has_surface`]);
+/// [`write_aov`] refuses those with an error.
 pub fn aov_image(frame: &Frame, aov: Aov) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
     let n = frame.len();
     let px: Vec<[u8; 3]> = match aov {
@@ -190,6 +195,12 @@ pub fn aov_path(base: &Path, aov: Aov) -> PathBuf {
 
 /// Writes an AOV heat map PNG.
 pub fn write_aov(frame: &Frame, aov: Aov, path: &Path) -> Result<()> {
+    if matches!(aov, Aov::Depth | Aov::Normal | Aov::Material) && !frame.has_surface() {
+        return Err(OutputError::NoSurface(format!(
+            "the {} heat map",
+            aov.name()
+        )));
+    }
     write_png(&aov_image(frame, aov), path)
 }
 

@@ -206,6 +206,9 @@ impl<W: Write> BandSink for PartRows<W> {
                 self.end
             )));
         }
+        if !band.has_surface() {
+            return Err(OutputError::NoSurface("a partial frame file".into()));
+        }
         let w = band.width as usize;
         for r in 0..band.height as usize {
             let px = r * w..(r + 1) * w;

@@ -149,26 +149,28 @@ impl TileSink for Assembler<'_> {
             let spare = &mut self.spare;
             let width = self.width;
             let row = self.pending.entry(y + r).or_insert_with(|| {
-                spare.pop().unwrap_or_else(|| Row {
-                    pixels: Frame::new(width, 1),
-                    filled: 0,
-                    covered: vec![false; width as usize],
-                })
+                spare
+                    .pop()
+                    .filter(|row| row.pixels.has_surface() == tile.has_surface())
+                    .unwrap_or_else(|| Row {
+                        pixels: tile.blank_like(width, 1),
+                        filled: 0,
+                        covered: vec![false; width as usize],
+                    })
             });
             let dst = x as usize..x as usize + w;
             if row.covered[dst.clone()].iter().any(|&c| c) {
                 return Err(stream_err(format!("row {} received twice", y + r)));
             }
             row.covered[dst].fill(true);
+            if row.pixels.has_surface() && !tile.has_surface() {
+                return Err(stream_err(format!(
+                    "row {} mixes tiles with and without surface channels",
+                    y + r
+                )));
+            }
             let src = r as usize * w..(r as usize + 1) * w;
-            let dst = x as usize..x as usize + w;
-            let p = &mut row.pixels;
-            p.color[dst.clone()].copy_from_slice(&tile.color[src.clone()]);
-            p.depth[dst.clone()].copy_from_slice(&tile.depth[src.clone()]);
-            p.normal[dst.clone()].copy_from_slice(&tile.normal[src.clone()]);
-            p.steps[dst.clone()].copy_from_slice(&tile.steps[src.clone()]);
-            p.material[dst.clone()].copy_from_slice(&tile.material[src.clone()]);
-            p.outcome[dst].copy_from_slice(&tile.outcome[src]);
+            row.pixels.copy_pixels(x as usize, tile, src);
             row.filled += tile.width;
         }
         self.flush()
@@ -297,13 +299,11 @@ impl BandSink for Collect {
                 band.width, band.height, self.frame.width, self.frame.height
             )));
         }
-        let f = &mut self.frame;
-        f.color[start..start + n].copy_from_slice(&band.color);
-        f.depth[start..start + n].copy_from_slice(&band.depth);
-        f.normal[start..start + n].copy_from_slice(&band.normal);
-        f.steps[start..start + n].copy_from_slice(&band.steps);
-        f.material[start..start + n].copy_from_slice(&band.material);
-        f.outcome[start..start + n].copy_from_slice(&band.outcome);
+        // A frame collected from bands without surface channels has none either.
+        if !band.has_surface() {
+            self.frame.drop_surface();
+        }
+        self.frame.copy_pixels(start, band, 0..n);
         Ok(())
     }
 }
@@ -312,16 +312,9 @@ impl BandSink for Collect {
 pub fn band_of(frame: &Frame, y: u32, n: u32) -> Frame {
     let a = frame.index(0, y);
     let b = frame.index(0, y + n);
-    Frame {
-        width: frame.width,
-        height: n,
-        color: frame.color[a..b].to_vec(),
-        depth: frame.depth[a..b].to_vec(),
-        normal: frame.normal[a..b].to_vec(),
-        steps: frame.steps[a..b].to_vec(),
-        material: frame.material[a..b].to_vec(),
-        outcome: frame.outcome[a..b].to_vec(),
-    }
+    let mut band = frame.blank_like(frame.width, n);
+    band.copy_pixels(0, frame, a..b);
+    band
 }
 
 #[cfg(test)]
@@ -476,5 +469,71 @@ mod tests {
         let e = a.finish().unwrap_err();
         assert!(e.to_string().contains("rows 1..2"), "{e}");
         assert_eq!(sink.pixels, 4);
+    }
+
+    /// Tiles without surface channels (a colour-record render) assemble into rows without
+    /// them; a frame collected from such rows drops its own; the outputs that need depth,
+    /// normals or materials refuse such a frame with an error, not a panic.
+    #[test]
+    fn colour_only_tiles_make_colour_only_rows_and_outputs_that_need_more_refuse_them() {
+        let whole = {
+            let mut f = Frame::colour_only(5, 3);
+            for (i, s) in f.steps.iter_mut().enumerate() {
+                *s = i as u32;
+                f.color[i] = [i as f32, 0.0, 1.0, 1.0];
+            }
+            f
+        };
+        let mut collect = Collect::new(5, 3);
+        let mut a = Assembler::new(5, 0..3, &mut collect);
+        for (x, w) in [(3u32, 2u32), (0, 3)] {
+            let mut t = Frame::colour_only(w, 3);
+            for y in 0..3 {
+                for k in 0..w {
+                    let (i, j) = (t.index(k, y), whole.index(x + k, y));
+                    t.steps[i] = whole.steps[j];
+                    t.color[i] = whole.color[j];
+                }
+            }
+            a.tile(x, 0, &t).unwrap();
+        }
+        a.finish().unwrap();
+        let got = collect.into_frame();
+        assert!(!got.has_surface());
+        assert_eq!(got, whole);
+        assert_eq!(band_of(&got, 1, 2).steps, whole.steps[5..].to_vec());
+        // A full tile on a row begun without surface channels is refused.
+        let mut sink = Collect::new(4, 1);
+        let mut a = Assembler::new(4, 0..1, &mut sink);
+        a.tile(0, 0, &Frame::colour_only(2, 1)).unwrap();
+        assert!(
+            a.tile(2, 0, &Frame::new(2, 1)).is_ok(),
+            "fewer channels kept"
+        );
+        let mut a = Assembler::new(4, 0..1, &mut sink);
+        a.tile(0, 0, &Frame::new(2, 1)).unwrap();
+        let e = a.tile(2, 0, &Frame::colour_only(2, 1)).unwrap_err();
+        assert!(e.to_string().contains("surface"), "{e}");
+
+        let dir = tempfile::tempdir().unwrap();
+        let aov = crate::frame::output::write_aov(
+            &got,
+            crate::frame::output::Aov::Depth,
+            &dir.path().join("d.png"),
+        );
+        assert!(matches!(aov, Err(OutputError::NoSurface(_))), "{aov:?}");
+        crate::frame::output::write_aov(
+            &got,
+            crate::frame::output::Aov::Steps,
+            &dir.path().join("s.png"),
+        )
+        .unwrap();
+        let exr = crate::frame::encode::write_frame_image(&got, 1.0, &dir.path().join("x.exr"));
+        assert!(exr.is_err_and(|e| e.to_string().contains("has none")));
+        assert!(!dir.path().join("x.exr").exists(), "nothing left behind");
+        crate::frame::encode::write_frame_image(&got, 1.0, &dir.path().join("x.png")).unwrap();
+        let file = crate::frame::codec::write_frame_file(&got, &dir.path().join("f.sdfframe"));
+        assert!(file.is_err());
+        assert!(crate::frame::diff::diff(&got, &Frame::new(5, 3), 0.0).is_err());
     }
 }

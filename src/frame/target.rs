@@ -32,6 +32,13 @@ pub enum OutputError {
     /// failed.
     #[error("streaming the image: {0}")]
     Stream(String),
+    /// An output that needs the surface channels (depth, normal, material) of a frame that
+    /// has none ([`crate::frame::Frame::has_surface`]).
+    #[error(
+        "{0} needs depth, normal and material, and this frame has none: it was rendered for \
+         colour only (a kernel writing ColourRecords)"
+    )]
+    NoSurface(String),
     /// The path cannot be written (a folder, a missing folder, a dangling link, ...).
     #[error(transparent)]
     File(#[from] files::FileError),

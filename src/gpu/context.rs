@@ -423,8 +423,9 @@ impl Context {
 
     /// [`Context::render`] into a buffer of the caller's instead of host memory: every tile's
     /// records are copied on the device into `target`, record `y * width + x` at byte
-    /// `target.offset() + (y * width + x) * PIXEL_RECORD_BYTES` ([`crate::abi::PixelRecord`]'s
-    /// layout, 48 bytes). When it returns, the copies are done and visible to later commands on
+    /// `target.offset() + (y * width + x) * R`, `R` the bytes of the kernel's record
+    /// ([`Kernel::record_layout`]: a [`crate::abi::PixelRecord`] of 48 bytes, or a
+    /// [`crate::abi::ColourRecord`] of 16). When it returns, the copies are done and visible to later commands on
     /// the context's queue and to the host (for memory that is not host-coherent, invalidate
     /// before reading).
     /// Refused before any work when `target` belongs to another device or is too small.

@@ -24,9 +24,9 @@ use super::pool::BufferPool;
 use super::records::{self, GpuRender, copy_tile, decode_tiles};
 use super::rect::TileRect;
 use super::target::TargetBuffer;
-use super::tiles::{DispatchConfig, PlanLimits, TilePlan, plan_tiles};
+use super::tiles::{DispatchConfig, PlanLimits, TilePlan, plan_tiles_for};
 use super::timing::{self, TimestampLog, Timing};
-use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord, PushConstants};
+use crate::abi::{PixelRecord, PushConstants, RecordLayout};
 use crate::frame::Frame;
 use crate::frame::stream::TileSink;
 
@@ -371,7 +371,7 @@ impl Dispatcher<'_, '_> {
             vk::PipelineStageFlags::TRANSFER,
         );
         let plan = self.plan;
-        let rb = PIXEL_RECORD_BYTES;
+        let rb = plan.record.bytes();
         let mut regions = Vec::new();
         for (k, i) in plan.batch_tiles(b).enumerate() {
             let rect = plan.tile_rect(i);
@@ -423,14 +423,14 @@ impl Dispatcher<'_, '_> {
                     .enumerate()
                     .map(|(k, i)| (at(k), plan.tile_rect(i)))
                     .collect();
-                decode_tiles(&mut self.frame, bytes, &batch);
+                decode_tiles(&mut self.frame, bytes, &batch, plan.record);
             }
             Output::Stream { sink, .. } => {
                 for (k, i) in tiles.enumerate() {
                     let rect = plan.tile_rect(i);
-                    records::reshape(&mut self.tile, rect.w, rect.h);
+                    records::reshape(&mut self.tile, rect.w, rect.h, plan.record);
                     let origin = TileRect { x: 0, y: 0, ..rect };
-                    decode_tiles(&mut self.tile, bytes, &[(at(k), origin)]);
+                    decode_tiles(&mut self.tile, bytes, &[(at(k), origin)], plan.record);
                     sink.tile(rect.x + self.x0, rect.y + self.y0, &self.tile)?;
                 }
             }
@@ -512,14 +512,24 @@ pub(crate) fn render(
     if !Arc::ptr_eq(&kernel.device, device) {
         return Err(GpuError::ForeignKernel);
     }
-    if let Output::Buffer(target) = &output {
-        check_target(device, target, width, height)?;
+    let record = kernel.record_layout();
+    match &output {
+        Output::Buffer(target) => check_target(device, target, (width, height), record)?,
+        Output::Host if record != RecordLayout::Full => {
+            return Err(GpuError::InvalidDispatch(
+                "the kernel writes colour records (abi::ColourRecord): render it into a frame \
+                 (Context::render_frame, render_stream), not into PixelRecords"
+                    .into(),
+            ));
+        }
+        _ => {}
     }
     let ([x0, y0], [cols, rows]) = region(&output, width, height)?;
-    let plan = plan_tiles(
+    let plan = plan_tiles_for(
         cols,
         rows,
         kernel.workgroup(),
+        record,
         config,
         &PlanLimits::of(&device.info),
     )?;
@@ -536,7 +546,7 @@ pub(crate) fn render(
             vec![PixelRecord::default(); width as usize * height as usize],
             Frame::new(0, 0),
         ),
-        Output::Frame => (Vec::new(), Frame::new(width, height)),
+        Output::Frame => (Vec::new(), records::frame_for(width, height, record)),
         Output::Buffer(_) | Output::Stream { .. } => (Vec::new(), Frame::new(0, 0)),
     };
     let mut disp = Dispatcher {
@@ -672,18 +682,19 @@ fn region(output: &Output<'_>, width: u32, height: u32) -> Result<([u32; 2], [u3
 fn check_target(
     device: &DeviceShared,
     target: &TargetBuffer,
-    width: u32,
-    height: u32,
+    (width, height): (u32, u32),
+    record: RecordLayout,
 ) -> Result<()> {
     if target.device != device.raw.handle() {
         return Err(GpuError::InvalidDispatch(
             "the target buffer belongs to another device than the context's".into(),
         ));
     }
-    let needed = u64::from(width) * u64::from(height) * PIXEL_RECORD_BYTES;
+    let rb = record.bytes();
+    let needed = u64::from(width) * u64::from(height) * rb;
     if needed > target.size {
         return Err(GpuError::InvalidDispatch(format!(
-            "a {width}x{height} image needs {needed} bytes of records ({PIXEL_RECORD_BYTES} per \
+            "a {width}x{height} image needs {needed} bytes of records ({rb} per \
              pixel) but the target buffer has {} bytes from offset {}",
             target.size, target.offset
         )));

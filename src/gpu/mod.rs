@@ -50,6 +50,8 @@ pub use records::{FrameRender, GpuRender};
 pub use rect::TileRect;
 pub use spirv_val::validate_spirv;
 pub use target::TargetBuffer;
-pub use tiles::{DispatchConfig, PlanLimits, TilePlan, max_device_bytes, plan_tiles};
+pub use tiles::{
+    DispatchConfig, PlanLimits, TilePlan, max_device_bytes, plan_tiles, plan_tiles_for,
+};
 pub use timing::{Timing, tick_delta, timestamp_mask};
 pub use tracking::{LiveObjects, MemoryStats, ObjectKind};

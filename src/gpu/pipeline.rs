@@ -13,7 +13,7 @@ use super::device::{DeviceFeature, DeviceInfo, DeviceShared};
 use super::error::{GpuError, Result, VkContext};
 use super::memory::ReadbackBuffer;
 use super::object::Owned;
-use crate::abi;
+use crate::abi::{self, RecordLayout};
 use crate::files::sealed::{self, Loaded};
 
 /// A kernel's scene data chunks (chunk `c` bound at [`abi::SCENE_DATA_FIRST_BINDING`] + `c`),
@@ -26,6 +26,7 @@ pub struct Kernel {
     layout: Owned<vk::PipelineLayout>,
     set_layout: Owned<vk::DescriptorSetLayout>,
     workgroup: [u32; 2],
+    record: RecordLayout,
     spirv: Box<[u32]>,
     spirv_hash: u64,
     creation_time: Duration,
@@ -52,6 +53,11 @@ impl Kernel {
     /// The workgroup size (local_size_x, local_size_y) the pipeline was specialised for.
     pub fn workgroup(&self) -> [u32; 2] {
         self.workgroup
+    }
+
+    /// The record the kernel writes per pixel, read from its SPIR-V (the output array's stride).
+    pub fn record_layout(&self) -> RecordLayout {
+        self.record
     }
 
     /// Time to create the shader module, layouts and pipeline (with the pipeline cache as it
@@ -139,6 +145,41 @@ pub(crate) struct SpirvFacts {
     pub compute_main: bool,
     /// `Binding` decorations.
     pub bindings: Vec<u32>,
+    /// The array stride of the output buffer (set 0, binding 0: a block whose first member is a
+    /// runtime array of records), when the module declares one.
+    pub record_stride: Option<u32>,
+}
+
+/// The ids the scan of [`inspect_spirv`] follows from the output buffer to its array stride.
+#[derive(Default)]
+struct OutputIds {
+    /// (target, set) of `DescriptorSet` decorations; (target, binding) of `Binding` ones.
+    sets: Vec<(u32, u32)>,
+    bindings: Vec<(u32, u32)>,
+    /// (array type, stride) of `ArrayStride` decorations.
+    strides: Vec<(u32, u32)>,
+    /// (variable, its pointer type); (pointer type, pointee); (struct, first member's type);
+    /// runtime array types.
+    variables: Vec<(u32, u32)>,
+    pointers: Vec<(u32, u32)>,
+    structs: Vec<(u32, u32)>,
+    runtime_arrays: Vec<u32>,
+}
+
+impl OutputIds {
+    /// The stride of the runtime array that starts the block at set 0, binding 0.
+    fn record_stride(&self) -> Option<u32> {
+        let find = |list: &[(u32, u32)], id: u32| list.iter().find(|(k, _)| *k == id).map(|p| p.1);
+        let (var, _) = self.bindings.iter().find(|&&(v, b)| {
+            b == 0 && find(&self.sets, v).unwrap_or(0) == 0 && find(&self.variables, v).is_some()
+        })?;
+        let pointee = find(&self.pointers, find(&self.variables, *var)?)?;
+        let array = find(&self.structs, pointee)?;
+        self.runtime_arrays
+            .contains(&array)
+            .then(|| find(&self.strides, array))
+            .flatten()
+    }
 }
 
 const SPIRV_MAGIC: u32 = 0x0723_0203;
@@ -159,6 +200,7 @@ pub(crate) fn inspect_spirv(words: &[u32]) -> Result<SpirvFacts> {
         ));
     }
     let mut facts = SpirvFacts::default();
+    let mut ids = OutputIds::default();
     let mut i = 5;
     while i < words.len() {
         let count = (words[i] >> 16) as usize;
@@ -187,11 +229,24 @@ pub(crate) fn inspect_spirv(words: &[u32]) -> Result<SpirvFacts> {
             // OpDecorate target SpecId n
             71 if count >= 4 && ins[2] == 1 => facts.spec_ids.push(ins[3]),
             // OpDecorate target Binding n
-            71 if count >= 4 && ins[2] == 33 => facts.bindings.push(ins[3]),
+            71 if count >= 4 && ins[2] == 33 => {
+                facts.bindings.push(ins[3]);
+                ids.bindings.push((ins[1], ins[3]));
+            }
+            // OpDecorate target DescriptorSet n / ArrayStride n
+            71 if count >= 4 && ins[2] == 34 => ids.sets.push((ins[1], ins[3])),
+            71 if count >= 4 && ins[2] == 6 => ids.strides.push((ins[1], ins[3])),
+            // OpTypeRuntimeArray result element; OpTypeStruct result member…;
+            // OpTypePointer result class type; OpVariable type result class
+            29 if count >= 3 => ids.runtime_arrays.push(ins[1]),
+            30 if count >= 3 => ids.structs.push((ins[1], ins[2])),
+            32 if count >= 4 => ids.pointers.push((ins[1], ins[3])),
+            59 if count >= 4 => ids.variables.push((ins[2], ins[1])),
             _ => {}
         }
         i += count;
     }
+    facts.record_stride = ids.record_stride();
     Ok(facts)
 }
 
@@ -236,7 +291,7 @@ pub(crate) fn create_kernel(
     workgroup: [u32; 2],
     data: &SceneData,
 ) -> Result<Kernel> {
-    check_kernel(device, spirv, workgroup, data)?;
+    let record = check_kernel(device, spirv, workgroup, data)?;
     let chunks = data.len() as u32;
     let start = Instant::now();
     let d = &device.raw;
@@ -282,6 +337,7 @@ pub(crate) fn create_kernel(
         layout,
         set_layout,
         workgroup,
+        record,
         spirv: spirv.into(),
         spirv_hash: spirv_hash(spirv),
         creation_time: start.elapsed(),
@@ -300,7 +356,7 @@ fn check_kernel(
     spirv: &[u32],
     workgroup: [u32; 2],
     data: &[Vec<u8>],
-) -> Result<()> {
+) -> Result<RecordLayout> {
     validate_workgroup(&device.info, workgroup)?;
     let facts = inspect_spirv(spirv)?;
     super::spirv_val::validate_spirv(spirv)?;
@@ -348,6 +404,21 @@ fn check_kernel(
             abi::SCENE_DATA_FIRST_BINDING
         )));
     }
+    let record = facts
+        .record_stride
+        .and_then(|s| RecordLayout::of_stride(u64::from(s)))
+        .ok_or_else(|| {
+            GpuError::InvalidKernel(format!(
+                "the output buffer (set 0, binding 0) must be a runtime array of {}-byte \
+                 PixelRecords or {}-byte ColourRecords (src/abi.rs); {}",
+                abi::PIXEL_RECORD_BYTES,
+                abi::COLOUR_RECORD_BYTES,
+                match facts.record_stride {
+                    Some(s) => format!("its array stride is {s} bytes"),
+                    None => "the module declares no such array".into(),
+                }
+            ))
+        })?;
     if chunks + 1 > limits.max_per_stage_descriptor_storage_buffers {
         return Err(GpuError::InvalidKernel(format!(
             "{chunks} chunks of scene data and the output exceed \
@@ -366,8 +437,7 @@ fn check_kernel(
             device.info.name
         )));
     }
-
-    Ok(())
+    Ok(record)
 }
 
 /// The descriptor set layout (the output at binding 0, `chunks` scene data buffers after it) and

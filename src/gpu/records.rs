@@ -8,7 +8,9 @@ use rayon::prelude::*;
 use super::rect::TileRect;
 use super::tiles::TilePlan;
 use super::timing::Timing;
-use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord};
+use crate::abi::{
+    COLOUR_RECORD_BYTES, ColourRecord, PIXEL_RECORD_BYTES, PixelRecord, RecordLayout,
+};
 use crate::frame::{Frame, Outcome};
 
 /// A finished render: the records of the whole image and its times.
@@ -101,21 +103,35 @@ pub(super) fn copy_tile(bytes: &[u8], rect: TileRect, width: u32, records: &mut 
     }
 }
 
-/// Makes `frame` a `w`×`h` frame, keeping its vectors' memory (its pixels are left as they
-/// were or defaulted: the caller writes every one).
-pub(super) fn reshape(frame: &mut Frame, w: u32, h: u32) {
+/// Makes `frame` a `w`×`h` frame with the channels a kernel writing `record`s fills, keeping
+/// its vectors' memory (its pixels are left as they were or defaulted: the caller writes every
+/// one).
+pub(super) fn reshape(frame: &mut Frame, w: u32, h: u32, record: RecordLayout) {
     let n = w as usize * h as usize;
     frame.width = w;
     frame.height = h;
     frame.color.resize(n, [0.0; 4]);
-    frame.depth.resize(n, 0.0);
-    frame.normal.resize(n, [0.0; 3]);
     frame.steps.resize(n, 0);
-    frame.material.resize(n, crate::frame::NO_MATERIAL);
     frame.outcome.resize(n, Outcome::Far);
+    match record {
+        RecordLayout::Full => {
+            frame.depth.resize(n, 0.0);
+            frame.normal.resize(n, [0.0; 3]);
+            frame.material.resize(n, crate::frame::NO_MATERIAL);
+        }
+        RecordLayout::Colour => frame.drop_surface(),
+    }
 }
 
-/// One row of every channel of a frame.
+/// A frame of `w`×`h` with the channels a kernel writing `record`s fills.
+pub(super) fn frame_for(w: u32, h: u32, record: RecordLayout) -> Frame {
+    match record {
+        RecordLayout::Full => Frame::new(w, h),
+        RecordLayout::Colour => Frame::colour_only(w, h),
+    }
+}
+
+/// One row of every channel of a frame (the surface channels empty in a colour-only frame).
 struct RowMut<'a> {
     color: &'a mut [[f32; 4]],
     depth: &'a mut [f32],
@@ -127,16 +143,29 @@ struct RowMut<'a> {
 
 impl RowMut<'_> {
     /// Decodes the records `bytes` into the row's pixels from column `x` on.
-    fn decode(&mut self, x: usize, bytes: &[u8]) {
-        for (k, c) in bytes.chunks_exact(PIXEL_RECORD_BYTES as usize).enumerate() {
-            let r = PixelRecord::decode(c);
-            let i = x + k;
-            self.color[i] = r.rgba;
-            self.depth[i] = r.t;
-            self.normal[i] = r.normal;
-            self.steps[i] = r.steps;
-            self.material[i] = r.material;
-            self.outcome[i] = outcome(r.outcome);
+    fn decode(&mut self, x: usize, bytes: &[u8], record: RecordLayout) {
+        match record {
+            RecordLayout::Full => {
+                for (k, c) in bytes.chunks_exact(PIXEL_RECORD_BYTES as usize).enumerate() {
+                    let r = PixelRecord::decode(c);
+                    let i = x + k;
+                    self.color[i] = r.rgba;
+                    self.depth[i] = r.t;
+                    self.normal[i] = r.normal;
+                    self.steps[i] = r.steps;
+                    self.material[i] = r.material;
+                    self.outcome[i] = outcome(r.outcome);
+                }
+            }
+            RecordLayout::Colour => {
+                for (k, c) in bytes.chunks_exact(COLOUR_RECORD_BYTES as usize).enumerate() {
+                    let r = ColourRecord::decode(c);
+                    let i = x + k;
+                    self.color[i] = r.rgba();
+                    self.steps[i] = r.steps();
+                    self.outcome[i] = outcome(r.outcome());
+                }
+            }
         }
     }
 }
@@ -145,6 +174,21 @@ impl RowMut<'_> {
 fn rows_mut(frame: &mut Frame, top: u32, bottom: u32) -> Vec<RowMut<'_>> {
     let w = frame.width as usize;
     let span = top as usize * w..bottom as usize * w;
+    if !frame.has_surface() {
+        return frame.color[span.clone()]
+            .chunks_mut(w)
+            .zip(frame.steps[span.clone()].chunks_mut(w))
+            .zip(frame.outcome[span].chunks_mut(w))
+            .map(|((color, steps), outcome)| RowMut {
+                color,
+                depth: &mut [],
+                normal: &mut [],
+                steps,
+                material: &mut [],
+                outcome,
+            })
+            .collect();
+    }
     frame.color[span.clone()]
         .chunks_mut(w)
         .zip(frame.depth[span.clone()].chunks_mut(w))
@@ -165,16 +209,23 @@ fn rows_mut(frame: &mut Frame, top: u32, bottom: u32) -> Vec<RowMut<'_>> {
         .collect()
 }
 
-/// Decodes the records of `tiles` into `frame` at their places, rows in parallel: each tile's
-/// records start at its byte offset in `bytes`, row stride its width (as the ABI says).
-pub(super) fn decode_tiles(frame: &mut Frame, bytes: &[u8], tiles: &[(usize, TileRect)]) {
+/// Decodes the `record`s of `tiles` into `frame` at their places, rows in parallel: each tile's
+/// records start at its byte offset in `bytes`, row stride its width (as the ABI says). The
+/// frame has the channels the records fill ([`frame_for`], [`reshape`]).
+pub(super) fn decode_tiles(
+    frame: &mut Frame,
+    bytes: &[u8],
+    tiles: &[(usize, TileRect)],
+    record: RecordLayout,
+) {
     let (Some(top), Some(bottom)) = (
         tiles.iter().map(|(_, r)| r.y).min(),
         tiles.iter().map(|(_, r)| r.y + r.h).max(),
     ) else {
         return;
     };
-    let rb = PIXEL_RECORD_BYTES as usize;
+    debug_assert_eq!(frame.has_surface(), record == RecordLayout::Full);
+    let rb = record.bytes() as usize;
     rows_mut(frame, top, bottom)
         .into_par_iter()
         .enumerate()
@@ -182,7 +233,11 @@ pub(super) fn decode_tiles(frame: &mut Frame, bytes: &[u8], tiles: &[(usize, Til
             let y = top + k as u32;
             for &(offset, rect) in tiles.iter().filter(|(_, r)| (r.y..r.y + r.h).contains(&y)) {
                 let start = offset + (y - rect.y) as usize * rect.w as usize * rb;
-                row.decode(rect.x as usize, &bytes[start..start + rect.w as usize * rb]);
+                row.decode(
+                    rect.x as usize,
+                    &bytes[start..start + rect.w as usize * rb],
+                    record,
+                );
             }
         });
 }
@@ -281,15 +336,15 @@ mod tests {
             buf.extend([0u8; 48]);
         }
         let mut frame = Frame::new(w, h);
-        decode_tiles(&mut frame, &buf, &tiles[..2]);
-        decode_tiles(&mut frame, &buf, &tiles[2..]);
+        decode_tiles(&mut frame, &buf, &tiles[..2], RecordLayout::Full);
+        decode_tiles(&mut frame, &buf, &tiles[2..], RecordLayout::Full);
         assert_eq!(frame, whole);
         // A reused tile frame, reshaped from larger to smaller and back.
         let mut tile = Frame::new(0, 0);
         for &(offset, rect) in [tiles[2], tiles[1], tiles[2]].iter() {
-            reshape(&mut tile, rect.w, rect.h);
+            reshape(&mut tile, rect.w, rect.h, RecordLayout::Full);
             let at = TileRect { x: 0, y: 0, ..rect };
-            decode_tiles(&mut tile, &buf, &[(offset, at)]);
+            decode_tiles(&mut tile, &buf, &[(offset, at)], RecordLayout::Full);
             for y in 0..rect.h {
                 for x in 0..rect.w {
                     let i = tile.index(x, y);
@@ -300,5 +355,58 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn colour_records_decode_into_a_frame_without_surface_channels() {
+        let (w, h) = (5u32, 3u32);
+        let record = |i: u32| ColourRecord {
+            rgb: [i as f32, 0.5, -1.0],
+            ends: (i * 7) << crate::abi::COLOUR_RECORD_STEP_SHIFT | (i % 4),
+        };
+        // Two tiles: the left 2 columns, then the right 3, each with its own row stride.
+        let rects = [
+            TileRect {
+                x: 0,
+                y: 0,
+                w: 2,
+                h,
+            },
+            TileRect {
+                x: 2,
+                y: 0,
+                w: 3,
+                h,
+            },
+        ];
+        let (mut buf, mut tiles) = (Vec::new(), Vec::new());
+        for rect in rects {
+            tiles.push((buf.len(), rect));
+            for y in 0..h {
+                for x in rect.x..rect.x + rect.w {
+                    buf.extend(record(y * w + x).encode());
+                }
+            }
+        }
+        let mut frame = frame_for(w, h, RecordLayout::Colour);
+        decode_tiles(&mut frame, &buf, &tiles, RecordLayout::Colour);
+        assert!(!frame.has_surface());
+        assert!(frame.depth.is_empty() && frame.normal.is_empty() && frame.material.is_empty());
+        for i in 0..w * h {
+            let k = i as usize;
+            let hit = i % 4 == 0;
+            assert_eq!(
+                frame.color[k],
+                [i as f32, 0.5, -1.0, if hit { 1.0 } else { 0.0 }]
+            );
+            assert_eq!(frame.steps[k], i * 7);
+            assert_eq!(frame.outcome[k] as u32, i % 4);
+        }
+        // A tile frame reused across the layouts takes each one's channels.
+        let mut tile = Frame::new(4, 4);
+        reshape(&mut tile, 2, 3, RecordLayout::Colour);
+        assert!(!tile.has_surface() && tile.len() == 6);
+        reshape(&mut tile, 2, 3, RecordLayout::Full);
+        assert!(tile.has_surface());
     }
 }

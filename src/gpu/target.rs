@@ -7,7 +7,8 @@ use ash::vk;
 /// A range of a buffer of the caller's that renders write pixel records into
 /// ([`crate::render::VulkanRenderer::render_to_buffer`]; made by the `unsafe`
 /// [`crate::gpu::Context::target_buffer`], whose contract covers its use): record `y * width + x` at byte
-/// `offset + (y * width + x) * PIXEL_RECORD_BYTES`.
+/// `offset + (y * width + x) * R`, `R` the bytes of the kernel's record
+/// ([`crate::gpu::Kernel::record_layout`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TargetBuffer {
     pub(super) buffer: vk::Buffer,

@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::device::DeviceInfo;
 use super::error::{GpuError, Result, TileSite};
 use super::rect::TileRect;
-use crate::abi::PIXEL_RECORD_BYTES;
+use crate::abi::RecordLayout;
 
 /// How to split a render into tiles and batches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -88,6 +88,8 @@ pub struct TilePlan {
     pub batches: usize,
     /// Batches in flight (ring slots), at most `batches`.
     pub slots: u32,
+    /// The record the kernel writes per pixel.
+    pub record: RecordLayout,
     /// Bytes of records of a nominal tile.
     pub tile_bytes: u64,
     /// Distance between tiles in a slot's buffer (`tile_bytes` aligned to
@@ -101,11 +103,25 @@ fn div_ceil(a: u32, b: u32) -> u32 {
     a.div_ceil(b)
 }
 
-/// Plans a render: validates the sizes (before any work) and splits the image into tiles.
+/// Plans a render of a kernel that writes the whole [`crate::abi::PixelRecord`] (the largest
+/// record: its buffers and checks bound those of any kernel): [`plan_tiles_for`].
 pub fn plan_tiles(
     width: u32,
     height: u32,
     workgroup: [u32; 2],
+    config: &DispatchConfig,
+    limits: &PlanLimits,
+) -> Result<TilePlan> {
+    plan_tiles_for(width, height, workgroup, RecordLayout::Full, config, limits)
+}
+
+/// Plans a render of a kernel writing `record`s: validates the sizes (before any work) and
+/// splits the image into tiles.
+pub fn plan_tiles_for(
+    width: u32,
+    height: u32,
+    workgroup: [u32; 2],
+    record: RecordLayout,
     config: &DispatchConfig,
     limits: &PlanLimits,
 ) -> Result<TilePlan> {
@@ -138,17 +154,18 @@ pub fn plan_tiles(
         ));
     }
     let tile = [tw.min(width), th.min(height)];
-    let tile_bytes = u64::from(tile[0]) * u64::from(tile[1]) * PIXEL_RECORD_BYTES;
+    let rb = record.bytes();
+    let tile_bytes = u64::from(tile[0]) * u64::from(tile[1]) * rb;
     if tile_bytes > u64::from(limits.max_storage_buffer_range) {
         return Err(GpuError::InvalidTile {
             tile: config.tile,
             reason: format!(
-                "{}×{} records of {PIXEL_RECORD_BYTES} bytes = {tile_bytes} bytes exceed \
+                "{}×{} records of {rb} bytes = {tile_bytes} bytes exceed \
                  maxStorageBufferRange = {}; the largest square tile that fits is {fit}×{fit}",
                 tile[0],
                 tile[1],
                 limits.max_storage_buffer_range,
-                fit = ((f64::from(limits.max_storage_buffer_range) / PIXEL_RECORD_BYTES as f64)
+                fit = ((f64::from(limits.max_storage_buffer_range) / rb as f64)
                     .sqrt()
                     .floor() as u32)
                     .max(1)
@@ -201,6 +218,7 @@ pub fn plan_tiles(
         tiles_per_batch,
         batches,
         slots,
+        record,
         tile_bytes,
         tile_stride,
         slot_bytes: tile_stride * u64::from(tiles_per_batch),

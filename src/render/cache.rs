@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::{SoftBuiltins, Variant};
+use crate::abi::RecordLayout;
 use crate::files::sealed::{self, Key, Loaded};
 use crate::gpu;
 use crate::precision::Precision;
@@ -60,11 +61,11 @@ const ENTRY_MAGIC: &[u8; 8] = b"SDFMKRN1";
 /// fingerprint of the sources kernels are made from (`SDFMARCH_BUILD_ID`, written by
 /// `build.rs` from every file of `src/` and `shaders/lib/`: the code generator, the plan and
 /// the library), the compiler and its options, the scene's content key
-/// ([`crate::scene::Scene::content_key`]), the precision, the variant and the software
-/// builtins: any change misses. Computed without generating the kernel, so a hit skips the
+/// ([`crate::scene::Scene::content_key`]), the precision, the variant, the software
+/// builtins and the record the kernel writes: any change misses. Computed without generating the kernel, so a hit skips the
 /// plan, the code generator and shaderc.
 pub fn kernel_cache_key(key: &SpirvKey) -> Key {
-    let (scene, precision, variant, soft) = key;
+    let (scene, precision, variant, soft, record) = key;
     let precision = precision.to_string();
     sealed::key(&[
         b"sdfmarch kernel",
@@ -75,6 +76,7 @@ pub fn kernel_cache_key(key: &SpirvKey) -> Key {
         precision.as_bytes(),
         variant.name().as_bytes(),
         soft.name().as_bytes(),
+        record.name().as_bytes(),
     ])
 }
 
@@ -212,8 +214,8 @@ pub(super) fn load_kernel(
 }
 
 /// The in-memory key of a scene's kernel: the scene's SHA-256 ([`crate::scene::Scene::content_key`]),
-/// precision, variant and software builtins.
-pub(super) type SpirvKey = (Key, Precision, Variant, SoftBuiltins);
+/// precision, variant, software builtins and the record the kernel writes.
+pub(super) type SpirvKey = (Key, Precision, Variant, SoftBuiltins, RecordLayout);
 
 /// A kernel's pipeline: the kernel and the workgroup size.
 pub(super) type PipelineKey = (SpirvKey, [u32; 2]);
@@ -279,17 +281,19 @@ mod tests {
             Precision::F32,
             Variant::Specialised,
             SoftBuiltins::NONE,
+            RecordLayout::Full,
         );
         let k = kernel_cache_key(&base);
         assert_eq!(k, kernel_cache_key(&base));
         let mut other = Scene::seed();
         other.settings.max_steps += 1;
         for changed in [
-            (other.content_key(), base.1, base.2, base.3),
-            (scene, Precision::F64, base.2, base.3),
-            (scene, base.1, Variant::AllFeatures, base.3),
-            (scene, base.1, Variant::Naive, base.3),
-            (scene, base.1, base.2, SoftBuiltins::ALL),
+            (other.content_key(), base.1, base.2, base.3, base.4),
+            (scene, Precision::F64, base.2, base.3, base.4),
+            (scene, base.1, Variant::AllFeatures, base.3, base.4),
+            (scene, base.1, Variant::Naive, base.3, base.4),
+            (scene, base.1, base.2, SoftBuiltins::ALL, base.4),
+            (scene, base.1, base.2, base.3, RecordLayout::Colour),
         ] {
             assert_ne!(kernel_cache_key(&changed), k, "{changed:?}");
         }

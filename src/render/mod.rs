@@ -61,7 +61,10 @@ pub use cache::{
 pub use cpu::{render_cpu, render_cpu_bands, render_cpu_with};
 pub use kernels::CodegenError;
 #[doc(hidden)]
-pub use kernels::{builtin_uses, compile_glsl, compiler_startup, runtime_flags, source_kernel};
+pub use kernels::{
+    builtin_uses, compile_glsl, compiler_startup, runtime_flags, source_kernel,
+    source_with_record_layout,
+};
 #[doc(hidden)]
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};
@@ -167,7 +170,9 @@ fn limit_words(limit: Option<u32>, lanes: u32) -> String {
 /// Result of the render layer.
 pub type Result<T, E = RenderError> = std::result::Result<T, E>;
 
-pub use crate::abi::{PIXEL_RECORD_BYTES, PixelRecord};
+pub use crate::abi::{
+    COLOUR_RECORD_BYTES, ColourRecord, PIXEL_RECORD_BYTES, PixelRecord, RecordLayout,
+};
 pub use crate::codegen::{SoftBuiltins, Variant};
 // The device layer as the reports and the command line see it: they reach the GPU through
 // this module only (tests/architecture.rs).
@@ -178,7 +183,7 @@ pub use crate::gpu::{
 };
 #[doc(hidden)]
 pub use crate::gpu::{
-    DispatchConfig, GpuRender, Kernel, PROBE_ITERATIONS, TileRect, validate_workgroup,
+    DispatchConfig, FrameRender, GpuRender, Kernel, PROBE_ITERATIONS, TileRect, validate_workgroup,
 };
 
 /// A finished render into a buffer of the caller's ([`VulkanRenderer::render_to_buffer`]) or

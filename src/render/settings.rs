@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use super::{DispatchConfig, SoftBuiltins, Variant};
+use crate::abi::RecordLayout;
 use crate::precision::Precision;
 
 /// Where a render runs: the one backend type of the crate (command line `--backend`, reports).
@@ -44,11 +45,16 @@ pub struct VulkanSettings {
     /// Builtins the f32 kernel computes with its own software functions instead of the
     /// driver's ([`SoftBuiltins`]; none by default).
     pub soft_builtins: SoftBuiltins,
+    /// The record the kernel writes per pixel: [`RecordLayout::Full`] (every channel of the
+    /// frame; the default), or [`RecordLayout::Colour`] for a render whose outputs need only
+    /// colour, steps and outcome (a PNG and its statistics): a third of the bytes, and frames
+    /// without surface channels ([`crate::frame::Frame::colour_only`]).
+    pub record: RecordLayout,
 }
 
 impl Default for VulkanSettings {
-    /// f32, specialised, workgroup 8×8, the driver's builtins and the dispatch defaults of
-    /// [`DispatchConfig`].
+    /// f32, specialised, workgroup 8×8, the driver's builtins, the full record and the
+    /// dispatch defaults of [`DispatchConfig`].
     fn default() -> Self {
         let dispatch = DispatchConfig::default();
         VulkanSettings {
@@ -59,6 +65,7 @@ impl Default for VulkanSettings {
             tiles_per_batch: dispatch.tiles_per_batch,
             in_flight: dispatch.in_flight,
             soft_builtins: SoftBuiltins::NONE,
+            record: RecordLayout::Full,
         }
     }
 }

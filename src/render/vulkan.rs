@@ -11,6 +11,7 @@ use super::{
     Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, kernel_cache_file,
     kernel_cache_key,
 };
+use crate::abi::RecordLayout;
 use crate::codegen::{self, Variant};
 use crate::files::sealed;
 use crate::frame::Frame;
@@ -25,6 +26,7 @@ fn spirv_key(scene: &Scene, settings: &VulkanSettings) -> SpirvKey {
         settings.precision,
         settings.variant,
         settings.soft_builtins,
+        settings.record,
     )
 }
 
@@ -270,7 +272,13 @@ impl VulkanRenderer {
         variant: Variant,
     ) -> Result<(Arc<CompiledKernel>, Duration, KernelSource)> {
         self.compiled_as(
-            (scene.content_key(), precision, variant, SoftBuiltins::NONE),
+            (
+                scene.content_key(),
+                precision,
+                variant,
+                SoftBuiltins::NONE,
+                RecordLayout::Full,
+            ),
             scene,
         )
     }
@@ -405,7 +413,7 @@ impl VulkanRenderer {
         };
         let start = Instant::now();
         self.ctx
-            .render(&kernel, 1, 1, &settings.dispatch(k.flags), &mut |_, _| {})?;
+            .render_frame(&kernel, 1, 1, &settings.dispatch(k.flags), &mut |_, _| {})?;
         let warmup = start.elapsed();
         self.pipelines
             .lock()
@@ -529,8 +537,9 @@ impl VulkanRenderer {
     /// [`VulkanRenderer::render`] into a buffer of the caller's on this renderer's device
     /// (made with the `unsafe` [`Context::target_buffer`]): nothing is read back to the host.
     /// Every tile's records are copied into it on the device, record `y * width + x` at byte
-    /// `target.offset() + (y * width + x) * PIXEL_RECORD_BYTES` ([`crate::render::PixelRecord`]'s
-    /// layout: RGBA, distance, steps, material, outcome). When it returns the copies are done
+    /// `target.offset() + (y * width + x) * R` (`R` the bytes of the kernel's record,
+    /// [`VulkanSettings::record`]: [`crate::render::PixelRecord`]'s 48 — RGBA, distance, steps,
+    /// material, outcome, normal — or [`crate::abi::ColourRecord`]'s 16). When it returns the copies are done
     /// and visible to later commands on the context's queue and to the host (for memory that is
     /// not host-coherent, invalidate before reading). A buffer of another device, or too small
     /// for the image, is refused before any work. Pixels the driver did not let the kernel
@@ -588,11 +597,12 @@ impl Prepared {
 /// The kernel of `scene` under `key`, generated and compiled. Values the precision cannot hold
 /// are refused by path (once per kernel: the key holds the scene and the precision).
 fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
-    let (_, precision, variant, soft) = key;
+    let (_, precision, variant, soft, record) = key;
     scene.check_precision(precision)?;
     let analysis = scene.analyse();
-    let kernel =
-        codegen::generate(scene, &analysis, precision, variant).with_software_builtins(soft);
+    let kernel = codegen::generate(scene, &analysis, precision, variant)
+        .with_software_builtins(soft)
+        .with_record_layout(record);
     Ok(CompiledKernel {
         spirv: codegen::compile(&kernel)?,
         data: kernel.data.into(),

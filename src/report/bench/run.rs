@@ -7,8 +7,8 @@ use std::time::{Duration, Instant};
 use crate::frame::Frame;
 use crate::precision::Precision;
 use crate::render::{
-    Context, DispatchConfig, GpuOptions, Kernel, KernelSource, Variant, VulkanRenderer,
-    VulkanSettings, render_cpu, source_kernel,
+    Context, DispatchConfig, GpuOptions, Kernel, KernelSource, RecordLayout, Variant,
+    VulkanRenderer, VulkanSettings, render_cpu, source_kernel, source_with_record_layout,
 };
 use crate::report::common::machine::Machine;
 
@@ -83,7 +83,9 @@ pub(super) fn leaves(n: &crate::scene::Node) -> usize {
     }
 }
 
-/// A runner set up for a case: renders the case's image once.
+/// A runner set up for a case: renders the case's image once. A Vulkan runner (generated or
+/// hand-written) is timed with the record a render of a PNG writes ([`RecordLayout::Colour`]),
+/// and renders with the full record what the oracle judges ([`Prepared::render_full`]).
 pub(super) enum Prepared<'a> {
     Vulkan {
         renderer: &'a VulkanRenderer,
@@ -96,6 +98,7 @@ pub(super) enum Prepared<'a> {
     Hand {
         ctx: &'a Context,
         kernel: std::sync::Arc<Kernel>,
+        full: std::sync::Arc<Kernel>,
         dispatch: DispatchConfig,
         compile: Duration,
         pipeline: Duration,
@@ -109,12 +112,26 @@ pub(super) struct Timed {
 }
 
 impl Prepared<'_> {
+    /// The image as the runner is timed: a Vulkan runner's colour record.
     pub(super) fn render(&self, scene: &Scene, w: u32, h: u32) -> Result<Timed> {
+        self.render_as(scene, (w, h), RecordLayout::Colour)
+    }
+
+    /// The image with every channel (a Vulkan runner's full record), as the oracle judges it.
+    pub(super) fn render_full(&self, scene: &Scene, w: u32, h: u32) -> Result<Timed> {
+        self.render_as(scene, (w, h), RecordLayout::Full)
+    }
+
+    fn render_as(&self, scene: &Scene, (w, h): (u32, u32), record: RecordLayout) -> Result<Timed> {
         match self {
             Prepared::Vulkan {
                 renderer, settings, ..
             } => {
-                let r = renderer.render(scene, w, h, settings, &mut |_, _| {})?;
+                let settings = VulkanSettings {
+                    record,
+                    ..*settings
+                };
+                let r = renderer.render(scene, w, h, &settings, &mut |_, _| {})?;
                 Ok(Timed {
                     wall: r.wall.as_secs_f64(),
                     gpu: r.timing.and_then(|t| t.gpu_span_ns).map(|n| n * 1e-9),
@@ -141,9 +158,14 @@ impl Prepared<'_> {
             Prepared::Hand {
                 ctx,
                 kernel,
+                full,
                 dispatch,
                 ..
             } => {
+                let kernel = match record {
+                    RecordLayout::Colour => kernel,
+                    RecordLayout::Full => full,
+                };
                 // The path the generated kernels' renders take (VulkanRenderer::render): records
                 // decoded straight from the read-back buffers into the frame, so the host work
                 // is the same on both sides of the ratio.
@@ -199,9 +221,15 @@ fn prepare_runners<'a>(
             variant,
             workgroup: spec.workgroup,
             tile: spec.tile,
+            record: RecordLayout::Colour,
             ..VulkanSettings::default()
         };
         let (_, compile, pipeline) = renderer.prepare(scene, &settings)?;
+        let full = VulkanSettings {
+            record: RecordLayout::Full,
+            ..settings
+        };
+        renderer.prepare(scene, &full)?;
         runners.push((
             runner,
             Prepared::Vulkan {
@@ -221,8 +249,10 @@ fn prepare_runners<'a>(
     if let Some((source, data)) = baselines.glsl {
         let ctx = renderer.context();
         let label = format!("{name} hand-written kernel");
+        let colour = source_with_record_layout(&source, RecordLayout::Colour);
         let (kernel, compile, pipeline) =
-            source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
+            source_kernel(ctx, &label, &colour, &data, spec.workgroup)?;
+        let (full, ..) = source_kernel(ctx, &label, &source, &data, spec.workgroup)?;
         let dispatch = VulkanSettings {
             workgroup: spec.workgroup,
             tile: spec.tile,
@@ -234,6 +264,7 @@ fn prepare_runners<'a>(
             Prepared::Hand {
                 ctx,
                 kernel,
+                full,
                 dispatch,
                 compile,
                 pipeline,
@@ -241,6 +272,33 @@ fn prepare_runners<'a>(
         ));
     }
     Ok(runners)
+}
+
+/// Checks that the frame of a runner's timed record (`timed`) is its full record's (`full`)
+/// picture, bit for bit: colour, steps and how each ray ended.
+pub(super) fn same_picture(full: &Frame, timed: &Frame) -> std::result::Result<(), String> {
+    let bits = |c: &[f32; 4]| c.map(f32::to_bits);
+    let first = (0..full.len().min(timed.len())).find(|&i| {
+        bits(&full.color[i]) != bits(&timed.color[i])
+            || full.steps[i] != timed.steps[i]
+            || full.outcome[i] != timed.outcome[i]
+    });
+    match first {
+        _ if full.len() != timed.len() => Err("the timed frame has another size".into()),
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "the kernel timed (colour record) drew another picture than its full record at \
+             pixel ({}, {}): {:?}, {} steps, {:?} against {:?}, {} steps, {:?}",
+            i % full.width as usize,
+            i / full.width as usize,
+            timed.color[i],
+            timed.steps[i],
+            timed.outcome[i],
+            full.color[i],
+            full.steps[i],
+            full.outcome[i]
+        )),
+    }
 }
 
 /// Measures one case: every runner once untimed, then `repeats` timed renders round-robin,
@@ -260,9 +318,12 @@ pub(super) fn measure_case(
     let mut fastest = f64::INFINITY;
     for (i, (runner, p)) in runners.iter().enumerate() {
         progress(&format!("{name}: warm-up {}", runner.name()));
+        let full = p.render_full(scene, w, h)?;
         let t = p.render(scene, w, h)?;
+        same_picture(&full.frame, &t.frame)
+            .map_err(|e| BenchError::Invalid(format!("{name}, {}: {e}", runner.name())))?;
         fastest = fastest.min(t.wall);
-        frames[i] = Some(t.frame);
+        frames[i] = Some(full.frame);
     }
     // Short renders are noisy: repeat until the fastest runner has had MIN_TIMED_S of samples.
     let repeats = spec
@@ -385,7 +446,8 @@ fn compile_nonce() -> u32 {
 }
 
 /// Compiles and renders `scene` (the seed or a scaled scene, `name`, already new to every cache:
-/// [`seed_new_to_every_cache`]), with an empty cache folder, then again with a new renderer on
+/// [`seed_new_to_every_cache`]) as a render of a PNG does (the colour record), with an empty
+/// cache folder, then again with a new renderer on
 /// the same folder (what a second process sees).
 pub(super) fn measure_compile(
     spec: &BenchSpec,
@@ -394,9 +456,11 @@ pub(super) fn measure_compile(
     (w, h): (u32, u32),
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
+    // The kernel `sdfmarch render` of a PNG compiles.
     let settings = VulkanSettings {
         workgroup: spec.workgroup,
         tile: spec.tile,
+        record: RecordLayout::Colour,
         ..VulkanSettings::default()
     };
     let cold = {

@@ -167,7 +167,7 @@ pub(super) fn judge_runners(
     let mut out = Vec::with_capacity(runners.len());
     for (runner, p) in runners {
         progress(&format!("{name}: {} judged by the oracle", runner.name()));
-        let frame = p.render(scene, w, h)?.frame;
+        let frame = p.render_full(scene, w, h)?.frame;
         out.push(judge_frame(&o, scene, &frame));
     }
     Ok(out)

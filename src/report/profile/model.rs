@@ -7,7 +7,8 @@ use serde::Serialize;
 use crate::precision::Precision;
 use crate::render::tuning::TuningKey;
 use crate::render::{
-    Context, DeviceInfo, DispatchConfig, GpuError, GpuRender, RenderError, Variant, VulkanSettings,
+    Context, DeviceInfo, DispatchConfig, FrameRender, GpuError, RenderError, Variant,
+    VulkanSettings,
 };
 
 use super::*;
@@ -169,8 +170,9 @@ pub struct Observation<'a> {
     pub config: Configuration,
     /// Whether it was a timed render (else a warm-up).
     pub timed: bool,
-    /// The render.
-    pub render: &'a GpuRender,
+    /// The render: its frame (colour, steps and outcome: the colour record the sweep times),
+    /// its tile plan and times.
+    pub render: &'a FrameRender,
     /// Renders finished so far (this one included).
     pub done: usize,
     /// Renders in the sweep.

@@ -5,11 +5,11 @@ use std::collections::BTreeSet;
 use std::sync::Arc;
 use std::time::Duration;
 
-use crate::frame::Outcome;
+use crate::frame::Frame;
 use crate::precision::Precision;
 use crate::render::tuning::TuningKey;
 use crate::render::{
-    self, Context, DeviceInfo, GpuError, Kernel, PixelRecord, RenderError, VulkanRenderer,
+    self, Context, DeviceInfo, GpuError, Kernel, RecordLayout, RenderError, VulkanRenderer,
     VulkanSettings,
 };
 use crate::scene::Scene;
@@ -148,21 +148,19 @@ pub fn configurations(ctx: &Context, spec: &ProfileSpec) -> Result<Vec<Configura
     Ok(out)
 }
 
-pub(super) fn same_bits(a: &PixelRecord, b: &PixelRecord) -> bool {
-    a.rgba.map(f32::to_bits) == b.rgba.map(f32::to_bits)
-        && a.t.to_bits() == b.t.to_bits()
-        && a.steps == b.steps
-        && a.material == b.material
-        && a.outcome == b.outcome
-        && a.normal.map(f32::to_bits) == b.normal.map(f32::to_bits)
-}
-
-/// Pixels whose records differ bit-wise (all of them when the sizes differ).
-pub fn differing_records(a: &[PixelRecord], b: &[PixelRecord]) -> usize {
+/// Pixels whose colour, steps or outcome differ bit-wise (all of them when the sizes differ):
+/// what the record the sweep times holds ([`RecordLayout::Colour`]).
+pub fn differing_pixels(a: &Frame, b: &Frame) -> usize {
     if a.len() != b.len() {
         return a.len().max(b.len());
     }
-    a.iter().zip(b).filter(|(x, y)| !same_bits(x, y)).count()
+    (0..a.len())
+        .filter(|&i| {
+            a.color[i].map(f32::to_bits) != b.color[i].map(f32::to_bits)
+                || a.steps[i] != b.steps[i]
+                || a.outcome[i] != b.outcome[i]
+        })
+        .count()
 }
 
 /// Runs the sweep. Everything is validated first ([`configurations`]); then the kernels are
@@ -205,19 +203,20 @@ pub fn run(
     order.extend((0..configs.len()).filter(|&i| i != default_index));
     let total = configs.len() * (spec.warmup + spec.repeats) as usize;
     let mut done = 0usize;
-    let mut reference: Option<Vec<PixelRecord>> = None;
+    let mut reference: Option<Frame> = None;
     let mut samples = vec![Samples::default(); configs.len()];
     for pass in 0..spec.warmup + spec.repeats {
         let timed = pass >= spec.warmup;
         for &i in &order {
             let c = configs[i];
             let kernel = kernel_of(&c);
-            let r = ctx.render(&kernel, w, h, &spec.dispatch(c.tile, flags), &mut |_, _| {})?;
+            let dispatch = spec.dispatch(c.tile, flags);
+            let r = ctx.render_frame(&kernel, w, h, &dispatch, &mut |_, _| {})?;
             drop(kernel);
-            let reference = reference.get_or_insert_with(|| r.records.clone());
+            let reference = reference.get_or_insert_with(|| r.frame.clone());
             let s = &mut samples[i];
-            s.differing = s.differing.max(differing_records(reference, &r.records));
-            s.loop_limited = s.loop_limited.max(loop_limited(&r.records));
+            s.differing = s.differing.max(differing_pixels(reference, &r.frame));
+            s.loop_limited = s.loop_limited.max(r.frame.loop_limited());
             s.tiles = r.timing.tiles;
             s.batches = r.timing.batches;
             if timed {
@@ -375,10 +374,12 @@ fn prepare_kernels(
     let mut pipelines = Vec::with_capacity(workgroups.len());
     let mut compile = Duration::ZERO;
     for &workgroup in &workgroups {
+        // The record a render of a PNG writes (the render the tuning cache serves most).
         let settings = VulkanSettings {
             precision: spec.precision,
             variant: spec.variant,
             workgroup,
+            record: RecordLayout::Colour,
             ..VulkanSettings::default()
         };
         let (kernel, c, p) = renderer.prepare(scene, &settings)?;
@@ -448,12 +449,4 @@ fn gpu_idle_per_dispatch(entries: &[Entry]) -> Option<f64> {
         .filter_map(|e| e.gpu_gap_per_dispatch_ns)
         .collect();
     (!gaps.is_empty()).then(|| Stats::of(&gaps).median_ns)
-}
-
-/// The records the driver did not let the kernel finish.
-fn loop_limited(records: &[PixelRecord]) -> usize {
-    records
-        .iter()
-        .filter(|p| p.outcome == Outcome::LoopLimit as u32)
-        .count()
 }

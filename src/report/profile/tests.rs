@@ -1,5 +1,3 @@
-use crate::render::PixelRecord;
-
 use super::*;
 
 #[test]
@@ -69,14 +67,17 @@ fn overhead_fit_is_the_median_of_per_workgroup_slopes() {
 }
 
 #[test]
-fn differing_records_compares_bits() {
-    let a = vec![PixelRecord::default(); 4];
+fn differing_pixels_compares_the_bits_of_colour_steps_and_outcome() {
+    let a = crate::frame::Frame::colour_only(4, 1);
     let mut b = a.clone();
-    assert_eq!(differing_records(&a, &b), 0);
-    b[1].rgba[0] = -0.0;
-    b[3].steps = 1;
-    assert_eq!(differing_records(&a, &b), 2);
-    b[2].normal[1] = 1.0;
-    assert_eq!(differing_records(&a, &b), 3);
-    assert_eq!(differing_records(&a, &b[..2]), 4);
+    assert_eq!(differing_pixels(&a, &b), 0);
+    b.color[1][0] = -0.0;
+    b.steps[3] = 1;
+    assert_eq!(differing_pixels(&a, &b), 2);
+    b.outcome[2] = crate::frame::Outcome::Hit;
+    assert_eq!(differing_pixels(&a, &b), 3);
+    assert_eq!(
+        differing_pixels(&a, &crate::frame::Frame::colour_only(2, 1)),
+        4
+    );
 }
