@@ -272,3 +272,43 @@ fn the_colour_record_draws_the_full_records_picture_without_its_surface() {
     }
     assert_clean_teardown(r);
 }
+
+/// A twist whose angles the plan bounds within ±3 skips its range reduction in the specialised
+/// kernel (the seed's column at rate 1.3: angles to ±2.9 where the kernel evaluates it) and
+/// draws, bit for bit, what the all-features kernel (which keeps the reduction) draws.
+#[test]
+fn a_twist_without_its_range_reduction_draws_the_same_bits() {
+    let r = renderer();
+    let mut scene = Scene::seed();
+    let Node::Union(children) = &mut scene.root else {
+        unreachable!("the seed's root is a union")
+    };
+    children[0] = builder::cuboid([0.45, 1.5, 0.45])
+        .twist(sdfmarch::scene::Axis::Y, 1.3)
+        .translate([0.0, 1.5, 0.0]);
+    let analysis = scene.analyse();
+    let plan =
+        sdfmarch::plan::march::MarchPlan::new(&scene, &analysis, Default::default()).unwrap();
+    assert_eq!(plan.near_twists.len(), 1, "the column's twist is near");
+    let kernel =
+        sdfmarch::codegen::generate(&scene, &analysis, Precision::F32, Variant::Specialised);
+    assert!(kernel.expanded_source().contains("= twist_point_near("));
+    let render = |variant| {
+        let s = VulkanSettings {
+            variant,
+            ..VulkanSettings::default()
+        };
+        r.render(&scene, 160, 120, &s, &mut |_, _| {})
+            .unwrap()
+            .frame
+    };
+    let d = check(
+        "near-twist",
+        &render(Variant::Specialised),
+        &render(Variant::AllFeatures),
+        &IDENTICAL,
+        scene.exposure as f32,
+    );
+    eprintln!("near twist, specialised vs all-features: {}", d.summary());
+    assert_clean_teardown(r);
+}

@@ -2,17 +2,30 @@
 // by rate * p[axis] (the angle range-reduced, trig_reduce.glsl); beyond the reach radius the
 // distance is max(d * stretch(R) / stretch(r), distance to the warp's box) (sdf::far_field with
 // the twist stretch (a + sqrt(a^2 + 4)) / 2; warp_box_distance in warp_far.glsl).
-real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
-    PRECISE real angle = rate * p[axis];
-    real sn;
-    real c;
-    sincos_reduced(angle, sn, c);
+// twist_point_near: the same where the plan proved the angle within +-3 wherever the kernel
+// evaluates this twist (plan::trig::twists_within_range), so the reduction, the identity there
+// bit for bit, is left out.
+real3 twist_by(real3 p, real sn, real c, int ia, int ib) {
     real a = p[ia];
     real b = p[ib];
     PRECISE real3 q = p;
     q[ia] = c * a - sn * b;
     q[ib] = sn * a + c * b;
     return q;
+}
+real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
+    PRECISE real angle = rate * p[axis];
+    real sn;
+    real c;
+    sincos_reduced(angle, sn, c);
+    return twist_by(p, sn, c, ia, ib);
+}
+real3 twist_point_near(real3 p, real rate, int axis, int ia, int ib) {
+    PRECISE real angle = rate * p[axis];
+    real sn;
+    real c;
+    rsincos(angle, sn, c);
+    return twist_by(p, sn, c, ia, ib);
 }
 real twist_far_field(real d, real3 p, int ia, int ib, real rate, real reach_radius,
                      real reach_stretch, real3 lo, real3 hi) {

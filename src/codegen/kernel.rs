@@ -118,7 +118,13 @@ pub fn generate(
     } else {
         params::Params::default()
     };
-    let plan = MarchPlan::new(scene, analysis, variant.algorithm());
+    let mut plan = MarchPlan::new(scene, analysis, variant.algorithm());
+    // The all-features kernel may run with other run-time flags (soft shadows on) than the
+    // scene's: where it evaluates its field is not known when it is compiled, so its twists
+    // keep their range reduction.
+    if let Some(p) = plan.as_mut().filter(|_| en.runtime) {
+        p.near_twists.clear();
+    }
     let mut map = generate_map(
         &scene.root,
         analysis,

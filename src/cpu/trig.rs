@@ -57,4 +57,22 @@ mod tests {
             assert_eq!(reduce_angle(x), x, "{x}");
         }
     }
+
+    /// What lets a kernel leave the reduction out where the plan bounds its angles
+    /// ([`crate::plan::trig::UNREDUCED_MAX`]): on [−3, 3] it is the identity, bit for bit, in
+    /// both precisions (±0 included).
+    #[test]
+    fn the_reduction_is_the_identity_up_to_the_unreduced_bound() {
+        let max = crate::plan::trig::UNREDUCED_MAX;
+        for i in -30_000i32..=30_000 {
+            let x = f64::from(i) * max / 30_000.0;
+            assert_eq!(reduce_angle(x).to_bits(), x.to_bits(), "{x}");
+            let xf = x as f32;
+            assert_eq!(reduce_angle(xf).to_bits(), xf.to_bits(), "{xf}");
+        }
+        for x in [0.0f32, -0.0, 3.0, -3.0, f32::MIN_POSITIVE, -1e-30] {
+            assert_eq!(reduce_angle(x).to_bits(), x.to_bits(), "{x}");
+            assert_eq!(reduce_angle(f64::from(x)).to_bits(), f64::from(x).to_bits());
+        }
+    }
 }

@@ -90,6 +90,8 @@ struct Gen<'a> {
     ao_group: Option<AoGroup>,
     /// The scene data's limits: bytes of a chunk, chunks.
     limits: DataLimits,
+    /// The twists whose angles need no range reduction ([`MarchPlan::near_twists`]).
+    near_twists: Option<&'a BTreeSet<usize>>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -175,6 +177,7 @@ pub fn generate_map_within(
         placed_group: None,
         ao_group: None,
         limits,
+        near_twists: march.map(|p| &p.near_twists),
     };
     // The materials in the order the plain code meets them (planned unions do not reorder the
     // material switch).
@@ -620,8 +623,15 @@ impl Gen<'_> {
             } => {
                 self.includes.insert("warp_twist.glsl");
                 let rate_s = self.s(*rate);
+                // An angle the plan bounds within ±3 skips the reduction (the identity there).
+                let near = self.near_twists.is_some_and(|n| n.contains(&i));
+                let f = if near {
+                    "twist_point_near"
+                } else {
+                    "twist_point"
+                };
                 self.line(format!(
-                    "PRECISE real3 p{i} = twist_point({p}, {rate_s}, {axis}, {a}, {b});"
+                    "PRECISE real3 p{i} = {f}({p}, {rate_s}, {axis}, {a}, {b});"
                 ));
                 let (dc, mc) = self.node(child, &format!("p{i}"));
                 let Some(r) = reach else { return (dc, mc) };
