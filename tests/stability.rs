@@ -470,7 +470,13 @@ fn the_tall_column_renders_on_a_spec_minimum_device_only_with_range_reduction() 
         !bad.within_bounds && bad.flips * 2 > hits,
         "{bad:?} of {hits} hits"
     );
-    // The shipped kernels reduce: the angles sin/cos see stay within [-pi, pi].
+    // The shipped kernels reduce: the angles sin/cos see stay within [-pi, pi]. The column's
+    // angles reach ~3000 rad where the kernel evaluates it, so its twist keeps the reduction
+    // (a twist the plan bounds within ±3 skips it: plan::trig).
+    let reducing = |k: &codegen::Kernel| {
+        let src = k.expanded_source();
+        src.contains("= twist_point(") && !src.contains("= twist_point_near(")
+    };
     let k = codegen::generate(
         &c.scene,
         &c.scene.analyse(),
@@ -478,7 +484,8 @@ fn the_tall_column_renders_on_a_spec_minimum_device_only_with_range_reduction() 
         Variant::Specialised,
     );
     assert!(k.includes().contains(&"trig_reduce.glsl"));
-    assert!(k.expanded_source().contains("sincos_reduced(angle, sn, c)"));
+    assert!(k.expanded_source().contains("rsincos(reduce ? reduce_angle(angle) : angle"));
+    assert!(reducing(&k));
     assert_clean_teardown(r);
 }
 

@@ -4,8 +4,12 @@
 // the twist stretch (a + sqrt(a^2 + 4)) / 2; warp_box_distance in warp_far.glsl).
 // twist_point_near: the same where the plan proved the angle within +-3 wherever the kernel
 // evaluates this twist (plan::trig::twists_within_range), so the reduction, the identity there
-// bit for bit, is left out.
-real3 twist_by(real3 p, real sn, real c, int ia, int ib) {
+// bit for bit, is left out (`reduce` is a constant at every call: the compiler folds it).
+real3 twist_rotated(real3 p, real rate, int axis, int ia, int ib, bool reduce) {
+    PRECISE real angle = rate * p[axis];
+    real sn;
+    real c;
+    rsincos(reduce ? reduce_angle(angle) : angle, sn, c);
     real a = p[ia];
     real b = p[ib];
     PRECISE real3 q = p;
@@ -14,18 +18,10 @@ real3 twist_by(real3 p, real sn, real c, int ia, int ib) {
     return q;
 }
 real3 twist_point(real3 p, real rate, int axis, int ia, int ib) {
-    PRECISE real angle = rate * p[axis];
-    real sn;
-    real c;
-    sincos_reduced(angle, sn, c);
-    return twist_by(p, sn, c, ia, ib);
+    return twist_rotated(p, rate, axis, ia, ib, true);
 }
 real3 twist_point_near(real3 p, real rate, int axis, int ia, int ib) {
-    PRECISE real angle = rate * p[axis];
-    real sn;
-    real c;
-    rsincos(angle, sn, c);
-    return twist_by(p, sn, c, ia, ib);
+    return twist_rotated(p, rate, axis, ia, ib, false);
 }
 real twist_far_field(real d, real3 p, int ia, int ib, real rate, real reach_radius,
                      real reach_stretch, real3 lo, real3 hi) {

@@ -96,17 +96,9 @@ impl Frame {
     /// A frame of a size with colour, steps and outcome only (every pixel black and missed),
     /// and no surface channels: what a kernel writing [`crate::abi::ColourRecord`]s fills.
     pub fn colour_only(width: u32, height: u32) -> Frame {
-        let n = width as usize * height as usize;
-        Frame {
-            width,
-            height,
-            color: vec![[0.0; 4]; n],
-            depth: Vec::new(),
-            normal: Vec::new(),
-            steps: vec![0; n],
-            material: Vec::new(),
-            outcome: vec![Outcome::Far; n],
-        }
+        let mut f = Frame::new(width, height);
+        f.drop_surface();
+        f
     }
 
     /// A new frame of a size with the channels this one has ([`Frame::new`] or
