@@ -289,7 +289,8 @@ fn a_twist_without_its_range_reduction_draws_the_same_bits() {
     let analysis = scene.analyse();
     let plan =
         sdfmarch::plan::march::MarchPlan::new(&scene, &analysis, Default::default()).unwrap();
-    assert_eq!(plan.near_twists.len(), 1, "the column's twist is near");
+    let near = sdfmarch::plan::trig::near_twists(&scene, &plan);
+    assert_eq!(near.len(), 1, "the column's twist is near");
     let kernel =
         sdfmarch::codegen::generate(&scene, &analysis, Precision::F32, Variant::Specialised);
     assert!(kernel.expanded_source().contains("= twist_point_near("));

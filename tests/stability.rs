@@ -484,7 +484,10 @@ fn the_tall_column_renders_on_a_spec_minimum_device_only_with_range_reduction() 
         Variant::Specialised,
     );
     assert!(k.includes().contains(&"trig_reduce.glsl"));
-    assert!(k.expanded_source().contains("rsincos(reduce ? reduce_angle(angle) : angle"));
+    assert!(
+        k.expanded_source()
+            .contains("rsincos(reduce ? reduce_angle(angle) : angle")
+    );
     assert!(reducing(&k));
     assert_clean_teardown(r);
 }

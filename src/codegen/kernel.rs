@@ -118,13 +118,14 @@ pub fn generate(
     } else {
         params::Params::default()
     };
-    let mut plan = MarchPlan::new(scene, analysis, variant.algorithm());
+    let plan = MarchPlan::new(scene, analysis, variant.algorithm());
     // The all-features kernel may run with other run-time flags (soft shadows on) than the
     // scene's: where it evaluates its field is not known when it is compiled, so its twists
     // keep their range reduction.
-    if let Some(p) = plan.as_mut().filter(|_| en.runtime) {
-        p.near_twists.clear();
-    }
+    let near = match &plan {
+        Some(p) if !en.runtime => trig::near_twists(scene, p),
+        _ => BTreeSet::new(),
+    };
     let mut map = generate_map(
         &scene.root,
         analysis,
@@ -132,7 +133,7 @@ pub fn generate(
         en.materials,
         s.culling,
         &block.values,
-        plan.as_ref(),
+        (plan.as_ref(), &near),
     );
     // Without room for the block (the scene data full), the parameters stay constants.
     let placed = map.params_at.map(|(chunk, at)| params::Placed {

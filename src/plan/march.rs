@@ -41,7 +41,7 @@
 //! wall of spheres, or nothing to gain are marched naively either way (`MarchPlan::new` returns
 //! `None`).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 
 use glam::DVec3;
 
@@ -246,10 +246,6 @@ pub struct MarchPlan {
     /// The box of the top children other than the exact planes (those marched and the exact
     /// spheres and boxes), from their lower bounds: the shadow's end ([`super::shadow`]).
     pub beside_planes: Beside,
-    /// The twists (pre-order indices) whose angle stays within ±[`super::trig::UNREDUCED_MAX`]
-    /// wherever this plan's kernel evaluates them ([`super::trig::twists_within_range`]): their
-    /// range reduction, the identity there, is left out of the kernel.
-    pub near_twists: BTreeSet<usize>,
 }
 
 /// Where the top children other than the exact planes lie, by their lower bounds
@@ -342,18 +338,14 @@ impl MarchPlan {
             Rest::Empty => None,
             _ => rest_box(scene),
         };
-        let mut plan = MarchPlan {
+        Some(MarchPlan {
             analytic,
             spheres,
             rest,
             rest_bounds,
             rest_lipschitz,
             beside_planes: b.beside,
-            near_twists: BTreeSet::new(),
-        };
-        let region = super::trig::evaluation_box(scene, &plan);
-        plan.near_twists = super::trig::twists_within_range(&scene.root, region);
-        Some(plan)
+        })
     }
 }
 

@@ -94,6 +94,13 @@ fn surface_box(shape: &Shape) -> Aabb {
     }
 }
 
+/// The twists (pre-order indices) of `scene` whose angle stays within ±[`UNREDUCED_MAX`]
+/// wherever a kernel of `plan` evaluates them: [`twists_within_range`] of the scene's root over
+/// its [`evaluation_box`]. Their range reduction, the identity there, may be left out.
+pub fn near_twists(scene: &Scene, plan: &MarchPlan) -> BTreeSet<usize> {
+    twists_within_range(&scene.root, evaluation_box(scene, plan))
+}
+
 /// The twists of the tree at `root` (pre-order indices, as the lowering numbers its nodes) whose
 /// angle `rate · p[axis]` stays within ±[`UNREDUCED_MAX`] at every point of `region` (world
 /// space), followed into each node's own space through translations, rotations, scalings,
@@ -179,7 +186,7 @@ mod tests {
 
     fn near(scene: &Scene) -> BTreeSet<usize> {
         MarchPlan::new(scene, &scene.analyse(), Algorithm::SceneAware)
-            .map(|p| p.near_twists)
+            .map(|p| near_twists(scene, &p))
             .unwrap_or_default()
     }
 

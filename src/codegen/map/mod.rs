@@ -90,8 +90,8 @@ struct Gen<'a> {
     ao_group: Option<AoGroup>,
     /// The scene data's limits: bytes of a chunk, chunks.
     limits: DataLimits,
-    /// The twists whose angles need no range reduction ([`MarchPlan::near_twists`]).
-    near_twists: Option<&'a BTreeSet<usize>>,
+    /// The twists whose angles need no range reduction ([`crate::plan::trig::near_twists`]).
+    near_twists: &'a BTreeSet<usize>,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -127,7 +127,8 @@ fn march_map(g: &mut Gen, tree: &LNode<f64>) -> String {
 /// Generates `map` for a scene tree; `track` keeps per-node material ids; `culling` plans
 /// unions (the tree is lowered as the CPU reference lowers it for the same setting); `params` (4 values an
 /// element, possibly none) are placed in the scene data after the map's own; with `march` (a
-/// scene-aware plan whose rest is a tree), `map_march` follows `map`.
+/// scene-aware plan whose rest is a tree), `map_march` follows `map`; the twists of its second
+/// part (pre-order indices) call sin/cos without the range reduction.
 pub fn generate_map(
     root: &Node,
     analysis: &Analysis,
@@ -135,7 +136,7 @@ pub fn generate_map(
     track: bool,
     culling: bool,
     params: &[f64],
-    march: Option<&MarchPlan>,
+    march: (Option<&MarchPlan>, &BTreeSet<usize>),
 ) -> MapCode {
     generate_map_within(
         (root, analysis),
@@ -151,7 +152,7 @@ pub fn generate_map_within(
     (root, analysis): (&Node, &Analysis),
     (lit, track, culling): (Lit, bool, bool),
     params: &[f64],
-    march: Option<&MarchPlan>,
+    (march, near_twists): (Option<&MarchPlan>, &BTreeSet<usize>),
     limits: DataLimits,
 ) -> MapCode {
     let bounds = culling.then(|| cull::lower_bounds(root, analysis));
@@ -177,7 +178,7 @@ pub fn generate_map_within(
         placed_group: None,
         ao_group: None,
         limits,
-        near_twists: march.map(|p| &p.near_twists),
+        near_twists,
     };
     // The materials in the order the plain code meets them (planned unions do not reorder the
     // material switch).
@@ -624,7 +625,7 @@ impl Gen<'_> {
                 self.includes.insert("warp_twist.glsl");
                 let rate_s = self.s(*rate);
                 // An angle the plan bounds within ±3 skips the reduction (the identity there).
-                let near = self.near_twists.is_some_and(|n| n.contains(&i));
+                let near = self.near_twists.contains(&i);
                 let f = if near {
                     "twist_point_near"
                 } else {

@@ -13,7 +13,13 @@ fn spheres(n: usize) -> Scene {
 fn map_within(scene: &Scene, limits: DataLimits) -> MapCode {
     let a = scene.analyse();
     let lit = Lit(Precision::F32);
-    generate_map_within((&scene.root, &a), (lit, false, true), &[], None, limits)
+    generate_map_within(
+        (&scene.root, &a),
+        (lit, false, true),
+        &[],
+        (None, &BTreeSet::new()),
+        limits,
+    )
 }
 
 #[test]
