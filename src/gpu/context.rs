@@ -304,7 +304,10 @@ impl Context {
 
     /// Renders `kernel` over a `width`×`height` image in tiles and reads the records back.
     /// `progress(tiles_done, tiles_total)` is called after each batch is read back. The tile
-    /// size and batching are checked before any work is submitted.
+    /// size and batching are checked before any work is submitted. A kernel writing colour
+    /// records ([`Kernel::record_layout`]) is refused: render it into a frame
+    /// ([`Context::render_frame`], [`Context::render_stream`]), whose surface channels it leaves
+    /// empty.
     #[doc(hidden)]
     pub fn render(
         &self,
@@ -321,7 +324,8 @@ impl Context {
     /// [`Context::render`] into a [`crate::frame::Frame`]: each batch's records are decoded
     /// from the read-back buffers straight into the frame's channels (rows in parallel), so host
     /// memory holds the frame and no copy of the records; the frame equals
-    /// [`GpuRender::to_frame`]'s of [`Context::render`].
+    /// [`GpuRender::to_frame`]'s of [`Context::render`] (a colour-record kernel's has no surface
+    /// channels: [`crate::frame::Frame::colour_only`]).
     #[doc(hidden)]
     pub fn render_frame(
         &self,
