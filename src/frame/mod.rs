@@ -80,35 +80,43 @@ pub struct Frame {
 impl Frame {
     /// A frame of a size, every pixel black and missed.
     pub fn new(width: u32, height: u32) -> Frame {
-        let n = width as usize * height as usize;
-        Frame {
-            width,
-            height,
-            color: vec![[0.0; 4]; n],
-            depth: vec![0.0; n],
-            normal: vec![[0.0; 3]; n],
-            steps: vec![0; n],
-            material: vec![NO_MATERIAL; n],
-            outcome: vec![Outcome::Far; n],
-        }
+        Frame::blank(width, height, true)
     }
 
     /// A frame of a size with colour, steps and outcome only (every pixel black and missed),
     /// and no surface channels: what a kernel writing [`crate::abi::ColourRecord`]s fills.
     pub fn colour_only(width: u32, height: u32) -> Frame {
-        let mut f = Frame::new(width, height);
-        f.drop_surface();
-        f
+        Frame::blank(width, height, false)
+    }
+
+    /// Every pixel black and missed; the surface channels only with `surface`.
+    fn blank(width: u32, height: u32, surface: bool) -> Frame {
+        let n = width as usize * height as usize;
+        let m = if surface { n } else { 0 };
+        Frame {
+            width,
+            height,
+            color: vec![[0.0; 4]; n],
+            depth: vec![0.0; m],
+            normal: vec![[0.0; 3]; m],
+            steps: vec![0; n],
+            material: vec![NO_MATERIAL; m],
+            outcome: vec![Outcome::Far; n],
+        }
+    }
+
+    /// True when pixel `i` of both frames has the same colour bits, steps and outcome: all that
+    /// every record holds (a colour-only frame's pixel against a full one's).
+    pub fn same_pixel(&self, other: &Frame, i: usize) -> bool {
+        self.color[i].map(f32::to_bits) == other.color[i].map(f32::to_bits)
+            && self.steps[i] == other.steps[i]
+            && self.outcome[i] == other.outcome[i]
     }
 
     /// A new frame of a size with the channels this one has ([`Frame::new`] or
     /// [`Frame::colour_only`]).
     pub fn blank_like(&self, width: u32, height: u32) -> Frame {
-        if self.has_surface() {
-            Frame::new(width, height)
-        } else {
-            Frame::colour_only(width, height)
-        }
+        Frame::blank(width, height, self.has_surface())
     }
 
     /// True when the frame has its surface channels (depth, normal, material) for every pixel;

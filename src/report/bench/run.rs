@@ -277,12 +277,7 @@ fn prepare_runners<'a>(
 /// Checks that the frame of a runner's timed record (`timed`) is its full record's (`full`)
 /// picture, bit for bit: colour, steps and how each ray ended.
 pub(super) fn same_picture(full: &Frame, timed: &Frame) -> std::result::Result<(), String> {
-    let bits = |c: &[f32; 4]| c.map(f32::to_bits);
-    let first = (0..full.len().min(timed.len())).find(|&i| {
-        bits(&full.color[i]) != bits(&timed.color[i])
-            || full.steps[i] != timed.steps[i]
-            || full.outcome[i] != timed.outcome[i]
-    });
+    let first = (0..full.len().min(timed.len())).find(|&i| !full.same_pixel(timed, i));
     match first {
         _ if full.len() != timed.len() => Err("the timed frame has another size".into()),
         None => Ok(()),

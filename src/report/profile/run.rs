@@ -154,13 +154,7 @@ pub fn differing_pixels(a: &Frame, b: &Frame) -> usize {
     if a.len() != b.len() {
         return a.len().max(b.len());
     }
-    (0..a.len())
-        .filter(|&i| {
-            a.color[i].map(f32::to_bits) != b.color[i].map(f32::to_bits)
-                || a.steps[i] != b.steps[i]
-                || a.outcome[i] != b.outcome[i]
-        })
-        .count()
+    (0..a.len()).filter(|&i| !a.same_pixel(b, i)).count()
 }
 
 /// Runs the sweep. Everything is validated first ([`configurations`]); then the kernels are
