@@ -211,8 +211,10 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
 #[test]
 fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
     let r = VulkanRenderer::new(&options()).unwrap();
-    for n in [1, 16, 256] {
+    // 256 and 4096 spheres walk the kernel's BVH (bench::SPHERE_BVH_FROM), the others loop.
+    for n in [1, 16, 256, 4096] {
         let (source, data) = bench::baseline_spheres(n).unwrap();
+        assert_eq!(source.contains("#define SPHERE_BVH"), n >= 64, "{n}");
         let out =
             bench::render_source_once(r.context(), "baseline", &source, &data, 128, 96, [8, 8])
                 .unwrap();
@@ -227,10 +229,24 @@ fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
             .render(&scene, 128, 96, &naive, &mut |_, _| {})
             .unwrap()
             .frame;
-        // Grazing rays within the tracer's hit epsilon (see above): at most 2.5 %.
+        // Grazing rays within the tracer's hit epsilon (see above): at most 2.5 %. At 4096
+        // spheres the hit epsilon (3e-3 at the wall) is a seventh of a sphere's radius, so
+        // where along it each tracer stops moves normals and AO past the colour tolerance
+        // (7 % of the pixels, measured); the surface is the same (0.2 % of the hits flip).
         let frame = out.render.to_frame();
         let a = Agreement::of(&frame, &reference);
-        assert!(a.percent_differing() <= 2.5, "{n} spheres: {a:?}");
+        if n <= 256 {
+            assert!(a.percent_differing() <= 2.5, "{n} spheres: {a:?}");
+        } else {
+            assert!(a.hit_flips * 200 <= a.pixels, "{n} spheres: {a:?}");
+        }
+        // The hand-written rust port (the same algorithms, the same tree) draws the same
+        // picture up to rounding: measured 2.3e-5 at most, 1e-3 allowed.
+        let port = Agreement::of(&frame, &bench::CpuPort::spheres(n).unwrap().render(128, 96));
+        assert!(
+            port.hit_flips == 0 && port.max_abs <= 1e-3,
+            "{n} spheres, the port: {port:?}"
+        );
         // The frame carries the scene's material ids, as the generated kernel's does (the
         // oracle calls a hit with another material wrong).
         let hits = (0..frame.len()).filter(|&i| frame.material[i] != sdfmarch::frame::NO_MATERIAL);
@@ -244,6 +260,21 @@ fn the_hand_written_sphere_kernel_draws_the_scaled_scenes() {
         );
     }
     assert!(bench::baseline_spheres(15).is_none(), "not a square");
+    // The BVH's walk takes the minimum of the same spheres' distances as the loop (bit for bit
+    // in Rust: sphere_bvh's unit tests): the same picture up to how the driver contracts the
+    // two kernels' arithmetic (measured: 3e-7 at most, on 10 % of the pixels; 1e-5 allowed).
+    let frames = [false, true].map(|bvh| {
+        let (source, data) = bench::baseline_spheres_with(256, bvh).unwrap();
+        bench::render_source_once(r.context(), "baseline", &source, &data, 128, 96, [8, 8])
+            .unwrap()
+            .render
+            .to_frame()
+    });
+    let a = Agreement::of(&frames[0], &frames[1]);
+    assert!(
+        a.hit_flips == 0 && a.max_abs <= 1e-5,
+        "the BVH against the loop: {a:?}"
+    );
     let report = sdfmarch::gpu::teardown(r.into_context());
     assert!(report.is_clean(), "{report}");
 }

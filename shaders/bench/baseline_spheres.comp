@@ -1,9 +1,15 @@
-// baseline_spheres.comp — the scaled scenes of `sdfmarch bench` (src/report/bench.rs
+// baseline_spheres.comp — the scaled scenes of `sdfmarch bench` (src/report/bench/model.rs
 // scaled_scene: a square wall of SPHERE_COUNT spheres facing the camera) as a user would write
-// them by hand: one monolithic compute shader, the spheres in a storage buffer that `map` loops
-// over, plain GLSL built-ins, the compiler free to fuse multiply-adds, dispatched over the whole
-// image in the generated kernels' tiles, marching only within the wall's box. The bench defines SPHERE_COUNT and WALL_HALF_DEPTH (the radius) and passes the spheres (centre, radius) as the
-// scene data at binding 1 (src/abi.rs); the default below only lets the build check compile it.
+// them by hand: one monolithic compute shader, the spheres in a storage buffer, plain GLSL
+// built-ins, the compiler free to fuse multiply-adds, dispatched over the whole image in the
+// generated kernels' tiles, marching only within the wall's box. `map` loops over every sphere,
+// or, with SPHERE_BVH (the bench defines it from 64 spheres up: src/report/bench/model.rs), walks
+// a BVH the host built (src/report/bench/sphere_bvh.rs, at binding 2) near child first with a
+// stack, skipping a subtree whose box is farther than the best distance so far: the same
+// minimum of the same spheres' distances, without visiting most of them. The bench defines
+// SPHERE_COUNT and WALL_HALF_DEPTH (the radius) and passes the spheres (centre, radius; in the
+// BVH's leaf order) as the scene data at binding 1 (src/abi.rs); the default below only lets the
+// build check compile it.
 //
 // Same shading as the generated kernel of that scene: one material, one point light with diffuse
 // + Phong specular, the seed's five-sample ambient occlusion, the gradient background. A union of
@@ -50,6 +56,7 @@ const float STEP_SCALE = 1.0;
 
 // (distance, material id); the wall's one material has id 1 in the scene's material table (id 0
 // is the default material, which the scene does not use), the id the frame must carry.
+#ifndef SPHERE_BVH
 vec2 map(vec3 p) {
     float d = 1e30;
     for (int i = 0; i < SPHERE_COUNT; i++) {
@@ -57,6 +64,69 @@ vec2 map(vec3 p) {
     }
     return vec2(d, 1.0);
 }
+#else
+// Two vec4s a node: (lo, right child or first sphere), (hi, sphere count; 0 for an inner node,
+// whose left child is the next node). The boxes are grown on the host, so that a culled
+// sphere is farther than the best distance however the distances round.
+layout(std430, set = 0, binding = 2) readonly buffer Nodes {
+    vec4 nodes[];
+};
+// The tree's depth bound (src/report/bench/sphere_bvh.rs STACK_DEPTH).
+const uint STACK_DEPTH = 32u;
+
+float boxDistance2(vec3 p, uint node) {
+    vec3 q = max(max(nodes[2u * node].xyz - p, p - nodes[2u * node + 1u].xyz), vec3(0.0));
+    return dot(q, q);
+}
+
+vec2 map(vec3 p) {
+    float d = 1e30;
+    uint stackNode[STACK_DEPTH];
+    float stackDist2[STACK_DEPTH];
+    uint sp = 0u;
+    uint node = 0u;
+    for (;;) {
+        vec4 lo = nodes[2u * node];
+        uint count = floatBitsToUint(nodes[2u * node + 1u].w);
+        bool descend = false;
+        if (count > 0u) {
+            uint first = floatBitsToUint(lo.w);
+            for (uint i = first; i < first + count; i++) {
+                d = min(d, length(p - spheres[i].xyz) - spheres[i].w);
+            }
+        } else {
+            uint l = node + 1u;
+            uint r = floatBitsToUint(lo.w);
+            float dl = boxDistance2(p, l);
+            float dr = boxDistance2(p, r);
+            bool leftFirst = dl <= dr;
+            float lim = max(d, 0.0) * max(d, 0.0);
+            if (max(dl, dr) <= lim) {
+                stackNode[sp] = leftFirst ? r : l;
+                stackDist2[sp] = max(dl, dr);
+                sp++;
+            }
+            if (min(dl, dr) <= lim) {
+                node = leftFirst ? l : r;
+                descend = true;
+            }
+        }
+        if (!descend) {
+            // The nearest pending subtree still within the best distance, if any.
+            bool found = false;
+            while (sp > 0u && !found) {
+                sp--;
+                found = stackDist2[sp] <= max(d, 0.0) * max(d, 0.0);
+                node = stackNode[sp];
+            }
+            if (!found) {
+                break;
+            }
+        }
+    }
+    return vec2(d, 1.0);
+}
+#endif
 
 vec3 calcNormal(vec3 p, float e) {
     vec3 ex = vec3(e, 0.0, 0.0);

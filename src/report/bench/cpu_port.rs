@@ -3,8 +3,9 @@
 //! seed as `shaders/bench/optimised_seed.comp` (the floor and the two spheres intersected
 //! analytically, only the twisted column marched, within its box, by its own Lipschitz bound;
 //! the column evaluated in normals and AO only where its box is nearer than the rest), the scaled
-//! scenes as `shaders/bench/baseline_spheres.comp` (every sphere in a loop, marched only within
-//! the wall's box). No tree, no interpretation: constants and straight-line code. The same
+//! scenes as `shaders/bench/baseline_spheres.comp` (every sphere in a loop, or from
+//! [`super::SPHERE_BVH_FROM`] spheres up the walk of the kernel's [`SphereBvh`]; marched only
+//! within the wall's box). No tree, no interpretation: constants and straight-line code. The same
 //! shading as the CPU reference (`crate::cpu::shade`): ambient, one point light with diffuse and
 //! Phong specular, the seed's five-sample ambient occlusion on the model's field, the checker
 //! floor, the gradient background; exposure and tone mapping are the frame's, as for every
@@ -15,7 +16,7 @@ use rayon::prelude::*;
 
 use crate::frame::{Frame, NO_MATERIAL, Outcome};
 
-use super::scaled_spheres;
+use super::{SPHERE_BVH_FROM, SphereBvh, scaled_spheres};
 
 /// A hand-written scalar CPU port of one of the bench's scenes.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +27,8 @@ pub enum CpuPort {
     Spheres {
         /// Centre and radius of every sphere.
         spheres: Vec<[f32; 4]>,
+        /// The tree the distance walks, as the GLSL kernel's (`None`: every sphere in a loop).
+        bvh: Option<SphereBvh>,
         /// Half the wall's depth (the spheres' radius): the box the rays are marched in.
         half_depth: f32,
     },
@@ -173,8 +176,15 @@ impl CpuPort {
     /// The port of a scaled scene of `primitives` spheres (`None` unless a positive square).
     pub fn spheres(primitives: u32) -> Option<CpuPort> {
         let (spheres, half_depth) = scaled_spheres(primitives)?;
+        let spheres: Vec<[f32; 4]> = spheres.iter().map(|s| s.map(|v| v as f32)).collect();
+        let bvh = if primitives >= SPHERE_BVH_FROM {
+            Some(SphereBvh::build(&spheres)?)
+        } else {
+            None
+        };
         Some(CpuPort::Spheres {
-            spheres: spheres.iter().map(|s| s.map(|v| v as f32)).collect(),
+            spheres,
+            bvh,
             half_depth: half_depth as f32,
         })
     }
@@ -200,10 +210,11 @@ impl CpuPort {
                 }
                 CpuPort::Spheres {
                     spheres,
+                    bvh,
                     half_depth,
                 } => {
                     let cam = spheres::camera((width, height));
-                    let wall = spheres::Wall::new(spheres, *half_depth);
+                    let wall = spheres::Wall::new(spheres, bvh.as_ref(), *half_depth);
                     (0..width)
                         .map(|x| wall.pixel(&cam, cam.ray(x, y)))
                         .collect()
@@ -375,21 +386,30 @@ mod spheres {
     /// The wall of spheres and its box.
     pub(super) struct Wall<'a> {
         spheres: &'a [[f32; 4]],
+        bvh: Option<&'a SphereBvh>,
         bounds: (Vec3, Vec3),
     }
 
     impl<'a> Wall<'a> {
-        pub(super) fn new(spheres: &'a [[f32; 4]], half_depth: f32) -> Wall<'a> {
+        pub(super) fn new(
+            spheres: &'a [[f32; 4]],
+            bvh: Option<&'a SphereBvh>,
+            half_depth: f32,
+        ) -> Wall<'a> {
             let h = 0.5 * WALL;
             Wall {
                 spheres,
+                bvh,
                 bounds: (Vec3::new(-h, -h, -half_depth), Vec3::new(h, h, half_depth)),
             }
         }
 
-        /// The union's distance: every sphere in turn (a union of translated spheres has
-        /// Lipschitz bound 1, so steps are not scaled).
+        /// The union's distance: the tree's walk, or every sphere in turn (a union of
+        /// translated spheres has Lipschitz bound 1, so steps are not scaled).
         fn map(&self, p: Vec3) -> f32 {
+            if let Some(bvh) = self.bvh {
+                return bvh.distance(p);
+            }
             let mut d = 1e30f32;
             for s in self.spheres {
                 let (x, y, z) = (p.x - s[0], p.y - s[1], p.z - s[2]);

@@ -28,11 +28,13 @@ mod cpu_port;
 mod model;
 mod output;
 mod run;
+mod sphere_bvh;
 mod targets;
 mod verdict;
 
 pub use cpu_port::*;
 pub use model::*;
 pub use run::*;
+pub use sphere_bvh::*;
 pub use targets::*;
 pub use verdict::*;

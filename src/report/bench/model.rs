@@ -8,7 +8,7 @@ use crate::frame::{Frame, Outcome};
 use crate::render::{DeviceInfo, GpuOptions, KernelSource, VulkanSettings};
 use crate::report::common::machine::Machine;
 
-use super::{CpuPort, ORACLE_WIDTH, OracleJudgement, Verdict};
+use super::{CpuPort, ORACLE_WIDTH, OracleJudgement, SphereBvh, Verdict};
 
 use crate::scene::builder::{sphere, union};
 use crate::scene::{AoSettings, Background, Camera, Light, Material, Scene, Settings};
@@ -155,23 +155,43 @@ pub fn scaled_spheres(primitives: u32) -> Option<(Vec<[f64; 4]>, f64)> {
     Some((spheres, depth))
 }
 
-/// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`)
-/// and scene data (the spheres' centres and radius as `vec4`s, std430).
+/// Sphere count from which the hand-written sphere kernels walk a BVH ([`SphereBvh`]) instead
+/// of looping over every sphere: where the tree starts to pay. Measured on lavapipe (512×384
+/// in one dispatch, GPU time, median of 8 renders, the loop against the BVH): 16 spheres 0.018
+/// against 0.047 s, 64 spheres 0.163 (0.092–0.245) against 0.074 s, 256 spheres 0.348
+/// against 0.105 s; at 4096 the BVH takes 0.17 s and the loop is cut short by llvmpipe's loop
+/// limit (a wrong picture, 6.8 s a render in the bench's tiles).
+pub const SPHERE_BVH_FROM: u32 = 64;
+
+/// The hand-written kernel of [`scaled_scene`]`(primitives)`: its source (with `SPHERE_COUNT`,
+/// and `SPHERE_BVH` from [`SPHERE_BVH_FROM`] spheres up) and scene data (the spheres' centres
+/// and radius as `vec4`s, std430; with the BVH, in its leaves' order, and its nodes).
 pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
+    baseline_spheres_with(primitives, primitives >= SPHERE_BVH_FROM)
+}
+
+/// [`baseline_spheres`] with the BVH or the loop, whatever the count (to compare the two).
+pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<Vec<u8>>)> {
     let (spheres, depth) = scaled_spheres(primitives)?;
-    let data: Vec<u8> = spheres
-        .iter()
-        .flatten()
-        .flat_map(|&v| (v as f32).to_le_bytes())
-        .collect();
+    let spheres: Vec<[f32; 4]> = spheres.iter().map(|s| s.map(|v| v as f32)).collect();
+    let (data, define) = if bvh {
+        let tree = SphereBvh::build(&spheres)?;
+        (
+            vec![tree.sphere_bytes(), tree.node_bytes()],
+            "#define SPHERE_BVH\n",
+        )
+    } else {
+        let bytes = spheres.iter().flatten().flat_map(|v| v.to_le_bytes());
+        (vec![bytes.collect()], "")
+    };
     let source = BASELINE_SPHERES.replacen(
         "#version 450\n",
         &format!(
-            "#version 450\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n"
+            "#version 450\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n{define}"
         ),
         1,
     );
-    Some((source, vec![data]))
+    Some((source, data))
 }
 
 /// What the bench measures and on what.
@@ -179,8 +199,8 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
 pub struct BenchSpec {
     /// Image size of the seed scene (`None`: no seed case).
     pub seed_size: Option<(u32, u32)>,
-    /// Image size of the scaled scenes (smaller than the seed's by default: the hand-written
-    /// kernel loops over every sphere, about 20 s a render for 4096 at 512×384 on lavapipe).
+    /// Image size of the scaled scenes (smaller than the seed's by default: the oracle's
+    /// pictures and the CPU runners of thousands of spheres are slow).
     pub scaled_size: (u32, u32),
     /// Primitive counts of the scaled scenes (positive squares).
     pub primitives: Vec<u32>,
