@@ -8,9 +8,20 @@ use anyhow::Result;
 
 use super::args::SceneArg;
 use sdfmarch::Precision;
+use sdfmarch::abi::RecordLayout;
 use sdfmarch::codegen::{self, Variant};
 use sdfmarch::files;
 use sdfmarch::frame::output;
+
+/// Which record the emitted kernel writes per pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Record {
+    /// The 16-byte colour record: the kernel `render` runs for a PNG alone.
+    Colour,
+    /// The full 48-byte record: the kernel of renders with EXR, `--aov`, `--frame` or
+    /// `--shard`, and of `compare`.
+    Full,
+}
 
 /// What `--emit` prints or writes instead of the summary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -39,6 +50,10 @@ pub struct InfoArgs {
     /// Variant of the emitted kernel.
     #[arg(long, value_enum, default_value = "specialised")]
     kernel: Variant,
+    /// Record the emitted kernel writes: `colour`, as `render` to a PNG alone runs it, or
+    /// `full`, as renders with EXR, AOVs, frame files or shards and `compare` run it.
+    #[arg(long, value_enum, default_value = "colour")]
+    record: Record,
     /// With --emit spirv: compile with debug information (OpName for the variables, OpLine
     /// with the source's lines, the source itself), for debuggers and disassemblers.
     #[arg(long)]
@@ -57,7 +72,11 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
         );
     }
     output::check_file_writable(&out)?;
-    let kernel = codegen::generate(scene, &scene.analyse(), args.precision, args.kernel);
+    let kernel = codegen::generate(scene, &scene.analyse(), args.precision, args.kernel)
+        .with_record_layout(match args.record {
+            Record::Colour => RecordLayout::Colour,
+            Record::Full => RecordLayout::Full,
+        });
     codegen::fits(&kernel)?;
     let bytes: Vec<u8> = match kind {
         Emit::Glsl => kernel.standalone_source().into_bytes(),
@@ -86,6 +105,9 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
 pub fn run(args: InfoArgs) -> Result<()> {
     if args.debug_info && args.emit != Some(Emit::Spirv) {
         anyhow::bail!("--debug-info is for the SPIR-V: give --emit spirv");
+    }
+    if args.record != Record::Colour && args.emit.is_none() {
+        anyhow::bail!("--record is the emitted kernel's: give --emit glsl or --emit spirv");
     }
     if args.output.is_some() && args.emit.is_none() {
         anyhow::bail!("--output is where --emit writes: give --emit glsl or --emit spirv");
