@@ -666,10 +666,13 @@ fn debug_info_names_and_lines() {
 fn ambient_occlusion_over_one_group_walks_it_once() {
     const SHARED: &str = "in one walk of the group's BVH";
     const PER_SAMPLE: &str = "PRECISE real d = map(q).d;";
+    const LISTS: &str = "the list of the cell under each sample";
     let wall = sdfmarch::report::bench::scaled_scene(256).expect("a square");
     for p in PRECISIONS {
         let text = kernel(&wall, p, Variant::Specialised).expanded_source();
         assert!(text.contains(SHARED) && !text.contains(PER_SAMPLE), "{p}");
+        // The wall's group has cell lists: each sample takes its cell's list first.
+        assert!(text.contains(LISTS), "{p}");
         let text = kernel(&wall, p, Variant::AllFeatures).expanded_source();
         assert!(!text.contains(SHARED) && text.contains(PER_SAMPLE), "{p}");
     }

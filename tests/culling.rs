@@ -175,11 +175,112 @@ fn culling_is_planned_where_it_pays() {
     assert_eq!(groups.len(), 1);
     assert_eq!(groups[0].items.len(), 4096);
     assert!(groups[0].depth() <= 11, "depth {}", groups[0].depth());
-    // ... and cell lists over it, short ones.
+    // ... and cell lists over it, short ones, reaching one cell: a thin group's cells are
+    // coarser (twice the share of an item's side), so its lists reach its AO's samples'
+    // nearest items (tests below).
     let grid = groups[0].grid.as_ref().expect("a grid over the wall");
     let mean = grid.entries.len() as f64 / grid.cells.len() as f64;
-    assert!(mean < 8.0, "{mean} entries per cell");
+    assert!(mean < 12.0, "{mean} entries per cell");
     assert!(grid.reach > 0.0 && grid.reach == grid.cell);
+    let side = 2.0 * sdfmarch::report::bench::RADIUS_SHARE * sdfmarch::report::bench::WALL / 64.0;
+    let thin = cull::GRID_CELL_THIN * cull::GRID_CELL_SHARE * side;
+    assert!(
+        (grid.cell - thin).abs() <= 1e-9 * thin,
+        "{} against {thin}",
+        grid.cell
+    );
+    // A cloud as deep as it is wide is not thin (and dense enough that its cell is not grown
+    // to keep the cells within 32 an item).
+    let p = plan(&cloud(4000, 1.0)).expect("a group");
+    let cull::Part::Group(g) = &p.parts[0] else {
+        panic!("no group first")
+    };
+    let grid = g.grid.as_ref().expect("a grid");
+    // The share of the median side (at most 0.05: radii up to 0.025), not twice it.
+    let most = cull::GRID_CELL_SHARE * 0.05;
+    assert!(
+        grid.reach == grid.cell && grid.cell <= most,
+        "{}",
+        grid.cell
+    );
+}
+
+/// `n` spheres of random radii at random places in a box `1 × 1 × depth`.
+fn cloud(n: usize, depth: f64) -> Scene {
+    use sdfmarch::scene::builder::{sphere, union};
+    let mut rng = sdfmarch::testing::random::Rng::new(0x9e37_79b9_7f4a_7c15 ^ n as u64);
+    let children: Vec<_> = (0..n)
+        .map(|_| {
+            let c = [
+                rng.unit() - 0.5,
+                rng.unit() - 0.5,
+                (rng.unit() - 0.5) * depth,
+            ];
+            sphere(0.005 + 0.02 * rng.unit()).translate(c)
+        })
+        .collect();
+    Scene::new(union(children))
+}
+
+/// The grid's promise anywhere, the ambient occlusion's samples above a wall included: for a
+/// point clamped into the group's box, every item the clamped point's cell does not list is
+/// farther than `√(reach² + h²)` from the point, `h` its distance from the box.
+#[test]
+fn unlisted_items_are_farther_than_the_reach_and_the_height() {
+    use sdfmarch::plan::cull;
+    let mut rng = sdfmarch::testing::random::Rng::new(0x5851_f42d_4c95_7f2d);
+    let scenes = [
+        sdfmarch::report::bench::scaled_scene(1024).unwrap(),
+        cloud(400, 0.02),
+        cloud(200, 1.0),
+    ];
+    for (case, scene) in scenes.iter().enumerate() {
+        let a = scene.analyse();
+        let bounds = cull::lower_bounds(&scene.root, &a);
+        let children = match &scene.root {
+            sdfmarch::scene::Node::Union(c) => (c, 0),
+            sdfmarch::scene::Node::Material { child, .. } => match child.as_ref() {
+                sdfmarch::scene::Node::Union(c) => (c, 1),
+                _ => unreachable!(),
+            },
+            _ => unreachable!(),
+        };
+        let plan = cull::plan_union(children.0, children.1, &bounds).expect("a group");
+        let cull::Part::Group(g) = &plan.parts[0] else {
+            panic!("case {case}: no group first");
+        };
+        let grid = g.grid.as_ref().expect("a grid");
+        let indices = cull::child_indices(children.0, children.1);
+        let item_box = |k: usize| bounds[indices[g.items[k].child]].unwrap().aabb;
+        let root = g.nodes[0].aabb;
+        let [nx, ny, nz] = grid.dims;
+        let span = root.max - root.min;
+        for _ in 0..1500 {
+            // Points in and around the box, up to its size beyond it.
+            let u = glam::DVec3::new(rng.unit(), rng.unit(), rng.unit()) * 3.0 - 1.0;
+            let p = root.min + u * span.max(glam::DVec3::splat(span.max_element() * 0.25));
+            let c = p.clamp(root.min, root.max);
+            let h = (p - c).length();
+            let cell = ((c - grid.origin) / grid.cell).floor();
+            let ix = [cell.x, cell.y, cell.z].map(|v| v.max(0.0) as u32);
+            let (x, y, z) = (ix[0].min(nx - 1), ix[1].min(ny - 1), ix[2].min(nz - 1));
+            let (first, count) = grid.cells[((z * ny + y) * nx + x) as usize];
+            let listed = &grid.entries[first as usize..(first + count) as usize];
+            let bound = (grid.reach * grid.reach + h * h).sqrt();
+            for k in 0..g.items.len() {
+                if listed.binary_search(&(k as u32)).is_ok() {
+                    continue;
+                }
+                let b = item_box(k);
+                let d = (b.min - p).max(p - b.max).max(glam::DVec3::ZERO).length();
+                assert!(
+                    d > bound,
+                    "case {case}: item {k} unlisted at {d} from {p} (reach {}, h {h})",
+                    grid.reach
+                );
+            }
+        }
+    }
 }
 
 /// The grid's promise, checked at random points of random groups: every item a cell does not
@@ -314,6 +415,10 @@ fn gpu_culling_keeps_the_image() {
     let big = sdfmarch::report::bench::scaled_scene(100).unwrap();
     gpu_check(&r, "scaled-100", &big, 61, 41, &s);
     gpu_check(&r, "box-wall", &box_wall(), 61, 41, &s);
+    // A thin wall's grid reaches two cells: its AO samples take the lists of the cells under
+    // them and walk the BVH only where a list does not settle them.
+    let wall = sdfmarch::report::bench::scaled_scene(1024).unwrap();
+    gpu_check(&r, "scaled-1024", &wall, 41, 29, &s);
     let naive = VulkanSettings {
         variant: Variant::Naive,
         ..s

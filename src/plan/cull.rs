@@ -202,13 +202,24 @@ pub const GRID_CELLS_PER_ITEM: usize = 32;
 /// Most cell-list entries per item of a group (the cell is grown until the lists fit).
 pub const GRID_ENTRIES_PER_ITEM: usize = 128;
 
+/// Cell side of a thin group's grid (no thicker than two cells along some axis: a wall, a
+/// floor of primitives) as a multiple of [`GRID_CELL_SHARE`]'s. Its lists then hold every item
+/// within twice the distance, so that a point above the layer (the ambient occlusion's samples)
+/// finds its nearest item in the list of the cell under it: unlisted items are farther than
+/// `√(reach² + h²)`, `h` its distance from the group's box ([`GroupGrid::reach`]), and the
+/// finer cell's reach leaves that bound below the nearest item wherever the point stands over
+/// a gap between items. A coarser grid over a layer lists fewer entries, not more (the bench's
+/// wall of 4096 spheres: 66×66×3 cells, 22 entries an item, against 132×132×4 and 70).
+pub const GRID_CELL_THIN: f64 = 2.0;
+
 /// Most cells or entries of one grid, whatever the item count (a grid's cells, 8 bytes each in
 /// the scene data, then fill at most half a storage buffer of 128 MiB; its entries, 4 bytes, a
 /// quarter; the first entry of a cell, a float word of the kernel, stays below 2²⁴).
 pub const GRID_MAX: usize = 1 << 23;
 
 /// A uniform grid over a group's box grown by one cell, listing for every cell the items whose
-/// boxes come within [`GroupGrid::reach`] of it (plus a slack for rounding). At a point `p`
+/// boxes come within [`GroupGrid::reach`] (one cell) of it, plus a slack for rounding; a thin
+/// group's cells are coarser ([`GRID_CELL_THIN`]). At a point `p`
 /// inside cell `c`, every item missing from `c`'s list is farther than `reach` from `p`, so once
 /// the listed items give a threshold below `reach` the unlisted ones are culled by the same
 /// criterion as a BVH node, and the BVH need not be walked: the result is the one the walk
@@ -224,7 +235,10 @@ pub struct GroupGrid {
     pub cell: f64,
     /// Cells along x, y and z.
     pub dims: [u32; 3],
-    /// The distance beyond which unlisted items lie from every point of a cell.
+    /// The distance beyond which unlisted items lie from every point of a cell. For a point `q`
+    /// anywhere, with `c` the cell of `q` clamped into the group's box and `h` the distance from
+    /// `q` to that box, every item missing from `c`'s list is farther than `√(reach² + h²)`
+    /// (along an axis where `q` was clamped every item lies on the far side of `c`'s face).
     pub reach: f64,
     /// (first entry, entry count) of each cell, x fastest, then y, then z.
     pub cells: Vec<(u32, u32)>,
@@ -257,6 +271,9 @@ fn build_grid(boxes: &[Aabb], root: &Aabb) -> Option<GroupGrid> {
         .max(scale * 1e-5);
     if !(cell.is_finite() && cell > 0.0) {
         return None;
+    }
+    if ext.min_element() <= 2.0 * cell {
+        cell *= GRID_CELL_THIN;
     }
     let cells_max = (GRID_CELLS_PER_ITEM * n).min(GRID_MAX) as u64;
     let entries_max = (GRID_ENTRIES_PER_ITEM * n).min(GRID_MAX);

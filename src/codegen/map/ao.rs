@@ -8,6 +8,13 @@
 //! same items' distances, computed the same way). The CPU reference evaluates the samples one by
 //! one (`Shader::ambient_occlusion`); the pictures are bit-identical. Groups of at most
 //! [`AO_WALK_MAX_ITEMS`] items (beyond, the samples' nodes overlap too little to gain).
+//!
+//! Where the group has cell lists, each sample first takes the list of the cell under it (its
+//! point clamped into the group's box): every unlisted item is farther than `√(reach² + h²)`,
+//! `h` the point's distance from the box (`plan::cull::GroupGrid::reach`), so a threshold below
+//! that bound settles the sample, and the walk runs only where some sample is not settled — on
+//! llvmpipe only in SIMD vectors with such a lane. The bench's wall of 4096 spheres: 0.079–0.086
+//! → 0.039–0.050 s of GPU time (3 pairs), the same picture bit for bit.
 
 use std::fmt::Write as _;
 
@@ -41,6 +48,84 @@ pub struct AoGroup {
     pub(super) rel: String,
     /// The minimum's start value (`plan::BIG`) as a literal.
     pub(super) big: String,
+    /// The group's cell lists, when it has them.
+    pub(super) grid: Option<AoGrid>,
+}
+
+/// What the walk needs of a group's grid (`plan::cull::GroupGrid`): each sample takes the list
+/// of the cell under it first, and the walk runs only where some sample's list does not settle
+/// its distance.
+#[derive(Debug, Clone)]
+pub struct AoGrid {
+    /// Cell (0, 0, 0)'s corner and 1 / the cell side, as literals.
+    pub(super) origin: String,
+    pub(super) inv_cell: String,
+    /// Cells along x, y and z.
+    pub(super) dims: [u32; 3],
+    /// Chunk and first element of the cells' (first, count) pairs; of the entries.
+    pub(super) cells: (usize, usize),
+    pub(super) entries: (usize, usize),
+    /// The grid's reach, rounded down, as a literal.
+    pub(super) reach: String,
+    /// The group's box (its BVH root's), as literals.
+    pub(super) root: (String, String),
+    /// The dimensions, for the comment.
+    pub(super) cells_label: String,
+}
+
+impl AoGrid {
+    /// Sample `s`'s list: the cell of its point clamped into the group's box, each listed item
+    /// offered to it, then whether the list settles it: every unlisted item is farther than
+    /// `√(reach² + h²)`, `h` the point's distance from the box (`GroupGrid::reach`), taken a
+    /// little short (a relative 2⁻¹⁰ and the sample's margin) against rounding.
+    fn sample_list(&self, g: &AoGroup, s: u32) -> Vec<String> {
+        let (cc, cells_at) = self.cells;
+        let (ec, entries_at) = self.entries;
+        let (ic, items_at) = g.items;
+        let [nx, ny, nz] = self.dims;
+        let (lo, hi) = &self.root;
+        let v4 = g.v4;
+        let mut out = vec![
+            format!("PRECISE real3 qc{s} = clamp(q{s}, {lo}, {hi});"),
+            format!(
+                "uvec3 gc{s} = min(uvec3(max(floor((qc{s} - {}) * {}), real3(0.0))), uvec3({}u, {}u, {}u));",
+                self.origin,
+                self.inv_cell,
+                nx - 1,
+                ny - 1,
+                nz - 1
+            ),
+            format!("uint cell{s} = (gc{s}.z * {ny}u + gc{s}.y) * {nx}u + gc{s}.x;"),
+            format!("{v4} ch{s} = sd{cc}[{cells_at}u + (cell{s} >> 1)];"),
+            format!("bool even{s} = (cell{s} & 1u) == 0u;"),
+            format!("uint gfirst{s} = uint(even{s} ? ch{s}.x : ch{s}.z);"),
+            format!(
+                "for (uint j = gfirst{s}; j < gfirst{s} + uint(even{s} ? ch{s}.y : ch{s}.w); j++) {{"
+            ),
+            format!(
+                "    uint k = {items_at}u + {}u * uint(sd{ec}[{entries_at}u + (j >> 2)][j & 3u]);",
+                g.stride
+            ),
+            format!("    {v4} a_ao = sd{ic}[k];"),
+        ];
+        if g.uses_b {
+            out.push(format!("    {v4} b_ao = sd{ic}[k + 1u];"));
+        }
+        out.push(format!(
+            "    {{ PRECISE real3 q_ao = q{s} - a_ao.xyz; PRECISE real e = {}; if (e < d{s}) {{ d{s} = e; t{s} = cull_threshold(d{s}, m{s}, {}); }} }}",
+            g.call, g.rel
+        ));
+        out.push("}".to_string());
+        out.push(format!("PRECISE real3 off{s} = q{s} - qc{s};"));
+        out.push(format!(
+            "PRECISE real h{s}_lo = max(sqrt(dot3(off{s}, off{s})) * real(0.9990234375) - m{s}, real(0.0));"
+        ));
+        out.push(format!(
+            "bool settled{s} = t{s} * t{s} < {r} * {r} + h{s}_lo * h{s}_lo;",
+            r = self.reach
+        ));
+        out
+    }
 }
 
 impl AoGroup {
@@ -72,9 +157,10 @@ impl AoGroup {
 }
 
 /// `ambient_occlusion` (ao.glsl) over the group with `samples` samples: the sample points and
-/// their culling state as `map` sets them up, a near-first descent from the first sample (for
-/// tight thresholds), then every node depth-first, culled where it culls every sample, then the
-/// same sum in the same order as ao.glsl.
+/// their culling state as `map` sets them up; each sample's cell list where the group has a
+/// grid ([`AoGrid`]), else a near-first descent from the first sample (for tight thresholds);
+/// then (with a grid, only where some sample is not settled) every node depth-first, culled
+/// where it culls every sample; then the same sum in the same order as ao.glsl.
 pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
     let mut o = String::new();
     o.push_str("// ao.glsl's ambient_occlusion for a scene whose field is one group: its samples' distances\n");
@@ -97,8 +183,47 @@ pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
             g.rel
         );
     }
+    if let Some(grid) = &g.grid {
+        // Each sample's list first; the walk only where some sample's list leaves it open
+        // (CULL_WHERE: a SIMD vector whose every lane is settled skips it).
+        let _ = writeln!(
+            o,
+            "    // Cell lists ({} cells): the list of the cell under each sample.",
+            grid.cells_label
+        );
+        for s in 0..samples {
+            for l in grid.sample_list(g, s) {
+                let _ = writeln!(o, "    {l}");
+            }
+        }
+        let settled: Vec<String> = (0..samples).map(|s| format!("settled{s}")).collect();
+        let _ = writeln!(o, "    CULL_WHERE(!({})) {{", settled.join(" && "));
+        o.push_str("    uint g = 0xffffffffu;\n    uint w = 0u;\n");
+    } else {
+        o.push_str("    uint g = 0u;\n");
+        descent(g, samples, &mut o);
+    }
+    walk(g, samples, &mut o);
+    if g.grid.is_some() {
+        o.push_str("    }\n");
+    }
+    o.push_str("    PRECISE real occ = real(0.0);\n    PRECISE real wt = real(1.0);\n");
+    for s in 0..samples {
+        let _ = writeln!(
+            o,
+            "    occ = occ + (h{s} - d{s}) * wt;\n    wt = wt * real(0.5);"
+        );
+    }
+    o.push_str(
+        "    PRECISE real a = clamp_r(real(1.0) - AO_STRENGTH * occ, real(0.0), real(1.0));\n",
+    );
+    o.push_str("    return a;\n}\n");
+    o
+}
+
+/// The near-first descent from the first sample to a leaf, whose items every sample takes.
+fn descent(g: &AoGroup, samples: u32, o: &mut String) {
     let v4 = g.v4;
-    o.push_str("    uint g = 0u;\n");
     let _ = writeln!(o, "    uint w = uint({}.w);", g.node("g", " + 1u"));
     o.push_str("    while ((w & 7u) == 0u) {\n        uint l = g + 1u;\n");
     let _ = writeln!(o, "        {v4} llo = {};", g.node("l", ""));
@@ -115,6 +240,11 @@ pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
     for l in g.leaf(samples, "    ") {
         let _ = writeln!(o, "{l}");
     }
+}
+
+/// Every node depth-first (but the descent's leaf `g`), culled where it culls every sample.
+fn walk(g: &AoGroup, samples: u32, o: &mut String) {
+    let v4 = g.v4;
     let _ = writeln!(o, "    uint nn = 0u;\n    while (nn < {}u) {{", g.nn);
     o.push_str("        if (nn == g) { nn = nn + 1u; continue; }\n");
     let _ = writeln!(o, "        {v4} lo = {};", g.node("nn", ""));
@@ -132,16 +262,4 @@ pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
         let _ = writeln!(o, "{l}");
     }
     o.push_str("        nn = (w & 7u) != 0u ? uint(lo.w) : nn + 1u;\n    }\n");
-    o.push_str("    PRECISE real occ = real(0.0);\n    PRECISE real wt = real(1.0);\n");
-    for s in 0..samples {
-        let _ = writeln!(
-            o,
-            "    occ = occ + (h{s} - d{s}) * wt;\n    wt = wt * real(0.5);"
-        );
-    }
-    o.push_str(
-        "    PRECISE real a = clamp_r(real(1.0) - AO_STRENGTH * occ, real(0.0), real(1.0));\n",
-    );
-    o.push_str("    return a;\n}\n");
-    o
 }

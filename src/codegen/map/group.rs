@@ -163,6 +163,7 @@ impl Gen<'_> {
             scale: String::new(),
             rel: String::new(),
             big: String::new(),
+            grid: None,
         });
         let (rlo, rhi) = (self.v(group.nodes[0].lo), self.v(group.nodes[0].hi));
         let l = Layout {
@@ -196,6 +197,10 @@ impl Gen<'_> {
         leaf.push("}".to_string());
         if let Some((g, cells, entries)) = &grid {
             self.cell_lists_code(&l, &g.plan, *cells, *entries, take);
+            let ao_grid = self.ao_grid(&g.plan, *cells, *entries, (&rlo, &rhi));
+            if let Some(ao) = self.placed_group.as_mut() {
+                ao.grid = Some(ao_grid);
+            }
         }
         self.descent_code(&l, &leaf, grid.is_some());
         self.walk_code(&l, &leaf, grid.is_some());
@@ -323,6 +328,28 @@ impl Gen<'_> {
             "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
             self.s(reach)
         ));
+    }
+
+    /// What the AO's walk needs of the group's grid ([`super::AoGrid`]).
+    fn ao_grid(
+        &self,
+        g: &cull::GroupGrid,
+        cells: DataAt,
+        entries: DataAt,
+        (lo, hi): (&str, &str),
+    ) -> super::AoGrid {
+        let [nx, ny, nz] = g.dims;
+        super::AoGrid {
+            origin: self.v3(g.origin),
+            inv_cell: self.s(1.0 / g.cell),
+            dims: g.dims,
+            cells,
+            entries,
+            // Rounded down, as the map's test rounds it.
+            reach: self.s(g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON))),
+            root: (lo.to_string(), hi.to_string()),
+            cells_label: format!("{nx}×{ny}×{nz}"),
+        }
     }
 
     /// Near-first: descend to the leaf nearer to p at every level and take its items first, for

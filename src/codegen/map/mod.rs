@@ -31,7 +31,7 @@ use crate::plan::tree::{Bound, CulledUnion, LNode, Op, UnionPart};
 use crate::precision::Precision;
 use crate::precision::vec3::V3;
 use crate::scene::{Analysis, Node, PrimKind};
-pub use ao::{AO_WALK_MAX_ITEMS, AO_WALK_MAX_SAMPLES, AoGroup, ao_group_code};
+pub use ao::{AO_WALK_MAX_ITEMS, AO_WALK_MAX_SAMPLES, AoGrid, AoGroup, ao_group_code};
 pub use limits::DataLimits;
 use limits::code_too_large;
 
