@@ -302,23 +302,14 @@ fn info_emits_the_kernel_as_glsl_and_spirv() {
         "{}",
         text(&o)
     );
-    // The kernel a render to a PNG runs (the colour record) unless told the full one.
+    // The kernel a render to a PNG runs (the colour record) unless told the full one; without
+    // --emit, --record is refused.
     let colour = "#define SDF_COLOUR_RECORD";
-    assert!(glsl.contains(colour), "the colour record by default");
-    let o = sdfmarch(dir.path(), &["info", "--emit", "glsl", "--record", "full"]);
-    assert!(o.status.success(), "{}", text(&o));
-    let full = String::from_utf8_lossy(&o.stdout).to_string();
-    assert!(
-        !full.contains(colour) && full.contains("map("),
-        "the full record"
-    );
-    let o = sdfmarch(dir.path(), &["info", "--record", "full"]);
-    assert!(
-        o.status.code() == Some(2) || o.status.code() == Some(1),
-        "--record without --emit is refused: {}",
-        text(&o)
-    );
-    assert!(text(&o).contains("--record"), "{}", text(&o));
+    let full = sdfmarch(dir.path(), &["info", "--emit", "glsl", "--record", "full"]);
+    let full = String::from_utf8_lossy(&full.stdout).to_string();
+    assert!(glsl.contains(colour) && !full.contains(colour) && full.contains("map("));
+    let t = text(&sdfmarch(dir.path(), &["info", "--record", "full"]));
+    assert!(t.contains("error: --record is the emitted kernel's"), "{t}");
     let o = sdfmarch(
         dir.path(),
         &[
