@@ -265,29 +265,50 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         !ok && code == Some(1) && out.contains("NOT COMPUTED: 16 pixels (driver loop limit)"),
         "profile flags the configuration and fails its check (exit 1): {out}"
     );
-    // The hand-written 4096-sphere kernel loops over every sphere at every step: 16 steps
-    // spend llvmpipe's 65535 iterations.
-    let (ok, _, out) = sdfmarch(
-        dir.path(),
-        &[
-            "bench",
-            "--no-seed",
-            "--no-cpu",
-            "--primitives",
-            "4096",
-            "--scaled-size",
-            "16x12",
-            "--repeats",
-            "1",
-        ],
-    );
-    let line = out
-        .lines()
-        .find(|l| l.contains("hand-written glsl"))
-        .unwrap_or("");
+    // The bench's hand-written 4096-sphere kernel walks a BVH (it draws every pixel); its loop
+    // over every sphere spends llvmpipe's 65535 iterations in 16 steps, and a runner the
+    // driver cut short is marked in the bench's table, its time called that of a cut-short
+    // render.
+    let (loop_source, data) = sdfmarch::report::bench::baseline_spheres_with(4096, false).unwrap();
+    let r = common::renderer();
+    let out = sdfmarch::report::bench::render_source_once(
+        r.context(),
+        "baseline",
+        &loop_source,
+        &data,
+        16,
+        12,
+        [8, 8],
+    )
+    .unwrap();
+    let cut = out
+        .render
+        .to_frame()
+        .outcome
+        .iter()
+        .filter(|&&o| o == Outcome::LoopLimit)
+        .count();
+    assert!(cut > 0, "the loop over 4096 spheres is cut short");
+    let spec = sdfmarch::report::bench::BenchSpec {
+        seed_size: None,
+        scaled_size: (8, 6),
+        primitives: vec![4096],
+        repeats: 1,
+        cpu: false,
+        ..Default::default()
+    };
+    let cache = tempfile::tempdir().unwrap();
+    let mut report = sdfmarch::report::bench::run(&spec, cache.path(), &mut |_| {}).unwrap();
+    let hand = report.cases[0].runs.iter_mut();
+    let hand = hand.filter(|m| m.runner == sdfmarch::report::bench::Runner::HandWritten);
+    let hand = hand.last().expect("a hand-written runner");
+    assert_eq!(hand.not_computed, 0, "the BVH kernel draws every pixel");
+    hand.not_computed = cut;
+    let text = report.table();
     assert!(
-        ok && line.contains("NOT COMPUTED") && out.contains("did not compute every pixel"),
-        "bench marks the runner: {out}"
+        text.contains(&format!("NOT COMPUTED: {cut} pixels (driver loop limit)"))
+            && text.contains("did not compute every pixel"),
+        "bench marks the runner: {text}"
     );
 }
 
