@@ -14,7 +14,9 @@
 //! `h` the point's distance from the box (`plan::cull::GroupGrid::reach`), so a threshold below
 //! that bound settles the sample, and the walk runs only where some sample is not settled — on
 //! llvmpipe only in SIMD vectors with such a lane. The bench's wall of 4096 spheres: 0.079–0.086
-//! → 0.039–0.050 s of GPU time (3 pairs), the same picture bit for bit.
+//! → 0.039–0.050 s of GPU time (3 pairs), the same picture bit for bit. The lists are taken
+//! one sample a pass of a loop ([`AoGrid::lists`]): five copies made the kernel a quarter
+//! larger for the same GPU time.
 
 use std::fmt::Write as _;
 
@@ -74,34 +76,53 @@ pub struct AoGrid {
 }
 
 impl AoGrid {
-    /// Sample `s`'s list: the cell of its point clamped into the group's box, each listed item
-    /// offered to it, then whether the list settles it: every unlisted item is farther than
-    /// `√(reach² + h²)`, `h` the point's distance from the box (`GroupGrid::reach`), taken a
-    /// little short (a relative 2⁻¹⁰ and the sample's margin) against rounding.
-    fn sample_list(&self, g: &AoGroup, s: u32) -> Vec<String> {
+    /// The samples' lists, one sample a pass of a loop the compiler cannot unroll (its count
+    /// goes through `pc.pad`: five copies made the kernel a quarter larger, SPIR-V lavapipe
+    /// translates at every pipeline creation): the cell of the sample's point clamped into the
+    /// group's box, each listed item offered to it, then whether the list settles it — every
+    /// unlisted item is farther than `√(reach² + h²)`, `h` the point's distance from the box
+    /// (`GroupGrid::reach`), taken a little short (a relative 2⁻¹⁰ and the sample's margin)
+    /// against rounding.
+    fn lists(&self, g: &AoGroup, samples: u32) -> Vec<String> {
         let (cc, cells_at) = self.cells;
         let (ec, entries_at) = self.entries;
         let (ic, items_at) = g.items;
         let [nx, ny, nz] = self.dims;
         let (lo, hi) = &self.root;
         let v4 = g.v4;
-        let mut out = vec![
-            format!("PRECISE real3 qc{s} = clamp(q{s}, {lo}, {hi});"),
+        // `s == 0u ? x0 : s == 1u ? x1 : … x{n-1}`.
+        let pick = |x: &str| {
+            let mut e = format!("{x}{}", samples - 1);
+            for s in (0..samples - 1).rev() {
+                e = format!("s == {s}u ? {x}{s} : {e}");
+            }
+            e
+        };
+        let mut out: Vec<String> = (0..samples)
+            .map(|s| format!("bool settled{s} = false;"))
+            .collect();
+        out.push(format!(
+            "for (uint s = 0u; s < {samples}u + pc.pad; s++) {{"
+        ));
+        let mut body = vec![
+            format!("PRECISE real3 qs = {};", pick("q")),
+            format!("PRECISE real ms = {};", pick("m")),
+            format!("PRECISE real ds = {};", g.big),
+            format!("PRECISE real ts = cull_threshold(ds, ms, {});", g.rel),
+            format!("PRECISE real3 qc = clamp(qs, {lo}, {hi});"),
             format!(
-                "uvec3 gc{s} = min(uvec3(max(floor((qc{s} - {}) * {}), real3(0.0))), uvec3({}u, {}u, {}u));",
+                "uvec3 gc = min(uvec3(max(floor((qc - {}) * {}), real3(0.0))), uvec3({}u, {}u, {}u));",
                 self.origin,
                 self.inv_cell,
                 nx - 1,
                 ny - 1,
                 nz - 1
             ),
-            format!("uint cell{s} = (gc{s}.z * {ny}u + gc{s}.y) * {nx}u + gc{s}.x;"),
-            format!("{v4} ch{s} = sd{cc}[{cells_at}u + (cell{s} >> 1)];"),
-            format!("bool even{s} = (cell{s} & 1u) == 0u;"),
-            format!("uint gfirst{s} = uint(even{s} ? ch{s}.x : ch{s}.z);"),
-            format!(
-                "for (uint j = gfirst{s}; j < gfirst{s} + uint(even{s} ? ch{s}.y : ch{s}.w); j++) {{"
-            ),
+            format!("uint cell = (gc.z * {ny}u + gc.y) * {nx}u + gc.x;"),
+            format!("{v4} ch = sd{cc}[{cells_at}u + (cell >> 1)];"),
+            "bool even = (cell & 1u) == 0u;".to_string(),
+            "uint gfirst = uint(even ? ch.x : ch.z);".to_string(),
+            "for (uint j = gfirst; j < gfirst + uint(even ? ch.y : ch.w); j++) {".to_string(),
             format!(
                 "    uint k = {items_at}u + {}u * uint(sd{ec}[{entries_at}u + (j >> 2)][j & 3u]);",
                 g.stride
@@ -109,21 +130,29 @@ impl AoGrid {
             format!("    {v4} a_ao = sd{ic}[k];"),
         ];
         if g.uses_b {
-            out.push(format!("    {v4} b_ao = sd{ic}[k + 1u];"));
+            body.push(format!("    {v4} b_ao = sd{ic}[k + 1u];"));
         }
-        out.push(format!(
-            "    {{ PRECISE real3 q_ao = q{s} - a_ao.xyz; PRECISE real e = {}; if (e < d{s}) {{ d{s} = e; t{s} = cull_threshold(d{s}, m{s}, {}); }} }}",
+        body.push(format!(
+            "    {{ PRECISE real3 q_ao = qs - a_ao.xyz; PRECISE real e = {}; if (e < ds) {{ ds = e; ts = cull_threshold(ds, ms, {}); }} }}",
             g.call, g.rel
         ));
-        out.push("}".to_string());
-        out.push(format!("PRECISE real3 off{s} = q{s} - qc{s};"));
-        out.push(format!(
-            "PRECISE real h{s}_lo = max(sqrt(dot3(off{s}, off{s})) * real(0.9990234375) - m{s}, real(0.0));"
-        ));
-        out.push(format!(
-            "bool settled{s} = t{s} * t{s} < {r} * {r} + h{s}_lo * h{s}_lo;",
+        body.push("}".to_string());
+        body.push("PRECISE real3 off = qs - qc;".to_string());
+        body.push(
+            "PRECISE real h_lo = max(sqrt(dot3(off, off)) * real(0.9990234375) - ms, real(0.0));"
+                .to_string(),
+        );
+        body.push(format!(
+            "bool st = ts * ts < {r} * {r} + h_lo * h_lo;",
             r = self.reach
         ));
+        for s in 0..samples {
+            body.push(format!(
+                "if (s == {s}u) {{ d{s} = ds; t{s} = ts; settled{s} = st; }}"
+            ));
+        }
+        out.extend(body.into_iter().map(|l| format!("    {l}")));
+        out.push("}".to_string());
         out
     }
 }
@@ -191,10 +220,8 @@ pub fn ao_group_code(g: &AoGroup, samples: u32) -> String {
             "    // Cell lists ({} cells): the list of the cell under each sample.",
             grid.cells_label
         );
-        for s in 0..samples {
-            for l in grid.sample_list(g, s) {
-                let _ = writeln!(o, "    {l}");
-            }
+        for l in grid.lists(g, samples) {
+            let _ = writeln!(o, "    {l}");
         }
         let settled: Vec<String> = (0..samples).map(|s| format!("settled{s}")).collect();
         let _ = writeln!(o, "    CULL_WHERE(!({})) {{", settled.join(" && "));
