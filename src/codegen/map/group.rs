@@ -322,8 +322,7 @@ impl Gen<'_> {
             self.line(format!("    {line}"));
         }
         self.line("    }");
-        // Rounded down, as Grid::of rounds it for the CPU reference.
-        let reach = g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON));
+        let reach = reach_rounded_down(g);
         self.line(format!(
             "    CULL_WHERE(!(gin{i} && t{i} < {})) {{",
             self.s(reach)
@@ -345,8 +344,7 @@ impl Gen<'_> {
             dims: g.dims,
             cells,
             entries,
-            // Rounded down, as the map's test rounds it.
-            reach: self.s(g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON))),
+            reach: self.s(reach_rounded_down(g)),
             root: (lo.to_string(), hi.to_string()),
             cells_label: format!("{nx}×{ny}×{nz}"),
         }
@@ -462,4 +460,10 @@ impl Gen<'_> {
         chunk.resize(chunk.len().next_multiple_of(4), 0.0);
         Some((cells_at, entries_at))
     }
+}
+
+/// A grid's reach rounded down, as `Grid::of` rounds it for the CPU reference: what the map's
+/// and the AO's tests compare with.
+fn reach_rounded_down(g: &cull::GroupGrid) -> f64 {
+    g.reach * (1.0 - 4.0 * f64::from(f32::EPSILON))
 }

@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use crate::frame::{Frame, NO_MATERIAL, Outcome};
 
-use super::{SPHERE_BVH_FROM, SphereBvh, scaled_spheres};
+use super::{SPHERE_BVH_FROM, SphereBvh, hand_written_spheres};
 
 /// A hand-written scalar CPU port of one of the bench's scenes.
 #[derive(Debug, Clone, PartialEq)]
@@ -175,13 +175,8 @@ fn lit(p: Vec3, n: Vec3, rd: Vec3, (albedo, power, gloss): (Vec3, f32, f32)) -> 
 impl CpuPort {
     /// The port of a scaled scene of `primitives` spheres (`None` unless a positive square).
     pub fn spheres(primitives: u32) -> Option<CpuPort> {
-        let (spheres, half_depth) = scaled_spheres(primitives)?;
-        let spheres: Vec<[f32; 4]> = spheres.iter().map(|s| s.map(|v| v as f32)).collect();
-        let bvh = if primitives >= SPHERE_BVH_FROM {
-            Some(SphereBvh::build(&spheres)?)
-        } else {
-            None
-        };
+        let (spheres, half_depth, bvh) =
+            hand_written_spheres(primitives, primitives >= SPHERE_BVH_FROM)?;
         Some(CpuPort::Spheres {
             spheres,
             bvh,

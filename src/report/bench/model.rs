@@ -170,12 +170,27 @@ pub fn baseline_spheres(primitives: u32) -> Option<(String, Vec<Vec<u8>>)> {
     baseline_spheres_with(primitives, primitives >= SPHERE_BVH_FROM)
 }
 
-/// [`baseline_spheres`] with the BVH or the loop, whatever the count (to compare the two).
-pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<Vec<u8>>)> {
+/// The spheres of [`scaled_scene`]`(primitives)` as the hand-written kernels hold them (f32),
+/// the wall's half depth, and their BVH when `bvh` ([`baseline_spheres`] and [`CpuPort`]: one
+/// conversion, one tree).
+pub fn hand_written_spheres(
+    primitives: u32,
+    bvh: bool,
+) -> Option<(Vec<[f32; 4]>, f64, Option<SphereBvh>)> {
     let (spheres, depth) = scaled_spheres(primitives)?;
     let spheres: Vec<[f32; 4]> = spheres.iter().map(|s| s.map(|v| v as f32)).collect();
-    let (data, define) = if bvh {
-        let tree = SphereBvh::build(&spheres)?;
+    let tree = if bvh {
+        Some(SphereBvh::build(&spheres)?)
+    } else {
+        None
+    };
+    Some((spheres, depth, tree))
+}
+
+/// [`baseline_spheres`] with the BVH or the loop, whatever the count (to compare the two).
+pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<Vec<u8>>)> {
+    let (spheres, depth, tree) = hand_written_spheres(primitives, bvh)?;
+    let (data, define) = if let Some(tree) = tree {
         (
             vec![tree.sphere_bytes(), tree.node_bytes()],
             "#define SPHERE_BVH\n",
