@@ -298,7 +298,7 @@ fn info_emits_the_kernel_as_glsl_and_spirv() {
     let o = sdfmarch(dir.path(), &["info", "--emit", "glsl"]);
     let glsl = String::from_utf8_lossy(&o.stdout).to_string();
     assert!(
-        o.status.success() && glsl.contains("#version 450") && glsl.contains("map("),
+        o.status.success() && glsl.contains("#version 430") && glsl.contains("map("),
         "{}",
         text(&o)
     );

@@ -729,7 +729,7 @@ fn the_compiler_starts_once_a_process() {
     let first = codegen::compiler_startup().expect("started by the first compile");
     codegen::compile_glsl(
         "again",
-        "#version 450\nlayout(local_size_x = 1) in;\nvoid main() {}\n",
+        "#version 430\nlayout(local_size_x = 1) in;\nvoid main() {}\n",
     )
     .unwrap();
     codegen::compile(&kernel(&seed, Precision::F64, Variant::AllFeatures)).unwrap();
@@ -756,10 +756,10 @@ fn the_colour_record_is_one_define_and_diagnostics_keep_the_full_record() {
         let diagnostics = full.with_diagnostics().with_colour_record();
         assert_eq!(diagnostics.record_layout(), abi::RecordLayout::Full);
     }
-    let source = "// a comment\n#version 450\nvoid main() {}\n";
+    let source = "// a comment\n#version 430\nvoid main() {}\n";
     assert_eq!(
         codegen::source_with_record_layout(source, abi::RecordLayout::Colour),
-        "// a comment\n#version 450\n#define SDF_COLOUR_RECORD\nvoid main() {}\n"
+        "// a comment\n#version 430\n#define SDF_COLOUR_RECORD\nvoid main() {}\n"
     );
     assert_eq!(
         codegen::source_with_record_layout(source, abi::RecordLayout::Full),

@@ -686,7 +686,7 @@ fn a_colour_record_kernel_is_read_by_its_stride_and_decoded_into_colour_only_fra
         .unwrap_err();
     assert!(refused.to_string().contains("render_frame"), "{refused}");
 
-    let odd = "#version 450\nlayout(local_size_x_id = 0, local_size_y_id = 1) in;\n\
+    let odd = "#version 430\nlayout(local_size_x_id = 0, local_size_y_id = 1) in;\n\
         struct R { vec4 a; vec4 b; };\n\
         layout(std430, set = 0, binding = 0) writeonly buffer Out { R px[]; };\n\
         void main() { px[gl_GlobalInvocationID.x].a = vec4(1.0); }\n";

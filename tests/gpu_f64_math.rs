@@ -24,7 +24,7 @@ fn pow_args(i: u32) -> (f64, f64) {
     )
 }
 
-const KERNEL: &str = r#"#version 450
+const KERNEL: &str = r#"#version 430
 #extension GL_GOOGLE_include_directive : enable
 #include "abi.glsl"
 #include "dtrig.glsl"

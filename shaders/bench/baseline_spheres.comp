@@ -14,7 +14,7 @@
 // Same shading as the generated kernel of that scene: one material, one point light with diffuse
 // + Phong specular, the seed's five-sample ambient occlusion, the gradient background. A union of
 // translated spheres has Lipschitz bound 1, so steps are not scaled.
-#version 450
+#version 430
 #extension GL_GOOGLE_include_directive : enable
 #extension GL_KHR_shader_subgroup_ballot : enable
 

@@ -5,7 +5,7 @@
 // best distance so far. Plain GLSL built-ins, the compiler free to fuse multiply-adds. `sdfmarch
 // bench` dispatches it in the generated kernel's tiles and requires its picture to agree with
 // the generated kernel's. It follows src/abi.rs, so the backend's Context runs it.
-#version 450
+#version 430
 #extension GL_GOOGLE_include_directive : enable
 #extension GL_KHR_shader_subgroup_ballot : enable
 

@@ -11,7 +11,7 @@
 //   7 x * y + z three ways: `precise` (must round twice), plain (may be fused), fma()
 //   8 denormals: x * y and x * 1 for a subnormal x (flushed to zero or kept)
 // Every expression is `precise`, except the plain one of 7, so no compiler folds or fuses them.
-#version 450
+#version 430
 #extension GL_GOOGLE_include_directive : enable
 
 #include "abi.glsl"

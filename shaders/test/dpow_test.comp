@@ -1,4 +1,4 @@
-#version 450
+#version 430
 // dpow_test.comp — a standalone entry point (no sdfmarch ABI) to check shaders/dpow.glsl against
 // Rust's f64 powf: binding 0 holds (x, y) pairs interleaved, binding 1 receives dpow(x, y) per pair.
 #extension GL_GOOGLE_include_directive : enable

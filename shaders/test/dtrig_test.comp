@@ -1,4 +1,4 @@
-#version 450
+#version 430
 // dtrig_test.comp — a standalone entry point (no sdfmarch ABI) to check shaders/dtrig.glsl against
 // Rust's f64 sin/cos: binding 0 holds the double inputs, binding 1 receives sin and cos of each
 // input interleaved (out[2 i] = sin(in[i]), out[2 i + 1] = cos(in[i])).

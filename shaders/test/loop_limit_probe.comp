@@ -4,7 +4,7 @@
 // `steps`; every other invocation leaves at once. On llvmpipe the loop stops after 65535
 // (LP_MAX_TGSI_LOOP_ITERATIONS, the loop limiter of gallivm); a driver without a limiter runs
 // all of them.
-#version 450
+#version 430
 #extension GL_GOOGLE_include_directive : enable
 
 #include "abi.glsl"

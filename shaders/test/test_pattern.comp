@@ -3,7 +3,7 @@
 //   rgba = (x, y, (x*y) mod 7, 1), t = x + 1000 y, steps = x ^ y, material = y,
 //   outcome = (x + y) mod 3, normal = (x / 2, -y, 0.25), pad = 0; with SDF_COLOUR_RECORD
 //   (codegen::source_with_record_layout) the ColourRecord of that: rgb, steps and outcome.
-#version 450
+#version 430
 
 #extension GL_GOOGLE_include_directive : enable
 

@@ -39,8 +39,12 @@ pub fn compile_glsl(name: &str, source: &str) -> Result<Vec<u32>> {
 }
 
 /// The first line of every generated kernel: glslang keeps its built-in symbol tables per
-/// version, so the compiler's start-up compiles a shader of this version.
-pub(super) const KERNEL_VERSION: &str = "#version 450\n";
+/// version, so the compiler's start-up compiles a shader of this version. 430, the first
+/// version with compute shaders in core, rather than 450: glslang builds the tables of every
+/// stage the version has, and 450 adds eight (ray tracing, mesh, task), which doubled the
+/// start-up (a trivial compute shader in `glslangValidator` 56–84 against 119–169 ms); the
+/// kernels use nothing of 450, and their SPIR-V is the same bits.
+pub(super) const KERNEL_VERSION: &str = "#version 430\n";
 
 /// A compiler kept alive for the process, and how long its start-up took. glslang builds its
 /// built-in symbol tables (every stage's, for a version) at the first compile and drops them

@@ -200,9 +200,9 @@ pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<
         (vec![bytes.collect()], "")
     };
     let source = BASELINE_SPHERES.replacen(
-        "#version 450\n",
+        "#version 430\n",
         &format!(
-            "#version 450\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n{define}"
+            "#version 430\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n{define}"
         ),
         1,
     );
