@@ -199,6 +199,7 @@ MarchResult march_primary(real3 ro, real3 rd) {
     PRECISE real reach = hit_epsilon(FAR) * 1.3676026;
     PRECISE real t1;
     PRECISE real t0 = ray_box_span(ro, rd, real3(-0.6473461, -0.01095, -0.6473461), real3(0.6473461, 3.01095, 0.6473461), limit * real(1.001), reach * real(1.001), t1);
+    ray_cylinder_clip(ro, rd, 2, 0, 0.0, 0.0, 0.6473461, 1e-6, reach * real(1.001), t0, t1);
     if (t0 > t1) {
         exact_hit = exact;
         return exact ? found : none;

@@ -87,6 +87,18 @@ pub fn scene_aware_code(
                 o,
                 "    PRECISE real t0 = ray_box_span(ro, rd, {lo}, {hi}, limit * real(1.001), reach * real(1.001), t1);"
             );
+            if let Some(c) = &plan.rest_cylinder {
+                let _ = writeln!(
+                    o,
+                    "    ray_cylinder_clip(ro, rd, {}, {}, {}, {}, {}, {}, reach * real(1.001), t0, t1);",
+                    c.plane.0,
+                    c.plane.1,
+                    lit.s(c.centre.0),
+                    lit.s(c.centre.1),
+                    lit.s(c.radius),
+                    lit.s(crate::plan::cylinder::MIN_SIN2),
+                );
+            }
             let _ = writeln!(
                 o,
                 "    if (t0 > t1) {{\n        {}return exact ? found : none;\n    }}",

@@ -4,6 +4,7 @@
 
 use super::analytic::CShape;
 use super::shadow::ShadowExit;
+use super::slab::CCylinder;
 use super::spheres::Spheres;
 use crate::plan::cull;
 use crate::plan::lower::Lowering;
@@ -36,6 +37,8 @@ pub struct MarchProgram<T> {
     pub rest: CRest<T>,
     /// The rest's box, capped at [`crate::plan::BIG`].
     pub bounds: Option<(V3<T>, V3<T>)>,
+    /// The cylinder of a twisted or bent rest ([`MarchPlan::rest_cylinder`]).
+    pub cylinder: Option<CCylinder<T>>,
     /// The largest Lipschitz bound of the rest.
     pub lipschitz: T,
     /// Where a soft shadow that has left the scene ends ([`crate::plan::shadow`]).
@@ -110,6 +113,7 @@ impl<T: Real> Program<T> {
                 bounds: plan
                     .rest_bounds
                     .map(|b| (V3::of(cull::capped(b.min)), V3::of(cull::capped(b.max)))),
+                cylinder: plan.rest_cylinder.as_ref().map(CCylinder::of),
                 lipschitz: T::of(plan.rest_lipschitz),
                 shadow: ShadowPlan::new(&plan).map(|s| ShadowExit::of(&s)),
             }

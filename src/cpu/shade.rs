@@ -385,7 +385,14 @@ impl<T: Real> Shader<T> {
             None => (T::zero(), limit),
             Some((lo, hi)) => {
                 let reach = self.epsilon(self.far) * plan.lipschitz;
-                match super::slab::ray_box_span(ro, rd, lo, hi, limit * widen, reach * widen) {
+                let span = super::slab::ray_box_span(ro, rd, lo, hi, limit * widen, reach * widen);
+                let clipped = match (&plan.cylinder, span) {
+                    (Some(c), Some(s)) => {
+                        super::slab::ray_cylinder_clip(ro, rd, c, reach * widen, s)
+                    }
+                    _ => span,
+                };
+                match clipped {
                     None => return exact.map_or(miss, |e| hit(e, 0)),
                     Some((t0, t1)) => (t0, t1.min(limit)),
                 }

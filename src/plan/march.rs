@@ -14,7 +14,9 @@
 //!   that each ray walks ([`super::spheres`]) instead of unrolled;
 //! - **the rest's bounds** ([`MarchPlan::rest_bounds`]): the march starts where the ray enters
 //!   the box of what remains (grown by the marcher's hit reach) and ends where it leaves it; a ray
-//!   that misses it costs only the exact intersections;
+//!   that misses it costs only the exact intersections; where what remains is one twist or bend,
+//!   also the cylinder about its axis that holds it ([`MarchPlan::rest_cylinder`],
+//!   [`super::cylinder`]);
 //! - **per-child Lipschitz scaling** ([`MarchChild::inv_lipschitz`]): each top child's distance
 //!   is divided by its own Lipschitz bound, not by the scene's largest (a sphere beside a twisted
 //!   column steps by its own distance);
@@ -46,6 +48,7 @@ use std::collections::BTreeMap;
 use glam::DVec3;
 
 use super::cull::{self, LowerBound};
+use super::cylinder::Cylinder;
 use super::inverse_rotation_rows;
 use super::spheres::{BVH_MIN, Ball, SphereBvh};
 use crate::scene::{Aabb, Analysis, Node, Scene};
@@ -241,6 +244,10 @@ pub struct MarchPlan {
     /// The box holding the rest's surface, grown against rounding in the ray test (before the
     /// hit reach is added); `None` when it is unbounded.
     pub rest_bounds: Option<Aabb>,
+    /// Where the rest is one twist or bend: the cylinder about its axis that holds its surface,
+    /// grown as [`MarchPlan::rest_bounds`] is ([`super::cylinder`]); the march is clipped to it
+    /// too.
+    pub rest_cylinder: Option<Cylinder>,
     /// The largest Lipschitz bound of what is marched (the hit reach is `epsilon(far) · L`).
     pub rest_lipschitz: f64,
     /// The box of the top children other than the exact planes (those marched and the exact
@@ -334,15 +341,16 @@ impl MarchPlan {
             }
             Rest::Unions(_) => b.marched_l,
         };
-        let rest_bounds = match &rest {
-            Rest::Empty => None,
-            _ => rest_box(scene),
+        let (rest_bounds, rest_cylinder) = match &rest {
+            Rest::Empty => (None, None),
+            _ => rest_box(scene).map_or((None, None), |(b, c)| (Some(b), c)),
         };
         Some(MarchPlan {
             analytic,
             spheres,
             rest,
             rest_bounds,
+            rest_cylinder,
             rest_lipschitz,
             beside_planes: b.beside,
         })
@@ -376,12 +384,14 @@ fn inv(lipschitz_on: bool, l: f64) -> f64 {
 }
 
 /// The box of the rest's surface: the analysis of the tree without its exact children, grown by
-/// `1e-4 · (|eye| + scale + far)` as [`cull::ray_bounds`] grows the scene's.
-fn rest_box(scene: &Scene) -> Option<Aabb> {
+/// `1e-4 · (|eye| + scale + far)` as [`cull::ray_bounds`] grows the scene's; with the cylinder
+/// of a rest that is one twist or bend, grown as much.
+fn rest_box(scene: &Scene) -> Option<(Aabb, Option<Cylinder>)> {
     let root = rest_node(&scene.root)?;
     let mut rest = scene.clone();
     rest.root = root;
-    let b = rest.analyse().root().bounds;
+    let analysis = rest.analyse();
+    let b = analysis.root().bounds;
     let finite = (0..3).any(|i| b.min[i].is_finite() || b.max[i].is_finite());
     if !finite {
         return None;
@@ -392,7 +402,11 @@ fn rest_box(scene: &Scene) -> Option<Aabb> {
         .max_element()
         .min(crate::plan::BIG);
     let magnitude = scene.camera.eye.abs().max_element() + scale + scene.settings.far;
-    Some(b.expand(1e-4 * magnitude))
+    let grow = 1e-4 * magnitude;
+    Some((
+        b.expand(grow),
+        Cylinder::of_rest(&rest.root, &analysis, grow),
+    ))
 }
 
 /// The tree without the children the plan intersects exactly (`None` when nothing is left).

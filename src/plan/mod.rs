@@ -6,6 +6,7 @@
 //! ([`trig`]), the camera basis ([`view`]), and the constants both use.
 
 pub mod cull;
+pub mod cylinder;
 pub mod lower;
 pub mod march;
 pub mod repeat;
