@@ -296,6 +296,7 @@ fn specialised_sphere_kernel_holds_only_what_it_uses() {
         "omega",
         "SHADOW_",
         "AO_",
+        "ray_cylinder",
     ]) {
         assert!(
             !text.contains(absent),

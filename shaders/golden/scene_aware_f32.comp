@@ -66,6 +66,7 @@ const real TAN_HALF = 0.36397022;
 #include "trig_reduce.glsl"
 #include "cull.glsl"
 #include "ray_bounds.glsl"
+#include "ray_cylinder.glsl"
 #include "analytic_plane.glsl"
 #include "analytic_sphere.glsl"
 #include "analytic_box.glsl"

@@ -66,6 +66,7 @@ const PRIMITIVES: &str = "sdf_*.glsl";
 const INCLUDE_ORDER: &[&str] = &[
     "cull.glsl",
     "ray_bounds.glsl",
+    "ray_cylinder.glsl",
     "analytic_plane.glsl",
     "analytic_sphere.glsl",
     "analytic_box.glsl",
@@ -149,6 +150,9 @@ pub fn generate(
     let walled = plan.as_ref().is_some_and(|p| p.spheres.is_some());
     if ray_bounds.is_some() || plan.as_ref().is_some_and(|p| p.rest_bounds.is_some()) || walled {
         map.includes.insert("ray_bounds.glsl");
+    }
+    if plan.as_ref().is_some_and(|p| p.rest_cylinder.is_some()) {
+        map.includes.insert("ray_cylinder.glsl");
     }
     if walled {
         map.includes.insert("analytic_sphere.glsl");

@@ -1,7 +1,8 @@
 //! The slab test of a ray against an axis-aligned box: where primary rays enter and leave the
 //! scene's bounds; and the clip of a span to a cylinder about an axis-parallel line, where they
 //! enter and leave a twisted or bent rest's ([`crate::plan::cylinder`]).
-//! `shaders/lib/ray_bounds.glsl` follows these functions in the same order of operations.
+//! `shaders/lib/ray_bounds.glsl` and `shaders/lib/ray_cylinder.glsl` follow these functions in the
+//! same order of operations.
 
 use crate::plan::cylinder::MIN_SIN2;
 use crate::precision::real::Real;
@@ -80,7 +81,7 @@ impl<T: Real> CCylinder<T> {
 /// parallel to the axis ([`MIN_SIN2`]) or a value is not a number. Measured from the
 /// ray's closest approach to the axis (`tc`, where its distance `|q|` is taken from the point,
 /// not from the quadratic's coefficients, which cancel for far eyes); `ray_cylinder_clip` in
-/// `shaders/lib/ray_bounds.glsl`.
+/// `shaders/lib/ray_cylinder.glsl`.
 pub fn ray_cylinder_clip<T: Real>(
     ro: V3<T>,
     rd: V3<T>,

@@ -19,7 +19,7 @@ use crate::scene::{Aabb, Analysis, Axis, Node};
 
 /// Below this `sin²` of the angle between a ray and a cylinder's axis, the clip leaves the
 /// ray's span as the box made it (`slab::ray_cylinder_clip` in `src/cpu`, `ray_cylinder_clip`
-/// in `shaders/lib/ray_bounds.glsl`): the ray's closest approach to the axis, where the clip is
+/// in `shaders/lib/ray_cylinder.glsl`): the ray's closest approach to the axis, where the clip is
 /// measured from, then stays within `10³ · |eye − axis|` of the eye, where the rounding of the
 /// clip's ends is orders of magnitude below the cylinder's growth.
 pub const MIN_SIN2: f64 = 1e-6;
