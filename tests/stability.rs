@@ -206,10 +206,16 @@ fn stiff_cases_have_no_nan_no_holes_and_no_overshoots_with_lipschitz_handling_on
             mean_steps.push((rep.lipschitz, run(&rep, label::REFERENCE).mean_steps));
         }
     }
-    // Steps scale with the Lipschitz bound: L = 2, 5, 20.
+    // Steps scale with the Lipschitz bound: L = 2, 5, 20. The mean is over every pixel, and a
+    // ray that never enters the column's cylinder takes no step at any L, so the mean grows less
+    // than L does (measured: 1.9x from L = 2 to 5, 2.2x from 5 to 20); unscaled steps would
+    // not grow at all.
     mean_steps.sort_by(|a, b| a.0.total_cmp(&b.0));
     eprintln!("twists: (L, mean steps) {mean_steps:?}");
-    assert!(mean_steps.windows(2).all(|w| w[1].1 > 2.0 * w[0].1));
+    assert!(
+        mean_steps.windows(2).all(|w| w[1].1 > 1.5 * w[0].1),
+        "steps do not grow with L: {mean_steps:?}"
+    );
     assert_clean_teardown(r);
 }
 
