@@ -1,10 +1,11 @@
 // optimised_seed.comp — the seed scene (scenes/seed.ron) as a Vulkan engineer would write it by
 // hand for speed: the floor and the two spheres intersected analytically, only the twisted column
-// marched, and only inside its bounding box, its steps divided by its own Lipschitz bound (the
-// twist's 1.3676); normals and AO evaluate the column only where its box is nearer than the
-// best distance so far. Plain GLSL built-ins, the compiler free to fuse multiply-adds. `sdfmarch
-// bench` dispatches it in the generated kernel's tiles and requires its picture to agree with
-// the generated kernel's. It follows src/abi.rs, so the backend's Context runs it.
+// marched, and only inside its bounding box and the cylinder about its axis that holds it, its
+// steps divided by its own Lipschitz bound (the twist's 1.3676); normals and AO evaluate the
+// column only where its box is nearer than the best distance so far. Plain GLSL built-ins, the
+// compiler free to fuse multiply-adds. `sdfmarch bench` dispatches it in the generated kernel's
+// tiles and requires its picture to agree with the generated kernel's. It follows src/abi.rs, so
+// the backend's Context runs it.
 #version 430
 #extension GL_GOOGLE_include_directive : enable
 #extension GL_KHR_shader_subgroup_ballot : enable
@@ -40,6 +41,8 @@ const vec3 COLUMN_LO = vec3(-0.6364, 0.0, -0.6364);
 const vec3 COLUMN_HI = vec3(0.6364, 3.0, 0.6364);
 const float TWIST_REACH = 0.6363961;
 const float TWIST_REACH_STRETCH = 1.3676026;
+// The column's cylinder about the y axis, grown by the hit reach as its box is.
+const float COLUMN_RADIUS = TWIST_REACH + 0.05;
 bool farField = true;
 
 float sdRoundBox(vec3 p, vec3 b, float r) {
@@ -79,6 +82,23 @@ vec2 map(vec3 p) {
         if (c <= res.x) res = vec2(c, 1.0);
     }
     return res;
+}
+
+// [t0, t1] clipped to where the ray from EYE is inside the column's cylinder (t0 > t1 when it
+// never is); left alone for a ray nearly along the axis.
+void clipToColumnCylinder(vec3 rd, inout float t0, inout float t1) {
+    float a = rd.x * rd.x + rd.z * rd.z;
+    if (a < 1e-6) return;
+    float b = EYE.x * rd.x + EYE.z * rd.z;
+    float c = EYE.x * EYE.x + EYE.z * EYE.z - COLUMN_RADIUS * COLUMN_RADIUS;
+    float disc = b * b - a * c;
+    if (disc < 0.0) {
+        t1 = -1.0;
+        return;
+    }
+    float h = sqrt(disc);
+    t0 = max(t0, (-b - h) / a);
+    t1 = min(t1, (-b + h) / a);
 }
 
 // The first entry of the ray into a sphere, or a negative value.
@@ -169,7 +189,8 @@ void main() {
     if (ts >= 0.0 && ts < t) { t = ts; outcome = 0u; mat = 2; }
     ts = raySphere(EYE, rd, vec3(1.5, 0.55, -0.9), 0.55);
     if (ts >= 0.0 && ts < t) { t = ts; outcome = 0u; mat = 3; }
-    // The column, marched only within its box (grown by the hit reach) and before the exact hit.
+    // The column, marched only within its box and cylinder (grown by the hit reach) and before
+    // the exact hit.
     uint steps = 0u;
     vec3 inv = 1.0 / rd;
     vec3 ta = (COLUMN_LO - 0.05 - EYE) * inv;
@@ -178,6 +199,7 @@ void main() {
     vec3 tmax = max(ta, tb);
     float t0 = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
     float t1 = min(min(tmax.x, tmax.y), min(tmax.z, t));
+    clipToColumnCylinder(rd, t0, t1);
     if (t0 <= t1) {
         float tc = t0;
         for (int i = 0; i < MAX_STEPS; i++) {

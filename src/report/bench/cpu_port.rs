@@ -1,15 +1,16 @@
 //! The bench's hand-written CPU ports: the bench's scenes written by hand in plain scalar f32
 //! Rust, the way a performance-minded engineer would port the hand-written GLSL kernels — the
 //! seed as `shaders/bench/optimised_seed.comp` (the floor and the two spheres intersected
-//! analytically, only the twisted column marched, within its box, by its own Lipschitz bound;
-//! the column evaluated in normals and AO only where its box is nearer than the rest), the scaled
-//! scenes as `shaders/bench/baseline_spheres.comp` (every sphere in a loop, or from
-//! [`super::SPHERE_BVH_FROM`] spheres up the walk of the kernel's [`SphereBvh`]; marched only
-//! within the wall's box). No tree, no interpretation: constants and straight-line code. The same
-//! shading as the CPU reference (`crate::cpu::shade`): ambient, one point light with diffuse and
-//! Phong specular, the seed's five-sample ambient occlusion on the model's field, the checker
-//! floor, the gradient background; exposure and tone mapping are the frame's, as for every
-//! runner. Parallel over rows with rayon, one task a row ([`CpuPort::dispatch`]).
+//! analytically, only the twisted column marched, within its box and cylinder, by its own
+//! Lipschitz bound; the column evaluated in normals and AO only where its box is nearer than
+//! the rest), the scaled scenes as `shaders/bench/baseline_spheres.comp` (every sphere in a
+//! loop, or from [`super::SPHERE_BVH_FROM`] spheres up the walk of the kernel's [`SphereBvh`];
+//! marched only within the wall's box). No tree, no interpretation: constants and straight-line
+//! code. The same shading as the CPU reference (`crate::cpu::shade`): ambient, one point light
+//! with diffuse and Phong specular, the seed's five-sample ambient occlusion on the model's
+//! field, the checker floor, the gradient background; exposure and tone mapping are the
+//! frame's, as for every runner. Parallel over rows with rayon, one task a row
+//! ([`CpuPort::dispatch`]).
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -247,6 +248,8 @@ mod seed {
     );
     const TWIST_REACH: f32 = 0.636_396_1;
     const TWIST_REACH_STRETCH: f32 = 1.367_602_6;
+    /// The column's cylinder about the y axis, grown by the hit reach as its box is.
+    const COLUMN_RADIUS: f32 = TWIST_REACH + 0.05;
     /// Material ids of the scene's table: column, red sphere, green sphere, floor.
     const COLUMN_ID: u32 = 1;
     const RED_ID: u32 = 2;
@@ -310,9 +313,30 @@ mod seed {
         best
     }
 
-    /// The column marched within its box, before `limit`: its hit and the steps taken.
+    /// `[t0, t1]` clipped to where the ray is inside the column's cylinder; `None` when it
+    /// never is; left alone for a ray nearly along the axis.
+    fn cylinder_clip(rd: Vec3, (t0, t1): (f32, f32)) -> Option<(f32, f32)> {
+        let a = rd.x * rd.x + rd.z * rd.z;
+        if a < 1e-6 {
+            return Some((t0, t1));
+        }
+        let b = EYE.x * rd.x + EYE.z * rd.z;
+        let c = EYE.x * EYE.x + EYE.z * EYE.z - COLUMN_RADIUS * COLUMN_RADIUS;
+        let disc = b * b - a * c;
+        if disc < 0.0 {
+            return None;
+        }
+        let h = disc.sqrt();
+        let (t0, t1) = (t0.max((-b - h) / a), t1.min((-b + h) / a));
+        (t0 <= t1).then_some((t0, t1))
+    }
+
+    /// The column marched within its box and cylinder, before `limit`: its hit and the steps
+    /// taken.
     fn march_column(rd: Vec3, limit: f32) -> (Option<f32>, u32) {
-        let Some((t0, t1)) = box_span(EYE, rd, COLUMN, 0.05, limit) else {
+        let Some((t0, t1)) =
+            box_span(EYE, rd, COLUMN, 0.05, limit).and_then(|span| cylinder_clip(rd, span))
+        else {
             return (None, 0);
         };
         let mut t = t0;

@@ -123,7 +123,7 @@ pub const MIN_TIMED_S: f64 = 0.6;
 pub const MAX_REPEATS: usize = 60;
 
 /// The seed scene's hand-written kernel the bench measures against: analytic floor and spheres,
-/// the column marched within its box by its own Lipschitz bound.
+/// the column marched within its box and cylinder by its own Lipschitz bound.
 pub const OPTIMISED_SEED: &str = include_str!("../../../shaders/bench/optimised_seed.comp");
 
 /// The hand-written kernel of the scaled scenes (`SPHERE_COUNT` defined by [`baseline_spheres`]).
