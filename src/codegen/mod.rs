@@ -357,18 +357,19 @@ impl Kernel {
 /// [`RecordLayout::Colour`] the define of [`Kernel::with_colour_record`] after its `#version`
 /// line (at the start when it has none).
 pub fn source_with_record_layout(source: &str, layout: RecordLayout) -> String {
-    if layout == RecordLayout::Full {
-        return source.to_string();
+    match layout {
+        RecordLayout::Full => source.to_string(),
+        RecordLayout::Colour => after_version_line(source, kernel::COLOUR_RECORD_ON),
     }
+}
+
+/// `source` with `lines` inserted after its `#version` line (at the start when it has none),
+/// whatever the version: where a GLSL source's own defines must go.
+pub fn after_version_line(source: &str, lines: &str) -> String {
     let at = source.find("#version").map_or(0, |v| {
         source[v..].find('\n').map_or(source.len(), |n| v + n + 1)
     });
-    format!(
-        "{}{}{}",
-        &source[..at],
-        kernel::COLOUR_RECORD_ON,
-        &source[at..]
-    )
+    format!("{}{}{}", &source[..at], lines, &source[at..])
 }
 
 /// Generates the compute kernel of a scene (see the [module documentation](self)). `analysis`

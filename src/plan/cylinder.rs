@@ -72,36 +72,25 @@ impl Cylinder {
                     m *= *factor;
                     node = child;
                 }
-                Node::Twist { axis, .. } => break axis.index(),
-                Node::Bend { .. } => break Axis::Z.index(),
+                Node::Twist { axis, .. } => break *axis,
+                Node::Bend { .. } => break Axis::Z,
                 _ => return None,
             }
             // A node's only child follows it in pre-order.
             index += 1;
         };
         let child: Aabb = analysis.nodes.get(index + 1)?.bounds;
-        let local = match axis {
-            0 => Axis::X,
-            1 => Axis::Y,
-            _ => Axis::Z,
-        }
-        .plane();
         // The warp's axis in the world: parallel to a coordinate axis, or no cylinder. A
         // quarter turn leaves ~1e-16 of the other axes (cos 90° in f64): an axis tilted by
         // 1e-12 moves the cylinder by 1e-12 of the box's extent, far below the growth.
-        let d = m.col(axis);
+        let d = m.col(axis.index());
         let k = (0..3).max_by(|&i, &j| d[i].abs().total_cmp(&d[j].abs()))?;
         let tilted = |j: usize| j != k && (d[j].abs() > 1e-12 * d[k].abs() || d[j].is_nan());
         if d[k].abs() == 0.0 || d[k].is_nan() || (0..3).any(tilted) {
             return None;
         }
-        let plane = match k {
-            0 => Axis::X,
-            1 => Axis::Y,
-            _ => Axis::Z,
-        }
-        .plane();
-        let radius = child.radial_extent(local) * d[k].abs() + grow;
+        let plane = Axis::ALL[k].plane();
+        let radius = child.radial_extent(axis.plane()) * d[k].abs() + grow;
         let centre = (c[plane.0], c[plane.1]);
         let finite = |v: f64| v.is_finite() && v.abs() < crate::plan::BIG;
         (finite(radius) && finite(centre.0) && finite(centre.1)).then_some(Cylinder {

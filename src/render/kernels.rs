@@ -9,7 +9,9 @@ use super::{Context, Kernel, Result};
 use crate::codegen;
 use crate::scene::Scene;
 
-pub use crate::codegen::{CodegenError, compile_glsl, compiler_startup, source_with_record_layout};
+pub use crate::codegen::{
+    CodegenError, after_version_line, compile_glsl, compiler_startup, source_with_record_layout,
+};
 
 /// The `pc.flags` with which a scene's all-features kernel renders what its specialised kernel
 /// renders ([`codegen::runtime_flags`]).

@@ -62,7 +62,7 @@ pub use cpu::{render_cpu, render_cpu_bands, render_cpu_with};
 pub use kernels::CodegenError;
 #[doc(hidden)]
 pub use kernels::{
-    builtin_uses, compile_glsl, compiler_startup, runtime_flags, source_kernel,
+    after_version_line, builtin_uses, compile_glsl, compiler_startup, runtime_flags, source_kernel,
     source_with_record_layout,
 };
 #[doc(hidden)]

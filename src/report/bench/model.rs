@@ -199,12 +199,9 @@ pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<
         let bytes = spheres.iter().flatten().flat_map(|v| v.to_le_bytes());
         (vec![bytes.collect()], "")
     };
-    let source = BASELINE_SPHERES.replacen(
-        "#version 430\n",
-        &format!(
-            "#version 430\n#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n{define}"
-        ),
-        1,
+    let source = crate::render::after_version_line(
+        BASELINE_SPHERES,
+        &format!("#define SPHERE_COUNT {primitives}\n#define WALL_HALF_DEPTH {depth:?}\n{define}"),
     );
     Some((source, data))
 }
