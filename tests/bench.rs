@@ -108,7 +108,10 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         ..BenchSpec::default()
     };
     let mut heard = Vec::new();
-    let report = bench::run(&spec, cache.path(), &mut |w| heard.push(w.to_string())).unwrap();
+    // The compile measurement's render processes: this package's binary.
+    let process = bench::RenderProcess::new(env!("CARGO_BIN_EXE_sdfmarch"));
+    let at = (&process, cache.path());
+    let report = bench::run(&spec, at, &mut |w| heard.push(w.to_string())).unwrap();
     assert!(
         report.validation_problems.is_empty(),
         "{:#?}",
@@ -147,10 +150,22 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         .compile
         .as_ref()
         .expect("the seed case measures compilation");
-    assert_eq!(k.warm_source, KernelSource::Disk);
+    // Two render processes: the first compiled, the second read what the first saved.
+    assert_eq!(
+        (k.cold_source, k.warm_source),
+        (KernelSource::Compiled, KernelSource::Disk)
+    );
     assert!(k.identical);
     assert!(k.warm_compile_s < k.cold_compile_s, "{k:?}");
-    assert!(cache.path().join("spirv").read_dir().unwrap().count() >= 1);
+    let sum = k.cold_compiler_startup_s + k.cold_compile_s + k.cold_pipeline_s + k.cold_warmup_s;
+    assert!(
+        (sum - k.cold_s).abs() < 1e-9 && k.cold_compiler_startup_s > 0.0,
+        "{k:?}"
+    );
+    let sum = k.warm_compile_s + k.warm_pipeline_s + k.warm_warmup_s;
+    assert!((sum - k.warm_s).abs() < 1e-9, "{k:?}");
+    let kernels = cache.path().join("seed").join("kernels").join("spirv");
+    assert!(kernels.read_dir().unwrap().count() >= 1);
     // Every target this run can check is listed, with its verdict.
     let whats: Vec<&str> = report.targets.iter().map(|t| t.what.as_str()).collect();
     assert!(
@@ -712,6 +727,7 @@ fn a_runner_wrong_by_the_oracle_fails_its_case() {
 #[test]
 fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
     let report = |cold_s: f64, warm_s: f64, warm_source| bench::CompileReport {
+        cold_source: KernelSource::Compiled,
         cold_s,
         cold_compiler_startup_s: 0.0,
         cold_compile_s: 0.0,
@@ -745,6 +761,12 @@ fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
         met(&report(0.1, 0.01, KernelSource::Compiled)),
         [true, false]
     );
+    // And a cold figure whose kernel came from a cache.
+    let from_disk = bench::CompileReport {
+        cold_source: KernelSource::Disk,
+        ..report(0.1, 0.01, KernelSource::Disk)
+    };
+    assert_eq!(met(&from_disk), [false, true]);
 }
 
 #[test]

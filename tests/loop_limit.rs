@@ -298,7 +298,9 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         ..Default::default()
     };
     let cache = tempfile::tempdir().unwrap();
-    let mut report = sdfmarch::report::bench::run(&spec, cache.path(), &mut |_| {}).unwrap();
+    let process = sdfmarch::report::bench::RenderProcess::new(env!("CARGO_BIN_EXE_sdfmarch"));
+    let at = (&process, cache.path());
+    let mut report = sdfmarch::report::bench::run(&spec, at, &mut |_| {}).unwrap();
     let hand = report.cases[0].runs.iter_mut();
     let hand = hand.filter(|m| m.runner == sdfmarch::report::bench::Runner::HandWritten);
     let hand = hand.last().expect("a hand-written runner");

@@ -81,7 +81,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
     // name), removed afterwards and on SIGINT/SIGTERM.
     let cache = sdfmarch::files::scratch_dir("sdfmarch-bench")?;
     let mut status = BenchStatus::new();
-    let result = bench::run(&spec, cache.path(), &mut |what| status.say(what));
+    // The compile measurement runs `render` in new processes of this very binary.
+    let exe = std::env::current_exe().context("the compile measurement: this program's path")?;
+    let process = bench::RenderProcess::new(exe);
+    let result = bench::run(&spec, (&process, cache.path()), &mut |what| {
+        status.say(what)
+    });
     status.finish();
     drop(cache);
     let report = result.context("bench")?;

@@ -26,7 +26,7 @@ use sdfmarch::report::common::schema;
 use sdfmarch::report::compare::render_meta;
 
 use super::progress::Progress;
-use super::render_report::{RenderReport, Summary};
+use super::render_report::{Ready, RenderReport, Summary};
 use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.
@@ -607,10 +607,20 @@ fn render_vulkan_job(
         r.pipeline.as_secs_f64(),
         r.warmup.as_secs_f64(),
     ));
+    let startup = match r.kernel_source {
+        KernelSource::Compiled => sdfmarch::render::compiler_startup().unwrap_or_default(),
+        _ => std::time::Duration::ZERO,
+    };
     Ok(Summary {
         compile_s: (r.compile + r.pipeline + r.warmup).as_secs_f64(),
         render_s: r.timing.wall.as_secs_f64(),
         kernel_source: Some(r.kernel_source),
+        ready: Some(Ready {
+            kernel_s: r.compile.as_secs_f64(),
+            compiler_startup_s: startup.min(r.compile).as_secs_f64(),
+            pipeline_s: r.pipeline.as_secs_f64(),
+            warmup_s: r.warmup.as_secs_f64(),
+        }),
         gpu_s: r.timing.gpu_sum_ns.map(|g| g * 1e-9),
         tiles: Some(r.timing.tiles),
         device: Some(info.clone()),

@@ -39,6 +39,9 @@ pub struct RenderReport {
     pub mrays_per_s: f64,
     /// Where the kernel came from (`compiled`, `memory`, `disk`); `null` on the CPU backend.
     pub kernel_source: Option<KernelSource>,
+    /// [`RenderReport::compile_s`] in its parts, on one Vulkan device; `null` on the CPU
+    /// backend and for a multi-device render (its `devices` say each device's).
+    pub ready: Option<Ready>,
     /// Summed GPU time of the tiles (timestamps), when the device has them.
     pub gpu_s: Option<f64>,
     /// Tiles dispatched (Vulkan).
@@ -64,6 +67,22 @@ pub struct RenderReport {
     /// of the tiles; absent for one device.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub devices: Option<Vec<ShareReport>>,
+}
+
+/// Scene to pipeline ready on one device, in its parts (`render --json`'s `ready`): they add
+/// up to `compile_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ready {
+    /// The kernel: its key, and the SPIR-V read from the kernel cache (checked and validated)
+    /// or generated and compiled; on a thread of its own while the device opens.
+    pub kernel_s: f64,
+    /// Of which the compiler's start-up (glslang's built-in tables), when this process
+    /// compiled a kernel; 0 when it read one.
+    pub compiler_startup_s: f64,
+    /// Pipeline creation.
+    pub pipeline_s: f64,
+    /// The warm-up dispatch of one workgroup (the driver's deferred compile).
+    pub warmup_s: f64,
 }
 
 /// One device of a multi-device render, in `render --json`'s `devices`.
@@ -132,6 +151,7 @@ impl RenderReport {
             // The pixels this process rendered: a shard's share, not the whole image's.
             mrays_per_s: r.stats.pixels as f64 / render_s / 1e6,
             kernel_source: r.kernel_source,
+            ready: r.ready,
             gpu_s: r.gpu_s,
             tiles: r.tiles,
             workgroup: r.settings.as_ref().map(|s| s.workgroup),
@@ -198,6 +218,8 @@ pub struct Summary {
     /// Scene to pipeline ready (0 on the CPU).
     pub(super) compile_s: f64,
     pub(super) kernel_source: Option<KernelSource>,
+    /// `compile_s` in its parts (one Vulkan device).
+    pub(super) ready: Option<Ready>,
     pub(super) gpu_s: Option<f64>,
     pub(super) tiles: Option<usize>,
     pub(super) device: Option<DeviceInfo>,
@@ -218,6 +240,7 @@ impl Summary {
             render_s,
             compile_s: 0.0,
             kernel_source: None,
+            ready: None,
             gpu_s: None,
             tiles: None,
             device: None,

@@ -2,7 +2,8 @@
 //! naive kernels), the CPU reference, a hand-written kernel and its hand-written scalar CPU
 //! port ([`CpuPort`], rayon over rows like the reference), measured in one run on one
 //! machine, for the seed scene and for scenes of growing primitive count at equal screen coverage
-//! ([`scaled_scene`]); compile times and the render after a cold start with warm caches.
+//! ([`scaled_scene`]); compile times, cold and with warm caches, measured in new `render`
+//! processes ([`RenderProcess`]).
 //!
 //! Each case renders every runner once untimed (compilation, pipeline creation, first touch of
 //! memory), then times `repeats` renders round-robin over the runners, so a drift of the machine
@@ -27,6 +28,7 @@
 mod cpu_port;
 mod model;
 mod output;
+mod process;
 mod run;
 mod sphere_bvh;
 mod targets;
@@ -34,6 +36,7 @@ mod verdict;
 
 pub use cpu_port::*;
 pub use model::*;
+pub use process::RenderProcess;
 pub use run::*;
 pub use sphere_bvh::*;
 pub use targets::*;

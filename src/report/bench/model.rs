@@ -110,6 +110,9 @@ pub enum BenchError {
     /// A bad option.
     #[error("invalid bench: {0}")]
     Invalid(String),
+    /// A render process of the compile measurement could not be run or failed.
+    #[error("compile measurement: {0}")]
+    Process(String),
 }
 
 /// Result of the bench report.
@@ -469,17 +472,17 @@ impl Case {
     }
 }
 
-/// Compilation of the seed scene's specialised kernel, cold and with warm caches.
+/// Compilation of a scene's specialised kernel, cold and with warm caches, each as a new
+/// `sdfmarch render` process of a PNG sees it (`render --json`'s `compile_s` and `ready`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompileReport {
-    /// Scene to kernel ready with empty caches — ours and the driver's: the seed's kernel with
-    /// a loop bound no cache has seen ([`super::seed_new_to_every_cache`]) — as a new process
-    /// is: the compiler's start-up, GLSL generation, shaderc, pipeline creation and the
-    /// driver's deferred compile (the warm-up dispatch).
+    /// Scene to kernel ready with empty caches — ours and the driver's: the scene's kernel with
+    /// a loop bound no cache has seen ([`super::seed_new_to_every_cache`]) — in a new process on
+    /// an empty cache folder: the kernel (the compiler's start-up, GLSL generation, shaderc),
+    /// pipeline creation and the driver's deferred compile (the warm-up dispatch).
     pub cold_s: f64,
     /// Of which the compiler's start-up (glslang's built-in symbol tables,
-    /// [`crate::render::compiler_startup`]), which a new process pays at its first compile: in
-    /// the bench's process it was paid before, so it is added here.
+    /// [`crate::render::compiler_startup`]), which a new process pays at its first compile.
     pub cold_compiler_startup_s: f64,
     /// Of which GLSL generation and shaderc.
     pub cold_compile_s: f64,
@@ -487,13 +490,16 @@ pub struct CompileReport {
     pub cold_pipeline_s: f64,
     /// Of which the warm-up dispatch of one workgroup (the driver's deferred compile).
     pub cold_warmup_s: f64,
-    /// The first render's wall time, compilation included.
+    /// The first render's wall time from opening the device, compilation included.
     pub cold_render_s: f64,
-    /// Scene to pipeline ready for a new renderer (as a new process) on the same cache folder:
-    /// GLSL generation, SPIR-V read from the disk cache, pipeline creation primed by the saved
-    /// pipeline cache, the warm-up dispatch.
+    /// Where the first render's SPIR-V came from (compiled, unless a cache was not empty).
+    pub cold_source: KernelSource,
+    /// Scene to pipeline ready in a second new process on the same cache folder: the scene's
+    /// key and the SPIR-V and scene data read from the kernel cache (checked and validated),
+    /// pipeline creation primed by the saved pipeline cache, the warm-up dispatch (the driver's
+    /// compile from its own cache).
     pub warm_s: f64,
-    /// Of which generation and the SPIR-V read.
+    /// Of which the key and the kernel's read.
     pub warm_compile_s: f64,
     /// Of which pipeline creation.
     pub warm_pipeline_s: f64,
@@ -501,11 +507,11 @@ pub struct CompileReport {
     pub warm_warmup_s: f64,
     /// Where the warm render's SPIR-V came from (the disk cache, unless it could not be used).
     pub warm_source: KernelSource,
-    /// That second render's wall time, everything included.
+    /// That second render's wall time from opening the device, everything included.
     pub warm_render_s: f64,
     /// Bytes of the saved pipeline cache.
     pub pipeline_cache_bytes: u64,
-    /// The two renders' images are bit-identical.
+    /// The two processes wrote the same pixels.
     pub identical: bool,
     /// The step limit of the scene the two renders drew ([`super::seed_new_to_every_cache`]).
     pub max_steps: u32,

@@ -267,10 +267,11 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile ({}, scene to pipeline ready as a new process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (the compiler's start-up {:.1} ms, generate + shaderc {:.3} s, pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s",
+        "compile ({}, scene to pipeline ready in a new `render` process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (kernel {:?}: the compiler's start-up {:.1} ms, generate + shaderc {:.3} s; pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s from opening the device",
         k.scene,
         k.max_steps,
         k.cold_s,
+        k.cold_source,
         k.cold_compiler_startup_s * 1e3,
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,
@@ -279,7 +280,7 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     );
     let _ = writeln!(
         o,
-        "second render, new renderer on the same cache folder: scene to pipeline ready {:.3} s (generate + SPIR-V from {:?} {:.3} s, pipeline {:.1} ms from a {} byte pipeline cache, driver warm-up {:.1} ms); render {:.3} s{}",
+        "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms); render {:.3} s from opening the device{}",
         k.warm_s,
         k.warm_source,
         k.warm_compile_s,
@@ -290,7 +291,7 @@ fn compile_text(o: &mut String, k: &CompileReport) {
         if k.identical {
             ", image identical"
         } else {
-            ", IMAGE DIFFERS"
+            ", IMAGE DIFFERS from the first process's"
         }
     );
 }

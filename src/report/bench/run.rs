@@ -7,13 +7,14 @@ use std::time::{Duration, Instant};
 use crate::frame::Frame;
 use crate::precision::Precision;
 use crate::render::{
-    Context, DispatchConfig, GpuOptions, Kernel, KernelSource, RecordLayout, Variant,
-    VulkanRenderer, VulkanSettings, render_cpu, source_kernel, source_with_record_layout,
+    Context, DispatchConfig, GpuOptions, Kernel, RecordLayout, Variant, VulkanRenderer,
+    VulkanSettings, render_cpu, source_kernel, source_with_record_layout,
 };
 use crate::report::common::machine::Machine;
 
 use crate::scene::Scene;
 
+use super::process::measure_compile;
 use super::*;
 use crate::report::common::stats::median;
 
@@ -440,61 +441,12 @@ fn compile_nonce() -> u32 {
     1 + (mixed % u64::from(COMPILE_NONCES)) as u32
 }
 
-/// Compiles and renders `scene` (the seed or a scaled scene, `name`, already new to every cache:
-/// [`seed_new_to_every_cache`]) as a render of a PNG does (the colour record), with an empty
-/// cache folder, then again with a new renderer on
-/// the same folder (what a second process sees).
-pub(super) fn measure_compile(
-    spec: &BenchSpec,
-    dir: &Path,
-    (name, scene): (&str, Scene),
-    (w, h): (u32, u32),
-    found: &mut Vec<String>,
-) -> Result<CompileReport> {
-    // The kernel `sdfmarch render` of a PNG compiles.
-    let settings = VulkanSettings {
-        workgroup: spec.workgroup,
-        tile: spec.tile,
-        record: RecordLayout::Colour,
-        ..VulkanSettings::default()
-    };
-    let cold = {
-        let r = VulkanRenderer::with_cache_dir(&spec.gpu, dir)?;
-        let out = r.render(&scene, w, h, &settings, &mut |_, _| {})?;
-        found.extend(problems(r.context()));
-        out
-    };
-    let r = VulkanRenderer::with_cache_dir(&spec.gpu, dir)?;
-    let warm = r.render(&scene, w, h, &settings, &mut |_, _| {})?;
-    found.extend(problems(r.context()));
-    let cache = dir.join(crate::render::PIPELINE_CACHE_FILE);
-    // This process's compiler started at its first compile; a new process pays that once.
-    let startup = crate::render::compiler_startup().unwrap_or_default();
-    Ok(CompileReport {
-        cold_s: (startup + cold.compile + cold.pipeline + cold.warmup).as_secs_f64(),
-        cold_compiler_startup_s: startup.as_secs_f64(),
-        cold_compile_s: cold.compile.as_secs_f64(),
-        cold_pipeline_s: cold.pipeline.as_secs_f64(),
-        cold_warmup_s: cold.warmup.as_secs_f64(),
-        cold_render_s: cold.wall.as_secs_f64(),
-        warm_s: (warm.compile + warm.pipeline + warm.warmup).as_secs_f64(),
-        warm_compile_s: warm.compile.as_secs_f64(),
-        warm_pipeline_s: warm.pipeline.as_secs_f64(),
-        warm_warmup_s: warm.warmup.as_secs_f64(),
-        warm_source: warm.kernel_source.unwrap_or(KernelSource::Compiled),
-        warm_render_s: warm.wall.as_secs_f64(),
-        pipeline_cache_bytes: std::fs::metadata(&cache).map_or(0, |m| m.len()),
-        identical: cold.frame == warm.frame,
-        max_steps: scene.settings.max_steps,
-        scene: name.to_string(),
-    })
-}
-
-/// Runs the benchmark. `cache_dir` is an empty folder the compile measurement may fill (the
-/// caller removes it); `progress` hears what is being measured.
+/// Runs the benchmark. `cache_dir` is an empty folder the compile measurement fills (the
+/// caller removes it), in `render` processes of `process`; `progress` hears what is being
+/// measured.
 pub fn run(
     spec: &BenchSpec,
-    cache_dir: &Path,
+    (process, cache_dir): (&RenderProcess, &Path),
     progress: &mut dyn FnMut(&str),
 ) -> Result<BenchReport> {
     spec.validate()?;
@@ -543,7 +495,8 @@ pub fn run(
         Some(size) => Some({
             progress("compile: cold and warm caches");
             let seed = ("seed", seed_new_to_every_cache(compile_nonce()));
-            measure_compile(spec, cache_dir, seed, size, &mut validation_problems)?
+            let at = (cache_dir, device.index);
+            measure_compile(spec, process, at, seed, size, &mut validation_problems)?
         }),
         None => None,
     };
@@ -563,7 +516,8 @@ pub fn run(
             let found = &mut validation_problems;
             compile_scaled.push(measure_compile(
                 spec,
-                cache_dir,
+                process,
+                (cache_dir, device.index),
                 scene,
                 spec.scaled_size,
                 found,

@@ -78,8 +78,8 @@ pub fn targets(cases: &[Case]) -> Vec<Target> {
 /// deferred compile with empty caches.
 pub const COLD_READY_S: f64 = 0.150;
 
-/// Largest warm "ready" of the seed's kernel, seconds: a new renderer (as a new process) on
-/// the same cache folder.
+/// Largest warm "ready" of a scene's kernel, seconds: a second new `render` process on the
+/// cache folder the first filled.
 pub const WARM_READY_S: f64 = 0.020;
 
 /// The compile targets of issue 16 on the seed: cold ready ≤ [`COLD_READY_S`], warm ready ≤
@@ -97,15 +97,15 @@ pub fn compile_targets(c: &CompileReport) -> Vec<Target> {
     if c.scene != "seed" {
         return vec![warm];
     }
-    vec![
-        target(
-            "seed: ready with empty caches (s)".into(),
-            Some(c.cold_s),
-            (COLD_READY_S, false),
-            &[],
-        ),
-        warm,
-    ]
+    let mut cold = target(
+        "seed: ready with empty caches (s)".into(),
+        Some(c.cold_s),
+        (COLD_READY_S, false),
+        &[],
+    );
+    // A cold figure whose kernel came from a cache measured something else.
+    cold.met &= c.cold_source == KernelSource::Compiled;
+    vec![cold, warm]
 }
 
 /// Rays/s of `a` over `b` in case `c`, at least `bound`.
