@@ -294,8 +294,43 @@ pub(crate) fn create_kernel(
     let record = check_kernel(device, spirv, workgroup, data)?;
     let chunks = data.len() as u32;
     let start = Instant::now();
-    let d = &device.raw;
-    // Chunks at offsets aligned to 256 (the largest minStorageBufferOffsetAlignment allowed).
+    // The scene data is uploaded on a thread of its own while the driver makes the pipeline
+    // (megabytes of a large scene's culling structures: fresh pages, a copy), so a kernel with
+    // scene data is ready in the longer of the two, not their sum.
+    let (uploaded, made) = std::thread::scope(|s| {
+        let upload = (!data.is_empty()).then(|| s.spawn(|| upload_scene_data(device, data)));
+        let made = create_module_and_pipeline(device, cache, spirv, chunks, workgroup);
+        let uploaded = upload.map(|t| t.join().expect("the scene data upload does not panic"));
+        (uploaded, made)
+    });
+    let (data_buffer, chunk_ranges) = match uploaded.transpose()? {
+        Some((buffer, ranges)) => (Some(buffer), ranges),
+        None => (None, Vec::new()),
+    };
+    let (pipeline, layout, set_layout) = made?;
+    let data_chunks = data.clone();
+    Ok(Kernel {
+        pipeline,
+        layout,
+        set_layout,
+        workgroup,
+        record,
+        spirv: spirv.into(),
+        spirv_hash: spirv_hash(spirv),
+        creation_time: start.elapsed(),
+        data: data_buffer,
+        data_ranges: chunk_ranges,
+        data_chunks,
+        device: device.clone(),
+    })
+}
+
+/// Uploads every chunk of `data` into one buffer, each at an offset aligned to 256 (the largest
+/// minStorageBufferOffsetAlignment allowed): the buffer and each chunk's (offset, length).
+fn upload_scene_data(
+    device: &Arc<DeviceShared>,
+    data: &SceneData,
+) -> Result<(ReadbackBuffer, Vec<(u64, u64)>)> {
     let mut chunk_ranges = Vec::with_capacity(data.len());
     let mut packed = Vec::new();
     for c in data.iter() {
@@ -311,41 +346,31 @@ pub(crate) fn create_kernel(
         [one] => one,
         _ => &packed,
     };
-    let data_buffer = if data.is_empty() {
-        None
-    } else {
-        Some(ReadbackBuffer::upload(
-            device,
-            upload,
-            "sdfmarch scene data",
-        )?)
-    };
-    drop(packed);
-    let data_chunks = data.clone();
+    let buffer = ReadbackBuffer::upload(device, upload, "sdfmarch scene data")?;
+    Ok((buffer, chunk_ranges))
+}
+
+/// The shader module of `spirv`, the layouts for `chunks` scene data buffers and the pipeline
+/// specialised for `workgroup` (the module is destroyed once the pipeline exists).
+fn create_module_and_pipeline(
+    device: &Arc<DeviceShared>,
+    cache: vk::PipelineCache,
+    spirv: &[u32],
+    chunks: u32,
+    workgroup: [u32; 2],
+) -> Result<(
+    Owned<vk::Pipeline>,
+    Owned<vk::PipelineLayout>,
+    Owned<vk::DescriptorSetLayout>,
+)> {
+    let d = &device.raw;
     let module_info = vk::ShaderModuleCreateInfo::default().code(spirv);
     // SAFETY: the code is SPIR-V that passed SPIRV-Tools' validator and outlives the call.
     let module = unsafe { d.create_shader_module(&module_info, None) };
     let module = Owned::new(device, module.vk("vkCreateShaderModule")?);
-
     let (set_layout, layout) = create_layouts(device, chunks)?;
     let pipeline = create_pipeline(device, cache, &module, &layout, workgroup)?;
-    let pipeline = Owned::new(device, pipeline);
-    // The module is not needed once the pipeline exists; it is destroyed here.
-    drop(module);
-    Ok(Kernel {
-        pipeline,
-        layout,
-        set_layout,
-        workgroup,
-        record,
-        spirv: spirv.into(),
-        spirv_hash: spirv_hash(spirv),
-        creation_time: start.elapsed(),
-        data: data_buffer,
-        data_ranges: chunk_ranges,
-        data_chunks,
-        device: device.clone(),
-    })
+    Ok((Owned::new(device, pipeline), layout, set_layout))
 }
 
 /// Checks a kernel before any Vulkan object is made: the workgroup, the SPIR-V's entry point and
