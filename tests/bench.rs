@@ -164,6 +164,21 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
     );
     let sum = k.warm_compile_s + k.warm_pipeline_s + k.warm_warmup_s;
     assert!((sum - k.warm_s).abs() < 1e-9, "{k:?}");
+    // After the device opened: pipeline and warm-up at least, the kernel's thread at most.
+    for (after, total, pipe) in [
+        (
+            k.cold_after_device_s,
+            k.cold_s,
+            k.cold_pipeline_s + k.cold_warmup_s,
+        ),
+        (
+            k.warm_after_device_s,
+            k.warm_s,
+            k.warm_pipeline_s + k.warm_warmup_s,
+        ),
+    ] {
+        assert!(after >= pipe - 1e-9 && after <= total + 1e-9, "{k:?}");
+    }
     let kernels = cache.path().join("seed").join("kernels").join("spirv");
     assert!(kernels.read_dir().unwrap().count() >= 1);
     // Every target this run can check is listed, with its verdict.
@@ -734,12 +749,14 @@ fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
         cold_pipeline_s: 0.0,
         cold_warmup_s: 0.0,
         cold_render_s: 0.0,
+        cold_after_device_s: 0.0,
         warm_s,
         warm_compile_s: 0.0,
         warm_pipeline_s: 0.0,
         warm_warmup_s: 0.0,
         warm_source,
         warm_render_s: 0.0,
+        warm_after_device_s: 0.0,
         pipeline_cache_bytes: 0,
         identical: true,
         max_steps: 257,

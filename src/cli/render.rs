@@ -2,7 +2,7 @@
 //! and AOV heat maps.
 
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 
@@ -432,6 +432,10 @@ struct VulkanJob {
     chosen: Option<Scene>,
     /// Seconds of the error-budget study.
     studied_s: f64,
+    /// How long the device, once open, waited for the kernel read or compiled on the other
+    /// thread ([`open_reading_ahead`]); `None` where the render gets its kernel itself (several
+    /// devices, nothing read ahead, `--max-error`).
+    kernel_wait: Option<Duration>,
 }
 
 impl VulkanJob {
@@ -484,16 +488,18 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
             }
         });
     let multi = devices.is_some();
+    let mut kernel_wait = None;
     let (renderer, others) = match devices {
         Some(list) => {
             let mut all = super::multidevice::open(&list, &options, cache.as_deref())?;
             let first = all.remove(0);
             (first, all)
         }
-        None => (
-            open_reading_ahead(args, scene, &options, cache)?,
-            Vec::new(),
-        ),
+        None => {
+            let (renderer, waited) = open_reading_ahead(args, scene, &options, cache)?;
+            kernel_wait = waited;
+            (renderer, Vec::new())
+        }
     };
     let info = renderer.context().info().clone();
     let mut settings = vulkan_settings(args);
@@ -519,23 +525,27 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         settings,
         chosen,
         studied_s,
+        kernel_wait,
     })
 }
 
 /// Opens the device, with the kernel cache folder `cache` when there is one; meanwhile another
 /// thread reads the scene's kernel from it, or where it has none compiles it
 /// ([`VulkanRenderer::compile_ahead`]: neither needs the device). With `--max-error` the scene
-/// rendered is the study's choice, not known yet: the kernel is only read ahead.
+/// rendered is the study's choice, not known yet: the kernel is only read ahead. Returns the
+/// renderer and, when the thread holds the kernel the render will take, how long the open
+/// device waited for it.
 fn open_reading_ahead(
     args: &RenderArgs,
     scene: &Scene,
     options: &GpuOptions,
     cache: Option<PathBuf>,
-) -> Result<VulkanRenderer> {
+) -> Result<(VulkanRenderer, Option<Duration>)> {
     let settings = vulkan_settings(args);
     let studied = args.budget.max_error.is_some();
     if studied && cache.is_none() {
-        return VulkanRenderer::new(options).context("opening the Vulkan device");
+        let renderer = VulkanRenderer::new(options).context("opening the Vulkan device")?;
+        return Ok((renderer, None));
     }
     std::thread::scope(|s| {
         let ahead = s.spawn(|| match (&cache, studied) {
@@ -547,10 +557,14 @@ fn open_reading_ahead(
             None => VulkanRenderer::new(options),
         }
         .context("opening the Vulkan device")?;
+        let open = Instant::now();
+        let mut waited = None;
         if let Ok(ahead) = ahead.join() {
+            // With `--max-error` the render may draw another scene than the one read ahead.
+            waited = (ahead.holds_kernel() && !studied).then(|| open.elapsed());
             renderer.adopt(ahead);
         }
-        Ok(renderer)
+        Ok((renderer, waited))
     })
 }
 
@@ -609,7 +623,7 @@ fn render_vulkan_job(
     ));
     let startup = match r.kernel_source {
         KernelSource::Compiled => sdfmarch::render::compiler_startup().unwrap_or_default(),
-        _ => std::time::Duration::ZERO,
+        _ => Duration::ZERO,
     };
     Ok(Summary {
         compile_s: (r.compile + r.pipeline + r.warmup).as_secs_f64(),
@@ -620,6 +634,10 @@ fn render_vulkan_job(
             compiler_startup_s: startup.min(r.compile).as_secs_f64(),
             pipeline_s: r.pipeline.as_secs_f64(),
             warmup_s: r.warmup.as_secs_f64(),
+            after_device_s: (job.kernel_wait.map_or(r.compile, |w| w.min(r.compile))
+                + r.pipeline
+                + r.warmup)
+                .as_secs_f64(),
         }),
         gpu_s: r.timing.gpu_sum_ns.map(|g| g * 1e-9),
         tiles: Some(r.timing.tiles),

@@ -69,8 +69,8 @@ pub struct RenderReport {
     pub devices: Option<Vec<ShareReport>>,
 }
 
-/// Scene to pipeline ready on one device, in its parts (`render --json`'s `ready`): they add
-/// up to `compile_s`.
+/// Scene to pipeline ready on one device, in its parts (`render --json`'s `ready`): the first
+/// four add up to `compile_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ready {
     /// The kernel: its key, and the SPIR-V read from the kernel cache (checked and validated)
@@ -83,6 +83,10 @@ pub struct Ready {
     pub pipeline_s: f64,
     /// The warm-up dispatch of one workgroup (the driver's deferred compile).
     pub warmup_s: f64,
+    /// What of this the render waited for once the device was open: the rest of the kernel's
+    /// thread (`kernel_s` runs while the device opens), pipeline creation and the warm-up —
+    /// the wait `compile_s` adds to the render.
+    pub after_device_s: f64,
 }
 
 /// One device of a multi-device render, in `render --json`'s `devices`.

@@ -42,6 +42,14 @@ pub struct KernelReadAhead {
     took: Duration,
 }
 
+impl KernelReadAhead {
+    /// Whether it holds a kernel (read from the cache folder or compiled), which the first
+    /// render of its scene under its settings takes instead of getting one itself.
+    pub fn holds_kernel(&self) -> bool {
+        matches!(self.read, Ok(Some(_)))
+    }
+}
+
 /// A kernel taken from [`VulkanRenderer::adopt`]: the kernel, the time it took, where it came
 /// from.
 type Ahead = (Arc<CompiledKernel>, Duration, KernelSource);

@@ -492,6 +492,10 @@ pub struct CompileReport {
     pub cold_warmup_s: f64,
     /// The first render's wall time from opening the device, compilation included.
     pub cold_render_s: f64,
+    /// What of [`CompileReport::cold_s`] the render waited for once the device was open (the
+    /// kernel is compiled on another thread while it opens): `render --json`'s
+    /// `ready.after_device_s`.
+    pub cold_after_device_s: f64,
     /// Where the first render's SPIR-V came from (compiled, unless a cache was not empty).
     pub cold_source: KernelSource,
     /// Scene to pipeline ready in a second new process on the same cache folder: the scene's
@@ -509,6 +513,8 @@ pub struct CompileReport {
     pub warm_source: KernelSource,
     /// That second render's wall time from opening the device, everything included.
     pub warm_render_s: f64,
+    /// What of [`CompileReport::warm_s`] it waited for once the device was open.
+    pub warm_after_device_s: f64,
     /// Bytes of the saved pipeline cache.
     pub pipeline_cache_bytes: u64,
     /// The two processes wrote the same pixels.

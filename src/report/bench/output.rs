@@ -267,7 +267,7 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile ({}, scene to pipeline ready in a new `render` process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (kernel {:?}: the compiler's start-up {:.1} ms, generate + shaderc {:.3} s; pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms); first render {:.3} s from opening the device",
+        "compile ({}, scene to pipeline ready in a new `render` process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (kernel {:?}: the compiler's start-up {:.1} ms, generate + shaderc {:.3} s; pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms; {:.3} s of it after the device was open); first render {:.3} s from opening the device",
         k.scene,
         k.max_steps,
         k.cold_s,
@@ -276,17 +276,19 @@ fn compile_text(o: &mut String, k: &CompileReport) {
         k.cold_compile_s,
         k.cold_pipeline_s * 1e3,
         k.cold_warmup_s * 1e3,
+        k.cold_after_device_s,
         k.cold_render_s
     );
     let _ = writeln!(
         o,
-        "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms); render {:.3} s from opening the device{}",
+        "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms; {:.3} s of it after the device was open); render {:.3} s from opening the device{}",
         k.warm_s,
         k.warm_source,
         k.warm_compile_s,
         k.warm_pipeline_s * 1e3,
         k.pipeline_cache_bytes,
         k.warm_warmup_s * 1e3,
+        k.warm_after_device_s,
         k.warm_render_s,
         if k.identical {
             ", image identical"

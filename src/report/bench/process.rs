@@ -104,6 +104,8 @@ struct Ready {
     compiler_startup_s: f64,
     pipeline_s: f64,
     warmup_s: f64,
+    /// What of `total_s` came after the device was open.
+    after_device_s: f64,
     source: KernelSource,
     /// `wall_s`: from opening the device to the frame in memory.
     wall_s: f64,
@@ -131,6 +133,7 @@ impl Ready {
             compiler_startup_s: num(ready, "compiler_startup_s")?,
             pipeline_s: num(ready, "pipeline_s")?,
             warmup_s: num(ready, "warmup_s")?,
+            after_device_s: num(ready, "after_device_s")?,
             source,
             wall_s: num(&v, "wall_s")?,
         })
@@ -177,6 +180,7 @@ pub(super) fn measure_compile(
         cold_pipeline_s: cold.pipeline_s,
         cold_warmup_s: cold.warmup_s,
         cold_render_s: cold.wall_s,
+        cold_after_device_s: cold.after_device_s,
         cold_source: cold.source,
         warm_s: warm.total_s,
         warm_compile_s: warm.kernel_s,
@@ -184,6 +188,7 @@ pub(super) fn measure_compile(
         warm_warmup_s: warm.warmup_s,
         warm_source: warm.source,
         warm_render_s: warm.wall_s,
+        warm_after_device_s: warm.after_device_s,
         pipeline_cache_bytes: std::fs::metadata(&pipeline_cache).map_or(0, |m| m.len()),
         identical,
         max_steps: scene.settings.max_steps,
@@ -199,7 +204,7 @@ mod tests {
     fn a_render_report_is_read_and_a_bad_one_refused() {
         let good = r#"{"compile_s": 0.03, "wall_s": 0.2, "kernel_source": "disk",
             "ready": {"kernel_s": 0.01, "compiler_startup_s": 0.0, "pipeline_s": 0.015,
-            "warmup_s": 0.005}}"#;
+            "warmup_s": 0.005, "after_device_s": 0.02}}"#;
         let r = Ready::of_json(good).unwrap();
         assert_eq!(
             (r.source, r.kernel_s, r.wall_s),
