@@ -20,6 +20,17 @@ fn small(r: &VulkanRenderer, scene: &Scene) -> sdfmarch::render::Rendered {
         .unwrap()
 }
 
+/// Overwrites every kernel cache entry in the cache folder `dir` with bytes that are no entry.
+fn damage_every_entry(dir: &std::path::Path) {
+    let entries = dir
+        .join(sdfmarch::render::SPIRV_CACHE_DIR)
+        .read_dir()
+        .unwrap();
+    for entry in entries {
+        std::fs::write(entry.unwrap().path(), b"not spir-v").unwrap();
+    }
+}
+
 /// `f` run on a thread of its own (as `render` reads or compiles a kernel ahead).
 fn on_another_thread<T: Send>(f: impl FnOnce() -> T + Send) -> T {
     std::thread::scope(|t| t.spawn(f).join().unwrap())
@@ -59,14 +70,7 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
     assert_eq!(a.frame, b.frame);
     drop(second);
     // A damaged cache entry is not trusted: the kernel is compiled again, the image unchanged.
-    for entry in dir
-        .path()
-        .join(sdfmarch::render::SPIRV_CACHE_DIR)
-        .read_dir()
-        .unwrap()
-    {
-        std::fs::write(entry.unwrap().path(), b"not spir-v").unwrap();
-    }
+    damage_every_entry(dir.path());
     let third = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     let c = third.render(&scene, 41, 29, &s, &mut |_, _| {}).unwrap();
     assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
@@ -120,14 +124,7 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     assert!(second.cache_warning().is_none());
     drop(second);
     // A damaged entry read ahead: deleted and reported once adopted, the kernel compiled anew.
-    for entry in dir
-        .path()
-        .join(sdfmarch::render::SPIRV_CACHE_DIR)
-        .read_dir()
-        .unwrap()
-    {
-        std::fs::write(entry.unwrap().path(), b"not spir-v").unwrap();
-    }
+    damage_every_entry(dir.path());
     let ahead = VulkanRenderer::read_ahead(dir.path(), &scene, &s);
     let third = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     third.adopt(ahead);
