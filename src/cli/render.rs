@@ -22,11 +22,11 @@ use sdfmarch::render::{
     Backend, KernelSource, RecordLayout, Variant, VulkanRenderer, VulkanSettings, check_frame_fits,
     render_cpu_bands, render_multi, tuning, workgroup_note,
 };
-use sdfmarch::report::common::schema;
+use sdfmarch::report::common::schema::{self, Ready};
 use sdfmarch::report::compare::render_meta;
 
 use super::progress::Progress;
-use super::render_report::{Ready, RenderReport, Summary};
+use super::render_report::{RenderReport, Summary};
 use sdfmarch::scene::Scene;
 
 /// Vulkan device and dispatch flags.

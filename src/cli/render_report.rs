@@ -11,7 +11,7 @@ use sdfmarch::frame::stream::Stats;
 use sdfmarch::render::{
     Backend, DeviceInfo, DeviceShare, KernelSource, RenderError, VulkanSettings,
 };
-use sdfmarch::report::common::schema::Device;
+use sdfmarch::report::common::schema::{Device, Ready};
 
 /// What `render --json` writes (after the schema header).
 #[derive(Debug, Serialize)]
@@ -67,26 +67,6 @@ pub struct RenderReport {
     /// of the tiles; absent for one device.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub devices: Option<Vec<ShareReport>>,
-}
-
-/// Scene to pipeline ready on one device, in its parts (`render --json`'s `ready`): the first
-/// four add up to `compile_s`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Ready {
-    /// The kernel: its key, and the SPIR-V read from the kernel cache (checked and validated)
-    /// or generated and compiled; on a thread of its own while the device opens.
-    pub kernel_s: f64,
-    /// Of which the compiler's start-up (glslang's built-in tables), when this process
-    /// compiled a kernel; 0 when it read one.
-    pub compiler_startup_s: f64,
-    /// Pipeline creation.
-    pub pipeline_s: f64,
-    /// The warm-up dispatch of one workgroup (the driver's deferred compile).
-    pub warmup_s: f64,
-    /// What of this the render waited for once the device was open: the rest of the kernel's
-    /// thread (`kernel_s` runs while the device opens), pipeline creation and the warm-up —
-    /// the wait `compile_s` adds to the render.
-    pub after_device_s: f64,
 }
 
 /// One device of a multi-device render, in `render --json`'s `devices`.

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{SoftBuiltins, Variant};
 use crate::abi::RecordLayout;
@@ -12,7 +12,7 @@ use crate::gpu;
 use crate::precision::Precision;
 
 /// Where a kernel's SPIR-V came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum KernelSource {
     /// Generated and compiled with shaderc now.

@@ -7,8 +7,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use serde::Deserialize;
+
 use crate::render::KernelSource;
 use crate::render::tuning::CACHE_DIR_ENV;
+use crate::report::common::schema::Ready;
 use crate::scene::Scene;
 
 use super::*;
@@ -29,7 +32,12 @@ impl RenderProcess {
     /// Renders `scene_file` to `png` as `sdfmarch render` with the cache folder `cache` (its
     /// kernel cache in `cache/kernels`) on the device at `device` (its index), the bench's
     /// tile and workgroup, validation as the spec asks; validation problems go to `found`.
-    fn render(&self, job: &ProcessJob<'_>, png: &Path, found: &mut Vec<String>) -> Result<Ready> {
+    fn render(
+        &self,
+        job: &ProcessJob<'_>,
+        png: &Path,
+        found: &mut Vec<String>,
+    ) -> Result<RenderSummary> {
         let json = png.with_extension("json");
         let (w, h) = job.size;
         let mut cmd = Command::new(&self.exe);
@@ -81,7 +89,8 @@ impl RenderProcess {
         }
         let text = std::fs::read_to_string(&json)
             .map_err(|e| BenchError::Process(format!("{what} wrote no report: {e}")))?;
-        Ready::of_json(&text).map_err(|e| BenchError::Process(format!("{what}'s report: {e}")))
+        RenderSummary::of_json(&text)
+            .map_err(|e| BenchError::Process(format!("{what}'s report: {e}")))
     }
 }
 
@@ -95,48 +104,33 @@ struct ProcessJob<'a> {
     size: (u32, u32),
 }
 
-/// What a render process's `--json` says of its kernel.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Ready {
-    /// `compile_s`: scene to pipeline ready.
-    total_s: f64,
-    kernel_s: f64,
-    compiler_startup_s: f64,
-    pipeline_s: f64,
-    warmup_s: f64,
-    /// What of `total_s` came after the device was open.
-    after_device_s: f64,
-    source: KernelSource,
-    /// `wall_s`: from opening the device to the frame in memory.
+/// What the bench reads of a render process's `--json` (docs/schema/render.schema.json); the
+/// rest of the report is not needed.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+struct RenderSummary {
+    /// Scene to pipeline ready.
+    compile_s: f64,
+    /// From opening the device to the frame in memory.
     wall_s: f64,
+    kernel_source: KernelSource,
+    /// `compile_s` in its parts.
+    ready: Ready,
 }
 
-impl Ready {
-    /// Reads `render --json`'s report (docs/schema/render.schema.json).
-    fn of_json(text: &str) -> std::result::Result<Ready, String> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
-        let num = |v: &serde_json::Value, k: &str| {
-            v[k].as_f64()
-                .filter(|x| x.is_finite() && *x >= 0.0)
-                .ok_or_else(|| format!("no `{k}`"))
-        };
-        let ready = &v["ready"];
-        let source = match v["kernel_source"].as_str() {
-            Some("compiled") => KernelSource::Compiled,
-            Some("memory") => KernelSource::Memory,
-            Some("disk") => KernelSource::Disk,
-            other => return Err(format!("kernel_source {other:?}")),
-        };
-        Ok(Ready {
-            total_s: num(&v, "compile_s")?,
-            kernel_s: num(ready, "kernel_s")?,
-            compiler_startup_s: num(ready, "compiler_startup_s")?,
-            pipeline_s: num(ready, "pipeline_s")?,
-            warmup_s: num(ready, "warmup_s")?,
-            after_device_s: num(ready, "after_device_s")?,
-            source,
-            wall_s: num(&v, "wall_s")?,
-        })
+impl RenderSummary {
+    /// Reads `render --json`'s report: every field above present, every time finite and
+    /// positive or zero.
+    fn of_json(text: &str) -> std::result::Result<RenderSummary, String> {
+        let r: RenderSummary = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let k = r.ready;
+        let times = [r.compile_s, r.wall_s, k.kernel_s, k.compiler_startup_s];
+        let times = times
+            .into_iter()
+            .chain([k.pipeline_s, k.warmup_s, k.after_device_s]);
+        match times.into_iter().find(|t| !t.is_finite() || *t < 0.0) {
+            Some(t) => Err(format!("a time of {t} s")),
+            None => Ok(r),
+        }
     }
 }
 
@@ -173,22 +167,23 @@ pub(super) fn measure_compile(
     let pipeline_cache = cache
         .join("kernels")
         .join(crate::render::PIPELINE_CACHE_FILE);
+    let (c, w) = (cold.ready, warm.ready);
     Ok(CompileReport {
-        cold_s: cold.total_s,
-        cold_compiler_startup_s: cold.compiler_startup_s,
-        cold_compile_s: cold.kernel_s - cold.compiler_startup_s,
-        cold_pipeline_s: cold.pipeline_s,
-        cold_warmup_s: cold.warmup_s,
+        cold_s: cold.compile_s,
+        cold_compiler_startup_s: c.compiler_startup_s,
+        cold_compile_s: c.kernel_s - c.compiler_startup_s,
+        cold_pipeline_s: c.pipeline_s,
+        cold_warmup_s: c.warmup_s,
         cold_render_s: cold.wall_s,
-        cold_after_device_s: cold.after_device_s,
-        cold_source: cold.source,
-        warm_s: warm.total_s,
-        warm_compile_s: warm.kernel_s,
-        warm_pipeline_s: warm.pipeline_s,
-        warm_warmup_s: warm.warmup_s,
-        warm_source: warm.source,
+        cold_after_device_s: c.after_device_s,
+        cold_source: cold.kernel_source,
+        warm_s: warm.compile_s,
+        warm_compile_s: w.kernel_s,
+        warm_pipeline_s: w.pipeline_s,
+        warm_warmup_s: w.warmup_s,
+        warm_source: warm.kernel_source,
         warm_render_s: warm.wall_s,
-        warm_after_device_s: warm.after_device_s,
+        warm_after_device_s: w.after_device_s,
         pipeline_cache_bytes: std::fs::metadata(&pipeline_cache).map_or(0, |m| m.len()),
         identical,
         max_steps: scene.settings.max_steps,
@@ -205,9 +200,9 @@ mod tests {
         let good = r#"{"compile_s": 0.03, "wall_s": 0.2, "kernel_source": "disk",
             "ready": {"kernel_s": 0.01, "compiler_startup_s": 0.0, "pipeline_s": 0.015,
             "warmup_s": 0.005, "after_device_s": 0.02}}"#;
-        let r = Ready::of_json(good).unwrap();
+        let r = RenderSummary::of_json(good).unwrap();
         assert_eq!(
-            (r.source, r.kernel_s, r.wall_s),
+            (r.kernel_source, r.ready.kernel_s, r.wall_s),
             (KernelSource::Disk, 0.01, 0.2)
         );
         for bad in [
@@ -217,7 +212,7 @@ mod tests {
             good.replace(r#""ready": {"#, r#""ready": null, "x": {"#),
             "not json".to_string(),
         ] {
-            assert!(Ready::of_json(&bad).is_err(), "{bad}");
+            assert!(RenderSummary::of_json(&bad).is_err(), "{bad}");
         }
     }
 }

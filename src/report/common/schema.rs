@@ -22,6 +22,27 @@ pub struct SchemaId {
     pub version: u32,
 }
 
+/// Scene to pipeline ready on one Vulkan device, in its parts: `render --json`'s `ready`
+/// (written by the command line, read back by the bench's compile measurement). `kernel_s`,
+/// `pipeline_s` and `warmup_s` add up to the report's `compile_s`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ready {
+    /// The kernel: its key, and the SPIR-V read from the kernel cache (checked and validated)
+    /// or generated and compiled; on a thread of its own while the device opens.
+    pub kernel_s: f64,
+    /// Of which the compiler's start-up (glslang's built-in tables), when this process
+    /// compiled a kernel; 0 when it read one.
+    pub compiler_startup_s: f64,
+    /// Pipeline creation.
+    pub pipeline_s: f64,
+    /// The warm-up dispatch of one workgroup (the driver's deferred compile).
+    pub warmup_s: f64,
+    /// What of this the render waited for once the device was open: the rest of the kernel's
+    /// thread (`kernel_s` runs while the device opens), pipeline creation and the warm-up —
+    /// the wait `compile_s` adds to the render.
+    pub after_device_s: f64,
+}
+
 /// The schemas, one per command with JSON output, and their versions.
 pub mod names {
     /// `render --json`.
