@@ -14,7 +14,7 @@
 //!   while it exists; [`remove_pending`] removes them all, for a signal handler (the command
 //!   line calls it on SIGINT, SIGTERM and SIGHUP).
 //! - **Caches** ([`sealed`]): a stored artefact carries the key it was stored under and a
-//!   SHA-256 of its bytes, verified on load.
+//!   checksum (BLAKE3) of its bytes, verified on load.
 //! - **Reads** ([`read_regular`]): regular files only (a FIFO is refused, never waited on),
 //!   at most a given number of bytes.
 //! - **Locks** ([`FileLock`]): an exclusive lock for read-modify-write of a shared file.

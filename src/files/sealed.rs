@@ -1,8 +1,14 @@
-//! Sealed files: a cached artefact stored with the key it was stored under and a SHA-256 of its
+//! Sealed files: a cached artefact stored with the key it was stored under and a checksum of its
 //! bytes, so a file that was cut, altered or copied from another key is found out on load.
 //!
 //! Layout (84-byte header, little-endian): `SDFMSEAL`, format version (u32), the key (32
-//! bytes), the payload's length (u64), the payload's SHA-256 (32 bytes), then the payload.
+//! bytes), the payload's length (u64), the payload's BLAKE3 checksum (32 bytes), then the
+//! payload.
+//!
+//! Keys are SHA-256 ([`key`], [`key_of`]); the checksum is BLAKE3 (format version 2; version 1
+//! used SHA-256), which checks a 4.2 MB kernel entry of 16384 spheres in 0.6–0.8 ms where
+//! SHA-256, with the CPU's SHA instructions, took 2.6 ms: the check is on every warm render's
+//! path to its pipeline, the keys' inputs are small.
 //!
 //! ```
 //! use sdfmarch::files::sealed::{self, Loaded};
@@ -22,14 +28,15 @@ use sha2::{Digest, Sha256};
 
 use super::{FileError, Result};
 
-/// A SHA-256 digest: a cache key or a checksum.
+/// A SHA-256 digest: a cache key.
 pub type Key = [u8; 32];
 
 /// The first bytes of a sealed file.
 pub const MAGIC: &[u8; 8] = b"SDFMSEAL";
 
-/// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+/// The format version this build writes and reads (2: the payload's checksum is BLAKE3; 1 had
+/// SHA-256, and its files are refused as [`SealError::Version`]).
+pub const VERSION: u32 = 2;
 
 /// Bytes before the payload.
 pub const HEADER_BYTES: usize = 8 + 4 + 32 + 8 + 32;
@@ -63,6 +70,11 @@ pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// The checksum a sealed file holds of its payload.
+fn checksum(payload: &[u8]) -> blake3::Hash {
+    blake3::hash(payload)
+}
+
 /// `payload` sealed under `key`.
 pub fn seal(key: &Key, payload: &[u8]) -> Vec<u8> {
     let mut out = Vec::with_capacity(HEADER_BYTES + payload.len());
@@ -70,7 +82,7 @@ pub fn seal(key: &Key, payload: &[u8]) -> Vec<u8> {
     out.extend_from_slice(&VERSION.to_le_bytes());
     out.extend_from_slice(key);
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&Sha256::digest(payload));
+    out.extend_from_slice(checksum(payload).as_bytes());
     out.extend_from_slice(payload);
     out
 }
@@ -96,7 +108,7 @@ pub enum SealError {
         found: u64,
     },
     /// The payload's checksum differs.
-    #[error("its SHA-256 does not match its contents")]
+    #[error("its checksum does not match its contents")]
     Checksum,
 }
 
@@ -120,7 +132,7 @@ pub fn unseal<'a>(bytes: &'a [u8], key: &Key) -> std::result::Result<&'a [u8], S
             found: payload.len() as u64,
         });
     }
-    if Sha256::digest(payload).as_slice() != &bytes[52..84] {
+    if checksum(payload).as_bytes() != &bytes[52..84] {
         return Err(SealError::Checksum);
     }
     Ok(payload)
@@ -187,5 +199,18 @@ mod tests {
             Err(SealError::OtherKey(_))
         ));
         assert_ne!(key(&[b"ab", b"c"]), key(&[b"a", b"bc"]));
+    }
+
+    #[test]
+    fn a_file_of_format_version_1_is_refused_as_of_another_version() {
+        let k = key(&[b"a"]);
+        // Version 1's layout: the same header with the payload's SHA-256 as its checksum.
+        let mut old = seal(&k, b"0123456789");
+        old[8..12].copy_from_slice(&1u32.to_le_bytes());
+        old[52..84].copy_from_slice(&Sha256::digest(b"0123456789"));
+        assert_eq!(unseal(&old, &k), Err(SealError::Version(1)));
+        // The checksum is BLAKE3's: a SHA-256 in its place under this version is damage.
+        old[8..12].copy_from_slice(&VERSION.to_le_bytes());
+        assert_eq!(unseal(&old, &k), Err(SealError::Checksum));
     }
 }

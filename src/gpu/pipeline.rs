@@ -672,7 +672,7 @@ impl PipelineCache {
             }
         }
         let info = vk::PipelineCacheCreateInfo::default().initial_data(&initial);
-        // SAFETY: the initial data passed its SHA-256 and has a header matching this device
+        // SAFETY: the initial data passed its checksum and has a header matching this device
         // (checked above) and outlives the call; implementations also validate it themselves.
         let raw = unsafe { device.raw.create_pipeline_cache(&info, None) };
         let raw = raw.vk("vkCreatePipelineCache")?;
