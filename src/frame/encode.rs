@@ -487,6 +487,34 @@ mod tests {
     }
 
     #[test]
+    fn rows_tone_mapped_in_parallel_equal_pixels_tone_mapped_one_by_one_on_any_pool() {
+        // Bands of uneven heights (a tile row and the image's last, shorter one), mapped in
+        // pools of 1, 2 and 7 threads: every byte that pixel's own tone map gives.
+        let (w, h) = (45u32, 23u32);
+        let mut f = Frame::new(w, h);
+        for (i, c) in f.color.iter_mut().enumerate() {
+            let v = i as f32;
+            *c = [(v * 0.37).sin() * 2.0, (v * 0.011).fract(), v * 1e-3, 1.0];
+        }
+        let bands = [band_of(&f, 0, 16), band_of(&f, 16, 7)];
+        let refs: Vec<&Frame> = bands.iter().collect();
+        let want: Vec<u8> = f
+            .color
+            .iter()
+            .flat_map(|c| c[..3].iter().map(|&v| crate::frame::tone_map_u8(v, 0.8)))
+            .collect();
+        for threads in [1, 2, 7] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut rgb = vec![0u8; want.len()];
+            pool.install(|| tone_map_rows(&mut rgb, &refs, w as usize, 0.8));
+            assert!(rgb == want, "{threads} threads");
+        }
+    }
+
+    #[test]
     fn a_failed_or_short_stream_leaves_the_previous_file_and_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
         for name in ["out.png", "out.exr"] {

@@ -409,4 +409,57 @@ mod tests {
         reshape(&mut tile, 2, 3, RecordLayout::Full);
         assert!(tile.has_surface());
     }
+
+    #[test]
+    fn rows_decoded_in_parallel_equal_records_decoded_one_by_one_on_any_pool() {
+        // An image taller and wider than a pool has threads, cut into tiles of uneven sizes
+        // (as a plan's edge tiles are), decoded in pools of 1, 2, 3 and 8 threads: every pixel
+        // where one record decoded by itself puts it.
+        let (w, h) = (203u32, 61u32);
+        let (xs, ys) = ([0u32, 64, 128, 192, w], [0u32, 16, 32, 48, 60, h]);
+        let mut rects = Vec::new();
+        for y in ys.windows(2) {
+            for x in xs.windows(2) {
+                let (x, y) = ((x[0], x[1] - x[0]), (y[0], y[1] - y[0]));
+                rects.push(TileRect {
+                    x: x.0,
+                    y: y.0,
+                    w: x.1,
+                    h: y.1,
+                });
+            }
+        }
+        let colour = |i: u32| ColourRecord {
+            rgb: [i as f32 * 0.5, -(i as f32), 0.25],
+            ends: (i % 1000) << crate::abi::COLOUR_RECORD_STEP_SHIFT | (i % 4),
+        };
+        for layout in [RecordLayout::Full, RecordLayout::Colour] {
+            let encode = |i: u32| match layout {
+                RecordLayout::Full => record(i).encode().to_vec(),
+                RecordLayout::Colour => colour(i).encode().to_vec(),
+            };
+            let (mut buf, mut tiles) = (Vec::new(), Vec::new());
+            for &rect in rects.iter().rev() {
+                tiles.push((buf.len(), rect));
+                for y in rect.y..rect.y + rect.h {
+                    (rect.x..rect.x + rect.w).for_each(|x| buf.extend(encode(y * w + x)));
+                }
+            }
+            let mut want = frame_for(w, h, layout);
+            let rb = layout.bytes() as usize;
+            for i in 0..w * h {
+                let mut row = rows_mut(&mut want, i / w, i / w + 1).pop().unwrap();
+                row.decode((i % w) as usize, &encode(i)[..rb], layout);
+            }
+            for threads in [1, 2, 3, 8] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut frame = frame_for(w, h, layout);
+                pool.install(|| decode_tiles(&mut frame, &buf, &tiles, layout));
+                assert!(frame == want, "{layout:?}, {threads} threads");
+            }
+        }
+    }
 }
