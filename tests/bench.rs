@@ -92,8 +92,8 @@ fn check_case(c: &bench::Case) {
     );
 }
 
-/// The seed's compile measurement of the small bench: two render processes, the first compiled,
-/// the second read what the first saved into `cache`; the parts add up.
+/// The seed's compile measurement of the small bench: two runs of two render processes, the
+/// first compiled, the second read what the first saved into `cache`; the parts add up.
 fn check_compile(k: &bench::CompileReport, cache: &std::path::Path) {
     // Two render processes: the first compiled, the second read what the first saved.
     assert_eq!(
@@ -124,8 +124,18 @@ fn check_compile(k: &bench::CompileReport, cache: &std::path::Path) {
     ] {
         assert!(after >= pipe - 1e-9 && after <= total + 1e-9, "{k:?}");
     }
-    let kernels = cache.join("seed").join("kernels").join("spirv");
-    assert!(kernels.read_dir().unwrap().count() >= 1);
+    // Two runs, each in its own folder: the figures are the lower middle of the runs', and
+    // their parts (above) are that run's.
+    assert_eq!((k.cold_runs_s.len(), k.warm_runs_s.len()), (2, 2), "{k:?}");
+    let lower = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(
+        (k.cold_s, k.warm_s),
+        (lower(&k.cold_runs_s), lower(&k.warm_runs_s))
+    );
+    for run in ["seed-0", "seed-1"] {
+        let kernels = cache.join(run).join("kernels").join("spirv");
+        assert!(kernels.read_dir().unwrap().count() >= 1, "{run}");
+    }
 }
 
 #[test]
@@ -138,6 +148,7 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
         scaled_size: (128, 96),
         primitives: vec![1, 16, 256],
         repeats: 2,
+        compile_runs: 2,
         // The oracle judges seed 48×32, 1 and 16 spheres at 64×48, 256 at 32×24.
         oracle_width: 64,
         gpu: options(),
@@ -353,6 +364,7 @@ fn bad_bench_specs_are_refused_before_any_work() {
         assert!(e.contains(needle), "{e}");
     };
     bad(&|s| s.repeats = 0, "repeats");
+    bad(&|s| s.compile_runs = 0, "compile runs");
     bad(&|s| s.primitives = vec![1, 15], "15 primitives");
     bad(&|s| s.primitives = vec![0], "0 primitives");
     bad(&|s| s.scaled_size = (0, 10), "scaled size");

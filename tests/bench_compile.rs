@@ -219,6 +219,8 @@ fn the_compile_targets_bound_cold_and_warm_ready_and_need_the_disk_cache() {
         warm_source,
         warm_render_s: 0.0,
         warm_after_device_s: 0.0,
+        cold_runs_s: vec![cold_s],
+        warm_runs_s: vec![warm_s],
         pipeline_cache_bytes: 0,
         identical: true,
         max_steps: 257,

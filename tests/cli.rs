@@ -384,6 +384,7 @@ fn bench_refuses_bad_values_with_a_clear_message() {
     for (args, needle) in [
         (vec!["bench", "--primitives", "1,15"], "15 primitives"),
         (vec!["bench", "--repeats", "0"], "repeats"),
+        (vec!["bench", "--compile-runs", "0"], "compile runs"),
         (vec!["bench", "--size", "0x10"], "at least 1"),
         (
             vec![
@@ -421,6 +422,8 @@ fn a_tiny_bench_run_prints_the_report() {
             "1",
             "--repeats",
             "1",
+            "--compile-runs",
+            "2",
             "--json",
             "b.json",
         ],
@@ -434,6 +437,7 @@ fn a_tiny_bench_run_prints_the_report() {
         "hand-written glsl",
         "cpu f32",
         "compile (seed",
+        "the median of 2 runs (min / median / max",
         "validation: 0 warnings or errors",
     ] {
         assert!(t.contains(needle), "{needle}: {t}");
@@ -441,6 +445,10 @@ fn a_tiny_bench_run_prints_the_report() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("b.json")).unwrap()).unwrap();
     assert_eq!(json["cases"].as_array().unwrap().len(), 2);
+    for c in [&json["compile"], &json["compile_scaled"][0]] {
+        assert_eq!(c["cold_runs_s"].as_array().unwrap().len(), 2, "{c}");
+        assert_eq!(c["warm_runs_s"].as_array().unwrap().len(), 2, "{c}");
+    }
     // Not on a terminal, the progress is one line per step of the run (case or compile), not
     // one per timed render.
     let err = String::from_utf8_lossy(&o.stderr);

@@ -294,6 +294,7 @@ fn the_commands_say_what_the_driver_did_not_compute() {
         scaled_size: (8, 6),
         primitives: vec![4096],
         repeats: 1,
+        compile_runs: 1,
         cpu: false,
         ..Default::default()
     };

@@ -41,6 +41,10 @@ pub struct BenchArgs {
     /// Timed renders per runner and case (after one untimed render).
     #[arg(long, default_value = "3")]
     repeats: usize,
+    /// Runs of the compile measurement per scene: each a new `render` process with empty caches
+    /// and a second on the cache folder it filled; the targets take the runs' medians.
+    #[arg(long, default_value_t = bench::COMPILE_RUNS)]
+    compile_runs: usize,
     /// Workgroup size XxY of every Vulkan kernel.
     #[arg(long, default_value = "8x8", value_parser = parse_workgroup)]
     workgroup: (u32, u32),
@@ -70,6 +74,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         scaled_size: args.scaled_size,
         primitives: args.primitives.clone(),
         repeats: args.repeats,
+        compile_runs: args.compile_runs,
         workgroup: [args.workgroup.0, args.workgroup.1],
         tile: [args.tile.0, args.tile.1],
         cpu: !args.no_cpu,

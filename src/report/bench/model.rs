@@ -209,6 +209,9 @@ pub fn baseline_spheres_with(primitives: u32, bvh: bool) -> Option<(String, Vec<
     Some((source, data))
 }
 
+/// Runs of the compile measurement per scene by default ([`BenchSpec::compile_runs`]).
+pub const COMPILE_RUNS: usize = 3;
+
 /// What the bench measures and on what.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BenchSpec {
@@ -221,6 +224,10 @@ pub struct BenchSpec {
     pub primitives: Vec<u32>,
     /// Timed renders per runner and case (after one untimed render).
     pub repeats: usize,
+    /// Runs of the compile measurement per scene ([`CompileReport`]): each a new `render`
+    /// process on an empty cache folder with a kernel new to every cache, then another on the
+    /// folder it filled.
+    pub compile_runs: usize,
     /// Workgroup size of every Vulkan kernel.
     pub workgroup: [u32; 2],
     /// Tile size of the generated kernels' renders.
@@ -241,6 +248,7 @@ impl Default for BenchSpec {
             scaled_size: (512, 384),
             primitives: vec![1, 16, 256, 4096],
             repeats: 3,
+            compile_runs: COMPILE_RUNS,
             workgroup: VulkanSettings::default().workgroup,
             tile: VulkanSettings::default().tile,
             cpu: true,
@@ -256,6 +264,9 @@ impl BenchSpec {
         let invalid = |m: String| Err(BenchError::Invalid(m));
         if self.repeats == 0 {
             return invalid("repeats must be at least 1".into());
+        }
+        if self.compile_runs == 0 {
+            return invalid("compile runs must be at least 1".into());
         }
         for (what, (w, h)) in [
             ("size", self.seed_size),
@@ -473,7 +484,11 @@ impl Case {
 }
 
 /// Compilation of a scene's specialised kernel, cold and with warm caches, each as a new
-/// `sdfmarch render` process of a PNG sees it (`render --json`'s `compile_s` and `ready`).
+/// `sdfmarch render` process of a PNG sees it (`render --json`'s `compile_s` and `ready`),
+/// [`BenchSpec::compile_runs`] times: each run a cold process (its kernel new to every cache)
+/// and a warm one on the folder it filled. `cold_s` and `warm_s` are the medians of the runs
+/// (of an even count, the lower of the middle two), every run's in `cold_runs_s` and
+/// `warm_runs_s`; the parts of each (`cold_…`, `warm_…`) are the median run's.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CompileReport {
     /// Scene to kernel ready with empty caches — ours and the driver's: the scene's kernel with
@@ -496,7 +511,8 @@ pub struct CompileReport {
     /// kernel is compiled on another thread while it opens): `render --json`'s
     /// `ready.after_device_s`.
     pub cold_after_device_s: f64,
-    /// Where the first render's SPIR-V came from (compiled, unless a cache was not empty).
+    /// Where the first render's SPIR-V came from (compiled, unless a cache was not empty; of
+    /// the runs, the first that was not compiled when one was not).
     pub cold_source: KernelSource,
     /// Scene to pipeline ready in a second new process on the same cache folder: the scene's
     /// key and the SPIR-V and scene data read from the kernel cache (checked and validated),
@@ -509,17 +525,22 @@ pub struct CompileReport {
     pub warm_pipeline_s: f64,
     /// Of which the warm-up dispatch.
     pub warm_warmup_s: f64,
-    /// Where the warm render's SPIR-V came from (the disk cache, unless it could not be used).
+    /// Where the warm render's SPIR-V came from (the disk cache, unless it could not be used;
+    /// of the runs, the first that did not read it when one did not).
     pub warm_source: KernelSource,
     /// That second render's wall time from opening the device, everything included.
     pub warm_render_s: f64,
     /// What of [`CompileReport::warm_s`] it waited for once the device was open.
     pub warm_after_device_s: f64,
-    /// Bytes of the saved pipeline cache.
+    /// Every run's [`CompileReport::cold_s`], in run order.
+    pub cold_runs_s: Vec<f64>,
+    /// Every run's [`CompileReport::warm_s`], in run order.
+    pub warm_runs_s: Vec<f64>,
+    /// Bytes of the saved pipeline cache (of the median cold run's folder).
     pub pipeline_cache_bytes: u64,
-    /// The two processes wrote the same pixels.
+    /// In every run the two processes wrote the same pixels.
     pub identical: bool,
-    /// The step limit of the scene the two renders drew ([`super::seed_new_to_every_cache`]).
+    /// The step limit of the scene the median cold run drew ([`super::seed_new_to_every_cache`]).
     pub max_steps: u32,
     /// The scene: `seed`, or the largest scaled scene (`scaled-4096`).
     pub scene: String,

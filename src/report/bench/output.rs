@@ -261,16 +261,34 @@ fn port_text(o: &mut String, cases: &[Case]) {
     }
 }
 
+/// The spread of a compile figure's runs: `, the median of 3 runs (min / median / max 0.010 /
+/// 0.012 / 0.020 s); its parts those of the median run`, or nothing for one run.
+fn runs_text(runs: &[f64]) -> String {
+    if runs.len() < 2 {
+        return String::new();
+    }
+    let mut v = runs.to_vec();
+    v.sort_by(f64::total_cmp);
+    format!(
+        ", the median of {} runs (min / median / max {:.3} / {:.3} / {:.3} s; the parts are the median run's)",
+        v.len(),
+        v[0],
+        v[(v.len() - 1) / 2],
+        v[v.len() - 1]
+    )
+}
+
 /// The compile times and the warm-cache render.
 fn compile_text(o: &mut String, k: &CompileReport) {
     use std::fmt::Write as _;
     let _ = writeln!(o);
     let _ = writeln!(
         o,
-        "compile ({}, scene to pipeline ready in a new `render` process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s (kernel {:?}: the compiler's start-up {:.1} ms, generate + shaderc {:.3} s; pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms; {:.3} s of it after the device was open); first render {:.3} s from opening the device",
+        "compile ({}, scene to pipeline ready in a new `render` process, empty caches, the driver's too: its kernel with max_steps {}, new to every cache): {:.3} s{} (kernel {:?}: the compiler's start-up {:.1} ms, generate + shaderc {:.3} s; pipeline {:.1} ms, driver warm-up with its deferred compile {:.1} ms; {:.3} s of it after the device was open); first render {:.3} s from opening the device",
         k.scene,
         k.max_steps,
         k.cold_s,
+        runs_text(&k.cold_runs_s),
         k.cold_source,
         k.cold_compiler_startup_s * 1e3,
         k.cold_compile_s,
@@ -281,8 +299,9 @@ fn compile_text(o: &mut String, k: &CompileReport) {
     );
     let _ = writeln!(
         o,
-        "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms; {:.3} s of it after the device was open); render {:.3} s from opening the device{}",
+        "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s{} (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms; {:.3} s of it after the device was open); render {:.3} s from opening the device{}",
         k.warm_s,
+        runs_text(&k.warm_runs_s),
         k.warm_source,
         k.warm_compile_s,
         k.warm_pipeline_s * 1e3,

@@ -1,5 +1,6 @@
 //! The compile measurement in new processes: `sdfmarch render` of a PNG run twice on one scene,
-//! the first on an empty cache folder, the second on the folder the first filled — scene to
+//! the first on an empty cache folder, the second on the folder the first filled, a few runs
+//! of that pair per scene, their medians and spread reported — scene to
 //! pipeline ready as a user's first and second render see it, the one-time costs of a process
 //! (the driver's first pipeline, the memory a kernel is read into, SPIR-V validation) in it,
 //! none of them paid before by the bench's own process.
@@ -134,28 +135,90 @@ impl RenderSummary {
     }
 }
 
-/// Compiles and renders `scene` (the seed or a scaled scene, `name`, already new to every cache:
-/// [`seed_new_to_every_cache`]) as `sdfmarch render` of a PNG does, in a new process with an
-/// empty cache folder (under `root`), then in another on the same folder (what a user's second
-/// render sees), on the device at index `device`.
-pub(super) fn measure_compile(
+/// The compile measurement of one scene, [`BenchSpec::compile_runs`] times: `scene_of(k)` is
+/// the scene of run `k` (0, 1, …), each new to every cache ([`seed_new_to_every_cache`]), each
+/// run in its own folder under `root`; the runs combined ([`combine_runs`]).
+pub(super) fn measure_compile_runs(
     spec: &BenchSpec,
     process: &RenderProcess,
     (root, device): (&Path, usize),
+    (name, scene_of): (&str, &dyn Fn(u32) -> Scene),
+    size: (u32, u32),
+    found: &mut Vec<String>,
+) -> Result<CompileReport> {
+    let mut runs = Vec::with_capacity(spec.compile_runs);
+    for k in 0..spec.compile_runs {
+        let folder = root.join(format!("{name}-{k}"));
+        let at = (folder.as_path(), device);
+        let scene = scene_of(k as u32);
+        runs.push(measure_compile(
+            spec,
+            process,
+            at,
+            (name, scene),
+            size,
+            found,
+        )?);
+    }
+    Ok(combine_runs(runs))
+}
+
+/// Runs of one scene's compile measurement as one report: the medians of their cold and warm
+/// figures (of an even count, the lower middle), each with the parts of the run it came from,
+/// every run's figures, the first source that was not the expected one (a cold kernel not
+/// compiled, a warm one not from the disk), and whether every run's images were identical.
+pub(super) fn combine_runs(runs: Vec<CompileReport>) -> CompileReport {
+    assert!(!runs.is_empty(), "at least one run");
+    let median = |of: fn(&CompileReport) -> f64| {
+        let mut order: Vec<usize> = (0..runs.len()).collect();
+        order.sort_by(|&a, &b| of(&runs[a]).total_cmp(&of(&runs[b])));
+        order[(order.len() - 1) / 2]
+    };
+    let (cold, warm) = (median(|r| r.cold_s), median(|r| r.warm_s));
+    let first_other = |of: fn(&CompileReport) -> KernelSource, expected| {
+        runs.iter()
+            .map(of)
+            .find(|&s| s != expected)
+            .unwrap_or(expected)
+    };
+    let w = &runs[warm];
+    CompileReport {
+        warm_s: w.warm_s,
+        warm_compile_s: w.warm_compile_s,
+        warm_pipeline_s: w.warm_pipeline_s,
+        warm_warmup_s: w.warm_warmup_s,
+        warm_render_s: w.warm_render_s,
+        warm_after_device_s: w.warm_after_device_s,
+        cold_source: first_other(|r| r.cold_source, KernelSource::Compiled),
+        warm_source: first_other(|r| r.warm_source, KernelSource::Disk),
+        cold_runs_s: runs.iter().map(|r| r.cold_s).collect(),
+        warm_runs_s: runs.iter().map(|r| r.warm_s).collect(),
+        identical: runs.iter().all(|r| r.identical),
+        ..runs[cold].clone()
+    }
+}
+
+/// Compiles and renders `scene` (the seed or a scaled scene, `name`, already new to every cache:
+/// [`seed_new_to_every_cache`]) as `sdfmarch render` of a PNG does, in a new process with an
+/// empty cache folder (`root`), then in another on the same folder (what a user's second
+/// render sees), on the device at index `device`: one run.
+fn measure_compile(
+    spec: &BenchSpec,
+    process: &RenderProcess,
+    (cache, device): (&Path, usize),
     (name, scene): (&str, Scene),
     size: (u32, u32),
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
-    let cache = root.join(name);
     let io = |e: std::io::Error| BenchError::Process(format!("{}: {e}", cache.display()));
-    std::fs::create_dir_all(&cache).map_err(io)?;
+    std::fs::create_dir_all(cache).map_err(io)?;
     let scene_file = cache.join("scene.ron");
     std::fs::write(&scene_file, scene.to_ron()).map_err(io)?;
     let job = ProcessJob {
         spec,
         name,
         scene_file: &scene_file,
-        cache: &cache,
+        cache,
         device,
         size,
     };
@@ -184,6 +247,8 @@ pub(super) fn measure_compile(
         warm_source: warm.kernel_source,
         warm_render_s: warm.wall_s,
         warm_after_device_s: w.after_device_s,
+        cold_runs_s: vec![cold.compile_s],
+        warm_runs_s: vec![warm.compile_s],
         pipeline_cache_bytes: std::fs::metadata(&pipeline_cache).map_or(0, |m| m.len()),
         identical,
         max_steps: scene.settings.max_steps,
@@ -194,6 +259,68 @@ pub(super) fn measure_compile(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A run whose figures are `cold` and `warm`, its parts telling which run it is.
+    fn run(
+        k: u32,
+        (cold, warm): (f64, f64),
+        sources: (KernelSource, KernelSource),
+    ) -> CompileReport {
+        CompileReport {
+            cold_s: cold,
+            cold_compiler_startup_s: 0.0,
+            cold_compile_s: cold,
+            cold_pipeline_s: 0.0,
+            cold_warmup_s: 0.0,
+            cold_render_s: 1.0,
+            cold_after_device_s: cold,
+            cold_source: sources.0,
+            warm_s: warm,
+            warm_compile_s: warm,
+            warm_pipeline_s: 0.0,
+            warm_warmup_s: 0.0,
+            warm_source: sources.1,
+            warm_render_s: 1.0,
+            warm_after_device_s: warm,
+            cold_runs_s: vec![cold],
+            warm_runs_s: vec![warm],
+            pipeline_cache_bytes: u64::from(k),
+            identical: k != 7,
+            max_steps: k,
+            scene: "seed".into(),
+        }
+    }
+
+    #[test]
+    fn runs_combine_into_their_medians_with_the_median_runs_parts() {
+        let ok = (KernelSource::Compiled, KernelSource::Disk);
+        let runs = vec![
+            run(0, (0.30, 0.020), ok),
+            run(1, (0.20, 0.030), ok),
+            run(2, (0.25, 0.010), ok),
+        ];
+        let c = combine_runs(runs.clone());
+        // The cold median is run 2's, the warm median run 0's.
+        assert_eq!((c.cold_s, c.cold_compile_s, c.max_steps), (0.25, 0.25, 2));
+        assert_eq!((c.warm_s, c.warm_compile_s), (0.020, 0.020));
+        assert_eq!(c.cold_runs_s, [0.30, 0.20, 0.25]);
+        assert_eq!(c.warm_runs_s, [0.020, 0.030, 0.010]);
+        assert_eq!(
+            (c.cold_source, c.warm_source, c.identical),
+            (ok.0, ok.1, true)
+        );
+        // Of two, the lower; one run is itself.
+        let two = combine_runs(runs[..2].to_vec());
+        assert_eq!((two.cold_s, two.warm_s), (0.20, 0.020));
+        assert_eq!(combine_runs(runs[..1].to_vec()), runs[0]);
+        // A run that was not compiled cold, or not read warm, or drew another picture, shows.
+        let odd = run(7, (0.1, 0.1), (KernelSource::Disk, KernelSource::Compiled));
+        let c = combine_runs(vec![runs[0].clone(), odd, runs[1].clone()]);
+        assert_eq!(
+            (c.cold_source, c.warm_source, c.identical),
+            (KernelSource::Disk, KernelSource::Compiled, false)
+        );
+    }
 
     #[test]
     fn a_render_report_is_read_and_a_bad_one_refused() {

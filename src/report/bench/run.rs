@@ -14,7 +14,7 @@ use crate::report::common::machine::Machine;
 
 use crate::scene::Scene;
 
-use super::process::measure_compile;
+use super::process::measure_compile_runs;
 use super::*;
 use crate::report::common::stats::median;
 
@@ -441,6 +441,12 @@ fn compile_nonce() -> u32 {
     1 + (mixed % u64::from(COMPILE_NONCES)) as u32
 }
 
+/// The nonce of run `k` of a compile measurement whose first run has `nonce` (1 to
+/// [`COMPILE_NONCES`]): the next ones in turn, so no two runs of a bench share a kernel.
+fn run_nonce(nonce: u32, k: u32) -> u32 {
+    1 + (nonce.clamp(1, COMPILE_NONCES) - 1 + k) % COMPILE_NONCES
+}
+
 /// Runs the benchmark. `cache_dir` is an empty folder the compile measurement fills (the
 /// caller removes it), in `render` processes of `process`; `progress` hears what is being
 /// measured.
@@ -491,12 +497,15 @@ pub fn run(
     }
     let mut validation_problems = problems(renderer.context());
     drop(renderer);
+    let nonce = compile_nonce();
     let compile = match spec.seed_size {
         Some(size) => Some({
             progress("compile: cold and warm caches");
-            let seed = ("seed", seed_new_to_every_cache(compile_nonce()));
+            let seed_of = |k| seed_new_to_every_cache(run_nonce(nonce, k));
+            let seed = ("seed", &seed_of as &dyn Fn(u32) -> Scene);
             let at = (cache_dir, device.index);
-            measure_compile(spec, process, at, seed, size, &mut validation_problems)?
+            let found = &mut validation_problems;
+            measure_compile_runs(spec, process, at, seed, size, found)?
         }),
         None => None,
     };
@@ -511,10 +520,11 @@ pub fn run(
         ];
         for (name, scene) in scenes {
             progress(&format!("compile: cold and warm caches, {name}"));
-            let scene = new_to_every_cache_anyhow(scene.expect("validated"), compile_nonce());
-            let scene = (name.as_str(), scene);
+            let scene = scene.expect("validated");
+            let scene_of = |k| new_to_every_cache_anyhow(scene.clone(), run_nonce(nonce, k));
+            let scene = (name.as_str(), &scene_of as &dyn Fn(u32) -> Scene);
             let found = &mut validation_problems;
-            compile_scaled.push(measure_compile(
+            compile_scaled.push(measure_compile_runs(
                 spec,
                 process,
                 (cache_dir, device.index),
