@@ -79,6 +79,20 @@ pub fn run_sdfmarch(
         .expect("run sdfmarch")
 }
 
+/// `sdfmarch ARGS` in `dir` under the validation layer (a message of warning or error severity
+/// makes the command fail), its caches (kernels, tuning) inside `dir`, not the user's.
+pub fn run_validated(dir: &Path, args: &[&str]) -> std::process::Output {
+    let cache = dir.join(".cache");
+    run_sdfmarch(
+        dir,
+        args,
+        &[
+            ("SDFMARCH_VALIDATION", "1".as_ref()),
+            ("SDFMARCH_CACHE_DIR", cache.as_os_str()),
+        ],
+    )
+}
+
 /// A command's stdout and stderr, one after the other.
 pub fn output_text(o: &std::process::Output) -> String {
     format!(
