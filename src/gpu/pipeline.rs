@@ -628,9 +628,9 @@ fn cache_key(props: &vk::PhysicalDeviceProperties) -> sealed::Key {
 
 impl PipelineCache {
     /// Creates the cache, with the contents of `path` when it is a sealed file made for this
-    /// device. A file that cannot be used (a folder, unreadable, another device's) is
-    /// `rejected`, said why, and the cache starts empty; a damaged one is also deleted. Never
-    /// fails because of the file.
+    /// device. A file that cannot be used (a folder, unreadable, another device's, another
+    /// sealed-file format version's) is `rejected`, said why, and the cache starts empty; a
+    /// damaged one is also deleted. Never fails because of the file.
     pub fn new(device: &Arc<DeviceShared>, path: Option<&Path>) -> Result<PipelineCache> {
         // SAFETY: the physical device belongs to the live instance.
         let props = unsafe {
@@ -656,6 +656,10 @@ impl PipelineCache {
                 },
                 Loaded::Damaged(sealed::SealError::OtherKey(k)) => {
                     rejected = Some(format!("made for another device or driver (key {k}…)"));
+                }
+                // Written by an sdfmarch of another sealed-file format: not damage, replaced.
+                Loaded::Damaged(sealed::SealError::Version(v)) => {
+                    rejected = Some(format!("written in the sealed-file format version {v}"));
                 }
                 Loaded::Damaged(why) => {
                     let _ = std::fs::remove_file(path);

@@ -195,6 +195,29 @@ fn a_damaged_pipeline_cache_is_reported_deleted_and_rebuilt() {
 }
 
 #[test]
+fn a_pipeline_cache_of_another_sealed_format_is_replaced_without_a_warning() {
+    // What an upgrade finds: the pipeline cache an older sdfmarch sealed (format version 1,
+    // a SHA-256 as its checksum) under the same name. Not damage: replaced, nothing said.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert_ok(&run(d, &RENDER));
+    let file = d.join(".cache/kernels/pipeline-cache.bin");
+    let mut bytes = std::fs::read(&file).unwrap();
+    bytes[8..12].copy_from_slice(&1u32.to_le_bytes());
+    std::fs::write(&file, &bytes).unwrap();
+    let o = run(d, &RENDER);
+    assert_ok(&o);
+    let t = text(&o);
+    assert!(!t.contains("warning:") && !t.contains("damaged"), "{t}");
+    let saved = std::fs::read(&file).unwrap();
+    assert_eq!(
+        saved[8..12],
+        sdfmarch::files::sealed::VERSION.to_le_bytes(),
+        "not replaced"
+    );
+}
+
+#[test]
 fn an_unusable_cache_folder_means_a_render_without_cache_and_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
