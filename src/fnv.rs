@@ -33,18 +33,6 @@ impl Fnv1a {
         self
     }
 
-    /// Feeds bytes eight at a time (each little-endian `u64` one step; the last `len % 8`
-    /// bytes one by one): eight times fewer steps than [`Fnv1a::write`] for megabytes of data,
-    /// and another hash of the same bytes.
-    pub fn write_words(&mut self, bytes: &[u8]) -> &mut Fnv1a {
-        let mut words = bytes.chunks_exact(8);
-        for w in &mut words {
-            self.0 ^= u64::from_le_bytes(w.try_into().expect("8 bytes"));
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        self.write(words.remainder())
-    }
-
     /// The hash so far.
     pub const fn finish(&self) -> u64 {
         self.0

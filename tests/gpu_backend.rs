@@ -696,3 +696,36 @@ fn a_colour_record_kernel_is_read_by_its_stride_and_decoded_into_colour_only_fra
     drop((kernel, frame));
     assert_clean(teardown(ctx));
 }
+
+#[test]
+fn kernels_over_scene_data_of_the_same_lengths_are_told_apart_by_their_contents() {
+    // The context's kernels are keyed by the SPIR-V and the scene data chunks' lengths, not by
+    // the data's bytes: two scenes whose kernels are the same SPIR-V over culling structures of
+    // the same size are still two kernels, each found again from the same allocation or from
+    // an equal copy of its data.
+    use sdfmarch::codegen::{self, Variant};
+    let scene = sdfmarch::report::bench::floor_grid_scene(256).unwrap();
+    let f32 = sdfmarch::Precision::F32;
+    let k = codegen::generate(&scene, &scene.analyse(), f32, Variant::Specialised);
+    assert!(
+        !k.data.is_empty(),
+        "a floor grid of 256 spheres has culling structures"
+    );
+    let spirv = codegen::compile(&k).unwrap();
+    let mut changed = k.data.clone();
+    let last = changed[0].len() - 1;
+    changed[0][last] ^= 1;
+    let (data, other): (SceneData, SceneData) = (k.data.clone().into(), changed.into());
+    let ctx = context(true);
+    let a = ctx.pipeline_with_data(&spirv, [8, 8], &data).unwrap();
+    let b = ctx.pipeline_with_data(&spirv, [8, 8], &other).unwrap();
+    assert!(!Arc::ptr_eq(&a, &b));
+    let copy: SceneData = k.data.clone().into();
+    for (d, want) in [(&data, &a), (&copy, &a), (&other, &b)] {
+        let found = ctx.pipeline_with_data(&spirv, [8, 8], d).unwrap();
+        assert!(Arc::ptr_eq(&found, want));
+    }
+    assert_eq!(ctx.kernel_count(), 2);
+    drop((a, b));
+    assert_clean(teardown(ctx));
+}

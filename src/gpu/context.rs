@@ -22,8 +22,10 @@ use super::tiles::{self, DispatchConfig, PlanLimits, TilePlan};
 use super::timing::Timing;
 use super::tracking::{LiveObjects, MemoryStats, ObjectKind};
 
-/// Kernels by (SPIR-V hash, workgroup).
-type KernelMap = HashMap<(u64, [u32; 2]), Arc<Kernel>>;
+/// Kernels by (hash of the SPIR-V and of the scene data chunks' lengths, workgroup): a bucket
+/// holds every kernel of that key, told apart by their SPIR-V and scene data (the same SPIR-V
+/// over data of the same lengths is a kernel of a large scene whose culling structures differ).
+type KernelMap = HashMap<(u64, [u32; 2]), Vec<Arc<Kernel>>>;
 
 /// How to create a [`Context`].
 #[derive(Debug, Clone, PartialEq)]
@@ -244,7 +246,10 @@ impl Context {
     /// [`Context::pipeline`] for a kernel that reads scene data ([`crate::codegen::Kernel::data`]:
     /// chunk `c` a read-only storage buffer at [`crate::abi::SCENE_DATA_FIRST_BINDING`] + `c`): the chunks
     /// are uploaded once, with the pipeline, and bound to every dispatch of it. Cached per
-    /// (SPIR-V, data, workgroup); no chunks is [`Context::pipeline`].
+    /// (SPIR-V, data, workgroup); no chunks is [`Context::pipeline`]. The data is not hashed
+    /// (megabytes of it took ~0.65 ms on a new kernel's critical path): the cache's key holds
+    /// the chunks' lengths, and a kernel found under it is taken when its data is the same
+    /// allocation or equal.
     #[doc(hidden)]
     pub fn pipeline_with_data(
         &self,
@@ -255,16 +260,15 @@ impl Context {
         pipeline::validate_workgroup(&self.device.info, workgroup)?;
         let mut hash = crate::fnv::Fnv1a::resume(pipeline::spirv_hash(spirv));
         for chunk in data.iter() {
-            hash.write(&(chunk.len() as u64).to_le_bytes())
-                .write_words(chunk);
+            hash.write(&(chunk.len() as u64).to_le_bytes());
         }
         let key = (hash.finish(), workgroup);
         let mut kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some(k) = kernels.get(&key) {
-            let same_data = Arc::ptr_eq(k.scene_data(), data) || **k.scene_data() == **data;
-            if k.spirv() == spirv && same_data {
-                return Ok(k.clone());
-            }
+        let same = |k: &Arc<Kernel>| {
+            k.spirv() == spirv && (Arc::ptr_eq(k.scene_data(), data) || **k.scene_data() == **data)
+        };
+        if let Some(k) = kernels.get(&key).and_then(|b| b.iter().find(|k| same(k))) {
+            return Ok(k.clone());
         }
         let kernel = Arc::new(pipeline::create_kernel(
             &self.device,
@@ -273,15 +277,15 @@ impl Context {
             workgroup,
             data,
         )?);
-        // On a (64-bit) hash collision the first kernel keeps the slot.
-        kernels.entry(key).or_insert_with(|| kernel.clone());
+        kernels.entry(key).or_default().push(kernel.clone());
         Ok(kernel)
     }
 
-    /// Kernels created so far (distinct SPIR-V/workgroup pairs).
+    /// Kernels created so far (distinct SPIR-V, scene data and workgroup).
     #[doc(hidden)]
     pub fn kernel_count(&self) -> usize {
-        self.kernels.lock().unwrap_or_else(|e| e.into_inner()).len()
+        let kernels = self.kernels.lock().unwrap_or_else(|e| e.into_inner());
+        kernels.values().map(Vec::len).sum()
     }
 
     /// The limits tile plans on this device use.
