@@ -1,5 +1,6 @@
-//! FNV-1a, 64 bits: the fast hash of in-memory maps that compare what they find (the pipeline
-//! map checks the SPIR-V and scene data it hashed) and of human-sized identifiers (the scene
+//! FNV-1a, 64 bits: the fast hash of in-memory maps that compare what they find (the kernel
+//! map hashes the SPIR-V and the scene data's chunk lengths, then compares the SPIR-V and the
+//! data of what it finds) and of human-sized identifiers (the scene
 //! hash in tuning keys and reports). Stable across runs and platforms. Keys that must tie a
 //! stored artefact to its content are SHA-256 ([`crate::files::sealed::key`]).
 
