@@ -20,6 +20,19 @@ fn small(r: &VulkanRenderer, scene: &Scene) -> sdfmarch::render::Rendered {
         .unwrap()
 }
 
+/// [`small`], asserting that no kernel was generated on this thread for it: the renderer took
+/// the kernel it was handed (read or compiled ahead on another thread) or read it from the disk.
+fn small_generating_nothing(r: &VulkanRenderer, scene: &Scene) -> sdfmarch::render::Rendered {
+    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
+    let out = small(r, scene);
+    assert_eq!(
+        sdfmarch::codegen::kernels_generated_on_this_thread(),
+        generated,
+        "a kernel was generated on the render's thread"
+    );
+    out
+}
+
 /// Overwrites every kernel cache entry in the cache folder `dir` with bytes that are no entry.
 fn damage_every_entry(dir: &std::path::Path) {
     let entries = dir
@@ -103,13 +116,8 @@ fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     let ahead = on_another_thread(|| VulkanRenderer::read_ahead(dir.path(), &scene, &s));
     let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     second.adopt(ahead);
-    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
-    let b = small(&second, &scene);
+    let b = small_generating_nothing(&second, &scene);
     assert_eq!(b.kernel_source, Some(KernelSource::Disk));
-    assert_eq!(
-        sdfmarch::codegen::kernels_generated_on_this_thread(),
-        generated
-    );
     assert_eq!(a.frame, b.frame);
     // Read ahead for other settings (f64) or another scene: nothing cached, compiled as usual.
     let f64s = VulkanSettings {
@@ -164,16 +172,11 @@ fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
     let ahead = on_another_thread(|| VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s));
     let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     first.adopt(ahead);
-    let generated = sdfmarch::codegen::kernels_generated_on_this_thread();
-    let a = small(&first, &scene);
+    let a = small_generating_nothing(&first, &scene);
     assert_eq!(a.kernel_source, Some(KernelSource::Compiled));
     assert!(
         a.compile > std::time::Duration::ZERO,
         "its compile time is reported"
-    );
-    assert_eq!(
-        sdfmarch::codegen::kernels_generated_on_this_thread(),
-        generated
     );
     assert!(first.cache_warning().is_none());
     drop(first);
@@ -181,7 +184,7 @@ fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
     let again = VulkanRenderer::compile_ahead(Some(dir.path()), &scene, &s);
     let second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
     second.adopt(again);
-    let b = small(&second, &scene);
+    let b = small_generating_nothing(&second, &scene);
     assert_eq!(b.kernel_source, Some(KernelSource::Disk));
     assert_eq!(a.frame, b.frame);
     drop(second);
@@ -190,12 +193,8 @@ fn a_kernel_compiled_ahead_of_the_device_is_taken_saved_and_drawn_the_same() {
     plain.adopt(on_another_thread(|| {
         VulkanRenderer::compile_ahead(None, &scene, &s)
     }));
-    let c = small(&plain, &scene);
+    let c = small_generating_nothing(&plain, &scene);
     assert_eq!(c.kernel_source, Some(KernelSource::Compiled));
-    assert_eq!(
-        sdfmarch::codegen::kernels_generated_on_this_thread(),
-        generated
-    );
     assert_eq!(a.frame, c.frame);
     let report = sdfmarch::gpu::teardown(plain.into_context());
     assert!(report.is_clean(), "{report}");

@@ -401,10 +401,7 @@ fn stability_refuses_bad_values_with_a_clear_message() {
             "workgroup",
         ),
     ] {
-        let o = sdfmarch(dir.path(), &args);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
-        assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
+        common::assert_refused(dir.path(), &args, needle);
     }
 }
 

@@ -27,10 +27,7 @@ fn bench_refuses_bad_values_with_a_clear_message() {
         ),
         (vec!["bench", "--json", "/nonexistent-dir/x.json"], "x.json"),
     ] {
-        let o = sdfmarch(dir.path(), &args);
-        assert!(!o.status.success(), "{args:?} succeeded");
-        assert!(text(&o).contains(needle), "{args:?}: {}", text(&o));
-        assert!(!text(&o).contains("panicked"), "{args:?}: {}", text(&o));
+        common::assert_refused(dir.path(), &args, needle);
     }
 }
 

@@ -93,6 +93,16 @@ pub fn run_validated(dir: &Path, args: &[&str]) -> std::process::Output {
     )
 }
 
+/// [`run_validated`] of `args`, which must fail: a non-zero exit whose output names `needle`,
+/// and no panic.
+pub fn assert_refused(dir: &Path, args: &[&str], needle: &str) {
+    let o = run_validated(dir, args);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    let t = output_text(&o);
+    assert!(t.contains(needle), "{args:?}: {t}");
+    assert!(!t.contains("panicked"), "{args:?}: {t}");
+}
+
 /// A command's stdout and stderr, one after the other.
 pub fn output_text(o: &std::process::Output) -> String {
     format!(

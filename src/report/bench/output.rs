@@ -261,20 +261,21 @@ fn port_text(o: &mut String, cases: &[Case]) {
     }
 }
 
-/// The spread of a compile figure's runs: `, the median of 3 runs (min / median / max 0.010 /
-/// 0.012 / 0.020 s); its parts those of the median run`, or nothing for one run.
-fn runs_text(runs: &[f64]) -> String {
+/// The spread of a compile figure `median` ([`super::process::combine_runs`]'s) over its runs:
+/// `, the median of 3 runs (min / median / max 0.010 / 0.012 / 0.020 s; …)`, or nothing for one
+/// run.
+fn runs_text(median: f64, runs: &[f64]) -> String {
     if runs.len() < 2 {
         return String::new();
     }
-    let mut v = runs.to_vec();
-    v.sort_by(f64::total_cmp);
+    let (min, max) = runs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
+            (lo.min(r), hi.max(r))
+        });
     format!(
-        ", the median of {} runs (min / median / max {:.3} / {:.3} / {:.3} s; the parts are the median run's)",
-        v.len(),
-        v[0],
-        v[(v.len() - 1) / 2],
-        v[v.len() - 1]
+        ", the median of {} runs (min / median / max {min:.3} / {median:.3} / {max:.3} s; the parts are the median run's)",
+        runs.len()
     )
 }
 
@@ -288,7 +289,7 @@ fn compile_text(o: &mut String, k: &CompileReport) {
         k.scene,
         k.max_steps,
         k.cold_s,
-        runs_text(&k.cold_runs_s),
+        runs_text(k.cold_s, &k.cold_runs_s),
         k.cold_source,
         k.cold_compiler_startup_s * 1e3,
         k.cold_compile_s,
@@ -301,7 +302,7 @@ fn compile_text(o: &mut String, k: &CompileReport) {
         o,
         "second render, a second new process on the same cache folder: scene to pipeline ready {:.3} s{} (key + SPIR-V and scene data from {:?}, checked and validated, {:.3} s; pipeline {:.1} ms from a {} byte pipeline cache; driver warm-up {:.1} ms; {:.3} s of it after the device was open); render {:.3} s from opening the device{}",
         k.warm_s,
-        runs_text(&k.warm_runs_s),
+        runs_text(k.warm_s, &k.warm_runs_s),
         k.warm_source,
         k.warm_compile_s,
         k.warm_pipeline_s * 1e3,

@@ -124,10 +124,15 @@ impl RenderSummary {
     fn of_json(text: &str) -> std::result::Result<RenderSummary, String> {
         let r: RenderSummary = serde_json::from_str(text).map_err(|e| e.to_string())?;
         let k = r.ready;
-        let times = [r.compile_s, r.wall_s, k.kernel_s, k.compiler_startup_s];
-        let times = times
-            .into_iter()
-            .chain([k.pipeline_s, k.warmup_s, k.after_device_s]);
+        let times = [
+            r.compile_s,
+            r.wall_s,
+            k.kernel_s,
+            k.compiler_startup_s,
+            k.pipeline_s,
+            k.warmup_s,
+            k.after_device_s,
+        ];
         match times.into_iter().find(|t| !t.is_finite() || *t < 0.0) {
             Some(t) => Err(format!("a time of {t} s")),
             None => Ok(r),
