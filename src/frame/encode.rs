@@ -34,7 +34,7 @@ use image::ImageFormat;
 
 use super::stream::BandSink;
 use super::target::{OutputError, Result, image_format, write_atomic};
-use super::{Frame, tone_map_u8};
+use super::{Frame, ToneMapU8};
 
 /// How hard the PNG encoder compresses (lossless in every case: the pixels are the same).
 /// Measured on the seed at 1024×768 (docs/bench.md): `fast` 258 kB in 2 ms, `balanced` 154 kB
@@ -170,7 +170,7 @@ pub fn write_png_rgb8(
 /// parallel, then compressed in order.
 struct PngRows<W: Write + 'static> {
     writer: Option<png::StreamWriter<'static, W>>,
-    exposure: f32,
+    tone: ToneMapU8,
     rgb: Vec<u8>,
     done: u32,
     height: u32,
@@ -192,7 +192,7 @@ impl<W: Write + 'static> BandSink for PngRows<W> {
             return Ok(());
         }
         self.rgb.resize(rows as usize * width * 3, 0);
-        tone_map_rows(&mut self.rgb, bands, width, self.exposure);
+        tone_map_rows(&mut self.rgb, bands, width, &self.tone);
         let writer = self.writer.as_mut().expect("open until finished");
         writer
             .write_all(&self.rgb)
@@ -202,11 +202,11 @@ impl<W: Write + 'static> BandSink for PngRows<W> {
     }
 }
 
-/// The 8-bit tone-mapped RGB ([`tone_map_u8`]) of `bands` (each `width` wide) into `rgb`, row
-/// by row in parallel.
-pub(super) fn tone_map_rows(rgb: &mut [u8], bands: &[&Frame], width: usize, exposure: f32) {
+/// The 8-bit tone-mapped RGB ([`super::tone_map_u8`], by the table `q`) of `bands` (each
+/// `width` wide) into `rgb`, row by row in parallel.
+pub(super) fn tone_map_rows(rgb: &mut [u8], bands: &[&Frame], width: usize, q: &ToneMapU8) {
     use rayon::prelude::*;
-    let q = |v: f32| tone_map_u8(v, exposure);
+    let q = |v: f32| q.get(v);
     let src: Vec<&[[f32; 4]]> = bands
         .iter()
         .flat_map(|b| b.color.chunks(width.max(1)))
@@ -228,7 +228,7 @@ fn write_png_rows<W: Write + 'static>(
 ) -> std::result::Result<(), String> {
     let mut sink = PngRows {
         writer: Some(png_stream(out, (width, height), compression)?),
-        exposure,
+        tone: ToneMapU8::new(exposure),
         rgb: Vec::new(),
         done: 0,
         height,
@@ -423,7 +423,7 @@ mod tests {
             write_streamed(&path, (67, 29), (0.8, png), |sink| sink.band(0, &f)).unwrap();
             files.push((png, std::fs::read(&path).unwrap().len(), decoded(&path)));
         }
-        let q = |v: f32| tone_map_u8(v, 0.8);
+        let q = |v: f32| crate::frame::tone_map_u8(v, 0.8);
         let want: Vec<u8> = f
             .color
             .iter()
@@ -509,7 +509,8 @@ mod tests {
                 .build()
                 .unwrap();
             let mut rgb = vec![0u8; want.len()];
-            pool.install(|| tone_map_rows(&mut rgb, &refs, w as usize, 0.8));
+            let q = crate::frame::ToneMapU8::new(0.8);
+            pool.install(|| tone_map_rows(&mut rgb, &refs, w as usize, &q));
             assert!(rgb == want, "{threads} threads");
         }
     }

@@ -3,8 +3,8 @@
 //!
 //! Beside it: [`output`] (PNG/EXR images, AOV heat maps, atomic file writes), [`stream`]
 //! (tiles in any order to rows in order), [`encode`] (the streaming PNG and EXR encoders),
-//! [`part`] (a shard's partial frame file), [`codec`] (the binary frame format) and [`diff`]
-//! (frame comparison).
+//! [`part`] (a shard's partial frame file), [`codec`] (the binary frame format), [`diff`]
+//! (frame comparison) and the tone map ([`tone_map_u8`], by table [`ToneMapU8`]).
 
 #[doc(hidden)]
 pub mod codec;
@@ -14,6 +14,9 @@ pub mod output;
 pub mod part;
 pub mod stream;
 mod target;
+mod tone;
+
+pub use tone::{ToneMapU8, tone_map, tone_map_u8};
 
 use serde::{Deserialize, Serialize};
 
@@ -201,18 +204,4 @@ impl Frame {
         }
         self.steps.iter().map(|&s| f64::from(s)).sum::<f64>() / self.len() as f64
     }
-}
-
-/// The seed's tone map of a linear value: `1 - exp(-exposure · c)`, in [0, 1).
-pub fn tone_map(c: f32, exposure: f32) -> f32 {
-    if c.is_finite() {
-        1.0 - (-exposure * c.max(0.0)).exp()
-    } else {
-        0.0
-    }
-}
-
-/// The 8-bit value an image stores for a linear channel: [`tone_map`] scaled to 255 and rounded.
-pub fn tone_map_u8(c: f32, exposure: f32) -> u8 {
-    (tone_map(c, exposure) * 255.0 + 0.5).clamp(0.0, 255.0) as u8
 }

@@ -93,7 +93,8 @@ pub fn write_png(img: &ImageBuffer<Rgb<u8>, Vec<u8>>, path: &Path) -> Result<()>
 pub fn to_rgb8(frame: &Frame, exposure: f32) -> ImageBuffer<Rgb<u8>, Vec<u8>> {
     let mut bytes = vec![0u8; frame.color.len() * 3];
     if frame.width > 0 {
-        encode::tone_map_rows(&mut bytes, &[frame], frame.width as usize, exposure);
+        let q = super::ToneMapU8::new(exposure);
+        encode::tone_map_rows(&mut bytes, &[frame], frame.width as usize, &q);
     }
     ImageBuffer::from_raw(frame.width, frame.height, bytes).expect("3 bytes per pixel")
 }
