@@ -96,6 +96,9 @@ impl ColourRecord {
     ///
     /// When `c` is shorter than a record.
     pub fn decode(c: &[u8]) -> ColourRecord {
+        let c: &[u8; COLOUR_RECORD_BYTES as usize] = c[..COLOUR_RECORD_BYTES as usize]
+            .try_into()
+            .expect("a slice of a record's length");
         let w = |i: usize| u32::from_le_bytes([c[i * 4], c[i * 4 + 1], c[i * 4 + 2], c[i * 4 + 3]]);
         let f = |i: usize| f32::from_bits(w(i));
         ColourRecord {

@@ -158,12 +158,19 @@ impl RowMut<'_> {
                 }
             }
             RecordLayout::Colour => {
-                for (k, c) in bytes.chunks_exact(COLOUR_RECORD_BYTES as usize).enumerate() {
+                // Zipped slices, not indices: no bounds checks in the loop (a record's
+                // outcome is two bits, every code the ABI's).
+                let records = bytes.chunks_exact(COLOUR_RECORD_BYTES as usize);
+                let n = records.len();
+                let pixels = self.color[x..x + n]
+                    .iter_mut()
+                    .zip(&mut self.steps[x..x + n])
+                    .zip(&mut self.outcome[x..x + n]);
+                for (((color, steps), out), c) in pixels.zip(records) {
                     let r = ColourRecord::decode(c);
-                    let i = x + k;
-                    self.color[i] = r.rgba();
-                    self.steps[i] = r.steps();
-                    self.outcome[i] = outcome(r.outcome());
+                    *color = r.rgba();
+                    *steps = r.steps();
+                    *out = Outcome::ALL[r.outcome() as usize];
                 }
             }
         }
