@@ -94,7 +94,7 @@ fn check_case(c: &bench::Case) {
 
 /// The seed's compile measurement of the small bench: two runs of two render processes, the
 /// first compiled, the second read what the first saved into `cache`; the parts add up.
-fn check_compile(k: &bench::CompileReport, cache: &std::path::Path) {
+fn check_compile(k: &bench::CompileReport, cache: &std::path::Path, mesa: bool) {
     // Two render processes: the first compiled, the second read what the first saved.
     assert_eq!(
         (k.cold_source, k.warm_source),
@@ -135,6 +135,16 @@ fn check_compile(k: &bench::CompileReport, cache: &std::path::Path) {
     for run in ["seed-0", "seed-1"] {
         let kernels = cache.join(run).join("kernels").join("spirv");
         assert!(kernels.read_dir().unwrap().count() >= 1, "{run}");
+        // The driver kept its shader cache in the run's folder, not in the machine's (where
+        // the kernels of earlier runs could be waiting).
+        if mesa {
+            let driver = cache.join(run).join("driver").join("mesa_shader_cache");
+            assert!(
+                driver.read_dir().is_ok_and(|d| d.count() >= 1),
+                "{run}: no shader cache of Mesa's in {}",
+                driver.display()
+            );
+        }
     }
 }
 
@@ -194,7 +204,12 @@ fn a_small_bench_measures_every_runner_on_the_same_pictures() {
     // The scaled scenes' rays that miss the wall are not marched.
     assert!(report.cases[1..].iter().all(|c| c.skipped_percent > 10.0));
     let k = report.compile.as_ref();
-    check_compile(k.expect("the seed case measures compilation"), cache.path());
+    let mesa = report.device.driver_name == "llvmpipe";
+    check_compile(
+        k.expect("the seed case measures compilation"),
+        cache.path(),
+        mesa,
+    );
     // Every target this run can check is listed, with its verdict.
     let whats: Vec<&str> = report.targets.iter().map(|t| t.what.as_str()).collect();
     assert!(

@@ -61,6 +61,14 @@ impl RenderProcess {
             .arg("--quiet")
             .env(CACHE_DIR_ENV, job.cache)
             .stdin(Stdio::null());
+        // The driver's shader cache in the measurement's own folder, for both processes: empty
+        // for the first, the first's for the second, whatever this machine's drivers compiled
+        // before (the nonce alone draws from a few thousand kernels, and a Mesa cache that
+        // lives across bench and test runs holds some of them).
+        let driver_cache = job.cache.join(DRIVER_CACHE_DIR);
+        for var in DRIVER_CACHE_ENV {
+            cmd.env(var, &driver_cache);
+        }
         if job.spec.gpu.validation {
             cmd.arg("--validation");
         }
@@ -94,6 +102,13 @@ impl RenderProcess {
             .map_err(|e| BenchError::Process(format!("{what}'s report: {e}")))
     }
 }
+
+/// The folder, in a measurement's cache folder, that holds the driver's shader cache.
+const DRIVER_CACHE_DIR: &str = "driver";
+
+/// The variables that put a driver's shader cache in a folder of ours: Mesa's (lavapipe, the
+/// Mesa GPU drivers; it keeps its files in a `mesa_shader_cache` folder inside) and NVIDIA's.
+const DRIVER_CACHE_ENV: [&str; 2] = ["MESA_SHADER_CACHE_DIR", "__GL_SHADER_DISK_CACHE_PATH"];
 
 /// One scene's compile measurement.
 struct ProcessJob<'a> {
@@ -216,7 +231,7 @@ fn measure_compile(
     found: &mut Vec<String>,
 ) -> Result<CompileReport> {
     let io = |e: std::io::Error| BenchError::Process(format!("{}: {e}", cache.display()));
-    std::fs::create_dir_all(cache).map_err(io)?;
+    std::fs::create_dir_all(cache.join(DRIVER_CACHE_DIR)).map_err(io)?;
     let scene_file = cache.join("scene.ron");
     std::fs::write(&scene_file, scene.to_ron()).map_err(io)?;
     let job = ProcessJob {
