@@ -101,12 +101,12 @@ impl BenchReport {
                 };
                 let _ = writeln!(
                     o,
-                    "  {:<8} {}: {:.2} ({} {:.2}){wrong}",
+                    "  {:<8} {}: {} ({} {}){wrong}",
                     if t.met { "met" } else { "MISSED" },
                     t.what,
-                    t.value,
+                    target_figure(t.value),
                     if t.at_least { "≥" } else { "≤" },
-                    t.bound
+                    target_figure(t.bound)
                 );
             }
         }
@@ -316,4 +316,32 @@ fn compile_text(o: &mut String, k: &CompileReport) {
             ", IMAGE DIFFERS from the first process's"
         }
     );
+}
+
+/// A target's value or bound as the report prints it: whole numbers whole, figures under 1 (the
+/// compile times in seconds) to four decimals — a warm ready of 0.0201 s against 0.020 must not
+/// read "0.02 (≤ 0.02)" beside MISSED — and the rest (ratios) to two.
+fn target_figure(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e9 {
+        format!("{v:.0}")
+    } else if v.abs() < 1.0 {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::target_figure;
+
+    #[test]
+    fn a_target_s_figures_tell_a_miss_from_a_meet() {
+        assert_eq!(target_figure(0.0), "0");
+        assert_eq!(target_figure(0.0201), "0.0201");
+        assert_eq!(target_figure(0.02), "0.0200");
+        assert_eq!(target_figure(0.184), "0.1840");
+        assert_eq!(target_figure(5.79), "5.79");
+        assert_eq!(target_figure(10.0), "10");
+    }
 }
