@@ -22,6 +22,7 @@
 //! assert!(matches!(sealed::read(&path, &other, 1 << 20), Loaded::Damaged(_)));
 //! ```
 
+use std::io::Write;
 use std::path::Path;
 
 use sha2::{Digest, Sha256};
@@ -61,7 +62,12 @@ pub fn key_of<T: serde::Serialize>(label: &[u8], value: &T) -> Option<Key> {
     let mut h = Sha256::new();
     h.update((label.len() as u64).to_le_bytes());
     h.update(label);
-    postcard::to_io(value, &mut h).ok()?;
+    // postcard writes a field at a time (a float is 4 bytes): gathered into 16 KiB before the
+    // hash sees them, the same bytes in the same order, so the keys are unchanged.
+    let mut buffered = std::io::BufWriter::with_capacity(16 << 10, &mut h);
+    postcard::to_io(value, &mut buffered).ok()?;
+    buffered.flush().ok()?;
+    drop(buffered);
     Some(h.finalize().into())
 }
 
@@ -177,6 +183,25 @@ pub fn write(path: &Path, key: &Key, payload: &[u8]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_value_s_key_is_the_hash_of_its_label_and_its_whole_binary_form() {
+        // Larger than the buffer before the hash, so it is flushed more than once: the key is
+        // the SHA-256 of the label's length and bytes and of postcard's bytes, in one piece.
+        let value: Vec<(f32, u64, String)> = (0..5000)
+            .map(|i| (i as f32 * 0.5, i * 7, format!("n{i}")))
+            .collect();
+        let mut bytes = Vec::new();
+        postcard::to_io(&value, &mut bytes).unwrap();
+        assert!(bytes.len() > 3 * (16 << 10), "{} bytes", bytes.len());
+        let mut h = Sha256::new();
+        h.update(5u64.to_le_bytes());
+        h.update(b"label");
+        h.update(&bytes);
+        let whole: Key = h.finalize().into();
+        assert_eq!(key_of(b"label", &value), Some(whole));
+        assert_ne!(key_of(b"label", &&value[1..]), Some(whole));
+    }
 
     #[test]
     fn every_damage_is_found() {

@@ -101,8 +101,9 @@ impl Scene {
     /// A SHA-256 of the scene's exact binary form ([`crate::files::sealed::key_of`]: every
     /// float's bits, every list's length, every variant's index): the key of the kernel caches,
     /// which two different scenes cannot share. No text is written, so it costs a fraction of
-    /// [`Scene::content_hash`] (16384 spheres: ~3 ms against ~8 ms). A tree deeper than a scene
-    /// that can be read ([`MAX_DEPTH`]) is keyed by its canonical text as `content_hash` hashes it.
+    /// [`Scene::content_hash`] (16384 spheres: ~0.55 ms, ~0.9 ms as a process's first, against
+    /// ~8 ms). A tree deeper than a scene that can be read ([`MAX_DEPTH`]) is keyed by its
+    /// canonical text as `content_hash` hashes it.
     pub fn content_key(&self) -> crate::files::sealed::Key {
         const LABEL: &[u8] = b"sdfmarch scene";
         if !self.root.deeper_than(MAX_DEPTH + 1)
