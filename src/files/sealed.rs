@@ -22,7 +22,6 @@
 //! assert!(matches!(sealed::read(&path, &other, 1 << 20), Loaded::Damaged(_)));
 //! ```
 
-use std::io::Write;
 use std::path::Path;
 
 use sha2::{Digest, Sha256};
@@ -66,8 +65,7 @@ pub fn key_of<T: serde::Serialize>(label: &[u8], value: &T) -> Option<Key> {
     // hash sees them, the same bytes in the same order, so the keys are unchanged.
     let mut buffered = std::io::BufWriter::with_capacity(16 << 10, &mut h);
     postcard::to_io(value, &mut buffered).ok()?;
-    buffered.flush().ok()?;
-    drop(buffered);
+    buffered.into_inner().ok()?;
     Some(h.finalize().into())
 }
 

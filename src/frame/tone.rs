@@ -121,21 +121,23 @@ impl Table {
             low = lo;
         }
         let first = at_least[1].to_bits().min(INFINITY_BITS) >> BUCKET_SHIFT << BUCKET_SHIFT;
-        // Buckets up to the one that holds the last finite threshold; above it, 255.
-        let last = at_least[1..256]
-            .iter()
-            .rev()
-            .find(|t| t.is_finite())
-            .map_or(first, |t| t.to_bits());
-        let buckets = ((last - first) >> BUCKET_SHIFT) as usize + 1;
+        // Buckets up to the one that holds the last finite threshold; above it, `top`.
+        let top = at_least[1..256].iter().filter(|t| t.is_finite()).count() as u8;
+        let last = at_least[usize::from(top).max(1)]
+            .to_bits()
+            .min(INFINITY_BITS);
+        let buckets = (last.saturating_sub(first) >> BUCKET_SHIFT) as usize + 1;
+        // Each bucket's byte: the number of thresholds at or below its start, counted on.
+        let mut below = 0u8;
         let base = (0..buckets)
             .map(|b| {
                 let start = f32::from_bits(first + ((b as u32) << BUCKET_SHIFT));
-                // The number of thresholds at or below the bucket's start.
-                at_least[1..256].iter().take_while(|&&t| t <= start).count() as u8
+                while below < top && at_least[usize::from(below) + 1] <= start {
+                    below += 1;
+                }
+                below
             })
             .collect();
-        let top = at_least[1..256].iter().filter(|t| t.is_finite()).count() as u8;
         Table {
             at_least,
             first,

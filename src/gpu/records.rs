@@ -158,8 +158,7 @@ impl RowMut<'_> {
                 }
             }
             RecordLayout::Colour => {
-                // Zipped slices, not indices: no bounds checks in the loop (a record's
-                // outcome is two bits, every code the ABI's).
+                // Zipped slices, not indices: no bounds checks in the loop.
                 let records = bytes.chunks_exact(COLOUR_RECORD_BYTES as usize);
                 let n = records.len();
                 let pixels = self.color[x..x + n]
@@ -170,7 +169,7 @@ impl RowMut<'_> {
                     let r = ColourRecord::decode(c);
                     *color = r.rgba();
                     *steps = r.steps();
-                    *out = Outcome::ALL[r.outcome() as usize];
+                    *out = outcome(r.outcome());
                 }
             }
         }
