@@ -5,6 +5,7 @@ pub mod analytic;
 pub mod diagnostic;
 pub mod program;
 pub mod repeat;
+pub mod sample;
 pub mod sdf;
 pub mod shade;
 pub mod shadow;

@@ -23,7 +23,7 @@
 //! unbounded along a repeated axis (no box to choose neighbours by) keeps the own copy only along
 //! that axis.
 
-use super::sdf::{Sample, box_d2};
+use super::sample::{Sample, box_d2};
 use crate::plan::BIG;
 use crate::plan::tree::Near;
 use crate::precision::real::Real;

@@ -9,14 +9,7 @@ use crate::precision::real::{Real, clamp};
 use crate::precision::vec3::V3;
 use crate::scene::Prim;
 
-/// A distance sample: signed distance and the material id of the nearest surface.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sample<T> {
-    /// Signed distance (negative inside).
-    pub d: T,
-    /// Material id.
-    pub mat: u32,
-}
+pub use super::sample::{Sample, box_d2};
 
 fn s<T>(d: T, mat: u32) -> Sample<T> {
     Sample { d, mat }
@@ -281,17 +274,6 @@ pub fn cull_margin<T: Real>(p: V3<T>, scale: T, rel: T) -> T {
 /// `max(best, 0) · (1 + rel) + margin` (`cull_threshold`).
 pub fn cull_threshold<T: Real>(best: T, margin: T, rel: T) -> T {
     best.max(T::zero()) * (T::one() + rel) + margin
-}
-
-/// Squared distance from p to the box [lo, hi] (0 inside) (`cull_box_d2`).
-pub fn box_d2<T: Real>(p: V3<T>, lo: V3<T>, hi: V3<T>) -> T {
-    let zero = T::zero();
-    let q = V3::new(
-        (lo.x - p.x).max(p.x - hi.x).max(zero),
-        (lo.y - p.y).max(p.y - hi.y).max(zero),
-        (lo.z - p.z).max(p.z - hi.z).max(zero),
-    );
-    q.dot(q)
 }
 
 /// True when the lower bound at p exceeds `thr`, so the subtree cannot be the nearest
