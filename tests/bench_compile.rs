@@ -103,6 +103,86 @@ fn a_second_renderer_on_the_cache_folder_skips_compilation() {
     assert!(report.is_clean(), "{report}");
 }
 
+/// The cache folder's kernel entries: file name and size.
+fn entries(dir: &std::path::Path) -> Vec<(String, u64)> {
+    let mut list: Vec<(String, u64)> =
+        std::fs::read_dir(dir.join(sdfmarch::render::SPIRV_CACHE_DIR))
+            .unwrap()
+            .map(|e| e.unwrap())
+            .map(|e| {
+                (
+                    e.file_name().into_string().unwrap(),
+                    e.metadata().unwrap().len(),
+                )
+            })
+            .collect();
+    list.sort();
+    list
+}
+
+#[test]
+fn the_kernel_cache_keeps_within_its_bound_the_kernels_used_last() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = Scene::seed();
+    let one = bench::scaled_scene(1).unwrap();
+    let sixteen = bench::scaled_scene(16).unwrap();
+    let first = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    small(&first, &seed);
+    let after_seed = entries(dir.path());
+    small(&first, &one);
+    let both = entries(dir.path());
+    assert_eq!((after_seed.len(), both.len()), (1, 2), "{both:?}");
+    drop(first);
+    // A new process reads the seed's kernel: it is used last now, the sphere's before it.
+    let mut second = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    assert_eq!(
+        small(&second, &seed).kernel_source,
+        Some(KernelSource::Disk)
+    );
+    // Room for the seed's entry and the sixteen spheres' (its size from a folder of its own):
+    // the least recently used (the sphere's) goes when the sixteen spheres' entry is written.
+    let probe = tempfile::tempdir().unwrap();
+    small(
+        &VulkanRenderer::with_cache_dir(&options(), probe.path()).unwrap(),
+        &sixteen,
+    );
+    let (seed_bytes, sixteen_bytes) = (after_seed[0].1, entries(probe.path())[0].1);
+    second.set_kernel_cache_limit(seed_bytes + sixteen_bytes);
+    assert_eq!(
+        small(&second, &sixteen).kernel_source,
+        Some(KernelSource::Compiled)
+    );
+    let now = entries(dir.path());
+    assert_eq!(now.len(), 2, "{now:?}");
+    assert!(
+        now.contains(&after_seed[0]),
+        "the seed's entry stays: {now:?}"
+    );
+    let sphere = both.iter().find(|e| e != &&after_seed[0]).unwrap();
+    assert!(!now.contains(sphere), "the sphere's entry went: {now:?}");
+    assert_eq!(
+        now.iter().map(|e| e.1).sum::<u64>(),
+        seed_bytes + sixteen_bytes
+    );
+    assert!(second.cache_warning().is_none());
+    // A bound no entry fits keeps the one just written.
+    second.set_kernel_cache_limit(0);
+    assert_eq!(
+        small(&second, &one).kernel_source,
+        Some(KernelSource::Compiled)
+    );
+    assert_eq!(entries(dir.path()), vec![sphere.clone()]);
+    drop(second);
+    let third = VulkanRenderer::with_cache_dir(&options(), dir.path()).unwrap();
+    assert_eq!(small(&third, &one).kernel_source, Some(KernelSource::Disk));
+    assert_eq!(
+        small(&third, &seed).kernel_source,
+        Some(KernelSource::Compiled)
+    );
+    let report = sdfmarch::gpu::teardown(third.into_context());
+    assert!(report.is_clean(), "{report}");
+}
+
 #[test]
 fn a_kernel_read_ahead_of_the_device_is_taken_as_from_the_cache() {
     // What `render` does with a cache folder: the kernel is read on another thread while the

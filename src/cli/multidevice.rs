@@ -101,12 +101,16 @@ fn short(d: &DeviceInfo) -> String {
     )
 }
 
-/// Opens each device (with the kernel cache folder when there is one), in order.
+/// Opens each device (with the kernel cache folder when there is one, its kernels bounded by
+/// `SDFMARCH_CACHE_MAX_MIB`), in order.
 pub fn open(
     devices: &[DeviceInfo],
     options: &GpuOptions,
     cache: Option<&std::path::Path>,
 ) -> Result<Vec<VulkanRenderer>> {
+    let limit = cache
+        .map(|_| sdfmarch::render::kernel_cache_limit())
+        .transpose()?;
     devices
         .iter()
         .map(|d| {
@@ -114,11 +118,15 @@ pub fn open(
                 device: Some(DeviceSelector::Index(d.index)),
                 ..options.clone()
             };
-            match cache {
+            let mut r = match cache {
                 Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
                 None => VulkanRenderer::new(&options),
             }
-            .with_context(|| format!("opening Vulkan device {}", short(d)))
+            .with_context(|| format!("opening Vulkan device {}", short(d)))?;
+            if let Some(bytes) = limit {
+                r.set_kernel_cache_limit(bytes);
+            }
+            Ok(r)
         })
         .collect()
 }

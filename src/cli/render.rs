@@ -543,6 +543,10 @@ fn open_reading_ahead(
 ) -> Result<(VulkanRenderer, Option<Duration>)> {
     let settings = vulkan_settings(args);
     let studied = args.budget.max_error.is_some();
+    let limit = cache
+        .as_ref()
+        .map(|_| sdfmarch::render::kernel_cache_limit())
+        .transpose()?;
     if studied && cache.is_none() {
         let renderer = VulkanRenderer::new(options).context("opening the Vulkan device")?;
         return Ok((renderer, None));
@@ -552,11 +556,14 @@ fn open_reading_ahead(
             (Some(dir), true) => VulkanRenderer::read_ahead(dir, scene, &settings),
             _ => VulkanRenderer::compile_ahead(cache.as_deref(), scene, &settings),
         });
-        let renderer = match &cache {
+        let mut renderer = match &cache {
             Some(dir) => VulkanRenderer::with_cache_dir(options, dir),
             None => VulkanRenderer::new(options),
         }
         .context("opening the Vulkan device")?;
+        if let Some(bytes) = limit {
+            renderer.set_kernel_cache_limit(bytes);
+        }
         let open = Instant::now();
         let mut waited = None;
         if let Ok(ahead) = ahead.join() {

@@ -38,6 +38,7 @@ pub mod diagnostics;
 mod kernels;
 mod limits;
 mod multi;
+mod prune;
 mod settings;
 #[doc(hidden)]
 pub mod tuning;
@@ -68,6 +69,10 @@ pub use kernels::{
 #[doc(hidden)]
 pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};
+pub use prune::{
+    DEFAULT_KERNEL_CACHE_BYTES, KERNEL_CACHE_MAX_ENV, Pruned, STALE_TEMPORARY, kernel_cache_limit,
+    kernel_cache_limit_from, mark_used, prune_kernels,
+};
 #[doc(hidden)]
 pub use settings::workgroup_note;
 pub use settings::{Backend, VulkanSettings};
@@ -111,6 +116,16 @@ pub enum RenderError {
         device: String,
         /// What is missing.
         what: String,
+    },
+    /// The kernel cache's bound is not a whole number of MiB ([`kernel_cache_limit`]).
+    #[error(
+        "{variable} is '{value}': expected a whole number of MiB, the most the kernel cache keeps"
+    )]
+    CacheLimit {
+        /// The variable.
+        variable: &'static str,
+        /// Its value.
+        value: String,
     },
     /// The driver ended the kernel's loops before some pixels were done
     /// ([`crate::frame::Outcome::LoopLimit`]): the frame holds them, marked, not drawn.

@@ -6,6 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::cache::{PipelineKey, SpirvKey, encode_kernel, load_kernel};
+use super::prune::{DEFAULT_KERNEL_CACHE_BYTES, mark_used, prune_kernels};
 use super::{
     CompiledKernel, KernelSource, PIPELINE_CACHE_FILE, RenderError, Rendered, RenderedToBuffer,
     Result, SPIRV_CACHE_DIR, SoftBuiltins, VulkanSettings, check_frame_fits, kernel_cache_file,
@@ -69,6 +70,8 @@ pub struct VulkanRenderer {
     cache_dir: Option<PathBuf>,
     /// The disk caches' problems so far, each once, in order.
     cache_warnings: Mutex<Vec<String>>,
+    /// The most bytes the cache folder's kernels hold together ([`super::prune`]).
+    cache_limit: u64,
 }
 
 impl std::fmt::Debug for VulkanRenderer {
@@ -94,6 +97,7 @@ impl VulkanRenderer {
             read_ahead: Mutex::new(HashMap::new()),
             cache_dir: None,
             cache_warnings: Mutex::new(Vec::new()),
+            cache_limit: DEFAULT_KERNEL_CACHE_BYTES,
         }
     }
 
@@ -209,12 +213,8 @@ impl VulkanRenderer {
         }
         match ahead.read {
             Ok(Some(k)) => {
-                let saved = match &self.cache_dir {
-                    Some(dir) if compiled => save_kernel(dir, ahead.key, &k),
-                    _ => None,
-                };
-                if let Some(why) = saved {
-                    self.warn(why);
+                if compiled {
+                    self.save(ahead.key, &k);
                 }
                 self.read_ahead
                     .lock()
@@ -255,6 +255,14 @@ impl VulkanRenderer {
         if !list.contains(&what) {
             list.push(what);
         }
+    }
+
+    /// Bounds the cache folder's kernels to `bytes` together (default
+    /// [`DEFAULT_KERNEL_CACHE_BYTES`]; the CLI takes `SDFMARCH_CACHE_MAX_MIB`,
+    /// [`super::kernel_cache_limit`]): after each kernel it saves, the renderer removes the
+    /// least recently used others beyond it ([`super::prune_kernels`]).
+    pub fn set_kernel_cache_limit(&mut self, bytes: u64) {
+        self.cache_limit = bytes;
     }
 
     /// The device context.
@@ -340,14 +348,27 @@ impl VulkanRenderer {
             return Ok((Arc::new(k), KernelSource::Disk));
         }
         let compiled = compile_kernel(key, scene)?;
-        if let Some(why) = self
-            .cache_dir
-            .as_ref()
-            .and_then(|d| save_kernel(d, key, &compiled))
-        {
-            self.warn(why);
-        }
+        self.save(key, &compiled);
         Ok((Arc::new(compiled), KernelSource::Compiled))
+    }
+
+    /// Saves a compiled kernel to the cache folder when there is one, then keeps the folder's
+    /// kernels within the renderer's bound ([`VulkanRenderer::set_kernel_cache_limit`]): a
+    /// problem of either is a cache warning.
+    fn save(&self, key: SpirvKey, compiled: &CompiledKernel) {
+        let Some(dir) = &self.cache_dir else { return };
+        let file_key = kernel_cache_key(&key);
+        let file = kernel_cache_file(dir, &file_key);
+        if let Err(e) = sealed::write(&file, &file_key, &encode_kernel(compiled)) {
+            self.warn(format!("could not save the kernel to the cache: {e}"));
+            return;
+        }
+        if let Err(e) = prune_kernels(&dir.join(SPIRV_CACHE_DIR), &file, self.cache_limit) {
+            self.warn(format!(
+                "could not keep the kernel cache within {} MiB: {e}",
+                self.cache_limit >> 20
+            ));
+        }
     }
 
     /// The pipeline of a scene's kernel for a workgroup size, with compile and pipeline times
@@ -618,17 +639,14 @@ fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
     })
 }
 
-/// The kernel under `key` in the cache folder `dir` ([`load_kernel`]).
+/// The kernel under `key` in the cache folder `dir` ([`load_kernel`]), marked used when found
+/// ([`mark_used`]).
 fn read_kernel(dir: &Path, key: SpirvKey) -> std::result::Result<Option<CompiledKernel>, String> {
     let file_key = kernel_cache_key(&key);
-    load_kernel(&kernel_cache_file(dir, &file_key), &file_key)
-}
-
-/// Saves a compiled kernel to the cache folder `dir` under `key`; why it could not be, if so.
-fn save_kernel(dir: &Path, key: SpirvKey, compiled: &CompiledKernel) -> Option<String> {
-    let file_key = kernel_cache_key(&key);
     let file = kernel_cache_file(dir, &file_key);
-    sealed::write(&file, &file_key, &encode_kernel(compiled))
-        .err()
-        .map(|e| format!("could not save the kernel to the cache: {e}"))
+    let read = load_kernel(&file, &file_key);
+    if let Ok(Some(_)) = &read {
+        mark_used(&file);
+    }
+    read
 }

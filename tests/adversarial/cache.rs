@@ -257,6 +257,38 @@ fn an_unusable_cache_folder_means_a_render_without_cache_and_a_warning() {
     }
 }
 
+#[test]
+fn the_kernel_cache_bound_is_whole_mib_and_a_bad_one_is_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let limit = Duration::from_secs(120);
+    for bad in ["lots", "-3", "1.5"] {
+        let o = run_for(d, &RENDER, &[("SDFMARCH_CACHE_MAX_MIB", bad)], limit);
+        let t = text(&o);
+        assert!(!o.status.success(), "{bad}: {t}");
+        assert!(
+            t.contains("SDFMARCH_CACHE_MAX_MIB") && t.contains(bad),
+            "{t}"
+        );
+        assert!(!t.contains("panicked"), "{t}");
+        assert!(!d.join("out.png").exists(), "{bad}: an image");
+    }
+    // Two scenes under a bound of 0 MiB: each new kernel stays, alone.
+    let scene = format!("{}/scenes/primitives.ron", env!("CARGO_MANIFEST_DIR"));
+    let mut with_scene = RENDER.to_vec();
+    with_scene.push(&scene);
+    for args in [&RENDER[..], &with_scene[..]] {
+        let o = run_for(d, args, &[("SDFMARCH_CACHE_MAX_MIB", "0")], limit);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(!text(&o).contains("warning:"), "{}", text(&o));
+        assert_eq!(spirv_entries(d).len(), 1, "{:?}", spirv_entries(d));
+    }
+    // Unset, the default bound (1 GiB) keeps both.
+    let o = run(d, &RENDER);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(spirv_entries(d).len(), 2, "{:?}", spirv_entries(d));
+}
+
 /// Saves a tuning entry for the seed at 24x16 with `profile --save` and returns the tuning
 /// cache file.
 fn saved_entry(d: &Path) -> PathBuf {
