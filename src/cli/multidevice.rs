@@ -1,11 +1,14 @@
 //! `render --device all` or `--device 0,2`: which devices a render shares its tiles among (checked
-//! before any work), opening them, and the summary's lines per device.
+//! before any work), opening them (one device too: [`open_renderer`]), and the summary's lines
+//! per device.
+
+use std::path::Path;
 
 use anyhow::{Context as _, Result, bail};
 
 use sdfmarch::render::{
-    DeviceInfo, DeviceSelector, DeviceShare, GpuOptions, MultiRendered, VulkanRenderer,
-    list_devices, same_driver,
+    DEFAULT_KERNEL_CACHE_BYTES, DeviceInfo, DeviceSelector, DeviceShare, GpuOptions, MultiRendered,
+    VulkanRenderer, kernel_cache_limit, list_devices, same_driver,
 };
 
 use sdfmarch::frame::codec::FrameMeta;
@@ -101,16 +104,13 @@ fn short(d: &DeviceInfo) -> String {
     )
 }
 
-/// Opens each device (with the kernel cache folder when there is one, its kernels bounded by
-/// `SDFMARCH_CACHE_MAX_MIB`), in order.
+/// Opens each device (with the kernel cache folder when there is one, its kernels bounded to
+/// `limit` bytes), in order.
 pub fn open(
     devices: &[DeviceInfo],
     options: &GpuOptions,
-    cache: Option<&std::path::Path>,
+    (cache, limit): (Option<&Path>, u64),
 ) -> Result<Vec<VulkanRenderer>> {
-    let limit = cache
-        .map(|_| sdfmarch::render::kernel_cache_limit())
-        .transpose()?;
     devices
         .iter()
         .map(|d| {
@@ -118,17 +118,33 @@ pub fn open(
                 device: Some(DeviceSelector::Index(d.index)),
                 ..options.clone()
             };
-            let mut r = match cache {
-                Some(dir) => VulkanRenderer::with_cache_dir(&options, dir),
-                None => VulkanRenderer::new(&options),
-            }
-            .with_context(|| format!("opening Vulkan device {}", short(d)))?;
-            if let Some(bytes) = limit {
-                r.set_kernel_cache_limit(bytes);
-            }
-            Ok(r)
+            open_renderer(&options, (cache, limit))
+                .with_context(|| format!("opening Vulkan device {}", short(d)))
         })
         .collect()
+}
+
+/// Opens the device of `options`, with the kernel cache folder `cache` when there is one, its
+/// kernels bounded to `limit` bytes ([`kernel_cache_limit`]: the CLI reads it once per command).
+pub fn open_renderer(
+    options: &GpuOptions,
+    (cache, limit): (Option<&Path>, u64),
+) -> sdfmarch::render::Result<VulkanRenderer> {
+    let mut r = match cache {
+        Some(dir) => VulkanRenderer::with_cache_dir(options, dir)?,
+        None => VulkanRenderer::new(options)?,
+    };
+    r.set_kernel_cache_limit(limit);
+    Ok(r)
+}
+
+/// The kernel cache's bound for a command with the cache folder `cache`: `SDFMARCH_CACHE_MAX_MIB`
+/// (refused by name when it is not a whole number of MiB), read only where there is a folder.
+pub fn cache_limit(cache: Option<&Path>) -> Result<u64> {
+    Ok(match cache {
+        Some(_) => kernel_cache_limit()?,
+        None => DEFAULT_KERNEL_CACHE_BYTES,
+    })
 }
 
 /// What a frame of `renderers` is a render of: `meta` (the first device's), but for devices

@@ -487,16 +487,17 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
                 None
             }
         });
+    let limit = super::multidevice::cache_limit(cache.as_deref())?;
     let multi = devices.is_some();
     let mut kernel_wait = None;
     let (renderer, others) = match devices {
         Some(list) => {
-            let mut all = super::multidevice::open(&list, &options, cache.as_deref())?;
+            let mut all = super::multidevice::open(&list, &options, (cache.as_deref(), limit))?;
             let first = all.remove(0);
             (first, all)
         }
         None => {
-            let (renderer, waited) = open_reading_ahead(args, scene, &options, cache)?;
+            let (renderer, waited) = open_reading_ahead(args, scene, &options, (cache, limit))?;
             kernel_wait = waited;
             (renderer, Vec::new())
         }
@@ -539,14 +540,10 @@ fn open_reading_ahead(
     args: &RenderArgs,
     scene: &Scene,
     options: &GpuOptions,
-    cache: Option<PathBuf>,
+    (cache, limit): (Option<PathBuf>, u64),
 ) -> Result<(VulkanRenderer, Option<Duration>)> {
     let settings = vulkan_settings(args);
     let studied = args.budget.max_error.is_some();
-    let limit = cache
-        .as_ref()
-        .map(|_| sdfmarch::render::kernel_cache_limit())
-        .transpose()?;
     if studied && cache.is_none() {
         let renderer = VulkanRenderer::new(options).context("opening the Vulkan device")?;
         return Ok((renderer, None));
@@ -556,14 +553,8 @@ fn open_reading_ahead(
             (Some(dir), true) => VulkanRenderer::read_ahead(dir, scene, &settings),
             _ => VulkanRenderer::compile_ahead(cache.as_deref(), scene, &settings),
         });
-        let mut renderer = match &cache {
-            Some(dir) => VulkanRenderer::with_cache_dir(options, dir),
-            None => VulkanRenderer::new(options),
-        }
-        .context("opening the Vulkan device")?;
-        if let Some(bytes) = limit {
-            renderer.set_kernel_cache_limit(bytes);
-        }
+        let renderer = super::multidevice::open_renderer(options, (cache.as_deref(), limit))
+            .context("opening the Vulkan device")?;
         let open = Instant::now();
         let mut waited = None;
         if let Ok(ahead) = ahead.join() {

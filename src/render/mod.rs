@@ -71,7 +71,7 @@ pub use limits::{HOST_BYTES_PER_PIXEL, available_host_memory, check_frame_fits};
 pub use multi::{DeviceShare, MultiRendered, render_multi, same_driver};
 pub use prune::{
     DEFAULT_KERNEL_CACHE_BYTES, KERNEL_CACHE_MAX_ENV, Pruned, STALE_TEMPORARY, kernel_cache_limit,
-    kernel_cache_limit_from, mark_used, prune_kernels,
+    prune_kernels,
 };
 #[doc(hidden)]
 pub use settings::workgroup_note;

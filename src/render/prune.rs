@@ -34,7 +34,7 @@ pub fn kernel_cache_limit() -> Result<u64> {
 }
 
 /// [`kernel_cache_limit`] of a given value of the variable.
-pub fn kernel_cache_limit_from(value: Option<&OsStr>) -> Result<u64> {
+pub(super) fn kernel_cache_limit_from(value: Option<&OsStr>) -> Result<u64> {
     let Some(v) = value.filter(|v| !v.is_empty()) else {
         return Ok(DEFAULT_KERNEL_CACHE_BYTES);
     };
@@ -123,7 +123,7 @@ pub fn prune_kernels(spirv_dir: &Path, keep: &Path, max_bytes: u64) -> std::io::
 
 /// Marks a kernel entry used: its modification time set to now, so [`prune_kernels`] keeps it
 /// longer. Best effort: a read-only folder keeps the time it has.
-pub fn mark_used(path: &Path) {
+pub(super) fn mark_used(path: &Path) {
     if let Ok(file) = std::fs::File::options().append(true).open(path) {
         let _ = file.set_modified(SystemTime::now());
     }
