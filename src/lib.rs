@@ -31,7 +31,7 @@
 //! assert!(renderer.loop_limit_error(&gpu.frame).is_none(), "every pixel was computed");
 //!
 //! // The CPU reference of the same scene agrees with it (within f32 round-off at edges).
-//! let cpu = sdfmarch::render_cpu(&scene, 64, 48, Precision::F32, &|_row| {});
+//! let cpu = sdfmarch::render_cpu(&scene, 64, 48, Precision::F32, &|_row| {})?;
 //! let n = gpu.frame.len();
 //! let same = (0..n).filter(|&i| gpu.frame.outcome[i] == cpu.frame.outcome[i]).count();
 //! assert!(same >= n * 99 / 100, "{same} of {n} pixels agree");

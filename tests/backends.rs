@@ -42,7 +42,8 @@ macro_rules! backend_suite {
                 the_aovs_agree_with_each_other,
                 the_centre_ray_is_the_same_pixel_at_any_odd_size,
                 a_view_of_nothing_draws_only_the_background,
-                a_render_repeats_itself_bit_for_bit);
+                a_render_repeats_itself_bit_for_bit,
+                a_scene_no_file_could_hold_is_refused_by_its_node_path);
         }
     };
     (@cases $make:expr; $($case:ident),*) => {
@@ -67,6 +68,7 @@ fn every_case_is_stamped_out() {
         "the_centre_ray_is_the_same_pixel_at_any_odd_size",
         "a_view_of_nothing_draws_only_the_background",
         "a_render_repeats_itself_bit_for_bit",
+        "a_scene_no_file_could_hold_is_refused_by_its_node_path",
     ];
     let cases: Vec<&str> = backend_suite::CASES.iter().map(|(n, _)| *n).collect();
     assert_eq!(

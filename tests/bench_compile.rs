@@ -349,7 +349,11 @@ fn the_compile_measurement_draws_the_seed_with_a_kernel_no_cache_has_seen() {
     assert_ne!(glsl(&first), glsl(&seed));
     assert_ne!(glsl(&first), glsl(&last));
     // The seed's picture, bit for bit: no ray of the seed reaches its step limit.
-    let frame = |s: &Scene| sdfmarch::render::render_cpu(s, 128, 96, Precision::F32, &|_| {}).frame;
+    let frame = |s: &Scene| {
+        sdfmarch::render::render_cpu(s, 128, 96, Precision::F32, &|_| {})
+            .unwrap()
+            .frame
+    };
     let expected = frame(&seed);
     assert!(frame(&first) == expected, "the nonce changed the picture");
     assert!(frame(&last) == expected, "the nonce changed the picture");

@@ -298,7 +298,7 @@ fn reference_is_converged() {
     for (name, scene) in [("seed", Scene::seed()), ("stiff", stiff_scene())] {
         let r = ReferenceSettings::default();
         let (w, h) = (97, 61);
-        let base = tradeoff::render_reference(&scene, w, h, &r, &|_| {});
+        let base = tradeoff::render_reference(&scene, w, h, &r, &|_| {}).unwrap();
         assert_eq!(
             base.outcome_counts()[Outcome::MaxSteps as usize],
             0,
@@ -308,7 +308,7 @@ fn reference_is_converged() {
             max_steps: r.max_steps * 2,
             ..r.clone()
         };
-        let more = tradeoff::render_reference(&scene, w, h, &doubled, &|_| {});
+        let more = tradeoff::render_reference(&scene, w, h, &doubled, &|_| {}).unwrap();
         let d = diff(&base, &more, 0.0).unwrap();
         assert_eq!(
             d.max_abs,
@@ -323,7 +323,7 @@ fn reference_is_converged() {
             hit_epsilon: r.hit_epsilon / 10.0,
             hit_epsilon_floor: r.hit_epsilon_floor / 10.0,
         };
-        let tight = tradeoff::render_reference(&scene, w, h, &tighter, &|_| {});
+        let tight = tradeoff::render_reference(&scene, w, h, &tighter, &|_| {}).unwrap();
         let d = diff(&base, &tight, 1e-3).unwrap();
         eprintln!("{name}: epsilon / 10: {}", d.summary());
         let changed = d.interior_differ + d.flips;
@@ -350,7 +350,10 @@ fn reference_is_cached_by_scene_size_and_settings() {
     let (b, src) = tradeoff::reference(&scene, 41, 29, &r, Some(dir.path()), &|_| {}).unwrap();
     assert_eq!(src, ReferenceSource::Cached(file.clone()));
     assert_eq!(a, b);
-    assert_eq!(a, tradeoff::render_reference(&scene, 41, 29, &r, &|_| {}));
+    assert_eq!(
+        a,
+        tradeoff::render_reference(&scene, 41, 29, &r, &|_| {}).unwrap()
+    );
 
     // Another size, other settings or another scene: another file.
     let (_, src) = tradeoff::reference(&scene, 29, 41, &r, Some(dir.path()), &|_| {}).unwrap();

@@ -404,11 +404,14 @@ fn render_cpu_job(
         (args.precision, variant),
         rows,
         band_rows,
-        &mut |y, band| sink.band(y, band),
+        &mut |y, band| {
+            sink.band(y, band)
+                .map_err(|e| anyhow::Error::new(e).context("writing the rendered rows"))
+        },
         &|done| progress.set(u64::from(done)),
     );
     progress.finish();
-    let took = took.context("writing the rendered rows")?;
+    let took = took?;
     Ok(Summary::cpu(took.as_secs_f64()))
 }
 

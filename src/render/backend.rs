@@ -61,10 +61,9 @@ impl RenderBackend for CpuReference {
         height: u32,
         settings: &VulkanSettings,
     ) -> Result<Rendered> {
-        scene.check_precision(settings.precision)?;
         super::check_frame_fits(width, height, None)?;
         let (p, v) = (settings.precision, settings.variant);
-        Ok(render_cpu_with(scene, width, height, p, v, &|_| {}))
+        render_cpu_with(scene, width, height, p, v, &|_| {})
     }
 }
 

@@ -623,11 +623,13 @@ impl Prepared {
     }
 }
 
-/// The kernel of `scene` under `key`, generated and compiled. Values the precision cannot hold
-/// are refused by path (once per kernel: the key holds the scene and the precision).
+/// The kernel of `scene` under `key`, generated and compiled. A scene that is not valid
+/// ([`Scene::validate`]: one made with the builder can be anything) or holds values the precision
+/// cannot is refused by path, once per kernel: the key holds the scene and the precision, and a
+/// kernel in a cache was compiled from a scene that passed.
 fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
     let (_, precision, variant, soft, record) = key;
-    scene.check_precision(precision)?;
+    scene.validate_for(&[precision])?;
     let analysis = scene.analyse();
     let kernel = codegen::generate(scene, &analysis, precision, variant)
         .with_software_builtins(soft)

@@ -3,13 +3,14 @@
 //! reference and the system's Vulkan device, `tests/drivers.rs` runs it on every other
 //! installed driver. Its cases hold whatever the implementation: awkward image sizes, the AOVs
 //! agreeing with each other, the same ray giving the same pixel at any image size, an empty view
-//! drawing only the background, and a render repeating itself bit for bit. Each case returns
+//! drawing only the background, a render repeating itself bit for bit, and a scene no file
+//! could hold (made with the builder) refused by its node path. Each case returns
 //! `Err` with where and by how much it failed.
 #![allow(dead_code)]
 
 use sdfmarch::frame::{Frame, NO_MATERIAL, Outcome};
 use sdfmarch::render::{RenderBackend, VulkanSettings};
-use sdfmarch::scene::builder::sphere;
+use sdfmarch::scene::builder::{smooth_union, sphere, union};
 use sdfmarch::scene::{Background, Scene};
 
 /// A case of the suite: its name and the check.
@@ -28,6 +29,10 @@ pub const CASES: &[Case] = &[
     ),
     ("a_view_of_nothing_draws_only_the_background", empty_view),
     ("a_render_repeats_itself_bit_for_bit", repeats),
+    (
+        "a_scene_no_file_could_hold_is_refused_by_its_node_path",
+        invalid_scenes,
+    ),
 ];
 
 /// The scenes of the suite: the seed and every shipped example scene.
@@ -193,4 +198,45 @@ fn repeats(b: &dyn RenderBackend) -> Result<String, String> {
             pixel(&again, i)
         )),
     }
+}
+
+/// Scenes the builder can make but no file could hold (a file's scene is validated when it is
+/// read): each render is an error naming where the scene is wrong, never a panic or a frame.
+fn invalid_scenes(b: &dyn RenderBackend) -> Result<String, String> {
+    let ok = Scene::new(sphere(1.0));
+    let mut no_light = ok.clone();
+    no_light.lights.clear();
+    let cases = [
+        ("an empty union", Scene::new(union([])), "root.union"),
+        (
+            "a NaN offset",
+            Scene::new(sphere(1.0).translate([f64::NAN, 0.0, 0.0])),
+            "root.translate",
+        ),
+        (
+            "a smooth union of k = 0",
+            Scene::new(smooth_union(0.0, [sphere(1.0), sphere(0.5)])),
+            "root.smooth_union",
+        ),
+        ("no light", no_light, "lights"),
+        (
+            "a camera looking at itself",
+            ok.with_camera([0.0, 0.0, -4.0], [0.0, 0.0, -4.0], 40.0),
+            "camera",
+        ),
+    ];
+    for (what, scene, path) in &cases {
+        if scene.validate().is_ok() {
+            return Err(format!("{what}: the scene validates"));
+        }
+        let settings = VulkanSettings::default();
+        let e = match b.render_scene(scene, 8, 6, &settings) {
+            Ok(_) => return Err(format!("{what}: rendered")),
+            Err(e) => e.to_string(),
+        };
+        if !e.contains(path) {
+            return Err(format!("{what}: the error does not name {path}: {e}"));
+        }
+    }
+    Ok(format!("{} scenes refused by path", cases.len()))
 }

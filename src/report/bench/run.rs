@@ -140,7 +140,7 @@ impl Prepared<'_> {
                 })
             }
             Prepared::Cpu => {
-                let r = render_cpu(scene, w, h, Precision::F32, &|_| {});
+                let r = render_cpu(scene, w, h, Precision::F32, &|_| {})?;
                 Ok(Timed {
                     wall: r.wall.as_secs_f64(),
                     gpu: None,

@@ -180,7 +180,9 @@ mod tests {
     use crate::render::{Variant, render_cpu_with};
 
     fn cpu(scene: &Scene, (w, h): (u32, u32), variant: Variant) -> Frame {
-        render_cpu_with(scene, w, h, Precision::F32, variant, &|_| {}).frame
+        render_cpu_with(scene, w, h, Precision::F32, variant, &|_| {})
+            .unwrap()
+            .frame
     }
 
     /// The oracle's verdicts decide: the naive march of 16 spheres stops within epsilon of grazed

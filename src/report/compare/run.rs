@@ -69,7 +69,7 @@ pub(super) fn render_here(
         Target::Oracle => oracle::render_oracle(side, scene, settings),
         Target::Cpu { precision } => {
             let precision = precision.unwrap_or(settings.precision);
-            let r = render_cpu(scene, w, h, precision, &|_| {});
+            let r = render_cpu(scene, w, h, precision, &|_| {}).map_err(|e| e.to_string())?;
             let threads = rayon::current_num_threads();
             Ok(SideRender {
                 frame: r.frame,

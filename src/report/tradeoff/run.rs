@@ -38,14 +38,15 @@ pub fn reference_cache_path(dir: &Path, key: &str) -> PathBuf {
     dir.join(format!("tradeoff-reference-{key}.bin"))
 }
 
-/// Renders the reference (CPU, f64) without the cache.
+/// Renders the reference (CPU, f64) without the cache; a scene the CPU reference refuses (not
+/// valid, or not as configured) is [`TradeoffError::Render`] of the configuration `reference`.
 pub fn render_reference(
     scene: &Scene,
     width: u32,
     height: u32,
     settings: &ReferenceSettings,
     progress: &(dyn Fn(u32) + Sync),
-) -> Frame {
+) -> Result<Frame> {
     render_cpu(
         &settings.scene(scene),
         width,
@@ -53,7 +54,11 @@ pub fn render_reference(
         Precision::F64,
         progress,
     )
-    .frame
+    .map(|r| r.frame)
+    .map_err(|e| TradeoffError::Render {
+        label: "reference".into(),
+        source: Box::new(e),
+    })
 }
 
 /// The reference of a scene at a size: read from `cache_dir` when cached there, else rendered
@@ -84,7 +89,7 @@ pub fn reference(
         return Ok((frame, ReferenceSource::Cached(p.clone())));
     }
     let start = Instant::now();
-    let frame = render_reference(scene, width, height, settings, progress);
+    let frame = render_reference(scene, width, height, settings, progress)?;
     let seconds = start.elapsed().as_secs_f64();
     let cached_to = path.filter(|p| store_frame(p, &seal, &frame));
     Ok((frame, ReferenceSource::Computed { seconds, cached_to }))

@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     scene.validate()?;
     let (w, h) = (96, 72);
-    let r = sdfmarch::render_cpu(&scene, w, h, Precision::F32, &|_row| {});
+    let r = sdfmarch::render_cpu(&scene, w, h, Precision::F32, &|_row| {})?;
     let hits = r
         .frame
         .outcome

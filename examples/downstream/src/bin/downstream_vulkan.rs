@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(e) = renderer.loop_limit_error(&gpu.frame) {
         return Err(e.into());
     }
-    let cpu = sdfmarch::render_cpu(&scene, w, h, Precision::F32, &|_row| {});
+    let cpu = sdfmarch::render_cpu(&scene, w, h, Precision::F32, &|_row| {})?;
     let agree = (0..gpu.frame.len())
         .filter(|&i| gpu.frame.outcome[i] == cpu.frame.outcome[i])
         .count();
