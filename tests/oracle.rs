@@ -462,3 +462,70 @@ fn the_scene_aware_march_is_at_least_as_close_to_the_oracle_as_the_naive_one() {
         );
     }
 }
+
+/// The oracle judges with its own Lipschitz bound of the scene, not only the divisor it is
+/// told: a frame of hits a step from the camera, from a renderer whose divisor is 10³⁰ (what
+/// the scene analysis once made of 40 nested twists of a unit sphere), is wrong in every pixel
+/// the sphere does not cover, and a divisor the scene needs still excuses the stops it makes.
+#[test]
+fn a_divisor_far_above_the_scenes_own_bound_excuses_nothing_more() {
+    use sdfmarch::frame::Frame;
+    use sdfmarch::oracle::check::{self, LIPSCHITZ_SLACK, Tolerance};
+    let mut n = sphere(1.0);
+    for _ in 0..40 {
+        n = n.twist(sdfmarch::Axis::Y, 0.001);
+    }
+    let scene = Scene::new(n).with_camera([0.0, 3.0, -12.0], [0.0, 0.0, 0.0], 50.0);
+    let own = sdfmarch::oracle::field::lipschitz_bound(&scene.root);
+    assert!((1.0..1.1).contains(&own), "the oracle's own bound {own}");
+    let oracle = Oracle::new(&scene).unwrap();
+    let (w, h) = (40, 30);
+    let image = oracle.render(w, h, false);
+    let mut fill = Frame::new(w, h);
+    for i in 0..fill.len() {
+        fill.outcome[i] = Outcome::Hit;
+        fill.depth[i] = 0.05;
+        fill.color[i] = [0.5, 0.5, 0.5, 1.0];
+    }
+    let materials = &scene.analyse().materials.materials;
+    let judge = |lipschitz: f64| {
+        let tol = Tolerance {
+            lipschitz,
+            machine_epsilon: f64::from(f32::EPSILON),
+        };
+        check::against(&oracle, &image, &fill, materials, &tol)
+    };
+    let inflated = judge(1e30);
+    assert_eq!(inflated.near_miss, 0, "{inflated}");
+    assert_eq!(inflated.failures.len(), fill.len(), "{inflated}");
+    // Within the slack, the divisor is the renderer's to choose: a stop 6·ε short of the
+    // sphere at the centre pixel passes at L = 4 · own (and at 10³⁰, held to that), and is a
+    // phantom at L = 1.
+    let (cx, cy) = (w / 2, h / 2);
+    let hit = image
+        .at(cx, cy)
+        .hit
+        .expect("the centre ray meets the sphere");
+    // (The other rays of this frame miss; only the centre pixel's verdict is read.)
+    let mut short = Frame::new(w, h);
+    let i = short.index(cx, cy);
+    let eps = oracle.stop_epsilon(hit.t, scene.camera.eye, f64::from(f32::EPSILON));
+    short.outcome[i] = Outcome::Hit;
+    short.depth[i] = (hit.t - 6.0 * eps) as f32;
+    short.color[i] = [0.5, 0.5, 0.5, 1.0];
+    short.material[i] = 0;
+    let wrong = |lipschitz: f64| {
+        let tol = Tolerance {
+            lipschitz,
+            machine_epsilon: f64::from(f32::EPSILON),
+        };
+        check::against(&oracle, &image, &short, materials, &tol)
+            .failures
+            .iter()
+            .filter(|f| (f.x, f.y) == (cx, cy))
+            .count()
+    };
+    assert_eq!(wrong(LIPSCHITZ_SLACK * own), 0);
+    assert_eq!(wrong(1e30), 0);
+    assert_eq!(wrong(1.0), 1);
+}

@@ -21,7 +21,9 @@
 //! the evaluation at p computes with in world units, [`super::Field::magnitude`] — a precision
 //! guard that raises the epsilon to what the precision resolves stays inside this, one that
 //! raises it further does not), the stop radius `r = S · L · ε(t) / min(max(|∇f|, G), 1)` and
-//! the band `r / max(|slope|, Σ)` along the ray.
+//! the band `r / max(|slope|, Σ)` along the ray. L is the renderer's divisor held to at most
+//! [`LIPSCHITZ_SLACK`] times the oracle's own bound of the scene
+//! ([`super::field::lipschitz_bound`]): a divisor the scene does not need excuses nothing more.
 //!
 //! The second test of a near miss — the oracle's field at the renderer's point below
 //! `S · L · ε(t)` — accepts what a Lipschitz-bounded tracer does by design: its hit test
@@ -41,6 +43,13 @@ use crate::scene::Material;
 pub const ROUNDING_ULPS: f64 = 8.0;
 /// S: slack of the stop radius over `L · ε / |∇f|`.
 pub const STOP_SLACK: f64 = 2.0;
+/// How far above the oracle's own Lipschitz bound of a scene ([`super::field::lipschitz_bound`])
+/// a renderer's divisor still widens what it is excused: a divisor beyond this many times the
+/// scene's need is the renderer's looseness, and its stops that far before a surface are its
+/// errors. (The tolerance took the scene analysis's bound as given, the one the renderers'
+/// plan divides by, so when the analysis inflated it — 40 nested twists of a unit sphere gave
+/// 7·10³² — a frame of hits at the camera passed as 4728 near misses.)
+pub const LIPSCHITZ_SLACK: f64 = 4.0;
 /// G: the smallest gradient norm the stop radius divides by.
 pub const GRADIENT_FLOOR: f64 = 0.25;
 /// Σ: the smallest |slope| (cosine of incidence for a distance) the band divides by.
@@ -183,6 +192,11 @@ pub fn against(
     tol: &Tolerance,
 ) -> OracleReport {
     assert_eq!((frame.width, frame.height), (image.width, image.height));
+    let own = LIPSCHITZ_SLACK * super::field::lipschitz_bound(&oracle.scene().root);
+    let tol = &Tolerance {
+        lipschitz: tol.lipschitz.min(own),
+        ..*tol
+    };
     let mut r = OracleReport {
         pixels: frame.len(),
         excused: vec![false; frame.len()],

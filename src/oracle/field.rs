@@ -292,6 +292,44 @@ pub fn ball_radius(n: &Node) -> f64 {
     }
 }
 
+/// The oracle's own upper bound on the Lipschitz constant of a node's field where its warps'
+/// children lie (within their [`ball_radius`]), from the definitions above and the triangle
+/// inequality: exact distances 1; the min, max and smooth folds, transforms, mirrors, copies,
+/// rounding and shells keep their children's largest; a twist or bend turns its child's frame
+/// by `rate` per unit along a coordinate, which adds at most `|rate| · ρ` (ρ the distance from
+/// the turning axis, at most the child's ball radius) to the child's stretch; a displacement
+/// `a · sin(fx)·sin(fy)·sin(fz)` adds at most `|a| · f`. A renderer's divisor far above this
+/// is a looser bound than the scene needs ([`super::check::LIPSCHITZ_SLACK`]).
+pub fn lipschitz_bound(n: &Node) -> f64 {
+    let most = |c: &[Node]| c.iter().map(lipschitz_bound).fold(1.0, f64::max);
+    match n {
+        Node::Union(c) | Node::Intersection(c) => most(c),
+        Node::SmoothUnion { children, .. } | Node::SmoothIntersection { children, .. } => {
+            most(children)
+        }
+        Node::Subtract { base, cut } | Node::SmoothSubtract { base, cut, .. } => {
+            lipschitz_bound(base).max(lipschitz_bound(cut))
+        }
+        Node::Translate { child, .. }
+        | Node::Rotate { child, .. }
+        | Node::Scale { child, .. }
+        | Node::Mirror { child, .. }
+        | Node::Repeat { child, .. }
+        | Node::Round { child, .. }
+        | Node::Onion { child, .. }
+        | Node::Material { child, .. } => lipschitz_bound(child),
+        Node::Twist { rate, child, .. } | Node::Bend { rate, child } => {
+            lipschitz_bound(child) * (1.0 + rate.abs() * ball_radius(child))
+        }
+        Node::Displace {
+            amplitude,
+            frequency,
+            child,
+        } => lipschitz_bound(child) + amplitude.abs() * frequency.abs(),
+        _ => 1.0,
+    }
+}
+
 fn magnitude(n: &F, p: DVec3, scale: f64) -> f64 {
     let here = p.abs().max_element() * scale;
     let below = match n {

@@ -1,11 +1,13 @@
 //! Scene analysis: the material table, a bounding box and a Lipschitz bound per node, the
-//! far-field reach of warps, and the set of features a scene uses.
+//! far-field reach of warps, and the set of features a scene uses. The boxes are clipped to the
+//! radii that rotations and warps keep (`scene/radii.rs`).
 
 use std::collections::BTreeSet;
 
 use glam::{DQuat, DVec3};
 use serde::Serialize;
 
+use super::radii::Radii;
 use super::{Axis, Background, Light, Material, Node, Scene};
 
 /// An axis-aligned box; components may be infinite (unbounded), e.g. for planes and repetition.
@@ -123,7 +125,11 @@ impl Aabb {
     /// The box of a twist or bend about the axis across `plane`: round about that axis, out to
     /// the box's [`Aabb::radial_extent`].
     pub fn swept(self, plane: (usize, usize)) -> Aabb {
-        let r = self.radial_extent(plane);
+        self.swept_to(plane, self.radial_extent(plane))
+    }
+    /// [`Aabb::swept`] out to `r` (at most the box's radial extent: a tighter bound on the
+    /// solid's distance from the axis, from `scene/radii.rs`).
+    pub fn swept_to(self, plane: (usize, usize), r: f64) -> Aabb {
         let mut b = self;
         for i in [plane.0, plane.1] {
             b.min[i] = -r;
@@ -404,7 +410,7 @@ impl Analysis {
         material: u32,
         leaf_materials: &mut BTreeSet<u32>,
         window: (f64, f64),
-    ) -> (Aabb, f64) {
+    ) -> (Aabb, f64, Radii) {
         let path = format!("{parent_path}.{}", n.kind());
         let index = self.push_node(path.clone(), n, material, window);
         let child_material = match n {
@@ -419,6 +425,7 @@ impl Analysis {
         }
         let max_l = kids.iter().map(|k| k.1).fold(1.0f64, f64::max);
         let first = kids.first().map(|k| k.0).unwrap_or(Aabb::INFINITE);
+        let radii: Vec<Radii> = kids.iter().map(|k| k.2).collect();
         let mut reach = None;
         let f = &mut self.features;
         let (bounds, lipschitz) = match n {
@@ -471,7 +478,7 @@ impl Analysis {
                 (first.scaled(*factor), max_l)
             }
             Node::Twist { .. } | Node::Bend { .. } => {
-                let (b, l, r) = warp_bounds(n, first, max_l, window.1, f);
+                let (b, l, r) = warp_bounds(n, (first, radii[0]), max_l, window.1, f);
                 reach = r;
                 (b, l)
             }
@@ -511,11 +518,14 @@ impl Analysis {
         if n.children().is_empty() {
             leaf_materials.insert(material);
         }
+        // The radii that rotations and warps keep hold the box where corners' sweeps grew it.
+        let kept = Radii::of(n, &radii, bounds);
+        let bounds = kept.clip(bounds);
         let info = &mut self.nodes[index];
         info.bounds = bounds;
         info.lipschitz = lipschitz;
         info.reach = reach;
-        (bounds, lipschitz)
+        (bounds, lipschitz, kept)
     }
 }
 
@@ -524,7 +534,7 @@ impl Analysis {
 /// [`value_window`] (see [`warp_reach`]).
 fn warp_bounds(
     n: &Node,
-    first: Aabb,
+    (first, radii): (Aabb, Radii),
     max_l: f64,
     margin: f64,
     f: &mut BTreeSet<Feature>,
@@ -533,8 +543,8 @@ fn warp_bounds(
         Node::Twist { axis, rate, .. } => {
             f.insert(Feature::Twist);
             let plane = axis.plane();
-            let r = first.radial_extent(plane);
-            let b = first.swept(plane);
+            let r = first.radial_extent(plane).min(radii.axis[axis.index()]);
+            let b = first.swept_to(plane, r);
             if *rate == 0.0 {
                 (b, max_l, None)
             } else {
@@ -544,8 +554,8 @@ fn warp_bounds(
         }
         Node::Bend { rate, .. } => {
             f.insert(Feature::Bend);
-            let r = first.radial_extent(Axis::Z.plane());
-            let b = first.swept(Axis::Z.plane());
+            let r = first.radial_extent(Axis::Z.plane()).min(radii.axis[2]);
+            let b = first.swept_to(Axis::Z.plane(), r);
             if *rate == 0.0 {
                 (b, max_l, None)
             } else {

@@ -13,6 +13,7 @@ pub mod numerics;
 mod parse;
 mod precision;
 pub(crate) mod primitive;
+mod radii;
 mod settings;
 mod validate;
 
