@@ -463,10 +463,10 @@ fn the_scene_aware_march_is_at_least_as_close_to_the_oracle_as_the_naive_one() {
     }
 }
 
-/// The oracle judges with its own Lipschitz bound of the scene, not only the divisor it is
-/// told: a frame of hits a step from the camera, from a renderer whose divisor is 10³⁰ (what
-/// the scene analysis once made of 40 nested twists of a unit sphere), is wrong in every pixel
-/// the sphere does not cover, and a divisor the scene needs still excuses the stops it makes.
+/// The oracle's tolerance holds a renderer's divisor to its own Lipschitz bound of the scene
+/// ([`check::Tolerance::of`]): a frame of hits a step from the camera, from a renderer whose
+/// divisor is 10³⁰ (what the scene analysis once made of 40 nested twists of a unit sphere), is
+/// wrong in every pixel, and a divisor the scene needs still excuses the stops it makes.
 #[test]
 fn a_divisor_far_above_the_scenes_own_bound_excuses_nothing_more() {
     use sdfmarch::frame::Frame;
@@ -488,13 +488,18 @@ fn a_divisor_far_above_the_scenes_own_bound_excuses_nothing_more() {
         fill.color[i] = [0.5, 0.5, 0.5, 1.0];
     }
     let materials = &scene.analyse().materials.materials;
-    let judge = |lipschitz: f64| {
-        let tol = Tolerance {
-            lipschitz,
-            machine_epsilon: f64::from(f32::EPSILON),
-        };
-        check::against(&oracle, &image, &fill, materials, &tol)
+    let held = |lipschitz: f64| {
+        let mut s = Tolerance::of(&scene, f64::from(f32::EPSILON));
+        s.lipschitz = lipschitz.min(LIPSCHITZ_SLACK * own);
+        s
     };
+    assert_eq!(
+        Tolerance::of(&scene, f64::from(f32::EPSILON)).lipschitz,
+        scene.analyse().lipschitz(),
+        "the analysis's bound of this scene is within the slack"
+    );
+    let judge =
+        |lipschitz: f64| check::against(&oracle, &image, &fill, materials, &held(lipschitz));
     let inflated = judge(1e30);
     assert_eq!(inflated.near_miss, 0, "{inflated}");
     assert_eq!(inflated.failures.len(), fill.len(), "{inflated}");
@@ -515,11 +520,7 @@ fn a_divisor_far_above_the_scenes_own_bound_excuses_nothing_more() {
     short.color[i] = [0.5, 0.5, 0.5, 1.0];
     short.material[i] = 0;
     let wrong = |lipschitz: f64| {
-        let tol = Tolerance {
-            lipschitz,
-            machine_epsilon: f64::from(f32::EPSILON),
-        };
-        check::against(&oracle, &image, &short, materials, &tol)
+        check::against(&oracle, &image, &short, materials, &held(lipschitz))
             .failures
             .iter()
             .filter(|f| (f.x, f.y) == (cx, cy))

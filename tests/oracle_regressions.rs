@@ -166,6 +166,32 @@ fn repetitions_are_the_union_of_their_copies() {
     assert_passes("bend-of-bounded-repeat", None);
 }
 
+/// A repetition of a child unbounded along an axis it repeats on is refused, naming the node and
+/// the axis: the union of such copies is the outermost one or all of space, and the renderers
+/// drew the own copy only (a counted repetition of a tilted plane differed from the union of its
+/// copies in 4641 of 6912 pixels). A bounded child, however wide, still renders.
+#[test]
+fn repetitions_of_unbounded_children_are_refused_by_name() {
+    let tilted = || plane([1.0, 1.0, 0.0], 0.0);
+    let counted = Scene::new(tilted().repeat_n([2.0, 0.0, 0.0], [5, 1, 1]));
+    let e = counted.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("root.repeat") && e.contains("unbounded along x"),
+        "{e}"
+    );
+    let deep = Scene::new(union([
+        sphere(1.0),
+        union([tilted(), sphere(0.5)]).repeat([0.0, 3.0, 0.0]),
+    ]));
+    let e = deep.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("root.union[1].repeat") && e.contains("unbounded along y"),
+        "{e}"
+    );
+    let bounded = Scene::new(intersection([tilted(), cuboid([1.0; 3])]).repeat([0.5, 0.0, 0.0]));
+    bounded.validate().unwrap();
+}
+
 /// Warps of a child unbounded across their axis have no finite Lipschitz bound: the scenes of
 /// `tests/oracle-regressions/refused/` are refused, naming the warp.
 #[test]

@@ -57,10 +57,7 @@ fn judged(truth: &Truth, scene: &Scene, plain: &Frame, relaxed: &Frame) -> (Vec<
         (oracle, image)
     });
     let a = scene.analyse();
-    let tol = check::Tolerance {
-        lipschitz: a.lipschitz(),
-        machine_epsilon: f64::from(f32::EPSILON),
-    };
+    let tol = check::Tolerance::of(scene, f64::from(f32::EPSILON));
     let materials = &a.materials.materials;
     let p = check::against(oracle, image, plain, materials, &tol);
     let r = check::against(oracle, image, relaxed, materials, &tol);

@@ -22,8 +22,8 @@
 //! guard that raises the epsilon to what the precision resolves stays inside this, one that
 //! raises it further does not), the stop radius `r = S · L · ε(t) / min(max(|∇f|, G), 1)` and
 //! the band `r / max(|slope|, Σ)` along the ray. L is the renderer's divisor held to at most
-//! [`LIPSCHITZ_SLACK`] times the oracle's own bound of the scene
-//! ([`super::field::lipschitz_bound`]): a divisor the scene does not need excuses nothing more.
+//! [`LIPSCHITZ_SLACK`] times the oracle's own bound of the renderer's scene
+//! ([`Tolerance::of`]): a divisor the scene does not need excuses nothing more.
 //!
 //! The second test of a near miss — the oracle's field at the renderer's point below
 //! `S · L · ε(t)` — accepts what a Lipschitz-bounded tracer does by design: its hit test
@@ -63,6 +63,26 @@ pub struct Tolerance {
     pub lipschitz: f64,
     /// The machine epsilon of the renderer's precision.
     pub machine_epsilon: f64,
+}
+
+impl Tolerance {
+    /// What a renderer of `scene` may do: it divides its steps by the scene's Lipschitz bound
+    /// (with [`crate::scene::Settings::lipschitz`] on; else 1), held to at most
+    /// [`LIPSCHITZ_SLACK`] times the oracle's own bound of the same tree
+    /// ([`super::field::lipschitz_bound`]): the renderer's scene, which a relation may have
+    /// rewritten (a sphere twisted needs its twist's bound, the plain sphere does not).
+    pub fn of(scene: &crate::scene::Scene, machine_epsilon: f64) -> Tolerance {
+        let lipschitz = if scene.settings.lipschitz {
+            let own = LIPSCHITZ_SLACK * super::field::lipschitz_bound(&scene.root);
+            scene.analyse().lipschitz().min(own)
+        } else {
+            1.0
+        };
+        Tolerance {
+            lipschitz,
+            machine_epsilon,
+        }
+    }
 }
 
 /// How one pixel disagrees.
@@ -192,11 +212,6 @@ pub fn against(
     tol: &Tolerance,
 ) -> OracleReport {
     assert_eq!((frame.width, frame.height), (image.width, image.height));
-    let own = LIPSCHITZ_SLACK * super::field::lipschitz_bound(&oracle.scene().root);
-    let tol = &Tolerance {
-        lipschitz: tol.lipschitz.min(own),
-        ..*tol
-    };
     let mut r = OracleReport {
         pixels: frame.len(),
         excused: vec![false; frame.len()],

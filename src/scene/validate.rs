@@ -221,6 +221,47 @@ impl Scene {
                  (bound the child, e.g. intersect it with a box)",
             ));
         }
-        Ok(())
+        repeated_children_are_bounded(&self.root, &analysis)
+    }
+}
+
+/// A repetition is the union of its copies, and the renderers find the copies that can reach a
+/// point by the child's box: a child unbounded along an axis it repeats on (a plane, or a union
+/// holding one) is refused, naming the axis. Its union is its outermost copy or all of space
+/// (parallel half-spaces), or the copies coincide; the renderers drew its own copy only, a
+/// picture unlike the union's (a counted repetition of a tilted plane differed from the union of
+/// its copies in two thirds of its pixels).
+fn repeated_children_are_bounded(root: &Node, analysis: &super::Analysis) -> Result<()> {
+    let mut order = Vec::with_capacity(analysis.nodes.len());
+    preorder(root, &mut order);
+    for (i, n) in order.iter().enumerate() {
+        let Node::Repeat { period, .. } = n else {
+            continue;
+        };
+        let child = &analysis.nodes[i + 1];
+        if let Some(axis) = (0..3).find(|&a| {
+            period[a] > 0.0 && !(child.bounds.min[a].is_finite() && child.bounds.max[a].is_finite())
+        }) {
+            return Err(bad(
+                &analysis.nodes[i].path,
+                "child",
+                format!(
+                    "is unbounded along {}, an axis it repeats on: the union of its copies is \
+                     its outermost copy or all of space, which no renderer here draws (repeat a \
+                     bounded shape, e.g. intersect the child with a box, or keep the plane \
+                     outside the repetition)",
+                    ["x", "y", "z"][axis]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The nodes of a tree in pre-order, the order of [`super::Analysis::nodes`].
+fn preorder<'a>(n: &'a Node, out: &mut Vec<&'a Node>) {
+    out.push(n);
+    for (_, c) in n.children() {
+        preorder(c, out);
     }
 }

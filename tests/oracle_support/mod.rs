@@ -142,14 +142,7 @@ pub fn tolerance(scene: &Scene, backend: Backend) -> Tolerance {
             machine_epsilon = d.trig_abs;
         }
     }
-    Tolerance {
-        lipschitz: if scene.settings.lipschitz {
-            scene.analyse().lipschitz()
-        } else {
-            1.0
-        },
-        machine_epsilon,
-    }
+    Tolerance::of(scene, machine_epsilon)
 }
 
 /// What [`failures_of`] tells its caller: each relation's report, and which cases to skip.

@@ -263,17 +263,13 @@ pub fn judge(
     tolerance: f32,
 ) -> OracleVerdict {
     let scene = o.oracle.scene();
-    let tol = Tolerance {
-        lipschitz: if scene.settings.lipschitz {
-            scene.analyse().lipschitz()
-        } else {
-            1.0
-        },
-        machine_epsilon: match precision {
+    let tol = Tolerance::of(
+        scene,
+        match precision {
             Precision::F32 => f64::from(f32::EPSILON),
             Precision::F64 => f64::EPSILON,
         },
-    };
+    );
     let r = check::against(&o.oracle, &o.image, frame, materials, &tol);
     let mut v = OracleVerdict {
         side,

@@ -372,17 +372,15 @@ impl OracleJudge {
 
     /// The counts of a render of `scene` (Lipschitz division as given, precision p).
     fn counts(&self, scene: &Scene, lipschitz: bool, p: Precision, frame: &Frame) -> OracleCounts {
-        let tol = Tolerance {
-            lipschitz: if lipschitz {
-                scene.analyse().lipschitz()
-            } else {
-                1.0
-            },
-            machine_epsilon: match p {
+        let mut judged = scene.clone();
+        judged.settings.lipschitz = lipschitz;
+        let tol = Tolerance::of(
+            &judged,
+            match p {
                 Precision::F32 => f64::from(f32::EPSILON),
                 Precision::F64 => f64::EPSILON,
             },
-        };
+        );
         let materials = scene.analyse().materials.materials;
         let r = check::against(&self.oracle, &self.image, frame, &materials, &tol);
         let mut c = OracleCounts {
