@@ -57,7 +57,7 @@ fn main() {
     let cli = Cli::parse();
     if cli.quiet {
         if let Err(e) = cli::quiet::silence() {
-            eprintln!("warning: --quiet: cannot silence the standard error: {e}");
+            cli::print::say!("warning: --quiet: cannot silence the standard error: {e}");
         }
     }
     let result = match cli.command {
@@ -72,10 +72,13 @@ fn main() {
         Command::Bench(a) => cli::bench::run(a),
         Command::Probe(a) => cli::probe::run(a),
     };
-    // 0 pass, 1 a check failed, 2 the tool failed, 3 validation problems (cli/exit.rs).
+    // 0 pass, 1 a check failed, 2 the tool failed, 3 validation problems, 141 a closed
+    // standard output, said by nothing (cli/exit.rs).
     cli::quiet::loud();
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        if !cli::exit::closed(&e) {
+            cli::print::say!("error: {e:#}");
+        }
         std::process::exit(cli::exit::code(&e));
     }
 }

@@ -5,7 +5,7 @@
 //! `compare`'s 1 for pixels a driver did not compute in tests/loop_limit.rs.
 
 use std::path::Path;
-use std::process::Output;
+use std::process::{Command, Output, Stdio};
 
 mod common;
 use common::output_text as text;
@@ -114,4 +114,100 @@ fn a_failed_check_is_1_and_a_failed_tool_is_2() {
     );
     // clap's usage errors are 2 as well.
     assert_code(d, &["compare", "--no-such-flag"], 2, "--no-such-flag");
+}
+
+/// `sdfmarch ARGS` in `dir` with its standard output and error given, caches in `dir`.
+fn run_with(dir: &Path, args: &[&str], stdout: Stdio, stderr: Stdio) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sdfmarch"))
+        .args(args)
+        .current_dir(dir)
+        .env("SDFMARCH_CACHE_DIR", dir.join(".cache"))
+        .stdin(Stdio::null())
+        .stdout(stdout)
+        .stderr(stderr)
+        .output()
+        .expect("run sdfmarch")
+}
+
+/// A pipe whose reader is already closed: writing to it fails with a broken pipe.
+fn closed_pipe() -> Stdio {
+    let (reader, writer) = rustix::pipe::pipe().expect("a pipe");
+    drop(reader);
+    writer.into()
+}
+
+fn dev_full() -> Stdio {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .expect("/dev/full")
+        .into()
+}
+
+/// Nothing the commands print can panic (status 101): a full standard output is the tool's
+/// failure (2) with a message, a closed one (`| head` gone) ends quietly with 141, and a
+/// standard error that cannot be written is ignored.
+#[test]
+fn an_unwritable_standard_output_or_error_is_never_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let commands: &[&[&str]] = &[
+        &["info"],
+        &["render", "--size", "16x12", "-o", "a.png"],
+        &[
+            "render",
+            "--size",
+            "16x12",
+            "--backend",
+            "cpu",
+            "-o",
+            "b.png",
+        ],
+        &["render", "--size", "16x12", "-o", "-"],
+        &["render", "--size", "16x12", "-o", "c.png", "--json", "-"],
+        &["render", "--size", "16x12", "-o", "c.exr", "--frame", "-"],
+        &[
+            "stability",
+            "--cpu-only",
+            "--size",
+            "16x12",
+            "--case",
+            "stiff/twist_l20",
+        ],
+        &["probe"],
+        &["devices"],
+    ];
+    for args in commands {
+        let o = run_with(d, args, dev_full(), Stdio::piped());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?} > /dev/full: {err}");
+        assert!(!err.contains("panicked"), "{args:?} > /dev/full: {err}");
+        assert!(
+            err.contains("No space left on device"),
+            "{args:?} > /dev/full should say why: {err}"
+        );
+        let o = run_with(d, args, closed_pipe(), Stdio::piped());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(141), "{args:?} | (closed): {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("error:"),
+            "{args:?} | (closed) ends quietly: {err}"
+        );
+    }
+    let o = run_with(d, &["info"], dev_full(), Stdio::piped());
+    assert!(
+        text(&o).contains("error: cannot write to the standard output: No space left"),
+        "{}",
+        text(&o)
+    );
+    // The standard error full: what cannot be said is left unsaid.
+    for args in [
+        &["render", "--size", "16x12", "-o", "c.png", "--json", "-"][..],
+        &["render", "--size", "16x12", "-o", "-"],
+        &["render", "missing.ron"],
+    ] {
+        let o = run_with(d, args, Stdio::piped(), dev_full());
+        let want = if args.contains(&"missing.ron") { 2 } else { 0 };
+        assert_eq!(o.status.code(), Some(want), "{args:?} 2>/dev/full");
+    }
 }

@@ -2,6 +2,7 @@
 //! `--validation`, `--kernel`, the scene file), the parsers of sizes and pairs, the scene argument,
 //! and the report of the validation layer (exit status 3).
 
+use super::print::say;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -213,23 +214,23 @@ impl PngArg {
 /// known) there were and each of them; exits with status 3 when there is any.
 pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String]) {
     match messages {
-        Some(n) => eprintln!(
+        Some(n) => say!(
             "validation: {n} messages, {} warnings or errors",
             problems.len()
         ),
-        None => eprintln!("validation: {} warnings or errors", problems.len()),
+        None => say!("validation: {} warnings or errors", problems.len()),
     }
     for m in problems {
-        eprintln!("  {m}");
+        say!("  {m}");
     }
     if !problems.is_empty() {
         super::quiet::loud();
         for m in problems {
             if super::quiet::on() {
-                eprintln!("  {m}");
+                say!("  {m}");
             }
         }
-        eprintln!("error: the Vulkan validation layer reported warnings or errors");
+        say!("error: the Vulkan validation layer reported warnings or errors");
         std::process::exit(super::exit::VALIDATION);
     }
 }

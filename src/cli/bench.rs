@@ -4,6 +4,7 @@
 //! runner's picture judged by the oracle, with the ratios, compile times, the cached second
 //! render and the project's targets.
 
+use super::print::say;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -95,13 +96,19 @@ pub fn run(args: BenchArgs) -> Result<()> {
     status.finish();
     drop(cache);
     let report = result.context("bench")?;
-    print!("{}", report.table());
+    // With `--json -` the JSON is the standard output and the table goes to stderr; the JSON
+    // file is written even when the table cannot be.
+    let table = super::print::Lines::new(args.json.as_deref().is_some_and(super::print::is_stdout));
+    table.text(&report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
         sdfmarch::frame::output::write_file_atomic(path, &json)
             .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        if !super::print::is_stdout(path) {
+            say!("wrote {}", path.display());
+        }
     }
+    table.finish()?;
     if spec.gpu.validation {
         exit_on_validation_problems(None, &report.validation_problems);
     }
@@ -113,7 +120,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             .map(|t| format!("{}: {:.2} (bound {:.2})", t.what, t.value, t.bound))
             .collect();
         for m in &missed {
-            eprintln!("MISSED {m}");
+            say!("MISSED {m}");
         }
         return Err(super::exit::check_failed(format!(
             "{} of {} targets missed",
@@ -146,7 +153,7 @@ impl BenchStatus {
     fn say(&mut self, what: &str) {
         let case = what.split(':').next().unwrap_or_default();
         if !self.terminal && case != self.case {
-            eprintln!("{what}");
+            say!("{what}");
         }
         self.case = case.to_string();
         self.spinner.set_message(what.to_string());

@@ -2,6 +2,7 @@
 //! against the oracle is within E, from a budget study kept in the tuning cache
 //! (`report::tradeoff::budget`).
 
+use super::print::say;
 use anyhow::{Context as _, Result};
 
 use sdfmarch::render::{VulkanRenderer, VulkanSettings};
@@ -40,7 +41,8 @@ pub struct UserDispatch {
     pub tile: Option<[u32; 2]>,
 }
 
-/// Applies `--max-error` (when given): runs or reuses the study, prints the choice and returns
+/// Applies `--max-error` (when given): runs or reuses the study, prints the choice (a line of
+/// `summary`) and returns
 /// the scene with the chosen marcher settings, with `settings` set to the chosen precision,
 /// variant, workgroup and tile (a `--workgroup` or `--tile` given by the user is kept and not
 /// studied).
@@ -51,6 +53,7 @@ pub fn apply(
     size: (u32, u32),
     user: UserDispatch,
     settings: &mut VulkanSettings,
+    summary: &super::print::Lines,
 ) -> Result<Option<Scene>> {
     let Some(max_error) = args.max_error else {
         return Ok(None);
@@ -76,12 +79,12 @@ pub fn apply(
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let (study, source) = tradeoff::study(renderer, scene, &options, &|done, total| {
         if tty && done % 8 == 0 {
-            eprint!("\rbudget study: {done}/{total} renders");
+            super::print::say_fmt(format_args!("\rbudget study: {done}/{total} renders"));
         }
     })
     .context("the error-budget study")?;
     if source == StudySource::Measured {
-        eprintln!(
+        say!(
             "{}budget study: {} configurations at {}x{}, against the oracle at {} pixels, in \
              {:.1} s{}",
             if tty { "\r" } else { "" },
@@ -97,7 +100,7 @@ pub fn apply(
                 .unwrap_or_default()
         );
     } else {
-        eprintln!(
+        say!(
             "budget study: {} configurations at {}x{} ({} pixels judged) from the tuning cache",
             study.points.len(),
             study.size[0],
@@ -107,7 +110,7 @@ pub fn apply(
     }
     let choice = tradeoff::choose(&study, args.metric, max_error)?;
     let c = &choice.chosen.candidate;
-    println!(
+    summary.line(&format!(
         "max-error {max_error:e} ({}): chose {} (steps {}, eps {:e}, ω {}, Lipschitz {}, {} \
          normals, AO {}, {}, {}, workgroup {}x{}, tile {}x{}); predicted {} ≤ {:.4e} (bound; {:.4e} over the \
          {} pixels judged); {:.2}x the speed of the scene's own settings (GPU {:.3} ms against \
@@ -137,7 +140,7 @@ pub fn apply(
         study.size[1],
         args.metric.name(),
         args.metric.of(&choice.baseline.upper),
-    );
+    ));
     settings.precision = c.config.precision;
     settings.variant = c.config.variant;
     settings.workgroup = c.workgroup;
@@ -159,7 +162,7 @@ fn samples(args: &BudgetArgs, (w, h): (u32, u32)) -> Result<usize> {
         Some(n) => Ok(n),
         None if max_abs => {
             if total > tradeoff::SAMPLES {
-                eprintln!(
+                say!(
                     "note: --metric max-abs: the budget study judges every one of the {total} \
                      pixels against the oracle (about 0.1 ms each on 2 cores), since no sample \
                      bounds a maximum"

@@ -3,6 +3,7 @@
 //! maps, a contact sheet and a JSON report; `--explain` attributes differences to builtins;
 //! thresholds give the exit status (0 pass, 1 fail, 2 error, 3 validation).
 
+use super::print::say;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -265,7 +266,7 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         thresholds,
         &choice,
         &mut |i, side| {
-            eprintln!(
+            say!(
                 "rendering side {i} '{}' ({}){}",
                 side.label,
                 side.spec,
@@ -284,7 +285,7 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
             &sides,
             &scene,
             &settings,
-            &mut |what| eprintln!("{what}"),
+            &mut |what| say!("{what}"),
         )?;
     }
     compare::write_outputs(
@@ -295,22 +296,25 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         args.heat_scale,
     )
     .with_context(|| format!("writing the comparison into {}", args.out.display()))?;
-    print!("{}", compare::table(&report));
-    println!(
-        "wrote {} heat map{}, {} and {}",
-        report.pairs.len(),
-        if report.pairs.len() == 1 { "" } else { "s" },
-        report
-            .contact_sheet
-            .as_ref()
-            .map(|p| p.display().to_string())
-            .unwrap_or_else(|| format!("no contact sheet ({})", plot::NOT_DRAWN)),
-        report
-            .json
-            .as_ref()
-            .map(|p| p.display().to_string())
-            .unwrap_or_default()
-    );
+    let mut printed = super::print::out_str(&compare::table(&report));
+    printed = printed.and_then(|()| {
+        super::print::out!(
+            "wrote {} heat map{}, {} and {}",
+            report.pairs.len(),
+            if report.pairs.len() == 1 { "" } else { "s" },
+            report
+                .contact_sheet
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_else(|| format!("no contact sheet ({})", plot::NOT_DRAWN)),
+            report
+                .json
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        )
+    });
+    printed?;
     let unclean = report.unclean_sides();
     if !unclean.is_empty() {
         return Err(Exit::Validation(unclean.join("\n")).into());

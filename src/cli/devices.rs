@@ -11,7 +11,8 @@ pub struct DevicesArgs {
     json: bool,
 }
 
-/// Runs `sdfmarch devices`. A reader that stops early (`| head`) ends the output quietly.
+/// Runs `sdfmarch devices`. A reader that stops early (`| head`) ends the output quietly
+/// (status 141, `cli/exit.rs`).
 pub fn run(args: DevicesArgs) -> Result<()> {
     let list = list_devices().context("listing Vulkan devices")?;
     let text = if args.json {
@@ -26,11 +27,7 @@ pub fn run(args: DevicesArgs) -> Result<()> {
     } else {
         list.iter().map(describe).collect()
     };
-    use std::io::Write as _;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        r => r.context("writing to the standard output"),
-    }
+    super::print::out_str(&text)
 }
 
 /// The table's entry of one device.

@@ -91,7 +91,7 @@ fn emit(args: &InfoArgs, kind: Emit, scene: &sdfmarch::scene::Scene) -> Result<(
     };
     output::write_file_atomic(&out, &bytes)?;
     if !to_stdout {
-        eprintln!(
+        super::print::say!(
             "wrote {} bytes of {} to {}",
             bytes.len(),
             if kind == Emit::Glsl { "GLSL" } else { "SPIR-V" },
@@ -117,33 +117,37 @@ pub fn run(args: InfoArgs) -> Result<()> {
         return emit(&args, kind, &scene);
     }
     let a = scene.analyse();
-    println!("scene: {name}");
-    println!(
+    use std::fmt::Write as _;
+    let mut t = String::new();
+    let _ = writeln!(t, "scene: {name}");
+    let _ = writeln!(
+        t,
         "nodes: {}, primitives: {}, materials: {}",
         scene.root.node_count(),
         scene.root.primitive_count(),
         a.materials.materials.len()
     );
     let features: Vec<String> = a.features.iter().map(|f| f.to_string()).collect();
-    println!("features: {}", features.join(", "));
+    let _ = writeln!(t, "features: {}", features.join(", "));
     let b = a.root().bounds;
-    println!(
+    let _ = writeln!(
+        t,
         "bounds: min ({:.4}, {:.4}, {:.4}) max ({:.4}, {:.4}, {:.4})",
         b.min.x, b.min.y, b.min.z, b.max.x, b.max.y, b.max.z
     );
-    println!("Lipschitz bound of the scene: {:.4}", a.lipschitz());
+    let _ = writeln!(t, "Lipschitz bound of the scene: {:.4}", a.lipschitz());
     for n in &a.nodes {
         if matches!(n.kind, "twist" | "bend" | "displace") {
             let reach = n
                 .reach
                 .map(|r| format!(" (holds within radius {r:.4} of the axis; rescaled beyond)"))
                 .unwrap_or_default();
-            println!("  {}: Lipschitz bound {:.4}{reach}", n.path, n.lipschitz);
+            let _ = writeln!(t, "  {}: Lipschitz bound {:.4}{reach}", n.path, n.lipschitz);
         }
     }
     // Stiff and extreme scenes: what they cost in steps (sdfmarch::scene::numerics).
     for w in sdfmarch::scene::numerics::warnings(&scene, &a) {
-        println!("warning: {}", w.message);
+        let _ = writeln!(t, "warning: {}", w.message);
     }
-    Ok(())
+    super::print::out_str(&t)
 }

@@ -1,5 +1,6 @@
 //! `sdfmarch merge`: the shards of a render (`render --shard I/N`) into its image.
 
+use super::print::say;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -30,7 +31,7 @@ pub fn run(args: MergeArgs) -> Result<()> {
     let h = part::merge(&args.parts, &args.output, png)
         .with_context(|| format!("merging into {}", args.output.display()))?;
     if !super::quiet::on() {
-        eprintln!(
+        say!(
             "merged {} shards of {} ({}x{}, {} on {}) -> {}",
             h.shards,
             h.meta.scene,

@@ -8,6 +8,7 @@ pub mod exit;
 pub mod info;
 pub mod merge;
 pub mod multidevice;
+pub mod print;
 pub mod probe;
 pub mod profile;
 pub mod progress;

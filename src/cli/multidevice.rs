@@ -2,6 +2,7 @@
 //! before any work), opening them (one device too: [`open_renderer`]), and the summary's lines
 //! per device.
 
+use super::print::say;
 use std::path::Path;
 
 use anyhow::{Context as _, Result, bail};
@@ -70,9 +71,10 @@ pub fn choose(arg: &RenderDeviceArg) -> Result<Option<Vec<DeviceInfo>>> {
     }
     if chosen.len() == 1 {
         let d = &chosen[0];
-        eprintln!(
+        say!(
             "note: --device {flag}: one device only, [{}] {}: rendering on it alone",
-            d.index, d.name
+            d.index,
+            d.name
         );
         return Ok(Some(chosen));
     }

@@ -1,6 +1,7 @@
 //! `sdfmarch probe`: the device's builtins against f64 and the Vulkan specification, `precise`
 //! against contraction, subnormals and the loop limiter (`report::probe`), as a table and JSON.
 
+use super::print::say;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -37,15 +38,21 @@ pub fn run(args: ProbeArgs) -> Result<()> {
     }
     let options = gpu_options(&args.device, args.validation);
     let ctx = Context::new(&options).context("opening the Vulkan device")?;
-    let result = probe::probe(&ctx, &mut |what| eprintln!("probing {what}"));
+    let result = probe::probe(&ctx, &mut |what| say!("probing {what}"));
     let clean = teardown(ctx);
     let report = result?;
-    print!("{}", probe::table(&report));
+    // With `--json -` the JSON is the standard output and the table goes to stderr; the JSON
+    // file is written even when the table cannot be.
+    let table = super::print::Lines::new(args.json.as_deref().is_some_and(super::print::is_stdout));
+    table.text(&probe::table(&report));
     if let Some(path) = &args.json {
         sdfmarch::frame::output::write_file_atomic(path, probe::to_json(&report))
             .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        if !super::print::is_stdout(path) {
+            say!("wrote {}", path.display());
+        }
     }
+    table.finish()?;
     if options.validation {
         let mut problems: Vec<String> = clean
             .problems

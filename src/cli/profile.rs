@@ -2,6 +2,7 @@
 //! a heat map, optionally save the best configuration to the tuning cache; and the hook that
 //! lets `render` use a saved configuration.
 
+use super::print::say;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
@@ -127,7 +128,7 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     };
     let configs = profile::configurations(renderer.context(), &spec)
         .with_context(|| format!("checking the sweep on {}", info.name))?;
-    eprintln!(
+    say!(
         "profiling {name} at {w}x{h} on {} ({} {}): {} configurations, {} warm-up + {} timed renders each, \
          the kernel writing the colour record a PNG render writes",
         info.name,
@@ -152,8 +153,8 @@ pub fn run(args: ProfileArgs) -> Result<()> {
     bar.finish_and_clear();
     let p = result?;
     args.validation.report(&renderer);
-    print!("{}", p.table());
-    print!("{}", p.summary());
+    // The files are written even when the table cannot be.
+    let printed = super::print::out_str(&(p.table() + &p.summary()));
     let written = p
         .write(&args.output)
         .with_context(|| format!("writing the profile of {name}"))?;
@@ -161,11 +162,12 @@ pub fn run(args: ProfileArgs) -> Result<()> {
         Some(png) => png.display().to_string(),
         None => format!("no heat map ({})", plot::NOT_DRAWN),
     };
-    println!(
+    printed?;
+    super::print::out!(
         "wrote {}, {} and {heat_map}",
         written.csv.display(),
         written.json.display(),
-    );
+    )?;
     if args.save {
         save_best(&p, &info, w, h)?;
     }
@@ -204,7 +206,7 @@ fn save_best(p: &profile::Profile, info: &DeviceInfo, w: u32, h: u32) -> Result<
     let replaced = TuningCache::update(&path, |cache| cache.insert(entry.clone()))
         .context("saving to the tuning cache")?;
     let class = tuning::size_class_range(p.key.size_class);
-    println!(
+    super::print::out!(
         "saved {} for {} ({}), scene {}, size class 2^{} ({}..{} pixels), {} {} to {}{}",
         profile::Configuration {
             workgroup: entry.workgroup,
@@ -227,8 +229,7 @@ fn save_best(p: &profile::Profile, info: &DeviceInfo, w: u32, h: u32) -> Result<
             Some(old) => format!(" (replacing a stale entry of {})", old.key.driver()),
             None => String::new(),
         }
-    );
-    Ok(())
+    )
 }
 
 /// For `render` without `--workgroup`/`--tile`: when the tuning cache holds an entry for this
@@ -259,7 +260,7 @@ fn apply_tuning_from(
     let cache = match TuningCache::load(path) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("tuning: ignoring the tuning cache: {e}");
+            say!("tuning: ignoring the tuning cache: {e}");
             return false;
         }
     };
@@ -275,7 +276,7 @@ fn apply_tuning_from(
         Lookup::Hit(e) => match e.check(info, width, height) {
             Ok(()) => Lookup::Hit(e),
             Err(why) => {
-                eprintln!(
+                say!(
                     "tuning: ignoring the tuning cache entry in {} for this scene and size: \
                      {why}; run `sdfmarch profile --save` again or delete it",
                     path.display()
@@ -289,7 +290,7 @@ fn apply_tuning_from(
         Lookup::Hit(e) => {
             settings.workgroup = e.workgroup;
             settings.tile = e.tile;
-            eprintln!(
+            say!(
                 "tuning: using workgroup {}, tile {} from the tuning cache {} (profiled at {}: \
                  {:.2}x the default's speed); --workgroup/--tile override it",
                 pair(e.workgroup),
@@ -301,7 +302,7 @@ fn apply_tuning_from(
             true
         }
         Lookup::Stale(e) => {
-            eprintln!(
+            say!(
                 "tuning: ignoring the stale tuning cache entry in {} for this scene and size: it \
                  was measured with {}, this device runs {}; run `sdfmarch profile --save` again",
                 path.display(),

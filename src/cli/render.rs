@@ -1,6 +1,7 @@
 //! `sdfmarch render`: one scene on a Vulkan device or the CPU reference, to a PNG or EXR image
 //! and AOV heat maps.
 
+use super::print::say;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -25,6 +26,7 @@ use sdfmarch::render::{
 use sdfmarch::report::common::schema::{self, Ready};
 use sdfmarch::report::compare::render_meta;
 
+use super::print::Lines;
 use super::progress::Progress;
 use super::render_report::{RenderReport, Summary};
 use sdfmarch::scene::Scene;
@@ -248,18 +250,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .into_iter()
         .flatten()
         .any(|p| files::destination(p).is_ok_and(|d| d == files::Destination::Stdout));
-    let say = |line: String| {
-        if super::quiet::on() {
-        } else if to_stdout {
-            eprintln!("{line}");
-        } else {
-            println!("{line}");
-        }
-    };
+    let summary = Lines::new(to_stdout);
     let start = Instant::now();
     let job = match args.backend {
         Backend::Cpu => None,
-        Backend::Vulkan => Some(prepare_vulkan(&args, &scene)?),
+        Backend::Vulkan => Some(prepare_vulkan(&args, &scene, &summary)?),
     };
     let scene = job
         .as_ref()
@@ -290,7 +285,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let mut tee = Tee(sinks);
         match &job {
             None => render_cpu_job(&args, scene, rows.clone(), &mut tee),
-            Some(j) => render_vulkan_job(&args, j, scene, rows.clone(), &mut tee, &say),
+            Some(j) => render_vulkan_job(&args, j, scene, rows.clone(), &mut tee, &summary),
         }
     };
     let mut r = match args.shard {
@@ -336,12 +331,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         &r,
         wall_s,
     );
-    say(report.line());
+    summary.line(&report.line());
     if let Some(path) = &args.json {
         let json = schema::to_json(schema::names::RENDER, &report)?;
         files::write_bytes(path, format!("{json}\n").as_bytes())
             .with_context(|| format!("writing --json {}", path.display()))?;
     }
+    summary.finish()?;
     match r.not_computed {
         Some(e) => Err(e).with_context(|| format!("rendering {name}")),
         None => Ok(()),
@@ -377,12 +373,12 @@ fn write_full_frame_outputs(
             &sdfmarch::report::common::legend::aov_heat_map(frame, *aov),
             &path,
         )?;
-        eprintln!("wrote {} heat map to {}", aov.name(), path.display());
+        say!("wrote {} heat map to {}", aov.name(), path.display());
     }
     if let Some(path) = &args.frame {
         write_frame_file_with_meta(frame, Some(&r.meta), path)
             .with_context(|| format!("writing the frame of {name}"))?;
-        eprintln!("wrote the frame to {}", path.display());
+        say!("wrote the frame to {}", path.display());
     }
     Ok(())
 }
@@ -477,7 +473,7 @@ fn record_for(args: &RenderArgs) -> RecordLayout {
 }
 
 /// Opens the device, runs the error-budget study (`--max-error`) and applies the tuning cache.
-fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
+fn prepare_vulkan(args: &RenderArgs, scene: &Scene, summary: &Lines) -> Result<VulkanJob> {
     let (w, h) = args.size;
     let devices = super::multidevice::choose(&args.gpu.device)?;
     let options = gpu_options(&args.gpu.device.single(), args.gpu.validation);
@@ -486,7 +482,7 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         .and_then(|d| match d {
             Ok(d) => Some(d.join("kernels")),
             Err(e) => {
-                eprintln!("warning: {e}: rendering without a kernel cache");
+                say!("warning: {e}: rendering without a kernel cache");
                 None
             }
         });
@@ -512,14 +508,22 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         workgroup: args.gpu.workgroup.map(|(x, y)| [x, y]),
         tile: args.gpu.tile.map(|(x, y)| [x, y]),
     };
-    let chosen = super::budget::apply(&args.budget, &renderer, scene, (w, h), user, &mut settings)?;
+    let chosen = super::budget::apply(
+        &args.budget,
+        &renderer,
+        scene,
+        (w, h),
+        user,
+        &mut settings,
+        summary,
+    )?;
     let studied_s = study_start.elapsed().as_secs_f64();
     if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {
         super::profile::apply_tuning(&info, chosen.as_ref().unwrap_or(scene), w, h, &mut settings);
     }
     let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
     if let Some(note) = note {
-        eprintln!("note: {note}");
+        say!("note: {note}");
     }
     Ok(VulkanJob {
         renderer,
@@ -576,10 +580,10 @@ fn render_vulkan_job(
     scene: &Scene,
     rows: std::ops::Range<u32>,
     sink: &mut dyn BandSink,
-    say: &dyn Fn(String),
+    summary: &Lines,
 ) -> Result<Summary> {
     if job.multi {
-        return render_multi_job(args, job, scene, rows, sink, say);
+        return render_multi_job(args, job, scene, rows, sink, summary);
     }
     let (w, h) = args.size;
     let info = &job.info;
@@ -604,12 +608,12 @@ fn render_vulkan_job(
     preparing.finish_and_clear();
     progress.finish();
     for warning in job.renderer.cache_warnings() {
-        eprintln!("warning: {warning}");
+        say!("warning: {warning}");
     }
     let r = rendered.with_context(|| format!("rendering on {}", info.name))?;
     assembler.finish()?;
     args.gpu.validation.report(&job.renderer);
-    say(format!(
+    summary.line(&format!(
         "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s; driver \
          warm-up {:.3} s)",
         (r.compile + r.pipeline + r.warmup).as_secs_f64(),
@@ -655,7 +659,7 @@ fn render_multi_job(
     scene: &Scene,
     rows: std::ops::Range<u32>,
     sink: &mut dyn BandSink,
-    say: &dyn Fn(String),
+    summary: &Lines,
 ) -> Result<Summary> {
     let (w, h) = args.size;
     let progress = Progress::new(1, "tiles");
@@ -676,7 +680,7 @@ fn render_multi_job(
     progress.finish();
     for r in &renderers {
         for warning in r.cache_warnings() {
-            eprintln!("warning: {warning}");
+            say!("warning: {warning}");
         }
     }
     let r = rendered.with_context(|| format!("rendering on {} devices", renderers.len()))?;
@@ -685,12 +689,12 @@ fn render_multi_job(
         args.gpu.validation.report(renderer);
     }
     let ready = r.ready.as_secs_f64();
-    say(format!(
+    summary.line(&format!(
         "compile (scene to pipeline ready, each device its own): {ready:.3} s"
     ));
     let mixed = super::multidevice::is_mixed(&r);
     for (i, s) in r.shares.iter().enumerate() {
-        say(super::multidevice::share_line(i, s, r.tiles, mixed));
+        summary.line(&super::multidevice::share_line(i, s, r.tiles, mixed));
     }
     let gpu: Option<f64> = r.shares.iter().map(|s| s.gpu_ns).sum();
     Ok(Summary {

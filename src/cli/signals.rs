@@ -4,6 +4,7 @@
 //! number). An output being replaced keeps its old contents: the rename either happened or
 //! did not.
 
+use super::print::say;
 use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
 
 /// Starts the thread that waits for the signals.
@@ -21,6 +22,6 @@ pub fn install() {
             }
         });
     if let Err(e) = started {
-        eprintln!("warning: no cleanup on interruption ({e})");
+        say!("warning: no cleanup on interruption ({e})");
     }
 }

@@ -2,6 +2,7 @@
 //! (f32, f64) and reports per case NaN/Inf pixels, holes against the CPU f64 reference, rays out
 //! of steps, overshoots, normal fallbacks and GPU-against-CPU agreement, as a table and JSON.
 
+use super::print::say;
 use std::path::PathBuf;
 
 use anyhow::{Context as _, Result};
@@ -103,15 +104,21 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         oracle: !args.no_oracle,
     };
     let report = stability::run_suite(&cases, &options, renderer.as_ref(), &mut |i, n, id| {
-        eprintln!("[{}/{n}] {id}", i + 1)
+        say!("[{}/{n}] {id}", i + 1)
     })?;
-    print!("{}", report.table());
+    // With `--json -` the JSON is the standard output and the table goes to stderr; the JSON
+    // file is written even when the table cannot be.
+    let table = super::print::Lines::new(args.json.as_deref().is_some_and(super::print::is_stdout));
+    table.text(&report.table());
     if let Some(path) = &args.json {
         let json = report.to_json();
         sdfmarch::frame::output::write_file_atomic(path, &json)
             .with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
+        if !super::print::is_stdout(path) {
+            say!("wrote {}", path.display());
+        }
     }
+    table.finish()?;
     if let Some(r) = &renderer {
         if validation {
             let problems: Vec<String> = r
@@ -128,14 +135,14 @@ pub fn run(args: StabilityArgs) -> Result<()> {
         let failures = report.failures();
         if !failures.is_empty() {
             for f in &failures {
-                eprintln!("FAIL {f}");
+                say!("FAIL {f}");
             }
             return Err(super::exit::check_failed(format!(
                 "{} properties of the suite fail",
                 failures.len()
             )));
         }
-        eprintln!("every property holds");
+        say!("every property holds");
     }
     Ok(())
 }

@@ -229,10 +229,5 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
     drop(out);
     // Exits with status 3 on validation warnings or errors.
     args.validation.report(&renderer);
-    match printed {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(e).context("writing the table to stdout")
-        }
-        _ => Ok(()),
-    }
+    printed.map_err(super::print::stdout_error)
 }

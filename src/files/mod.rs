@@ -309,7 +309,11 @@ fn stall_hook(tmp: &Path, target: &Path) {
     if target.file_name().is_some_and(|n| n == name)
         && let Ok(ms) = ms.parse::<u64>()
     {
-        eprintln!("stalling {ms} ms before renaming {}", tmp.display());
+        let _ = writeln!(
+            std::io::stderr(),
+            "stalling {ms} ms before renaming {}",
+            tmp.display()
+        );
         std::thread::sleep(std::time::Duration::from_millis(ms));
     }
 }
@@ -420,6 +424,16 @@ pub fn write_with(
     }
 }
 
+/// Whether a write to the standard output met a closed pipe (its reader went away): the
+/// command line then ends quietly, however the error was wrapped on its way up.
+static STDOUT_CLOSED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether an output written to the standard output (`-`, `/dev/stdout`) failed because its
+/// reader went away (a closed pipe, `| head`).
+pub fn stdout_closed() -> bool {
+    STDOUT_CLOSED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Copies `from` into the standard output or a special file.
 fn copy_into(dest: &Destination, path: &Path, from: &mut dyn Read) -> Result<()> {
     let mut sink: Box<dyn Write> = match dest {
@@ -427,8 +441,14 @@ fn copy_into(dest: &Destination, path: &Path, from: &mut dyn Read) -> Result<()>
         Destination::InPlace(p) => Box::new(open_in_place(p)?),
         Destination::Replace(_) => unreachable!("replaced files are renamed into place"),
     };
-    std::io::copy(from, &mut sink).map_err(io_err(path, "write"))?;
-    sink.flush().map_err(io_err(path, "write"))
+    let copied = std::io::copy(from, &mut sink).and_then(|_| sink.flush());
+    if let Err(e) = &copied
+        && *dest == Destination::Stdout
+        && e.kind() == std::io::ErrorKind::BrokenPipe
+    {
+        STDOUT_CLOSED.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    copied.map_err(io_err(path, "write"))
 }
 
 /// Writes `bytes` to `path` (see [`write_with`]).
