@@ -14,6 +14,7 @@ pub mod profile;
 pub mod progress;
 pub mod quiet;
 pub mod render;
+pub mod render_check;
 pub mod render_report;
 pub mod signals;
 pub mod stability;

@@ -52,7 +52,7 @@ pub struct GpuArgs {
 
 impl GpuArgs {
     /// The Vulkan-only flags given on the command line, by name (refused with `--backend cpu`).
-    fn given(&self, no_cache: bool) -> Vec<&'static str> {
+    pub(super) fn given(&self, no_cache: bool) -> Vec<&'static str> {
         [
             ("--device", self.device.device.is_some()),
             ("--allow-mixed", self.device.allow_mixed),
@@ -77,7 +77,7 @@ pub struct RenderArgs {
     /// pipeline cache in $SDFMARCH_CACHE_DIR/kernels, else $XDG_CACHE_HOME/sdfmarch/kernels,
     /// else ~/.cache/sdfmarch/kernels).
     #[arg(long)]
-    no_cache: bool,
+    pub(super) no_cache: bool,
     #[command(flatten)]
     scene: SceneArg,
     /// Rendering backend.
@@ -93,31 +93,31 @@ pub struct RenderArgs {
     /// summary then on stderr) [default: the scene file's stem with .png in the current folder;
     /// seed.png for the built-in scene]
     #[arg(short, long)]
-    output: Option<PathBuf>,
+    pub(super) output: Option<PathBuf>,
     #[command(flatten)]
-    png: PngArg,
+    pub(super) png: PngArg,
     /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
-    json: Option<PathBuf>,
+    pub(super) json: Option<PathBuf>,
     /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, normal (RGB =
     /// 0.5 + 0.5 n), steps, material, outcome.
     #[arg(long, value_delimiter = ',')]
-    aov: Vec<Aov>,
+    pub(super) aov: Vec<Aov>,
     /// Also write the frame, lossless (linear float RGBA and every AOV), with what it is a
     /// render of (scene hash, size, settings, device, driver, host): a side for
     /// `sdfmarch compare --side file:FILE`, on this machine or another.
     #[arg(long, value_name = "FILE")]
-    frame: Option<PathBuf>,
+    pub(super) frame: Option<PathBuf>,
     /// Render shard I of N only (1-based): a deterministic share of the tiles (a contiguous
     /// run of whole tile rows), written with what it is a render of to a partial frame file
     /// (-o, default `<stem>.shard-I-of-N.sdfpart`) for `sdfmarch merge` (docs/scale.md).
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
-    shard: Option<(u32, u32)>,
+    pub(super) shard: Option<(u32, u32)>,
     #[command(flatten)]
-    gpu: GpuArgs,
+    pub(super) gpu: GpuArgs,
     #[command(flatten)]
-    budget: super::budget::BudgetArgs,
+    pub(super) budget: super::budget::BudgetArgs,
 }
 
 /// Parses `--shard I/N`: 1 ≤ I ≤ N.
@@ -157,83 +157,12 @@ impl RenderArgs {
     }
 }
 
-/// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
-/// output or AOV file that cannot be written, AOVs beside the standard output.
-fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
-    if args.backend == Backend::Cpu && args.budget.max_error.is_some() {
-        anyhow::bail!(
-            "--max-error: the error-budget study times configurations on a Vulkan device; use \
-             --backend vulkan"
-        );
-    }
-    if args.backend == Backend::Cpu {
-        let given = args.gpu.given(args.no_cache);
-        if !given.is_empty() {
-            anyhow::bail!(
-                "{} only apply to --backend vulkan; the CPU reference has no device, tiles, \
-                 workgroups, kernel variants or kernel cache: drop {}",
-                given.join(", "),
-                if given.len() == 1 { "it" } else { "them" }
-            );
-        }
-    }
-    if args.shard.is_some() {
-        let given: Vec<&str> = [
-            ("--aov", !args.aov.is_empty()),
-            ("--frame", args.frame.is_some()),
-            ("--png-compression", args.png.given()),
-            (
-                "-o -",
-                files::destination(out)? == files::Destination::Stdout,
-            ),
-        ]
-        .into_iter()
-        .filter_map(|(n, g)| g.then_some(n))
-        .collect();
-        if !given.is_empty() {
-            let (verb, them) = if given.len() == 1 {
-                ("needs", "it")
-            } else {
-                ("need", "them")
-            };
-            anyhow::bail!(
-                "--shard writes a partial frame file for `sdfmarch merge`; {} {verb} the whole \
-                 frame: give {them} to merge's image, or render without --shard",
-                given.join(", ")
-            );
-        }
-        output::check_file_writable(out).context("--shard's partial frame file")?;
-    } else {
-        output::check_writable(out)?;
-        args.png.for_image(out)?;
-    }
-    let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
-    if !args.aov.is_empty() && image_to_stdout {
-        anyhow::bail!(
-            "--aov writes files beside the output: give -o FILE, not the standard output"
-        );
-    }
-    if let Some(json) = &args.json {
-        if image_to_stdout && files::destination(json)? == files::Destination::Stdout {
-            anyhow::bail!(
-                "-o - and --json - both want the standard output: give one of them a FILE"
-            );
-        }
-        output::check_file_writable(json).context("--json")?;
-    }
-    for aov in &args.aov {
-        let path = output::aov_path(out, *aov);
-        output::check_file_writable(&path).with_context(|| format!("--aov {}", aov.name()))?;
-    }
-    Ok(())
-}
-
 /// Runs `sdfmarch render`.
 pub fn run(args: RenderArgs) -> Result<()> {
     // Refuse what cannot succeed before any work: flags of the other backend, a frame that
     // does not fit in memory, an output that cannot be written, values the precision loses.
     let out = args.output_path();
-    check_args(&args, &out)?;
+    super::render_check::check_args(&args, &out)?;
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     // Only heat maps (normalised to the whole frame) and --frame keep the frame: the image
@@ -242,14 +171,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if keep_frame {
         check_frame_fits(w, h, None).context("--aov and --frame keep the whole frame")?;
     }
-    if let Some(f) = &args.frame {
-        output::check_file_writable(f).context("--frame")?;
-    }
-    // The standard output carries the image or the JSON: the summary goes to stderr.
-    let to_stdout = [Some(&out), args.json.as_ref()]
+    // The standard output carries the image, the JSON or the frame: the summary goes to stderr.
+    let to_stdout = [Some(&out), args.json.as_ref(), args.frame.as_ref()]
         .into_iter()
         .flatten()
-        .any(|p| files::destination(p).is_ok_and(|d| d == files::Destination::Stdout));
+        .any(|p| super::print::is_stdout(p));
     let summary = Lines::new(to_stdout);
     let start = Instant::now();
     let job = match args.backend {

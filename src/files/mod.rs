@@ -151,6 +151,18 @@ pub fn destination(path: &Path) -> Result<Destination> {
             cause: std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty path"),
         });
     }
+    // `new.png/` names a folder: no file can be written there (found before any work, not by
+    // the rename after it).
+    if std::os::unix::ffi::OsStrExt::as_bytes(path.as_os_str()).ends_with(b"/") {
+        return Err(FileError::Io {
+            path: path.into(),
+            action: "write",
+            cause: std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "a name ending in '/' is a folder's: give a file name",
+            ),
+        });
+    }
     // `/dev/stderr`, `/dev/fd/N` and `/proc/...` name open files of this process (or the
     // kernel's): written in place even when they are regular files.
     let special = path.starts_with("/proc")

@@ -55,6 +55,12 @@ fn destinations_follow_links_to_files_and_keep_special_files() {
     assert!(e.contains("does not exist"), "{e}");
     let e = destination(&file.join("x.png")).unwrap_err().to_string();
     assert!(e.contains("is not a folder"), "{e}");
+    // A name ending in '/' is a folder's, new or not: refused before any work.
+    for p in [d.join("new.png/"), d.join("folder.png/")] {
+        let e = destination(&p).unwrap_err().to_string();
+        assert!(e.contains("ending in '/'"), "{e}");
+        assert!(check_writable(&p).is_err(), "{}", p.display());
+    }
 }
 
 #[test]

@@ -288,3 +288,136 @@ fn every_output_is_checked_before_any_rendering() {
         );
     }
 }
+
+#[test]
+fn outputs_that_share_the_standard_output_or_a_file_or_end_in_a_slash_are_refused_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    let r = |extra: &[&'static str]| -> Vec<&'static str> {
+        let mut v = vec!["render", "--device", "99", "--size", "16x12"];
+        v.extend_from_slice(extra);
+        v
+    };
+    // Each would fail to render at all (no device 99): the error must be the outputs', found
+    // before any work, naming both flags.
+    let cases: Vec<(Vec<&str>, &[&str])> = vec![
+        (r(&["-o", "new.png/"]), &["new.png/", "ending in '/'"]),
+        (
+            r(&["-o", "ok.png", "--json", "new.json/"]),
+            &["--json", "new.json/"],
+        ),
+        (
+            r(&["-o", "ok.png", "--frame", "f.frame/"]),
+            &["--frame", "f.frame/"],
+        ),
+        (
+            r(&["-o", "-", "--frame", "-"]),
+            &["-o -", "--frame -", "standard output"],
+        ),
+        (
+            r(&["-o", "c.png", "--frame", "-", "--json", "-"]),
+            &["--json -", "--frame -", "standard output"],
+        ),
+        (
+            r(&["-o", "/dev/stdout", "--json", "-"]),
+            &["-o /dev/stdout", "--json -", "standard output"],
+        ),
+        (
+            r(&["-o", "x.png", "--json", "x.png"]),
+            &["-o x.png", "--json x.png", "the same file"],
+        ),
+        (
+            r(&["-o", "y.png", "--frame", "y.png"]),
+            &["-o y.png", "--frame y.png", "the same file"],
+        ),
+        (
+            r(&["--frame", "f.frame", "--json", "f.frame"]),
+            &["--json f.frame", "--frame f.frame", "the same file"],
+        ),
+        (
+            r(&["-o", "k.png", "--aov", "depth", "--json", "k.depth.png"]),
+            &["--aov depth", "--json k.depth.png", "the same file"],
+        ),
+        (
+            r(&["-o", "sub/k.png", "--json", "sub/../sub/k.png"]),
+            &["-o sub/k.png", "--json sub/../sub/k.png", "the same file"],
+        ),
+    ];
+    for (args, needles) in &cases {
+        let o = run(d, args);
+        assert_error(&o, needles);
+        assert!(
+            !text(&o).contains("no Vulkan device matches"),
+            "{args:?} rendered first: {}",
+            text(&o)
+        );
+    }
+    assert_eq!(names(d), ["sub"], "nothing was written");
+    assert!(names(&d.join("sub")).is_empty());
+    // Two outputs to /dev/null are not the same file.
+    let o = run(
+        d,
+        &[
+            "render",
+            "--backend",
+            "cpu",
+            "--size",
+            "16x12",
+            "-o",
+            "/dev/null",
+            "--json",
+            "/dev/null",
+        ],
+    );
+    assert_ok(&o);
+}
+
+#[test]
+fn with_an_output_on_the_standard_output_the_text_goes_to_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // render --frame -: the frame alone on stdout, the summary on stderr.
+    let o = run(
+        d,
+        &[
+            "render",
+            "--backend",
+            "cpu",
+            "--size",
+            "16x12",
+            "-o",
+            "c.png",
+            "--frame",
+            "-",
+        ],
+    );
+    assert_ok(&o);
+    assert!(o.stdout.starts_with(b"SDFMFRM"), "{}", text(&o));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("Mrays/s"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Mrays/s"));
+    // probe and stability --json -: the JSON alone on stdout, the table on stderr.
+    for args in [
+        &["probe", "--json", "-"][..],
+        &[
+            "stability",
+            "--cpu-only",
+            "--size",
+            "16x12",
+            "--case",
+            "stiff/twist_l20",
+            "--json",
+            "-",
+        ],
+    ] {
+        let o = run(d, args);
+        assert_ok(&o);
+        let json: Result<serde_json::Value, _> = serde_json::from_slice(&o.stdout);
+        assert!(
+            json.is_ok(),
+            "{args:?}: stdout is not JSON alone: {}",
+            text(&o)
+        );
+        assert!(!o.stderr.is_empty(), "{args:?}: the table goes to stderr");
+    }
+}
