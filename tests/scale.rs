@@ -234,6 +234,64 @@ fn shards_run_in_parallel_merge_into_the_single_render_byte_for_byte() {
     );
 }
 
+/// A part with any byte changed (magic, header, pixels, the checksum) is refused by name and
+/// leaves no image; before the checksum (format version 2) a changed pixel merged silently.
+#[test]
+fn a_damaged_part_is_refused_by_name_wherever_the_byte_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for i in 1..=2 {
+        let shard = format!("{i}/2");
+        let out = format!("p{i}.sdfpart");
+        run_ok(
+            d,
+            &[
+                "render",
+                "--backend",
+                "cpu",
+                "--size",
+                "16x128",
+                "--shard",
+                &shard,
+                "-o",
+                &out,
+            ],
+        );
+    }
+    run_ok(d, &["merge", "p1.sdfpart", "p2.sdfpart", "-o", "good.png"]);
+    let bytes = std::fs::read(d.join("p2.sdfpart")).unwrap();
+    let n = bytes.len();
+    let header = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let body = 12 + header;
+    // The CPU's tile rows are 64 high: shard 2 holds rows 64..128.
+    assert_eq!(n, body + 64 * 16 * 41 + 32, "rows 64..128 and the checksum");
+    let mut offsets = vec![7, 20, body, body + 1000, n - 33, n - 1];
+    offsets.push(body + (n - body) / 2);
+    for at in offsets {
+        let mut flipped = bytes.clone();
+        flipped[at] ^= if at == 7 { 0x01 } else { 0x5a };
+        std::fs::write(d.join("flip.sdfpart"), &flipped).unwrap();
+        let (code, err) = run_err(d, &["merge", "p1.sdfpart", "flip.sdfpart", "-o", "mm.png"]);
+        assert_eq!(
+            code,
+            Some(2),
+            "byte {at} of {n} changed: exit {code:?}: {err}"
+        );
+        assert!(err.contains("flip.sdfpart"), "byte {at}: {err}");
+        assert!(!d.join("mm.png").exists(), "byte {at} left an image");
+    }
+    // A part of format version 2 (no checksum) is refused by its version.
+    let mut old = bytes.clone();
+    old[7] = b'2';
+    std::fs::write(d.join("old.sdfpart"), &old).unwrap();
+    let (code, err) = run_err(d, &["merge", "p1.sdfpart", "old.sdfpart", "-o", "mm.png"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("old.sdfpart") && err.contains("format version 2"),
+        "{err}"
+    );
+}
+
 #[test]
 fn missing_duplicate_mismatched_and_truncated_shards_are_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();

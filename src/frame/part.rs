@@ -9,13 +9,15 @@
 //! precision, kernel, workgroup, device, driver). [`merge`] checks that the parts are the `N`
 //! shards of one render, each once, and streams their rows, in order, into one image.
 //!
-//! Layout (format version 2), little-endian: the 8-byte magic `SDFMPRT2`, the header's length
+//! Layout (format version 3), little-endian: the 8-byte magic `SDFMPRT3`, the header's length
 //! (`u32`) and the header as UTF-8 JSON, then for each row, top to bottom: `width × 4` `f32`
 //! RGBA, `width` `f32` depths, `width × 3` `f32` normals (x, y, z of a pixel together), `width`
-//! `u32` steps, `width` `u32` material ids, `width` `u8` outcome codes (41 bytes a pixel);
-//! nothing after the last row. A file of any other length is refused as truncated. A part of
-//! another format version (version 1, `SDFMPRT1`, had no normals) is refused, naming its
-//! version: shards are rendered again, not converted.
+//! `u32` steps, `width` `u32` material ids, `width` `u8` outcome codes (41 bytes a pixel); then
+//! the 32-byte BLAKE3 checksum of every byte before it. A file of any other length is refused
+//! as truncated, one whose checksum does not match as damaged (checked as the rows stream, after
+//! the last: the merged image is written atomically, so a damaged part leaves none). A part of
+//! another format version (version 1, `SDFMPRT1`, had no normals; version 2, `SDFMPRT2`, no
+//! checksum) is refused, naming its version: shards are rendered again, not converted.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
@@ -30,8 +32,11 @@ use super::stream::BandSink;
 use super::target::{OutputError, write_atomic};
 use super::{Frame, Outcome};
 
-/// The magic bytes at the start of a partial frame file (format version 2).
-pub const PART_MAGIC: &[u8; 8] = b"SDFMPRT2";
+/// The magic bytes at the start of a partial frame file (format version 3).
+pub const PART_MAGIC: &[u8; 8] = b"SDFMPRT3";
+
+/// Bytes of the checksum at the end of a partial frame file (BLAKE3 of everything before it).
+pub const PART_CHECKSUM_BYTES: u64 = 32;
 
 /// The magic's first seven bytes, common to every format version (the eighth is the version).
 const PART_MAGIC_STEM: &[u8; 7] = b"SDFMPRT";
@@ -187,6 +192,24 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> PartError + '_ {
     }
 }
 
+/// A writer that hashes what it writes (the partial frame file's checksum).
+struct Hashed<W: Write> {
+    inner: W,
+    hasher: blake3::Hasher,
+}
+
+impl<W: Write> Write for Hashed<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 /// Rows into a partial frame file, checked against its header.
 struct PartRows<W: Write> {
     out: W,
@@ -252,7 +275,10 @@ pub fn write_part<T, E: From<OutputError>>(
     let mut produce = Some(produce);
     let mut produced = None;
     let written = write_atomic(path, |tmp| {
-        let mut out = BufWriter::new(File::create(tmp).map_err(|e| e.to_string())?);
+        let mut out = Hashed {
+            inner: BufWriter::new(File::create(tmp).map_err(|e| e.to_string())?),
+            hasher: blake3::Hasher::new(),
+        };
         out.write_all(PART_MAGIC)
             .and_then(|()| out.write_all(&(json.len() as u32).to_le_bytes()))
             .and_then(|()| out.write_all(&json))
@@ -276,7 +302,11 @@ pub fn write_part<T, E: From<OutputError>>(
                 rows.next, rows.end
             ));
         }
-        rows.out.flush().map_err(|e| e.to_string())
+        let sum = rows.out.hasher.finalize();
+        let mut file = rows.out.inner;
+        file.write_all(sum.as_bytes())
+            .and_then(|()| file.flush())
+            .map_err(|e| e.to_string())
     });
     match (produced, written) {
         (Some(Err(e)), _) => Err(e),
@@ -294,6 +324,9 @@ pub struct PartReader {
     pub header: PartHeader,
     input: BufReader<File>,
     next: u32,
+    /// The checksum of what was read so far, checked after the last row.
+    hasher: blake3::Hasher,
+    verified: bool,
 }
 
 impl PartReader {
@@ -313,14 +346,14 @@ impl PartReader {
         if &head[..7] == PART_MAGIC_STEM && head[7] != PART_MAGIC[7] {
             return Err(bad(format!(
                 "it is of format version {} ({:?}), from another sdfmarch; this one reads \
-                 version 2 ({:?}): render the shard again",
+                 version 3 ({:?}): render the shard again",
                 char::from(head[7]),
                 String::from_utf8_lossy(&head[..8]),
-                "SDFMPRT2"
+                "SDFMPRT3"
             )));
         }
         if &head[..8] != PART_MAGIC {
-            return Err(bad(format!("it does not start with {:?}", "SDFMPRT2")));
+            return Err(bad(format!("it does not start with {:?}", "SDFMPRT3")));
         }
         let n = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
         if n > MAX_HEADER_BYTES || u64::from(n) + 12 > len {
@@ -328,6 +361,8 @@ impl PartReader {
         }
         let mut json = vec![0; n as usize];
         input.read_exact(&mut json).map_err(io_err(path))?;
+        let mut hasher = blake3::Hasher::new();
+        hasher.update(&head).update(&json);
         let header: PartHeader =
             serde_json::from_slice(&json).map_err(|e| bad(format!("its header: {e}")))?;
         let [y0, y1] = header.rows;
@@ -338,11 +373,11 @@ impl PartReader {
             )));
         }
         let body = u64::from(y1 - y0) * u64::from(header.width) * PART_PIXEL_BYTES;
-        if 12 + u64::from(n) + body != len {
+        let want = 12 + u64::from(n) + body + PART_CHECKSUM_BYTES;
+        if want != len {
             return Err(bad(format!(
-                "{len} bytes where its header says {} (rows {y0}..{y1} of {} pixels): truncated \
-                 or damaged",
-                12 + u64::from(n) + body,
+                "{len} bytes where its header says {want} (rows {y0}..{y1} of {} pixels and the \
+                 checksum): truncated or damaged",
                 header.width
             )));
         }
@@ -351,13 +386,37 @@ impl PartReader {
             next: y0,
             header,
             input,
+            hasher,
+            verified: false,
         })
+    }
+
+    /// After the last row: the checksum at the end of the file against what was read.
+    fn verify(&mut self) -> Result<()> {
+        if self.verified {
+            return Ok(());
+        }
+        let mut sum = [0u8; PART_CHECKSUM_BYTES as usize];
+        self.input
+            .read_exact(&mut sum)
+            .map_err(io_err(&self.path))?;
+        if sum != *self.hasher.finalize().as_bytes() {
+            return Err(PartError::Format {
+                path: self.path.clone(),
+                what: "its checksum (BLAKE3) does not match its contents: the file is damaged; \
+                       render the shard again"
+                    .into(),
+            });
+        }
+        self.verified = true;
+        Ok(())
     }
 
     /// The next `n` rows (fewer at the end of the part; `None` after its last row).
     pub fn rows(&mut self, n: u32) -> Result<Option<Frame>> {
         let n = n.min(self.header.rows[1] - self.next);
         if n == 0 {
+            self.verify()?;
             return Ok(None);
         }
         let w = self.header.width as usize;
@@ -367,6 +426,7 @@ impl PartReader {
             self.input
                 .read_exact(&mut row)
                 .map_err(io_err(&self.path))?;
+            self.hasher.update(&row);
             let word = |i: usize| [row[i * 4], row[i * 4 + 1], row[i * 4 + 2], row[i * 4 + 3]];
             for x in 0..w {
                 let i = r * w + x;
@@ -388,6 +448,9 @@ impl PartReader {
             }
         }
         self.next += n;
+        if self.next == self.header.rows[1] {
+            self.verify()?;
+        }
         Ok(Some(band))
     }
 }
