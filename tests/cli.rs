@@ -164,6 +164,53 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
             "width and height must be at least 1",
         ),
         (
+            &["render", "--size", "4294967296x1", "--backend", "cpu"],
+            "'4294967296' is too large (at most 65536)",
+        ),
+        (&["render", "--shard", "1/0"], "N must be at least 1"),
+        (&["render", "--shard", "3/2"], "must be in 1..=2"),
+        (
+            &["render", "--backend", "cpu", "--device", "0"],
+            "--device only applies to --backend vulkan",
+        ),
+        (
+            &[
+                "render",
+                "--backend",
+                "cpu",
+                "--shard",
+                "1/2",
+                "-o",
+                "x.png",
+            ],
+            "a shard writes a partial frame file for `sdfmarch merge`, not an image: name it \
+             .sdfpart (e.g. -o x.sdfpart)",
+        ),
+        (
+            &[
+                "render",
+                "--backend",
+                "cpu",
+                "--shard",
+                "1/2",
+                "-o",
+                "x.EXR",
+            ],
+            "not an image",
+        ),
+        (
+            &["compare", "--side", "cpu", "--side", "cpu:f64", "-o", "-"],
+            "--out -: compare writes a folder",
+        ),
+        (
+            &["profile", "-o", "-"],
+            "-o is the prefix of the files written",
+        ),
+        (
+            &["tradeoff", "-o", "-"],
+            "-o is the prefix of the files written",
+        ),
+        (
             &["render", "--size", "banana", "--backend", "cpu"],
             "expected WxH",
         ),
@@ -206,6 +253,10 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
         assert!(!o.status.success(), "{args:?} should fail:\n{t}");
         assert!(t.contains(needle), "{args:?}: expected {needle:?} in:\n{t}");
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+    }
+    // Nothing was written: no folder `-`, no `-.csv`, no part under an image's name.
+    for name in ["-", "-.csv", "-.json", "-.png", "x.png", "x.EXR"] {
+        assert!(!dir.path().join(name).exists(), "{name} was written");
     }
 }
 

@@ -85,6 +85,32 @@ fn every_cheap_command_shown_in_the_docs_runs() {
     assert!(bad.is_empty(), "{}", bad.join("\n\n"));
 }
 
+/// The README's `profile` command runs as shown, at its own size (a few renders of 97×61).
+#[test]
+fn the_readmes_profile_command_runs_as_shown() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join(".cache");
+    let env = [("SDFMARCH_CACHE_DIR", cache.as_os_str())];
+    let commands: Vec<DocCommand> = doc_commands(root)
+        .into_iter()
+        .filter(|c| c.place.starts_with("README.md") && c.args[0] == "profile")
+        .collect();
+    assert!(!commands.is_empty(), "README.md shows no profile command");
+    for c in commands {
+        let argv: Vec<&str> = c.args.iter().map(String::as_str).collect();
+        let o = common::run_sdfmarch(dir.path(), &argv, &env);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}: sdfmarch {}:\n{}",
+            c.place,
+            c.args.join(" "),
+            text(&o)
+        );
+    }
+}
+
 /// README.md is a tour, not a copy of docs/: at most 300 lines (issue 18), one H1.
 #[test]
 fn the_readme_stays_within_its_size() {

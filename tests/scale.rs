@@ -118,9 +118,9 @@ fn a_large_render_streams_its_image_within_a_bounded_resident_set() {
 
 #[test]
 fn the_largest_image_is_accepted_and_a_share_of_it_renders_within_a_bounded_resident_set() {
-    // 65535×65535, the largest --size: nothing is sized by the whole image. One shard of 4096
-    // (16 rows of 256×16 tiles, a million pixels) renders and writes its part file within the
-    // same 256 MiB bound.
+    // 65535×65535 (--size takes up to 65536 a side): nothing is sized by the whole image. One
+    // shard of 4096 (16 rows of 256×16 tiles, a million pixels) renders and writes its part
+    // file within the same 256 MiB bound.
     const BOUND_KIB: u64 = 256 * 1024;
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("sphere.ron"), SPHERE).unwrap();

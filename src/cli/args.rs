@@ -294,8 +294,19 @@ impl SceneArg {
     }
 }
 
-/// Checks, before any work, that each output `PREFIX.EXT` of a report can be written.
+/// Checks, before any work, that each output `PREFIX.EXT` of a report can be written (`-` is
+/// refused: the standard output takes no prefix).
 pub fn check_prefix_outputs(prefix: &std::path::Path, exts: &[&str]) -> Result<()> {
+    if prefix.as_os_str() == "-" {
+        anyhow::bail!(
+            "-o -: -o is the prefix of the files written ({}), not the standard output: give a \
+             prefix, e.g. -o report",
+            exts.iter()
+                .map(|e| format!("PREFIX.{e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     for ext in exts {
         let mut name = prefix.as_os_str().to_owned();
         name.push(".");
@@ -334,9 +345,12 @@ pub fn parse_pair(
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("'{s}' is not a {what}: expected {form}"))?;
     let parse = |v: &str, part: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("'{s}': {what} {part} '{v}' is not a whole number"))
+        v.trim().parse::<u32>().map_err(|e| match e.kind() {
+            std::num::IntErrorKind::PosOverflow => {
+                format!("'{s}': {what} {part} '{v}' is too large (at most {max})")
+            }
+            _ => format!("'{s}': {what} {part} '{v}' is not a whole number"),
+        })
     };
     let (w, h) = (parse(w, "width")?, parse(h, "height")?);
     if w == 0 || h == 0 {

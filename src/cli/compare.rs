@@ -239,6 +239,12 @@ fn run_compare(args: &CompareArgs) -> Result<()> {
         .collect();
     let (scene, name) = args.scene.load_for(&precisions)?;
     // Every output is checked before any side renders.
+    if args.out.as_os_str() == "-" {
+        anyhow::bail!(
+            "--out -: compare writes a folder (heat maps, the contact sheet, compare.json), not \
+             the standard output: give a folder, e.g. -o compare-out"
+        );
+    }
     output::check_folder_writable(&args.out)
         .with_context(|| format!("--out {}", args.out.display()))?;
     if args.out.is_dir() {

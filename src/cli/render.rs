@@ -126,13 +126,24 @@ fn parse_shard(s: &str) -> std::result::Result<(u32, u32), String> {
         .split_once('/')
         .ok_or_else(|| format!("'{s}': expected I/N, e.g. 2/8"))?;
     let num = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|e| format!("'{s}': '{v}' is not a shard number ({e})"))
+        v.trim().parse::<u32>().map_err(|e| match e.kind() {
+            std::num::IntErrorKind::PosOverflow => {
+                format!(
+                    "'{s}': '{v}' is too large for a shard number (at most {})",
+                    u32::MAX
+                )
+            }
+            _ => format!("'{s}': '{v}' is not a shard number ({e})"),
+        })
     };
     let (i, n) = (num(i)?, num(n)?);
+    if n == 0 {
+        return Err(format!("'{s}': the number of shards N must be at least 1"));
+    }
     if i == 0 || i > n {
-        return Err(format!("'{s}': the shard I must be in 1..=N"));
+        return Err(format!(
+            "'{s}': the shard I must be in 1..={n} (shards count from 1)"
+        ));
     }
     Ok((i, n))
 }

@@ -25,9 +25,10 @@ pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
         let given = args.gpu.given(args.no_cache);
         if !given.is_empty() {
             anyhow::bail!(
-                "{} only apply to --backend vulkan; the CPU reference has no device, tiles, \
+                "{} only {} to --backend vulkan; the CPU reference has no device, tiles, \
                  workgroups, kernel variants or kernel cache: drop {}",
                 given.join(", "),
+                if given.len() == 1 { "applies" } else { "apply" },
                 if given.len() == 1 { "it" } else { "them" }
             );
         }
@@ -55,6 +56,15 @@ pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
                 "--shard writes a partial frame file for `sdfmarch merge`; {} {verb} the whole \
                  frame: give {them} to merge's image, or render without --shard",
                 given.join(", ")
+            );
+        }
+        let ext = out.extension().map(|e| e.to_ascii_lowercase());
+        if ext.as_ref().is_some_and(|e| e == "png" || e == "exr") {
+            anyhow::bail!(
+                "--shard -o {}: a shard writes a partial frame file for `sdfmarch merge`, not an \
+                 image: name it .sdfpart (e.g. -o {}), and give the image's name to merge's -o",
+                out.display(),
+                out.with_extension("sdfpart").display()
             );
         }
         output::check_file_writable(out).context("--shard's partial frame file")?;
