@@ -118,9 +118,9 @@ fn a_large_render_streams_its_image_within_a_bounded_resident_set() {
 
 #[test]
 fn the_largest_image_is_accepted_and_a_share_of_it_renders_within_a_bounded_resident_set() {
-    // 65535×65535, the largest --size: nothing is sized by the whole image. One shard of 4096
-    // (16 rows of 256×16 tiles, a million pixels) renders and writes its part file within the
-    // same 256 MiB bound.
+    // 65535×65535 (--size takes up to 65536 a side): nothing is sized by the whole image. One
+    // shard of 4096 (16 rows of 256×16 tiles, a million pixels) renders and writes its part
+    // file within the same 256 MiB bound.
     const BOUND_KIB: u64 = 256 * 1024;
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("sphere.ron"), SPHERE).unwrap();
@@ -231,6 +231,64 @@ fn shards_run_in_parallel_merge_into_the_single_render_byte_for_byte() {
         dir.path(),
         &["render", "--backend", "cpu", "--size", "72x150"],
         3,
+    );
+}
+
+/// A part with any byte changed (magic, header, pixels, the checksum) is refused by name and
+/// leaves no image; before the checksum (format version 2) a changed pixel merged silently.
+#[test]
+fn a_damaged_part_is_refused_by_name_wherever_the_byte_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for i in 1..=2 {
+        let shard = format!("{i}/2");
+        let out = format!("p{i}.sdfpart");
+        run_ok(
+            d,
+            &[
+                "render",
+                "--backend",
+                "cpu",
+                "--size",
+                "16x128",
+                "--shard",
+                &shard,
+                "-o",
+                &out,
+            ],
+        );
+    }
+    run_ok(d, &["merge", "p1.sdfpart", "p2.sdfpart", "-o", "good.png"]);
+    let bytes = std::fs::read(d.join("p2.sdfpart")).unwrap();
+    let n = bytes.len();
+    let header = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let body = 12 + header;
+    // The CPU's tile rows are 64 high: shard 2 holds rows 64..128.
+    assert_eq!(n, body + 64 * 16 * 41 + 32, "rows 64..128 and the checksum");
+    let mut offsets = vec![7, 20, body, body + 1000, n - 33, n - 1];
+    offsets.push(body + (n - body) / 2);
+    for at in offsets {
+        let mut flipped = bytes.clone();
+        flipped[at] ^= if at == 7 { 0x01 } else { 0x5a };
+        std::fs::write(d.join("flip.sdfpart"), &flipped).unwrap();
+        let (code, err) = run_err(d, &["merge", "p1.sdfpart", "flip.sdfpart", "-o", "mm.png"]);
+        assert_eq!(
+            code,
+            Some(2),
+            "byte {at} of {n} changed: exit {code:?}: {err}"
+        );
+        assert!(err.contains("flip.sdfpart"), "byte {at}: {err}");
+        assert!(!d.join("mm.png").exists(), "byte {at} left an image");
+    }
+    // A part of format version 2 (no checksum) is refused by its version.
+    let mut old = bytes.clone();
+    old[7] = b'2';
+    std::fs::write(d.join("old.sdfpart"), &old).unwrap();
+    let (code, err) = run_err(d, &["merge", "p1.sdfpart", "old.sdfpart", "-o", "mm.png"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("old.sdfpart") && err.contains("format version 2"),
+        "{err}"
     );
 }
 

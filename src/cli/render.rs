@@ -1,6 +1,7 @@
 //! `sdfmarch render`: one scene on a Vulkan device or the CPU reference, to a PNG or EXR image
 //! and AOV heat maps.
 
+use super::print::say;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -25,6 +26,7 @@ use sdfmarch::render::{
 use sdfmarch::report::common::schema::{self, Ready};
 use sdfmarch::report::compare::render_meta;
 
+use super::print::Lines;
 use super::progress::Progress;
 use super::render_report::{RenderReport, Summary};
 use sdfmarch::scene::Scene;
@@ -50,7 +52,7 @@ pub struct GpuArgs {
 
 impl GpuArgs {
     /// The Vulkan-only flags given on the command line, by name (refused with `--backend cpu`).
-    fn given(&self, no_cache: bool) -> Vec<&'static str> {
+    pub(super) fn given(&self, no_cache: bool) -> Vec<&'static str> {
         [
             ("--device", self.device.device.is_some()),
             ("--allow-mixed", self.device.allow_mixed),
@@ -75,7 +77,7 @@ pub struct RenderArgs {
     /// pipeline cache in $SDFMARCH_CACHE_DIR/kernels, else $XDG_CACHE_HOME/sdfmarch/kernels,
     /// else ~/.cache/sdfmarch/kernels).
     #[arg(long)]
-    no_cache: bool,
+    pub(super) no_cache: bool,
     #[command(flatten)]
     scene: SceneArg,
     /// Rendering backend.
@@ -91,31 +93,31 @@ pub struct RenderArgs {
     /// summary then on stderr) [default: the scene file's stem with .png in the current folder;
     /// seed.png for the built-in scene]
     #[arg(short, long)]
-    output: Option<PathBuf>,
+    pub(super) output: Option<PathBuf>,
     #[command(flatten)]
-    png: PngArg,
+    pub(super) png: PngArg,
     /// Also write the summary as JSON (schema `sdfmarch-render`, docs/schema) to FILE, or to the
     /// standard output with `-` (the summary line then goes to stderr).
     #[arg(long, value_name = "FILE|-")]
-    json: Option<PathBuf>,
+    pub(super) json: Option<PathBuf>,
     /// AOV heat maps to write beside the output (OUT.depth.png, ...): depth, normal (RGB =
     /// 0.5 + 0.5 n), steps, material, outcome.
     #[arg(long, value_delimiter = ',')]
-    aov: Vec<Aov>,
+    pub(super) aov: Vec<Aov>,
     /// Also write the frame, lossless (linear float RGBA and every AOV), with what it is a
     /// render of (scene hash, size, settings, device, driver, host): a side for
     /// `sdfmarch compare --side file:FILE`, on this machine or another.
     #[arg(long, value_name = "FILE")]
-    frame: Option<PathBuf>,
+    pub(super) frame: Option<PathBuf>,
     /// Render shard I of N only (1-based): a deterministic share of the tiles (a contiguous
     /// run of whole tile rows), written with what it is a render of to a partial frame file
     /// (-o, default `<stem>.shard-I-of-N.sdfpart`) for `sdfmarch merge` (docs/scale.md).
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
-    shard: Option<(u32, u32)>,
+    pub(super) shard: Option<(u32, u32)>,
     #[command(flatten)]
-    gpu: GpuArgs,
+    pub(super) gpu: GpuArgs,
     #[command(flatten)]
-    budget: super::budget::BudgetArgs,
+    pub(super) budget: super::budget::BudgetArgs,
 }
 
 /// Parses `--shard I/N`: 1 ≤ I ≤ N.
@@ -124,13 +126,24 @@ fn parse_shard(s: &str) -> std::result::Result<(u32, u32), String> {
         .split_once('/')
         .ok_or_else(|| format!("'{s}': expected I/N, e.g. 2/8"))?;
     let num = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|e| format!("'{s}': '{v}' is not a shard number ({e})"))
+        v.trim().parse::<u32>().map_err(|e| match e.kind() {
+            std::num::IntErrorKind::PosOverflow => {
+                format!(
+                    "'{s}': '{v}' is too large for a shard number (at most {})",
+                    u32::MAX
+                )
+            }
+            _ => format!("'{s}': '{v}' is not a shard number ({e})"),
+        })
     };
     let (i, n) = (num(i)?, num(n)?);
+    if n == 0 {
+        return Err(format!("'{s}': the number of shards N must be at least 1"));
+    }
     if i == 0 || i > n {
-        return Err(format!("'{s}': the shard I must be in 1..=N"));
+        return Err(format!(
+            "'{s}': the shard I must be in 1..={n} (shards count from 1)"
+        ));
     }
     Ok((i, n))
 }
@@ -155,83 +168,12 @@ impl RenderArgs {
     }
 }
 
-/// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
-/// output or AOV file that cannot be written, AOVs beside the standard output.
-fn check_args(args: &RenderArgs, out: &std::path::Path) -> Result<()> {
-    if args.backend == Backend::Cpu && args.budget.max_error.is_some() {
-        anyhow::bail!(
-            "--max-error: the error-budget study times configurations on a Vulkan device; use \
-             --backend vulkan"
-        );
-    }
-    if args.backend == Backend::Cpu {
-        let given = args.gpu.given(args.no_cache);
-        if !given.is_empty() {
-            anyhow::bail!(
-                "{} only apply to --backend vulkan; the CPU reference has no device, tiles, \
-                 workgroups, kernel variants or kernel cache: drop {}",
-                given.join(", "),
-                if given.len() == 1 { "it" } else { "them" }
-            );
-        }
-    }
-    if args.shard.is_some() {
-        let given: Vec<&str> = [
-            ("--aov", !args.aov.is_empty()),
-            ("--frame", args.frame.is_some()),
-            ("--png-compression", args.png.given()),
-            (
-                "-o -",
-                files::destination(out)? == files::Destination::Stdout,
-            ),
-        ]
-        .into_iter()
-        .filter_map(|(n, g)| g.then_some(n))
-        .collect();
-        if !given.is_empty() {
-            let (verb, them) = if given.len() == 1 {
-                ("needs", "it")
-            } else {
-                ("need", "them")
-            };
-            anyhow::bail!(
-                "--shard writes a partial frame file for `sdfmarch merge`; {} {verb} the whole \
-                 frame: give {them} to merge's image, or render without --shard",
-                given.join(", ")
-            );
-        }
-        output::check_file_writable(out).context("--shard's partial frame file")?;
-    } else {
-        output::check_writable(out)?;
-        args.png.for_image(out)?;
-    }
-    let image_to_stdout = files::destination(out)? == files::Destination::Stdout;
-    if !args.aov.is_empty() && image_to_stdout {
-        anyhow::bail!(
-            "--aov writes files beside the output: give -o FILE, not the standard output"
-        );
-    }
-    if let Some(json) = &args.json {
-        if image_to_stdout && files::destination(json)? == files::Destination::Stdout {
-            anyhow::bail!(
-                "-o - and --json - both want the standard output: give one of them a FILE"
-            );
-        }
-        output::check_file_writable(json).context("--json")?;
-    }
-    for aov in &args.aov {
-        let path = output::aov_path(out, *aov);
-        output::check_file_writable(&path).with_context(|| format!("--aov {}", aov.name()))?;
-    }
-    Ok(())
-}
-
 /// Runs `sdfmarch render`.
 pub fn run(args: RenderArgs) -> Result<()> {
     // Refuse what cannot succeed before any work: flags of the other backend, a frame that
     // does not fit in memory, an output that cannot be written, values the precision loses.
     let out = args.output_path();
-    check_args(&args, &out)?;
+    super::render_check::check_args(&args, &out)?;
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     // Only heat maps (normalised to the whole frame) and --frame keep the frame: the image
@@ -240,26 +182,16 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if keep_frame {
         check_frame_fits(w, h, None).context("--aov and --frame keep the whole frame")?;
     }
-    if let Some(f) = &args.frame {
-        output::check_file_writable(f).context("--frame")?;
-    }
-    // The standard output carries the image or the JSON: the summary goes to stderr.
-    let to_stdout = [Some(&out), args.json.as_ref()]
+    // The standard output carries the image, the JSON or the frame: the summary goes to stderr.
+    let to_stdout = [Some(&out), args.json.as_ref(), args.frame.as_ref()]
         .into_iter()
         .flatten()
-        .any(|p| files::destination(p).is_ok_and(|d| d == files::Destination::Stdout));
-    let say = |line: String| {
-        if super::quiet::on() {
-        } else if to_stdout {
-            eprintln!("{line}");
-        } else {
-            println!("{line}");
-        }
-    };
+        .any(|p| super::print::is_stdout(p));
+    let summary = Lines::new(to_stdout);
     let start = Instant::now();
     let job = match args.backend {
         Backend::Cpu => None,
-        Backend::Vulkan => Some(prepare_vulkan(&args, &scene)?),
+        Backend::Vulkan => Some(prepare_vulkan(&args, &scene, &summary)?),
     };
     let scene = job
         .as_ref()
@@ -290,7 +222,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let mut tee = Tee(sinks);
         match &job {
             None => render_cpu_job(&args, scene, rows.clone(), &mut tee),
-            Some(j) => render_vulkan_job(&args, j, scene, rows.clone(), &mut tee, &say),
+            Some(j) => render_vulkan_job(&args, j, scene, rows.clone(), &mut tee, &summary),
         }
     };
     let mut r = match args.shard {
@@ -336,12 +268,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         &r,
         wall_s,
     );
-    say(report.line());
+    summary.line(&report.line());
     if let Some(path) = &args.json {
         let json = schema::to_json(schema::names::RENDER, &report)?;
         files::write_bytes(path, format!("{json}\n").as_bytes())
             .with_context(|| format!("writing --json {}", path.display()))?;
     }
+    summary.finish()?;
     match r.not_computed {
         Some(e) => Err(e).with_context(|| format!("rendering {name}")),
         None => Ok(()),
@@ -377,12 +310,12 @@ fn write_full_frame_outputs(
             &sdfmarch::report::common::legend::aov_heat_map(frame, *aov),
             &path,
         )?;
-        eprintln!("wrote {} heat map to {}", aov.name(), path.display());
+        say!("wrote {} heat map to {}", aov.name(), path.display());
     }
     if let Some(path) = &args.frame {
         write_frame_file_with_meta(frame, Some(&r.meta), path)
             .with_context(|| format!("writing the frame of {name}"))?;
-        eprintln!("wrote the frame to {}", path.display());
+        say!("wrote the frame to {}", path.display());
     }
     Ok(())
 }
@@ -477,7 +410,7 @@ fn record_for(args: &RenderArgs) -> RecordLayout {
 }
 
 /// Opens the device, runs the error-budget study (`--max-error`) and applies the tuning cache.
-fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
+fn prepare_vulkan(args: &RenderArgs, scene: &Scene, summary: &Lines) -> Result<VulkanJob> {
     let (w, h) = args.size;
     let devices = super::multidevice::choose(&args.gpu.device)?;
     let options = gpu_options(&args.gpu.device.single(), args.gpu.validation);
@@ -486,7 +419,7 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         .and_then(|d| match d {
             Ok(d) => Some(d.join("kernels")),
             Err(e) => {
-                eprintln!("warning: {e}: rendering without a kernel cache");
+                say!("warning: {e}: rendering without a kernel cache");
                 None
             }
         });
@@ -512,14 +445,22 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene) -> Result<VulkanJob> {
         workgroup: args.gpu.workgroup.map(|(x, y)| [x, y]),
         tile: args.gpu.tile.map(|(x, y)| [x, y]),
     };
-    let chosen = super::budget::apply(&args.budget, &renderer, scene, (w, h), user, &mut settings)?;
+    let chosen = super::budget::apply(
+        &args.budget,
+        &renderer,
+        scene,
+        (w, h),
+        user,
+        &mut settings,
+        summary,
+    )?;
     let studied_s = study_start.elapsed().as_secs_f64();
     if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {
         super::profile::apply_tuning(&info, chosen.as_ref().unwrap_or(scene), w, h, &mut settings);
     }
     let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
     if let Some(note) = note {
-        eprintln!("note: {note}");
+        say!("note: {note}");
     }
     Ok(VulkanJob {
         renderer,
@@ -576,10 +517,10 @@ fn render_vulkan_job(
     scene: &Scene,
     rows: std::ops::Range<u32>,
     sink: &mut dyn BandSink,
-    say: &dyn Fn(String),
+    summary: &Lines,
 ) -> Result<Summary> {
     if job.multi {
-        return render_multi_job(args, job, scene, rows, sink, say);
+        return render_multi_job(args, job, scene, rows, sink, summary);
     }
     let (w, h) = args.size;
     let info = &job.info;
@@ -604,12 +545,12 @@ fn render_vulkan_job(
     preparing.finish_and_clear();
     progress.finish();
     for warning in job.renderer.cache_warnings() {
-        eprintln!("warning: {warning}");
+        say!("warning: {warning}");
     }
     let r = rendered.with_context(|| format!("rendering on {}", info.name))?;
     assembler.finish()?;
     args.gpu.validation.report(&job.renderer);
-    say(format!(
+    summary.line(&format!(
         "compile (scene to pipeline ready): {:.3} s ({}, {:.3} s; pipeline {:.3} s; driver \
          warm-up {:.3} s)",
         (r.compile + r.pipeline + r.warmup).as_secs_f64(),
@@ -655,7 +596,7 @@ fn render_multi_job(
     scene: &Scene,
     rows: std::ops::Range<u32>,
     sink: &mut dyn BandSink,
-    say: &dyn Fn(String),
+    summary: &Lines,
 ) -> Result<Summary> {
     let (w, h) = args.size;
     let progress = Progress::new(1, "tiles");
@@ -676,7 +617,7 @@ fn render_multi_job(
     progress.finish();
     for r in &renderers {
         for warning in r.cache_warnings() {
-            eprintln!("warning: {warning}");
+            say!("warning: {warning}");
         }
     }
     let r = rendered.with_context(|| format!("rendering on {} devices", renderers.len()))?;
@@ -685,12 +626,12 @@ fn render_multi_job(
         args.gpu.validation.report(renderer);
     }
     let ready = r.ready.as_secs_f64();
-    say(format!(
+    summary.line(&format!(
         "compile (scene to pipeline ready, each device its own): {ready:.3} s"
     ));
     let mixed = super::multidevice::is_mixed(&r);
     for (i, s) in r.shares.iter().enumerate() {
-        say(super::multidevice::share_line(i, s, r.tiles, mixed));
+        summary.line(&super::multidevice::share_line(i, s, r.tiles, mixed));
     }
     let gpu: Option<f64> = r.shares.iter().map(|s| s.gpu_ns).sum();
     Ok(Summary {
