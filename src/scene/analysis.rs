@@ -7,7 +7,7 @@ use std::collections::BTreeSet;
 use glam::{DQuat, DVec3};
 use serde::Serialize;
 
-use super::radii::Radii;
+use super::radii::{ACROSS, Radii};
 use super::{Axis, Background, Light, Material, Node, Scene};
 
 /// An axis-aligned box; components may be infinite (unbounded), e.g. for planes and repetition.
@@ -136,6 +136,28 @@ impl Aabb {
             b.max[i] = r;
         }
         b
+    }
+    /// What the box says of its solid's radii ([`Radii`]): its farthest corner from the origin,
+    /// from each axis.
+    pub fn radii(&self) -> Radii {
+        let far = self.min.abs().max(self.max.abs());
+        Radii {
+            ball: far.length(),
+            axis: ACROSS.map(|(i, j)| far[i].hypot(far[j])),
+        }
+    }
+    /// The box with every coordinate within `r.ball` and the two across each axis within that
+    /// axis's radius (a corner beyond them holds nothing of the solid).
+    pub fn clipped_to(self, r: Radii) -> Aabb {
+        let mut lim = DVec3::splat(r.ball);
+        for (i, &(j, k)) in ACROSS.iter().enumerate() {
+            lim[j] = lim[j].min(r.axis[i]);
+            lim[k] = lim[k].min(r.axis[i]);
+        }
+        Aabb {
+            min: self.min.max(-lim),
+            max: self.max.min(lim),
+        }
     }
     /// The eight corners (finite boxes only).
     fn corners(&self) -> [DVec3; 8] {
@@ -425,7 +447,6 @@ impl Analysis {
         }
         let max_l = kids.iter().map(|k| k.1).fold(1.0f64, f64::max);
         let first = kids.first().map(|k| k.0).unwrap_or(Aabb::INFINITE);
-        let radii: Vec<Radii> = kids.iter().map(|k| k.2).collect();
         let mut reach = None;
         let f = &mut self.features;
         let (bounds, lipschitz) = match n {
@@ -478,9 +499,7 @@ impl Analysis {
                 (first.scaled(*factor), max_l)
             }
             Node::Twist { .. } | Node::Bend { .. } => {
-                let (b, l, r) = warp_bounds(n, (first, radii[0]), max_l, window.1, f);
-                reach = r;
-                (b, l)
+                warp_bounds(n, (first, kids[0].2), (max_l, window.1), f, &mut reach)
             }
             Node::Repeat { period, count, .. } => {
                 f.insert(if count.is_some() {
@@ -518,9 +537,7 @@ impl Analysis {
         if n.children().is_empty() {
             leaf_materials.insert(material);
         }
-        // The radii that rotations and warps keep hold the box where corners' sweeps grew it.
-        let kept = Radii::of(n, &radii, bounds);
-        let bounds = kept.clip(bounds);
+        let (bounds, kept) = kept_radii(n, &kids, bounds);
         let info = &mut self.nodes[index];
         info.bounds = bounds;
         info.lipschitz = lipschitz;
@@ -529,10 +546,32 @@ impl Analysis {
     }
 }
 
-/// The bounds, Lipschitz bound and reach of a twist or bend over its child's bounds `first`
+/// A node's box clipped to the radii its rotations and warps keep, and those radii, from its
+/// children's (`kids`: their boxes, Lipschitz bounds and radii) and its own box.
+fn kept_radii(n: &Node, kids: &[(Aabb, f64, Radii)], bounds: Aabb) -> (Aabb, Radii) {
+    let radii: Vec<Radii> = kids.iter().map(|k| k.2).collect();
+    let kept = Radii::of(n, &radii, bounds.radii());
+    (bounds.clipped_to(kept), kept)
+}
+
+/// The bounds and Lipschitz bound of a twist or bend, its reach into `reach`, over its child's
+/// bounds `first`
 /// and Lipschitz bound `max_l`, its feature recorded; `margin` is the upper end of its
 /// [`value_window`] (see [`warp_reach`]).
 fn warp_bounds(
+    n: &Node,
+    (first, radii): (Aabb, Radii),
+    (max_l, margin): (f64, f64),
+    f: &mut BTreeSet<Feature>,
+    reach: &mut Option<f64>,
+) -> (Aabb, f64) {
+    let (b, l, r) = warp_bounds_reach(n, (first, radii), max_l, margin, f);
+    *reach = r;
+    (b, l)
+}
+
+/// [`warp_bounds`] with the reach returned.
+fn warp_bounds_reach(
     n: &Node,
     (first, radii): (Aabb, Radii),
     max_l: f64,
@@ -564,5 +603,31 @@ fn warp_bounds(
             }
         }
         other => unreachable!("not a twist or bend: {}", other.kind()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_radii_bound_a_solid_wherever_it_is_moved() {
+        let b = Aabb::centred(DVec3::new(1.0, 2.0, 3.0));
+        let r = b.radii().translated(DVec3::new(3.0, 0.0, 4.0));
+        let moved = b.translated(DVec3::new(3.0, 0.0, 4.0));
+        // Every corner of the moved box is within the moved radii.
+        for c in [
+            moved.min,
+            moved.max,
+            DVec3::new(moved.min.x, moved.max.y, moved.min.z),
+        ] {
+            assert!(c.length() <= r.ball + 1e-9);
+            assert!(c.y.hypot(c.z) <= r.axis[0] + 1e-9);
+            assert!(c.x.hypot(c.z) <= r.axis[1] + 1e-9);
+            assert!(c.x.hypot(c.y) <= r.axis[2] + 1e-9);
+        }
+        assert_eq!(moved.clipped_to(r), moved);
+        let plane = Aabb::INFINITE;
+        assert_eq!(plane.clipped_to(plane.radii()), plane);
     }
 }

@@ -6,13 +6,15 @@
 //! 0.001 about a unit sphere made bounds of ±10⁶ and a Lipschitz bound of 7·10³², and every ray
 //! stopped at the camera). A twist keeps each point's distance from its axis and from the origin,
 //! and a rotation keeps the distance from the origin (and from its axis when that is a coordinate
-//! axis), so these radii stay where the solid is, and the box is clipped to them
-//! ([`Radii::clip`]).
+//! axis), so these radii stay where the solid is, and the analysis clips each box to them (and
+//! reads a box's own radii, `analysis.rs`: this file takes nothing from it).
 
 use glam::DVec3;
 
 use super::Node;
-use super::analysis::Aabb;
+
+/// The two coordinates across each axis.
+pub const ACROSS: [(usize, usize); 3] = [(1, 2), (0, 2), (0, 1)];
 
 /// Upper bounds on the distance of a node's solid from its origin (`ball`) and from the x, y
 /// and z axes through it (`axis`); infinite where unbounded.
@@ -24,19 +26,7 @@ pub struct Radii {
     pub axis: [f64; 3],
 }
 
-/// The two coordinates across each axis.
-const ACROSS: [(usize, usize); 3] = [(1, 2), (0, 2), (0, 1)];
-
 impl Radii {
-    /// What a box says of them: its farthest corner from the origin, from each axis.
-    pub fn of_box(b: Aabb) -> Radii {
-        let far = b.min.abs().max(b.max.abs());
-        Radii {
-            ball: far.length(),
-            axis: ACROSS.map(|(i, j)| far[i].hypot(far[j])),
-        }
-    }
-
     /// The smaller of both, bound by bound.
     pub fn min(self, o: Radii) -> Radii {
         Radii {
@@ -72,24 +62,9 @@ impl Radii {
         }
     }
 
-    /// `b` with every coordinate within `ball` and the two across each axis within that axis's
-    /// radius (a box corner beyond them holds nothing of the solid).
-    pub fn clip(self, b: Aabb) -> Aabb {
-        let mut lim = DVec3::splat(self.ball);
-        for (i, &(j, k)) in ACROSS.iter().enumerate() {
-            lim[j] = lim[j].min(self.axis[i]);
-            lim[k] = lim[k].min(self.axis[i]);
-        }
-        Aabb {
-            min: b.min.max(-lim),
-            max: b.max.min(lim),
-        }
-    }
-
-    /// The radii of `n` over its children's `kids` (in [`Node::children`] order) and its box
-    /// `bounds`: the rules that keep a bound where one holds, then the box's own.
-    pub fn of(n: &Node, kids: &[Radii], bounds: Aabb) -> Radii {
-        let boxed = Radii::of_box(bounds);
+    /// The radii of `n` over its children's `kids` (in [`Node::children`] order) and `boxed`,
+    /// what its box says of them: the rules that keep a bound where one holds, then the box's.
+    pub fn of(n: &Node, kids: &[Radii], boxed: Radii) -> Radii {
         let Some(&first) = kids.first() else {
             return boxed;
         };
@@ -170,26 +145,5 @@ mod tests {
         let ball = DVec3::new(0.5, 1.0, 0.5).length();
         assert!(b.max.max_element() <= ball + 1e-9, "{b:?}");
         assert!(b.min.min_element() >= -ball - 1e-9, "{b:?}");
-    }
-
-    #[test]
-    fn the_radii_bound_a_solid_wherever_it_is_moved() {
-        let b = Aabb::centred(DVec3::new(1.0, 2.0, 3.0));
-        let r = Radii::of_box(b).translated(DVec3::new(3.0, 0.0, 4.0));
-        let moved = b.translated(DVec3::new(3.0, 0.0, 4.0));
-        // Every corner of the moved box is within the moved radii.
-        for c in [
-            moved.min,
-            moved.max,
-            DVec3::new(moved.min.x, moved.max.y, moved.min.z),
-        ] {
-            assert!(c.length() <= r.ball + 1e-9);
-            assert!(c.y.hypot(c.z) <= r.axis[0] + 1e-9);
-            assert!(c.x.hypot(c.z) <= r.axis[1] + 1e-9);
-            assert!(c.x.hypot(c.y) <= r.axis[2] + 1e-9);
-        }
-        assert_eq!(r.clip(moved), moved);
-        let plane = Aabb::INFINITE;
-        assert_eq!(Radii::of_box(plane).clip(plane), plane);
     }
 }
