@@ -560,6 +560,13 @@ fn info_warnings_name_the_cost_of_stiff_and_extreme_scenes_in_steps() {
     assert_eq!(numerics::steps_to_close(3.0, 1e-3, 1.0), 1.0);
     let s20 = numerics::steps_to_close(3.0, 1e-3, 20.0);
     assert!((s20 - 20.0 * (3e3f64).ln()).abs() < 0.05 * s20, "{s20}");
+    // At L = 10²⁹ (a displacement of frequency 10³⁰) 1 − 1/L is 1 in f64: the estimate came out
+    // as −∞ ("about -inf steps") and no step-budget warning followed.
+    let huge = numerics::steps_to_close(3.0, 1e-3, 1e29);
+    assert!(
+        huge.is_finite() && (huge / (1e29 * (3e3f64).ln()) - 1.0).abs() < 1e-6,
+        "{huge}"
+    );
 }
 
 #[test]

@@ -168,12 +168,28 @@ impl RenderArgs {
     }
 }
 
+impl RenderArgs {
+    /// What `render_check.rs` reads of the flags.
+    fn planned(&self) -> super::render_check::Planned<'_> {
+        super::render_check::Planned {
+            backend: self.backend,
+            max_error: self.budget.max_error.is_some(),
+            vulkan_only: self.gpu.given(self.no_cache),
+            shard: self.shard.is_some(),
+            aov: &self.aov,
+            frame: self.frame.as_deref(),
+            json: self.json.as_deref(),
+            png: &self.png,
+        }
+    }
+}
+
 /// Runs `sdfmarch render`.
 pub fn run(args: RenderArgs) -> Result<()> {
     // Refuse what cannot succeed before any work: flags of the other backend, a frame that
     // does not fit in memory, an output that cannot be written, values the precision loses.
     let out = args.output_path();
-    super::render_check::check_args(&args, &out)?;
+    super::render_check::check_args(&args.planned(), &out)?;
     let (scene, name) = args.scene.load_for(&[args.precision])?;
     let (w, h) = args.size;
     // Only heat maps (normalised to the whole frame) and --frame keep the frame: the image

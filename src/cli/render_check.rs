@@ -5,24 +5,45 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context as _, Result};
 
-use super::render::RenderArgs;
+use super::args::PngArg;
 use sdfmarch::files;
-use sdfmarch::frame::output;
+use sdfmarch::frame::output::{self, Aov};
 use sdfmarch::render::Backend;
+
+/// What the checks read of `render`'s flags (`render.rs` makes it of its arguments, so this
+/// file takes nothing from that one).
+pub(super) struct Planned<'a> {
+    /// `--backend`.
+    pub(super) backend: Backend,
+    /// `--max-error` is given.
+    pub(super) max_error: bool,
+    /// The Vulkan-only flags given, by name.
+    pub(super) vulkan_only: Vec<&'static str>,
+    /// `--shard` is given.
+    pub(super) shard: bool,
+    /// `--aov`.
+    pub(super) aov: &'a [Aov],
+    /// `--frame`.
+    pub(super) frame: Option<&'a Path>,
+    /// `--json`.
+    pub(super) json: Option<&'a Path>,
+    /// `--png-compression`.
+    pub(super) png: &'a PngArg,
+}
 
 /// Refuses, before any work, what cannot succeed: Vulkan-only flags with `--backend cpu`, an
 /// output, AOV, JSON or frame file that cannot be written (a missing folder, a name ending in
 /// `/`), AOVs beside the standard output, two outputs on the standard output, two outputs
 /// naming the same file.
-pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
-    if args.backend == Backend::Cpu && args.budget.max_error.is_some() {
+pub(super) fn check_args(args: &Planned<'_>, out: &Path) -> Result<()> {
+    if args.backend == Backend::Cpu && args.max_error {
         anyhow::bail!(
             "--max-error: the error-budget study times configurations on a Vulkan device; use \
              --backend vulkan"
         );
     }
     if args.backend == Backend::Cpu {
-        let given = args.gpu.given(args.no_cache);
+        let given = &args.vulkan_only;
         if !given.is_empty() {
             anyhow::bail!(
                 "{} only {} to --backend vulkan; the CPU reference has no device, tiles, \
@@ -33,7 +54,7 @@ pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
             );
         }
     }
-    if args.shard.is_some() {
+    if args.shard {
         let given: Vec<&str> = [
             ("--aov", !args.aov.is_empty()),
             ("--frame", args.frame.is_some()),
@@ -78,13 +99,13 @@ pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
             "--aov writes files beside the output: give -o FILE, not the standard output"
         );
     }
-    if let Some(json) = &args.json {
+    if let Some(json) = args.json {
         output::check_file_writable(json).context("--json")?;
     }
-    if let Some(frame) = &args.frame {
+    if let Some(frame) = args.frame {
         output::check_file_writable(frame).context("--frame")?;
     }
-    for aov in &args.aov {
+    for aov in args.aov {
         let path = output::aov_path(out, *aov);
         output::check_file_writable(&path).with_context(|| format!("--aov {}", aov.name()))?;
     }
@@ -95,15 +116,11 @@ pub(super) fn check_args(args: &RenderArgs, out: &Path) -> Result<()> {
 
 /// Every output of a render as it will be written: the flag that names it and its path (`-o`,
 /// `--json`, `--frame`, and each `--aov`'s file beside `-o`).
-fn outputs(args: &RenderArgs, out: &Path) -> Vec<(String, PathBuf)> {
+fn outputs(args: &Planned<'_>, out: &Path) -> Vec<(String, PathBuf)> {
     let mut all = vec![("-o".to_string(), out.to_path_buf())];
-    all.extend(args.json.iter().map(|p| ("--json".to_string(), p.clone())));
-    all.extend(
-        args.frame
-            .iter()
-            .map(|p| ("--frame".to_string(), p.clone())),
-    );
-    for aov in &args.aov {
+    all.extend(args.json.map(|p| ("--json".to_string(), p.to_path_buf())));
+    all.extend(args.frame.map(|p| ("--frame".to_string(), p.to_path_buf())));
+    for aov in args.aov {
         let flag = format!("--aov {}'s heat map", aov.name());
         all.push((flag, output::aov_path(out, *aov)));
     }

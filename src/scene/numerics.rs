@@ -45,33 +45,68 @@ pub fn machine_epsilon(precision: Precision) -> f64 {
 }
 
 /// S: the largest magnitude, in world units, of a coordinate the march of this scene computes
-/// with — the largest finite component of the eye and of any node's bounds. A node's bounds are
-/// in its parent's space, whose units are the world's divided by the `Scale` factors above the
-/// node, so they count times those factors: a large translation, plane offset or scale-up shows
-/// in S, a scale-down does not inflate it (inside `Scale(1e-5, …)` coordinates are 10⁵ times the
-/// world's, and so are their rounding errors in those units, but not in the world's).
+/// with — the largest finite component of the eye and of any node's bounds, each no larger than
+/// the points the node is evaluated at can be. A node's bounds are in its parent's space, whose
+/// units are the world's divided by the `Scale` factors above the node, so they count times
+/// those factors: a large translation, plane offset or scale-up shows in S, a scale-down does not
+/// inflate it (inside `Scale(1e-5, …)` coordinates are 10⁵ times the world's, and so are their
+/// rounding errors in those units, but not in the world's).
+///
+/// The points: every ray, shadow ray and probe stays within `|eye| + 2·far + |light|` of the
+/// origin (a shadow ray leaves a hit at most `far` out, towards a light), and each node sees them through the transforms above it (a translation adds its
+/// length, a scale divides, a rotation or warp keeps the length, a repetition's copy is within
+/// twice the point plus nine periods of the origin: the point's own cell and up to eight
+/// neighbours either side). So a repetition of 10⁶ copies inside a small intersection counts the
+/// copies a ray can reach, not the 2.5·10⁴ units the whole row would span (that raised the f32
+/// epsilon above the gaps between the copies, and the oracle found 1056 phantom pixels). A
+/// plane's offset counts whatever the points: its distance subtracts it.
 pub fn coordinate_scale(scene: &Scene, analysis: &Analysis) -> f64 {
-    fn walk(n: &super::Node, index: &mut usize, scale: f64, analysis: &Analysis, out: &mut f64) {
-        let bounds = analysis.nodes[*index].bounds;
-        *index += 1;
-        for v in [bounds.min, bounds.max] {
-            for c in v.to_array() {
-                if c.is_finite() {
-                    *out = out.max(c.abs() * scale);
-                }
+    use super::Node;
+    struct Walk<'a> {
+        analysis: &'a Analysis,
+        index: usize,
+        out: f64,
+    }
+    fn walk(n: &Node, scale: f64, region: f64, w: &mut Walk<'_>) {
+        let bounds = w.analysis.nodes[w.index].bounds;
+        w.index += 1;
+        for c in [bounds.min, bounds.max].iter().flat_map(|v| v.to_array()) {
+            if c.is_finite() {
+                let reach = if matches!(n, Node::Plane { .. }) {
+                    c.abs()
+                } else {
+                    c.abs().min(region)
+                };
+                w.out = w.out.max(reach * scale);
             }
         }
-        let inner = match n {
-            super::Node::Scale { factor, .. } => scale * factor,
-            _ => scale,
+        let (inner, region) = match n {
+            Node::Scale { factor, .. } => (scale * factor, region / factor),
+            Node::Translate { offset, .. } => (scale, region + offset.length()),
+            Node::Repeat { period, .. } => (scale, 2.0 * region + 9.0 * period.length()),
+            _ => (scale, region),
         };
         for (_, c) in n.children() {
-            walk(c, index, inner, analysis, out);
+            walk(c, inner, region, w);
         }
     }
-    let mut s = scene.camera.eye.abs().max_element();
-    walk(&scene.root, &mut 0, 1.0, analysis, &mut s);
-    s
+    let eye = scene.camera.eye;
+    let lights = scene
+        .lights
+        .iter()
+        .map(|l| match l {
+            super::Light::Point { position, .. } => position.length(),
+            super::Light::Directional { .. } => 0.0,
+        })
+        .fold(0.0, f64::max);
+    let region = eye.length() + 2.0 * scene.settings.far + lights;
+    let mut w = Walk {
+        analysis,
+        index: 0,
+        out: eye.abs().max_element(),
+    };
+    walk(&scene.root, 1.0, region, &mut w);
+    w.out
 }
 
 /// The hit epsilon a backend uses in a precision: `max(floor, rel · t)`.
@@ -119,7 +154,8 @@ pub fn steps_to_close(gap: f64, eps: f64, l: f64) -> f64 {
     if l <= 1.0 || gap <= eps {
         return 1.0;
     }
-    ((gap / eps).ln() / -(1.0 - 1.0 / l).ln()).ceil()
+    // ln_1p: at l = 10²⁹, 1 − 1/l is 1 in f64 and the count came out as −∞.
+    ((gap / eps).ln() / -(-1.0 / l).ln_1p()).ceil()
 }
 
 /// The smallest feature of a subtree: the least radius, half extent, tube radius or shell

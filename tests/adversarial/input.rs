@@ -184,7 +184,9 @@ fn deep_scenes_have_their_own_hash_and_render_on_both_backends() {
     );
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    for kind in ["Union", "Translate"] {
+    // Subtract and SmoothUnion: their node-path comments, counted in the kernel's size, grew
+    // with the square of the depth and refused them on Vulkan (857 KiB at 199 levels).
+    for kind in ["Union", "Translate", "Subtract", "SmoothUnion"] {
         std::fs::write(d.join("deep.ron"), chain(kind, 200)).unwrap();
         for backend in ["cpu", "vulkan"] {
             let o = run(

@@ -249,8 +249,9 @@ pub fn generate_map_within(
     if let Some(march) = march_code {
         code.push_str(&march);
     }
-    if g.too_large.is_none() && code.len() > g.limits.code_bytes {
-        g.too_large = Some(code_too_large(code.len(), g.limits.code_bytes));
+    let counted = limits::code_bytes(&code);
+    if g.too_large.is_none() && counted > g.limits.code_bytes {
+        g.too_large = Some(code_too_large(counted, g.limits.code_bytes));
     }
     MapCode {
         code,
@@ -266,6 +267,9 @@ pub fn generate_map_within(
         ao_group: g.ao_group,
     }
 }
+
+/// Most characters of a node's path in its comment (the end of a longer one, after `...`).
+const PATH_COMMENT_CHARS: usize = 120;
 
 impl Gen<'_> {
     fn line(&mut self, s: impl AsRef<str>) {
@@ -485,8 +489,15 @@ impl Gen<'_> {
     /// expression).
     fn node(&mut self, n: &LNode<f64>, p: &str) -> (String, String) {
         let i = n.at as usize;
-        let path = self.analysis.nodes[i].path.clone();
-        self.line(format!("// {path}"));
+        let path = &self.analysis.nodes[i].path;
+        // The end of a deep node's path: the whole of it on every node of a chain is the square
+        // of its depth in comments.
+        let shown = match path.len().checked_sub(PATH_COMMENT_CHARS) {
+            // Paths are ASCII (node kinds, fields and indices).
+            Some(cut) if cut > 0 && path.is_char_boundary(cut) => format!("...{}", &path[cut..]),
+            _ => path.clone(),
+        };
+        self.line(format!("// {shown}"));
         match &n.op {
             Op::Prim { prim, mat } => self.primitive(i, prim, *mat, p),
             Op::Union(_)
