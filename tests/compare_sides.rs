@@ -401,6 +401,9 @@ fn two_sides_on_one_driver_are_warned_of_and_labels_stay_unique() {
     );
     assert_eq!(t.matches("are the same driver").count(), 3, "{t}");
     assert!(t.contains("device UUID"), "{t}");
+    // Two copies of one manifest differ in the manifest only: said so, not "none against none".
+    assert!(!t.contains("none against none"), "{t}");
+    assert!(t.contains("only their driver manifests differ"), "{t}");
     let sheet = image::open(d.join("o/contact-sheet.png")).unwrap();
     assert!(sheet.width() > 3 * 24);
 }

@@ -729,3 +729,25 @@ fn kernels_over_scene_data_of_the_same_lengths_are_told_apart_by_their_contents(
     drop((a, b));
     assert_clean(teardown(ctx));
 }
+
+/// A device is chosen by (part of) its name or its driver: two lavapipes of different Mesa
+/// releases share one device name, and `--device "Mesa 25"` matched nothing. The driver words
+/// leave out an empty driver information (SwiftShader's) instead of a stray space.
+#[test]
+fn a_device_is_chosen_by_its_name_or_its_driver() {
+    let devices = list_devices().unwrap_or_else(|e| panic!("the GPU tests need Vulkan: {e}"));
+    for d in &devices {
+        assert_eq!(d.driver(), d.driver().trim(), "{d:?}");
+        assert!(!d.driver().contains("  "), "{d:?}");
+        if let Some(word) = d.driver_info.split_whitespace().next() {
+            let by_driver = DeviceSelector::Name(word.to_string());
+            assert!(by_driver.matches(d), "{word} does not choose {}", d.name);
+            assert!(by_driver.to_string().contains("name or driver"));
+        }
+    }
+    assert_eq!(driver_words("SwiftShader driver", ""), "SwiftShader driver");
+    assert_eq!(
+        driver_words("llvmpipe", "Mesa 22.3.6 (LLVM 15.0.6)"),
+        "llvmpipe Mesa 22.3.6 (LLVM 15.0.6)"
+    );
+}

@@ -18,7 +18,8 @@ use sdfmarch::scene::Scene;
 /// `--device` and `--fence-timeout`.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct DeviceArg {
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them.
+    /// Vulkan device: index or (part of) the name or driver (`Mesa 25`), as `sdfmarch devices`
+    /// lists them.
     #[arg(long)]
     pub device: Option<DeviceSelector>,
     /// Seconds a batch of tiles may run on the device before the render fails with a fence
@@ -31,7 +32,8 @@ pub struct DeviceArg {
 /// indices `0,2`), `--allow-mixed` and `--fence-timeout`.
 #[derive(clap::Args, Clone, Debug, Default)]
 pub struct RenderDeviceArg {
-    /// Vulkan device: index or (part of) the name, as `sdfmarch devices` lists them; `all`, or
+    /// Vulkan device: index or (part of) the name or driver (`Mesa 25`), as `sdfmarch devices`
+    /// lists them; `all`, or
     /// indices `0,2`, shares the tiles among several devices (docs/scale.md).
     #[arg(long)]
     pub device: Option<DeviceChoice>,

@@ -33,7 +33,7 @@ pub fn run(args: DevicesArgs) -> Result<()> {
 /// The table's entry of one device.
 fn describe(d: &sdfmarch::DeviceInfo) -> String {
     format!(
-        "[{}] {} ({}), vendor {:#06x} device {:#06x}\n    driver {} {} {} (version {}), Vulkan {}, \
+        "[{}] {} ({}), vendor {:#06x} device {:#06x}\n    driver {} {} (version {}), Vulkan {}, \
          conformance {}\n    UUID {}\n    f64 {}, subgroup {} ({}-{}), timestamps {} ({} ns/tick), \
          max workgroup {:?} / {} invocations\n",
         d.index,
@@ -42,8 +42,7 @@ fn describe(d: &sdfmarch::DeviceInfo) -> String {
         d.vendor_id,
         d.device_id,
         d.driver_id,
-        d.driver_name,
-        d.driver_info,
+        d.driver(),
         d.driver_version,
         d.api_version,
         d.conformance_version,

@@ -36,12 +36,7 @@ pub fn choose(arg: &RenderDeviceArg) -> Result<Option<Vec<DeviceInfo>>> {
     let all = list_devices().context("listing Vulkan devices for --device")?;
     let listing = all
         .iter()
-        .map(|d| {
-            format!(
-                "[{}] {} ({} {})",
-                d.index, d.name, d.driver_name, d.driver_info
-            )
-        })
+        .map(|d| format!("[{}] {} ({})", d.index, d.name, d.driver()))
         .collect::<Vec<_>>()
         .join("; ");
     let chosen: Vec<DeviceInfo> = match wanted {
@@ -100,10 +95,7 @@ fn list_words(l: &[usize]) -> String {
 
 /// `[1] llvmpipe (Mesa 25.0.7)`.
 fn short(d: &DeviceInfo) -> String {
-    format!(
-        "[{}] {} ({} {})",
-        d.index, d.name, d.driver_name, d.driver_info
-    )
+    format!("[{}] {} ({})", d.index, d.name, d.driver())
 }
 
 /// Opens each device (with the kernel cache folder when there is one, its kernels bounded to

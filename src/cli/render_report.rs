@@ -167,7 +167,11 @@ impl RenderReport {
         let device = match (&self.devices, &self.device) {
             (Some(list), _) if list.len() == 1 => " on 1 device".to_string(),
             (Some(list), _) => format!(" on {} devices", list.len()),
-            (None, Some(d)) => format!(" on {} ({} {})", d.name, d.driver_name, d.driver_info),
+            (None, Some(d)) => format!(
+                " on {} ({})",
+                d.name,
+                sdfmarch::gpu::driver_words(&d.driver_name, &d.driver_info)
+            ),
             (None, None) => String::new(),
         };
         let gpu = match (self.gpu_s, self.tiles) {

@@ -476,7 +476,12 @@ fn agreement(h: &PartHeader) -> Vec<(&'static str, String)> {
         ("the device", m.device.clone()),
         (
             "the driver",
-            format!("{} {} {}", m.driver, m.driver_info, m.driver_version),
+            [&m.driver, &m.driver_info, &m.driver_version]
+                .iter()
+                .filter(|w| !w.is_empty())
+                .map(|w| w.as_str())
+                .collect::<Vec<_>>()
+                .join(" "),
         ),
         ("the sdfmarch version", m.sdfmarch_version.clone()),
     ]

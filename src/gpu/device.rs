@@ -89,6 +89,25 @@ pub struct DeviceInfo {
     pub device_local_heap_bytes: u64,
 }
 
+impl DeviceInfo {
+    /// The driver's name and information, space-separated, without the information when the
+    /// device gives none (SwiftShader's is empty): `llvmpipe Mesa 22.3.6 (LLVM 15.0.6)`,
+    /// `SwiftShader driver`.
+    pub fn driver(&self) -> String {
+        driver_words(&self.driver_name, &self.driver_info)
+    }
+}
+
+/// `name info`, or `name` alone when `info` is empty.
+pub fn driver_words(name: &str, info: &str) -> String {
+    [name, info]
+        .iter()
+        .filter(|w| !w.trim().is_empty())
+        .map(|w| w.trim())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// Decodes a `driverVersion`: NVIDIA packs 10.8.8.6 bits, Intel on Windows 18.14, everyone
 /// else (Mesa, AMD, ...) like Vulkan's `VK_MAKE_VERSION` (10.10.12 bits).
 pub fn decode_driver_version(vendor_id: u32, v: u32) -> String {
@@ -387,7 +406,7 @@ impl std::fmt::Display for DeviceSelector {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             DeviceSelector::Index(i) => write!(f, "index {i}"),
-            DeviceSelector::Name(n) => write!(f, "name containing '{n}'"),
+            DeviceSelector::Name(n) => write!(f, "name or driver containing '{n}'"),
         }
     }
 }
@@ -397,7 +416,10 @@ impl DeviceSelector {
     pub fn matches(&self, info: &DeviceInfo) -> bool {
         match self {
             DeviceSelector::Index(i) => info.index == *i,
-            DeviceSelector::Name(n) => info.name.to_lowercase().contains(&n.to_lowercase()),
+            // The driver too: two lavapipes (Mesa 22.3 and 25.0) share one device name.
+            DeviceSelector::Name(n) => format!("{} {}", info.name, info.driver())
+                .to_lowercase()
+                .contains(&n.to_lowercase()),
         }
     }
 }
@@ -418,7 +440,15 @@ pub(crate) fn select(
     if candidates.is_empty() {
         let available = devices
             .iter()
-            .map(|(_, d)| format!("{}: {} [{}]", d.index, d.name, d.device_type))
+            .map(|(_, d)| {
+                format!(
+                    "{}: {} ({}) [{}]",
+                    d.index,
+                    d.name,
+                    d.driver(),
+                    d.device_type
+                )
+            })
             .collect::<Vec<_>>()
             .join("; ");
         return Err(GpuError::NoMatchingDevice {

@@ -38,7 +38,8 @@ mod tracking;
 
 pub use context::{Context, GpuOptions, TeardownReport, teardown, validation_from_env};
 pub use device::{
-    DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version, list_devices,
+    DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, decode_driver_version,
+    driver_words, list_devices,
 };
 pub use dispatch::FaultInjection;
 pub use error::{GpuError, Result};

@@ -285,11 +285,7 @@ fn on_device(d: usize, r: &VulkanRenderer, e: RenderError) -> RenderError {
     RenderError::OnDevice {
         position: d,
         index: info.index,
-        device: format!(
-            "{} ({})",
-            info.name,
-            format!("{} {}", info.driver_name, info.driver_info).trim()
-        ),
+        device: format!("{} ({})", info.name, info.driver()),
         error: Box::new(e),
     }
 }

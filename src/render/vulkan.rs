@@ -493,7 +493,7 @@ impl VulkanRenderer {
         let info = self.ctx.info();
         Some(RenderError::LoopLimit {
             device: info.name.clone(),
-            driver: format!("{} {}", info.driver_name, info.driver_info),
+            driver: info.driver(),
             limit: self.ctx.loop_limit().ok().flatten(),
             pixels,
             total,

@@ -31,8 +31,12 @@ impl BenchReport {
         let _ = writeln!(o, "machine: {}", m.describe());
         let _ = writeln!(
             o,
-            "device:  {} ({}), driver {} {} (version {}), Vulkan {}",
-            d.name, d.device_type, d.driver_name, d.driver_info, d.driver_version, d.api_version
+            "device:  {} ({}), driver {} (version {}), Vulkan {}",
+            d.name,
+            d.device_type,
+            crate::gpu::driver_words(&d.driver_name, &d.driver_info),
+            d.driver_version,
+            d.api_version
         );
         let cpu = self
             .cases

@@ -511,8 +511,8 @@ fn side_rows(report: &CompareReport) -> Vec<Vec<String>> {
             i.label.clone(),
             format!("{} {}", i.backend, i.precision),
             i.device.name.clone(),
-            format!("{} {}", i.device.driver_name, i.device.driver_info)
-                .trim()
+            crate::gpu::driver_words(&i.device.driver_name, &i.device.driver_info)
+                .as_str()
                 .to_string(),
             i.device.driver_version.clone(),
             if i.device.api_version.is_empty() {

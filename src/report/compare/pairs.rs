@@ -140,23 +140,31 @@ pub fn same_driver_warnings(sides: &[SideInfo]) -> Vec<String> {
             let env = if a.env == b.env {
                 String::new()
             } else {
-                let words = |s: &SideInfo| {
+                let manifest = |k: &String| k == "VK_DRIVER_FILES" || k == "VK_ICD_FILENAMES";
+                let words = |s: &SideInfo, loader: bool| {
                     let v: Vec<String> = s
                         .env
                         .iter()
-                        .filter(|(k, _)| k != "VK_DRIVER_FILES" && k != "VK_ICD_FILENAMES")
+                        .filter(|(k, _)| manifest(k) == loader)
                         .map(|(k, v)| format!("{k}={v}"))
                         .collect();
-                    if v.is_empty() {
-                        "none".to_string()
-                    } else {
-                        v.join(" ")
+                    match (v.is_empty(), loader) {
+                        (true, false) => "none".to_string(),
+                        (true, true) => "the system's".to_string(),
+                        (false, _) => v.join(" "),
                     }
                 };
+                // Two manifests of one driver (a copy, a bare library name) differ only there.
+                let loader = words(a, false) == words(b, false);
                 format!(
-                    "; only their environments differ ({} against {})",
-                    words(a),
-                    words(b)
+                    "; only their {} differ ({} against {})",
+                    if loader {
+                        "driver manifests"
+                    } else {
+                        "environments"
+                    },
+                    words(a, loader),
+                    words(b, loader)
                 )
             };
             out.push(format!(
