@@ -84,7 +84,7 @@ fn invalid_values_name_the_node_path() {
     );
     assert_eq!(
         invalid_message("Rotate(axis: (0.0, 0.0, 0.0), degrees: 10.0, child: Sphere(radius: 1.0))"),
-        "root.rotate.axis: must have non-zero length"
+        "root.rotate.axis: must be longer than 1e-12 (its length is 0e0): a direction needs a length"
     );
     assert_eq!(
         invalid_message("Union([])"),
@@ -108,7 +108,12 @@ fn invalid_values_name_the_node_path() {
     );
     assert_eq!(
         invalid_message("Plane(normal: (0.0, 0.0, 0.0))"),
-        "root.plane.normal: must have non-zero length"
+        "root.plane.normal: must be longer than 1e-12 (its length is 0e0): a direction needs a length"
+    );
+    // A short vector that is not zero is named by its length, not called zero.
+    assert_eq!(
+        invalid_message("Plane(normal: (0.0, 1e-25, 0.0))"),
+        "root.plane.normal: must be longer than 1e-12 (its length is 1e-25): a direction needs a length"
     );
 }
 

@@ -56,6 +56,13 @@ pub(super) fn nonzero3(path: &str, field: &str, v: DVec3) -> Result<DVec3> {
     if v.length() > 1e-12 {
         Ok(v)
     } else {
-        Err(bad(path, field, "must have non-zero length"))
+        Err(bad(
+            path,
+            field,
+            format!(
+                "must be longer than 1e-12 (its length is {:e}): a direction needs a length",
+                v.length()
+            ),
+        ))
     }
 }

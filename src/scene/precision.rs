@@ -231,7 +231,7 @@ fn walk_node(n: &Node, path: Path, scale: f64, p: Precision) -> Result<()> {
             if let Some(m) = problem(s, p, true) {
                 return Err(invalid(
                     &format!("{}.factor", here()),
-                    format!("with the scales above it the scale is {m}"),
+                    format!("with the scales above it, the scale here is {m}"),
                 ));
             }
             s
