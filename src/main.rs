@@ -12,8 +12,9 @@ use clap::{Parser, Subcommand};
     about = "Headless Vulkan compute renderer for SDF scenes"
 )]
 struct Cli {
-    /// Print nothing on the standard error but errors: no progress, notes, warnings or
-    /// summaries (output asked for, such as `-o -` or `--json -`, is still written).
+    /// Print nothing but errors: no progress, notes or warnings (standard error) and no
+    /// summary lines of a render (standard output); what a command is asked for —
+    /// `info`'s or `probe`'s table, `-o -`, `--json -` — is still written.
     #[arg(short, long, global = true)]
     quiet: bool,
     #[command(subcommand)]

@@ -337,7 +337,13 @@ impl PartReader {
             what,
         };
         let file = File::open(path).map_err(io_err(path))?;
-        let len = file.metadata().map_err(io_err(path))?.len();
+        let meta = file.metadata().map_err(io_err(path))?;
+        if !meta.is_file() {
+            return Err(bad(
+                "it is not a file (a folder or a device): give the shard's .sdfpart file".into(),
+            ));
+        }
+        let len = meta.len();
         let mut input = BufReader::new(file);
         let mut head = [0u8; 12];
         input

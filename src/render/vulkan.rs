@@ -123,8 +123,16 @@ impl VulkanRenderer {
             });
         if let Err(e) = made {
             let r = Self::new(options)?;
+            // A link to nothing on the way makes `create_dir_all` say "File exists".
+            let why = dangling_link(&dir).map_or(e.to_string(), |(link, to)| {
+                format!(
+                    "{} is a link to {}, which does not exist",
+                    link.display(),
+                    to.display()
+                )
+            });
             r.warn(format!(
-                "cannot use the kernel cache folder {} ({e}): rendering without a kernel cache",
+                "cannot use the kernel cache folder {} ({why}): rendering without a kernel cache",
                 dir.display()
             ));
             return Ok(r);
@@ -638,6 +646,17 @@ fn compile_kernel(key: SpirvKey, scene: &Scene) -> Result<CompiledKernel> {
         spirv: codegen::compile(&kernel)?,
         data: kernel.data.into(),
         flags: codegen::runtime_flags(&analysis, scene),
+    })
+}
+
+/// The first of `dir` and the folders above it that is a symbolic link to nothing, and where
+/// it points.
+fn dangling_link(dir: &Path) -> Option<(PathBuf, PathBuf)> {
+    dir.ancestors().find_map(|p| {
+        let link = std::fs::symlink_metadata(p).ok()?.file_type().is_symlink();
+        (link && std::fs::metadata(p).is_err())
+            .then(|| Some((p.to_path_buf(), std::fs::read_link(p).ok()?)))
+            .flatten()
     })
 }
 

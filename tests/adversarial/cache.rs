@@ -222,7 +222,12 @@ fn an_unusable_cache_folder_means_a_render_without_cache_and_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     type Make = fn(&Path) -> PathBuf;
-    let cases: [(&str, Make); 4] = [
+    let cases: [(&str, Make); 5] = [
+        // Named as a link to nothing (`create_dir_all` said only "File exists").
+        ("the cache folder is a link to nothing", |d| {
+            std::os::unix::fs::symlink(d.join("gone"), d.join("dangling")).unwrap();
+            d.join("dangling")
+        }),
         ("the cache folder is a file", |d| {
             std::fs::write(d.join("cache-file"), b"x").unwrap();
             d.join("cache-file")
@@ -252,6 +257,12 @@ fn an_unusable_cache_folder_means_a_render_without_cache_and_a_warning() {
         let t = text(&o);
         assert!(o.status.success(), "{what}: {t}");
         assert!(t.contains("warning:"), "{what}: no warning: {t}");
+        if what.contains("link") {
+            assert!(
+                t.contains("is a link to") && t.contains("which does not exist"),
+                "{t}"
+            );
+        }
         assert!(d.join("out.png").is_file(), "{what}: no image");
         std::fs::remove_file(d.join("out.png")).unwrap();
     }
