@@ -21,35 +21,47 @@ struct Cli {
     command: Command,
 }
 
+/// The commands. Each takes a negative number as a flag's value (`--epsilon -1` is refused by
+/// the flag's own check, naming it, instead of "unexpected argument '-1'").
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene (the built-in seed scene when none is given).
+    #[command(allow_negative_numbers = true)]
     Render(cli::render::RenderArgs),
     /// Merge the partial frame files of `render --shard I/N` into one image (refusing missing,
     /// duplicate or mismatched shards).
+    #[command(allow_negative_numbers = true)]
     Merge(cli::merge::MergeArgs),
     /// Describe a scene: features, bounds, Lipschitz bounds; or print its kernel.
+    #[command(allow_negative_numbers = true)]
     Info(cli::info::InfoArgs),
     /// List the Vulkan devices.
+    #[command(allow_negative_numbers = true)]
     Devices(cli::devices::DevicesArgs),
     /// Compare one scene on several Vulkan devices/drivers and the CPU reference (exit 0 pass,
     /// 1 a threshold fails, 2 error, 3 validation warnings or errors).
+    #[command(allow_negative_numbers = true)]
     Compare(cli::compare::CompareArgs),
     /// Sweep the marcher's settings: GPU time against error from a converged CPU f64 reference,
     /// with the Pareto front (table, CSV, JSON, PNG/SVG plot).
+    #[command(allow_negative_numbers = true)]
     Tradeoff(Box<cli::tradeoff::TradeoffArgs>),
     /// Sweep workgroup × tile sizes: ranked table, CSV, JSON and heat map; --save stores the
     /// best in the tuning cache that `render` uses.
+    #[command(allow_negative_numbers = true)]
     Profile(cli::profile::ProfileArgs),
     /// Render the stiff and extreme scenes on the GPU (f32, f64) and the CPU (f32, f64): NaN/Inf,
     /// holes against the f64 reference, rays out of steps, overshoots, GPU/CPU agreement.
+    #[command(allow_negative_numbers = true)]
     Stability(cli::stability::StabilityArgs),
     /// Measure the device's builtins (sin, cos, pow, exp, log, sqrt, inversesqrt, division,
     /// normalize) against f64 and the Vulkan specification's precision, `precise` against
     /// contraction, subnormals and the loop limiter.
+    #[command(allow_negative_numbers = true)]
     Probe(cli::probe::ProbeArgs),
     /// Benchmark: rays/s of the specialised and all-features Vulkan kernels, the CPU reference
     /// and a hand-written baseline kernel, for the seed scene and scaled scenes; compile times.
+    #[command(allow_negative_numbers = true)]
     Bench(cli::bench::BenchArgs),
 }
 

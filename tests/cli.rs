@@ -168,6 +168,16 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
             "'4294967296' is too large (at most 65536)",
         ),
         (&["render", "--shard", "1/0"], "N must be at least 1"),
+        // A negative number is a flag's value, refused by the flag's check (clap said
+        // "unexpected argument '-1' found", naming no flag).
+        (
+            &["tradeoff", "--epsilon", "-1", "--size", "8x6"],
+            "--epsilon: -1: the hit epsilon must be finite",
+        ),
+        (
+            &["compare", "--side", "cpu", "--max-flips", "-1"],
+            "--max-flips '-1'",
+        ),
         (&["render", "--shard", "3/2"], "must be in 1..=2"),
         (
             &["render", "--backend", "cpu", "--device", "0"],

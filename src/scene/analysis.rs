@@ -139,7 +139,7 @@ impl Aabb {
     }
     /// What the box says of its solid's radii ([`Radii`]): its farthest corner from the origin,
     /// from each axis.
-    pub fn radii(&self) -> Radii {
+    pub(crate) fn radii(&self) -> Radii {
         let far = self.min.abs().max(self.max.abs());
         Radii {
             ball: far.length(),
@@ -148,7 +148,7 @@ impl Aabb {
     }
     /// The box with every coordinate within `r.ball` and the two across each axis within that
     /// axis's radius (a corner beyond them holds nothing of the solid).
-    pub fn clipped_to(self, r: Radii) -> Aabb {
+    pub(crate) fn clipped_to(self, r: Radii) -> Aabb {
         let mut lim = DVec3::splat(r.ball);
         for (i, &(j, k)) in ACROSS.iter().enumerate() {
             lim[j] = lim[j].min(r.axis[i]);
