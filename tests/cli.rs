@@ -256,6 +256,18 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
             ],
             "cannot write no/such/dir/out.png",
         ),
+        (
+            &[
+                "render",
+                "--size",
+                "8x8",
+                "--workgroup",
+                "33x33",
+                "-o",
+                "w.png",
+            ],
+            "exceeds maxComputeWorkGroupInvocations",
+        ),
     ];
     for (args, needle) in cases {
         let o = sdfmarch(dir.path(), args);
@@ -263,6 +275,11 @@ fn bad_input_gives_a_clear_error_and_non_zero_exit() {
         assert!(!o.status.success(), "{args:?} should fail:\n{t}");
         assert!(t.contains(needle), "{args:?}: expected {needle:?} in:\n{t}");
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+        // No note of idle SIMD lanes before a workgroup the device refuses.
+        assert!(
+            !t.contains("note: workgroup"),
+            "{args:?}: a note first:\n{t}"
+        );
     }
     // Nothing was written: no folder `-`, no `-.csv`, no part under an image's name.
     for name in ["-", "-.csv", "-.json", "-.png", "x.png", "x.EXR"] {
@@ -335,6 +352,11 @@ fn devices_lists_lavapipe_and_bad_device_flags_are_refused() {
         assert!(!o.status.success(), "{args:?} should fail:\n{t}");
         assert!(t.contains(needle), "{args:?}: expected {needle:?} in:\n{t}");
         assert!(!t.contains("panicked"), "{args:?} panicked:\n{t}");
+        // No note of idle SIMD lanes before a workgroup the device refuses.
+        assert!(
+            !t.contains("note: workgroup"),
+            "{args:?}: a note first:\n{t}"
+        );
     }
 }
 

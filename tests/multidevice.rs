@@ -244,6 +244,26 @@ fn two_instances_of_lavapipe_render_the_single_frame() {
     );
     assert!(all.contains("on 2 devices"), "{all}");
     assert!(!all.contains("; tiles "), "one driver: no tile list: {all}");
+    // Each device's validation line names it.
+    for i in 0..2 {
+        let line = format!("validation on device {i} [{i}] llvmpipe");
+        assert!(all.contains(&line), "{line}: {all}");
+    }
+    // One tile for two devices: the idle one says why.
+    let one = ok(
+        sdfmarch(
+            d,
+            &icds,
+            &[
+                "render", "--size", "16x16", "--tile", "16x16", "--device", "all", "-o", "one.png",
+            ],
+        ),
+        "--device all, one tile",
+    );
+    assert!(
+        one.contains("0 of 1 tiles") && one.contains("idle: the image has fewer tiles"),
+        "{one}"
+    );
     ok(
         sdfmarch(
             d,

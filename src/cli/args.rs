@@ -143,6 +143,12 @@ impl ValidationArg {
     /// Prints the validation layer's messages of a renderer's device, when validation is on,
     /// and exits with status 3 when there are warnings or errors among them.
     pub fn report(self, renderer: &VulkanRenderer) {
+        self.report_of(renderer, None);
+    }
+
+    /// [`ValidationArg::report`] naming the device (`device 1 [1] llvmpipe …`), for a render
+    /// on several.
+    pub fn report_of(self, renderer: &VulkanRenderer, device: Option<&str>) {
         if !self.on() {
             return;
         }
@@ -154,7 +160,7 @@ impl ValidationArg {
             .iter()
             .map(|m| m.to_string())
             .collect();
-        exit_on_validation_problems(Some(msgs.len()), &problems);
+        exit_on_validation_problems_of(device, Some(msgs.len()), &problems);
     }
 }
 
@@ -215,12 +221,22 @@ impl PngArg {
 /// Prints how many validation `problems` (warnings and errors; of `messages` in all, when
 /// known) there were and each of them; exits with status 3 when there is any.
 pub fn exit_on_validation_problems(messages: Option<usize>, problems: &[String]) {
+    exit_on_validation_problems_of(None, messages, problems);
+}
+
+/// [`exit_on_validation_problems`] of one `device` among several (named on its line).
+pub fn exit_on_validation_problems_of(
+    device: Option<&str>,
+    messages: Option<usize>,
+    problems: &[String],
+) {
+    let on = device.map_or(String::new(), |d| format!(" on {d}"));
     match messages {
         Some(n) => say!(
-            "validation: {n} messages, {} warnings or errors",
+            "validation{on}: {n} messages, {} warnings or errors",
             problems.len()
         ),
-        None => say!("validation: {} warnings or errors", problems.len()),
+        None => say!("validation{on}: {} warnings or errors", problems.len()),
     }
     for m in problems {
         say!("  {m}");

@@ -158,8 +158,10 @@ pub fn mosaic_meta(renderers: &[&VulkanRenderer], mut meta: FrameMeta) -> FrameM
         infos.len(),
         join(&|d| d.name.clone())
     );
-    meta.driver = join(&|d| d.driver_name.clone());
-    meta.driver_info = join(&|d| d.driver_info.clone());
+    // Each device's driver words whole ("llvmpipe Mesa 22.3.6 …"), not the names of all, then
+    // the informations of all, which read as one device's.
+    meta.driver = join(&|d| d.driver());
+    meta.driver_info = String::new();
     meta.driver_version = join(&|d| d.driver_version.clone());
     meta.device_uuid = join(&|d| d.device_uuid.clone());
     meta
@@ -178,7 +180,9 @@ pub fn share_line(position: usize, s: &DeviceShare, total_tiles: usize, mixed: b
     let gpu = s.gpu_ns.map_or("no timestamps".to_string(), |g| {
         format!("GPU {:.3} s", g * 1e-9)
     });
-    let which = if mixed {
+    let which = if s.tiles.is_empty() {
+        "; idle: the image has fewer tiles than devices".to_string()
+    } else if mixed {
         format!("; tiles {}", ranges(&s.tiles))
     } else {
         String::new()

@@ -474,8 +474,13 @@ fn prepare_vulkan(args: &RenderArgs, scene: &Scene, summary: &Lines) -> Result<V
     if args.gpu.tile.is_none() && args.gpu.workgroup.is_none() && chosen.is_none() {
         super::profile::apply_tuning(&info, chosen.as_ref().unwrap_or(scene), w, h, &mut settings);
     }
+    // A workgroup the device refuses fails at its dispatch, naming the limit: no note first.
+    let [gx, gy] = settings.workgroup;
+    let fits = gx <= info.max_compute_work_group_size[0]
+        && gy <= info.max_compute_work_group_size[1]
+        && gx.saturating_mul(gy) <= info.max_compute_work_group_invocations;
     let note = workgroup_note(&info.device_type, info.subgroup_size, settings.workgroup);
-    if let Some(note) = note {
+    if let Some(note) = note.filter(|_| fits) {
         say!("note: {note}");
     }
     Ok(VulkanJob {
@@ -638,8 +643,10 @@ fn render_multi_job(
     }
     let r = rendered.with_context(|| format!("rendering on {} devices", renderers.len()))?;
     assembler.finish()?;
-    for renderer in &renderers {
-        args.gpu.validation.report(renderer);
+    for (i, renderer) in renderers.iter().enumerate() {
+        let info = renderer.context().info();
+        let device = format!("device {i} [{}] {}", info.index, info.name);
+        args.gpu.validation.report_of(renderer, Some(&device));
     }
     let ready = r.ready.as_secs_f64();
     summary.line(&format!(
