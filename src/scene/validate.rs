@@ -113,9 +113,29 @@ fn node(n: &Node, path: &str, depth: usize) -> Result<()> {
     Ok(())
 }
 
+/// The content keys ([`Scene::content_key`]) of the scenes that passed [`Scene::validate`] in
+/// this process: a scene read from a file is validated as it is read, and again by the renderer
+/// that compiles it (a scene made with the builder reaches only the second); the second is then
+/// its key, 1 ms at 16384 spheres instead of 45.
+static VALIDATED: std::sync::Mutex<std::collections::BTreeSet<crate::files::sealed::Key>> =
+    std::sync::Mutex::new(std::collections::BTreeSet::new());
+
 impl Scene {
-    /// Checks every value of the scene. The error names the first bad field by its path.
+    /// Checks every value of the scene. The error names the first bad field by its path. A
+    /// scene that passed once in this process passes again at the cost of its key.
     pub fn validate(&self) -> Result<()> {
+        let key = self.content_key();
+        let seen = || VALIDATED.lock().unwrap_or_else(|e| e.into_inner());
+        if seen().contains(&key) {
+            return Ok(());
+        }
+        self.validate_uncached()?;
+        seen().insert(key);
+        Ok(())
+    }
+
+    /// [`Scene::validate`] without the memo.
+    fn validate_uncached(&self) -> Result<()> {
         let c = &self.camera;
         finite3("camera", "eye", c.eye)?;
         finite3("camera", "target", c.target)?;
