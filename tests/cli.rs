@@ -141,134 +141,137 @@ fn info_lists_features_bounds_and_warp_bounds() {
     }
 }
 
+/// Bad input of every kind, each with what its error must say ([`bad_input_gives_a_clear_error_and_non_zero_exit`]).
+const BAD_INPUT: &[(&[&str], &str)] = &[
+    (
+        &["render", "broken.ron", "--backend", "cpu"],
+        "broken.ron:4:",
+    ),
+    (
+        &["render", "bad.ron", "--backend", "cpu"],
+        "root.union[2].twist.rate: must be finite",
+    ),
+    (
+        &["render", "missing.ron", "--backend", "cpu"],
+        "cannot read scene file missing.ron",
+    ),
+    (
+        &["render", "--size", "0x10", "--backend", "cpu"],
+        "width and height must be at least 1",
+    ),
+    (
+        &["render", "--size", "4294967296x1", "--backend", "cpu"],
+        "'4294967296' is too large (at most 65536)",
+    ),
+    (&["render", "--shard", "1/0"], "N must be at least 1"),
+    // A negative number is a flag's value, refused by the flag's check (clap said
+    // "unexpected argument '-1' found", naming no flag).
+    (
+        &["tradeoff", "--epsilon", "-1", "--size", "8x6"],
+        "--epsilon: -1: the hit epsilon must be finite",
+    ),
+    (
+        &["compare", "--side", "cpu", "--max-flips", "-1"],
+        "--max-flips '-1'",
+    ),
+    (&["render", "--shard", "3/2"], "must be in 1..=2"),
+    (
+        &["render", "--backend", "cpu", "--device", "0"],
+        "--device only applies to --backend vulkan",
+    ),
+    (
+        &[
+            "render",
+            "--backend",
+            "cpu",
+            "--shard",
+            "1/2",
+            "-o",
+            "x.png",
+        ],
+        "a shard writes a partial frame file for `sdfmarch merge`, not an image: name it \
+         .sdfpart (e.g. -o x.sdfpart)",
+    ),
+    (
+        &[
+            "render",
+            "--backend",
+            "cpu",
+            "--shard",
+            "1/2",
+            "-o",
+            "x.EXR",
+        ],
+        "not an image",
+    ),
+    (
+        &["compare", "--side", "cpu", "--side", "cpu:f64", "-o", "-"],
+        "--out -: compare writes a folder",
+    ),
+    (
+        &["profile", "-o", "-"],
+        "-o is the prefix of the files written",
+    ),
+    (
+        &["tradeoff", "-o", "-"],
+        "-o is the prefix of the files written",
+    ),
+    (
+        &["render", "--size", "banana", "--backend", "cpu"],
+        "expected WxH",
+    ),
+    (
+        &["render", "--precision", "f16", "--backend", "cpu"],
+        "unknown precision",
+    ),
+    (
+        &["render", "--aov", "normals", "--backend", "cpu"],
+        "unknown AOV",
+    ),
+    (
+        &[
+            "render",
+            "--size",
+            "8x8",
+            "-o",
+            "out.gif",
+            "--backend",
+            "cpu",
+        ],
+        "unsupported output format",
+    ),
+    (
+        &[
+            "render",
+            "--size",
+            "8x8",
+            "-o",
+            "no/such/dir/out.png",
+            "--backend",
+            "cpu",
+        ],
+        "cannot write no/such/dir/out.png",
+    ),
+    (
+        &[
+            "render",
+            "--size",
+            "8x8",
+            "--workgroup",
+            "33x33",
+            "-o",
+            "w.png",
+        ],
+        "exceeds maxComputeWorkGroupInvocations",
+    ),
+];
+
 #[test]
 fn bad_input_gives_a_clear_error_and_non_zero_exit() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("broken.ron"), "Scene(\n  camera: (eye: (0.0, 0.0, -3.0), target: (0.0, 0.0, 0.0)),\n  lights: [Point(position: (1.0, 1.0, 1.0))],\n  root: Sphere(radus: 1.0),\n)\n").unwrap();
     std::fs::write(dir.path().join("bad.ron"), "Scene(camera: (eye: (0.0, 0.0, -3.0), target: (0.0, 0.0, 0.0)), lights: [Point(position: (1.0, 1.0, 1.0))], root: Union([Sphere(radius: 1.0), Sphere(radius: 1.0), Twist(axis: Y, rate: inf, child: Sphere(radius: 1.0))]))").unwrap();
-    let cases: &[(&[&str], &str)] = &[
-        (
-            &["render", "broken.ron", "--backend", "cpu"],
-            "broken.ron:4:",
-        ),
-        (
-            &["render", "bad.ron", "--backend", "cpu"],
-            "root.union[2].twist.rate: must be finite",
-        ),
-        (
-            &["render", "missing.ron", "--backend", "cpu"],
-            "cannot read scene file missing.ron",
-        ),
-        (
-            &["render", "--size", "0x10", "--backend", "cpu"],
-            "width and height must be at least 1",
-        ),
-        (
-            &["render", "--size", "4294967296x1", "--backend", "cpu"],
-            "'4294967296' is too large (at most 65536)",
-        ),
-        (&["render", "--shard", "1/0"], "N must be at least 1"),
-        // A negative number is a flag's value, refused by the flag's check (clap said
-        // "unexpected argument '-1' found", naming no flag).
-        (
-            &["tradeoff", "--epsilon", "-1", "--size", "8x6"],
-            "--epsilon: -1: the hit epsilon must be finite",
-        ),
-        (
-            &["compare", "--side", "cpu", "--max-flips", "-1"],
-            "--max-flips '-1'",
-        ),
-        (&["render", "--shard", "3/2"], "must be in 1..=2"),
-        (
-            &["render", "--backend", "cpu", "--device", "0"],
-            "--device only applies to --backend vulkan",
-        ),
-        (
-            &[
-                "render",
-                "--backend",
-                "cpu",
-                "--shard",
-                "1/2",
-                "-o",
-                "x.png",
-            ],
-            "a shard writes a partial frame file for `sdfmarch merge`, not an image: name it \
-             .sdfpart (e.g. -o x.sdfpart)",
-        ),
-        (
-            &[
-                "render",
-                "--backend",
-                "cpu",
-                "--shard",
-                "1/2",
-                "-o",
-                "x.EXR",
-            ],
-            "not an image",
-        ),
-        (
-            &["compare", "--side", "cpu", "--side", "cpu:f64", "-o", "-"],
-            "--out -: compare writes a folder",
-        ),
-        (
-            &["profile", "-o", "-"],
-            "-o is the prefix of the files written",
-        ),
-        (
-            &["tradeoff", "-o", "-"],
-            "-o is the prefix of the files written",
-        ),
-        (
-            &["render", "--size", "banana", "--backend", "cpu"],
-            "expected WxH",
-        ),
-        (
-            &["render", "--precision", "f16", "--backend", "cpu"],
-            "unknown precision",
-        ),
-        (
-            &["render", "--aov", "normals", "--backend", "cpu"],
-            "unknown AOV",
-        ),
-        (
-            &[
-                "render",
-                "--size",
-                "8x8",
-                "-o",
-                "out.gif",
-                "--backend",
-                "cpu",
-            ],
-            "unsupported output format",
-        ),
-        (
-            &[
-                "render",
-                "--size",
-                "8x8",
-                "-o",
-                "no/such/dir/out.png",
-                "--backend",
-                "cpu",
-            ],
-            "cannot write no/such/dir/out.png",
-        ),
-        (
-            &[
-                "render",
-                "--size",
-                "8x8",
-                "--workgroup",
-                "33x33",
-                "-o",
-                "w.png",
-            ],
-            "exceeds maxComputeWorkGroupInvocations",
-        ),
-    ];
+    let cases = BAD_INPUT;
     for (args, needle) in cases {
         let o = sdfmarch(dir.path(), args);
         let t = text(&o);

@@ -194,7 +194,7 @@ pub use crate::codegen::{SoftBuiltins, Variant};
 pub use crate::gpu::{
     Context, DeviceFeature, DeviceInfo, DeviceSelector, EnabledFeatures, ExternalDevice, GpuError,
     GpuOptions, Severity, TargetBuffer, TeardownReport, Timing, ValidationLog, ValidationMessage,
-    list_devices, teardown, validation_from_env,
+    driver_words, list_devices, teardown, validation_from_env,
 };
 #[doc(hidden)]
 pub use crate::gpu::{

@@ -34,7 +34,7 @@ impl BenchReport {
             "device:  {} ({}), driver {} (version {}), Vulkan {}",
             d.name,
             d.device_type,
-            crate::gpu::driver_words(&d.driver_name, &d.driver_info),
+            crate::render::driver_words(&d.driver_name, &d.driver_info),
             d.driver_version,
             d.api_version
         );

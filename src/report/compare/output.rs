@@ -511,7 +511,7 @@ fn side_rows(report: &CompareReport) -> Vec<Vec<String>> {
             i.label.clone(),
             format!("{} {}", i.backend, i.precision),
             i.device.name.clone(),
-            crate::gpu::driver_words(&i.device.driver_name, &i.device.driver_info)
+            crate::render::driver_words(&i.device.driver_name, &i.device.driver_info)
                 .as_str()
                 .to_string(),
             i.device.driver_version.clone(),

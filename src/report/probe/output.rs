@@ -6,7 +6,7 @@ use crate::report::common::table::{columns, sci};
 /// `name (driver info, version V)` of the probed device.
 pub fn device_line(p: &ProbedDevice) -> String {
     let d = &p.device;
-    let driver = crate::gpu::driver_words(&d.driver_name, &d.driver_info);
+    let driver = crate::render::driver_words(&d.driver_name, &d.driver_info);
     format!(
         "{} ({}, version {}; {}, Vulkan {}, subgroup {}, shaderFloat64 {})",
         d.name,
