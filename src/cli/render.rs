@@ -514,10 +514,16 @@ fn open_reading_ahead(
         return Ok((renderer, None));
     }
     std::thread::scope(|s| {
-        let ahead = s.spawn(|| match (&cache, studied) {
-            (Some(dir), true) => VulkanRenderer::read_ahead(dir, scene, &settings),
-            _ => VulkanRenderer::compile_ahead(cache.as_deref(), scene, &settings),
-        });
+        // glslang recurses over a large kernel's code: the 2 MiB of a thread's default stack
+        // overflowed on 500 rotated boxes (reserved, not used, as the scene reader's).
+        let ahead = std::thread::Builder::new()
+            .name("kernel".into())
+            .stack_size(KERNEL_THREAD_STACK)
+            .spawn_scoped(s, || match (&cache, studied) {
+                (Some(dir), true) => VulkanRenderer::read_ahead(dir, scene, &settings),
+                _ => VulkanRenderer::compile_ahead(cache.as_deref(), scene, &settings),
+            })
+            .context("starting the thread that prepares the kernel")?;
         let renderer = super::multidevice::open_renderer(options, (cache.as_deref(), limit))
             .context("opening the Vulkan device")?;
         let open = Instant::now();
@@ -530,6 +536,9 @@ fn open_reading_ahead(
         Ok((renderer, waited))
     })
 }
+
+/// The stack of the thread that compiles a kernel while the device opens (reserved, not used).
+const KERNEL_THREAD_STACK: usize = 64 << 20;
 
 /// Rows of the Vulkan render into `sink`: tiles as they are read back, assembled into rows.
 fn render_vulkan_job(

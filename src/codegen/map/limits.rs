@@ -31,20 +31,10 @@ impl DataLimits {
 /// with an internal error (ID overflow).
 pub const MAX_MAP_CODE_BYTES: usize = 256 << 10;
 
-/// Bytes of GLSL that the limit counts: every line up to its `//` comment (the node-path
-/// comments of a deep chain grew with the square of its depth: 857 KiB at 199 levels of
-/// `Subtract` for 11 KiB of code, which the preprocessor drops at no cost).
-pub(super) fn code_bytes(code: &str) -> usize {
-    code.lines()
-        .map(|l| l.split("//").next().unwrap_or("").trim_end().len() + 1)
-        .sum()
-}
-
 /// Why a distance function of `bytes` is refused (beyond `limit`).
 pub(super) fn code_too_large(bytes: usize, limit: usize) -> String {
     format!(
-        "its distance function is {} KiB of GLSL (comments not counted), and a kernel's is at \
-         most {} KiB (shaderc takes minutes beyond it and fails near 1 MiB): every node is code \
+        "its distance function is {} KiB of GLSL, and a kernel's is at most {} KiB (shaderc takes minutes beyond it and fails near 1 MiB): every node is code \
          of its own — operators and warps at any depth, and the members of a union that cannot \
          be grouped (rotated, scaled or warped ones, or of mixed kinds); members of one kind \
          that are only translated (and given materials) are read from the scene data whatever \

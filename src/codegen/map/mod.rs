@@ -249,9 +249,8 @@ pub fn generate_map_within(
     if let Some(march) = march_code {
         code.push_str(&march);
     }
-    let counted = limits::code_bytes(&code);
-    if g.too_large.is_none() && counted > g.limits.code_bytes {
-        g.too_large = Some(code_too_large(counted, g.limits.code_bytes));
+    if g.too_large.is_none() && code.len() > g.limits.code_bytes {
+        g.too_large = Some(code_too_large(code.len(), g.limits.code_bytes));
     }
     MapCode {
         code,
@@ -491,7 +490,8 @@ impl Gen<'_> {
         let i = n.at as usize;
         let path = &self.analysis.nodes[i].path;
         // The end of a deep node's path: the whole of it on every node of a chain is the square
-        // of its depth in comments.
+        // of its depth in comments, counted in the code's bound (199 levels of `Subtract` were
+        // 857 KiB of comments for 11 KiB of code, and refused).
         let shown = match path.len().checked_sub(PATH_COMMENT_CHARS) {
             // Paths are ASCII (node kinds, fields and indices).
             Some(cut) if cut > 0 && path.is_char_boundary(cut) => format!("...{}", &path[cut..]),

@@ -56,11 +56,8 @@ fn a_distance_function_beyond_its_code_limit_is_refused_naming_it() {
     })));
     let m = map_within(&boxes, DataLimits::VULKAN);
     assert!(m.too_large.is_none(), "{:?}", m.too_large);
-    // The bound counts code, not comments (a deep chain's node paths are mostly comment).
-    let counted = super::limits::code_bytes(&m.code);
-    assert!(counted < m.code.len(), "{counted} of {}", m.code.len());
     let tight = DataLimits {
-        code_bytes: counted - 1,
+        code_bytes: m.code.len() - 1,
         ..DataLimits::VULKAN
     };
     let why = map_within(&boxes, tight).too_large.expect("refused");
