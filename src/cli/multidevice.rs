@@ -34,11 +34,7 @@ pub fn choose(arg: &RenderDeviceArg) -> Result<Option<Vec<DeviceInfo>>> {
         }
     };
     let all = list_devices().context("listing Vulkan devices for --device")?;
-    let listing = all
-        .iter()
-        .map(|d| format!("[{}] {} ({})", d.index, d.name, d.driver()))
-        .collect::<Vec<_>>()
-        .join("; ");
+    let listing = all.iter().map(short).collect::<Vec<_>>().join("; ");
     let chosen: Vec<DeviceInfo> = match wanted {
         None => all
             .iter()

@@ -72,7 +72,17 @@ impl Tolerance {
     /// ([`super::field::lipschitz_bound`]): the renderer's scene, which a relation may have
     /// rewritten (a sphere twisted needs its twist's bound, the plain sphere does not).
     pub fn of(scene: &crate::scene::Scene, machine_epsilon: f64) -> Tolerance {
-        let lipschitz = if scene.settings.lipschitz {
+        Tolerance::with_lipschitz(scene, scene.settings.lipschitz, machine_epsilon)
+    }
+
+    /// [`Tolerance::of`] a render of `scene` with Lipschitz division on or off as `lipschitz`
+    /// says, whatever its settings (the stability report renders each case both ways).
+    pub fn with_lipschitz(
+        scene: &crate::scene::Scene,
+        lipschitz: bool,
+        machine_epsilon: f64,
+    ) -> Tolerance {
+        let lipschitz = if lipschitz {
             let own = LIPSCHITZ_SLACK * super::field::lipschitz_bound(&scene.root);
             scene.analyse().lipschitz().min(own)
         } else {

@@ -372,10 +372,9 @@ impl OracleJudge {
 
     /// The counts of a render of `scene` (Lipschitz division as given, precision p).
     fn counts(&self, scene: &Scene, lipschitz: bool, p: Precision, frame: &Frame) -> OracleCounts {
-        let mut judged = scene.clone();
-        judged.settings.lipschitz = lipschitz;
-        let tol = Tolerance::of(
-            &judged,
+        let tol = Tolerance::with_lipschitz(
+            scene,
+            lipschitz,
             match p {
                 Precision::F32 => f64::from(f32::EPSILON),
                 Precision::F64 => f64::EPSILON,
